@@ -1,0 +1,104 @@
+//! fitted.json: a calibrated planar model, self-contained (it embeds its atlas) so that
+//! `talus sweep` and other tools can re-load it.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::fit::FitReport;
+use super::{Calibration, CalibrationSettings};
+use crate::error::{Error, Result};
+use crate::geometry::atlas::Atlas;
+use crate::model::law::Law;
+use crate::statics::model::PlanarModel;
+
+/// Version of the fitted.json layout; bumped on any incompatible change.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A calibrated planar model as written to fitted.json.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FittedModel {
+    pub schema_version: u32,
+    pub talus_version: String,
+    pub law: Law,
+    /// The settings the calibration ran with.
+    pub calibration: CalibrationSettings,
+    /// Mean over ligaments of the peak 3D force under the displacements [N].
+    pub mean_peak_force_3d_n: f64,
+    pub ligaments: Vec<FitReport>,
+    /// The atlas (possibly modified by an experiment) that was calibrated.
+    pub atlas: Atlas,
+}
+
+impl FittedModel {
+    /// Bundles a calibration with its atlas and settings.
+    pub fn new(atlas: &Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> FittedModel {
+        FittedModel {
+            schema_version: SCHEMA_VERSION,
+            talus_version: env!("CARGO_PKG_VERSION").to_string(),
+            law: settings.law,
+            calibration: settings.clone(),
+            mean_peak_force_3d_n: calibration.targets.mean_peak_force_3d(),
+            ligaments: calibration.fits.clone(),
+            atlas: atlas.clone(),
+        }
+    }
+
+    /// The planar model with the fitted stiffness.
+    pub fn planar_model(&self) -> PlanarModel {
+        let params: Vec<[f64; 2]> = self.ligaments.iter().map(|l| [l.a, l.b]).collect();
+        PlanarModel::new(&self.atlas, self.law, &params)
+    }
+
+    /// Reads fitted.json and checks its version, its atlas and that every ligament is fitted.
+    pub fn from_file(path: &Path) -> Result<FittedModel> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read fitted model", e))?;
+        let model: FittedModel = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            format: "fitted-model JSON",
+            message: e.to_string(),
+        })?;
+        let bad = |entry: &str, field: &str, value: String, reason: &str| Error::Invalid {
+            path: path.to_path_buf(),
+            entry: entry.into(),
+            field: field.into(),
+            value,
+            reason: reason.into(),
+        };
+        if model.schema_version != SCHEMA_VERSION {
+            return Err(bad(
+                "fitted model",
+                "schema_version",
+                model.schema_version.to_string(),
+                &format!("this talus reads schema version {SCHEMA_VERSION}"),
+            ));
+        }
+        model.atlas.validate(path)?;
+        let names: Vec<&str> = model.atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
+        let fitted: Vec<&str> = model.ligaments.iter().map(|l| l.name.as_str()).collect();
+        if names != fitted {
+            return Err(bad(
+                "fitted model",
+                "ligaments",
+                format!("{fitted:?}"),
+                &format!("must list the atlas ligaments {names:?} in order"),
+            ));
+        }
+        for l in &model.ligaments {
+            let entry = format!("ligament {:?}", l.name);
+            if !(l.a.is_finite() && l.a > 0.0) {
+                return Err(bad(&entry, "A", l.a.to_string(), "must be finite and > 0"));
+            }
+            if !(l.b.is_finite() && l.b > 0.0) {
+                return Err(bad(&entry, "B", l.b.to_string(), "must be finite and > 0"));
+            }
+        }
+        Ok(model)
+    }
+
+    /// Writes fitted.json (pretty, stable key order).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a fitted model always serialises")
+    }
+}

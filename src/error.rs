@@ -1,0 +1,43 @@
+//! The library's error type: every failure names the file, entry, field and value it concerns.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in talus, with enough context to fix the input.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{path}: {action}: {source}")]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file is not valid TOML/JSON/CSV, or lacks a required key.
+    #[error("{path}: malformed {format}: {message}")]
+    Parse { path: PathBuf, format: &'static str, message: String },
+    /// A value in an input file is out of its admissible range.
+    #[error("{path}: {entry}: `{field}` = {value}: {reason}")]
+    Invalid { path: PathBuf, entry: String, field: String, value: String, reason: String },
+    /// A solver was configured with an inadmissible setting.
+    #[error("solver setting `{setting}` = {value}: {reason}")]
+    Config { setting: &'static str, value: String, reason: &'static str },
+    /// A numerical evaluation produced a non-finite value or a solver failed to run.
+    #[error("{context}: {message}")]
+    Numerical { context: String, message: String },
+}
+
+/// Shorthand used throughout the library.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Wraps an I/O failure with the path and what was being attempted.
+    pub fn io(path: impl Into<PathBuf>, action: &'static str, source: std::io::Error) -> Self {
+        Error::Io { path: path.into(), action, source }
+    }
+
+    /// A numerical failure in a named context.
+    pub fn numerical(context: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Numerical { context: context.into(), message: message.into() }
+    }
+}

@@ -1,0 +1,336 @@
+//! Experiment files (TOML, experiments/): an atlas, a calibration and a list of simulations,
+//! each a moment sweep, optionally on a modified atlas that is calibrated anew (the paper's
+//! simulation #3 moves `PTT.tfs.y` by +1 mm).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::calibration::fit::FitSettings;
+use crate::calibration::fitted::FittedModel;
+use crate::calibration::{calibrate, Calibration, CalibrationSettings};
+use crate::error::{Error, Result};
+use crate::geometry::atlas::Atlas;
+use crate::geometry::parameter::ParameterPath;
+use crate::model::law::Law;
+use crate::statics::equilibrium::EquilibriumSolver;
+use crate::statics::model::PlanarModel;
+use crate::statics::sweep::{sweep, Sweep, SweepSpec};
+use crate::targets::PAPER_DISPLACEMENTS_MM;
+
+/// One change to the atlas: `shift` adds to the value, `value` replaces it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Modification {
+    pub parameter: ParameterPath,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shift: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+}
+
+/// One moment sweep.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// First external moment [N·m] (negative: dorsiflexion).
+    pub from_nm: f64,
+    /// Last external moment [N·m] (positive: plantarflexion).
+    pub to_nm: f64,
+    pub steps: usize,
+    #[serde(default)]
+    pub modify: Vec<Modification>,
+}
+
+impl SimulationSpec {
+    pub fn sweep_spec(&self) -> SweepSpec {
+        SweepSpec { from_nm: self.from_nm, to_nm: self.to_nm, steps: self.steps }
+    }
+}
+
+/// The `[calibration]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSection {
+    #[serde(default = "paper_displacements")]
+    pub displacements_mm: Vec<[f64; 3]>,
+    /// Solver tolerances of the fits (see [`FitSettings`]).
+    #[serde(default = "default_ftol")]
+    pub ftol: f64,
+    #[serde(default = "default_xtol")]
+    pub xtol: f64,
+    #[serde(default = "default_max_evaluations")]
+    pub max_evaluations: u64,
+}
+
+fn default_ftol() -> f64 {
+    FitSettings::default().ftol
+}
+
+fn default_xtol() -> f64 {
+    FitSettings::default().xtol
+}
+
+fn default_max_evaluations() -> u64 {
+    FitSettings::default().max_evaluations
+}
+
+impl CalibrationSection {
+    pub fn solver(&self) -> FitSettings {
+        FitSettings { ftol: self.ftol, xtol: self.xtol, max_evaluations: self.max_evaluations }
+    }
+}
+
+fn paper_displacements() -> Vec<[f64; 3]> {
+    PAPER_DISPLACEMENTS_MM.to_vec()
+}
+
+impl Default for CalibrationSection {
+    fn default() -> Self {
+        CalibrationSection {
+            displacements_mm: paper_displacements(),
+            ftol: default_ftol(),
+            xtol: default_xtol(),
+            max_evaluations: default_max_evaluations(),
+        }
+    }
+}
+
+/// An experiment file as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Atlas path, relative to the experiment file.
+    pub atlas: PathBuf,
+    #[serde(default)]
+    pub law: Law,
+    #[serde(default)]
+    pub calibration: CalibrationSection,
+    #[serde(rename = "simulation")]
+    pub simulations: Vec<SimulationSpec>,
+}
+
+/// A loaded, validated experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    pub path: PathBuf,
+    pub file: ExperimentFile,
+    pub atlas_path: PathBuf,
+    pub atlas: Atlas,
+}
+
+fn invalid(path: &Path, entry: &str, field: &str, value: String, reason: &str) -> Error {
+    Error::Invalid { path: path.to_path_buf(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
+}
+
+impl Experiment {
+    /// Reads an experiment and its atlas; every simulation's sweep and modifications are checked.
+    pub fn from_file(path: &Path) -> Result<Experiment> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read experiment", e))?;
+        let file: ExperimentFile = toml::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            format: "experiment TOML",
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let atlas_path = path.parent().unwrap_or(Path::new(".")).join(&file.atlas);
+        let atlas = Atlas::from_file(&atlas_path)?;
+        let experiment = Experiment { path: path.to_path_buf(), file, atlas_path, atlas };
+        experiment.validate()?;
+        Ok(experiment)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let path = &self.path;
+        let f = &self.file;
+        if f.name.trim().is_empty() || f.name.contains(['/', '\\']) {
+            return Err(invalid(
+                path,
+                "experiment",
+                "name",
+                format!("{:?}", f.name),
+                "needs a name usable as a folder",
+            ));
+        }
+        validate_displacements(&f.calibration.displacements_mm, path)?;
+        f.calibration.solver().solver()?;
+        if f.simulations.is_empty() {
+            return Err(invalid(
+                path,
+                "experiment",
+                "simulation",
+                "[]".into(),
+                "at least one [[simulation]] is required",
+            ));
+        }
+        let mut names = std::collections::HashSet::new();
+        for (i, s) in f.simulations.iter().enumerate() {
+            let entry = format!("simulation[{i}] {:?}", s.name);
+            let valid = !s.name.is_empty() && s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !valid || !names.insert(s.name.clone()) {
+                return Err(invalid(
+                    path,
+                    &entry,
+                    "name",
+                    format!("{:?}", s.name),
+                    "names must be unique and use letters, digits, '_' or '-'",
+                ));
+            }
+            s.sweep_spec().validate(&format!("{} {entry}", path.display()))?;
+            self.modified_atlas(s)?;
+        }
+        Ok(())
+    }
+
+    /// The calibration settings of this experiment.
+    pub fn calibration_settings(&self) -> CalibrationSettings {
+        CalibrationSettings {
+            law: self.file.law,
+            displacements_mm: self.file.calibration.displacements_mm.clone(),
+            solver: self.file.calibration.solver(),
+        }
+    }
+
+    /// The atlas of one simulation, with its modifications applied and validated.
+    pub fn modified_atlas(&self, sim: &SimulationSpec) -> Result<Atlas> {
+        let mut atlas = self.atlas.clone();
+        for (k, m) in sim.modify.iter().enumerate() {
+            let entry = format!("simulation {:?} modify[{k}]", sim.name);
+            let old = m.parameter.get(&atlas, &self.path)?;
+            let new = match (m.shift, m.value) {
+                (Some(d), None) if d.is_finite() => old + d,
+                (None, Some(v)) if v.is_finite() => v,
+                (Some(d), None) => return Err(invalid(&self.path, &entry, "shift", d.to_string(), "must be finite")),
+                (None, Some(v)) => return Err(invalid(&self.path, &entry, "value", v.to_string(), "must be finite")),
+                _ => {
+                    return Err(invalid(
+                        &self.path,
+                        &entry,
+                        "shift",
+                        format!("{:?}", m.shift),
+                        "give exactly one of `shift` or `value`",
+                    ))
+                }
+            };
+            m.parameter.set(&mut atlas, new, &self.path)?;
+        }
+        if !sim.modify.is_empty() {
+            atlas.meta.name = format!("{} ({})", atlas.meta.name, describe(&sim.modify));
+            atlas.validate(&self.path.with_file_name(format!("{} [simulation {}]", self.path.display(), sim.name)))?;
+        }
+        Ok(atlas)
+    }
+}
+
+/// Checks a set of calibration displacements.
+pub fn validate_displacements(displacements: &[[f64; 3]], path: &Path) -> Result<()> {
+    if displacements.is_empty() {
+        return Err(invalid(
+            path,
+            "calibration",
+            "displacements_mm",
+            "[]".into(),
+            "at least one displacement is required",
+        ));
+    }
+    for (j, d) in displacements.iter().enumerate() {
+        if d.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(
+                path,
+                "calibration",
+                &format!("displacements_mm[{j}]"),
+                format!("{d:?}"),
+                "must be finite",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn describe(mods: &[Modification]) -> String {
+    mods.iter()
+        .map(|m| match (m.shift, m.value) {
+            (Some(d), _) => format!("{} {:+}", m.parameter, d),
+            (_, Some(v)) => format!("{} = {}", m.parameter, v),
+            _ => m.parameter.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// One calibrated atlas of an experiment.
+#[derive(Clone, Debug)]
+pub struct CalibratedAtlas {
+    /// `base`, or the name of the simulation whose modifications made this atlas.
+    pub label: String,
+    pub calibration: Calibration,
+    pub fitted: FittedModel,
+}
+
+/// One simulation's outcome.
+#[derive(Clone, Debug)]
+pub struct SimulationResult {
+    pub spec: SimulationSpec,
+    /// Index into [`ExperimentResult::calibrations`].
+    pub calibration: usize,
+    pub model: PlanarModel,
+    pub sweep: Sweep,
+}
+
+/// Everything an experiment produced.
+#[derive(Clone, Debug)]
+pub struct ExperimentResult {
+    pub calibrations: Vec<CalibratedAtlas>,
+    pub simulations: Vec<SimulationResult>,
+}
+
+impl ExperimentResult {
+    /// Every (simulation, load) whose equilibrium was not accepted.
+    pub fn failures(&self) -> Vec<(String, f64)> {
+        self.simulations
+            .iter()
+            .flat_map(|s| s.sweep.failed_loads().into_iter().map(move |m| (s.spec.name.clone(), m)))
+            .collect()
+    }
+}
+
+/// Calibrates each distinct atlas once, then runs every sweep. A fit that cannot be used
+/// (not converged, non-physical) is an error naming the ligament.
+pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Result<ExperimentResult> {
+    let settings = experiment.calibration_settings();
+    let mut calibrations: Vec<(Atlas, CalibratedAtlas)> = Vec::new();
+    let mut simulations = Vec::new();
+    for sim in &experiment.file.simulations {
+        let atlas = experiment.modified_atlas(sim)?;
+        let index = match calibrations.iter().position(|(a, _)| *a == atlas) {
+            Some(i) => i,
+            None => {
+                let calibration = calibrate(&atlas, &settings)?;
+                if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
+                    return Err(Error::numerical(
+                        format!(
+                            "{}: calibration of {} for simulation {}",
+                            experiment.path.display(),
+                            bad.name,
+                            sim.name
+                        ),
+                        format!("A = {}, B = {}: {} ({})", bad.a, bad.b, bad.status.text(), bad.termination.text()),
+                    ));
+                }
+                let label = if sim.modify.is_empty() { "base".to_string() } else { sim.name.clone() };
+                let fitted = FittedModel::new(&atlas, &settings, &calibration);
+                calibrations.push((atlas, CalibratedAtlas { label, calibration, fitted }));
+                calibrations.len() - 1
+            }
+        };
+        let model = calibrations[index].1.fitted.planar_model();
+        let result = sweep(&model, &sim.sweep_spec(), solver);
+        simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });
+    }
+    Ok(ExperimentResult { calibrations: calibrations.into_iter().map(|(_, c)| c).collect(), simulations })
+}

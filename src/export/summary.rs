@@ -1,0 +1,183 @@
+//! summary.json and the printed table: what Section 3 of the paper reports, per simulation.
+
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::experiment::{Experiment, ExperimentResult, SimulationResult};
+use crate::statics::model::paper_angle_deg;
+
+/// Peaks of one ligament over the accepted steps of a sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LigamentSummary {
+    pub name: String,
+    pub peak_force_n: f64,
+    /// Load at which the peak force occurs [N·m].
+    pub peak_force_at_nm: f64,
+    pub peak_strain: f64,
+    /// Mean of |ε| over the accepted steps (the paper's "mean strain after modulus").
+    pub mean_abs_strain: f64,
+}
+
+/// What one simulation produced.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SimulationSummary {
+    pub name: String,
+    pub description: String,
+    pub from_nm: f64,
+    pub to_nm: f64,
+    pub steps: usize,
+    pub accepted_steps: usize,
+    /// Loads whose equilibrium was not accepted [N·m]; their rows carry accepted = false.
+    pub failed_loads_nm: Vec<f64>,
+    /// Dorsiflexion range [deg] at the most negative load, as a positive number.
+    pub dorsiflexion_deg: Option<f64>,
+    /// Plantarflexion range [deg] at the most positive load.
+    pub plantarflexion_deg: Option<f64>,
+    pub total_range_deg: Option<f64>,
+    pub peak_contact_force_n: f64,
+    pub peak_contact_force_at_nm: f64,
+    pub ligaments: Vec<LigamentSummary>,
+    /// Label of the calibration used (`base` or this simulation's own).
+    pub calibration: String,
+    /// Mean peak 3D force under the calibration's displacements [N] (the paper's 374.92 N).
+    pub mean_peak_force_3d_n: f64,
+    /// Mean Newton iterations per load, sub-steps included.
+    pub mean_iterations_per_load: f64,
+}
+
+/// summary.json.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub experiment: String,
+    pub talus_version: String,
+    pub law: String,
+    pub atlas: String,
+    pub simulations: Vec<SimulationSummary>,
+}
+
+fn argmax(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+    values.fold((0.0, f64::NAN), |best, (v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
+}
+
+/// The summary of one simulation, from its accepted steps only.
+pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
+    let accepted: Vec<_> = sim.sweep.points.iter().filter(|p| p.accepted).collect();
+    let states: Vec<_> = accepted.iter().map(|p| (p.m_ext_nm, sim.model.state(&p.q))).collect();
+    let extreme = |m: f64| accepted.iter().find(|p| p.m_ext_nm == m).map(|p| paper_angle_deg(p.q[0]));
+    let first = sim.sweep.points.first().map(|p| p.m_ext_nm).unwrap_or(0.0);
+    let last = sim.sweep.points.last().map(|p| p.m_ext_nm).unwrap_or(0.0);
+    let dorsiflexion_deg = if first < 0.0 { extreme(first).map(|t| -t) } else { None };
+    let plantarflexion_deg = if last > 0.0 { extreme(last) } else { None };
+    let ligaments = sim
+        .model
+        .cables
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let (peak_force_n, peak_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.cables[i].force, *m)));
+            let peak_strain = states.iter().map(|(_, s)| s.cables[i].strain).fold(f64::NEG_INFINITY, f64::max);
+            let mean_abs_strain =
+                states.iter().map(|(_, s)| s.cables[i].strain.abs()).sum::<f64>() / states.len().max(1) as f64;
+            LigamentSummary { name: c.name.clone(), peak_force_n, peak_force_at_nm, peak_strain, mean_abs_strain }
+        })
+        .collect();
+    let (peak_contact_force_n, peak_contact_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.contact_force(), *m)));
+    let calibration = &result.calibrations[sim.calibration];
+    let points = sim.sweep.points.len().max(1) as f64;
+    SimulationSummary {
+        name: sim.spec.name.clone(),
+        description: sim.spec.description.clone(),
+        from_nm: sim.spec.from_nm,
+        to_nm: sim.spec.to_nm,
+        steps: sim.spec.steps,
+        accepted_steps: accepted.len(),
+        failed_loads_nm: sim.sweep.failed_loads(),
+        dorsiflexion_deg,
+        plantarflexion_deg,
+        total_range_deg: dorsiflexion_deg.zip(plantarflexion_deg).map(|(d, p)| d + p),
+        peak_contact_force_n,
+        peak_contact_force_at_nm,
+        ligaments,
+        calibration: calibration.label.clone(),
+        mean_peak_force_3d_n: calibration.calibration.targets.mean_peak_force_3d(),
+        mean_iterations_per_load: sim.sweep.points.iter().map(|p| p.iterations as f64).sum::<f64>() / points,
+    }
+}
+
+/// The summary of a whole experiment.
+pub fn summary(experiment: &Experiment, result: &ExperimentResult) -> Summary {
+    Summary {
+        experiment: experiment.file.name.clone(),
+        talus_version: env!("CARGO_PKG_VERSION").to_string(),
+        law: experiment.file.law.name().to_string(),
+        atlas: experiment.atlas_path.display().to_string(),
+        simulations: result.simulations.iter().map(|s| summarize(s, result)).collect(),
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("failed".to_string(), |v| format!("{v:.2}"))
+}
+
+/// The calibrations and simulations as a short table for the terminal.
+pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "experiment {} (law {}, atlas {})", summary.experiment, summary.law, summary.atlas);
+    for c in &result.calibrations {
+        let _ = writeln!(
+            out,
+            "\ncalibration {}: mean peak 3D force {:.2} N over {} displacements",
+            c.label,
+            c.calibration.targets.mean_peak_force_3d(),
+            c.fitted.calibration.displacements_mm.len()
+        );
+        let _ = writeln!(
+            out,
+            "  {:<8} {:>10} {:>9} {:>11} {:>5} {:>5}  status",
+            "ligament", "A [N]", "B", "RMS [N]", "taut", "evals"
+        );
+        for f in &c.calibration.fits {
+            let _ = writeln!(
+                out,
+                "  {:<8} {:>10.5} {:>9.4} {:>11.3e} {:>3}/{} {:>5}  {}",
+                f.name,
+                f.a,
+                f.b,
+                f.rms_residual_n,
+                f.n_taut,
+                f.n_points,
+                f.evaluations,
+                f.status.text()
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\n{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9}",
+        "sim", "M [N*m]", "dorsi", "plantar", "total", "ATT [N]", "PTT [N]", "con. [N]", "TC max", "CF max", "accepted"
+    );
+    for s in &summary.simulations {
+        let lig = |name: &str| s.ligaments.iter().find(|l| l.name == name);
+        let force = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}", l.peak_force_n));
+        let strain = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}%", 100.0 * l.peak_strain));
+        let _ = writeln!(
+            out,
+            "{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9.2} {:>7} {:>7} {:>6}/{}",
+            s.name,
+            format!("{} .. {}", s.from_nm, s.to_nm),
+            opt(s.dorsiflexion_deg),
+            opt(s.plantarflexion_deg),
+            opt(s.total_range_deg),
+            force("ATT"),
+            force("PTT"),
+            s.peak_contact_force_n,
+            strain("TC"),
+            strain("CF"),
+            s.accepted_steps,
+            s.steps
+        );
+    }
+    let _ = writeln!(out, "\nangles in degrees (dorsiflexion at the most negative load, plantarflexion at the most positive); peak forces over the sweep");
+    out
+}

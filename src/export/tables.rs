@@ -1,0 +1,129 @@
+//! CSV tables: sweeps (sim*.csv), 3D targets (targets.csv) and fits (fitted.csv).
+
+use crate::calibration::fit::FitReport;
+use crate::statics::model::{paper_angle_deg, PlanarModel};
+use crate::statics::sweep::Sweep;
+use crate::targets::Targets;
+
+fn csv_bytes(header: Vec<String>, rows: Vec<Vec<String>>) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&header).expect("writing to memory");
+    for r in rows {
+        w.write_record(&r).expect("writing to memory");
+    }
+    w.into_inner().expect("writing to memory")
+}
+
+/// Shortest decimal that reads back to the same double.
+fn num(v: f64) -> String {
+    format!("{v}")
+}
+
+/// Header of a sweep table for this model.
+pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
+    let mut h: Vec<String> =
+        ["m_ext_nm", "theta_deg", "px_mm", "py_mm", "residual", "accepted"].map(String::from).into();
+    h.extend(model.cables.iter().map(|c| format!("strain_{}", c.name)));
+    h.extend(model.cables.iter().map(|c| format!("force_{}_n", c.name)));
+    h.push("contact_force_n".into());
+    h.extend(model.contacts.iter().map(|c| format!("penetration_{}_mm", c.name)));
+    h.extend(["iterations", "evaluations", "bisections"].map(String::from));
+    h
+}
+
+/// One row per load: pose in the paper's sense (θ [deg], plantarflexion positive), the
+/// residual |ΣFx| + |ΣFy| + |ΣM|, and per element strain, force and penetration. Loads that
+/// were not accepted keep their residual but show NaN for every result column.
+pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
+    let header = sweep_header(model);
+    let rows = sweep
+        .points
+        .iter()
+        .map(|p| {
+            let mut row = vec![num(p.m_ext_nm)];
+            if p.accepted {
+                let s = model.state(&p.q);
+                row.extend([num(paper_angle_deg(p.q[0])), num(p.q[1]), num(p.q[2]), num(p.residual_l1), "true".into()]);
+                row.extend(s.cables.iter().map(|c| num(c.strain)));
+                row.extend(s.cables.iter().map(|c| num(c.force)));
+                row.push(num(s.contact_force()));
+                row.extend(s.contacts.iter().map(|c| num(c.penetration)));
+            } else {
+                row.extend(["NaN".into(), "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
+                row.extend(std::iter::repeat_n("NaN".to_string(), 2 * model.cables.len() + 1 + model.contacts.len()));
+            }
+            row.extend([p.iterations.to_string(), p.evaluations.to_string(), p.bisections.to_string()]);
+            row
+        })
+        .collect();
+    csv_bytes(header, rows)
+}
+
+/// One row per ligament and displacement (Section 2.3).
+pub fn targets_csv(targets: &Targets) -> Vec<u8> {
+    let header = ["ligament", "dx_mm", "dy_mm", "dz_mm", "strain_3d", "force_3d_n", "force_3d_sag_n", "strain_2d"]
+        .map(String::from)
+        .into();
+    let rows = targets
+        .ligaments
+        .iter()
+        .flat_map(|l| {
+            l.points.iter().map(move |p| {
+                let d = p.displacement;
+                vec![
+                    l.name.clone(),
+                    num(d[0]),
+                    num(d[1]),
+                    num(d[2]),
+                    num(p.strain_3d),
+                    num(p.force_3d),
+                    num(p.force_3d_sag),
+                    num(p.strain_2d),
+                ]
+            })
+        })
+        .collect();
+    csv_bytes(header, rows)
+}
+
+/// One row per ligament fit.
+pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
+    let header = [
+        "ligament",
+        "A_n",
+        "B",
+        "literature_A_n",
+        "literature_B",
+        "rms_residual_n",
+        "n_points",
+        "n_taut",
+        "status",
+        "iterations",
+        "evaluations",
+        "termination",
+    ]
+    .map(String::from)
+    .into();
+    let rows = fits
+        .iter()
+        .map(|f| {
+            let status = serde_json::to_value(f.status).expect("enum").as_str().unwrap_or_default().to_string();
+            let term = serde_json::to_value(f.termination).expect("enum").as_str().unwrap_or_default().to_string();
+            vec![
+                f.name.clone(),
+                num(f.a),
+                num(f.b),
+                num(f.literature_a),
+                num(f.literature_b),
+                num(f.rms_residual_n),
+                f.n_points.to_string(),
+                f.n_taut.to_string(),
+                status,
+                f.iterations.to_string(),
+                f.evaluations.to_string(),
+                term,
+            ]
+        })
+        .collect();
+    csv_bytes(header, rows)
+}

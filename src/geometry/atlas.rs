@@ -1,0 +1,259 @@
+//! The atlas file: 3D attachment points, literature stiffness and contact spheres (TOML).
+//!
+//! Keys are fixed because other tools read them: `[meta]`, `[[ligament]]` with `name`, `tfs`, `tcs`,
+//! `A`, `B`, `source`, and `[[contact]]` with `name`, `tfs_center`, `tfs_radius`, `tcs_center`,
+//! `tcs_radius`, `E`, `nu`, `source`. Coordinates are in mm in the TFS frame (x anterior,
+//! y superior, z = x × y); TCS points are in the TCS frame, which equals the TFS frame at neutral.
+
+use std::collections::HashSet;
+use std::path::Path;
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Shortest admissible slack length [mm], in 3D and in the sagittal plane; below it strain is
+/// numerically meaningless.
+pub const MIN_SLACK_LENGTH_MM: f64 = 1e-3;
+
+/// Largest penetration at neutral [mm] still taken as "touching" (rounding of the inputs).
+pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
+
+/// Descriptive metadata of an atlas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    pub name: String,
+    #[serde(default)]
+    pub side: String,
+    #[serde(default)]
+    pub frame: String,
+    #[serde(default)]
+    pub units: String,
+    #[serde(default)]
+    pub source: String,
+}
+
+/// One ligament: attachments on both segments and its literature (3D) stiffness.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LigamentSpec {
+    pub name: String,
+    /// Attachment on the tibia–fibula segment [mm], TFS frame.
+    pub tfs: [f64; 3],
+    /// Attachment on the talus–calcaneus segment [mm], TCS frame.
+    pub tcs: [f64; 3],
+    /// Literature stiffness coefficient A [N].
+    #[serde(rename = "A")]
+    pub a: f64,
+    /// Literature stiffness exponent B [–].
+    #[serde(rename = "B")]
+    pub b: f64,
+    #[serde(default)]
+    pub source: String,
+}
+
+/// One Hertzian sphere–sphere pair: female sphere on the TFS, male sphere on the TCS.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    pub name: String,
+    /// Centre of the female sphere [mm], TFS frame.
+    pub tfs_center: [f64; 3],
+    /// Radius r_a of the female sphere [mm].
+    pub tfs_radius: f64,
+    /// Centre of the male sphere [mm], TCS frame.
+    pub tcs_center: [f64; 3],
+    /// Radius r_b of the male sphere [mm], r_b < r_a.
+    pub tcs_radius: f64,
+    /// Young's modulus of both spheres [MPa].
+    #[serde(rename = "E")]
+    pub e: f64,
+    /// Poisson's ratio of both spheres [–].
+    pub nu: f64,
+    #[serde(default)]
+    pub source: String,
+}
+
+/// A whole atlas: any set of ligaments and contact pairs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Atlas {
+    pub meta: Meta,
+    #[serde(rename = "ligament")]
+    pub ligaments: Vec<LigamentSpec>,
+    #[serde(rename = "contact", default)]
+    pub contacts: Vec<ContactSpec>,
+}
+
+/// Projection of a 3D point on the sagittal (x, y) plane.
+pub fn sagittal(v: &[f64; 3]) -> Vector2<f64> {
+    Vector2::new(v[0], v[1])
+}
+
+/// A 3D point as a vector.
+pub fn point3(v: &[f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+impl LigamentSpec {
+    /// Slack length in 3D [mm]: the attachment distance at neutral (Eq. 7).
+    pub fn slack_length_3d(&self) -> f64 {
+        (point3(&self.tcs) - point3(&self.tfs)).norm()
+    }
+
+    /// Slack length of the planar cable [mm]: the projected attachment distance at neutral.
+    pub fn slack_length_2d(&self) -> f64 {
+        (sagittal(&self.tcs) - sagittal(&self.tfs)).norm()
+    }
+}
+
+impl ContactSpec {
+    /// Planar penetration δ at neutral [mm] (Eq. 13 with the centres projected).
+    pub fn neutral_penetration(&self) -> f64 {
+        (sagittal(&self.tcs_center) - sagittal(&self.tfs_center)).norm() + self.tcs_radius - self.tfs_radius
+    }
+}
+
+impl Atlas {
+    /// Reads and validates an atlas file.
+    pub fn from_file(path: &Path) -> Result<Atlas> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read atlas", e))?;
+        Atlas::from_toml_str(&text, path)
+    }
+
+    /// Parses and validates atlas TOML; `path` is only used to name errors.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Atlas> {
+        let atlas: Atlas = toml::from_str(text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            format: "atlas TOML",
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        atlas.validate(path)?;
+        Ok(atlas)
+    }
+
+    /// Serialises the atlas as TOML with the documented keys.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("an atlas always serialises to TOML")
+    }
+
+    /// Index of the ligament with this name.
+    pub fn ligament_index(&self, name: &str) -> Option<usize> {
+        self.ligaments.iter().position(|l| l.name == name)
+    }
+
+    /// Checks every rule of the file format; errors name file, entry, field and value.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        let bad = |entry: &str, field: &str, value: String, reason: &str| Error::Invalid {
+            path: path.to_path_buf(),
+            entry: entry.to_string(),
+            field: field.to_string(),
+            value,
+            reason: reason.to_string(),
+        };
+        if self.meta.name.trim().is_empty() {
+            return Err(bad("[meta]", "name", "\"\"".into(), "the atlas needs a name"));
+        }
+        if self.ligaments.is_empty() {
+            return Err(bad("atlas", "ligament", "[]".into(), "at least one [[ligament]] is required"));
+        }
+        let mut names = HashSet::new();
+        let entries = self
+            .ligaments
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (format!("ligament[{i}]"), &l.name))
+            .chain(self.contacts.iter().enumerate().map(|(i, c)| (format!("contact[{i}]"), &c.name)));
+        for (entry, name) in entries {
+            let valid = !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !valid {
+                return Err(bad(&entry, "name", format!("{name:?}"), "names use letters, digits, '_' or '-' only"));
+            }
+            if !names.insert(name.clone()) {
+                return Err(bad(
+                    &entry,
+                    "name",
+                    format!("{name:?}"),
+                    "names must be unique across ligaments and contacts",
+                ));
+            }
+        }
+        let finite = |entry: &str, field: &str, values: &[f64]| -> Result<()> {
+            for (k, v) in values.iter().enumerate() {
+                if !v.is_finite() {
+                    let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
+                    return Err(bad(entry, &field, v.to_string(), "must be a finite number"));
+                }
+            }
+            Ok(())
+        };
+        for l in &self.ligaments {
+            let entry = format!("ligament {:?}", l.name);
+            finite(&entry, "tfs", &l.tfs)?;
+            finite(&entry, "tcs", &l.tcs)?;
+            finite(&entry, "A", &[l.a])?;
+            finite(&entry, "B", &[l.b])?;
+            if l.a <= 0.0 {
+                return Err(bad(&entry, "A", l.a.to_string(), "must be > 0 N"));
+            }
+            if l.b <= 0.0 {
+                return Err(bad(&entry, "B", l.b.to_string(), "must be > 0"));
+            }
+            let l3 = l.slack_length_3d();
+            if l3 < MIN_SLACK_LENGTH_MM {
+                return Err(bad(
+                    &entry,
+                    "tcs",
+                    format!("{:?}", l.tcs),
+                    &format!(
+                    "3D slack length {l3:e} mm is degenerate (tfs and tcs coincide; need >= {MIN_SLACK_LENGTH_MM} mm)"
+                ),
+                ));
+            }
+            let l2 = l.slack_length_2d();
+            if l2 < MIN_SLACK_LENGTH_MM {
+                return Err(bad(&entry, "tcs", format!("{:?}", l.tcs), &format!(
+                    "planar slack length {l2:e} mm is degenerate (the ligament is perpendicular to the sagittal plane; need >= {MIN_SLACK_LENGTH_MM} mm)"
+                )));
+            }
+        }
+        for c in &self.contacts {
+            let entry = format!("contact {:?}", c.name);
+            finite(&entry, "tfs_center", &c.tfs_center)?;
+            finite(&entry, "tcs_center", &c.tcs_center)?;
+            finite(&entry, "tfs_radius", &[c.tfs_radius])?;
+            finite(&entry, "tcs_radius", &[c.tcs_radius])?;
+            finite(&entry, "E", &[c.e])?;
+            finite(&entry, "nu", &[c.nu])?;
+            if c.tcs_radius <= 0.0 {
+                return Err(bad(&entry, "tcs_radius", c.tcs_radius.to_string(), "the male sphere needs r_b > 0 mm"));
+            }
+            if c.tfs_radius <= c.tcs_radius {
+                return Err(bad(
+                    &entry,
+                    "tfs_radius",
+                    c.tfs_radius.to_string(),
+                    &format!("the female sphere needs r_a > r_b = {} mm", c.tcs_radius),
+                ));
+            }
+            if c.e <= 0.0 {
+                return Err(bad(&entry, "E", c.e.to_string(), "must be > 0 MPa"));
+            }
+            if !(0.0..0.5).contains(&c.nu) {
+                return Err(bad(&entry, "nu", c.nu.to_string(), "must satisfy 0 <= nu < 0.5"));
+            }
+            let delta = c.neutral_penetration();
+            if delta > NEUTRAL_PENETRATION_TOL_MM {
+                return Err(bad(
+                    &entry,
+                    "tcs_center",
+                    format!("{:?}", c.tcs_center),
+                    &format!("the spheres penetrate by {delta:e} mm at neutral; the model must be unloaded there"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,5 @@
+//! Geometry: the atlas file, named parameters and the planar pose.
+
+pub mod atlas;
+pub mod parameter;
+pub mod pose;

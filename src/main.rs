@@ -1,0 +1,197 @@
+//! The `talus` command: a thin shell over the library.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand};
+
+use talus::calibration::fitted::FittedModel;
+use talus::calibration::{calibrate, CalibrationSettings};
+use talus::experiment::{run_experiment, Experiment};
+use talus::export::{summary, tables, write_atomic, write_experiment};
+use talus::geometry::atlas::Atlas;
+use talus::model::law::Law;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::paper_angle_deg;
+use talus::statics::sweep::{sweep, SweepSpec};
+
+/// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
+///
+/// Units: mm, N, N*mm and MPa inside; external moments in N*m. Sign: a negative moment is
+/// dorsiflexion, a positive one plantarflexion, and theta_deg is reported in that sense
+/// (plantarflexion positive), which is a negative rotation about z (x anterior, y superior,
+/// z = x × y).
+#[derive(Parser)]
+#[command(name = "talus", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run an experiment file: calibrate its atlas, then every moment sweep.
+    ///
+    /// Writes under the output folder: fitted.json, fitted.csv and targets.csv for the atlas
+    /// (prefixed SIM_ for a simulation that modifies the atlas and so is calibrated anew),
+    /// one SIM.csv per simulation (m_ext_nm, theta_deg, px_mm, py_mm, residual, accepted,
+    /// strain_<LIG>, force_<LIG>_n, contact_force_n, penetration_<PAIR>_mm, iterations,
+    /// evaluations, bisections) and summary.json. Exits non-zero, after writing everything,
+    /// if any load step was not accepted.
+    Run {
+        /// Experiment TOML (see experiments/paper.toml).
+        experiment: PathBuf,
+        /// Output folder [default: results/<experiment name>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
+    ///
+    /// Uses the paper's four displacements (±4 mm along x and y). Writes FILE (fitted.json:
+    /// schema version, law, settings, per-ligament A [N], B, RMS residual [N], status,
+    /// iterations, termination reason, and the atlas itself) and, beside it, fitted.csv and
+    /// targets.csv (per ligament and displacement: 3D strain, 3D force [N], its sagittal
+    /// projection [N] and the planar strain).
+    Calibrate {
+        /// Atlas TOML (see atlas_geometry/borucka2019.toml).
+        atlas: PathBuf,
+        /// Ligament law: funk, F = A(exp(B eps) - 1); literal, F = A exp(B eps - 1) as printed.
+        #[arg(long, value_enum, default_value_t = Law::Funk)]
+        law: Law,
+        /// Where to write fitted.json.
+        #[arg(long, default_value = "fitted.json")]
+        out: PathBuf,
+    },
+    /// Solve a moment sweep on a fitted model (fitted.json from `talus run` or `talus calibrate`).
+    ///
+    /// Prints the sweep table as CSV (columns as for `talus run`) to standard output, or writes
+    /// it to --out. Exits non-zero if any load step was not accepted.
+    Sweep {
+        /// fitted.json.
+        fitted: PathBuf,
+        /// First external moment [N*m] (negative: dorsiflexion).
+        #[arg(long, allow_negative_numbers = true)]
+        from: f64,
+        /// Last external moment [N*m] (positive: plantarflexion).
+        #[arg(long, allow_negative_numbers = true)]
+        to: f64,
+        /// Number of loads, ends included.
+        #[arg(long, default_value_t = 51)]
+        steps: usize,
+        /// CSV file to write instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> anyhow::Result<()> {
+    match Cli::parse().command {
+        Command::Run { experiment, out } => run_command(&experiment, out),
+        Command::Calibrate { atlas, law, out } => calibrate_command(&atlas, law, &out),
+        Command::Sweep { fitted, from, to, steps, out } => {
+            sweep_command(&fitted, SweepSpec { from_nm: from, to_nm: to, steps }, out)
+        }
+    }
+}
+
+fn run_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let experiment = Experiment::from_file(path)?;
+    let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
+    let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
+    let compute = start.elapsed();
+    let summary = write_experiment(&experiment, &result, &out)?;
+    print!("{}", summary::table(&summary, &result));
+    println!(
+        "wrote {} ({:.1} ms computing, {:.1} ms in all)",
+        out.display(),
+        compute.as_secs_f64() * 1e3,
+        start.elapsed().as_secs_f64() * 1e3
+    );
+    let failures = result.failures();
+    if !failures.is_empty() {
+        let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
+        bail!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", failures.len(), list.join(", "));
+    }
+    Ok(())
+}
+
+fn calibrate_command(atlas_path: &Path, law: Law, out: &Path) -> anyhow::Result<()> {
+    let atlas = Atlas::from_file(atlas_path)?;
+    let settings = CalibrationSettings { law, ..CalibrationSettings::default() };
+    let calibration = calibrate(&atlas, &settings).with_context(|| format!("calibrating {}", atlas_path.display()))?;
+    let fitted = FittedModel::new(&atlas, &settings, &calibration);
+    write_atomic(out, fitted.to_json().as_bytes())?;
+    let dir = out.parent().unwrap_or(Path::new(""));
+    write_atomic(&dir.join("fitted.csv"), &tables::fitted_csv(&calibration.fits))?;
+    write_atomic(&dir.join("targets.csv"), &tables::targets_csv(&calibration.targets))?;
+    println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
+    println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
+    println!("{:<8} {:>12} {:>10} {:>11} {:>5}  status", "ligament", "A [N]", "B", "RMS [N]", "taut");
+    for f in &calibration.fits {
+        println!(
+            "{:<8} {:>12.6} {:>10.5} {:>11.3e} {:>3}/{}  {} ({})",
+            f.name,
+            f.a,
+            f.b,
+            f.rms_residual_n,
+            f.n_taut,
+            f.n_points,
+            f.status.text(),
+            f.termination.text()
+        );
+    }
+    println!("wrote {}", out.display());
+    if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
+        bail!("ligament {} cannot be used: {}", bad.name, bad.status.text());
+    }
+    Ok(())
+}
+
+fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::Result<()> {
+    spec.validate("command line")?;
+    let fitted = FittedModel::from_file(path)?;
+    let model = fitted.planar_model();
+    let result = sweep(&model, &spec, &EquilibriumSolver::new());
+    let csv = tables::sweep_csv(&model, &result);
+    match &out {
+        Some(file) => {
+            write_atomic(file, &csv)?;
+            let ends = |p: Option<&talus::statics::sweep::SweepPoint>| {
+                p.filter(|p| p.accepted).map(|p| format!("{:.2}", paper_angle_deg(p.q[0])))
+            };
+            eprintln!(
+                "wrote {}: theta {} deg at {} N*m, {} deg at {} N*m",
+                file.display(),
+                ends(result.points.first()).unwrap_or("failed".into()),
+                spec.from_nm,
+                ends(result.points.last()).unwrap_or("failed".into()),
+                spec.to_nm
+            );
+        }
+        None => {
+            use std::io::Write;
+            std::io::stdout().write_all(&csv).context("writing to standard output")?;
+        }
+    }
+    let failed = result.failed_loads();
+    if !failed.is_empty() {
+        bail!("{} load step(s) not accepted: {:?} N*m", failed.len(), failed);
+    }
+    Ok(())
+}

@@ -1,0 +1,66 @@
+//! A planar cable standing for one ligament (Eqs. 3–9): tension-only, attached to both segments.
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use super::law::Law;
+use super::span::Span;
+use crate::geometry::pose::Pose;
+
+/// One cable of the planar model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cable {
+    pub name: String,
+    /// Attachment on the TFS, a_i [mm].
+    pub tfs: Vector2<f64>,
+    /// Attachment on the TCS in its own frame, b_i^TCS [mm].
+    pub tcs: Vector2<f64>,
+    /// Slack length at neutral [mm] (Eq. 7).
+    pub slack_length: f64,
+    pub law: Law,
+    /// Planar stiffness [A, B].
+    pub params: [f64; 2],
+}
+
+/// What a cable does at one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CableState {
+    pub length: f64,
+    pub strain: f64,
+    /// Force magnitude [N], zero when slack.
+    pub force: f64,
+    /// (Fx, Fy, M) on the TCS [N, N, N·mm].
+    pub load: Vector3<f64>,
+}
+
+impl Cable {
+    /// A cable whose slack length is its length at neutral.
+    pub fn new(name: &str, tfs: Vector2<f64>, tcs: Vector2<f64>, law: Law, params: [f64; 2]) -> Cable {
+        let slack_length = (tcs - tfs).norm();
+        Cable { name: name.to_string(), tfs, tcs, slack_length, law, params }
+    }
+
+    fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
+        Span::new(&self.tfs, &self.tcs, pose, rotation)
+    }
+
+    /// Length, strain, force and load at a pose.
+    pub fn state(&self, pose: &Pose) -> CableState {
+        let span = self.span(pose, &pose.rotation());
+        let strain = (span.length - self.slack_length) / self.slack_length;
+        let force = self.law.force(self.params, strain);
+        CableState { length: span.length, strain, force, load: span.load(force) }
+    }
+
+    /// Adds this cable's load and its Jacobian in q to the running sums; a slack cable adds
+    /// nothing and costs no `exp`.
+    pub fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
+        let span = self.span(pose, rotation);
+        let strain = (span.length - self.slack_length) / self.slack_length;
+        if strain < 0.0 {
+            return;
+        }
+        let e = self.law.eval(self.params, strain);
+        *load += span.load(e.force);
+        *jac += span.load_jacobian(e.force, e.d_strain / self.slack_length);
+    }
+}

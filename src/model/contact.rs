@@ -1,0 +1,119 @@
+//! Hertzian sphere–sphere contact pairs standing for the cartilage (Eqs. 11–18).
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use super::span::Span;
+use crate::geometry::pose::Pose;
+
+/// Generalised Hertz stiffness K = 2E / (3(1 − ν²)) · sqrt(r_a r_b / (r_a − r_b)) [N/mm^1.5]
+/// for a male sphere r_b inside a female sphere r_a of one material (Eq. 12).
+pub fn hertz_stiffness(e_mpa: f64, nu: f64, r_a: f64, r_b: f64) -> f64 {
+    2.0 * e_mpa / (3.0 * (1.0 - nu * nu)) * (r_a * r_b / (r_a - r_b)).sqrt()
+}
+
+/// One contact pair of the planar model: its centres move with the projected pose, its radii
+/// stay those of the 3D spheres.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contact {
+    pub name: String,
+    /// Female sphere centre O_a on the TFS [mm].
+    pub tfs_center: Vector2<f64>,
+    /// Male sphere centre O_b^TCS in the TCS frame [mm].
+    pub tcs_center: Vector2<f64>,
+    /// Female radius r_a [mm].
+    pub r_a: f64,
+    /// Male radius r_b [mm].
+    pub r_b: f64,
+    /// Stiffness K [N/mm^1.5] (Eq. 12).
+    pub stiffness: f64,
+}
+
+/// What a contact pair does at one pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactState {
+    /// Penetration δ = |O_b − O_a| + r_b − r_a [mm] (Eq. 13); negative means a gap.
+    pub penetration: f64,
+    /// Force magnitude K δ^1.5 [N] (Eq. 11), zero when δ ≤ 0.
+    pub force: f64,
+    /// Point of application b_c on the TCS, at half the penetration (Eq. 17) [mm].
+    pub point: Vector2<f64>,
+    /// (Fx, Fy, M) on the TCS [N, N, N·mm] (Eqs. 16, 18).
+    pub load: Vector3<f64>,
+}
+
+impl Contact {
+    /// A pair with K from E [MPa], ν and the two radii [mm].
+    pub fn new(
+        name: &str,
+        tfs_center: Vector2<f64>,
+        tcs_center: Vector2<f64>,
+        r_a: f64,
+        r_b: f64,
+        e_mpa: f64,
+        nu: f64,
+    ) -> Contact {
+        Contact {
+            name: name.to_string(),
+            tfs_center,
+            tcs_center,
+            r_a,
+            r_b,
+            stiffness: hertz_stiffness(e_mpa, nu, r_a, r_b),
+        }
+    }
+
+    fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
+        Span::new(&self.tfs_center, &self.tcs_center, pose, rotation)
+    }
+
+    /// Penetration, force, point of application and load at a pose.
+    pub fn state(&self, pose: &Pose) -> ContactState {
+        let span = self.span(pose, &pose.rotation());
+        let penetration = span.length + self.r_b - self.r_a;
+        let force = if penetration > 0.0 { self.stiffness * penetration.powf(1.5) } else { 0.0 };
+        let point = span.b + span.unit * (self.r_b + penetration / 2.0);
+        ContactState { penetration, force, point, load: span.load(force) }
+    }
+
+    /// Adds this pair's load and Jacobian in q; a pair not in contact adds nothing.
+    pub fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
+        let span = self.span(pose, rotation);
+        let penetration = span.length + self.r_b - self.r_a;
+        if penetration <= 0.0 {
+            return;
+        }
+        let root = penetration.sqrt();
+        let force = self.stiffness * penetration * root;
+        *load += span.load(force);
+        *jac += span.load_jacobian(force, 1.5 * self.stiffness * root);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stiffness_hand_value() {
+        // E = 10, ν = 0.46, r_a = 23.05, r_b = 18.94: 2·10/(3·0.7884) · sqrt(436.567/4.11).
+        let k = hertz_stiffness(10.0, 0.46, 23.05, 18.94);
+        let hand = 20.0 / (3.0 * (1.0 - 0.2116)) * (23.05_f64 * 18.94 / (23.05 - 18.94)).sqrt();
+        assert!((k - hand).abs() < 1e-12);
+        assert!((k - 87.149_854_544_126_1).abs() < 1e-11, "{k}");
+    }
+
+    #[test]
+    fn force_follows_delta_to_the_1_5_and_pushes_the_tcs_back() {
+        let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3);
+        // Lift the TCS by 0.25 mm: δ = 1.25 + 2 − 3 = 0.25.
+        let pose = Pose { theta: 0.0, p: Vector2::new(0.0, 0.25) };
+        let s = c.state(&pose);
+        assert!((s.penetration - 0.25).abs() < 1e-15);
+        assert!((s.force - c.stiffness * 0.125).abs() < 1e-12);
+        assert!(s.load.y < 0.0 && s.load.x.abs() < 1e-15);
+        // b_c = O_b + n (r_b + δ/2) = (0, 1.25 + 2.125).
+        assert!((s.point - Vector2::new(0.0, 3.375)).norm() < 1e-14);
+        let gap = c.state(&Pose { theta: 0.0, p: Vector2::new(0.0, -0.1) });
+        assert_eq!((gap.force, gap.load), (0.0, Vector3::zeros()));
+    }
+}

@@ -1,0 +1,114 @@
+//! Ligament force–strain laws (Eq. 6): tension-only, two parameters each.
+
+use serde::{Deserialize, Serialize};
+
+/// A ligament law F(ε; A, B), zero for ε ≤ 0 (Eq. 8).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Law {
+    /// Funk et al. 2000: F = A (exp(Bε) − 1); continuous, zero at slack. The default.
+    #[default]
+    Funk,
+    /// Eq. (6) as printed in the paper: F = A exp(Bε − 1); jumps to A/e at slack.
+    Literal,
+}
+
+/// Force and its derivatives at one strain.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawEval {
+    /// Force magnitude [N].
+    pub force: f64,
+    /// dF/dε [N]; at ε = 0 exactly, the right derivative (stiffness of loading out of slack).
+    pub d_strain: f64,
+    /// dF/dA and dF/dB.
+    pub d_params: [f64; 2],
+}
+
+impl Law {
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::Funk => "funk",
+            Law::Literal => "literal",
+        }
+    }
+
+    /// The equation, for reports.
+    pub fn formula(self) -> &'static str {
+        match self {
+            Law::Funk => "F = A (exp(B eps) - 1) for eps > 0, else 0 (Funk et al. 2000)",
+            Law::Literal => "F = A exp(B eps - 1) for eps > 0, else 0 (Eq. 6 as printed)",
+        }
+    }
+
+    /// Force magnitude [N] at strain ε for parameters [A, B].
+    pub fn force(self, [a, b]: [f64; 2], strain: f64) -> f64 {
+        self.eval([a, b], strain).force
+    }
+
+    /// Force with its strain and parameter derivatives; one `exp` for a taut ligament, none
+    /// for a slack one.
+    pub fn eval(self, [a, b]: [f64; 2], strain: f64) -> LawEval {
+        if strain < 0.0 {
+            return LawEval { force: 0.0, d_strain: 0.0, d_params: [0.0; 2] };
+        }
+        // (force, exp factor): F = A·g with g = exp(Bε) − 1 or exp(Bε − 1); dF/dε = A·B·exp(…).
+        let (g, e) = match self {
+            Law::Funk => {
+                let g = (b * strain).exp_m1();
+                (g, g + 1.0)
+            }
+            Law::Literal => {
+                let e = (b * strain - 1.0).exp();
+                (e, e)
+            }
+        };
+        if strain == 0.0 {
+            return LawEval { force: 0.0, d_strain: a * b * e, d_params: [0.0; 2] };
+        }
+        let (force, d_a) = (a * g, g);
+        LawEval { force, d_strain: a * b * e, d_params: [d_a, a * strain * e] }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn funk_hand_values() {
+        // A = 2, B = 10, ε = 0.1: F = 2 (e − 1) = 3.43656365691809.
+        let f = Law::Funk.eval([2.0, 10.0], 0.1);
+        assert!((f.force - 3.436_563_656_918_09).abs() < 1e-13);
+        assert!((f.d_strain - 20.0 * std::f64::consts::E).abs() < 1e-12);
+        assert!((f.d_params[0] - 1.718_281_828_459_045).abs() < 1e-14);
+        assert!((f.d_params[1] - 0.2 * std::f64::consts::E).abs() < 1e-14);
+        assert_eq!(Law::Funk.force([2.0, 10.0], 0.0), 0.0);
+        assert_eq!(Law::Funk.force([2.0, 10.0], -0.3), 0.0);
+    }
+
+    #[test]
+    fn literal_jumps_to_a_over_e_at_slack() {
+        let just_taut = Law::Literal.force([3.0, 5.0], 1e-300);
+        assert!((just_taut - 3.0 / std::f64::consts::E).abs() < 1e-15);
+        assert_eq!(Law::Literal.force([3.0, 5.0], 0.0), 0.0);
+        // A = 3, B = 5, ε = 0.2: F = 3 exp(0) = 3.
+        assert!((Law::Literal.force([3.0, 5.0], 0.2) - 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn derivatives_match_central_differences() {
+        for law in [Law::Funk, Law::Literal] {
+            let (p, eps, h) = ([0.2868, 34.62], 0.031, 1e-7);
+            let e = law.eval(p, eps);
+            let fd = |f: &dyn Fn(f64) -> f64, x: f64| (f(x + h) - f(x - h)) / (2.0 * h);
+            let de = fd(&|x| law.force(p, x), eps);
+            let da = fd(&|x| law.force([x, p[1]], eps), p[0]);
+            let db = fd(&|x| law.force([p[0], x], eps), p[1]);
+            assert!((e.d_strain - de).abs() < 1e-6 * de.abs());
+            assert!((e.d_params[0] - da).abs() < 1e-6 * da.abs());
+            assert!((e.d_params[1] - db).abs() < 1e-6 * db.abs());
+            assert_eq!(e.force, law.force(p, eps));
+        }
+    }
+}

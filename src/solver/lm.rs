@@ -1,0 +1,494 @@
+//! Levenberg–Marquardt as Moré's scaled trust region (Moré 1978; MINPACK `lmder`, the solver
+//! behind SciPy's `curve_fit`), written as an argmin [`Solver`]. argmin 0.11 has none
+//! (argmin-rs/argmin#591).
+//!
+//! The trust-region subproblem min ‖J p + f‖ s.t. ‖D p‖ ≤ Δ is solved on the SVD of the scaled
+//! Jacobian J D⁻¹ (computed once per Jacobian), with Moré's safeguarded Newton iteration on the
+//! Levenberg parameter; the step-bound, ratio and convergence tests are MINPACK's.
+
+use argmin::core::{
+    Error as ArgminError, Executor, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason,
+    TerminationStatus, KV,
+};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// A nonlinear least-squares problem: residuals f(x) and their Jacobian ∂f/∂x.
+pub trait LeastSquaresProblem:
+    Operator<Param = DVector<f64>, Output = DVector<f64>> + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>
+{
+}
+
+impl<T> LeastSquaresProblem for T where
+    T: Operator<Param = DVector<f64>, Output = DVector<f64>> + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>
+{
+}
+
+/// argmin state used by the least-squares solvers.
+pub type LsState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
+
+/// Why the solver stopped (MINPACK's `info`, plus the cases MINPACK folds elsewhere).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LmTermination {
+    /// The residuals are exactly zero.
+    ZeroResidual,
+    /// Actual and predicted relative reductions of ‖f‖² are both at most `ftol` (info 1).
+    Ftol,
+    /// The relative change of the scaled parameters is at most `xtol` (info 2).
+    Xtol,
+    /// Both of the above (info 3).
+    FtolAndXtol,
+    /// f is orthogonal to every Jacobian column to within `gtol` (info 4).
+    Gtol,
+    /// No further reduction of ‖f‖² is possible in double precision (info 6).
+    FtolAtMachinePrecision,
+    /// No further improvement of x is possible in double precision (info 7).
+    XtolAtMachinePrecision,
+    /// f is orthogonal to the Jacobian columns to machine precision (info 8).
+    GtolAtMachinePrecision,
+    /// The evaluation budget ran out (info 5): not converged.
+    MaxEvaluations,
+    /// argmin's iteration budget ran out: not converged.
+    MaxIterations,
+}
+
+impl LmTermination {
+    /// Whether the solver stopped at a stationary point rather than on a budget.
+    pub fn converged(self) -> bool {
+        !matches!(self, LmTermination::MaxEvaluations | LmTermination::MaxIterations)
+    }
+
+    /// A sentence for reports.
+    pub fn text(self) -> &'static str {
+        match self {
+            LmTermination::ZeroResidual => "residuals are exactly zero",
+            LmTermination::Ftol => "relative reduction of the sum of squares below ftol",
+            LmTermination::Xtol => "relative step below xtol",
+            LmTermination::FtolAndXtol => "relative reduction below ftol and relative step below xtol",
+            LmTermination::Gtol => "residual orthogonal to the Jacobian within gtol",
+            LmTermination::FtolAtMachinePrecision => "no further reduction possible in double precision",
+            LmTermination::XtolAtMachinePrecision => "no further improvement of x possible in double precision",
+            LmTermination::GtolAtMachinePrecision => "residual orthogonal to the Jacobian to machine precision",
+            LmTermination::MaxEvaluations => "evaluation budget exhausted (not converged)",
+            LmTermination::MaxIterations => "iteration budget exhausted (not converged)",
+        }
+    }
+}
+
+/// An error raised inside an argmin run.
+fn solver_error(message: impl std::fmt::Display) -> ArgminError {
+    ArgminError::msg(message.to_string())
+}
+
+/// Smallest positive normal double, MINPACK's `dwarf`.
+const DWARF: f64 = f64::MIN_POSITIVE;
+
+/// The solver: tolerances as in MINPACK, configured with validating `with_*` builders.
+#[derive(Clone, Debug)]
+pub struct LevenbergMarquardt {
+    ftol: f64,
+    xtol: f64,
+    gtol: f64,
+    max_evaluations: u64,
+    step_bound: f64,
+    work: Option<Work>,
+    termination: Option<LmTermination>,
+}
+
+/// Iteration state that argmin's `IterState` has no place for.
+#[derive(Clone, Debug)]
+struct Work {
+    x: DVector<f64>,
+    f: DVector<f64>,
+    fnorm: f64,
+    diag: DVector<f64>,
+    delta: f64,
+    par: f64,
+    xnorm: f64,
+    evaluations: u64,
+    jacobian_evaluations: u64,
+    first: bool,
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        let tol = f64::EPSILON.sqrt();
+        LevenbergMarquardt {
+            ftol: tol,
+            xtol: tol,
+            gtol: 0.0,
+            max_evaluations: 10_000,
+            step_bound: 100.0,
+            work: None,
+            termination: None,
+        }
+    }
+}
+
+fn check_tolerance(setting: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::Config { setting, value: value.to_string(), reason: "must be finite and >= 0" })
+    }
+}
+
+impl LevenbergMarquardt {
+    /// MINPACK's defaults: ftol = xtol = √ε, gtol = 0, step bound 100, 10 000 evaluations.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Relative reduction of ‖f‖² below which the solver stops.
+    pub fn with_ftol(mut self, ftol: f64) -> Result<Self> {
+        self.ftol = check_tolerance("ftol", ftol)?;
+        Ok(self)
+    }
+
+    /// Relative scaled step below which the solver stops.
+    pub fn with_xtol(mut self, xtol: f64) -> Result<Self> {
+        self.xtol = check_tolerance("xtol", xtol)?;
+        Ok(self)
+    }
+
+    /// Cosine between f and the Jacobian columns below which the solver stops.
+    pub fn with_gtol(mut self, gtol: f64) -> Result<Self> {
+        self.gtol = check_tolerance("gtol", gtol)?;
+        Ok(self)
+    }
+
+    /// Budget of residual evaluations.
+    pub fn with_max_evaluations(mut self, n: u64) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::Config { setting: "max_evaluations", value: "0".into(), reason: "must be >= 1" });
+        }
+        self.max_evaluations = n;
+        Ok(self)
+    }
+
+    /// Initial trust radius as a multiple of ‖D x0‖ (MINPACK's `factor`).
+    pub fn with_step_bound(mut self, factor: f64) -> Result<Self> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(Error::Config {
+                setting: "step_bound",
+                value: factor.to_string(),
+                reason: "must be finite and > 0",
+            });
+        }
+        self.step_bound = factor;
+        Ok(self)
+    }
+
+    /// Why the last run stopped.
+    pub fn termination(&self) -> Option<LmTermination> {
+        self.termination
+    }
+
+    fn finish(&mut self, state: LsState, reason: LmTermination) -> LsState {
+        self.termination = Some(reason);
+        state
+    }
+}
+
+/// Solves the scaled trust-region subproblem on the SVD (s, c = Uᵀf) of J D⁻¹: returns the
+/// Levenberg parameter and the step's coordinates a in the right singular basis (Moré's lmpar).
+fn lmpar(s: &DVector<f64>, c: &DVector<f64>, n: usize, delta: f64, par0: f64, rank_tol: f64) -> (f64, DVector<f64>) {
+    let rank = s.iter().filter(|&&si| si > rank_tol).count();
+    let mut a = DVector::from_fn(s.len(), |i, _| if s[i] > rank_tol { -c[i] / s[i] } else { 0.0 });
+    let mut dxnorm = a.norm();
+    let mut fp = dxnorm - delta;
+    if fp <= 0.1 * delta {
+        return (0.0, a);
+    }
+    let mut parl = 0.0;
+    if rank == n {
+        let sum: f64 = s.iter().zip(c.iter()).map(|(si, ci)| ci * ci / si.powi(4)).sum();
+        parl = fp / (delta * sum / (dxnorm * dxnorm));
+    }
+    let gnorm = s.component_mul(c).norm();
+    let mut paru = gnorm / delta;
+    if paru == 0.0 {
+        paru = DWARF / delta.min(0.1);
+    }
+    let mut par = par0.max(parl).min(paru);
+    if par == 0.0 {
+        par = gnorm / dxnorm;
+    }
+    for iter in 1..=10 {
+        if par == 0.0 {
+            par = DWARF.max(0.001 * paru);
+        }
+        a = DVector::from_fn(s.len(), |i, _| -s[i] * c[i] / (s[i] * s[i] + par));
+        dxnorm = a.norm();
+        let previous = fp;
+        fp = dxnorm - delta;
+        if fp.abs() <= 0.1 * delta || (parl == 0.0 && fp <= previous && previous < 0.0) || iter == 10 {
+            break;
+        }
+        let ysq: f64 =
+            (0..s.len()).map(|i| (s[i] * c[i]).powi(2) / (s[i] * s[i] + par).powi(3)).sum::<f64>() / (dxnorm * dxnorm);
+        let parc = fp / (delta * ysq);
+        if fp > 0.0 {
+            parl = parl.max(par);
+        } else if fp < 0.0 {
+            paru = paru.min(par);
+        }
+        par = parl.max(par + parc);
+    }
+    (par, a)
+}
+
+fn finite_norm(v: &DVector<f64>) -> f64 {
+    if v.iter().all(|x| x.is_finite()) {
+        v.norm()
+    } else {
+        f64::INFINITY
+    }
+}
+
+impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
+    fn name(&self) -> &str {
+        "Levenberg-Marquardt (More trust region)"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: LsState,
+    ) -> std::result::Result<(LsState, Option<KV>), ArgminError> {
+        let mut state = state;
+        let x = state.take_param().ok_or_else(|| solver_error("no initial parameters"))?;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(solver_error(format!("initial parameters are not finite: {x}")));
+        }
+        let f = problem.apply(&x)?;
+        let fnorm = finite_norm(&f);
+        if !fnorm.is_finite() {
+            return Err(solver_error("residuals are not finite at the initial parameters"));
+        }
+        self.termination = None;
+        let n = x.len();
+        self.work = Some(Work {
+            x: x.clone(),
+            f: f.clone(),
+            fnorm,
+            diag: DVector::from_element(n, 1.0),
+            delta: 0.0,
+            par: 0.0,
+            xnorm: 0.0,
+            evaluations: 1,
+            jacobian_evaluations: 0,
+            first: true,
+        });
+        let state = state.param(x).residuals(f).cost(0.5 * fnorm * fnorm);
+        if fnorm == 0.0 {
+            return Ok((self.finish(state, LmTermination::ZeroResidual), None));
+        }
+        Ok((state, None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: LsState,
+    ) -> std::result::Result<(LsState, Option<KV>), ArgminError> {
+        let (ftol, xtol, gtol, max_evaluations, step_bound) =
+            (self.ftol, self.xtol, self.gtol, self.max_evaluations, self.step_bound);
+        let w = self.work.as_mut().ok_or_else(|| solver_error("init was not called"))?;
+        let jac = problem.jacobian(&w.x)?;
+        w.jacobian_evaluations += 1;
+        let (m, n) = jac.shape();
+        if m != w.f.len() || n != w.x.len() {
+            return Err(argmin::argmin_error!(
+                InvalidParameter,
+                format!("Jacobian is {m}x{n}, expected {}x{}", w.f.len(), w.x.len())
+            ));
+        }
+        if jac.iter().any(|v| !v.is_finite()) {
+            return Err(solver_error(format!("Jacobian is not finite at x = {}", w.x)));
+        }
+        let acnorm = DVector::from_fn(n, |j, _| jac.column(j).norm());
+        if w.first {
+            w.diag = acnorm.map(|v| if v == 0.0 { 1.0 } else { v });
+            w.xnorm = w.diag.component_mul(&w.x).norm();
+            w.delta = if w.xnorm == 0.0 { step_bound } else { step_bound * w.xnorm };
+        }
+        let jtf = jac.tr_mul(&w.f);
+        let gnorm =
+            (0..n).filter(|&j| acnorm[j] != 0.0).map(|j| (jtf[j] / (w.fnorm * acnorm[j])).abs()).fold(0.0, f64::max);
+        if gnorm <= gtol {
+            return Ok((self.finish(state, LmTermination::Gtol), None));
+        }
+        for j in 0..n {
+            w.diag[j] = w.diag[j].max(acnorm[j]);
+        }
+        let mut scaled = jac;
+        for j in 0..n {
+            let d = w.diag[j];
+            scaled.column_mut(j).unscale_mut(d);
+        }
+        let svd = scaled.svd(true, true);
+        let (u, v_t, s) = (svd.u.expect("requested U"), svd.v_t.expect("requested V"), svd.singular_values);
+        let c = u.tr_mul(&w.f);
+        let rank_tol = s.max() * (m.max(n) as f64) * f64::EPSILON;
+        let mut accepted = false;
+        let mut termination = None;
+        while !accepted && termination.is_none() {
+            let (par, a) = lmpar(&s, &c, n, w.delta, w.par, rank_tol);
+            w.par = par;
+            let z = v_t.tr_mul(&a);
+            let step = z.component_div(&w.diag);
+            let x_new = &w.x + &step;
+            let pnorm = z.norm();
+            if w.first {
+                w.delta = w.delta.min(pnorm);
+            }
+            let f_new = problem.apply(&x_new)?;
+            w.evaluations += 1;
+            let fnorm1 = finite_norm(&f_new);
+            let actred = if 0.1 * fnorm1 < w.fnorm { 1.0 - (fnorm1 / w.fnorm).powi(2) } else { -1.0 };
+            let jp_norm = s.component_mul(&a).norm();
+            let temp1 = jp_norm / w.fnorm;
+            let temp2 = par.sqrt() * pnorm / w.fnorm;
+            let prered = temp1 * temp1 + 2.0 * temp2 * temp2;
+            let dirder = -(temp1 * temp1 + temp2 * temp2);
+            let ratio = if prered != 0.0 { actred / prered } else { 0.0 };
+            if ratio <= 0.25 {
+                let mut temp = if actred >= 0.0 { 0.5 } else { 0.5 * dirder / (dirder + 0.5 * actred) };
+                if 0.1 * fnorm1 >= w.fnorm || temp < 0.1 {
+                    temp = 0.1;
+                }
+                w.delta = temp * w.delta.min(pnorm / 0.1);
+                w.par /= temp;
+            } else if w.par == 0.0 || ratio >= 0.75 {
+                w.delta = pnorm / 0.5;
+                w.par *= 0.5;
+            }
+            if ratio >= 1e-4 {
+                w.x = x_new;
+                w.f = f_new;
+                w.xnorm = w.diag.component_mul(&w.x).norm();
+                w.fnorm = fnorm1;
+                accepted = true;
+            }
+            let ftol_met = actred.abs() <= ftol && prered <= ftol && 0.5 * ratio <= 1.0;
+            let xtol_met = w.delta <= xtol * w.xnorm;
+            termination = if w.fnorm == 0.0 {
+                Some(LmTermination::ZeroResidual)
+            } else if ftol_met && xtol_met {
+                Some(LmTermination::FtolAndXtol)
+            } else if ftol_met {
+                Some(LmTermination::Ftol)
+            } else if xtol_met {
+                Some(LmTermination::Xtol)
+            } else if w.evaluations >= max_evaluations {
+                Some(LmTermination::MaxEvaluations)
+            } else if actred.abs() <= f64::EPSILON && prered <= f64::EPSILON && 0.5 * ratio <= 1.0 {
+                Some(LmTermination::FtolAtMachinePrecision)
+            } else if w.delta <= f64::EPSILON * w.xnorm {
+                Some(LmTermination::XtolAtMachinePrecision)
+            } else if gnorm <= f64::EPSILON {
+                Some(LmTermination::GtolAtMachinePrecision)
+            } else {
+                None
+            };
+        }
+        w.first = false;
+        let (x, f, fnorm) = (w.x.clone(), w.f.clone(), w.fnorm);
+        let state = state.param(x).residuals(f).cost(0.5 * fnorm * fnorm);
+        let kv = argmin::kv!("par" => w.par; "delta" => w.delta; "evaluations" => w.evaluations;);
+        Ok(match termination {
+            Some(reason) => (self.finish(state, reason), Some(kv)),
+            None => (state, Some(kv)),
+        })
+    }
+
+    fn terminate(&mut self, _state: &LsState) -> TerminationStatus {
+        match self.termination {
+            Some(t) if t.converged() => TerminationStatus::Terminated(TerminationReason::SolverConverged),
+            Some(t) => TerminationStatus::Terminated(TerminationReason::SolverExit(t.text().to_string())),
+            None => TerminationStatus::NotTerminated,
+        }
+    }
+}
+
+/// The outcome of one least-squares run.
+#[derive(Clone, Debug)]
+pub struct LeastSquaresResult {
+    pub x: DVector<f64>,
+    pub residuals: DVector<f64>,
+    /// Residual sum of squares ‖f‖².
+    pub rss: f64,
+    /// Jacobian evaluations (MINPACK's outer iterations).
+    pub iterations: u64,
+    /// Residual evaluations, the initial one included.
+    pub evaluations: u64,
+    pub termination: LmTermination,
+}
+
+/// Runs `solver` on `problem` from `x0` through argmin's Executor, at most `max_iters` iterations.
+pub fn minimize<O: LeastSquaresProblem>(
+    problem: O,
+    x0: DVector<f64>,
+    solver: LevenbergMarquardt,
+    max_iters: u64,
+) -> std::result::Result<LeastSquaresResult, ArgminError> {
+    let result = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(max_iters)).run()?;
+    let solver = result.solver();
+    let work = solver.work.as_ref().expect("init ran");
+    let termination = match (solver.termination, result.state().get_termination_reason()) {
+        (Some(t), _) => t,
+        (None, _) => LmTermination::MaxIterations,
+    };
+    Ok(LeastSquaresResult {
+        x: work.x.clone(),
+        residuals: work.f.clone(),
+        rss: work.fnorm * work.fnorm,
+        iterations: work.jacobian_evaluations,
+        evaluations: work.evaluations,
+        termination,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as least squares: f = (10 (x2 − x1²), 1 − x1).
+    struct Rosenbrock;
+
+    impl Operator for Rosenbrock {
+        type Param = DVector<f64>;
+        type Output = DVector<f64>;
+        fn apply(&self, x: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
+            Ok(DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]))
+        }
+    }
+
+    impl Jacobian for Rosenbrock {
+        type Param = DVector<f64>;
+        type Jacobian = DMatrix<f64>;
+        fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+            Ok(DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]))
+        }
+    }
+
+    #[test]
+    fn rosenbrock_reaches_one_one() {
+        let r = minimize(Rosenbrock, DVector::from_vec(vec![-1.2, 1.0]), LevenbergMarquardt::new(), 1000).unwrap();
+        assert!((r.x[0] - 1.0).abs() < 1e-12 && (r.x[1] - 1.0).abs() < 1e-12, "{}", r.x);
+        assert!(r.termination.converged(), "{:?}", r.termination);
+        assert!(r.rss < 1e-24);
+    }
+
+    #[test]
+    fn builders_reject_bad_settings() {
+        assert!(LevenbergMarquardt::new().with_ftol(-1.0).is_err());
+        assert!(LevenbergMarquardt::new().with_xtol(f64::NAN).is_err());
+        assert!(LevenbergMarquardt::new().with_max_evaluations(0).is_err());
+        assert!(LevenbergMarquardt::new().with_step_bound(0.0).is_err());
+    }
+}

@@ -1,0 +1,3 @@
+//! Least-squares solvers, run through argmin's Executor.
+
+pub mod lm;

@@ -1,0 +1,112 @@
+//! 3D targets (Section 2.3): each ligament of the 3D model, with its literature (A, B), under
+//! displacements of the TCS; the magnitude of its force projected on the sagittal plane is what
+//! its planar cable must reproduce at its planar strain.
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::atlas::{point3, sagittal, Atlas, LigamentSpec};
+use crate::model::law::Law;
+use crate::model::span::strain;
+
+/// The paper's four displacements of the TCS [mm]: ±4 mm along x and along y.
+pub const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
+    [[4.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, -4.0, 0.0]];
+
+/// One ligament under one displacement.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetPoint {
+    /// Translation of the TCS [mm].
+    pub displacement: [f64; 3],
+    /// Strain of the 3D ligament (Eq. 7 in 3D).
+    pub strain_3d: f64,
+    /// Force of the 3D ligament with literature (A, B) [N] (Eq. 8 in 3D).
+    pub force_3d: f64,
+    /// Magnitude of that force projected on the sagittal plane, F_3D/sag [N].
+    pub force_3d_sag: f64,
+    /// Strain of the planar cable, ε_2D (Eq. 7 on the projected attachments).
+    pub strain_2d: f64,
+}
+
+/// All target points of one ligament.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LigamentTargets {
+    pub name: String,
+    pub slack_length_3d: f64,
+    pub slack_length_2d: f64,
+    pub points: Vec<TargetPoint>,
+}
+
+/// The 3D targets of every ligament.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Targets {
+    pub law: Law,
+    pub ligaments: Vec<LigamentTargets>,
+}
+
+/// One ligament of the 3D model, with literature stiffness, under a translation `d` of the TCS.
+pub fn target_point(spec: &LigamentSpec, law: Law, d: &[f64; 3]) -> TargetPoint {
+    let a3 = point3(&spec.tfs);
+    let b3 = point3(&spec.tcs) + Vector3::from(*d);
+    let strain_3d = strain(&a3, &b3, spec.slack_length_3d());
+    let force_3d = law.force([spec.a, spec.b], strain_3d);
+    let dir = (b3 - a3).normalize();
+    let force_3d_sag = force_3d * dir.xy().norm();
+    let a2 = sagittal(&spec.tfs);
+    let b2 = sagittal(&spec.tcs) + Vector2::new(d[0], d[1]);
+    let strain_2d = strain(&a2, &b2, spec.slack_length_2d());
+    TargetPoint { displacement: *d, strain_3d, force_3d, force_3d_sag, strain_2d }
+}
+
+impl Targets {
+    /// Targets of every ligament of `atlas` under every displacement.
+    pub fn compute(atlas: &Atlas, law: Law, displacements: &[[f64; 3]]) -> Targets {
+        let ligaments = atlas
+            .ligaments
+            .iter()
+            .map(|spec| LigamentTargets {
+                name: spec.name.clone(),
+                slack_length_3d: spec.slack_length_3d(),
+                slack_length_2d: spec.slack_length_2d(),
+                points: displacements.iter().map(|d| target_point(spec, law, d)).collect(),
+            })
+            .collect();
+        Targets { law, ligaments }
+    }
+
+    /// Mean over ligaments of each one's peak 3D force over the displacements [N] (the paper's
+    /// 374.92 N for its ±4 mm set).
+    pub fn mean_peak_force_3d(&self) -> f64 {
+        let peaks: f64 = self.ligaments.iter().map(|l| l.points.iter().map(|p| p.force_3d).fold(0.0, f64::max)).sum();
+        peaks / self.ligaments.len() as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(tfs: [f64; 3], tcs: [f64; 3]) -> LigamentSpec {
+        LigamentSpec { name: "L".into(), tfs, tcs, a: 2.0, b: 10.0, source: String::new() }
+    }
+
+    #[test]
+    fn a_ligament_in_a_sagittal_plane_has_equal_2d_and_3d_targets() {
+        let s = spec([0.0, 10.0, 5.0], [0.0, 0.0, 5.0]);
+        let p = target_point(&s, Law::Funk, &[0.0, -2.0, 0.0]);
+        assert!((p.strain_3d - 0.2).abs() < 1e-15 && (p.strain_2d - 0.2).abs() < 1e-15);
+        assert!((p.force_3d - 2.0 * (2.0f64.exp() - 1.0)).abs() < 1e-13);
+        assert_eq!(p.force_3d, p.force_3d_sag);
+    }
+
+    #[test]
+    fn projection_scales_by_the_sagittal_cosine() {
+        // 3-4-5 triangle: the ligament runs (0, −3, 4) so its sagittal cosine is 3/5 at neutral.
+        let s = spec([0.0, 3.0, 0.0], [0.0, 0.0, 4.0]);
+        let p = target_point(&s, Law::Funk, &[0.0, -1.0, 0.0]);
+        let l = (16.0f64 + 16.0).sqrt();
+        assert!((p.strain_3d - (l - 5.0) / 5.0).abs() < 1e-15);
+        assert!((p.force_3d_sag - p.force_3d * 4.0 / l).abs() < 1e-13);
+        assert!((p.strain_2d - 1.0 / 3.0).abs() < 1e-15);
+    }
+}
