@@ -172,17 +172,12 @@ fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::
     match &out {
         Some(file) => {
             write_atomic(file, &csv)?;
-            let ends = |p: Option<&talus::statics::sweep::SweepPoint>| {
-                p.filter(|p| p.accepted).map(|p| format!("{:.2}", paper_angle_deg(p.q[0])))
+            let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
+                Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
+                Some(p) => format!("not accepted at {} N*m", p.m_ext_nm),
+                None => String::new(),
             };
-            eprintln!(
-                "wrote {}: theta {} deg at {} N*m, {} deg at {} N*m",
-                file.display(),
-                ends(result.points.first()).unwrap_or("failed".into()),
-                spec.from_nm,
-                ends(result.points.last()).unwrap_or("failed".into()),
-                spec.to_nm
-            );
+            eprintln!("wrote {}: {}; {}", file.display(), end(result.points.first()), end(result.points.last()));
         }
         None => {
             use std::io::Write;

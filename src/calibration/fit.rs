@@ -166,3 +166,66 @@ pub fn fit_ligament(targets: &LigamentTargets, law: Law, start: [f64; 2], settin
         termination: result.termination,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::targets::TargetPoint;
+
+    fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> LigamentTargets {
+        let points = strains
+            .iter()
+            .map(|&e| TargetPoint {
+                displacement: [0.0; 3],
+                strain_3d: e,
+                force_3d: law.force(truth, e),
+                force_3d_sag: law.force(truth, e),
+                strain_2d: e,
+            })
+            .collect();
+        LigamentTargets { name: "SYN".into(), slack_length_3d: 1.0, slack_length_2d: 1.0, points }
+    }
+
+    #[test]
+    fn recovers_known_parameters_from_synthetic_targets() {
+        for law in [Law::Funk, Law::Literal] {
+            let truth = [0.41, 22.5];
+            let t = synthetic(law, truth, &[0.02, 0.05, 0.09, 0.13, -0.04]);
+            let r = fit_ligament(&t, law, [0.2868, 34.62], &FitSettings::default()).unwrap();
+            assert!((r.a - truth[0]).abs() < 1e-10 * truth[0], "{law:?}: A = {}", r.a);
+            assert!((r.b - truth[1]).abs() < 1e-10 * truth[1], "{law:?}: B = {}", r.b);
+            assert_eq!((r.status, r.n_taut, r.n_points), (FitStatus::Determined, 4, 5));
+            assert!(r.rms_residual_n < 1e-10);
+        }
+    }
+
+    #[test]
+    fn too_few_taut_points_are_reported_not_hidden() {
+        let t = synthetic(Law::Funk, [0.3, 30.0], &[0.05, -0.02, -0.1]);
+        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
+        assert_eq!(r.status, FitStatus::Underdetermined);
+        let t = synthetic(Law::Funk, [0.3, 30.0], &[0.05, 0.08, -0.1]);
+        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
+        assert_eq!(r.status, FitStatus::ExactlyDetermined);
+        assert!((r.a - 0.3).abs() < 1e-9 && (r.b - 30.0).abs() < 1e-8, "{r:?}");
+        let t = synthetic(Law::Funk, [0.3, 30.0], &[-0.05, -0.1]);
+        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
+        assert_eq!((r.status, r.a, r.b), (FitStatus::Underdetermined, 0.2868, 34.62));
+    }
+
+    #[test]
+    fn fit_jacobian_matches_central_differences() {
+        let p = LigamentFitProblem { law: Law::Funk, strain: vec![0.03, 0.11, -0.02], target: vec![1.0, 2.0, 0.0] };
+        let x = DVector::from_vec(vec![0.3, 25.0]);
+        let jac = p.jacobian(&x).unwrap();
+        for k in 0..2 {
+            let h = 1e-6 * x[k];
+            let mut dx = DVector::zeros(2);
+            dx[k] = h;
+            let fd = (p.apply(&(&x + &dx)).unwrap() - p.apply(&(&x - &dx)).unwrap()) / (2.0 * h);
+            for j in 0..3 {
+                assert!((jac[(j, k)] - fd[j]).abs() <= 1e-7 * (1.0 + fd[j].abs()), "J[{j},{k}]");
+            }
+        }
+    }
+}

@@ -17,7 +17,8 @@ pub fn external_moment_nmm(m_ext_nm: f64) -> f64 {
 
 /// The paper's angle [deg] (plantarflexion positive) from θ [rad] about z.
 pub fn paper_angle_deg(theta: f64) -> f64 {
-    -theta.to_degrees()
+    // `+ 0.0` turns −0 into 0, so the neutral pose prints as 0.
+    -theta.to_degrees() + 0.0
 }
 
 /// Two rigid segments joined by cables and Hertzian contact pairs.
@@ -103,4 +104,68 @@ impl PlanarModel {
 /// The acceptance measure of the paper: |ΣFx| + |ΣFy| + |ΣM|.
 pub fn residual_l1(r: &Vector3<f64>) -> f64 {
     r.abs().sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::atlas::Atlas;
+    use proptest::prelude::*;
+
+    fn bundled() -> Atlas {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml");
+        Atlas::from_file(&path).unwrap()
+    }
+
+    fn model(law: Law) -> PlanarModel {
+        let atlas = bundled();
+        let params: Vec<[f64; 2]> = atlas.ligaments.iter().map(|l| [l.a * 0.8, l.b * 0.9]).collect();
+        PlanarModel::new(&atlas, law, &params)
+    }
+
+    #[test]
+    fn neutral_is_unloaded_and_the_moment_sign_follows_the_paper() {
+        let m = model(Law::Funk);
+        assert_eq!(m.residual(&Vector3::zeros(), 0.0), Vector3::zeros());
+        // +1 N·m is plantarflexion: −1000 N·mm about z.
+        assert_eq!(m.residual(&Vector3::zeros(), 1.0), Vector3::new(0.0, 0.0, -1000.0));
+        assert_eq!(paper_angle_deg(-std::f64::consts::FRAC_PI_2), 90.0);
+        assert_eq!(paper_angle_deg(0.0).to_string(), "0");
+    }
+
+    #[test]
+    fn att_is_loaded_in_plantarflexion_and_ptt_in_dorsiflexion() {
+        let m = model(Law::Funk);
+        let att = m.cables.iter().position(|c| c.name == "ATT").unwrap();
+        let ptt = m.cables.iter().position(|c| c.name == "PTT").unwrap();
+        let plantar = m.state(&Vector3::new(-0.2, 0.0, 0.0));
+        let dorsi = m.state(&Vector3::new(0.2, 0.0, 0.0));
+        assert!(plantar.cables[att].force > 0.0 && plantar.cables[ptt].force == 0.0);
+        assert!(dorsi.cables[ptt].force > 0.0 && dorsi.cables[att].force == 0.0);
+    }
+
+    proptest! {
+        /// The analytic Jacobian of Eq. (19) matches central differences away from kinks.
+        #[test]
+        fn jacobian_matches_central_differences(theta in -0.6f64..0.6, px in -2.0f64..2.0, py in -2.0f64..2.0,
+                                                literal in any::<bool>()) {
+            let m = model(if literal { Law::Literal } else { Law::Funk });
+            let q = Vector3::new(theta, px, py);
+            let s = m.state(&q);
+            prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
+            prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
+            let (_, jac) = m.residual_and_jacobian(&q, 0.7);
+            for k in 0..3 {
+                let h = if k == 0 { 1e-7 } else { 1e-6 };
+                let mut dq = Vector3::zeros();
+                dq[k] = h;
+                let fd = (m.residual(&(q + dq), 0.7) - m.residual(&(q - dq), 0.7)) / (2.0 * h);
+                for i in 0..3 {
+                    let scale = jac.column(k).abs().max() + 1.0;
+                    prop_assert!((jac[(i, k)] - fd[i]).abs() <= 1e-5 * scale,
+                        "J[{i},{k}] = {} vs {} at {q:?}", jac[(i, k)], fd[i]);
+                }
+            }
+        }
+    }
 }

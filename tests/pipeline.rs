@@ -1,0 +1,147 @@
+//! Identities of the whole pipeline on the bundled atlas: neutral equilibrium, mirror symmetry,
+//! translation invariance, a sagittal ligament, honest failure marking.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix2, Vector2};
+use talus::calibration::fit::FitStatus;
+use talus::calibration::{calibrate, CalibrationSettings};
+use talus::geometry::atlas::Atlas;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::PlanarModel;
+use talus::statics::sweep::{sweep, Sweep, SweepSpec};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn bundled() -> Atlas {
+    Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap()
+}
+
+fn calibrated_sweep(atlas: &Atlas, spec: &SweepSpec) -> (PlanarModel, Sweep) {
+    let settings = CalibrationSettings::default();
+    let c = calibrate(atlas, &settings).unwrap();
+    let model = PlanarModel::new(atlas, settings.law, &c.params());
+    let s = sweep(&model, spec, &EquilibriumSolver::new());
+    (model, s)
+}
+
+const SPEC: SweepSpec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 21 };
+
+#[test]
+fn every_step_of_the_paper_ranges_is_accepted_and_m0_is_neutral() {
+    for spec in [SweepSpec { from_nm: -0.2, to_nm: 0.2, steps: 51 }, SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 }]
+    {
+        let (model, s) = calibrated_sweep(&bundled(), &spec);
+        assert!(s.failed_loads().is_empty(), "{:?}", s.failed_loads());
+        let zero = &s.points[25];
+        assert_eq!(zero.m_ext_nm, 0.0);
+        assert_eq!(zero.q, nalgebra::Vector3::zeros());
+        assert_eq!(zero.residual_l1, 0.0);
+        for p in &s.points {
+            assert!(p.residual_l1 < 1e-10);
+            assert!(talus::statics::model::residual_l1(&model.residual(&p.q, p.m_ext_nm)) < 1e-10);
+        }
+        // Monotone: more plantarflexion moment, more plantarflexion (θ about z decreases).
+        for w in s.points.windows(2) {
+            assert!(w[1].q[0] < w[0].q[0], "θ not monotone at {} N·m", w[1].m_ext_nm);
+        }
+    }
+}
+
+fn mirror(atlas: &Atlas) -> Atlas {
+    let mut m = atlas.clone();
+    for l in &mut m.ligaments {
+        l.tfs[0] = -l.tfs[0];
+        l.tcs[0] = -l.tcs[0];
+    }
+    for c in &mut m.contacts {
+        c.tfs_center[0] = -c.tfs_center[0];
+        c.tcs_center[0] = -c.tcs_center[0];
+    }
+    m
+}
+
+#[test]
+fn mirror_symmetry_x_to_minus_x_with_m_to_minus_m() {
+    let atlas = bundled();
+    let (_, s) = calibrated_sweep(&atlas, &SPEC);
+    let (_, sm) = calibrated_sweep(&mirror(&atlas), &SPEC);
+    let n = s.points.len();
+    for i in 0..n {
+        let (p, q) = (&s.points[i], &sm.points[n - 1 - i]);
+        assert_eq!(p.m_ext_nm, -q.m_ext_nm);
+        assert!((p.q[0] + q.q[0]).abs() < 1e-9, "θ at {}", p.m_ext_nm);
+        assert!((p.q[1] + q.q[1]).abs() < 1e-9, "px at {}", p.m_ext_nm);
+        assert!((p.q[2] - q.q[2]).abs() < 1e-9, "py at {}", p.m_ext_nm);
+    }
+}
+
+#[test]
+fn translating_the_whole_atlas_moves_p_by_i_minus_r_times_c() {
+    let atlas = bundled();
+    let c = [3.0, -7.5, 2.0];
+    let mut moved = atlas.clone();
+    for l in &mut moved.ligaments {
+        for k in 0..3 {
+            l.tfs[k] += c[k];
+            l.tcs[k] += c[k];
+        }
+    }
+    for p in &mut moved.contacts {
+        for k in 0..3 {
+            p.tfs_center[k] += c[k];
+            p.tcs_center[k] += c[k];
+        }
+    }
+    let (_, s) = calibrated_sweep(&atlas, &SPEC);
+    let (_, sm) = calibrated_sweep(&moved, &SPEC);
+    for (p, q) in s.points.iter().zip(&sm.points) {
+        let (sn, cs) = p.q[0].sin_cos();
+        let r = Matrix2::new(cs, -sn, sn, cs);
+        let expected = Vector2::new(p.q[1], p.q[2]) + (Matrix2::identity() - r) * Vector2::new(c[0], c[1]);
+        assert!((p.q[0] - q.q[0]).abs() < 1e-9, "θ at {}", p.m_ext_nm);
+        assert!((Vector2::new(q.q[1], q.q[2]) - expected).norm() < 1e-8, "p at {}", p.m_ext_nm);
+    }
+}
+
+#[test]
+fn a_ligament_in_a_sagittal_plane_fits_back_to_its_literature_values() {
+    let mut atlas = bundled();
+    let l = &mut atlas.ligaments[2];
+    l.tcs[2] = l.tfs[2];
+    let (a, b) = (l.a, l.b);
+    atlas.validate(Path::new("test")).unwrap();
+    let c = calibrate(&atlas, &CalibrationSettings::default()).unwrap();
+    let fit = &c.fits[2];
+    assert!((fit.a - a).abs() <= 1e-12 * a && (fit.b - b).abs() <= 1e-12 * b, "{fit:?}");
+    assert!(fit.rms_residual_n < 1e-12);
+    for p in &c.targets.ligaments[2].points {
+        assert!((p.strain_3d - p.strain_2d).abs() < 1e-15 && (p.force_3d - p.force_3d_sag).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn bundled_calibration_reports_what_the_points_determine() {
+    let c = calibrate(&bundled(), &CalibrationSettings::default()).unwrap();
+    assert!((c.targets.mean_peak_force_3d() - 374.92).abs() < 0.05, "{}", c.targets.mean_peak_force_3d());
+    for f in &c.fits {
+        assert!(f.termination.converged(), "{f:?}");
+        let expected = if f.n_taut == 2 { FitStatus::ExactlyDetermined } else { FitStatus::Determined };
+        assert_eq!(f.status, expected, "{}", f.name);
+        assert!(f.a > 0.0 && f.b > 0.0);
+    }
+}
+
+#[test]
+fn a_step_that_cannot_converge_is_marked_not_hidden() {
+    let atlas = bundled();
+    let c = calibrate(&atlas, &CalibrationSettings::default()).unwrap();
+    let model = PlanarModel::new(&atlas, talus::model::law::Law::Funk, &c.params());
+    let strict = EquilibriumSolver::new().with_tolerance(1e-300).unwrap();
+    let s = sweep(&model, &SweepSpec { from_nm: -1.0, to_nm: 1.0, steps: 3 }, &strict);
+    assert_eq!(s.failed_loads(), vec![-1.0, 1.0]);
+    assert!(s.points[1].accepted, "M = 0 is exactly neutral");
+    assert!(s.points[0].residual_l1 > 0.0 && s.points[0].bisections > 0);
+}
