@@ -83,17 +83,14 @@ fn translating_the_whole_atlas_moves_p_by_i_minus_r_times_c() {
     let atlas = bundled();
     let c = [3.0, -7.5, 2.0];
     let mut moved = atlas.clone();
+    let shift = |v: &mut [f64; 3]| v.iter_mut().zip(c).for_each(|(x, d)| *x += d);
     for l in &mut moved.ligaments {
-        for k in 0..3 {
-            l.tfs[k] += c[k];
-            l.tcs[k] += c[k];
-        }
+        shift(&mut l.tfs);
+        shift(&mut l.tcs);
     }
     for p in &mut moved.contacts {
-        for k in 0..3 {
-            p.tfs_center[k] += c[k];
-            p.tcs_center[k] += c[k];
-        }
+        shift(&mut p.tfs_center);
+        shift(&mut p.tcs_center);
     }
     let (_, s) = calibrated_sweep(&atlas, &SPEC);
     let (_, sm) = calibrated_sweep(&moved, &SPEC);
