@@ -41,3 +41,21 @@ impl Error {
         Error::Numerical { context: context.into(), message: message.into() }
     }
 }
+
+/// A solver setting that must be finite and > 0.
+pub fn positive_setting(setting: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::Config { setting, value: value.to_string(), reason: "must be finite and > 0" })
+    }
+}
+
+/// A solver budget that must be at least one.
+pub fn count_setting<T: Into<u64> + Copy>(setting: &'static str, value: T) -> Result<T> {
+    if value.into() >= 1 {
+        Ok(value)
+    } else {
+        Err(Error::Config { setting, value: value.into().to_string(), reason: "must be >= 1" })
+    }
+}

@@ -142,20 +142,7 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path) -> anyhow::Result<
     write_atomic(&dir.join("targets.csv"), &tables::targets_csv(&calibration.targets))?;
     println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
     println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
-    println!("{:<8} {:>12} {:>10} {:>11} {:>5}  status", "ligament", "A [N]", "B", "RMS [N]", "taut");
-    for f in &calibration.fits {
-        println!(
-            "{:<8} {:>12.6} {:>10.5} {:>11.3e} {:>3}/{}  {} ({})",
-            f.name,
-            f.a,
-            f.b,
-            f.rms_residual_n,
-            f.n_taut,
-            f.n_points,
-            f.status.text(),
-            f.termination.text()
-        );
-    }
+    print!("{}", summary::fit_table(&calibration.fits, ""));
     println!("wrote {}", out.display());
     if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
         bail!("ligament {} cannot be used: {}", bad.name, bad.status.text());

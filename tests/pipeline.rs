@@ -142,3 +142,25 @@ fn a_step_that_cannot_converge_is_marked_not_hidden() {
     assert!(s.points[1].accepted, "M = 0 is exactly neutral");
     assert!(s.points[0].residual_l1 > 0.0 && s.points[0].bisections > 0);
 }
+
+/// SciPy 1.x `least_squares(method='lm')` (MINPACK) with the analytic Jacobian and all tolerances
+/// at 1e-15, on this atlas's targets.csv, from the literature start: an independent reference.
+const SCIPY_MINPACK_FITS: [(&str, f64, f64); 6] = [
+    ("ATT", 0.22764548505852267, 27.102152807698836),
+    ("TC", 0.26940387947869204, 31.56947969940591),
+    ("PTT", 0.23251808134753404, 28.061489243018237),
+    ("ATF", 0.1693949068791309, 17.99565004316193),
+    ("CF", 0.28486977179895984, 34.31045071164208),
+    ("PTF", 0.09002020303339131, 9.077789061414828),
+];
+
+#[test]
+fn bundled_calibration_matches_scipy_minpack() {
+    let c = calibrate(&bundled(), &CalibrationSettings::default()).unwrap();
+    for (fit, (name, a, b)) in c.fits.iter().zip(SCIPY_MINPACK_FITS) {
+        assert_eq!(fit.name, name);
+        assert!((fit.a - a).abs() <= 1e-11 * a, "{name}: A = {} vs SciPy {a}", fit.a);
+        assert!((fit.b - b).abs() <= 1e-11 * b, "{name}: B = {} vs SciPy {b}", fit.b);
+        assert!(fit.evaluations <= 20, "{name}: {} evaluations", fit.evaluations);
+    }
+}

@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use crate::calibration::fit::FitReport;
 use crate::experiment::{Experiment, ExperimentResult, SimulationResult};
 use crate::statics::model::paper_angle_deg;
 
@@ -120,6 +121,32 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("failed".to_string(), |v| format!("{v:.2}"))
 }
 
+/// The per-ligament fits as a table, each line indented by `indent`.
+pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{indent}{:<8} {:>10} {:>9} {:>11} {:>5} {:>5}  status",
+        "ligament", "A [N]", "B", "RMS [N]", "taut", "evals"
+    );
+    for f in fits {
+        let _ = writeln!(
+            out,
+            "{indent}{:<8} {:>10.5} {:>9.4} {:>11.3e} {:>3}/{} {:>5}  {} ({})",
+            f.name,
+            f.a,
+            f.b,
+            f.rms_residual_n,
+            f.n_taut,
+            f.n_points,
+            f.evaluations,
+            f.status.text(),
+            f.termination.text()
+        );
+    }
+    out
+}
+
 /// The calibrations and simulations as a short table for the terminal.
 pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
     let mut out = String::new();
@@ -132,25 +159,7 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
             c.calibration.targets.mean_peak_force_3d(),
             c.fitted.calibration.displacements_mm.len()
         );
-        let _ = writeln!(
-            out,
-            "  {:<8} {:>10} {:>9} {:>11} {:>5} {:>5}  status",
-            "ligament", "A [N]", "B", "RMS [N]", "taut", "evals"
-        );
-        for f in &c.calibration.fits {
-            let _ = writeln!(
-                out,
-                "  {:<8} {:>10.5} {:>9.4} {:>11.3e} {:>3}/{} {:>5}  {}",
-                f.name,
-                f.a,
-                f.b,
-                f.rms_residual_n,
-                f.n_taut,
-                f.n_points,
-                f.evaluations,
-                f.status.text()
-            );
-        }
+        out.push_str(&fit_table(&c.calibration.fits, "  "));
     }
     let _ = writeln!(
         out,

@@ -13,7 +13,7 @@ use argmin::core::{
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{count_setting, positive_setting, Error, Result};
 
 /// A nonlinear least-squares problem: residuals f(x) and their Jacobian ∂f/∂x.
 pub trait LeastSquaresProblem:
@@ -162,23 +162,13 @@ impl LevenbergMarquardt {
 
     /// Budget of residual evaluations.
     pub fn with_max_evaluations(mut self, n: u64) -> Result<Self> {
-        if n == 0 {
-            return Err(Error::Config { setting: "max_evaluations", value: "0".into(), reason: "must be >= 1" });
-        }
-        self.max_evaluations = n;
+        self.max_evaluations = count_setting("max_evaluations", n)?;
         Ok(self)
     }
 
     /// Initial trust radius as a multiple of ‖D x0‖ (MINPACK's `factor`).
     pub fn with_step_bound(mut self, factor: f64) -> Result<Self> {
-        if !(factor.is_finite() && factor > 0.0) {
-            return Err(Error::Config {
-                setting: "step_bound",
-                value: factor.to_string(),
-                reason: "must be finite and > 0",
-            });
-        }
-        self.step_bound = factor;
+        self.step_bound = positive_setting("step_bound", factor)?;
         Ok(self)
     }
 

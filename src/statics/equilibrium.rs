@@ -5,7 +5,7 @@ use argmin::core::{Error as ArgminError, Jacobian, Operator};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::model::{residual_l1, PlanarModel};
-use crate::error::{Error, Result};
+use crate::error::{count_setting, positive_setting, Result};
 use crate::solver::lm::{minimize, LevenbergMarquardt};
 
 /// The paper's acceptance threshold on |ΣFx| + |ΣFy| + |ΣM| [N, N, N·mm].
@@ -76,34 +76,19 @@ impl EquilibriumSolver {
 
     /// Acceptance threshold on |ΣFx| + |ΣFy| + |ΣM|.
     pub fn with_tolerance(mut self, tol: f64) -> Result<Self> {
-        if !(tol.is_finite() && tol > 0.0) {
-            return Err(Error::Config {
-                setting: "tolerance",
-                value: tol.to_string(),
-                reason: "must be finite and > 0",
-            });
-        }
-        self.tolerance = tol;
+        self.tolerance = positive_setting("tolerance", tol)?;
         Ok(self)
     }
 
     /// Newton iterations per solve.
     pub fn with_max_iterations(mut self, n: u32) -> Result<Self> {
-        if n == 0 {
-            return Err(Error::Config { setting: "max_iterations", value: "0".into(), reason: "must be >= 1" });
-        }
-        self.max_iterations = n;
+        self.max_iterations = count_setting("max_iterations", n)?;
         Ok(self)
     }
 
     /// Longest Newton step: |Δθ| [rad] and |Δp| [mm]; longer steps are scaled down.
     pub fn with_max_step(mut self, theta_rad: f64, p_mm: f64) -> Result<Self> {
-        for (setting, v) in [("max_step.theta", theta_rad), ("max_step.p", p_mm)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Config { setting, value: v.to_string(), reason: "must be finite and > 0" });
-            }
-        }
-        self.max_step = [theta_rad, p_mm];
+        self.max_step = [positive_setting("max_step.theta", theta_rad)?, positive_setting("max_step.p", p_mm)?];
         Ok(self)
     }
 
