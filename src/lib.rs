@@ -7,6 +7,7 @@
 //! least-squares machinery.
 
 pub mod calibration;
+pub mod certify;
 pub mod error;
 pub mod experiment;
 pub mod export;

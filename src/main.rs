@@ -84,6 +84,26 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Certify the least-squares solver on independent references and print the table.
+    ///
+    /// `nist`: the 27 NIST StRD nonlinear-regression datasets from both starts; per run the
+    /// iterations, evaluations, min log relative error (LRE, digits) of the parameters, the LRE of
+    /// the residual sum of squares, the min LRE of the standard deviations and the termination
+    /// reason. `mgh`: the Moré–Garbow–Hillstrom problems from their standard starts. Exits
+    /// non-zero if any run misses its threshold.
+    Selftest {
+        #[arg(value_enum)]
+        suite: Suite,
+        /// Folder of the NIST `.dat` files.
+        #[arg(long, default_value = "../shared/nist-strd")]
+        dir: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Suite {
+    Nist,
+    Mgh,
 }
 
 fn main() -> ExitCode {
@@ -103,6 +123,7 @@ fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Run { experiment, out } => run_command(&experiment, out),
         Command::Calibrate { atlas, law, out } => calibrate_command(&atlas, law, &out),
+        Command::Selftest { suite, dir } => selftest_command(suite, &dir),
         Command::Sweep { fitted, from, to, steps, out } => {
             sweep_command(&fitted, SweepSpec { from_nm: from, to_nm: to, steps }, out)
         }
@@ -174,6 +195,39 @@ fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::
     let failed = result.failed_loads();
     if !failed.is_empty() {
         bail!("{} load step(s) not accepted: {:?} N*m", failed.len(), failed);
+    }
+    Ok(())
+}
+
+fn selftest_command(suite: Suite, dir: &Path) -> anyhow::Result<()> {
+    use talus::certify;
+    match suite {
+        Suite::Nist => {
+            let rows = certify::run_nist(dir)?;
+            print!("{}", certify::nist_table(&rows));
+            if let Ok((good, all)) = certify::scipy_baseline_at_6_digits(dir) {
+                println!("SciPy curve_fit with defaults (scipy-baseline.csv, not certified): {good}/{all} runs reach >= 6 digits in the parameters");
+            }
+            let failed: Vec<String> = rows
+                .iter()
+                .filter(|r| !certify::nist_passes(r))
+                .map(|r| format!("{} start {}", r.dataset, r.start))
+                .collect();
+            if !failed.is_empty() {
+                bail!("{} NIST run(s) below the thresholds: {}", failed.len(), failed.join(", "));
+            }
+        }
+        Suite::Mgh => {
+            let rows = certify::mgh::problems()
+                .iter()
+                .map(|p| certify::mgh::certify(p, certify::nist::certification_solver()))
+                .collect::<talus::Result<Vec<_>>>()?;
+            print!("{}", certify::mgh_table(&rows));
+            let failed: Vec<String> = rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect();
+            if !failed.is_empty() {
+                bail!("{} MGH problem(s) missed: {}", failed.len(), failed.join(", "));
+            }
+        }
     }
     Ok(())
 }

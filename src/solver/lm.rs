@@ -121,7 +121,7 @@ impl Default for LevenbergMarquardt {
             xtol: tol,
             gtol: 0.0,
             max_evaluations: 10_000,
-            step_bound: 100.0,
+            step_bound: 1.0,
             work: None,
             termination: None,
         }
@@ -137,7 +137,10 @@ fn check_tolerance(setting: &'static str, value: f64) -> Result<f64> {
 }
 
 impl LevenbergMarquardt {
-    /// MINPACK's defaults: ftol = xtol = √ε, gtol = 0, step bound 100, 10 000 evaluations.
+    /// MINPACK's defaults, ftol = xtol = √ε and gtol = 0, with 10 000 evaluations and an
+    /// initial step bound of 1 × ‖D x0‖ rather than MINPACK's 100: with 100 the first step of
+    /// NIST BoxBOD from start 1 runs off to b2 → ∞ (as SciPy's does), with 1 all 54 NIST runs
+    /// certify and the MGH problems cost no more.
     pub fn new() -> Self {
         Self::default()
     }
@@ -166,7 +169,7 @@ impl LevenbergMarquardt {
         Ok(self)
     }
 
-    /// Initial trust radius as a multiple of ‖D x0‖ (MINPACK's `factor`).
+    /// Initial trust radius as a multiple of ‖D x0‖ (MINPACK's `factor`; 100 reproduces MINPACK).
     pub fn with_step_bound(mut self, factor: f64) -> Result<Self> {
         self.step_bound = positive_setting("step_bound", factor)?;
         Ok(self)

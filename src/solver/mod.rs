@@ -1,3 +1,6 @@
-//! Least-squares solvers, run through argmin's Executor.
+//! Least-squares machinery: Levenberg–Marquardt through argmin's Executor, forward-mode
+//! automatic differentiation, and fit statistics.
 
+pub mod dual;
 pub mod lm;
+pub mod statistics;

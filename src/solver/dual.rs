@@ -1,0 +1,247 @@
+//! Forward-mode automatic differentiation: a dual number carries a value and its gradient, so a
+//! model written once over [`Real`] gives exact Jacobians (no finite differences).
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Most parameters a dual number differentiates with respect to.
+pub const MAX_PARAMS: usize = 12;
+
+/// A scalar that models are written over: `f64` for values, [`Dual`] for Jacobians.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// A constant.
+    fn c(v: f64) -> Self;
+    fn value(self) -> f64;
+    fn exp(self) -> Self;
+    fn ln(self) -> Self;
+    fn sqrt(self) -> Self;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    fn atan(self) -> Self;
+    /// self^p for a constant exponent p.
+    fn powf(self, p: f64) -> Self;
+    fn powi(self, n: i32) -> Self;
+}
+
+impl Real for f64 {
+    fn c(v: f64) -> Self {
+        v
+    }
+    fn value(self) -> f64 {
+        self
+    }
+    fn exp(self) -> Self {
+        f64::exp(self)
+    }
+    fn ln(self) -> Self {
+        f64::ln(self)
+    }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn sin(self) -> Self {
+        f64::sin(self)
+    }
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+    fn atan(self) -> Self {
+        f64::atan(self)
+    }
+    fn powf(self, p: f64) -> Self {
+        f64::powf(self, p)
+    }
+    fn powi(self, n: i32) -> Self {
+        f64::powi(self, n)
+    }
+}
+
+/// A value with its gradient with respect to up to [`MAX_PARAMS`] parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual {
+    pub v: f64,
+    pub d: [f64; MAX_PARAMS],
+}
+
+impl Dual {
+    /// Parameter `k` with value `v`: its gradient is the k-th unit vector.
+    pub fn variable(v: f64, k: usize) -> Dual {
+        let mut d = [0.0; MAX_PARAMS];
+        d[k] = 1.0;
+        Dual { v, d }
+    }
+
+    /// Chain rule for a unary function with value f and derivative df at self.
+    fn chain(self, f: f64, df: f64) -> Dual {
+        Dual { v: f, d: self.d.map(|x| x * df) }
+    }
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual { v: self.v + o.v, d: std::array::from_fn(|k| self.d[k] + o.d[k]) }
+    }
+}
+
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual { v: self.v - o.v, d: std::array::from_fn(|k| self.d[k] - o.d[k]) }
+    }
+}
+
+impl Mul for Dual {
+    type Output = Dual;
+    fn mul(self, o: Dual) -> Dual {
+        Dual { v: self.v * o.v, d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]) }
+    }
+}
+
+impl Div for Dual {
+    type Output = Dual;
+    fn div(self, o: Dual) -> Dual {
+        let q = self.v / o.v;
+        Dual { v: q, d: std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v) }
+    }
+}
+
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual { v: -self.v, d: self.d.map(|x| -x) }
+    }
+}
+
+impl Add<f64> for Dual {
+    type Output = Dual;
+    fn add(self, o: f64) -> Dual {
+        Dual { v: self.v + o, d: self.d }
+    }
+}
+
+impl Sub<f64> for Dual {
+    type Output = Dual;
+    fn sub(self, o: f64) -> Dual {
+        Dual { v: self.v - o, d: self.d }
+    }
+}
+
+impl Mul<f64> for Dual {
+    type Output = Dual;
+    fn mul(self, o: f64) -> Dual {
+        Dual { v: self.v * o, d: self.d.map(|x| x * o) }
+    }
+}
+
+impl Div<f64> for Dual {
+    type Output = Dual;
+    fn div(self, o: f64) -> Dual {
+        Dual { v: self.v / o, d: self.d.map(|x| x / o) }
+    }
+}
+
+impl Real for Dual {
+    fn c(v: f64) -> Self {
+        Dual { v, d: [0.0; MAX_PARAMS] }
+    }
+    fn value(self) -> f64 {
+        self.v
+    }
+    fn exp(self) -> Self {
+        let e = self.v.exp();
+        self.chain(e, e)
+    }
+    fn ln(self) -> Self {
+        self.chain(self.v.ln(), 1.0 / self.v)
+    }
+    fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        self.chain(s, 0.5 / s)
+    }
+    fn sin(self) -> Self {
+        self.chain(self.v.sin(), self.v.cos())
+    }
+    fn cos(self) -> Self {
+        self.chain(self.v.cos(), -self.v.sin())
+    }
+    fn atan(self) -> Self {
+        self.chain(self.v.atan(), 1.0 / (1.0 + self.v * self.v))
+    }
+    fn powf(self, p: f64) -> Self {
+        self.chain(self.v.powf(p), p * self.v.powf(p - 1.0))
+    }
+    fn powi(self, n: i32) -> Self {
+        self.chain(self.v.powi(n), n as f64 * self.v.powi(n - 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn f<T: Real>(x: T, y: T) -> T {
+        (x * y).exp() / (y.sqrt() + 1.0) - x.atan() * y.ln() + (x - 2.0).powi(3) + y.sin() * x.cos() + x.powf(1.5)
+    }
+
+    #[test]
+    fn gradient_matches_central_differences() {
+        let (x, y) = (0.7, 1.9);
+        let g = f(Dual::variable(x, 0), Dual::variable(y, 1));
+        assert_eq!(g.v, f(x, y));
+        let h = 1e-6;
+        let fx = (f(x + h, y) - f(x - h, y)) / (2.0 * h);
+        let fy = (f(x, y + h) - f(x, y - h)) / (2.0 * h);
+        assert!((g.d[0] - fx).abs() < 1e-8 && (g.d[1] - fy).abs() < 1e-8, "{:?} vs {fx} {fy}", &g.d[..2]);
+    }
+}
+
+/// Residuals written once over [`Real`]; [`AutoDiff`] turns them into an argmin problem with
+/// an exact Jacobian.
+pub trait Residuals {
+    fn n_params(&self) -> usize;
+    fn n_residuals(&self) -> usize;
+    /// Writes the residuals at x into `out` (length [`Residuals::n_residuals`]).
+    fn eval<T: Real>(&self, x: &[T], out: &mut [T]);
+}
+
+/// A [`Residuals`] as an argmin problem: values in f64, Jacobian by forward-mode AD.
+#[derive(Clone, Debug)]
+pub struct AutoDiff<R>(pub R);
+
+impl<R: Residuals> argmin::core::Operator for AutoDiff<R> {
+    type Param = nalgebra::DVector<f64>;
+    type Output = nalgebra::DVector<f64>;
+
+    fn apply(&self, x: &Self::Param) -> Result<Self::Output, argmin::core::Error> {
+        let mut out = vec![0.0; self.0.n_residuals()];
+        self.0.eval(x.as_slice(), &mut out);
+        Ok(nalgebra::DVector::from_vec(out))
+    }
+}
+
+impl<R: Residuals> argmin::core::Jacobian for AutoDiff<R> {
+    type Param = nalgebra::DVector<f64>;
+    type Jacobian = nalgebra::DMatrix<f64>;
+
+    fn jacobian(&self, x: &Self::Param) -> Result<Self::Jacobian, argmin::core::Error> {
+        let n = self.0.n_params();
+        if n > MAX_PARAMS {
+            return Err(argmin::core::Error::msg(format!("{n} parameters; dual numbers carry at most {MAX_PARAMS}")));
+        }
+        let xs: Vec<Dual> = (0..n).map(|k| Dual::variable(x[k], k)).collect();
+        let mut out = vec![Dual::c(0.0); self.0.n_residuals()];
+        self.0.eval(&xs, &mut out);
+        Ok(nalgebra::DMatrix::from_fn(out.len(), n, |i, k| out[i].d[k]))
+    }
+}

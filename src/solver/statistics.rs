@@ -1,0 +1,159 @@
+//! What a fit's data say about its parameters: covariance, standard errors, correlation,
+//! goodness of fit and information criteria, or an explicit "not estimable".
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// How the covariance is scaled.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sigma {
+    /// (JᵀJ)⁻¹ · RSS/(n − p): residuals in data units with unknown noise (SciPy's
+    /// `absolute_sigma=False`, lmfit's `scale_covar=True`; how NIST certifies its standard deviations).
+    #[default]
+    Relative,
+    /// (JᵀJ)⁻¹ as it is: residuals already divided by known standard deviations.
+    Absolute,
+}
+
+/// Parameter uncertainty, when the data determine the parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "state", rename_all = "kebab-case")]
+pub enum Uncertainty {
+    Estimable { std_errors: Vec<f64>, covariance: Vec<Vec<f64>>, correlation: Vec<Vec<f64>> },
+    NotEstimable { reason: String },
+}
+
+/// Statistics of a least-squares fit at its solution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitStatistics {
+    /// Residuals that carry information (observations).
+    pub n: usize,
+    /// Free parameters.
+    pub p: usize,
+    pub rss: f64,
+    /// sqrt(RSS / n).
+    pub rms: f64,
+    /// 1 − RSS/TSS about the mean of the observations, when they are given.
+    pub r_squared: Option<f64>,
+    /// n ln(RSS/n) + 2p, when RSS > 0 and n > p.
+    pub aic: Option<f64>,
+    /// n ln(RSS/n) + p ln n, when RSS > 0 and n > p.
+    pub bic: Option<f64>,
+    pub sigma: Sigma,
+    pub uncertainty: Uncertainty,
+}
+
+/// Ratio of singular values below which JᵀJ is taken as singular.
+const RANK_RTOL: f64 = 1e-12;
+
+impl FitStatistics {
+    /// Statistics from the Jacobian and residuals at the solution; `observed` gives R².
+    pub fn new(jac: &DMatrix<f64>, residuals: &DVector<f64>, observed: Option<&[f64]>, sigma: Sigma) -> FitStatistics {
+        let (n, p) = jac.shape();
+        let rss = residuals.norm_squared();
+        let r_squared = observed.map(|y| {
+            let mean = y.iter().sum::<f64>() / y.len() as f64;
+            let tss: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
+            1.0 - rss / tss
+        });
+        let informative = n > p && rss > 0.0;
+        let ll = n as f64 * (rss / n as f64).ln();
+        let uncertainty = uncertainty(jac, rss, sigma);
+        FitStatistics {
+            n,
+            p,
+            rss,
+            rms: (rss / n.max(1) as f64).sqrt(),
+            r_squared,
+            aic: informative.then(|| ll + 2.0 * p as f64),
+            bic: informative.then(|| ll + p as f64 * (n as f64).ln()),
+            sigma,
+            uncertainty,
+        }
+    }
+
+    /// Standard errors, when estimable.
+    pub fn std_errors(&self) -> Option<&[f64]> {
+        match &self.uncertainty {
+            Uncertainty::Estimable { std_errors, .. } => Some(std_errors),
+            Uncertainty::NotEstimable { .. } => None,
+        }
+    }
+
+    /// Correlation between parameters i and j, when estimable.
+    pub fn correlation(&self, i: usize, j: usize) -> Option<f64> {
+        match &self.uncertainty {
+            Uncertainty::Estimable { correlation, .. } => Some(correlation[i][j]),
+            Uncertainty::NotEstimable { .. } => None,
+        }
+    }
+}
+
+fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> Uncertainty {
+    let (n, p) = jac.shape();
+    if p == 0 {
+        return Uncertainty::NotEstimable { reason: "no free parameters".into() };
+    }
+    if sigma == Sigma::Relative && n <= p {
+        return Uncertainty::NotEstimable {
+            reason: format!("{n} informative points for {p} parameters: no residual degree of freedom"),
+        };
+    }
+    let svd = jac.clone().svd(false, true);
+    let s = &svd.singular_values;
+    let rank = s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count();
+    if rank < p || s.max() == 0.0 {
+        return Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") };
+    }
+    // (JᵀJ)⁻¹ = V S⁻² Vᵀ, without forming JᵀJ.
+    let v = svd.v_t.expect("requested").transpose();
+    let scaled = DMatrix::from_fn(p, p, |i, k| v[(i, k)] / (s[k] * s[k]));
+    let scale = match sigma {
+        Sigma::Relative => rss / (n - p) as f64,
+        Sigma::Absolute => 1.0,
+    };
+    let cov = scaled * v.transpose() * scale;
+    let se: Vec<f64> = (0..p).map(|i| cov[(i, i)].sqrt()).collect();
+    let rows = |m: &DMatrix<f64>| (0..p).map(|i| (0..p).map(|j| m[(i, j)]).collect()).collect();
+    let corr = DMatrix::from_fn(p, p, |i, j| cov[(i, j)] / (se[i] * se[j]));
+    Uncertainty::Estimable { std_errors: se, covariance: rows(&cov), correlation: rows(&corr) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_line_matches_the_textbook_formulas() {
+        // y = a + b x on x = 0..4: se(b)² = s² / Σ(x − x̄)², s² = RSS/(n − 2).
+        let x = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let r = DVector::from_vec(vec![0.1, -0.2, 0.05, 0.15, -0.1]);
+        let jac = DMatrix::from_fn(5, 2, |i, k| if k == 0 { 1.0 } else { x[i] });
+        let st = FitStatistics::new(&jac, &r, None, Sigma::Relative);
+        let s2 = r.norm_squared() / 3.0;
+        let se = st.std_errors().unwrap();
+        assert!((se[1] - (s2 / 10.0).sqrt()).abs() < 1e-15);
+        assert!((se[0] - (s2 * (1.0 / 5.0 + 4.0 / 10.0)).sqrt()).abs() < 1e-15);
+        // corr(a, b) = −x̄ / sqrt(mean(x²)) = −2/sqrt(6).
+        assert!((st.correlation(0, 1).unwrap() + 2.0 / 6f64.sqrt()).abs() < 1e-14);
+        let ll = 5.0 * (r.norm_squared() / 5.0).ln();
+        assert!(
+            (st.aic.unwrap() - (ll + 4.0)).abs() < 1e-12 && (st.bic.unwrap() - (ll + 2.0 * 5f64.ln())).abs() < 1e-12
+        );
+    }
+
+    #[test]
+    fn too_few_points_or_a_rank_deficient_jacobian_are_not_estimable() {
+        let r = DVector::from_vec(vec![0.1, -0.2]);
+        let jac = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, 4.0]);
+        assert!(matches!(
+            FitStatistics::new(&jac, &r, None, Sigma::Relative).uncertainty,
+            Uncertainty::NotEstimable { .. }
+        ));
+        let r = DVector::from_vec(vec![0.1, -0.2, 0.3]);
+        let jac = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, 3.0, 6.0]);
+        let st = FitStatistics::new(&jac, &r, None, Sigma::Relative);
+        assert!(matches!(st.uncertainty, Uncertainty::NotEstimable { ref reason } if reason.contains("rank 1")));
+    }
+}
