@@ -178,17 +178,14 @@ impl Residuals for Problem {
                 }
             }
             20 => {
-                let n = self.n;
                 for (i, fi) in f.iter_mut().enumerate().take(29) {
                     let t = (i + 1) as f64 / 29.0;
-                    let mut s1 = c(0.0);
-                    for j in 1..n {
-                        s1 = s1 + x[j] * (j as f64 * t.powi(j as i32 - 1));
-                    }
-                    let mut s2 = c(0.0);
-                    for (j, xj) in x.iter().enumerate().take(n) {
-                        s2 = s2 + *xj * t.powi(j as i32);
-                    }
+                    let s1 = x
+                        .iter()
+                        .enumerate()
+                        .skip(1)
+                        .fold(c(0.0), |acc, (j, &xj)| acc + xj * (j as f64 * t.powi(j as i32 - 1)));
+                    let s2 = x.iter().enumerate().fold(c(0.0), |acc, (j, &xj)| acc + xj * t.powi(j as i32));
                     *fi = s1 - s2 * s2 - 1.0;
                 }
                 f[29] = x[0];

@@ -103,6 +103,8 @@ impl Sub for Dual {
 
 impl Mul for Dual {
     type Output = Dual;
+    // The product rule adds; clippy cannot know.
+    #[allow(clippy::suspicious_arithmetic_impl)]
     fn mul(self, o: Dual) -> Dual {
         Dual { v: self.v * o.v, d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]) }
     }
@@ -110,6 +112,8 @@ impl Mul for Dual {
 
 impl Div for Dual {
     type Output = Dual;
+    // The quotient rule subtracts; clippy cannot know.
+    #[allow(clippy::suspicious_arithmetic_impl)]
     fn div(self, o: Dual) -> Dual {
         let q = self.v / o.v;
         Dual { v: q, d: std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v) }

@@ -66,8 +66,8 @@ impl FitStatistics {
             rss,
             rms: (rss / n.max(1) as f64).sqrt(),
             r_squared,
-            aic: informative.then(|| ll + 2.0 * p as f64),
-            bic: informative.then(|| ll + p as f64 * (n as f64).ln()),
+            aic: informative.then_some(ll + 2.0 * p as f64),
+            bic: informative.then_some(ll + p as f64 * (n as f64).ln()),
             sigma,
             uncertainty,
         }
