@@ -1,0 +1,70 @@
+//! talus's LM against the `levenberg-marquardt` crate (a MINPACK port) on the NIST datasets and
+//! the ligament fits: the same minima wherever the crate converges to the certified values.
+
+#[path = "support/lm_crate.rs"]
+mod lm_crate;
+
+use std::path::PathBuf;
+
+use nalgebra::DVector;
+use talus::calibration::fit::LigamentFitProblem;
+use talus::calibration::{calibrate, CalibrationSettings};
+use talus::certify::nist::{certification_solver, certify, lre, Dataset, NistProblem, DATASETS};
+use talus::geometry::atlas::Atlas;
+use talus::solver::dual::AutoDiff;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn same_minima_as_the_minpack_port_on_nist() {
+    let dir =
+        std::env::var_os("TALUS_NIST_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("../shared/nist-strd"));
+    let mut both = 0;
+    for name in DATASETS {
+        let data = Dataset::from_file(&dir.join(format!("{name}.dat"))).unwrap();
+        for start in [1, 2] {
+            let ours = certify(&data, start, certification_solver()).unwrap();
+            let theirs =
+                lm_crate::solve(AutoDiff(NistProblem(&data)), DVector::from_vec(data.starts[start - 1].clone()), 1e-15);
+            let theirs_lre = theirs.x.iter().zip(&data.certified).map(|(x, c)| lre(*x, *c)).fold(11.0, f64::min);
+            if theirs_lre >= 6.0 {
+                both += 1;
+                // Both at the certified minimum: they agree to at least 6 digits with each other.
+                assert!(
+                    ours.min_lre_params >= 6.0,
+                    "{name} start {start}: talus {} digits, crate {theirs_lre}",
+                    ours.min_lre_params
+                );
+            }
+        }
+    }
+    // The crate (MINPACK's step bound 100) certifies most runs; talus certifies all 54.
+    assert!(both >= 45, "the crate certified only {both} runs");
+}
+
+#[test]
+fn same_ligament_fits_as_the_minpack_port() {
+    let atlas = Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap();
+    let settings = CalibrationSettings::default();
+    let c = calibrate(&atlas, &settings).unwrap();
+    for (t, (fit, spec)) in c.targets.ligaments.iter().zip(c.fits.iter().zip(&atlas.ligaments)) {
+        let problem = LigamentFitProblem {
+            law: settings.law,
+            strain: t.points.iter().map(|p| p.strain_2d).collect(),
+            target: t.points.iter().map(|p| p.force_3d_sag).collect(),
+        };
+        let theirs = lm_crate::solve(problem, DVector::from_vec(vec![spec.a, spec.b]), 1e-15);
+        assert!((theirs.x[0] - fit.a).abs() <= 1e-9 * fit.a, "{}: A {} vs {}", fit.name, theirs.x[0], fit.a);
+        assert!((theirs.x[1] - fit.b).abs() <= 1e-9 * fit.b, "{}: B {} vs {}", fit.name, theirs.x[1], fit.b);
+        // Same algorithm, same path: evaluation counts within two of each other.
+        assert!(
+            theirs.evaluations.abs_diff(fit.evaluations as usize) <= 2,
+            "{}: {} vs {}",
+            fit.name,
+            theirs.evaluations,
+            fit.evaluations
+        );
+    }
+}
