@@ -124,7 +124,7 @@ fn bundled_calibration_reports_what_the_points_determine() {
     let c = calibrate(&bundled(), &CalibrationSettings::default()).unwrap();
     assert!((c.targets.mean_peak_force_3d() - 374.92).abs() < 0.05, "{}", c.targets.mean_peak_force_3d());
     for f in &c.fits {
-        assert!(f.termination.converged(), "{f:?}");
+        assert!(f.termination.converged, "{f:?}");
         let expected = if f.n_taut == 2 { FitStatus::ExactlyDetermined } else { FitStatus::Determined };
         assert_eq!(f.status, expected, "{}", f.name);
         assert!(f.a > 0.0 && f.b > 0.0);
@@ -163,4 +163,49 @@ fn bundled_calibration_matches_scipy_minpack() {
         assert!((fit.b - b).abs() <= 1e-11 * b, "{name}: B = {} vs SciPy {b}", fit.b);
         assert!(fit.evaluations <= 20, "{name}: {} evaluations", fit.evaluations);
     }
+}
+
+#[test]
+fn tied_and_fixed_parameters_in_a_calibration() {
+    use talus::calibration::{Fixed, LawParam, Tie};
+    let atlas = bundled();
+    let settings = CalibrationSettings {
+        tied: vec![Tie { parameter: LawParam::B, ligaments: vec!["ATT".into(), "TC".into(), "ATF".into()] }],
+        fixed: vec![Fixed { ligament: "PTF".into(), parameter: LawParam::B, value: None }],
+        ..CalibrationSettings::default()
+    };
+    settings.validate(&atlas, Path::new("exp.toml")).unwrap();
+    let c = calibrate(&atlas, &settings).unwrap();
+    let (att, tc, atf, ptf) = (&c.fits[0], &c.fits[1], &c.fits[3], &c.fits[5]);
+    assert_eq!((att.b, tc.b), (atf.b, atf.b), "one B for the tie");
+    assert_eq!(att.parameters, vec!["ATT.A", "TC.A", "ATF.A", "B"]);
+    assert_eq!((att.statistics.n, att.statistics.p), (9, 4));
+    assert_eq!(att.tied_with, vec!["TC".to_string(), "ATF".to_string()]);
+    assert_eq!(ptf.b, 34.62);
+    assert_eq!(ptf.fixed, vec!["B".to_string()]);
+    // One free parameter and two taut points: determined, with a standard error for A only.
+    assert_eq!(ptf.status, FitStatus::Determined);
+    assert!(ptf.std_error_a.is_some() && ptf.std_error_b.is_none() && ptf.correlation_ab.is_none());
+
+    let bad = CalibrationSettings {
+        tied: vec![Tie { parameter: LawParam::B, ligaments: vec!["ATT".into(), "XYZ".into()] }],
+        ..CalibrationSettings::default()
+    };
+    let e = bad.validate(&atlas, Path::new("exp.toml")).unwrap_err().to_string();
+    assert!(e.contains("exp.toml") && e.contains("tied[0].ligaments") && e.contains("XYZ"), "{e}");
+}
+
+#[test]
+fn fitted_json_round_trips_with_its_report() {
+    let atlas = bundled();
+    let settings = CalibrationSettings::default();
+    let c = calibrate(&atlas, &settings).unwrap();
+    let fitted = talus::calibration::fitted::FittedModel::new(&atlas, &settings, &c);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fitted.json");
+    std::fs::write(&path, fitted.to_json()).unwrap();
+    let back = talus::calibration::fitted::FittedModel::from_file(&path).unwrap();
+    assert!(back == fitted, "fitted.json does not read back bit for bit");
+    let att = &back.ligaments[0];
+    assert!(att.std_error_a.unwrap() > 0.0 && att.correlation_ab.unwrap() < -0.99);
 }

@@ -1,58 +1,99 @@
-//! One ligament's planar stiffness fit (Eq. 10): find (A, B) so that law(ε_2D,j; A, B) matches
-//! F_3D/sag,j over the displacements j, by Levenberg–Marquardt from the literature values.
+//! The planar stiffness fit (Eq. 10): find (A, B) so that law(ε_2D,j; A, B) matches F_3D/sag,j
+//! over the displacements j, from the literature values. Ligaments whose A or B is tied are
+//! fitted together as one group; fixed parameters stay at their value.
 
 use argmin::core::{Error as ArgminError, Jacobian, Operator};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::law::Law;
-use crate::solver::lm::{minimize, LevenbergMarquardt, LmTermination};
-use crate::targets::LigamentTargets;
+use crate::solver::fit::{fit, FitOutcome, Minimum, SolverSettings, Termination};
+use crate::solver::parameters::{ParamSpec, Parameterization};
+use crate::solver::statistics::{FitStatistics, Sigma};
 
-/// Eq. (10) residuals of one ligament; slack points (ε_2D ≤ 0) predict zero force (Eq. 8).
-#[derive(Clone, Debug)]
-pub struct LigamentFitProblem {
-    pub law: Law,
+/// The points of one ligament: planar strains and the projected 3D forces they must give.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Member {
     pub strain: Vec<f64>,
     pub target: Vec<f64>,
 }
 
-impl Operator for LigamentFitProblem {
+/// Eq. (10) residuals of a group of ligaments, stacked; `layout[i]` gives the indices of
+/// member i's A and B in the parameter vector (shared indices tie parameters). Slack points
+/// (ε_2D ≤ 0) predict zero force (Eq. 8).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupFitProblem {
+    pub law: Law,
+    pub members: Vec<Member>,
+    pub layout: Vec<[usize; 2]>,
+}
+
+impl GroupFitProblem {
+    /// One ligament with parameters [A, B].
+    pub fn single(law: Law, strain: Vec<f64>, target: Vec<f64>) -> GroupFitProblem {
+        GroupFitProblem { law, members: vec![Member { strain, target }], layout: vec![[0, 1]] }
+    }
+
+    fn n_residuals(&self) -> usize {
+        self.members.iter().map(|m| m.strain.len()).sum()
+    }
+
+    /// The targets, stacked like the residuals.
+    pub fn targets(&self) -> Vec<f64> {
+        self.members.iter().flat_map(|m| m.target.iter().copied()).collect()
+    }
+}
+
+impl Operator for GroupFitProblem {
     type Param = DVector<f64>;
     type Output = DVector<f64>;
 
-    fn apply(&self, p: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
-        let params = [p[0], p[1]];
-        Ok(DVector::from_fn(self.strain.len(), |j, _| self.law.force(params, self.strain[j]) - self.target[j]))
+    fn apply(&self, x: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
+        let mut out = Vec::with_capacity(self.n_residuals());
+        for (m, [ia, ib]) in self.members.iter().zip(&self.layout) {
+            let params = [x[*ia], x[*ib]];
+            out.extend(m.strain.iter().zip(&m.target).map(|(e, t)| self.law.force(params, *e) - t));
+        }
+        Ok(DVector::from_vec(out))
     }
 }
 
-impl Jacobian for LigamentFitProblem {
+impl Jacobian for GroupFitProblem {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
 
-    fn jacobian(&self, p: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
-        let params = [p[0], p[1]];
-        Ok(DMatrix::from_fn(self.strain.len(), 2, |j, k| self.law.eval(params, self.strain[j]).d_params[k]))
+    fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+        let mut jac = DMatrix::zeros(self.n_residuals(), x.len());
+        let mut row = 0;
+        for (m, [ia, ib]) in self.members.iter().zip(&self.layout) {
+            let params = [x[*ia], x[*ib]];
+            for e in &m.strain {
+                let d = self.law.eval(params, *e).d_params;
+                jac[(row, *ia)] += d[0];
+                jac[(row, *ib)] += d[1];
+                row += 1;
+            }
+        }
+        Ok(jac)
     }
 }
 
-/// How far the target points determine (A, B), and whether the fit can be used.
+/// How far the target points determine the parameters, and whether the fit can be used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FitStatus {
-    /// More taut points than parameters and a full-rank Jacobian: a least-squares fit.
+    /// More informative points than free parameters and a full-rank Jacobian.
     Determined,
-    /// As many taut points as parameters: the law interpolates them; no residual degree of
-    /// freedom judges the fit.
+    /// As many informative points as free parameters: the law interpolates them; no residual
+    /// degree of freedom judges the fit, and no standard errors exist.
     ExactlyDetermined,
-    /// Fewer taut points than parameters, or a rank-deficient Jacobian: the points do not fix
-    /// (A, B); the values depend on the start.
+    /// Fewer informative points than free parameters, or a rank-deficient Jacobian: the points
+    /// do not fix the parameters; the values depend on the start.
     Underdetermined,
-    /// A fitted parameter is not positive: the cable would not be a tension-only exponential.
+    /// A fitted parameter is not positive: the cable would not be a tension-only law.
     NonPhysical,
-    /// The solver ran out of budget.
+    /// The solver stopped on a budget or aborted.
     NotConverged,
 }
 
@@ -66,15 +107,31 @@ impl FitStatus {
     pub fn text(self) -> &'static str {
         match self {
             FitStatus::Determined => "determined",
-            FitStatus::ExactlyDetermined => "exactly determined (interpolates its 2 taut points)",
+            FitStatus::ExactlyDetermined => "exactly determined (interpolates its points)",
             FitStatus::Underdetermined => "UNDERDETERMINED by its points",
             FitStatus::NonPhysical => "NON-PHYSICAL (A or B <= 0)",
             FitStatus::NotConverged => "NOT CONVERGED",
         }
     }
+
+    /// The status of a fit from its statistics and its parameters.
+    pub fn of(outcome: &FitOutcome, a: f64, b: f64) -> FitStatus {
+        let st = &outcome.statistics;
+        if !outcome.termination.converged {
+            FitStatus::NotConverged
+        } else if !(a > 0.0 && b > 0.0) {
+            FitStatus::NonPhysical
+        } else if st.n < st.p || st.rank < st.p {
+            FitStatus::Underdetermined
+        } else if st.n == st.p {
+            FitStatus::ExactlyDetermined
+        } else {
+            FitStatus::Determined
+        }
+    }
 }
 
-/// The outcome of one ligament's fit.
+/// The outcome of one ligament's fit, with the statistics of the group it was fitted in.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
     pub name: String,
@@ -84,146 +141,215 @@ pub struct FitReport {
     /// Fitted planar B [–].
     #[serde(rename = "B")]
     pub b: f64,
-    /// Start of the fit: the literature A [N].
+    /// Standard error of A [N], when the points determine it.
+    pub std_error_a: Option<f64>,
+    /// Standard error of B, when the points determine it.
+    pub std_error_b: Option<f64>,
+    /// Correlation of A and B, when both are free and determined.
+    pub correlation_ab: Option<f64>,
+    /// The start of the fit: the literature A [N].
     pub literature_a: f64,
-    /// Start of the fit: the literature B.
+    /// The start of the fit: the literature B.
     pub literature_b: f64,
-    /// RMS of the Eq. (10) residuals over all points [N].
+    /// RMS of this ligament's Eq. (10) residuals over all its points [N].
     pub rms_residual_n: f64,
     pub n_points: usize,
     /// Points with ε_2D > 0, the only ones that carry information on (A, B).
     pub n_taut: usize,
     pub status: FitStatus,
+    /// Parameters held fixed (`A`, `B`).
+    pub fixed: Vec<String>,
+    /// Ligaments fitted jointly with this one through a tied parameter.
+    pub tied_with: Vec<String>,
+    pub active_bounds: Vec<String>,
     pub iterations: u64,
     pub evaluations: u64,
-    pub termination: LmTermination,
+    pub termination: Termination,
+    /// Names of the group's free parameters, in the order of the statistics.
+    pub parameters: Vec<String>,
+    pub statistics: FitStatistics,
+    /// Distinct minima of a multi-start (best first).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub minima: Vec<Minimum>,
 }
 
-/// Solver settings of a calibration.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FitSettings {
-    pub ftol: f64,
-    pub xtol: f64,
-    pub max_evaluations: u64,
+/// One ligament going into a group fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupMember {
+    pub name: String,
+    pub member: Member,
+    pub literature: [f64; 2],
+    /// Fixed values of A and B, if any.
+    pub fixed: [Option<f64>; 2],
 }
 
-impl Default for FitSettings {
-    fn default() -> Self {
-        FitSettings { ftol: 1e-12, xtol: 1e-12, max_evaluations: 2000 }
+/// Bounds of A and B for every ligament.
+pub type LawBounds = [[f64; 2]; 2];
+
+/// Fits a group of ligaments. `tie[k]` shares parameter k (0 = A, 1 = B) across the group.
+pub fn fit_group(
+    law: Law,
+    members: &[GroupMember],
+    tie: [bool; 2],
+    bounds: &LawBounds,
+    solver: &SolverSettings,
+) -> Result<Vec<FitReport>> {
+    // Parameter layout: per member its A and B, or the group's shared slot.
+    let mut specs: Vec<ParamSpec> = Vec::new();
+    let mut layout = vec![[0usize; 2]; members.len()];
+    for k in 0..2 {
+        let label = ["A", "B"][k];
+        if tie[k] {
+            let first = &members[0];
+            let fixed = members.iter().find_map(|m| m.fixed[k]);
+            let mut spec =
+                ParamSpec::free(label, fixed.unwrap_or(first.literature[k])).bounded(bounds[k][0], bounds[k][1]);
+            spec.fixed = fixed.is_some();
+            specs.push(spec);
+            let idx = specs.len() - 1;
+            layout.iter_mut().for_each(|l| l[k] = idx);
+        } else {
+            for (i, m) in members.iter().enumerate() {
+                let name = if members.len() == 1 { label.to_string() } else { format!("{}.{label}", m.name) };
+                let mut spec =
+                    ParamSpec::free(&name, m.fixed[k].unwrap_or(m.literature[k])).bounded(bounds[k][0], bounds[k][1]);
+                spec.fixed = m.fixed[k].is_some();
+                specs.push(spec);
+                layout[i][k] = specs.len() - 1;
+            }
+        }
     }
-}
-
-impl FitSettings {
-    /// The configured solver; errors name the bad setting.
-    pub fn solver(&self) -> Result<LevenbergMarquardt> {
-        LevenbergMarquardt::new().with_ftol(self.ftol)?.with_xtol(self.xtol)?.with_max_evaluations(self.max_evaluations)
-    }
-}
-
-/// Ratio of singular values of the Jacobian below which it is taken as rank-deficient.
-const RANK_RTOL: f64 = 1e-10;
-
-/// Fits one ligament's planar (A, B) from `start` (normally its literature values).
-pub fn fit_ligament(targets: &LigamentTargets, law: Law, start: [f64; 2], settings: &FitSettings) -> Result<FitReport> {
-    let problem = LigamentFitProblem {
-        law,
-        strain: targets.points.iter().map(|p| p.strain_2d).collect(),
-        target: targets.points.iter().map(|p| p.force_3d_sag).collect(),
-    };
-    let n_points = problem.strain.len();
-    let n_taut = problem.strain.iter().filter(|&&e| e > 0.0).count();
-    let check = problem.clone();
-    let result = minimize(problem, DVector::from_vec(start.to_vec()), settings.solver()?, u64::MAX)
-        .map_err(|e| Error::numerical(format!("calibration of {}", targets.name), e.to_string()))?;
-    let (a, b) = (result.x[0], result.x[1]);
-    let jac = check.jacobian(&result.x).map_err(|e| Error::numerical(&targets.name, e.to_string()))?;
-    let sv = jac.singular_values();
-    let rank_deficient = sv.max() == 0.0 || sv.min() <= RANK_RTOL * sv.max();
-    let status = if !result.termination.converged() {
-        FitStatus::NotConverged
-    } else if !(a > 0.0 && b > 0.0) {
-        FitStatus::NonPhysical
-    } else if n_taut < 2 || rank_deficient {
-        FitStatus::Underdetermined
-    } else if n_taut == 2 {
-        FitStatus::ExactlyDetermined
-    } else {
-        FitStatus::Determined
-    };
-    Ok(FitReport {
-        name: targets.name.clone(),
-        a,
-        b,
-        literature_a: start[0],
-        literature_b: start[1],
-        rms_residual_n: (result.rss / n_points as f64).sqrt(),
-        n_points,
-        n_taut,
-        status,
-        iterations: result.iterations,
-        evaluations: result.evaluations,
-        termination: result.termination,
-    })
+    let params = Parameterization::new(specs)?;
+    let problem =
+        GroupFitProblem { law, members: members.iter().map(|m| m.member.clone()).collect(), layout: layout.clone() };
+    let targets = problem.targets();
+    let outcome = fit(problem, &params, solver, Some(&targets), Sigma::Relative)?;
+    let free_names: Vec<String> = params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
+    let position = |slot: usize| params.free_indices().iter().position(|&i| i == slot);
+    let mut offset = 0;
+    Ok(members
+        .iter()
+        .zip(&layout)
+        .map(|(m, [ia, ib])| {
+            let (a, b) = (outcome.params[*ia], outcome.params[*ib]);
+            let n = m.member.strain.len();
+            let rss: f64 = outcome.residuals.rows(offset, n).norm_squared();
+            offset += n;
+            let se = |slot| position(slot).and_then(|k| outcome.statistics.std_errors().map(|s| s[k]));
+            let correlation_ab =
+                position(*ia).zip(position(*ib)).and_then(|(i, j)| outcome.statistics.correlation(i, j));
+            FitReport {
+                name: m.name.clone(),
+                a,
+                b,
+                std_error_a: se(*ia),
+                std_error_b: se(*ib),
+                correlation_ab,
+                literature_a: m.literature[0],
+                literature_b: m.literature[1],
+                rms_residual_n: (rss / n.max(1) as f64).sqrt(),
+                n_points: n,
+                n_taut: m.member.strain.iter().filter(|&&e| e > 0.0).count(),
+                status: FitStatus::of(&outcome, a, b),
+                fixed: (0..2).filter(|&k| m.fixed[k].is_some()).map(|k| ["A", "B"][k].to_string()).collect(),
+                tied_with: members.iter().filter(|o| o.name != m.name).map(|o| o.name.clone()).collect(),
+                active_bounds: outcome.active_bounds.clone(),
+                iterations: outcome.iterations,
+                evaluations: outcome.evaluations,
+                termination: outcome.termination.clone(),
+                parameters: free_names.clone(),
+                statistics: outcome.statistics.clone(),
+                minima: outcome.minima.clone(),
+            }
+        })
+        .collect())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::targets::TargetPoint;
 
-    fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> LigamentTargets {
-        let points = strains
-            .iter()
-            .map(|&e| TargetPoint {
-                displacement: [0.0; 3],
-                strain_3d: e,
-                force_3d: law.force(truth, e),
-                force_3d_sag: law.force(truth, e),
-                strain_2d: e,
-            })
-            .collect();
-        LigamentTargets { name: "SYN".into(), slack_length_3d: 1.0, slack_length_2d: 1.0, points }
+    const OPEN: LawBounds = [[0.0, f64::INFINITY], [0.0, f64::INFINITY]];
+
+    fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> GroupMember {
+        let member =
+            Member { strain: strains.to_vec(), target: strains.iter().map(|&e| law.force(truth, e)).collect() };
+        GroupMember { name: "SYN".into(), member, literature: [0.2868, 34.62], fixed: [None; 2] }
+    }
+
+    fn one(law: Law, m: GroupMember) -> FitReport {
+        fit_group(law, &[m], [false; 2], &OPEN, &SolverSettings::default()).unwrap().remove(0)
     }
 
     #[test]
     fn recovers_known_parameters_from_synthetic_targets() {
         for law in [Law::Funk, Law::Literal] {
             let truth = [0.41, 22.5];
-            let t = synthetic(law, truth, &[0.02, 0.05, 0.09, 0.13, -0.04]);
-            let r = fit_ligament(&t, law, [0.2868, 34.62], &FitSettings::default()).unwrap();
+            let r = one(law, synthetic(law, truth, &[0.02, 0.05, 0.09, 0.13, -0.04]));
             assert!((r.a - truth[0]).abs() < 1e-10 * truth[0], "{law:?}: A = {}", r.a);
             assert!((r.b - truth[1]).abs() < 1e-10 * truth[1], "{law:?}: B = {}", r.b);
             assert_eq!((r.status, r.n_taut, r.n_points), (FitStatus::Determined, 4, 5));
+            assert_eq!(r.statistics.n, 4, "the slack point is not an observation");
             assert!(r.rms_residual_n < 1e-10);
+            // A and B of this law are strongly anti-correlated.
+            assert!(r.correlation_ab.unwrap() < -0.9, "{:?}", r.correlation_ab);
         }
     }
 
     #[test]
     fn too_few_taut_points_are_reported_not_hidden() {
-        let t = synthetic(Law::Funk, [0.3, 30.0], &[0.05, -0.02, -0.1]);
-        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
+        let r = one(Law::Funk, synthetic(Law::Funk, [0.3, 30.0], &[0.05, -0.02, -0.1]));
         assert_eq!(r.status, FitStatus::Underdetermined);
-        let t = synthetic(Law::Funk, [0.3, 30.0], &[0.05, 0.08, -0.1]);
-        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
+        let r = one(Law::Funk, synthetic(Law::Funk, [0.3, 30.0], &[0.05, 0.08, -0.1]));
         assert_eq!(r.status, FitStatus::ExactlyDetermined);
+        assert!(r.std_error_a.is_none());
         assert!((r.a - 0.3).abs() < 1e-9 && (r.b - 30.0).abs() < 1e-8, "{r:?}");
-        let t = synthetic(Law::Funk, [0.3, 30.0], &[-0.05, -0.1]);
-        let r = fit_ligament(&t, Law::Funk, [0.2868, 34.62], &FitSettings::default()).unwrap();
-        assert_eq!((r.status, r.a, r.b), (FitStatus::Underdetermined, 0.2868, 34.62));
+        let r = one(Law::Funk, synthetic(Law::Funk, [0.3, 30.0], &[-0.05, -0.1]));
+        assert_eq!(r.status, FitStatus::Underdetermined);
+        // No taut point: the parameters stay at the start (to the rounding of the bound transform).
+        assert!((r.a / 0.2868 - 1.0).abs() < 1e-14 && (r.b / 34.62 - 1.0).abs() < 1e-14, "{r:?}");
     }
 
     #[test]
-    fn fit_jacobian_matches_central_differences() {
-        let p = LigamentFitProblem { law: Law::Funk, strain: vec![0.03, 0.11, -0.02], target: vec![1.0, 2.0, 0.0] };
-        let x = DVector::from_vec(vec![0.3, 25.0]);
+    fn a_fixed_b_leaves_a_to_fit() {
+        let mut m = synthetic(Law::Funk, [0.3, 30.0], &[0.05, 0.08, 0.1]);
+        m.fixed[1] = Some(30.0);
+        let r = one(Law::Funk, m);
+        assert_eq!((r.b, r.fixed.clone(), r.parameters.clone()), (30.0, vec!["B".to_string()], vec!["A".to_string()]));
+        assert!((r.a - 0.3).abs() < 1e-12 && r.status == FitStatus::Determined && r.std_error_b.is_none());
+    }
+
+    #[test]
+    fn a_tied_b_is_one_parameter_for_the_group() {
+        let mut m1 = synthetic(Law::Funk, [0.3, 25.0], &[0.05, 0.08, 0.1]);
+        let mut m2 = synthetic(Law::Funk, [0.7, 25.0], &[0.02, 0.04, 0.12]);
+        m1.name = "L1".into();
+        m2.name = "L2".into();
+        let r = fit_group(Law::Funk, &[m1, m2], [false, true], &OPEN, &SolverSettings::default()).unwrap();
+        assert_eq!(r[0].parameters, vec!["L1.A", "L2.A", "B"]);
+        assert!((r[0].b - 25.0).abs() < 1e-9 && r[0].b == r[1].b);
+        assert!((r[0].a - 0.3).abs() < 1e-10 && (r[1].a - 0.7).abs() < 1e-10);
+        assert_eq!((r[0].tied_with.clone(), r[0].statistics.n, r[0].statistics.p), (vec!["L2".to_string()], 6, 3));
+    }
+
+    #[test]
+    fn group_jacobian_matches_central_differences() {
+        let p = GroupFitProblem {
+            law: Law::Funk,
+            members: vec![
+                Member { strain: vec![0.03, 0.11, -0.02], target: vec![1.0, 2.0, 0.0] },
+                Member { strain: vec![0.05, 0.07], target: vec![1.5, 2.5] },
+            ],
+            layout: vec![[0, 2], [1, 2]],
+        };
+        let x = DVector::from_vec(vec![0.3, 0.5, 25.0]);
         let jac = p.jacobian(&x).unwrap();
-        for k in 0..2 {
+        for k in 0..3 {
             let h = 1e-6 * x[k];
-            let mut dx = DVector::zeros(2);
+            let mut dx = DVector::zeros(3);
             dx[k] = h;
             let fd = (p.apply(&(&x + &dx)).unwrap() - p.apply(&(&x - &dx)).unwrap()) / (2.0 * h);
-            for j in 0..3 {
+            for j in 0..5 {
                 assert!((jac[(j, k)] - fd[j]).abs() <= 1e-7 * (1.0 + fd[j].abs()), "J[{j},{k}]");
             }
         }

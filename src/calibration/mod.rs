@@ -1,23 +1,102 @@
-//! Calibration (Section 2.3): 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
+//! Calibration (Section 2.3): 3D targets, then the planar (A, B) of every ligament (Eq. 10),
+//! with bounds, fixed and tied parameters as options.
 
 pub mod fit;
 pub mod fitted;
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::model::law::Law;
+use crate::solver::fit::SolverSettings;
 use crate::targets::{Targets, PAPER_DISPLACEMENTS_MM};
-use fit::{fit_ligament, FitReport, FitSettings};
+use fit::{fit_group, FitReport, GroupMember, LawBounds, Member};
+
+/// A or B of a ligament law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum LawParam {
+    A,
+    B,
+}
+
+impl LawParam {
+    fn index(self) -> usize {
+        match self {
+            LawParam::A => 0,
+            LawParam::B => 1,
+        }
+    }
+}
+
+/// Bounds of one parameter; a missing side is unbounded.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bound {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upper: Option<f64>,
+}
+
+impl Bound {
+    fn pair(&self) -> [f64; 2] {
+        [self.lower.unwrap_or(f64::NEG_INFINITY), self.upper.unwrap_or(f64::INFINITY)]
+    }
+}
+
+/// Bounds of A and B for every ligament; by default both are positive.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bounds {
+    #[serde(rename = "A")]
+    pub a: Bound,
+    #[serde(rename = "B")]
+    pub b: Bound,
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        let positive = Bound { lower: Some(0.0), upper: None };
+        Bounds { a: positive, b: positive }
+    }
+}
+
+/// A parameter held fixed: at `value`, or at its literature value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fixed {
+    pub ligament: String,
+    pub parameter: LawParam,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<f64>,
+}
+
+/// One parameter shared by several ligaments, which are then fitted together.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tie {
+    pub parameter: LawParam,
+    pub ligaments: Vec<String>,
+}
 
 /// What a calibration needs besides the atlas.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CalibrationSettings {
     pub law: Law,
     /// TCS translations of the 3D model [mm].
     pub displacements_mm: Vec<[f64; 3]>,
-    pub solver: FitSettings,
+    #[serde(default)]
+    pub solver: SolverSettings,
+    #[serde(default)]
+    pub bounds: Bounds,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed: Vec<Fixed>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tied: Vec<Tie>,
 }
 
 impl Default for CalibrationSettings {
@@ -25,8 +104,92 @@ impl Default for CalibrationSettings {
         CalibrationSettings {
             law: Law::Funk,
             displacements_mm: PAPER_DISPLACEMENTS_MM.to_vec(),
-            solver: FitSettings::default(),
+            solver: SolverSettings::default(),
+            bounds: Bounds::default(),
+            fixed: Vec::new(),
+            tied: Vec::new(),
         }
+    }
+}
+
+impl CalibrationSettings {
+    /// Checks the settings against an atlas; `path` names the file they came from.
+    pub fn validate(&self, atlas: &Atlas, path: &Path) -> Result<()> {
+        let bad = |field: &str, value: String, reason: &str| Error::Invalid {
+            path: path.to_path_buf(),
+            entry: "calibration".into(),
+            field: field.into(),
+            value,
+            reason: reason.into(),
+        };
+        if self.displacements_mm.is_empty() {
+            return Err(bad("displacements_mm", "[]".into(), "at least one displacement is required"));
+        }
+        for (j, d) in self.displacements_mm.iter().enumerate() {
+            if d.iter().any(|v| !v.is_finite()) {
+                return Err(bad(&format!("displacements_mm[{j}]"), format!("{d:?}"), "must be finite"));
+            }
+        }
+        self.solver.validate()?;
+        for (name, b) in [("bounds.A", self.bounds.a), ("bounds.B", self.bounds.b)] {
+            let [lo, hi] = b.pair();
+            if lo.is_nan() || hi.is_nan() || lo >= hi {
+                return Err(bad(name, format!("{b:?}"), "needs lower < upper"));
+            }
+        }
+        let known = |l: &str| atlas.ligament_index(l).is_some();
+        let mut seen = std::collections::HashSet::new();
+        for (k, f) in self.fixed.iter().enumerate() {
+            if !known(&f.ligament) {
+                return Err(bad(
+                    &format!("fixed[{k}].ligament"),
+                    format!("{:?}", f.ligament),
+                    "no such ligament in the atlas",
+                ));
+            }
+            if let Some(v) = f.value.filter(|v| !v.is_finite()) {
+                return Err(bad(&format!("fixed[{k}].value"), v.to_string(), "must be finite"));
+            }
+            if !seen.insert((f.ligament.clone(), f.parameter)) {
+                return Err(bad(&format!("fixed[{k}]"), format!("{:?}", f.ligament), "fixed twice"));
+            }
+        }
+        let mut tied = std::collections::HashSet::new();
+        for (k, t) in self.tied.iter().enumerate() {
+            if t.ligaments.len() < 2 {
+                return Err(bad(
+                    &format!("tied[{k}].ligaments"),
+                    format!("{:?}", t.ligaments),
+                    "a tie needs two or more ligaments",
+                ));
+            }
+            for l in &t.ligaments {
+                if !known(l) {
+                    return Err(bad(
+                        &format!("tied[{k}].ligaments"),
+                        format!("{l:?}"),
+                        "no such ligament in the atlas",
+                    ));
+                }
+                if !tied.insert(l.clone()) {
+                    return Err(bad(
+                        &format!("tied[{k}].ligaments"),
+                        format!("{l:?}"),
+                        "a ligament can be in one tie only",
+                    ));
+                }
+            }
+            let fixed_values: Vec<_> =
+                self.fixed.iter().filter(|f| f.parameter == t.parameter && t.ligaments.contains(&f.ligament)).collect();
+            if fixed_values.len() > 1 {
+                return Err(bad(
+                    &format!("tied[{k}]"),
+                    format!("{:?}", t.ligaments),
+                    "fix a tied parameter on one ligament only",
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -44,14 +207,41 @@ impl Calibration {
     }
 }
 
-/// Computes the 3D targets and fits every ligament from its literature values.
+/// Computes the 3D targets and fits every ligament (or tied group) from its literature values.
 pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibration> {
     let targets = Targets::compute(atlas, settings.law, &settings.displacements_mm);
-    let fits = targets
-        .ligaments
-        .iter()
-        .zip(&atlas.ligaments)
-        .map(|(t, spec)| fit_ligament(t, settings.law, [spec.a, spec.b], &settings.solver))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(Calibration { targets, fits })
+    let bounds: LawBounds = [settings.bounds.a.pair(), settings.bounds.b.pair()];
+    let member = |i: usize| {
+        let spec = &atlas.ligaments[i];
+        let t = &targets.ligaments[i];
+        let mut fixed = [None; 2];
+        for f in settings.fixed.iter().filter(|f| f.ligament == spec.name) {
+            fixed[f.parameter.index()] = Some(f.value.unwrap_or([spec.a, spec.b][f.parameter.index()]));
+        }
+        GroupMember {
+            name: spec.name.clone(),
+            member: Member {
+                strain: t.points.iter().map(|p| p.strain_2d).collect(),
+                target: t.points.iter().map(|p| p.force_3d_sag).collect(),
+            },
+            literature: [spec.a, spec.b],
+            fixed,
+        }
+    };
+    let mut fits: Vec<Option<FitReport>> = vec![None; atlas.ligaments.len()];
+    for tie in &settings.tied {
+        let idx: Vec<usize> = tie.ligaments.iter().filter_map(|l| atlas.ligament_index(l)).collect();
+        let members: Vec<GroupMember> = idx.iter().map(|&i| member(i)).collect();
+        let mut flags = [false; 2];
+        flags[tie.parameter.index()] = true;
+        for (i, report) in idx.into_iter().zip(fit_group(settings.law, &members, flags, &bounds, &settings.solver)?) {
+            fits[i] = Some(report);
+        }
+    }
+    for (i, slot) in fits.iter_mut().enumerate() {
+        if slot.is_none() {
+            *slot = fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver)?.pop();
+        }
+    }
+    Ok(Calibration { targets, fits: fits.into_iter().map(|f| f.expect("every ligament fitted")).collect() })
 }

@@ -6,13 +6,13 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::calibration::fit::FitSettings;
 use crate::calibration::fitted::FittedModel;
-use crate::calibration::{calibrate, Calibration, CalibrationSettings};
+use crate::calibration::{calibrate, Bounds, Calibration, CalibrationSettings, Fixed, Tie};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::model::law::Law;
+use crate::solver::fit::SolverSettings;
 use crate::statics::equilibrium::EquilibriumSolver;
 use crate::statics::model::PlanarModel;
 use crate::statics::sweep::{sweep, Sweep, SweepSpec};
@@ -51,37 +51,20 @@ impl SimulationSpec {
     }
 }
 
-/// The `[calibration]` table.
+/// The `[calibration]` table: everything of [`CalibrationSettings`] but the law.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
     #[serde(default = "paper_displacements")]
     pub displacements_mm: Vec<[f64; 3]>,
-    /// Solver tolerances of the fits (see [`FitSettings`]).
-    #[serde(default = "default_ftol")]
-    pub ftol: f64,
-    #[serde(default = "default_xtol")]
-    pub xtol: f64,
-    #[serde(default = "default_max_evaluations")]
-    pub max_evaluations: u64,
-}
-
-fn default_ftol() -> f64 {
-    FitSettings::default().ftol
-}
-
-fn default_xtol() -> f64 {
-    FitSettings::default().xtol
-}
-
-fn default_max_evaluations() -> u64 {
-    FitSettings::default().max_evaluations
-}
-
-impl CalibrationSection {
-    pub fn solver(&self) -> FitSettings {
-        FitSettings { ftol: self.ftol, xtol: self.xtol, max_evaluations: self.max_evaluations }
-    }
+    #[serde(default)]
+    pub solver: SolverSettings,
+    #[serde(default)]
+    pub bounds: Bounds,
+    #[serde(default)]
+    pub fixed: Vec<Fixed>,
+    #[serde(default)]
+    pub tied: Vec<Tie>,
 }
 
 fn paper_displacements() -> Vec<[f64; 3]> {
@@ -92,9 +75,10 @@ impl Default for CalibrationSection {
     fn default() -> Self {
         CalibrationSection {
             displacements_mm: paper_displacements(),
-            ftol: default_ftol(),
-            xtol: default_xtol(),
-            max_evaluations: default_max_evaluations(),
+            solver: SolverSettings::default(),
+            bounds: Bounds::default(),
+            fixed: Vec::new(),
+            tied: Vec::new(),
         }
     }
 }
@@ -157,8 +141,7 @@ impl Experiment {
                 "needs a name usable as a folder",
             ));
         }
-        validate_displacements(&f.calibration.displacements_mm, path)?;
-        f.calibration.solver().solver()?;
+        self.calibration_settings().validate(&self.atlas, path)?;
         if f.simulations.is_empty() {
             return Err(invalid(
                 path,
@@ -189,10 +172,14 @@ impl Experiment {
 
     /// The calibration settings of this experiment.
     pub fn calibration_settings(&self) -> CalibrationSettings {
+        let c = &self.file.calibration;
         CalibrationSettings {
             law: self.file.law,
-            displacements_mm: self.file.calibration.displacements_mm.clone(),
-            solver: self.file.calibration.solver(),
+            displacements_mm: c.displacements_mm.clone(),
+            solver: c.solver,
+            bounds: c.bounds,
+            fixed: c.fixed.clone(),
+            tied: c.tied.clone(),
         }
     }
 
@@ -225,31 +212,6 @@ impl Experiment {
         }
         Ok(atlas)
     }
-}
-
-/// Checks a set of calibration displacements.
-pub fn validate_displacements(displacements: &[[f64; 3]], path: &Path) -> Result<()> {
-    if displacements.is_empty() {
-        return Err(invalid(
-            path,
-            "calibration",
-            "displacements_mm",
-            "[]".into(),
-            "at least one displacement is required",
-        ));
-    }
-    for (j, d) in displacements.iter().enumerate() {
-        if d.iter().any(|v| !v.is_finite()) {
-            return Err(invalid(
-                path,
-                "calibration",
-                &format!("displacements_mm[{j}]"),
-                format!("{d:?}"),
-                "must be finite",
-            ));
-        }
-    }
-    Ok(())
 }
 
 fn describe(mods: &[Modification]) -> String {
@@ -319,7 +281,7 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
                             bad.name,
                             sim.name
                         ),
-                        format!("A = {}, B = {}: {} ({})", bad.a, bad.b, bad.status.text(), bad.termination.text()),
+                        format!("A = {}, B = {}: {} ({})", bad.a, bad.b, bad.status.text(), bad.termination.text),
                     ));
                 }
                 let label = if sim.modify.is_empty() { "base".to_string() } else { sim.name.clone() };

@@ -121,27 +121,42 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("failed".to_string(), |v| format!("{v:.2}"))
 }
 
-/// The per-ligament fits as a table, each line indented by `indent`.
+/// The per-ligament fits as a table, each line indented by `indent`: value ± standard error,
+/// the A–B correlation, RMS residual, taut points, status and termination.
 pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
+    let pm = |v: f64, se: Option<f64>, digits: usize| match se {
+        Some(se) => format!("{v:.digits$} ± {se:.digits$}"),
+        None => format!("{v:.digits$}"),
+    };
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{indent}{:<8} {:>10} {:>9} {:>11} {:>5} {:>5}  status",
-        "ligament", "A [N]", "B", "RMS [N]", "taut", "evals"
+        "{indent}{:<8} {:>21} {:>19} {:>9} {:>10} {:>5} {:>5}  status",
+        "ligament", "A [N]", "B", "corr", "RMS [N]", "taut", "evals"
     );
     for f in fits {
+        let mut notes = vec![f.termination.text.clone()];
+        notes.extend(f.fixed.iter().map(|p| format!("{p} fixed")));
+        if !f.tied_with.is_empty() {
+            notes.push(format!("tied with {}", f.tied_with.join(", ")));
+        }
+        notes.extend(f.active_bounds.iter().map(|b| format!("bound {b} active")));
+        if f.minima.len() > 1 {
+            notes.push(format!("{} distinct minima", f.minima.len()));
+        }
         let _ = writeln!(
             out,
-            "{indent}{:<8} {:>10.5} {:>9.4} {:>11.3e} {:>3}/{} {:>5}  {} ({})",
+            "{indent}{:<8} {:>21} {:>19} {:>9} {:>10.3e} {:>3}/{} {:>5}  {}; {}",
             f.name,
-            f.a,
-            f.b,
+            pm(f.a, f.std_error_a, 5),
+            pm(f.b, f.std_error_b, 3),
+            f.correlation_ab.map_or("-".into(), |c| format!("{c:.6}")),
             f.rms_residual_n,
             f.n_taut,
             f.n_points,
             f.evaluations,
             f.status.text(),
-            f.termination.text()
+            notes.join("; ")
         );
     }
     out

@@ -86,18 +86,34 @@ pub fn targets_csv(targets: &Targets) -> Vec<u8> {
     csv_bytes(header, rows)
 }
 
-/// One row per ligament fit.
+/// An optional number as text, empty when absent.
+fn opt(v: Option<f64>) -> String {
+    v.map(num).unwrap_or_default()
+}
+
+/// One row per ligament fit: values, standard errors, correlation, goodness of fit, status.
 pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
     let header = [
         "ligament",
         "A_n",
         "B",
+        "A_se_n",
+        "B_se",
+        "corr_AB",
         "literature_A_n",
         "literature_B",
         "rms_residual_n",
         "n_points",
         "n_taut",
+        "dof",
+        "r_squared",
+        "aic",
+        "bic",
         "status",
+        "fixed",
+        "tied_with",
+        "active_bounds",
+        "solver",
         "iterations",
         "evaluations",
         "termination",
@@ -108,20 +124,33 @@ pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
         .iter()
         .map(|f| {
             let status = serde_json::to_value(f.status).expect("enum").as_str().unwrap_or_default().to_string();
-            let term = serde_json::to_value(f.termination).expect("enum").as_str().unwrap_or_default().to_string();
+            let solver =
+                serde_json::to_value(f.termination.solver).expect("enum").as_str().unwrap_or_default().to_string();
+            let st = &f.statistics;
             vec![
                 f.name.clone(),
                 num(f.a),
                 num(f.b),
+                opt(f.std_error_a),
+                opt(f.std_error_b),
+                opt(f.correlation_ab),
                 num(f.literature_a),
                 num(f.literature_b),
                 num(f.rms_residual_n),
                 f.n_points.to_string(),
                 f.n_taut.to_string(),
+                st.n.saturating_sub(st.p).to_string(),
+                opt(st.r_squared),
+                opt(st.aic),
+                opt(st.bic),
                 status,
+                f.fixed.join(" "),
+                f.tied_with.join(" "),
+                f.active_bounds.join("; "),
+                solver,
                 f.iterations.to_string(),
                 f.evaluations.to_string(),
-                term,
+                f.termination.code.clone(),
             ]
         })
         .collect();

@@ -2,5 +2,8 @@
 //! automatic differentiation, and fit statistics.
 
 pub mod dual;
+pub mod fit;
 pub mod lm;
+pub mod parameters;
+pub mod random;
 pub mod statistics;

@@ -31,6 +31,8 @@ pub struct FitStatistics {
     pub n: usize,
     /// Free parameters.
     pub p: usize,
+    /// Numerical rank of the Jacobian (singular values above 1e-12 of the largest).
+    pub rank: usize,
     pub rss: f64,
     /// sqrt(RSS / n).
     pub rms: f64,
@@ -63,6 +65,7 @@ impl FitStatistics {
         FitStatistics {
             n,
             p,
+            rank: rank(jac),
             rss,
             rms: (rss / n.max(1) as f64).sqrt(),
             r_squared,
@@ -90,6 +93,14 @@ impl FitStatistics {
     }
 }
 
+fn rank(jac: &DMatrix<f64>) -> usize {
+    if jac.is_empty() {
+        return 0;
+    }
+    let s = jac.singular_values();
+    s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count()
+}
+
 fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> Uncertainty {
     let (n, p) = jac.shape();
     if p == 0 {
@@ -113,10 +124,12 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> Uncertainty {
         Sigma::Relative => rss / (n - p) as f64,
         Sigma::Absolute => 1.0,
     };
-    let cov = scaled * v.transpose() * scale;
+    let inverse = scaled * v.transpose();
+    let cov = &inverse * scale;
     let se: Vec<f64> = (0..p).map(|i| cov[(i, i)].sqrt()).collect();
     let rows = |m: &DMatrix<f64>| (0..p).map(|i| (0..p).map(|j| m[(i, j)]).collect()).collect();
-    let corr = DMatrix::from_fn(p, p, |i, j| cov[(i, j)] / (se[i] * se[j]));
+    // The correlation does not depend on the scale; from (JᵀJ)⁻¹ it stays defined at RSS = 0.
+    let corr = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] / (inverse[(i, i)] * inverse[(j, j)]).sqrt());
     Uncertainty::Estimable { std_errors: se, covariance: rows(&cov), correlation: rows(&corr) }
 }
 

@@ -1,0 +1,78 @@
+//! Seeded pseudo-random numbers that never change between releases (SplitMix64), and Latin
+//! hypercube samples for multi-start fits.
+
+/// SplitMix64 (Steele, Lea & Flood 2014): tiny, fast, and fixed forever, so a seed always gives
+/// the same samples.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> Self {
+        SplitMix64(seed)
+    }
+
+    /// A generator for item `index` of a stream seeded by `seed`, independent of the others.
+    pub fn for_item(seed: u64, index: u64) -> Self {
+        let mut g = SplitMix64(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        g.next_u64();
+        g
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1), 53 random bits.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform integer in 0..n.
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.uniform() * n as f64) as usize % n.max(1)
+    }
+}
+
+/// `n` points of a Latin hypercube in [0, 1)^dim: each coordinate has exactly one point in
+/// each of its n strata.
+pub fn latin_hypercube(n: usize, dim: usize, rng: &mut SplitMix64) -> Vec<Vec<f64>> {
+    let mut points = vec![vec![0.0; dim]; n];
+    for d in 0..dim {
+        let mut strata: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            strata.swap(i, rng.below(i + 1));
+        }
+        for (p, s) in points.iter_mut().zip(strata) {
+            p[d] = (s as f64 + rng.uniform()) / n as f64;
+        }
+    }
+    points
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splitmix_reference_values() {
+        // First outputs for seed 1234567 (the reference implementation's test vector).
+        let mut g = SplitMix64::new(1234567);
+        assert_eq!(g.next_u64(), 6457827717110365317);
+        assert_eq!(g.next_u64(), 3203168211198807973);
+    }
+
+    #[test]
+    fn latin_hypercube_fills_every_stratum_once() {
+        let mut g = SplitMix64::new(7);
+        let pts = latin_hypercube(10, 3, &mut g);
+        for d in 0..3 {
+            let mut seen: Vec<usize> = pts.iter().map(|p| (p[d] * 10.0) as usize).collect();
+            seen.sort();
+            assert_eq!(seen, (0..10).collect::<Vec<_>>());
+        }
+    }
+}
