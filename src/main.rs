@@ -8,11 +8,13 @@ use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 
 use talus::calibration::fitted::FittedModel;
+use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::{run_experiment, Experiment};
 use talus::export::{summary, tables, write_atomic, write_experiment};
 use talus::geometry::atlas::Atlas;
 use talus::model::law::Law;
+use talus::solver::fit::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::paper_angle_deg;
 use talus::statics::sweep::{sweep, SweepSpec};
@@ -63,6 +65,33 @@ enum Command {
         /// Where to write fitted.json.
         #[arg(long, default_value = "fitted.json")]
         out: PathBuf,
+        #[command(flatten)]
+        solver: SolverArgs,
+    },
+    /// Fit a ligament law to your own tensile-test data and print the report.
+    ///
+    /// DATA.csv has a header row naming the columns `strain` (a fraction: 0.01 = 1 %) and
+    /// `force_n` (force [N]), and optionally `sigma_n`, the standard deviation of each force
+    /// [N] (the residuals are then weighted by 1/sigma). Other columns are ignored, `#` starts a
+    /// comment line. Prints A and B (for blankevoort: A = k [N], B = eps_l) with standard errors,
+    /// their correlation, RMS residual, R^2, AIC/BIC and the solver's termination reason.
+    FitLaw {
+        /// Tensile-test CSV (see above).
+        data: PathBuf,
+        /// funk: A(exp(B eps) - 1); literal: A exp(B eps - 1); blankevoort: toe A eps^2/(4B) to 2B, then A(eps - B).
+        #[arg(long, value_enum, default_value_t = Law::Funk)]
+        law: Law,
+        /// Starting A,B [default: read off the data].
+        #[arg(long, value_parser = parse_pair, allow_hyphen_values = true)]
+        start: Option<[f64; 2]>,
+        /// Use sigma_n as known standard deviations: covariance (J^T W J)^-1, not scaled by the residual variance.
+        #[arg(long)]
+        absolute_sigma: bool,
+        /// Also write the report as JSON.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        solver: SolverArgs,
     },
     /// Solve a moment sweep on a fitted model (fitted.json from `talus run` or `talus calibrate`).
     ///
@@ -100,6 +129,41 @@ enum Command {
     },
 }
 
+/// Solver options shared by the fitting commands.
+#[derive(clap::Args)]
+struct SolverArgs {
+    /// Least-squares solver.
+    #[arg(long, value_enum, default_value_t = SolverKind::Lm)]
+    solver: SolverKind,
+    /// Number of starts (a seeded Latin hypercube within the bounds); 1 fits from the start only.
+    #[arg(long, default_value_t = 1)]
+    multistart: usize,
+    /// Seed of the multi-start.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl SolverArgs {
+    fn settings(&self) -> SolverSettings {
+        SolverSettings {
+            kind: self.solver,
+            multistart: (self.multistart > 1).then_some(MultiStart { starts: self.multistart, seed: self.seed }),
+            ..SolverSettings::default()
+        }
+    }
+}
+
+fn parse_pair(text: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    match parts.as_slice() {
+        [a, b] => match (a.trim().parse::<f64>(), b.trim().parse::<f64>()) {
+            (Ok(a), Ok(b)) if a.is_finite() && b.is_finite() => Ok([a, b]),
+            _ => Err(format!("{text:?}: expected two finite numbers A,B")),
+        },
+        _ => Err(format!("{text:?}: expected A,B")),
+    }
+}
+
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum Suite {
     Nist,
@@ -122,7 +186,10 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Run { experiment, out } => run_command(&experiment, out),
-        Command::Calibrate { atlas, law, out } => calibrate_command(&atlas, law, &out),
+        Command::Calibrate { atlas, law, out, solver } => calibrate_command(&atlas, law, &out, solver.settings()),
+        Command::FitLaw { data, law, start, absolute_sigma, out, solver } => {
+            fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
+        }
         Command::Selftest { suite, dir } => selftest_command(suite, &dir),
         Command::Sweep { fitted, from, to, steps, out } => {
             sweep_command(&fitted, SweepSpec { from_nm: from, to_nm: to, steps }, out)
@@ -152,9 +219,9 @@ fn run_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn calibrate_command(atlas_path: &Path, law: Law, out: &Path) -> anyhow::Result<()> {
+fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSettings) -> anyhow::Result<()> {
     let atlas = Atlas::from_file(atlas_path)?;
-    let settings = CalibrationSettings { law, ..CalibrationSettings::default() };
+    let settings = CalibrationSettings { law, solver, ..CalibrationSettings::default() };
     let calibration = calibrate(&atlas, &settings).with_context(|| format!("calibrating {}", atlas_path.display()))?;
     let fitted = FittedModel::new(&atlas, &settings, &calibration);
     write_atomic(out, fitted.to_json().as_bytes())?;
@@ -195,6 +262,45 @@ fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::
     let failed = result.failed_loads();
     if !failed.is_empty() {
         bail!("{} load step(s) not accepted: {:?} N*m", failed.len(), failed);
+    }
+    Ok(())
+}
+
+fn fit_law_command(
+    path: &Path,
+    law: Law,
+    start: Option<[f64; 2]>,
+    absolute_sigma: bool,
+    out: Option<&Path>,
+    solver: &SolverSettings,
+) -> anyhow::Result<()> {
+    let data = TensileData::from_csv(path)?;
+    let report = fit_law(&data, law, start, solver, absolute_sigma)?;
+    let f = &report.fit;
+    let st = &f.statistics;
+    println!("{} ({} points), law {}", path.display(), f.n_points, report.law.formula());
+    print!("{}", summary::fit_table(std::slice::from_ref(f), ""));
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6}"));
+    println!(
+        "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}; R^2 = {}; AIC = {}; BIC = {}; covariance {}",
+        st.n,
+        st.p,
+        st.n.saturating_sub(st.p),
+        st.rss,
+        opt(st.r_squared),
+        opt(st.aic),
+        opt(st.bic),
+        if absolute_sigma { "from the given sigma_n (absolute)" } else { "scaled by RSS/(n - p)" }
+    );
+    for m in f.minima.iter().skip(1) {
+        println!("other minimum: A = {}, B = {}, RSS = {:.6e} ({} starts)", m.params[0], m.params[1], m.rss, m.starts);
+    }
+    if let Some(out) = out {
+        write_atomic(out, serde_json::to_string_pretty(&report)?.as_bytes())?;
+        println!("wrote {}", out.display());
+    }
+    if !f.status.usable() {
+        bail!("the fit cannot be used: {}", f.status.text());
     }
     Ok(())
 }

@@ -152,3 +152,36 @@ fn help_explains_units_and_signs() {
         assert!(o.status.success() && text(&o.stdout).contains("Usage"), "{sub}");
     }
 }
+
+#[test]
+fn fit_law_reports_a_users_tensile_test() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("specimen.csv");
+    let mut csv = String::from("# strain, force [N]\nstrain,force_n\n");
+    for i in 1..=10 {
+        let e = 0.01 * i as f64;
+        let noise = 0.02 * ((i * 7) % 5) as f64 - 0.04;
+        csv.push_str(&format!("{e},{}\n", 1.5 * ((25.0 * e).exp() - 1.0) + noise));
+    }
+    std::fs::write(&data, csv).unwrap();
+    let json = dir.path().join("report.json");
+    let o = talus(&["fit-law", data.to_str().unwrap(), "--out", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text_of(&o));
+    let out = text(&o.stdout);
+    assert!(out.contains("±") && out.contains("R^2") && out.contains("determined"), "{out}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let a = report["fit"]["A"].as_f64().unwrap();
+    assert!((a - 1.5).abs() < 0.1, "{a}");
+    assert!(report["fit"]["correlation_ab"].as_f64().unwrap() < -0.9);
+    for solver in ["gauss-newton", "trust-region", "nelder-mead"] {
+        let o = talus(&["fit-law", data.to_str().unwrap(), "--solver", solver]);
+        assert!(o.status.success(), "{solver}: {}", text_of(&o));
+    }
+    std::fs::write(&data, "strain,force_n\n0.01,1\n0.02,oops\n").unwrap();
+    let o = talus(&["fit-law", data.to_str().unwrap()]);
+    assert!(!o.status.success() && text(&o.stderr).contains("line 3"), "{}", text_of(&o));
+}
+
+fn text_of(o: &Output) -> String {
+    format!("{}{}", text(&o.stdout), text(&o.stderr))
+}

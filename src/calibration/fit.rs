@@ -12,11 +12,21 @@ use crate::solver::fit::{fit, FitOutcome, Minimum, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::{FitStatistics, Sigma};
 
-/// The points of one ligament: planar strains and the projected 3D forces they must give.
+/// The points of one ligament: planar strains and the projected 3D forces they must give, with
+/// a weight 1/σ per point (1 when the noise is unknown).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Member {
     pub strain: Vec<f64>,
     pub target: Vec<f64>,
+    pub weight: Vec<f64>,
+}
+
+impl Member {
+    /// Unweighted points.
+    pub fn new(strain: Vec<f64>, target: Vec<f64>) -> Member {
+        let weight = vec![1.0; strain.len()];
+        Member { strain, target, weight }
+    }
 }
 
 /// Eq. (10) residuals of a group of ligaments, stacked; `layout[i]` gives the indices of
@@ -32,16 +42,16 @@ pub struct GroupFitProblem {
 impl GroupFitProblem {
     /// One ligament with parameters [A, B].
     pub fn single(law: Law, strain: Vec<f64>, target: Vec<f64>) -> GroupFitProblem {
-        GroupFitProblem { law, members: vec![Member { strain, target }], layout: vec![[0, 1]] }
+        GroupFitProblem { law, members: vec![Member::new(strain, target)], layout: vec![[0, 1]] }
     }
 
     fn n_residuals(&self) -> usize {
         self.members.iter().map(|m| m.strain.len()).sum()
     }
 
-    /// The targets, stacked like the residuals.
+    /// The weighted targets, stacked like the residuals.
     pub fn targets(&self) -> Vec<f64> {
-        self.members.iter().flat_map(|m| m.target.iter().copied()).collect()
+        self.members.iter().flat_map(|m| m.target.iter().zip(&m.weight).map(|(t, w)| t * w)).collect()
     }
 }
 
@@ -53,7 +63,9 @@ impl Operator for GroupFitProblem {
         let mut out = Vec::with_capacity(self.n_residuals());
         for (m, [ia, ib]) in self.members.iter().zip(&self.layout) {
             let params = [x[*ia], x[*ib]];
-            out.extend(m.strain.iter().zip(&m.target).map(|(e, t)| self.law.force(params, *e) - t));
+            out.extend(
+                m.strain.iter().zip(&m.target).zip(&m.weight).map(|((e, t), w)| (self.law.force(params, *e) - t) * w),
+            );
         }
         Ok(DVector::from_vec(out))
     }
@@ -68,10 +80,10 @@ impl Jacobian for GroupFitProblem {
         let mut row = 0;
         for (m, [ia, ib]) in self.members.iter().zip(&self.layout) {
             let params = [x[*ia], x[*ib]];
-            for e in &m.strain {
+            for (e, w) in m.strain.iter().zip(&m.weight) {
                 let d = self.law.eval(params, *e).d_params;
-                jac[(row, *ia)] += d[0];
-                jac[(row, *ib)] += d[1];
+                jac[(row, *ia)] += d[0] * w;
+                jac[(row, *ib)] += d[1] * w;
                 row += 1;
             }
         }
@@ -186,13 +198,15 @@ pub struct GroupMember {
 /// Bounds of A and B for every ligament.
 pub type LawBounds = [[f64; 2]; 2];
 
-/// Fits a group of ligaments. `tie[k]` shares parameter k (0 = A, 1 = B) across the group.
+/// Fits a group of ligaments. `tie[k]` shares parameter k (0 = A, 1 = B) across the group;
+/// `sigma` says whether the weights are known 1/σ (absolute) or the noise is estimated.
 pub fn fit_group(
     law: Law,
     members: &[GroupMember],
     tie: [bool; 2],
     bounds: &LawBounds,
     solver: &SolverSettings,
+    sigma: Sigma,
 ) -> Result<Vec<FitReport>> {
     // Parameter layout: per member its A and B, or the group's shared slot.
     let mut specs: Vec<ParamSpec> = Vec::new();
@@ -223,7 +237,7 @@ pub fn fit_group(
     let problem =
         GroupFitProblem { law, members: members.iter().map(|m| m.member.clone()).collect(), layout: layout.clone() };
     let targets = problem.targets();
-    let outcome = fit(problem, &params, solver, Some(&targets), Sigma::Relative)?;
+    let outcome = fit(problem, &params, solver, Some(&targets), sigma)?;
     let free_names: Vec<String> = params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
     let position = |slot: usize| params.free_indices().iter().position(|&i| i == slot);
     let mut offset = 0;
@@ -272,13 +286,12 @@ mod tests {
     const OPEN: LawBounds = [[0.0, f64::INFINITY], [0.0, f64::INFINITY]];
 
     fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> GroupMember {
-        let member =
-            Member { strain: strains.to_vec(), target: strains.iter().map(|&e| law.force(truth, e)).collect() };
+        let member = Member::new(strains.to_vec(), strains.iter().map(|&e| law.force(truth, e)).collect());
         GroupMember { name: "SYN".into(), member, literature: [0.2868, 34.62], fixed: [None; 2] }
     }
 
     fn one(law: Law, m: GroupMember) -> FitReport {
-        fit_group(law, &[m], [false; 2], &OPEN, &SolverSettings::default()).unwrap().remove(0)
+        fit_group(law, &[m], [false; 2], &OPEN, &SolverSettings::default(), Sigma::Relative).unwrap().remove(0)
     }
 
     #[test]
@@ -325,7 +338,8 @@ mod tests {
         let mut m2 = synthetic(Law::Funk, [0.7, 25.0], &[0.02, 0.04, 0.12]);
         m1.name = "L1".into();
         m2.name = "L2".into();
-        let r = fit_group(Law::Funk, &[m1, m2], [false, true], &OPEN, &SolverSettings::default()).unwrap();
+        let r =
+            fit_group(Law::Funk, &[m1, m2], [false, true], &OPEN, &SolverSettings::default(), Sigma::Relative).unwrap();
         assert_eq!(r[0].parameters, vec!["L1.A", "L2.A", "B"]);
         assert!((r[0].b - 25.0).abs() < 1e-9 && r[0].b == r[1].b);
         assert!((r[0].a - 0.3).abs() < 1e-10 && (r[1].a - 0.7).abs() < 1e-10);
@@ -337,8 +351,8 @@ mod tests {
         let p = GroupFitProblem {
             law: Law::Funk,
             members: vec![
-                Member { strain: vec![0.03, 0.11, -0.02], target: vec![1.0, 2.0, 0.0] },
-                Member { strain: vec![0.05, 0.07], target: vec![1.5, 2.5] },
+                Member { strain: vec![0.03, 0.11, -0.02], target: vec![1.0, 2.0, 0.0], weight: vec![1.0, 0.5, 2.0] },
+                Member::new(vec![0.05, 0.07], vec![1.5, 2.5]),
             ],
             layout: vec![[0, 2], [1, 2]],
         };

@@ -3,6 +3,7 @@
 
 pub mod fit;
 pub mod fitted;
+pub mod tensile;
 
 use std::path::Path;
 
@@ -12,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::model::law::Law;
 use crate::solver::fit::SolverSettings;
+use crate::solver::statistics::Sigma;
 use crate::targets::{Targets, PAPER_DISPLACEMENTS_MM};
 use fit::{fit_group, FitReport, GroupMember, LawBounds, Member};
 
@@ -220,10 +222,10 @@ pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibr
         }
         GroupMember {
             name: spec.name.clone(),
-            member: Member {
-                strain: t.points.iter().map(|p| p.strain_2d).collect(),
-                target: t.points.iter().map(|p| p.force_3d_sag).collect(),
-            },
+            member: Member::new(
+                t.points.iter().map(|p| p.strain_2d).collect(),
+                t.points.iter().map(|p| p.force_3d_sag).collect(),
+            ),
             literature: [spec.a, spec.b],
             fixed,
         }
@@ -234,13 +236,16 @@ pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibr
         let members: Vec<GroupMember> = idx.iter().map(|&i| member(i)).collect();
         let mut flags = [false; 2];
         flags[tie.parameter.index()] = true;
-        for (i, report) in idx.into_iter().zip(fit_group(settings.law, &members, flags, &bounds, &settings.solver)?) {
+        for (i, report) in
+            idx.into_iter().zip(fit_group(settings.law, &members, flags, &bounds, &settings.solver, Sigma::Relative)?)
+        {
             fits[i] = Some(report);
         }
     }
     for (i, slot) in fits.iter_mut().enumerate() {
         if slot.is_none() {
-            *slot = fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver)?.pop();
+            *slot =
+                fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver, Sigma::Relative)?.pop();
         }
     }
     Ok(Calibration { targets, fits: fits.into_iter().map(|f| f.expect("every ligament fitted")).collect() })

@@ -11,6 +11,9 @@ pub enum Law {
     Funk,
     /// Eq. (6) as printed in the paper: F = A exp(Bε − 1); jumps to A/e at slack.
     Literal,
+    /// Blankevoort et al. 1991, toe then linear: F = k ε² / (4 ε_l) for 0 ≤ ε ≤ 2 ε_l, and
+    /// F = k (ε − ε_l) beyond; here A = k [N] and B = ε_l (the toe ends at 2 ε_l).
+    Blankevoort,
 }
 
 /// Force and its derivatives at one strain.
@@ -30,6 +33,7 @@ impl Law {
         match self {
             Law::Funk => "funk",
             Law::Literal => "literal",
+            Law::Blankevoort => "blankevoort",
         }
     }
 
@@ -38,6 +42,9 @@ impl Law {
         match self {
             Law::Funk => "F = A (exp(B eps) - 1) for eps > 0, else 0 (Funk et al. 2000)",
             Law::Literal => "F = A exp(B eps - 1) for eps > 0, else 0 (Eq. 6 as printed)",
+            Law::Blankevoort => {
+                "F = A eps^2 / (4 B) for 0 <= eps <= 2B, A (eps - B) beyond, else 0 (Blankevoort 1991; A = k, B = eps_l)"
+            }
         }
     }
 
@@ -52,22 +59,36 @@ impl Law {
         if strain < 0.0 {
             return LawEval { force: 0.0, d_strain: 0.0, d_params: [0.0; 2] };
         }
-        // (force, exp factor): F = A·g with g = exp(Bε) − 1 or exp(Bε − 1); dF/dε = A·B·exp(…).
-        let (g, e) = match self {
+        match self {
             Law::Funk => {
                 let g = (b * strain).exp_m1();
-                (g, g + 1.0)
+                exponential(a, b, strain, g, g + 1.0)
             }
             Law::Literal => {
                 let e = (b * strain - 1.0).exp();
-                (e, e)
+                exponential(a, b, strain, e, e)
             }
-        };
-        if strain == 0.0 {
-            return LawEval { force: 0.0, d_strain: a * b * e, d_params: [0.0; 2] };
+            Law::Blankevoort => blankevoort(a, b, strain),
         }
-        let (force, d_a) = (a * g, g);
-        LawEval { force, d_strain: a * b * e, d_params: [d_a, a * strain * e] }
+    }
+}
+
+/// F = A·g for ε ≥ 0 with dF/dε = A·B·e, where e is the exponential in g (Eq. 6 and Funk's law).
+/// At ε = 0 the force is zero and d_strain is the right derivative.
+fn exponential(a: f64, b: f64, strain: f64, g: f64, e: f64) -> LawEval {
+    if strain == 0.0 {
+        return LawEval { force: 0.0, d_strain: a * b * e, d_params: [0.0; 2] };
+    }
+    LawEval { force: a * g, d_strain: a * b * e, d_params: [g, a * strain * e] }
+}
+
+/// Blankevoort's toe-linear law at ε ≥ 0 with k = `k`, transition parameter ε_l = `el`.
+fn blankevoort(k: f64, el: f64, strain: f64) -> LawEval {
+    if strain <= 2.0 * el {
+        let q = strain * strain / (4.0 * el);
+        LawEval { force: k * q, d_strain: k * strain / (2.0 * el), d_params: [q, -k * q / el] }
+    } else {
+        LawEval { force: k * (strain - el), d_strain: k, d_params: [strain - el, -k] }
     }
 }
 
@@ -97,9 +118,21 @@ mod tests {
     }
 
     #[test]
+    fn blankevoort_hand_values_and_continuity() {
+        // k = 100 N, ε_l = 0.03: toe F(0.03) = 100·0.0009/0.12 = 0.75; linear F(0.1) = 7.
+        assert!((Law::Blankevoort.force([100.0, 0.03], 0.03) - 0.75).abs() < 1e-14);
+        assert!((Law::Blankevoort.force([100.0, 0.03], 0.1) - 7.0).abs() < 1e-13);
+        let (below, above) =
+            (Law::Blankevoort.eval([100.0, 0.03], 0.06 - 1e-12), Law::Blankevoort.eval([100.0, 0.03], 0.06 + 1e-12));
+        assert!((below.force - above.force).abs() < 1e-9 && (below.d_strain - above.d_strain).abs() < 1e-7);
+        assert_eq!(Law::Blankevoort.force([100.0, 0.03], -0.01), 0.0);
+    }
+
+    #[test]
     fn derivatives_match_central_differences() {
-        for law in [Law::Funk, Law::Literal] {
-            let (p, eps, h) = ([0.2868, 34.62], 0.031, 1e-7);
+        for (law, eps) in [(Law::Funk, 0.031), (Law::Literal, 0.031), (Law::Blankevoort, 0.4), (Law::Blankevoort, 0.9)]
+        {
+            let (p, h) = (if law == Law::Blankevoort { [120.0, 0.25] } else { [0.2868, 34.62] }, 1e-7);
             let e = law.eval(p, eps);
             let fd = |f: &dyn Fn(f64) -> f64, x: f64| (f(x + h) - f(x - h)) / (2.0 * h);
             let de = fd(&|x| law.force(p, x), eps);

@@ -32,9 +32,10 @@ pub enum SolverKind {
     Lm,
     /// argmin's Gauss–Newton with a backtracking (Armijo) line search.
     GaussNewton,
-    /// argmin's trust region with the Steihaug subproblem on the Gauss–Newton Hessian JᵀJ
-    /// (argmin 0.11's Dogleg takes a zero step when the Cauchy point leaves the region, so it
-    /// is not offered).
+    /// argmin's trust region with the Steihaug subproblem on the Gauss–Newton Hessian JᵀJ,
+    /// stopped at a stationary point (argmin 0.11's trust region has no stopping test of its
+    /// own; its Dogleg takes a zero step when the Cauchy point leaves the region, so it is not
+    /// offered).
     TrustRegion,
     /// argmin's Nelder–Mead simplex on ½‖f‖² (no derivatives).
     NelderMead,
@@ -168,6 +169,76 @@ impl<O: LeastSquaresProblem> Hessian for SumOfSquares<O> {
     }
 }
 
+/// State of argmin's trust-region method on a least-squares cost.
+type TrState = IterState<DVector<f64>, DVector<f64>, (), DMatrix<f64>, (), f64>;
+
+/// argmin 0.11's trust region never stops by itself (only on its iteration budget): this
+/// wrapper stops it at a stationary point, when ‖Jᵀf‖ ≤ gtol · ‖J‖_F · ‖f‖ (MINPACK's
+/// gradient test, with ‖J‖_F² = tr JᵀJ read off the Gauss–Newton Hessian), or when the cost
+/// has not changed by more than ftol (relative) for [`STALL_ITERATIONS`] iterations, by which
+/// time the radius has shrunk a millionfold.
+#[derive(Clone)]
+struct StopAtStationary<S> {
+    inner: S,
+    gtol: f64,
+    ftol: f64,
+    previous: f64,
+    stalled: u32,
+}
+
+/// Cosine tolerance of [`StopAtStationary`].
+const STATIONARY_GTOL: f64 = 1e-10;
+
+/// Iterations without a relative cost change above ftol that count as "no further reduction".
+const STALL_ITERATIONS: u32 = 10;
+
+/// The exit text of a run stopped by [`StopAtStationary`] on a stalled cost.
+const NO_FURTHER_REDUCTION: &str = "no further reduction of the cost within ftol";
+
+impl<O, S: argmin::core::Solver<O, TrState>> argmin::core::Solver<O, TrState> for StopAtStationary<S> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut argmin::core::Problem<O>,
+        state: TrState,
+    ) -> std::result::Result<(TrState, Option<KV>), ArgminError> {
+        self.inner.init(problem, state)
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut argmin::core::Problem<O>,
+        state: TrState,
+    ) -> std::result::Result<(TrState, Option<KV>), ArgminError> {
+        self.inner.next_iter(problem, state)
+    }
+
+    fn terminate(&mut self, state: &TrState) -> argmin::core::TerminationStatus {
+        let inner = self.inner.terminate(state);
+        if inner.terminated() {
+            return inner;
+        }
+        let cost = state.get_cost();
+        if let (Some(g), Some(h)) = (state.get_gradient(), state.get_hessian()) {
+            if g.norm() <= self.gtol * h.trace().sqrt() * (2.0 * cost).sqrt() {
+                return argmin::core::TerminationStatus::Terminated(TerminationReason::SolverConverged);
+            }
+        }
+        let change = (self.previous - cost).abs();
+        self.stalled = if change <= self.ftol * cost { self.stalled + 1 } else { 0 };
+        self.previous = cost;
+        if self.stalled >= STALL_ITERATIONS {
+            return argmin::core::TerminationStatus::Terminated(TerminationReason::SolverExit(
+                NO_FURTHER_REDUCTION.into(),
+            ));
+        }
+        argmin::core::TerminationStatus::NotTerminated
+    }
+}
+
 /// Keeps the last parameters an argmin run reached, so that a run that aborts (Gauss–Newton on
 /// a singular JᵀJ) does not lose its state.
 #[derive(Clone, Default)]
@@ -187,6 +258,7 @@ fn argmin_termination(kind: SolverKind, reason: Option<&TerminationReason>) -> T
         Some(TerminationReason::SolverConverged) => ("solver-converged", true),
         Some(TerminationReason::TargetCostReached) => ("target-cost-reached", true),
         Some(TerminationReason::MaxItersReached) => ("max-iterations", false),
+        Some(TerminationReason::SolverExit(t)) if t == NO_FURTHER_REDUCTION => ("no-further-reduction", true),
         Some(TerminationReason::SolverExit(_)) => ("solver-exit", false),
         Some(_) | None => ("stopped", false),
     };
@@ -248,12 +320,18 @@ fn run_once<O: LeastSquaresProblem + Clone>(problem: &Bounded<O>, u0: DVector<f6
             }
         }
         SolverKind::TrustRegion => {
-            let solver = TrustRegion::new(Steihaug::new().with_max_iters(50));
+            let solver = StopAtStationary {
+                inner: TrustRegion::new(Steihaug::new().with_max_iters(50)),
+                gtol: STATIONARY_GTOL,
+                ftol: s.ftol,
+                previous: f64::INFINITY,
+                stalled: 0,
+            };
             let res = Executor::new(SumOfSquares(problem.clone()), solver)
                 .configure(|st| st.param(u0).max_iters(s.max_iterations))
                 .run()
                 .map_err(fail)?;
-            let st: &IterState<DVector<f64>, DVector<f64>, (), DMatrix<f64>, (), f64> = res.state();
+            let st: &TrState = res.state();
             Ok(Run {
                 x: to_x(st.get_best_param().ok_or_else(|| Error::numerical("trust region", "no parameters"))?),
                 iterations: st.get_iter(),

@@ -1,0 +1,196 @@
+//! A ligament law fitted to a user's own tensile-test data (`talus fit-law`): a CSV of strain
+//! and force, optionally with the force's standard deviation per row.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::fit::{fit_group, FitReport, GroupMember, Member};
+use crate::error::{Error, Result};
+use crate::model::law::Law;
+use crate::solver::fit::SolverSettings;
+use crate::solver::statistics::Sigma;
+
+/// Tensile-test points: strain (fraction, 0.01 = 1 %), force [N], and σ of the force [N].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TensileData {
+    pub name: String,
+    pub strain: Vec<f64>,
+    pub force: Vec<f64>,
+    pub sigma: Option<Vec<f64>>,
+}
+
+impl TensileData {
+    /// Reads a CSV with a header naming `strain` and `force_n`, and optionally `sigma_n`;
+    /// errors name the file, line and column.
+    pub fn from_csv(path: &Path) -> Result<TensileData> {
+        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "tensile CSV", message };
+        let mut reader =
+            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| match e
+                .into_kind()
+            {
+                csv::ErrorKind::Io(io) => Error::io(path, "cannot read tensile data", io),
+                other => parse(format!("{other:?}")),
+            })?;
+        let headers = reader.headers().map_err(|e| parse(e.to_string()))?.clone();
+        let column = |name: &str| headers.iter().position(|h| h == name);
+        let (Some(ci), Some(fi)) = (column("strain"), column("force_n")) else {
+            return Err(parse(format!(
+                "the header must name `strain` and `force_n` columns; it has {:?}",
+                headers.iter().collect::<Vec<_>>()
+            )));
+        };
+        let si = column("sigma_n");
+        let (mut strain, mut force, mut sigma) = (Vec::new(), Vec::new(), Vec::new());
+        for record in reader.records() {
+            let record = record.map_err(|e| parse(e.to_string()))?;
+            let line = record.position().map_or(0, |p| p.line());
+            let value = |i: usize, name: &str| -> Result<f64> {
+                let text = record.get(i).unwrap_or("");
+                let v: f64 =
+                    text.parse().map_err(|_| parse(format!("line {line}: `{name}` = {text:?} is not a number")))?;
+                if v.is_finite() {
+                    Ok(v)
+                } else {
+                    Err(parse(format!("line {line}: `{name}` = {text} must be finite")))
+                }
+            };
+            strain.push(value(ci, "strain")?);
+            force.push(value(fi, "force_n")?);
+            if let Some(si) = si {
+                let s = value(si, "sigma_n")?;
+                if s <= 0.0 {
+                    return Err(parse(format!("line {line}: `sigma_n` = {s} must be > 0")));
+                }
+                sigma.push(s);
+            }
+        }
+        if strain.len() < 2 {
+            return Err(parse(format!("{} data rows; a two-parameter law needs at least 2", strain.len())));
+        }
+        let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        Ok(TensileData { name, strain, force, sigma: si.map(|_| sigma) })
+    }
+
+    /// A start for (A, B) read off the data: the largest point lies on the law.
+    pub fn default_start(&self, law: Law) -> [f64; 2] {
+        let (e_max, f_max) = self.strain.iter().zip(&self.force).fold((0.0f64, 0.0f64), |(e, f), (&x, &y)| {
+            if x > e {
+                (x, y.max(f))
+            } else {
+                (e, f.max(y))
+            }
+        });
+        let e_max = e_max.max(1e-3);
+        let f_max = f_max.max(1e-3);
+        match law {
+            Law::Funk => [f_max / 5f64.exp_m1(), 5.0 / e_max],
+            Law::Literal => [f_max / 4f64.exp(), 5.0 / e_max],
+            Law::Blankevoort => [f_max / (0.75 * e_max), e_max / 4.0],
+        }
+    }
+}
+
+/// What `talus fit-law` reports.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LawFitReport {
+    pub data: String,
+    pub law: Law,
+    pub formula: String,
+    pub sigma: Sigma,
+    pub fit: FitReport,
+}
+
+/// Fits `law` to the data from `start` (or the data's own start), with positive parameters.
+pub fn fit_law(
+    data: &TensileData,
+    law: Law,
+    start: Option<[f64; 2]>,
+    solver: &SolverSettings,
+    absolute_sigma: bool,
+) -> Result<LawFitReport> {
+    let start = start.unwrap_or_else(|| data.default_start(law));
+    let weight = match &data.sigma {
+        Some(s) => s.iter().map(|v| 1.0 / v).collect(),
+        None => vec![1.0; data.strain.len()],
+    };
+    let sigma = if absolute_sigma { Sigma::Absolute } else { Sigma::Relative };
+    if absolute_sigma && data.sigma.is_none() {
+        return Err(Error::Config {
+            setting: "absolute_sigma",
+            value: "true".into(),
+            reason: "needs a `sigma_n` column",
+        });
+    }
+    let member = GroupMember {
+        name: data.name.clone(),
+        member: Member { strain: data.strain.clone(), target: data.force.clone(), weight },
+        literature: start,
+        fixed: [None; 2],
+    };
+    let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)?.remove(0);
+    Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("specimen.csv");
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn every_law_recovers_its_parameters_from_its_own_curve() {
+        for (law, truth) in [(Law::Funk, [2.0, 30.0]), (Law::Literal, [5.0, 25.0]), (Law::Blankevoort, [800.0, 0.03])] {
+            let mut text = String::from("strain,force_n\n");
+            for i in 1..=12 {
+                let e = 0.01 * i as f64;
+                text.push_str(&format!("{e},{}\n", law.force(truth, e)));
+            }
+            let (_d, path) = write(&text);
+            let data = TensileData::from_csv(&path).unwrap();
+            let r = fit_law(&data, law, None, &SolverSettings::default(), false).unwrap();
+            assert!((r.fit.a / truth[0] - 1.0).abs() < 1e-8, "{law:?}: {:?}", r.fit);
+            assert!((r.fit.b / truth[1] - 1.0).abs() < 1e-8, "{law:?}: {:?}", r.fit);
+        }
+    }
+
+    #[test]
+    fn a_bad_row_names_its_line_and_column() {
+        let (_d, path) = write("strain,force_n\n0.01,1.0\n0.02,abc\n");
+        let e = TensileData::from_csv(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("specimen.csv") && e.contains("line 3") && e.contains("force_n") && e.contains("abc"),
+            "{e}"
+        );
+        let (_d, path) = write("eps,F\n0.01,1.0\n");
+        assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("`strain` and `force_n`"));
+        let (_d, path) = write("strain,force_n,sigma_n\n0.01,1.0,0\n0.02,2,1\n");
+        assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("sigma_n"));
+        let (_d, path) = write("strain,force_n\n0.01,nan\n0.02,1\n");
+        assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("finite"));
+    }
+
+    #[test]
+    fn known_sigma_gives_the_absolute_covariance() {
+        let truth = [2.0, 30.0];
+        let mut text = String::from("strain,force_n,sigma_n\n");
+        for (i, noise) in [0.3, -0.2, 0.1, 0.25, -0.3, 0.05, -0.1, 0.2].iter().enumerate() {
+            let e = 0.02 * (i + 1) as f64;
+            text.push_str(&format!("{e},{},0.5\n", Law::Funk.force(truth, e) + noise));
+        }
+        let (_d, path) = write(&text);
+        let data = TensileData::from_csv(&path).unwrap();
+        let rel = fit_law(&data, Law::Funk, None, &SolverSettings::default(), false).unwrap();
+        let abs = fit_law(&data, Law::Funk, None, &SolverSettings::default(), true).unwrap();
+        assert_eq!(rel.fit.a, abs.fit.a);
+        // se_abs / se_rel = 1 / sqrt(χ²/(n − p)).
+        let chi2_dof = rel.fit.statistics.rss / 6.0;
+        let ratio = abs.fit.std_error_a.unwrap() / rel.fit.std_error_a.unwrap();
+        assert!((ratio - 1.0 / chi2_dof.sqrt()).abs() < 1e-10, "{ratio} vs {}", 1.0 / chi2_dof.sqrt());
+    }
+}
