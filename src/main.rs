@@ -113,6 +113,15 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
+    ///
+    /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv files that
+    /// `talus run` wrote; writes figures/*.svg and figures/*.png and report.md. Nothing is
+    /// recomputed but the continuous force-displacement curves of the Fig. 3 analogues.
+    Plot {
+        /// A folder written by `talus run`.
+        results: PathBuf,
+    },
     /// Certify the least-squares solver on independent references and print the table.
     ///
     /// `nist`: the 27 NIST StRD nonlinear-regression datasets from both starts; per run the
@@ -191,6 +200,14 @@ fn run() -> anyhow::Result<()> {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, &dir),
+        Command::Plot { results } => {
+            let figures = talus::export::plot(&results)?;
+            for f in &figures {
+                println!("{}/figures/{}.{{svg,png}}: {}", results.display(), f.stem, f.caption);
+            }
+            println!("wrote {}", results.join("report.md").display());
+            Ok(())
+        }
         Command::Sweep { fitted, from, to, steps, out } => {
             sweep_command(&fitted, SweepSpec { from_nm: from, to_nm: to, steps }, out)
         }

@@ -122,7 +122,7 @@ impl Experiment {
             format: "experiment TOML",
             message: e.to_string().trim_end().to_string(),
         })?;
-        let atlas_path = path.parent().unwrap_or(Path::new(".")).join(&file.atlas);
+        let atlas_path = normalize(&path.parent().unwrap_or(Path::new(".")).join(&file.atlas));
         let atlas = Atlas::from_file(&atlas_path)?;
         let experiment = Experiment { path: path.to_path_buf(), file, atlas_path, atlas };
         experiment.validate()?;
@@ -212,6 +212,21 @@ impl Experiment {
         }
         Ok(atlas)
     }
+}
+
+/// `a/b/../c` as `a/c`, without touching the file system.
+fn normalize(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for part in path.components() {
+        match part {
+            std::path::Component::ParentDir if out.file_name().is_some() && !out.ends_with("..") => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
 }
 
 fn describe(mods: &[Modification]) -> String {

@@ -1,5 +1,7 @@
 //! Export: CSV tables, JSON summaries and the printed report, written atomically.
 
+pub mod figures;
+pub mod report;
 pub mod summary;
 pub mod tables;
 
@@ -23,7 +25,8 @@ use crate::experiment::{Experiment, ExperimentResult};
 
 /// Writes every output of an experiment under `out`: per calibration fitted.json, fitted.csv
 /// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
-/// its CSV, and summary.json. Returns the summary.
+/// its CSV, summary.json, then the figures and report.md drawn from those files. Returns the
+/// summary.
 pub fn write_experiment(experiment: &Experiment, result: &ExperimentResult, out: &Path) -> Result<summary::Summary> {
     for c in &result.calibrations {
         let prefix = if c.label == "base" { String::new() } else { format!("{}_", c.label) };
@@ -37,5 +40,13 @@ pub fn write_experiment(experiment: &Experiment, result: &ExperimentResult, out:
     let summary = summary::summary(experiment, result);
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    plot(out)?;
     Ok(summary)
+}
+
+/// Draws the figures and writes report.md of a results folder from its files.
+pub fn plot(dir: &Path) -> Result<Vec<figures::FigureFile>> {
+    let figures = figures::draw_all(dir)?;
+    report::write_report(dir, &figures::read_summary(dir)?, &figures)?;
+    Ok(figures)
 }

@@ -2,26 +2,30 @@
 
 use std::fmt::Write as _;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::calibration::fit::FitReport;
 use crate::experiment::{Experiment, ExperimentResult, SimulationResult};
 use crate::statics::model::paper_angle_deg;
 
 /// Peaks of one ligament over the accepted steps of a sweep.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LigamentSummary {
     pub name: String,
     pub peak_force_n: f64,
     /// Load at which the peak force occurs [N·m].
     pub peak_force_at_nm: f64,
+    /// Peak force over the dorsiflexion loads (M < 0) [N].
+    pub peak_force_dorsi_n: f64,
+    /// Peak force over the plantarflexion loads (M > 0) [N].
+    pub peak_force_plantar_n: f64,
     pub peak_strain: f64,
     /// Mean of |ε| over the accepted steps (the paper's "mean strain after modulus").
     pub mean_abs_strain: f64,
 }
 
 /// What one simulation produced.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimulationSummary {
     pub name: String,
     pub description: String,
@@ -38,6 +42,10 @@ pub struct SimulationSummary {
     pub total_range_deg: Option<f64>,
     pub peak_contact_force_n: f64,
     pub peak_contact_force_at_nm: f64,
+    /// Peak contact force over the dorsiflexion loads [N].
+    pub peak_contact_force_dorsi_n: f64,
+    /// Peak contact force over the plantarflexion loads [N].
+    pub peak_contact_force_plantar_n: f64,
     pub ligaments: Vec<LigamentSummary>,
     /// Label of the calibration used (`base` or this simulation's own).
     pub calibration: String,
@@ -48,7 +56,7 @@ pub struct SimulationSummary {
 }
 
 /// summary.json.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub experiment: String,
     pub talus_version: String,
@@ -77,13 +85,35 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         .enumerate()
         .map(|(i, c)| {
             let (peak_force_n, peak_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.cables[i].force, *m)));
+            let side = |plantar: bool| {
+                states
+                    .iter()
+                    .filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0)
+                    .map(|(_, s)| s.cables[i].force)
+                    .fold(0.0, f64::max)
+            };
             let peak_strain = states.iter().map(|(_, s)| s.cables[i].strain).fold(f64::NEG_INFINITY, f64::max);
             let mean_abs_strain =
                 states.iter().map(|(_, s)| s.cables[i].strain.abs()).sum::<f64>() / states.len().max(1) as f64;
-            LigamentSummary { name: c.name.clone(), peak_force_n, peak_force_at_nm, peak_strain, mean_abs_strain }
+            LigamentSummary {
+                name: c.name.clone(),
+                peak_force_n,
+                peak_force_at_nm,
+                peak_force_dorsi_n: side(false),
+                peak_force_plantar_n: side(true),
+                peak_strain,
+                mean_abs_strain,
+            }
         })
         .collect();
     let (peak_contact_force_n, peak_contact_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.contact_force(), *m)));
+    let contact_side = |plantar: bool| {
+        states
+            .iter()
+            .filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0)
+            .map(|(_, s)| s.contact_force())
+            .fold(0.0, f64::max)
+    };
     let calibration = &result.calibrations[sim.calibration];
     let points = sim.sweep.points.len().max(1) as f64;
     SimulationSummary {
@@ -99,6 +129,8 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         total_range_deg: dorsiflexion_deg.zip(plantarflexion_deg).map(|(d, p)| d + p),
         peak_contact_force_n,
         peak_contact_force_at_nm,
+        peak_contact_force_dorsi_n: contact_side(false),
+        peak_contact_force_plantar_n: contact_side(true),
         ligaments,
         calibration: calibration.label.clone(),
         mean_peak_force_3d_n: calibration.calibration.targets.mean_peak_force_3d(),

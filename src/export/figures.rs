@@ -1,0 +1,641 @@
+//! Figures as SVG and PNG (plotters, with an embedded DejaVu Sans so that text renders with no
+//! system fonts): the analogues of the paper's Figs. 3–12, drawn from the files of a results
+//! folder so that `talus plot` redraws them without recomputing.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use nalgebra::{Vector2, Vector3};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::Deserialize;
+
+use super::summary::Summary;
+use super::write_atomic;
+use crate::calibration::fitted::FittedModel;
+use crate::error::{Error, Result};
+use crate::geometry::pose::Pose;
+use crate::statics::model::{paper_angle_deg, PlanarModel};
+use crate::targets::target_point;
+
+const FONT: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // DejaVu Sans (Bitstream Vera licence, assets/fonts/LICENSE-DejaVu).
+        let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        let registered = plotters::style::register_font(FONT, FontStyle::Normal, bytes);
+        assert!(registered.is_ok(), "the bundled font is valid");
+    });
+}
+
+/// One colour per ligament, the same in every figure; the contact force is black.
+pub fn ligament_color(index: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 8] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(23, 190, 207),
+    ];
+    PALETTE[index % PALETTE.len()]
+}
+
+/// One curve of a chart.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub points: Vec<(f64, f64)>,
+    pub dashed: bool,
+    pub markers: bool,
+    /// Line width [px].
+    pub width: u32,
+}
+
+/// A chart of curves with labelled axes.
+#[derive(Clone, Debug)]
+pub struct LineChart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+/// Something that draws itself on any plotters backend.
+trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String>;
+}
+
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    if span <= 1e-12 * lo.abs().max(hi.abs()).max(1.0) {
+        // A flat curve (a slack cable): a unit range around it, not a degenerate axis.
+        return (lo - 1.0, hi + 1.0);
+    }
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+fn ranges(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    (padded(x0, x1), padded(y0, y1))
+}
+
+fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &LineChart) -> std::result::Result<(), String> {
+    let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let ((x0, x1), (y0, y1)) = ranges(&c.series);
+    let mut chart = ChartBuilder::on(area)
+        .caption(&c.title, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(&c.x_label)
+        .y_desc(&c.y_label)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for s in &c.series {
+        let style = s.color.stroke_width(s.width);
+        let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+        let anno = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style)).map_err(e)?
+        } else {
+            chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(e)?
+        };
+        let color = s.color;
+        let width = s.width;
+        anno.label(&s.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(width)));
+        if s.markers {
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, s.color.filled()))).map_err(e)?;
+        }
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(120, 120, 120))
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+impl Figure for LineChart {
+    fn size(&self) -> (u32, u32) {
+        (1000, 640)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        draw_chart(root, self)
+    }
+}
+
+/// Charts in a grid under one title.
+struct Grid {
+    title: String,
+    cols: usize,
+    charts: Vec<LineChart>,
+}
+
+impl Figure for Grid {
+    fn size(&self) -> (u32, u32) {
+        let rows = self.charts.len().div_ceil(self.cols);
+        (560 * self.cols as u32, 60 + 400 * rows as u32)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let titled = root.titled(&self.title, (FONT, 22)).map_err(|e| e.to_string())?;
+        let rows = self.charts.len().div_ceil(self.cols);
+        for (area, chart) in titled.split_evenly((rows, self.cols)).iter().zip(&self.charts) {
+            draw_chart(area, chart)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `stem.svg` and `stem.png` in `dir`, each atomically.
+fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
+    register_font();
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
+    let fail = |path: &Path, message: String| Error::numerical(format!("drawing {}", path.display()), message);
+    let size = fig.size();
+    let svg_path = dir.join(format!("{stem}.svg"));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&svg_path, e.to_string()))?;
+        fig.draw(&root).map_err(|m| fail(&svg_path, m))?;
+        root.present().map_err(|e| fail(&svg_path, e.to_string()))?;
+    }
+    write_atomic(&svg_path, svg.as_bytes())?;
+    let png_path = dir.join(format!("{stem}.png"));
+    let tmp = dir.join(format!(".{stem}.tmp{}.png", std::process::id()));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&png_path, e.to_string()))?;
+        fig.draw(&root).map_err(|m| fail(&png_path, m))?;
+        root.present().map_err(|e| fail(&png_path, e.to_string()))?;
+    }
+    std::fs::rename(&tmp, &png_path).map_err(|e| Error::io(&png_path, "cannot move into place", e))?;
+    Ok(vec![svg_path, png_path])
+}
+
+/// The accepted rows of a sweep CSV, by column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepTable {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl SweepTable {
+    /// Reads a sweep CSV, keeping the accepted rows.
+    pub fn from_csv(path: &Path) -> Result<SweepTable> {
+        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
+        let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
+        let columns: Vec<String> =
+            reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
+        let accepted =
+            columns.iter().position(|c| c == "accepted").ok_or_else(|| parse("no `accepted` column".into()))?;
+        let mut rows = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| parse(e.to_string()))?;
+            if record.get(accepted) != Some("true") {
+                continue;
+            }
+            let row = record
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    if i == accepted {
+                        Ok(1.0)
+                    } else {
+                        v.parse::<f64>().map_err(|_| parse(format!("{v:?} in `{}` is not a number", columns[i])))
+                    }
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        Ok(SweepTable { columns, rows })
+    }
+
+    /// A column by name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+const M_LABEL: &str = "M_ext [N·m]   (− dorsiflexion, + plantarflexion)";
+const THETA_LABEL: &str = "Δθ [deg]   (− dorsiflexion, + plantarflexion)";
+
+fn xy(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+    x.iter().copied().zip(y.iter().copied()).collect()
+}
+
+fn curve(label: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
+    Series { label: label.into(), color, points, dashed: false, markers: false, width: 2 }
+}
+
+/// Figs. 3 (per ligament): force vs displacement 0 → 4 mm along each direction, for the 3D
+/// ligament projected on the sagittal plane, the planar cable with literature (A, B) and with
+/// fitted (A, B); the dots are the calibration targets.
+fn target_figure(fitted: &FittedModel, index: usize) -> Grid {
+    let spec = &fitted.atlas.ligaments[index];
+    let fit = &fitted.ligaments[index];
+    let law = fitted.law;
+    let slack_2d = spec.slack_length_2d();
+    let color = ligament_color(index);
+    let charts = fitted
+        .calibration
+        .displacements_mm
+        .iter()
+        .map(|d| {
+            let reach = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let unit = [d[0] / reach, d[1] / reach, d[2] / reach];
+            let samples: Vec<f64> = (0..=80).map(|k| reach * k as f64 / 80.0).collect();
+            let at = |s: f64| target_point(spec, law, &[unit[0] * s, unit[1] * s, unit[2] * s]);
+            let planar = |params: [f64; 2]| samples.iter().map(|&s| (s, law.force(params, at(s).strain_2d))).collect();
+            let target = at(reach);
+            let sag: Vec<(f64, f64)> = samples.iter().map(|&s| (s, at(s).force_3d_sag)).collect();
+            LineChart {
+                title: format!("{} displaced ({:+}, {:+}, {:+}) mm", spec.name, d[0], d[1], d[2]),
+                x_label: "displacement of the TCS [mm]".into(),
+                y_label: "force [N]".into(),
+                series: vec![
+                    Series { width: 6, ..curve("3D, projected on the sagittal plane", RGBColor(170, 170, 170), sag) },
+                    Series {
+                        dashed: true,
+                        ..curve("planar, literature A, B", RGBColor(200, 40, 40), planar([spec.a, spec.b]))
+                    },
+                    curve("planar, fitted A, B", color, planar([fit.a, fit.b])),
+                    Series {
+                        label: format!("target (ε_2D = {:.3}, slack {:.1} mm)", target.strain_2d, slack_2d),
+                        color: RGBColor(30, 30, 30),
+                        points: vec![(reach, target.force_3d_sag)],
+                        dashed: false,
+                        markers: true,
+                        width: 2,
+                    },
+                ],
+            }
+        })
+        .collect();
+    Grid { title: format!("Fig. 3 analogue: {} ({} law)", spec.name, law.name()), cols: 2, charts }
+}
+
+/// Fig. 10 analogue: the model in the sagittal plane at a few poses.
+struct ModelDrawing {
+    title: String,
+    model: PlanarModel,
+    poses: Vec<(String, Vector3<f64>)>,
+}
+
+/// Convex hull of planar points (monotone chain), counter-clockwise.
+fn hull(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut lower: Vec<(f64, f64)> = Vec::new();
+    for &p in &pts {
+        while lower.len() >= 2 && cross(lower[lower.len() - 2], lower[lower.len() - 1], p) <= 0.0 {
+            lower.pop();
+        }
+        lower.push(p);
+    }
+    let mut upper: Vec<(f64, f64)> = Vec::new();
+    for &p in pts.iter().rev() {
+        while upper.len() >= 2 && cross(upper[upper.len() - 2], upper[upper.len() - 1], p) <= 0.0 {
+            upper.pop();
+        }
+        upper.push(p);
+    }
+    lower.pop();
+    upper.pop();
+    lower.extend(upper);
+    lower
+}
+
+fn circle(c: Vector2<f64>, r: f64) -> Vec<(f64, f64)> {
+    (0..=120)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 120.0;
+            (c.x + r * a.cos(), c.y + r * a.sin())
+        })
+        .collect()
+}
+
+impl Figure for ModelDrawing {
+    fn size(&self) -> (u32, u32) {
+        (480 * self.poses.len() as u32, 560)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let titled = root.titled(&self.title, (FONT, 20)).map_err(e)?;
+        let panels = titled.split_evenly((1, self.poses.len()));
+        // One frame for every panel: the TFS points and the TCS points at every pose.
+        let mut all: Vec<(f64, f64)> = Vec::new();
+        for (_, q) in &self.poses {
+            let pose = Pose::from_q(q);
+            for c in &self.model.cables {
+                let b = pose.transform(&c.tcs);
+                all.extend([(c.tfs.x, c.tfs.y), (b.x, b.y)]);
+            }
+        }
+        let (x0, x1, y0, y1) =
+            all.iter().fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+                (a.0.min(p.0), a.1.max(p.0), a.2.min(p.1), a.3.max(p.1))
+            });
+        let half = ((x1 - x0).max(y1 - y0) / 2.0) * 1.15;
+        let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+        for (area, (label, q)) in panels.iter().zip(&self.poses) {
+            let pose = Pose::from_q(q);
+            let mut chart = ChartBuilder::on(area)
+                .caption(label, (FONT, 16))
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(44)
+                .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("x, anterior [mm]")
+                .y_desc("y, superior [mm]")
+                .label_style((FONT, 12))
+                .axis_desc_style((FONT, 13))
+                .light_line_style(RGBColor(240, 240, 240))
+                .draw()
+                .map_err(e)?;
+            let tfs = hull(self.model.cables.iter().map(|c| (c.tfs.x, c.tfs.y)).collect());
+            let tcs = hull(self.model.cables.iter().map(|c| pose.transform(&c.tcs)).map(|b| (b.x, b.y)).collect());
+            chart.draw_series(std::iter::once(Polygon::new(tfs, RGBColor(60, 60, 60).mix(0.35)))).map_err(e)?;
+            chart.draw_series(std::iter::once(Polygon::new(tcs, RGBColor(150, 150, 150).mix(0.35)))).map_err(e)?;
+            for c in &self.model.contacts {
+                let ob = pose.transform(&c.tcs_center);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(circle(c.tfs_center, c.r_a), BLACK.stroke_width(1))))
+                    .map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        circle(ob, c.r_b),
+                        RGBColor(110, 110, 110).stroke_width(1),
+                    )))
+                    .map_err(e)?;
+            }
+            let state = self.model.state(q);
+            for (i, c) in self.model.cables.iter().enumerate() {
+                let b = pose.transform(&c.tcs);
+                let width = if state.cables[i].force > 0.0 { 3 } else { 1 };
+                let color = ligament_color(i);
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![(c.tfs.x, c.tfs.y), (b.x, b.y)],
+                        color.stroke_width(width),
+                    )))
+                    .map_err(e)?
+                    .label(c.name.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(120, 120, 120))
+                .label_font((FONT, 12))
+                .draw()
+                .map_err(e)?;
+        }
+        Ok(())
+    }
+}
+
+/// The fitted model of a calibration label in a results folder.
+fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
+    let name = if label == "base" { "fitted.json".to_string() } else { format!("{label}_fitted.json") };
+    FittedModel::from_file(&dir.join(name))
+}
+
+/// The summary.json of a results folder.
+pub fn read_summary(dir: &Path) -> Result<Summary> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+    serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
+}
+
+/// A figure written, and what it shows.
+#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
+pub struct FigureFile {
+    /// File stem under `figures/` (both .svg and .png exist).
+    pub stem: String,
+    /// The paper figure it stands for, if any.
+    pub paper: String,
+    pub caption: String,
+}
+
+/// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.
+pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
+    let summary = read_summary(dir)?;
+    let out = dir.join("figures");
+    let mut figures = Vec::new();
+    let mut add = |fig: &dyn Fn() -> Result<Vec<PathBuf>>, stem: String, paper: &str, caption: String| -> Result<()> {
+        fig()?;
+        figures.push(FigureFile { stem, paper: paper.into(), caption });
+        Ok(())
+    };
+    let base = fitted_of(dir, "base")?;
+    for i in 0..base.atlas.ligaments.len() {
+        let name = base.atlas.ligaments[i].name.clone();
+        let stem = format!("fig3_{name}");
+        add(
+            &|| save(&target_figure(&base, i), &out, &stem),
+            stem.clone(),
+            "Fig. 3",
+            format!("{name}: force vs displacement for the 3D ligament projected on the sagittal plane, the planar cable with literature and with fitted (A, B)"),
+        )?;
+    }
+    let paper_numbers = [
+        ("sim1", ["Fig. 4", "Fig. 5", "Fig. 6"]),
+        ("sim2", ["Fig. 7", "Fig. 8", "Fig. 9"]),
+        ("sim3", ["Fig. 11", "", "Fig. 12"]),
+    ];
+    let tables: Vec<SweepTable> = summary
+        .simulations
+        .iter()
+        .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name))))
+        .collect::<Result<_>>()?;
+    let names: Vec<String> = base.atlas.ligaments.iter().map(|l| l.name.clone()).collect();
+    for (s, t) in summary.simulations.iter().zip(&tables) {
+        let refs = paper_numbers.iter().find(|(n, _)| *n == s.name).map_or(["", "", ""], |(_, r)| *r);
+        let m = t.column("m_ext_nm").unwrap_or_default();
+        let theta = t.column("theta_deg").unwrap_or_default();
+        let title = if s.description.is_empty() { s.name.clone() } else { s.description.clone() };
+        let chart = LineChart {
+            title: format!("Δθ vs M_ext — {title}"),
+            x_label: M_LABEL.into(),
+            y_label: THETA_LABEL.into(),
+            series: vec![Series { markers: true, ..curve(&s.name, RGBColor(30, 30, 30), xy(&m, &theta)) }],
+        };
+        let stem = format!("theta_{}", s.name);
+        add(
+            &|| save(&chart, &out, &stem),
+            stem.clone(),
+            refs[0],
+            format!("angular displacement vs external moment, {}", s.name),
+        )?;
+        let strains = LineChart {
+            title: format!("Ligament strains (sagittal plane) — {title}"),
+            x_label: M_LABEL.into(),
+            y_label: "strain [%]   (negative: slack)".into(),
+            series: names
+                .iter()
+                .enumerate()
+                .filter_map(|(i, n)| {
+                    let y: Vec<f64> = t.column(&format!("strain_{n}"))?.iter().map(|v| 100.0 * v).collect();
+                    Some(curve(n, ligament_color(i), xy(&m, &y)))
+                })
+                .collect(),
+        };
+        let stem = format!("strain_{}", s.name);
+        add(
+            &|| save(&strains, &out, &stem),
+            stem.clone(),
+            refs[1],
+            format!("strains of all ligaments vs external moment, {}", s.name),
+        )?;
+        let mut series: Vec<Series> = names
+            .iter()
+            .enumerate()
+            .filter_map(|(i, n)| Some(curve(n, ligament_color(i), xy(&m, &t.column(&format!("force_{n}_n"))?))))
+            .collect();
+        if let Some(c) = t.column("contact_force_n") {
+            series.push(Series { dashed: true, ..curve("con.", BLACK, xy(&m, &c)) });
+        }
+        let forces = LineChart {
+            title: format!("Ligament and contact forces — {title}"),
+            x_label: M_LABEL.into(),
+            y_label: "force [N]".into(),
+            series,
+        };
+        let stem = format!("force_{}", s.name);
+        add(
+            &|| save(&forces, &out, &stem),
+            stem.clone(),
+            refs[2],
+            format!("ligament forces and the magnitude of the contact force (con.) vs external moment, {}", s.name),
+        )?;
+    }
+    // Overlays of simulations that share a load range (the paper's #2 and #3).
+    for (i, a) in summary.simulations.iter().enumerate() {
+        let partners: Vec<usize> = (i + 1..summary.simulations.len())
+            .filter(|&j| summary.simulations[j].from_nm == a.from_nm && summary.simulations[j].to_nm == a.to_nm)
+            .collect();
+        if partners.is_empty()
+            || (0..i).any(|k| summary.simulations[k].from_nm == a.from_nm && summary.simulations[k].to_nm == a.to_nm)
+        {
+            continue;
+        }
+        let group: Vec<usize> = std::iter::once(i).chain(partners).collect();
+        let series = group
+            .iter()
+            .enumerate()
+            .map(|(k, &j)| {
+                let t = &tables[j];
+                let pts = xy(&t.column("m_ext_nm").unwrap_or_default(), &t.column("theta_deg").unwrap_or_default());
+                Series {
+                    dashed: k > 0,
+                    ..curve(
+                        &summary.simulations[j].name,
+                        [BLACK, RGBColor(200, 40, 40), RGBColor(31, 119, 180)][k % 3],
+                        pts,
+                    )
+                }
+            })
+            .collect();
+        let label: Vec<&str> = group.iter().map(|&j| summary.simulations[j].name.as_str()).collect();
+        let chart = LineChart {
+            title: format!("Δθ vs M_ext — {}", label.join(" and ")),
+            x_label: M_LABEL.into(),
+            y_label: THETA_LABEL.into(),
+            series,
+        };
+        let stem = format!("theta_{}", label.join("_"));
+        add(
+            &|| save(&chart, &out, &stem),
+            stem.clone(),
+            "Fig. 11",
+            format!("angular displacement of {} overlaid", label.join(" and ")),
+        )?;
+    }
+    // The model in the sagittal plane at the extreme loads of the widest sweep of each calibration.
+    let mut drawn: Vec<String> = Vec::new();
+    for s in &summary.simulations {
+        if drawn.contains(&s.calibration) {
+            continue;
+        }
+        let widest = summary
+            .simulations
+            .iter()
+            .zip(&tables)
+            .filter(|(o, _)| o.calibration == s.calibration)
+            .max_by(|a, b| (a.0.to_nm - a.0.from_nm).total_cmp(&(b.0.to_nm - b.0.from_nm)))
+            .expect("s itself");
+        drawn.push(s.calibration.clone());
+        let (sim, table) = widest;
+        let fitted = fitted_of(dir, &sim.calibration)?;
+        let row_at = |m: f64| {
+            let ms = table.column("m_ext_nm")?;
+            let k = ms.iter().position(|v| *v == m)?;
+            Some(Vector3::new(
+                -table.column("theta_deg")?[k].to_radians(),
+                table.column("px_mm")?[k],
+                table.column("py_mm")?[k],
+            ))
+        };
+        let mut poses = Vec::new();
+        if let Some(q) = row_at(sim.from_nm) {
+            poses.push((format!("{} N·m (θ = {:.1}°)", sim.from_nm, paper_angle_deg(q[0])), q));
+        }
+        poses.push(("neutral, 0 N·m".to_string(), Vector3::zeros()));
+        if let Some(q) = row_at(sim.to_nm) {
+            poses.push((format!("{:+} N·m (θ = {:.1}°)", sim.to_nm, paper_angle_deg(q[0])), q));
+        }
+        let drawing = ModelDrawing {
+            title: format!(
+                "Fig. 10 analogue: the model in the sagittal plane — {} ({})",
+                sim.name, fitted.atlas.meta.name
+            ),
+            model: fitted.planar_model(),
+            poses,
+        };
+        let stem = format!("model_{}", sim.name);
+        add(
+            &|| save(&drawing, &out, &stem),
+            stem.clone(),
+            "Fig. 10",
+            format!("the TFS (dark) and TCS (light) with cables (thick when taut) and contact circles, {} at its extreme loads", sim.name),
+        )?;
+    }
+    Ok(figures)
+}
