@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod model;
 pub mod solver;
 pub mod statics;
+pub mod studies;
 pub mod targets;
 
 pub use error::{Error, Result};

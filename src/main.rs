@@ -113,6 +113,52 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a study: the whole pipeline re-run per sample of a design over atlas parameters.
+    ///
+    /// STUDY.toml names the experiment each sample runs, the method (one-at-a-time,
+    /// monte-carlo, morris, sobol), the perturbed parameters by pattern (`PTT.tfs.y`,
+    /// `*.tfs.*`, `medial.tcs_radius`, `ATT.A`) with their scale [parameter units: mm, N, MPa],
+    /// and the outputs. Writes under the output folder samples.csv (one row per sample, streamed
+    /// as samples finish: index, status, message, perturbations d:<PARAM>, outputs), summary.json,
+    /// the method's table (oat.csv, monte_carlo.csv, morris.csv or sobol.csv) and figures/. A
+    /// sample that fails is recorded with its reason and never stops the study; the files are
+    /// identical for any --threads.
+    Study {
+        /// Study TOML (see experiments/sensitivity_oat.toml).
+        study: PathBuf,
+        /// Output folder [default: results/<study name>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Monte Carlo samples, Morris trajectories or Sobol base samples, overriding the file.
+        #[arg(long)]
+        samples: Option<usize>,
+        /// Seed, overriding the file.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Complete an interrupted run in the output folder without recomputing its samples.
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
+    ///
+    /// Writes OUT/batch.csv (a row per subject, sorted by file name: status, message, A, B, RMS
+    /// residual [N] and fit status per ligament; with --experiment, per simulation the
+    /// dorsiflexion and plantarflexion range [deg], peak contact and ligament forces [N]) and
+    /// OUT/<subject>/fitted.json. A failing subject gets its message in its row; the batch goes
+    /// on, and the command exits non-zero at the end if any subject failed.
+    Batch {
+        /// A folder of atlas TOML files, or a glob such as `atlases/subject*.toml`.
+        atlases: PathBuf,
+        /// Experiment whose calibration settings and simulations each subject runs.
+        #[arg(long)]
+        experiment: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
     ///
     /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv files that
@@ -200,6 +246,10 @@ fn run() -> anyhow::Result<()> {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, &dir),
+        Command::Study { study, out, threads, samples, seed, resume } => {
+            study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, resume)
+        }
+        Command::Batch { atlases, experiment, out } => batch_command(&atlases, experiment.as_deref(), &out),
         Command::Plot { results } => {
             let figures = talus::export::plot(&results)?;
             for f in &figures {
@@ -351,6 +401,96 @@ fn selftest_command(suite: Suite, dir: &Path) -> anyhow::Result<()> {
                 bail!("{} MGH problem(s) missed: {}", failed.len(), failed.join(", "));
             }
         }
+    }
+    Ok(())
+}
+
+fn study_command(
+    path: &Path,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    overrides: talus::studies::Overrides,
+    resume: bool,
+) -> anyhow::Result<()> {
+    use talus::studies::{analysis::Analysis, run_study, RunOptions, Study};
+    let start = Instant::now();
+    let study = Study::from_file(path, &overrides)?;
+    let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
+    let summary = run_study(&study, &RunOptions { out: out.clone(), threads, resume, progress: true })?;
+    let seconds = start.elapsed().as_secs_f64();
+    println!(
+        "study {} ({:?}): {} samples over {} parameters, {} failed; {} computed now in {:.2} s ({:.0} samples/s)",
+        summary.study,
+        study.design.method,
+        summary.samples,
+        summary.parameters.len(),
+        summary.failed,
+        summary.computed_now,
+        seconds,
+        summary.computed_now as f64 / seconds
+    );
+    for (i, m) in &summary.failures {
+        println!("  sample {i} failed: {m}");
+    }
+    match &summary.analysis {
+        Analysis::OneAtATime { effects } => {
+            for o in &summary.outputs {
+                let top: Vec<String> = effects
+                    .iter()
+                    .filter(|e| &e.output == o)
+                    .take(5)
+                    .map(|e| format!("{} {:+.4}/{:+.4}", e.parameter, e.plus - e.base, e.minus - e.base))
+                    .collect();
+                println!("  {o}: {}", top.join(", "));
+            }
+        }
+        Analysis::MonteCarlo { statistics } => {
+            for s in statistics {
+                println!(
+                    "  {}: mean {:.4} [{:.4}, {:.4}], sd {:.4}, 95 % range [{:.4}, {:.4}] (n = {})",
+                    s.output, s.mean, s.mean_ci.low, s.mean_ci.high, s.std_dev, s.percentiles[0], s.percentiles[6], s.n
+                );
+            }
+        }
+        Analysis::Morris { measures } => {
+            for o in &summary.outputs {
+                let mut m: Vec<_> = measures.iter().filter(|x| &x.output == o).collect();
+                m.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
+                let top: Vec<String> =
+                    m.iter().take(5).map(|x| format!("{} mu*={:.4}", x.parameter, x.mu_star)).collect();
+                println!("  {o}: {}", top.join(", "));
+            }
+        }
+        Analysis::Sobol { indices } => {
+            for o in &summary.outputs {
+                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
+                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+                let top: Vec<String> = m
+                    .iter()
+                    .take(5)
+                    .map(|x| format!("{} S1={:.3} ST={:.3}", x.parameter, x.first_order, x.total_order))
+                    .collect();
+                println!("  {o}: {}", top.join(", "));
+            }
+        }
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyhow::Result<()> {
+    use talus::studies::batch::{atlas_files, run_batch};
+    let files = atlas_files(atlases)?;
+    let experiment = experiment.map(Experiment::from_file).transpose()?;
+    let results = run_batch(&files, experiment.as_ref(), out)?;
+    let failed: Vec<String> =
+        results.iter().filter_map(|r| r.outcome.as_ref().err().map(|m| format!("{}: {m}", r.subject))).collect();
+    println!("{} subjects, {} failed; wrote {}", results.len(), failed.len(), out.join("batch.csv").display());
+    for f in &failed {
+        println!("  {f}");
+    }
+    if !failed.is_empty() {
+        bail!("{} subject(s) failed (see batch.csv)", failed.len());
     }
     Ok(())
 }

@@ -639,3 +639,280 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
     }
     Ok(figures)
 }
+
+/// Horizontal bars per category, several series side by side, with optional intervals: the
+/// tornado of a one-at-a-time study and the Sobol indices.
+struct Bars {
+    title: String,
+    x_label: String,
+    categories: Vec<String>,
+    series: Vec<BarSeries>,
+}
+
+struct BarSeries {
+    label: String,
+    color: RGBColor,
+    /// Per category, the bar's two ends.
+    spans: Vec<(f64, f64)>,
+    intervals: Option<Vec<(f64, f64)>>,
+}
+
+impl Figure for Bars {
+    fn size(&self) -> (u32, u32) {
+        (1000, 140 + 34 * self.categories.len().max(1) as u32)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let values = self.series.iter().flat_map(|s| {
+            s.spans.iter().flat_map(|&(a, b)| [a, b]).chain(s.intervals.iter().flatten().flat_map(|&(a, b)| [a, b]))
+        });
+        let (lo, hi) = values.filter(|v| v.is_finite()).fold((0.0f64, 0.0f64), |(l, h), v| (l.min(v), h.max(v)));
+        let (lo, hi) = padded(lo, hi);
+        let n = self.categories.len() as f64;
+        let names = self.categories.clone();
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, (FONT, 18))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(160)
+            .build_cartesian_2d(lo..hi, -0.5..(n - 0.5))
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_labels(self.categories.len().max(1))
+            .y_label_formatter(&move |y: &f64| {
+                let i = y.round();
+                if (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < names.len() {
+                    names[i as usize].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .disable_y_mesh()
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 14))
+            .draw()
+            .map_err(e)?;
+        let k = self.series.len() as f64;
+        for (j, s) in self.series.iter().enumerate() {
+            let offset = -0.4 + 0.8 * (j as f64 + 0.5) / k;
+            let half = 0.35 / k;
+            let color = s.color;
+            chart
+                .draw_series(s.spans.iter().enumerate().map(|(i, &(a, b))| {
+                    let y = i as f64 + offset;
+                    Rectangle::new([(a.min(b), y - half), (a.max(b), y + half)], color.filled())
+                }))
+                .map_err(e)?
+                .label(&s.label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], color.filled()));
+            if let Some(iv) = &s.intervals {
+                chart
+                    .draw_series(iv.iter().enumerate().filter(|(_, (a, b))| a.is_finite() && b.is_finite()).map(
+                        |(i, &(a, b))| {
+                            let y = i as f64 + offset;
+                            PathElement::new(vec![(a, y), (b, y)], BLACK.stroke_width(2))
+                        },
+                    ))
+                    .map_err(e)?;
+            }
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(0.0, -0.5), (0.0, n - 0.5)], BLACK.stroke_width(1))))
+            .map_err(e)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(120, 120, 120))
+            .label_font((FONT, 13))
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    }
+}
+
+/// A histogram of one output of a Monte Carlo study.
+struct Histogram {
+    title: String,
+    x_label: String,
+    values: Vec<f64>,
+    bins: usize,
+}
+
+impl Figure for Histogram {
+    fn size(&self) -> (u32, u32) {
+        (900, 560)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
+        let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let (lo, hi) = self.values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        let (lo, hi) = if lo.is_finite() { padded(lo, hi) } else { (0.0, 1.0) };
+        let width = (hi - lo) / self.bins as f64;
+        let mut counts = vec![0usize; self.bins];
+        for v in &self.values {
+            counts[(((v - lo) / width) as usize).min(self.bins - 1)] += 1;
+        }
+        let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.08;
+        let mut chart = ChartBuilder::on(root)
+            .caption(&self.title, (FONT, 18))
+            .margin(12)
+            .x_label_area_size(42)
+            .y_label_area_size(62)
+            .build_cartesian_2d(lo..hi, 0.0..top)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc("samples")
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 14))
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(counts.iter().enumerate().map(|(i, &c)| {
+                let x = lo + width * i as f64;
+                Rectangle::new([(x, 0.0), (x + width, c as f64)], RGBColor(31, 119, 180).mix(0.75).filled())
+            }))
+            .map_err(e)?;
+        Ok(())
+    }
+}
+
+/// A bar per item from zero to `value`, with an optional interval.
+fn bars<T>(
+    label: &str,
+    color: RGBColor,
+    items: &[&T],
+    value: impl Fn(&T) -> f64,
+    interval: Option<&dyn Fn(&T) -> crate::studies::stats::Interval>,
+) -> BarSeries {
+    BarSeries {
+        label: label.into(),
+        color,
+        spans: items.iter().map(|x| (0.0, value(x))).collect(),
+        intervals: interval.map(|f| items.iter().map(|x| f(x)).map(|i| (i.low, i.high)).collect()),
+    }
+}
+
+/// File-safe form of an output or parameter name.
+fn safe(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+/// Most categories shown in a tornado or Sobol chart.
+const TOP: usize = 15;
+
+/// Study figures: a tornado per output (one-at-a-time), a histogram per output (Monte Carlo),
+/// Sobol indices with their intervals, Morris μ* with its interval; in `dir/figures/`.
+pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<Vec<PathBuf>> {
+    use crate::studies::analysis::Analysis;
+    let out = dir.join("figures");
+    let mut written = Vec::new();
+    for (o, output) in summary.outputs.iter().enumerate() {
+        match &summary.analysis {
+            Analysis::OneAtATime { effects } => {
+                let top: Vec<_> = effects.iter().filter(|e| &e.output == output).take(TOP).collect();
+                let fig = Bars {
+                    title: format!("One-at-a-time: {output} (base {:.4})", top.first().map_or(f64::NAN, |e| e.base)),
+                    x_label: format!("change of {output}"),
+                    categories: top.iter().map(|e| e.parameter.clone()).collect(),
+                    series: vec![
+                        BarSeries {
+                            label: "+scale".into(),
+                            color: RGBColor(31, 119, 180),
+                            spans: top.iter().map(|e| (0.0, e.plus - e.base)).collect(),
+                            intervals: None,
+                        },
+                        BarSeries {
+                            label: "−scale".into(),
+                            color: RGBColor(255, 127, 14),
+                            spans: top.iter().map(|e| (0.0, e.minus - e.base)).collect(),
+                            intervals: None,
+                        },
+                    ],
+                };
+                written.extend(save(&fig, &out, &format!("tornado_{}", safe(output)))?);
+            }
+            Analysis::MonteCarlo { statistics } => {
+                let table = SweepTable::from_samples(&dir.join("samples.csv"))?;
+                let values: Vec<f64> =
+                    table.column(output).unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
+                let st = &statistics[o];
+                let fig = Histogram {
+                    title: format!(
+                        "Monte Carlo: {output}, n = {}, mean {:.4} [{:.4}, {:.4}], sd {:.4}",
+                        st.n, st.mean, st.mean_ci.low, st.mean_ci.high, st.std_dev
+                    ),
+                    x_label: output.clone(),
+                    values,
+                    bins: 40,
+                };
+                written.extend(save(&fig, &out, &format!("histogram_{}", safe(output)))?);
+            }
+            Analysis::Sobol { indices } => {
+                let mut top: Vec<_> = indices.iter().filter(|x| &x.output == output).collect();
+                top.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+                top.truncate(TOP);
+                let fig = Bars {
+                    title: format!("Sobol indices of {output} (95 % bootstrap intervals)"),
+                    x_label: "index".into(),
+                    categories: top.iter().map(|x| x.parameter.clone()).collect(),
+                    series: vec![
+                        bars(
+                            "first order S1",
+                            RGBColor(31, 119, 180),
+                            &top,
+                            |x| x.first_order,
+                            Some(&|x| x.first_order_ci),
+                        ),
+                        bars(
+                            "total order ST",
+                            RGBColor(214, 39, 40),
+                            &top,
+                            |x| x.total_order,
+                            Some(&|x| x.total_order_ci),
+                        ),
+                    ],
+                };
+                written.extend(save(&fig, &out, &format!("sobol_{}", safe(output)))?);
+            }
+            Analysis::Morris { measures } => {
+                let mut top: Vec<_> = measures.iter().filter(|x| &x.output == output).collect();
+                top.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
+                top.truncate(TOP);
+                let fig = Bars {
+                    title: format!("Morris μ* and σ of {output} (per unit of each parameter)"),
+                    x_label: "elementary effect".into(),
+                    categories: top.iter().map(|x| x.parameter.clone()).collect(),
+                    series: vec![
+                        bars("μ*", RGBColor(44, 160, 44), &top, |x| x.mu_star, Some(&|x| x.mu_star_ci)),
+                        bars("σ", RGBColor(148, 103, 189), &top, |x| x.sigma, None),
+                    ],
+                };
+                written.extend(save(&fig, &out, &format!("morris_{}", safe(output)))?);
+            }
+        }
+    }
+    Ok(written)
+}
+
+impl SweepTable {
+    /// The `ok` rows of a study's samples.csv, by column (message column dropped).
+    pub fn from_samples(path: &Path) -> Result<SweepTable> {
+        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
+        let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
+        let all: Vec<String> = reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
+        let keep: Vec<usize> = (0..all.len()).filter(|&i| all[i] != "status" && all[i] != "message").collect();
+        let mut rows = Vec::new();
+        for record in reader.records() {
+            let record = record.map_err(|e| parse(e.to_string()))?;
+            if record.get(1) != Some("ok") {
+                continue;
+            }
+            rows.push(keep.iter().map(|&i| record.get(i).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)).collect());
+        }
+        Ok(SweepTable { columns: keep.iter().map(|&i| all[i].clone()).collect(), rows })
+    }
+}

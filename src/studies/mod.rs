@@ -1,0 +1,502 @@
+//! Studies (TOML, experiments/): the whole pipeline (3D targets, calibration, sweeps) re-run
+//! per sample of a design over named atlas parameters, in parallel, deterministic for any
+//! thread count, streamed to disk and resumable.
+
+pub mod analysis;
+pub mod batch;
+pub mod design;
+pub mod output;
+pub mod pattern;
+pub mod stats;
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::experiment::{run_experiment, Experiment};
+use crate::export::summary::summarize;
+use crate::export::write_atomic;
+use crate::geometry::parameter::ParameterPath;
+use crate::statics::equilibrium::EquilibriumSolver;
+use analysis::{analyse, Analysis, SampleRow};
+use design::{Design, Distribution, Method};
+use output::Output;
+
+/// A group of parameters and the size of their perturbation (±scale for one-at-a-time,
+/// σ for Gaussian Monte Carlo, the half-width of the uniform range otherwise).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParameterGroup {
+    pub pattern: String,
+    pub scale: f64,
+}
+
+/// A study file as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The experiment whose pipeline each sample runs, relative to the study file.
+    pub experiment: PathBuf,
+    pub method: Method,
+    #[serde(default)]
+    pub seed: u64,
+    /// Monte Carlo samples, Morris trajectories or Sobol base samples.
+    #[serde(default)]
+    pub samples: Option<usize>,
+    #[serde(default)]
+    pub distribution: Distribution,
+    /// Morris grid levels (even).
+    #[serde(default = "default_levels")]
+    pub levels: usize,
+    /// Bootstrap resamples for confidence intervals.
+    #[serde(default = "default_bootstrap")]
+    pub bootstrap: usize,
+    pub outputs: Vec<String>,
+    #[serde(rename = "parameter")]
+    pub parameters: Vec<ParameterGroup>,
+}
+
+fn default_levels() -> usize {
+    4
+}
+
+fn default_bootstrap() -> usize {
+    1000
+}
+
+/// A loaded study: its experiment, the parameters its patterns name and its design.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub path: PathBuf,
+    pub file: StudyFile,
+    pub experiment: Experiment,
+    pub parameters: Vec<ParameterPath>,
+    pub outputs: Vec<Output>,
+    pub design: Design,
+}
+
+/// Command-line overrides of a study.
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub samples: Option<usize>,
+    pub seed: Option<u64>,
+}
+
+impl Study {
+    /// Reads a study, its experiment and atlas, and checks patterns, outputs and settings.
+    pub fn from_file(path: &Path, overrides: &Overrides) -> Result<Study> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read study", e))?;
+        let file: StudyFile = toml::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            format: "study TOML",
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let bad = |field: &str, value: String, reason: &str| Error::Invalid {
+            path: path.to_path_buf(),
+            entry: "study".into(),
+            field: field.into(),
+            value,
+            reason: reason.into(),
+        };
+        if file.name.trim().is_empty() || file.name.contains(['/', '\\']) {
+            return Err(bad("name", format!("{:?}", file.name), "needs a name usable as a folder"));
+        }
+        let experiment = Experiment::from_file(&path.parent().unwrap_or(Path::new(".")).join(&file.experiment))?;
+        let groups: Vec<String> = file.parameters.iter().map(|g| g.pattern.clone()).collect();
+        if groups.is_empty() {
+            return Err(bad("parameter", "[]".into(), "at least one [[parameter]] is required"));
+        }
+        for (k, g) in file.parameters.iter().enumerate() {
+            if !(g.scale.is_finite() && g.scale > 0.0) {
+                return Err(bad(&format!("parameter[{k}].scale"), g.scale.to_string(), "must be finite and > 0"));
+            }
+        }
+        let expanded = pattern::expand(&groups, &experiment.atlas, path)?;
+        let scales = expanded.iter().map(|(_, k)| file.parameters[*k].scale).collect();
+        let parameters: Vec<ParameterPath> = expanded.into_iter().map(|(p, _)| p).collect();
+        if file.outputs.is_empty() {
+            return Err(bad("outputs", "[]".into(), "name at least one output"));
+        }
+        let outputs = file
+            .outputs
+            .iter()
+            .map(|o| o.parse::<Output>().map_err(|e| bad("outputs", format!("{o:?}"), &e)))
+            .collect::<Result<Vec<Output>>>()?;
+        for o in &outputs {
+            if let Some(sim) = o.simulation() {
+                if !experiment.file.simulations.iter().any(|s| s.name == sim) {
+                    return Err(bad(
+                        "outputs",
+                        format!("\"{o}\""),
+                        &format!("the experiment has no simulation `{sim}`"),
+                    ));
+                }
+            }
+            if let Some(l) = o.ligament() {
+                if experiment.atlas.ligament_index(l).is_none() {
+                    return Err(bad("outputs", format!("\"{o}\""), &format!("the atlas has no ligament `{l}`")));
+                }
+            }
+        }
+        let samples = overrides.samples.or(file.samples).unwrap_or(match file.method {
+            Method::OneAtATime => 0,
+            Method::MonteCarlo => 1000,
+            Method::Morris => 20,
+            Method::Sobol => 256,
+        });
+        if file.method != Method::OneAtATime && samples == 0 {
+            return Err(bad("samples", "0".into(), "must be >= 1"));
+        }
+        if file.method == Method::Morris && (file.levels < 2 || file.levels % 2 != 0) {
+            return Err(bad("levels", file.levels.to_string(), "Morris needs an even number of levels >= 2"));
+        }
+        let design = Design {
+            method: file.method,
+            scales,
+            seed: overrides.seed.unwrap_or(file.seed),
+            samples,
+            distribution: file.distribution,
+            levels: file.levels,
+        };
+        Ok(Study { path: path.to_path_buf(), file, experiment, parameters, outputs, design })
+    }
+
+    /// Runs the pipeline for one perturbation; Err carries the reason the sample failed.
+    pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> std::result::Result<Vec<f64>, String> {
+        let mut atlas = self.experiment.atlas.clone();
+        for (p, d) in self.parameters.iter().zip(deltas) {
+            let v = p.get(&atlas, &self.path).map_err(|e| e.to_string())?;
+            p.set(&mut atlas, v + d, &self.path).map_err(|e| e.to_string())?;
+        }
+        atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
+        let experiment = Experiment { atlas, ..self.experiment.clone() };
+        let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
+        let failures = result.failures();
+        if !failures.is_empty() {
+            let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
+            return Err(format!("load steps not accepted: {}", list.join(", ")));
+        }
+        let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
+        let fits = &result.calibrations[0].calibration.fits;
+        self.outputs
+            .iter()
+            .map(|o| {
+                o.value(&sims, fits).filter(|v| v.is_finite()).ok_or_else(|| format!("output {o} is not available"))
+            })
+            .collect()
+    }
+
+    /// Names of the parameters and outputs, for headers.
+    pub fn names(&self) -> (Vec<String>, Vec<String>) {
+        (self.parameters.iter().map(|p| p.to_string()).collect(), self.outputs.iter().map(|o| o.to_string()).collect())
+    }
+
+    fn header(&self) -> Vec<String> {
+        let (params, outputs) = self.names();
+        let mut h: Vec<String> = ["index", "status", "message"].map(String::from).into();
+        h.extend(params.iter().map(|p| format!("d:{p}")));
+        h.extend(outputs);
+        h
+    }
+}
+
+/// How to run a study.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out: PathBuf,
+    pub threads: Option<usize>,
+    pub resume: bool,
+    pub progress: bool,
+}
+
+/// What a study run wrote.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StudySummary {
+    pub study: String,
+    pub description: String,
+    pub experiment: String,
+    pub seed: u64,
+    pub samples: usize,
+    pub parameters: Vec<String>,
+    pub scales: Vec<f64>,
+    pub outputs: Vec<String>,
+    pub evaluated: usize,
+    pub failed: usize,
+    /// The first failures, with their reasons.
+    pub failures: Vec<(usize, String)>,
+    /// Samples this run computed (the rest were resumed from disk).
+    pub computed_now: usize,
+    pub analysis: Analysis,
+}
+
+/// Samples evaluated in parallel between two flushes to disk.
+const CHUNK: usize = 512;
+
+fn csv_line(fields: &[String]) -> Vec<u8> {
+    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+    w.write_record(fields).expect("writing to memory");
+    w.into_inner().expect("writing to memory")
+}
+
+/// Reads the complete rows of samples.csv, returning them and the byte length they cover.
+fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<SampleRow>, usize)> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let head = csv_line(header);
+    if !bytes.starts_with(&head) {
+        return Err(Error::Parse {
+            path: path.to_path_buf(),
+            format: "study samples CSV",
+            message: "its header does not match this study: remove the folder or run without --resume".into(),
+        });
+    }
+    let mut rows = Vec::new();
+    let mut offset = head.len();
+    let mut rest = &bytes[head.len()..];
+    while let Some(end) = rest.iter().position(|&b| b == b'\n') {
+        let line = &rest[..=end];
+        let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(line);
+        let Some(Ok(rec)) = r.records().next() else { break };
+        if rec.len() != header.len() {
+            break;
+        }
+        let index: usize = match rec[0].parse() {
+            Ok(i) if i == rows.len() => i,
+            _ => break,
+        };
+        let outs: Vec<f64> =
+            (header.len() - outputs..header.len()).map(|i| rec[i].parse().unwrap_or(f64::NAN)).collect();
+        rows.push(SampleRow { index, ok: &rec[1] == "ok", message: rec[2].to_string(), outputs: outs });
+        offset += line.len();
+        rest = &rest[end + 1..];
+    }
+    Ok((rows, offset))
+}
+
+/// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
+/// the analysis goes to `out/summary.json`, the method's CSV table and figures.
+pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
+    let samples_path = out.join("samples.csv");
+    let header = study.header();
+    let total = study.design.len();
+    let config_path = out.join("study.json");
+    let config = serde_json::to_string_pretty(&(&study.file, &study.design)).expect("serialises");
+    let mut done = 0;
+    if opts.resume && samples_path.exists() {
+        let previous = std::fs::read_to_string(&config_path).unwrap_or_default();
+        if previous != config {
+            return Err(Error::Invalid {
+                path: config_path,
+                entry: "study".into(),
+                field: "design".into(),
+                value: "changed".into(),
+                reason:
+                    "the study or its seed/samples changed since this run started; run without --resume to start anew"
+                        .into(),
+            });
+        }
+        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len())?;
+        done = rows.len().min(total);
+        // Drop a line half written when the run was interrupted.
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&samples_path)
+            .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
+        file.set_len(length as u64).map_err(|e| Error::io(&samples_path, "cannot truncate", e))?;
+    } else {
+        write_atomic(&config_path, config.as_bytes())?;
+        write_atomic(&samples_path, &csv_line(&header))?;
+    }
+    let mut file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&samples_path)
+        .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::numerical("thread pool", e.to_string()))?;
+    let bar = if opts.progress && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(total as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}")
+                .expect("valid template"),
+        );
+        b.set_position(done as u64);
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let solver = EquilibriumSolver::new();
+    let computed_now = total - done;
+    let mut start = done;
+    while start < total {
+        let end = (start + CHUNK).min(total);
+        let rows: Vec<Vec<u8>> = pool.install(|| {
+            (start..end)
+                .into_par_iter()
+                .map(|i| {
+                    let deltas = study.design.point(i);
+                    let mut fields = vec![i.to_string()];
+                    let result = study.evaluate(&deltas, &solver);
+                    match &result {
+                        Ok(_) => fields.extend(["ok".to_string(), String::new()]),
+                        Err(m) => fields.extend(["failed".to_string(), m.replace('\n', " ")]),
+                    }
+                    fields.extend(deltas.iter().map(|d| format!("{d}")));
+                    match result {
+                        Ok(v) => fields.extend(v.iter().map(|x| format!("{x}"))),
+                        Err(_) => fields.extend(std::iter::repeat_n("NaN".to_string(), study.outputs.len())),
+                    }
+                    csv_line(&fields)
+                })
+                .collect()
+        });
+        for r in &rows {
+            file.write_all(r).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        }
+        file.flush().map_err(|e| Error::io(&samples_path, "cannot flush", e))?;
+        file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
+        bar.inc((end - start) as u64);
+        start = end;
+    }
+    bar.finish_and_clear();
+    let (rows, _) = read_samples(&samples_path, &header, study.outputs.len())?;
+    let (params, outputs) = study.names();
+    let analysis = pool.install(|| analyse(&study.design, &rows, &params, &outputs, study.file.bootstrap));
+    let failures: Vec<(usize, String)> =
+        rows.iter().filter(|r| !r.ok).take(20).map(|r| (r.index, r.message.clone())).collect();
+    let summary = StudySummary {
+        study: study.file.name.clone(),
+        description: study.file.description.clone(),
+        experiment: study.experiment.path.display().to_string(),
+        seed: study.design.seed,
+        samples: total,
+        parameters: params,
+        scales: study.design.scales.clone(),
+        outputs,
+        evaluated: rows.len(),
+        failed: rows.iter().filter(|r| !r.ok).count(),
+        failures,
+        computed_now,
+        analysis,
+    };
+    write_outputs(out, &summary)?;
+    Ok(summary)
+}
+
+/// summary.json, the method's table and its figures.
+fn write_outputs(out: &Path, summary: &StudySummary) -> Result<()> {
+    let json = serde_json::to_string_pretty(summary).expect("serialises");
+    write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    let (name, header, rows): (&str, Vec<&str>, Vec<Vec<String>>) = match &summary.analysis {
+        Analysis::OneAtATime { effects } => (
+            "oat.csv",
+            vec!["output", "parameter", "base", "plus", "minus", "per_unit", "swing"],
+            effects
+                .iter()
+                .map(|e| {
+                    vec![
+                        e.output.clone(),
+                        e.parameter.clone(),
+                        e.base.to_string(),
+                        e.plus.to_string(),
+                        e.minus.to_string(),
+                        e.per_unit.to_string(),
+                        e.swing.to_string(),
+                    ]
+                })
+                .collect(),
+        ),
+        Analysis::MonteCarlo { statistics } => (
+            "monte_carlo.csv",
+            vec![
+                "output",
+                "n",
+                "mean",
+                "mean_ci_low",
+                "mean_ci_high",
+                "std_dev",
+                "std_dev_ci_low",
+                "std_dev_ci_high",
+                "p2.5",
+                "p5",
+                "p25",
+                "p50",
+                "p75",
+                "p95",
+                "p97.5",
+            ],
+            statistics
+                .iter()
+                .map(|s| {
+                    let mut r = vec![
+                        s.output.clone(),
+                        s.n.to_string(),
+                        s.mean.to_string(),
+                        s.mean_ci.low.to_string(),
+                        s.mean_ci.high.to_string(),
+                    ];
+                    r.extend([s.std_dev, s.std_dev_ci.low, s.std_dev_ci.high].map(|v| v.to_string()));
+                    r.extend(s.percentiles.map(|v| v.to_string()));
+                    r
+                })
+                .collect(),
+        ),
+        Analysis::Morris { measures } => (
+            "morris.csv",
+            vec!["output", "parameter", "n", "mu", "mu_star", "mu_star_ci_low", "mu_star_ci_high", "sigma"],
+            measures
+                .iter()
+                .map(|m| {
+                    vec![
+                        m.output.clone(),
+                        m.parameter.clone(),
+                        m.n.to_string(),
+                        m.mu.to_string(),
+                        m.mu_star.to_string(),
+                        m.mu_star_ci.low.to_string(),
+                        m.mu_star_ci.high.to_string(),
+                        m.sigma.to_string(),
+                    ]
+                })
+                .collect(),
+        ),
+        Analysis::Sobol { indices } => (
+            "sobol.csv",
+            vec!["output", "parameter", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
+            indices
+                .iter()
+                .map(|x| {
+                    let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
+                    r.extend(
+                        [
+                            x.first_order,
+                            x.first_order_ci.low,
+                            x.first_order_ci.high,
+                            x.total_order,
+                            x.total_order_ci.low,
+                            x.total_order_ci.high,
+                        ]
+                        .map(|v| v.to_string()),
+                    );
+                    r
+                })
+                .collect(),
+        ),
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&header).expect("memory");
+    for r in rows {
+        w.write_record(&r).expect("memory");
+    }
+    write_atomic(&out.join(name), &w.into_inner().expect("memory"))?;
+    crate::export::figures::draw_study(out, summary)?;
+    Ok(())
+}

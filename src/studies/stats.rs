@@ -1,0 +1,89 @@
+//! Descriptive statistics and bootstrap confidence intervals for study outputs.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::solver::random::SplitMix64;
+
+/// Mean of finite values.
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Sample standard deviation (n − 1).
+pub fn std_dev(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return f64::NAN;
+    }
+    let m = mean(v);
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// Percentile p ∈ [0, 100] of sorted values, linear between order statistics (NumPy's default).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = p / 100.0 * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// A 95 % percentile-bootstrap interval of a statistic.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub low: f64,
+    pub high: f64,
+}
+
+/// Percentile bootstrap of `stat` over resamples of the indices 0..n (seeded; resample b
+/// draws from its own stream, so the result does not depend on the thread count).
+pub fn bootstrap(n: usize, resamples: usize, seed: u64, stat: impl Fn(&[usize]) -> f64 + Sync) -> Interval {
+    if n == 0 || resamples == 0 {
+        return Interval { low: f64::NAN, high: f64::NAN };
+    }
+    let mut values: Vec<f64> = (0..resamples)
+        .into_par_iter()
+        .map(|b| {
+            let mut rng = SplitMix64::for_item(seed, b as u64);
+            let idx: Vec<usize> = (0..n).map(|_| rng.below(n)).collect();
+            stat(&idx)
+        })
+        .collect::<Vec<f64>>()
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .collect();
+    values.sort_by(f64::total_cmp);
+    Interval { low: percentile(&values, 2.5), high: percentile(&values, 97.5) }
+}
+
+/// Standard normal deviate from two uniforms (Box–Muller).
+pub fn gaussian(rng: &mut SplitMix64) -> f64 {
+    let u1 = 1.0 - rng.uniform();
+    let u2 = rng.uniform();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_values() {
+        let v = [2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0];
+        assert_eq!(mean(&v), 5.0);
+        assert!((std_dev(&v) - (32.0f64 / 7.0).sqrt()).abs() < 1e-15);
+        assert_eq!(percentile(&v, 50.0), 4.5);
+        assert_eq!(percentile(&v, 0.0), 2.0);
+        assert_eq!(percentile(&v, 100.0), 9.0);
+    }
+
+    #[test]
+    fn bootstrap_interval_covers_the_mean_and_gaussian_is_standard() {
+        let mut g = SplitMix64::new(11);
+        let x: Vec<f64> = (0..20000).map(|_| gaussian(&mut g)).collect();
+        assert!(mean(&x).abs() < 0.03 && (std_dev(&x) - 1.0).abs() < 0.02);
+        let ci = bootstrap(x.len(), 200, 5, |idx| idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64);
+        assert!(ci.low < mean(&x) && mean(&x) < ci.high && ci.high - ci.low < 0.05);
+    }
+}
