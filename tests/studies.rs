@@ -181,3 +181,37 @@ fn batch_keeps_going_past_a_bad_subject() {
     let col = header.iter().position(|h| h == "sim2.plantarflexion_deg").unwrap();
     assert!(rows[0][col].parse::<f64>().unwrap() > 20.0);
 }
+
+/// The y position of each text of an SVG, by its content.
+fn svg_text_y(svg: &str) -> Vec<(String, f64)> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let y = t.split("y=\"").nth(1)?.split('"').next()?.parse().ok()?;
+            let text = t.split('>').nth(1)?.split("</text").next()?.trim().to_string();
+            Some((text, y))
+        })
+        .collect()
+}
+
+#[test]
+fn the_tornado_puts_the_largest_effect_on_top() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "method = \"one-at-a-time\"\noutputs = [\"sim2.plantarflexion_deg\"]\n\
+                [[parameter]]\npattern = \"*.tfs.*\"\nscale = 1.0\n";
+    let s = run(&study_file(dir.path(), "tornado", body), &dir.path().join("out"), 2, false);
+    let Analysis::OneAtATime { effects } = &s.analysis else { panic!() };
+    let svg = std::fs::read_to_string(dir.path().join("out/figures/tornado_sim2_plantarflexion_deg.svg")).unwrap();
+    let texts = svg_text_y(&svg);
+    let y = |name: &str| {
+        texts.iter().find(|(t, _)| t == name).map(|(_, y)| *y).unwrap_or_else(|| panic!("{name} not drawn"))
+    };
+    assert!(effects[0].swing >= effects[1].swing);
+    assert!(
+        y(&effects[0].parameter) < y(&effects[1].parameter),
+        "{} must be above {}",
+        effects[0].parameter,
+        effects[1].parameter
+    );
+    assert!(y(&effects[1].parameter) < y(&effects[14].parameter));
+}

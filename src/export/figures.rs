@@ -682,9 +682,11 @@ impl Figure for Bars {
             .x_desc(&self.x_label)
             .y_labels(self.categories.len().max(1))
             .y_label_formatter(&move |y: &f64| {
+                // The first category on top.
                 let i = y.round();
-                if (y - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < names.len() {
-                    names[i as usize].clone()
+                let row = names.len() as f64 - 1.0 - i;
+                if (y - i).abs() < 1e-6 && row >= 0.0 && (row as usize) < names.len() {
+                    names[row as usize].clone()
                 } else {
                     String::new()
                 }
@@ -701,7 +703,7 @@ impl Figure for Bars {
             let color = s.color;
             chart
                 .draw_series(s.spans.iter().enumerate().map(|(i, &(a, b))| {
-                    let y = i as f64 + offset;
+                    let y = n - 1.0 - i as f64 + offset;
                     Rectangle::new([(a.min(b), y - half), (a.max(b), y + half)], color.filled())
                 }))
                 .map_err(e)?
@@ -711,7 +713,7 @@ impl Figure for Bars {
                 chart
                     .draw_series(iv.iter().enumerate().filter(|(_, (a, b))| a.is_finite() && b.is_finite()).map(
                         |(i, &(a, b))| {
-                            let y = i as f64 + offset;
+                            let y = n - 1.0 - i as f64 + offset;
                             PathElement::new(vec![(a, y), (b, y)], BLACK.stroke_width(2))
                         },
                     ))
