@@ -392,10 +392,10 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         w.first = false;
         let (x, f, fnorm) = (w.x.clone(), w.f.clone(), w.fnorm);
         let state = state.param(x).residuals(f).cost(0.5 * fnorm * fnorm);
-        let kv = argmin::kv!("par" => w.par; "delta" => w.delta; "evaluations" => w.evaluations;);
+        // No key-value log: building one costs allocations on every iteration of every fit.
         Ok(match termination {
-            Some(reason) => (self.finish(state, reason), Some(kv)),
-            None => (state, Some(kv)),
+            Some(reason) => (self.finish(state, reason), None),
+            None => (state, None),
         })
     }
 

@@ -61,11 +61,11 @@ impl FitStatistics {
         });
         let informative = n > p && rss > 0.0;
         let ll = n as f64 * (rss / n as f64).ln();
-        let uncertainty = uncertainty(jac, rss, sigma);
+        let (rank, uncertainty) = uncertainty(jac, rss, sigma);
         FitStatistics {
             n,
             p,
-            rank: rank(jac),
+            rank,
             rss,
             rms: (rss / n.max(1) as f64).sqrt(),
             r_squared,
@@ -93,29 +93,21 @@ impl FitStatistics {
     }
 }
 
-fn rank(jac: &DMatrix<f64>) -> usize {
-    if jac.is_empty() {
-        return 0;
-    }
-    let s = jac.singular_values();
-    s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count()
-}
-
-fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> Uncertainty {
+/// The numerical rank of J and, when the data allow, the parameter uncertainty; one SVD.
+fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> (usize, Uncertainty) {
     let (n, p) = jac.shape();
-    if p == 0 {
-        return Uncertainty::NotEstimable { reason: "no free parameters".into() };
-    }
-    if sigma == Sigma::Relative && n <= p {
-        return Uncertainty::NotEstimable {
-            reason: format!("{n} informative points for {p} parameters: no residual degree of freedom"),
-        };
+    if p == 0 || n == 0 {
+        return (0, Uncertainty::NotEstimable { reason: "no free parameters or no informative points".into() });
     }
     let svd = jac.clone().svd(false, true);
     let s = &svd.singular_values;
-    let rank = s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count();
-    if rank < p || s.max() == 0.0 {
-        return Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") };
+    let rank = if s.max() == 0.0 { 0 } else { s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count() };
+    if sigma == Sigma::Relative && n <= p {
+        let reason = format!("{n} informative points for {p} parameters: no residual degree of freedom");
+        return (rank, Uncertainty::NotEstimable { reason });
+    }
+    if rank < p {
+        return (rank, Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") });
     }
     // (JᵀJ)⁻¹ = V S⁻² Vᵀ, without forming JᵀJ.
     let v = svd.v_t.expect("requested").transpose();
@@ -130,7 +122,7 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> Uncertainty {
     let rows = |m: &DMatrix<f64>| (0..p).map(|i| (0..p).map(|j| m[(i, j)]).collect()).collect();
     // The correlation does not depend on the scale; from (JᵀJ)⁻¹ it stays defined at RSS = 0.
     let corr = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] / (inverse[(i, i)] * inverse[(j, j)]).sqrt());
-    Uncertainty::Estimable { std_errors: se, covariance: rows(&cov), correlation: rows(&corr) }
+    (rank, Uncertainty::Estimable { std_errors: se, covariance: rows(&cov), correlation: rows(&corr) })
 }
 
 #[cfg(test)]

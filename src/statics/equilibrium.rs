@@ -63,6 +63,21 @@ impl Default for EquilibriumSolver {
     }
 }
 
+/// A starting pose, with its residual and Jacobian when the caller has them already (the
+/// sweep's predictor evaluates its candidates), so that Newton does not evaluate it again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guess {
+    pub q: Vector3<f64>,
+    pub evaluated: Option<(Vector3<f64>, Matrix3<f64>)>,
+}
+
+impl Guess {
+    /// A guess to be evaluated by the solver.
+    pub fn at(q: Vector3<f64>) -> Guess {
+        Guess { q, evaluated: None }
+    }
+}
+
 /// Solves J x = b for a 3×3 J, None when J is singular to working precision.
 pub fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
     let x = j.lu().solve(b)?;
@@ -109,8 +124,22 @@ impl EquilibriumSolver {
         m_ext_nm: f64,
         q0: Vector3<f64>,
     ) -> std::result::Result<Equilibrium, Failure> {
-        let (mut q, (mut r, mut jac)) = (q0, model.residual_and_jacobian(&q0, m_ext_nm));
-        let mut evaluations = 1;
+        self.newton_from(model, m_ext_nm, Guess::at(q0))
+    }
+
+    /// Damped Newton from a guess whose residual and Jacobian may already be known.
+    pub fn newton_from(
+        &self,
+        model: &PlanarModel,
+        m_ext_nm: f64,
+        guess: Guess,
+    ) -> std::result::Result<Equilibrium, Failure> {
+        let q0 = guess.q;
+        let (mut evaluations, (mut r, mut jac)) = match guess.evaluated {
+            Some(e) => (0, e),
+            None => (1, model.residual_and_jacobian(&q0, m_ext_nm)),
+        };
+        let mut q = q0;
         for iteration in 0..=self.max_iterations {
             let l1 = residual_l1(&r);
             if l1 < self.tolerance {
@@ -160,7 +189,17 @@ impl EquilibriumSolver {
         m_ext_nm: f64,
         q0: Vector3<f64>,
     ) -> std::result::Result<Equilibrium, Failure> {
-        let failure = match self.newton(model, m_ext_nm, q0) {
+        self.solve_from(model, m_ext_nm, Guess::at(q0))
+    }
+
+    /// As [`EquilibriumSolver::solve`], from a guess whose evaluation may be known.
+    pub fn solve_from(
+        &self,
+        model: &PlanarModel,
+        m_ext_nm: f64,
+        guess: Guess,
+    ) -> std::result::Result<Equilibrium, Failure> {
+        let failure = match self.newton_from(model, m_ext_nm, guess) {
             Ok(eq) => return Ok(eq),
             Err(f) => f,
         };

@@ -4,7 +4,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, Failure, Method};
+use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, Failure, Guess, Method};
 use super::model::{residual_l1, PlanarModel};
 use crate::error::{Error, Result};
 
@@ -117,20 +117,25 @@ struct Branch {
 impl Branch {
     /// Tangent predictor dq = K⁻¹ dM, with a second-order correction through the previous point
     /// kept only when it lowers the residual.
-    fn predict(&self, model: &PlanarModel, m: f64) -> (Vector3<f64>, u32) {
+    fn predict(&self, model: &PlanarModel, m: f64) -> (Guess, u32) {
         let h = m - self.m;
         // ∂r/∂M = (0, 0, −1000) N·mm per N·m, so K dq = (0, 0, 1000) dM.
         let Some(tangent) = solve3(&self.eq.jacobian, &Vector3::new(0.0, 0.0, 1000.0)) else {
-            return (self.eq.q, 0);
+            return (Guess::at(self.eq.q), 0);
         };
         let linear = self.eq.q + tangent * h;
-        let Some((m_prev, q_prev)) = self.previous else { return (linear, 0) };
+        let Some((m_prev, q_prev)) = self.previous else { return (Guess::at(linear), 0) };
         let s = m_prev - self.m;
         let curvature = (q_prev - self.eq.q - tangent * s) / (s * s);
         let quadratic = linear + curvature * (h * h);
-        let r_lin = residual_l1(&model.residual(&linear, m));
-        let r_quad = residual_l1(&model.residual(&quadratic, m));
-        (if r_quad < r_lin { quadratic } else { linear }, 2)
+        let lin = model.residual_and_jacobian(&linear, m);
+        let quad = model.residual_and_jacobian(&quadratic, m);
+        let guess = if residual_l1(&quad.0) < residual_l1(&lin.0) {
+            Guess { q: quadratic, evaluated: Some(quad) }
+        } else {
+            Guess { q: linear, evaluated: Some(lin) }
+        };
+        (guess, 2)
     }
 }
 
@@ -183,9 +188,9 @@ fn advance(model: &PlanarModel, solver: &EquilibriumSolver, branch: &mut Branch,
         let (guess, spent) = branch.predict(model, goal);
         evaluations += spent;
         let attempt = if bisections < NEWTON_ONLY_BISECTIONS {
-            solver.newton(model, goal, guess)
+            solver.newton_from(model, goal, guess)
         } else {
-            solver.solve(model, goal, guess)
+            solver.solve_from(model, goal, guess)
         };
         let solved = attempt.and_then(|eq| {
             if (eq.q[0] - branch.eq.q[0]).abs() <= MAX_JUMP_RAD {

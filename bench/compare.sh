@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# talus beside a SciPy baseline of the same pipeline, in one invocation on this machine:
+# installs numpy and scipy, checks that the baseline reproduces talus's numbers, times both,
+# and prints stage, talus median, SciPy median and their ratio.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python3 -m pip install --quiet numpy scipy
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cargo build --release --quiet
+./target/release/talus run experiments/paper.toml --out "$work/paper" > /dev/null
+python3 bench/scipy_baseline.py --talus-results "$work/paper" --json "$work/scipy.json"
+cargo bench --quiet --bench pipeline -- --json "$work/talus.json"
+python3 - "$work/talus.json" "$work/scipy.json" <<'PY'
+import json, sys
+talus, scipy = (json.load(open(p)) for p in sys.argv[1:3])
+print(f"\n{'stage':<58} {'talus':>12} {'SciPy':>12} {'ratio':>9}")
+for stage, s in scipy.items():
+    t = talus[stage]
+    print(f"{stage:<58} {t*1e6:>9.1f} µs {s*1e3:>9.2f} ms {s/t:>8.0f}x")
+print(f"\nNewton iterations per load step: {talus['iterations_per_load']:.2f}")
+print(f"Monte Carlo: {talus['mc_rate_1']:.0f} samples/s at 1 thread, {talus['mc_rate_2']:.0f} at 2 "
+      f"({talus['mc_rate_2']/talus['mc_rate_1']:.2f}x; pure arithmetic on this machine: {talus['arith_speedup_2']:.2f}x)")
+PY

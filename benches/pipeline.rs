@@ -1,0 +1,174 @@
+//! Benchmarks of every pipeline stage, as medians over repeated runs in one process, and Monte
+//! Carlo throughput at 1 and 2 threads: `cargo bench --bench pipeline [-- --json FILE]`.
+//! Absolute times on shared machines are noise; compare ratios measured in the same run
+//! (bench/compare.sh runs the SciPy baseline beside it).
+
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use talus::calibration::fit::{fit_group, GroupMember, Member};
+use talus::calibration::{calibrate, CalibrationSettings};
+use talus::experiment::{run_experiment, Experiment};
+use talus::geometry::atlas::Atlas;
+use talus::solver::fit::SolverSettings;
+use talus::solver::statistics::Sigma;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::PlanarModel;
+use talus::statics::sweep::{sweep, SweepSpec};
+use talus::studies::{run_study, Overrides, RunOptions, Study};
+
+/// Median time of `f` over repeats filling about `budget`, after a warm-up.
+fn median(budget: Duration, mut f: impl FnMut()) -> f64 {
+    let t = Instant::now();
+    f();
+    let once = t.elapsed().as_secs_f64().max(1e-9);
+    let n = ((budget.as_secs_f64() / once) as usize).clamp(5, 20_000);
+    let mut times: Vec<f64> = (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[n / 2]
+}
+
+fn work(n: u64) -> f64 {
+    (0..n).map(|i| ((i as f64) * 1e-9).sin()).sum()
+}
+
+fn main() {
+    let json = std::env::args().skip_while(|a| a != "--json").nth(1);
+    let budget = Duration::from_millis(800);
+    let atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
+    let settings = CalibrationSettings::default();
+    let c = calibrate(&atlas, &settings).expect("calibration");
+    let model = PlanarModel::new(&atlas, settings.law, &c.params());
+    let solver = EquilibriumSolver::new();
+    let experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
+    let att = GroupMember {
+        name: "ATT".into(),
+        member: Member::new(
+            c.targets.ligaments[0].points.iter().map(|p| p.strain_2d).collect(),
+            c.targets.ligaments[0].points.iter().map(|p| p.force_3d_sag).collect(),
+        ),
+        literature: [atlas.ligaments[0].a, atlas.ligaments[0].b],
+        fixed: [None; 2],
+    };
+    let open = [[0.0, f64::INFINITY]; 2];
+    let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
+    let near = sweep(&model, &SweepSpec { from_nm: 1.8, to_nm: 2.0, steps: 2 }, &solver);
+    let q_prev = near.points[0].q;
+
+    let mut rows: Vec<(&str, f64)> = Vec::new();
+    rows.push((
+        "one ligament fit (ATT)",
+        median(budget, || {
+            black_box(
+                fit_group(
+                    settings.law,
+                    std::slice::from_ref(&att),
+                    [false; 2],
+                    &open,
+                    &SolverSettings::default(),
+                    Sigma::Relative,
+                )
+                .unwrap(),
+            );
+        }),
+    ));
+    rows.push((
+        "six-ligament calibration (with 3D targets)",
+        median(budget, || {
+            black_box(calibrate(&atlas, &settings).unwrap());
+        }),
+    ));
+    rows.push((
+        "one equilibrium solve (2.0 N*m from the 1.8 N*m pose)",
+        median(budget, || {
+            black_box(solver.solve(&model, 2.0, q_prev).unwrap());
+        }),
+    ));
+    rows.push((
+        "one 51-step sweep (-5 .. 5 N*m)",
+        median(budget, || {
+            black_box(sweep(&model, &spec, &solver));
+        }),
+    ));
+    rows.push((
+        "whole paper experiment (calibrations + simulations #1-#3)",
+        median(budget, || {
+            black_box(run_experiment(&experiment, &solver).unwrap());
+        }),
+    ));
+    let s = sweep(&model, &spec, &solver);
+    let iterations: u32 = s.points.iter().map(|p| p.iterations).sum();
+    let evaluations: u32 = s.points.iter().map(|p| p.evaluations).sum();
+
+    println!("{:<58} {:>14}", "stage", "median");
+    for (name, t) in &rows {
+        println!("{name:<58} {:>11.1} µs", t * 1e6);
+    }
+    println!(
+        "sweep -5 .. 5 N*m: {:.2} Newton iterations and {:.2} evaluations per load step ({} loads)",
+        iterations as f64 / s.points.len() as f64,
+        evaluations as f64 / s.points.len() as f64,
+        s.points.len()
+    );
+
+    // Monte Carlo throughput: the bundled study's design, 2000 samples, at 1 and 2 threads.
+    let study =
+        Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(2000), seed: None })
+            .expect("study");
+    let dir = std::env::temp_dir().join(format!("talus-bench-{}", std::process::id()));
+    let mut rate = [0.0; 2];
+    for (k, threads) in [1usize, 2].into_iter().enumerate() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let t = Instant::now();
+        pool.install(|| {
+            use rayon::prelude::*;
+            (0..study.design.len()).into_par_iter().for_each(|i| {
+                black_box(study.evaluate(&study.design.point(i), &solver).ok());
+            })
+        });
+        rate[k] = study.design.len() as f64 / t.elapsed().as_secs_f64();
+    }
+    let t = Instant::now();
+    run_study(&study, &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false })
+        .expect("study");
+    let with_io = study.design.len() as f64 / t.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    // What this machine gives two threads of pure arithmetic, for reference.
+    let t = Instant::now();
+    black_box(work(100_000_000));
+    let single = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let h = std::thread::spawn(|| black_box(work(50_000_000)));
+    black_box(work(50_000_000));
+    h.join().expect("thread");
+    let dual = t.elapsed().as_secs_f64();
+    println!(
+        "Monte Carlo samples/s: {:.0} at 1 thread, {:.0} at 2 threads, speed-up {:.2}x",
+        rate[0],
+        rate[1],
+        rate[1] / rate[0]
+    );
+    println!("  (talus study with streaming, analysis and figures at 2 threads: {with_io:.0} samples/s)");
+    println!("  (this machine, two threads of pure arithmetic: speed-up {:.2}x)", single / dual);
+    if let Some(path) = json {
+        let mut out = String::from("{\n");
+        for (name, t) in &rows {
+            out.push_str(&format!("  {name:?}: {t},\n"));
+        }
+        out.push_str(&format!(
+            "  \"iterations_per_load\": {},\n  \"mc_rate_1\": {},\n  \"mc_rate_2\": {},\n  \"arith_speedup_2\": {}\n}}\n",
+            iterations as f64 / s.points.len() as f64,
+            rate[0],
+            rate[1],
+            single / dual
+        ));
+        std::fs::write(&path, out).expect("write json");
+    }
+}
