@@ -12,6 +12,7 @@ pub mod error;
 pub mod experiment;
 pub mod export;
 pub mod geometry;
+pub mod identify;
 pub mod model;
 pub mod solver;
 pub mod statics;

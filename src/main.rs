@@ -159,6 +159,24 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Identify attachment geometry from target outcomes: an outer least-squares fit over
+    /// named, bounded atlas parameters whose inner loop is the whole pipeline.
+    ///
+    /// IDENTIFY.toml names the experiment, the parameters (patterns, ±bound [mm], optional
+    /// prior sigma toward the atlas), scalar targets (an output and its value; residual
+    /// relative to the value unless a scale is given) and curve targets (CSV of m_ext_nm,
+    /// theta_deg), the solver (lm on finite-difference sensitivities, or nelder-mead), starts
+    /// and seed. Writes the identified atlas (with its provenance in `[meta] source`) where the
+    /// file says, and OUT/identify.json: identified values and shifts, each target against the
+    /// atlas and the identified atlas, and the identifiability (singular values of the
+    /// sensitivities and the undetermined combinations).
+    Identify {
+        /// Identification TOML (see experiments/identify_paper.toml).
+        file: PathBuf,
+        /// Folder for identify.json [default: results/<name>/].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
     ///
     /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv files that
@@ -250,6 +268,7 @@ fn run() -> anyhow::Result<()> {
             study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, resume)
         }
         Command::Batch { atlases, experiment, out } => batch_command(&atlases, experiment.as_deref(), &out),
+        Command::Identify { file, out } => identify_command(&file, out),
         Command::Plot { results } => {
             let figures = talus::export::plot(&results)?;
             for f in &figures {
@@ -492,5 +511,63 @@ fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyho
     if !failed.is_empty() {
         bail!("{} subject(s) failed (see batch.csv)", failed.len());
     }
+    Ok(())
+}
+
+fn identify_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let id = talus::identify::Identification::from_file(path)?;
+    let out = out.unwrap_or_else(|| Path::new("results").join(&id.file.name));
+    let (report, atlas) = talus::identify::identify(&id)?;
+    write_atomic(Path::new(&report.atlas_file), atlas.to_toml_string().as_bytes())?;
+    write_atomic(&out.join("identify.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    println!(
+        "identify {}: objective {:.6e} -> {:.6e} in {} iterations, {} pipeline runs, {:.1} s ({}; {} start(s))",
+        report.name,
+        report.objective_start,
+        report.objective_end,
+        report.iterations,
+        report.pipeline_runs,
+        report.seconds,
+        report.termination.text,
+        report.starts
+    );
+    println!("\n{:<34} {:>12} {:>12} {:>9} {:>12} {:>9}", "target", "value", "atlas", "diff", "identified", "diff");
+    for t in &report.targets {
+        let atlas = t.atlas.map_or("failed".into(), |v| format!("{v:.4}"));
+        let da = t.atlas_relative_difference.map_or("-".into(), |v| format!("{:+.1}%", 100.0 * v));
+        println!(
+            "{:<34} {:>12.4} {:>12} {:>9} {:>12.4} {:>8.1}%",
+            t.output,
+            t.target,
+            atlas,
+            da,
+            t.identified,
+            100.0 * t.identified_relative_difference
+        );
+    }
+    println!(
+        "RMS relative difference over the targets: {} with the atlas, {:.2} % identified",
+        report.rms_relative_atlas.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+        100.0 * report.rms_relative_identified
+    );
+    println!("\n{:<22} {:>10} {:>10} {:>8}", "parameter", "atlas", "identified", "shift");
+    for p in report.parameters.iter().filter(|p| p.shift.abs() > 1e-6) {
+        println!(
+            "{:<22} {:>10.3} {:>10.3} {:>+8.3}{}",
+            p.name,
+            p.atlas,
+            p.identified,
+            p.shift,
+            if p.at_bound { "  (at bound)" } else { "" }
+        );
+    }
+    let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
+    println!("\nsingular values of the sensitivities: {}", sv.join(" "));
+    for d in &report.identifiability.undetermined {
+        let comps: Vec<String> =
+            d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
+        println!("undetermined: {}", comps.join(" "));
+    }
+    println!("wrote {} and {}", report.atlas_file, out.join("identify.json").display());
     Ok(())
 }

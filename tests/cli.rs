@@ -88,11 +88,15 @@ fn calibrate_then_sweep_reloads_the_fitted_model() {
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(lines.len(), 12);
     assert!(lines[0].starts_with("m_ext_nm,theta_deg"));
-    // Same loads as the experiment's sim2 grid points give the same angle.
+    // The fitted.json of a run sweeps to the run's own angles at the same loads.
     let run_dir = dir.path().join("run");
     assert!(talus(&["run", "experiments/paper.toml", "--out", run_dir.to_str().unwrap()]).status.success());
+    let o =
+        talus(&["sweep", run_dir.join("fitted.json").to_str().unwrap(), "--from", "-5", "--to", "5", "--steps", "11"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let swept = text(&o.stdout);
+    let last: Vec<&str> = swept.lines().nth(11).unwrap().split(',').collect();
     let (_, sim2) = read_csv(&run_dir.join("sim2.csv"));
-    let last: Vec<&str> = lines[11].split(',').collect();
     let a: f64 = last[1].parse().unwrap();
     let b: f64 = sim2[50][1].parse().unwrap();
     assert!((a - b).abs() < 1e-9 * b.abs(), "{a} vs {b}");

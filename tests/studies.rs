@@ -43,10 +43,26 @@ fn simulation_3_is_the_one_at_a_time_case_ptt_tfs_y_plus_1() {
                 [[parameter]]\npattern = \"PTT.tfs.y\"\nscale = 1.0\n";
     let s = run(&study_file(dir.path(), "oat_ptt", body), &dir.path().join("out"), 2, false);
     let Analysis::OneAtATime { effects } = &s.analysis else { panic!() };
-    // The paper experiment's sim3 is sim2 with PTT.tfs.y + 1, re-calibrated.
+    // The paper experiment's sim3 is sim2 with PTT.tfs.y + 1, re-calibrated; run it on the
+    // literature atlas that study_base.toml uses.
     let out = dir.path().join("paper");
+    let paper = std::fs::read_to_string(root().join("experiments/paper.toml")).unwrap();
+    let literature = root().join("atlas_geometry/borucka2019.toml");
+    let paper: String = paper
+        .lines()
+        .map(|l| {
+            if l.starts_with("atlas = ") {
+                format!("atlas = {:?}", literature.to_str().unwrap())
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let exp = dir.path().join("paper.toml");
+    std::fs::write(&exp, paper).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_talus"))
-        .args(["run", "experiments/paper.toml", "--out", out.to_str().unwrap()])
+        .args(["run", exp.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .current_dir(root())
         .output()
         .unwrap();

@@ -108,6 +108,18 @@ pub fn value_of(q: Quantity, s: &SimulationSummary) -> Option<f64> {
     }
 }
 
+/// RMS of the relative differences to the paper's reported values (bounds left out), and how
+/// many values it covers.
+pub fn rms_relative(summary: &Summary) -> (f64, usize) {
+    let sim = |name: &str| summary.simulations.iter().find(|s| s.name == name);
+    let d: Vec<f64> = SECTION3
+        .iter()
+        .filter(|p| p.relation == '=')
+        .filter_map(|p| sim(p.simulation).and_then(|s| value_of(p.quantity, s)).map(|v| v / p.value - 1.0))
+        .collect();
+    ((d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt(), d.len())
+}
+
 /// Writes report.md in `dir` for a summary and its figures.
 pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Result<()> {
     let mut md = String::new();
@@ -149,6 +161,8 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
             100.0 * (drop / SIM3_CONTACT_DROP_N - 1.0)
         );
     }
+    let (rms, count) = rms_relative(summary);
+    let _ = writeln!(md, "\nRMS of the relative differences over the {count} reported values: {:.1} %.", 100.0 * rms);
     let _ = writeln!(
         md,
         "\nThe paper's geometry is unpublished; the bundled atlas is an estimate (see its `source` fields), so \

@@ -438,7 +438,14 @@ where
                     Ok((run, if rss.is_finite() { rss } else { f64::INFINITY }))
                 })
                 .collect();
-            let mut runs: Vec<(Run, f64)> = runs.into_iter().collect::<Result<_>>()?;
+            // A start whose run fails (its problem could not be evaluated) drops out; the fit
+            // fails only when every start does.
+            let mut first_error = None;
+            let mut runs: Vec<(Run, f64)> =
+                runs.into_iter().filter_map(|r| r.map_err(|e| first_error.get_or_insert(e).to_string()).ok()).collect();
+            if runs.is_empty() {
+                return Err(first_error.expect("a failed start"));
+            }
             let mut minima: Vec<Minimum> = Vec::new();
             for (run, rss) in runs.iter().filter(|(r, _)| r.termination.converged) {
                 let x = &run.x;

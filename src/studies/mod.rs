@@ -169,27 +169,7 @@ impl Study {
 
     /// Runs the pipeline for one perturbation; Err carries the reason the sample failed.
     pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> std::result::Result<Vec<f64>, String> {
-        let mut atlas = self.experiment.atlas.clone();
-        for (p, d) in self.parameters.iter().zip(deltas) {
-            let v = p.get(&atlas, &self.path).map_err(|e| e.to_string())?;
-            p.set(&mut atlas, v + d, &self.path).map_err(|e| e.to_string())?;
-        }
-        atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
-        let experiment = Experiment { atlas, ..self.experiment.clone() };
-        let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
-        let failures = result.failures();
-        if !failures.is_empty() {
-            let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
-            return Err(format!("load steps not accepted: {}", list.join(", ")));
-        }
-        let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
-        let fits = &result.calibrations[0].calibration.fits;
-        self.outputs
-            .iter()
-            .map(|o| {
-                o.value(&sims, fits).filter(|v| v.is_finite()).ok_or_else(|| format!("output {o} is not available"))
-            })
-            .collect()
+        perturbed_outputs(&self.experiment, &self.parameters, deltas, &self.outputs, solver)
     }
 
     /// Names of the parameters and outputs, for headers.
@@ -204,6 +184,42 @@ impl Study {
         h.extend(outputs);
         h
     }
+}
+
+/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`;
+/// Err carries why the evaluation failed (an invalid atlas, an unusable fit, a load step not
+/// accepted, an output that does not exist).
+pub fn perturbed_outputs(
+    experiment: &Experiment,
+    parameters: &[ParameterPath],
+    deltas: &[f64],
+    outputs: &[Output],
+    solver: &EquilibriumSolver,
+) -> std::result::Result<Vec<f64>, String> {
+    let mut atlas = experiment.atlas.clone();
+    for (p, d) in parameters.iter().zip(deltas) {
+        let v = p.get(&atlas, &experiment.path).map_err(|e| e.to_string())?;
+        p.set(&mut atlas, v + d, &experiment.path).map_err(|e| e.to_string())?;
+    }
+    atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
+    let experiment = Experiment { atlas, ..experiment.clone() };
+    let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
+    let failures = result.failures();
+    if !failures.is_empty() {
+        let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
+        return Err(format!("load steps not accepted: {}", list.join(", ")));
+    }
+    let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
+    let context = output::Context {
+        simulations: &sims,
+        fits: &result.calibrations[0].calibration.fits,
+        atlas: &experiment.atlas,
+        result: &result,
+    };
+    outputs
+        .iter()
+        .map(|o| o.value(&context).filter(|v| v.is_finite()).ok_or_else(|| format!("output {o} is not available")))
+        .collect()
 }
 
 /// How to run a study.

@@ -1,22 +1,44 @@
-//! Named outputs of a study sample, read off the experiment's summaries and fits:
+//! Named outputs of a pipeline run, read off the experiment's summaries, fits and atlas:
 //! `SIM.dorsiflexion_deg`, `SIM.plantarflexion_deg`, `SIM.total_range_deg`,
-//! `SIM.peak_contact_force_n`, `SIM.peak_force_n.LIG`, `SIM.peak_strain.LIG`,
-//! `SIM.mean_abs_strain.LIG`, and `fit.LIG.A`, `fit.LIG.B` (the base calibration).
+//! `SIM.peak_contact_force_n`, `SIM.peak_contact_force_dorsi_n`, `SIM.peak_contact_force_plantar_n`,
+//! `SIM.peak_force_n.LIG`, `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
+//! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
+//! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
+//! ligament's frontal-plane projection to the z-axis [deg]) and `SIM.theta_deg_at.M` (the
+//! angle at the load M [N·m] of the simulation, interpolated).
 
 use std::fmt;
 use std::str::FromStr;
 
 use crate::calibration::fit::FitReport;
+use crate::experiment::ExperimentResult;
 use crate::export::summary::SimulationSummary;
+use crate::geometry::atlas::Atlas;
+use crate::statics::model::paper_angle_deg;
+
+/// What an output is read from.
+pub struct Context<'a> {
+    pub simulations: &'a [SimulationSummary],
+    pub fits: &'a [FitReport],
+    pub atlas: &'a Atlas,
+    pub result: &'a ExperimentResult,
+}
 
 /// One output of interest.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Output {
     Dorsiflexion(String),
     Plantarflexion(String),
     TotalRange(String),
     PeakContact(String),
+    PeakContactDorsi(String),
+    PeakContactPlantar(String),
     PeakForce(String, String),
+    PeakForceDorsi(String, String),
+    PeakForcePlantar(String, String),
+    MeanPeak3d(String),
+    FrontalAngle(String),
+    ThetaAt(String, f64),
     PeakStrain(String, String),
     MeanAbsStrain(String, String),
     FitA(String),
@@ -32,6 +54,17 @@ impl FromStr for Output {
         Ok(match parts.as_slice() {
             ["fit", lig, "A"] => Output::FitA(o(lig)),
             ["fit", lig, "B"] => Output::FitB(o(lig)),
+            ["frontal_angle", lig] => Output::FrontalAngle(o(lig)),
+            [sim, "theta_deg_at", m @ ..] if !m.is_empty() => {
+                let text = m.join(".");
+                let load: f64 = text.parse().map_err(|_| format!("`{s}`: the load `{text}` is not a number"))?;
+                Output::ThetaAt(o(sim), load)
+            }
+            [sim, "peak_contact_force_dorsi_n"] => Output::PeakContactDorsi(o(sim)),
+            [sim, "peak_contact_force_plantar_n"] => Output::PeakContactPlantar(o(sim)),
+            [sim, "peak_force_dorsi_n", lig] => Output::PeakForceDorsi(o(sim), o(lig)),
+            [sim, "peak_force_plantar_n", lig] => Output::PeakForcePlantar(o(sim), o(lig)),
+            [sim, "mean_peak_force_3d_n"] => Output::MeanPeak3d(o(sim)),
             [sim, "dorsiflexion_deg"] => Output::Dorsiflexion(o(sim)),
             [sim, "plantarflexion_deg"] => Output::Plantarflexion(o(sim)),
             [sim, "total_range_deg"] => Output::TotalRange(o(sim)),
@@ -42,8 +75,10 @@ impl FromStr for Output {
             _ => {
                 return Err(format!(
                     "`{s}` is not an output: use SIM.dorsiflexion_deg, SIM.plantarflexion_deg, SIM.total_range_deg, \
-                     SIM.peak_contact_force_n, SIM.peak_force_n.LIG, SIM.peak_strain.LIG, SIM.mean_abs_strain.LIG, \
-                     fit.LIG.A or fit.LIG.B"
+                     SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
+                     SIM.peak_force_n.LIG, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
+                     SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, fit.LIG.A, fit.LIG.B or \
+                     frontal_angle.LIG"
                 ))
             }
         })
@@ -57,7 +92,14 @@ impl fmt::Display for Output {
             Output::Plantarflexion(s) => write!(f, "{s}.plantarflexion_deg"),
             Output::TotalRange(s) => write!(f, "{s}.total_range_deg"),
             Output::PeakContact(s) => write!(f, "{s}.peak_contact_force_n"),
+            Output::PeakContactDorsi(s) => write!(f, "{s}.peak_contact_force_dorsi_n"),
+            Output::PeakContactPlantar(s) => write!(f, "{s}.peak_contact_force_plantar_n"),
             Output::PeakForce(s, l) => write!(f, "{s}.peak_force_n.{l}"),
+            Output::PeakForceDorsi(s, l) => write!(f, "{s}.peak_force_dorsi_n.{l}"),
+            Output::PeakForcePlantar(s, l) => write!(f, "{s}.peak_force_plantar_n.{l}"),
+            Output::MeanPeak3d(s) => write!(f, "{s}.mean_peak_force_3d_n"),
+            Output::FrontalAngle(l) => write!(f, "frontal_angle.{l}"),
+            Output::ThetaAt(s, m) => write!(f, "{s}.theta_deg_at.{m}"),
             Output::PeakStrain(s, l) => write!(f, "{s}.peak_strain.{l}"),
             Output::MeanAbsStrain(s, l) => write!(f, "{s}.mean_abs_strain.{l}"),
             Output::FitA(l) => write!(f, "fit.{l}.A"),
@@ -70,12 +112,18 @@ impl Output {
     /// The simulation an output reads, if any.
     pub fn simulation(&self) -> Option<&str> {
         match self {
-            Output::FitA(_) | Output::FitB(_) => None,
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) => None,
             Output::Dorsiflexion(s)
             | Output::Plantarflexion(s)
             | Output::TotalRange(s)
             | Output::PeakContact(s)
+            | Output::PeakContactDorsi(s)
+            | Output::PeakContactPlantar(s)
             | Output::PeakForce(s, _)
+            | Output::PeakForceDorsi(s, _)
+            | Output::PeakForcePlantar(s, _)
+            | Output::MeanPeak3d(s)
+            | Output::ThetaAt(s, _)
             | Output::PeakStrain(s, _)
             | Output::MeanAbsStrain(s, _) => Some(s),
         }
@@ -93,21 +141,44 @@ impl Output {
         }
     }
 
-    /// The value in a sample's results; None where it does not exist.
-    pub fn value(&self, sims: &[SimulationSummary], fits: &[FitReport]) -> Option<f64> {
-        let sim = |name: &str| sims.iter().find(|s| s.name == name);
+    /// The value in a run's results; None where it does not exist.
+    pub fn value(&self, c: &Context) -> Option<f64> {
+        let sim = |name: &str| c.simulations.iter().find(|s| s.name == name);
         let lig = |s: &SimulationSummary, l: &str| s.ligaments.iter().find(|x| x.name == l).cloned();
-        let fit = |l: &str| fits.iter().find(|f| f.name == l);
+        let fit = |l: &str| c.fits.iter().find(|f| f.name == l);
         match self {
             Output::Dorsiflexion(s) => sim(s)?.dorsiflexion_deg,
             Output::Plantarflexion(s) => sim(s)?.plantarflexion_deg,
             Output::TotalRange(s) => sim(s)?.total_range_deg,
             Output::PeakContact(s) => Some(sim(s)?.peak_contact_force_n),
+            Output::PeakContactDorsi(s) => Some(sim(s)?.peak_contact_force_dorsi_n),
+            Output::PeakContactPlantar(s) => Some(sim(s)?.peak_contact_force_plantar_n),
             Output::PeakForce(s, l) => Some(lig(sim(s)?, l)?.peak_force_n),
+            Output::PeakForceDorsi(s, l) => Some(lig(sim(s)?, l)?.peak_force_dorsi_n),
+            Output::PeakForcePlantar(s, l) => Some(lig(sim(s)?, l)?.peak_force_plantar_n),
             Output::PeakStrain(s, l) => Some(lig(sim(s)?, l)?.peak_strain),
             Output::MeanAbsStrain(s, l) => Some(lig(sim(s)?, l)?.mean_abs_strain),
+            Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
             Output::FitA(l) => Some(fit(l)?.a),
             Output::FitB(l) => Some(fit(l)?.b),
+            Output::FrontalAngle(l) => {
+                let spec = c.atlas.ligaments.iter().find(|x| &x.name == l)?;
+                let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
+                Some(dy.abs().atan2(dz.abs()).to_degrees())
+            }
+            Output::ThetaAt(s, m) => {
+                let run = c.result.simulations.iter().find(|r| &r.spec.name == s)?;
+                let pts: Vec<(f64, f64)> = run
+                    .sweep
+                    .points
+                    .iter()
+                    .filter(|p| p.accepted)
+                    .map(|p| (p.m_ext_nm, paper_angle_deg(p.q[0])))
+                    .collect();
+                let k = pts.windows(2).position(|w| w[0].0 <= *m && *m <= w[1].0)?;
+                let ((m0, t0), (m1, t1)) = (pts[k], pts[k + 1]);
+                Some(if m1 == m0 { t0 } else { t0 + (t1 - t0) * (m - m0) / (m1 - m0) })
+            }
         }
     }
 }

@@ -1,0 +1,546 @@
+//! Identification of attachment geometry from target outcomes (`talus identify`): an outer
+//! least-squares fit over named atlas parameters, each bounded around the atlas, whose inner
+//! loop is the whole pipeline (3D targets, calibration, sweeps); scalar and curve targets, an
+//! optional prior toward the atlas, multi-start, and the identifiability of the result.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use argmin::core::{Error as ArgminError, Jacobian, Operator};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::experiment::Experiment;
+use crate::geometry::atlas::Atlas;
+use crate::geometry::parameter::ParameterPath;
+use crate::solver::fit::{fit, MultiStart, SolverKind, SolverSettings, Termination};
+use crate::solver::parameters::{ParamSpec, Parameterization};
+use crate::solver::statistics::Sigma;
+use crate::statics::equilibrium::EquilibriumSolver;
+use crate::studies::output::Output;
+use crate::studies::{pattern, perturbed_outputs};
+
+/// Parameters to identify: a pattern, the bound of the shift from the atlas, and optionally
+/// a prior (σ) pulling the shift toward zero.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdParameter {
+    pub pattern: String,
+    pub bound: f64,
+    #[serde(default)]
+    pub prior_sigma: Option<f64>,
+}
+
+/// A target value of one output; the residual is weight · (model − value) / scale, the scale
+/// being |value| (a relative error) unless given.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalarTarget {
+    pub output: String,
+    pub value: f64,
+    #[serde(default)]
+    pub scale: Option<f64>,
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+/// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
+/// each of its moments with the simulation's interpolated angle; `scale` in degrees.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveTarget {
+    pub file: PathBuf,
+    pub simulation: String,
+    #[serde(default = "one")]
+    pub scale: f64,
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_iterations() -> u64 {
+    60
+}
+
+fn default_step() -> f64 {
+    1e-4
+}
+
+fn default_starts() -> usize {
+    1
+}
+
+/// An identification file as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The experiment whose pipeline is the inner loop, relative to this file.
+    pub experiment: PathBuf,
+    #[serde(default)]
+    pub solver: SolverKind,
+    #[serde(default = "default_starts")]
+    pub starts: usize,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "default_iterations")]
+    pub max_iterations: u64,
+    /// Finite-difference step of the sensitivities [parameter units].
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// Where to write the identified atlas, relative to this file.
+    pub write_atlas: PathBuf,
+    #[serde(rename = "parameter")]
+    pub parameters: Vec<IdParameter>,
+    #[serde(rename = "target", default)]
+    pub targets: Vec<ScalarTarget>,
+    #[serde(rename = "curve", default)]
+    pub curves: Vec<CurveTarget>,
+}
+
+/// One residual of the objective.
+#[derive(Clone, Debug, PartialEq)]
+struct Term {
+    output: Output,
+    value: f64,
+    scale: f64,
+    weight: f64,
+}
+
+/// The outer problem: shifts of the parameters → weighted target residuals and prior terms.
+#[derive(Clone)]
+pub struct IdentifyProblem {
+    experiment: Experiment,
+    parameters: Vec<ParameterPath>,
+    terms: Vec<Term>,
+    priors: Vec<Option<f64>>,
+    step: f64,
+    solver: EquilibriumSolver,
+    /// Pipeline runs so far (shared by the clones the solvers make).
+    runs: std::sync::Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl IdentifyProblem {
+    /// Model outputs at shifts x; Err when the pipeline fails there.
+    pub fn outputs(&self, x: &[f64]) -> std::result::Result<Vec<f64>, String> {
+        self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
+        perturbed_outputs(&self.experiment, &self.parameters, x, &outputs, &self.solver)
+    }
+
+    /// Residuals, or None where the pipeline fails.
+    fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let model = self.outputs(x).ok()?;
+        let mut r: Vec<f64> = self.terms.iter().zip(&model).map(|(t, m)| t.weight * (m - t.value) / t.scale).collect();
+        r.extend(self.priors.iter().zip(x).filter_map(|(p, v)| p.map(|s| v / s)));
+        Some(r)
+    }
+
+    fn n_residuals(&self) -> usize {
+        self.terms.len() + self.priors.iter().filter(|p| p.is_some()).count()
+    }
+}
+
+impl Operator for IdentifyProblem {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+
+    /// A failed evaluation is never a good one: its residuals are NaN, which every solver rejects.
+    fn apply(&self, x: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
+        Ok(match self.residuals(x.as_slice()) {
+            Some(r) => DVector::from_vec(r),
+            None => DVector::from_element(self.n_residuals(), f64::NAN),
+        })
+    }
+}
+
+impl Jacobian for IdentifyProblem {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+
+    /// Forward differences of the residuals (backward where the forward point fails), the
+    /// columns in parallel.
+    fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+        let base =
+            self.residuals(x.as_slice()).ok_or_else(|| ArgminError::msg("the pipeline fails at the current point"))?;
+        let columns: Vec<Option<Vec<f64>>> = (0..x.len())
+            .into_par_iter()
+            .map(|k| {
+                for h in [self.step, -self.step] {
+                    let mut xh = x.clone();
+                    xh[k] += h;
+                    if let Some(r) = self.residuals(xh.as_slice()) {
+                        return Some(r.iter().zip(&base).map(|(a, b)| (a - b) / h).collect());
+                    }
+                }
+                None
+            })
+            .collect();
+        let mut jac = DMatrix::zeros(base.len(), x.len());
+        for (k, c) in columns.into_iter().enumerate() {
+            let c = c.ok_or_else(|| ArgminError::msg(format!("the pipeline fails on both sides of parameter {k}")))?;
+            jac.set_column(k, &DVector::from_vec(c));
+        }
+        Ok(jac)
+    }
+}
+
+/// A loaded identification.
+pub struct Identification {
+    pub path: PathBuf,
+    pub file: IdentifyFile,
+    pub problem: IdentifyProblem,
+    pub bounds: Vec<f64>,
+}
+
+fn invalid(path: &Path, entry: &str, field: &str, value: String, reason: &str) -> Error {
+    Error::Invalid { path: path.to_path_buf(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
+}
+
+/// Reads a moment–angle curve CSV (`m_ext_nm`, `theta_deg`).
+pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
+    let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "curve CSV", message };
+    let mut r = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .map_err(|e| parse(e.to_string()))?;
+    let h = r.headers().map_err(|e| parse(e.to_string()))?.clone();
+    let (Some(mi), Some(ti)) = (h.iter().position(|c| c == "m_ext_nm"), h.iter().position(|c| c == "theta_deg")) else {
+        return Err(parse("the header must name `m_ext_nm` and `theta_deg`".into()));
+    };
+    let mut out = Vec::new();
+    for rec in r.records() {
+        let rec = rec.map_err(|e| parse(e.to_string()))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let num = |i: usize, name: &str| -> Result<f64> {
+            let t = rec.get(i).unwrap_or("");
+            t.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| parse(format!("line {line}: `{name}` = {t:?} is not a finite number")))
+        };
+        out.push((num(mi, "m_ext_nm")?, num(ti, "theta_deg")?));
+    }
+    Ok(out)
+}
+
+impl Identification {
+    /// Reads and checks an identification file.
+    pub fn from_file(path: &Path) -> Result<Identification> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read identification", e))?;
+        let file: IdentifyFile = toml::from_str(&text).map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            format: "identification TOML",
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let experiment = Experiment::from_file(&dir.join(&file.experiment))?;
+        for (k, p) in file.parameters.iter().enumerate() {
+            if !(p.bound.is_finite() && p.bound > 0.0) {
+                return Err(invalid(
+                    path,
+                    &format!("parameter[{k}]"),
+                    "bound",
+                    p.bound.to_string(),
+                    "must be finite and > 0",
+                ));
+            }
+            if let Some(s) = p.prior_sigma.filter(|s| !(s.is_finite() && *s > 0.0)) {
+                return Err(invalid(
+                    path,
+                    &format!("parameter[{k}]"),
+                    "prior_sigma",
+                    s.to_string(),
+                    "must be finite and > 0",
+                ));
+            }
+        }
+        let groups: Vec<String> = file.parameters.iter().map(|p| p.pattern.clone()).collect();
+        let expanded = pattern::expand(&groups, &experiment.atlas, path)?;
+        let bounds = expanded.iter().map(|(_, k)| file.parameters[*k].bound).collect();
+        let priors = expanded.iter().map(|(_, k)| file.parameters[*k].prior_sigma).collect();
+        let parameters = expanded.into_iter().map(|(p, _)| p).collect();
+        let mut terms = Vec::new();
+        for (k, t) in file.targets.iter().enumerate() {
+            let entry = format!("target[{k}]");
+            let output: Output =
+                t.output.parse().map_err(|e: String| invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
+            if let Some(sim) = output.simulation() {
+                if !experiment.file.simulations.iter().any(|s| s.name == sim) {
+                    return Err(invalid(
+                        path,
+                        &entry,
+                        "output",
+                        format!("{:?}", t.output),
+                        "the experiment has no such simulation",
+                    ));
+                }
+            }
+            let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
+            if !(t.value.is_finite() && scale.is_finite() && scale > 0.0 && t.weight.is_finite() && t.weight >= 0.0) {
+                return Err(invalid(
+                    path,
+                    &entry,
+                    "value",
+                    t.value.to_string(),
+                    "value, scale and weight must be finite, scale > 0, weight >= 0",
+                ));
+            }
+            terms.push(Term { output, value: t.value, scale, weight: t.weight });
+        }
+        for (k, c) in file.curves.iter().enumerate() {
+            if !experiment.file.simulations.iter().any(|s| s.name == c.simulation) {
+                return Err(invalid(
+                    path,
+                    &format!("curve[{k}]"),
+                    "simulation",
+                    format!("{:?}", c.simulation),
+                    "the experiment has no such simulation",
+                ));
+            }
+            for (m, theta) in read_curve(&dir.join(&c.file))? {
+                terms.push(Term {
+                    output: Output::ThetaAt(c.simulation.clone(), m),
+                    value: theta,
+                    scale: c.scale,
+                    weight: c.weight,
+                });
+            }
+        }
+        if terms.is_empty() {
+            return Err(invalid(
+                path,
+                "identification",
+                "target",
+                "[]".into(),
+                "give at least one [[target]] or [[curve]]",
+            ));
+        }
+        let problem = IdentifyProblem {
+            experiment,
+            parameters,
+            terms,
+            priors,
+            step: file.step,
+            solver: EquilibriumSolver::new(),
+            runs: Default::default(),
+        };
+        Ok(Identification { path: path.to_path_buf(), file, problem, bounds })
+    }
+}
+
+/// One identified parameter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IdentifiedParameter {
+    pub name: String,
+    pub atlas: f64,
+    pub identified: f64,
+    pub shift: f64,
+    pub bound: f64,
+    pub at_bound: bool,
+}
+
+/// One target against the atlas and the identified atlas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetOutcome {
+    pub output: String,
+    pub target: f64,
+    /// The value with the starting atlas (None if its pipeline fails).
+    pub atlas: Option<f64>,
+    pub identified: f64,
+    pub atlas_relative_difference: Option<f64>,
+    pub identified_relative_difference: f64,
+}
+
+/// What the targets determine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Identifiability {
+    /// Singular values of the scaled sensitivity matrix of the targets (prior rows left out).
+    pub singular_values: Vec<f64>,
+    /// Directions the targets leave undetermined (singular value below 1e-3 of the largest, or
+    /// more parameters than targets): each as its largest components.
+    pub undetermined: Vec<Vec<(String, f64)>>,
+}
+
+/// The report of an identification.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IdentifyReport {
+    pub name: String,
+    pub experiment: String,
+    pub parameters: Vec<IdentifiedParameter>,
+    pub targets: Vec<TargetOutcome>,
+    pub objective_start: f64,
+    pub objective_end: f64,
+    /// RMS over the scalar targets of the relative difference, with the starting atlas.
+    pub rms_relative_atlas: Option<f64>,
+    /// The same with the identified atlas.
+    pub rms_relative_identified: f64,
+    pub identifiability: Identifiability,
+    pub termination: Termination,
+    pub iterations: u64,
+    pub evaluations: u64,
+    /// Runs of the whole pipeline, finite differences included.
+    pub pipeline_runs: u64,
+    pub starts: usize,
+    pub seconds: f64,
+    pub atlas_file: String,
+}
+
+/// Runs an identification and writes the identified atlas with its provenance.
+pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
+    let start = Instant::now();
+    let p = &id.problem;
+    let specs = p
+        .parameters
+        .iter()
+        .zip(&id.bounds)
+        .map(|(name, b)| ParamSpec::free(&name.to_string(), 0.0).bounded(-b, *b))
+        .collect();
+    let params = Parameterization::new(specs)?;
+    let settings = SolverSettings {
+        kind: id.file.solver,
+        ftol: 1e-10,
+        xtol: 1e-10,
+        max_evaluations: 100_000,
+        max_iterations: id.file.max_iterations,
+        multistart: (id.file.starts > 1).then_some(MultiStart { starts: id.file.starts, seed: id.file.seed }),
+    };
+    let zero = vec![0.0; p.parameters.len()];
+    let at_atlas = p.outputs(&zero).ok();
+    let objective = |r: &[f64]| 0.5 * r.iter().map(|v| v * v).sum::<f64>();
+    let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| objective(&r));
+    let outcome = fit(p.clone(), &params, &settings, None, Sigma::Relative)?;
+    let x = &outcome.params;
+    let identified = p.outputs(x).map_err(|e| Error::numerical("identified atlas", e))?;
+    let jac =
+        p.jacobian(&DVector::from_column_slice(x)).map_err(|e| Error::numerical("sensitivities", e.to_string()))?;
+    let data = jac.rows(0, p.terms.len()).into_owned();
+    let svd = data.clone().svd(false, true);
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    let vt = svd.v_t.expect("requested");
+    let names: Vec<String> = p.parameters.iter().map(|q| q.to_string()).collect();
+    let top = |row: DVector<f64>| {
+        let mut comps: Vec<(String, f64)> = names.iter().cloned().zip(row.iter().copied()).collect();
+        comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        comps.truncate(4);
+        comps
+    };
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let mut undetermined: Vec<Vec<(String, f64)>> =
+        order.iter().filter(|&&i| svd.singular_values[i] <= 1e-3 * smax).map(|&i| top(vt.row(i).transpose())).collect();
+    let null = p.parameters.len().saturating_sub(p.terms.len());
+    if null > 0 {
+        undetermined.insert(
+            0,
+            vec![(
+                format!(
+                    "{null} combinations beyond the {} targets (the null space of the sensitivities)",
+                    p.terms.len()
+                ),
+                f64::NAN,
+            )],
+        );
+    }
+    let mut atlas = p.experiment.atlas.clone();
+    let mut parameters = Vec::new();
+    for ((name, shift), bound) in p.parameters.iter().zip(x).zip(&id.bounds) {
+        let before = name.get(&atlas, &id.path)?;
+        name.set(&mut atlas, before + shift, &id.path)?;
+        parameters.push(IdentifiedParameter {
+            name: name.to_string(),
+            atlas: before,
+            identified: before + shift,
+            shift: *shift,
+            bound: *bound,
+            at_bound: (shift.abs() - bound).abs() <= 1e-6 * bound,
+        });
+    }
+    let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
+    let targets: Vec<TargetOutcome> = p
+        .terms
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TargetOutcome {
+            output: t.output.to_string(),
+            target: t.value,
+            atlas: at_atlas.as_ref().map(|v| v[i]),
+            identified: identified[i],
+            atlas_relative_difference: at_atlas.as_ref().map(|v| rel(v[i], t.value)),
+            identified_relative_difference: rel(identified[i], t.value),
+        })
+        .collect();
+    let rms = |d: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = d.collect();
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    };
+    let rms_relative_identified = rms(&mut targets.iter().map(|t| t.identified_relative_difference));
+    let rms_relative_atlas = targets
+        .iter()
+        .map(|t| t.atlas_relative_difference)
+        .collect::<Option<Vec<f64>>>()
+        .map(|v| rms(&mut v.into_iter()));
+    let seconds = start.elapsed().as_secs_f64();
+    let atlas_file = id.path.parent().unwrap_or(Path::new(".")).join(&id.file.write_atlas);
+    atlas.meta.name = format!("{}-identified", p.experiment.atlas.meta.name);
+    atlas.meta.source = format!(
+        "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
+         0.5 sum r^2 {:.6e} -> {:.6e}, {} ({}). Original source: {}",
+        id.path.display(),
+        id.file.description,
+        today(),
+        p.experiment.atlas_path.display(),
+        p.parameters.len(),
+        objective_start,
+        objective(outcome.residuals.as_slice()),
+        outcome.termination.text,
+        outcome.termination.code,
+        p.experiment.atlas.meta.source
+    );
+    atlas.validate(&atlas_file)?;
+    let report = IdentifyReport {
+        name: id.file.name.clone(),
+        experiment: p.experiment.path.display().to_string(),
+        parameters,
+        targets,
+        objective_start,
+        objective_end: objective(outcome.residuals.as_slice()),
+        rms_relative_atlas,
+        rms_relative_identified,
+        identifiability: Identifiability { singular_values: sv, undetermined },
+        termination: outcome.termination,
+        iterations: outcome.iterations,
+        evaluations: outcome.evaluations,
+        pipeline_runs: p.runs.load(std::sync::atomic::Ordering::Relaxed),
+        starts: id.file.starts,
+        seconds,
+        atlas_file: atlas_file.display().to_string(),
+    };
+    Ok((report, atlas))
+}
+
+/// Today's date (UTC) as YYYY-MM-DD, from the system clock.
+fn today() -> String {
+    let days =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs() / 86_400) as i64;
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
+}

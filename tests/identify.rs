@@ -1,0 +1,89 @@
+//! Identification recovers a known geometry from its own outcomes, scalar and curve targets,
+//! and reports what the targets leave undetermined.
+
+use std::path::{Path, PathBuf};
+
+use talus::experiment::Experiment;
+use talus::identify::{identify, Identification};
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::studies::output::Output;
+use talus::studies::perturbed_outputs;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn truth(outputs: &[&str]) -> Vec<f64> {
+    let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
+    let outs: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
+    perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[0.8], &outs, &EquilibriumSolver::new()).unwrap()
+}
+
+fn write(dir: &Path, body: &str) -> PathBuf {
+    let path = dir.join("id.toml");
+    let head = format!(
+        "name = \"synthetic\"\nexperiment = {:?}\nwrite_atlas = \"identified.toml\"\n[[parameter]]\npattern = \"PTT.tfs.y\"\nbound = 3.0\n",
+        root().join("experiments/study_base.toml").to_str().unwrap()
+    );
+    std::fs::write(&path, head + body).unwrap();
+    path
+}
+
+#[test]
+fn recovers_a_known_shift_from_scalar_targets() {
+    let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
+    let values = truth(&names);
+    let dir = tempfile::tempdir().unwrap();
+    let body: String =
+        names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
+    let id = Identification::from_file(&write(dir.path(), &body)).unwrap();
+    let (report, atlas) = identify(&id).unwrap();
+    let shift = report.parameters[0].shift;
+    assert!((shift - 0.8).abs() < 1e-4, "shift {shift}: {report:?}");
+    assert!(report.objective_end < 1e-8 && report.objective_start > report.objective_end);
+    assert!(report.rms_relative_identified < 1e-5);
+    assert!((atlas.ligaments[2].tfs[1] - (8.36 + 0.8)).abs() < 1e-4);
+    assert!(atlas.meta.source.starts_with("Identified by `talus identify"), "{}", atlas.meta.source);
+    // One parameter, two targets: fully determined.
+    assert!(report.identifiability.undetermined.is_empty(), "{:?}", report.identifiability);
+    assert_eq!(report.identifiability.singular_values.len(), 1);
+}
+
+#[test]
+fn recovers_a_known_shift_from_a_moment_angle_curve() {
+    let loads = [-5.0, -3.0, -1.0, 1.0, 3.0, 5.0];
+    let names: Vec<String> = loads.iter().map(|m| format!("sim2.theta_deg_at.{m}")).collect();
+    let refs: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+    let theta = truth(&refs);
+    let dir = tempfile::tempdir().unwrap();
+    let mut csv = String::from("m_ext_nm,theta_deg\n");
+    for (m, t) in loads.iter().zip(&theta) {
+        csv.push_str(&format!("{m},{t}\n"));
+    }
+    std::fs::write(dir.path().join("curve.csv"), csv).unwrap();
+    let id = Identification::from_file(&write(
+        dir.path(),
+        "[[curve]]\nfile = \"curve.csv\"\nsimulation = \"sim2\"\nscale = 0.1\n",
+    ))
+    .unwrap();
+    let (report, _) = identify(&id).unwrap();
+    assert!((report.parameters[0].shift - 0.8).abs() < 1e-3, "{:?}", report.parameters[0]);
+    assert_eq!(report.targets.len(), 6);
+}
+
+#[test]
+fn a_target_the_parameters_cannot_move_is_undetermined_and_bad_files_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    // PTT's TFS y does not touch ATF's frontal angle: the sensitivity is zero.
+    let id = Identification::from_file(&write(dir.path(), "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
+        .unwrap();
+    let (report, _) = identify(&id).unwrap();
+    assert!(!report.identifiability.undetermined.is_empty(), "{:?}", report.identifiability);
+    let e =
+        Identification::from_file(&write(dir.path(), "[[target]]\noutput = \"sim7.dorsiflexion_deg\"\nvalue = 3.0\n"))
+            .err()
+            .unwrap();
+    assert!(e.to_string().contains("target[0]") && e.to_string().contains("sim7"), "{e}");
+    let e = Identification::from_file(&write(dir.path(), "")).err().unwrap();
+    assert!(e.to_string().contains("at least one"), "{e}");
+}
