@@ -3,8 +3,9 @@
 //! (argmin-rs/argmin#591).
 //!
 //! The trust-region subproblem min ‖J p + f‖ s.t. ‖D p‖ ≤ Δ is solved on the SVD of the scaled
-//! Jacobian J D⁻¹ (computed once per Jacobian), with Moré's safeguarded Newton iteration on the
-//! Levenberg parameter; the step-bound, ratio and convergence tests are MINPACK's.
+//! Jacobian J D⁻¹ (one-sided Jacobi, computed once per Jacobian), with Moré's safeguarded
+//! Newton iteration on the Levenberg parameter; the step-bound, ratio and convergence tests are
+//! MINPACK's.
 
 use argmin::core::{
     Error as ArgminError, Executor, IterState, Jacobian, Operator, Problem, Solver, State, TerminationReason,
@@ -323,8 +324,7 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
             let d = w.diag[j];
             scaled.column_mut(j).unscale_mut(d);
         }
-        let svd = scaled.svd(true, true);
-        let (u, v_t, s) = (svd.u.expect("requested U"), svd.v_t.expect("requested V"), svd.singular_values);
+        let super::svd::Svd { u, s, v } = super::svd::svd(&scaled);
         let c = u.tr_mul(&w.f);
         let rank_tol = s.max() * (m.max(n) as f64) * f64::EPSILON;
         let mut accepted = false;
@@ -332,7 +332,7 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         while !accepted && termination.is_none() {
             let (par, a) = lmpar(&s, &c, n, w.delta, w.par, rank_tol);
             w.par = par;
-            let z = v_t.tr_mul(&a);
+            let z = &v * &a;
             let step = z.component_div(&w.diag);
             let x_new = &w.x + &step;
             let pnorm = z.norm();

@@ -7,3 +7,4 @@ pub mod lm;
 pub mod parameters;
 pub mod random;
 pub mod statistics;
+pub mod svd;

@@ -99,8 +99,7 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> (usize, Uncertaint
     if p == 0 || n == 0 {
         return (0, Uncertainty::NotEstimable { reason: "no free parameters or no informative points".into() });
     }
-    let svd = jac.clone().svd(false, true);
-    let s = &svd.singular_values;
+    let super::svd::Svd { s, v, .. } = super::svd::svd(jac);
     let rank = if s.max() == 0.0 { 0 } else { s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count() };
     if sigma == Sigma::Relative && n <= p {
         let reason = format!("{n} informative points for {p} parameters: no residual degree of freedom");
@@ -110,7 +109,6 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> (usize, Uncertaint
         return (rank, Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") });
     }
     // (JᵀJ)⁻¹ = V S⁻² Vᵀ, without forming JᵀJ.
-    let v = svd.v_t.expect("requested").transpose();
     let scaled = DMatrix::from_fn(p, p, |i, k| v[(i, k)] / (s[k] * s[k]));
     let scale = match sigma {
         Sigma::Relative => rss / (n - p) as f64,

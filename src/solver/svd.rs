@@ -1,0 +1,107 @@
+//! Singular value decomposition of the small dense matrices of least squares by one-sided
+//! Jacobi rotations (Hestenes 1958): to high relative accuracy, and far cheaper than a general
+//! bidiagonalisation for the few columns a fit has.
+
+use nalgebra::{DMatrix, DVector};
+
+/// J = U diag(s) Vᵀ with U m×n (orthonormal columns where s > 0, zero columns where s = 0),
+/// s ≥ 0 in decreasing order, V n×n orthogonal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Svd {
+    pub u: DMatrix<f64>,
+    pub s: DVector<f64>,
+    pub v: DMatrix<f64>,
+}
+
+/// Most sweeps of rotations; convergence is quadratic and takes a handful.
+const MAX_SWEEPS: usize = 60;
+
+/// The SVD of `a` (any shape; n columns).
+pub fn svd(a: &DMatrix<f64>) -> Svd {
+    let (m, n) = a.shape();
+    let mut w = a.clone();
+    let mut v = DMatrix::<f64>::identity(n, n);
+    for _ in 0..MAX_SWEEPS {
+        let mut rotated = false;
+        for p in 0..n {
+            for q in p + 1..n {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for i in 0..m {
+                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                    alpha += x * x;
+                    beta += y * y;
+                    gamma += x * y;
+                }
+                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    continue;
+                }
+                rotated = true;
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = c * t;
+                for i in 0..m {
+                    let (x, y) = (w[(i, p)], w[(i, q)]);
+                    w[(i, p)] = c * x - s * y;
+                    w[(i, q)] = s * x + c * y;
+                }
+                for i in 0..n {
+                    let (x, y) = (v[(i, p)], v[(i, q)]);
+                    v[(i, p)] = c * x - s * y;
+                    v[(i, q)] = s * x + c * y;
+                }
+            }
+        }
+        if !rotated {
+            break;
+        }
+    }
+    let norms: Vec<f64> = (0..n).map(|j| w.column(j).norm()).collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| norms[b].total_cmp(&norms[a]));
+    let s = DVector::from_iterator(n, order.iter().map(|&j| norms[j]));
+    let u = DMatrix::from_fn(m, n, |i, k| {
+        let j = order[k];
+        if norms[j] > 0.0 {
+            w[(i, j)] / norms[j]
+        } else {
+            0.0
+        }
+    });
+    let v = DMatrix::from_fn(n, n, |i, k| v[(i, order[k])]);
+    Svd { u, s, v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reconstructs_and_matches_nalgebra() {
+        let a = DMatrix::from_row_slice(
+            5,
+            3,
+            &[1.0, 2.0, 3.0, 4.0, 5.0, 6.5, -1.0, 0.5, 2.0, 3.0, -2.0, 1e-3, 0.1, 0.2, 0.3],
+        );
+        let d = svd(&a);
+        let back = &d.u * DMatrix::from_diagonal(&d.s) * d.v.transpose();
+        assert!((back - &a).abs().max() < 1e-14);
+        assert!((d.v.transpose() * &d.v - DMatrix::<f64>::identity(3, 3)).abs().max() < 1e-14);
+        let mut reference: Vec<f64> = a.singular_values().iter().copied().collect();
+        reference.sort_by(|x, y| y.total_cmp(x));
+        for (x, y) in d.s.iter().zip(&reference) {
+            assert!((x - y).abs() <= 1e-14 * reference[0], "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn rank_deficient_and_wide_matrices() {
+        let a = DMatrix::from_row_slice(3, 2, &[1.0, 2.0, 2.0, 4.0, 3.0, 6.0]);
+        let d = svd(&a);
+        assert!(d.s[1] <= 1e-15 * d.s[0]);
+        let wide = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 2.0, 0.0, 3.0, 1.0]);
+        let d = svd(&wide);
+        let back = &d.u * DMatrix::from_diagonal(&d.s) * d.v.transpose();
+        assert!((back - &wide).abs().max() < 1e-14 && d.s[2] < 1e-15);
+    }
+}
