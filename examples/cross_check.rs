@@ -6,8 +6,6 @@
 mod lm_crate;
 
 use nalgebra::DVector;
-use talus::calibration::fit::GroupFitProblem;
-use talus::calibration::{calibrate, Bound, Bounds, CalibrationSettings};
 use talus::certify::nist::{certification_solver, certify, lre, Dataset, NistProblem, DATASETS};
 use talus::geometry::atlas::Atlas;
 use talus::solver::dual::AutoDiff;
@@ -42,17 +40,9 @@ fn main() {
         }
     }
     let atlas = Atlas::from_file(std::path::Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
-    // Unbounded, so that both solvers see the same problem.
-    let open = Bound { lower: None, upper: None };
-    let settings = CalibrationSettings { bounds: Bounds { a: open, b: open }, ..CalibrationSettings::default() };
-    let c = calibrate(&atlas, &settings).expect("calibration");
-    for (t, (fit, spec)) in c.targets.ligaments.iter().zip(c.fits.iter().zip(&atlas.ligaments)) {
-        let problem = GroupFitProblem::single(
-            settings.law,
-            t.points.iter().map(|p| p.strain_2d).collect(),
-            t.points.iter().map(|p| p.force_3d_sag).collect(),
-        );
-        let theirs = lm_crate::solve(problem, DVector::from_vec(vec![spec.a, spec.b]), 1e-15);
+    for (fit, problem, start) in lm_crate::ligament_problems(&atlas) {
+        let fit = &fit;
+        let theirs = lm_crate::solve(problem, start, 1e-15);
         let digits = lre(theirs.x[0], fit.a).min(lre(theirs.x[1], fit.b));
         println!(
             "{:<9} {:>5} | {:>11} {:>11} {:>9} | {:>11} {:>9.1} | {:>9}",

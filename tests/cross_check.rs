@@ -7,8 +7,6 @@ mod lm_crate;
 use std::path::PathBuf;
 
 use nalgebra::DVector;
-use talus::calibration::fit::GroupFitProblem;
-use talus::calibration::{calibrate, Bound, Bounds, CalibrationSettings};
 use talus::certify::nist::{certification_solver, certify, lre, Dataset, NistProblem, DATASETS};
 use talus::geometry::atlas::Atlas;
 use talus::solver::dual::AutoDiff;
@@ -47,17 +45,9 @@ fn same_minima_as_the_minpack_port_on_nist() {
 #[test]
 fn same_ligament_fits_as_the_minpack_port() {
     let atlas = Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap();
-    // Unbounded, so that both solvers see the same problem.
-    let open = Bound { lower: None, upper: None };
-    let settings = CalibrationSettings { bounds: Bounds { a: open, b: open }, ..CalibrationSettings::default() };
-    let c = calibrate(&atlas, &settings).unwrap();
-    for (t, (fit, spec)) in c.targets.ligaments.iter().zip(c.fits.iter().zip(&atlas.ligaments)) {
-        let problem = GroupFitProblem::single(
-            settings.law,
-            t.points.iter().map(|p| p.strain_2d).collect(),
-            t.points.iter().map(|p| p.force_3d_sag).collect(),
-        );
-        let theirs = lm_crate::solve(problem, DVector::from_vec(vec![spec.a, spec.b]), 1e-15);
+    for (fit, problem, start) in lm_crate::ligament_problems(&atlas) {
+        let fit = &fit;
+        let theirs = lm_crate::solve(problem, start, 1e-15);
         assert!((theirs.x[0] - fit.a).abs() <= 1e-9 * fit.a, "{}: A {} vs {}", fit.name, theirs.x[0], fit.a);
         assert!((theirs.x[1] - fit.b).abs() <= 1e-9 * fit.b, "{}: B {} vs {}", fit.name, theirs.x[1], fit.b);
         // Same algorithm, same path: evaluation counts within two of each other.

@@ -3,6 +3,9 @@
 
 use levenberg_marquardt::{LeastSquaresProblem as LmCrateProblem, LevenbergMarquardt as LmCrate};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use talus::calibration::fit::{FitReport, GroupFitProblem};
+use talus::calibration::{calibrate, Bound, Bounds, CalibrationSettings};
+use talus::geometry::atlas::Atlas;
 use talus::solver::lm::LeastSquaresProblem;
 
 struct Adapter<O> {
@@ -43,4 +46,25 @@ pub fn solve<O: LeastSquaresProblem>(problem: O, x0: DVector<f64>, tol: f64) -> 
     let solver = LmCrate::new().with_ftol(tol).with_xtol(tol).with_gtol(0.0).with_patience(10_000);
     let (adapter, report) = solver.minimize(Adapter { problem, x: x0 });
     CrateResult { x: adapter.x, evaluations: report.number_of_evaluations }
+}
+
+/// The bundled atlas calibrated without bounds (so that both solvers see the same problem),
+/// with each ligament's fit problem and literature start.
+pub fn ligament_problems(atlas: &Atlas) -> Vec<(FitReport, GroupFitProblem, DVector<f64>)> {
+    let open = Bound { lower: None, upper: None };
+    let settings = CalibrationSettings { bounds: Bounds { a: open, b: open }, ..CalibrationSettings::default() };
+    let c = calibrate(atlas, &settings).expect("calibration");
+    c.targets
+        .ligaments
+        .iter()
+        .zip(c.fits.iter().zip(&atlas.ligaments))
+        .map(|(t, (fit, spec))| {
+            let problem = GroupFitProblem::single(
+                settings.law,
+                t.points.iter().map(|p| p.strain_2d).collect(),
+                t.points.iter().map(|p| p.force_3d_sag).collect(),
+            );
+            (fit.clone(), problem, DVector::from_vec(vec![spec.a, spec.b]))
+        })
+        .collect()
 }
