@@ -128,8 +128,14 @@ impl Branch {
         let s = m_prev - self.m;
         let curvature = (q_prev - self.eq.q - tangent * s) / (s * s);
         let quadratic = linear + curvature * (h * h);
-        let lin = model.residual_and_jacobian(&linear, m);
+        // The second-order predictor, kept only when it lowers the residual of the linear one.
+        // When it already leaves less than 1 % of the load step unbalanced, it is kept without
+        // evaluating the linear one.
         let quad = model.residual_and_jacobian(&quadratic, m);
+        if residual_l1(&quad.0) <= 0.01 * 1000.0 * h.abs() {
+            return (Guess { q: quadratic, evaluated: Some(quad) }, 1);
+        }
+        let lin = model.residual_and_jacobian(&linear, m);
         let guess = if residual_l1(&quad.0) < residual_l1(&lin.0) {
             Guess { q: quadratic, evaluated: Some(quad) }
         } else {
