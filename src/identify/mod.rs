@@ -20,7 +20,7 @@ use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
 use crate::statics::equilibrium::EquilibriumSolver;
 use crate::studies::output::Output;
-use crate::studies::{pattern, perturbed_outputs};
+use crate::studies::{pattern, perturbed_outputs_checked};
 
 /// Parameters to identify: a pattern, the bound of the shift from the atlas, and optionally
 /// a prior (σ) pulling the shift toward zero.
@@ -63,6 +63,10 @@ fn one() -> f64 {
     1.0
 }
 
+fn yes() -> bool {
+    true
+}
+
 fn default_iterations() -> u64 {
     60
 }
@@ -84,6 +88,9 @@ pub struct IdentifyFile {
     pub description: String,
     /// The experiment whose pipeline is the inner loop, relative to this file.
     pub experiment: PathBuf,
+    /// The atlas to start from, relative to this file, instead of the experiment's own.
+    #[serde(default)]
+    pub atlas: Option<PathBuf>,
     #[serde(default)]
     pub solver: SolverKind,
     #[serde(default = "default_starts")]
@@ -97,6 +104,10 @@ pub struct IdentifyFile {
     pub step: f64,
     /// Where to write the identified atlas, relative to this file.
     pub write_atlas: PathBuf,
+    /// Count a geometry whose ligament fits end on a bound (a ligament calibrated to A = 0,
+    /// i.e. removed) as a failed evaluation, so that the identification keeps every ligament.
+    #[serde(default = "yes")]
+    pub reject_bound_fits: bool,
     #[serde(rename = "parameter")]
     pub parameters: Vec<IdParameter>,
     #[serde(rename = "target", default)]
@@ -123,6 +134,7 @@ pub struct IdentifyProblem {
     priors: Vec<Option<f64>>,
     step: f64,
     solver: EquilibriumSolver,
+    reject_bound_fits: bool,
     /// Pipeline runs so far (shared by the clones the solvers make).
     runs: std::sync::Arc<std::sync::atomic::AtomicU64>,
 }
@@ -132,7 +144,7 @@ impl IdentifyProblem {
     pub fn outputs(&self, x: &[f64]) -> std::result::Result<Vec<f64>, String> {
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
-        perturbed_outputs(&self.experiment, &self.parameters, x, &outputs, &self.solver)
+        perturbed_outputs_checked(&self.experiment, &self.parameters, x, &outputs, &self.solver, self.reject_bound_fits)
     }
 
     /// Residuals, or None where the pipeline fails.
@@ -242,7 +254,13 @@ impl Identification {
             message: e.to_string().trim_end().to_string(),
         })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let experiment = Experiment::from_file(&dir.join(&file.experiment))?;
+        let mut experiment = Experiment::from_file(&dir.join(&file.experiment))?;
+        if let Some(atlas) = &file.atlas {
+            let atlas_path = dir.join(atlas);
+            experiment.atlas = Atlas::from_file(&atlas_path)?;
+            experiment.calibration_settings().validate(&experiment.atlas, &atlas_path)?;
+            experiment.atlas_path = atlas_path;
+        }
         for (k, p) in file.parameters.iter().enumerate() {
             if !(p.bound.is_finite() && p.bound > 0.0) {
                 return Err(invalid(
@@ -331,6 +349,7 @@ impl Identification {
             priors,
             step: file.step,
             solver: EquilibriumSolver::new(),
+            reject_bound_fits: file.reject_bound_fits,
             runs: Default::default(),
         };
         Ok(Identification { path: path.to_path_buf(), file, problem, bounds })

@@ -196,6 +196,19 @@ pub fn perturbed_outputs(
     outputs: &[Output],
     solver: &EquilibriumSolver,
 ) -> std::result::Result<Vec<f64>, String> {
+    perturbed_outputs_checked(experiment, parameters, deltas, outputs, solver, false)
+}
+
+/// As [`perturbed_outputs`]; with `reject_bound_fits`, a run where any ligament's fit ends on
+/// a bound (a ligament whose stiffness collapses to A = 0, say) fails too.
+pub fn perturbed_outputs_checked(
+    experiment: &Experiment,
+    parameters: &[ParameterPath],
+    deltas: &[f64],
+    outputs: &[Output],
+    solver: &EquilibriumSolver,
+    reject_bound_fits: bool,
+) -> std::result::Result<Vec<f64>, String> {
     let mut atlas = experiment.atlas.clone();
     for (p, d) in parameters.iter().zip(deltas) {
         let v = p.get(&atlas, &experiment.path).map_err(|e| e.to_string())?;
@@ -208,6 +221,13 @@ pub fn perturbed_outputs(
     if !failures.is_empty() {
         let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
         return Err(format!("load steps not accepted: {}", list.join(", ")));
+    }
+    if reject_bound_fits {
+        if let Some(f) =
+            result.calibrations.iter().flat_map(|c| &c.calibration.fits).find(|f| !f.active_bounds.is_empty())
+        {
+            return Err(format!("the fit of {} ends on the bound {}", f.name, f.active_bounds.join(", ")));
+        }
     }
     let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
     let context = output::Context {
