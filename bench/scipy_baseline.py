@@ -165,16 +165,31 @@ def sweep(model, lo, hi, steps):
     return [theta[x] for x in loads], loads
 
 
-SIMS = [("sim1", -0.2, 0.2, 51, None), ("sim2", -5.0, 5.0, 51, None), ("sim3", -5.0, 5.0, 51, ("PTT", 1, 1.0))]
+def load_experiment(path):
+    """The atlas and simulations of a talus experiment file (modifications: shifts of
+    ligament attachment coordinates, as the paper's #3)."""
+    with open(path, "rb") as f:
+        exp = tomllib.load(f)
+    atlas = load_atlas(os.path.join(os.path.dirname(path), exp["atlas"]))
+    sims = []
+    for s in exp["simulation"]:
+        mods = []
+        for m in s.get("modify", []):
+            lig, field, axis = m["parameter"].split(".")
+            mods.append((lig, field, "xyz".index(axis), m["shift"]))
+        sims.append((s["name"], s["from_nm"], s["to_nm"], s["steps"], tuple(mods)))
+    return atlas, sims
 
 
-def modified(atlas, mod):
+def modified(atlas, mods):
     a = json.loads(json.dumps(atlas))
-    if mod:
-        name, axis, shift = mod
+    for name, field, axis, shift in mods:
         lig = next(l for l in a["ligament"] if l["name"] == name)
-        lig["tfs"][axis] += shift
+        lig[field][axis] += shift
     return a
+
+
+SIMS = []
 
 
 def experiment(atlas):
@@ -223,11 +238,12 @@ def check(results_dir, atlas):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--atlas", default="atlas_geometry/borucka2019.toml")
+    ap.add_argument("--experiment", default="experiments/paper.toml")
     ap.add_argument("--talus-results", required=True, help="folder written by `talus run experiments/paper.toml`")
     ap.add_argument("--json")
     args = ap.parse_args()
-    atlas = load_atlas(args.atlas)
+    atlas, sims = load_experiment(args.experiment)
+    SIMS.extend(sims)
     worst = check(args.talus_results, atlas)
     print(f"SciPy reproduces talus's fitted A, B and sweep angles to {worst:.2e} relative")
     if worst > 1e-8:

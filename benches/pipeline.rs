@@ -7,10 +7,9 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use talus::calibration::calibrate;
 use talus::calibration::fit::{fit_group, GroupMember, Member};
-use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::{run_experiment, Experiment};
-use talus::geometry::atlas::Atlas;
 use talus::solver::fit::SolverSettings;
 use talus::solver::statistics::Sigma;
 use talus::statics::equilibrium::EquilibriumSolver;
@@ -42,12 +41,14 @@ fn work(n: u64) -> f64 {
 fn main() {
     let json = std::env::args().skip_while(|a| a != "--json").nth(1);
     let budget = Duration::from_millis(800);
-    let atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
-    let settings = CalibrationSettings::default();
+    // Every stage on the atlas of the paper experiment, as the SciPy baseline does.
+    let experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
+    let atlas = experiment.atlas.clone();
+    let settings = experiment.calibration_settings();
     let c = calibrate(&atlas, &settings).expect("calibration");
     let model = PlanarModel::new(&atlas, settings.law, &c.params());
     let solver = EquilibriumSolver::new();
-    let experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
+
     let att = GroupMember {
         name: "ATT".into(),
         member: Member::new(
