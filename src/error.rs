@@ -36,6 +36,11 @@ impl Error {
         Error::Io { path: path.into(), action, source }
     }
 
+    /// An inadmissible value in a file: which file, entry, field and value, and why.
+    pub fn invalid(path: impl Into<PathBuf>, entry: &str, field: &str, value: String, reason: &str) -> Self {
+        Error::Invalid { path: path.into(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
+    }
+
     /// A numerical failure in a named context.
     pub fn numerical(context: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Numerical { context: context.into(), message: message.into() }
@@ -58,4 +63,20 @@ pub fn count_setting<T: Into<u64> + Copy>(setting: &'static str, value: T) -> Re
     } else {
         Err(Error::Config { setting, value: value.into().to_string(), reason: "must be >= 1" })
     }
+}
+
+/// Reads a TOML file into `T`; errors name the file and, for `what` ("atlas", "experiment"…),
+/// the line and key that the parser could not take.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path, what: &'static str) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, what, e))?;
+    parse_toml(&text, path, what)
+}
+
+/// Parses TOML text into `T`; `path` names the source in errors.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &std::path::Path, what: &'static str) -> Result<T> {
+    toml::from_str(text).map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        format: what,
+        message: e.to_string().trim_end().to_string(),
+    })
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate, Bounds, Calibration, CalibrationSettings, Fixed, Tie};
-use crate::error::{Error, Result};
+use crate::error::{read_toml, Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::model::law::Law;
@@ -109,19 +109,10 @@ pub struct Experiment {
     pub atlas: Atlas,
 }
 
-fn invalid(path: &Path, entry: &str, field: &str, value: String, reason: &str) -> Error {
-    Error::Invalid { path: path.to_path_buf(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
-}
-
 impl Experiment {
     /// Reads an experiment and its atlas; every simulation's sweep and modifications are checked.
     pub fn from_file(path: &Path) -> Result<Experiment> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read experiment", e))?;
-        let file: ExperimentFile = toml::from_str(&text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            format: "experiment TOML",
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let file: ExperimentFile = read_toml(path, "experiment TOML")?;
         let atlas_path = normalize(&path.parent().unwrap_or(Path::new(".")).join(&file.atlas));
         let atlas = Atlas::from_file(&atlas_path)?;
         let experiment = Experiment { path: path.to_path_buf(), file, atlas_path, atlas };
@@ -133,7 +124,7 @@ impl Experiment {
         let path = &self.path;
         let f = &self.file;
         if f.name.trim().is_empty() || f.name.contains(['/', '\\']) {
-            return Err(invalid(
+            return Err(Error::invalid(
                 path,
                 "experiment",
                 "name",
@@ -143,7 +134,7 @@ impl Experiment {
         }
         self.calibration_settings().validate(&self.atlas, path)?;
         if f.simulations.is_empty() {
-            return Err(invalid(
+            return Err(Error::invalid(
                 path,
                 "experiment",
                 "simulation",
@@ -156,7 +147,7 @@ impl Experiment {
             let entry = format!("simulation[{i}] {:?}", s.name);
             let valid = !s.name.is_empty() && s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
             if !valid || !names.insert(s.name.clone()) {
-                return Err(invalid(
+                return Err(Error::invalid(
                     path,
                     &entry,
                     "name",
@@ -192,10 +183,14 @@ impl Experiment {
             let new = match (m.shift, m.value) {
                 (Some(d), None) if d.is_finite() => old + d,
                 (None, Some(v)) if v.is_finite() => v,
-                (Some(d), None) => return Err(invalid(&self.path, &entry, "shift", d.to_string(), "must be finite")),
-                (None, Some(v)) => return Err(invalid(&self.path, &entry, "value", v.to_string(), "must be finite")),
+                (Some(d), None) => {
+                    return Err(Error::invalid(&self.path, &entry, "shift", d.to_string(), "must be finite"))
+                }
+                (None, Some(v)) => {
+                    return Err(Error::invalid(&self.path, &entry, "value", v.to_string(), "must be finite"))
+                }
                 _ => {
-                    return Err(invalid(
+                    return Err(Error::invalid(
                         &self.path,
                         &entry,
                         "shift",

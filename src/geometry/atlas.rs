@@ -11,7 +11,7 @@ use std::path::Path;
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{parse_toml, Error, Result};
 
 /// Shortest admissible slack length [mm], in 3D and in the sagittal plane; below it strain is
 /// numerically meaningless.
@@ -125,11 +125,7 @@ impl Atlas {
 
     /// Parses and validates atlas TOML; `path` is only used to name errors.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Atlas> {
-        let atlas: Atlas = toml::from_str(text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            format: "atlas TOML",
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let atlas: Atlas = parse_toml(text, path, "atlas TOML")?;
         atlas.validate(path)?;
         Ok(atlas)
     }

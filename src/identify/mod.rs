@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{read_toml, Error, Result};
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
@@ -212,10 +212,6 @@ pub struct Identification {
     pub bounds: Vec<f64>,
 }
 
-fn invalid(path: &Path, entry: &str, field: &str, value: String, reason: &str) -> Error {
-    Error::Invalid { path: path.to_path_buf(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
-}
-
 /// Reads a moment–angle curve CSV (`m_ext_nm`, `theta_deg`).
 pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "curve CSV", message };
@@ -247,12 +243,7 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
 impl Identification {
     /// Reads and checks an identification file.
     pub fn from_file(path: &Path) -> Result<Identification> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read identification", e))?;
-        let file: IdentifyFile = toml::from_str(&text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            format: "identification TOML",
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let file: IdentifyFile = read_toml(path, "identification TOML")?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut experiment = Experiment::from_file(&dir.join(&file.experiment))?;
         if let Some(atlas) = &file.atlas {
@@ -263,7 +254,7 @@ impl Identification {
         }
         for (k, p) in file.parameters.iter().enumerate() {
             if !(p.bound.is_finite() && p.bound > 0.0) {
-                return Err(invalid(
+                return Err(Error::invalid(
                     path,
                     &format!("parameter[{k}]"),
                     "bound",
@@ -272,7 +263,7 @@ impl Identification {
                 ));
             }
             if let Some(s) = p.prior_sigma.filter(|s| !(s.is_finite() && *s > 0.0)) {
-                return Err(invalid(
+                return Err(Error::invalid(
                     path,
                     &format!("parameter[{k}]"),
                     "prior_sigma",
@@ -289,11 +280,13 @@ impl Identification {
         let mut terms = Vec::new();
         for (k, t) in file.targets.iter().enumerate() {
             let entry = format!("target[{k}]");
-            let output: Output =
-                t.output.parse().map_err(|e: String| invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
+            let output: Output = t
+                .output
+                .parse()
+                .map_err(|e: String| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
             if let Some(sim) = output.simulation() {
                 if !experiment.file.simulations.iter().any(|s| s.name == sim) {
-                    return Err(invalid(
+                    return Err(Error::invalid(
                         path,
                         &entry,
                         "output",
@@ -304,7 +297,7 @@ impl Identification {
             }
             let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
             if !(t.value.is_finite() && scale.is_finite() && scale > 0.0 && t.weight.is_finite() && t.weight >= 0.0) {
-                return Err(invalid(
+                return Err(Error::invalid(
                     path,
                     &entry,
                     "value",
@@ -316,7 +309,7 @@ impl Identification {
         }
         for (k, c) in file.curves.iter().enumerate() {
             if !experiment.file.simulations.iter().any(|s| s.name == c.simulation) {
-                return Err(invalid(
+                return Err(Error::invalid(
                     path,
                     &format!("curve[{k}]"),
                     "simulation",
@@ -334,7 +327,7 @@ impl Identification {
             }
         }
         if terms.is_empty() {
-            return Err(invalid(
+            return Err(Error::invalid(
                 path,
                 "identification",
                 "target",

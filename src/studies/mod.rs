@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{read_toml, Error, Result};
 use crate::experiment::{run_experiment, Experiment};
 use crate::export::summary::summarize;
 use crate::export::write_atomic;
@@ -91,12 +91,7 @@ pub struct Overrides {
 impl Study {
     /// Reads a study, its experiment and atlas, and checks patterns, outputs and settings.
     pub fn from_file(path: &Path, overrides: &Overrides) -> Result<Study> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read study", e))?;
-        let file: StudyFile = toml::from_str(&text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            format: "study TOML",
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let file: StudyFile = read_toml(path, "study TOML")?;
         let bad = |field: &str, value: String, reason: &str| Error::Invalid {
             path: path.to_path_buf(),
             entry: "study".into(),
