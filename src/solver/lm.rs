@@ -188,14 +188,25 @@ impl LevenbergMarquardt {
 }
 
 /// Solves the scaled trust-region subproblem on the SVD (s, c = Uᵀf) of J D⁻¹: returns the
-/// Levenberg parameter and the step's coordinates a in the right singular basis (Moré's lmpar).
-fn lmpar(s: &DVector<f64>, c: &DVector<f64>, n: usize, delta: f64, par0: f64, rank_tol: f64) -> (f64, DVector<f64>) {
+/// Levenberg parameter and writes the step's coordinates in the right singular basis into `a`
+/// (Moré's lmpar).
+fn lmpar(
+    s: &DVector<f64>,
+    c: &DVector<f64>,
+    n: usize,
+    delta: f64,
+    par0: f64,
+    rank_tol: f64,
+    a: &mut DVector<f64>,
+) -> f64 {
     let rank = s.iter().filter(|&&si| si > rank_tol).count();
-    let mut a = DVector::from_fn(s.len(), |i, _| if s[i] > rank_tol { -c[i] / s[i] } else { 0.0 });
+    for i in 0..s.len() {
+        a[i] = if s[i] > rank_tol { -c[i] / s[i] } else { 0.0 };
+    }
     let mut dxnorm = a.norm();
     let mut fp = dxnorm - delta;
     if fp <= 0.1 * delta {
-        return (0.0, a);
+        return 0.0;
     }
     let mut parl = 0.0;
     if rank == n {
@@ -215,7 +226,9 @@ fn lmpar(s: &DVector<f64>, c: &DVector<f64>, n: usize, delta: f64, par0: f64, ra
         if par == 0.0 {
             par = DWARF.max(0.001 * paru);
         }
-        a = DVector::from_fn(s.len(), |i, _| -s[i] * c[i] / (s[i] * s[i] + par));
+        for i in 0..s.len() {
+            a[i] = -s[i] * c[i] / (s[i] * s[i] + par);
+        }
         dxnorm = a.norm();
         let previous = fp;
         fp = dxnorm - delta;
@@ -232,7 +245,7 @@ fn lmpar(s: &DVector<f64>, c: &DVector<f64>, n: usize, delta: f64, par0: f64, ra
         }
         par = parl.max(par + parc);
     }
-    (par, a)
+    par
 }
 
 fn finite_norm(v: &DVector<f64>) -> f64 {
@@ -329,8 +342,9 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         let rank_tol = s.max() * (m.max(n) as f64) * f64::EPSILON;
         let mut accepted = false;
         let mut termination = None;
+        let mut a = DVector::zeros(s.len());
         while !accepted && termination.is_none() {
-            let (par, a) = lmpar(&s, &c, n, w.delta, w.par, rank_tol);
+            let par = lmpar(&s, &c, n, w.delta, w.par, rank_tol, &mut a);
             w.par = par;
             let z = &v * &a;
             let step = z.component_div(&w.diag);
@@ -343,7 +357,7 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
             w.evaluations += 1;
             let fnorm1 = finite_norm(&f_new);
             let actred = if 0.1 * fnorm1 < w.fnorm { 1.0 - (fnorm1 / w.fnorm).powi(2) } else { -1.0 };
-            let jp_norm = s.component_mul(&a).norm();
+            let jp_norm = s.iter().zip(a.iter()).map(|(si, ai)| (si * ai).powi(2)).sum::<f64>().sqrt();
             let temp1 = jp_norm / w.fnorm;
             let temp2 = par.sqrt() * pnorm / w.fnorm;
             let prered = temp1 * temp1 + 2.0 * temp2 * temp2;

@@ -124,6 +124,15 @@ impl Parameterization {
         DVector::from_iterator(self.free.len(), self.free.iter().map(|&i| self.specs[i].to_internal(x[i])))
     }
 
+    /// All external values at internal coordinates u.
+    pub fn external_values(&self, u: &DVector<f64>) -> DVector<f64> {
+        let mut x = DVector::from_iterator(self.specs.len(), self.specs.iter().map(|s| s.start));
+        for (k, &i) in self.free.iter().enumerate() {
+            x[i] = self.specs[i].to_external(u[k]).0;
+        }
+        x
+    }
+
     /// All external values at internal coordinates u, and dx/du of the free ones.
     pub fn external(&self, u: &DVector<f64>) -> (DVector<f64>, Vec<f64>) {
         let mut x = DVector::from_iterator(self.specs.len(), self.specs.iter().map(|s| s.start));
@@ -188,7 +197,7 @@ impl<O: LeastSquaresProblem> Operator for Bounded<O> {
     type Output = DVector<f64>;
 
     fn apply(&self, u: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
-        self.problem.apply(&self.params.external(u).0)
+        self.problem.apply(&self.params.external_values(u))
     }
 }
 
