@@ -147,23 +147,23 @@ impl FitStatus {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
     pub name: String,
-    /// Fitted planar A [N].
+    /// Fitted planar A \[N\].
     #[serde(rename = "A")]
     pub a: f64,
     /// Fitted planar B [–].
     #[serde(rename = "B")]
     pub b: f64,
-    /// Standard error of A [N], when the points determine it.
+    /// Standard error of A \[N\], when the points determine it.
     pub std_error_a: Option<f64>,
     /// Standard error of B, when the points determine it.
     pub std_error_b: Option<f64>,
     /// Correlation of A and B, when both are free and determined.
     pub correlation_ab: Option<f64>,
-    /// The start of the fit: the literature A [N].
+    /// The start of the fit: the literature A \[N\].
     pub literature_a: f64,
     /// The start of the fit: the literature B.
     pub literature_b: f64,
-    /// RMS of this ligament's Eq. (10) residuals over all its points [N].
+    /// RMS of this ligament's Eq. (10) residuals over all its points \[N\].
     pub rms_residual_n: f64,
     pub n_points: usize,
     /// Points with ε_2D > 0, the only ones that carry information on (A, B).

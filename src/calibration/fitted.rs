@@ -24,7 +24,7 @@ pub struct FittedModel {
     pub law: Law,
     /// The settings the calibration ran with.
     pub calibration: CalibrationSettings,
-    /// Mean over ligaments of the peak 3D force under the displacements [N].
+    /// Mean over ligaments of the peak 3D force under the displacements \[N\].
     pub mean_peak_force_3d_n: f64,
     pub ligaments: Vec<FitReport>,
     /// The atlas (possibly modified by an experiment) that was calibrated.

@@ -89,7 +89,7 @@ pub struct Tie {
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSettings {
     pub law: Law,
-    /// TCS translations of the 3D model [mm].
+    /// TCS translations of the 3D model \[mm\].
     pub displacements_mm: Vec<[f64; 3]>,
     #[serde(default)]
     pub solver: SolverSettings,

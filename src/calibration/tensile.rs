@@ -11,7 +11,7 @@ use crate::model::law::Law;
 use crate::solver::fit::SolverSettings;
 use crate::solver::statistics::Sigma;
 
-/// Tensile-test points: strain (fraction, 0.01 = 1 %), force [N], and σ of the force [N].
+/// Tensile-test points: strain (fraction, 0.01 = 1 %), force \[N\], and σ of the force \[N\].
 #[derive(Clone, Debug, PartialEq)]
 pub struct TensileData {
     pub name: String,

@@ -53,7 +53,7 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     pub dashed: bool,
     pub markers: bool,
-    /// Line width [px].
+    /// Line width \[px\].
     pub width: u32,
 }
 

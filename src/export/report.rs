@@ -12,29 +12,29 @@ use crate::error::Result;
 /// What a paper number measures, read off a simulation summary.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Quantity {
-    /// Dorsiflexion range at the most negative load [deg].
+    /// Dorsiflexion range at the most negative load \[deg\].
     Dorsiflexion,
-    /// Plantarflexion range at the most positive load [deg].
+    /// Plantarflexion range at the most positive load \[deg\].
     Plantarflexion,
-    /// Their sum [deg].
+    /// Their sum \[deg\].
     TotalRange,
     /// A ligament's peak strain [%].
     PeakStrain(&'static str),
     /// A ligament's mean abs. strain [%].
     MeanAbsStrain(&'static str),
-    /// A ligament's peak force in dorsiflexion [N].
+    /// A ligament's peak force in dorsiflexion \[N\].
     PeakForceDorsi(&'static str),
-    /// A ligament's peak force in plantarflexion [N].
+    /// A ligament's peak force in plantarflexion \[N\].
     PeakForcePlantar(&'static str),
-    /// The larger of two ligaments' peak forces [N] (the paper gives a bound).
+    /// The larger of two ligaments' peak forces \[N\] (the paper gives a bound).
     PeakForceOf(&'static str, &'static str),
-    /// Every ligament's peak force [N] (the paper gives a bound).
+    /// Every ligament's peak force \[N\] (the paper gives a bound).
     PeakLigamentForce,
-    /// Peak contact force [N].
+    /// Peak contact force \[N\].
     PeakContact,
-    /// Peak contact force in plantarflexion [N].
+    /// Peak contact force in plantarflexion \[N\].
     PeakContactPlantar,
-    /// Mean peak 3D force under the calibration displacements [N].
+    /// Mean peak 3D force under the calibration displacements \[N\].
     MeanPeak3d,
 }
 
@@ -86,7 +86,7 @@ pub const SECTION3: [PaperNumber; 24] = [
     n("sim2", Quantity::MeanPeak3d, 374.92, "3D mean peak force under the ±4 mm displacements [N]"),
 ];
 
-/// The paper's "decrease close to 100 N" of the plantarflexion contact force from #2 to #3 [N].
+/// The paper's "decrease close to 100 N" of the plantarflexion contact force from #2 to #3 \[N\].
 pub const SIM3_CONTACT_DROP_N: f64 = 100.0;
 
 /// talus's value of a quantity in a simulation summary.

@@ -15,9 +15,9 @@ pub struct LigamentSummary {
     pub peak_force_n: f64,
     /// Load at which the peak force occurs [N·m].
     pub peak_force_at_nm: f64,
-    /// Peak force over the dorsiflexion loads (M < 0) [N].
+    /// Peak force over the dorsiflexion loads (M < 0) \[N\].
     pub peak_force_dorsi_n: f64,
-    /// Peak force over the plantarflexion loads (M > 0) [N].
+    /// Peak force over the plantarflexion loads (M > 0) \[N\].
     pub peak_force_plantar_n: f64,
     pub peak_strain: f64,
     /// Mean of |ε| over the accepted steps (the paper's "mean strain after modulus").
@@ -35,21 +35,21 @@ pub struct SimulationSummary {
     pub accepted_steps: usize,
     /// Loads whose equilibrium was not accepted [N·m]; their rows carry accepted = false.
     pub failed_loads_nm: Vec<f64>,
-    /// Dorsiflexion range [deg] at the most negative load, as a positive number.
+    /// Dorsiflexion range \[deg\] at the most negative load, as a positive number.
     pub dorsiflexion_deg: Option<f64>,
-    /// Plantarflexion range [deg] at the most positive load.
+    /// Plantarflexion range \[deg\] at the most positive load.
     pub plantarflexion_deg: Option<f64>,
     pub total_range_deg: Option<f64>,
     pub peak_contact_force_n: f64,
     pub peak_contact_force_at_nm: f64,
-    /// Peak contact force over the dorsiflexion loads [N].
+    /// Peak contact force over the dorsiflexion loads \[N\].
     pub peak_contact_force_dorsi_n: f64,
-    /// Peak contact force over the plantarflexion loads [N].
+    /// Peak contact force over the plantarflexion loads \[N\].
     pub peak_contact_force_plantar_n: f64,
     pub ligaments: Vec<LigamentSummary>,
     /// Label of the calibration used (`base` or this simulation's own).
     pub calibration: String,
-    /// Mean peak 3D force under the calibration's displacements [N] (the paper's 374.92 N).
+    /// Mean peak 3D force under the calibration's displacements \[N\] (the paper's 374.92 N).
     pub mean_peak_force_3d_n: f64,
     /// Mean Newton iterations per load, sub-steps included.
     pub mean_iterations_per_load: f64,

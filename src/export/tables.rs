@@ -31,7 +31,7 @@ pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
     h
 }
 
-/// One row per load: pose in the paper's sense (θ [deg], plantarflexion positive), the
+/// One row per load: pose in the paper's sense (θ \[deg\], plantarflexion positive), the
 /// residual |ΣFx| + |ΣFy| + |ΣM|, and per element strain, force and penetration. Loads that
 /// were not accepted keep their residual but show NaN for every result column.
 pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {

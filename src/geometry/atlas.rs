@@ -13,11 +13,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{parse_toml, Error, Result};
 
-/// Shortest admissible slack length [mm], in 3D and in the sagittal plane; below it strain is
+/// Shortest admissible slack length \[mm\], in 3D and in the sagittal plane; below it strain is
 /// numerically meaningless.
 pub const MIN_SLACK_LENGTH_MM: f64 = 1e-3;
 
-/// Largest penetration at neutral [mm] still taken as "touching" (rounding of the inputs).
+/// Largest penetration at neutral \[mm\] still taken as "touching" (rounding of the inputs).
 pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
 
 /// Descriptive metadata of an atlas.
@@ -40,11 +40,11 @@ pub struct Meta {
 #[serde(deny_unknown_fields)]
 pub struct LigamentSpec {
     pub name: String,
-    /// Attachment on the tibia–fibula segment [mm], TFS frame.
+    /// Attachment on the tibia–fibula segment \[mm\], TFS frame.
     pub tfs: [f64; 3],
-    /// Attachment on the talus–calcaneus segment [mm], TCS frame.
+    /// Attachment on the talus–calcaneus segment \[mm\], TCS frame.
     pub tcs: [f64; 3],
-    /// Literature stiffness coefficient A [N].
+    /// Literature stiffness coefficient A \[N\].
     #[serde(rename = "A")]
     pub a: f64,
     /// Literature stiffness exponent B [–].
@@ -59,15 +59,15 @@ pub struct LigamentSpec {
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
     pub name: String,
-    /// Centre of the female sphere [mm], TFS frame.
+    /// Centre of the female sphere \[mm\], TFS frame.
     pub tfs_center: [f64; 3],
-    /// Radius r_a of the female sphere [mm].
+    /// Radius r_a of the female sphere \[mm\].
     pub tfs_radius: f64,
-    /// Centre of the male sphere [mm], TCS frame.
+    /// Centre of the male sphere \[mm\], TCS frame.
     pub tcs_center: [f64; 3],
-    /// Radius r_b of the male sphere [mm], r_b < r_a.
+    /// Radius r_b of the male sphere \[mm\], r_b < r_a.
     pub tcs_radius: f64,
-    /// Young's modulus of both spheres [MPa].
+    /// Young's modulus of both spheres \[MPa\].
     #[serde(rename = "E")]
     pub e: f64,
     /// Poisson's ratio of both spheres [–].
@@ -98,19 +98,19 @@ pub fn point3(v: &[f64; 3]) -> Vector3<f64> {
 }
 
 impl LigamentSpec {
-    /// Slack length in 3D [mm]: the attachment distance at neutral (Eq. 7).
+    /// Slack length in 3D \[mm\]: the attachment distance at neutral (Eq. 7).
     pub fn slack_length_3d(&self) -> f64 {
         (point3(&self.tcs) - point3(&self.tfs)).norm()
     }
 
-    /// Slack length of the planar cable [mm]: the projected attachment distance at neutral.
+    /// Slack length of the planar cable \[mm\]: the projected attachment distance at neutral.
     pub fn slack_length_2d(&self) -> f64 {
         (sagittal(&self.tcs) - sagittal(&self.tfs)).norm()
     }
 }
 
 impl ContactSpec {
-    /// Planar penetration δ at neutral [mm] (Eq. 13 with the centres projected).
+    /// Planar penetration δ at neutral \[mm\] (Eq. 13 with the centres projected).
     pub fn neutral_penetration(&self) -> f64 {
         (sagittal(&self.tcs_center) - sagittal(&self.tfs_center)).norm() + self.tcs_radius - self.tfs_radius
     }

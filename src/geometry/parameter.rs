@@ -17,7 +17,7 @@ pub enum Field {
     Tfs(usize),
     /// Ligament attachment on the TCS, coordinate 0..3.
     Tcs(usize),
-    /// Literature stiffness coefficient A [N].
+    /// Literature stiffness coefficient A \[N\].
     A,
     /// Literature stiffness exponent B [–].
     B,
@@ -29,7 +29,7 @@ pub enum Field {
     TfsRadius,
     /// Male sphere radius r_b.
     TcsRadius,
-    /// Young's modulus E [MPa].
+    /// Young's modulus E \[MPa\].
     E,
     /// Poisson's ratio ν.
     Nu,

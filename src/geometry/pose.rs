@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
-/// Pose of the moving segment: rotation θ [rad] about z and translation p [mm].
+/// Pose of the moving segment: rotation θ \[rad\] about z and translation p \[mm\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
     pub theta: f64,

@@ -10,11 +10,11 @@ use crate::geometry::pose::Pose;
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cable {
     pub name: String,
-    /// Attachment on the TFS, a_i [mm].
+    /// Attachment on the TFS, a_i \[mm\].
     pub tfs: Vector2<f64>,
-    /// Attachment on the TCS in its own frame, b_i^TCS [mm].
+    /// Attachment on the TCS in its own frame, b_i^TCS \[mm\].
     pub tcs: Vector2<f64>,
-    /// Slack length at neutral [mm] (Eq. 7).
+    /// Slack length at neutral \[mm\] (Eq. 7).
     pub slack_length: f64,
     pub law: Law,
     /// Planar stiffness [A, B].
@@ -26,7 +26,7 @@ pub struct Cable {
 pub struct CableState {
     pub length: f64,
     pub strain: f64,
-    /// Force magnitude [N], zero when slack.
+    /// Force magnitude \[N\], zero when slack.
     pub force: f64,
     /// (Fx, Fy, M) on the TCS [N, N, N·mm].
     pub load: Vector3<f64>,

@@ -16,13 +16,13 @@ pub fn hertz_stiffness(e_mpa: f64, nu: f64, r_a: f64, r_b: f64) -> f64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
     pub name: String,
-    /// Female sphere centre O_a on the TFS [mm].
+    /// Female sphere centre O_a on the TFS \[mm\].
     pub tfs_center: Vector2<f64>,
-    /// Male sphere centre O_b^TCS in the TCS frame [mm].
+    /// Male sphere centre O_b^TCS in the TCS frame \[mm\].
     pub tcs_center: Vector2<f64>,
-    /// Female radius r_a [mm].
+    /// Female radius r_a \[mm\].
     pub r_a: f64,
-    /// Male radius r_b [mm].
+    /// Male radius r_b \[mm\].
     pub r_b: f64,
     /// Stiffness K [N/mm^1.5] (Eq. 12).
     pub stiffness: f64,
@@ -31,18 +31,18 @@ pub struct Contact {
 /// What a contact pair does at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactState {
-    /// Penetration δ = |O_b − O_a| + r_b − r_a [mm] (Eq. 13); negative means a gap.
+    /// Penetration δ = |O_b − O_a| + r_b − r_a \[mm\] (Eq. 13); negative means a gap.
     pub penetration: f64,
-    /// Force magnitude K δ^1.5 [N] (Eq. 11), zero when δ ≤ 0.
+    /// Force magnitude K δ^1.5 \[N\] (Eq. 11), zero when δ ≤ 0.
     pub force: f64,
-    /// Point of application b_c on the TCS, at half the penetration (Eq. 17) [mm].
+    /// Point of application b_c on the TCS, at half the penetration (Eq. 17) \[mm\].
     pub point: Vector2<f64>,
     /// (Fx, Fy, M) on the TCS [N, N, N·mm] (Eqs. 16, 18).
     pub load: Vector3<f64>,
 }
 
 impl Contact {
-    /// A pair with K from E [MPa], ν and the two radii [mm].
+    /// A pair with K from E \[MPa\], ν and the two radii \[mm\].
     pub fn new(
         name: &str,
         tfs_center: Vector2<f64>,

@@ -12,16 +12,16 @@ pub enum Law {
     /// Eq. (6) as printed in the paper: F = A exp(Bε − 1); jumps to A/e at slack.
     Literal,
     /// Blankevoort et al. 1991, toe then linear: F = k ε² / (4 ε_l) for 0 ≤ ε ≤ 2 ε_l, and
-    /// F = k (ε − ε_l) beyond; here A = k [N] and B = ε_l (the toe ends at 2 ε_l).
+    /// F = k (ε − ε_l) beyond; here A = k \[N\] and B = ε_l (the toe ends at 2 ε_l).
     Blankevoort,
 }
 
 /// Force and its derivatives at one strain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LawEval {
-    /// Force magnitude [N].
+    /// Force magnitude \[N\].
     pub force: f64,
-    /// dF/dε [N]; at ε = 0 exactly, the right derivative (stiffness of loading out of slack).
+    /// dF/dε \[N\]; at ε = 0 exactly, the right derivative (stiffness of loading out of slack).
     pub d_strain: f64,
     /// dF/dA and dF/dB.
     pub d_params: [f64; 2],
@@ -48,7 +48,7 @@ impl Law {
         }
     }
 
-    /// Force magnitude [N] at strain ε for parameters [A, B].
+    /// Force magnitude \[N\] at strain ε for parameters [A, B].
     pub fn force(self, [a, b]: [f64; 2], strain: f64) -> f64 {
         self.eval([a, b], strain).force
     }

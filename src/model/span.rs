@@ -18,11 +18,11 @@ pub fn strain<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>, slack: f
 /// The line from the fixed point `a` to the moving point b = R(θ) b_local + p at one pose.
 #[derive(Clone, Copy, Debug)]
 pub struct Span {
-    /// Moving point in the TFS frame [mm].
+    /// Moving point in the TFS frame \[mm\].
     pub b: Vector2<f64>,
     /// Its rotated lever R(θ) b_local, so that db/dθ = perp(r).
     r: Vector2<f64>,
-    /// Length |b − a| [mm].
+    /// Length |b − a| \[mm\].
     pub length: f64,
     /// Unit vector from a to b (Eqs. 5, 15).
     pub unit: Vector2<f64>,
@@ -38,7 +38,7 @@ impl Span {
         Span { b, r, length, unit: d / length }
     }
 
-    /// Load on the TCS (Fx [N], Fy [N], M [N·mm] about the TFS origin) of a pull of magnitude
+    /// Load on the TCS (Fx \[N\], Fy \[N\], M [N·mm] about the TFS origin) of a pull of magnitude
     /// `f` toward a: F = −u f (Eqs. 8, 16), M = b × F (Eqs. 9, 18; any point of the line
     /// of action gives the same moment).
     pub fn load(&self, f: f64) -> Vector3<f64> {

@@ -101,7 +101,7 @@ impl EquilibriumSolver {
         Ok(self)
     }
 
-    /// Longest Newton step: |Δθ| [rad] and |Δp| [mm]; longer steps are scaled down.
+    /// Longest Newton step: |Δθ| \[rad\] and |Δp| \[mm\]; longer steps are scaled down.
     pub fn with_max_step(mut self, theta_rad: f64, p_mm: f64) -> Result<Self> {
         self.max_step = [positive_setting("max_step.theta", theta_rad)?, positive_setting("max_step.p", p_mm)?];
         Ok(self)

@@ -15,7 +15,7 @@ pub fn external_moment_nmm(m_ext_nm: f64) -> f64 {
     -1000.0 * m_ext_nm
 }
 
-/// The paper's angle [deg] (plantarflexion positive) from θ [rad] about z.
+/// The paper's angle \[deg\] (plantarflexion positive) from θ \[rad\] about z.
 pub fn paper_angle_deg(theta: f64) -> f64 {
     // `+ 0.0` turns −0 into 0, so the neutral pose prints as 0.
     -theta.to_degrees() + 0.0
@@ -36,7 +36,7 @@ pub struct ModelState {
 }
 
 impl ModelState {
-    /// Magnitude of the summed contact force of all pairs [N].
+    /// Magnitude of the summed contact force of all pairs \[N\].
     pub fn contact_force(&self) -> f64 {
         self.contacts.iter().map(|c| c.load.xy()).sum::<nalgebra::Vector2<f64>>().norm()
     }
@@ -70,7 +70,7 @@ impl PlanarModel {
         PlanarModel { cables, contacts }
     }
 
-    /// Residual loads (ΣFx [N], ΣFy [N], ΣM [N·mm]) on the TCS under an external moment [N·m],
+    /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external moment [N·m],
     /// and their Jacobian in q (Eq. 19), in one pass.
     pub fn residual_and_jacobian(&self, q: &Vector3<f64>, m_ext_nm: f64) -> (Vector3<f64>, Matrix3<f64>) {
         let pose = Pose::from_q(q);

@@ -4,7 +4,7 @@
 //! `SIM.peak_force_n.LIG`, `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
 //! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
 //! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
-//! ligament's frontal-plane projection to the z-axis [deg]) and `SIM.theta_deg_at.M` (the
+//! ligament's frontal-plane projection to the z-axis \[deg\]) and `SIM.theta_deg_at.M` (the
 //! angle at the load M [N·m] of the simulation, interpolated).
 
 use std::fmt;

@@ -9,20 +9,20 @@ use crate::geometry::atlas::{point3, sagittal, Atlas, LigamentSpec};
 use crate::model::law::Law;
 use crate::model::span::strain;
 
-/// The paper's four displacements of the TCS [mm]: ±4 mm along x and along y.
+/// The paper's four displacements of the TCS \[mm\]: ±4 mm along x and along y.
 pub const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
     [[4.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, -4.0, 0.0]];
 
 /// One ligament under one displacement.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TargetPoint {
-    /// Translation of the TCS [mm].
+    /// Translation of the TCS \[mm\].
     pub displacement: [f64; 3],
     /// Strain of the 3D ligament (Eq. 7 in 3D).
     pub strain_3d: f64,
-    /// Force of the 3D ligament with literature (A, B) [N] (Eq. 8 in 3D).
+    /// Force of the 3D ligament with literature (A, B) \[N\] (Eq. 8 in 3D).
     pub force_3d: f64,
-    /// Magnitude of that force projected on the sagittal plane, F_3D/sag [N].
+    /// Magnitude of that force projected on the sagittal plane, F_3D/sag \[N\].
     pub force_3d_sag: f64,
     /// Strain of the planar cable, ε_2D (Eq. 7 on the projected attachments).
     pub strain_2d: f64,
@@ -74,7 +74,7 @@ impl Targets {
         Targets { law, ligaments }
     }
 
-    /// Mean over ligaments of each one's peak 3D force over the displacements [N] (the paper's
+    /// Mean over ligaments of each one's peak 3D force over the displacements \[N\] (the paper's
     /// 374.92 N for its ±4 mm set).
     pub fn mean_peak_force_3d(&self) -> f64 {
         let peaks: f64 = self.ligaments.iter().map(|l| l.points.iter().map(|p| p.force_3d).fold(0.0, f64::max)).sum();
