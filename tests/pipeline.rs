@@ -209,3 +209,15 @@ fn fitted_json_round_trips_with_its_report() {
     let att = &back.ligaments[0];
     assert!(att.std_error_a.unwrap() > 0.0 && att.correlation_ab.unwrap() < -0.99);
 }
+
+#[test]
+fn an_experiment_reuses_unchanged_fits_and_gets_the_same_calibration() {
+    let experiment = talus::experiment::Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let result = talus::experiment::run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
+    let sim3 = &experiment.file.simulations[2];
+    let modified = experiment.modified_atlas(sim3).unwrap();
+    let direct = calibrate(&modified, &experiment.calibration_settings()).unwrap();
+    let reused = &result.calibrations[result.simulations[2].calibration].calibration;
+    assert_eq!(reused.fits, direct.fits);
+    assert_eq!(reused.targets, direct.targets);
+}

@@ -211,6 +211,18 @@ impl Calibration {
 
 /// Computes the 3D targets and fits every ligament (or tied group) from its literature values.
 pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibration> {
+    calibrate_reusing(atlas, settings, &[])
+}
+
+/// As [`calibrate`], reusing the fit of every untied ligament whose spec is identical in one of
+/// `previous` (atlas, calibration) pairs made with the same settings: an experiment whose
+/// simulation moves one attachment re-fits that ligament only. The fit depends on the spec,
+/// the law, the displacements and the solver settings alone, so the result is the same.
+pub fn calibrate_reusing(
+    atlas: &Atlas,
+    settings: &CalibrationSettings,
+    previous: &[(&Atlas, &Calibration)],
+) -> Result<Calibration> {
     let targets = Targets::compute(atlas, settings.law, &settings.displacements_mm);
     let bounds: LawBounds = [settings.bounds.a.pair(), settings.bounds.b.pair()];
     let member = |i: usize| {
@@ -243,10 +255,20 @@ pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibr
         }
     }
     for (i, slot) in fits.iter_mut().enumerate() {
-        if slot.is_none() {
-            *slot =
-                fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver, Sigma::Relative)?.pop();
+        if slot.is_some() {
+            continue;
         }
+        let spec = &atlas.ligaments[i];
+        let reused = previous.iter().find_map(|(a, c)| {
+            let j = a.ligament_index(&spec.name)?;
+            (a.ligaments[j] == *spec && c.fits[j].tied_with.is_empty()).then(|| c.fits[j].clone())
+        });
+        *slot = match reused {
+            Some(fit) => Some(fit),
+            None => {
+                fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver, Sigma::Relative)?.pop()
+            }
+        };
     }
     Ok(Calibration { targets, fits: fits.into_iter().map(|f| f.expect("every ligament fitted")).collect() })
 }

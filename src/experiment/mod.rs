@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::calibration::fitted::FittedModel;
-use crate::calibration::{calibrate, Bounds, Calibration, CalibrationSettings, Fixed, Tie};
+use crate::calibration::{calibrate_reusing, Bounds, Calibration, CalibrationSettings, Fixed, Tie};
 use crate::error::{read_toml, Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
@@ -282,7 +282,9 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
         let index = match calibrations.iter().position(|(a, _)| *a == atlas) {
             Some(i) => i,
             None => {
-                let calibration = calibrate(&atlas, &settings)?;
+                let previous: Vec<(&Atlas, &Calibration)> =
+                    calibrations.iter().map(|(a, c)| (a, &c.calibration)).collect();
+                let calibration = calibrate_reusing(&atlas, &settings, &previous)?;
                 if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
                     return Err(Error::numerical(
                         format!(
