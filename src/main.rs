@@ -48,6 +48,9 @@ enum Command {
         /// Output folder [default: results/<experiment name>/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Skip the figures and report.md (most of the wall time); `talus plot` draws them later.
+        #[arg(long)]
+        no_figures: bool,
     },
     /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
     ///
@@ -265,7 +268,7 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
-        Command::Run { experiment, out } => run_command(&experiment, out),
+        Command::Run { experiment, out, no_figures } => run_command(&experiment, out, !no_figures),
         Command::Calibrate { atlas, law, out, solver } => calibrate_command(&atlas, law, &out, solver.settings()),
         Command::FitLaw { data, law, start, absolute_sigma, out, solver } => {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
@@ -290,13 +293,13 @@ fn run() -> anyhow::Result<()> {
     }
 }
 
-fn run_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+fn run_command(path: &Path, out: Option<PathBuf>, figures: bool) -> anyhow::Result<()> {
     let start = Instant::now();
     let experiment = Experiment::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
     let compute = start.elapsed();
-    let summary = write_experiment(&experiment, &result, &out)?;
+    let summary = write_experiment(&experiment, &result, &out, figures)?;
     print!("{}", summary::table(&summary, &result));
     println!(
         "wrote {} ({:.1} ms computing, {:.1} ms in all)",

@@ -189,3 +189,15 @@ fn fit_law_reports_a_users_tensile_test() {
 fn text_of(o: &Output) -> String {
     format!("{}{}", text(&o.stdout), text(&o.stderr))
 }
+
+#[test]
+fn run_without_figures_writes_the_numbers_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    let o = talus(&["run", "experiments/paper.toml", "--out", out.to_str().unwrap(), "--no-figures"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(out.join("summary.json").is_file() && out.join("sim2.csv").is_file());
+    assert!(!out.join("figures").exists() && !out.join("report.md").exists());
+    assert!(talus(&["plot", out.to_str().unwrap()]).status.success());
+    assert!(out.join("figures/theta_sim2.png").is_file() && out.join("report.md").is_file());
+}

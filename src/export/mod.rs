@@ -25,9 +25,14 @@ use crate::experiment::{Experiment, ExperimentResult};
 
 /// Writes every output of an experiment under `out`: per calibration fitted.json, fitted.csv
 /// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
-/// its CSV, summary.json, then the figures and report.md drawn from those files. Returns the
-/// summary.
-pub fn write_experiment(experiment: &Experiment, result: &ExperimentResult, out: &Path) -> Result<summary::Summary> {
+/// its CSV, summary.json, then (with `figures`) the figures and report.md drawn from those
+/// files. Returns the summary.
+pub fn write_experiment(
+    experiment: &Experiment,
+    result: &ExperimentResult,
+    out: &Path,
+    figures: bool,
+) -> Result<summary::Summary> {
     for c in &result.calibrations {
         let prefix = if c.label == "base" { String::new() } else { format!("{}_", c.label) };
         write_atomic(&out.join(format!("{prefix}fitted.json")), c.fitted.to_json().as_bytes())?;
@@ -40,7 +45,9 @@ pub fn write_experiment(experiment: &Experiment, result: &ExperimentResult, out:
     let summary = summary::summary(experiment, result);
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
-    plot(out)?;
+    if figures {
+        plot(out)?;
+    }
     Ok(summary)
 }
 
