@@ -231,3 +231,25 @@ fn the_tornado_puts_the_largest_effect_on_top() {
     );
     assert!(y(&effects[1].parameter) < y(&effects[14].parameter));
 }
+
+#[test]
+fn the_bundled_studies_run_with_few_failures() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, samples) in [("sensitivity_oat", None), ("monte_carlo", Some(60)), ("sobol", Some(6))] {
+        let study =
+            Study::from_file(&root().join(format!("experiments/{name}.toml")), &Overrides { samples, seed: None })
+                .unwrap();
+        let s = run_study(
+            &study,
+            &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: false },
+        )
+        .unwrap();
+        assert!(
+            s.failed * 20 <= s.evaluated,
+            "{name}: {} of {} samples failed: {:?}",
+            s.failed,
+            s.evaluated,
+            s.failures.first()
+        );
+    }
+}

@@ -181,9 +181,14 @@ pub fn analyse(
                     let all: Vec<f64> = rs.iter().flat_map(|&r| [f(r, 0), f(r, 1)]).collect();
                     std_dev(&all).powi(2)
                 };
-                // Saltelli 2010 first order, Jansen 1999 total order.
+                // Saltelli 2010 first order, with f_B centred on the mean of the A and B outputs
+                // (the same expectation, without the cancellation a large mean causes); Jansen
+                // 1999 total order.
                 let s1 = |rs: &[usize], j: usize| {
-                    rs.iter().map(|&r| f(r, 1) * (f(r, 2 + j) - f(r, 0))).sum::<f64>() / rs.len() as f64 / variance(rs)
+                    let centre = rs.iter().map(|&r| f(r, 0) + f(r, 1)).sum::<f64>() / (2 * rs.len()) as f64;
+                    rs.iter().map(|&r| (f(r, 1) - centre) * (f(r, 2 + j) - f(r, 0))).sum::<f64>()
+                        / rs.len() as f64
+                        / variance(rs)
                 };
                 let st = |rs: &[usize], j: usize| {
                     rs.iter().map(|&r| (f(r, 0) - f(r, 2 + j)).powi(2)).sum::<f64>()
@@ -214,8 +219,8 @@ mod tests {
     use super::*;
     use crate::studies::design::Distribution;
 
-    /// The Ishigami-like additive test: y = 4 x1 + 2 x2 + 0 x3 on uniform ±1 has
-    /// S1 = ST = (16, 4, 0) / 20.
+    /// An additive test: y = 100 + 4 x1 + 2 x2 + 0 x3 on uniform ±1 has S1 = ST = (16, 4, 0) / 20;
+    /// the offset of 100 (a mean far above the spread, as a range of motion has) must not matter.
     #[test]
     fn sobol_indices_of_an_additive_function() {
         let design = Design {
@@ -229,7 +234,7 @@ mod tests {
         let rows: Vec<SampleRow> = (0..design.len())
             .map(|i| {
                 let x = design.point(i);
-                SampleRow { index: i, ok: true, message: String::new(), outputs: vec![4.0 * x[0] + 2.0 * x[1]] }
+                SampleRow { index: i, ok: true, message: String::new(), outputs: vec![100.0 + 4.0 * x[0] + 2.0 * x[1]] }
             })
             .collect();
         let params: Vec<String> = ["x1", "x2", "x3"].map(String::from).into();
