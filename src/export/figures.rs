@@ -782,6 +782,14 @@ impl Figure for Histogram {
     }
 }
 
+/// The [`TOP`] items with the largest `key`, largest first.
+fn top_by<'a, T>(items: impl Iterator<Item = &'a T>, key: impl Fn(&T) -> f64) -> Vec<&'a T> {
+    let mut top: Vec<&T> = items.collect();
+    top.sort_by(|a, b| key(b).total_cmp(&key(a)));
+    top.truncate(TOP);
+    top
+}
+
 /// A bar per item from zero to `value`, with an optional interval.
 fn bars<T>(
     label: &str,
@@ -854,9 +862,7 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 written.extend(save(&fig, &out, &format!("histogram_{}", safe(output)))?);
             }
             Analysis::Sobol { indices } => {
-                let mut top: Vec<_> = indices.iter().filter(|x| &x.output == output).collect();
-                top.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
-                top.truncate(TOP);
+                let top = top_by(indices.iter().filter(|x| &x.output == output), |x| x.total_order);
                 let fig = Bars {
                     title: format!("Sobol indices of {output} (95 % bootstrap intervals)"),
                     x_label: "index".into(),
@@ -881,9 +887,7 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 written.extend(save(&fig, &out, &format!("sobol_{}", safe(output)))?);
             }
             Analysis::Morris { measures } => {
-                let mut top: Vec<_> = measures.iter().filter(|x| &x.output == output).collect();
-                top.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
-                top.truncate(TOP);
+                let top = top_by(measures.iter().filter(|x| &x.output == output), |x| x.mu_star);
                 let fig = Bars {
                     title: format!("Morris μ* and σ of {output} (per unit of each parameter)"),
                     x_label: "elementary effect".into(),

@@ -5,9 +5,10 @@ use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::statics::sweep::Sweep;
 use crate::targets::Targets;
 
-fn csv_bytes(header: Vec<String>, rows: Vec<Vec<String>>) -> Vec<u8> {
+/// A CSV table in memory: a header row, then the rows.
+pub fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(&header).expect("writing to memory");
+    w.write_record(header.iter().map(|h| h.as_ref())).expect("writing to memory");
     for r in rows {
         w.write_record(&r).expect("writing to memory");
     }
@@ -36,7 +37,7 @@ pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
 /// were not accepted keep their residual but show NaN for every result column.
 pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
     let header = sweep_header(model);
-    let rows = sweep
+    let rows: Vec<Vec<String>> = sweep
         .points
         .iter()
         .map(|p| {
@@ -56,15 +57,16 @@ pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
             row
         })
         .collect();
-    csv_bytes(header, rows)
+    csv_bytes(&header, rows)
 }
 
 /// One row per ligament and displacement (Section 2.3).
 pub fn targets_csv(targets: &Targets) -> Vec<u8> {
-    let header = ["ligament", "dx_mm", "dy_mm", "dz_mm", "strain_3d", "force_3d_n", "force_3d_sag_n", "strain_2d"]
-        .map(String::from)
-        .into();
-    let rows = targets
+    let header: Vec<String> =
+        ["ligament", "dx_mm", "dy_mm", "dz_mm", "strain_3d", "force_3d_n", "force_3d_sag_n", "strain_2d"]
+            .map(String::from)
+            .into();
+    let rows: Vec<Vec<String>> = targets
         .ligaments
         .iter()
         .flat_map(|l| {
@@ -83,7 +85,7 @@ pub fn targets_csv(targets: &Targets) -> Vec<u8> {
             })
         })
         .collect();
-    csv_bytes(header, rows)
+    csv_bytes(&header, rows)
 }
 
 /// An optional number as text, empty when absent.
@@ -93,7 +95,7 @@ fn opt(v: Option<f64>) -> String {
 
 /// One row per ligament fit: values, standard errors, correlation, goodness of fit, status.
 pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
-    let header = [
+    let header: Vec<String> = [
         "ligament",
         "A_n",
         "B",
@@ -120,7 +122,7 @@ pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
     ]
     .map(String::from)
     .into();
-    let rows = fits
+    let rows: Vec<Vec<String>> = fits
         .iter()
         .map(|f| {
             let status = serde_json::to_value(f.status).expect("enum").as_str().unwrap_or_default().to_string();
@@ -154,5 +156,5 @@ pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
             ]
         })
         .collect();
-    csv_bytes(header, rows)
+    csv_bytes(&header, rows)
 }

@@ -120,8 +120,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
         ]);
         header.extend(ligaments.iter().map(|l| format!("{s}.peak_force_n.{l}")));
     }
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(&header).expect("memory");
+    let mut rows = Vec::with_capacity(results.len());
     for r in &results {
         let mut row = vec![r.subject.clone(), r.file.display().to_string()];
         match &r.outcome {
@@ -166,8 +165,8 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
                 row.extend(std::iter::repeat_n(String::new(), header.len() - 4));
             }
         }
-        w.write_record(&row).expect("memory");
+        rows.push(row);
     }
-    write_atomic(&out.join("batch.csv"), &w.into_inner().expect("memory"))?;
+    write_atomic(&out.join("batch.csv"), &crate::export::tables::csv_bytes(&header, rows))?;
     Ok(results)
 }

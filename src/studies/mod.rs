@@ -522,12 +522,7 @@ fn write_outputs(out: &Path, summary: &StudySummary) -> Result<()> {
                 .collect(),
         ),
     };
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(&header).expect("memory");
-    for r in rows {
-        w.write_record(&r).expect("memory");
-    }
-    write_atomic(&out.join(name), &w.into_inner().expect("memory"))?;
+    write_atomic(&out.join(name), &crate::export::tables::csv_bytes(&header, rows))?;
     crate::export::figures::draw_study(out, summary)?;
     Ok(())
 }
