@@ -90,13 +90,19 @@ const DWARF: f64 = f64::MIN_POSITIVE;
 /// The solver: tolerances as in MINPACK, configured with validating `with_*` builders.
 #[derive(Clone, Debug)]
 pub struct LevenbergMarquardt {
+    tol: Tolerances,
+    work: Option<Work>,
+    termination: Option<LmTermination>,
+}
+
+/// MINPACK's tolerances and budget, and its initial step bound.
+#[derive(Clone, Copy, Debug)]
+struct Tolerances {
     ftol: f64,
     xtol: f64,
     gtol: f64,
     max_evaluations: u64,
     step_bound: f64,
-    work: Option<Work>,
-    termination: Option<LmTermination>,
 }
 
 /// Iteration state that argmin's `IterState` has no place for.
@@ -118,11 +124,7 @@ impl Default for LevenbergMarquardt {
     fn default() -> Self {
         let tol = f64::EPSILON.sqrt();
         LevenbergMarquardt {
-            ftol: tol,
-            xtol: tol,
-            gtol: 0.0,
-            max_evaluations: 10_000,
-            step_bound: 1.0,
+            tol: Tolerances { ftol: tol, xtol: tol, gtol: 0.0, max_evaluations: 10_000, step_bound: 1.0 },
             work: None,
             termination: None,
         }
@@ -148,31 +150,31 @@ impl LevenbergMarquardt {
 
     /// Relative reduction of ‖f‖² below which the solver stops.
     pub fn with_ftol(mut self, ftol: f64) -> Result<Self> {
-        self.ftol = check_tolerance("ftol", ftol)?;
+        self.tol.ftol = check_tolerance("ftol", ftol)?;
         Ok(self)
     }
 
     /// Relative scaled step below which the solver stops.
     pub fn with_xtol(mut self, xtol: f64) -> Result<Self> {
-        self.xtol = check_tolerance("xtol", xtol)?;
+        self.tol.xtol = check_tolerance("xtol", xtol)?;
         Ok(self)
     }
 
     /// Cosine between f and the Jacobian columns below which the solver stops.
     pub fn with_gtol(mut self, gtol: f64) -> Result<Self> {
-        self.gtol = check_tolerance("gtol", gtol)?;
+        self.tol.gtol = check_tolerance("gtol", gtol)?;
         Ok(self)
     }
 
     /// Budget of residual evaluations.
     pub fn with_max_evaluations(mut self, n: u64) -> Result<Self> {
-        self.max_evaluations = count_setting("max_evaluations", n)?;
+        self.tol.max_evaluations = count_setting("max_evaluations", n)?;
         Ok(self)
     }
 
     /// Initial trust radius as a multiple of ‖D x0‖ (MINPACK's `factor`; 100 reproduces MINPACK).
     pub fn with_step_bound(mut self, factor: f64) -> Result<Self> {
-        self.step_bound = positive_setting("step_bound", factor)?;
+        self.tol.step_bound = positive_setting("step_bound", factor)?;
         Ok(self)
     }
 
@@ -190,20 +192,13 @@ impl LevenbergMarquardt {
 /// Solves the scaled trust-region subproblem on the SVD (s, c = Uᵀf) of J D⁻¹: returns the
 /// Levenberg parameter and writes the step's coordinates in the right singular basis into `a`
 /// (Moré's lmpar).
-fn lmpar(
-    s: &DVector<f64>,
-    c: &DVector<f64>,
-    n: usize,
-    delta: f64,
-    par0: f64,
-    rank_tol: f64,
-    a: &mut DVector<f64>,
-) -> f64 {
+fn lmpar(s: &[f64], c: &[f64], n: usize, delta: f64, par0: f64, rank_tol: f64, a: &mut [f64]) -> f64 {
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let rank = s.iter().filter(|&&si| si > rank_tol).count();
     for i in 0..s.len() {
         a[i] = if s[i] > rank_tol { -c[i] / s[i] } else { 0.0 };
     }
-    let mut dxnorm = a.norm();
+    let mut dxnorm = norm(a);
     let mut fp = dxnorm - delta;
     if fp <= 0.1 * delta {
         return 0.0;
@@ -213,7 +208,7 @@ fn lmpar(
         let sum: f64 = s.iter().zip(c.iter()).map(|(si, ci)| ci * ci / si.powi(4)).sum();
         parl = fp / (delta * sum / (dxnorm * dxnorm));
     }
-    let gnorm = s.component_mul(c).norm();
+    let gnorm = s.iter().zip(c).map(|(si, ci)| (si * ci).powi(2)).sum::<f64>().sqrt();
     let mut paru = gnorm / delta;
     if paru == 0.0 {
         paru = DWARF / delta.min(0.1);
@@ -229,7 +224,7 @@ fn lmpar(
         for i in 0..s.len() {
             a[i] = -s[i] * c[i] / (s[i] * s[i] + par);
         }
-        dxnorm = a.norm();
+        dxnorm = norm(a);
         let previous = fp;
         fp = dxnorm - delta;
         if fp.abs() <= 0.1 * delta || (parl == 0.0 && fp <= previous && previous < 0.0) || iter == 10 {
@@ -246,6 +241,92 @@ fn lmpar(
         par = parl.max(par + parc);
     }
     par
+}
+
+/// Moré's trust radius Δ and Levenberg parameter λ, updated after every trial step.
+#[derive(Clone, Copy, Debug)]
+struct Region {
+    delta: f64,
+    par: f64,
+}
+
+/// How a trial step fared: MINPACK's actual and predicted relative reductions of ‖f‖² and
+/// their ratio; the step is accepted when the ratio reaches 1e-4.
+#[derive(Clone, Copy, Debug)]
+struct Judgement {
+    actred: f64,
+    prered: f64,
+    ratio: f64,
+    accepted: bool,
+}
+
+impl Region {
+    /// Judges a trial step from ‖f‖ = `fnorm` to ‖f‖ = `fnorm1`, of scaled length `pnorm`
+    /// with ‖J p‖ = `jp_norm`, and shrinks or widens the region (lmder after lmpar).
+    fn judge(&mut self, fnorm: f64, fnorm1: f64, pnorm: f64, jp_norm: f64) -> Judgement {
+        let actred = if 0.1 * fnorm1 < fnorm { 1.0 - (fnorm1 / fnorm).powi(2) } else { -1.0 };
+        let temp1 = jp_norm / fnorm;
+        let temp2 = self.par.sqrt() * pnorm / fnorm;
+        let prered = temp1 * temp1 + 2.0 * temp2 * temp2;
+        let dirder = -(temp1 * temp1 + temp2 * temp2);
+        let ratio = if prered != 0.0 { actred / prered } else { 0.0 };
+        if ratio <= 0.25 {
+            let mut temp = if actred >= 0.0 { 0.5 } else { 0.5 * dirder / (dirder + 0.5 * actred) };
+            if 0.1 * fnorm1 >= fnorm || temp < 0.1 {
+                temp = 0.1;
+            }
+            self.delta = temp * self.delta.min(pnorm / 0.1);
+            self.par /= temp;
+        } else if self.par == 0.0 || ratio >= 0.75 {
+            self.delta = pnorm / 0.5;
+            self.par *= 0.5;
+        }
+        Judgement { actred, prered, ratio, accepted: ratio >= 1e-4 }
+    }
+}
+
+impl Tolerances {
+    /// The first trust radius: the step bound times ‖D x0‖ (the bound itself at x0 = 0).
+    fn initial_radius(&self, xnorm: f64) -> f64 {
+        if xnorm == 0.0 {
+            self.step_bound
+        } else {
+            self.step_bound * xnorm
+        }
+    }
+
+    /// MINPACK's stopping tests after a trial, with ‖f‖, Δ and ‖D x‖ as they stand after it.
+    fn test(
+        &self,
+        j: &Judgement,
+        fnorm: f64,
+        delta: f64,
+        xnorm: f64,
+        gnorm: f64,
+        evaluations: u64,
+    ) -> Option<LmTermination> {
+        let ftol_met = j.actred.abs() <= self.ftol && j.prered <= self.ftol && 0.5 * j.ratio <= 1.0;
+        let xtol_met = delta <= self.xtol * xnorm;
+        if fnorm == 0.0 {
+            Some(LmTermination::ZeroResidual)
+        } else if ftol_met && xtol_met {
+            Some(LmTermination::FtolAndXtol)
+        } else if ftol_met {
+            Some(LmTermination::Ftol)
+        } else if xtol_met {
+            Some(LmTermination::Xtol)
+        } else if evaluations >= self.max_evaluations {
+            Some(LmTermination::MaxEvaluations)
+        } else if j.actred.abs() <= f64::EPSILON && j.prered <= f64::EPSILON && 0.5 * j.ratio <= 1.0 {
+            Some(LmTermination::FtolAtMachinePrecision)
+        } else if delta <= f64::EPSILON * xnorm {
+            Some(LmTermination::XtolAtMachinePrecision)
+        } else if gnorm <= f64::EPSILON {
+            Some(LmTermination::GtolAtMachinePrecision)
+        } else {
+            None
+        }
+    }
 }
 
 fn finite_norm(v: &DVector<f64>) -> f64 {
@@ -302,8 +383,7 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         problem: &mut Problem<O>,
         state: LsState,
     ) -> std::result::Result<(LsState, Option<KV>), ArgminError> {
-        let (ftol, xtol, gtol, max_evaluations, step_bound) =
-            (self.ftol, self.xtol, self.gtol, self.max_evaluations, self.step_bound);
+        let tol = self.tol;
         let w = self.work.as_mut().ok_or_else(|| solver_error("init was not called"))?;
         let jac = problem.jacobian(&w.x)?;
         w.jacobian_evaluations += 1;
@@ -321,12 +401,12 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         if w.first {
             w.diag = acnorm.map(|v| if v == 0.0 { 1.0 } else { v });
             w.xnorm = w.diag.component_mul(&w.x).norm();
-            w.delta = if w.xnorm == 0.0 { step_bound } else { step_bound * w.xnorm };
+            w.delta = tol.initial_radius(w.xnorm);
         }
         let jtf = jac.tr_mul(&w.f);
         let gnorm =
             (0..n).filter(|&j| acnorm[j] != 0.0).map(|j| (jtf[j] / (w.fnorm * acnorm[j])).abs()).fold(0.0, f64::max);
-        if gnorm <= gtol {
+        if gnorm <= tol.gtol {
             return Ok((self.finish(state, LmTermination::Gtol), None));
         }
         for j in 0..n {
@@ -344,7 +424,7 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
         let mut termination = None;
         let mut a = DVector::zeros(s.len());
         while !accepted && termination.is_none() {
-            let par = lmpar(&s, &c, n, w.delta, w.par, rank_tol, &mut a);
+            let par = lmpar(s.as_slice(), c.as_slice(), n, w.delta, w.par, rank_tol, a.as_mut_slice());
             w.par = par;
             let z = &v * &a;
             let step = z.component_div(&w.diag);
@@ -356,52 +436,18 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
             let f_new = problem.apply(&x_new)?;
             w.evaluations += 1;
             let fnorm1 = finite_norm(&f_new);
-            let actred = if 0.1 * fnorm1 < w.fnorm { 1.0 - (fnorm1 / w.fnorm).powi(2) } else { -1.0 };
             let jp_norm = s.iter().zip(a.iter()).map(|(si, ai)| (si * ai).powi(2)).sum::<f64>().sqrt();
-            let temp1 = jp_norm / w.fnorm;
-            let temp2 = par.sqrt() * pnorm / w.fnorm;
-            let prered = temp1 * temp1 + 2.0 * temp2 * temp2;
-            let dirder = -(temp1 * temp1 + temp2 * temp2);
-            let ratio = if prered != 0.0 { actred / prered } else { 0.0 };
-            if ratio <= 0.25 {
-                let mut temp = if actred >= 0.0 { 0.5 } else { 0.5 * dirder / (dirder + 0.5 * actred) };
-                if 0.1 * fnorm1 >= w.fnorm || temp < 0.1 {
-                    temp = 0.1;
-                }
-                w.delta = temp * w.delta.min(pnorm / 0.1);
-                w.par /= temp;
-            } else if w.par == 0.0 || ratio >= 0.75 {
-                w.delta = pnorm / 0.5;
-                w.par *= 0.5;
-            }
-            if ratio >= 1e-4 {
+            let mut region = Region { delta: w.delta, par: w.par };
+            let judged = region.judge(w.fnorm, fnorm1, pnorm, jp_norm);
+            (w.delta, w.par) = (region.delta, region.par);
+            if judged.accepted {
                 w.x = x_new;
                 w.f = f_new;
                 w.xnorm = w.diag.component_mul(&w.x).norm();
                 w.fnorm = fnorm1;
                 accepted = true;
             }
-            let ftol_met = actred.abs() <= ftol && prered <= ftol && 0.5 * ratio <= 1.0;
-            let xtol_met = w.delta <= xtol * w.xnorm;
-            termination = if w.fnorm == 0.0 {
-                Some(LmTermination::ZeroResidual)
-            } else if ftol_met && xtol_met {
-                Some(LmTermination::FtolAndXtol)
-            } else if ftol_met {
-                Some(LmTermination::Ftol)
-            } else if xtol_met {
-                Some(LmTermination::Xtol)
-            } else if w.evaluations >= max_evaluations {
-                Some(LmTermination::MaxEvaluations)
-            } else if actred.abs() <= f64::EPSILON && prered <= f64::EPSILON && 0.5 * ratio <= 1.0 {
-                Some(LmTermination::FtolAtMachinePrecision)
-            } else if w.delta <= f64::EPSILON * w.xnorm {
-                Some(LmTermination::XtolAtMachinePrecision)
-            } else if gnorm <= f64::EPSILON {
-                Some(LmTermination::GtolAtMachinePrecision)
-            } else {
-                None
-            };
+            termination = tol.test(&judged, w.fnorm, w.delta, w.xnorm, gnorm, w.evaluations);
         }
         w.first = false;
         let (x, f, fnorm) = (w.x.clone(), w.f.clone(), w.fnorm);
