@@ -40,7 +40,7 @@ fn main() {
         }
     }
     let atlas = Atlas::from_file(std::path::Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
-    for (fit, problem, start) in lm_crate::ligament_problems(&atlas) {
+    for (fit, problem, start) in lm_crate::ligament_problems(&atlas, false) {
         let fit = &fit;
         let theirs = lm_crate::solve(problem, start, 1e-15);
         let digits = lre(theirs.x[0], fit.a).min(lre(theirs.x[1], fit.b));

@@ -45,18 +45,23 @@ fn same_minima_as_the_minpack_port_on_nist() {
 #[test]
 fn same_ligament_fits_as_the_minpack_port() {
     let atlas = Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap();
-    for (fit, problem, start) in lm_crate::ligament_problems(&atlas) {
-        let fit = &fit;
-        let theirs = lm_crate::solve(problem, start, 1e-15);
-        assert!((theirs.x[0] - fit.a).abs() <= 1e-9 * fit.a, "{}: A {} vs {}", fit.name, theirs.x[0], fit.a);
-        assert!((theirs.x[1] - fit.b).abs() <= 1e-9 * fit.b, "{}: B {} vs {}", fit.name, theirs.x[1], fit.b);
-        // Same algorithm, same path: evaluation counts within two of each other.
-        assert!(
-            theirs.evaluations.abs_diff(fit.evaluations as usize) <= 2,
-            "{}: {} vs {}",
-            fit.name,
-            theirs.evaluations,
-            fit.evaluations
-        );
+    // LM on (A, B) as lmder runs it, and LM on B with A projected out (the default).
+    for separable in [false, true] {
+        for (fit, problem, start) in lm_crate::ligament_problems(&atlas, separable) {
+            let fit = &fit;
+            let theirs = lm_crate::solve(problem, start, 1e-15);
+            let name = format!("{} (separable {separable})", fit.name);
+            assert!((theirs.x[0] - fit.a).abs() <= 1e-9 * fit.a, "{name}: A {} vs {}", theirs.x[0], fit.a);
+            assert!((theirs.x[1] - fit.b).abs() <= 1e-9 * fit.b, "{name}: B {} vs {}", theirs.x[1], fit.b);
+            if !separable {
+                // Same algorithm, same path: evaluation counts within two of each other.
+                assert!(
+                    theirs.evaluations.abs_diff(fit.evaluations as usize) <= 2,
+                    "{name}: {} vs {}",
+                    theirs.evaluations,
+                    fit.evaluations
+                );
+            }
+        }
     }
 }

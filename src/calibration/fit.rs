@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::model::law::Law;
-use crate::solver::fit::{fit, FitOutcome, Minimum, SolverSettings, Termination};
+use crate::solver::fit::{conclude, fit, FitOutcome, Minimum, Run, SolverKind, SolverSettings, Termination};
+use crate::solver::lm::{ScalarEval, ScalarLeastSquares};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::{FitStatistics, Sigma};
 
@@ -89,6 +90,124 @@ impl Jacobian for GroupFitProblem {
         }
         Ok(jac)
     }
+}
+
+/// Eq. (10) for one ligament as a problem in B alone. The law is linear in A (F = A g(ε; B)),
+/// so at each B the best A is the weighted linear least-squares value Σw²g t / Σw²g² (or A is
+/// fixed); LM then runs on the projected residuals w (A(B) g − t), whose exact derivative is
+/// w (A g_B + A'(B) g) (variable projection, Golub & Pereyra 1973).
+struct Projected {
+    law: Law,
+    fixed_a: Option<f64>,
+    /// Taut points: weight, target, strain, and room for g and ∂g/∂B at the current B.
+    taut: Vec<ProjectedPoint>,
+    /// Σ (w t)² over the slack points, whose residuals no parameter changes.
+    slack_rss: f64,
+    n: usize,
+}
+
+#[derive(Clone, Copy)]
+struct ProjectedPoint {
+    w: f64,
+    t: f64,
+    strain: f64,
+    g: f64,
+    g_b: f64,
+}
+
+impl Projected {
+    fn new(law: Law, m: &Member, fixed_a: Option<f64>) -> Projected {
+        let mut taut = Vec::with_capacity(m.strain.len());
+        let mut slack_rss = 0.0;
+        for ((&strain, &t), &w) in m.strain.iter().zip(&m.target).zip(&m.weight) {
+            if strain > 0.0 {
+                taut.push(ProjectedPoint { w, t, strain, g: 0.0, g_b: 0.0 });
+            } else {
+                slack_rss += (w * t).powi(2);
+            }
+        }
+        Projected { law, fixed_a, taut, slack_rss, n: m.strain.len() }
+    }
+
+    /// g and ∂g/∂B at every taut point, and A(B) with its derivative.
+    fn project(&mut self, b: f64) -> (f64, f64) {
+        let (mut gg, mut gt, mut ht, mut gh) = (0.0, 0.0, 0.0, 0.0);
+        for p in &mut self.taut {
+            let s = self.law.shape(b, p.strain);
+            (p.g, p.g_b) = (s.force, s.d_params[1]);
+            let w2 = p.w * p.w;
+            gg += w2 * p.g * p.g;
+            gt += w2 * p.g * p.t;
+            ht += w2 * p.g_b * p.t;
+            gh += w2 * p.g * p.g_b;
+        }
+        match self.fixed_a {
+            Some(a) => (a, 0.0),
+            None => {
+                let a = gt / gg;
+                (a, (ht - 2.0 * a * gh) / gg)
+            }
+        }
+    }
+}
+
+impl ScalarLeastSquares for Projected {
+    fn n_residuals(&self) -> usize {
+        self.n
+    }
+
+    fn evaluate(&mut self, b: f64) -> ScalarEval {
+        let (a, a_b) = self.project(b);
+        let (mut rss, mut jtf, mut jj) = (self.slack_rss, 0.0, 0.0);
+        for p in &self.taut {
+            let r = p.w * (a * p.g - p.t);
+            let j = p.w * (a * p.g_b + a_b * p.g);
+            rss += r * r;
+            jtf += j * r;
+            jj += j * j;
+        }
+        ScalarEval { fnorm: rss.sqrt(), jtf, jnorm: jj.sqrt() }
+    }
+}
+
+/// The fit of a lone ligament with B free by LM on the projected problem, when the settings
+/// allow it and at least two taut points inform it; `None` leaves the fit to the general path,
+/// as does a projected minimum that is not strictly inside the bounds.
+fn separable_run(
+    law: Law,
+    members: &[GroupMember],
+    params: &Parameterization,
+    solver: &SolverSettings,
+) -> Result<Option<Run>> {
+    let [m] = members else { return Ok(None) };
+    let n_taut = m.member.strain.iter().filter(|&&e| e > 0.0).count();
+    if !solver.separable
+        || solver.kind != SolverKind::Lm
+        || solver.multistart.is_some()
+        || m.fixed[1].is_some()
+        || n_taut < 2
+    {
+        return Ok(None);
+    }
+    let mut problem = Projected::new(law, &m.member, m.fixed[0]);
+    let Ok(r) = solver.lm()?.with_ftol(0.0)?.with_step_bound(100.0)?.minimize_scalar(
+        &mut problem,
+        m.literature[1],
+        solver.max_iterations,
+    ) else {
+        return Ok(None);
+    };
+    let a = problem.project(r.x).0;
+    let x = [a, r.x];
+    if !r.termination.converged() || !params.strictly_inside(&x) {
+        return Ok(None);
+    }
+    Ok(Some(Run {
+        x: DVector::from_column_slice(&x),
+        iterations: r.iterations,
+        evaluations: r.evaluations,
+        termination: Termination::of_lm(r.termination),
+    }))
 }
 
 /// How far the target points determine the parameters, and whether the fit can be used.
@@ -237,7 +356,10 @@ pub fn fit_group(
     let problem =
         GroupFitProblem { law, members: members.iter().map(|m| m.member.clone()).collect(), layout: layout.clone() };
     let targets = problem.targets();
-    let outcome = fit(problem, &params, solver, Some(&targets), sigma)?;
+    let outcome = match separable_run(law, members, &params, solver)? {
+        Some(run) => conclude(&problem, &params, run, Vec::new(), Some(&targets), sigma)?,
+        None => fit(problem, &params, solver, Some(&targets), sigma)?,
+    };
     let free_names: Vec<String> = params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
     let position = |slot: usize| params.free_indices().iter().position(|&i| i == slot);
     let mut offset = 0;
@@ -344,6 +466,83 @@ mod tests {
         assert!((r[0].b - 25.0).abs() < 1e-9 && r[0].b == r[1].b);
         assert!((r[0].a - 0.3).abs() < 1e-10 && (r[1].a - 0.7).abs() < 1e-10);
         assert_eq!((r[0].tied_with.clone(), r[0].statistics.n, r[0].statistics.p), (vec!["L2".to_string()], 6, 3));
+    }
+
+    /// Noisy targets (a residual at the minimum), with weights.
+    fn noisy(law: Law, truth: [f64; 2], strains: &[f64]) -> GroupMember {
+        let mut m = synthetic(law, truth, strains);
+        for (k, t) in m.member.target.iter_mut().enumerate() {
+            *t *= 1.0 + 0.03 * if k % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        m.member.weight = (0..strains.len()).map(|k| 1.0 + 0.25 * k as f64).collect();
+        m
+    }
+
+    fn fit_with(law: Law, m: &GroupMember, separable: bool) -> FitReport {
+        let s = SolverSettings { separable, ..SolverSettings::default() };
+        fit_group(law, std::slice::from_ref(m), [false; 2], &OPEN, &s, Sigma::Relative).unwrap().remove(0)
+    }
+
+    #[test]
+    fn projecting_a_out_reaches_the_minimum_of_the_full_fit() {
+        let cases = [
+            (Law::Funk, [0.41, 22.5], vec![0.02, 0.05, 0.09, 0.13, -0.04]),
+            (Law::Literal, [0.41, 22.5], vec![0.02, 0.05, 0.09, 0.13]),
+            (Law::Blankevoort, [120.0, 0.03], vec![0.01, 0.04, 0.08, 0.12, 0.2]),
+        ];
+        for (law, truth, strains) in cases {
+            let mut m = noisy(law, truth, &strains);
+            if law == Law::Blankevoort {
+                m.literature = [100.0, 0.05];
+            }
+            let (full, projected) = (fit_with(law, &m, false), fit_with(law, &m, true));
+            assert!(projected.evaluations != full.evaluations || projected.iterations != full.iterations);
+            // The full run stops on ftol = 1e-12, which fixes the minimum to about 1e-9.
+            assert!((projected.a / full.a - 1.0).abs() < 1e-8, "{law:?}: A {} vs {}", projected.a, full.a);
+            assert!((projected.b / full.b - 1.0).abs() < 1e-8, "{law:?}: B {} vs {}", projected.b, full.b);
+            // The projected one sits closer to the normal equations Jᵀf = 0 of the full problem.
+            let problem = GroupFitProblem { law, members: vec![m.member.clone()], layout: vec![[0, 1]] };
+            let cosine = |r: &FitReport| {
+                let x = DVector::from_vec(vec![r.a, r.b]);
+                let (f, j) = (problem.apply(&x).unwrap(), problem.jacobian(&x).unwrap());
+                (0..2).map(|k| (j.column(k).dot(&f) / (j.column(k).norm() * f.norm())).abs()).fold(0.0, f64::max)
+            };
+            assert!(cosine(&projected) < 1e-12, "{law:?}: {} (full run: {})", cosine(&projected), cosine(&full));
+            assert!(projected.rms_residual_n <= full.rms_residual_n * (1.0 + 1e-12));
+            assert_eq!((projected.status, projected.parameters.clone()), (full.status, full.parameters.clone()));
+            let (se_p, se_f) = (projected.std_error_b.unwrap(), full.std_error_b.unwrap());
+            assert!((se_p / se_f - 1.0).abs() < 1e-6, "{law:?}: se(B) {se_p} vs {se_f}");
+        }
+    }
+
+    #[test]
+    fn projected_residual_derivative_matches_central_differences() {
+        for fixed_a in [None, Some(0.5)] {
+            let m = noisy(Law::Funk, [0.41, 22.5], &[0.02, 0.05, 0.09, -0.01]);
+            let mut p = Projected::new(Law::Funk, &m.member, fixed_a);
+            let (b, h) = (19.0, 1e-6);
+            let at = p.evaluate(b);
+            let half_rss = |p: &mut Projected, b: f64| 0.5 * p.evaluate(b).fnorm.powi(2);
+            let fd = (half_rss(&mut p, b + h) - half_rss(&mut p, b - h)) / (2.0 * h);
+            assert!((at.jtf - fd).abs() < 1e-6 * fd.abs(), "{fixed_a:?}: {} vs {fd}", at.jtf);
+        }
+    }
+
+    #[test]
+    fn a_fixed_a_and_a_projection_outside_the_bounds_fall_back_or_agree() {
+        let mut m = noisy(Law::Funk, [0.3, 30.0], &[0.05, 0.08, 0.1]);
+        m.fixed[0] = Some(0.3);
+        let (full, projected) = (fit_with(Law::Funk, &m, false), fit_with(Law::Funk, &m, true));
+        assert!((projected.b / full.b - 1.0).abs() < 1e-10 && projected.a == 0.3);
+        // Targets that fall with strain want B < 0: the projection does not end strictly
+        // inside the bounds, so the general path fits (and finds no minimum, B -> 0, A -> inf).
+        let falling = GroupMember {
+            member: Member::new(vec![0.05, 0.1, 0.2], vec![3.0, 2.0, 1.0]),
+            ..synthetic(Law::Funk, [0.3, 30.0], &[0.05])
+        };
+        let (full, projected) = (fit_with(Law::Funk, &falling, false), fit_with(Law::Funk, &falling, true));
+        assert_eq!(projected, full);
+        assert_eq!(projected.status, FitStatus::Underdetermined);
     }
 
     #[test]

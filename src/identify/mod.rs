@@ -424,6 +424,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         max_evaluations: 100_000,
         max_iterations: id.file.max_iterations,
         multistart: (id.file.starts > 1).then_some(MultiStart { starts: id.file.starts, seed: id.file.seed }),
+        separable: false,
     };
     let zero = vec![0.0; p.parameters.len()];
     let at_atlas = p.outputs(&zero).ok();

@@ -56,39 +56,46 @@ impl Law {
     /// Force with its strain and parameter derivatives; one `exp` for a taut ligament, none
     /// for a slack one.
     pub fn eval(self, [a, b]: [f64; 2], strain: f64) -> LawEval {
+        let g = self.shape(b, strain);
+        LawEval { force: a * g.force, d_strain: a * g.d_strain, d_params: [g.force, a * g.d_params[1]] }
+    }
+
+    /// The law at A = 1, g(ε; B): every law here is linear in A (F = A g), which lets a fit
+    /// eliminate A exactly (variable projection); `d_params[1]` is ∂g/∂B.
+    pub fn shape(self, b: f64, strain: f64) -> LawEval {
         if strain < 0.0 {
             return LawEval { force: 0.0, d_strain: 0.0, d_params: [0.0; 2] };
         }
         match self {
             Law::Funk => {
                 let g = (b * strain).exp_m1();
-                exponential(a, b, strain, g, g + 1.0)
+                exponential(b, strain, g, g + 1.0)
             }
             Law::Literal => {
                 let e = (b * strain - 1.0).exp();
-                exponential(a, b, strain, e, e)
+                exponential(b, strain, e, e)
             }
-            Law::Blankevoort => blankevoort(a, b, strain),
+            Law::Blankevoort => blankevoort(b, strain),
         }
     }
 }
 
-/// F = A·g for ε ≥ 0 with dF/dε = A·B·e, where e is the exponential in g (Eq. 6 and Funk's law).
-/// At ε = 0 the force is zero and d_strain is the right derivative.
-fn exponential(a: f64, b: f64, strain: f64, g: f64, e: f64) -> LawEval {
+/// g for ε ≥ 0 with dg/dε = B·e, where e is the exponential in g (Eq. 6 and Funk's law). At
+/// ε = 0 the force is zero and d_strain is the right derivative.
+fn exponential(b: f64, strain: f64, g: f64, e: f64) -> LawEval {
     if strain == 0.0 {
-        return LawEval { force: 0.0, d_strain: a * b * e, d_params: [0.0; 2] };
+        return LawEval { force: 0.0, d_strain: b * e, d_params: [0.0; 2] };
     }
-    LawEval { force: a * g, d_strain: a * b * e, d_params: [g, a * strain * e] }
+    LawEval { force: g, d_strain: b * e, d_params: [g, strain * e] }
 }
 
-/// Blankevoort's toe-linear law at ε ≥ 0 with k = `k`, transition parameter ε_l = `el`.
-fn blankevoort(k: f64, el: f64, strain: f64) -> LawEval {
+/// Blankevoort's toe-linear law at ε ≥ 0 and k = 1, with transition parameter ε_l = `el`.
+fn blankevoort(el: f64, strain: f64) -> LawEval {
     if strain <= 2.0 * el {
         let q = strain * strain / (4.0 * el);
-        LawEval { force: k * q, d_strain: k * strain / (2.0 * el), d_params: [q, -k * q / el] }
+        LawEval { force: q, d_strain: strain / (2.0 * el), d_params: [q, -q / el] }
     } else {
-        LawEval { force: k * (strain - el), d_strain: k, d_params: [strain - el, -k] }
+        LawEval { force: strain - el, d_strain: 1.0, d_params: [strain - el, -1.0] }
     }
 }
 

@@ -17,7 +17,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::lm::{minimize, LeastSquaresProblem, LevenbergMarquardt};
+use super::lm::{minimize, LeastSquaresProblem, LevenbergMarquardt, LmTermination};
 use super::parameters::{Bounded, Parameterization};
 use super::random::{latin_hypercube, SplitMix64};
 use super::statistics::{FitStatistics, Sigma};
@@ -63,6 +63,10 @@ pub struct SolverSettings {
     pub max_evaluations: u64,
     pub max_iterations: u64,
     pub multistart: Option<MultiStart>,
+    /// Eliminate a parameter the model is linear in (A of a ligament law) by variable
+    /// projection, leaving LM one parameter (Golub & Pereyra 1973): the same minimum, reached
+    /// in fewer steps. `false` runs LM on all parameters, as MINPACK's `lmder` does.
+    pub separable: bool,
 }
 
 impl Default for SolverSettings {
@@ -74,6 +78,7 @@ impl Default for SolverSettings {
             max_evaluations: 2000,
             max_iterations: 1000,
             multistart: None,
+            separable: true,
         }
     }
 }
@@ -89,7 +94,8 @@ impl SolverSettings {
         Ok(())
     }
 
-    fn lm(&self) -> Result<LevenbergMarquardt> {
+    /// The LM solver these settings configure.
+    pub fn lm(&self) -> Result<LevenbergMarquardt> {
         LevenbergMarquardt::new().with_ftol(self.ftol)?.with_xtol(self.xtol)?.with_max_evaluations(self.max_evaluations)
     }
 }
@@ -131,11 +137,19 @@ pub struct FitOutcome {
 }
 
 /// The raw end of one run, in external parameters.
-struct Run {
-    x: DVector<f64>,
-    iterations: u64,
-    evaluations: u64,
-    termination: Termination,
+pub(crate) struct Run {
+    pub x: DVector<f64>,
+    pub iterations: u64,
+    pub evaluations: u64,
+    pub termination: Termination,
+}
+
+impl Termination {
+    /// The report of an LM run.
+    pub fn of_lm(t: LmTermination) -> Termination {
+        let code = serde_json::to_value(t).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        Termination { solver: SolverKind::Lm, code, text: t.text().into(), converged: t.converged() }
+    }
 }
 
 /// ½‖f‖², its gradient Jᵀf and the Gauss–Newton Hessian JᵀJ, for argmin's cost-based solvers.
@@ -276,13 +290,11 @@ fn run_once<O: LeastSquaresProblem + Clone>(problem: &Bounded<O>, u0: DVector<f6
     match s.kind {
         SolverKind::Lm => {
             let r = minimize(problem.clone(), u0, s.lm()?, s.max_iterations).map_err(fail)?;
-            let t = r.termination;
-            let code = serde_json::to_value(t).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
             Ok(Run {
                 x: to_x(&r.x),
                 iterations: r.iterations,
                 evaluations: r.evaluations,
-                termination: Termination { solver: s.kind, code, text: t.text().into(), converged: t.converged() },
+                termination: Termination::of_lm(r.termination),
             })
         }
         SolverKind::GaussNewton => {
@@ -473,9 +485,22 @@ where
             (run, minima)
         }
     };
-    let x = run.x.clone();
-    let residuals = bounded.problem.apply(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
-    let full = bounded.problem.jacobian(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
+    conclude(&bounded.problem, params, run, minima, observed, sigma)
+}
+
+/// The outcome at the point a run reached: residuals, statistics over the informative
+/// residuals, active bounds.
+pub(crate) fn conclude<O: LeastSquaresProblem>(
+    problem: &O,
+    params: &Parameterization,
+    run: Run,
+    minima: Vec<Minimum>,
+    observed: Option<&[f64]>,
+    sigma: Sigma,
+) -> Result<FitOutcome> {
+    let x = run.x;
+    let residuals = problem.apply(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
+    let full = problem.jacobian(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
     let free = params.free_indices();
     // A residual whose row of the Jacobian is identically zero (a slack cable) carries no
     // information on the parameters and is left out of the statistics.

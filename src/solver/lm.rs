@@ -506,6 +506,137 @@ pub fn minimize<O: LeastSquaresProblem>(
     })
 }
 
+/// A least-squares problem in one parameter whose residuals need not be stored: at x it gives
+/// ‖f‖, Jᵀf and ‖J‖ in one pass, so that an accepted trial needs no second evaluation.
+pub trait ScalarLeastSquares {
+    /// Number of residuals m (for the rank tolerance, as for an m×1 Jacobian).
+    fn n_residuals(&self) -> usize;
+    fn evaluate(&mut self, x: f64) -> ScalarEval;
+}
+
+/// ‖f‖, Jᵀf and ‖J‖ at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScalarEval {
+    pub fnorm: f64,
+    pub jtf: f64,
+    pub jnorm: f64,
+}
+
+/// The outcome of a one-parameter run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScalarResult {
+    pub x: f64,
+    /// ‖f‖ at x.
+    pub fnorm: f64,
+    pub iterations: u64,
+    pub evaluations: u64,
+    pub termination: LmTermination,
+}
+
+/// Gauss–Newton steps on the normal equation Jᵀf = 0 after convergence, kept while they
+/// shrink |Jᵀf|: at the minimum ‖f‖ is flat to rounding, so the ratio test can no longer
+/// tell a better point from a worse one, while Jᵀf still can; this fixes the last digits
+/// independently of the path that led there.
+fn polish<P: ScalarLeastSquares>(problem: &mut P, out: &mut ScalarResult, mut at: ScalarEval) {
+    for _ in 0..POLISH_STEPS {
+        if at.jnorm == 0.0 || at.jtf == 0.0 {
+            return;
+        }
+        let x = out.x - at.jtf / (at.jnorm * at.jnorm);
+        let next = problem.evaluate(x);
+        out.evaluations += 1;
+        if !(next.jtf.abs() < at.jtf.abs() && next.fnorm.is_finite()) {
+            return;
+        }
+        (out.x, out.fnorm, at) = (x, next.fnorm, next);
+    }
+}
+
+/// Most polishing steps; each gains digits at the rate Gauss–Newton converges.
+const POLISH_STEPS: usize = 4;
+
+impl LevenbergMarquardt {
+    /// The same algorithm on one parameter, on the stack and without argmin's Executor: the
+    /// m×1 Jacobian's SVD is s = ‖J‖/d, c = Jᵀf/‖J‖, and the steps, radius updates and
+    /// stopping tests are those of [`Solver::next_iter`] (a ligament fit is a few such steps, less
+    /// than the Executor's own bookkeeping costs).
+    pub fn minimize_scalar<P: ScalarLeastSquares>(
+        &self,
+        problem: &mut P,
+        x0: f64,
+        max_iters: u64,
+    ) -> std::result::Result<ScalarResult, ArgminError> {
+        let tol = self.tol;
+        if !x0.is_finite() {
+            return Err(solver_error(format!("initial parameter is not finite: {x0}")));
+        }
+        let mut at = problem.evaluate(x0);
+        if !at.fnorm.is_finite() {
+            return Err(solver_error("residuals are not finite at the initial parameter"));
+        }
+        let mut out = ScalarResult {
+            x: x0,
+            fnorm: at.fnorm,
+            iterations: 0,
+            evaluations: 1,
+            termination: LmTermination::ZeroResidual,
+        };
+        if at.fnorm == 0.0 {
+            return Ok(out);
+        }
+        let rank_scale = problem.n_residuals().max(1) as f64 * f64::EPSILON;
+        let (mut diag, mut xnorm, mut region) = (1.0, 0.0, Region { delta: 0.0, par: 0.0 });
+        for iteration in 0..max_iters {
+            if !(at.jtf.is_finite() && at.jnorm.is_finite()) {
+                return Err(solver_error(format!("Jacobian is not finite at x = {}", out.x)));
+            }
+            out.iterations += 1;
+            if iteration == 0 {
+                diag = if at.jnorm == 0.0 { 1.0 } else { at.jnorm };
+                xnorm = (diag * out.x).abs();
+                region.delta = tol.initial_radius(xnorm);
+            }
+            let gnorm = if at.jnorm == 0.0 { 0.0 } else { (at.jtf / (at.fnorm * at.jnorm)).abs() };
+            if gnorm <= tol.gtol {
+                out.termination = LmTermination::Gtol;
+                return Ok(out);
+            }
+            diag = diag.max(at.jnorm);
+            let s = at.jnorm / diag;
+            let c = if at.jnorm == 0.0 { 0.0 } else { at.jtf / at.jnorm };
+            loop {
+                let mut a = [0.0];
+                region.par = lmpar(&[s], &[c], 1, region.delta, region.par, s * rank_scale, &mut a);
+                let pnorm = a[0].abs();
+                if iteration == 0 {
+                    region.delta = region.delta.min(pnorm);
+                }
+                let x_new = out.x + a[0] / diag;
+                let trial = problem.evaluate(x_new);
+                out.evaluations += 1;
+                let fnorm1 = if trial.fnorm.is_finite() { trial.fnorm } else { f64::INFINITY };
+                let judged = region.judge(out.fnorm, fnorm1, pnorm, (s * a[0]).abs());
+                if judged.accepted {
+                    (out.x, out.fnorm, at) = (x_new, fnorm1, trial);
+                    xnorm = (diag * out.x).abs();
+                }
+                if let Some(t) = tol.test(&judged, out.fnorm, region.delta, xnorm, gnorm, out.evaluations) {
+                    out.termination = t;
+                    if t.converged() {
+                        polish(problem, &mut out, at);
+                    }
+                    return Ok(out);
+                }
+                if judged.accepted {
+                    break;
+                }
+            }
+        }
+        out.termination = LmTermination::MaxIterations;
+        Ok(out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -527,6 +658,55 @@ mod tests {
         fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
             Ok(DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]))
         }
+    }
+
+    /// y = exp(b x) on five points, with a residual at the minimum.
+    struct Growth;
+
+    const XS: [f64; 5] = [0.0, 0.5, 1.0, 1.5, 2.0];
+    const YS: [f64; 5] = [1.1, 1.5, 2.9, 4.2, 7.8];
+
+    impl Operator for Growth {
+        type Param = DVector<f64>;
+        type Output = DVector<f64>;
+        fn apply(&self, b: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
+            Ok(DVector::from_fn(5, |i, _| (b[0] * XS[i]).exp() - YS[i]))
+        }
+    }
+
+    impl Jacobian for Growth {
+        type Param = DVector<f64>;
+        type Jacobian = DMatrix<f64>;
+        fn jacobian(&self, b: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+            Ok(DMatrix::from_fn(5, 1, |i, _| XS[i] * (b[0] * XS[i]).exp()))
+        }
+    }
+
+    impl ScalarLeastSquares for Growth {
+        fn n_residuals(&self) -> usize {
+            5
+        }
+        fn evaluate(&mut self, b: f64) -> ScalarEval {
+            let x = DVector::from_element(1, b);
+            let (f, j) = (self.apply(&x).unwrap(), self.jacobian(&x).unwrap());
+            ScalarEval { fnorm: f.norm(), jtf: j.column(0).dot(&f), jnorm: j.norm() }
+        }
+    }
+
+    #[test]
+    fn the_scalar_run_follows_the_vector_run_then_polishes() {
+        let solver = LevenbergMarquardt::new().with_ftol(1e-12).unwrap().with_xtol(1e-12).unwrap();
+        let vector = minimize(Growth, DVector::from_element(1, 3.0), solver.clone(), 100).unwrap();
+        let scalar = solver.minimize_scalar(&mut Growth, 3.0, 100).unwrap();
+        // The same steps (to rounding), then polishing evaluations after convergence.
+        assert_eq!((scalar.iterations, scalar.termination), (vector.iterations, vector.termination));
+        assert!(scalar.evaluations >= vector.evaluations && scalar.evaluations <= vector.evaluations + 4);
+        // ftol = 1e-12 fixes the minimum to about 1e-9; at the polished point the normal
+        // equation holds to rounding, closer than where the vector run stopped.
+        assert!((scalar.x - vector.x[0]).abs() < 1e-8, "{} vs {}", scalar.x, vector.x[0]);
+        let (at, stopped) = (Growth.evaluate(scalar.x), Growth.evaluate(vector.x[0]));
+        assert!(at.jtf.abs() < 1e-14 * at.jnorm * at.fnorm && at.jtf.abs() < stopped.jtf.abs(), "{at:?} {stopped:?}");
+        assert!(solver.minimize_scalar(&mut Growth, f64::NAN, 100).is_err());
     }
 
     #[test]

@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, DVector, Dyn, Owned};
 use talus::calibration::fit::{FitReport, GroupFitProblem};
 use talus::calibration::{calibrate, Bound, Bounds, CalibrationSettings};
 use talus::geometry::atlas::Atlas;
+use talus::solver::fit::SolverSettings;
 use talus::solver::lm::LeastSquaresProblem;
 
 struct Adapter<O> {
@@ -50,9 +51,13 @@ pub fn solve<O: LeastSquaresProblem>(problem: O, x0: DVector<f64>, tol: f64) -> 
 
 /// The bundled atlas calibrated without bounds (so that both solvers see the same problem),
 /// with each ligament's fit problem and literature start.
-pub fn ligament_problems(atlas: &Atlas) -> Vec<(FitReport, GroupFitProblem, DVector<f64>)> {
+pub fn ligament_problems(atlas: &Atlas, separable: bool) -> Vec<(FitReport, GroupFitProblem, DVector<f64>)> {
     let open = Bound { lower: None, upper: None };
-    let settings = CalibrationSettings { bounds: Bounds { a: open, b: open }, ..CalibrationSettings::default() };
+    let settings = CalibrationSettings {
+        bounds: Bounds { a: open, b: open },
+        solver: SolverSettings { separable, ..SolverSettings::default() },
+        ..CalibrationSettings::default()
+    };
     let c = calibrate(atlas, &settings).expect("calibration");
     c.targets
         .ligaments
