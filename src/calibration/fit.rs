@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::model::law::Law;
-use crate::solver::fit::{conclude, fit, FitOutcome, Minimum, Run, SolverKind, SolverSettings, Termination};
+use crate::solver::fit::{fit, FitOutcome, Minimum, SolverKind, SolverSettings, Termination};
 use crate::solver::lm::{ScalarEval, ScalarLeastSquares};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::{FitStatistics, Sigma};
@@ -172,13 +172,15 @@ impl ScalarLeastSquares for Projected {
 
 /// The fit of a lone ligament with B free by LM on the projected problem, when the settings
 /// allow it and at least two taut points inform it; `None` leaves the fit to the general path,
-/// as does a projected minimum that is not strictly inside the bounds.
-fn separable_run(
+/// as does a projected minimum that is not strictly inside the bounds. Residuals, Jacobian and
+/// statistics come from g and ∂g/∂B at the minimum, as the general path computes them.
+fn separable_outcome(
     law: Law,
     members: &[GroupMember],
     params: &Parameterization,
     solver: &SolverSettings,
-) -> Result<Option<Run>> {
+    sigma: Sigma,
+) -> Result<Option<FitOutcome>> {
     let [m] = members else { return Ok(None) };
     let n_taut = m.member.strain.iter().filter(|&&e| e > 0.0).count();
     if !solver.separable
@@ -197,16 +199,43 @@ fn separable_run(
     ) else {
         return Ok(None);
     };
-    let a = problem.project(r.x).0;
-    let x = [a, r.x];
-    if !r.termination.converged() || !params.strictly_inside(&x) {
+    let (a, b) = (problem.project(r.x).0, r.x);
+    if !r.termination.converged() || !params.strictly_inside(&[a, b]) {
         return Ok(None);
     }
-    Ok(Some(Run {
-        x: DVector::from_column_slice(&x),
+    let taut = &problem.taut;
+    let free_a = m.fixed[0].is_none();
+    let jac = DMatrix::from_fn(taut.len(), 1 + free_a as usize, |i, k| {
+        let q = &taut[i];
+        if free_a && k == 0 {
+            q.g * q.w
+        } else {
+            a * q.g_b * q.w
+        }
+    });
+    let informative = DVector::from_iterator(taut.len(), taut.iter().map(|q| (a * q.g - q.t) * q.w));
+    let observed: Vec<f64> = taut.iter().map(|q| q.t * q.w).collect();
+    let mut next_taut = taut.iter();
+    let residuals = DVector::from_iterator(
+        m.member.strain.len(),
+        m.member.strain.iter().zip(&m.member.target).zip(&m.member.weight).map(|((&e, &t), &w)| {
+            if e > 0.0 {
+                next_taut.next().map_or(f64::NAN, |q| (a * q.g - t) * w)
+            } else {
+                (0.0 - t) * w
+            }
+        }),
+    );
+    Ok(Some(FitOutcome {
+        params: vec![a, b],
+        rss: residuals.norm_squared(),
+        residuals,
         iterations: r.iterations,
         evaluations: r.evaluations,
         termination: Termination::of_lm(r.termination),
+        statistics: FitStatistics::new(&jac, &informative, Some(&observed), sigma),
+        active_bounds: Vec::new(),
+        minima: Vec::new(),
     }))
 }
 
@@ -245,10 +274,9 @@ impl FitStatus {
         }
     }
 
-    /// The status of a fit from its statistics and its parameters.
-    pub fn of(outcome: &FitOutcome, a: f64, b: f64) -> FitStatus {
-        let st = &outcome.statistics;
-        if !outcome.termination.converged {
+    /// The status of a fit from its convergence, statistics and parameters.
+    pub fn of(converged: bool, st: &FitStatistics, a: f64, b: f64) -> FitStatus {
+        if !converged {
             FitStatus::NotConverged
         } else if !(a > 0.0 && b > 0.0) {
             FitStatus::NonPhysical
@@ -353,52 +381,58 @@ pub fn fit_group(
         }
     }
     let params = Parameterization::new(specs)?;
-    let problem =
-        GroupFitProblem { law, members: members.iter().map(|m| m.member.clone()).collect(), layout: layout.clone() };
-    let targets = problem.targets();
-    let outcome = match separable_run(law, members, &params, solver)? {
-        Some(run) => conclude(&problem, &params, run, Vec::new(), Some(&targets), sigma)?,
-        None => fit(problem, &params, solver, Some(&targets), sigma)?,
+    let outcome = match separable_outcome(law, members, &params, solver, sigma)? {
+        Some(outcome) => outcome,
+        None => {
+            let problem = GroupFitProblem {
+                law,
+                members: members.iter().map(|m| m.member.clone()).collect(),
+                layout: layout.clone(),
+            };
+            let targets = problem.targets();
+            fit(problem, &params, solver, Some(&targets), sigma)?
+        }
     };
     let free_names: Vec<String> = params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
     let position = |slot: usize| params.free_indices().iter().position(|&i| i == slot);
     let mut offset = 0;
-    Ok(members
-        .iter()
-        .zip(&layout)
-        .map(|(m, [ia, ib])| {
-            let (a, b) = (outcome.params[*ia], outcome.params[*ib]);
-            let n = m.member.strain.len();
-            let rss: f64 = outcome.residuals.rows(offset, n).norm_squared();
-            offset += n;
-            let se = |slot| position(slot).and_then(|k| outcome.statistics.std_errors().map(|s| s[k]));
-            let correlation_ab =
-                position(*ia).zip(position(*ib)).and_then(|(i, j)| outcome.statistics.correlation(i, j));
-            FitReport {
-                name: m.name.clone(),
-                a,
-                b,
-                std_error_a: se(*ia),
-                std_error_b: se(*ib),
-                correlation_ab,
-                literature_a: m.literature[0],
-                literature_b: m.literature[1],
-                rms_residual_n: (rss / n.max(1) as f64).sqrt(),
-                n_points: n,
-                n_taut: m.member.strain.iter().filter(|&&e| e > 0.0).count(),
-                status: FitStatus::of(&outcome, a, b),
-                fixed: (0..2).filter(|&k| m.fixed[k].is_some()).map(|k| ["A", "B"][k].to_string()).collect(),
-                tied_with: members.iter().filter(|o| o.name != m.name).map(|o| o.name.clone()).collect(),
-                active_bounds: outcome.active_bounds.clone(),
-                iterations: outcome.iterations,
-                evaluations: outcome.evaluations,
-                termination: outcome.termination.clone(),
-                parameters: free_names.clone(),
-                statistics: outcome.statistics.clone(),
-                minima: outcome.minima.clone(),
-            }
-        })
-        .collect())
+    let mut reports = Vec::with_capacity(members.len());
+    // What every member of the group shares, moved into the last report, cloned for the others.
+    let mut shared = Some((outcome.termination, free_names, outcome.statistics, outcome.minima, outcome.active_bounds));
+    for (i, (m, [ia, ib])) in members.iter().zip(&layout).enumerate() {
+        let (a, b) = (outcome.params[*ia], outcome.params[*ib]);
+        let n = m.member.strain.len();
+        let rss: f64 = outcome.residuals.rows(offset, n).norm_squared();
+        offset += n;
+        let (termination, parameters, statistics, minima, active_bounds) =
+            if i + 1 == members.len() { shared.take() } else { shared.clone() }.expect("taken by the last member");
+        let se = |slot| position(slot).and_then(|k| statistics.std_errors().map(|s| s[k]));
+        let correlation_ab = position(*ia).zip(position(*ib)).and_then(|(i, j)| statistics.correlation(i, j));
+        reports.push(FitReport {
+            name: m.name.clone(),
+            a,
+            b,
+            std_error_a: se(*ia),
+            std_error_b: se(*ib),
+            correlation_ab,
+            literature_a: m.literature[0],
+            literature_b: m.literature[1],
+            rms_residual_n: (rss / n.max(1) as f64).sqrt(),
+            n_points: n,
+            n_taut: m.member.strain.iter().filter(|&&e| e > 0.0).count(),
+            status: FitStatus::of(termination.converged, &statistics, a, b),
+            fixed: (0..2).filter(|&k| m.fixed[k].is_some()).map(|k| ["A", "B"][k].to_string()).collect(),
+            tied_with: members.iter().filter(|o| o.name != m.name).map(|o| o.name.clone()).collect(),
+            active_bounds,
+            iterations: outcome.iterations,
+            evaluations: outcome.evaluations,
+            termination,
+            parameters,
+            statistics,
+            minima,
+        });
+    }
+    Ok(reports)
 }
 
 #[cfg(test)]

@@ -167,7 +167,7 @@ pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
         "ligament", "A [N]", "B", "corr", "RMS [N]", "taut", "evals"
     );
     for f in fits {
-        let mut notes = vec![f.termination.text.clone()];
+        let mut notes = vec![f.termination.text.to_string()];
         notes.extend(f.fixed.iter().map(|p| format!("{p} fixed")));
         if !f.tied_with.is_empty() {
             notes.push(format!("tied with {}", f.tied_with.join(", ")));

@@ -152,7 +152,7 @@ pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
                 solver,
                 f.iterations.to_string(),
                 f.evaluations.to_string(),
-                f.termination.code.clone(),
+                f.termination.code.to_string(),
             ]
         })
         .collect();

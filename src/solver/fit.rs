@@ -2,6 +2,7 @@
 //! solver chosen by value (LM by default, or argmin's Gauss–Newton with line search, trust
 //! region with Steihaug, Nelder–Mead), optional multi-start, and the statistics at the minimum.
 
+use std::borrow::Cow;
 use std::sync::{Arc, Mutex};
 
 use argmin::core::observers::{Observe, ObserverMode};
@@ -105,8 +106,8 @@ impl SolverSettings {
 pub struct Termination {
     pub solver: SolverKind,
     /// A stable identifier, e.g. `ftol` or `max-iterations`.
-    pub code: String,
-    pub text: String,
+    pub code: Cow<'static, str>,
+    pub text: Cow<'static, str>,
     pub converged: bool,
 }
 
@@ -137,18 +138,17 @@ pub struct FitOutcome {
 }
 
 /// The raw end of one run, in external parameters.
-pub(crate) struct Run {
-    pub x: DVector<f64>,
-    pub iterations: u64,
-    pub evaluations: u64,
-    pub termination: Termination,
+struct Run {
+    x: DVector<f64>,
+    iterations: u64,
+    evaluations: u64,
+    termination: Termination,
 }
 
 impl Termination {
     /// The report of an LM run.
     pub fn of_lm(t: LmTermination) -> Termination {
-        let code = serde_json::to_value(t).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-        Termination { solver: SolverKind::Lm, code, text: t.text().into(), converged: t.converged() }
+        Termination { solver: SolverKind::Lm, code: t.code().into(), text: t.text().into(), converged: t.converged() }
     }
 }
 
@@ -276,7 +276,7 @@ fn argmin_termination(kind: SolverKind, reason: Option<&TerminationReason>) -> T
         Some(TerminationReason::SolverExit(_)) => ("solver-exit", false),
         Some(_) | None => ("stopped", false),
     };
-    let text = reason.map_or("not terminated".to_string(), |r| r.text().to_string());
+    let text = reason.map_or("not terminated".into(), |r| r.text().to_string().into());
     Termination { solver: kind, code: code.into(), text, converged }
 }
 
@@ -324,7 +324,7 @@ fn run_once<O: LeastSquaresProblem + Clone>(problem: &Bounded<O>, u0: DVector<f6
                         termination: Termination {
                             solver: s.kind,
                             code: "aborted".into(),
-                            text: format!("Gauss-Newton aborted ({e}); the last iterate is kept"),
+                            text: format!("Gauss-Newton aborted ({e}); the last iterate is kept").into(),
                             converged: false,
                         },
                     })
@@ -490,7 +490,7 @@ where
 
 /// The outcome at the point a run reached: residuals, statistics over the informative
 /// residuals, active bounds.
-pub(crate) fn conclude<O: LeastSquaresProblem>(
+fn conclude<O: LeastSquaresProblem>(
     problem: &O,
     params: &Parameterization,
     run: Run,
@@ -577,7 +577,7 @@ mod tests {
     fn gauss_newton_on_a_singular_normal_matrix_stops_with_its_state() {
         let settings = SolverSettings { kind: SolverKind::GaussNewton, ..SolverSettings::default() };
         let out = fit(AutoDiff(Degenerate), &specs(&[0.3, 0.7]), &settings, None, Sigma::Relative).unwrap();
-        assert_eq!((out.termination.code.as_str(), out.termination.converged), ("aborted", false), "{out:?}");
+        assert_eq!((out.termination.code.as_ref(), out.termination.converged), ("aborted", false), "{out:?}");
         assert_eq!(out.params, vec![0.3, 0.7]);
         assert!(matches!(out.statistics.uncertainty, crate::solver::statistics::Uncertainty::NotEstimable { .. }));
         // LM handles the same problem: x0 = 1.5, x1 untouched.

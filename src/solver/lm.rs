@@ -62,6 +62,22 @@ impl LmTermination {
         !matches!(self, LmTermination::MaxEvaluations | LmTermination::MaxIterations)
     }
 
+    /// The identifier in files (the serde name).
+    pub fn code(self) -> &'static str {
+        match self {
+            LmTermination::ZeroResidual => "zero-residual",
+            LmTermination::Ftol => "ftol",
+            LmTermination::Xtol => "xtol",
+            LmTermination::FtolAndXtol => "ftol-and-xtol",
+            LmTermination::Gtol => "gtol",
+            LmTermination::FtolAtMachinePrecision => "ftol-at-machine-precision",
+            LmTermination::XtolAtMachinePrecision => "xtol-at-machine-precision",
+            LmTermination::GtolAtMachinePrecision => "gtol-at-machine-precision",
+            LmTermination::MaxEvaluations => "max-evaluations",
+            LmTermination::MaxIterations => "max-iterations",
+        }
+    }
+
     /// A sentence for reports.
     pub fn text(self) -> &'static str {
         match self {
@@ -715,6 +731,17 @@ mod tests {
         assert!((r.x[0] - 1.0).abs() < 1e-12 && (r.x[1] - 1.0).abs() < 1e-12, "{}", r.x);
         assert!(r.termination.converged(), "{:?}", r.termination);
         assert!(r.rss < 1e-24);
+    }
+
+    #[test]
+    fn codes_are_the_serde_names() {
+        use LmTermination::*;
+        for t in [ZeroResidual, Ftol, Xtol, FtolAndXtol, Gtol, FtolAtMachinePrecision, XtolAtMachinePrecision]
+            .into_iter()
+            .chain([GtolAtMachinePrecision, MaxEvaluations, MaxIterations])
+        {
+            assert_eq!(serde_json::to_value(t).unwrap(), t.code());
+        }
     }
 
     #[test]

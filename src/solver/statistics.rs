@@ -109,18 +109,18 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> (usize, Uncertaint
         return (rank, Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") });
     }
     // (JᵀJ)⁻¹ = V S⁻² Vᵀ, without forming JᵀJ.
-    let scaled = DMatrix::from_fn(p, p, |i, k| v[(i, k)] / (s[k] * s[k]));
+    let inverse: Vec<Vec<f64>> =
+        (0..p).map(|i| (0..p).map(|k| (0..p).map(|l| v[(i, l)] / (s[l] * s[l]) * v[(k, l)]).sum()).collect()).collect();
     let scale = match sigma {
         Sigma::Relative => rss / (n - p) as f64,
         Sigma::Absolute => 1.0,
     };
-    let inverse = scaled * v.transpose();
-    let cov = &inverse * scale;
-    let se: Vec<f64> = (0..p).map(|i| cov[(i, i)].sqrt()).collect();
-    let rows = |m: &DMatrix<f64>| (0..p).map(|i| (0..p).map(|j| m[(i, j)]).collect()).collect();
+    let covariance: Vec<Vec<f64>> = inverse.iter().map(|row| row.iter().map(|x| x * scale).collect()).collect();
+    let std_errors = (0..p).map(|i| covariance[i][i].sqrt()).collect();
     // The correlation does not depend on the scale; from (JᵀJ)⁻¹ it stays defined at RSS = 0.
-    let corr = DMatrix::from_fn(p, p, |i, j| inverse[(i, j)] / (inverse[(i, i)] * inverse[(j, j)]).sqrt());
-    (rank, Uncertainty::Estimable { std_errors: se, covariance: rows(&cov), correlation: rows(&corr) })
+    let correlation =
+        (0..p).map(|i| (0..p).map(|j| inverse[i][j] / (inverse[i][i] * inverse[j][j]).sqrt()).collect()).collect();
+    (rank, Uncertainty::Estimable { std_errors, covariance, correlation })
 }
 
 #[cfg(test)]

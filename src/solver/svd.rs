@@ -56,20 +56,24 @@ pub fn svd(a: &DMatrix<f64>) -> Svd {
             break;
         }
     }
-    let norms: Vec<f64> = (0..n).map(|j| w.column(j).norm()).collect();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| norms[b].total_cmp(&norms[a]));
-    let s = DVector::from_iterator(n, order.iter().map(|&j| norms[j]));
-    let u = DMatrix::from_fn(m, n, |i, k| {
-        let j = order[k];
-        if norms[j] > 0.0 {
-            w[(i, j)] / norms[j]
-        } else {
-            0.0
+    // Columns of W are now orthogonal: their norms are the singular values. Sort them in
+    // place, largest first (n is small), and normalise W into U.
+    let mut s = DVector::from_fn(n, |j, _| w.column(j).norm());
+    for k in 0..n {
+        let largest = (k..n).fold(k, |best, j| if s[j] > s[best] { j } else { best });
+        if largest != k {
+            s.swap_rows(k, largest);
+            w.swap_columns(k, largest);
+            v.swap_columns(k, largest);
         }
-    });
-    let v = DMatrix::from_fn(n, n, |i, k| v[(i, order[k])]);
-    Svd { u, s, v }
+        let norm = s[k];
+        if norm > 0.0 {
+            w.column_mut(k).unscale_mut(norm);
+        } else {
+            w.column_mut(k).fill(0.0);
+        }
+    }
+    Svd { u: w, s, v }
 }
 
 #[cfg(test)]
