@@ -192,11 +192,7 @@ fn separable_outcome(
         return Ok(None);
     }
     let mut problem = Projected::new(law, &m.member, m.fixed[0]);
-    let Ok(r) = solver.lm()?.with_ftol(0.0)?.with_step_bound(100.0)?.minimize_scalar(
-        &mut problem,
-        m.literature[1],
-        solver.max_iterations,
-    ) else {
+    let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, m.literature[1], solver.max_iterations) else {
         return Ok(None);
     };
     let (a, b) = (problem.project(r.x).0, r.x);

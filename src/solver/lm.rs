@@ -572,10 +572,10 @@ fn polish<P: ScalarLeastSquares>(problem: &mut P, out: &mut ScalarResult, mut at
 const POLISH_STEPS: usize = 4;
 
 impl LevenbergMarquardt {
-    /// The same algorithm on one parameter, on the stack and without argmin's Executor: the
-    /// m×1 Jacobian's SVD is s = ‖J‖/d, c = Jᵀf/‖J‖, and the steps, radius updates and
-    /// stopping tests are those of [`Solver::next_iter`] (a ligament fit is a few such steps, less
-    /// than the Executor's own bookkeeping costs).
+    /// The same algorithm on one parameter, on the stack and without argmin's Executor (a
+    /// ligament fit is a few steps, cheaper than the Executor's own bookkeeping): the m×1
+    /// Jacobian's SVD is s = ‖J‖, c = Jᵀf/‖J‖; lmpar, the radius updates and the stopping tests
+    /// are those of [`Solver::next_iter`], with D = 1; a converged run is then polished.
     pub fn minimize_scalar<P: ScalarLeastSquares>(
         &self,
         problem: &mut P,
@@ -601,15 +601,19 @@ impl LevenbergMarquardt {
             return Ok(out);
         }
         let rank_scale = problem.n_residuals().max(1) as f64 * f64::EPSILON;
-        let (mut diag, mut xnorm, mut region) = (1.0, 0.0, Region { delta: 0.0, par: 0.0 });
+        // In one dimension the scaling D = 1 loses nothing: the first radius is the step bound
+        // times |x0| and every update is relative, so the run is invariant to the units of x.
+        // MINPACK's running maximum of ‖J‖ (its mode 1) would shrink the radius in x's units
+        // whenever ‖J‖ grows, and crawl across a plateau of ‖f‖ in steps of constant length.
+        let diag = 1.0;
+        let (mut xnorm, mut region) = (0.0, Region { delta: 0.0, par: 0.0 });
         for iteration in 0..max_iters {
             if !(at.jtf.is_finite() && at.jnorm.is_finite()) {
                 return Err(solver_error(format!("Jacobian is not finite at x = {}", out.x)));
             }
             out.iterations += 1;
             if iteration == 0 {
-                diag = if at.jnorm == 0.0 { 1.0 } else { at.jnorm };
-                xnorm = (diag * out.x).abs();
+                xnorm = out.x.abs();
                 region.delta = tol.initial_radius(xnorm);
             }
             let gnorm = if at.jnorm == 0.0 { 0.0 } else { (at.jtf / (at.fnorm * at.jnorm)).abs() };
@@ -617,7 +621,6 @@ impl LevenbergMarquardt {
                 out.termination = LmTermination::Gtol;
                 return Ok(out);
             }
-            diag = diag.max(at.jnorm);
             let s = at.jnorm / diag;
             let c = if at.jnorm == 0.0 { 0.0 } else { at.jtf / at.jnorm };
             loop {
@@ -710,13 +713,12 @@ mod tests {
     }
 
     #[test]
-    fn the_scalar_run_follows_the_vector_run_then_polishes() {
+    fn the_scalar_run_reaches_the_vector_run_minimum_and_polishes_it() {
         let solver = LevenbergMarquardt::new().with_ftol(1e-12).unwrap().with_xtol(1e-12).unwrap();
         let vector = minimize(Growth, DVector::from_element(1, 3.0), solver.clone(), 100).unwrap();
         let scalar = solver.minimize_scalar(&mut Growth, 3.0, 100).unwrap();
-        // The same steps (to rounding), then polishing evaluations after convergence.
-        assert_eq!((scalar.iterations, scalar.termination), (vector.iterations, vector.termination));
-        assert!(scalar.evaluations >= vector.evaluations && scalar.evaluations <= vector.evaluations + 4);
+        assert!(scalar.termination.converged() && vector.termination.converged());
+        assert!(scalar.evaluations <= vector.evaluations + 4, "{scalar:?} {vector:?}");
         // ftol = 1e-12 fixes the minimum to about 1e-9; at the polished point the normal
         // equation holds to rounding, closer than where the vector run stopped.
         assert!((scalar.x - vector.x[0]).abs() < 1e-8, "{} vs {}", scalar.x, vector.x[0]);
