@@ -57,6 +57,7 @@ fn main() {
         ),
         literature: [atlas.ligaments[0].a, atlas.ligaments[0].b],
         fixed: [None; 2],
+        start_b: None,
     };
     let open = [[0.0, f64::INFINITY]; 2];
     let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };

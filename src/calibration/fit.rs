@@ -192,7 +192,8 @@ fn separable_outcome(
         return Ok(None);
     }
     let mut problem = Projected::new(law, &m.member, m.fixed[0]);
-    let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, m.literature[1], solver.max_iterations) else {
+    let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, m.start_b.unwrap_or(m.literature[1]), solver.max_iterations)
+    else {
         return Ok(None);
     };
     let (a, b) = (problem.project(r.x).0, r.x);
@@ -336,6 +337,9 @@ pub struct GroupMember {
     pub literature: [f64; 2],
     /// Fixed values of A and B, if any.
     pub fixed: [Option<f64>; 2],
+    /// Where the separable fit starts B, when something better than the literature value is
+    /// known (the general fit always starts from the literature values).
+    pub start_b: Option<f64>,
 }
 
 /// Bounds of A and B for every ligament.
@@ -439,7 +443,7 @@ mod tests {
 
     fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> GroupMember {
         let member = Member::new(strains.to_vec(), strains.iter().map(|&e| law.force(truth, e)).collect());
-        GroupMember { name: "SYN".into(), member, literature: [0.2868, 34.62], fixed: [None; 2] }
+        GroupMember { name: "SYN".into(), member, literature: [0.2868, 34.62], fixed: [None; 2], start_b: None }
     }
 
     fn one(law: Law, m: GroupMember) -> FitReport {

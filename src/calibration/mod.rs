@@ -240,6 +240,7 @@ pub fn calibrate_reusing(
             ),
             literature: [spec.a, spec.b],
             fixed,
+            start_b: t.strain_mapped_b(settings.law, spec.b),
         }
     };
     let mut fits: Vec<Option<FitReport>> = vec![None; atlas.ligaments.len()];

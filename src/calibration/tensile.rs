@@ -127,6 +127,7 @@ pub fn fit_law(
         member: Member { strain: data.strain.clone(), target: data.force.clone(), weight },
         literature: start,
         fixed: [None; 2],
+        start_b: None,
     };
     let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)?.remove(0);
     Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit })

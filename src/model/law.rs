@@ -48,6 +48,16 @@ impl Law {
         }
     }
 
+    /// B of a law whose strain is `ratio` times another's, so that both have the same shape:
+    /// F(ratio·ε; A, B') = c F(ε; A, B) for every ε. B/ratio (c = 1) for the exponential laws,
+    /// B·ratio (c = ratio) for Blankevoort's, whose B is a strain.
+    pub fn b_for_strain_ratio(self, b: f64, ratio: f64) -> f64 {
+        match self {
+            Law::Funk | Law::Literal => b / ratio,
+            Law::Blankevoort => b * ratio,
+        }
+    }
+
     /// Force magnitude \[N\] at strain ε for parameters [A, B].
     pub fn force(self, [a, b]: [f64; 2], strain: f64) -> f64 {
         self.eval([a, b], strain).force
@@ -133,6 +143,21 @@ mod tests {
             (Law::Blankevoort.eval([100.0, 0.03], 0.06 - 1e-12), Law::Blankevoort.eval([100.0, 0.03], 0.06 + 1e-12));
         assert!((below.force - above.force).abs() < 1e-9 && (below.d_strain - above.d_strain).abs() < 1e-7);
         assert_eq!(Law::Blankevoort.force([100.0, 0.03], -0.01), 0.0);
+    }
+
+    #[test]
+    fn a_strain_mapped_b_keeps_the_shape_of_the_law() {
+        for (law, [a, b]) in [(Law::Funk, [0.3, 34.62]), (Law::Literal, [0.3, 34.62]), (Law::Blankevoort, [90.0, 0.03])]
+        {
+            for ratio in [2.5, 0.4, 1.7] {
+                let mapped = law.b_for_strain_ratio(b, ratio);
+                let c = if law == Law::Blankevoort { ratio } else { 1.0 };
+                for eps in [0.02, 0.05, 0.11, 0.2] {
+                    let (f3, f2) = (law.force([a, b], eps), law.force([a, mapped], ratio * eps));
+                    assert!((f2 - c * f3).abs() <= 1e-12 * f3.abs(), "{law:?} ratio {ratio}: {f2} vs {f3}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -37,6 +37,19 @@ pub struct LigamentTargets {
     pub points: Vec<TargetPoint>,
 }
 
+impl LigamentTargets {
+    /// The planar B whose law at ε_2D has the shape the 3D law (B = `b_3d`) has at ε_3D, at
+    /// the most loaded displacement: a start for the fit close to its minimum.
+    pub fn strain_mapped_b(&self, law: Law, b_3d: f64) -> Option<f64> {
+        let p = self
+            .points
+            .iter()
+            .filter(|p| p.strain_2d > 0.0 && p.strain_3d > 0.0)
+            .max_by(|x, y| x.force_3d_sag.total_cmp(&y.force_3d_sag))?;
+        Some(law.b_for_strain_ratio(b_3d, p.strain_2d / p.strain_3d)).filter(|b| b.is_finite() && *b > 0.0)
+    }
+}
+
 /// The 3D targets of every ligament.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Targets {
