@@ -2,6 +2,8 @@
 //! over the displacements j, from the literature values. Ligaments whose A or B is tied are
 //! fitted together as one group; fixed parameters stay at their value.
 
+use std::borrow::Cow;
+
 use argmin::core::{Error as ArgminError, Jacobian, Operator};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -322,7 +324,7 @@ pub struct FitReport {
     pub evaluations: u64,
     pub termination: Termination,
     /// Names of the group's free parameters, in the order of the statistics.
-    pub parameters: Vec<String>,
+    pub parameters: Vec<Cow<'static, str>>,
     pub statistics: FitStatistics,
     /// Distinct minima of a multi-start (best first).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -371,9 +373,10 @@ pub fn fit_group(
             layout.iter_mut().for_each(|l| l[k] = idx);
         } else {
             for (i, m) in members.iter().enumerate() {
-                let name = if members.len() == 1 { label.to_string() } else { format!("{}.{label}", m.name) };
+                let name: Cow<'static, str> =
+                    if members.len() == 1 { label.into() } else { format!("{}.{label}", m.name).into() };
                 let mut spec =
-                    ParamSpec::free(&name, m.fixed[k].unwrap_or(m.literature[k])).bounded(bounds[k][0], bounds[k][1]);
+                    ParamSpec::free(name, m.fixed[k].unwrap_or(m.literature[k])).bounded(bounds[k][0], bounds[k][1]);
                 spec.fixed = m.fixed[k].is_some();
                 specs.push(spec);
                 layout[i][k] = specs.len() - 1;
@@ -393,7 +396,8 @@ pub fn fit_group(
             fit(problem, &params, solver, Some(&targets), sigma)?
         }
     };
-    let free_names: Vec<String> = params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
+    let free_names: Vec<Cow<'static, str>> =
+        params.free_indices().iter().map(|&i| params.specs[i].name.clone()).collect();
     let position = |slot: usize| params.free_indices().iter().position(|&i| i == slot);
     let mut offset = 0;
     let mut reports = Vec::with_capacity(members.len());
@@ -484,7 +488,7 @@ mod tests {
         let mut m = synthetic(Law::Funk, [0.3, 30.0], &[0.05, 0.08, 0.1]);
         m.fixed[1] = Some(30.0);
         let r = one(Law::Funk, m);
-        assert_eq!((r.b, r.fixed.clone(), r.parameters.clone()), (30.0, vec!["B".to_string()], vec!["A".to_string()]));
+        assert_eq!((r.b, r.fixed.clone(), r.parameters.clone()), (30.0, vec!["B".to_string()], vec![Cow::from("A")]));
         assert!((r.a - 0.3).abs() < 1e-12 && r.status == FitStatus::Determined && r.std_error_b.is_none());
     }
 

@@ -414,7 +414,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .parameters
         .iter()
         .zip(&id.bounds)
-        .map(|(name, b)| ParamSpec::free(&name.to_string(), 0.0).bounded(-b, *b))
+        .map(|(name, b)| ParamSpec::free(name.to_string(), 0.0).bounded(-b, *b))
         .collect();
     let params = Parameterization::new(specs)?;
     let settings = SolverSettings {

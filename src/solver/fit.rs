@@ -534,7 +534,7 @@ mod tests {
     }
 
     fn specs(x0: &[f64]) -> Parameterization {
-        Parameterization::new(x0.iter().enumerate().map(|(i, &v)| ParamSpec::free(&format!("x{i}"), v)).collect())
+        Parameterization::new(x0.iter().enumerate().map(|(i, &v)| ParamSpec::free(format!("x{i}"), v)).collect())
             .unwrap()
     }
 

@@ -3,6 +3,8 @@
 //! start's distance to it so that small parameters are not distorted), so every solver sees an
 //! unconstrained problem; fixed parameters are left out of it.
 
+use std::borrow::Cow;
+
 use argmin::core::{Error as ArgminError, Jacobian, Operator};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -13,7 +15,7 @@ use crate::error::{Error, Result};
 /// One parameter: its start, bounds (±∞ for none) and whether it is held fixed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParamSpec {
-    pub name: String,
+    pub name: Cow<'static, str>,
     pub start: f64,
     pub lower: f64,
     pub upper: f64,
@@ -22,7 +24,7 @@ pub struct ParamSpec {
 
 impl ParamSpec {
     /// A free, unbounded parameter.
-    pub fn free(name: &str, start: f64) -> ParamSpec {
+    pub fn free(name: impl Into<Cow<'static, str>>, start: f64) -> ParamSpec {
         ParamSpec { name: name.into(), start, lower: f64::NEG_INFINITY, upper: f64::INFINITY, fixed: false }
     }
 

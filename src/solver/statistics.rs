@@ -1,6 +1,8 @@
 //! What a fit's data say about its parameters: covariance, standard errors, correlation,
 //! goodness of fit and information criteria, or an explicit "not estimable".
 
+use std::borrow::Cow;
+
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
@@ -21,7 +23,7 @@ pub enum Sigma {
 #[serde(tag = "state", rename_all = "kebab-case")]
 pub enum Uncertainty {
     Estimable { std_errors: Vec<f64>, covariance: Vec<Vec<f64>>, correlation: Vec<Vec<f64>> },
-    NotEstimable { reason: String },
+    NotEstimable { reason: Cow<'static, str> },
 }
 
 /// Statistics of a least-squares fit at its solution.
@@ -102,24 +104,27 @@ fn uncertainty(jac: &DMatrix<f64>, rss: f64, sigma: Sigma) -> (usize, Uncertaint
     let super::svd::Svd { s, v, .. } = super::svd::svd(jac);
     let rank = if s.max() == 0.0 { 0 } else { s.iter().filter(|&&v| v > RANK_RTOL * s.max()).count() };
     if sigma == Sigma::Relative && n <= p {
-        let reason = format!("{n} informative points for {p} parameters: no residual degree of freedom");
-        return (rank, Uncertainty::NotEstimable { reason });
+        let reason = "no more informative points than parameters (n <= p): no residual degree of freedom";
+        return (rank, Uncertainty::NotEstimable { reason: reason.into() });
     }
     if rank < p {
-        return (rank, Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters") });
+        return (
+            rank,
+            Uncertainty::NotEstimable { reason: format!("the Jacobian has rank {rank} < {p} parameters").into() },
+        );
     }
     // (JᵀJ)⁻¹ = V S⁻² Vᵀ, without forming JᵀJ.
-    let inverse: Vec<Vec<f64>> =
+    let mut covariance: Vec<Vec<f64>> =
         (0..p).map(|i| (0..p).map(|k| (0..p).map(|l| v[(i, l)] / (s[l] * s[l]) * v[(k, l)]).sum()).collect()).collect();
+    // The correlation does not depend on the scale; from (JᵀJ)⁻¹ it stays defined at RSS = 0.
+    let inv = &covariance;
+    let correlation = (0..p).map(|i| (0..p).map(|j| inv[i][j] / (inv[i][i] * inv[j][j]).sqrt()).collect()).collect();
     let scale = match sigma {
         Sigma::Relative => rss / (n - p) as f64,
         Sigma::Absolute => 1.0,
     };
-    let covariance: Vec<Vec<f64>> = inverse.iter().map(|row| row.iter().map(|x| x * scale).collect()).collect();
+    covariance.iter_mut().flatten().for_each(|x| *x *= scale);
     let std_errors = (0..p).map(|i| covariance[i][i].sqrt()).collect();
-    // The correlation does not depend on the scale; from (JᵀJ)⁻¹ it stays defined at RSS = 0.
-    let correlation =
-        (0..p).map(|i| (0..p).map(|j| inverse[i][j] / (inverse[i][i] * inverse[j][j]).sqrt()).collect()).collect();
     (rank, Uncertainty::Estimable { std_errors, covariance, correlation })
 }
 
