@@ -140,6 +140,7 @@ impl EquilibriumSolver {
             None => (1, model.residual_and_jacobian(&q0, m_ext_nm)),
         };
         let mut q = q0;
+        let mut damping: f64 = 1.0;
         for iteration in 0..=self.max_iterations {
             let l1 = residual_l1(&r);
             if l1 < self.tolerance {
@@ -163,7 +164,10 @@ impl EquilibriumSolver {
                 dq /= reach;
             }
             let merit = r.norm_squared();
-            let mut alpha = 1.0;
+            // The line search starts at twice the last damping: across a kink the same
+            // damping is needed step after step, and halving down to it each time wastes
+            // evaluations.
+            let mut alpha = (2.0 * damping).min(1.0);
             loop {
                 let trial = q + dq * alpha;
                 let (rt, jt) = model.residual_and_jacobian(&trial, m_ext_nm);
@@ -171,6 +175,7 @@ impl EquilibriumSolver {
                 let mt = rt.norm_squared();
                 if mt.is_finite() && mt <= (1.0 - 2e-4 * alpha) * merit {
                     (q, r, jac) = (trial, rt, jt);
+                    damping = alpha;
                     break;
                 }
                 alpha *= 0.5;

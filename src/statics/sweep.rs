@@ -96,13 +96,6 @@ const MAX_BISECTIONS: u32 = 30;
 /// shorter step is cheaper than a fallback.
 const NEWTON_ONLY_BISECTIONS: u32 = 6;
 
-/// Largest first load step out of neutral [N·m]: the cables kink at slack there, so the
-/// linearisation at M = 0 predicts poorly.
-const FIRST_STEP_NM: f64 = 0.01;
-
-/// Largest growth of |M| in one sub-step while leaving neutral (the lax region).
-const GROWTH: f64 = 4.0;
-
 /// Largest rotation [rad] accepted between consecutive equilibria of a branch; a longer jump
 /// means the solve left the branch (θ is periodic), so the step is bisected instead.
 const MAX_JUMP_RAD: f64 = 0.5;
@@ -116,8 +109,14 @@ struct Branch {
 
 impl Branch {
     /// Tangent predictor dq = K⁻¹ dM, with a second-order correction through the previous point
-    /// kept only when it lowers the residual.
+    /// kept only when it lowers the residual. Out of neutral, Newton starts from neutral itself:
+    /// there every cable and contact sits at its kink, and the one-sided tangent stiffness
+    /// sends the guess deep into the exponential and Hertz branches (10⁴ times the load's
+    /// residual), from which Newton crawls back.
     fn predict(&self, model: &PlanarModel, m: f64) -> (Guess, u32) {
+        if self.m == 0.0 {
+            return (Guess::at(self.eq.q), 0);
+        }
         let h = m - self.m;
         // ∂r/∂M = (0, 0, −1000) N·mm per N·m, so K dq = (0, 0, 1000) dM.
         let Some(tangent) = solve3(&self.eq.jacobian, &Vector3::new(0.0, 0.0, 1000.0)) else {
@@ -179,16 +178,7 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
 /// Moves a branch to `target`, halving the step while a solve fails.
 fn advance(model: &PlanarModel, solver: &EquilibriumSolver, branch: &mut Branch, target: f64) -> SweepPoint {
     let (mut iterations, mut evaluations, mut bisections) = (0, 0, 0);
-    // The next sub-goal: the target, unless that is far out of the lax region around neutral.
-    let next_goal = |m: f64| {
-        let reach = (m.abs() * GROWTH).max(FIRST_STEP_NM);
-        if target.abs() <= reach {
-            target
-        } else {
-            reach.copysign(target)
-        }
-    };
-    let mut goal = next_goal(branch.m);
+    let mut goal = target;
     let mut method = Method::Newton;
     loop {
         let (guess, spent) = branch.predict(model, goal);
@@ -232,7 +222,7 @@ fn advance(model: &PlanarModel, solver: &EquilibriumSolver, branch: &mut Branch,
                         method,
                     };
                 }
-                goal = next_goal(branch.m);
+                goal = target;
             }
             Err(failure) => {
                 iterations += failure.iterations;
