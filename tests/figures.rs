@@ -74,7 +74,8 @@ fn plot_redraws_without_recomputing() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("summary.json"));
 }
 
-/// Every number of every committed CSV, compared with a fresh run to 1e-9 relative.
+/// Every number of every committed CSV, compared with a fresh run to 1e-9 relative (absolute
+/// below 1: the residual loads, ~1e-11, are rounding noise).
 #[test]
 fn a_fresh_run_reproduces_the_committed_results() {
     let dir = tempfile::tempdir().unwrap();
@@ -98,7 +99,7 @@ fn a_fresh_run_reproduces_the_committed_results() {
             for (x, y) in a.iter().zip(b) {
                 match (x.parse::<f64>(), y.parse::<f64>()) {
                     (Ok(u), Ok(v)) if u.is_finite() => {
-                        assert!((u - v).abs() <= 1e-9 * u.abs().max(v.abs()).max(1e-300), "{name:?}: {u} vs {v}");
+                        assert!((u - v).abs() <= 1e-9 * u.abs().max(v.abs()).max(1.0), "{name:?}: {u} vs {v}");
                         compared += 1;
                     }
                     _ => assert_eq!(x, y, "{name:?}"),

@@ -61,6 +61,6 @@ impl Cable {
         }
         let e = self.law.eval(self.params, strain);
         *load += span.load(e.force);
-        *jac += span.load_jacobian(e.force, e.d_strain / self.slack_length);
+        span.add_load_jacobian(e.force, e.d_strain / self.slack_length, jac);
     }
 }

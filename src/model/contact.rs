@@ -85,7 +85,7 @@ impl Contact {
         let root = penetration.sqrt();
         let force = self.stiffness * penetration * root;
         *load += span.load(force);
-        *jac += span.load_jacobian(force, 1.5 * self.stiffness * root);
+        span.add_load_jacobian(force, 1.5 * self.stiffness * root, jac);
     }
 }
 

@@ -1,7 +1,7 @@
 //! A central force between a point fixed on the TFS and a point carried by the TCS: the common
 //! geometry of a cable (Eqs. 3–5, 8, 9) and of a contact pair (Eqs. 13–16, 18).
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, RowVector3, SVector, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, SVector, Vector2, Vector3};
 
 use crate::geometry::pose::{cross2, perp, Pose};
 
@@ -46,19 +46,62 @@ impl Span {
         Vector3::new(force.x, force.y, cross2(&self.b, &force))
     }
 
-    /// d(load)/dq for q = (θ, px, py), with `df_dl` the derivative of the magnitude in length.
-    pub fn load_jacobian(&self, f: f64, df_dl: f64) -> Matrix3<f64> {
-        // db/dq = G = [perp(r), e_x, e_y];  dF/dq = −((f/l) I + (f' − f/l) u uᵀ) G.
-        let g = Matrix2x3::from_columns(&[perp(&self.r), Vector2::x(), Vector2::y()]);
-        let f_over_l = f / self.length;
-        let k = Matrix2::identity() * f_over_l + self.unit * self.unit.transpose() * (df_dl - f_over_l);
-        let d_force = -(k * g);
-        let force = -self.unit * f;
-        let d_moment = RowVector3::from_fn(|_, j| {
-            let gj = g.column(j).into_owned();
-            let dfj = d_force.column(j).into_owned();
-            cross2(&gj, &force) + cross2(&self.b, &dfj)
-        });
-        Matrix3::from_rows(&[d_force.row(0).into_owned(), d_force.row(1).into_owned(), d_moment])
+    /// Adds d(load)/dq for q = (θ, px, py) to `jac`, with `df_dl` the derivative of the
+    /// magnitude in length: db/dq = G = [perp(r), e_x, e_y] and
+    /// dF/dq = −((f/l) I + (f' − f/l) u uᵀ) G, dM/dq_j = G_j × F + b × dF_j (Eqs. 9, 18).
+    pub fn add_load_jacobian(&self, f: f64, df_dl: f64, jac: &mut Matrix3<f64>) {
+        let (ux, uy) = (self.unit.x, self.unit.y);
+        let a = f / self.length;
+        let c = df_dl - a;
+        // K = a I + c u uᵀ, symmetric.
+        let (kxx, kxy, kyy) = (a + c * ux * ux, c * ux * uy, a + c * uy * uy);
+        let g0 = perp(&self.r);
+        let (gx, gy) = (g0.x, g0.y);
+        // dF columns: −K g0, −K e_x, −K e_y.
+        let dfx = [-(kxx * gx + kxy * gy), -kxx, -kxy];
+        let dfy = [-(kxy * gx + kyy * gy), -kxy, -kyy];
+        // G_j × F with F = −u f: f (r·u), −uy f, ux f.
+        let g_cross_f = [f * (self.r.x * ux + self.r.y * uy), -uy * f, ux * f];
+        for j in 0..3 {
+            jac[(0, j)] += dfx[j];
+            jac[(1, j)] += dfy[j];
+            jac[(2, j)] += g_cross_f[j] + self.b.x * dfy[j] - self.b.y * dfx[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The load at pose q of a pull f(l) = k (l − l0), for central differences.
+    fn load_at(q: &Vector3<f64>, a: &Vector2<f64>, b_local: &Vector2<f64>, k: f64, l0: f64) -> Vector3<f64> {
+        let pose = Pose::from_q(q);
+        let span = Span::new(a, b_local, &pose, &pose.rotation());
+        span.load(k * (span.length - l0))
+    }
+
+    #[test]
+    fn load_jacobian_matches_central_differences() {
+        let (a, b_local, k, l0) = (Vector2::new(1.0, 30.0), Vector2::new(-4.0, 2.5), 7.0, 20.0);
+        let q = Vector3::new(0.3, 1.2, -0.7);
+        let pose = Pose::from_q(&q);
+        let span = Span::new(&a, &b_local, &pose, &pose.rotation());
+        let mut jac = Matrix3::identity();
+        span.add_load_jacobian(k * (span.length - l0), k, &mut jac);
+        jac -= Matrix3::identity();
+        for j in 0..3 {
+            let mut dq = Vector3::zeros();
+            dq[j] = 1e-6;
+            let fd = (load_at(&(q + dq), &a, &b_local, k, l0) - load_at(&(q - dq), &a, &b_local, k, l0)) / 2e-6;
+            for i in 0..3 {
+                assert!(
+                    (jac[(i, j)] - fd[i]).abs() < 1e-6 * (1.0 + fd[i].abs()),
+                    "J[{i},{j}] {} vs {}",
+                    jac[(i, j)],
+                    fd[i]
+                );
+            }
+        }
     }
 }

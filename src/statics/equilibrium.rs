@@ -78,9 +78,18 @@ impl Guess {
     }
 }
 
-/// Solves J x = b for a 3×3 J, None when J is singular to working precision.
+/// Solves J x = b for a 3×3 J by its adjugate (x = adj(J) b / det J), None when J is
+/// singular to working precision.
 pub fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let x = j.lu().solve(b)?;
+    let (c0, c1, c2) = (j.column(0), j.column(1), j.column(2));
+    // Rows of adj(J) are the cross products of J's columns.
+    let (r0, r1, r2) = (c1.cross(&c2), c2.cross(&c0), c0.cross(&c1));
+    let det = c0.dot(&r0);
+    let scale = c0.norm() * c1.norm() * c2.norm();
+    if det.is_nan() || det.abs() <= f64::EPSILON * scale {
+        return None;
+    }
+    let x = Vector3::new(r0.dot(b), r1.dot(b), r2.dot(b)) / det;
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
