@@ -120,28 +120,39 @@ fn main() {
         s.points.len()
     );
 
-    // Monte Carlo throughput: the bundled study's design, 2000 samples, at 1 and 2 threads.
+    // Monte Carlo throughput: the bundled study's design, 4000 samples, at 1 and 2 threads
+    // (the best of three runs each: the other core of a shared machine comes and goes).
     let study =
-        Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(2000), seed: None })
+        Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(4000), seed: None })
             .expect("study");
-    let dir = std::env::temp_dir().join(format!("talus-bench-{}", std::process::id()));
     let mut rate = [0.0; 2];
     for (k, threads) in [1usize, 2].into_iter().enumerate() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
-        let t = Instant::now();
-        pool.install(|| {
-            use rayon::prelude::*;
-            (0..study.design.len()).into_par_iter().for_each(|i| {
-                black_box(study.evaluate(&study.design.point(i), &solver).ok());
-            })
-        });
-        rate[k] = study.design.len() as f64 / t.elapsed().as_secs_f64();
+        for _ in 0..3 {
+            let t = Instant::now();
+            pool.install(|| {
+                use rayon::prelude::*;
+                (0..study.design.len()).into_par_iter().for_each(|i| {
+                    black_box(study.evaluate(&study.design.point(i), &solver).ok());
+                })
+            });
+            rate[k] = f64::max(rate[k], study.design.len() as f64 / t.elapsed().as_secs_f64());
+        }
     }
-    let t = Instant::now();
-    run_study(&study, &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false })
-        .expect("study");
-    let with_io = study.design.len() as f64 / t.elapsed().as_secs_f64();
-    let _ = std::fs::remove_dir_all(&dir);
+    // Whole studies (streamed samples.csv, analysis with 1000 bootstrap resamples, figures) at
+    // 2 threads, from 1 000 to 100 000 samples: time per sample.
+    let dir = std::env::temp_dir().join(format!("talus-bench-{}", std::process::id()));
+    let mut per_sample = Vec::new();
+    for n in [1_000usize, 10_000, 100_000] {
+        let study =
+            Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(n), seed: None })
+                .expect("study");
+        let t = Instant::now();
+        run_study(&study, &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false })
+            .expect("study");
+        per_sample.push((n, t.elapsed().as_secs_f64() / n as f64));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     // What this machine gives two threads of pure arithmetic, for reference.
     let t = Instant::now();
     black_box(work(100_000_000));
@@ -157,20 +168,22 @@ fn main() {
         rate[1],
         rate[1] / rate[0]
     );
-    println!("  (talus study with streaming, analysis and figures at 2 threads: {with_io:.0} samples/s)");
     println!("  (this machine, two threads of pure arithmetic: speed-up {:.2}x)", single / dual);
+    for (n, t) in &per_sample {
+        println!("  whole study of {n:>6} samples at 2 threads: {:.1} µs per sample", t * 1e6);
+    }
     if let Some(path) = json {
-        let mut out = String::from("{\n");
+        let mut out = serde_json::Map::new();
         for (name, t) in &rows {
-            out.push_str(&format!("  {name:?}: {t},\n"));
+            out.insert(name.to_string(), (*t).into());
         }
-        out.push_str(&format!(
-            "  \"iterations_per_load\": {},\n  \"mc_rate_1\": {},\n  \"mc_rate_2\": {},\n  \"arith_speedup_2\": {}\n}}\n",
-            iterations as f64 / s.points.len() as f64,
-            rate[0],
-            rate[1],
-            single / dual
-        ));
-        std::fs::write(&path, out).expect("write json");
+        out.insert("iterations_per_load".into(), (iterations as f64 / s.points.len() as f64).into());
+        out.insert("evaluations_per_load".into(), (evaluations as f64 / s.points.len() as f64).into());
+        out.insert("mc_rate_1".into(), rate[0].into());
+        out.insert("mc_rate_2".into(), rate[1].into());
+        out.insert("arith_speedup_2".into(), (single / dual).into());
+        let studies: serde_json::Map<_, _> = per_sample.iter().map(|(n, t)| (n.to_string(), (*t).into())).collect();
+        out.insert("study_seconds_per_sample".into(), studies.into());
+        std::fs::write(&path, serde_json::to_string_pretty(&out).expect("json")).expect("write json");
     }
 }

@@ -141,6 +141,12 @@ impl ParameterPath {
         *self.slot(atlas, path)? = value;
         Ok(())
     }
+
+    /// Adds `delta` to the addressed value (the caller re-validates the atlas).
+    pub fn shift(&self, atlas: &mut Atlas, delta: f64, path: &Path) -> Result<()> {
+        *self.slot(atlas, path)? += delta;
+        Ok(())
+    }
 }
 
 #[cfg(test)]

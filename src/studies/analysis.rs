@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::design::{Design, Method};
-use super::stats::{bootstrap, mean, percentile, std_dev, Interval};
+use super::stats::{bootstrap, mean, mean_of, percentile, std_dev, std_dev_of, Interval};
 
 /// One evaluated sample as read back from samples.csv.
 #[derive(Clone, Debug, PartialEq)]
@@ -123,14 +123,15 @@ pub fn analyse(
                     let mut sorted = v.clone();
                     sorted.sort_by(f64::total_cmp);
                     let seed = design.seed ^ (o as u64).wrapping_mul(0x9E37);
-                    let pick = |idx: &[usize]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
                     McStats {
                         output: out.clone(),
                         n: v.len(),
                         mean: mean(&v),
-                        mean_ci: bootstrap(v.len(), resamples, seed, |idx| mean(&pick(idx))),
+                        mean_ci: bootstrap(v.len(), resamples, seed, |idx| mean_of(idx.iter().map(|&i| v[i]))),
                         std_dev: std_dev(&v),
-                        std_dev_ci: bootstrap(v.len(), resamples, seed + 1, |idx| std_dev(&pick(idx))),
+                        std_dev_ci: bootstrap(v.len(), resamples, seed + 1, |idx| {
+                            std_dev_of(idx.iter().map(|&i| v[i]))
+                        }),
                         percentiles: PCTS.map(|p| percentile(&sorted, p)),
                     }
                 })

@@ -204,13 +204,11 @@ pub fn perturbed_outputs_checked(
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
 ) -> std::result::Result<Vec<f64>, String> {
-    let mut atlas = experiment.atlas.clone();
+    let mut experiment = experiment.clone();
     for (p, d) in parameters.iter().zip(deltas) {
-        let v = p.get(&atlas, &experiment.path).map_err(|e| e.to_string())?;
-        p.set(&mut atlas, v + d, &experiment.path).map_err(|e| e.to_string())?;
+        p.shift(&mut experiment.atlas, *d, &experiment.path).map_err(|e| e.to_string())?;
     }
-    atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
-    let experiment = Experiment { atlas, ..experiment.clone() };
+    experiment.atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
     let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
     let failures = result.failures();
     if !failures.is_empty() {
@@ -269,6 +267,9 @@ pub struct StudySummary {
 /// Samples evaluated in parallel between two flushes to disk.
 const CHUNK: usize = 512;
 
+/// Longest time between two syncs of samples.csv to the disk.
+const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+
 fn csv_line(fields: &[String]) -> Vec<u8> {
     let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
     w.write_record(fields).expect("writing to memory");
@@ -288,12 +289,12 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
     }
     let mut rows = Vec::new();
     let mut offset = head.len();
-    let mut rest = &bytes[head.len()..];
-    while let Some(end) = rest.iter().position(|&b| b == b'\n') {
-        let line = &rest[..=end];
-        let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(line);
-        let Some(Ok(rec)) = r.records().next() else { break };
-        if rec.len() != header.len() {
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(&bytes[head.len()..]);
+    let mut rec = csv::StringRecord::new();
+    while reader.read_record(&mut rec).unwrap_or(false) {
+        // Only whole lines count: an interrupted run may have left the last one half written.
+        let end = head.len() + reader.position().byte() as usize;
+        if bytes.get(end.wrapping_sub(1)) != Some(&b'\n') || rec.len() != header.len() {
             break;
         }
         let index: usize = match rec[0].parse() {
@@ -303,8 +304,7 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
         let outs: Vec<f64> =
             (header.len() - outputs..header.len()).map(|i| rec[i].parse().unwrap_or(f64::NAN)).collect();
         rows.push(SampleRow { index, ok: &rec[1] == "ok", message: rec[2].to_string(), outputs: outs });
-        offset += line.len();
-        rest = &rest[end + 1..];
+        offset = end;
     }
     Ok((rows, offset))
 }
@@ -367,6 +367,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
     let solver = EquilibriumSolver::new();
     let computed_now = total - done;
     let mut start = done;
+    let mut synced = std::time::Instant::now();
     while start < total {
         let end = (start + CHUNK).min(total);
         let rows: Vec<Vec<u8>> = pool.install(|| {
@@ -389,11 +390,13 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
                 })
                 .collect()
         });
-        for r in &rows {
-            file.write_all(r).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        file.write_all(&rows.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        // Written rows survive the process; syncing them to the disk as well, at most once a
+        // second, bounds what a power cut can lose without stalling both threads per chunk.
+        if end == total || synced.elapsed() >= SYNC_EVERY {
+            file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
+            synced = std::time::Instant::now();
         }
-        file.flush().map_err(|e| Error::io(&samples_path, "cannot flush", e))?;
-        file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
         bar.inc((end - start) as u64);
         start = end;
     }

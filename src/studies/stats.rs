@@ -7,16 +7,28 @@ use crate::solver::random::SplitMix64;
 
 /// Mean of finite values.
 pub fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
+    mean_of(v.iter().copied())
 }
 
 /// Sample standard deviation (n − 1).
 pub fn std_dev(v: &[f64]) -> f64 {
-    if v.len() < 2 {
+    std_dev_of(v.iter().copied())
+}
+
+/// Mean of the values an iterator yields (a bootstrap resample, without copying it).
+pub fn mean_of(values: impl ExactSizeIterator<Item = f64>) -> f64 {
+    let n = values.len();
+    values.sum::<f64>() / n as f64
+}
+
+/// Sample standard deviation (n − 1) of the values an iterator yields, in two passes.
+pub fn std_dev_of(values: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
+    let n = values.len();
+    if n < 2 {
         return f64::NAN;
     }
-    let m = mean(v);
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    let m = mean_of(values.clone());
+    (values.map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
 }
 
 /// Percentile p ∈ [0, 100] of sorted values, linear between order statistics (NumPy's default).
