@@ -43,9 +43,9 @@ impl Cable {
         Span::new(&self.tfs, &self.tcs, pose, rotation)
     }
 
-    /// Length, strain, force and load at a pose.
-    pub fn state(&self, pose: &Pose) -> CableState {
-        let span = self.span(pose, &pose.rotation());
+    /// Length, strain, force and load at a pose, with `rotation` = R(θ) computed once per pose.
+    pub fn state(&self, pose: &Pose, rotation: &Matrix2<f64>) -> CableState {
+        let span = self.span(pose, rotation);
         let strain = (span.length - self.slack_length) / self.slack_length;
         let force = self.law.force(self.params, strain);
         CableState { length: span.length, strain, force, load: span.load(force) }

@@ -62,15 +62,21 @@ impl Contact {
         }
     }
 
+    /// F = K δ^1.5 (Eq. 11) and dF/dδ = 1.5 K δ^0.5, for δ > 0.
+    fn hertz(&self, penetration: f64) -> (f64, f64) {
+        let root = penetration.sqrt();
+        (self.stiffness * penetration * root, 1.5 * self.stiffness * root)
+    }
+
     fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
         Span::new(&self.tfs_center, &self.tcs_center, pose, rotation)
     }
 
-    /// Penetration, force, point of application and load at a pose.
-    pub fn state(&self, pose: &Pose) -> ContactState {
-        let span = self.span(pose, &pose.rotation());
+    /// Penetration, force, point of application and load at a pose, with `rotation` = R(θ).
+    pub fn state(&self, pose: &Pose, rotation: &Matrix2<f64>) -> ContactState {
+        let span = self.span(pose, rotation);
         let penetration = span.length + self.r_b - self.r_a;
-        let force = if penetration > 0.0 { self.stiffness * penetration.powf(1.5) } else { 0.0 };
+        let force = if penetration > 0.0 { self.hertz(penetration).0 } else { 0.0 };
         let point = span.b + span.unit * (self.r_b + penetration / 2.0);
         ContactState { penetration, force, point, load: span.load(force) }
     }
@@ -82,10 +88,9 @@ impl Contact {
         if penetration <= 0.0 {
             return;
         }
-        let root = penetration.sqrt();
-        let force = self.stiffness * penetration * root;
+        let (force, stiffness) = self.hertz(penetration);
         *load += span.load(force);
-        span.add_load_jacobian(force, 1.5 * self.stiffness * root, jac);
+        span.add_load_jacobian(force, stiffness, jac);
     }
 }
 
@@ -107,13 +112,14 @@ mod tests {
         let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3);
         // Lift the TCS by 0.25 mm: δ = 1.25 + 2 − 3 = 0.25.
         let pose = Pose { theta: 0.0, p: Vector2::new(0.0, 0.25) };
-        let s = c.state(&pose);
+        let s = c.state(&pose, &pose.rotation());
         assert!((s.penetration - 0.25).abs() < 1e-15);
         assert!((s.force - c.stiffness * 0.125).abs() < 1e-12);
         assert!(s.load.y < 0.0 && s.load.x.abs() < 1e-15);
         // b_c = O_b + n (r_b + δ/2) = (0, 1.25 + 2.125).
         assert!((s.point - Vector2::new(0.0, 3.375)).norm() < 1e-14);
-        let gap = c.state(&Pose { theta: 0.0, p: Vector2::new(0.0, -0.1) });
+        let lower = Pose { theta: 0.0, p: Vector2::new(0.0, -0.1) };
+        let gap = c.state(&lower, &lower.rotation());
         assert_eq!((gap.force, gap.load), (0.0, Vector3::zeros()));
     }
 }
