@@ -123,15 +123,17 @@ pub fn analyse(
                     let mut sorted = v.clone();
                     sorted.sort_by(f64::total_cmp);
                     let seed = design.seed ^ (o as u64).wrapping_mul(0x9E37);
+                    let [mean_ci, std_dev_ci] = bootstrap(v.len(), resamples, seed, |idx| {
+                        let resample = idx.iter().map(|&i| v[i]);
+                        [mean_of(resample.clone()), std_dev_of(resample)]
+                    });
                     McStats {
                         output: out.clone(),
                         n: v.len(),
                         mean: mean(&v),
-                        mean_ci: bootstrap(v.len(), resamples, seed, |idx| mean_of(idx.iter().map(|&i| v[i]))),
+                        mean_ci,
                         std_dev: std_dev(&v),
-                        std_dev_ci: bootstrap(v.len(), resamples, seed + 1, |idx| {
-                            std_dev_of(idx.iter().map(|&i| v[i]))
-                        }),
+                        std_dev_ci,
                         percentiles: PCTS.map(|p| percentile(&sorted, p)),
                     }
                 })
@@ -161,9 +163,8 @@ pub fn analyse(
                         n: e.len(),
                         mu: mean(e),
                         mu_star: mean(&abs),
-                        mu_star_ci: bootstrap(abs.len(), resamples, seed, |idx| {
-                            idx.iter().map(|&i| abs[i]).sum::<f64>() / idx.len() as f64
-                        }),
+                        mu_star_ci: bootstrap(abs.len(), resamples, seed, |idx| [mean_of(idx.iter().map(|&i| abs[i]))])
+                            [0],
                         sigma: std_dev(e),
                     });
                 }
@@ -198,15 +199,18 @@ pub fn analyse(
                 };
                 for (j, parameter) in parameters.iter().enumerate() {
                     let seed = design.seed ^ ((o * k + j) as u64).wrapping_mul(0x9E37);
-                    let rows_of = |idx: &[usize]| idx.iter().map(|&i| complete[i]).collect::<Vec<usize>>();
+                    let [first_order_ci, total_order_ci] = bootstrap(complete.len(), resamples, seed, |idx| {
+                        let rows: Vec<usize> = idx.iter().map(|&i| complete[i]).collect();
+                        [s1(&rows, j), st(&rows, j)]
+                    });
                     indices.push(SobolIndex {
                         output: out.clone(),
                         parameter: parameter.clone(),
                         n: complete.len(),
                         first_order: s1(&complete, j),
-                        first_order_ci: bootstrap(complete.len(), resamples, seed, |idx| s1(&rows_of(idx), j)),
+                        first_order_ci,
                         total_order: st(&complete, j),
-                        total_order_ci: bootstrap(complete.len(), resamples, seed + 1, |idx| st(&rows_of(idx), j)),
+                        total_order_ci,
                     });
                 }
             }

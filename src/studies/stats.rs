@@ -48,25 +48,31 @@ pub struct Interval {
     pub high: f64,
 }
 
-/// Percentile bootstrap of `stat` over resamples of the indices 0..n (seeded; resample b
-/// draws from its own stream, so the result does not depend on the thread count).
-pub fn bootstrap(n: usize, resamples: usize, seed: u64, stat: impl Fn(&[usize]) -> f64 + Sync) -> Interval {
+/// Percentile bootstraps of the K statistics `stat` returns, over the same resamples of the
+/// indices 0..n (seeded; resample b draws from its own stream, so the result does not depend
+/// on the thread count).
+pub fn bootstrap<const K: usize>(
+    n: usize,
+    resamples: usize,
+    seed: u64,
+    stat: impl Fn(&[usize]) -> [f64; K] + Sync,
+) -> [Interval; K] {
     if n == 0 || resamples == 0 {
-        return Interval { low: f64::NAN, high: f64::NAN };
+        return [Interval { low: f64::NAN, high: f64::NAN }; K];
     }
-    let mut values: Vec<f64> = (0..resamples)
+    let values: Vec<[f64; K]> = (0..resamples)
         .into_par_iter()
         .map(|b| {
             let mut rng = SplitMix64::for_item(seed, b as u64);
             let idx: Vec<usize> = (0..n).map(|_| rng.below(n)).collect();
             stat(&idx)
         })
-        .collect::<Vec<f64>>()
-        .into_iter()
-        .filter(|v| v.is_finite())
         .collect();
-    values.sort_by(f64::total_cmp);
-    Interval { low: percentile(&values, 2.5), high: percentile(&values, 97.5) }
+    std::array::from_fn(|k| {
+        let mut v: Vec<f64> = values.iter().map(|s| s[k]).filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        Interval { low: percentile(&v, 2.5), high: percentile(&v, 97.5) }
+    })
 }
 
 /// Standard normal deviate from two uniforms (Box–Muller).
@@ -95,7 +101,14 @@ mod tests {
         let mut g = SplitMix64::new(11);
         let x: Vec<f64> = (0..20000).map(|_| gaussian(&mut g)).collect();
         assert!(mean(&x).abs() < 0.03 && (std_dev(&x) - 1.0).abs() < 0.02);
-        let ci = bootstrap(x.len(), 200, 5, |idx| idx.iter().map(|&i| x[i]).sum::<f64>() / idx.len() as f64);
+        let [ci, sd] = bootstrap(x.len(), 200, 5, |idx| {
+            let resample = idx.iter().map(|&i| x[i]);
+            [mean_of(resample.clone()), std_dev_of(resample)]
+        });
         assert!(ci.low < mean(&x) && mean(&x) < ci.high && ci.high - ci.low < 0.05);
+        assert!(sd.low < std_dev(&x) && std_dev(&x) < sd.high && sd.high - sd.low < 0.05);
+        // The resample's mean and its copy's mean agree to the bit.
+        let [again] = bootstrap(x.len(), 200, 5, |idx| [mean(&idx.iter().map(|&i| x[i]).collect::<Vec<_>>())]);
+        assert_eq!(again, ci);
     }
 }
