@@ -217,6 +217,10 @@ struct SolverArgs {
     /// Seed of the multi-start.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Run LM on (A, B) as MINPACK's lmder does, instead of on B with A eliminated by variable
+    /// projection (the same minimum, in more steps).
+    #[arg(long)]
+    no_projection: bool,
 }
 
 impl SolverArgs {
@@ -224,6 +228,7 @@ impl SolverArgs {
         SolverSettings {
             kind: self.solver,
             multistart: (self.multistart > 1).then_some(MultiStart { starts: self.multistart, seed: self.seed }),
+            separable: !self.no_projection,
             ..SolverSettings::default()
         }
     }

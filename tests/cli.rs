@@ -75,6 +75,30 @@ fn run_writes_every_output_and_prints_the_summary() {
 }
 
 #[test]
+fn calibrate_without_projection_reaches_the_same_minima_by_another_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let fits = |name: &str, extra: &[&str]| {
+        let fitted = dir.path().join(name).join("fitted.json");
+        let mut args = vec!["calibrate", "atlas_geometry/borucka2019.toml", "--out", fitted.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = talus(&args);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        read_csv(&dir.path().join(name).join("fitted.csv"))
+    };
+    let ((header, projected), (_, full)) = (fits("projected", &[]), fits("full", &["--no-projection"]));
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let mut paths_differ = false;
+    for (p, f) in projected.iter().zip(&full) {
+        for name in ["A_n", "B"] {
+            let (x, y): (f64, f64) = (p[col(name)].parse().unwrap(), f[col(name)].parse().unwrap());
+            assert!((x - y).abs() <= 1e-9 * y.abs(), "{}: {name} {x} vs {y}", p[0]);
+        }
+        paths_differ |= p[col("evaluations")] != f[col("evaluations")];
+    }
+    assert!(paths_differ);
+}
+
+#[test]
 fn calibrate_then_sweep_reloads_the_fitted_model() {
     let dir = tempfile::tempdir().unwrap();
     let fitted = dir.path().join("fitted.json");
