@@ -31,9 +31,15 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// Uniform integer in 0..n.
+    /// Uniform integer in 0..n (0 for n = 0).
     pub fn below(&mut self, n: usize) -> usize {
-        (self.uniform() * n as f64) as usize % n.max(1)
+        let k = (self.uniform() * n as f64) as usize;
+        // u·n can round up to n itself; wrap it to 0 without an integer division.
+        if k >= n {
+            k - n
+        } else {
+            k
+        }
     }
 }
 
@@ -56,6 +62,19 @@ pub fn latin_hypercube(n: usize, dim: usize, rng: &mut SplitMix64) -> Vec<Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn below_stays_in_range_and_wraps_like_a_modulo() {
+        let mut g = SplitMix64::new(7);
+        for n in [0usize, 1, 2, 3, 10, 1000, 100_003] {
+            for _ in 0..2000 {
+                let mut h = g.clone();
+                let k = g.below(n);
+                assert!(k < n.max(1));
+                assert_eq!(k, (h.uniform() * n as f64) as usize % n.max(1));
+            }
+        }
+    }
 
     #[test]
     fn splitmix_reference_values() {
