@@ -106,6 +106,8 @@ struct Projected {
     /// Σ (w t)² over the slack points, whose residuals no parameter changes.
     slack_rss: f64,
     n: usize,
+    /// The lower bound of B, which steps approach by at most half the distance.
+    lower_b: f64,
 }
 
 #[derive(Clone, Copy)]
@@ -118,7 +120,7 @@ struct ProjectedPoint {
 }
 
 impl Projected {
-    fn new(law: Law, m: &Member, fixed_a: Option<f64>) -> Projected {
+    fn new(law: Law, m: &Member, fixed_a: Option<f64>, lower_b: f64) -> Projected {
         let mut taut = Vec::with_capacity(m.strain.len());
         let mut slack_rss = 0.0;
         for ((&strain, &t), &w) in m.strain.iter().zip(&m.target).zip(&m.weight) {
@@ -128,7 +130,7 @@ impl Projected {
                 slack_rss += (w * t).powi(2);
             }
         }
-        Projected { law, fixed_a, taut, slack_rss, n: m.strain.len() }
+        Projected { law, fixed_a, taut, slack_rss, n: m.strain.len(), lower_b }
     }
 
     /// g and ∂g/∂B at every taut point, and A(B) with its derivative.
@@ -156,6 +158,10 @@ impl Projected {
 impl ScalarLeastSquares for Projected {
     fn n_residuals(&self) -> usize {
         self.n
+    }
+
+    fn lower_bound(&self) -> f64 {
+        self.lower_b
     }
 
     fn evaluate(&mut self, b: f64) -> ScalarEval {
@@ -193,7 +199,7 @@ fn separable_outcome(
     {
         return Ok(None);
     }
-    let mut problem = Projected::new(law, &m.member, m.fixed[0]);
+    let mut problem = Projected::new(law, &m.member, m.fixed[0], params.specs[1].lower);
     let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, m.start_b.unwrap_or(m.literature[1]), solver.max_iterations)
     else {
         return Ok(None);
@@ -553,11 +559,66 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        /// On random noisy data the projected fit and LM on (A, B) (run to tight tolerances)
+        /// reach the same minimum, and the projected one is no worse.
+        #[test]
+        fn the_projected_minimum_is_the_full_minimum(a in 0.05f64..2.0, b in 5.0f64..60.0,
+                                                   strains in proptest::collection::vec(-0.05f64..0.12, 3..7),
+                                                   noise in proptest::collection::vec(-0.05f64..0.05, 7)) {
+            let law = Law::Funk;
+            let mut m = synthetic(law, [a, b], &strains);
+            for (t, e) in m.member.target.iter_mut().zip(&noise) {
+                *t *= 1.0 + e;
+            }
+            proptest::prop_assume!(strains.iter().filter(|&&e| e > 0.01).count() >= 3);
+            let tight = SolverSettings { ftol: 1e-15, xtol: 1e-15, ..SolverSettings::default() };
+            let run = |separable| {
+                let s = SolverSettings { separable, ..tight };
+                fit_group(law, std::slice::from_ref(&m), [false; 2], &OPEN, &s, Sigma::Relative).unwrap().remove(0)
+            };
+            let (projected, full) = (run(true), run(false));
+            let scale = m.member.target.iter().fold(0.0, |x: f64, t| x.max(t.abs()));
+            proptest::prop_assume!(full.status == FitStatus::Determined && full.active_bounds.is_empty());
+            proptest::prop_assert_eq!(projected.status, FitStatus::Determined);
+            // Along the A–B valley (correlation near -1) lmder stops where the sum of squares is
+            // flat to rounding, up to ~1e-6 away in ill-conditioned cases: far inside the standard
+            // errors. The projected fit sits on the normal equations Jᵀf = 0 to rounding.
+            let (se_a, se_b) = (projected.std_error_a.unwrap(), projected.std_error_b.unwrap());
+            proptest::prop_assert!((projected.a - full.a).abs() <= 1e-3 * se_a + 1e-9 * full.a, "A {} vs {} (se {se_a})", projected.a, full.a);
+            proptest::prop_assert!((projected.b - full.b).abs() <= 1e-3 * se_b + 1e-9 * full.b, "B {} vs {} (se {se_b})", projected.b, full.b);
+            let problem = GroupFitProblem { law, members: vec![m.member.clone()], layout: vec![[0, 1]] };
+            let x = DVector::from_vec(vec![projected.a, projected.b]);
+            let (f, j) = (problem.apply(&x).unwrap(), problem.jacobian(&x).unwrap());
+            for k in 0..2 {
+                let cosine = (j.column(k).dot(&f) / (j.column(k).norm() * f.norm())).abs();
+                // The residuals themselves carry rounding of ε·|target|, which floors the cosine.
+                let floor = 16.0 * f64::EPSILON * scale * (strains.len() as f64).sqrt() / f.norm();
+                proptest::prop_assert!(cosine < 1e-12 + floor, "cosine {cosine} (floor {floor})");
+            }
+            proptest::prop_assert!(projected.rms_residual_n <= full.rms_residual_n * (1.0 + 1e-10) + 1e-14 * scale);
+        }
+    }
+
+    #[test]
+    fn the_projected_fit_does_not_land_on_the_linear_plateau_at_b_zero() {
+        // From B = 34.62 the first Gauss–Newton step points far below B = 0; a step to B ≈ 0
+        // (where the law is a line, a plateau of the sum of squares) used to end the fit there,
+        // at A = 2.9e15, B = 7e-15, with 20 times the residual of the minimum.
+        let strains = [0.05407952088042241, 0.02046862651932019, 0.0, 0.11805089660192924];
+        let noise = [0.010251124875631968, 0.04973674780073829, 0.0, 0.029490393696496895];
+        let mut m = synthetic(Law::Funk, [1.9203531124583357, 6.969834002026229], &strains);
+        m.member.target.iter_mut().zip(noise).for_each(|(t, e)| *t *= 1.0 + e);
+        let (projected, full) = (fit_with(Law::Funk, &m, true), fit_with(Law::Funk, &m, false));
+        assert!((projected.b / 7.289325895855 - 1.0).abs() < 1e-11, "{projected:?}");
+        assert!((projected.a / full.a - 1.0).abs() < 1e-9 && (projected.b / full.b - 1.0).abs() < 1e-9);
+    }
+
     #[test]
     fn projected_residual_derivative_matches_central_differences() {
         for fixed_a in [None, Some(0.5)] {
             let m = noisy(Law::Funk, [0.41, 22.5], &[0.02, 0.05, 0.09, -0.01]);
-            let mut p = Projected::new(Law::Funk, &m.member, fixed_a);
+            let mut p = Projected::new(Law::Funk, &m.member, fixed_a, 0.0);
             let (b, h) = (19.0, 1e-6);
             let at = p.evaluate(b);
             let half_rss = |p: &mut Projected, b: f64| 0.5 * p.evaluate(b).fnorm.powi(2);

@@ -528,6 +528,10 @@ pub trait ScalarLeastSquares {
     /// Number of residuals m (for the rank tolerance, as for an m×1 Jacobian).
     fn n_residuals(&self) -> usize;
     fn evaluate(&mut self, x: f64) -> ScalarEval;
+    /// A bound x must stay above; a step toward it covers at most half the distance.
+    fn lower_bound(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
 }
 
 /// ‖f‖, Jᵀf and ‖J‖ at one point.
@@ -549,27 +553,30 @@ pub struct ScalarResult {
     pub termination: LmTermination,
 }
 
-/// Gauss–Newton steps on the normal equation Jᵀf = 0 after convergence, kept while they
-/// shrink |Jᵀf|: at the minimum ‖f‖ is flat to rounding, so the ratio test can no longer
-/// tell a better point from a worse one, while Jᵀf still can; this fixes the last digits
-/// independently of the path that led there.
+/// Solves the normal equation Jᵀf = 0 after convergence, kept step by step while |Jᵀf|
+/// shrinks: at the minimum ‖f‖ is flat to rounding, so the ratio test can no longer tell a
+/// better point from a worse one, while Jᵀf still can. The first step is Gauss–Newton's
+/// (slope JᵀJ), later ones are secant steps on Jᵀf, which converge however large the
+/// residual; this fixes the last digits independently of the path that led there.
 fn polish<P: ScalarLeastSquares>(problem: &mut P, out: &mut ScalarResult, mut at: ScalarEval) {
+    let mut slope = at.jnorm * at.jnorm;
     for _ in 0..POLISH_STEPS {
-        if at.jnorm == 0.0 || at.jtf == 0.0 {
+        if slope == 0.0 || at.jtf == 0.0 || !slope.is_finite() {
             return;
         }
-        let x = out.x - at.jtf / (at.jnorm * at.jnorm);
+        let x = out.x - at.jtf / slope;
         let next = problem.evaluate(x);
         out.evaluations += 1;
         if !(next.jtf.abs() < at.jtf.abs() && next.fnorm.is_finite()) {
             return;
         }
+        slope = (next.jtf - at.jtf) / (x - out.x);
         (out.x, out.fnorm, at) = (x, next.fnorm, next);
     }
 }
 
-/// Most polishing steps; each gains digits at the rate Gauss–Newton converges.
-const POLISH_STEPS: usize = 4;
+/// Most polishing steps.
+const POLISH_STEPS: usize = 6;
 
 impl LevenbergMarquardt {
     /// The same algorithm on one parameter, on the stack and without argmin's Executor (a
@@ -624,6 +631,12 @@ impl LevenbergMarquardt {
             let s = at.jnorm / diag;
             let c = if at.jnorm == 0.0 { 0.0 } else { at.jtf / at.jnorm };
             loop {
+                // The step points down when c > 0; toward the bound, the region keeps at least
+                // half the distance to it, so one step cannot land at the bound (B → 0 turns
+                // every exponential law into a line, a plateau LM would stop on).
+                if c > 0.0 {
+                    region.delta = region.delta.min(0.5 * (out.x - problem.lower_bound()) / diag);
+                }
                 let mut a = [0.0];
                 region.par = lmpar(&[s], &[c], 1, region.delta, region.par, s * rank_scale, &mut a);
                 let pnorm = a[0].abs();
