@@ -199,9 +199,11 @@ fn separable_outcome(
     {
         return Ok(None);
     }
-    let mut problem = Projected::new(law, &m.member, m.fixed[0], params.specs[1].lower);
-    let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, m.start_b.unwrap_or(m.literature[1]), solver.max_iterations)
-    else {
+    let b_spec = &params.specs[1];
+    let mut problem = Projected::new(law, &m.member, m.fixed[0], b_spec.lower);
+    // The mapped start only where the bounds allow it; the literature value is inside them.
+    let start = m.start_b.filter(|b| b_spec.lower < *b && *b < b_spec.upper).unwrap_or(m.literature[1]);
+    let Ok(r) = solver.lm()?.minimize_scalar(&mut problem, start, solver.max_iterations) else {
         return Ok(None);
     };
     let (a, b) = (problem.project(r.x).0, r.x);
@@ -612,6 +614,19 @@ mod tests {
         let (projected, full) = (fit_with(Law::Funk, &m, true), fit_with(Law::Funk, &m, false));
         assert!((projected.b / 7.289325895855 - 1.0).abs() < 1e-11, "{projected:?}");
         assert!((projected.a / full.a - 1.0).abs() < 1e-9 && (projected.b / full.b - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_mapped_start_outside_the_bounds_is_not_used() {
+        let mut m = noisy(Law::Funk, [0.3, 30.0], &[0.05, 0.08, 0.1]);
+        m.start_b = Some(5.0);
+        let bounds = [[0.0, f64::INFINITY], [10.0, f64::INFINITY]];
+        let s = SolverSettings::default();
+        let r = fit_group(Law::Funk, std::slice::from_ref(&m), [false; 2], &bounds, &s, Sigma::Relative).unwrap();
+        m.start_b = None;
+        let plain = fit_group(Law::Funk, std::slice::from_ref(&m), [false; 2], &bounds, &s, Sigma::Relative).unwrap();
+        assert_eq!(r, plain);
+        assert!(r[0].b > 10.0 && r[0].status == FitStatus::Determined, "{:?}", r[0]);
     }
 
     #[test]

@@ -634,8 +634,9 @@ impl LevenbergMarquardt {
                 // The step points down when c > 0; toward the bound, the region keeps at least
                 // half the distance to it, so one step cannot land at the bound (B → 0 turns
                 // every exponential law into a line, a plateau LM would stop on).
-                if c > 0.0 {
-                    region.delta = region.delta.min(0.5 * (out.x - problem.lower_bound()) / diag);
+                let room = out.x - problem.lower_bound();
+                if c > 0.0 && room > 0.0 {
+                    region.delta = region.delta.min(0.5 * room / diag);
                 }
                 let mut a = [0.0];
                 region.par = lmpar(&[s], &[c], 1, region.delta, region.par, s * rank_scale, &mut a);
