@@ -608,27 +608,23 @@ impl LevenbergMarquardt {
             return Ok(out);
         }
         let rank_scale = problem.n_residuals().max(1) as f64 * f64::EPSILON;
-        // In one dimension the scaling D = 1 loses nothing: the first radius is the step bound
-        // times |x0| and every update is relative, so the run is invariant to the units of x.
-        // MINPACK's running maximum of ‖J‖ (its mode 1) would shrink the radius in x's units
-        // whenever ‖J‖ grows, and crawl across a plateau of ‖f‖ in steps of constant length.
-        let diag = 1.0;
-        let (mut xnorm, mut region) = (0.0, Region { delta: 0.0, par: 0.0 });
+        // In one dimension the scaling D = 1 loses nothing (so ‖D x‖ = |x| and the step is
+        // the scaled step): the first radius is the step bound times |x0| and every update is
+        // relative, so the run is invariant to the units of x. MINPACK's running maximum of ‖J‖
+        // (its mode 1) would shrink the radius in x's units whenever ‖J‖ grows, and crawl
+        // across a plateau of ‖f‖ in steps of constant length.
+        let mut region = Region { delta: tol.initial_radius(x0.abs()), par: 0.0 };
         for iteration in 0..max_iters {
             if !(at.jtf.is_finite() && at.jnorm.is_finite()) {
                 return Err(solver_error(format!("Jacobian is not finite at x = {}", out.x)));
             }
             out.iterations += 1;
-            if iteration == 0 {
-                xnorm = out.x.abs();
-                region.delta = tol.initial_radius(xnorm);
-            }
             let gnorm = if at.jnorm == 0.0 { 0.0 } else { (at.jtf / (at.fnorm * at.jnorm)).abs() };
             if gnorm <= tol.gtol {
                 out.termination = LmTermination::Gtol;
                 return Ok(out);
             }
-            let s = at.jnorm / diag;
+            let s = at.jnorm;
             let c = if at.jnorm == 0.0 { 0.0 } else { at.jtf / at.jnorm };
             loop {
                 // The step points down when c > 0; toward the bound, the region keeps at least
@@ -636,7 +632,7 @@ impl LevenbergMarquardt {
                 // every exponential law into a line, a plateau LM would stop on).
                 let room = out.x - problem.lower_bound();
                 if c > 0.0 && room > 0.0 {
-                    region.delta = region.delta.min(0.5 * room / diag);
+                    region.delta = region.delta.min(0.5 * room);
                 }
                 let mut a = [0.0];
                 region.par = lmpar(&[s], &[c], 1, region.delta, region.par, s * rank_scale, &mut a);
@@ -644,16 +640,15 @@ impl LevenbergMarquardt {
                 if iteration == 0 {
                     region.delta = region.delta.min(pnorm);
                 }
-                let x_new = out.x + a[0] / diag;
+                let x_new = out.x + a[0];
                 let trial = problem.evaluate(x_new);
                 out.evaluations += 1;
                 let fnorm1 = if trial.fnorm.is_finite() { trial.fnorm } else { f64::INFINITY };
                 let judged = region.judge(out.fnorm, fnorm1, pnorm, (s * a[0]).abs());
                 if judged.accepted {
                     (out.x, out.fnorm, at) = (x_new, fnorm1, trial);
-                    xnorm = (diag * out.x).abs();
                 }
-                if let Some(t) = tol.test(&judged, out.fnorm, region.delta, xnorm, gnorm, out.evaluations) {
+                if let Some(t) = tol.test(&judged, out.fnorm, region.delta, out.x.abs(), gnorm, out.evaluations) {
                     out.termination = t;
                     if t.converged() {
                         polish(problem, &mut out, at);
