@@ -140,7 +140,7 @@ fn a_step_that_cannot_converge_is_marked_not_hidden() {
     let s = sweep(&model, &SweepSpec { from_nm: -1.0, to_nm: 1.0, steps: 3 }, &strict);
     assert_eq!(s.failed_loads(), vec![-1.0, 1.0]);
     assert!(s.points[1].accepted, "M = 0 is exactly neutral");
-    assert!(s.points[0].residual_l1 > 0.0 && s.points[0].bisections > 0);
+    assert!(s.points[0].residual_l1 > 0.0 && s.points[0].reason.is_some(), "{:?}", s.points[0]);
 }
 
 /// SciPy 1.x `least_squares(method='lm')` (MINPACK) with the analytic Jacobian and all tolerances

@@ -11,6 +11,7 @@ use plotters::prelude::*;
 use serde::Deserialize;
 
 use super::summary::Summary;
+use super::tables::SWEEP_TEXT_COLUMNS;
 use super::write_atomic;
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
@@ -234,12 +235,11 @@ impl SweepTable {
             let row = record
                 .iter()
                 .enumerate()
-                .map(|(i, v)| {
-                    if i == accepted {
-                        Ok(1.0)
-                    } else {
-                        v.parse::<f64>().map_err(|_| parse(format!("{v:?} in `{}` is not a number", columns[i])))
-                    }
+                .map(|(i, v)| match v {
+                    _ if SWEEP_TEXT_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
+                    "true" => Ok(1.0),
+                    "false" => Ok(0.0),
+                    _ => v.parse::<f64>().map_err(|_| parse(format!("{v:?} in `{}` is not a number", columns[i]))),
                 })
                 .collect::<Result<Vec<f64>>>()?;
             rows.push(row);

@@ -2,7 +2,7 @@
 
 use crate::calibration::fit::FitReport;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
-use crate::statics::sweep::Sweep;
+use crate::statics::sweep::{Control, Sweep};
 use crate::targets::Targets;
 
 /// A CSV table in memory: a header row, then the rows.
@@ -28,13 +28,22 @@ pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
     h.extend(model.cables.iter().map(|c| format!("force_{}_n", c.name)));
     h.push("contact_force_n".into());
     h.extend(model.contacts.iter().map(|c| format!("penetration_{}_mm", c.name)));
-    h.extend(["iterations", "evaluations", "bisections"].map(String::from));
+    h.extend(
+        ["stable", "min_eigenvalue", "stiffness_nm_per_rad", "method", "reason", "iterations", "evaluations"]
+            .map(String::from),
+    );
     h
 }
 
-/// One row per load: pose in the paper's sense (θ \[deg\], plantarflexion positive), the
-/// residual |ΣFx| + |ΣFy| + |ΣM|, and per element strain, force and penetration. Loads that
-/// were not accepted keep their residual but show NaN for every result column.
+/// Text columns of a sweep table (everything else is a number or a boolean).
+pub const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
+
+/// One row per load (or prescribed angle): the external moment (the reaction under angle
+/// control), pose in the paper's sense (θ \[deg\], plantarflexion positive), the residual
+/// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a
+/// constant moment (smallest eigenvalue of the tangent stiffness, and the rotational stiffness
+/// dM/dθ [N·m/rad]), how it was solved, and for a load not accepted the reason, with NaN in
+/// every result column.
 pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
     let header = sweep_header(model);
     let rows: Vec<Vec<String>> = sweep
@@ -50,10 +59,19 @@ pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
                 row.push(num(s.contact_force()));
                 row.extend(s.contacts.iter().map(|c| num(c.penetration)));
             } else {
-                row.extend(["NaN".into(), "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
+                let theta = if sweep.control == Control::Angle { num(paper_angle_deg(p.q[0])) } else { "NaN".into() };
+                row.extend([theta, "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
                 row.extend(std::iter::repeat_n("NaN".to_string(), 2 * model.cables.len() + 1 + model.contacts.len()));
             }
-            row.extend([p.iterations.to_string(), p.evaluations.to_string(), p.bisections.to_string()]);
+            match p.stability {
+                Some(st) => {
+                    row.extend([st.stable().to_string(), num(st.min_eigenvalue), num(st.rotational_stiffness / 1000.0)])
+                }
+                None => row.extend(["NaN".into(), "NaN".into(), "NaN".into()]),
+            }
+            row.push(p.method.name().into());
+            row.push(p.reason.map_or(String::new(), |r| r.name().into()));
+            row.extend([p.iterations.to_string(), p.evaluations.to_string()]);
             row
         })
         .collect();

@@ -51,12 +51,27 @@ impl Cable {
         CableState { length: span.length, strain, force, load: span.load(force) }
     }
 
-    /// Adds this cable's load and its Jacobian in q to the running sums; a slack cable adds
-    /// nothing and costs no `exp`.
-    pub fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
+    /// Strain energy \[N·mm\]: slack length times the law's energy per unit length.
+    pub fn energy(&self, pose: &Pose, rotation: &Matrix2<f64>) -> f64 {
         let span = self.span(pose, rotation);
         let strain = (span.length - self.slack_length) / self.slack_length;
-        if strain < 0.0 {
+        self.slack_length * self.law.energy(self.params, strain)
+    }
+
+    /// Adds this cable's load and its Jacobian in q to the running sums; a slack cable adds
+    /// nothing and costs no `exp`. At exactly zero strain the stiffness is the law's right
+    /// derivative (loading out of slack) when `taut_at_kink`, else zero (the slack side).
+    pub fn accumulate(
+        &self,
+        pose: &Pose,
+        rotation: &Matrix2<f64>,
+        taut_at_kink: bool,
+        load: &mut Vector3<f64>,
+        jac: &mut Matrix3<f64>,
+    ) {
+        let span = self.span(pose, rotation);
+        let strain = (span.length - self.slack_length) / self.slack_length;
+        if strain < 0.0 || (strain == 0.0 && !taut_at_kink) {
             return;
         }
         let e = self.law.eval(self.params, strain);

@@ -81,7 +81,18 @@ impl Contact {
         ContactState { penetration, force, point, load: span.load(force) }
     }
 
-    /// Adds this pair's load and Jacobian in q; a pair not in contact adds nothing.
+    /// Elastic energy (2/5) K δ^2.5 \[N·mm\], whose δ-derivative is the Hertz force (Eq. 11).
+    pub fn energy(&self, pose: &Pose, rotation: &Matrix2<f64>) -> f64 {
+        let span = self.span(pose, rotation);
+        let penetration = span.length + self.r_b - self.r_a;
+        if penetration <= 0.0 {
+            return 0.0;
+        }
+        0.4 * self.hertz(penetration).0 * penetration
+    }
+
+    /// Adds this pair's load and Jacobian in q; a pair not in contact adds nothing (at δ = 0
+    /// both the force and its stiffness 1.5 K δ^0.5 vanish: no kink to choose a side of).
     pub fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
         let span = self.span(pose, rotation);
         let penetration = span.length + self.r_b - self.r_a;

@@ -70,6 +70,33 @@ impl Law {
         LawEval { force: a * g.force, d_strain: a * g.d_strain, d_params: [g.force, a * g.d_params[1]] }
     }
 
+    /// Strain energy per unit slack length [N], ∫₀^ε F dε (zero when slack): the potential whose
+    /// strain derivative is the force, so that equilibria of the planar model are stationary
+    /// points of one energy and the tangent stiffness is symmetric.
+    pub fn energy(self, [a, b]: [f64; 2], strain: f64) -> f64 {
+        if strain <= 0.0 {
+            return 0.0;
+        }
+        let x = b * strain;
+        match self {
+            // A (expm1(Bε)/B − ε) = A ε (expm1(x) − x)/x, by its series where x is small.
+            Law::Funk => a * strain * excess_over_linear(x),
+            // A e⁻¹ (exp(Bε) − 1)/B = A e⁻¹ ε expm1(x)/x.
+            Law::Literal => {
+                let ratio = if x.abs() < 1e-8 { 1.0 + x / 2.0 } else { x.exp_m1() / x };
+                a * strain * ratio / std::f64::consts::E
+            }
+            Law::Blankevoort => {
+                let el = b;
+                if strain <= 2.0 * el {
+                    a * strain.powi(3) / (12.0 * el)
+                } else {
+                    a * (2.0 * el * el / 3.0 + ((strain - el).powi(2) - el * el) / 2.0)
+                }
+            }
+        }
+    }
+
     /// The law at A = 1, g(ε; B): every law here is linear in A (F = A g), which lets a fit
     /// eliminate A exactly (variable projection); `d_params[1]` is ∂g/∂B.
     pub fn shape(self, b: f64, strain: f64) -> LawEval {
@@ -97,6 +124,15 @@ fn exponential(b: f64, strain: f64, g: f64, e: f64) -> LawEval {
         return LawEval { force: 0.0, d_strain: b * e, d_params: [0.0; 2] };
     }
     LawEval { force: g, d_strain: b * e, d_params: [g, strain * e] }
+}
+
+/// (expm1(x) − x)/x, with its Taylor series below |x| = 0.01 where the difference cancels.
+fn excess_over_linear(x: f64) -> f64 {
+    if x.abs() < 0.01 {
+        x * (1.0 / 2.0 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0)))))
+    } else {
+        (x.exp_m1() - x) / x
+    }
 }
 
 /// Blankevoort's toe-linear law at ε ≥ 0 and k = 1, with transition parameter ε_l = `el`.
@@ -156,6 +192,39 @@ mod tests {
                     let (f3, f2) = (law.force([a, b], eps), law.force([a, mapped], ratio * eps));
                     assert!((f2 - c * f3).abs() <= 1e-12 * f3.abs(), "{law:?} ratio {ratio}: {f2} vs {f3}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn energy_hand_values() {
+        // Funk, A = 2, B = 10, ε = 0.1: 2 (expm1(1)/10 − 0.1) = 0.1436563656918090.
+        assert!((Law::Funk.energy([2.0, 10.0], 0.1) - 0.143_656_365_691_809).abs() < 1e-15);
+        // Literal, A = 3, B = 5, ε = 0.2: 3 e⁻¹ (e − 1)/5 = 0.3792723....
+        let hand = 3.0 / std::f64::consts::E * (std::f64::consts::E - 1.0) / 5.0;
+        assert!((Law::Literal.energy([3.0, 5.0], 0.2) - hand).abs() < 1e-15);
+        // Blankevoort k = 100, ε_l = 0.03: toe 100·0.03³/0.36 = 0.0075; linear at 0.1:
+        // 100 (2·0.0009/3 + (0.0049 − 0.0009)/2) = 0.26.
+        assert!((Law::Blankevoort.energy([100.0, 0.03], 0.03) - 0.0075).abs() < 1e-15);
+        assert!((Law::Blankevoort.energy([100.0, 0.03], 0.1) - 0.26).abs() < 1e-14);
+        for law in [Law::Funk, Law::Literal, Law::Blankevoort] {
+            assert_eq!(law.energy([2.0, 0.1], 0.0), 0.0);
+            assert_eq!(law.energy([2.0, 0.1], -0.2), 0.0);
+        }
+        // B = 0: the Funk law carries no force and stores nothing.
+        assert_eq!(Law::Funk.energy([2.0, 0.0], 0.3), 0.0);
+    }
+
+    #[test]
+    fn energy_derivative_is_the_force() {
+        for (law, p) in
+            [(Law::Funk, [0.2868, 34.62]), (Law::Literal, [0.2868, 34.62]), (Law::Blankevoort, [120.0, 0.05])]
+        {
+            for eps in [1e-5, 0.003, 0.008, 0.031, 0.09, 0.4] {
+                let h = 1e-6 * eps;
+                let fd = (law.energy(p, eps + h) - law.energy(p, eps - h)) / (2.0 * h);
+                let f = law.force(p, eps);
+                assert!((fd - f).abs() <= 1e-6 * f.abs() + 1e-12, "{law:?} at {eps}: {fd} vs {f}");
             }
         }
     }

@@ -1,23 +1,95 @@
 //! Static equilibrium of the TCS under an external moment (Eq. 19): damped Newton with a
-//! backtracking line search on static-size types, Levenberg–Marquardt as the fallback.
+//! backtracking line search on static-size types, and, where Newton cannot start (free play,
+//! kinks, folds), the scan of the reduced moment of [`super::bracket`].
 
-use argmin::core::{Error as ArgminError, Jacobian, Operator};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
 
 use super::model::{residual_l1, PlanarModel};
 use crate::error::{count_setting, positive_setting, Result};
-use crate::solver::lm::{minimize, LevenbergMarquardt};
 
 /// The paper's acceptance threshold on |ΣFx| + |ΣFy| + |ΣM| [N, N, N·mm].
 pub const ACCEPT_TOL: f64 = 1e-10;
 
 /// How an equilibrium was reached.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
+    /// Damped Newton on Eq. (19) from the predictor.
     Newton,
-    /// Newton stalled; Levenberg–Marquardt, then Newton again, reached it.
-    LevenbergMarquardt,
+    /// Newton could not be used; the reduced moment's root was scanned for and bracketed.
+    Bracketing,
+    /// Angle control: the forces balanced at a prescribed rotation.
+    Balance,
+}
+
+impl Method {
+    /// The name written in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Newton => "newton",
+            Method::Bracketing => "bracketing",
+            Method::Balance => "balance",
+        }
+    }
+}
+
+/// Why a load has no accepted equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FailureReason {
+    /// No pose within a full turn of the TCS balances the load: the reduced moment never
+    /// reaches it.
+    NoEquilibrium,
+    /// The reduced moment jumps across the load (a law with a jump at slack, such as
+    /// `literal`): no pose balances it to the tolerance.
+    Discontinuity,
+    /// The iteration budget ran out before the residual fell below the tolerance.
+    BudgetExhausted,
+    /// The line search found no descent (Newton's tangent is singular or misleading).
+    Stalled,
+    /// The model's forces are not finite at the poses tried (a law overflowing, degenerate
+    /// geometry).
+    NonFinite,
+    /// The branch has no equilibrium to start from (its neutral pose was not accepted).
+    Unreached,
+    /// Newton reached an equilibrium off the followed branch (unstable, turned against the
+    /// load or beyond 0.5 rad) and the scan was switched off.
+    LeftBranch,
+}
+
+impl FailureReason {
+    /// The name written in tables and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureReason::NoEquilibrium => "no-equilibrium",
+            FailureReason::Discontinuity => "discontinuity",
+            FailureReason::BudgetExhausted => "budget-exhausted",
+            FailureReason::Stalled => "stalled",
+            FailureReason::NonFinite => "non-finite",
+            FailureReason::Unreached => "unreached",
+            FailureReason::LeftBranch => "left-branch",
+        }
+    }
+
+    /// What the name means, for error messages.
+    pub fn explain(self) -> &'static str {
+        match self {
+            FailureReason::NoEquilibrium => "no pose within a full turn balances this moment",
+            FailureReason::Discontinuity => "the joint's moment jumps across this load (a law with a jump at slack)",
+            FailureReason::BudgetExhausted => "the iteration budget ran out",
+            FailureReason::Stalled => "the line search found no descent",
+            FailureReason::NonFinite => "the model's forces are not finite at the poses tried",
+            FailureReason::Unreached => "no accepted equilibrium to start this branch from",
+            FailureReason::LeftBranch => "Newton left the followed branch and the scan is off",
+        }
+    }
+}
+
+impl std::fmt::Display for FailureReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({})", self.name(), self.explain())
+    }
 }
 
 /// An accepted equilibrium.
@@ -32,13 +104,15 @@ pub struct Equilibrium {
     pub method: Method,
 }
 
-/// A solve that did not reach the threshold, with the best point it found.
+/// A solve that did not reach the threshold, with the best point it found (never a result)
+/// and why.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Failure {
     pub best_q: Vector3<f64>,
     pub best_residual_l1: f64,
     pub iterations: u32,
     pub evaluations: u32,
+    pub reason: FailureReason,
 }
 
 /// Damped Newton settings, built with validating `with_*` methods.
@@ -48,7 +122,7 @@ pub struct EquilibriumSolver {
     max_iterations: u32,
     min_damping: f64,
     max_step: [f64; 2],
-    lm_fallback: bool,
+    bracketing: bool,
 }
 
 impl Default for EquilibriumSolver {
@@ -58,7 +132,7 @@ impl Default for EquilibriumSolver {
             max_iterations: 30,
             min_damping: 1e-10,
             max_step: [0.1, 1.0],
-            lm_fallback: true,
+            bracketing: true,
         }
     }
 }
@@ -116,17 +190,23 @@ impl EquilibriumSolver {
         Ok(self)
     }
 
-    /// Whether to try Levenberg–Marquardt when Newton stalls.
-    pub fn with_lm_fallback(mut self, on: bool) -> Self {
-        self.lm_fallback = on;
+    /// Whether to scan the reduced moment when Newton fails (on by default; off leaves the
+    /// loads Newton cannot reach unaccepted).
+    pub fn with_bracketing(mut self, on: bool) -> Self {
+        self.bracketing = on;
         self
+    }
+
+    /// Whether the reduced-moment scan backs Newton up.
+    pub fn bracketing(&self) -> bool {
+        self.bracketing
     }
 
     pub fn tolerance(&self) -> f64 {
         self.tolerance
     }
 
-    /// Damped Newton from q0 without the fallback; Err carries the best point when it stalls.
+    /// Damped Newton from q0 alone; Err carries the best point when it stalls.
     pub fn newton(
         &self,
         model: &PlanarModel,
@@ -162,11 +242,21 @@ impl EquilibriumSolver {
                     method: Method::Newton,
                 });
             }
-            let stalled = Failure { best_q: q, best_residual_l1: l1, iterations: iteration, evaluations };
-            if iteration == self.max_iterations || !l1.is_finite() {
-                return Err(stalled);
+            let spent = evaluations;
+            let failure = move |reason| Failure {
+                best_q: q,
+                best_residual_l1: l1,
+                iterations: iteration,
+                evaluations: spent,
+                reason,
+            };
+            if !l1.is_finite() {
+                return Err(failure(FailureReason::NonFinite));
             }
-            let Some(mut dq) = solve3(&jac, &-r) else { return Err(stalled) };
+            if iteration == self.max_iterations {
+                return Err(failure(FailureReason::BudgetExhausted));
+            }
+            let Some(mut dq) = solve3(&jac, &-r) else { return Err(failure(FailureReason::Stalled)) };
             // Trust the linearisation only so far: θ is periodic and the cables kink at slack.
             let reach = (dq[0].abs() / self.max_step[0]).max(dq.fixed_rows::<2>(1).norm() / self.max_step[1]);
             if reach > 1.0 {
@@ -189,7 +279,7 @@ impl EquilibriumSolver {
                 }
                 alpha *= 0.5;
                 if alpha < self.min_damping {
-                    return Err(stalled);
+                    return Err(failure(FailureReason::Stalled));
                 }
             }
         }
@@ -206,69 +296,32 @@ impl EquilibriumSolver {
         self.solve_from(model, m_ext_nm, Guess::at(q0))
     }
 
-    /// As [`EquilibriumSolver::solve`], from a guess whose evaluation may be known.
+    /// As [`EquilibriumSolver::solve`], from a guess whose evaluation may be known: Newton,
+    /// then the reduced-moment scan from the guess's pose.
     pub fn solve_from(
         &self,
         model: &PlanarModel,
         m_ext_nm: f64,
         guess: Guess,
     ) -> std::result::Result<Equilibrium, Failure> {
-        let failure = match self.newton_from(model, m_ext_nm, guess) {
+        let newton = match self.newton_from(model, m_ext_nm, guess) {
             Ok(eq) => return Ok(eq),
             Err(f) => f,
         };
-        if !self.lm_fallback {
-            return Err(failure);
+        if !self.bracketing {
+            return Err(newton);
         }
-        let problem = EquilibriumProblem { model, m_ext_nm };
-        let lm = LevenbergMarquardt::new()
-            .with_ftol(1e-15)
-            .and_then(|s| s.with_xtol(1e-15))
-            .and_then(|s| s.with_max_evaluations(500))
-            .expect("constant settings are valid");
-        let Ok(result) = minimize(problem, DVector::from_column_slice(failure.best_q.as_slice()), lm, 1000) else {
-            return Err(failure);
-        };
-        let q_lm = Vector3::new(result.x[0], result.x[1], result.x[2]);
-        let spent = (failure.iterations + result.iterations as u32, failure.evaluations + result.evaluations as u32);
-        match self.newton(model, m_ext_nm, q_lm) {
-            Ok(eq) => Ok(Equilibrium {
-                iterations: eq.iterations + spent.0,
-                evaluations: eq.evaluations + spent.1,
-                method: Method::LevenbergMarquardt,
-                ..eq
+        match super::bracket::bracket(model, m_ext_nm, guess.q, self.tolerance) {
+            Ok(found) => Ok(Equilibrium {
+                iterations: found.equilibrium.iterations + newton.iterations,
+                evaluations: found.equilibrium.evaluations + newton.evaluations,
+                ..found.equilibrium
             }),
-            Err(f) => {
-                let better = f.best_residual_l1 < failure.best_residual_l1;
-                let best = if better { f } else { failure };
-                Err(Failure { iterations: f.iterations + spent.0, evaluations: f.evaluations + spent.1, ..best })
-            }
+            Err(f) => Err(Failure {
+                iterations: f.iterations + newton.iterations,
+                evaluations: f.evaluations + newton.evaluations,
+                ..f
+            }),
         }
-    }
-}
-
-/// Eq. (19) as a least-squares problem for the fallback.
-struct EquilibriumProblem<'a> {
-    model: &'a PlanarModel,
-    m_ext_nm: f64,
-}
-
-impl Operator for EquilibriumProblem<'_> {
-    type Param = DVector<f64>;
-    type Output = DVector<f64>;
-
-    fn apply(&self, q: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
-        let r = self.model.residual(&Vector3::new(q[0], q[1], q[2]), self.m_ext_nm);
-        Ok(DVector::from_column_slice(r.as_slice()))
-    }
-}
-
-impl Jacobian for EquilibriumProblem<'_> {
-    type Param = DVector<f64>;
-    type Jacobian = DMatrix<f64>;
-
-    fn jacobian(&self, q: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
-        let (_, j) = self.model.residual_and_jacobian(&Vector3::new(q[0], q[1], q[2]), self.m_ext_nm);
-        Ok(DMatrix::from_column_slice(3, 3, j.as_slice()))
     }
 }

@@ -71,19 +71,43 @@ impl PlanarModel {
     }
 
     /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external moment [N·m],
-    /// and their Jacobian in q (Eq. 19), in one pass.
+    /// and their Jacobian in q (Eq. 19), in one pass. A cable exactly at slack contributes the
+    /// stiffness of loading out of slack, which lets Newton leave neutral.
     pub fn residual_and_jacobian(&self, q: &Vector3<f64>, m_ext_nm: f64) -> (Vector3<f64>, Matrix3<f64>) {
+        self.assemble(q, m_ext_nm, true)
+    }
+
+    fn assemble(&self, q: &Vector3<f64>, m_ext_nm: f64, taut_at_kink: bool) -> (Vector3<f64>, Matrix3<f64>) {
         let pose = Pose::from_q(q);
         let rotation = pose.rotation();
         let mut load = Vector3::new(0.0, 0.0, external_moment_nmm(m_ext_nm));
         let mut jac = Matrix3::zeros();
         for c in &self.cables {
-            c.accumulate(&pose, &rotation, &mut load, &mut jac);
+            c.accumulate(&pose, &rotation, taut_at_kink, &mut load, &mut jac);
         }
         for c in &self.contacts {
             c.accumulate(&pose, &rotation, &mut load, &mut jac);
         }
         (load, jac)
+    }
+
+    /// The tangent stiffness at q (see [`tangent_stiffness`]) with every cable exactly at slack
+    /// counted slack: the stiffness that is certainly there whichever way the joint moves. It
+    /// differs from the Jacobian's only where a cable sits exactly at its kink, as every cable
+    /// does at neutral.
+    pub fn stiffness_at(&self, q: &Vector3<f64>) -> Matrix3<f64> {
+        let (r, jac) = self.assemble(q, 0.0, false);
+        tangent_stiffness(q, &r, &jac)
+    }
+
+    /// Elastic energy of all cables and contacts \[N·mm\]. The residual of Eq. (19) is the
+    /// negative gradient of V − M_z θ (its moment taken about the TFS origin, which equals the
+    /// generalised force in θ wherever the forces balance).
+    pub fn energy(&self, q: &Vector3<f64>) -> f64 {
+        let pose = Pose::from_q(q);
+        let rotation = pose.rotation();
+        self.cables.iter().map(|c| c.energy(&pose, &rotation)).sum::<f64>()
+            + self.contacts.iter().map(|c| c.energy(&pose, &rotation)).sum::<f64>()
     }
 
     /// Residual loads only (Eq. 19).
@@ -100,6 +124,25 @@ impl PlanarModel {
             contacts: self.contacts.iter().map(|c| c.state(&pose, &rotation)).collect(),
         }
     }
+}
+
+/// The tangent stiffness at q: the Hessian of the elastic energy in q = (θ, px, py), rows and
+/// columns in that order, from the residual `r` and Jacobian `jac` of Eq. (19) at q. It is
+/// symmetric (the forces derive from a potential and the external moment is constant); the
+/// residual's moment is about the TFS origin, so its θ row is shifted to the TCS origin first:
+/// Q_θ = M − p × F.
+pub fn tangent_stiffness(q: &Vector3<f64>, r: &Vector3<f64>, jac: &Matrix3<f64>) -> Matrix3<f64> {
+    let (px, py) = (q[1], q[2]);
+    let (fx, fy) = (r[0], r[1]);
+    let mut k = Matrix3::zeros();
+    for j in 0..3 {
+        k[(0, j)] = -jac[(2, j)] + px * jac[(1, j)] - py * jac[(0, j)];
+        k[(1, j)] = -jac[(0, j)];
+        k[(2, j)] = -jac[(1, j)];
+    }
+    k[(0, 1)] += fy;
+    k[(0, 2)] -= fx;
+    k
 }
 
 /// The acceptance measure of the paper: |ΣFx| + |ΣFy| + |ΣM|.
@@ -146,6 +189,43 @@ mod tests {
     }
 
     proptest! {
+        /// The residual is minus the gradient of the energy, the tangent stiffness is its
+        /// Hessian and is symmetric, at any pose, for every law.
+        #[test]
+        fn residual_and_stiffness_derive_from_the_energy(theta in -0.6f64..0.6, px in -2.0f64..2.0, py in -2.0f64..2.0,
+                                                         law in 0usize..3) {
+            let law = [Law::Funk, Law::Literal, Law::Blankevoort][law];
+            let atlas = bundled();
+            let params: Vec<[f64; 2]> = atlas.ligaments.iter()
+                .map(|l| if law == Law::Blankevoort { [90.0, 0.04] } else { [l.a * 0.8, l.b * 0.9] }).collect();
+            let m = PlanarModel::new(&atlas, law, &params);
+            let q = Vector3::new(theta, px, py);
+            let s = m.state(&q);
+            prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
+            prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
+            let (r, jac) = m.residual_and_jacobian(&q, 0.0);
+            let k = tangent_stiffness(&q, &r, &jac);
+            let scale = k.abs().max() + 1.0;
+            prop_assert!((k - k.transpose()).abs().max() <= 1e-9 * scale, "asymmetric {k}");
+            // Generalised forces (Q_θ, Fx, Fy) = −∇V, with Q_θ = M − p × F.
+            let generalised = |q: &Vector3<f64>| {
+                let r = m.residual(q, 0.0);
+                Vector3::new(r[2] - (q[1] * r[1] - q[2] * r[0]), r[0], r[1])
+            };
+            let g = generalised(&q);
+            for j in 0..3 {
+                let h = if j == 0 { 1e-7 } else { 1e-6 };
+                let mut dq = Vector3::zeros();
+                dq[j] = h;
+                let dv = (m.energy(&(q + dq)) - m.energy(&(q - dq))) / (2.0 * h);
+                prop_assert!((dv + g[j]).abs() <= 1e-6 * (g.abs().max() + 1.0), "dV/dq{j} = {dv} vs {}", -g[j]);
+                let dg = (generalised(&(q + dq)) - generalised(&(q - dq))) / (2.0 * h);
+                for i in 0..3 {
+                    prop_assert!((k[(i, j)] + dg[i]).abs() <= 1e-5 * scale, "K[{i},{j}] = {} vs {}", k[(i, j)], -dg[i]);
+                }
+            }
+        }
+
         /// The analytic Jacobian of Eq. (19) matches central differences away from kinks.
         #[test]
         fn jacobian_matches_central_differences(theta in -0.6f64..0.6, px in -2.0f64..2.0, py in -2.0f64..2.0,

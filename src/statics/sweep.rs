@@ -1,11 +1,18 @@
-//! Moment sweeps: equilibria at a list of external moments, marching outward from M = 0 in
-//! both directions with a tangent predictor, bisecting a load step that fails.
+//! Sweeps: equilibria at a list of external moments (moment control, the paper's
+//! simulations) or at a list of prescribed angles (angle control, as joint rigs measure
+//! laxity), marching outward from neutral in both directions. Under moment control each load
+//! starts from a tangent predictor and Newton; a load Newton cannot reach, or reaches off the
+//! followed branch, is found by the reduced-moment scan ([`super::bracket`]), which also
+//! reports snap-through.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, Failure, Guess, Method};
-use super::model::{residual_l1, PlanarModel};
+use super::angle::balance_at;
+use super::bracket::bracket;
+use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method};
+use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarModel};
+use super::stability::Stability;
 use crate::error::{Error, Result};
 
 /// Loads from `from_nm` to `to_nm` [N·m] in `steps` equal steps, ends included.
@@ -42,62 +49,183 @@ impl SweepSpec {
         Ok(())
     }
 
-    /// The loads [N·m], equally spaced, snapped to 12 significant digits of the range so that
-    /// decimal steps come out as the nearest doubles (−0.2, not −0.20000000000000018).
+    /// The loads [N·m], equally spaced (see [`decimal_steps`]).
     pub fn loads(&self) -> Vec<f64> {
-        let n = (self.steps - 1) as f64;
-        let scale = self.from_nm.abs().max(self.to_nm.abs());
-        let k = 12 - scale.log10().floor() as i32;
-        // 10^k is exact for 0 <= k <= 22, so the division rounds once, to the nearest double.
-        let snap = (0..=22).contains(&k).then(|| 10f64.powi(k));
-        (0..self.steps)
-            .map(|i| {
-                let raw = self.from_nm + (self.to_nm - self.from_nm) * (i as f64 / n);
-                snap.map_or(raw, |p| (raw * p).round() / p)
-            })
-            .collect()
+        decimal_steps(self.from_nm, self.to_nm, self.steps)
     }
 }
 
-/// The outcome at one load.
+/// Prescribed angles from `from_deg` to `to_deg` [deg, the paper's sense: plantarflexion
+/// positive] in `steps` equal steps, ends included.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AngleSweepSpec {
+    pub from_deg: f64,
+    pub to_deg: f64,
+    pub steps: usize,
+}
+
+impl AngleSweepSpec {
+    /// Checks the range (within ±180°); `context` names the file or flag.
+    pub fn validate(&self, context: &str) -> Result<()> {
+        let bad = |field: &str, value: f64, reason: &str| Error::Invalid {
+            path: context.into(),
+            entry: "angle sweep".into(),
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        };
+        for (field, v) in [("from_deg", self.from_deg), ("to_deg", self.to_deg)] {
+            if !(v.is_finite() && v.abs() <= 180.0) {
+                return Err(bad(field, v, "must be finite and within -180 .. 180"));
+            }
+        }
+        if self.steps < 2 || self.steps > 1_000_000 {
+            return Err(bad("steps", self.steps as f64, "must be between 2 and 1000000"));
+        }
+        if self.from_deg >= self.to_deg {
+            return Err(bad("to_deg", self.to_deg, "must exceed from_deg"));
+        }
+        Ok(())
+    }
+
+    /// The angles [deg], equally spaced (see [`decimal_steps`]).
+    pub fn angles_deg(&self) -> Vec<f64> {
+        decimal_steps(self.from_deg, self.to_deg, self.steps)
+    }
+}
+
+/// `steps` equally spaced values from `from` to `to`, ends included, snapped to 12
+/// significant digits of the range so that decimal steps come out as the nearest doubles
+/// (−0.2, not −0.20000000000000018).
+pub fn decimal_steps(from: f64, to: f64, steps: usize) -> Vec<f64> {
+    let n = (steps.max(2) - 1) as f64;
+    let scale = from.abs().max(to.abs());
+    let k = 12 - scale.log10().floor() as i32;
+    // 10^k is exact for 0 <= k <= 22, so the division rounds once, to the nearest double.
+    let snap = (0..=22).contains(&k).then(|| 10f64.powi(k));
+    (0..steps)
+        .map(|i| {
+            let raw = from + (to - from) * (i as f64 / n);
+            snap.map_or(raw, |p| (raw * p).round() / p)
+        })
+        .collect()
+}
+
+/// What a sweep prescribes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Control {
+    /// External moments; the pose is the result (the paper's simulations).
+    #[default]
+    Moment,
+    /// Rotations; the moment that holds each is the result.
+    Angle,
+}
+
+/// The outcome at one load (or prescribed angle).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SweepPoint {
+    /// The external moment [N·m]: given under moment control, the reaction under angle control.
     pub m_ext_nm: f64,
     /// Whether |ΣFx| + |ΣFy| + |ΣM| fell below the threshold; if not, `q` is only the best
     /// point found and must not be reported as a result.
     pub accepted: bool,
     pub q: Vector3<f64>,
     pub residual_l1: f64,
-    /// Newton (and fallback) iterations spent on this load, sub-steps included.
+    /// Newton (and scan) iterations spent on this load.
     pub iterations: u32,
+    /// Evaluations of the model's residual (and energy) spent on this load.
     pub evaluations: u32,
-    /// Bisections of the load step that were needed.
-    pub bisections: u32,
     pub method: Method,
+    /// Stability of an accepted equilibrium under a constant moment.
+    pub stability: Option<Stability>,
+    /// Why a load was not accepted.
+    pub reason: Option<FailureReason>,
 }
 
-/// All points of a sweep, in load order.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sweep {
-    pub points: Vec<SweepPoint>,
-}
+impl SweepPoint {
+    fn failed(m_ext_nm: f64, reason: FailureReason, best: (Vector3<f64>, f64), cost: (u32, u32)) -> SweepPoint {
+        SweepPoint {
+            m_ext_nm,
+            accepted: false,
+            q: best.0,
+            residual_l1: best.1,
+            iterations: cost.0,
+            evaluations: cost.1,
+            method: Method::Newton,
+            stability: None,
+            reason: Some(reason),
+        }
+    }
 
-impl Sweep {
-    /// Loads whose equilibrium was not accepted.
-    pub fn failed_loads(&self) -> Vec<f64> {
-        self.points.iter().filter(|p| !p.accepted).map(|p| p.m_ext_nm).collect()
+    /// An accepted point; at neutral, where every cable sits at its kink, the stiffness counts
+    /// them slack (the Jacobian's one-sided stiffness would call free play stiff).
+    fn accepted(model: &PlanarModel, m_ext_nm: f64, eq: &Equilibrium, cost: (u32, u32), method: Method) -> SweepPoint {
+        let stiffness = if eq.q == Vector3::zeros() {
+            model.stiffness_at(&eq.q)
+        } else {
+            tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian)
+        };
+        SweepPoint {
+            m_ext_nm,
+            accepted: true,
+            q: eq.q,
+            residual_l1: residual_l1(&eq.residual),
+            iterations: cost.0,
+            evaluations: cost.1,
+            method,
+            stability: Some(Stability::of(&stiffness)),
+            reason: None,
+        }
     }
 }
 
-/// Most bisections of one load step before the load is declared failed.
-const MAX_BISECTIONS: u32 = 30;
+/// A jump of the followed equilibrium between two consecutive loads: the branch it was on
+/// folded, and the joint snapped through to another.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SnapThrough {
+    /// The last load of the old branch and the first of the new [N·m].
+    pub from_nm: f64,
+    pub to_nm: f64,
+    /// The angles before and after [deg, the paper's sense].
+    pub from_deg: f64,
+    pub to_deg: f64,
+}
 
-/// Bisections tried with plain Newton before Levenberg–Marquardt is allowed to help: a
-/// shorter step is cheaper than a fallback.
-const NEWTON_ONLY_BISECTIONS: u32 = 6;
+impl SnapThrough {
+    /// The jump [deg].
+    pub fn jump_deg(&self) -> f64 {
+        self.to_deg - self.from_deg
+    }
+}
 
-/// Largest rotation [rad] accepted between consecutive equilibria of a branch; a longer jump
-/// means the solve left the branch (θ is periodic), so the step is bisected instead.
+/// All points of a sweep, in load (or angle) order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    pub control: Control,
+    pub points: Vec<SweepPoint>,
+    /// Snap-throughs of the followed equilibrium, in the order met from neutral.
+    pub snaps: Vec<SnapThrough>,
+}
+
+impl Sweep {
+    /// Loads (angles under angle control, in degrees) whose equilibrium was not accepted.
+    pub fn failed_loads(&self) -> Vec<f64> {
+        self.points.iter().filter(|p| !p.accepted).map(|p| self.prescribed(p)).collect()
+    }
+
+    /// What was prescribed at a point: the moment [N·m] or the angle [deg].
+    pub fn prescribed(&self, p: &SweepPoint) -> f64 {
+        match self.control {
+            Control::Moment => p.m_ext_nm,
+            Control::Angle => paper_angle_deg(p.q[0]),
+        }
+    }
+}
+
+/// Largest rotation [rad] accepted from Newton between consecutive equilibria; a longer jump
+/// (θ is periodic) is checked by the scan instead.
 const MAX_JUMP_RAD: f64 = 0.5;
 
 /// The last accepted equilibria of a branch, for the predictor.
@@ -142,107 +270,157 @@ impl Branch {
         };
         (guess, 2)
     }
+
+    /// Whether Newton's equilibrium at `m` continues this branch: stable, reached by turning
+    /// the way the load turns the joint (θ falls as the paper's moment grows), within
+    /// [`MAX_JUMP_RAD`].
+    fn continues(&self, eq: &Equilibrium, m: f64) -> bool {
+        let turn = eq.q[0] - self.eq.q[0];
+        let downhill = -(m - self.m).signum();
+        turn.abs() <= MAX_JUMP_RAD
+            && turn * downhill >= 0.0
+            && Stability::of(&tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian)).stable()
+    }
 }
 
-/// Runs a sweep. Every load gets a point; loads that fail are marked, never dropped.
+/// Indices of `values` from zero outward: the non-negative ones ascending, then the negative
+/// ones descending.
+fn outward(values: &[f64]) -> [Vec<usize>; 2] {
+    let mut up: Vec<usize> = (0..values.len()).filter(|&i| values[i] >= 0.0).collect();
+    let mut down: Vec<usize> = (0..values.len()).filter(|&i| values[i] < 0.0).collect();
+    up.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    down.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
+    [up, down]
+}
+
+/// Runs a moment-controlled sweep. Every load gets a point; loads that fail are marked with
+/// their reason, never dropped.
 pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) -> Sweep {
     let loads = spec.loads();
     let neutral = solver.solve(model, 0.0, Vector3::zeros());
     let mut points: Vec<Option<SweepPoint>> = vec![None; loads.len()];
-    let mut up: Vec<usize> = (0..loads.len()).filter(|&i| loads[i] >= 0.0).collect();
-    let mut down: Vec<usize> = (0..loads.len()).filter(|&i| loads[i] < 0.0).collect();
-    up.sort_by(|&a, &b| loads[a].total_cmp(&loads[b]));
-    down.sort_by(|&a, &b| loads[b].total_cmp(&loads[a]));
-    for branch_indices in [up, down] {
+    let mut snaps = Vec::new();
+    for branch_indices in outward(&loads) {
         let mut branch = neutral.ok().map(|eq| Branch { m: 0.0, eq, previous: None });
         for i in branch_indices {
             let target = loads[i];
             points[i] = Some(match branch.as_mut() {
-                Some(b) => advance(model, solver, b, target),
-                None => SweepPoint {
-                    m_ext_nm: target,
-                    accepted: false,
-                    q: Vector3::repeat(f64::NAN),
-                    residual_l1: f64::NAN,
-                    iterations: 0,
-                    evaluations: 0,
-                    bisections: 0,
-                    method: Method::Newton,
-                },
+                Some(b) => advance(model, solver, b, target, &mut snaps),
+                None => {
+                    SweepPoint::failed(target, FailureReason::Unreached, (Vector3::repeat(f64::NAN), f64::NAN), (0, 0))
+                }
             });
         }
     }
-    Sweep { points: points.into_iter().map(|p| p.expect("every load is visited")).collect() }
+    Sweep {
+        control: Control::Moment,
+        points: points.into_iter().map(|p| p.expect("every load is visited")).collect(),
+        snaps,
+    }
 }
 
-/// Moves a branch to `target`, halving the step while a solve fails.
-fn advance(model: &PlanarModel, solver: &EquilibriumSolver, branch: &mut Branch, target: f64) -> SweepPoint {
-    let (mut iterations, mut evaluations, mut bisections) = (0, 0, 0);
-    let mut goal = target;
-    let mut method = Method::Newton;
-    loop {
-        let (guess, spent) = branch.predict(model, goal);
-        evaluations += spent;
-        let attempt = if bisections < NEWTON_ONLY_BISECTIONS {
-            solver.newton_from(model, goal, guess)
-        } else {
-            solver.solve_from(model, goal, guess)
-        };
-        let solved = attempt.and_then(|eq| {
-            if (eq.q[0] - branch.eq.q[0]).abs() <= MAX_JUMP_RAD {
-                Ok(eq)
-            } else {
-                Err(Failure {
-                    best_q: eq.q,
-                    best_residual_l1: residual_l1(&eq.residual),
-                    iterations: eq.iterations,
-                    evaluations: eq.evaluations,
-                })
+/// Moves a branch to `target`: Newton from the predictor when it continues the branch, else
+/// the reduced-moment scan from the branch's last pose.
+fn advance(
+    model: &PlanarModel,
+    solver: &EquilibriumSolver,
+    branch: &mut Branch,
+    target: f64,
+    snaps: &mut Vec<SnapThrough>,
+) -> SweepPoint {
+    let (guess, spent) = branch.predict(model, target);
+    let newton = solver.newton_from(model, target, guess);
+    let (mut iterations, mut evaluations) = match &newton {
+        Ok(eq) => (eq.iterations, eq.evaluations + spent),
+        Err(f) => (f.iterations, f.evaluations + spent),
+    };
+    let (eq, method, snapped) = match newton {
+        Ok(eq) if branch.continues(&eq, target) => (eq, Method::Newton, false),
+        attempt if solver.bracketing() => match bracket(model, target, branch.eq.q, solver.tolerance()) {
+            Ok(found) => {
+                iterations += found.equilibrium.iterations;
+                evaluations += found.equilibrium.evaluations;
+                (found.equilibrium, Method::Bracketing, found.snapped)
             }
-        });
-        match solved {
-            Ok(eq) => {
-                iterations += eq.iterations;
-                evaluations += eq.evaluations;
-                if eq.method == Method::LevenbergMarquardt {
-                    method = eq.method;
-                }
-                branch.previous = Some((branch.m, branch.eq.q));
-                branch.m = goal;
-                branch.eq = eq;
-                if goal == target {
-                    return SweepPoint {
-                        m_ext_nm: target,
-                        accepted: true,
-                        q: eq.q,
-                        residual_l1: residual_l1(&eq.residual),
-                        iterations,
-                        evaluations,
-                        bisections,
-                        method,
-                    };
-                }
-                goal = target;
+            Err(f) => {
+                let best = match attempt {
+                    Err(n) if n.best_residual_l1 < f.best_residual_l1 => (n.best_q, n.best_residual_l1),
+                    _ => (f.best_q, f.best_residual_l1),
+                };
+                return SweepPoint::failed(
+                    target,
+                    f.reason,
+                    best,
+                    (iterations + f.iterations, evaluations + f.evaluations),
+                );
             }
-            Err(failure) => {
-                iterations += failure.iterations;
-                evaluations += failure.evaluations;
-                if bisections == MAX_BISECTIONS {
-                    return SweepPoint {
-                        m_ext_nm: target,
-                        accepted: false,
-                        q: failure.best_q,
-                        residual_l1: failure.best_residual_l1,
-                        iterations,
-                        evaluations,
-                        bisections,
-                        method,
-                    };
-                }
-                bisections += 1;
-                goal = branch.m + (goal - branch.m) / 2.0;
-            }
+        },
+        Ok(eq) => {
+            return SweepPoint::failed(
+                target,
+                FailureReason::LeftBranch,
+                (eq.q, residual_l1(&eq.residual)),
+                (iterations, evaluations),
+            )
         }
+        Err(f) => {
+            return SweepPoint::failed(target, f.reason, (f.best_q, f.best_residual_l1), (iterations, evaluations))
+        }
+    };
+    if snapped {
+        snaps.push(SnapThrough {
+            from_nm: branch.m,
+            to_nm: target,
+            from_deg: paper_angle_deg(branch.eq.q[0]),
+            to_deg: paper_angle_deg(eq.q[0]),
+        });
+    }
+    branch.previous = Some((branch.m, branch.eq.q));
+    branch.m = target;
+    branch.eq = eq;
+    SweepPoint::accepted(model, target, &eq, (iterations, evaluations), method)
+}
+
+/// Runs an angle-controlled sweep: at each prescribed angle the translation that balances the
+/// forces, and the external moment that holds the TCS there, marching outward from neutral
+/// with each balance started from its neighbour's translation.
+pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &EquilibriumSolver) -> Sweep {
+    let angles = spec.angles_deg();
+    let mut points: Vec<Option<SweepPoint>> = vec![None; angles.len()];
+    for branch_indices in outward(&angles) {
+        let mut p = Vector2::zeros();
+        for i in branch_indices {
+            // The paper's angle is plantarflexion positive: θ = −angle about z.
+            let theta = -angles[i].to_radians();
+            points[i] = Some(match balance_at(model, theta, p, 0.0, solver.tolerance() / 16.0) {
+                Ok(b) => {
+                    p = b.q.fixed_rows::<2>(1).into();
+                    let m = b.reaction_moment_nm();
+                    let (residual, jacobian) = model.residual_and_jacobian(&b.q, m);
+                    let eq = Equilibrium {
+                        q: b.q,
+                        residual,
+                        jacobian,
+                        iterations: b.iterations,
+                        evaluations: b.evaluations + 1,
+                        method: Method::Balance,
+                    };
+                    let mut point =
+                        SweepPoint::accepted(model, m, &eq, (eq.iterations, eq.evaluations), Method::Balance);
+                    if point.residual_l1 >= solver.tolerance() {
+                        point.accepted = false;
+                        point.reason = Some(FailureReason::Stalled);
+                    }
+                    point
+                }
+                Err(reason) => SweepPoint::failed(f64::NAN, reason, (Vector3::new(theta, p.x, p.y), f64::NAN), (0, 0)),
+            });
+        }
+    }
+    Sweep {
+        control: Control::Angle,
+        points: points.into_iter().map(|p| p.expect("every angle is visited")).collect(),
+        snaps: Vec::new(),
     }
 }
 
@@ -256,6 +434,15 @@ mod tests {
         assert_eq!((loads[0], loads[24], loads[25], loads[50]), (-5.0, -0.2, 0.0, 5.0));
         let loads = SweepSpec { from_nm: -0.2, to_nm: 0.2, steps: 51 }.loads();
         assert_eq!((loads[0], loads[25], loads[26], loads[50]), (-0.2, 0.0, 0.008, 0.2));
+    }
+
+    #[test]
+    fn angle_ranges_are_checked() {
+        assert!(AngleSweepSpec { from_deg: -30.0, to_deg: 30.0, steps: 61 }.validate("cli").is_ok());
+        assert!(AngleSweepSpec { from_deg: -200.0, to_deg: 30.0, steps: 61 }.validate("cli").is_err());
+        assert!(AngleSweepSpec { from_deg: 3.0, to_deg: 3.0, steps: 61 }.validate("cli").is_err());
+        let a = AngleSweepSpec { from_deg: -30.0, to_deg: 30.0, steps: 61 }.angles_deg();
+        assert_eq!((a[0], a[29], a[30], a[31]), (-30.0, -1.0, 0.0, 1.0));
     }
 
     #[test]

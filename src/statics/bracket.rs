@@ -1,0 +1,205 @@
+//! Moment-controlled equilibria where Newton on Eq. (19) cannot start: across free play (no
+//! stiffness until a ligament engages), kinks and folds. The equilibria under M_z are the roots
+//! of the reduced residual r(θ) = M_z + M(θ), with M(θ) the elastic moment once the forces
+//! balance at θ ([`super::angle`]). From a known pose the scan moves θ the way the potential
+//! V − M_z θ falls, in steps of at most 0.01 rad, until r changes sign; the root is then
+//! bracketed and refined by Newton in θ with bisection as the safeguard.
+//!
+//! Why this and not arclength continuation or Newton along the null direction: r(θ) is
+//! continuous for every geometry (the balance at fixed θ is a convex problem), so a sign change
+//! proves an equilibrium and the scan cannot miss one with a sign change within a full turn;
+//! the first root in the downhill direction is the one the joint reaches quasi-statically,
+//! through snap-through if the branch it was on folds. Measured on the 1 000-atlas campaign
+//! (`examples/statics_campaign.rs`), it accepts every load at which the independent θ scan finds
+//! an equilibrium; the Newton path stays first because it is ~20 times cheaper per load.
+
+use nalgebra::Vector3;
+
+use super::angle::{balance_at, Balanced};
+use super::equilibrium::{Equilibrium, Failure, FailureReason, Method};
+use super::model::{residual_l1, PlanarModel};
+
+/// Longest scan step in θ \[rad\]: folds narrower than this may be stepped over.
+pub const MAX_SCAN_STEP_RAD: f64 = 0.01;
+
+/// Refinement steps inside a bracket.
+const MAX_REFINEMENTS: u32 = 200;
+
+/// An equilibrium found by the scan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bracketed {
+    pub equilibrium: Equilibrium,
+    /// The scan crossed poses where dM/dθ has the unstable sign: the equilibrium it started
+    /// from had folded, and this one is reached by snap-through.
+    pub snapped: bool,
+}
+
+/// Running totals of a search.
+#[derive(Default)]
+struct Cost {
+    iterations: u32,
+    evaluations: u32,
+}
+
+impl Cost {
+    fn add(&mut self, b: &Balanced) {
+        self.iterations += b.iterations;
+        self.evaluations += b.evaluations;
+    }
+
+    fn fail(&self, reason: FailureReason, best: &Balanced) -> Failure {
+        Failure {
+            best_q: best.q,
+            best_residual_l1: residual_l1(&best.residual),
+            iterations: self.iterations,
+            evaluations: self.evaluations,
+            reason,
+        }
+    }
+}
+
+/// The first equilibrium under `m_ext_nm` [N·m] from pose `start`, going the way the potential
+/// falls, to |ΣFx| + |ΣFy| + |ΣM| < `tol`.
+pub fn bracket(model: &PlanarModel, m_ext_nm: f64, start: Vector3<f64>, tol: f64) -> Result<Bracketed, Failure> {
+    let force_tol = tol / 16.0;
+    let mut cost = Cost::default();
+    let balance = |theta: f64, from: &Balanced, cost: &mut Cost| {
+        let b = balance_at(model, theta, from.q.fixed_rows::<2>(1).into(), m_ext_nm, force_tol)
+            .map_err(|reason| cost.fail(reason, from))?;
+        cost.add(&b);
+        Ok::<Balanced, Failure>(b)
+    };
+    let first =
+        balance_at(model, start[0], start.fixed_rows::<2>(1).into(), m_ext_nm, force_tol).map_err(|reason| {
+            Failure { best_q: start, best_residual_l1: f64::NAN, iterations: 0, evaluations: 0, reason }
+        })?;
+    cost.add(&first);
+    let done = |b: &Balanced, cost: &Cost, snapped: bool| Bracketed {
+        equilibrium: Equilibrium {
+            q: b.q,
+            residual: b.residual,
+            jacobian: b.jacobian,
+            iterations: cost.iterations,
+            evaluations: cost.evaluations,
+            method: Method::Bracketing,
+        },
+        snapped,
+    };
+    if residual_l1(&first.residual) < tol {
+        return Ok(done(&first, &cost, false));
+    }
+    // r(θ) decreases in magnitude along a stable branch as θ moves toward sign(r).
+    let direction = first.residual[2].signum();
+    let mut snapped = false;
+    let mut near = first;
+    loop {
+        let r = near.residual[2];
+        let k = near.stability().rotational_stiffness;
+        let predicted = if k > 0.0 { 1.5 * r.abs() / k } else { f64::INFINITY };
+        let step = predicted.clamp(1e-9, MAX_SCAN_STEP_RAD);
+        let next = balance(near.q[0] + direction * step, &near, &mut cost)?;
+        let r_next = next.residual[2];
+        if residual_l1(&next.residual) < tol {
+            return Ok(done(&next, &cost, snapped));
+        }
+        if r_next.signum() != direction {
+            let (root, cost) = refine(model, m_ext_nm, (near, next), direction, tol, cost)?;
+            return Ok(done(&root, &cost, snapped));
+        }
+        // |r| grows only where dM/dθ has the unstable sign (beyond rounding).
+        if r_next.abs() > r.abs() * (1.0 + 1e-9) + tol {
+            snapped = true;
+        }
+        if (next.q[0] - start[0]).abs() > std::f64::consts::TAU {
+            return Err(cost.fail(FailureReason::NoEquilibrium, &first));
+        }
+        near = next;
+    }
+}
+
+/// Newton in θ on r(θ) inside a bracket whose ends have opposite signs, bisecting whenever
+/// Newton would leave the bracket or stops halving |r|.
+fn refine(
+    model: &PlanarModel,
+    m_ext_nm: f64,
+    (mut a, mut b): (Balanced, Balanced),
+    direction: f64,
+    tol: f64,
+    mut cost: Cost,
+) -> Result<(Balanced, Cost), Failure> {
+    // `a` keeps the sign of `direction`, `b` the other.
+    let mut best = if a.residual[2].abs() < b.residual[2].abs() { a } else { b };
+    let mut last_r = f64::INFINITY;
+    for _ in 0..MAX_REFINEMENTS {
+        let (lo, hi) = (a.q[0].min(b.q[0]), a.q[0].max(b.q[0]));
+        let k = best.stability().rotational_stiffness;
+        let newton = best.q[0] + best.residual[2] / k;
+        let use_newton = k > 0.0 && newton > lo && newton < hi && best.residual[2].abs() < 0.5 * last_r;
+        let theta = if use_newton { newton } else { 0.5 * (lo + hi) };
+        if theta <= lo || theta >= hi {
+            // The bracket is as narrow as doubles allow and r still changes sign across it:
+            // the reduced moment jumps over the load (a law with a jump at slack).
+            return Err(cost.fail(FailureReason::Discontinuity, &best));
+        }
+        last_r = best.residual[2].abs();
+        let from = if (theta - a.q[0]).abs() < (theta - b.q[0]).abs() { a } else { b };
+        let trial = balance_at(model, theta, from.q.fixed_rows::<2>(1).into(), m_ext_nm, tol / 16.0)
+            .map_err(|reason| cost.fail(reason, &best))?;
+        cost.add(&trial);
+        if residual_l1(&trial.residual) < tol {
+            return Ok((trial, cost));
+        }
+        if trial.residual[2].signum() == direction {
+            a = trial;
+        } else {
+            b = trial;
+        }
+        if trial.residual[2].abs() < best.residual[2].abs() {
+            best = trial;
+        }
+    }
+    Err(cost.fail(FailureReason::BudgetExhausted, &best))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::cable::Cable;
+    use crate::model::contact::Contact;
+    use crate::model::law::Law;
+    use nalgebra::Vector2;
+
+    /// A ball in a socket at the origin (0.1 mm of play) and one cable, exactly slack at
+    /// neutral, that slackens as θ grows and is taut again beyond θ = 2 atan(1/3) ≈ 0.64 rad.
+    fn free_play_model() -> PlanarModel {
+        PlanarModel {
+            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
+            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
+        }
+    }
+
+    #[test]
+    fn crosses_free_play_that_defeats_newton() {
+        let m = free_play_model();
+        // −0.05 N·m (dorsiflexion) turns the TCS toward θ > 0, where nothing resists for
+        // 0.64 rad: Newton from neutral has a singular tangent.
+        let newton = crate::statics::equilibrium::EquilibriumSolver::new().newton(&m, -0.05, Vector3::zeros());
+        assert!(newton.is_err());
+        let found = bracket(&m, -0.05, Vector3::zeros(), 1e-10).unwrap();
+        let eq = found.equilibrium;
+        assert!(residual_l1(&m.residual(&eq.q, -0.05)) < 1e-10);
+        let engaged = 2.0 * (1.0f64 / 3.0).atan();
+        assert!(eq.q[0] > engaged && eq.q[0] < engaged + 0.05, "{}", eq.q);
+        assert!(m.state(&eq.q).cables[0].force > 0.0);
+        assert!(!found.snapped);
+    }
+
+    #[test]
+    fn a_load_no_pose_balances_is_reported_as_such() {
+        // Without the cable nothing can hold any moment: the scan turns a full circle.
+        let mut m = free_play_model();
+        m.cables.clear();
+        let e = bracket(&m, 0.05, Vector3::zeros(), 1e-10).unwrap_err();
+        assert_eq!(e.reason, FailureReason::NoEquilibrium);
+    }
+}
