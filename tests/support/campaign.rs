@@ -1,0 +1,180 @@
+//! The statics campaign: perturbed atlases through the paper's simulations, every load judged
+//! against the independent reduced scan. Shared by tests/statics_campaign.rs (1 000 atlases)
+//! and examples/statics_campaign.rs (any number).
+
+use std::path::Path;
+
+use talus::experiment::{run_experiment, Experiment};
+use talus::geometry::atlas::Atlas;
+use talus::solver::random::SplitMix64;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::residual_l1;
+use talus::statics::sweep::Sweep;
+use talus::studies::stats::gaussian;
+
+use super::reduced_scan::{ReducedScan, STEP_RAD};
+
+/// Counts over a campaign.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tally {
+    pub atlases: usize,
+    /// Perturbed atlases the atlas validation refused, or whose calibration failed.
+    pub refused: usize,
+    pub steps: usize,
+    pub accepted: usize,
+    /// Steps at which the scan finds an equilibrium.
+    pub with_equilibrium: usize,
+    /// ... and that the solver did not accept: must be 0.
+    pub missed: usize,
+    /// Steps with no equilibrium by the scan.
+    pub without_equilibrium: usize,
+    /// Accepted steps whose residual, recomputed, is not below 1e-10: must be 0.
+    pub bad_residual: usize,
+    /// Accepted steps off the first root downhill from the previous equilibrium: must be 0.
+    pub off_path: usize,
+    /// Accepted moment-controlled steps away from neutral that are not stable: must be 0.
+    pub unstable: usize,
+    /// Steps solved by the reduced-moment scan rather than Newton.
+    pub bracketed: usize,
+    pub snaps: usize,
+    /// Grid points the reference could not balance, within ±90° and beyond (where the
+    /// ligaments carry ~1e14 N).
+    pub unbalanced_within_90: usize,
+    pub unbalanced_beyond_90: usize,
+    /// Largest rotation of a first load out of neutral [deg].
+    pub largest_first_roll_deg: f64,
+    /// (atlas index, what) of every defect, for regression tests.
+    pub defects: Vec<(u64, String)>,
+}
+
+/// The atlas with every attachment coordinate shifted by a Gaussian of σ [mm], a pure function
+/// of (seed, index).
+pub fn perturbed(base: &Atlas, sigma: f64, seed: u64, index: u64) -> Atlas {
+    let mut rng = SplitMix64::for_item(seed, index);
+    let mut a = base.clone();
+    for l in &mut a.ligaments {
+        for k in 0..3 {
+            l.tfs[k] += sigma * gaussian(&mut rng);
+            l.tcs[k] += sigma * gaussian(&mut rng);
+        }
+    }
+    a
+}
+
+/// Judges one sweep against the scan of its model.
+fn judge(
+    index: u64,
+    name: &str,
+    sweep: &Sweep,
+    scan: &ReducedScan,
+    model: &talus::statics::model::PlanarModel,
+    t: &mut Tally,
+) {
+    let loads: Vec<f64> = sweep.points.iter().map(|p| p.m_ext_nm).collect();
+    let mut up: Vec<usize> = (0..loads.len()).filter(|&i| loads[i] >= 0.0).collect();
+    let mut down: Vec<usize> = (0..loads.len()).filter(|&i| loads[i] < 0.0).collect();
+    up.sort_by(|&a, &b| loads[a].total_cmp(&loads[b]));
+    down.sort_by(|&a, &b| loads[b].total_cmp(&loads[a]));
+    let defect = |t: &mut Tally, what: String| t.defects.push((index, format!("{name}: {what}")));
+    for branch in [up, down] {
+        let mut previous = (0.0f64, 0.0f64);
+        for i in branch {
+            let p = &sweep.points[i];
+            t.steps += 1;
+            let exists = !scan.roots(p.m_ext_nm).is_empty();
+            if exists {
+                t.with_equilibrium += 1;
+            } else {
+                t.without_equilibrium += 1;
+            }
+            if !p.accepted {
+                if exists {
+                    t.missed += 1;
+                    defect(
+                        t,
+                        format!(
+                            "{} N*m not accepted ({:?}) though the scan finds an equilibrium",
+                            p.m_ext_nm, p.reason
+                        ),
+                    );
+                }
+                continue;
+            }
+            t.accepted += 1;
+            if p.method == talus::statics::equilibrium::Method::Bracketing {
+                t.bracketed += 1;
+            }
+            if residual_l1(&model.residual(&p.q, p.m_ext_nm)) >= 1e-10 {
+                t.bad_residual += 1;
+                defect(
+                    t,
+                    format!(
+                        "{} N*m accepted with residual {:e}",
+                        p.m_ext_nm,
+                        residual_l1(&model.residual(&p.q, p.m_ext_nm))
+                    ),
+                );
+            }
+            if p.m_ext_nm != 0.0 && !p.stability.is_some_and(|s| s.stable()) {
+                t.unstable += 1;
+                defect(t, format!("{} N*m accepted unstable {:?}", p.m_ext_nm, p.stability));
+            }
+            if previous.0 == 0.0 && p.m_ext_nm != 0.0 {
+                t.largest_first_roll_deg = t.largest_first_roll_deg.max(p.q[0].abs().to_degrees());
+            }
+            if p.m_ext_nm != previous.0 {
+                match scan.first_root_from(previous.1, previous.0, p.m_ext_nm) {
+                    Some((lo, hi)) if p.q[0] >= lo - STEP_RAD && p.q[0] <= hi + STEP_RAD => {}
+                    expected => {
+                        t.off_path += 1;
+                        defect(
+                            t,
+                            format!("{} N*m at theta {} rad, first root downhill in {expected:?}", p.m_ext_nm, p.q[0]),
+                        );
+                    }
+                }
+            }
+            previous = (p.m_ext_nm, p.q[0]);
+        }
+    }
+    t.snaps += sweep.snaps.len();
+}
+
+/// Runs `count` atlases perturbed by σ around `base` through `experiment`'s simulations.
+pub fn campaign(experiment: &Path, base: &Path, sigma: f64, seed: u64, count: u64) -> Tally {
+    let mut experiment = Experiment::from_file(experiment).expect("experiment");
+    let base = Atlas::from_file(base).expect("atlas");
+    let solver = EquilibriumSolver::new();
+    let mut t = Tally::default();
+    for index in 0..count {
+        t.atlases += 1;
+        let atlas = perturbed(&base, sigma, seed, index);
+        if atlas.validate(Path::new("perturbed")).is_err() {
+            t.refused += 1;
+            continue;
+        }
+        experiment.atlas = atlas;
+        let Ok(result) = run_experiment(&experiment, &solver) else {
+            t.refused += 1;
+            continue;
+        };
+        let mut scans: Vec<(usize, ReducedScan)> = Vec::new();
+        for sim in &result.simulations {
+            if !scans.iter().any(|(c, _)| *c == sim.calibration) {
+                let scan = ReducedScan::of(&sim.model);
+                for deg in scan.unbalanced_deg() {
+                    if deg.abs() <= 90.0 {
+                        t.unbalanced_within_90 += 1;
+                        t.defects.push((index, format!("reference scan unbalanced at {deg} deg")));
+                    } else {
+                        t.unbalanced_beyond_90 += 1;
+                    }
+                }
+                scans.push((sim.calibration, scan));
+            }
+            let scan = &scans.iter().find(|(c, _)| *c == sim.calibration).expect("scanned").1;
+            judge(index, &sim.spec.name, &sim.sweep, scan, &sim.model, &mut t);
+        }
+    }
+    t
+}
