@@ -10,14 +10,14 @@ use clap::{Parser, Subcommand};
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
-use talus::experiment::{run_experiment, Experiment};
+use talus::experiment::{run_experiment, Experiment, Loading};
 use talus::export::{summary, tables, write_atomic, write_experiment};
 use talus::geometry::atlas::Atlas;
 use talus::model::law::Law;
 use talus::solver::fit::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::paper_angle_deg;
-use talus::statics::sweep::{sweep, SweepSpec};
+use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
 
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
 ///
@@ -55,10 +55,10 @@ enum Command {
     /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
     ///
     /// Uses the paper's four displacements (±4 mm along x and y). Writes FILE (fitted.json:
-    /// schema version, law, settings, per-ligament A [N], B, RMS residual [N], status,
+    /// schema version, law, settings, per-ligament A \[N\], B, RMS residual \[N\], status,
     /// iterations, termination reason, and the atlas itself) and, beside it, fitted.csv and
-    /// targets.csv (per ligament and displacement: 3D strain, 3D force [N], its sagittal
-    /// projection [N] and the planar strain).
+    /// targets.csv (per ligament and displacement: 3D strain, 3D force \[N\], its sagittal
+    /// projection \[N\] and the planar strain).
     Calibrate {
         /// Atlas TOML (see atlas_geometry/borucka2019.toml).
         atlas: PathBuf,
@@ -74,9 +74,9 @@ enum Command {
     /// Fit a ligament law to your own tensile-test data and print the report.
     ///
     /// DATA.csv has a header row naming the columns `strain` (a fraction: 0.01 = 1 %) and
-    /// `force_n` (force [N]), and optionally `sigma_n`, the standard deviation of each force
-    /// [N] (the residuals are then weighted by 1/sigma). Other columns are ignored, `#` starts a
-    /// comment line. Prints A and B (for blankevoort: A = k [N], B = eps_l) with standard errors,
+    /// `force_n` (force \[N\]), and optionally `sigma_n`, the standard deviation of each force
+    /// \[N\] (the residuals are then weighted by 1/sigma). Other columns are ignored, `#` starts a
+    /// comment line. Prints A and B (for blankevoort: A = k \[N\], B = eps_l) with standard errors,
     /// their correlation, RMS residual, R^2, AIC/BIC and the solver's termination reason.
     FitLaw {
         /// Tensile-test CSV (see above).
@@ -99,19 +99,23 @@ enum Command {
     /// Solve a moment sweep on a fitted model (fitted.json from `talus run` or `talus calibrate`).
     ///
     /// Prints the sweep table as CSV (columns as for `talus run`) to standard output, or writes
-    /// it to --out. Exits non-zero if any load step was not accepted.
+    /// it to --out. With --angle the sweep prescribes rotations \[deg\] instead of moments and
+    /// m_ext_nm is the moment that holds each. Exits non-zero if any step was not accepted.
     Sweep {
         /// fitted.json.
         fitted: PathBuf,
-        /// First external moment [N*m] (negative: dorsiflexion).
+        /// First external moment [N*m] (negative: dorsiflexion), or angle \[deg\] with --angle.
         #[arg(long, allow_negative_numbers = true)]
         from: f64,
-        /// Last external moment [N*m] (positive: plantarflexion).
+        /// Last external moment [N*m] (positive: plantarflexion), or angle \[deg\] with --angle.
         #[arg(long, allow_negative_numbers = true)]
         to: f64,
-        /// Number of loads, ends included.
+        /// Number of loads (or angles), ends included.
         #[arg(long, default_value_t = 51)]
         steps: usize,
+        /// Prescribe the rotation (angle control, as a joint rig does) instead of the moment.
+        #[arg(long)]
+        angle: bool,
         /// CSV file to write instead of standard output.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -148,8 +152,8 @@ enum Command {
     /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
     ///
     /// Writes OUT/batch.csv (a row per subject, sorted by file name: status, message, A, B, RMS
-    /// residual [N] and fit status per ligament; with --experiment, per simulation the
-    /// dorsiflexion and plantarflexion range [deg], peak contact and ligament forces [N]) and
+    /// residual \[N\] and fit status per ligament; with --experiment, per simulation the
+    /// dorsiflexion and plantarflexion range \[deg\], peak contact and ligament forces \[N\]) and
     /// OUT/<subject>/fitted.json. A failing subject gets its message in its row; the batch goes
     /// on, and the command exits non-zero at the end if any subject failed.
     Batch {
@@ -165,7 +169,7 @@ enum Command {
     /// Identify attachment geometry from target outcomes: an outer least-squares fit over
     /// named, bounded atlas parameters whose inner loop is the whole pipeline.
     ///
-    /// IDENTIFY.toml names the experiment, the parameters (patterns, ±bound [mm], optional
+    /// IDENTIFY.toml names the experiment, the parameters (patterns, ±bound \[mm\], optional
     /// prior sigma toward the atlas), scalar targets (an output and its value; residual
     /// relative to the value unless a scale is given) and curve targets (CSV of m_ext_nm,
     /// theta_deg), the solver (lm on finite-difference sensitivities, or nelder-mead), starts
@@ -292,8 +296,12 @@ fn run() -> anyhow::Result<()> {
             println!("wrote {}", results.join("report.md").display());
             Ok(())
         }
-        Command::Sweep { fitted, from, to, steps, out } => {
-            sweep_command(&fitted, SweepSpec { from_nm: from, to_nm: to, steps }, out)
+        Command::Sweep { fitted, from, to, steps, angle, out } => {
+            let loading = match angle {
+                false => Loading::Moment(SweepSpec { from_nm: from, to_nm: to, steps }),
+                true => Loading::Angle(AngleSweepSpec { from_deg: from, to_deg: to, steps }),
+            };
+            sweep_command(&fitted, loading, out)
         }
     }
 }
@@ -314,8 +322,8 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool) -> anyhow::Resu
     );
     let failures = result.failures();
     if !failures.is_empty() {
-        let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
-        bail!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", failures.len(), list.join(", "));
+        let list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
+        bail!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", failures.len(), list.join("; "));
     }
     Ok(())
 }
@@ -339,18 +347,25 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     Ok(())
 }
 
-fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::Result<()> {
-    spec.validate("command line")?;
+fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow::Result<()> {
+    match &loading {
+        Loading::Moment(spec) => spec.validate("command line")?,
+        Loading::Angle(spec) => spec.validate("command line")?,
+    }
     let fitted = FittedModel::from_file(path)?;
     let model = fitted.planar_model();
-    let result = sweep(&model, &spec, &EquilibriumSolver::new());
+    let result = loading.run(&model, &EquilibriumSolver::new());
     let csv = tables::sweep_csv(&model, &result);
+    let unit = match result.control {
+        Control::Moment => "N*m",
+        Control::Angle => "deg",
+    };
     match &out {
         Some(file) => {
             write_atomic(file, &csv)?;
             let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
                 Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
-                Some(p) => format!("not accepted at {} N*m", p.m_ext_nm),
+                Some(p) => format!("not accepted at {} {unit}", p.prescribed),
                 None => String::new(),
             };
             eprintln!("wrote {}: {}; {}", file.display(), end(result.points.first()), end(result.points.last()));
@@ -360,9 +375,24 @@ fn sweep_command(path: &Path, spec: SweepSpec, out: Option<PathBuf>) -> anyhow::
             std::io::stdout().write_all(&csv).context("writing to standard output")?;
         }
     }
-    let failed = result.failed_loads();
+    for s in &result.snaps {
+        eprintln!(
+            "snap-through between {} and {} N*m: from {:.2} to {:.2} deg ({:+.2} deg)",
+            s.from_nm,
+            s.to_nm,
+            s.from_deg,
+            s.to_deg,
+            s.jump_deg()
+        );
+    }
+    let failed: Vec<String> = result
+        .points
+        .iter()
+        .filter(|p| !p.accepted)
+        .map(|p| format!("{} {unit} ({})", p.prescribed, p.reason.map_or("unknown", |r| r.name())))
+        .collect();
     if !failed.is_empty() {
-        bail!("{} load step(s) not accepted: {:?} N*m", failed.len(), failed);
+        bail!("{} step(s) not accepted: {}", failed.len(), failed.join(", "));
     }
     Ok(())
 }
@@ -519,12 +549,24 @@ fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyho
     let results = run_batch(&files, experiment.as_ref(), out)?;
     let failed: Vec<String> =
         results.iter().filter_map(|r| r.outcome.as_ref().err().map(|m| format!("{}: {m}", r.subject))).collect();
-    println!("{} subjects, {} failed; wrote {}", results.len(), failed.len(), out.join("batch.csv").display());
-    for f in &failed {
+    let partial: Vec<String> = results
+        .iter()
+        .filter_map(|r| r.outcome.as_ref().ok().map(|run| (r, run.failures())))
+        .filter(|(_, f)| !f.is_empty())
+        .map(|(r, f)| format!("{}: load steps not accepted: {}", r.subject, f.join("; ")))
+        .collect();
+    println!(
+        "{} subjects, {} failed, {} partial; wrote {}",
+        results.len(),
+        failed.len(),
+        partial.len(),
+        out.join("batch.csv").display()
+    );
+    for f in failed.iter().chain(&partial) {
         println!("  {f}");
     }
-    if !failed.is_empty() {
-        bail!("{} subject(s) failed (see batch.csv)", failed.len());
+    if !failed.is_empty() || !partial.is_empty() {
+        bail!("{} subject(s) failed and {} partial (see batch.csv)", failed.len(), partial.len());
     }
     Ok(())
 }

@@ -16,7 +16,10 @@ fn root() -> PathBuf {
 fn truth(outputs: &[&str]) -> Vec<f64> {
     let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
     let outs: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
-    perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[0.8], &outs, &EquilibriumSolver::new()).unwrap()
+    perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[0.8], &outs, &EquilibriumSolver::new())
+        .unwrap()
+        .complete()
+        .unwrap()
 }
 
 fn write(dir: &Path, body: &str) -> PathBuf {

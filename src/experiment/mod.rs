@@ -1,5 +1,5 @@
 //! Experiment files (TOML, experiments/): an atlas, a calibration and a list of simulations,
-//! each a moment sweep, optionally on a modified atlas that is calibrated anew (the paper's
+//! each a moment sweep or an angle sweep, optionally on a modified atlas that is calibrated anew (the paper's
 //! simulation #3 moves `PTT.tfs.y` by +1 mm).
 
 use std::path::{Path, PathBuf};
@@ -13,9 +13,9 @@ use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::model::law::Law;
 use crate::solver::fit::SolverSettings;
-use crate::statics::equilibrium::EquilibriumSolver;
+use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
 use crate::statics::model::PlanarModel;
-use crate::statics::sweep::{sweep, Sweep, SweepSpec};
+use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Control, Sweep, SweepSpec};
 use crate::targets::PAPER_DISPLACEMENTS_MM;
 
 /// One change to the atlas: `shift` adds to the value, `value` replaces it.
@@ -29,25 +29,106 @@ pub struct Modification {
     pub value: Option<f64>,
 }
 
-/// One moment sweep.
+/// One sweep: external moments (`control = "moment"`, the default, with `from_nm`, `to_nm`)
+/// or prescribed angles (`control = "angle"`, with `from_deg`, `to_deg`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
     pub name: String,
     #[serde(default)]
     pub description: String,
+    #[serde(default)]
+    pub control: Control,
     /// First external moment [N·m] (negative: dorsiflexion).
-    pub from_nm: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_nm: Option<f64>,
     /// Last external moment [N·m] (positive: plantarflexion).
-    pub to_nm: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_nm: Option<f64>,
+    /// First prescribed angle \[deg\] (negative: dorsiflexion).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_deg: Option<f64>,
+    /// Last prescribed angle \[deg\] (positive: plantarflexion).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_deg: Option<f64>,
     pub steps: usize,
     #[serde(default)]
     pub modify: Vec<Modification>,
 }
 
+/// What a simulation prescribes, validated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Loading {
+    Moment(SweepSpec),
+    Angle(AngleSweepSpec),
+}
+
+impl Loading {
+    /// Runs the sweep on a model.
+    pub fn run(&self, model: &PlanarModel, solver: &EquilibriumSolver) -> Sweep {
+        match self {
+            Loading::Moment(spec) => sweep(model, spec, solver),
+            Loading::Angle(spec) => angle_sweep(model, spec, solver),
+        }
+    }
+}
+
 impl SimulationSpec {
-    pub fn sweep_spec(&self) -> SweepSpec {
-        SweepSpec { from_nm: self.from_nm, to_nm: self.to_nm, steps: self.steps }
+    /// A moment sweep from `from_nm` to `to_nm`.
+    pub fn moment(name: &str, from_nm: f64, to_nm: f64, steps: usize) -> SimulationSpec {
+        SimulationSpec {
+            name: name.into(),
+            description: String::new(),
+            control: Control::Moment,
+            from_nm: Some(from_nm),
+            to_nm: Some(to_nm),
+            from_deg: None,
+            to_deg: None,
+            steps,
+            modify: Vec::new(),
+        }
+    }
+
+    /// The sweep this simulation prescribes; `path` and `entry` name it in errors.
+    pub fn loading(&self, path: &Path, entry: &str) -> Result<Loading> {
+        let need = |field: &str, v: Option<f64>| {
+            v.ok_or_else(|| Error::invalid(path, entry, field, "missing".into(), "required by this `control`"))
+        };
+        let refuse = |field: &str, v: Option<f64>, control: &str| match v {
+            Some(v) => Err(Error::invalid(
+                path,
+                entry,
+                field,
+                v.to_string(),
+                &format!("not used with control = \"{control}\""),
+            )),
+            None => Ok(()),
+        };
+        let context = format!("{} {entry}", path.display());
+        match self.control {
+            Control::Moment => {
+                refuse("from_deg", self.from_deg, "moment")?;
+                refuse("to_deg", self.to_deg, "moment")?;
+                let spec = SweepSpec {
+                    from_nm: need("from_nm", self.from_nm)?,
+                    to_nm: need("to_nm", self.to_nm)?,
+                    steps: self.steps,
+                };
+                spec.validate(&context)?;
+                Ok(Loading::Moment(spec))
+            }
+            Control::Angle => {
+                refuse("from_nm", self.from_nm, "angle")?;
+                refuse("to_nm", self.to_nm, "angle")?;
+                let spec = AngleSweepSpec {
+                    from_deg: need("from_deg", self.from_deg)?,
+                    to_deg: need("to_deg", self.to_deg)?,
+                    steps: self.steps,
+                };
+                spec.validate(&context)?;
+                Ok(Loading::Angle(spec))
+            }
+        }
     }
 }
 
@@ -155,7 +236,7 @@ impl Experiment {
                     "names must be unique and use letters, digits, '_' or '-'",
                 ));
             }
-            s.sweep_spec().validate(&format!("{} {entry}", path.display()))?;
+            s.loading(path, &entry)?;
             self.modified_atlas(s)?;
         }
         Ok(())
@@ -262,12 +343,39 @@ pub struct ExperimentResult {
 }
 
 impl ExperimentResult {
-    /// Every (simulation, load) whose equilibrium was not accepted.
-    pub fn failures(&self) -> Vec<(String, f64)> {
+    /// Every (simulation, prescribed load or angle, reason) whose equilibrium was not accepted.
+    pub fn failures(&self) -> Vec<StepFailure> {
         self.simulations
             .iter()
-            .flat_map(|s| s.sweep.failed_loads().into_iter().map(move |m| (s.spec.name.clone(), m)))
+            .flat_map(|s| {
+                s.sweep.points.iter().filter(|p| !p.accepted).map(move |p| StepFailure {
+                    simulation: s.spec.name.clone(),
+                    control: s.sweep.control,
+                    prescribed: p.prescribed,
+                    reason: p.reason.unwrap_or(FailureReason::Unreached),
+                })
+            })
             .collect()
+    }
+}
+
+/// One load step not accepted.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepFailure {
+    pub simulation: String,
+    pub control: Control,
+    /// The load [N·m] or angle \[deg\] prescribed.
+    pub prescribed: f64,
+    pub reason: FailureReason,
+}
+
+impl std::fmt::Display for StepFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let unit = match self.control {
+            Control::Moment => "N*m",
+            Control::Angle => "deg",
+        };
+        write!(f, "{} at {} {unit}: {}", self.simulation, self.prescribed, self.reason)
     }
 }
 
@@ -303,7 +411,8 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
             }
         };
         let model = calibrations[index].1.fitted.planar_model();
-        let result = sweep(&model, &sim.sweep_spec(), solver);
+        let entry = format!("simulation {:?}", sim.name);
+        let result = sim.loading(&experiment.path, &entry)?.run(&model, solver);
         simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });
     }
     Ok(ExperimentResult { calibrations: calibrations.into_iter().map(|(_, c)| c).collect(), simulations })

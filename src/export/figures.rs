@@ -254,6 +254,16 @@ impl SweepTable {
     }
 }
 
+/// A moment as the sweep prescribed it (shortest form), or to 3 decimals when it is a reaction.
+fn fmt_moment(m: f64) -> String {
+    let short = m.to_string();
+    if short.len() <= 6 {
+        short
+    } else {
+        format!("{m:.3}")
+    }
+}
+
 const M_LABEL: &str = "M_ext [N·m]   (− dorsiflexion, + plantarflexion)";
 const THETA_LABEL: &str = "Δθ [deg]   (− dorsiflexion, + plantarflexion)";
 
@@ -550,12 +560,11 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
     }
     // Overlays of simulations that share a load range (the paper's #2 and #3).
     for (i, a) in summary.simulations.iter().enumerate() {
+        let range = a.prescribed_range();
         let partners: Vec<usize> = (i + 1..summary.simulations.len())
-            .filter(|&j| summary.simulations[j].from_nm == a.from_nm && summary.simulations[j].to_nm == a.to_nm)
+            .filter(|&j| summary.simulations[j].prescribed_range() == range)
             .collect();
-        if partners.is_empty()
-            || (0..i).any(|k| summary.simulations[k].from_nm == a.from_nm && summary.simulations[k].to_nm == a.to_nm)
-        {
+        if partners.is_empty() || (0..i).any(|k| summary.simulations[k].prescribed_range() == range) {
             continue;
         }
         let group: Vec<usize> = std::iter::once(i).chain(partners).collect();
@@ -601,27 +610,36 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             .iter()
             .zip(&tables)
             .filter(|(o, _)| o.calibration == s.calibration)
-            .max_by(|a, b| (a.0.to_nm - a.0.from_nm).total_cmp(&(b.0.to_nm - b.0.from_nm)))
+            .max_by(|a, b| {
+                let span = |s: &crate::export::summary::SimulationSummary| {
+                    let (_, from, to) = s.prescribed_range();
+                    to - from
+                };
+                span(a.0).total_cmp(&span(b.0))
+            })
             .expect("s itself");
         drawn.push(s.calibration.clone());
         let (sim, table) = widest;
         let fitted = fitted_of(dir, &sim.calibration)?;
-        let row_at = |m: f64| {
-            let ms = table.column("m_ext_nm")?;
-            let k = ms.iter().position(|v| *v == m)?;
-            Some(Vector3::new(
-                -table.column("theta_deg")?[k].to_radians(),
-                table.column("px_mm")?[k],
-                table.column("py_mm")?[k],
+        // The first and last accepted rows: the extreme loads (or angles).
+        let row = |k: usize| {
+            Some((
+                table.column("m_ext_nm")?[k],
+                Vector3::new(
+                    -table.column("theta_deg")?[k].to_radians(),
+                    table.column("px_mm")?[k],
+                    table.column("py_mm")?[k],
+                ),
             ))
         };
+        let n = table.rows.len();
         let mut poses = Vec::new();
-        if let Some(q) = row_at(sim.from_nm) {
-            poses.push((format!("{} N·m (θ = {:.1}°)", sim.from_nm, paper_angle_deg(q[0])), q));
+        if let Some((m, q)) = (n > 0).then_some(0).and_then(row).filter(|(m, _)| *m < 0.0) {
+            poses.push((format!("{} N·m (θ = {:.1}°)", fmt_moment(m), paper_angle_deg(q[0])), q));
         }
         poses.push(("neutral, 0 N·m".to_string(), Vector3::zeros()));
-        if let Some(q) = row_at(sim.to_nm) {
-            poses.push((format!("{:+} N·m (θ = {:.1}°)", sim.to_nm, paper_angle_deg(q[0])), q));
+        if let Some((m, q)) = n.checked_sub(1).and_then(row).filter(|(m, _)| *m > 0.0) {
+            poses.push((format!("+{} N·m (θ = {:.1}°)", fmt_moment(m), paper_angle_deg(q[0])), q));
         }
         let drawing = ModelDrawing {
             title: format!(

@@ -8,6 +8,7 @@ use super::figures::FigureFile;
 use super::summary::{SimulationSummary, Summary};
 use super::write_atomic;
 use crate::error::Result;
+use crate::statics::sweep::Control;
 
 /// What a paper number measures, read off a simulation summary.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -169,15 +170,16 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
          differences are expected until the atlas is identified from these numbers.\n"
     );
     let _ = writeln!(md, "## Simulations\n");
-    let _ = writeln!(md, "| simulation | loads [N·m] | accepted | dorsiflexion [deg] | plantarflexion [deg] | peak contact [N] | calibration |\n|---|---|---:|---:|---:|---:|---|");
+    let _ = writeln!(md, "| simulation | prescribed | accepted | dorsiflexion [deg] | plantarflexion [deg] | peak contact [N] | calibration |\n|---|---|---:|---:|---:|---:|---|");
     for s in &summary.simulations {
         let o = |v: Option<f64>| v.map_or("failed".into(), |v| format!("{v:.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} … {} ({} steps) | {}/{} | {} | {} | {:.2} | {} |",
+            "| {} | {} … {} {} ({} steps) | {}/{} | {} | {} | {:.2} | {} |",
             s.name,
-            s.from_nm,
-            s.to_nm,
+            s.prescribed_range().1,
+            s.prescribed_range().2,
+            if s.control == Control::Angle { "deg" } else { "N·m" },
             s.steps,
             s.accepted_steps,
             s.steps,
@@ -186,6 +188,13 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
             s.peak_contact_force_n,
             s.calibration
         );
+    }
+    let notes = crate::export::summary::statics_notes(summary);
+    if !notes.is_empty() {
+        let _ = writeln!(md, "\n### Stability and failed steps\n");
+        for line in notes.lines() {
+            let _ = writeln!(md, "- {line}");
+        }
     }
     let _ = writeln!(md, "\n## Figures\n");
     for f in figures {

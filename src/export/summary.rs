@@ -6,7 +6,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::calibration::fit::FitReport;
 use crate::experiment::{Experiment, ExperimentResult, SimulationResult};
+use crate::statics::equilibrium::FailureReason;
 use crate::statics::model::paper_angle_deg;
+use crate::statics::sweep::SweepPoint;
+use crate::statics::sweep::{Control, SnapThrough};
 
 /// Peaks of one ligament over the accepted steps of a sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,17 +27,39 @@ pub struct LigamentSummary {
     pub mean_abs_strain: f64,
 }
 
+/// A load step not accepted: where, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FailedStep {
+    /// The prescribed load [N·m] (moment control) or angle \[deg\] (angle control).
+    pub at: f64,
+    pub reason: FailureReason,
+}
+
 /// What one simulation produced.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimulationSummary {
     pub name: String,
     pub description: String,
-    pub from_nm: f64,
-    pub to_nm: f64,
+    /// What the sweep prescribed: moments or angles.
+    pub control: Control,
+    /// The external moments at the first and last step [N·m]: prescribed under moment
+    /// control, the reactions under angle control (None where that step failed).
+    pub from_nm: Option<f64>,
+    pub to_nm: Option<f64>,
+    /// The angles at the first and last step \[deg\]: results under moment control, prescribed
+    /// under angle control.
+    pub from_deg: Option<f64>,
+    pub to_deg: Option<f64>,
     pub steps: usize,
     pub accepted_steps: usize,
-    /// Loads whose equilibrium was not accepted [N·m]; their rows carry accepted = false.
-    pub failed_loads_nm: Vec<f64>,
+    /// Steps whose equilibrium was not accepted, with the reason; their rows carry
+    /// accepted = false.
+    pub failures: Vec<FailedStep>,
+    /// Loads [N·m] whose accepted equilibrium is unstable under a constant moment (the
+    /// tangent stiffness has a negative eigenvalue): only angle control can hold these.
+    pub unstable_nm: Vec<f64>,
+    /// Jumps of the followed equilibrium (moment control), in the order met from neutral.
+    pub snap_throughs: Vec<SnapThrough>,
     /// Dorsiflexion range \[deg\] at the most negative load, as a positive number.
     pub dorsiflexion_deg: Option<f64>,
     /// Plantarflexion range \[deg\] at the most positive load.
@@ -65,19 +90,40 @@ pub struct Summary {
     pub simulations: Vec<SimulationSummary>,
 }
 
+impl SimulationSummary {
+    /// The first and last prescribed value, in the prescribed unit (N·m or deg).
+    pub fn prescribed_range(&self) -> (Control, f64, f64) {
+        let (a, b) = match self.control {
+            Control::Moment => (self.from_nm, self.to_nm),
+            Control::Angle => (self.from_deg, self.to_deg),
+        };
+        (self.control, a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN))
+    }
+}
+
 fn argmax(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     values.fold((0.0, f64::NAN), |best, (v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
 }
 
 /// The summary of one simulation, from its accepted steps only.
 pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
-    let accepted: Vec<_> = sim.sweep.points.iter().filter(|p| p.accepted).collect();
+    let sweep = &sim.sweep;
+    let accepted: Vec<_> = sweep.points.iter().filter(|p| p.accepted).collect();
     let states: Vec<_> = accepted.iter().map(|p| (p.m_ext_nm, sim.model.state(&p.q))).collect();
-    let extreme = |m: f64| accepted.iter().find(|p| p.m_ext_nm == m).map(|p| paper_angle_deg(p.q[0]));
-    let first = sim.sweep.points.first().map(|p| p.m_ext_nm).unwrap_or(0.0);
-    let last = sim.sweep.points.last().map(|p| p.m_ext_nm).unwrap_or(0.0);
-    let dorsiflexion_deg = if first < 0.0 { extreme(first).map(|t| -t) } else { None };
-    let plantarflexion_deg = if last > 0.0 { extreme(last) } else { None };
+    let (first, last) = (sweep.points.first(), sweep.points.last());
+    // Prescribed values are known whether or not their step was accepted; results only if it was.
+    let angle = |p: Option<&SweepPoint>| match sweep.control {
+        Control::Angle => p.map(|p| p.prescribed),
+        Control::Moment => p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0])),
+    };
+    let moment = |p: Option<&SweepPoint>| match sweep.control {
+        Control::Moment => p.map(|p| p.m_ext_nm),
+        Control::Angle => p.filter(|p| p.accepted).map(|p| p.m_ext_nm),
+    };
+    // The ranges at the most negative and most positive prescribed step.
+    let result_angle = |p: Option<&SweepPoint>| p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0]));
+    let dorsiflexion_deg = first.filter(|p| p.prescribed < 0.0).and(result_angle(first)).map(|t| -t);
+    let plantarflexion_deg = last.filter(|p| p.prescribed > 0.0).and(result_angle(last));
     let ligaments = sim
         .model
         .cables
@@ -119,11 +165,25 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
     SimulationSummary {
         name: sim.spec.name.clone(),
         description: sim.spec.description.clone(),
-        from_nm: sim.spec.from_nm,
-        to_nm: sim.spec.to_nm,
+        control: sweep.control,
+        from_nm: moment(first),
+        to_nm: moment(last),
+        from_deg: angle(first),
+        to_deg: angle(last),
         steps: sim.spec.steps,
         accepted_steps: accepted.len(),
-        failed_loads_nm: sim.sweep.failed_loads(),
+        failures: sweep
+            .points
+            .iter()
+            .filter(|p| !p.accepted)
+            .map(|p| FailedStep { at: p.prescribed, reason: p.reason.unwrap_or(FailureReason::Unreached) })
+            .collect(),
+        unstable_nm: accepted
+            .iter()
+            .filter(|p| p.stability.is_some_and(|s| s.min_eigenvalue < 0.0))
+            .map(|p| p.m_ext_nm)
+            .collect(),
+        snap_throughs: sweep.snaps.clone(),
         dorsiflexion_deg,
         plantarflexion_deg,
         total_range_deg: dorsiflexion_deg.zip(plantarflexion_deg).map(|(d, p)| d + p),
@@ -214,6 +274,10 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
         "sim", "M [N*m]", "dorsi", "plantar", "total", "ATT [N]", "PTT [N]", "con. [N]", "TC max", "CF max", "accepted"
     );
     for s in &summary.simulations {
+        let range = match s.control {
+            Control::Moment => format!("{} .. {}", opt_raw(s.from_nm), opt_raw(s.to_nm)),
+            Control::Angle => format!("{}..{} deg", opt_raw(s.from_deg), opt_raw(s.to_deg)),
+        };
         let lig = |name: &str| s.ligaments.iter().find(|l| l.name == name);
         let force = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}", l.peak_force_n));
         let strain = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}%", 100.0 * l.peak_strain));
@@ -221,7 +285,7 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
             out,
             "{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9.2} {:>7} {:>7} {:>6}/{}",
             s.name,
-            format!("{} .. {}", s.from_nm, s.to_nm),
+            range,
             opt(s.dorsiflexion_deg),
             opt(s.plantarflexion_deg),
             opt(s.total_range_deg),
@@ -235,5 +299,54 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
         );
     }
     let _ = writeln!(out, "\nangles in degrees (dorsiflexion at the most negative load, plantarflexion at the most positive); peak forces over the sweep");
+    out.push_str(&statics_notes(summary));
     out
+}
+
+/// Snap-throughs, unstable equilibria and failed steps of every simulation, one line each;
+/// empty when there are none.
+pub fn statics_notes(summary: &Summary) -> String {
+    let mut out = String::new();
+    for s in &summary.simulations {
+        for j in &s.snap_throughs {
+            let _ = writeln!(
+                out,
+                "{}: snap-through between {} and {} N*m, from {:.2} to {:.2} deg ({:+.2} deg)",
+                s.name,
+                j.from_nm,
+                j.to_nm,
+                j.from_deg,
+                j.to_deg,
+                j.jump_deg()
+            );
+        }
+        if !s.unstable_nm.is_empty() {
+            let _ = writeln!(
+                out,
+                "{}: {} equilibria unstable under a constant moment (held by angle control), at {} N*m",
+                s.name,
+                s.unstable_nm.len(),
+                list(s.unstable_nm.iter().map(|m| format!("{m:.4}")))
+            );
+        }
+        for f in &s.failures {
+            let unit = if s.control == Control::Angle { "deg" } else { "N*m" };
+            let _ = writeln!(out, "{}: not accepted at {} {unit}: {}", s.name, f.at, f.reason);
+        }
+    }
+    out
+}
+
+/// At most eight items, then how many more.
+fn list(items: impl Iterator<Item = String>) -> String {
+    let items: Vec<String> = items.collect();
+    let mut text = items.iter().take(8).cloned().collect::<Vec<_>>().join(", ");
+    if items.len() > 8 {
+        let _ = write!(text, " and {} more", items.len() - 8);
+    }
+    text
+}
+
+fn opt_raw(v: Option<f64>) -> String {
+    v.map_or("failed".to_string(), |v| v.to_string())
 }

@@ -53,13 +53,15 @@ pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
             let mut row = vec![num(p.m_ext_nm)];
             if p.accepted {
                 let s = model.state(&p.q);
-                row.extend([num(paper_angle_deg(p.q[0])), num(p.q[1]), num(p.q[2]), num(p.residual_l1), "true".into()]);
+                // Under angle control the angle is the one prescribed, exactly as given.
+                let theta = if sweep.control == Control::Angle { p.prescribed } else { paper_angle_deg(p.q[0]) };
+                row.extend([num(theta), num(p.q[1]), num(p.q[2]), num(p.residual_l1), "true".into()]);
                 row.extend(s.cables.iter().map(|c| num(c.strain)));
                 row.extend(s.cables.iter().map(|c| num(c.force)));
                 row.push(num(s.contact_force()));
                 row.extend(s.contacts.iter().map(|c| num(c.penetration)));
             } else {
-                let theta = if sweep.control == Control::Angle { num(paper_angle_deg(p.q[0])) } else { "NaN".into() };
+                let theta = if sweep.control == Control::Angle { num(p.prescribed) } else { "NaN".into() };
                 row.extend([theta, "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
                 row.extend(std::iter::repeat_n("NaN".to_string(), 2 * model.cables.len() + 1 + model.contacts.len()));
             }

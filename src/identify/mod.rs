@@ -145,6 +145,7 @@ impl IdentifyProblem {
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
         perturbed_outputs_checked(&self.experiment, &self.parameters, x, &outputs, &self.solver, self.reject_bound_fits)
+            .and_then(|e| e.complete())
     }
 
     /// Residuals, or None where the pipeline fails.

@@ -37,6 +37,12 @@ impl Law {
         }
     }
 
+    /// Whether the force jumps at slack (from 0 to A/e for `literal`): near such a kink no
+    /// pose may balance a load to the tolerance.
+    pub fn jumps_at_slack(self) -> bool {
+        self == Law::Literal
+    }
+
     /// The equation, for reports.
     pub fn formula(self) -> &'static str {
         match self {
@@ -70,7 +76,7 @@ impl Law {
         LawEval { force: a * g.force, d_strain: a * g.d_strain, d_params: [g.force, a * g.d_params[1]] }
     }
 
-    /// Strain energy per unit slack length [N], ∫₀^ε F dε (zero when slack): the potential whose
+    /// Strain energy per unit slack length \[N\], ∫₀^ε F dε (zero when slack): the potential whose
     /// strain derivative is the force, so that equilibria of the planar model are stationary
     /// points of one energy and the tangent stiffness is symmetric.
     pub fn energy(self, [a, b]: [f64; 2], strain: f64) -> f64 {

@@ -118,11 +118,23 @@ pub fn balance_at(
             }
             alpha *= 0.5;
             if alpha < 1e-12 {
-                return Err(FailureReason::Stalled);
+                return Err(stall_reason(model, &at(&p)));
             }
         }
     }
     Err(FailureReason::BudgetExhausted)
+}
+
+/// Why a balance stalls: at a cable whose force jumps at slack, sitting at that slack (no
+/// translation balances a force that jumps), or else a line search that found no descent.
+fn stall_reason(model: &PlanarModel, q: &Vector3<f64>) -> FailureReason {
+    let state = model.state(q);
+    let at_jump = model.cables.iter().zip(&state.cables).any(|(c, s)| c.law.jumps_at_slack() && s.strain.abs() < 1e-9);
+    if at_jump {
+        FailureReason::Discontinuity
+    } else {
+        FailureReason::Stalled
+    }
 }
 
 #[cfg(test)]

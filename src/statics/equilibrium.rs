@@ -35,7 +35,7 @@ impl Method {
 }
 
 /// Why a load has no accepted equilibrium.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FailureReason {
     /// No pose within a full turn of the TCS balances the load: the reduced moment never
@@ -76,7 +76,7 @@ impl FailureReason {
     pub fn explain(self) -> &'static str {
         match self {
             FailureReason::NoEquilibrium => "no pose within a full turn balances this moment",
-            FailureReason::Discontinuity => "the joint's moment jumps across this load (a law with a jump at slack)",
+            FailureReason::Discontinuity => "the joint's moment jumps across this load: a law with a jump at slack",
             FailureReason::BudgetExhausted => "the iteration budget ran out",
             FailureReason::Stalled => "the line search found no descent",
             FailureReason::NonFinite => "the model's forces are not finite at the poses tried",

@@ -89,7 +89,7 @@ impl AngleSweepSpec {
         Ok(())
     }
 
-    /// The angles [deg], equally spaced (see [`decimal_steps`]).
+    /// The angles \[deg\], equally spaced (see [`decimal_steps`]).
     pub fn angles_deg(&self) -> Vec<f64> {
         decimal_steps(self.from_deg, self.to_deg, self.steps)
     }
@@ -126,6 +126,8 @@ pub enum Control {
 /// The outcome at one load (or prescribed angle).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SweepPoint {
+    /// What was prescribed: the moment [N·m] or the angle [deg, the paper's sense].
+    pub prescribed: f64,
     /// The external moment [N·m]: given under moment control, the reaction under angle control.
     pub m_ext_nm: f64,
     /// Whether |ΣFx| + |ΣFy| + |ΣM| fell below the threshold; if not, `q` is only the best
@@ -145,8 +147,15 @@ pub struct SweepPoint {
 }
 
 impl SweepPoint {
-    fn failed(m_ext_nm: f64, reason: FailureReason, best: (Vector3<f64>, f64), cost: (u32, u32)) -> SweepPoint {
+    fn failed(
+        prescribed: f64,
+        m_ext_nm: f64,
+        reason: FailureReason,
+        best: (Vector3<f64>, f64),
+        cost: (u32, u32),
+    ) -> SweepPoint {
         SweepPoint {
+            prescribed,
             m_ext_nm,
             accepted: false,
             q: best.0,
@@ -161,13 +170,21 @@ impl SweepPoint {
 
     /// An accepted point; at neutral, where every cable sits at its kink, the stiffness counts
     /// them slack (the Jacobian's one-sided stiffness would call free play stiff).
-    fn accepted(model: &PlanarModel, m_ext_nm: f64, eq: &Equilibrium, cost: (u32, u32), method: Method) -> SweepPoint {
+    fn accepted(
+        model: &PlanarModel,
+        prescribed: f64,
+        m_ext_nm: f64,
+        eq: &Equilibrium,
+        cost: (u32, u32),
+        method: Method,
+    ) -> SweepPoint {
         let stiffness = if eq.q == Vector3::zeros() {
             model.stiffness_at(&eq.q)
         } else {
             tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian)
         };
         SweepPoint {
+            prescribed,
             m_ext_nm,
             accepted: true,
             q: eq.q,
@@ -183,7 +200,7 @@ impl SweepPoint {
 
 /// A jump of the followed equilibrium between two consecutive loads: the branch it was on
 /// folded, and the joint snapped through to another.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SnapThrough {
     /// The last load of the old branch and the first of the new [N·m].
     pub from_nm: f64,
@@ -194,7 +211,7 @@ pub struct SnapThrough {
 }
 
 impl SnapThrough {
-    /// The jump [deg].
+    /// The jump \[deg\].
     pub fn jump_deg(&self) -> f64 {
         self.to_deg - self.from_deg
     }
@@ -212,19 +229,11 @@ pub struct Sweep {
 impl Sweep {
     /// Loads (angles under angle control, in degrees) whose equilibrium was not accepted.
     pub fn failed_loads(&self) -> Vec<f64> {
-        self.points.iter().filter(|p| !p.accepted).map(|p| self.prescribed(p)).collect()
-    }
-
-    /// What was prescribed at a point: the moment [N·m] or the angle [deg].
-    pub fn prescribed(&self, p: &SweepPoint) -> f64 {
-        match self.control {
-            Control::Moment => p.m_ext_nm,
-            Control::Angle => paper_angle_deg(p.q[0]),
-        }
+        self.points.iter().filter(|p| !p.accepted).map(|p| p.prescribed).collect()
     }
 }
 
-/// Largest rotation [rad] accepted from Newton between consecutive equilibria; a longer jump
+/// Largest rotation \[rad\] accepted from Newton between consecutive equilibria; a longer jump
 /// (θ is periodic) is checked by the scan instead.
 const MAX_JUMP_RAD: f64 = 0.5;
 
@@ -306,9 +315,13 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
             let target = loads[i];
             points[i] = Some(match branch.as_mut() {
                 Some(b) => advance(model, solver, b, target, &mut snaps),
-                None => {
-                    SweepPoint::failed(target, FailureReason::Unreached, (Vector3::repeat(f64::NAN), f64::NAN), (0, 0))
-                }
+                None => SweepPoint::failed(
+                    target,
+                    target,
+                    FailureReason::Unreached,
+                    (Vector3::repeat(f64::NAN), f64::NAN),
+                    (0, 0),
+                ),
             });
         }
     }
@@ -349,6 +362,7 @@ fn advance(
                 };
                 return SweepPoint::failed(
                     target,
+                    target,
                     f.reason,
                     best,
                     (iterations + f.iterations, evaluations + f.evaluations),
@@ -358,13 +372,20 @@ fn advance(
         Ok(eq) => {
             return SweepPoint::failed(
                 target,
+                target,
                 FailureReason::LeftBranch,
                 (eq.q, residual_l1(&eq.residual)),
                 (iterations, evaluations),
             )
         }
         Err(f) => {
-            return SweepPoint::failed(target, f.reason, (f.best_q, f.best_residual_l1), (iterations, evaluations))
+            return SweepPoint::failed(
+                target,
+                target,
+                f.reason,
+                (f.best_q, f.best_residual_l1),
+                (iterations, evaluations),
+            )
         }
     };
     if snapped {
@@ -378,7 +399,7 @@ fn advance(
     branch.previous = Some((branch.m, branch.eq.q));
     branch.m = target;
     branch.eq = eq;
-    SweepPoint::accepted(model, target, &eq, (iterations, evaluations), method)
+    SweepPoint::accepted(model, target, target, &eq, (iterations, evaluations), method)
 }
 
 /// Runs an angle-controlled sweep: at each prescribed angle the translation that balances the
@@ -405,15 +426,23 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
                         evaluations: b.evaluations + 1,
                         method: Method::Balance,
                     };
-                    let mut point =
-                        SweepPoint::accepted(model, m, &eq, (eq.iterations, eq.evaluations), Method::Balance);
+                    let mut point = SweepPoint::accepted(
+                        model,
+                        angles[i],
+                        m,
+                        &eq,
+                        (eq.iterations, eq.evaluations),
+                        Method::Balance,
+                    );
                     if point.residual_l1 >= solver.tolerance() {
                         point.accepted = false;
                         point.reason = Some(FailureReason::Stalled);
                     }
                     point
                 }
-                Err(reason) => SweepPoint::failed(f64::NAN, reason, (Vector3::new(theta, p.x, p.y), f64::NAN), (0, 0)),
+                Err(reason) => {
+                    SweepPoint::failed(angles[i], f64::NAN, reason, (Vector3::new(theta, p.x, p.y), f64::NAN), (0, 0))
+                }
             });
         }
     }

@@ -6,11 +6,22 @@ use serde::{Deserialize, Serialize};
 use super::design::{Design, Method};
 use super::stats::{bootstrap, mean, mean_of, percentile, std_dev, std_dev_of, Interval};
 
-/// One evaluated sample as read back from samples.csv.
+/// How a sample ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleStatus {
+    /// Every output has its value.
+    Ok,
+    /// Some outputs depend on load steps that were not accepted (NaN); the rest are kept.
+    Partial,
+    /// Nothing could be evaluated.
+    Failed,
+}
+
+/// One evaluated sample as read back from samples.csv; unavailable outputs are NaN.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampleRow {
     pub index: usize,
-    pub ok: bool,
+    pub status: SampleStatus,
     pub message: String,
     pub outputs: Vec<f64>,
 }
@@ -90,7 +101,7 @@ pub fn analyse(
     resamples: usize,
 ) -> Analysis {
     let k = parameters.len();
-    let value = |i: usize, o: usize| if rows[i].ok { rows[i].outputs[o] } else { f64::NAN };
+    let value = |i: usize, o: usize| rows[i].outputs[o];
     match design.method {
         Method::OneAtATime => {
             let mut effects = Vec::new();
@@ -239,7 +250,12 @@ mod tests {
         let rows: Vec<SampleRow> = (0..design.len())
             .map(|i| {
                 let x = design.point(i);
-                SampleRow { index: i, ok: true, message: String::new(), outputs: vec![100.0 + 4.0 * x[0] + 2.0 * x[1]] }
+                SampleRow {
+                    index: i,
+                    status: SampleStatus::Ok,
+                    message: String::new(),
+                    outputs: vec![100.0 + 4.0 * x[0] + 2.0 * x[1]],
+                }
             })
             .collect();
         let params: Vec<String> = ["x1", "x2", "x3"].map(String::from).into();
@@ -264,7 +280,12 @@ mod tests {
         let rows: Vec<SampleRow> = (0..design.len())
             .map(|i| {
                 let x = design.point(i);
-                SampleRow { index: i, ok: true, message: String::new(), outputs: vec![3.0 * x[0] - 0.5 * x[1]] }
+                SampleRow {
+                    index: i,
+                    status: SampleStatus::Ok,
+                    message: String::new(),
+                    outputs: vec![3.0 * x[0] - 0.5 * x[1]],
+                }
             })
             .collect();
         let Analysis::Morris { measures } = analyse(&design, &rows, &["a".into(), "b".into()], &["y".into()], 20)

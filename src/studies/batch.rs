@@ -9,11 +9,13 @@ use rayon::prelude::*;
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate, CalibrationSettings};
 use crate::error::{Error, Result};
-use crate::experiment::{run_experiment, Experiment};
+use crate::experiment::{run_experiment, Experiment, ExperimentResult};
 use crate::export::summary::{summarize, SimulationSummary};
+use crate::export::tables::sweep_csv;
 use crate::export::write_atomic;
 use crate::geometry::atlas::Atlas;
 use crate::statics::equilibrium::EquilibriumSolver;
+use crate::studies::output::{Context, Output};
 
 /// The atlas files a folder or a glob (`*` and `?` in the file name) names, sorted.
 pub fn atlas_files(spec: &Path) -> Result<Vec<PathBuf>> {
@@ -59,14 +61,28 @@ fn glob_match(pattern: &str, name: &str) -> bool {
 pub struct SubjectResult {
     pub subject: String,
     pub file: PathBuf,
-    pub outcome: std::result::Result<(FittedModel, Vec<SimulationSummary>), String>,
+    pub outcome: std::result::Result<SubjectRun, String>,
+}
+
+/// What one subject produced. Load steps that were not accepted leave the values that do not
+/// depend on them (see [`Output::value`]).
+#[derive(Clone, Debug)]
+pub struct SubjectRun {
+    pub fitted: FittedModel,
+    /// The experiment's results, when the batch runs one.
+    pub result: Option<ExperimentResult>,
+    pub summaries: Vec<SimulationSummary>,
+}
+
+impl SubjectRun {
+    /// The load steps not accepted, one text each.
+    pub fn failures(&self) -> Vec<String> {
+        self.result.iter().flat_map(|r| r.failures()).map(|f| f.to_string()).collect()
+    }
 }
 
 /// Calibrates (and sweeps) one atlas.
-fn subject(
-    file: &Path,
-    experiment: Option<&Experiment>,
-) -> std::result::Result<(FittedModel, Vec<SimulationSummary>), String> {
+fn subject(file: &Path, experiment: Option<&Experiment>) -> std::result::Result<SubjectRun, String> {
     let atlas = Atlas::from_file(file).map_err(|e| e.to_string())?;
     match experiment {
         None => {
@@ -75,24 +91,22 @@ fn subject(
             if let Some(bad) = c.fits.iter().find(|f| !f.status.usable()) {
                 return Err(format!("ligament {}: {}", bad.name, bad.status.text()));
             }
-            Ok((FittedModel::new(&atlas, &settings, &c), Vec::new()))
+            Ok(SubjectRun { fitted: FittedModel::new(&atlas, &settings, &c), result: None, summaries: Vec::new() })
         }
         Some(exp) => {
             exp.calibration_settings().validate(&atlas, file).map_err(|e| e.to_string())?;
             let exp = Experiment { atlas, atlas_path: file.to_path_buf(), ..exp.clone() };
             let result = run_experiment(&exp, &EquilibriumSolver::new()).map_err(|e| e.to_string())?;
-            let failures = result.failures();
-            if !failures.is_empty() {
-                let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
-                return Err(format!("load steps not accepted: {}", list.join(", ")));
-            }
-            let sims = result.simulations.iter().map(|s| summarize(s, &result)).collect();
-            Ok((result.calibrations[0].fitted.clone(), sims))
+            let summaries = result.simulations.iter().map(|s| summarize(s, &result)).collect();
+            Ok(SubjectRun { fitted: result.calibrations[0].fitted.clone(), result: Some(result), summaries })
         }
     }
 }
 
-/// Runs every subject in parallel; writes `out/<subject>/fitted.json` and `out/batch.csv`.
+/// Runs every subject in parallel; writes `out/<subject>/fitted.json`, each simulation's
+/// `out/<subject>/<sim>.csv` and `out/batch.csv`, whose status is `ok`, `partial` (load steps
+/// not accepted: the values that depend on them are empty, the message lists the steps) or
+/// `failed`.
 pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path) -> Result<Vec<SubjectResult>> {
     let results: Vec<SubjectResult> = files
         .par_iter()
@@ -102,63 +116,67 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
             outcome: subject(f, experiment),
         })
         .collect();
-    let ligaments: Vec<String> = match results.iter().find_map(|r| r.outcome.as_ref().ok()) {
-        Some((fitted, _)) => fitted.ligaments.iter().map(|l| l.name.clone()).collect(),
-        None => Vec::new(),
-    };
+    let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
+    let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
     let sims: Vec<String> =
         experiment.map(|e| e.file.simulations.iter().map(|s| s.name.clone()).collect()).unwrap_or_default();
     let mut header: Vec<String> = ["subject", "file", "status", "message"].map(String::from).into();
     for l in &ligaments {
         header.extend([format!("{l}.A"), format!("{l}.B"), format!("{l}.rms_n"), format!("{l}.status")]);
     }
+    let mut columns: Vec<Output> = Vec::new();
     for s in &sims {
-        header.extend([
-            format!("{s}.dorsiflexion_deg"),
-            format!("{s}.plantarflexion_deg"),
-            format!("{s}.peak_contact_force_n"),
+        columns.extend([
+            Output::Dorsiflexion(s.clone()),
+            Output::Plantarflexion(s.clone()),
+            Output::PeakContact(s.clone()),
         ]);
-        header.extend(ligaments.iter().map(|l| format!("{s}.peak_force_n.{l}")));
+        columns.extend(ligaments.iter().map(|l| Output::PeakForce(s.clone(), l.clone())));
     }
+    header.extend(columns.iter().map(|c| c.to_string()));
     let mut rows = Vec::with_capacity(results.len());
     for r in &results {
         let mut row = vec![r.subject.clone(), r.file.display().to_string()];
-        match &r.outcome {
-            Ok((fitted, summaries)) => {
-                row.extend(["ok".to_string(), String::new()]);
-                for l in &ligaments {
-                    match fitted.ligaments.iter().find(|f| &f.name == l) {
-                        Some(f) => row.extend([
-                            f.a.to_string(),
-                            f.b.to_string(),
-                            f.rms_residual_n.to_string(),
-                            f.status.text().to_string(),
-                        ]),
-                        None => row.extend(std::iter::repeat_n(String::new(), 4)),
+        let run = match &r.outcome {
+            Ok(run) if names(run) != ligaments => Err(format!(
+                "its ligaments ({}) differ from the batch's ({}): batch subjects of one ligament set together",
+                names(run).join(", "),
+                ligaments.join(", ")
+            )),
+            Ok(run) => Ok(run),
+            Err(m) => Err(m.clone()),
+        };
+        match run {
+            Ok(run) => {
+                let failures = run.failures();
+                match failures.is_empty() {
+                    true => row.extend(["ok".to_string(), String::new()]),
+                    false => {
+                        row.extend(["partial".to_string(), format!("load steps not accepted: {}", failures.join("; "))])
                     }
                 }
-                for s in &sims {
-                    let Some(sum) = summaries.iter().find(|x| &x.name == s) else {
-                        row.extend(std::iter::repeat_n(String::new(), 3 + ligaments.len()));
-                        continue;
-                    };
-                    let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+                for f in &run.fitted.ligaments {
                     row.extend([
-                        opt(sum.dorsiflexion_deg),
-                        opt(sum.plantarflexion_deg),
-                        sum.peak_contact_force_n.to_string(),
+                        f.a.to_string(),
+                        f.b.to_string(),
+                        f.rms_residual_n.to_string(),
+                        f.status.text().to_string(),
                     ]);
-                    for l in &ligaments {
-                        row.push(
-                            sum.ligaments
-                                .iter()
-                                .find(|x| &x.name == l)
-                                .map(|x| x.peak_force_n.to_string())
-                                .unwrap_or_default(),
-                        );
+                }
+                if let Some(result) = &run.result {
+                    let context = Context {
+                        simulations: &run.summaries,
+                        fits: &result.calibrations[0].calibration.fits,
+                        atlas: &run.fitted.atlas,
+                        result,
+                    };
+                    row.extend(columns.iter().map(|c| c.value(&context).map(|v| v.to_string()).unwrap_or_default()));
+                    for sim in &result.simulations {
+                        let csv = sweep_csv(&sim.model, &sim.sweep);
+                        write_atomic(&out.join(&r.subject).join(format!("{}.csv", sim.spec.name)), &csv)?;
                     }
                 }
-                write_atomic(&out.join(&r.subject).join("fitted.json"), fitted.to_json().as_bytes())?;
+                write_atomic(&out.join(&r.subject).join("fitted.json"), run.fitted.to_json().as_bytes())?;
             }
             Err(m) => {
                 row.extend(["failed".to_string(), m.replace('\n', " ")]);

@@ -21,7 +21,7 @@ use crate::export::summary::summarize;
 use crate::export::write_atomic;
 use crate::geometry::parameter::ParameterPath;
 use crate::statics::equilibrium::EquilibriumSolver;
-use analysis::{analyse, Analysis, SampleRow};
+use analysis::{analyse, Analysis, SampleRow, SampleStatus};
 use design::{Design, Distribution, Method};
 use output::Output;
 
@@ -163,7 +163,7 @@ impl Study {
     }
 
     /// Runs the pipeline for one perturbation; Err carries the reason the sample failed.
-    pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> std::result::Result<Vec<f64>, String> {
+    pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> std::result::Result<Evaluated, String> {
         perturbed_outputs(&self.experiment, &self.parameters, deltas, &self.outputs, solver)
     }
 
@@ -181,16 +181,35 @@ impl Study {
     }
 }
 
-/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`;
-/// Err carries why the evaluation failed (an invalid atlas, an unusable fit, a load step not
-/// accepted, an output that does not exist).
+/// The outputs of one evaluation: NaN where a value is not available, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluated {
+    pub values: Vec<f64>,
+    /// The load steps not accepted and the outputs unavailable; None when every step was
+    /// accepted and every output has its value.
+    pub incomplete: Option<String>,
+}
+
+impl Evaluated {
+    /// Every value from a run whose every step was accepted, or why not.
+    pub fn complete(self) -> std::result::Result<Vec<f64>, String> {
+        match self.incomplete {
+            None => Ok(self.values),
+            Some(why) => Err(why),
+        }
+    }
+}
+
+/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`.
+/// Err carries why nothing could be evaluated (an invalid atlas, an unusable fit); load steps
+/// not accepted leave the outputs that do not depend on them (see [`Output::value`]).
 pub fn perturbed_outputs(
     experiment: &Experiment,
     parameters: &[ParameterPath],
     deltas: &[f64],
     outputs: &[Output],
     solver: &EquilibriumSolver,
-) -> std::result::Result<Vec<f64>, String> {
+) -> std::result::Result<Evaluated, String> {
     perturbed_outputs_checked(experiment, parameters, deltas, outputs, solver, false)
 }
 
@@ -203,18 +222,13 @@ pub fn perturbed_outputs_checked(
     outputs: &[Output],
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
-) -> std::result::Result<Vec<f64>, String> {
+) -> std::result::Result<Evaluated, String> {
     let mut experiment = experiment.clone();
     for (p, d) in parameters.iter().zip(deltas) {
         p.shift(&mut experiment.atlas, *d, &experiment.path).map_err(|e| e.to_string())?;
     }
     experiment.atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
     let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
-    let failures = result.failures();
-    if !failures.is_empty() {
-        let list: Vec<String> = failures.iter().map(|(s, m)| format!("{s} at {m} N*m")).collect();
-        return Err(format!("load steps not accepted: {}", list.join(", ")));
-    }
     if reject_bound_fits {
         if let Some(f) =
             result.calibrations.iter().flat_map(|c| &c.calibration.fits).find(|f| !f.active_bounds.is_empty())
@@ -229,10 +243,19 @@ pub fn perturbed_outputs_checked(
         atlas: &experiment.atlas,
         result: &result,
     };
-    outputs
-        .iter()
-        .map(|o| o.value(&context).filter(|v| v.is_finite()).ok_or_else(|| format!("output {o} is not available")))
-        .collect()
+    let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
+    let missing: Vec<String> =
+        outputs.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(o, _)| o.to_string()).collect();
+    let failures: Vec<String> = result.failures().iter().map(|f| f.to_string()).collect();
+    let mut why = Vec::new();
+    if !failures.is_empty() {
+        why.push(format!("load steps not accepted: {}", failures.join("; ")));
+    }
+    if !missing.is_empty() {
+        why.push(format!("outputs not available: {}", missing.join(", ")));
+    }
+    let incomplete = (!why.is_empty()).then(|| why.join("; "));
+    Ok(Evaluated { values: values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(), incomplete })
 }
 
 /// How to run a study.
@@ -256,8 +279,13 @@ pub struct StudySummary {
     pub scales: Vec<f64>,
     pub outputs: Vec<String>,
     pub evaluated: usize,
+    /// Samples with no output (an invalid atlas, an unusable fit).
     pub failed: usize,
-    /// The first failures, with their reasons.
+    /// Samples some of whose outputs depend on load steps that were not accepted; the other
+    /// outputs are kept and analysed.
+    #[serde(default)]
+    pub partial: usize,
+    /// The first failed or partial samples, with their reasons.
     pub failures: Vec<(usize, String)>,
     /// Samples this run computed (the rest were resumed from disk).
     pub computed_now: usize,
@@ -303,7 +331,12 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
         };
         let outs: Vec<f64> =
             (header.len() - outputs..header.len()).map(|i| rec[i].parse().unwrap_or(f64::NAN)).collect();
-        rows.push(SampleRow { index, ok: &rec[1] == "ok", message: rec[2].to_string(), outputs: outs });
+        let status = match &rec[1] {
+            "ok" => SampleStatus::Ok,
+            "partial" => SampleStatus::Partial,
+            _ => SampleStatus::Failed,
+        };
+        rows.push(SampleRow { index, status, message: rec[2].to_string(), outputs: outs });
         offset = end;
     }
     Ok((rows, offset))
@@ -378,12 +411,15 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
                     let mut fields = vec![i.to_string()];
                     let result = study.evaluate(&deltas, &solver);
                     match &result {
-                        Ok(_) => fields.extend(["ok".to_string(), String::new()]),
+                        Ok(Evaluated { incomplete: None, .. }) => fields.extend(["ok".to_string(), String::new()]),
+                        Ok(Evaluated { incomplete: Some(m), .. }) => {
+                            fields.extend(["partial".to_string(), m.replace('\n', " ")])
+                        }
                         Err(m) => fields.extend(["failed".to_string(), m.replace('\n', " ")]),
                     }
                     fields.extend(deltas.iter().map(|d| format!("{d}")));
                     match result {
-                        Ok(v) => fields.extend(v.iter().map(|x| format!("{x}"))),
+                        Ok(e) => fields.extend(e.values.iter().map(|x| format!("{x}"))),
                         Err(_) => fields.extend(std::iter::repeat_n("NaN".to_string(), study.outputs.len())),
                     }
                     csv_line(&fields)
@@ -405,7 +441,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
     let (params, outputs) = study.names();
     let analysis = pool.install(|| analyse(&study.design, &rows, &params, &outputs, study.file.bootstrap));
     let failures: Vec<(usize, String)> =
-        rows.iter().filter(|r| !r.ok).take(20).map(|r| (r.index, r.message.clone())).collect();
+        rows.iter().filter(|r| r.status != SampleStatus::Ok).take(20).map(|r| (r.index, r.message.clone())).collect();
     let summary = StudySummary {
         study: study.file.name.clone(),
         description: study.file.description.clone(),
@@ -416,7 +452,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         scales: study.design.scales.clone(),
         outputs,
         evaluated: rows.len(),
-        failed: rows.iter().filter(|r| !r.ok).count(),
+        failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
+        partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
         failures,
         computed_now,
         analysis,

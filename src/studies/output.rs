@@ -141,8 +141,14 @@ impl Output {
         }
     }
 
-    /// The value in a run's results; None where it does not exist.
+    /// The value in a run's results; None where it does not exist or depends on a load step
+    /// that was not accepted: a range needs its end step, `theta_deg_at` the two steps around
+    /// its load, and a peak or mean over the sweep every step (over the accepted ones only it
+    /// would be biased). Outputs of the calibration and the atlas never depend on the statics.
     pub fn value(&self, c: &Context) -> Option<f64> {
+        let run = |name: &str| c.result.simulations.iter().find(|r| r.spec.name == name);
+        let complete = |name: &str| run(name).is_some_and(|r| r.sweep.points.iter().all(|p| p.accepted));
+        let whole_sweep = |name: &str| c.simulations.iter().find(|s| s.name == name).filter(|_| complete(name));
         let sim = |name: &str| c.simulations.iter().find(|s| s.name == name);
         let lig = |s: &SimulationSummary, l: &str| s.ligaments.iter().find(|x| x.name == l).cloned();
         let fit = |l: &str| c.fits.iter().find(|f| f.name == l);
@@ -150,14 +156,14 @@ impl Output {
             Output::Dorsiflexion(s) => sim(s)?.dorsiflexion_deg,
             Output::Plantarflexion(s) => sim(s)?.plantarflexion_deg,
             Output::TotalRange(s) => sim(s)?.total_range_deg,
-            Output::PeakContact(s) => Some(sim(s)?.peak_contact_force_n),
-            Output::PeakContactDorsi(s) => Some(sim(s)?.peak_contact_force_dorsi_n),
-            Output::PeakContactPlantar(s) => Some(sim(s)?.peak_contact_force_plantar_n),
-            Output::PeakForce(s, l) => Some(lig(sim(s)?, l)?.peak_force_n),
-            Output::PeakForceDorsi(s, l) => Some(lig(sim(s)?, l)?.peak_force_dorsi_n),
-            Output::PeakForcePlantar(s, l) => Some(lig(sim(s)?, l)?.peak_force_plantar_n),
-            Output::PeakStrain(s, l) => Some(lig(sim(s)?, l)?.peak_strain),
-            Output::MeanAbsStrain(s, l) => Some(lig(sim(s)?, l)?.mean_abs_strain),
+            Output::PeakContact(s) => Some(whole_sweep(s)?.peak_contact_force_n),
+            Output::PeakContactDorsi(s) => Some(whole_sweep(s)?.peak_contact_force_dorsi_n),
+            Output::PeakContactPlantar(s) => Some(whole_sweep(s)?.peak_contact_force_plantar_n),
+            Output::PeakForce(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_n),
+            Output::PeakForceDorsi(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_dorsi_n),
+            Output::PeakForcePlantar(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_plantar_n),
+            Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
+            Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
             Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
             Output::FitA(l) => Some(fit(l)?.a),
             Output::FitB(l) => Some(fit(l)?.b),
@@ -167,16 +173,14 @@ impl Output {
                 Some(dy.abs().atan2(dz.abs()).to_degrees())
             }
             Output::ThetaAt(s, m) => {
-                let run = c.result.simulations.iter().find(|r| &r.spec.name == s)?;
-                let pts: Vec<(f64, f64)> = run
-                    .sweep
-                    .points
-                    .iter()
-                    .filter(|p| p.accepted)
-                    .map(|p| (p.m_ext_nm, paper_angle_deg(p.q[0])))
-                    .collect();
-                let k = pts.windows(2).position(|w| w[0].0 <= *m && *m <= w[1].0)?;
-                let ((m0, t0), (m1, t1)) = (pts[k], pts[k + 1]);
+                // Between the two steps around M, both accepted (never across a failed one).
+                let points = &run(s)?.sweep.points;
+                let w = points.windows(2).find(|w| w[0].m_ext_nm <= *m && *m <= w[1].m_ext_nm)?;
+                if !(w[0].accepted && w[1].accepted) {
+                    return None;
+                }
+                let (m0, t0, m1, t1) =
+                    (w[0].m_ext_nm, paper_angle_deg(w[0].q[0]), w[1].m_ext_nm, paper_angle_deg(w[1].q[0]));
                 Some(if m1 == m0 { t0 } else { t0 + (t1 - t0) * (m - m0) / (m1 - m0) })
             }
         }
