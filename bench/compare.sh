@@ -18,8 +18,11 @@ print(f"\n{'stage':<58} {'talus':>12} {'SciPy':>12} {'ratio':>9}")
 for stage, s in scipy.items():
     t = talus[stage]
     print(f"{stage:<58} {t*1e6:>9.1f} µs {s*1e3:>9.2f} ms {s/t:>8.0f}x")
+for stage in ("one 51-step sweep on the literature atlas", "reduced-moment scan and bracket, 0.2 N*m from neutral"):
+    print(f"{stage:<58} {talus[stage]*1e6:>9.1f} µs")
 print(f"\nNewton iterations per load step: {talus['iterations_per_load']:.2f} "
-      f"({talus['evaluations_per_load']:.2f} residual evaluations)")
+      f"({talus['evaluations_per_load']:.2f} residual evaluations); first loads out of neutral: "
+      f"{talus['first_load_iterations']} iterations")
 print(f"Monte Carlo: {talus['mc_rate_1']:.0f} samples/s at 1 thread, {talus['mc_rate_2']:.0f} at 2 "
       f"({talus['mc_rate_2']/talus['mc_rate_1']:.2f}x; pure arithmetic on this machine: {talus['arith_speedup_2']:.2f}x)")
 for n, t in talus["study_seconds_per_sample"].items():

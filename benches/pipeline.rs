@@ -10,8 +10,10 @@ use std::time::{Duration, Instant};
 use talus::calibration::calibrate;
 use talus::calibration::fit::{fit_group, GroupMember, Member};
 use talus::experiment::{run_experiment, Experiment};
+use talus::geometry::atlas::Atlas;
 use talus::solver::fit::SolverSettings;
 use talus::solver::statistics::Sigma;
+use talus::statics::bracket::bracket;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{sweep, SweepSpec};
@@ -105,9 +107,27 @@ fn main() {
             black_box(run_experiment(&experiment, &solver).unwrap());
         }),
     ));
+    // The literature atlas's sweep, and the reduced-moment scan alone on the first load out of
+    // neutral (what a load Newton cannot start costs).
+    let literature = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
+    let literature_model =
+        PlanarModel::new(&literature, settings.law, &calibrate(&literature, &settings).expect("calibration").params());
+    rows.push((
+        "one 51-step sweep on the literature atlas",
+        median(budget, || {
+            black_box(sweep(&literature_model, &spec, &solver));
+        }),
+    ));
+    rows.push((
+        "reduced-moment scan and bracket, 0.2 N*m from neutral",
+        median(budget, || {
+            black_box(bracket(&model, 0.2, nalgebra::Vector3::zeros(), solver.tolerance()).unwrap());
+        }),
+    ));
     let s = sweep(&model, &spec, &solver);
     let iterations: u32 = s.points.iter().map(|p| p.iterations).sum();
     let evaluations: u32 = s.points.iter().map(|p| p.evaluations).sum();
+    let first_out: Vec<u32> = s.points.iter().filter(|p| p.m_ext_nm.abs() == 0.2).map(|p| p.iterations).collect();
 
     println!("{:<58} {:>14}", "stage", "median");
     for (name, t) in &rows {
@@ -119,6 +139,7 @@ fn main() {
         evaluations as f64 / s.points.len() as f64,
         s.points.len()
     );
+    println!("first loads out of neutral (-0.2 and +0.2 N*m): {first_out:?} Newton iterations");
 
     // Monte Carlo throughput: the bundled study's design, 4000 samples, at 1 and 2 threads
     // (the best of three runs each: the other core of a shared machine comes and goes).
@@ -179,6 +200,7 @@ fn main() {
         }
         out.insert("iterations_per_load".into(), (iterations as f64 / s.points.len() as f64).into());
         out.insert("evaluations_per_load".into(), (evaluations as f64 / s.points.len() as f64).into());
+        out.insert("first_load_iterations".into(), first_out.iter().map(|&i| serde_json::Value::from(i)).collect());
         out.insert("mc_rate_1".into(), rate[0].into());
         out.insert("mc_rate_2".into(), rate[1].into());
         out.insert("arith_speedup_2".into(), (single / dual).into());

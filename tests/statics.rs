@@ -66,10 +66,10 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     assert!(theta >= lo - reduced_scan::STEP_RAD && theta <= hi + reduced_scan::STEP_RAD);
     // Every equilibrium the sweep followed is stable; under angle control the fold's unstable
     // stretch (dM/dθ < 0 between about −10° and −28°) is held and reported unstable.
-    assert!(s.points.iter().filter(|p| p.m_ext_nm != 0.0).all(|p| p.stability.unwrap().stable()));
+    assert!(s.points.iter().filter(|p| p.m_ext_nm != 0.0).all(|p| p.stability().unwrap().stable()));
     let a = angle_sweep(&model, &AngleSweepSpec { from_deg: -35.0, to_deg: 0.0, steps: 36 }, &EquilibriumSolver::new());
     let unstable: Vec<f64> =
-        a.points.iter().filter(|p| p.stability.unwrap().min_eigenvalue < 0.0).map(|p| p.prescribed).collect();
+        a.points.iter().filter(|p| p.stability().unwrap().min_eigenvalue < 0.0).map(|p| p.prescribed).collect();
     assert!(unstable.contains(&-20.0) && !unstable.contains(&-5.0) && !unstable.contains(&-33.0), "{unstable:?}");
 }
 

@@ -180,7 +180,7 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
             .collect(),
         unstable_nm: accepted
             .iter()
-            .filter(|p| p.stability.is_some_and(|s| s.min_eigenvalue < 0.0))
+            .filter(|p| p.stability().is_some_and(|s| s.min_eigenvalue < 0.0))
             .map(|p| p.m_ext_nm)
             .collect(),
         snap_throughs: sweep.snaps.clone(),

@@ -65,7 +65,7 @@ pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
                 row.extend([theta, "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
                 row.extend(std::iter::repeat_n("NaN".to_string(), 2 * model.cables.len() + 1 + model.contacts.len()));
             }
-            match p.stability {
+            match p.stability() {
                 Some(st) => {
                     row.extend([st.stable().to_string(), num(st.min_eigenvalue), num(st.rotational_stiffness / 1000.0)])
                 }

@@ -61,6 +61,7 @@ impl Cable {
     /// Adds this cable's load and its Jacobian in q to the running sums; a slack cable adds
     /// nothing and costs no `exp`. At exactly zero strain the stiffness is the law's right
     /// derivative (loading out of slack) when `taut_at_kink`, else zero (the slack side).
+    #[inline]
     pub fn accumulate(
         &self,
         pose: &Pose,

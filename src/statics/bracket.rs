@@ -18,6 +18,7 @@ use nalgebra::Vector3;
 use super::angle::{balance_at, Balanced};
 use super::equilibrium::{Equilibrium, Failure, FailureReason, Method};
 use super::model::{residual_l1, PlanarModel};
+use super::stability::rotational_stiffness;
 
 /// Longest scan step in θ \[rad\]: folds narrower than this may be stepped over.
 pub const MAX_SCAN_STEP_RAD: f64 = 0.01;
@@ -94,7 +95,7 @@ pub fn bracket(model: &PlanarModel, m_ext_nm: f64, start: Vector3<f64>, tol: f64
     let mut near = first;
     loop {
         let r = near.residual[2];
-        let k = near.stability().rotational_stiffness;
+        let k = rotational_stiffness(&near.stiffness);
         let predicted = if k > 0.0 { 1.5 * r.abs() / k } else { f64::INFINITY };
         let step = predicted.clamp(1e-9, MAX_SCAN_STEP_RAD);
         let next = balance(near.q[0] + direction * step, &near, &mut cost)?;
@@ -132,7 +133,7 @@ fn refine(
     let mut last_r = f64::INFINITY;
     for _ in 0..MAX_REFINEMENTS {
         let (lo, hi) = (a.q[0].min(b.q[0]), a.q[0].max(b.q[0]));
-        let k = best.stability().rotational_stiffness;
+        let k = rotational_stiffness(&best.stiffness);
         let newton = best.q[0] + best.residual[2] / k;
         let use_newton = k > 0.0 && newton > lo && newton < hi && best.residual[2].abs() < 0.5 * last_r;
         let theta = if use_newton { newton } else { 0.5 * (lo + hi) };

@@ -77,6 +77,7 @@ impl PlanarModel {
         self.assemble(q, m_ext_nm, true)
     }
 
+    #[inline]
     fn assemble(&self, q: &Vector3<f64>, m_ext_nm: f64, taut_at_kink: bool) -> (Vector3<f64>, Matrix3<f64>) {
         let pose = Pose::from_q(q);
         let rotation = pose.rotation();

@@ -28,6 +28,13 @@ impl Stability {
     }
 }
 
+/// Whether a symmetric 3×3 matrix is positive definite, by its leading principal minors
+/// (Sylvester): the sweep's cheap test, without the eigenvalue.
+pub fn positive_definite(k: &Matrix3<f64>) -> bool {
+    let m2 = k[(0, 0)] * k[(1, 1)] - k[(0, 1)] * k[(1, 0)];
+    k[(0, 0)] > 0.0 && m2 > 0.0 && k.determinant() > 0.0
+}
+
 /// Smallest eigenvalue of a symmetric 3×3 matrix, in closed form (Smith 1961): the three
 /// eigenvalues are q + 2p cos(φ + 2πk/3) with q = tr/3 and φ from det((A − qI)/p).
 pub fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
@@ -90,9 +97,10 @@ mod tests {
             let reference = a.symmetric_eigenvalues().min();
             prop_assert!((smallest_eigenvalue(&a) - reference).abs() <= 1e-9 * a.abs().max(), "{} vs {reference}",
                          smallest_eigenvalue(&a));
-            // Positive definite exactly when Cholesky succeeds.
+            // Positive definite exactly when Cholesky succeeds, by either test.
             if reference.abs() > 1e-9 * a.abs().max() {
                 prop_assert_eq!(Stability::of(&a).stable(), a.cholesky().is_some());
+                prop_assert_eq!(positive_definite(&a), a.cholesky().is_some());
             }
         }
     }

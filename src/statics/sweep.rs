@@ -5,14 +5,14 @@
 //! followed branch, is found by the reduced-moment scan ([`super::bracket`]), which also
 //! reports snap-through.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::angle::balance_at;
 use super::bracket::bracket;
 use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method};
 use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarModel};
-use super::stability::Stability;
+use super::stability::{positive_definite, Stability};
 use crate::error::{Error, Result};
 
 /// Loads from `from_nm` to `to_nm` [N·m] in `steps` equal steps, ends included.
@@ -140,13 +140,18 @@ pub struct SweepPoint {
     /// Evaluations of the model's residual (and energy) spent on this load.
     pub evaluations: u32,
     pub method: Method,
-    /// Stability of an accepted equilibrium under a constant moment.
-    pub stability: Option<Stability>,
+    /// The tangent stiffness of an accepted equilibrium (see [`SweepPoint::stability`]).
+    pub stiffness: Option<Matrix3<f64>>,
     /// Why a load was not accepted.
     pub reason: Option<FailureReason>,
 }
 
 impl SweepPoint {
+    /// Stability of an accepted equilibrium under a constant moment.
+    pub fn stability(&self) -> Option<Stability> {
+        self.stiffness.as_ref().map(Stability::of)
+    }
+
     fn failed(
         prescribed: f64,
         m_ext_nm: f64,
@@ -163,25 +168,26 @@ impl SweepPoint {
             iterations: cost.0,
             evaluations: cost.1,
             method: Method::Newton,
-            stability: None,
+            stiffness: None,
             reason: Some(reason),
         }
     }
 
-    /// An accepted point; at neutral, where every cable sits at its kink, the stiffness counts
-    /// them slack (the Jacobian's one-sided stiffness would call free play stiff).
+    /// An accepted point, with its tangent stiffness when the caller has it; at neutral, where
+    /// every cable sits at its kink, the stiffness counts them slack (the Jacobian's one-sided
+    /// stiffness would call free play stiff).
     fn accepted(
         model: &PlanarModel,
         prescribed: f64,
         m_ext_nm: f64,
         eq: &Equilibrium,
         cost: (u32, u32),
-        method: Method,
+        (method, known): (Method, Option<Matrix3<f64>>),
     ) -> SweepPoint {
-        let stiffness = if eq.q == Vector3::zeros() {
-            model.stiffness_at(&eq.q)
-        } else {
-            tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian)
+        let stiffness = match known {
+            _ if eq.q == Vector3::zeros() => model.stiffness_at(&eq.q),
+            Some(k) => k,
+            None => tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian),
         };
         SweepPoint {
             prescribed,
@@ -192,7 +198,7 @@ impl SweepPoint {
             iterations: cost.0,
             evaluations: cost.1,
             method,
-            stability: Some(Stability::of(&stiffness)),
+            stiffness: Some(stiffness),
             reason: None,
         }
     }
@@ -282,13 +288,15 @@ impl Branch {
 
     /// Whether Newton's equilibrium at `m` continues this branch: stable, reached by turning
     /// the way the load turns the joint (θ falls as the paper's moment grows), within
-    /// [`MAX_JUMP_RAD`].
-    fn continues(&self, eq: &Equilibrium, m: f64) -> bool {
+    /// [`MAX_JUMP_RAD`]. Returns its tangent stiffness when it does.
+    fn continues(&self, eq: &Equilibrium, m: f64) -> Option<Matrix3<f64>> {
         let turn = eq.q[0] - self.eq.q[0];
         let downhill = -(m - self.m).signum();
-        turn.abs() <= MAX_JUMP_RAD
-            && turn * downhill >= 0.0
-            && Stability::of(&tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian)).stable()
+        if turn.abs() > MAX_JUMP_RAD || turn * downhill < 0.0 {
+            return None;
+        }
+        let stiffness = tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian);
+        positive_definite(&stiffness).then_some(stiffness)
     }
 }
 
@@ -347,8 +355,9 @@ fn advance(
         Ok(eq) => (eq.iterations, eq.evaluations + spent),
         Err(f) => (f.iterations, f.evaluations + spent),
     };
+    let continued = newton.as_ref().ok().and_then(|eq| branch.continues(eq, target));
     let (eq, method, snapped) = match newton {
-        Ok(eq) if branch.continues(&eq, target) => (eq, Method::Newton, false),
+        Ok(eq) if continued.is_some() => (eq, Method::Newton, false),
         attempt if solver.bracketing() => match bracket(model, target, branch.eq.q, solver.tolerance()) {
             Ok(found) => {
                 iterations += found.equilibrium.iterations;
@@ -399,7 +408,7 @@ fn advance(
     branch.previous = Some((branch.m, branch.eq.q));
     branch.m = target;
     branch.eq = eq;
-    SweepPoint::accepted(model, target, target, &eq, (iterations, evaluations), method)
+    SweepPoint::accepted(model, target, target, &eq, (iterations, evaluations), (method, continued))
 }
 
 /// Runs an angle-controlled sweep: at each prescribed angle the translation that balances the
@@ -432,7 +441,7 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
                         m,
                         &eq,
                         (eq.iterations, eq.evaluations),
-                        Method::Balance,
+                        (Method::Balance, Some(b.stiffness)),
                     );
                     if point.residual_l1 >= solver.tolerance() {
                         point.accepted = false;

@@ -115,9 +115,9 @@ fn judge(
                     ),
                 );
             }
-            if p.m_ext_nm != 0.0 && !p.stability.is_some_and(|s| s.stable()) {
+            if p.m_ext_nm != 0.0 && !p.stability().is_some_and(|s| s.stable()) {
                 t.unstable += 1;
-                defect(t, format!("{} N*m accepted unstable {:?}", p.m_ext_nm, p.stability));
+                defect(t, format!("{} N*m accepted unstable {:?}", p.m_ext_nm, p.stability()));
             }
             if previous.0 == 0.0 && p.m_ext_nm != 0.0 {
                 t.largest_first_roll_deg = t.largest_first_roll_deg.max(p.q[0].abs().to_degrees());
