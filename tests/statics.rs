@@ -64,6 +64,12 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     let (lo, hi) = scan.first_root_from(-snap.from_deg.to_radians(), snap.from_nm, snap.to_nm).unwrap();
     let theta = -snap.to_deg.to_radians();
     assert!(theta >= lo - reduced_scan::STEP_RAD && theta <= hi + reduced_scan::STEP_RAD);
+    // The census names the loads where the fold leaves three equilibria (the followed one, the
+    // unstable one and the far branch's) and no others.
+    let mut counted = s.clone();
+    talus::statics::sweep::census(&model, &mut counted, 90.0);
+    let count = |m: f64| counted.points.iter().find(|p| p.prescribed == m).unwrap().equilibria.unwrap();
+    assert_eq!((count(-0.002), count(-0.0035), count(-0.0045), count(0.005)), (3, 3, 1, 1));
     // Every equilibrium the sweep followed is stable; under angle control the fold's unstable
     // stretch (dM/dθ < 0 between about −10° and −28°) is held and reported unstable.
     assert!(s.points.iter().filter(|p| p.m_ext_nm != 0.0).all(|p| p.stability().unwrap().stable()));

@@ -15,7 +15,7 @@ use crate::model::law::Law;
 use crate::solver::fit::SolverSettings;
 use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
 use crate::statics::model::PlanarModel;
-use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Control, Sweep, SweepSpec};
+use crate::statics::sweep::{angle_sweep, census, sweep, AngleSweepSpec, Control, Sweep, SweepSpec};
 use crate::targets::PAPER_DISPLACEMENTS_MM;
 
 /// One change to the atlas: `shift` adds to the value, `value` replaces it.
@@ -52,6 +52,10 @@ pub struct SimulationSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub to_deg: Option<f64>,
     pub steps: usize,
+    /// Moment control only: count the equilibria of every load within ±`census_deg` of
+    /// neutral (see [`census`]), so that loads with others besides the followed one are named.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub census_deg: Option<f64>,
     #[serde(default)]
     pub modify: Vec<Modification>,
 }
@@ -85,6 +89,7 @@ impl SimulationSpec {
             from_deg: None,
             to_deg: None,
             steps,
+            census_deg: None,
             modify: Vec::new(),
         }
     }
@@ -105,6 +110,17 @@ impl SimulationSpec {
             None => Ok(()),
         };
         let context = format!("{} {entry}", path.display());
+        if let Some(c) = self.census_deg {
+            if self.control == Control::Angle || !(c > 0.0 && c <= 180.0) {
+                return Err(Error::invalid(
+                    path,
+                    entry,
+                    "census_deg",
+                    c.to_string(),
+                    "a census is taken under moment control, over 0 < census_deg <= 180",
+                ));
+            }
+        }
         match self.control {
             Control::Moment => {
                 refuse("from_deg", self.from_deg, "moment")?;
@@ -412,7 +428,10 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
         };
         let model = calibrations[index].1.fitted.planar_model();
         let entry = format!("simulation {:?}", sim.name);
-        let result = sim.loading(&experiment.path, &entry)?.run(&model, solver);
+        let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver);
+        if let Some(half_range) = sim.census_deg {
+            census(&model, &mut result, half_range);
+        }
         simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });
     }
     Ok(ExperimentResult { calibrations: calibrations.into_iter().map(|(_, c)| c).collect(), simulations })

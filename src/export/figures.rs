@@ -237,6 +237,7 @@ impl SweepTable {
                 .enumerate()
                 .map(|(i, v)| match v {
                     _ if SWEEP_TEXT_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
+                    "" => Ok(f64::NAN),
                     "true" => Ok(1.0),
                     "false" => Ok(0.0),
                     _ => v.parse::<f64>().map_err(|_| parse(format!("{v:?} in `{}` is not a number", columns[i]))),

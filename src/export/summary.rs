@@ -60,6 +60,10 @@ pub struct SimulationSummary {
     pub unstable_nm: Vec<f64>,
     /// Jumps of the followed equilibrium (moment control), in the order met from neutral.
     pub snap_throughs: Vec<SnapThrough>,
+    /// Loads [N·m] at which the census (`census_deg`) found other equilibria besides the
+    /// followed one.
+    #[serde(default)]
+    pub several_equilibria_nm: Vec<f64>,
     /// Dorsiflexion range \[deg\] at the most negative load, as a positive number.
     pub dorsiflexion_deg: Option<f64>,
     /// Plantarflexion range \[deg\] at the most positive load.
@@ -184,6 +188,12 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
             .map(|p| p.m_ext_nm)
             .collect(),
         snap_throughs: sweep.snaps.clone(),
+        several_equilibria_nm: sweep
+            .points
+            .iter()
+            .filter(|p| p.equilibria.is_some_and(|n| n > 1))
+            .map(|p| p.prescribed)
+            .collect(),
         dorsiflexion_deg,
         plantarflexion_deg,
         total_range_deg: dorsiflexion_deg.zip(plantarflexion_deg).map(|(d, p)| d + p),
@@ -318,6 +328,15 @@ pub fn statics_notes(summary: &Summary) -> String {
                 j.from_deg,
                 j.to_deg,
                 j.jump_deg()
+            );
+        }
+        if !s.several_equilibria_nm.is_empty() {
+            let _ = writeln!(
+                out,
+                "{}: at {} loads other equilibria exist besides the one followed from neutral: {} N*m",
+                s.name,
+                s.several_equilibria_nm.len(),
+                list(s.several_equilibria_nm.iter().map(|m| m.to_string()))
             );
         }
         if !s.unstable_nm.is_empty() {

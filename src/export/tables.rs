@@ -29,8 +29,17 @@ pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
     h.push("contact_force_n".into());
     h.extend(model.contacts.iter().map(|c| format!("penetration_{}_mm", c.name)));
     h.extend(
-        ["stable", "min_eigenvalue", "stiffness_nm_per_rad", "method", "reason", "iterations", "evaluations"]
-            .map(String::from),
+        [
+            "stable",
+            "min_eigenvalue",
+            "stiffness_nm_per_rad",
+            "equilibria",
+            "method",
+            "reason",
+            "iterations",
+            "evaluations",
+        ]
+        .map(String::from),
     );
     h
 }
@@ -42,7 +51,7 @@ pub const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
 /// control), pose in the paper's sense (θ \[deg\], plantarflexion positive), the residual
 /// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a
 /// constant moment (smallest eigenvalue of the tangent stiffness, and the rotational stiffness
-/// dM/dθ [N·m/rad]), how it was solved, and for a load not accepted the reason, with NaN in
+/// dM/dθ [N·m/rad]), the census's count of equilibria at the load, how it was solved, and for a load not accepted the reason, with NaN in
 /// every result column.
 pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
     let header = sweep_header(model);
@@ -71,6 +80,7 @@ pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
                 }
                 None => row.extend(["NaN".into(), "NaN".into(), "NaN".into()]),
             }
+            row.push(p.equilibria.map_or(String::new(), |n| n.to_string()));
             row.push(p.method.name().into());
             row.push(p.reason.map_or(String::new(), |r| r.name().into()));
             row.extend([p.iterations.to_string(), p.evaluations.to_string()]);

@@ -117,8 +117,9 @@ pub fn balance_at(
                 break;
             }
             alpha *= 0.5;
-            if alpha < 1e-12 {
-                return Err(stall_reason(model, &at(&p)));
+            // A step below the rounding of p cannot lower anything further.
+            if alpha * step.norm() < 4.0 * f64::EPSILON * (p.norm() + 1.0) {
+                return Err(stall_reason(model, &at(&p), force));
             }
         }
     }
@@ -126,12 +127,17 @@ pub fn balance_at(
 }
 
 /// Why a balance stalls: at a cable whose force jumps at slack, sitting at that slack (no
-/// translation balances a force that jumps), or else a line search that found no descent.
-fn stall_reason(model: &PlanarModel, q: &Vector3<f64>) -> FailureReason {
+/// translation balances a force that jumps); at the rounding of forces too large for the
+/// absolute tolerance; or else a line search that found no descent.
+fn stall_reason(model: &PlanarModel, q: &Vector3<f64>, force: Vector2<f64>) -> FailureReason {
     let state = model.state(q);
     let at_jump = model.cables.iter().zip(&state.cables).any(|(c, s)| c.law.jumps_at_slack() && s.strain.abs() < 1e-9);
+    let carried: f64 =
+        state.cables.iter().map(|c| c.force).sum::<f64>() + state.contacts.iter().map(|c| c.force).sum::<f64>();
     if at_jump {
         FailureReason::Discontinuity
+    } else if force.abs().sum() <= 1e-12 * carried {
+        FailureReason::Precision
     } else {
         FailureReason::Stalled
     }

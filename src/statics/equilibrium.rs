@@ -48,6 +48,9 @@ pub enum FailureReason {
     BudgetExhausted,
     /// The line search found no descent (Newton's tangent is singular or misleading).
     Stalled,
+    /// The forces are so large (thousands of newtons) that their rounding in double precision
+    /// exceeds the absolute tolerance: no pose can be shown to balance to 1e-10.
+    Precision,
     /// The model's forces are not finite at the poses tried (a law overflowing, degenerate
     /// geometry).
     NonFinite,
@@ -66,6 +69,7 @@ impl FailureReason {
             FailureReason::Discontinuity => "discontinuity",
             FailureReason::BudgetExhausted => "budget-exhausted",
             FailureReason::Stalled => "stalled",
+            FailureReason::Precision => "precision",
             FailureReason::NonFinite => "non-finite",
             FailureReason::Unreached => "unreached",
             FailureReason::LeftBranch => "left-branch",
@@ -79,6 +83,7 @@ impl FailureReason {
             FailureReason::Discontinuity => "the joint's moment jumps across this load: a law with a jump at slack",
             FailureReason::BudgetExhausted => "the iteration budget ran out",
             FailureReason::Stalled => "the line search found no descent",
+            FailureReason::Precision => "the forces' rounding exceeds the absolute tolerance of 1e-10",
             FailureReason::NonFinite => "the model's forces are not finite at the poses tried",
             FailureReason::Unreached => "no accepted equilibrium to start this branch from",
             FailureReason::LeftBranch => "Newton left the followed branch and the scan is off",

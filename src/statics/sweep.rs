@@ -144,6 +144,9 @@ pub struct SweepPoint {
     pub stiffness: Option<Matrix3<f64>>,
     /// Why a load was not accepted.
     pub reason: Option<FailureReason>,
+    /// How many equilibria the census found at this load within its range of angles (the
+    /// followed one included; a free-play interval counts once), when a census was taken.
+    pub equilibria: Option<u32>,
 }
 
 impl SweepPoint {
@@ -170,6 +173,7 @@ impl SweepPoint {
             method: Method::Newton,
             stiffness: None,
             reason: Some(reason),
+            equilibria: None,
         }
     }
 
@@ -200,6 +204,7 @@ impl SweepPoint {
             method,
             stiffness: Some(stiffness),
             reason: None,
+            equilibria: None,
         }
     }
 }
@@ -462,6 +467,47 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
     }
 }
 
+/// Counts, for every load of a moment sweep, the equilibria within ±`half_range_deg` of
+/// neutral: the roots of M(θ) − M over a march of 0.25° steps outward from neutral (a fold
+/// narrower than that may be missed). M(θ) is balanced to 1e-6 N, which places a root to
+/// ~1e-8 N·m, enough to count it, and holds where forces of thousands of newtons keep the
+/// paper's 1e-10 out of reach. Loads with more than one have equilibria besides the followed one.
+pub fn census(model: &PlanarModel, sweep: &mut Sweep, half_range_deg: f64) {
+    let steps = (half_range_deg / 0.25).round() as usize;
+    let mut curve = vec![f64::NAN; 2 * steps + 1];
+    for direction in [1.0, -1.0] {
+        let mut p = Vector2::zeros();
+        for k in 0..=steps {
+            let theta = direction * (k as f64 * 0.25).to_radians();
+            let Ok(b) = balance_at(model, theta, p, 0.0, 1e-6) else { break };
+            p = b.q.fixed_rows::<2>(1).into();
+            // Stored in the order of the paper's angle, −θ.
+            curve[(steps as f64 - direction * k as f64) as usize] = b.reaction_moment_nm();
+        }
+    }
+    for point in &mut sweep.points {
+        point.equilibria = Some(roots(&curve, point.prescribed));
+    }
+}
+
+/// Sign changes of `curve − m` over the finite values in order, a run of exact zeros
+/// counting as one root.
+fn roots(curve: &[f64], m: f64) -> u32 {
+    let (mut count, mut sign, mut in_zero) = (0, None, false);
+    for v in curve.iter().map(|c| c - m).filter(|v| v.is_finite()) {
+        if v == 0.0 {
+            count += u32::from(!in_zero);
+            in_zero = true;
+            continue;
+        }
+        if !in_zero && sign.is_some_and(|s: f64| s != v.signum()) {
+            count += 1;
+        }
+        (sign, in_zero) = (Some(v.signum()), false);
+    }
+    count
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -472,6 +518,16 @@ mod tests {
         assert_eq!((loads[0], loads[24], loads[25], loads[50]), (-5.0, -0.2, 0.0, 5.0));
         let loads = SweepSpec { from_nm: -0.2, to_nm: 0.2, steps: 51 }.loads();
         assert_eq!((loads[0], loads[25], loads[26], loads[50]), (-0.2, 0.0, 0.008, 0.2));
+    }
+
+    #[test]
+    fn roots_count_sign_changes_and_zero_runs_once() {
+        assert_eq!(roots(&[-2.0, -1.0, 1.0, 2.0], 0.0), 1);
+        assert_eq!(roots(&[-2.0, 1.0, -1.0, 2.0], 0.0), 3);
+        assert_eq!(roots(&[-1.0, 0.0, 0.0, 0.0, 1.0], 0.0), 1);
+        assert_eq!(roots(&[-1.0, f64::NAN, 1.0], 0.0), 1);
+        assert_eq!(roots(&[1.0, 2.0], 0.0), 0);
+        assert_eq!(roots(&[-3.0, -1.0, 3.0], -2.0), 1);
     }
 
     #[test]
