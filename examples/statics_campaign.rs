@@ -21,9 +21,9 @@ fn main() {
     println!(
         "{} sigma {sigma} mm seed {seed}: {} atlases ({} refused), {} steps, {} accepted, {} with an equilibrium by the scan, \
          {} of them missed, {} without one; bad residuals {}, off the downhill path {}, unstable {}; {} bracketed, {} snap-throughs; \
-         largest first roll {:.1} deg; reference unbalanced at {} grid points within 90 deg, {} beyond; {:.1} s",
+         largest first roll {:.1} deg (atlas {}); reference unbalanced at {} grid points within 90 deg, {} beyond; {:.1} s",
         args[1], t.atlases, t.refused, t.steps, t.accepted, t.with_equilibrium, t.missed, t.without_equilibrium,
-        t.bad_residual, t.off_path, t.unstable, t.bracketed, t.snaps, t.largest_first_roll_deg, t.unbalanced_within_90,
+        t.bad_residual, t.off_path, t.unstable, t.bracketed, t.snaps, t.largest_first_roll_deg, t.largest_first_roll_atlas, t.unbalanced_within_90,
         t.unbalanced_beyond_90, start.elapsed().as_secs_f64()
     );
     for (i, what) in t.defects.iter().take(20) {

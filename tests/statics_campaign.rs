@@ -70,3 +70,28 @@ fn the_atlases_newton_alone_failed_on_are_solved() {
         }
     }
 }
+
+/// The campaign's extremes (seed 7, σ = 2 mm): the largest roll of a first load out of neutral
+/// around each atlas, 48.3° (identified, #135) and 41.3° (literature, #38), through free play
+/// that Newton from neutral cannot cross.
+#[test]
+fn the_largest_free_play_rolls_of_the_campaign_are_crossed() {
+    let experiment = talus::experiment::Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    for (atlas, index, at_least_deg) in
+        [("atlas_geometry/borucka2019-identified.toml", 135, 48.0), ("atlas_geometry/borucka2019.toml", 38, 41.0)]
+    {
+        let base = talus::geometry::atlas::Atlas::from_file(&root().join(atlas)).unwrap();
+        let mut e = experiment.clone();
+        e.atlas = campaign::perturbed(&base, 2.0, 7, index);
+        let r = talus::experiment::run_experiment(&e, &talus::statics::equilibrium::EquilibriumSolver::new()).unwrap();
+        assert!(r.failures().is_empty(), "{atlas} #{index}: {:?}", r.failures());
+        let roll = r
+            .simulations
+            .iter()
+            .flat_map(|s| &s.sweep.points)
+            .filter(|p| p.m_ext_nm.abs() == 0.008 || p.m_ext_nm.abs() == 0.2)
+            .map(|p| p.q[0].abs().to_degrees())
+            .fold(0.0, f64::max);
+        assert!(roll > at_least_deg, "{atlas} #{index}: {roll}");
+    }
+}

@@ -330,3 +330,74 @@ impl EquilibriumSolver {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::cable::Cable;
+    use crate::model::contact::Contact;
+    use crate::model::law::Law;
+    use nalgebra::Vector2;
+
+    /// A ball in a socket at the origin and two opposed cables taut at neutral's both sides:
+    /// one rotation pulls CCW, the other CW, so the joint is stiff both ways.
+    fn stiff_joint() -> PlanarModel {
+        PlanarModel {
+            cables: vec![
+                Cable::new("CCW", Vector2::new(-10.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [2.0, 30.0]),
+                Cable::new("CW", Vector2::new(10.0, -30.0), Vector2::new(-10.0, -30.0), Law::Funk, [2.0, 30.0]),
+            ],
+            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
+        }
+    }
+
+    #[test]
+    fn newton_reaches_the_equilibrium_the_balance_at_its_angle_confirms() {
+        let m = stiff_joint();
+        let eq = EquilibriumSolver::new().solve(&m, 1.0, Vector3::new(-0.05, 0.0, 0.0)).unwrap();
+        assert_eq!(eq.method, Method::Newton);
+        assert!(residual_l1(&m.residual(&eq.q, 1.0)) < ACCEPT_TOL);
+        // +1 N·m is plantarflexion: a negative rotation about z.
+        assert!(eq.q[0] < 0.0);
+        // Holding the TCS at that angle takes exactly that moment.
+        let held = super::super::angle::balance_at(&m, eq.q[0], Vector2::zeros(), 0.0, 1e-12).unwrap();
+        assert!((held.reaction_moment_nm() - 1.0).abs() < 1e-12, "{}", held.reaction_moment_nm());
+        assert!((held.q - eq.q).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_singular_tangent_stalls_newton_and_the_scan_takes_over() {
+        // Neutral of a lone ball in its socket with one cable slackening one way: under a moment
+        // toward the slack side Newton's tangent is singular; the scan crosses the free play.
+        let m = PlanarModel {
+            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
+            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
+        };
+        let newton = EquilibriumSolver::new().newton(&m, -0.05, Vector3::zeros()).unwrap_err();
+        assert_eq!(newton.reason, FailureReason::Stalled);
+        let eq = EquilibriumSolver::new().solve(&m, -0.05, Vector3::zeros()).unwrap();
+        assert_eq!(eq.method, Method::Bracketing);
+        assert!(residual_l1(&m.residual(&eq.q, -0.05)) < ACCEPT_TOL && eq.q[0] > 0.6);
+        let off = EquilibriumSolver::new().with_bracketing(false).solve(&m, -0.05, Vector3::zeros()).unwrap_err();
+        assert_eq!(off.reason, FailureReason::Stalled);
+    }
+
+    #[test]
+    fn an_exhausted_budget_says_so_and_never_reports_its_best_point_as_a_result() {
+        let m = stiff_joint();
+        let solver = EquilibriumSolver::new().with_max_iterations(1).unwrap();
+        let f = solver.newton(&m, 4.0, Vector3::new(-0.02, 0.0, 0.0)).unwrap_err();
+        assert_eq!((f.reason, f.iterations), (FailureReason::BudgetExhausted, 1));
+        assert!(f.best_residual_l1 >= ACCEPT_TOL);
+        assert!(EquilibriumSolver::new().with_max_iterations(0).is_err());
+        assert!(EquilibriumSolver::new().with_tolerance(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn solve3_refuses_a_singular_matrix() {
+        let j = Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0);
+        assert_eq!(solve3(&j, &Vector3::new(1.0, 1.0, 1.0)), None);
+        let j = Matrix3::new(2.0, 0.0, 0.0, 0.0, 4.0, 0.0, 0.0, 0.0, 8.0);
+        assert_eq!(solve3(&j, &Vector3::new(2.0, 4.0, 8.0)), Some(Vector3::new(1.0, 1.0, 1.0)));
+    }
+}

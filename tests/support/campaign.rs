@@ -41,8 +41,9 @@ pub struct Tally {
     /// ligaments carry ~1e14 N).
     pub unbalanced_within_90: usize,
     pub unbalanced_beyond_90: usize,
-    /// Largest rotation of a first load out of neutral [deg].
+    /// Largest rotation of a first load out of neutral [deg], and its atlas.
     pub largest_first_roll_deg: f64,
+    pub largest_first_roll_atlas: u64,
     /// (atlas index, what) of every defect, for regression tests.
     pub defects: Vec<(u64, String)>,
 }
@@ -119,8 +120,8 @@ fn judge(
                 t.unstable += 1;
                 defect(t, format!("{} N*m accepted unstable {:?}", p.m_ext_nm, p.stability()));
             }
-            if previous.0 == 0.0 && p.m_ext_nm != 0.0 {
-                t.largest_first_roll_deg = t.largest_first_roll_deg.max(p.q[0].abs().to_degrees());
+            if previous.0 == 0.0 && p.m_ext_nm != 0.0 && p.q[0].abs().to_degrees() > t.largest_first_roll_deg {
+                (t.largest_first_roll_deg, t.largest_first_roll_atlas) = (p.q[0].abs().to_degrees(), index);
             }
             if p.m_ext_nm != previous.0 {
                 match scan.first_root_from(previous.1, previous.0, p.m_ext_nm) {
