@@ -1,6 +1,6 @@
 //! Iteration counts of talus's LM and the `levenberg-marquardt` crate (a MINPACK port) side by
 //! side on the NIST datasets and the ligament fits:
-//! `cargo run --release --example cross_check [NIST_DIR]`.
+//! `cargo run --release --example cross_check [NIST_DIR]` (the bundled datasets by default).
 
 #[path = "../tests/support/lm_crate.rs"]
 mod lm_crate;
@@ -11,13 +11,17 @@ use talus::geometry::atlas::Atlas;
 use talus::solver::dual::AutoDiff;
 
 fn main() {
-    let dir = std::env::args().nth(1).unwrap_or_else(|| "../shared/nist-strd".into());
+    let dir = std::env::args().nth(1);
     println!(
         "{:<9} {:>5} | {:>11} {:>11} {:>9} | {:>11} {:>9} | {:>9}",
         "problem", "start", "talus evals", "(bound 100)", "LRE", "crate evals", "LRE", "agree"
     );
     for name in DATASETS {
-        let data = Dataset::from_file(&std::path::Path::new(&dir).join(format!("{name}.dat"))).expect("dataset");
+        let data = match &dir {
+            Some(dir) => Dataset::from_file(&std::path::Path::new(dir).join(format!("{name}.dat"))),
+            None => Dataset::bundled(name),
+        }
+        .expect("dataset");
         for start in [1, 2] {
             let ours = certify(&data, start, certification_solver()).expect("talus");
             let ours100 =

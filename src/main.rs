@@ -203,9 +203,9 @@ enum Command {
     Selftest {
         #[arg(value_enum)]
         suite: Suite,
-        /// Folder of the NIST `.dat` files.
-        #[arg(long, default_value = "../shared/nist-strd")]
-        dir: PathBuf,
+        /// Folder of NIST `.dat` files to use instead of the copies bundled in the binary.
+        #[arg(long)]
+        dir: Option<PathBuf>,
     },
 }
 
@@ -282,7 +282,7 @@ fn run() -> anyhow::Result<()> {
         Command::FitLaw { data, law, start, absolute_sigma, out, solver } => {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
         }
-        Command::Selftest { suite, dir } => selftest_command(suite, &dir),
+        Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
         Command::Study { study, out, threads, samples, seed, resume } => {
             study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, resume)
         }
@@ -436,7 +436,7 @@ fn fit_law_command(
     Ok(())
 }
 
-fn selftest_command(suite: Suite, dir: &Path) -> anyhow::Result<()> {
+fn selftest_command(suite: Suite, dir: Option<&Path>) -> anyhow::Result<()> {
     use talus::certify;
     match suite {
         Suite::Nist => {

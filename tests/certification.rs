@@ -4,17 +4,38 @@ use std::path::PathBuf;
 
 use talus::certify::{self, mgh, nist};
 
-fn nist_dir() -> PathBuf {
-    std::env::var_os("TALUS_NIST_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nist-strd"))
+/// The bundled copies (data/nist-strd/), or those of `TALUS_NIST_DIR`.
+fn nist_dir() -> Option<PathBuf> {
+    std::env::var_os("TALUS_NIST_DIR").map(PathBuf::from)
+}
+
+#[test]
+fn the_bundled_nist_files_are_the_originals() {
+    use sha2::{Digest, Sha256};
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/nist-strd");
+    let sums = std::fs::read_to_string(dir.join("SHA256SUMS")).unwrap();
+    let mut checked = 0;
+    for line in sums.lines() {
+        let (sum, name) = line.split_once("  ").unwrap();
+        let digest = Sha256::digest(std::fs::read(dir.join(name)).unwrap());
+        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
+        assert_eq!(hex, sum, "{name}");
+        checked += 1;
+    }
+    assert_eq!(checked, 27);
+    assert_eq!(nist::DATASETS.len(), 27);
+    for name in nist::DATASETS {
+        assert_eq!(
+            nist::Dataset::bundled(name).unwrap(),
+            nist::Dataset::from_file(&dir.join(format!("{name}.dat"))).unwrap()
+        );
+    }
 }
 
 #[test]
 fn every_nist_run_meets_the_thresholds() {
     let dir = nist_dir();
-    assert!(dir.join("Misra1a.dat").is_file(), "NIST StRD data not found at {} (set TALUS_NIST_DIR)", dir.display());
-    let rows = certify::run_nist(&dir).unwrap();
+    let rows = certify::run_nist(dir.as_deref()).unwrap();
     assert_eq!(rows.len(), 54);
     let mut failures = Vec::new();
     for r in &rows {
@@ -33,16 +54,18 @@ fn every_nist_run_meets_the_thresholds() {
 
 #[test]
 fn nist_parser_reads_the_original_layout() {
-    let d = nist::Dataset::from_file(&nist_dir().join("Nelson.dat")).unwrap();
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/nist-strd");
+    let d = nist::Dataset::from_file(&data.join("Nelson.dat")).unwrap();
     assert_eq!((d.y.len(), d.x[0].len(), d.certified.len()), (128, 2, 3));
     assert!((d.y[0] - 15f64.ln()).abs() < 1e-15, "Nelson fits log(y)");
-    let d = nist::Dataset::from_file(&nist_dir().join("Misra1a.dat")).unwrap();
+    let d = nist::Dataset::bundled("Misra1a").unwrap();
     assert_eq!(d.starts, [vec![500.0, 1e-4], vec![250.0, 5e-4]]);
     assert_eq!((d.certified_rss, d.certified_sd[0]), (1.2455138894e-01, 2.7070075241e+00));
     assert_eq!(nist::lre(1.0000001, 1.0).round(), 7.0);
     assert_eq!(nist::lre(1.0, 1.0), 11.0);
-    let e = nist::Dataset::from_file(&nist_dir().join("Missing.dat")).unwrap_err();
+    let e = nist::Dataset::from_file(&data.join("Missing.dat")).unwrap_err();
     assert!(e.to_string().contains("Missing.dat"), "{e}");
+    assert!(nist::Dataset::bundled("Missing").is_err());
 }
 
 #[test]

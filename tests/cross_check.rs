@@ -17,11 +17,9 @@ fn root() -> PathBuf {
 
 #[test]
 fn same_minima_as_the_minpack_port_on_nist() {
-    let dir =
-        std::env::var_os("TALUS_NIST_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("../shared/nist-strd"));
     let mut both = 0;
     for name in DATASETS {
-        let data = Dataset::from_file(&dir.join(format!("{name}.dat"))).unwrap();
+        let data = Dataset::bundled(name).unwrap();
         for start in [1, 2] {
             let ours = certify(&data, start, certification_solver()).unwrap();
             let theirs =

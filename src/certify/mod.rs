@@ -24,11 +24,14 @@ pub fn nist_passes(row: &NistRow) -> bool {
     row.min_lre_params >= MIN_LRE_VALUES && rss_ok && row.min_lre_sd >= MIN_LRE_SD && row.termination.converged()
 }
 
-/// All 27 datasets of `dir` from both starts.
-pub fn run_nist(dir: &Path) -> Result<Vec<NistRow>> {
+/// All 27 datasets from both starts: the bundled copies, or those of `dir`.
+pub fn run_nist(dir: Option<&Path>) -> Result<Vec<NistRow>> {
     let mut rows = Vec::with_capacity(54);
     for name in DATASETS {
-        let data = Dataset::from_file(&dir.join(format!("{name}.dat")))?;
+        let data = match dir {
+            Some(dir) => Dataset::from_file(&dir.join(format!("{name}.dat")))?,
+            None => Dataset::bundled(name)?,
+        };
         for start in [1, 2] {
             rows.push(nist::certify(&data, start, certification_solver())?);
         }
@@ -36,10 +39,20 @@ pub fn run_nist(dir: &Path) -> Result<Vec<NistRow>> {
     Ok(rows)
 }
 
-/// How many runs SciPy's defaults bring to ≥ 6 digits, from `scipy-baseline.csv` (not certified).
-pub fn scipy_baseline_at_6_digits(dir: &Path) -> Result<(usize, usize)> {
-    let path = dir.join("scipy-baseline.csv");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+/// How many runs SciPy's defaults bring to ≥ 6 digits, from `scipy-baseline.csv` (not
+/// certified): the bundled copy, or that of `dir`.
+pub fn scipy_baseline_at_6_digits(dir: Option<&Path>) -> Result<(usize, usize)> {
+    let (path, text) = match dir {
+        Some(dir) => {
+            let path = dir.join("scipy-baseline.csv");
+            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+            (path, text)
+        }
+        None => (
+            Path::new("data/nist-strd/scipy-baseline.csv").to_path_buf(),
+            include_str!("../../data/nist-strd/scipy-baseline.csv").to_string(),
+        ),
+    };
     let body: String = text.lines().filter(|l| !l.starts_with('#')).map(|l| format!("{l}\n")).collect();
     let mut reader = csv::Reader::from_reader(body.as_bytes());
     let headers = reader

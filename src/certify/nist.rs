@@ -125,10 +125,40 @@ fn number(tok: &str, path: &Path, line: usize) -> Result<f64> {
     })
 }
 
+macro_rules! bundle {
+    ($($name:literal),*) => {
+        [$(($name, include_str!(concat!("../../data/nist-strd/", $name, ".dat")))),*]
+    };
+}
+
+/// The 27 original `.dat` files, bundled in the binary (data/nist-strd/, public domain; their
+/// SHA-256 sums are in data/nist-strd/SHA256SUMS and checked by the tests).
+const BUNDLED: [(&str, &str); 27] = bundle!(
+    "Misra1a", "Chwirut2", "Chwirut1", "Lanczos3", "Gauss1", "Gauss2", "DanWood", "Misra1b", "Kirby2", "Hahn1",
+    "Nelson", "MGH17", "Lanczos1", "Lanczos2", "Gauss3", "Misra1c", "Misra1d", "Roszman1", "ENSO", "MGH09", "Thurber",
+    "BoxBOD", "Rat42", "MGH10", "Eckerle4", "Rat43", "Bennett5"
+);
+
 impl Dataset {
+    /// One of the 27 datasets as bundled in the binary.
+    pub fn bundled(name: &str) -> Result<Dataset> {
+        let path = Path::new("data/nist-strd").join(format!("{name}.dat"));
+        let text = BUNDLED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).ok_or_else(|| Error::Parse {
+            path: path.clone(),
+            format: "NIST StRD",
+            message: format!("unknown dataset {name:?}"),
+        })?;
+        Dataset::from_text(text, &path)
+    }
+
     /// Parses one original `.dat` file (CRLF, trailing blanks and all).
     pub fn from_file(path: &Path) -> Result<Dataset> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read NIST dataset", e))?;
+        Dataset::from_text(&text, path)
+    }
+
+    /// Parses the text of a `.dat` file; `path` names it (and its stem the dataset).
+    pub fn from_text(text: &str, path: &Path) -> Result<Dataset> {
         let lines: Vec<&str> = text.lines().map(|l| l.trim_end()).collect();
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let (s0, s1) = line_range(&lines, "Starting Values", path)?;
