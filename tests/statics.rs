@@ -67,7 +67,7 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     // The census names the loads where the fold leaves three equilibria (the followed one, the
     // unstable one and the far branch's) and no others.
     let mut counted = s.clone();
-    talus::statics::sweep::census(&model, &mut counted, 90.0);
+    talus::statics::sweep::Census::of(&model, 90.0).count(&mut counted);
     let count = |m: f64| counted.points.iter().find(|p| p.prescribed == m).unwrap().equilibria.unwrap();
     assert_eq!((count(-0.002), count(-0.0035), count(-0.0045), count(0.005)), (3, 3, 1, 1));
     // Every equilibrium the sweep followed is stable; under angle control the fold's unstable

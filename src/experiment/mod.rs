@@ -15,7 +15,7 @@ use crate::model::law::Law;
 use crate::solver::fit::SolverSettings;
 use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
 use crate::statics::model::PlanarModel;
-use crate::statics::sweep::{angle_sweep, census, sweep, AngleSweepSpec, Control, Sweep, SweepSpec};
+use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Census, Control, Sweep, SweepSpec};
 use crate::targets::PAPER_DISPLACEMENTS_MM;
 
 /// One change to the atlas: `shift` adds to the value, `value` replaces it.
@@ -53,7 +53,7 @@ pub struct SimulationSpec {
     pub to_deg: Option<f64>,
     pub steps: usize,
     /// Moment control only: count the equilibria of every load within ±`census_deg` of
-    /// neutral (see [`census`]), so that loads with others besides the followed one are named.
+    /// neutral (see [`Census`]), so that loads with others besides the followed one are named.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub census_deg: Option<f64>,
     #[serde(default)]
@@ -401,6 +401,7 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
     let settings = experiment.calibration_settings();
     let mut calibrations: Vec<(Atlas, CalibratedAtlas)> = Vec::new();
     let mut simulations = Vec::new();
+    let mut censuses: Vec<(usize, f64, Census)> = Vec::new();
     for sim in &experiment.file.simulations {
         let atlas = experiment.modified_atlas(sim)?;
         let index = match calibrations.iter().position(|(a, _)| *a == atlas) {
@@ -430,7 +431,13 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
         let entry = format!("simulation {:?}", sim.name);
         let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver);
         if let Some(half_range) = sim.census_deg {
-            census(&model, &mut result, half_range);
+            // One census per calibrated model and range (the paper's #1 and #2 share one).
+            let known = censuses.iter().position(|(i, h, _)| *i == index && *h == half_range);
+            let k = known.unwrap_or_else(|| {
+                censuses.push((index, half_range, Census::of(&model, half_range)));
+                censuses.len() - 1
+            });
+            censuses[k].2.count(&mut result);
         }
         simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });
     }

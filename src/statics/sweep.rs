@@ -467,26 +467,40 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
     }
 }
 
-/// Counts, for every load of a moment sweep, the equilibria within ±`half_range_deg` of
-/// neutral: the roots of M(θ) − M over a march of 0.25° steps outward from neutral (a fold
-/// narrower than that may be missed). M(θ) is balanced to 1e-6 N, which places a root to
-/// ~1e-8 N·m, enough to count it, and holds where forces of thousands of newtons keep the
-/// paper's 1e-10 out of reach. Loads with more than one have equilibria besides the followed one.
-pub fn census(model: &PlanarModel, sweep: &mut Sweep, half_range_deg: f64) {
-    let steps = (half_range_deg / 0.25).round() as usize;
-    let mut curve = vec![f64::NAN; 2 * steps + 1];
-    for direction in [1.0, -1.0] {
-        let mut p = Vector2::zeros();
-        for k in 0..=steps {
-            let theta = direction * (k as f64 * 0.25).to_radians();
-            let Ok(b) = balance_at(model, theta, p, 0.0, 1e-6) else { break };
-            p = b.q.fixed_rows::<2>(1).into();
-            // Stored in the order of the paper's angle, −θ.
-            curve[(steps as f64 - direction * k as f64) as usize] = b.reaction_moment_nm();
+/// The equilibria of a model within ±`half_range_deg` of neutral, as M(θ) [N·m] over a march
+/// of 0.25° steps outward from neutral (a fold narrower than that may be missed). M(θ) is
+/// balanced to 1e-6 N, which places a root to ~1e-8 N·m, enough to count it, and holds where
+/// forces of thousands of newtons keep the paper's 1e-10 out of reach.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Census {
+    /// M at the paper's angles −half_range, …, +half_range (NaN beyond the march's reach).
+    pub moment_nm: Vec<f64>,
+}
+
+impl Census {
+    /// Takes the census of a model.
+    pub fn of(model: &PlanarModel, half_range_deg: f64) -> Census {
+        let steps = (half_range_deg / 0.25).round() as usize;
+        let mut moment_nm = vec![f64::NAN; 2 * steps + 1];
+        for direction in [1.0, -1.0] {
+            let mut p = Vector2::zeros();
+            for k in 0..=steps {
+                let theta = direction * (k as f64 * 0.25).to_radians();
+                let Ok(b) = balance_at(model, theta, p, 0.0, 1e-6) else { break };
+                p = b.q.fixed_rows::<2>(1).into();
+                // Stored in the order of the paper's angle, −θ.
+                moment_nm[(steps as f64 - direction * k as f64) as usize] = b.reaction_moment_nm();
+            }
         }
+        Census { moment_nm }
     }
-    for point in &mut sweep.points {
-        point.equilibria = Some(roots(&curve, point.prescribed));
+
+    /// Sets every load's count of equilibria; loads with more than one have equilibria
+    /// besides the followed one.
+    pub fn count(&self, sweep: &mut Sweep) {
+        for point in &mut sweep.points {
+            point.equilibria = Some(roots(&self.moment_nm, point.prescribed));
+        }
     }
 }
 
