@@ -376,14 +376,7 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
         }
     }
     for s in &result.snaps {
-        eprintln!(
-            "snap-through between {} and {} N*m: from {:.2} to {:.2} deg ({:+.2} deg)",
-            s.from_nm,
-            s.to_nm,
-            s.from_deg,
-            s.to_deg,
-            s.jump_deg()
-        );
+        eprintln!("{s}");
     }
     let failed: Vec<String> = result
         .points

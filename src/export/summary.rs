@@ -319,16 +319,7 @@ pub fn statics_notes(summary: &Summary) -> String {
     let mut out = String::new();
     for s in &summary.simulations {
         for j in &s.snap_throughs {
-            let _ = writeln!(
-                out,
-                "{}: snap-through between {} and {} N*m, from {:.2} to {:.2} deg ({:+.2} deg)",
-                s.name,
-                j.from_nm,
-                j.to_nm,
-                j.from_deg,
-                j.to_deg,
-                j.jump_deg()
-            );
+            let _ = writeln!(out, "{}: {j}", s.name);
         }
         if !s.several_equilibria_nm.is_empty() {
             let _ = writeln!(

@@ -145,21 +145,8 @@ fn stall_reason(model: &PlanarModel, q: &Vector3<f64>, force: Vector2<f64>) -> F
 
 #[cfg(test)]
 mod tests {
+    use super::super::fixtures::ball_and_cable;
     use super::*;
-    use crate::model::law::Law;
-    use nalgebra::Vector2;
-
-    use crate::model::cable::Cable;
-    use crate::model::contact::Contact;
-
-    /// A ball in a socket, both centred at the origin (r_a − r_b = 0.1 mm of free play), and
-    /// one Funk cable from (0, 30) on the TFS to (10, 30) on the TCS.
-    fn ball_and_cable() -> PlanarModel {
-        PlanarModel {
-            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
-            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
-        }
-    }
 
     #[test]
     fn free_play_is_balanced_where_it_starts() {

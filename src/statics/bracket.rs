@@ -164,20 +164,8 @@ fn refine(
 
 #[cfg(test)]
 mod tests {
+    use super::super::fixtures::ball_and_cable as free_play_model;
     use super::*;
-    use crate::model::cable::Cable;
-    use crate::model::contact::Contact;
-    use crate::model::law::Law;
-    use nalgebra::Vector2;
-
-    /// A ball in a socket at the origin (0.1 mm of play) and one cable, exactly slack at
-    /// neutral, that slackens as θ grows and is taut again beyond θ = 2 atan(1/3) ≈ 0.64 rad.
-    fn free_play_model() -> PlanarModel {
-        PlanarModel {
-            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
-            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
-        }
-    }
 
     #[test]
     fn crosses_free_play_that_defeats_newton() {

@@ -369,10 +369,7 @@ mod tests {
     fn a_singular_tangent_stalls_newton_and_the_scan_takes_over() {
         // Neutral of a lone ball in its socket with one cable slackening one way: under a moment
         // toward the slack side Newton's tangent is singular; the scan crosses the free play.
-        let m = PlanarModel {
-            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
-            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
-        };
+        let m = super::super::fixtures::ball_and_cable();
         let newton = EquilibriumSolver::new().newton(&m, -0.05, Vector3::zeros()).unwrap_err();
         assert_eq!(newton.reason, FailureReason::Stalled);
         let eq = EquilibriumSolver::new().solve(&m, -0.05, Vector3::zeros()).unwrap();

@@ -228,6 +228,20 @@ impl SnapThrough {
     }
 }
 
+impl std::fmt::Display for SnapThrough {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "snap-through between {} and {} N*m, from {:.2} to {:.2} deg ({:+.2} deg)",
+            self.from_nm,
+            self.to_nm,
+            self.from_deg,
+            self.to_deg,
+            self.jump_deg()
+        )
+    }
+}
+
 /// All points of a sweep, in load (or angle) order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
