@@ -476,18 +476,19 @@ fn study_command(
     let summary = run_study(&study, &RunOptions { out: out.clone(), threads, resume, progress: true })?;
     let seconds = start.elapsed().as_secs_f64();
     println!(
-        "study {} ({:?}): {} samples over {} parameters, {} failed; {} computed now in {:.2} s ({:.0} samples/s)",
+        "study {} ({:?}): {} samples over {} parameters, {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
         summary.study,
         study.design.method,
         summary.samples,
         summary.parameters.len(),
         summary.failed,
+        summary.partial,
         summary.computed_now,
         seconds,
         summary.computed_now as f64 / seconds
     );
     for (i, m) in &summary.failures {
-        println!("  sample {i} failed: {m}");
+        println!("  sample {i} failed or partial: {m}");
     }
     match &summary.analysis {
         Analysis::OneAtATime { effects } => {

@@ -253,3 +253,34 @@ fn the_bundled_studies_run_with_few_failures() {
         );
     }
 }
+
+/// A study whose experiment uses the law as printed (a jump to A/e at slack, so sim1's
+/// 0.008 N·m has no equilibrium): every sample is `partial`, keeps the outputs that do not
+/// depend on that step, and the analysis uses them.
+#[test]
+fn samples_with_failed_steps_keep_what_does_not_depend_on_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let experiment = std::fs::read_to_string(root().join("experiments/paper.toml"))
+        .unwrap()
+        .replace("law = \"funk\"", "law = \"literal\"")
+        .replace("../atlas_geometry/", &format!("{}/", root().join("atlas_geometry").display()));
+    let experiment_path = dir.path().join("literal.toml");
+    std::fs::write(&experiment_path, experiment).unwrap();
+    let path = dir.path().join("partial.toml");
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"partial\"\nexperiment = {:?}\nmethod = \"monte-carlo\"\nsamples = 4\nseed = 3\nbootstrap = 50\n\
+             outputs = [\"sim1.plantarflexion_deg\", \"sim1.peak_force_n.ATT\"]\n[[parameter]]\npattern = \"ATT.tcs.x\"\nscale = 0.01\n",
+            experiment_path.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let s = run(&path, &dir.path().join("out"), 1, false);
+    assert_eq!((s.failed, s.partial), (0, 4), "{:?}", s.failures);
+    assert!(s.failures[0].1.contains("sim1 at 0.008 N*m") && s.failures[0].1.contains("sim1.peak_force_n.ATT"));
+    let Analysis::MonteCarlo { statistics } = &s.analysis else { panic!() };
+    assert_eq!((statistics[0].n, statistics[1].n), (4, 0));
+    let samples = std::fs::read_to_string(dir.path().join("out/samples.csv")).unwrap();
+    assert_eq!(samples.lines().filter(|l| l.contains(",partial,")).count(), 4, "{samples}");
+}
