@@ -18,7 +18,8 @@ print(f"\n{'stage':<58} {'talus':>12} {'SciPy':>12} {'ratio':>9}")
 for stage, s in scipy.items():
     t = talus[stage]
     print(f"{stage:<58} {t*1e6:>9.1f} µs {s*1e3:>9.2f} ms {s/t:>8.0f}x")
-for stage in ("one 51-step sweep on the literature atlas", "reduced-moment scan and bracket, 0.2 N*m from neutral"):
+for stage in ("one 51-step sweep on the literature atlas", "reduced-moment scan and bracket, 0.2 N*m from neutral",
+              "census of equilibria of one model (+-90 deg, 0.25 deg steps)"):
     print(f"{stage:<58} {talus[stage]*1e6:>9.1f} µs")
 print(f"\nNewton iterations per load step: {talus['iterations_per_load']:.2f} "
       f"({talus['evaluations_per_load']:.2f} residual evaluations); first loads out of neutral: "

@@ -16,7 +16,7 @@ use talus::solver::statistics::Sigma;
 use talus::statics::bracket::bracket;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
-use talus::statics::sweep::{sweep, SweepSpec};
+use talus::statics::sweep::{sweep, Census, SweepSpec};
 use talus::studies::{run_study, Overrides, RunOptions, Study};
 
 /// Median time of `f` over repeats filling about `budget`, after a warm-up.
@@ -44,7 +44,13 @@ fn main() {
     let json = std::env::args().skip_while(|a| a != "--json").nth(1);
     let budget = Duration::from_millis(800);
     // Every stage on the atlas of the paper experiment, as the SciPy baseline does.
-    let experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
+    // The pipeline as the SciPy baseline runs it: the census of equilibria (census_deg) is a
+    // report of talus's own, timed on its own row.
+    let mut experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
+    let census_deg = experiment.file.simulations[0].census_deg.unwrap_or(90.0);
+    for sim in &mut experiment.file.simulations {
+        sim.census_deg = None;
+    }
     let atlas = experiment.atlas.clone();
     let settings = experiment.calibration_settings();
     let c = calibrate(&atlas, &settings).expect("calibration");
@@ -122,6 +128,12 @@ fn main() {
         "reduced-moment scan and bracket, 0.2 N*m from neutral",
         median(budget, || {
             black_box(bracket(&model, 0.2, nalgebra::Vector3::zeros(), solver.tolerance()).unwrap());
+        }),
+    ));
+    rows.push((
+        "census of equilibria of one model (+-90 deg, 0.25 deg steps)",
+        median(budget, || {
+            black_box(Census::of(&model, census_deg));
         }),
     ));
     let s = sweep(&model, &spec, &solver);
