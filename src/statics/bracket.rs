@@ -7,11 +7,12 @@
 //!
 //! Why this and not arclength continuation or Newton along the null direction: r(θ) is
 //! continuous for every geometry (the balance at fixed θ is a convex problem), so a sign change
-//! proves an equilibrium and the scan cannot miss one with a sign change within a full turn;
-//! the first root in the downhill direction is the one the joint reaches quasi-statically,
+//! proves an equilibrium, and within a full turn the scan misses only roots that come in pairs
+//! closer than its step (a fold narrower than 0.01 rad); the first root in the downhill direction is the one the joint reaches quasi-statically,
 //! through snap-through if the branch it was on folds. Measured on the 1 000-atlas campaign
 //! (`examples/statics_campaign.rs`), it accepts every load at which the independent θ scan finds
-//! an equilibrium; the Newton path stays first because it is ~20 times cheaper per load.
+//! an equilibrium; the Newton path stays first because it is 20–30 times cheaper per load
+//! (bench: ~3 µs for Newton's 11–13 iterations out of neutral, 80–100 µs for the scan).
 
 use nalgebra::Vector3;
 
