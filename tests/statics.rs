@@ -221,3 +221,24 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
         assert!(out.join("s1").join(f).is_file(), "{f}");
     }
 }
+
+#[test]
+fn a_batch_subject_with_another_ligament_set_is_refused_not_reported_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let atlases = dir.path().join("atlases");
+    std::fs::create_dir(&atlases).unwrap();
+    let full = std::fs::read_to_string(root().join("atlas_geometry/borucka2019.toml")).unwrap();
+    std::fs::write(atlases.join("a.toml"), &full).unwrap();
+    // The same atlas without its last ligament (PTF).
+    let cut = full.find("[[ligament]]\nname = \"PTF\"").expect("PTF entry");
+    let rest = &full[cut..];
+    let end = rest.find("[[contact]]").unwrap();
+    std::fs::write(atlases.join("b.toml"), format!("{}{}", &full[..cut], &rest[end..])).unwrap();
+    let out = dir.path().join("out");
+    let files = talus::studies::batch::atlas_files(&atlases).unwrap();
+    talus::studies::batch::run_batch(&files, None, &out).unwrap();
+    let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!((&rows[0][2], &rows[1][2]), ("ok", "failed"));
+    assert!(rows[1][3].contains("differ from the batch's"), "{}", &rows[1][3]);
+}
