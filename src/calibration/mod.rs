@@ -209,7 +209,9 @@ impl Calibration {
     }
 }
 
-/// Computes the 3D targets and fits every ligament (or tied group) from its literature values.
+/// Computes the 3D targets and fits every ligament (or tied group) from its literature values;
+/// settings that do not fit the atlas (a tie or a fixed value naming no ligament of it, empty
+/// or non-finite displacements, crossed bounds) are an error, never a panic.
 pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibration> {
     calibrate_reusing(atlas, settings, &[])
 }
@@ -223,6 +225,7 @@ pub fn calibrate_reusing(
     settings: &CalibrationSettings,
     previous: &[(&Atlas, &Calibration)],
 ) -> Result<Calibration> {
+    settings.validate(atlas, Path::new("calibration settings"))?;
     let targets = Targets::compute(atlas, settings.law, &settings.displacements_mm);
     let bounds: LawBounds = [settings.bounds.a.pair(), settings.bounds.b.pair()];
     let member = |i: usize| {
@@ -272,4 +275,22 @@ pub fn calibrate_reusing(
         };
     }
     Ok(Calibration { targets, fits: fits.into_iter().map(|f| f.expect("every ligament fitted")).collect() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_that_do_not_fit_the_atlas_are_an_error_not_a_panic() {
+        let atlas =
+            Atlas::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml")).unwrap();
+        let tie: Tie = toml::from_str("parameter = \"B\"\nligaments = [\"XYZ\", \"ABC\"]").unwrap();
+        let settings = CalibrationSettings { tied: vec![tie], ..CalibrationSettings::default() };
+        let e = calibrate(&atlas, &settings).unwrap_err().to_string();
+        assert!(e.contains("tied[0].ligaments") && e.contains("XYZ"), "{e}");
+        let settings = CalibrationSettings { displacements_mm: vec![], ..CalibrationSettings::default() };
+        assert!(calibrate(&atlas, &settings).is_err());
+        assert!(calibrate(&atlas, &CalibrationSettings::default()).is_ok());
+    }
 }
