@@ -284,3 +284,22 @@ fn samples_with_failed_steps_keep_what_does_not_depend_on_them() {
     let samples = std::fs::read_to_string(dir.path().join("out/samples.csv")).unwrap();
     assert_eq!(samples.lines().filter(|l| l.contains(",partial,")).count(), 4, "{samples}");
 }
+
+/// Sizes derived from a user's numbers are checked: a Sobol design of 1.5e18 samples, no
+/// bootstrap resamples and a hundred thousand threads are errors naming the value.
+#[test]
+fn sizes_from_user_numbers_are_refused_with_the_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let sobol = "method = \"sobol\"\noutputs = [\"sim2.dorsiflexion_deg\"]\n[[parameter]]\npattern = \"*.tfs.*\"\nscale = 1.0\n";
+    let path = study_file(dir.path(), "big", sobol);
+    let e = Study::from_file(&path, &Overrides { samples: Some(1_537_228_672_809_129_302), seed: None }).unwrap_err();
+    assert!(e.to_string().contains("`samples` = 1537228672809129302"), "{e}");
+    let e = Study::from_file(&study_file(dir.path(), "b0", &format!("bootstrap = 0\n{sobol}")), &Overrides::default())
+        .unwrap_err();
+    assert!(e.to_string().contains("`bootstrap` = 0"), "{e}");
+    let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None }).unwrap();
+    let opts = RunOptions { out: dir.path().join("out"), threads: Some(100_000), resume: false, progress: false };
+    let e = run_study(&study, &opts).unwrap_err();
+    assert!(e.to_string().contains("`--threads` = 100000"), "{e}");
+    assert!(!dir.path().join("out").exists(), "nothing written");
+}

@@ -66,6 +66,13 @@ fn default_levels() -> usize {
     4
 }
 
+/// Most pipeline runs (and bootstrap resamples) a study may ask for: 10⁸, about three hours at
+/// 10 000 samples per second.
+pub const MAX_RUNS: usize = 100_000_000;
+
+/// Most worker threads per core a study may start.
+pub const THREADS_PER_CORE: usize = 8;
+
 fn default_bootstrap() -> usize {
     1000
 }
@@ -159,6 +166,26 @@ impl Study {
             distribution: file.distribution,
             levels: file.levels,
         };
+        // Every size derived from the user's numbers is checked before anything is allocated.
+        let per_sample = match file.method {
+            Method::OneAtATime | Method::MonteCarlo => 1,
+            Method::Morris => parameters.len() + 1,
+            Method::Sobol => parameters.len() + 2,
+        };
+        if file.method != Method::OneAtATime && samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS) {
+            return Err(bad(
+                "samples",
+                samples.to_string(),
+                &format!("the design would need more than {MAX_RUNS} pipeline runs ({per_sample} per sample)"),
+            ));
+        }
+        if file.bootstrap == 0 || file.bootstrap > MAX_RUNS {
+            return Err(bad(
+                "bootstrap",
+                file.bootstrap.to_string(),
+                &format!("must be between 1 and {MAX_RUNS}: the intervals are percentiles of the resamples"),
+            ));
+        }
         Ok(Study { path: path.to_path_buf(), file, experiment, parameters, outputs, design })
     }
 
@@ -345,6 +372,19 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
 /// the analysis goes to `out/summary.json`, the method's CSV table and figures.
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if let Some(t) = opts.threads.filter(|&t| t == 0 || t > THREADS_PER_CORE * cores) {
+        return Err(Error::invalid(
+            "command line",
+            "study",
+            "--threads",
+            t.to_string(),
+            &format!(
+                "must be between 1 and {} ({THREADS_PER_CORE} per core of this machine)",
+                THREADS_PER_CORE * cores
+            ),
+        ));
+    }
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let samples_path = out.join("samples.csv");
