@@ -3,11 +3,15 @@
 //! study keeps when load steps are not accepted.
 
 // Shared with the campaign, which uses all of it.
+#[path = "support/literal.rs"]
+mod literal;
 #[allow(dead_code)]
 #[path = "support/reduced_scan.rs"]
 mod reduced_scan;
 
-use std::path::{Path, PathBuf};
+use literal::literal_experiment;
+
+use std::path::PathBuf;
 use std::process::Command;
 
 use nalgebra::Vector2;
@@ -151,18 +155,6 @@ fn angle_simulations_run_from_experiment_files_and_the_command_line() {
         let e = Experiment::from_file(&path).unwrap_err().to_string();
         assert!(e.contains(&format!("`{field}`")) && e.contains("bad.toml"), "{e}");
     }
-}
-
-/// The paper's experiment with the law as printed (F = A exp(Bε − 1), a jump to A/e at slack):
-/// sim1's first plantarflexion load and one load of sim3 have no pose that balances them.
-fn literal_experiment(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("experiments/paper.toml"))
-        .unwrap()
-        .replace("law = \"funk\"", "law = \"literal\"")
-        .replace("../atlas_geometry/", &format!("{}/", root().join("atlas_geometry").display()));
-    let path = dir.join("literal.toml");
-    std::fs::write(&path, text).unwrap();
-    path
 }
 
 #[test]

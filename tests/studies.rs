@@ -4,6 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "support/literal.rs"]
+mod literal;
+
 use talus::studies::analysis::Analysis;
 use talus::studies::{run_study, Overrides, RunOptions, Study};
 
@@ -260,12 +263,7 @@ fn the_bundled_studies_run_with_few_failures() {
 #[test]
 fn samples_with_failed_steps_keep_what_does_not_depend_on_them() {
     let dir = tempfile::tempdir().unwrap();
-    let experiment = std::fs::read_to_string(root().join("experiments/paper.toml"))
-        .unwrap()
-        .replace("law = \"funk\"", "law = \"literal\"")
-        .replace("../atlas_geometry/", &format!("{}/", root().join("atlas_geometry").display()));
-    let experiment_path = dir.path().join("literal.toml");
-    std::fs::write(&experiment_path, experiment).unwrap();
+    let experiment_path = literal::literal_experiment(dir.path());
     let path = dir.path().join("partial.toml");
     std::fs::write(
         &path,

@@ -36,17 +36,27 @@ pub struct Bracketed {
     pub snapped: bool,
 }
 
-/// Running totals of a search.
-#[derive(Default)]
-struct Cost {
+/// One search: the model and load, the tolerance, and what the balances have cost so far.
+struct Search<'a> {
+    model: &'a PlanarModel,
+    m_ext_nm: f64,
+    tol: f64,
     iterations: u32,
     evaluations: u32,
 }
 
-impl Cost {
-    fn add(&mut self, b: &Balanced) {
+impl Search<'_> {
+    /// The forces balanced at `theta` from the translation of `from`, its cost counted; the
+    /// balance leaves most of the tolerance to the moment.
+    fn balance(&mut self, theta: f64, from: &Vector3<f64>) -> Result<Balanced, FailureReason> {
+        let b = balance_at(self.model, theta, from.fixed_rows::<2>(1).into(), self.m_ext_nm, self.tol / 16.0)?;
         self.iterations += b.iterations;
         self.evaluations += b.evaluations;
+        Ok(b)
+    }
+
+    fn accepted(&self, b: &Balanced) -> bool {
+        residual_l1(&b.residual) < self.tol
     }
 
     fn fail(&self, reason: FailureReason, best: &Balanced) -> Failure {
@@ -58,37 +68,70 @@ impl Cost {
             reason,
         }
     }
+
+    fn found(&self, b: &Balanced, snapped: bool) -> Bracketed {
+        Bracketed {
+            equilibrium: Equilibrium {
+                q: b.q,
+                residual: b.residual,
+                jacobian: b.jacobian,
+                iterations: self.iterations,
+                evaluations: self.evaluations,
+                method: Method::Bracketing,
+            },
+            snapped,
+        }
+    }
+
+    /// Newton in θ on r(θ) inside a bracket whose ends have opposite signs (`a` keeps the
+    /// sign of `direction`), bisecting whenever Newton would leave the bracket or stops
+    /// halving |r|.
+    fn refine(&mut self, (mut a, mut b): (Balanced, Balanced), direction: f64) -> Result<Balanced, Failure> {
+        let mut best = if a.residual[2].abs() < b.residual[2].abs() { a } else { b };
+        let mut last_r = f64::INFINITY;
+        for _ in 0..MAX_REFINEMENTS {
+            let (lo, hi) = (a.q[0].min(b.q[0]), a.q[0].max(b.q[0]));
+            let k = rotational_stiffness(&best.stiffness);
+            let newton = best.q[0] + best.residual[2] / k;
+            let use_newton = k > 0.0 && newton > lo && newton < hi && best.residual[2].abs() < 0.5 * last_r;
+            let theta = if use_newton { newton } else { 0.5 * (lo + hi) };
+            if theta <= lo || theta >= hi {
+                // The bracket is as narrow as doubles allow and r still changes sign across
+                // it: the reduced moment jumps over the load (a law with a jump at slack).
+                return Err(self.fail(FailureReason::Discontinuity, &best));
+            }
+            last_r = best.residual[2].abs();
+            let from = if (theta - a.q[0]).abs() < (theta - b.q[0]).abs() { a.q } else { b.q };
+            let trial = self.balance(theta, &from).map_err(|reason| self.fail(reason, &best))?;
+            if self.accepted(&trial) {
+                return Ok(trial);
+            }
+            if trial.residual[2].signum() == direction {
+                a = trial;
+            } else {
+                b = trial;
+            }
+            if trial.residual[2].abs() < best.residual[2].abs() {
+                best = trial;
+            }
+        }
+        Err(self.fail(FailureReason::BudgetExhausted, &best))
+    }
 }
 
 /// The first equilibrium under `m_ext_nm` [N·m] from pose `start`, going the way the potential
 /// falls, to |ΣFx| + |ΣFy| + |ΣM| < `tol`.
 pub fn bracket(model: &PlanarModel, m_ext_nm: f64, start: Vector3<f64>, tol: f64) -> Result<Bracketed, Failure> {
-    let force_tol = tol / 16.0;
-    let mut cost = Cost::default();
-    let balance = |theta: f64, from: &Balanced, cost: &mut Cost| {
-        let b = balance_at(model, theta, from.q.fixed_rows::<2>(1).into(), m_ext_nm, force_tol)
-            .map_err(|reason| cost.fail(reason, from))?;
-        cost.add(&b);
-        Ok::<Balanced, Failure>(b)
-    };
-    let first =
-        balance_at(model, start[0], start.fixed_rows::<2>(1).into(), m_ext_nm, force_tol).map_err(|reason| {
-            Failure { best_q: start, best_residual_l1: f64::NAN, iterations: 0, evaluations: 0, reason }
-        })?;
-    cost.add(&first);
-    let done = |b: &Balanced, cost: &Cost, snapped: bool| Bracketed {
-        equilibrium: Equilibrium {
-            q: b.q,
-            residual: b.residual,
-            jacobian: b.jacobian,
-            iterations: cost.iterations,
-            evaluations: cost.evaluations,
-            method: Method::Bracketing,
-        },
-        snapped,
-    };
-    if residual_l1(&first.residual) < tol {
-        return Ok(done(&first, &cost, false));
+    let mut search = Search { model, m_ext_nm, tol, iterations: 0, evaluations: 0 };
+    let first = search.balance(start[0], &start).map_err(|reason| Failure {
+        best_q: start,
+        best_residual_l1: f64::NAN,
+        iterations: 0,
+        evaluations: 0,
+        reason,
+    })?;
+    if search.accepted(&first) {
+        return Ok(search.found(&first, false));
     }
     // r(θ) decreases in magnitude along a stable branch as θ moves toward sign(r).
     let direction = first.residual[2].signum();
@@ -99,68 +142,25 @@ pub fn bracket(model: &PlanarModel, m_ext_nm: f64, start: Vector3<f64>, tol: f64
         let k = rotational_stiffness(&near.stiffness);
         let predicted = if k > 0.0 { 1.5 * r.abs() / k } else { f64::INFINITY };
         let step = predicted.clamp(1e-9, MAX_SCAN_STEP_RAD);
-        let next = balance(near.q[0] + direction * step, &near, &mut cost)?;
+        let next =
+            search.balance(near.q[0] + direction * step, &near.q).map_err(|reason| search.fail(reason, &near))?;
         let r_next = next.residual[2];
-        if residual_l1(&next.residual) < tol {
-            return Ok(done(&next, &cost, snapped));
+        if search.accepted(&next) {
+            return Ok(search.found(&next, snapped));
         }
         if r_next.signum() != direction {
-            let (root, cost) = refine(model, m_ext_nm, (near, next), direction, tol, cost)?;
-            return Ok(done(&root, &cost, snapped));
+            let root = search.refine((near, next), direction)?;
+            return Ok(search.found(&root, snapped));
         }
         // |r| grows only where dM/dθ has the unstable sign (beyond rounding).
         if r_next.abs() > r.abs() * (1.0 + 1e-9) + tol {
             snapped = true;
         }
         if (next.q[0] - start[0]).abs() > std::f64::consts::TAU {
-            return Err(cost.fail(FailureReason::NoEquilibrium, &first));
+            return Err(search.fail(FailureReason::NoEquilibrium, &first));
         }
         near = next;
     }
-}
-
-/// Newton in θ on r(θ) inside a bracket whose ends have opposite signs, bisecting whenever
-/// Newton would leave the bracket or stops halving |r|.
-fn refine(
-    model: &PlanarModel,
-    m_ext_nm: f64,
-    (mut a, mut b): (Balanced, Balanced),
-    direction: f64,
-    tol: f64,
-    mut cost: Cost,
-) -> Result<(Balanced, Cost), Failure> {
-    // `a` keeps the sign of `direction`, `b` the other.
-    let mut best = if a.residual[2].abs() < b.residual[2].abs() { a } else { b };
-    let mut last_r = f64::INFINITY;
-    for _ in 0..MAX_REFINEMENTS {
-        let (lo, hi) = (a.q[0].min(b.q[0]), a.q[0].max(b.q[0]));
-        let k = rotational_stiffness(&best.stiffness);
-        let newton = best.q[0] + best.residual[2] / k;
-        let use_newton = k > 0.0 && newton > lo && newton < hi && best.residual[2].abs() < 0.5 * last_r;
-        let theta = if use_newton { newton } else { 0.5 * (lo + hi) };
-        if theta <= lo || theta >= hi {
-            // The bracket is as narrow as doubles allow and r still changes sign across it:
-            // the reduced moment jumps over the load (a law with a jump at slack).
-            return Err(cost.fail(FailureReason::Discontinuity, &best));
-        }
-        last_r = best.residual[2].abs();
-        let from = if (theta - a.q[0]).abs() < (theta - b.q[0]).abs() { a } else { b };
-        let trial = balance_at(model, theta, from.q.fixed_rows::<2>(1).into(), m_ext_nm, tol / 16.0)
-            .map_err(|reason| cost.fail(reason, &best))?;
-        cost.add(&trial);
-        if residual_l1(&trial.residual) < tol {
-            return Ok((trial, cost));
-        }
-        if trial.residual[2].signum() == direction {
-            a = trial;
-        } else {
-            b = trial;
-        }
-        if trial.residual[2].abs() < best.residual[2].abs() {
-            best = trial;
-        }
-    }
-    Err(cost.fail(FailureReason::BudgetExhausted, &best))
 }
 
 #[cfg(test)]
