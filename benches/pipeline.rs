@@ -8,10 +8,10 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use talus::calibration::calibrate;
-use talus::calibration::fit::{fit_group, GroupMember, Member};
+use talus::calibration::ligament::{fit_group, GroupMember, Member};
 use talus::experiment::{run_experiment, Experiment};
 use talus::geometry::atlas::Atlas;
-use talus::solver::fit::SolverSettings;
+use talus::solver::driver::SolverSettings;
 use talus::solver::statistics::Sigma;
 use talus::statics::bracket::bracket;
 use talus::statics::equilibrium::EquilibriumSolver;
@@ -54,7 +54,7 @@ fn main() {
     let atlas = experiment.atlas.clone();
     let settings = experiment.calibration_settings();
     let c = calibrate(&atlas, &settings).expect("calibration");
-    let model = PlanarModel::new(&atlas, settings.law, &c.params());
+    let model = PlanarModel::new(&atlas, settings.law, &c.params()).expect("a valid model");
     let solver = EquilibriumSolver::new();
 
     let att = GroupMember {
@@ -69,7 +69,7 @@ fn main() {
     };
     let open = [[0.0, f64::INFINITY]; 2];
     let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
-    let near = sweep(&model, &SweepSpec { from_nm: 1.8, to_nm: 2.0, steps: 2 }, &solver);
+    let near = sweep(&model, &SweepSpec { from_nm: 1.8, to_nm: 2.0, steps: 2 }, &solver).expect("a valid sweep");
     let q_prev = near.points[0].q;
 
     let mut rows: Vec<(&str, f64)> = Vec::new();
@@ -104,7 +104,7 @@ fn main() {
     rows.push((
         "one 51-step sweep (-5 .. 5 N*m)",
         median(budget, || {
-            black_box(sweep(&model, &spec, &solver));
+            black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
         }),
     ));
     rows.push((
@@ -117,11 +117,12 @@ fn main() {
     // neutral (what a load Newton cannot start costs).
     let literature = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
     let literature_model =
-        PlanarModel::new(&literature, settings.law, &calibrate(&literature, &settings).expect("calibration").params());
+        PlanarModel::new(&literature, settings.law, &calibrate(&literature, &settings).expect("calibration").params())
+            .expect("a valid model");
     rows.push((
         "one 51-step sweep on the literature atlas",
         median(budget, || {
-            black_box(sweep(&literature_model, &spec, &solver));
+            black_box(sweep(&literature_model, &spec, &solver).expect("a valid sweep"));
         }),
     ));
     rows.push((
@@ -133,10 +134,10 @@ fn main() {
     rows.push((
         "census of equilibria of one model (+-90 deg, 0.25 deg steps)",
         median(budget, || {
-            black_box(Census::of(&model, census_deg));
+            black_box(Census::of(&model, census_deg).expect("a valid census"));
         }),
     ));
-    let s = sweep(&model, &spec, &solver);
+    let s = sweep(&model, &spec, &solver).expect("a valid sweep");
     let iterations: u32 = s.points.iter().map(|p| p.iterations).sum();
     let evaluations: u32 = s.points.iter().map(|p| p.evaluations).sum();
     let first_out: Vec<u32> = s.points.iter().filter(|p| p.m_ext_nm.abs() == 0.2).map(|p| p.iterations).collect();

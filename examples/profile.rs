@@ -15,12 +15,13 @@ fn main() {
     let atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
     let settings = CalibrationSettings::default();
     let solver = EquilibriumSolver::new();
-    let model = PlanarModel::new(&atlas, settings.law, &calibrate(&atlas, &settings).expect("calibration").params());
+    let model = PlanarModel::new(&atlas, settings.law, &calibrate(&atlas, &settings).expect("calibration").params())
+        .expect("a valid model");
     let experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("experiment");
     let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
     for _ in 0..n {
         match stage.as_str() {
-            "sweep" => drop(std::hint::black_box(sweep(&model, &spec, &solver))),
+            "sweep" => drop(std::hint::black_box(sweep(&model, &spec, &solver).expect("a valid sweep"))),
             "experiment" => drop(std::hint::black_box(run_experiment(&experiment, &solver).expect("experiment"))),
             _ => drop(std::hint::black_box(calibrate(&atlas, &settings).expect("calibration"))),
         }

@@ -2,29 +2,96 @@
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong in talus, with enough context to fix the input.
+/// Everything that can go wrong in talus, with enough context to fix the input. The message
+/// of a variant is its own; its cause, if any, is its [`source`](std::error::Error::source)
+/// (print the chain, or use [`Error::chain`]).
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A file could not be read or written.
-    #[error("{path}: {action}: {source}")]
+    #[error("{path}: {action}")]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// What was being attempted ("cannot read", "cannot create folder"…).
         action: &'static str,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },
     /// A file is not valid TOML/JSON/CSV, or lacks a required key.
     #[error("{path}: malformed {format}: {message}")]
-    Parse { path: PathBuf, format: &'static str, message: String },
-    /// A value in an input file is out of its admissible range.
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What it should have been ("atlas", "experiment", "fitted-model JSON"…).
+        format: &'static str,
+        /// The parser's message: line, column and key.
+        message: String,
+    },
+    /// A value in an input file (or an argument) is out of its admissible range.
     #[error("{path}: {entry}: `{field}` = {value}: {reason}")]
-    Invalid { path: PathBuf, entry: String, field: String, value: String, reason: String },
+    Invalid {
+        /// The file, or "command line", or the API call that received the value.
+        path: PathBuf,
+        /// The entry of the file (a ligament, a simulation…).
+        entry: String,
+        /// The field within the entry.
+        field: String,
+        /// The value as given.
+        value: String,
+        /// What an admissible value is.
+        reason: String,
+    },
     /// A solver was configured with an inadmissible setting.
     #[error("solver setting `{setting}` = {value}: {reason}")]
-    Config { setting: &'static str, value: String, reason: &'static str },
-    /// A numerical evaluation produced a non-finite value or a solver failed to run.
+    Config {
+        /// The setting (a `with_*` builder's name).
+        setting: &'static str,
+        /// The value given.
+        value: String,
+        /// What an admissible value is.
+        reason: &'static str,
+    },
+    /// A ligament's fit cannot be used for statics: not converged, non-physical, or (where a
+    /// caller refuses that) ended on a bound.
+    #[error("ligament {ligament}: A = {a}, B = {b}: {reason}")]
+    UnusableFit {
+        /// The ligament.
+        ligament: String,
+        /// Its fitted A \[N\].
+        a: f64,
+        /// Its fitted B.
+        b: f64,
+        /// Why it cannot be used, with the solver's termination.
+        reason: String,
+    },
+    /// A solver (argmin, a thread pool, a drawing backend) failed to run.
+    #[error("{context}")]
+    Solver {
+        /// What was being solved or drawn.
+        context: String,
+        /// The failure reported by the solver.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A numerical evaluation produced a non-finite value, or a result that cannot be used.
     #[error("{context}: {message}")]
-    Numerical { context: String, message: String },
+    Numerical {
+        /// What was being evaluated.
+        context: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// An error within a larger task: the task is this message, the error its source.
+    #[error("{context}")]
+    Within {
+        /// The task ("calibrating the atlas of simulation sim3"…).
+        context: String,
+        /// What went wrong in it.
+        #[source]
+        source: Box<Error>,
+    },
 }
 
 /// Shorthand used throughout the library.
@@ -44,6 +111,28 @@ impl Error {
     /// A numerical failure in a named context.
     pub fn numerical(context: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Numerical { context: context.into(), message: message.into() }
+    }
+
+    /// A solver that failed to run, keeping its error as the source.
+    pub fn solver(context: impl Into<String>, source: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Error::Solver { context: context.into(), source: source.into() }
+    }
+
+    /// This error as the cause of a failure of `context`.
+    pub fn within(self, context: impl Into<String>) -> Self {
+        Error::Within { context: context.into(), source: Box::new(self) }
+    }
+
+    /// The message and every cause, joined by ": " (for one-line reports: a CSV cell, a log).
+    pub fn chain(&self) -> String {
+        let mut text = self.to_string();
+        let mut cause = std::error::Error::source(self);
+        while let Some(c) = cause {
+            text.push_str(": ");
+            text.push_str(&c.to_string());
+            cause = c.source();
+        }
+        text
     }
 }
 

@@ -1,10 +1,55 @@
 //! talus: identify the parameters of planar joint models from 3D anatomy, then use them.
 //!
-//! The pipeline, one folder per stage: [`geometry`] (atlas, pose) → [`targets`] (3D ligament
-//! forces under displacements, Section 2.3) → [`calibration`] (planar stiffness fit, Eq. 10) →
-//! [`statics`] (equilibrium, Eq. 19, and moment sweeps) → [`experiment`] → [`export`].
-//! [`model`] holds the elements (ligament laws, cables, Hertz contacts) and [`solver`] the
-//! least-squares machinery.
+//! The pipeline, one folder per stage: [`geometry`] (atlas, pose, parameter paths) →
+//! [`model`] (ligament laws, cables, Hertz contacts) → [`targets`] (3D ligament forces under
+//! displacements, Section 2.3) → [`calibration`] (planar stiffness per ligament, Eq. 10) →
+//! [`statics`] (equilibrium, Eq. 19, moment and angle sweeps) → [`experiment`] (an atlas, a
+//! calibration and its simulations, with their summaries and named outputs) → [`studies`]
+//! (sensitivity designs, batches) and [`identify`] (geometry from target outcomes) →
+//! [`export`] (CSV, JSON, figures, the printed report). [`solver`] holds the least-squares
+//! machinery and [`certify`] its certification on NIST StRD and MGH problems.
+//!
+//! # The layer rule
+//!
+//! A module imports only the layers below it, never a sibling or a layer above:
+//!
+//! | layer | modules |
+//! |---|---|
+//! | 0 | [`error`] |
+//! | 1 | [`io`] (atomic writes, CSV bytes) |
+//! | 2 | [`geometry`], [`solver`] |
+//! | 3 | [`model`], [`certify`] |
+//! | 4 | [`targets`] |
+//! | 5 | [`calibration`] |
+//! | 6 | [`statics`] |
+//! | 7 | [`experiment`] |
+//! | 8 | [`studies`], [`identify`] |
+//! | 9 | [`export`], used only by the binary and by callers that write files |
+//!
+//! `tests/layers.rs` reads the sources and fails on any import against this table.
+//!
+//! # A calibration and a sweep
+//!
+//! ```
+//! use talus::{calibrate, paper_angle_deg, sweep, Atlas, CalibrationSettings, EquilibriumSolver};
+//! use talus::{FittedModel, PlanarModel, SweepSpec};
+//!
+//! # fn main() -> talus::Result<()> {
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/atlas_geometry/borucka2019.toml");
+//! let atlas = Atlas::from_file(std::path::Path::new(path))?;
+//! let settings = CalibrationSettings::default(); // Funk law, the paper's ±4 mm displacements
+//! let calibration = calibrate(&atlas, &settings)?;
+//! let fitted = FittedModel::new(&atlas, &settings, &calibration)?; // Err if a fit is unusable
+//! let model = PlanarModel::from_fitted(&fitted)?;
+//! let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 }; // the paper's simulation #2
+//! let result = sweep(&model, &spec, &EquilibriumSolver::new())?;
+//! let last = result.points.last().expect("51 steps");
+//! assert!(last.accepted, "|ΣFx| + |ΣFy| + |ΣM| < 1e-10");
+//! let plantarflexion = paper_angle_deg(last.q[0]);
+//! assert!((20.0..50.0).contains(&plantarflexion), "{plantarflexion} deg at +5 N·m");
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod calibration;
 pub mod certify;
@@ -13,10 +58,19 @@ pub mod experiment;
 pub mod export;
 pub mod geometry;
 pub mod identify;
+pub mod io;
 pub mod model;
 pub mod solver;
 pub mod statics;
 pub mod studies;
 pub mod targets;
 
+pub use calibration::fitted::FittedModel;
+pub use calibration::{calibrate, Calibration, CalibrationSettings};
 pub use error::{Error, Result};
+pub use experiment::{run_experiment, Experiment, ExperimentResult};
+pub use geometry::atlas::Atlas;
+pub use model::law::Law;
+pub use statics::equilibrium::{EquilibriumSolver, FailureReason};
+pub use statics::model::{paper_angle_deg, PlanarModel};
+pub use statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Sweep, SweepSpec};

@@ -11,12 +11,13 @@ use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::{run_experiment, Experiment, Loading};
-use talus::export::{summary, tables, write_atomic, write_experiment};
+use talus::export::{tables, text, write_experiment};
 use talus::geometry::atlas::Atlas;
+use talus::io::write_atomic;
 use talus::model::law::Law;
-use talus::solver::fit::{MultiStart, SolverKind, SolverSettings};
+use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
-use talus::statics::model::paper_angle_deg;
+use talus::statics::model::{paper_angle_deg, PlanarModel};
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
 
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
@@ -313,7 +314,7 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool) -> anyhow::Resu
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
     let compute = start.elapsed();
     let summary = write_experiment(&experiment, &result, &out, figures)?;
-    print!("{}", summary::table(&summary, &result));
+    print!("{}", text::table(&summary, &result));
     println!(
         "wrote {} ({:.1} ms computing, {:.1} ms in all)",
         out.display(),
@@ -332,18 +333,17 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     let atlas = Atlas::from_file(atlas_path)?;
     let settings = CalibrationSettings { law, solver, ..CalibrationSettings::default() };
     let calibration = calibrate(&atlas, &settings).with_context(|| format!("calibrating {}", atlas_path.display()))?;
-    let fitted = FittedModel::new(&atlas, &settings, &calibration);
-    write_atomic(out, fitted.to_json().as_bytes())?;
+    println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
+    println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
+    print!("{}", text::fit_table(&calibration.fits, ""));
     let dir = out.parent().unwrap_or(Path::new(""));
     write_atomic(&dir.join("fitted.csv"), &tables::fitted_csv(&calibration.fits))?;
     write_atomic(&dir.join("targets.csv"), &tables::targets_csv(&calibration.targets))?;
-    println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
-    println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
-    print!("{}", summary::fit_table(&calibration.fits, ""));
+    // A fit that cannot be used yields no fitted.json: the tables above say why.
+    let fitted = FittedModel::new(&atlas, &settings, &calibration)
+        .with_context(|| format!("no {} written; see {}", out.display(), dir.join("fitted.csv").display()))?;
+    write_atomic(out, fitted.to_json().as_bytes())?;
     println!("wrote {}", out.display());
-    if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
-        bail!("ligament {} cannot be used: {}", bad.name, bad.status.text());
-    }
     Ok(())
 }
 
@@ -353,8 +353,8 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
         Loading::Angle(spec) => spec.validate("command line")?,
     }
     let fitted = FittedModel::from_file(path)?;
-    let model = fitted.planar_model();
-    let result = loading.run(&model, &EquilibriumSolver::new());
+    let model = PlanarModel::from_fitted(&fitted)?;
+    let result = loading.run(&model, &EquilibriumSolver::new())?;
     let csv = tables::sweep_csv(&model, &result);
     let unit = match result.control {
         Control::Moment => "N*m",
@@ -403,7 +403,7 @@ fn fit_law_command(
     let f = &report.fit;
     let st = &f.statistics;
     println!("{} ({} points), law {}", path.display(), f.n_points, report.law.formula());
-    print!("{}", summary::fit_table(std::slice::from_ref(f), ""));
+    print!("{}", text::fit_table(std::slice::from_ref(f), ""));
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6}"));
     println!(
         "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}; R^2 = {}; AIC = {}; BIC = {}; covariance {}",
@@ -469,69 +469,13 @@ fn study_command(
     overrides: talus::studies::Overrides,
     resume: bool,
 ) -> anyhow::Result<()> {
-    use talus::studies::{analysis::Analysis, run_study, RunOptions, Study};
+    use talus::studies::{run_study, RunOptions, Study};
     let start = Instant::now();
     let study = Study::from_file(path, &overrides)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
     let summary = run_study(&study, &RunOptions { out: out.clone(), threads, resume, progress: true })?;
-    let seconds = start.elapsed().as_secs_f64();
-    println!(
-        "study {} ({:?}): {} samples over {} parameters, {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
-        summary.study,
-        study.design.method,
-        summary.samples,
-        summary.parameters.len(),
-        summary.failed,
-        summary.partial,
-        summary.computed_now,
-        seconds,
-        summary.computed_now as f64 / seconds
-    );
-    for (i, m) in &summary.failures {
-        println!("  sample {i} failed or partial: {m}");
-    }
-    match &summary.analysis {
-        Analysis::OneAtATime { effects } => {
-            for o in &summary.outputs {
-                let top: Vec<String> = effects
-                    .iter()
-                    .filter(|e| &e.output == o)
-                    .take(5)
-                    .map(|e| format!("{} {:+.4}/{:+.4}", e.parameter, e.plus - e.base, e.minus - e.base))
-                    .collect();
-                println!("  {o}: {}", top.join(", "));
-            }
-        }
-        Analysis::MonteCarlo { statistics } => {
-            for s in statistics {
-                println!(
-                    "  {}: mean {:.4} [{:.4}, {:.4}], sd {:.4}, 95 % range [{:.4}, {:.4}] (n = {})",
-                    s.output, s.mean, s.mean_ci.low, s.mean_ci.high, s.std_dev, s.percentiles[0], s.percentiles[6], s.n
-                );
-            }
-        }
-        Analysis::Morris { measures } => {
-            for o in &summary.outputs {
-                let mut m: Vec<_> = measures.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
-                let top: Vec<String> =
-                    m.iter().take(5).map(|x| format!("{} mu*={:.4}", x.parameter, x.mu_star)).collect();
-                println!("  {o}: {}", top.join(", "));
-            }
-        }
-        Analysis::Sobol { indices } => {
-            for o in &summary.outputs {
-                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
-                let top: Vec<String> = m
-                    .iter()
-                    .take(5)
-                    .map(|x| format!("{} S1={:.3} ST={:.3}", x.parameter, x.first_order, x.total_order))
-                    .collect();
-                println!("  {o}: {}", top.join(", "));
-            }
-        }
-    }
+    talus::export::study::write_study(&out, &summary)?;
+    print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
     println!("wrote {}", out.display());
     Ok(())
 }
@@ -540,9 +484,12 @@ fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyho
     use talus::studies::batch::{atlas_files, run_batch};
     let files = atlas_files(atlases)?;
     let experiment = experiment.map(Experiment::from_file).transpose()?;
-    let results = run_batch(&files, experiment.as_ref(), out)?;
-    let failed: Vec<String> =
-        results.iter().filter_map(|r| r.outcome.as_ref().err().map(|m| format!("{}: {m}", r.subject))).collect();
+    let results = run_batch(&files, experiment.as_ref());
+    talus::export::batch::write_batch(out, &results, experiment.as_ref())?;
+    let failed: Vec<String> = results
+        .iter()
+        .filter_map(|r| r.outcome.as_ref().err().map(|e| format!("{}: {}", r.subject, e.chain())))
+        .collect();
     let partial: Vec<String> = results
         .iter()
         .filter_map(|r| r.outcome.as_ref().ok().map(|run| (r, run.failures())))
@@ -571,54 +518,7 @@ fn identify_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
     let (report, atlas) = talus::identify::identify(&id)?;
     write_atomic(Path::new(&report.atlas_file), atlas.to_toml_string().as_bytes())?;
     write_atomic(&out.join("identify.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-    println!(
-        "identify {}: objective {:.6e} -> {:.6e} in {} iterations, {} pipeline runs, {:.1} s ({}; {} start(s))",
-        report.name,
-        report.objective_start,
-        report.objective_end,
-        report.iterations,
-        report.pipeline_runs,
-        report.seconds,
-        report.termination.text,
-        report.starts
-    );
-    println!("\n{:<34} {:>12} {:>12} {:>9} {:>12} {:>9}", "target", "value", "atlas", "diff", "identified", "diff");
-    for t in &report.targets {
-        let atlas = t.atlas.map_or("failed".into(), |v| format!("{v:.4}"));
-        let da = t.atlas_relative_difference.map_or("-".into(), |v| format!("{:+.1}%", 100.0 * v));
-        println!(
-            "{:<34} {:>12.4} {:>12} {:>9} {:>12.4} {:>8.1}%",
-            t.output,
-            t.target,
-            atlas,
-            da,
-            t.identified,
-            100.0 * t.identified_relative_difference
-        );
-    }
-    println!(
-        "RMS relative difference over the targets: {} with the atlas, {:.2} % identified",
-        report.rms_relative_atlas.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
-        100.0 * report.rms_relative_identified
-    );
-    println!("\n{:<22} {:>10} {:>10} {:>8}", "parameter", "atlas", "identified", "shift");
-    for p in report.parameters.iter().filter(|p| p.shift.abs() > 1e-6) {
-        println!(
-            "{:<22} {:>10.3} {:>10.3} {:>+8.3}{}",
-            p.name,
-            p.atlas,
-            p.identified,
-            p.shift,
-            if p.at_bound { "  (at bound)" } else { "" }
-        );
-    }
-    let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
-    println!("\nsingular values of the sensitivities: {}", sv.join(" "));
-    for d in &report.identifiability.undetermined {
-        let comps: Vec<String> =
-            d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
-        println!("undetermined: {}", comps.join(" "));
-    }
+    print!("{}", text::identify_report(&report));
     println!("wrote {} and {}", report.atlas_file, out.join("identify.json").display());
     Ok(())
 }

@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
+use talus::experiment::output::Output;
+use talus::experiment::perturbed::perturbed_outputs;
 use talus::experiment::Experiment;
 use talus::identify::{identify, Identification};
 use talus::statics::equilibrium::EquilibriumSolver;
-use talus::studies::output::Output;
-use talus::studies::perturbed_outputs;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

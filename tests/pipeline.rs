@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix2, Vector2};
-use talus::calibration::fit::FitStatus;
+use talus::calibration::ligament::FitStatus;
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::geometry::atlas::Atlas;
 use talus::statics::equilibrium::EquilibriumSolver;
@@ -22,8 +22,8 @@ fn bundled() -> Atlas {
 fn calibrated_sweep(atlas: &Atlas, spec: &SweepSpec) -> (PlanarModel, Sweep) {
     let settings = CalibrationSettings::default();
     let c = calibrate(atlas, &settings).unwrap();
-    let model = PlanarModel::new(atlas, settings.law, &c.params());
-    let s = sweep(&model, spec, &EquilibriumSolver::new());
+    let model = PlanarModel::new(atlas, settings.law, &c.params()).expect("a valid model");
+    let s = sweep(&model, spec, &EquilibriumSolver::new()).expect("a valid sweep");
     (model, s)
 }
 
@@ -135,9 +135,9 @@ fn bundled_calibration_reports_what_the_points_determine() {
 fn a_step_that_cannot_converge_is_marked_not_hidden() {
     let atlas = bundled();
     let c = calibrate(&atlas, &CalibrationSettings::default()).unwrap();
-    let model = PlanarModel::new(&atlas, talus::model::law::Law::Funk, &c.params());
+    let model = PlanarModel::new(&atlas, talus::model::law::Law::Funk, &c.params()).expect("a valid model");
     let strict = EquilibriumSolver::new().with_tolerance(1e-300).unwrap();
-    let s = sweep(&model, &SweepSpec { from_nm: -1.0, to_nm: 1.0, steps: 3 }, &strict);
+    let s = sweep(&model, &SweepSpec { from_nm: -1.0, to_nm: 1.0, steps: 3 }, &strict).expect("a valid sweep");
     assert_eq!(s.failed_loads(), vec![-1.0, 1.0]);
     assert!(s.points[1].accepted, "M = 0 is exactly neutral");
     assert!(s.points[0].residual_l1 > 0.0 && s.points[0].reason.is_some(), "{:?}", s.points[0]);
@@ -200,7 +200,7 @@ fn fitted_json_round_trips_with_its_report() {
     let atlas = bundled();
     let settings = CalibrationSettings::default();
     let c = calibrate(&atlas, &settings).unwrap();
-    let fitted = talus::calibration::fitted::FittedModel::new(&atlas, &settings, &c);
+    let fitted = talus::calibration::fitted::FittedModel::new(&atlas, &settings, &c).expect("usable fits");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fitted.json");
     std::fs::write(&path, fitted.to_json()).unwrap();

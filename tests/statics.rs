@@ -38,17 +38,19 @@ fn snap_model() -> PlanarModel {
                 Vector2::new(-20.0 * d.sin(), -20.0 * d.cos()),
                 Law::Funk,
                 [1.0, 100.0],
-            ),
-            Cable::new("SIDE", Vector2::new(-30.0, 0.0), Vector2::new(-20.0, 5.0), Law::Funk, [0.5, 20.0]),
+            )
+            .unwrap(),
+            Cable::new("SIDE", Vector2::new(-30.0, 0.0), Vector2::new(-20.0, 5.0), Law::Funk, [0.5, 20.0]).unwrap(),
         ],
-        contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.99, 10.0, 0.46)],
+        contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.99, 10.0, 0.46).unwrap()],
     }
 }
 
 #[test]
 fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     let model = snap_model();
-    let s = sweep(&model, &SweepSpec { from_nm: -0.01, to_nm: 0.01, steps: 41 }, &EquilibriumSolver::new());
+    let s = sweep(&model, &SweepSpec { from_nm: -0.01, to_nm: 0.01, steps: 41 }, &EquilibriumSolver::new())
+        .expect("a valid sweep");
     assert!(s.points.iter().all(|p| p.accepted), "{:?}", s.failed_loads());
     assert_eq!(s.snaps.len(), 1, "{:?}", s.snaps);
     let snap = s.snaps[0];
@@ -71,13 +73,14 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     // The census names the loads where the fold leaves three equilibria (the followed one, the
     // unstable one and the far branch's) and no others.
     let mut counted = s.clone();
-    talus::statics::sweep::Census::of(&model, 90.0).count(&mut counted);
+    talus::statics::sweep::Census::of(&model, 90.0).unwrap().count(&mut counted);
     let count = |m: f64| counted.points.iter().find(|p| p.prescribed == m).unwrap().equilibria.unwrap();
     assert_eq!((count(-0.002), count(-0.0035), count(-0.0045), count(0.005)), (3, 3, 1, 1));
     // Every equilibrium the sweep followed is stable; under angle control the fold's unstable
     // stretch (dM/dθ < 0 between about −10° and −28°) is held and reported unstable.
     assert!(s.points.iter().filter(|p| p.m_ext_nm != 0.0).all(|p| p.stability().unwrap().stable()));
-    let a = angle_sweep(&model, &AngleSweepSpec { from_deg: -35.0, to_deg: 0.0, steps: 36 }, &EquilibriumSolver::new());
+    let a = angle_sweep(&model, &AngleSweepSpec { from_deg: -35.0, to_deg: 0.0, steps: 36 }, &EquilibriumSolver::new())
+        .expect("a valid sweep");
     let unstable: Vec<f64> =
         a.points.iter().filter(|p| p.stability().unwrap().min_eigenvalue < 0.0).map(|p| p.prescribed).collect();
     assert!(unstable.contains(&-20.0) && !unstable.contains(&-5.0) && !unstable.contains(&-33.0), "{unstable:?}");
@@ -105,7 +108,8 @@ fn angle_control_holds_each_moment_controlled_equilibrium_with_its_moment() {
         &sim2.model,
         &AngleSweepSpec { from_deg: -23.0, to_deg: 30.0, steps: 54 },
         &EquilibriumSolver::new(),
-    );
+    )
+    .expect("a valid sweep");
     assert!(a.points.iter().all(|p| p.accepted && p.method == Method::Balance));
     assert!(a.points.windows(2).all(|w| w[1].m_ext_nm > w[0].m_ext_nm), "monotone moments");
     assert!(a.points[0].m_ext_nm < -4.0 && a.points[53].m_ext_nm > 4.0);
@@ -171,7 +175,7 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     assert!(residual_l1(&result.simulations[0].model.residual(&failed.q, failed.m_ext_nm)) >= 1e-10);
 
     // A study sample keeps the outputs that do not depend on the failed steps.
-    let outputs: Vec<talus::studies::output::Output> = [
+    let outputs: Vec<talus::experiment::output::Output> = [
         "sim1.dorsiflexion_deg",
         "sim1.plantarflexion_deg",
         "sim1.peak_force_n.ATT",
@@ -183,7 +187,8 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     .iter()
     .map(|o| o.parse().unwrap())
     .collect();
-    let e = talus::studies::perturbed_outputs(&experiment, &[], &[], &outputs, &EquilibriumSolver::new()).unwrap();
+    let e = talus::experiment::perturbed::perturbed_outputs(&experiment, &[], &[], &outputs, &EquilibriumSolver::new())
+        .unwrap();
     let available: Vec<bool> = e.values.iter().map(|v| v.is_finite()).collect();
     assert_eq!(available, [true, true, false, true, false, true, true], "{:?}", e.values);
     let why = e.incomplete.unwrap();
@@ -194,12 +199,9 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     std::fs::create_dir(&atlases).unwrap();
     std::fs::copy(root().join("atlas_geometry/borucka2019-identified.toml"), atlases.join("s1.toml")).unwrap();
     let out = dir.path().join("batch");
-    let results = talus::studies::batch::run_batch(
-        &talus::studies::batch::atlas_files(&atlases).unwrap(),
-        Some(&experiment),
-        &out,
-    )
-    .unwrap();
+    let results =
+        talus::studies::batch::run_batch(&talus::studies::batch::atlas_files(&atlases).unwrap(), Some(&experiment));
+    talus::export::batch::write_batch(&out, &results, Some(&experiment)).unwrap();
     assert!(results[0].outcome.is_ok());
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
@@ -228,7 +230,8 @@ fn a_batch_subject_with_another_ligament_set_is_refused_not_reported_empty() {
     std::fs::write(atlases.join("b.toml"), format!("{}{}", &full[..cut], &rest[end..])).unwrap();
     let out = dir.path().join("out");
     let files = talus::studies::batch::atlas_files(&atlases).unwrap();
-    talus::studies::batch::run_batch(&files, None, &out).unwrap();
+    let results = talus::studies::batch::run_batch(&files, None);
+    talus::export::batch::write_batch(&out, &results, None).unwrap();
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!((&rows[0][2], &rows[1][2]), ("ok", "failed"));

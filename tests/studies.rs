@@ -25,7 +25,11 @@ fn study_file(dir: &Path, name: &str, body: &str) -> PathBuf {
 
 fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies::StudySummary {
     let study = Study::from_file(path, &Overrides::default()).unwrap();
-    run_study(&study, &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: false }).unwrap()
+    let summary =
+        run_study(&study, &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: false })
+            .unwrap();
+    talus::export::study::write_study(out, &summary).unwrap();
+    summary
 }
 
 #[test]

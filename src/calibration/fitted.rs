@@ -5,12 +5,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::fit::FitReport;
+use super::ligament::FitReport;
 use super::{Calibration, CalibrationSettings};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::model::law::Law;
-use crate::statics::model::PlanarModel;
 
 /// Version of the fitted.json layout; bumped on any incompatible change.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -32,9 +31,18 @@ pub struct FittedModel {
 }
 
 impl FittedModel {
-    /// Bundles a calibration with its atlas and settings.
-    pub fn new(atlas: &Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> FittedModel {
-        FittedModel {
+    /// Bundles a calibration with its atlas and settings; Err naming the first ligament whose
+    /// fit cannot be used (not converged, non-physical), so a fitted model is always usable.
+    pub fn new(atlas: &Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> Result<FittedModel> {
+        if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
+            return Err(Error::UnusableFit {
+                ligament: bad.name.clone(),
+                a: bad.a,
+                b: bad.b,
+                reason: format!("{} ({})", bad.status.text(), bad.termination.text),
+            });
+        }
+        Ok(FittedModel {
             schema_version: SCHEMA_VERSION,
             talus_version: env!("CARGO_PKG_VERSION").to_string(),
             law: settings.law,
@@ -42,13 +50,7 @@ impl FittedModel {
             mean_peak_force_3d_n: calibration.targets.mean_peak_force_3d(),
             ligaments: calibration.fits.clone(),
             atlas: atlas.clone(),
-        }
-    }
-
-    /// The planar model with the fitted stiffness.
-    pub fn planar_model(&self) -> PlanarModel {
-        let params: Vec<[f64; 2]> = self.ligaments.iter().map(|l| [l.a, l.b]).collect();
-        PlanarModel::new(&self.atlas, self.law, &params)
+        })
     }
 
     /// Reads fitted.json and checks its version, its atlas and that every ligament is fitted.
@@ -92,6 +94,9 @@ impl FittedModel {
             }
             if !(l.b.is_finite() && l.b > 0.0) {
                 return Err(bad(&entry, "B", l.b.to_string(), "must be finite and > 0"));
+            }
+            if !l.status.usable() {
+                return Err(bad(&entry, "status", l.status.text().to_string(), "this fit cannot be used"));
             }
         }
         Ok(model)

@@ -1,8 +1,8 @@
 //! Calibration (Section 2.3): 3D targets, then the planar (A, B) of every ligament (Eq. 10),
 //! with bounds, fixed and tied parameters as options.
 
-pub mod fit;
 pub mod fitted;
+pub mod ligament;
 pub mod tensile;
 
 use std::path::Path;
@@ -12,10 +12,10 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::model::law::Law;
-use crate::solver::fit::SolverSettings;
+use crate::solver::driver::SolverSettings;
 use crate::solver::statistics::Sigma;
 use crate::targets::{Targets, PAPER_DISPLACEMENTS_MM};
-use fit::{fit_group, FitReport, GroupMember, LawBounds, Member};
+use ligament::{fit_group, FitReport, GroupMember, LawBounds, Member};
 
 /// A or B of a ligament law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

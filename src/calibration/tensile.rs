@@ -5,10 +5,10 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::fit::{fit_group, FitReport, GroupMember, Member};
+use super::ligament::{fit_group, FitReport, GroupMember, Member};
 use crate::error::{Error, Result};
 use crate::model::law::Law;
-use crate::solver::fit::SolverSettings;
+use crate::solver::driver::SolverSettings;
 use crate::solver::statistics::Sigma;
 
 /// Tensile-test points: strain (fraction, 0.01 = 1 %), force \[N\], and σ of the force \[N\].

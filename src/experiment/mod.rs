@@ -2,6 +2,10 @@
 //! each a moment sweep or an angle sweep, optionally on a modified atlas that is calibrated anew (the paper's
 //! simulation #3 moves `PTT.tfs.y` by +1 mm).
 
+pub mod output;
+pub mod perturbed;
+pub mod summary;
+
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -12,7 +16,7 @@ use crate::error::{read_toml, Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::model::law::Law;
-use crate::solver::fit::SolverSettings;
+use crate::solver::driver::SolverSettings;
 use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
 use crate::statics::model::PlanarModel;
 use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Census, Control, Sweep, SweepSpec};
@@ -69,7 +73,7 @@ pub enum Loading {
 
 impl Loading {
     /// Runs the sweep on a model.
-    pub fn run(&self, model: &PlanarModel, solver: &EquilibriumSolver) -> Sweep {
+    pub fn run(&self, model: &PlanarModel, solver: &EquilibriumSolver) -> Result<Sweep> {
         match self {
             Loading::Moment(spec) => sweep(model, spec, solver),
             Loading::Angle(spec) => angle_sweep(model, spec, solver),
@@ -410,33 +414,27 @@ pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Re
                 let previous: Vec<(&Atlas, &Calibration)> =
                     calibrations.iter().map(|(a, c)| (a, &c.calibration)).collect();
                 let calibration = calibrate_reusing(&atlas, &settings, &previous)?;
-                if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
-                    return Err(Error::numerical(
-                        format!(
-                            "{}: calibration of {} for simulation {}",
-                            experiment.path.display(),
-                            bad.name,
-                            sim.name
-                        ),
-                        format!("A = {}, B = {}: {} ({})", bad.a, bad.b, bad.status.text(), bad.termination.text),
-                    ));
-                }
                 let label = if sim.modify.is_empty() { "base".to_string() } else { sim.name.clone() };
-                let fitted = FittedModel::new(&atlas, &settings, &calibration);
+                let fitted = FittedModel::new(&atlas, &settings, &calibration).map_err(|e| {
+                    e.within(format!("{}: calibration for simulation {}", experiment.path.display(), sim.name))
+                })?;
                 calibrations.push((atlas, CalibratedAtlas { label, calibration, fitted }));
                 calibrations.len() - 1
             }
         };
-        let model = calibrations[index].1.fitted.planar_model();
+        let model = PlanarModel::from_fitted(&calibrations[index].1.fitted)?;
         let entry = format!("simulation {:?}", sim.name);
-        let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver);
+        let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver)?;
         if let Some(half_range) = sim.census_deg {
             // One census per calibrated model and range (the paper's #1 and #2 share one).
             let known = censuses.iter().position(|(i, h, _)| *i == index && *h == half_range);
-            let k = known.unwrap_or_else(|| {
-                censuses.push((index, half_range, Census::of(&model, half_range)));
-                censuses.len() - 1
-            });
+            let k = match known {
+                Some(k) => k,
+                None => {
+                    censuses.push((index, half_range, Census::of(&model, half_range)?));
+                    censuses.len() - 1
+                }
+            };
             censuses[k].2.count(&mut result);
         }
         simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });

@@ -10,11 +10,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Deserialize;
 
-use super::summary::Summary;
 use super::tables::SWEEP_TEXT_COLUMNS;
 use super::write_atomic;
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
+use crate::experiment::summary::Summary;
 use crate::geometry::pose::Pose;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::targets::target_point;
@@ -612,7 +612,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             .zip(&tables)
             .filter(|(o, _)| o.calibration == s.calibration)
             .max_by(|a, b| {
-                let span = |s: &crate::export::summary::SimulationSummary| {
+                let span = |s: &crate::experiment::summary::SimulationSummary| {
                     let (_, from, to) = s.prescribed_range();
                     to - from
                 };
@@ -647,7 +647,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
                 "Fig. 10 analogue: the model in the sagittal plane — {} ({})",
                 sim.name, fitted.atlas.meta.name
             ),
-            model: fitted.planar_model(),
+            model: PlanarModel::from_fitted(&fitted)?,
             poses,
         };
         let stem = format!("model_{}", sim.name);

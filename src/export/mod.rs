@@ -1,27 +1,18 @@
 //! Export: CSV tables, JSON summaries and the printed report, written atomically.
 
+pub mod batch;
 pub mod figures;
 pub mod report;
-pub mod summary;
+pub mod study;
 pub mod tables;
+pub mod text;
 
-use std::io::Write;
 use std::path::Path;
 
-use crate::error::{Error, Result};
-
-/// Writes a file through a temporary sibling and a rename, so a reader never sees half of it.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let mut file = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, "cannot create", e))?;
-    file.write_all(contents).and_then(|_| file.sync_all()).map_err(|e| Error::io(&tmp, "cannot write", e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, "cannot move into place", e))
-}
-
+use crate::error::Result;
+use crate::experiment::summary::{self, Summary};
 use crate::experiment::{Experiment, ExperimentResult};
+use crate::io::write_atomic;
 
 /// Writes every output of an experiment under `out`: per calibration fitted.json, fitted.csv
 /// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
@@ -32,7 +23,7 @@ pub fn write_experiment(
     result: &ExperimentResult,
     out: &Path,
     figures: bool,
-) -> Result<summary::Summary> {
+) -> Result<Summary> {
     for c in &result.calibrations {
         let prefix = if c.label == "base" { String::new() } else { format!("{}_", c.label) };
         write_atomic(&out.join(format!("{prefix}fitted.json")), c.fitted.to_json().as_bytes())?;

@@ -5,9 +5,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::figures::FigureFile;
-use super::summary::{SimulationSummary, Summary};
 use super::write_atomic;
 use crate::error::Result;
+use crate::experiment::summary::{SimulationSummary, Summary};
 use crate::statics::sweep::Control;
 
 /// What a paper number measures, read off a simulation summary.
@@ -189,7 +189,7 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
             s.calibration
         );
     }
-    let notes = crate::export::summary::statics_notes(summary);
+    let notes = super::text::statics_notes(summary);
     if !notes.is_empty() {
         let _ = writeln!(md, "\n### Stability and failed steps\n");
         for line in notes.lines() {

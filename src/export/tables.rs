@@ -1,19 +1,11 @@
 //! CSV tables: sweeps (sim*.csv), 3D targets (targets.csv) and fits (fitted.csv).
 
-use crate::calibration::fit::FitReport;
+use crate::calibration::ligament::FitReport;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::statics::sweep::{Control, Sweep};
 use crate::targets::Targets;
 
-/// A CSV table in memory: a header row, then the rows.
-pub fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header.iter().map(|h| h.as_ref())).expect("writing to memory");
-    for r in rows {
-        w.write_record(&r).expect("writing to memory");
-    }
-    w.into_inner().expect("writing to memory")
-}
+use crate::io::csv_bytes;
 
 /// Shortest decimal that reads back to the same double.
 fn num(v: f64) -> String {

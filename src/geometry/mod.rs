@@ -2,4 +2,5 @@
 
 pub mod atlas;
 pub mod parameter;
+pub mod pattern;
 pub mod pose;

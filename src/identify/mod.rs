@@ -12,15 +12,16 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{read_toml, Error, Result};
+use crate::experiment::output::Output;
+use crate::experiment::perturbed::perturbed_outputs_checked;
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
-use crate::solver::fit::{fit, MultiStart, SolverKind, SolverSettings, Termination};
+use crate::geometry::pattern;
+use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
 use crate::statics::equilibrium::EquilibriumSolver;
-use crate::studies::output::Output;
-use crate::studies::{pattern, perturbed_outputs_checked};
 
 /// Parameters to identify: a pattern, the bound of the shift from the atlas, and optionally
 /// a prior (σ) pulling the shift toward zero.
@@ -141,7 +142,7 @@ pub struct IdentifyProblem {
 
 impl IdentifyProblem {
     /// Model outputs at shifts x; Err when the pipeline fails there.
-    pub fn outputs(&self, x: &[f64]) -> std::result::Result<Vec<f64>, String> {
+    pub fn outputs(&self, x: &[f64]) -> Result<Vec<f64>> {
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
         perturbed_outputs_checked(&self.experiment, &self.parameters, x, &outputs, &self.solver, self.reject_bound_fits)
@@ -433,9 +434,10 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| objective(&r));
     let outcome = fit(p.clone(), &params, &settings, None, Sigma::Relative)?;
     let x = &outcome.params;
-    let identified = p.outputs(x).map_err(|e| Error::numerical("identified atlas", e))?;
-    let jac =
-        p.jacobian(&DVector::from_column_slice(x)).map_err(|e| Error::numerical("sensitivities", e.to_string()))?;
+    let identified = p.outputs(x).map_err(|e| e.within("the pipeline on the identified atlas"))?;
+    let jac = p
+        .jacobian(&DVector::from_column_slice(x))
+        .map_err(|e| Error::solver("sensitivities at the identified atlas", e))?;
     let data = jac.rows(0, p.terms.len()).into_owned();
     let svd = data.clone().svd(false, true);
     let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();

@@ -4,6 +4,8 @@ use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use super::law::Law;
 use super::span::Span;
+use crate::error::{Error, Result};
+use crate::geometry::atlas::MIN_SLACK_LENGTH_MM;
 use crate::geometry::pose::Pose;
 
 /// One cable of the planar model.
@@ -33,10 +35,31 @@ pub struct CableState {
 }
 
 impl Cable {
-    /// A cable whose slack length is its length at neutral.
-    pub fn new(name: &str, tfs: Vector2<f64>, tcs: Vector2<f64>, law: Law, params: [f64; 2]) -> Cable {
+    /// A cable whose slack length is its length at neutral. Err on non-finite attachments, a
+    /// degenerate slack length (< `MIN_SLACK_LENGTH_MM`) or A, B not finite and > 0.
+    pub fn new(name: &str, tfs: Vector2<f64>, tcs: Vector2<f64>, law: Law, params: [f64; 2]) -> Result<Cable> {
+        let bad = |field: &str, value: String, reason: &str| {
+            Error::invalid("Cable::new", &format!("cable {name:?}"), field, value, reason)
+        };
+        for (field, v) in [("tfs", tfs), ("tcs", tcs)] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(bad(field, format!("{:?}", [v.x, v.y]), "must be finite [mm]"));
+            }
+        }
         let slack_length = (tcs - tfs).norm();
-        Cable { name: name.to_string(), tfs, tcs, slack_length, law, params }
+        if slack_length < MIN_SLACK_LENGTH_MM {
+            return Err(bad(
+                "tcs",
+                format!("{:?}", [tcs.x, tcs.y]),
+                &format!("slack length {slack_length:e} mm is degenerate (need >= {MIN_SLACK_LENGTH_MM} mm)"),
+            ));
+        }
+        for (field, v) in [("A", params[0]), ("B", params[1])] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(field, v.to_string(), "must be finite and > 0"));
+            }
+        }
+        Ok(Cable { name: name.to_string(), tfs, tcs, slack_length, law, params })
     }
 
     fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {

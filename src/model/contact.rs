@@ -3,6 +3,7 @@
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use super::span::Span;
+use crate::error::{Error, Result};
 use crate::geometry::pose::Pose;
 
 /// Generalised Hertz stiffness K = 2E / (3(1 − ν²)) · sqrt(r_a r_b / (r_a − r_b)) [N/mm^1.5]
@@ -42,7 +43,8 @@ pub struct ContactState {
 }
 
 impl Contact {
-    /// A pair with K from E \[MPa\], ν and the two radii \[mm\].
+    /// A pair with K from E \[MPa\], ν and the two radii \[mm\]. Err unless every number is
+    /// finite, r_a > r_b > 0, E > 0 and 0 ≤ ν < 0.5.
     pub fn new(
         name: &str,
         tfs_center: Vector2<f64>,
@@ -51,15 +53,35 @@ impl Contact {
         r_b: f64,
         e_mpa: f64,
         nu: f64,
-    ) -> Contact {
-        Contact {
+    ) -> Result<Contact> {
+        let bad = |field: &str, value: String, reason: &str| {
+            Error::invalid("Contact::new", &format!("contact {name:?}"), field, value, reason)
+        };
+        for (field, v) in [("tfs_center", tfs_center), ("tcs_center", tcs_center)] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(bad(field, format!("{:?}", [v.x, v.y]), "must be finite [mm]"));
+            }
+        }
+        if !(r_b.is_finite() && r_b > 0.0) {
+            return Err(bad("r_b", r_b.to_string(), "the male sphere needs finite r_b > 0 mm"));
+        }
+        if !(r_a.is_finite() && r_a > r_b) {
+            return Err(bad("r_a", r_a.to_string(), &format!("the female sphere needs finite r_a > r_b = {r_b} mm")));
+        }
+        if !(e_mpa.is_finite() && e_mpa > 0.0) {
+            return Err(bad("E", e_mpa.to_string(), "must be finite and > 0 MPa"));
+        }
+        if !(0.0..0.5).contains(&nu) {
+            return Err(bad("nu", nu.to_string(), "must satisfy 0 <= nu < 0.5"));
+        }
+        Ok(Contact {
             name: name.to_string(),
             tfs_center,
             tcs_center,
             r_a,
             r_b,
             stiffness: hertz_stiffness(e_mpa, nu, r_a, r_b),
-        }
+        })
     }
 
     /// F = K δ^1.5 (Eq. 11) and dF/dδ = 1.5 K δ^0.5, for δ > 0.
@@ -120,7 +142,7 @@ mod tests {
 
     #[test]
     fn force_follows_delta_to_the_1_5_and_pushes_the_tcs_back() {
-        let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3);
+        let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3).unwrap();
         // Lift the TCS by 0.25 mm: δ = 1.25 + 2 − 3 = 0.25.
         let pose = Pose { theta: 0.0, p: Vector2::new(0.0, 0.25) };
         let s = c.state(&pose, &pose.rotation());

@@ -1,8 +1,8 @@
 //! Least-squares machinery: Levenberg–Marquardt through argmin's Executor, forward-mode
 //! automatic differentiation, and fit statistics.
 
+pub mod driver;
 pub mod dual;
-pub mod fit;
 pub mod lm;
 pub mod parameters;
 pub mod random;

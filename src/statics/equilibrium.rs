@@ -344,10 +344,11 @@ mod tests {
     fn stiff_joint() -> PlanarModel {
         PlanarModel {
             cables: vec![
-                Cable::new("CCW", Vector2::new(-10.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [2.0, 30.0]),
-                Cable::new("CW", Vector2::new(10.0, -30.0), Vector2::new(-10.0, -30.0), Law::Funk, [2.0, 30.0]),
+                Cable::new("CCW", Vector2::new(-10.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [2.0, 30.0]).unwrap(),
+                Cable::new("CW", Vector2::new(10.0, -30.0), Vector2::new(-10.0, -30.0), Law::Funk, [2.0, 30.0])
+                    .unwrap(),
             ],
-            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
+            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46).unwrap()],
         }
     }
 

@@ -24,8 +24,10 @@ pub(crate) mod fixtures {
     /// 0.64 rad.
     pub fn ball_and_cable() -> PlanarModel {
         PlanarModel {
-            cables: vec![Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0])],
-            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46)],
+            cables: vec![
+                Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0]).unwrap()
+            ],
+            contacts: vec![Contact::new("ball", Vector2::zeros(), Vector2::zeros(), 20.0, 19.9, 10.0, 0.46).unwrap()],
         }
     }
 }

@@ -3,6 +3,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use std::path::Path;
+
+use crate::calibration::fitted::FittedModel;
+use crate::error::{Error, Result};
 use crate::geometry::atlas::{sagittal, Atlas};
 use crate::geometry::pose::Pose;
 use crate::model::cable::{Cable, CableState};
@@ -43,15 +47,25 @@ impl ModelState {
 }
 
 impl PlanarModel {
-    /// The atlas projected on the sagittal plane, with planar [A, B] per ligament.
-    pub fn new(atlas: &Atlas, law: Law, params: &[[f64; 2]]) -> PlanarModel {
-        assert_eq!(params.len(), atlas.ligaments.len(), "one [A, B] per ligament");
+    /// The atlas projected on the sagittal plane, with planar [A, B] per ligament. Err if the
+    /// atlas is invalid or `params` does not give one finite, positive [A, B] per ligament.
+    pub fn new(atlas: &Atlas, law: Law, params: &[[f64; 2]]) -> Result<PlanarModel> {
+        atlas.validate(Path::new("PlanarModel::new"))?;
+        if params.len() != atlas.ligaments.len() {
+            return Err(Error::invalid(
+                "PlanarModel::new",
+                "params",
+                "len",
+                params.len().to_string(),
+                &format!("one [A, B] per ligament: the atlas has {}", atlas.ligaments.len()),
+            ));
+        }
         let cables = atlas
             .ligaments
             .iter()
             .zip(params)
             .map(|(l, p)| Cable::new(&l.name, sagittal(&l.tfs), sagittal(&l.tcs), law, *p))
-            .collect();
+            .collect::<Result<_>>()?;
         let contacts = atlas
             .contacts
             .iter()
@@ -66,8 +80,14 @@ impl PlanarModel {
                     c.nu,
                 )
             })
-            .collect();
-        PlanarModel { cables, contacts }
+            .collect::<Result<_>>()?;
+        Ok(PlanarModel { cables, contacts })
+    }
+
+    /// The planar model of a calibration, with its fitted stiffness.
+    pub fn from_fitted(fitted: &FittedModel) -> Result<PlanarModel> {
+        let params: Vec<[f64; 2]> = fitted.ligaments.iter().map(|l| [l.a, l.b]).collect();
+        PlanarModel::new(&fitted.atlas, fitted.law, &params)
     }
 
     /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external moment [N·m],
@@ -165,7 +185,7 @@ mod tests {
     fn model(law: Law) -> PlanarModel {
         let atlas = bundled();
         let params: Vec<[f64; 2]> = atlas.ligaments.iter().map(|l| [l.a * 0.8, l.b * 0.9]).collect();
-        PlanarModel::new(&atlas, law, &params)
+        PlanarModel::new(&atlas, law, &params).unwrap()
     }
 
     #[test]
@@ -199,7 +219,7 @@ mod tests {
             let atlas = bundled();
             let params: Vec<[f64; 2]> = atlas.ligaments.iter()
                 .map(|l| if law == Law::Blankevoort { [90.0, 0.04] } else { [l.a * 0.8, l.b * 0.9] }).collect();
-            let m = PlanarModel::new(&atlas, law, &params);
+            let m = PlanarModel::new(&atlas, law, &params).unwrap();
             let q = Vector3::new(theta, px, py);
             let s = m.state(&q);
             prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));

@@ -331,7 +331,8 @@ fn outward(values: &[f64]) -> [Vec<usize>; 2] {
 
 /// Runs a moment-controlled sweep. Every load gets a point; loads that fail are marked with
 /// their reason, never dropped.
-pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) -> Sweep {
+pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
+    spec.validate("sweep()")?;
     let loads = spec.loads();
     let neutral = solver.solve(model, 0.0, Vector3::zeros());
     let mut points: Vec<Option<SweepPoint>> = vec![None; loads.len()];
@@ -352,11 +353,11 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
             });
         }
     }
-    Sweep {
+    Ok(Sweep {
         control: Control::Moment,
         points: points.into_iter().map(|p| p.expect("every load is visited")).collect(),
         snaps,
-    }
+    })
 }
 
 /// Moves a branch to `target`: Newton from the predictor when it continues the branch, else
@@ -433,7 +434,8 @@ fn advance(
 /// Runs an angle-controlled sweep: at each prescribed angle the translation that balances the
 /// forces, and the external moment that holds the TCS there, marching outward from neutral
 /// with each balance started from its neighbour's translation.
-pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &EquilibriumSolver) -> Sweep {
+pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
+    spec.validate("angle_sweep()")?;
     let angles = spec.angles_deg();
     let mut points: Vec<Option<SweepPoint>> = vec![None; angles.len()];
     for branch_indices in outward(&angles) {
@@ -474,11 +476,11 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
             });
         }
     }
-    Sweep {
+    Ok(Sweep {
         control: Control::Angle,
         points: points.into_iter().map(|p| p.expect("every angle is visited")).collect(),
         snaps: Vec::new(),
-    }
+    })
 }
 
 /// The equilibria of a model within ±`half_range_deg` of neutral, as M(θ) [N·m] over a march
@@ -493,7 +495,16 @@ pub struct Census {
 
 impl Census {
     /// Takes the census of a model.
-    pub fn of(model: &PlanarModel, half_range_deg: f64) -> Census {
+    pub fn of(model: &PlanarModel, half_range_deg: f64) -> Result<Census> {
+        if !(half_range_deg > 0.0 && half_range_deg <= 180.0) {
+            return Err(Error::invalid(
+                "Census::of",
+                "census",
+                "half_range_deg",
+                half_range_deg.to_string(),
+                "must be within 0 < half range <= 180",
+            ));
+        }
         let steps = (half_range_deg / 0.25).round() as usize;
         let mut moment_nm = vec![f64::NAN; 2 * steps + 1];
         for direction in [1.0, -1.0] {
@@ -506,7 +517,7 @@ impl Census {
                 moment_nm[(steps as f64 - direction * k as f64) as usize] = b.reaction_moment_nm();
             }
         }
-        Census { moment_nm }
+        Ok(Census { moment_nm })
     }
 
     /// Sets every load's count of equilibria; loads with more than one have equilibria

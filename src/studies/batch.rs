@@ -9,13 +9,11 @@ use rayon::prelude::*;
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate, CalibrationSettings};
 use crate::error::{Error, Result};
+use crate::experiment::output::{Context, Output};
+use crate::experiment::summary::{summarize, SimulationSummary};
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
-use crate::export::summary::{summarize, SimulationSummary};
-use crate::export::tables::sweep_csv;
-use crate::export::write_atomic;
 use crate::geometry::atlas::Atlas;
 use crate::statics::equilibrium::EquilibriumSolver;
-use crate::studies::output::{Context, Output};
 
 /// The atlas files a folder or a glob (`*` and `?` in the file name) names, sorted.
 pub fn atlas_files(spec: &Path) -> Result<Vec<PathBuf>> {
@@ -57,11 +55,14 @@ fn glob_match(pattern: &str, name: &str) -> bool {
 }
 
 /// One subject's outcome.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct SubjectResult {
+    /// The atlas file's stem.
     pub subject: String,
+    /// The atlas file.
     pub file: PathBuf,
-    pub outcome: std::result::Result<SubjectRun, String>,
+    /// What it produced, or why it failed.
+    pub outcome: Result<SubjectRun>,
 }
 
 /// What one subject produced. Load steps that were not accepted leave the values that do not
@@ -82,40 +83,43 @@ impl SubjectRun {
 }
 
 /// Calibrates (and sweeps) one atlas.
-fn subject(file: &Path, experiment: Option<&Experiment>) -> std::result::Result<SubjectRun, String> {
-    let atlas = Atlas::from_file(file).map_err(|e| e.to_string())?;
+fn subject(file: &Path, experiment: Option<&Experiment>) -> Result<SubjectRun> {
+    let atlas = Atlas::from_file(file)?;
     match experiment {
         None => {
             let settings = CalibrationSettings::default();
-            let c = calibrate(&atlas, &settings).map_err(|e| e.to_string())?;
-            if let Some(bad) = c.fits.iter().find(|f| !f.status.usable()) {
-                return Err(format!("ligament {}: {}", bad.name, bad.status.text()));
-            }
-            Ok(SubjectRun { fitted: FittedModel::new(&atlas, &settings, &c), result: None, summaries: Vec::new() })
+            let c = calibrate(&atlas, &settings)?;
+            Ok(SubjectRun { fitted: FittedModel::new(&atlas, &settings, &c)?, result: None, summaries: Vec::new() })
         }
         Some(exp) => {
-            exp.calibration_settings().validate(&atlas, file).map_err(|e| e.to_string())?;
+            exp.calibration_settings().validate(&atlas, file)?;
             let exp = Experiment { atlas, atlas_path: file.to_path_buf(), ..exp.clone() };
-            let result = run_experiment(&exp, &EquilibriumSolver::new()).map_err(|e| e.to_string())?;
+            let result = run_experiment(&exp, &EquilibriumSolver::new())?;
             let summaries = result.simulations.iter().map(|s| summarize(s, &result)).collect();
             Ok(SubjectRun { fitted: result.calibrations[0].fitted.clone(), result: Some(result), summaries })
         }
     }
 }
 
-/// Runs every subject in parallel; writes `out/<subject>/fitted.json`, each simulation's
-/// `out/<subject>/<sim>.csv` and `out/batch.csv`, whose status is `ok`, `partial` (load steps
-/// not accepted: the values that depend on them are empty, the message lists the steps) or
-/// `failed`.
-pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path) -> Result<Vec<SubjectResult>> {
-    let results: Vec<SubjectResult> = files
+/// Runs every subject in parallel, in the order of `files`; a failing subject keeps its error
+/// and never stops the others.
+pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<SubjectResult> {
+    files
         .par_iter()
         .map(|f| SubjectResult {
             subject: f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
             file: f.clone(),
             outcome: subject(f, experiment),
         })
-        .collect();
+        .collect()
+}
+
+/// The batch table, one row per subject: status `ok`, `partial` (load steps not accepted: the
+/// values that depend on them are empty, the message lists the steps) or `failed` (with the
+/// error), then A, B, RMS residual and status per ligament and, with an experiment, per
+/// simulation the ranges and peak forces. A subject whose ligaments differ from the first
+/// successful one's fails in its row.
+pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec<String>, Vec<Vec<String>>) {
     let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
     let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
     let sims: Vec<String> =
@@ -135,7 +139,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
     }
     header.extend(columns.iter().map(|c| c.to_string()));
     let mut rows = Vec::with_capacity(results.len());
-    for r in &results {
+    for r in results {
         let mut row = vec![r.subject.clone(), r.file.display().to_string()];
         let run = match &r.outcome {
             Ok(run) if names(run) != ligaments => Err(format!(
@@ -144,7 +148,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
                 ligaments.join(", ")
             )),
             Ok(run) => Ok(run),
-            Err(m) => Err(m.clone()),
+            Err(e) => Err(e.chain()),
         };
         match run {
             Ok(run) => {
@@ -171,12 +175,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
                         result,
                     };
                     row.extend(columns.iter().map(|c| c.value(&context).map(|v| v.to_string()).unwrap_or_default()));
-                    for sim in &result.simulations {
-                        let csv = sweep_csv(&sim.model, &sim.sweep);
-                        write_atomic(&out.join(&r.subject).join(format!("{}.csv", sim.spec.name)), &csv)?;
-                    }
                 }
-                write_atomic(&out.join(&r.subject).join("fitted.json"), run.fitted.to_json().as_bytes())?;
             }
             Err(m) => {
                 row.extend(["failed".to_string(), m.replace('\n', " ")]);
@@ -185,6 +184,5 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>, out: &Path)
         }
         rows.push(row);
     }
-    write_atomic(&out.join("batch.csv"), &crate::export::tables::csv_bytes(&header, rows))?;
-    Ok(results)
+    (header, rows)
 }

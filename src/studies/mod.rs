@@ -5,8 +5,6 @@
 pub mod analysis;
 pub mod batch;
 pub mod design;
-pub mod output;
-pub mod pattern;
 pub mod stats;
 
 use std::io::{IsTerminal, Write};
@@ -16,14 +14,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{read_toml, Error, Result};
-use crate::experiment::{run_experiment, Experiment};
-use crate::export::summary::summarize;
-use crate::export::write_atomic;
+use crate::experiment::output::Output;
+use crate::experiment::perturbed::{perturbed_outputs, Evaluated};
+use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
+use crate::io::{csv_line, write_atomic};
 use crate::statics::equilibrium::EquilibriumSolver;
 use analysis::{analyse, Analysis, SampleRow, SampleStatus};
 use design::{Design, Distribution, Method};
-use output::Output;
 
 /// A group of parameters and the size of their perturbation (±scale for one-at-a-time,
 /// σ for Gaussian Monte Carlo, the half-width of the uniform range otherwise).
@@ -119,7 +117,7 @@ impl Study {
                 return Err(bad(&format!("parameter[{k}].scale"), g.scale.to_string(), "must be finite and > 0"));
             }
         }
-        let expanded = pattern::expand(&groups, &experiment.atlas, path)?;
+        let expanded = crate::geometry::pattern::expand(&groups, &experiment.atlas, path)?;
         let scales = expanded.iter().map(|(_, k)| file.parameters[*k].scale).collect();
         let parameters: Vec<ParameterPath> = expanded.into_iter().map(|(p, _)| p).collect();
         if file.outputs.is_empty() {
@@ -190,7 +188,7 @@ impl Study {
     }
 
     /// Runs the pipeline for one perturbation; Err carries the reason the sample failed.
-    pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> std::result::Result<Evaluated, String> {
+    pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> Result<Evaluated> {
         perturbed_outputs(&self.experiment, &self.parameters, deltas, &self.outputs, solver)
     }
 
@@ -206,83 +204,6 @@ impl Study {
         h.extend(outputs);
         h
     }
-}
-
-/// The outputs of one evaluation: NaN where a value is not available, and why.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Evaluated {
-    pub values: Vec<f64>,
-    /// The load steps not accepted and the outputs unavailable; None when every step was
-    /// accepted and every output has its value.
-    pub incomplete: Option<String>,
-}
-
-impl Evaluated {
-    /// Every value from a run whose every step was accepted, or why not.
-    pub fn complete(self) -> std::result::Result<Vec<f64>, String> {
-        match self.incomplete {
-            None => Ok(self.values),
-            Some(why) => Err(why),
-        }
-    }
-}
-
-/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`.
-/// Err carries why nothing could be evaluated (an invalid atlas, an unusable fit); load steps
-/// not accepted leave the outputs that do not depend on them (see [`Output::value`]).
-pub fn perturbed_outputs(
-    experiment: &Experiment,
-    parameters: &[ParameterPath],
-    deltas: &[f64],
-    outputs: &[Output],
-    solver: &EquilibriumSolver,
-) -> std::result::Result<Evaluated, String> {
-    perturbed_outputs_checked(experiment, parameters, deltas, outputs, solver, false)
-}
-
-/// As [`perturbed_outputs`]; with `reject_bound_fits`, a run where any ligament's fit ends on
-/// a bound (a ligament whose stiffness collapses to A = 0, say) fails too.
-pub fn perturbed_outputs_checked(
-    experiment: &Experiment,
-    parameters: &[ParameterPath],
-    deltas: &[f64],
-    outputs: &[Output],
-    solver: &EquilibriumSolver,
-    reject_bound_fits: bool,
-) -> std::result::Result<Evaluated, String> {
-    let mut experiment = experiment.clone();
-    for (p, d) in parameters.iter().zip(deltas) {
-        p.shift(&mut experiment.atlas, *d, &experiment.path).map_err(|e| e.to_string())?;
-    }
-    experiment.atlas.validate(Path::new("perturbed atlas")).map_err(|e| e.to_string())?;
-    let result = run_experiment(&experiment, solver).map_err(|e| e.to_string())?;
-    if reject_bound_fits {
-        if let Some(f) =
-            result.calibrations.iter().flat_map(|c| &c.calibration.fits).find(|f| !f.active_bounds.is_empty())
-        {
-            return Err(format!("the fit of {} ends on the bound {}", f.name, f.active_bounds.join(", ")));
-        }
-    }
-    let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
-    let context = output::Context {
-        simulations: &sims,
-        fits: &result.calibrations[0].calibration.fits,
-        atlas: &experiment.atlas,
-        result: &result,
-    };
-    let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
-    let missing: Vec<String> =
-        outputs.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(o, _)| o.to_string()).collect();
-    let failures: Vec<String> = result.failures().iter().map(|f| f.to_string()).collect();
-    let mut why = Vec::new();
-    if !failures.is_empty() {
-        why.push(format!("load steps not accepted: {}", failures.join("; ")));
-    }
-    if !missing.is_empty() {
-        why.push(format!("outputs not available: {}", missing.join(", ")));
-    }
-    let incomplete = (!why.is_empty()).then(|| why.join("; "));
-    Ok(Evaluated { values: values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(), incomplete })
 }
 
 /// How to run a study.
@@ -325,12 +246,6 @@ const CHUNK: usize = 512;
 /// Longest time between two syncs of samples.csv to the disk.
 const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
-fn csv_line(fields: &[String]) -> Vec<u8> {
-    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
-    w.write_record(fields).expect("writing to memory");
-    w.into_inner().expect("writing to memory")
-}
-
 /// Reads the complete rows of samples.csv, returning them and the byte length they cover.
 fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<SampleRow>, usize)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
@@ -370,7 +285,7 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
 }
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
-/// the analysis goes to `out/summary.json`, the method's CSV table and figures.
+/// the analysis goes to `out/summary.json` (`export::study` writes its table and figures).
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if let Some(t) = opts.threads.filter(|&t| t == 0 || t > THREADS_PER_CORE * cores) {
@@ -455,7 +370,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
                         Ok(Evaluated { incomplete: Some(m), .. }) => {
                             fields.extend(["partial".to_string(), m.replace('\n', " ")])
                         }
-                        Err(m) => fields.extend(["failed".to_string(), m.replace('\n', " ")]),
+                        Err(e) => fields.extend(["failed".to_string(), e.chain().replace('\n', " ")]),
                     }
                     fields.extend(deltas.iter().map(|d| format!("{d}")));
                     match result {
@@ -498,111 +413,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         computed_now,
         analysis,
     };
-    write_outputs(out, &summary)?;
-    Ok(summary)
-}
-
-/// summary.json, the method's table and its figures.
-fn write_outputs(out: &Path, summary: &StudySummary) -> Result<()> {
-    let json = serde_json::to_string_pretty(summary).expect("serialises");
+    let json = serde_json::to_string_pretty(&summary).expect("a study summary always serialises");
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
-    let (name, header, rows): (&str, Vec<&str>, Vec<Vec<String>>) = match &summary.analysis {
-        Analysis::OneAtATime { effects } => (
-            "oat.csv",
-            vec!["output", "parameter", "base", "plus", "minus", "per_unit", "swing"],
-            effects
-                .iter()
-                .map(|e| {
-                    vec![
-                        e.output.clone(),
-                        e.parameter.clone(),
-                        e.base.to_string(),
-                        e.plus.to_string(),
-                        e.minus.to_string(),
-                        e.per_unit.to_string(),
-                        e.swing.to_string(),
-                    ]
-                })
-                .collect(),
-        ),
-        Analysis::MonteCarlo { statistics } => (
-            "monte_carlo.csv",
-            vec![
-                "output",
-                "n",
-                "mean",
-                "mean_ci_low",
-                "mean_ci_high",
-                "std_dev",
-                "std_dev_ci_low",
-                "std_dev_ci_high",
-                "p2.5",
-                "p5",
-                "p25",
-                "p50",
-                "p75",
-                "p95",
-                "p97.5",
-            ],
-            statistics
-                .iter()
-                .map(|s| {
-                    let mut r = vec![
-                        s.output.clone(),
-                        s.n.to_string(),
-                        s.mean.to_string(),
-                        s.mean_ci.low.to_string(),
-                        s.mean_ci.high.to_string(),
-                    ];
-                    r.extend([s.std_dev, s.std_dev_ci.low, s.std_dev_ci.high].map(|v| v.to_string()));
-                    r.extend(s.percentiles.map(|v| v.to_string()));
-                    r
-                })
-                .collect(),
-        ),
-        Analysis::Morris { measures } => (
-            "morris.csv",
-            vec!["output", "parameter", "n", "mu", "mu_star", "mu_star_ci_low", "mu_star_ci_high", "sigma"],
-            measures
-                .iter()
-                .map(|m| {
-                    vec![
-                        m.output.clone(),
-                        m.parameter.clone(),
-                        m.n.to_string(),
-                        m.mu.to_string(),
-                        m.mu_star.to_string(),
-                        m.mu_star_ci.low.to_string(),
-                        m.mu_star_ci.high.to_string(),
-                        m.sigma.to_string(),
-                    ]
-                })
-                .collect(),
-        ),
-        Analysis::Sobol { indices } => (
-            "sobol.csv",
-            vec!["output", "parameter", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
-            indices
-                .iter()
-                .map(|x| {
-                    let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
-                    r.extend(
-                        [
-                            x.first_order,
-                            x.first_order_ci.low,
-                            x.first_order_ci.high,
-                            x.total_order,
-                            x.total_order_ci.low,
-                            x.total_order_ci.high,
-                        ]
-                        .map(|v| v.to_string()),
-                    );
-                    r
-                })
-                .collect(),
-        ),
-    };
-    write_atomic(&out.join(name), &crate::export::tables::csv_bytes(&header, rows))?;
-    crate::export::figures::draw_study(out, summary)?;
-    Ok(())
+    Ok(summary)
 }

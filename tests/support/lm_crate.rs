@@ -3,10 +3,10 @@
 
 use levenberg_marquardt::{LeastSquaresProblem as LmCrateProblem, LevenbergMarquardt as LmCrate};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
-use talus::calibration::fit::{FitReport, GroupFitProblem};
+use talus::calibration::ligament::{FitReport, GroupFitProblem};
 use talus::calibration::{calibrate, Bound, Bounds, CalibrationSettings};
 use talus::geometry::atlas::Atlas;
-use talus::solver::fit::SolverSettings;
+use talus::solver::driver::SolverSettings;
 use talus::solver::lm::LeastSquaresProblem;
 
 struct Adapter<O> {

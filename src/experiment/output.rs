@@ -10,9 +10,9 @@
 use std::fmt;
 use std::str::FromStr;
 
-use crate::calibration::fit::FitReport;
-use crate::experiment::ExperimentResult;
-use crate::export::summary::SimulationSummary;
+use super::summary::SimulationSummary;
+use super::ExperimentResult;
+use crate::calibration::ligament::FitReport;
 use crate::geometry::atlas::Atlas;
 use crate::statics::model::paper_angle_deg;
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
 use crate::model::law::Law;
-use crate::solver::fit::{fit, FitOutcome, Minimum, SolverKind, SolverSettings, Termination};
+use crate::solver::driver::{fit, FitOutcome, Minimum, SolverKind, SolverSettings, Termination};
 use crate::solver::lm::{ScalarEval, ScalarLeastSquares};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::{FitStatistics, Sigma};

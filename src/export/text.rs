@@ -1,0 +1,282 @@
+//! The printed tables: fits, simulations and statics notes for the terminal and report.md.
+
+use std::fmt::Write as _;
+
+use crate::calibration::ligament::FitReport;
+use crate::experiment::summary::Summary;
+use crate::experiment::ExperimentResult;
+use crate::identify::IdentifyReport;
+use crate::statics::sweep::Control;
+use crate::studies::analysis::Analysis;
+use crate::studies::design::Method;
+use crate::studies::StudySummary;
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("failed".to_string(), |v| format!("{v:.2}"))
+}
+
+/// The per-ligament fits as a table, each line indented by `indent`: value ± standard error,
+/// the A–B correlation, RMS residual, taut points, status and termination.
+pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
+    let pm = |v: f64, se: Option<f64>, digits: usize| match se {
+        Some(se) => format!("{v:.digits$} ± {se:.digits$}"),
+        None => format!("{v:.digits$}"),
+    };
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{indent}{:<8} {:>21} {:>19} {:>9} {:>10} {:>5} {:>5}  status",
+        "ligament", "A [N]", "B", "corr", "RMS [N]", "taut", "evals"
+    );
+    for f in fits {
+        let mut notes = vec![f.termination.text.to_string()];
+        notes.extend(f.fixed.iter().map(|p| format!("{p} fixed")));
+        if !f.tied_with.is_empty() {
+            notes.push(format!("tied with {}", f.tied_with.join(", ")));
+        }
+        notes.extend(f.active_bounds.iter().map(|b| format!("bound {b} active")));
+        if f.minima.len() > 1 {
+            notes.push(format!("{} distinct minima", f.minima.len()));
+        }
+        let _ = writeln!(
+            out,
+            "{indent}{:<8} {:>21} {:>19} {:>9} {:>10.3e} {:>3}/{} {:>5}  {}; {}",
+            f.name,
+            pm(f.a, f.std_error_a, 5),
+            pm(f.b, f.std_error_b, 3),
+            f.correlation_ab.map_or("-".into(), |c| format!("{c:.6}")),
+            f.rms_residual_n,
+            f.n_taut,
+            f.n_points,
+            f.evaluations,
+            f.status.text(),
+            notes.join("; ")
+        );
+    }
+    out
+}
+
+/// The calibrations and simulations as a short table for the terminal.
+pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "experiment {} (law {}, atlas {})", summary.experiment, summary.law, summary.atlas);
+    for c in &result.calibrations {
+        let _ = writeln!(
+            out,
+            "\ncalibration {}: mean peak 3D force {:.2} N over {} displacements",
+            c.label,
+            c.calibration.targets.mean_peak_force_3d(),
+            c.fitted.calibration.displacements_mm.len()
+        );
+        out.push_str(&fit_table(&c.calibration.fits, "  "));
+    }
+    let _ = writeln!(
+        out,
+        "\n{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9}",
+        "sim", "M [N*m]", "dorsi", "plantar", "total", "ATT [N]", "PTT [N]", "con. [N]", "TC max", "CF max", "accepted"
+    );
+    for s in &summary.simulations {
+        let range = match s.control {
+            Control::Moment => format!("{} .. {}", opt_raw(s.from_nm), opt_raw(s.to_nm)),
+            Control::Angle => format!("{}..{} deg", opt_raw(s.from_deg), opt_raw(s.to_deg)),
+        };
+        let lig = |name: &str| s.ligaments.iter().find(|l| l.name == name);
+        let force = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}", l.peak_force_n));
+        let strain = |name: &str| lig(name).map_or("-".into(), |l| format!("{:.2}%", 100.0 * l.peak_strain));
+        let _ = writeln!(
+            out,
+            "{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9.2} {:>7} {:>7} {:>6}/{}",
+            s.name,
+            range,
+            opt(s.dorsiflexion_deg),
+            opt(s.plantarflexion_deg),
+            opt(s.total_range_deg),
+            force("ATT"),
+            force("PTT"),
+            s.peak_contact_force_n,
+            strain("TC"),
+            strain("CF"),
+            s.accepted_steps,
+            s.steps
+        );
+    }
+    let _ = writeln!(out, "\nangles in degrees (dorsiflexion at the most negative load, plantarflexion at the most positive); peak forces over the sweep");
+    out.push_str(&statics_notes(summary));
+    out
+}
+
+/// Snap-throughs, unstable equilibria and failed steps of every simulation, one line each;
+/// empty when there are none.
+pub fn statics_notes(summary: &Summary) -> String {
+    let mut out = String::new();
+    for s in &summary.simulations {
+        for j in &s.snap_throughs {
+            let _ = writeln!(out, "{}: {j}", s.name);
+        }
+        if !s.several_equilibria_nm.is_empty() {
+            let _ = writeln!(
+                out,
+                "{}: at {} loads other equilibria exist besides the one followed from neutral: {} N*m",
+                s.name,
+                s.several_equilibria_nm.len(),
+                list(s.several_equilibria_nm.iter().map(|m| m.to_string()))
+            );
+        }
+        if !s.unstable_nm.is_empty() {
+            let _ = writeln!(
+                out,
+                "{}: {} equilibria unstable under a constant moment (held by angle control), at {} N*m",
+                s.name,
+                s.unstable_nm.len(),
+                list(s.unstable_nm.iter().map(|m| format!("{m:.4}")))
+            );
+        }
+        for f in &s.failures {
+            let unit = if s.control == Control::Angle { "deg" } else { "N*m" };
+            let _ = writeln!(out, "{}: not accepted at {} {unit}: {}", s.name, f.at, f.reason);
+        }
+    }
+    out
+}
+
+/// At most eight items, then how many more.
+fn list(items: impl Iterator<Item = String>) -> String {
+    let items: Vec<String> = items.collect();
+    let mut text = items.iter().take(8).cloned().collect::<Vec<_>>().join(", ");
+    if items.len() > 8 {
+        let _ = write!(text, " and {} more", items.len() - 8);
+    }
+    text
+}
+
+fn opt_raw(v: Option<f64>) -> String {
+    v.map_or("failed".to_string(), |v| v.to_string())
+}
+
+/// What a study run found, for the terminal: counts, the first failures, and per output its
+/// most influential parameters (or its distribution, for Monte Carlo).
+pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out,
+        "study {} ({:?}): {} samples over {} parameters, {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
+        summary.study,
+        method,
+        summary.samples,
+        summary.parameters.len(),
+        summary.failed,
+        summary.partial,
+        summary.computed_now,
+        seconds,
+        summary.computed_now as f64 / seconds
+    );
+    for (i, m) in &summary.failures {
+        let _ = writeln!(out, "  sample {i} failed or partial: {m}");
+    }
+    match &summary.analysis {
+        Analysis::OneAtATime { effects } => {
+            for o in &summary.outputs {
+                let top: Vec<String> = effects
+                    .iter()
+                    .filter(|e| &e.output == o)
+                    .take(5)
+                    .map(|e| format!("{} {:+.4}/{:+.4}", e.parameter, e.plus - e.base, e.minus - e.base))
+                    .collect();
+                let _ = writeln!(out, "  {o}: {}", top.join(", "));
+            }
+        }
+        Analysis::MonteCarlo { statistics } => {
+            for s in statistics {
+                let _ = writeln!(
+                    out,
+                    "  {}: mean {:.4} [{:.4}, {:.4}], sd {:.4}, 95 % range [{:.4}, {:.4}] (n = {})",
+                    s.output, s.mean, s.mean_ci.low, s.mean_ci.high, s.std_dev, s.percentiles[0], s.percentiles[6], s.n
+                );
+            }
+        }
+        Analysis::Morris { measures } => {
+            for o in &summary.outputs {
+                let mut m: Vec<_> = measures.iter().filter(|x| &x.output == o).collect();
+                m.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
+                let top: Vec<String> =
+                    m.iter().take(5).map(|x| format!("{} mu*={:.4}", x.parameter, x.mu_star)).collect();
+                let _ = writeln!(out, "  {o}: {}", top.join(", "));
+            }
+        }
+        Analysis::Sobol { indices } => {
+            for o in &summary.outputs {
+                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
+                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+                let top: Vec<String> = m
+                    .iter()
+                    .take(5)
+                    .map(|x| format!("{} S1={:.3} ST={:.3}", x.parameter, x.first_order, x.total_order))
+                    .collect();
+                let _ = writeln!(out, "  {o}: {}", top.join(", "));
+            }
+        }
+    }
+    out
+}
+
+/// An identification's outcome, for the terminal: objective, each target against the atlas and
+/// the identified atlas, the parameters that moved and the identifiability.
+pub fn identify_report(report: &IdentifyReport) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "identify {}: objective {:.6e} -> {:.6e} in {} iterations, {} pipeline runs, {:.1} s ({}; {} start(s))",
+        report.name,
+        report.objective_start,
+        report.objective_end,
+        report.iterations,
+        report.pipeline_runs,
+        report.seconds,
+        report.termination.text,
+        report.starts
+    );
+    let _ = writeln!(
+        out,
+        "\n{:<34} {:>12} {:>12} {:>9} {:>12} {:>9}",
+        "target", "value", "atlas", "diff", "identified", "diff"
+    );
+    for t in &report.targets {
+        let atlas = t.atlas.map_or("failed".into(), |v| format!("{v:.4}"));
+        let da = t.atlas_relative_difference.map_or("-".into(), |v| format!("{:+.1}%", 100.0 * v));
+        let _ = writeln!(
+            out,
+            "{:<34} {:>12.4} {:>12} {:>9} {:>12.4} {:>8.1}%",
+            t.output,
+            t.target,
+            atlas,
+            da,
+            t.identified,
+            100.0 * t.identified_relative_difference
+        );
+    }
+    let _ = writeln!(
+        out,
+        "RMS relative difference over the targets: {} with the atlas, {:.2} % identified",
+        report.rms_relative_atlas.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
+        100.0 * report.rms_relative_identified
+    );
+    let _ = writeln!(out, "\n{:<22} {:>10} {:>10} {:>8}", "parameter", "atlas", "identified", "shift");
+    for p in report.parameters.iter().filter(|p| p.shift.abs() > 1e-6) {
+        let _ = writeln!(
+            out,
+            "{:<22} {:>10.3} {:>10.3} {:>+8.3}{}",
+            p.name,
+            p.atlas,
+            p.identified,
+            p.shift,
+            if p.at_bound { "  (at bound)" } else { "" }
+        );
+    }
+    let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
+    let _ = writeln!(out, "\nsingular values of the sensitivities: {}", sv.join(" "));
+    for d in &report.identifiability.undetermined {
+        let comps: Vec<String> =
+            d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
+        let _ = writeln!(out, "undetermined: {}", comps.join(" "));
+    }
+    out
+}
