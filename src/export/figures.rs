@@ -8,13 +8,12 @@ use std::sync::Once;
 use nalgebra::{Vector2, Vector3};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use serde::Deserialize;
 
 use super::tables::SWEEP_TEXT_COLUMNS;
-use super::write_atomic;
+use super::report::FigureFile;
+use super::{read_summary, write_atomic};
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
-use crate::experiment::summary::Summary;
 use crate::geometry::pose::Pose;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::targets::target_point;
@@ -187,7 +186,7 @@ impl Figure for Grid {
 fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     register_font();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
-    let fail = |path: &Path, message: String| Error::numerical(format!("drawing {}", path.display()), message);
+    let fail = |path: &Path, message: String| Error::solver(format!("drawing {}", path.display()), message);
     let size = fig.size();
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
@@ -448,23 +447,6 @@ impl Figure for ModelDrawing {
 fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
     let name = if label == "base" { "fitted.json".to_string() } else { format!("{label}_fitted.json") };
     FittedModel::from_file(&dir.join(name))
-}
-
-/// The summary.json of a results folder.
-pub fn read_summary(dir: &Path) -> Result<Summary> {
-    let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
-    serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
-}
-
-/// A figure written, and what it shows.
-#[derive(Clone, Debug, PartialEq, Deserialize, serde::Serialize)]
-pub struct FigureFile {
-    /// File stem under `figures/` (both .svg and .png exist).
-    pub stem: String,
-    /// The paper figure it stands for, if any.
-    pub paper: String,
-    pub caption: String,
 }
 
 /// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.

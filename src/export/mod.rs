@@ -1,6 +1,7 @@
 //! Export: CSV tables, JSON summaries and the printed report, written atomically.
 
 pub mod batch;
+#[cfg(feature = "plots")]
 pub mod figures;
 pub mod report;
 pub mod study;
@@ -9,7 +10,7 @@ pub mod text;
 
 use std::path::Path;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::experiment::summary::{self, Summary};
 use crate::experiment::{Experiment, ExperimentResult};
 use crate::io::write_atomic;
@@ -42,9 +43,29 @@ pub fn write_experiment(
     Ok(summary)
 }
 
+/// The summary.json of a results folder.
+pub fn read_summary(dir: &Path) -> Result<Summary> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+    serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
+}
+
 /// Draws the figures and writes report.md of a results folder from its files.
-pub fn plot(dir: &Path) -> Result<Vec<figures::FigureFile>> {
+#[cfg(feature = "plots")]
+pub fn plot(dir: &Path) -> Result<Vec<report::FigureFile>> {
     let figures = figures::draw_all(dir)?;
-    report::write_report(dir, &figures::read_summary(dir)?, &figures)?;
+    report::write_report(dir, &read_summary(dir)?, &figures)?;
     Ok(figures)
+}
+
+/// Without the `plots` feature there are no figures to draw: an error that says so.
+#[cfg(not(feature = "plots"))]
+pub fn plot(dir: &Path) -> Result<Vec<report::FigureFile>> {
+    Err(Error::invalid(
+        dir,
+        "figures",
+        "features",
+        "no `plots`".into(),
+        "figures need talus built with the `plots` feature (on by default); run with --no-figures",
+    ))
 }

@@ -4,11 +4,21 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::figures::FigureFile;
 use super::write_atomic;
 use crate::error::Result;
 use crate::experiment::summary::{SimulationSummary, Summary};
 use crate::statics::sweep::Control;
+
+/// A figure written, and what it shows.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+pub struct FigureFile {
+    /// File stem under `figures/` (both .svg and .png exist).
+    pub stem: String,
+    /// The paper figure it stands for, if any.
+    pub paper: String,
+    /// What it shows, in a sentence.
+    pub caption: String,
+}
 
 /// What a paper number measures, read off a simulation summary.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -107,6 +107,7 @@ pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
         ),
     };
     write_atomic(&out.join(name), &csv_bytes(&header, rows))?;
+    #[cfg(feature = "plots")]
     super::figures::draw_study(out, summary)?;
     Ok(())
 }

@@ -3,7 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 /// A ligament law F(ε; A, B), zero for ε ≤ 0 (Eq. 8).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Law {
     /// Funk et al. 2000: F = A (exp(Bε) − 1); continuous, zero at slack. The default.

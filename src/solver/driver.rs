@@ -25,7 +25,8 @@ use super::statistics::{FitStatistics, Sigma};
 use crate::error::{count_setting, Error, Result};
 
 /// Which solver runs a fit.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverKind {
     /// Levenberg–Marquardt, Moré's scaled trust region (MINPACK's algorithm).
@@ -286,7 +287,7 @@ fn counts(map: &std::collections::HashMap<&str, u64>, keys: &[&str]) -> u64 {
 
 fn run_once<O: LeastSquaresProblem + Clone>(problem: &Bounded<O>, u0: DVector<f64>, s: &SolverSettings) -> Result<Run> {
     let to_x = |u: &DVector<f64>| problem.params.external(u).0;
-    let fail = |e: ArgminError| Error::numerical(format!("{:?} fit", s.kind), e.to_string());
+    let fail = |e: ArgminError| Error::solver(format!("{:?} fit", s.kind), e);
     match s.kind {
         SolverKind::Lm => {
             let r = minimize(problem.clone(), u0, s.lm()?, s.max_iterations).map_err(fail)?;
@@ -499,8 +500,8 @@ fn conclude<O: LeastSquaresProblem>(
     sigma: Sigma,
 ) -> Result<FitOutcome> {
     let x = run.x;
-    let residuals = problem.apply(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
-    let full = problem.jacobian(&x).map_err(|e| Error::numerical("fit", e.to_string()))?;
+    let residuals = problem.apply(&x).map_err(|e| Error::solver("residuals at the fitted parameters", e))?;
+    let full = problem.jacobian(&x).map_err(|e| Error::solver("Jacobian at the fitted parameters", e))?;
     let free = params.free_indices();
     // A residual whose row of the Jacobian is identically zero (a slack cable) carries no
     // information on the parameters and is left out of the statistics.

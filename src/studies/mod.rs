@@ -7,7 +7,7 @@ pub mod batch;
 pub mod design;
 pub mod stats;
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -240,6 +240,46 @@ pub struct StudySummary {
     pub analysis: Analysis,
 }
 
+/// The terminal's progress bar of a study (feature `progress`, and only on a terminal).
+struct Progress {
+    #[cfg(feature = "progress")]
+    bar: indicatif::ProgressBar,
+}
+
+impl Progress {
+    #[cfg(feature = "progress")]
+    fn new(show: bool, total: usize, done: usize) -> Progress {
+        use std::io::IsTerminal;
+        let bar = if show && std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(total as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}")
+                    .expect("valid template"),
+            );
+            b.set_position(done as u64);
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        Progress { bar }
+    }
+
+    #[cfg(not(feature = "progress"))]
+    fn new(_show: bool, _total: usize, _done: usize) -> Progress {
+        Progress {}
+    }
+
+    fn advance(&self, _samples: usize) {
+        #[cfg(feature = "progress")]
+        self.bar.inc(_samples as u64);
+    }
+
+    fn finish(&self) {
+        #[cfg(feature = "progress")]
+        self.bar.finish_and_clear();
+    }
+}
+
 /// Samples evaluated in parallel between two flushes to disk.
 const CHUNK: usize = 512;
 
@@ -340,18 +380,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
-        .map_err(|e| Error::numerical("thread pool", e.to_string()))?;
-    let bar = if opts.progress && std::io::stderr().is_terminal() {
-        let b = indicatif::ProgressBar::new(total as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}")
-                .expect("valid template"),
-        );
-        b.set_position(done as u64);
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+        .map_err(|e| Error::solver("starting the thread pool", e))?;
+    let bar = Progress::new(opts.progress, total, done);
     let solver = EquilibriumSolver::new();
     let computed_now = total - done;
     let mut start = done;
@@ -388,10 +418,10 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
             synced = std::time::Instant::now();
         }
-        bar.inc((end - start) as u64);
+        bar.advance(end - start);
         start = end;
     }
-    bar.finish_and_clear();
+    bar.finish();
     let (rows, _) = read_samples(&samples_path, &header, study.outputs.len())?;
     let (params, outputs) = study.names();
     let analysis = pool.install(|| analyse(&study.design, &rows, &params, &outputs, study.file.bootstrap));
