@@ -1,7 +1,8 @@
 //! Named outputs of a pipeline run, read off the experiment's summaries, fits and atlas:
 //! `SIM.dorsiflexion_deg`, `SIM.plantarflexion_deg`, `SIM.total_range_deg`,
 //! `SIM.peak_contact_force_n`, `SIM.peak_contact_force_dorsi_n`, `SIM.peak_contact_force_plantar_n`,
-//! `SIM.peak_force_n.LIG`, `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
+//! `SIM.peak_force_n.LIG`, `SIM.peak_ligament_force_n` (the largest over the ligaments),
+//! `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
 //! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
 //! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
 //! ligament's frontal-plane projection to the z-axis \[deg\]) and `SIM.theta_deg_at.M` (the
@@ -34,6 +35,7 @@ pub enum Output {
     PeakContactDorsi(String),
     PeakContactPlantar(String),
     PeakForce(String, String),
+    PeakLigamentForce(String),
     PeakForceDorsi(String, String),
     PeakForcePlantar(String, String),
     MeanPeak3d(String),
@@ -70,13 +72,14 @@ impl FromStr for Output {
             [sim, "total_range_deg"] => Output::TotalRange(o(sim)),
             [sim, "peak_contact_force_n"] => Output::PeakContact(o(sim)),
             [sim, "peak_force_n", lig] => Output::PeakForce(o(sim), o(lig)),
+            [sim, "peak_ligament_force_n"] => Output::PeakLigamentForce(o(sim)),
             [sim, "peak_strain", lig] => Output::PeakStrain(o(sim), o(lig)),
             [sim, "mean_abs_strain", lig] => Output::MeanAbsStrain(o(sim), o(lig)),
             _ => {
                 return Err(format!(
                     "`{s}` is not an output: use SIM.dorsiflexion_deg, SIM.plantarflexion_deg, SIM.total_range_deg, \
                      SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
-                     SIM.peak_force_n.LIG, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
+                     SIM.peak_force_n.LIG, SIM.peak_ligament_force_n, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
                      SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, fit.LIG.A, fit.LIG.B or \
                      frontal_angle.LIG"
                 ))
@@ -95,6 +98,7 @@ impl fmt::Display for Output {
             Output::PeakContactDorsi(s) => write!(f, "{s}.peak_contact_force_dorsi_n"),
             Output::PeakContactPlantar(s) => write!(f, "{s}.peak_contact_force_plantar_n"),
             Output::PeakForce(s, l) => write!(f, "{s}.peak_force_n.{l}"),
+            Output::PeakLigamentForce(s) => write!(f, "{s}.peak_ligament_force_n"),
             Output::PeakForceDorsi(s, l) => write!(f, "{s}.peak_force_dorsi_n.{l}"),
             Output::PeakForcePlantar(s, l) => write!(f, "{s}.peak_force_plantar_n.{l}"),
             Output::MeanPeak3d(s) => write!(f, "{s}.mean_peak_force_3d_n"),
@@ -120,6 +124,7 @@ impl Output {
             | Output::PeakContactDorsi(s)
             | Output::PeakContactPlantar(s)
             | Output::PeakForce(s, _)
+            | Output::PeakLigamentForce(s)
             | Output::PeakForceDorsi(s, _)
             | Output::PeakForcePlantar(s, _)
             | Output::MeanPeak3d(s)
@@ -147,24 +152,8 @@ impl Output {
     /// would be biased). Outputs of the calibration and the atlas never depend on the statics.
     pub fn value(&self, c: &Context) -> Option<f64> {
         let run = |name: &str| c.result.simulations.iter().find(|r| r.spec.name == name);
-        let complete = |name: &str| run(name).is_some_and(|r| r.sweep.points.iter().all(|p| p.accepted));
-        let whole_sweep = |name: &str| c.simulations.iter().find(|s| s.name == name).filter(|_| complete(name));
-        let sim = |name: &str| c.simulations.iter().find(|s| s.name == name);
-        let lig = |s: &SimulationSummary, l: &str| s.ligaments.iter().find(|x| x.name == l).cloned();
         let fit = |l: &str| c.fits.iter().find(|f| f.name == l);
         match self {
-            Output::Dorsiflexion(s) => sim(s)?.dorsiflexion_deg,
-            Output::Plantarflexion(s) => sim(s)?.plantarflexion_deg,
-            Output::TotalRange(s) => sim(s)?.total_range_deg,
-            Output::PeakContact(s) => Some(whole_sweep(s)?.peak_contact_force_n),
-            Output::PeakContactDorsi(s) => Some(whole_sweep(s)?.peak_contact_force_dorsi_n),
-            Output::PeakContactPlantar(s) => Some(whole_sweep(s)?.peak_contact_force_plantar_n),
-            Output::PeakForce(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_n),
-            Output::PeakForceDorsi(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_dorsi_n),
-            Output::PeakForcePlantar(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_plantar_n),
-            Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
-            Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
-            Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
             Output::FitA(l) => Some(fit(l)?.a),
             Output::FitB(l) => Some(fit(l)?.b),
             Output::FrontalAngle(l) => {
@@ -183,6 +172,32 @@ impl Output {
                     (w[0].m_ext_nm, paper_angle_deg(w[0].q[0]), w[1].m_ext_nm, paper_angle_deg(w[1].q[0]));
                 Some(if m1 == m0 { t0 } else { t0 + (t1 - t0) * (m - m0) / (m1 - m0) })
             }
+            _ => self.from_summaries(c.simulations),
+        }
+    }
+
+    /// The value read off simulation summaries alone (summary.json): ranges, peaks and means,
+    /// with the dependency rule of [`Output::value`] (a peak or mean needs every step
+    /// accepted). None for outputs of the calibration, the atlas or a sweep's rows.
+    pub fn from_summaries(&self, simulations: &[SimulationSummary]) -> Option<f64> {
+        let sim = |name: &str| simulations.iter().find(|s| s.name == name);
+        let whole_sweep = |name: &str| sim(name).filter(|s| s.accepted_steps == s.steps);
+        let lig = |s: &SimulationSummary, l: &str| s.ligaments.iter().find(|x| x.name == l).cloned();
+        match self {
+            Output::Dorsiflexion(s) => sim(s)?.dorsiflexion_deg,
+            Output::Plantarflexion(s) => sim(s)?.plantarflexion_deg,
+            Output::TotalRange(s) => sim(s)?.total_range_deg,
+            Output::PeakContact(s) => Some(whole_sweep(s)?.peak_contact_force_n),
+            Output::PeakContactDorsi(s) => Some(whole_sweep(s)?.peak_contact_force_dorsi_n),
+            Output::PeakContactPlantar(s) => Some(whole_sweep(s)?.peak_contact_force_plantar_n),
+            Output::PeakForce(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_n),
+            Output::PeakLigamentForce(s) => whole_sweep(s)?.ligaments.iter().map(|l| l.peak_force_n).reduce(f64::max),
+            Output::PeakForceDorsi(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_dorsi_n),
+            Output::PeakForcePlantar(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_plantar_n),
+            Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
+            Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
+            Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::ThetaAt(..) => None,
         }
     }
 }

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::write_atomic;
 use crate::error::Result;
+use crate::experiment::output::Output;
 use crate::experiment::summary::{SimulationSummary, Summary};
 use crate::statics::sweep::Control;
 
@@ -20,113 +21,74 @@ pub struct FigureFile {
     pub caption: String,
 }
 
-/// What a paper number measures, read off a simulation summary.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Quantity {
-    /// Dorsiflexion range at the most negative load \[deg\].
-    Dorsiflexion,
-    /// Plantarflexion range at the most positive load \[deg\].
-    Plantarflexion,
-    /// Their sum \[deg\].
-    TotalRange,
-    /// A ligament's peak strain [%].
-    PeakStrain(&'static str),
-    /// A ligament's mean abs. strain [%].
-    MeanAbsStrain(&'static str),
-    /// A ligament's peak force in dorsiflexion \[N\].
-    PeakForceDorsi(&'static str),
-    /// A ligament's peak force in plantarflexion \[N\].
-    PeakForcePlantar(&'static str),
-    /// The larger of two ligaments' peak forces \[N\] (the paper gives a bound).
-    PeakForceOf(&'static str, &'static str),
-    /// Every ligament's peak force \[N\] (the paper gives a bound).
-    PeakLigamentForce,
-    /// Peak contact force \[N\].
-    PeakContact,
-    /// Peak contact force in plantarflexion \[N\].
-    PeakContactPlantar,
-    /// Mean peak 3D force under the calibration displacements \[N\].
-    MeanPeak3d,
-}
-
 /// One number of the paper's Section 3.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PaperNumber {
-    /// The simulation it belongs to, as named in experiments/paper.toml.
-    pub simulation: &'static str,
-    pub quantity: Quantity,
+    /// What it measures, as a named output (its simulation named as in experiments/paper.toml).
+    pub output: Output,
+    /// The paper's value, in percent for strains (the output times 100), else in its unit.
     pub value: f64,
     /// `=` for a reported value, `<` for a bound ("under 17.00 N").
     pub relation: char,
+    /// The row's label.
     pub text: &'static str,
 }
 
-const fn n(simulation: &'static str, quantity: Quantity, value: f64, text: &'static str) -> PaperNumber {
-    PaperNumber { simulation, quantity, value, relation: '=', text }
-}
-
-const fn below(simulation: &'static str, quantity: Quantity, value: f64, text: &'static str) -> PaperNumber {
-    PaperNumber { simulation, quantity, value, relation: '<', text }
+impl PaperNumber {
+    /// talus's value in the paper's unit, read off the simulation summaries.
+    pub fn talus(&self, simulations: &[SimulationSummary]) -> Option<f64> {
+        let percent = matches!(self.output, Output::PeakStrain(..) | Output::MeanAbsStrain(..));
+        self.output.from_summaries(simulations).map(|v| if percent { 100.0 * v } else { v })
+    }
 }
 
 /// Section 3 of Borucka & Ciszkiewicz 2019, number by number.
-pub const SECTION3: [PaperNumber; 24] = [
-    n("sim1", Quantity::Dorsiflexion, 10.79, "#1 dorsiflexion range [deg]"),
-    n("sim1", Quantity::Plantarflexion, 19.86, "#1 plantarflexion range [deg]"),
-    n("sim1", Quantity::TotalRange, 30.65, "#1 total range [deg]"),
-    n("sim1", Quantity::PeakStrain("TC"), 2.09, "#1 TC peak strain [%]"),
-    n("sim1", Quantity::PeakStrain("CF"), 3.38, "#1 CF peak strain [%]"),
-    n("sim1", Quantity::MeanAbsStrain("TC"), 2.08, "#1 TC mean abs. strain [%]"),
-    n("sim1", Quantity::MeanAbsStrain("CF"), 2.22, "#1 CF mean abs. strain [%]"),
-    below("sim1", Quantity::PeakForceOf("ATT", "PTT"), 17.00, "#1 ATT and PTT peak forces [N]"),
-    n("sim1", Quantity::PeakContact, 16.91, "#1 peak contact force [N]"),
-    n("sim2", Quantity::Dorsiflexion, 23.54, "#2 dorsiflexion range [deg]"),
-    n("sim2", Quantity::Plantarflexion, 35.70, "#2 plantarflexion range [deg]"),
-    n("sim2", Quantity::TotalRange, 59.24, "#2 total range [deg]"),
-    n("sim2", Quantity::PeakStrain("TC"), 4.25, "#2 TC peak strain [%]"),
-    n("sim2", Quantity::PeakStrain("CF"), 3.89, "#2 CF peak strain [%]"),
-    n("sim2", Quantity::MeanAbsStrain("TC"), 1.38, "#2 TC mean abs. strain [%]"),
-    n("sim2", Quantity::MeanAbsStrain("CF"), 2.83, "#2 CF mean abs. strain [%]"),
-    below("sim2", Quantity::PeakLigamentForce, 375.00, "#2 every ligament's peak force [N]"),
-    n("sim2", Quantity::PeakForceDorsi("PTT"), 370.93, "#2 PTT peak force, dorsiflexion [N]"),
-    n("sim2", Quantity::PeakForcePlantar("ATT"), 239.78, "#2 ATT peak force, plantarflexion [N]"),
-    n("sim2", Quantity::PeakContact, 372.62, "#2 peak contact force [N]"),
-    n("sim3", Quantity::Dorsiflexion, 24.94, "#3 dorsiflexion range [deg]"),
-    n("sim3", Quantity::Plantarflexion, 32.03, "#3 plantarflexion range [deg]"),
-    n("sim3", Quantity::TotalRange, 56.97, "#3 total range [deg]"),
-    n("sim2", Quantity::MeanPeak3d, 374.92, "3D mean peak force under the ±4 mm displacements [N]"),
-];
+pub fn section3() -> Vec<PaperNumber> {
+    let row = |output: &str, relation: char, value: f64, text: &'static str| PaperNumber {
+        output: output.parse().expect("the rows below name valid outputs"),
+        value,
+        relation,
+        text,
+    };
+    vec![
+        row("sim1.dorsiflexion_deg", '=', 10.79, "#1 dorsiflexion range [deg]"),
+        row("sim1.plantarflexion_deg", '=', 19.86, "#1 plantarflexion range [deg]"),
+        row("sim1.total_range_deg", '=', 30.65, "#1 total range [deg]"),
+        row("sim1.peak_strain.TC", '=', 2.09, "#1 TC peak strain [%]"),
+        row("sim1.peak_strain.CF", '=', 3.38, "#1 CF peak strain [%]"),
+        row("sim1.mean_abs_strain.TC", '=', 2.08, "#1 TC mean abs. strain [%]"),
+        row("sim1.mean_abs_strain.CF", '=', 2.22, "#1 CF mean abs. strain [%]"),
+        row("sim1.peak_force_n.ATT", '<', 17.00, "#1 ATT peak force [N]"),
+        row("sim1.peak_force_n.PTT", '<', 17.00, "#1 PTT peak force [N]"),
+        row("sim1.peak_contact_force_n", '=', 16.91, "#1 peak contact force [N]"),
+        row("sim2.dorsiflexion_deg", '=', 23.54, "#2 dorsiflexion range [deg]"),
+        row("sim2.plantarflexion_deg", '=', 35.70, "#2 plantarflexion range [deg]"),
+        row("sim2.total_range_deg", '=', 59.24, "#2 total range [deg]"),
+        row("sim2.peak_strain.TC", '=', 4.25, "#2 TC peak strain [%]"),
+        row("sim2.peak_strain.CF", '=', 3.89, "#2 CF peak strain [%]"),
+        row("sim2.mean_abs_strain.TC", '=', 1.38, "#2 TC mean abs. strain [%]"),
+        row("sim2.mean_abs_strain.CF", '=', 2.83, "#2 CF mean abs. strain [%]"),
+        row("sim2.peak_ligament_force_n", '<', 375.00, "#2 every ligament's peak force [N]"),
+        row("sim2.peak_force_dorsi_n.PTT", '=', 370.93, "#2 PTT peak force, dorsiflexion [N]"),
+        row("sim2.peak_force_plantar_n.ATT", '=', 239.78, "#2 ATT peak force, plantarflexion [N]"),
+        row("sim2.peak_contact_force_n", '=', 372.62, "#2 peak contact force [N]"),
+        row("sim3.dorsiflexion_deg", '=', 24.94, "#3 dorsiflexion range [deg]"),
+        row("sim3.plantarflexion_deg", '=', 32.03, "#3 plantarflexion range [deg]"),
+        row("sim3.total_range_deg", '=', 56.97, "#3 total range [deg]"),
+        row("sim2.mean_peak_force_3d_n", '=', 374.92, "3D mean peak force under the ±4 mm displacements [N]"),
+    ]
+}
 
 /// The paper's "decrease close to 100 N" of the plantarflexion contact force from #2 to #3 \[N\].
 pub const SIM3_CONTACT_DROP_N: f64 = 100.0;
 
-/// talus's value of a quantity in a simulation summary.
-pub fn value_of(q: Quantity, s: &SimulationSummary) -> Option<f64> {
-    let lig = |name: &str| s.ligaments.iter().find(|l| l.name == name);
-    match q {
-        Quantity::Dorsiflexion => s.dorsiflexion_deg,
-        Quantity::Plantarflexion => s.plantarflexion_deg,
-        Quantity::TotalRange => s.total_range_deg,
-        Quantity::PeakStrain(l) => lig(l).map(|l| 100.0 * l.peak_strain),
-        Quantity::MeanAbsStrain(l) => lig(l).map(|l| 100.0 * l.mean_abs_strain),
-        Quantity::PeakForceDorsi(l) => lig(l).map(|l| l.peak_force_dorsi_n),
-        Quantity::PeakForcePlantar(l) => lig(l).map(|l| l.peak_force_plantar_n),
-        Quantity::PeakForceOf(a, b) => Some(lig(a)?.peak_force_n.max(lig(b)?.peak_force_n)),
-        Quantity::PeakLigamentForce => s.ligaments.iter().map(|l| l.peak_force_n).reduce(f64::max),
-        Quantity::PeakContact => Some(s.peak_contact_force_n),
-        Quantity::PeakContactPlantar => Some(s.peak_contact_force_plantar_n),
-        Quantity::MeanPeak3d => Some(s.mean_peak_force_3d_n),
-    }
-}
-
 /// RMS of the relative differences to the paper's reported values (bounds left out), and how
 /// many values it covers.
 pub fn rms_relative(summary: &Summary) -> (f64, usize) {
-    let sim = |name: &str| summary.simulations.iter().find(|s| s.name == name);
-    let d: Vec<f64> = SECTION3
+    let d: Vec<f64> = section3()
         .iter()
         .filter(|p| p.relation == '=')
-        .filter_map(|p| sim(p.simulation).and_then(|s| value_of(p.quantity, s)).map(|v| v / p.value - 1.0))
+        .filter_map(|p| p.talus(&summary.simulations).map(|v| v / p.value - 1.0))
         .collect();
     ((d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt(), d.len())
 }
@@ -144,8 +106,8 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
     let _ = writeln!(md, "## Section 3, number by number\n");
     let _ = writeln!(md, "| quantity | paper | talus | relative difference |\n|---|---:|---:|---:|");
     let sim = |name: &str| summary.simulations.iter().find(|s| s.name == name);
-    for p in &SECTION3 {
-        let talus = sim(p.simulation).and_then(|s| value_of(p.quantity, s));
+    for p in &section3() {
+        let talus = p.talus(&summary.simulations);
         let (paper, diff) = match (p.relation, talus) {
             ('<', Some(v)) => (
                 format!("< {:.2}", p.value),
@@ -212,4 +174,19 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
         let _ = writeln!(md, "### {}{}\n\n{}\n\n![{}](figures/{}.png)\n", paper, f.stem, f.caption, f.stem, f.stem);
     }
     write_atomic(&dir.join("report.md"), md.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_row_of_section3_names_an_output_of_the_paper_experiment() {
+        let rows = section3();
+        assert_eq!(rows.len(), 25);
+        for p in &rows {
+            assert!(["sim1", "sim2", "sim3"].contains(&p.output.simulation().unwrap()), "{}", p.output);
+            assert!(p.value > 0.0 && matches!(p.relation, '=' | '<'));
+        }
+    }
 }
