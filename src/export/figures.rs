@@ -9,8 +9,8 @@ use nalgebra::{Vector2, Vector3};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::tables::SWEEP_TEXT_COLUMNS;
 use super::report::FigureFile;
+use super::tables::SWEEP_TEXT_COLUMNS;
 use super::{read_summary, write_atomic};
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
