@@ -50,6 +50,7 @@
 //! # Ok(())
 //! # }
 //! ```
+#![warn(missing_docs)]
 
 pub mod calibration;
 pub mod certify;

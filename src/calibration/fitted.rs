@@ -18,13 +18,17 @@ pub const SCHEMA_VERSION: u32 = 1;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FittedModel {
+    /// Version of this layout ([`SCHEMA_VERSION`]).
     pub schema_version: u32,
+    /// The talus that wrote the file.
     pub talus_version: String,
+    /// The ligament law the fits are for.
     pub law: Law,
     /// The settings the calibration ran with.
     pub calibration: CalibrationSettings,
     /// Mean over ligaments of the peak 3D force under the displacements \[N\].
     pub mean_peak_force_3d_n: f64,
+    /// The per-ligament fits, in atlas order.
     pub ligaments: Vec<FitReport>,
     /// The atlas (possibly modified by an experiment) that was calibrated.
     pub atlas: Atlas,

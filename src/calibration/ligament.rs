@@ -19,8 +19,11 @@ use crate::solver::statistics::{FitStatistics, Sigma};
 /// a weight 1/σ per point (1 when the noise is unknown).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Member {
+    /// Planar strain ε_2D at each displacement.
     pub strain: Vec<f64>,
+    /// The projected 3D force it must give \[N\].
     pub target: Vec<f64>,
+    /// Weight 1/σ of each point.
     pub weight: Vec<f64>,
 }
 
@@ -37,8 +40,11 @@ impl Member {
 /// (ε_2D ≤ 0) predict zero force (Eq. 8).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GroupFitProblem {
+    /// The law every member follows.
     pub law: Law,
+    /// The ligaments fitted together.
     pub members: Vec<Member>,
+    /// Per member, the indices of its A and B in the parameter vector.
     pub layout: Vec<[usize; 2]>,
 }
 
@@ -300,6 +306,7 @@ impl FitStatus {
 /// The outcome of one ligament's fit, with the statistics of the group it was fitted in.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
+    /// The ligament.
     pub name: String,
     /// Fitted planar A \[N\].
     #[serde(rename = "A")]
@@ -319,20 +326,27 @@ pub struct FitReport {
     pub literature_b: f64,
     /// RMS of this ligament's Eq. (10) residuals over all its points \[N\].
     pub rms_residual_n: f64,
+    /// Points of the fit (one per displacement).
     pub n_points: usize,
     /// Points with ε_2D > 0, the only ones that carry information on (A, B).
     pub n_taut: usize,
+    /// Whether the points determine the fit, and whether it can be used.
     pub status: FitStatus,
     /// Parameters held fixed (`A`, `B`).
     pub fixed: Vec<String>,
     /// Ligaments fitted jointly with this one through a tied parameter.
     pub tied_with: Vec<String>,
+    /// Bounds the fit ends on (`A >= 0`…).
     pub active_bounds: Vec<String>,
+    /// Solver iterations.
     pub iterations: u64,
+    /// Residual evaluations.
     pub evaluations: u64,
+    /// Why the solver stopped.
     pub termination: Termination,
     /// Names of the group's free parameters, in the order of the statistics.
     pub parameters: Vec<Cow<'static, str>>,
+    /// RSS, R², AIC/BIC and the covariance of the group's fit.
     pub statistics: FitStatistics,
     /// Distinct minima of a multi-start (best first).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -342,8 +356,11 @@ pub struct FitReport {
 /// One ligament going into a group fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GroupMember {
+    /// The ligament.
     pub name: String,
+    /// Its points.
     pub member: Member,
+    /// Literature [A, B], the start of the fit.
     pub literature: [f64; 2],
     /// Fixed values of A and B, if any.
     pub fixed: [Option<f64>; 2],

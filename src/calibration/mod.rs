@@ -20,7 +20,9 @@ use ligament::{fit_group, FitReport, GroupMember, LawBounds, Member};
 /// A or B of a ligament law.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum LawParam {
+    /// The scale A \[N\].
     A,
+    /// The exponent B (or the toe strain, for Blankevoort).
     B,
 }
 
@@ -37,8 +39,10 @@ impl LawParam {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bound {
+    /// Lower bound, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lower: Option<f64>,
+    /// Upper bound, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub upper: Option<f64>,
 }
@@ -53,8 +57,10 @@ impl Bound {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bounds {
+    /// Bounds of A \[N\].
     #[serde(rename = "A")]
     pub a: Bound,
+    /// Bounds of B.
     #[serde(rename = "B")]
     pub b: Bound,
 }
@@ -70,8 +76,11 @@ impl Default for Bounds {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Fixed {
+    /// The ligament.
     pub ligament: String,
+    /// Which parameter is held.
     pub parameter: LawParam,
+    /// Its value; None holds the literature value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
 }
@@ -80,7 +89,9 @@ pub struct Fixed {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tie {
+    /// The shared parameter.
     pub parameter: LawParam,
+    /// The ligaments that share it (two or more).
     pub ligaments: Vec<String>,
 }
 
@@ -88,15 +99,20 @@ pub struct Tie {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSettings {
+    /// The ligament law fitted.
     pub law: Law,
     /// TCS translations of the 3D model \[mm\].
     pub displacements_mm: Vec<[f64; 3]>,
+    /// Solver and its tolerances.
     #[serde(default)]
     pub solver: SolverSettings,
+    /// Bounds of A and B.
     #[serde(default)]
     pub bounds: Bounds,
+    /// Parameters held fixed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fixed: Vec<Fixed>,
+    /// Parameters shared by ligaments.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tied: Vec<Tie>,
 }
@@ -198,7 +214,9 @@ impl CalibrationSettings {
 /// The targets and the per-ligament fits of one atlas.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Calibration {
+    /// The 3D targets of every ligament (Section 2.3).
     pub targets: Targets,
+    /// The per-ligament fits, in atlas order.
     pub fits: Vec<FitReport>,
 }
 

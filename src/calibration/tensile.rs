@@ -14,9 +14,13 @@ use crate::solver::statistics::Sigma;
 /// Tensile-test points: strain (fraction, 0.01 = 1 %), force \[N\], and σ of the force \[N\].
 #[derive(Clone, Debug, PartialEq)]
 pub struct TensileData {
+    /// The data's name (its file).
     pub name: String,
+    /// Strains (fractions).
     pub strain: Vec<f64>,
+    /// Forces \[N\].
     pub force: Vec<f64>,
+    /// Standard deviation of each force \[N\], if given.
     pub sigma: Option<Vec<f64>>,
 }
 
@@ -94,10 +98,15 @@ impl TensileData {
 /// What `talus fit-law` reports.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LawFitReport {
+    /// The data file.
     pub data: String,
+    /// The law fitted.
     pub law: Law,
+    /// The law's formula.
     pub formula: String,
+    /// How the covariance is scaled.
     pub sigma: Sigma,
+    /// The fit and its statistics.
     pub fit: FitReport,
 }
 

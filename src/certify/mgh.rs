@@ -11,10 +11,15 @@ use crate::solver::lm::{minimize, LevenbergMarquardt, LmTermination};
 /// One problem: MGH number, name, sizes, start and the minimum it should reach.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Problem {
+    /// Number in Moré, Garbow & Hillstrom (1981).
     pub number: u32,
+    /// Its name there.
     pub name: &'static str,
+    /// Parameters.
     pub n: usize,
+    /// Residuals.
     pub m: usize,
+    /// The standard start.
     pub x0: Vec<f64>,
     /// F* = Σ f_i² at the minimum reached from x0 (MGH's convention), as published.
     pub f_star: f64,
@@ -313,18 +318,27 @@ pub const ZERO_F: f64 = 1e-20;
 /// The outcome of one problem from its standard start.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MghRow {
+    /// Number of the problem.
     pub number: u32,
+    /// Its name.
     pub name: String,
+    /// LM iterations.
     pub iterations: u64,
+    /// Residual evaluations.
     pub evaluations: u64,
+    /// ‖f‖² reached.
     pub f: f64,
+    /// The known minimum of ‖f‖².
     pub f_star: f64,
     /// LRE of F against the published F* (which has about 6 digits), None where F* = 0.
     pub lre_f: Option<f64>,
     /// Min LRE of x against the published minimiser (about 6 digits), where one is given.
     pub min_lre_x: Option<f64>,
+    /// Whether the known minimum was reached.
     pub reached: bool,
+    /// Why LM stopped.
     pub termination: LmTermination,
+    /// What the problem's literature says of this start.
     pub note: String,
 }
 

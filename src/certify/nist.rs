@@ -23,11 +23,15 @@ pub const DATASETS: [&str; 27] = [
 /// One dataset as NIST certifies it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dataset {
+    /// The dataset's name (`Misra1a`…).
     pub name: String,
     /// Start 1 (far) and start 2 (near).
     pub starts: [Vec<f64>; 2],
+    /// Certified parameter values.
     pub certified: Vec<f64>,
+    /// Certified standard deviations of the parameters.
     pub certified_sd: Vec<f64>,
+    /// Certified residual sum of squares.
     pub certified_rss: f64,
     /// Predictors per observation (one, or two for Nelson).
     pub x: Vec<Vec<f64>>,
@@ -224,10 +228,15 @@ pub fn lre(x: f64, c: f64) -> f64 {
 /// The outcome of one dataset from one start.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NistRow {
+    /// The dataset.
     pub dataset: String,
+    /// Which of NIST's two starts (1 or 2).
     pub start: usize,
+    /// LM iterations.
     pub iterations: u64,
+    /// Residual evaluations.
     pub evaluations: u64,
+    /// Smallest log relative error of the parameters (digits).
     pub min_lre_params: f64,
     /// LRE of the RSS, or None where the certified RSS is below what the data's rounding
     /// resolves (Lanczos1; then `rss` is checked against an absolute floor instead).
@@ -235,7 +244,9 @@ pub struct NistRow {
     /// Min LRE of the standard deviations from the covariance; for Lanczos1 (see `lre_rss`)
     /// computed with the certified residual variance.
     pub min_lre_sd: f64,
+    /// Residual sum of squares reached.
     pub rss: f64,
+    /// Why LM stopped.
     pub termination: LmTermination,
 }
 

@@ -26,9 +26,12 @@ use crate::targets::PAPER_DISPLACEMENTS_MM;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Modification {
+    /// The atlas number changed.
     pub parameter: ParameterPath,
+    /// Added to the value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shift: Option<f64>,
+    /// Replaces the value.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub value: Option<f64>,
 }
@@ -38,9 +41,12 @@ pub struct Modification {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
+    /// Name, used for its CSV file and in outputs (`sim1`).
     pub name: String,
+    /// What it shows.
     #[serde(default)]
     pub description: String,
+    /// Moments (default) or angles prescribed.
     #[serde(default)]
     pub control: Control,
     /// First external moment [N·m] (negative: dorsiflexion).
@@ -55,11 +61,13 @@ pub struct SimulationSpec {
     /// Last prescribed angle \[deg\] (positive: plantarflexion).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub to_deg: Option<f64>,
+    /// Loads (or angles), ends included.
     pub steps: usize,
     /// Moment control only: count the equilibria of every load within ±`census_deg` of
     /// neutral (see [`Census`]), so that loads with others besides the followed one are named.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub census_deg: Option<f64>,
+    /// Changes to the atlas for this simulation, calibrated anew.
     #[serde(default)]
     pub modify: Vec<Modification>,
 }
@@ -67,7 +75,9 @@ pub struct SimulationSpec {
 /// What a simulation prescribes, validated.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Loading {
+    /// External moments prescribed.
     Moment(SweepSpec),
+    /// Rotations prescribed.
     Angle(AngleSweepSpec),
 }
 
@@ -156,14 +166,19 @@ impl SimulationSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
+    /// The displacements of the 3D model \[mm\] (default: the paper's ±4 mm along x and y).
     #[serde(default = "paper_displacements")]
     pub displacements_mm: Vec<[f64; 3]>,
+    /// Solver and its tolerances.
     #[serde(default)]
     pub solver: SolverSettings,
+    /// Bounds of A and B.
     #[serde(default)]
     pub bounds: Bounds,
+    /// Parameters held fixed.
     #[serde(default)]
     pub fixed: Vec<Fixed>,
+    /// Parameters shared by ligaments.
     #[serde(default)]
     pub tied: Vec<Tie>,
 }
@@ -188,15 +203,20 @@ impl Default for CalibrationSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentFile {
+    /// Name, the default results folder.
     pub name: String,
+    /// What it reproduces.
     #[serde(default)]
     pub description: String,
     /// Atlas path, relative to the experiment file.
     pub atlas: PathBuf,
+    /// The ligament law.
     #[serde(default)]
     pub law: Law,
+    /// How the atlas is calibrated.
     #[serde(default)]
     pub calibration: CalibrationSection,
+    /// The sweeps.
     #[serde(rename = "simulation")]
     pub simulations: Vec<SimulationSpec>,
 }
@@ -204,9 +224,13 @@ pub struct ExperimentFile {
 /// A loaded, validated experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Experiment {
+    /// The experiment file.
     pub path: PathBuf,
+    /// Its contents.
     pub file: ExperimentFile,
+    /// The atlas file it names.
     pub atlas_path: PathBuf,
+    /// The atlas, validated.
     pub atlas: Atlas,
 }
 
@@ -341,24 +365,31 @@ fn describe(mods: &[Modification]) -> String {
 pub struct CalibratedAtlas {
     /// `base`, or the name of the simulation whose modifications made this atlas.
     pub label: String,
+    /// Targets and per-ligament fits.
     pub calibration: Calibration,
+    /// The same as a fitted model (fitted.json).
     pub fitted: FittedModel,
 }
 
 /// One simulation's outcome.
 #[derive(Clone, Debug)]
 pub struct SimulationResult {
+    /// The simulation as written.
     pub spec: SimulationSpec,
     /// Index into [`ExperimentResult::calibrations`].
     pub calibration: usize,
+    /// The planar model swept.
     pub model: PlanarModel,
+    /// The sweep's points.
     pub sweep: Sweep,
 }
 
 /// Everything an experiment produced.
 #[derive(Clone, Debug)]
 pub struct ExperimentResult {
+    /// One per distinct atlas, `base` first.
     pub calibrations: Vec<CalibratedAtlas>,
+    /// One per simulation, in file order.
     pub simulations: Vec<SimulationResult>,
 }
 
@@ -382,10 +413,13 @@ impl ExperimentResult {
 /// One load step not accepted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepFailure {
+    /// The simulation.
     pub simulation: String,
+    /// What it prescribed.
     pub control: Control,
     /// The load [N·m] or angle \[deg\] prescribed.
     pub prescribed: f64,
+    /// Why the step was not accepted.
     pub reason: FailureReason,
 }
 

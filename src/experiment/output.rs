@@ -19,31 +19,52 @@ use crate::statics::model::paper_angle_deg;
 
 /// What an output is read from.
 pub struct Context<'a> {
+    /// Every simulation's summary.
     pub simulations: &'a [SimulationSummary],
+    /// The base calibration's fits.
     pub fits: &'a [FitReport],
+    /// The atlas the run used.
     pub atlas: &'a Atlas,
+    /// The run's results (sweep points, for `theta_deg_at`).
     pub result: &'a ExperimentResult,
 }
 
 /// One output of interest.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Output {
+    /// `SIM.dorsiflexion_deg`: range at the most negative load \[deg\].
     Dorsiflexion(String),
+    /// `SIM.plantarflexion_deg`: range at the most positive load \[deg\].
     Plantarflexion(String),
+    /// `SIM.total_range_deg`: their sum \[deg\].
     TotalRange(String),
+    /// `SIM.peak_contact_force_n` \[N\].
     PeakContact(String),
+    /// `SIM.peak_contact_force_dorsi_n`: over the dorsiflexion loads \[N\].
     PeakContactDorsi(String),
+    /// `SIM.peak_contact_force_plantar_n`: over the plantarflexion loads \[N\].
     PeakContactPlantar(String),
+    /// `SIM.peak_force_n.LIG` \[N\].
     PeakForce(String, String),
+    /// `SIM.peak_ligament_force_n`: the largest peak over the ligaments \[N\].
     PeakLigamentForce(String),
+    /// `SIM.peak_force_dorsi_n.LIG`: over the dorsiflexion loads \[N\].
     PeakForceDorsi(String, String),
+    /// `SIM.peak_force_plantar_n.LIG`: over the plantarflexion loads \[N\].
     PeakForcePlantar(String, String),
+    /// `SIM.mean_peak_force_3d_n`: of the simulation's calibration \[N\].
     MeanPeak3d(String),
+    /// `frontal_angle.LIG`: of the frontal-plane projection to the z-axis \[deg\].
     FrontalAngle(String),
+    /// `SIM.theta_deg_at.M`: the angle at the load M \[N·m\], interpolated \[deg\].
     ThetaAt(String, f64),
+    /// `SIM.peak_strain.LIG` (a fraction).
     PeakStrain(String, String),
+    /// `SIM.mean_abs_strain.LIG`: mean of |ε| over the steps (a fraction).
     MeanAbsStrain(String, String),
+    /// `fit.LIG.A` of the base calibration \[N\].
     FitA(String),
+    /// `fit.LIG.B` of the base calibration.
     FitB(String),
 }
 

@@ -13,6 +13,7 @@ use crate::statics::equilibrium::EquilibriumSolver;
 /// The outputs of one evaluation: NaN where a value is not available, and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Evaluated {
+    /// One value per output, NaN where unavailable.
     pub values: Vec<f64>,
     /// The load steps not accepted and the outputs unavailable; None when every step was
     /// accepted and every output has its value.

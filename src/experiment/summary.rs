@@ -12,7 +12,9 @@ use crate::statics::sweep::{Control, SnapThrough};
 /// Peaks of one ligament over the accepted steps of a sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LigamentSummary {
+    /// The ligament.
     pub name: String,
+    /// Peak force over the sweep \[N\].
     pub peak_force_n: f64,
     /// Load at which the peak force occurs [N·m].
     pub peak_force_at_nm: f64,
@@ -20,6 +22,7 @@ pub struct LigamentSummary {
     pub peak_force_dorsi_n: f64,
     /// Peak force over the plantarflexion loads (M > 0) \[N\].
     pub peak_force_plantar_n: f64,
+    /// Peak strain over the sweep (a fraction).
     pub peak_strain: f64,
     /// Mean of |ε| over the accepted steps (the paper's "mean strain after modulus").
     pub mean_abs_strain: f64,
@@ -30,25 +33,32 @@ pub struct LigamentSummary {
 pub struct FailedStep {
     /// The prescribed load [N·m] (moment control) or angle \[deg\] (angle control).
     pub at: f64,
+    /// Why it was not accepted.
     pub reason: FailureReason,
 }
 
 /// What one simulation produced.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimulationSummary {
+    /// The simulation.
     pub name: String,
+    /// Its description.
     pub description: String,
     /// What the sweep prescribed: moments or angles.
     pub control: Control,
     /// The external moments at the first and last step [N·m]: prescribed under moment
     /// control, the reactions under angle control (None where that step failed).
     pub from_nm: Option<f64>,
+    /// The external moment at the last step \[N·m\], as `from_nm`.
     pub to_nm: Option<f64>,
     /// The angles at the first and last step \[deg\]: results under moment control, prescribed
     /// under angle control.
     pub from_deg: Option<f64>,
+    /// The angle at the last step \[deg\], as `from_deg`.
     pub to_deg: Option<f64>,
+    /// Steps prescribed.
     pub steps: usize,
+    /// Steps whose equilibrium was accepted.
     pub accepted_steps: usize,
     /// Steps whose equilibrium was not accepted, with the reason; their rows carry
     /// accepted = false.
@@ -66,13 +76,17 @@ pub struct SimulationSummary {
     pub dorsiflexion_deg: Option<f64>,
     /// Plantarflexion range \[deg\] at the most positive load.
     pub plantarflexion_deg: Option<f64>,
+    /// Dorsiflexion plus plantarflexion range \[deg\].
     pub total_range_deg: Option<f64>,
+    /// Peak contact force over the sweep \[N\].
     pub peak_contact_force_n: f64,
+    /// Load at which it occurs \[N·m\].
     pub peak_contact_force_at_nm: f64,
     /// Peak contact force over the dorsiflexion loads \[N\].
     pub peak_contact_force_dorsi_n: f64,
     /// Peak contact force over the plantarflexion loads \[N\].
     pub peak_contact_force_plantar_n: f64,
+    /// Per ligament, in atlas order.
     pub ligaments: Vec<LigamentSummary>,
     /// Label of the calibration used (`base` or this simulation's own).
     pub calibration: String,
@@ -85,10 +99,15 @@ pub struct SimulationSummary {
 /// summary.json.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// The experiment's name.
     pub experiment: String,
+    /// The talus that wrote it.
     pub talus_version: String,
+    /// The ligament law.
     pub law: String,
+    /// The atlas file.
     pub atlas: String,
+    /// One per simulation.
     pub simulations: Vec<SimulationSummary>,
 }
 

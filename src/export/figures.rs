@@ -48,10 +48,15 @@ pub fn ligament_color(index: usize) -> RGBColor {
 /// One curve of a chart.
 #[derive(Clone, Debug)]
 pub struct Series {
+    /// Legend text.
     pub label: String,
+    /// Line colour.
     pub color: RGBColor,
+    /// (x, y) points in data units.
     pub points: Vec<(f64, f64)>,
+    /// Dashed line.
     pub dashed: bool,
+    /// A marker at every point.
     pub markers: bool,
     /// Line width \[px\].
     pub width: u32,
@@ -60,9 +65,13 @@ pub struct Series {
 /// A chart of curves with labelled axes.
 #[derive(Clone, Debug)]
 pub struct LineChart {
+    /// Title above the chart.
     pub title: String,
+    /// Label of the x-axis, with its unit.
     pub x_label: String,
+    /// Label of the y-axis, with its unit.
     pub y_label: String,
+    /// The curves.
     pub series: Vec<Series>,
 }
 
@@ -212,7 +221,9 @@ fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
 /// The accepted rows of a sweep CSV, by column.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepTable {
+    /// Header names.
     pub columns: Vec<String>,
+    /// Numeric rows (text columns read as NaN).
     pub rows: Vec<Vec<f64>>,
 }
 

@@ -24,13 +24,18 @@ pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Meta {
+    /// The atlas's name.
     pub name: String,
+    /// `left` or `right`.
     #[serde(default)]
     pub side: String,
+    /// The frame the coordinates are given in.
     #[serde(default)]
     pub frame: String,
+    /// Units of the file (mm, N, MPa).
     #[serde(default)]
     pub units: String,
+    /// Where the numbers come from.
     #[serde(default)]
     pub source: String,
 }
@@ -39,6 +44,7 @@ pub struct Meta {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LigamentSpec {
+    /// Name (`ATT`…), used in outputs and parameter paths.
     pub name: String,
     /// Attachment on the tibia–fibula segment \[mm\], TFS frame.
     pub tfs: [f64; 3],
@@ -50,6 +56,7 @@ pub struct LigamentSpec {
     /// Literature stiffness exponent B [–].
     #[serde(rename = "B")]
     pub b: f64,
+    /// Where its numbers come from.
     #[serde(default)]
     pub source: String,
 }
@@ -58,6 +65,7 @@ pub struct LigamentSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
+    /// Name (`medial`…), used in outputs and parameter paths.
     pub name: String,
     /// Centre of the female sphere \[mm\], TFS frame.
     pub tfs_center: [f64; 3],
@@ -72,6 +80,7 @@ pub struct ContactSpec {
     pub e: f64,
     /// Poisson's ratio of both spheres [–].
     pub nu: f64,
+    /// Where its numbers come from.
     #[serde(default)]
     pub source: String,
 }
@@ -80,9 +89,12 @@ pub struct ContactSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Atlas {
+    /// The `[meta]` table.
     pub meta: Meta,
+    /// The `[[ligament]]` entries.
     #[serde(rename = "ligament")]
     pub ligaments: Vec<LigamentSpec>,
+    /// The `[[contact]]` entries.
     #[serde(rename = "contact", default)]
     pub contacts: Vec<ContactSpec>,
 }

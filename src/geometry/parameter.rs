@@ -38,7 +38,9 @@ pub enum Field {
 /// `ENTRY.FIELD[.AXIS]`: one number of an atlas, addressed by name.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ParameterPath {
+    /// The ligament or contact named.
     pub entry: String,
+    /// Its number.
     pub field: Field,
     text: String,
 }

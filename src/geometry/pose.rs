@@ -5,7 +5,9 @@ use nalgebra::{Matrix2, Vector2, Vector3};
 /// Pose of the moving segment: rotation θ \[rad\] about z and translation p \[mm\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pose {
+    /// Rotation about z \[rad\] (plantarflexion negative).
     pub theta: f64,
+    /// Translation of the TCS origin \[mm\].
     pub p: Vector2<f64>,
 }
 

@@ -28,8 +28,11 @@ use crate::statics::equilibrium::EquilibriumSolver;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdParameter {
+    /// The atlas parameters (a pattern such as `PTT.tfs.*`).
     pub pattern: String,
+    /// Largest shift from the atlas either way [parameter units].
     pub bound: f64,
+    /// Standard deviation of a prior toward the atlas, if any.
     #[serde(default)]
     pub prior_sigma: Option<f64>,
 }
@@ -39,10 +42,14 @@ pub struct IdParameter {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScalarTarget {
+    /// The output (`sim1.dorsiflexion_deg`…).
     pub output: String,
+    /// Its target value.
     pub value: f64,
+    /// Scale of the residual (default |value|).
     #[serde(default)]
     pub scale: Option<f64>,
+    /// Weight of the residual.
     #[serde(default = "one")]
     pub weight: f64,
 }
@@ -52,10 +59,14 @@ pub struct ScalarTarget {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CurveTarget {
+    /// The CSV, relative to the identification file.
     pub file: PathBuf,
+    /// The simulation it is compared with.
     pub simulation: String,
+    /// Scale of the residuals \[deg\].
     #[serde(default = "one")]
     pub scale: f64,
+    /// Weight of the residuals.
     #[serde(default = "one")]
     pub weight: f64,
 }
@@ -84,7 +95,9 @@ fn default_starts() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyFile {
+    /// Name, the default results folder.
     pub name: String,
+    /// What it identifies.
     #[serde(default)]
     pub description: String,
     /// The experiment whose pipeline is the inner loop, relative to this file.
@@ -92,12 +105,16 @@ pub struct IdentifyFile {
     /// The atlas to start from, relative to this file, instead of the experiment's own.
     #[serde(default)]
     pub atlas: Option<PathBuf>,
+    /// Outer solver: `lm` on finite-difference sensitivities or `nelder-mead`.
     #[serde(default)]
     pub solver: SolverKind,
+    /// Starts (a seeded Latin hypercube within the bounds when > 1).
     #[serde(default = "default_starts")]
     pub starts: usize,
+    /// Seed of the starts.
     #[serde(default)]
     pub seed: u64,
+    /// Iteration budget of the outer solver.
     #[serde(default = "default_iterations")]
     pub max_iterations: u64,
     /// Finite-difference step of the sensitivities [parameter units].
@@ -109,10 +126,13 @@ pub struct IdentifyFile {
     /// i.e. removed) as a failed evaluation, so that the identification keeps every ligament.
     #[serde(default = "yes")]
     pub reject_bound_fits: bool,
+    /// The parameters identified.
     #[serde(rename = "parameter")]
     pub parameters: Vec<IdParameter>,
+    /// Scalar targets.
     #[serde(rename = "target", default)]
     pub targets: Vec<ScalarTarget>,
+    /// Moment–angle curve targets.
     #[serde(rename = "curve", default)]
     pub curves: Vec<CurveTarget>,
 }
@@ -208,9 +228,13 @@ impl Jacobian for IdentifyProblem {
 
 /// A loaded identification.
 pub struct Identification {
+    /// The identification file.
     pub path: PathBuf,
+    /// Its contents.
     pub file: IdentifyFile,
+    /// The objective.
     pub problem: IdentifyProblem,
+    /// Per parameter, the largest shift either way.
     pub bounds: Vec<f64>,
 }
 
@@ -354,23 +378,34 @@ impl Identification {
 /// One identified parameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IdentifiedParameter {
+    /// The parameter path.
     pub name: String,
+    /// Its atlas value.
     pub atlas: f64,
+    /// Its identified value.
     pub identified: f64,
+    /// identified − atlas.
     pub shift: f64,
+    /// The bound of the shift.
     pub bound: f64,
+    /// Whether the shift ends on its bound.
     pub at_bound: bool,
 }
 
 /// One target against the atlas and the identified atlas.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TargetOutcome {
+    /// The output, or the curve point (`sim2.theta_deg_at.M`).
     pub output: String,
+    /// Its target value.
     pub target: f64,
     /// The value with the starting atlas (None if its pipeline fails).
     pub atlas: Option<f64>,
+    /// The value with the identified atlas.
     pub identified: f64,
+    /// (atlas − target) / target.
     pub atlas_relative_difference: Option<f64>,
+    /// (identified − target) / target.
     pub identified_relative_difference: f64,
 }
 
@@ -387,24 +422,37 @@ pub struct Identifiability {
 /// The report of an identification.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IdentifyReport {
+    /// The identification's name.
     pub name: String,
+    /// The experiment file.
     pub experiment: String,
+    /// Every parameter, atlas and identified.
     pub parameters: Vec<IdentifiedParameter>,
+    /// Every target, atlas and identified.
     pub targets: Vec<TargetOutcome>,
+    /// ½‖r‖² at the atlas.
     pub objective_start: f64,
+    /// ½‖r‖² at the identified atlas.
     pub objective_end: f64,
     /// RMS over the scalar targets of the relative difference, with the starting atlas.
     pub rms_relative_atlas: Option<f64>,
     /// The same with the identified atlas.
     pub rms_relative_identified: f64,
+    /// What the targets determine.
     pub identifiability: Identifiability,
+    /// Why the outer solver stopped.
     pub termination: Termination,
+    /// Outer iterations.
     pub iterations: u64,
+    /// Objective evaluations.
     pub evaluations: u64,
     /// Runs of the whole pipeline, finite differences included.
     pub pipeline_runs: u64,
+    /// Starts run.
     pub starts: usize,
+    /// Wall time \[s\].
     pub seconds: f64,
+    /// Where the identified atlas was written.
     pub atlas_file: String,
 }
 

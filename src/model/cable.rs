@@ -11,6 +11,7 @@ use crate::geometry::pose::Pose;
 /// One cable of the planar model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cable {
+    /// The ligament it stands for.
     pub name: String,
     /// Attachment on the TFS, a_i \[mm\].
     pub tfs: Vector2<f64>,
@@ -18,6 +19,7 @@ pub struct Cable {
     pub tcs: Vector2<f64>,
     /// Slack length at neutral \[mm\] (Eq. 7).
     pub slack_length: f64,
+    /// The ligament law.
     pub law: Law,
     /// Planar stiffness [A, B].
     pub params: [f64; 2],
@@ -26,7 +28,9 @@ pub struct Cable {
 /// What a cable does at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CableState {
+    /// Length \[mm\].
     pub length: f64,
+    /// Strain (length − slack) / slack (Eq. 7).
     pub strain: f64,
     /// Force magnitude \[N\], zero when slack.
     pub force: f64,

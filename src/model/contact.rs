@@ -16,6 +16,7 @@ pub fn hertz_stiffness(e_mpa: f64, nu: f64, r_a: f64, r_b: f64) -> f64 {
 /// stay those of the 3D spheres.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
+    /// The pair's name.
     pub name: String,
     /// Female sphere centre O_a on the TFS \[mm\].
     pub tfs_center: Vector2<f64>,

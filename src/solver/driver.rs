@@ -48,7 +48,9 @@ pub enum SolverKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MultiStart {
+    /// Starts, the given one included.
     pub starts: usize,
+    /// Seed of the Latin hypercube.
     #[serde(default)]
     pub seed: u64,
 }
@@ -57,13 +59,17 @@ pub struct MultiStart {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
+    /// Which solver.
     pub kind: SolverKind,
     /// Relative reduction of ‖f‖² at which to stop (LM's ftol; the cost change for the others).
     pub ftol: f64,
     /// Relative step at which to stop (LM).
     pub xtol: f64,
+    /// Budget of residual evaluations.
     pub max_evaluations: u64,
+    /// Budget of iterations.
     pub max_iterations: u64,
+    /// Multi-start from a Latin hypercube, if any.
     pub multistart: Option<MultiStart>,
     /// Eliminate a parameter the model is linear in (A of a ligament law) by variable
     /// projection, leaving LM one parameter (Golub & Pereyra 1973): the same minimum, reached
@@ -105,17 +111,22 @@ impl SolverSettings {
 /// Why a fit stopped, in the same form for every solver.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Termination {
+    /// The solver that stopped.
     pub solver: SolverKind,
     /// A stable identifier, e.g. `ftol` or `max-iterations`.
     pub code: Cow<'static, str>,
+    /// A sentence for people.
     pub text: Cow<'static, str>,
+    /// Whether a convergence test (not a budget) stopped it.
     pub converged: bool,
 }
 
 /// One distinct minimum found by multi-start.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Minimum {
+    /// The parameters.
     pub params: Vec<f64>,
+    /// Its residual sum of squares.
     pub rss: f64,
     /// How many starts ended here.
     pub starts: usize,
@@ -126,13 +137,19 @@ pub struct Minimum {
 pub struct FitOutcome {
     /// All parameters, fixed ones included, in external units.
     pub params: Vec<f64>,
+    /// Residuals at the best parameters.
     pub residuals: DVector<f64>,
+    /// Their sum of squares.
     pub rss: f64,
+    /// Iterations over every start.
     pub iterations: u64,
+    /// Residual evaluations over every start.
     pub evaluations: u64,
+    /// Why the best start stopped.
     pub termination: Termination,
     /// Over the free parameters and the informative residuals.
     pub statistics: FitStatistics,
+    /// Bounds the best parameters end on.
     pub active_bounds: Vec<String>,
     /// Distinct minima of a multi-start, best first; empty for a single start.
     pub minima: Vec<Minimum>,

@@ -21,15 +21,23 @@ pub trait Real:
 {
     /// A constant.
     fn c(v: f64) -> Self;
+    /// The value, without derivatives.
     fn value(self) -> f64;
+    /// eˣ.
     fn exp(self) -> Self;
+    /// ln x.
     fn ln(self) -> Self;
+    /// √x.
     fn sqrt(self) -> Self;
+    /// sin x.
     fn sin(self) -> Self;
+    /// cos x.
     fn cos(self) -> Self;
+    /// atan x.
     fn atan(self) -> Self;
     /// self^p for a constant exponent p.
     fn powf(self, p: f64) -> Self;
+    /// xⁿ for an integer n.
     fn powi(self, n: i32) -> Self;
 }
 
@@ -69,7 +77,9 @@ impl Real for f64 {
 /// A value with its gradient with respect to up to [`MAX_PARAMS`] parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual {
+    /// The value.
     pub v: f64,
+    /// Its derivatives by each parameter.
     pub d: [f64; MAX_PARAMS],
 }
 
@@ -213,7 +223,9 @@ mod tests {
 /// Residuals written once over [`Real`]; [`AutoDiff`] turns them into an argmin problem with
 /// an exact Jacobian.
 pub trait Residuals {
+    /// Number of parameters.
     fn n_params(&self) -> usize;
+    /// Number of residuals.
     fn n_residuals(&self) -> usize;
     /// Writes the residuals at x into `out` (length [`Residuals::n_residuals`]).
     fn eval<T: Real>(&self, x: &[T], out: &mut [T]);

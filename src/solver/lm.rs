@@ -487,7 +487,9 @@ impl<O: LeastSquaresProblem> Solver<O, LsState> for LevenbergMarquardt {
 /// The outcome of one least-squares run.
 #[derive(Clone, Debug)]
 pub struct LeastSquaresResult {
+    /// The parameters reached.
     pub x: DVector<f64>,
+    /// Residuals there.
     pub residuals: DVector<f64>,
     /// Residual sum of squares ‖f‖².
     pub rss: f64,
@@ -495,6 +497,7 @@ pub struct LeastSquaresResult {
     pub iterations: u64,
     /// Residual evaluations, the initial one included.
     pub evaluations: u64,
+    /// Why it stopped.
     pub termination: LmTermination,
 }
 
@@ -527,6 +530,7 @@ pub fn minimize<O: LeastSquaresProblem>(
 pub trait ScalarLeastSquares {
     /// Number of residuals m (for the rank tolerance, as for an m×1 Jacobian).
     fn n_residuals(&self) -> usize;
+    /// Residual norm and derivatives at x.
     fn evaluate(&mut self, x: f64) -> ScalarEval;
     /// A bound x must stay above; a step toward it covers at most half the distance.
     fn lower_bound(&self) -> f64 {
@@ -537,19 +541,26 @@ pub trait ScalarLeastSquares {
 /// ‖f‖, Jᵀf and ‖J‖ at one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScalarEval {
+    /// ‖f‖.
     pub fnorm: f64,
+    /// Jᵀf.
     pub jtf: f64,
+    /// ‖J‖.
     pub jnorm: f64,
 }
 
 /// The outcome of a one-parameter run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScalarResult {
+    /// The parameter reached.
     pub x: f64,
     /// ‖f‖ at x.
     pub fnorm: f64,
+    /// Iterations.
     pub iterations: u64,
+    /// Evaluations.
     pub evaluations: u64,
+    /// Why it stopped.
     pub termination: LmTermination,
 }
 

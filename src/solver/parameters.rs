@@ -15,10 +15,15 @@ use crate::error::{Error, Result};
 /// One parameter: its start, bounds (±∞ for none) and whether it is held fixed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ParamSpec {
+    /// Name, in reports.
     pub name: Cow<'static, str>,
+    /// Starting value.
     pub start: f64,
+    /// Lower bound (−∞ if none).
     pub lower: f64,
+    /// Upper bound (+∞ if none).
     pub upper: f64,
+    /// Held at its start.
     pub fixed: bool,
 }
 
@@ -80,6 +85,7 @@ impl ParamSpec {
 /// The map between a problem's parameters and the free, unbounded coordinates a solver moves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parameterization {
+    /// Every parameter, free or fixed.
     pub specs: Vec<ParamSpec>,
     free: Vec<usize>,
 }
@@ -190,7 +196,9 @@ impl Parameterization {
 /// A problem in external parameters seen through a [`Parameterization`].
 #[derive(Clone, Debug)]
 pub struct Bounded<O> {
+    /// The problem in all parameters.
     pub problem: O,
+    /// Which are free, and their bounds.
     pub params: Parameterization,
 }
 

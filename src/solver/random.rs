@@ -7,6 +7,7 @@
 pub struct SplitMix64(u64);
 
 impl SplitMix64 {
+    /// A generator from a seed (any u64).
     pub fn new(seed: u64) -> Self {
         SplitMix64(seed)
     }
@@ -18,6 +19,7 @@ impl SplitMix64 {
         g
     }
 
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;

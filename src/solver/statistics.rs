@@ -22,8 +22,20 @@ pub enum Sigma {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "state", rename_all = "kebab-case")]
 pub enum Uncertainty {
-    Estimable { std_errors: Vec<f64>, covariance: Vec<Vec<f64>>, correlation: Vec<Vec<f64>> },
-    NotEstimable { reason: Cow<'static, str> },
+    /// The data determine the free parameters.
+    Estimable {
+        /// Standard error of each free parameter.
+        std_errors: Vec<f64>,
+        /// Their covariance matrix, row by row.
+        covariance: Vec<Vec<f64>>,
+        /// Their correlation matrix, row by row.
+        correlation: Vec<Vec<f64>>,
+    },
+    /// They cannot be estimated.
+    NotEstimable {
+        /// Why not (rank deficiency, no degree of freedom).
+        reason: Cow<'static, str>,
+    },
 }
 
 /// Statistics of a least-squares fit at its solution.
@@ -35,6 +47,7 @@ pub struct FitStatistics {
     pub p: usize,
     /// Numerical rank of the Jacobian (singular values above 1e-12 of the largest).
     pub rank: usize,
+    /// Residual sum of squares (weighted).
     pub rss: f64,
     /// sqrt(RSS / n).
     pub rms: f64,
@@ -44,7 +57,9 @@ pub struct FitStatistics {
     pub aic: Option<f64>,
     /// n ln(RSS/n) + p ln n, when RSS > 0 and n > p.
     pub bic: Option<f64>,
+    /// How the covariance is scaled.
     pub sigma: Sigma,
+    /// The covariance, or why it cannot be estimated.
     pub uncertainty: Uncertainty,
 }
 

@@ -8,8 +8,11 @@ use nalgebra::{DMatrix, DVector};
 /// s ≥ 0 in decreasing order, V n×n orthogonal.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Svd {
+    /// Left singular vectors.
     pub u: DMatrix<f64>,
+    /// Singular values, largest first.
     pub s: DVector<f64>,
+    /// Right singular vectors.
     pub v: DMatrix<f64>,
 }
 

@@ -24,16 +24,20 @@ const MAX_ITERATIONS: u32 = 60;
 /// The forces balanced at a prescribed θ.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Balanced {
+    /// The balanced pose (θ as given).
     pub q: Vector3<f64>,
     /// Residual of Eq. (19) at q under the external moment the balance was asked for.
     pub residual: Vector3<f64>,
+    /// The residual's Jacobian there (Eq. 19).
     pub jacobian: Matrix3<f64>,
     /// Elastic moment about the TFS origin at q [N·mm]: the external moment that holds the
     /// TCS at θ is its opposite.
     pub elastic_moment_nmm: f64,
     /// The symmetric tangent stiffness at q.
     pub stiffness: Matrix3<f64>,
+    /// Newton iterations.
     pub iterations: u32,
+    /// Model evaluations.
     pub evaluations: u32,
 }
 

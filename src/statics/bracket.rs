@@ -30,6 +30,7 @@ const MAX_REFINEMENTS: u32 = 200;
 /// An equilibrium found by the scan.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bracketed {
+    /// The equilibrium found.
     pub equilibrium: Equilibrium,
     /// The scan crossed poses where dM/dθ has the unstable sign: the equilibrium it started
     /// from had folded, and this one is reached by snap-through.

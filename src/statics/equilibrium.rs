@@ -100,12 +100,17 @@ impl std::fmt::Display for FailureReason {
 /// An accepted equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Equilibrium {
+    /// The pose (θ \[rad\], px, py \[mm\]).
     pub q: Vector3<f64>,
+    /// Residual loads there (ΣFx, ΣFy \[N\], ΣM \[N·mm\]).
     pub residual: Vector3<f64>,
     /// Jacobian at q: the tangent stiffness for the next load step's predictor.
     pub jacobian: Matrix3<f64>,
+    /// Newton iterations.
     pub iterations: u32,
+    /// Model evaluations.
     pub evaluations: u32,
+    /// How it was found.
     pub method: Method,
 }
 
@@ -113,10 +118,15 @@ pub struct Equilibrium {
 /// and why.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Failure {
+    /// The best pose found; not an equilibrium.
     pub best_q: Vector3<f64>,
+    /// |ΣFx| + |ΣFy| + |ΣM| there.
     pub best_residual_l1: f64,
+    /// Newton iterations spent.
     pub iterations: u32,
+    /// Model evaluations spent.
     pub evaluations: u32,
+    /// Why no equilibrium was accepted.
     pub reason: FailureReason,
 }
 
@@ -146,7 +156,9 @@ impl Default for EquilibriumSolver {
 /// sweep's predictor evaluates its candidates), so that Newton does not evaluate it again.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Guess {
+    /// The pose.
     pub q: Vector3<f64>,
+    /// Residual and Jacobian at q, if known.
     pub evaluated: Option<(Vector3<f64>, Matrix3<f64>)>,
 }
 
@@ -173,6 +185,7 @@ pub fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
 }
 
 impl EquilibriumSolver {
+    /// The paper's acceptance (|ΣFx| + |ΣFy| + |ΣM| < 1e-10) with bracketing on.
     pub fn new() -> Self {
         Self::default()
     }
@@ -207,6 +220,7 @@ impl EquilibriumSolver {
         self.bracketing
     }
 
+    /// The acceptance threshold on |ΣFx| + |ΣFy| + |ΣM|.
     pub fn tolerance(&self) -> f64 {
         self.tolerance
     }

@@ -28,14 +28,18 @@ pub fn paper_angle_deg(theta: f64) -> f64 {
 /// Two rigid segments joined by cables and Hertzian contact pairs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanarModel {
+    /// One cable per ligament, in atlas order.
     pub cables: Vec<Cable>,
+    /// The Hertz pairs.
     pub contacts: Vec<Contact>,
 }
 
 /// Everything the model does at one pose.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelState {
+    /// Per cable.
     pub cables: Vec<CableState>,
+    /// Per contact pair.
     pub contacts: Vec<ContactState>,
 }
 

@@ -19,8 +19,11 @@ use crate::error::{Error, Result};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
+    /// First external moment \[N·m\] (negative: dorsiflexion).
     pub from_nm: f64,
+    /// Last external moment \[N·m\].
     pub to_nm: f64,
+    /// Loads, ends included (2 to 1 000 000).
     pub steps: usize,
 }
 
@@ -60,8 +63,11 @@ impl SweepSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AngleSweepSpec {
+    /// First angle \[deg\].
     pub from_deg: f64,
+    /// Last angle \[deg\].
     pub to_deg: f64,
+    /// Angles, ends included (2 to 1 000 000).
     pub steps: usize,
 }
 
@@ -133,12 +139,15 @@ pub struct SweepPoint {
     /// Whether |ΣFx| + |ΣFy| + |ΣM| fell below the threshold; if not, `q` is only the best
     /// point found and must not be reported as a result.
     pub accepted: bool,
+    /// The pose (θ \[rad\], px, py \[mm\]).
     pub q: Vector3<f64>,
+    /// |ΣFx| + |ΣFy| + |ΣM| there.
     pub residual_l1: f64,
     /// Newton (and scan) iterations spent on this load.
     pub iterations: u32,
     /// Evaluations of the model's residual (and energy) spent on this load.
     pub evaluations: u32,
+    /// How it was solved.
     pub method: Method,
     /// The tangent stiffness of an accepted equilibrium (see [`SweepPoint::stability`]).
     pub stiffness: Option<Matrix3<f64>>,
@@ -215,9 +224,11 @@ impl SweepPoint {
 pub struct SnapThrough {
     /// The last load of the old branch and the first of the new [N·m].
     pub from_nm: f64,
+    /// The first load of the new branch \[N·m\].
     pub to_nm: f64,
     /// The angles before and after [deg, the paper's sense].
     pub from_deg: f64,
+    /// The angle after the jump \[deg\].
     pub to_deg: f64,
 }
 
@@ -245,7 +256,9 @@ impl std::fmt::Display for SnapThrough {
 /// All points of a sweep, in load (or angle) order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sweep {
+    /// Moments or angles prescribed.
     pub control: Control,
+    /// One per step, in prescribed order.
     pub points: Vec<SweepPoint>,
     /// Snap-throughs of the followed equilibrium, in the order met from neutral.
     pub snaps: Vec<SnapThrough>,

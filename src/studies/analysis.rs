@@ -20,19 +20,28 @@ pub enum SampleStatus {
 /// One evaluated sample as read back from samples.csv; unavailable outputs are NaN.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampleRow {
+    /// Index in the design.
     pub index: usize,
+    /// ok, partial or failed.
     pub status: SampleStatus,
+    /// Why not ok.
     pub message: String,
+    /// One value per output, NaN where unavailable.
     pub outputs: Vec<f64>,
 }
 
 /// One parameter's one-at-a-time effect on one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OatEffect {
+    /// The output.
     pub output: String,
+    /// The parameter perturbed.
     pub parameter: String,
+    /// The output at the atlas.
     pub base: f64,
+    /// With the parameter at +scale.
     pub plus: f64,
+    /// With the parameter at −scale.
     pub minus: f64,
     /// (plus − minus) / (2 scale): change per unit of the parameter (per mm for coordinates).
     pub per_unit: f64,
@@ -43,11 +52,17 @@ pub struct OatEffect {
 /// Monte Carlo statistics of one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct McStats {
+    /// The output.
     pub output: String,
+    /// Samples with a value.
     pub n: usize,
+    /// Mean.
     pub mean: f64,
+    /// Bootstrap interval of the mean (95 %).
     pub mean_ci: Interval,
+    /// Standard deviation.
     pub std_dev: f64,
+    /// Bootstrap interval of the standard deviation (95 %).
     pub std_dev_ci: Interval,
     /// 2.5, 5, 25, 50, 75, 95 and 97.5 %.
     pub percentiles: [f64; 7],
@@ -56,27 +71,38 @@ pub struct McStats {
 /// Morris measures of one parameter on one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MorrisMeasure {
+    /// The output.
     pub output: String,
+    /// The parameter.
     pub parameter: String,
     /// Trajectories whose two points both succeeded.
     pub n: usize,
     /// Mean elementary effect (per unit of the parameter).
     pub mu: f64,
+    /// Mean of |elementary effect|, μ*.
     pub mu_star: f64,
+    /// Bootstrap interval of μ* (95 %).
     pub mu_star_ci: Interval,
+    /// Standard deviation of the elementary effects, σ.
     pub sigma: f64,
 }
 
 /// Sobol indices of one parameter on one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SobolIndex {
+    /// The output.
     pub output: String,
+    /// The parameter.
     pub parameter: String,
     /// Rows of the Saltelli design whose k + 2 samples all succeeded.
     pub n: usize,
+    /// First-order index S1.
     pub first_order: f64,
+    /// Bootstrap interval of S1 (95 %).
     pub first_order_ci: Interval,
+    /// Total-order index ST.
     pub total_order: f64,
+    /// Bootstrap interval of ST (95 %).
     pub total_order_ci: Interval,
 }
 
@@ -84,10 +110,26 @@ pub struct SobolIndex {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "method", rename_all = "kebab-case")]
 pub enum Analysis {
-    OneAtATime { effects: Vec<OatEffect> },
-    MonteCarlo { statistics: Vec<McStats> },
-    Morris { measures: Vec<MorrisMeasure> },
-    Sobol { indices: Vec<SobolIndex> },
+    /// One-at-a-time.
+    OneAtATime {
+        /// Per output and parameter, the effect of ±scale.
+        effects: Vec<OatEffect>,
+    },
+    /// Monte Carlo.
+    MonteCarlo {
+        /// Per output, mean, spread and percentiles.
+        statistics: Vec<McStats>,
+    },
+    /// Morris elementary effects.
+    Morris {
+        /// Per output and parameter, μ, μ* and σ.
+        measures: Vec<MorrisMeasure>,
+    },
+    /// Sobol indices (Saltelli sampling).
+    Sobol {
+        /// Per output and parameter, S1 and ST.
+        indices: Vec<SobolIndex>,
+    },
 }
 
 const PCTS: [f64; 7] = [2.5, 5.0, 25.0, 50.0, 75.0, 95.0, 97.5];

@@ -69,9 +69,11 @@ pub struct SubjectResult {
 /// depend on them (see [`Output::value`]).
 #[derive(Clone, Debug)]
 pub struct SubjectRun {
+    /// The calibrated model.
     pub fitted: FittedModel,
     /// The experiment's results, when the batch runs one.
     pub result: Option<ExperimentResult>,
+    /// Per simulation, its summary.
     pub summaries: Vec<SimulationSummary>,
 }
 

@@ -35,20 +35,29 @@ pub enum Distribution {
 /// A design: method, per-parameter scales and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Design {
+    /// The sampling method.
     pub method: Method,
+    /// Per parameter, the scale of its perturbation.
     pub scales: Vec<f64>,
+    /// Seed of every random draw.
     pub seed: u64,
     /// Monte Carlo samples, Morris trajectories or Sobol base samples N.
     pub samples: usize,
+    /// Distribution of Monte Carlo samples.
     pub distribution: Distribution,
+    /// Morris grid levels.
     pub levels: usize,
 }
 
 /// A Morris trajectory: per factor its start (in [0, 1]) and direction, and the order of moves.
 pub struct Trajectory {
+    /// Per factor, its start in [0, 1].
     pub start: Vec<f64>,
+    /// Per factor, the direction of its move (±1).
     pub sign: Vec<f64>,
+    /// The order in which the factors move.
     pub order: Vec<usize>,
+    /// The move, in [0, 1] units.
     pub delta: f64,
 }
 

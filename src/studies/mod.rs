@@ -28,7 +28,9 @@ use design::{Design, Distribution, Method};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterGroup {
+    /// Pattern of atlas parameters (`*.tfs.*`, `PTT.A`).
     pub pattern: String,
+    /// Size of the perturbation [parameter units].
     pub scale: f64,
 }
 
@@ -36,17 +38,22 @@ pub struct ParameterGroup {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyFile {
+    /// Name, the default results folder.
     pub name: String,
+    /// What it studies.
     #[serde(default)]
     pub description: String,
     /// The experiment whose pipeline each sample runs, relative to the study file.
     pub experiment: PathBuf,
+    /// one-at-a-time, monte-carlo, morris or sobol.
     pub method: Method,
+    /// Seed of the design.
     #[serde(default)]
     pub seed: u64,
     /// Monte Carlo samples, Morris trajectories or Sobol base samples.
     #[serde(default)]
     pub samples: Option<usize>,
+    /// Distribution of Monte Carlo samples.
     #[serde(default)]
     pub distribution: Distribution,
     /// Morris grid levels (even).
@@ -55,7 +62,9 @@ pub struct StudyFile {
     /// Bootstrap resamples for confidence intervals.
     #[serde(default = "default_bootstrap")]
     pub bootstrap: usize,
+    /// Outputs of interest (see `experiment::output`).
     pub outputs: Vec<String>,
+    /// The perturbed parameters, by pattern.
     #[serde(rename = "parameter")]
     pub parameters: Vec<ParameterGroup>,
 }
@@ -78,18 +87,26 @@ fn default_bootstrap() -> usize {
 /// A loaded study: its experiment, the parameters its patterns name and its design.
 #[derive(Clone, Debug)]
 pub struct Study {
+    /// The study file.
     pub path: PathBuf,
+    /// Its contents.
     pub file: StudyFile,
+    /// The experiment each sample runs.
     pub experiment: Experiment,
+    /// The parameters the patterns name.
     pub parameters: Vec<ParameterPath>,
+    /// The outputs, parsed.
     pub outputs: Vec<Output>,
+    /// The design.
     pub design: Design,
 }
 
 /// Command-line overrides of a study.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
+    /// Samples, overriding the file.
     pub samples: Option<usize>,
+    /// Seed, overriding the file.
     pub seed: Option<u64>,
 }
 
@@ -209,23 +226,36 @@ impl Study {
 /// How to run a study.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
+    /// Output folder.
     pub out: PathBuf,
+    /// Worker threads (default: all cores).
     pub threads: Option<usize>,
+    /// Complete an interrupted run in `out`.
     pub resume: bool,
+    /// Show a progress bar on a terminal.
     pub progress: bool,
 }
 
 /// What a study run wrote.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StudySummary {
+    /// The study's name.
     pub study: String,
+    /// Its description.
     pub description: String,
+    /// The experiment file.
     pub experiment: String,
+    /// Seed of the design.
     pub seed: u64,
+    /// Samples in the design (pipeline runs).
     pub samples: usize,
+    /// The parameters.
     pub parameters: Vec<String>,
+    /// Their scales.
     pub scales: Vec<f64>,
+    /// The outputs.
     pub outputs: Vec<String>,
+    /// Samples in samples.csv.
     pub evaluated: usize,
     /// Samples with no output (an invalid atlas, an unusable fit).
     pub failed: usize,
@@ -237,6 +267,7 @@ pub struct StudySummary {
     pub failures: Vec<(usize, String)>,
     /// Samples this run computed (the rest were resumed from disk).
     pub computed_now: usize,
+    /// The method's analysis.
     pub analysis: Analysis,
 }
 

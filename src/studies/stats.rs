@@ -44,7 +44,9 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
 /// A 95 % percentile-bootstrap interval of a statistic.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Interval {
+    /// Lower end.
     pub low: f64,
+    /// Upper end.
     pub high: f64,
 }
 

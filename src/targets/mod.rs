@@ -31,9 +31,13 @@ pub struct TargetPoint {
 /// All target points of one ligament.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LigamentTargets {
+    /// The ligament.
     pub name: String,
+    /// 3D slack length \[mm\].
     pub slack_length_3d: f64,
+    /// Planar slack length \[mm\] (Eq. 7).
     pub slack_length_2d: f64,
+    /// One point per displacement.
     pub points: Vec<TargetPoint>,
 }
 
@@ -53,7 +57,9 @@ impl LigamentTargets {
 /// The 3D targets of every ligament.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Targets {
+    /// The law of the 3D model.
     pub law: Law,
+    /// Per ligament, in atlas order.
     pub ligaments: Vec<LigamentTargets>,
 }
 
