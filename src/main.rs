@@ -40,8 +40,9 @@ enum Command {
     /// Writes under the output folder: fitted.json, fitted.csv and targets.csv for the atlas
     /// (prefixed SIM_ for a simulation that modifies the atlas and so is calibrated anew),
     /// one SIM.csv per simulation (m_ext_nm, theta_deg, px_mm, py_mm, residual, accepted,
-    /// strain_<LIG>, force_<LIG>_n, contact_force_n, penetration_<PAIR>_mm, iterations,
-    /// evaluations, bisections) and summary.json. Exits non-zero, after writing everything,
+    /// strain_<LIG>, force_<LIG>_n, contact_force_n, penetration_<PAIR>_mm, stable,
+    /// min_eigenvalue, stiffness_nm_per_rad, equilibria, method, reason, iterations,
+    /// evaluations) and summary.json. Exits non-zero, after writing everything,
     /// if any load step was not accepted.
     Run {
         /// Experiment TOML (see experiments/paper.toml).
@@ -59,7 +60,8 @@ enum Command {
     /// schema version, law, settings, per-ligament A \[N\], B, RMS residual \[N\], status,
     /// iterations, termination reason, and the atlas itself) and, beside it, fitted.csv and
     /// targets.csv (per ligament and displacement: 3D strain, 3D force \[N\], its sagittal
-    /// projection \[N\] and the planar strain).
+    /// projection \[N\] and the planar strain). A fit that cannot be used (not converged,
+    /// non-physical) writes the two tables but no fitted.json, and exits non-zero.
     Calibrate {
         /// Atlas TOML (see atlas_geometry/borucka2019.toml).
         atlas: PathBuf,
