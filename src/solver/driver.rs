@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::lm::{minimize, LeastSquaresProblem, LevenbergMarquardt, LmTermination};
 use super::parameters::{Bounded, Parameterization};
-use super::random::{latin_hypercube, SplitMix64};
+use super::random::{latin_hypercube, Rng};
 use super::statistics::{FitStatistics, Sigma};
 use crate::error::{count_setting, Error, Result};
 
@@ -421,7 +421,7 @@ fn run_within_bounds<O: LeastSquaresProblem + Clone>(
 /// Starting points of a multi-start in internal coordinates: the given start, then a Latin
 /// hypercube over the bounds (a decade either side of the start where a side is unbounded).
 fn starts(params: &Parameterization, ms: &MultiStart) -> Vec<DVector<f64>> {
-    let mut rng = SplitMix64::new(ms.seed);
+    let mut rng = Rng::new(ms.seed);
     let free = params.free_indices();
     let start: Vec<f64> = params.specs.iter().map(|s| s.start).collect();
     let mut out = vec![params.internal(&start)];

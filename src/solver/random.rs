@@ -1,31 +1,29 @@
-//! Seeded pseudo-random numbers that never change between releases (SplitMix64), and Latin
+//! Seeded pseudo-random numbers that never change between releases (xoshiro256++), and Latin
 //! hypercube samples for multi-start fits.
 
-/// SplitMix64 (Steele, Lea & Flood 2014): tiny, fast, and fixed forever, so a seed always gives
-/// the same samples.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
+use rand_core::{RngCore, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
 
-impl SplitMix64 {
+/// xoshiro256++ (Blackman & Vigna 2021) from rand_xoshiro, seeded through Rng as that
+/// crate does: a fixed algorithm, so a seed always gives the same samples.
+#[derive(Clone, Debug)]
+pub struct Rng(Xoshiro256PlusPlus);
+
+impl Rng {
     /// A generator from a seed (any u64).
     pub fn new(seed: u64) -> Self {
-        SplitMix64(seed)
+        Rng(Xoshiro256PlusPlus::seed_from_u64(seed))
     }
 
-    /// A generator for item `index` of a stream seeded by `seed`, independent of the others.
+    /// A generator for item `index` of a stream seeded by `seed`, independent of the others
+    /// (its state is four Rng outputs of a seed mixed with the index).
     pub fn for_item(seed: u64, index: u64) -> Self {
-        let mut g = SplitMix64(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
-        g.next_u64();
-        g
+        Rng::new(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03))
     }
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
 
     /// Uniform in [0, 1), 53 random bits.
@@ -47,7 +45,7 @@ impl SplitMix64 {
 
 /// `n` points of a Latin hypercube in [0, 1)^dim: each coordinate has exactly one point in
 /// each of its n strata.
-pub fn latin_hypercube(n: usize, dim: usize, rng: &mut SplitMix64) -> Vec<Vec<f64>> {
+pub fn latin_hypercube(n: usize, dim: usize, rng: &mut Rng) -> Vec<Vec<f64>> {
     let mut points = vec![vec![0.0; dim]; n];
     for d in 0..dim {
         let mut strata: Vec<usize> = (0..n).collect();
@@ -67,7 +65,7 @@ mod tests {
 
     #[test]
     fn below_stays_in_range_and_wraps_like_a_modulo() {
-        let mut g = SplitMix64::new(7);
+        let mut g = Rng::new(7);
         for n in [0usize, 1, 2, 3, 10, 1000, 100_003] {
             for _ in 0..2000 {
                 let mut h = g.clone();
@@ -79,16 +77,20 @@ mod tests {
     }
 
     #[test]
-    fn splitmix_reference_values() {
-        // First outputs for seed 1234567 (the reference implementation's test vector).
-        let mut g = SplitMix64::new(1234567);
-        assert_eq!(g.next_u64(), 6457827717110365317);
-        assert_eq!(g.next_u64(), 3203168211198807973);
+    fn the_stream_of_a_seed_is_pinned() {
+        // xoshiro256++ seeded with four Rng outputs of 1234567, computed with an
+        // independent Python transcription of both reference algorithms: a dependency update
+        // that changed the stream (and so every study's samples) would fail here.
+        let mut g = Rng::new(1234567);
+        assert_eq!(
+            [g.next_u64(), g.next_u64(), g.next_u64()],
+            [437095814655224680, 8127161015984454572, 18128670339019551454]
+        );
     }
 
     #[test]
     fn latin_hypercube_fills_every_stratum_once() {
-        let mut g = SplitMix64::new(7);
+        let mut g = Rng::new(7);
         let pts = latin_hypercube(10, 3, &mut g);
         for d in 0..3 {
             let mut seen: Vec<usize> = pts.iter().map(|p| (p[d] * 10.0) as usize).collect();

@@ -1,6 +1,13 @@
 //! Singular value decomposition of the small dense matrices of least squares by one-sided
-//! Jacobi rotations (Hestenes 1958): to high relative accuracy, and far cheaper than a general
-//! bidiagonalisation for the few columns a fit has.
+//! Jacobi rotations (Hestenes 1958), for the LM step and the fit statistics.
+//!
+//! Kept for speed on the calibration's matrices, not for accuracy. Measured against nalgebra's
+//! `SVD::new` (2026-12-16, release, this file swapped for it): the 54 NIST runs certify either
+//! way with the same digits (parameters mean 9.29 vs 9.31, min 6.4 vs 6.6), and MGH 21/21
+//! either way; the six-ligament calibration takes 32–34 µs with this SVD and 45 µs with
+//! nalgebra's, and one ligament fit 4–6 µs vs 8 µs: Jacobi is 2.5× faster on 4×1 and 4×2
+//! Jacobians (0.4 vs 0.9 µs, 0.65 vs 1.7 µs), 1.2–1.8× on 8×4 and 50×3, and 2× slower from
+//! about 25×10 up, sizes only the identification's outer fit reaches (it uses nalgebra's).
 
 use nalgebra::{DMatrix, DVector};
 

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::stats::gaussian;
-use crate::solver::random::SplitMix64;
+use crate::solver::random::Rng;
 
 /// How a study samples its parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -95,7 +95,7 @@ impl Design {
     /// Morris trajectory `t`.
     pub fn trajectory(&self, t: usize) -> Trajectory {
         let k = self.k();
-        let mut rng = SplitMix64::for_item(self.seed, t as u64);
+        let mut rng = Rng::for_item(self.seed, t as u64);
         let delta = self.morris_delta();
         let half = self.levels / 2;
         let mut start = Vec::with_capacity(k);
@@ -116,8 +116,8 @@ impl Design {
     /// The unit-interval coordinates of a Sobol row: A (even stream) and B (odd stream).
     fn sobol_rows(&self, row: usize) -> (Vec<f64>, Vec<f64>) {
         let k = self.k();
-        let mut a = SplitMix64::for_item(self.seed, 2 * row as u64);
-        let mut b = SplitMix64::for_item(self.seed, 2 * row as u64 + 1);
+        let mut a = Rng::for_item(self.seed, 2 * row as u64);
+        let mut b = Rng::for_item(self.seed, 2 * row as u64 + 1);
         ((0..k).map(|_| a.uniform()).collect(), (0..k).map(|_| b.uniform()).collect())
     }
 
@@ -134,7 +134,7 @@ impl Design {
                 d
             }
             Method::MonteCarlo => {
-                let mut rng = SplitMix64::for_item(self.seed, index as u64);
+                let mut rng = Rng::for_item(self.seed, index as u64);
                 match self.distribution {
                     Distribution::Gaussian => self.scales.iter().map(|s| s * gaussian(&mut rng)).collect(),
                     Distribution::Uniform => {

@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::solver::random::SplitMix64;
+use crate::solver::random::Rng;
 
 /// Mean of finite values.
 pub fn mean(v: &[f64]) -> f64 {
@@ -65,7 +65,7 @@ pub fn bootstrap<const K: usize>(
     let values: Vec<[f64; K]> = (0..resamples)
         .into_par_iter()
         .map(|b| {
-            let mut rng = SplitMix64::for_item(seed, b as u64);
+            let mut rng = Rng::for_item(seed, b as u64);
             let idx: Vec<usize> = (0..n).map(|_| rng.below(n)).collect();
             stat(&idx)
         })
@@ -78,7 +78,7 @@ pub fn bootstrap<const K: usize>(
 }
 
 /// Standard normal deviate from two uniforms (Box–Muller).
-pub fn gaussian(rng: &mut SplitMix64) -> f64 {
+pub fn gaussian(rng: &mut Rng) -> f64 {
     let u1 = 1.0 - rng.uniform();
     let u2 = rng.uniform();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -100,7 +100,7 @@ mod tests {
 
     #[test]
     fn bootstrap_interval_covers_the_mean_and_gaussian_is_standard() {
-        let mut g = SplitMix64::new(11);
+        let mut g = Rng::new(11);
         let x: Vec<f64> = (0..20000).map(|_| gaussian(&mut g)).collect();
         assert!(mean(&x).abs() < 0.03 && (std_dev(&x) - 1.0).abs() < 0.02);
         let [ci, sd] = bootstrap(x.len(), 200, 5, |idx| {

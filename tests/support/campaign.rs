@@ -6,11 +6,9 @@ use std::path::Path;
 
 use talus::experiment::{run_experiment, Experiment};
 use talus::geometry::atlas::Atlas;
-use talus::solver::random::SplitMix64;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::residual_l1;
 use talus::statics::sweep::Sweep;
-use talus::studies::stats::gaussian;
 
 use super::reduced_scan::{ReducedScan, STEP_RAD};
 
@@ -48,15 +46,43 @@ pub struct Tally {
     pub defects: Vec<(u64, String)>,
 }
 
+/// The campaign's own generator: SplitMix64 (Steele, Lea & Flood 2014) with Box–Muller
+/// deviates, frozen here as test data, since the campaign's atlases and the indices its
+/// regression tests name were drawn from it (talus's own generator may change).
+struct Draws(u64);
+
+impl Draws {
+    fn for_item(seed: u64, index: u64) -> Draws {
+        let mut g = Draws(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        g.next_u64();
+        g
+    }
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn gaussian(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
+
 /// The atlas with every attachment coordinate shifted by a Gaussian of σ [mm], a pure function
 /// of (seed, index).
 pub fn perturbed(base: &Atlas, sigma: f64, seed: u64, index: u64) -> Atlas {
-    let mut rng = SplitMix64::for_item(seed, index);
+    let mut rng = Draws::for_item(seed, index);
     let mut a = base.clone();
     for l in &mut a.ligaments {
         for k in 0..3 {
-            l.tfs[k] += sigma * gaussian(&mut rng);
-            l.tcs[k] += sigma * gaussian(&mut rng);
+            l.tfs[k] += sigma * rng.gaussian();
+            l.tcs[k] += sigma * rng.gaussian();
         }
     }
     a
