@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use talus::calibration::calibrate;
-use talus::calibration::ligament::{fit_group, GroupMember, Member};
+use talus::calibration::ligament::{fit_group, GroupMember, Member, Projected};
 use talus::experiment::{run_experiment, Experiment};
 use talus::geometry::atlas::Atlas;
 use talus::solver::driver::SolverSettings;
@@ -86,6 +86,26 @@ fn main() {
                     Sigma::Relative,
                 )
                 .unwrap(),
+            );
+        }),
+    ));
+    // The projected problem of ATT (Eq. 10 in B alone) solved by the same LM twice: on the
+    // stack (what the calibration runs), and as an argmin problem through the Executor.
+    let projected = Projected::new(settings.law, &att.member, None, 0.0);
+    let lm = SolverSettings::default().lm().expect("default settings");
+    let b0 = att.literature[1];
+    rows.push((
+        "projected ATT fit, scalar LM on the stack",
+        median(budget, || {
+            black_box(lm.minimize_scalar(&mut projected.clone(), b0, 100).unwrap());
+        }),
+    ));
+    rows.push((
+        "projected ATT fit, the same LM through argmin's Executor",
+        median(budget, || {
+            black_box(
+                talus::solver::lm::minimize(projected.clone(), nalgebra::DVector::from_element(1, b0), lm.clone(), 100)
+                    .unwrap(),
             );
         }),
     ));

@@ -104,7 +104,14 @@ impl Jacobian for GroupFitProblem {
 /// so at each B the best A is the weighted linear least-squares value Σw²g t / Σw²g² (or A is
 /// fixed); LM then runs on the projected residuals w (A(B) g − t), whose exact derivative is
 /// w (A g_B + A'(B) g) (variable projection, Golub & Pereyra 1973).
-struct Projected {
+///
+/// It is two problems in one: a [`ScalarLeastSquares`], which the calibration solves with
+/// [`LevenbergMarquardt::minimize_scalar`](crate::solver::lm::LevenbergMarquardt::minimize_scalar)
+/// on the stack, and an argmin problem in a 1-vector (residuals and n×1 Jacobian), which any
+/// argmin solver, ours included, solves through the Executor. The calibration keeps the direct
+/// path, measured cheaper (see the README, "Why the separable fit bypasses argmin's Executor").
+#[derive(Clone, Debug)]
+pub struct Projected {
     law: Law,
     fixed_a: Option<f64>,
     /// Taut points: weight, target, strain, and room for g and ∂g/∂B at the current B.
@@ -116,7 +123,7 @@ struct Projected {
     lower_b: f64,
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct ProjectedPoint {
     w: f64,
     t: f64,
@@ -126,7 +133,8 @@ struct ProjectedPoint {
 }
 
 impl Projected {
-    fn new(law: Law, m: &Member, fixed_a: Option<f64>, lower_b: f64) -> Projected {
+    /// The problem of one ligament's points; `fixed_a` holds A, `lower_b` bounds B below.
+    pub fn new(law: Law, m: &Member, fixed_a: Option<f64>, lower_b: f64) -> Projected {
         let mut taut = Vec::with_capacity(m.strain.len());
         let mut slack_rss = 0.0;
         for ((&strain, &t), &w) in m.strain.iter().zip(&m.target).zip(&m.weight) {
@@ -139,17 +147,32 @@ impl Projected {
         Projected { law, fixed_a, taut, slack_rss, n: m.strain.len(), lower_b }
     }
 
-    /// g and ∂g/∂B at every taut point, and A(B) with its derivative.
+    /// g and ∂g/∂B at every taut point, stored, and A(B) with its derivative.
     fn project(&mut self, b: f64) -> (f64, f64) {
-        let (mut gg, mut gt, mut ht, mut gh) = (0.0, 0.0, 0.0, 0.0);
         for p in &mut self.taut {
             let s = self.law.shape(b, p.strain);
             (p.g, p.g_b) = (s.force, s.d_params[1]);
+        }
+        self.best_a(self.taut.iter().map(|p| (p.g, p.g_b)))
+    }
+
+    /// A(B) and A'(B), without storing g.
+    fn projection(&self, b: f64) -> (f64, f64) {
+        self.best_a(self.taut.iter().map(|p| {
+            let s = self.law.shape(b, p.strain);
+            (s.force, s.d_params[1])
+        }))
+    }
+
+    /// A = Σw²g t / Σw²g² and its derivative in B, from (g, ∂g/∂B) at the taut points.
+    fn best_a(&self, shapes: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+        let (mut gg, mut gt, mut ht, mut gh) = (0.0, 0.0, 0.0, 0.0);
+        for (p, (g, g_b)) in self.taut.iter().zip(shapes) {
             let w2 = p.w * p.w;
-            gg += w2 * p.g * p.g;
-            gt += w2 * p.g * p.t;
-            ht += w2 * p.g_b * p.t;
-            gh += w2 * p.g * p.g_b;
+            gg += w2 * g * g;
+            gt += w2 * g * p.t;
+            ht += w2 * g_b * p.t;
+            gh += w2 * g * g_b;
         }
         match self.fixed_a {
             Some(a) => (a, 0.0),
@@ -158,6 +181,41 @@ impl Projected {
                 (a, (ht - 2.0 * a * gh) / gg)
             }
         }
+    }
+}
+
+impl Operator for Projected {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+
+    /// The residuals at B = x\[0\]: w (A(B) g − t) at the taut points, then the slack points'
+    /// (which no parameter changes) as one entry of the same norm, zeros after it.
+    fn apply(&self, x: &DVector<f64>) -> std::result::Result<DVector<f64>, ArgminError> {
+        let (a, _) = self.projection(x[0]);
+        let mut r = DVector::from_element(self.n, 0.0);
+        for (k, p) in self.taut.iter().enumerate() {
+            r[k] = p.w * (a * self.law.shape(x[0], p.strain).force - p.t);
+        }
+        if self.n > self.taut.len() {
+            r[self.taut.len()] = -self.slack_rss.sqrt();
+        }
+        Ok(r)
+    }
+}
+
+impl Jacobian for Projected {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+
+    /// ∂r/∂B: w (A g_B + A'(B) g) at the taut points, 0 at the slack ones.
+    fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+        let (a, a_b) = self.projection(x[0]);
+        let mut j = DMatrix::zeros(self.n, 1);
+        for (k, p) in self.taut.iter().enumerate() {
+            let s = self.law.shape(x[0], p.strain);
+            j[(k, 0)] = p.w * (a * s.d_params[1] + a_b * s.force);
+        }
+        Ok(j)
     }
 }
 
@@ -473,6 +531,28 @@ mod tests {
     fn synthetic(law: Law, truth: [f64; 2], strains: &[f64]) -> GroupMember {
         let member = Member::new(strains.to_vec(), strains.iter().map(|&e| law.force(truth, e)).collect());
         GroupMember { name: "SYN".into(), member, literature: [0.2868, 34.62], fixed: [None; 2], start_b: None }
+    }
+
+    #[test]
+    fn the_projected_problem_solved_through_argmin_s_executor_reaches_the_direct_minimum() {
+        // Noisy points of a Funk law, one slack: the two paths must agree on B and on ‖f‖.
+        let truth = [40.0, 25.0];
+        let strains = [0.012, 0.021, 0.034, -0.01];
+        let noise = [0.3, -0.2, 0.25, 0.4];
+        let member = Member::new(
+            strains.to_vec(),
+            strains.iter().zip(noise).map(|(&e, n)| Law::Funk.force(truth, e) + n).collect(),
+        );
+        let mut direct = Projected::new(Law::Funk, &member, None, 0.0);
+        let lm = SolverSettings::default().lm().unwrap();
+        let d = lm.minimize_scalar(&mut direct, 30.0, 100).unwrap();
+        let e = crate::solver::lm::minimize(direct.clone(), DVector::from_element(1, 30.0), lm, 100).unwrap();
+        assert!(d.termination.converged() && e.termination.converged(), "{:?} {:?}", d.termination, e.termination);
+        assert!((e.x[0] - d.x).abs() <= 1e-9 * d.x, "B: Executor {} vs direct {}", e.x[0], d.x);
+        assert!((e.rss.sqrt() - d.fnorm).abs() <= 1e-12 * d.fnorm, "{} vs {}", e.rss.sqrt(), d.fnorm);
+        // The argmin residuals are the direct ones: same norm at any B.
+        let r = direct.apply(&DVector::from_element(1, 20.0)).unwrap();
+        assert!((r.norm() - direct.evaluate(20.0).fnorm).abs() < 1e-12);
     }
 
     fn one(law: Law, m: GroupMember) -> FitReport {
