@@ -4,7 +4,7 @@
 use nalgebra::DVector;
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::solver::dual::{AutoDiff, Real, Residuals};
 use crate::solver::lm::{minimize, LevenbergMarquardt, LmTermination};
 
@@ -346,7 +346,7 @@ pub struct MghRow {
 pub fn certify(problem: &Problem, solver: LevenbergMarquardt) -> Result<MghRow> {
     let x0 = DVector::from_vec(problem.x0.clone());
     let r = minimize(AutoDiff(problem.clone()), x0, solver, 100_000)
-        .map_err(|e| Error::solver(format!("MGH #{} {}", problem.number, problem.name), e))?;
+        .map_err(|e| e.within(format!("MGH #{} {}", problem.number, problem.name)))?;
     let lre = super::nist::lre;
     let lre_f = (problem.f_star > 0.0).then(|| lre(r.rss, problem.f_star));
     let min_lre_x = problem.x_star.as_ref().map(|xs| {

@@ -258,7 +258,7 @@ pub fn certify(data: &Dataset, start: usize, solver: LevenbergMarquardt) -> Resu
     let problem = AutoDiff(NistProblem(data));
     let x0 = DVector::from_vec(data.starts[start - 1].clone());
     let context = format!("NIST {} start {start}", data.name);
-    let r = minimize(problem.clone(), x0, solver, 100_000).map_err(|e| Error::solver(&context, e))?;
+    let r = minimize(problem.clone(), x0, solver, 100_000).map_err(|e| e.within(&context))?;
     let jac = problem.jacobian(&r.x).map_err(|e| Error::solver(&context, e))?;
     let stats = FitStatistics::new(&jac, &r.residuals, Some(&data.y), Sigma::Relative);
     let min_lre_params = r.x.iter().zip(&data.certified).map(|(x, c)| lre(*x, *c)).fold(11.0, f64::min);

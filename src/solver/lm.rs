@@ -507,8 +507,11 @@ pub fn minimize<O: LeastSquaresProblem>(
     x0: DVector<f64>,
     solver: LevenbergMarquardt,
     max_iters: u64,
-) -> std::result::Result<LeastSquaresResult, ArgminError> {
-    let result = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(max_iters)).run()?;
+) -> Result<LeastSquaresResult> {
+    let result = Executor::new(problem, solver)
+        .configure(|s| s.param(x0).max_iters(max_iters))
+        .run()
+        .map_err(|e| Error::solver("Levenberg–Marquardt", e))?;
     let solver = result.solver();
     let work = solver.work.as_ref().expect("init ran");
     let termination = match (solver.termination, result.state().get_termination_reason()) {
@@ -600,14 +603,14 @@ impl LevenbergMarquardt {
         problem: &mut P,
         x0: f64,
         max_iters: u64,
-    ) -> std::result::Result<ScalarResult, ArgminError> {
+    ) -> Result<ScalarResult> {
         let tol = self.tol;
         if !x0.is_finite() {
-            return Err(solver_error(format!("initial parameter is not finite: {x0}")));
+            return Err(Error::numerical("Levenberg–Marquardt on one parameter", format!("initial parameter is not finite: {x0}")));
         }
         let mut at = problem.evaluate(x0);
         if !at.fnorm.is_finite() {
-            return Err(solver_error("residuals are not finite at the initial parameter"));
+            return Err(Error::numerical("Levenberg–Marquardt on one parameter", "residuals are not finite at the initial parameter"));
         }
         let mut out = ScalarResult {
             x: x0,
@@ -628,7 +631,7 @@ impl LevenbergMarquardt {
         let mut region = Region { delta: tol.initial_radius(x0.abs()), par: 0.0 };
         for iteration in 0..max_iters {
             if !(at.jtf.is_finite() && at.jnorm.is_finite()) {
-                return Err(solver_error(format!("Jacobian is not finite at x = {}", out.x)));
+                return Err(Error::numerical("Levenberg–Marquardt on one parameter", format!("Jacobian is not finite at x = {}", out.x)));
             }
             out.iterations += 1;
             let gnorm = if at.jnorm == 0.0 { 0.0 } else { (at.jtf / (at.fnorm * at.jnorm)).abs() };
