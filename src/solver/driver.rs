@@ -307,7 +307,8 @@ fn run_once<O: LeastSquaresProblem + Clone>(problem: &Bounded<O>, u0: DVector<f6
     let fail = |e: ArgminError| Error::solver(format!("{:?} fit", s.kind), e);
     match s.kind {
         SolverKind::Lm => {
-            let r = minimize(problem.clone(), u0, s.lm()?, s.max_iterations).map_err(|e| e.within(format!("{:?} fit", s.kind)))?;
+            let r = minimize(problem.clone(), u0, s.lm()?, s.max_iterations)
+                .map_err(|e| e.within(format!("{:?} fit", s.kind)))?;
             Ok(Run {
                 x: to_x(&r.x),
                 iterations: r.iterations,
