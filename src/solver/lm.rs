@@ -100,6 +100,11 @@ fn solver_error(message: impl std::fmt::Display) -> ArgminError {
     ArgminError::msg(message.to_string())
 }
 
+/// A failure of [`LevenbergMarquardt::minimize_scalar`].
+fn scalar_failure(message: impl Into<String>) -> Error {
+    Error::numerical("Levenberg–Marquardt on one parameter", message)
+}
+
 /// Smallest positive normal double, MINPACK's `dwarf`.
 const DWARF: f64 = f64::MIN_POSITIVE;
 
@@ -606,17 +611,11 @@ impl LevenbergMarquardt {
     ) -> Result<ScalarResult> {
         let tol = self.tol;
         if !x0.is_finite() {
-            return Err(Error::numerical(
-                "Levenberg–Marquardt on one parameter",
-                format!("initial parameter is not finite: {x0}"),
-            ));
+            return Err(scalar_failure(format!("initial parameter is not finite: {x0}")));
         }
         let mut at = problem.evaluate(x0);
         if !at.fnorm.is_finite() {
-            return Err(Error::numerical(
-                "Levenberg–Marquardt on one parameter",
-                "residuals are not finite at the initial parameter",
-            ));
+            return Err(scalar_failure("residuals are not finite at the initial parameter"));
         }
         let mut out = ScalarResult {
             x: x0,
@@ -637,10 +636,7 @@ impl LevenbergMarquardt {
         let mut region = Region { delta: tol.initial_radius(x0.abs()), par: 0.0 };
         for iteration in 0..max_iters {
             if !(at.jtf.is_finite() && at.jnorm.is_finite()) {
-                return Err(Error::numerical(
-                    "Levenberg–Marquardt on one parameter",
-                    format!("Jacobian is not finite at x = {}", out.x),
-                ));
+                return Err(scalar_failure(format!("Jacobian is not finite at x = {}", out.x)));
             }
             out.iterations += 1;
             let gnorm = if at.jnorm == 0.0 { 0.0 } else { (at.jtf / (at.fnorm * at.jnorm)).abs() };
