@@ -43,6 +43,15 @@ pub enum Error {
         /// What an admissible value is.
         reason: String,
     },
+    /// An output folder that a job cannot take: in use, holding another job's files, or not a
+    /// folder.
+    #[error("{path}: {reason}")]
+    Folder {
+        /// The folder (or the file in it that is in the way).
+        path: PathBuf,
+        /// Why, and what to do instead.
+        reason: String,
+    },
     /// A solver was configured with an inadmissible setting.
     #[error("solver setting `{setting}` = {value}: {reason}")]
     Config {

@@ -13,6 +13,7 @@ use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::{run_experiment, Experiment, Loading};
 use talus::export::{tables, text, write_experiment};
 use talus::geometry::atlas::Atlas;
+use talus::io::job::{Job, JobSpec, Reuse};
 use talus::io::write_atomic;
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
@@ -53,6 +54,10 @@ enum Command {
         /// Skip the figures and report.md (most of the wall time); `talus plot` draws them later.
         #[arg(long)]
         no_figures: bool,
+        /// Take a folder that holds another job's files by emptying it first (never one holding
+        /// the current folder, a .git or an input of this job).
+        #[arg(long)]
+        force: bool,
     },
     /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
     ///
@@ -149,8 +154,12 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
         /// Complete an interrupted run in the output folder without recomputing its samples.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
+        /// Take a folder that holds another job's files by emptying it first (never one holding
+        /// the current folder, a .git or an input of this job).
+        #[arg(long)]
+        force: bool,
     },
     /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
     ///
@@ -168,6 +177,10 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Take a folder that holds another job's files by emptying it first (never one holding
+        /// the current folder, a .git or an input of this job).
+        #[arg(long)]
+        force: bool,
     },
     /// Identify attachment geometry from target outcomes: an outer least-squares fit over
     /// named, bounded atlas parameters whose inner loop is the whole pipeline.
@@ -183,9 +196,13 @@ enum Command {
     Identify {
         /// Identification TOML (see experiments/identify_paper.toml).
         file: PathBuf,
-        /// Folder for identify.json [default: results/<name>/].
+        /// Folder for identify.json and identified_atlas.toml [default: results/<name>/].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Take a folder that holds another job's files by emptying it first (never one holding
+        /// the current folder, a .git or an input of this job).
+        #[arg(long)]
+        force: bool,
     },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
     ///
@@ -280,19 +297,25 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
-        Command::Run { experiment, out, no_figures } => run_command(&experiment, out, !no_figures),
+        Command::Run { experiment, out, no_figures, force } => {
+            run_command(&experiment, out, !no_figures, reuse(false, force))
+        }
         Command::Calibrate { atlas, law, out, solver } => calibrate_command(&atlas, law, &out, solver.settings()),
         Command::FitLaw { data, law, start, absolute_sigma, out, solver } => {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
-        Command::Study { study, out, threads, samples, seed, resume } => {
-            study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, resume)
+        Command::Study { study, out, threads, samples, seed, resume, force } => {
+            study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, reuse(resume, force))
         }
-        Command::Batch { atlases, experiment, out } => batch_command(&atlases, experiment.as_deref(), &out),
-        Command::Identify { file, out } => identify_command(&file, out),
+        Command::Batch { atlases, experiment, out, force } => {
+            batch_command(&atlases, experiment.as_deref(), &out, reuse(false, force))
+        }
+        Command::Identify { file, out, force } => identify_command(&file, out, reuse(false, force)),
         Command::Plot { results } => {
+            let job = Job::reopen(&results, "run")?;
             let figures = talus::export::plot(&results)?;
+            job.finish()?;
             for f in &figures {
                 println!("{}/figures/{}.{{svg,png}}: {}", results.display(), f.stem, f.caption);
             }
@@ -309,13 +332,46 @@ fn run() -> anyhow::Result<()> {
     }
 }
 
-fn run_command(path: &Path, out: Option<PathBuf>, figures: bool) -> anyhow::Result<()> {
+fn reuse(resume: bool, force: bool) -> Reuse {
+    match (resume, force) {
+        (_, true) => Reuse::Force,
+        (true, false) => Reuse::Resume,
+        (false, false) => Reuse::Replace,
+    }
+}
+
+/// Takes the output folder of a job: its lock and manifest (see `talus::io::job`).
+fn open_job(out: &Path, kind: &'static str, main: &Path, inputs: Vec<PathBuf>, reuse: Reuse) -> anyhow::Result<Job> {
+    let spec = JobSpec {
+        kind,
+        main: main.to_path_buf(),
+        inputs,
+        command: std::env::args().skip(1).collect(),
+        resumable: kind == "study",
+    };
+    Ok(Job::open(out, &spec, reuse)?)
+}
+
+/// Refuses an output file that is one of the command's inputs (`--out` naming the atlas).
+fn refuse_input_as_output(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<()> {
+    for o in outputs {
+        let Ok(o_real) = std::fs::canonicalize(o) else { continue };
+        if let Some(i) = inputs.iter().find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == o_real)) {
+            bail!("{}: is an input of this command ({}); it would be overwritten: write elsewhere", o.display(), i.display());
+        }
+    }
+    Ok(())
+}
+
+fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -> anyhow::Result<()> {
     let start = Instant::now();
     let experiment = Experiment::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
+    let job = open_job(&out, "run", path, experiment.inputs(), reuse)?;
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
     let compute = start.elapsed();
     let summary = write_experiment(&experiment, &result, &out, figures)?;
+    job.finish()?;
     print!("{}", text::table(&summary, &result));
     println!(
         "wrote {} ({:.1} ms computing, {:.1} ms in all)",
@@ -338,12 +394,20 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
     println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
     print!("{}", text::fit_table(&calibration.fits, ""));
-    let dir = out.parent().unwrap_or(Path::new(""));
-    write_atomic(&dir.join("fitted.csv"), &tables::fitted_csv(&calibration.fits))?;
-    write_atomic(&dir.join("targets.csv"), &tables::targets_csv(&calibration.targets))?;
+    // The tables are named after FILE (X.json: X.csv and X_targets.csv), so that two
+    // calibrations into one folder keep their own.
+    let fits_csv = out.with_extension("csv");
+    let stem = out.file_stem().map_or("fitted".into(), |s| s.to_string_lossy().into_owned());
+    let targets_csv = out.with_file_name(format!("{stem}_targets.csv"));
+    if out.extension().is_none_or(|e| e != "json") {
+        bail!("--out {}: the fitted model is a .json file", out.display());
+    }
+    refuse_input_as_output(&[out, &fits_csv, &targets_csv], &[atlas_path])?;
+    write_atomic(&fits_csv, &tables::fitted_csv(&calibration.fits))?;
+    write_atomic(&targets_csv, &tables::targets_csv(&calibration.targets))?;
     // A fit that cannot be used yields no fitted.json: the tables above say why.
     let fitted = FittedModel::new(&atlas, &settings, &calibration)
-        .with_context(|| format!("no {} written; see {}", out.display(), dir.join("fitted.csv").display()))?;
+        .with_context(|| format!("no {} written; see {}", out.display(), fits_csv.display()))?;
     write_atomic(out, fitted.to_json().as_bytes())?;
     println!("wrote {}", out.display());
     Ok(())
@@ -364,6 +428,7 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
     };
     match &out {
         Some(file) => {
+            refuse_input_as_output(&[file], &[path])?;
             write_atomic(file, &csv)?;
             let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
                 Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
@@ -402,6 +467,9 @@ fn fit_law_command(
 ) -> anyhow::Result<()> {
     let data = TensileData::from_csv(path)?;
     let report = fit_law(&data, law, start, solver, absolute_sigma)?;
+    for w in &report.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
     let f = &report.fit;
     let st = &f.statistics;
     println!("{} ({} points), law {}", path.display(), f.n_points, report.law.formula());
@@ -422,11 +490,12 @@ fn fit_law_command(
         println!("other minimum: A = {}, B = {}, RSS = {:.6e} ({} starts)", m.params[0], m.params[1], m.rss, m.starts);
     }
     if let Some(out) = out {
+        refuse_input_as_output(&[out], &[path])?;
         write_atomic(out, serde_json::to_string_pretty(&report)?.as_bytes())?;
         println!("wrote {}", out.display());
     }
-    if !f.status.usable() {
-        bail!("the fit cannot be used: {}", f.status.text());
+    if !f.status.usable() || f.status == talus::calibration::ligament::FitStatus::Underdetermined {
+        bail!("the fit cannot be used: {} ({})", f.status.text(), f.termination.text);
     }
     Ok(())
 }
@@ -469,25 +538,33 @@ fn study_command(
     out: Option<PathBuf>,
     threads: Option<usize>,
     overrides: talus::studies::Overrides,
-    resume: bool,
+    reuse: Reuse,
 ) -> anyhow::Result<()> {
     use talus::studies::{run_study, RunOptions, Study};
     let start = Instant::now();
     let study = Study::from_file(path, &overrides)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
-    let summary = run_study(&study, &RunOptions { out: out.clone(), threads, resume, progress: true })?;
+    let options = RunOptions { out: out.clone(), threads, resume: reuse == Reuse::Resume, progress: true };
+    options.validate()?;
+    let job = open_job(&out, "study", path, study.inputs(), reuse)?;
+    let summary = run_study(&study, &options)?;
     talus::export::study::write_study(&out, &summary)?;
+    job.finish()?;
     print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
     println!("wrote {}", out.display());
     Ok(())
 }
 
-fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyhow::Result<()> {
+fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, reuse: Reuse) -> anyhow::Result<()> {
     use talus::studies::batch::{atlas_files, run_batch};
     let files = atlas_files(atlases)?;
     let experiment = experiment.map(Experiment::from_file).transpose()?;
+    let mut inputs = files.clone();
+    inputs.extend(experiment.iter().flat_map(|e| e.inputs()));
+    let job = open_job(out, "batch", atlases, inputs, reuse)?;
     let results = run_batch(&files, experiment.as_ref());
     talus::export::batch::write_batch(out, &results, experiment.as_ref())?;
+    job.finish()?;
     let failed: Vec<String> = results
         .iter()
         .filter_map(|r| r.outcome.as_ref().err().map(|e| format!("{}: {}", r.subject, e.chain())))
@@ -514,13 +591,28 @@ fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path) -> anyho
     Ok(())
 }
 
-fn identify_command(path: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+fn identify_command(path: &Path, out: Option<PathBuf>, reuse: Reuse) -> anyhow::Result<()> {
     let id = talus::identify::Identification::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&id.file.name));
+    let job = open_job(&out, "identify", path, id.inputs(), reuse)?;
     let (report, atlas) = talus::identify::identify(&id)?;
-    write_atomic(Path::new(&report.atlas_file), atlas.to_toml_string().as_bytes())?;
+    let toml = atlas.to_toml_string();
+    write_atomic(&out.join(&report.atlas_file), toml.as_bytes())?;
     write_atomic(&out.join("identify.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    job.finish()?;
     print!("{}", text::identify_report(&report));
-    println!("wrote {} and {}", report.atlas_file, out.join("identify.json").display());
+    println!("wrote {} and {}", out.join(&report.atlas_file).display(), out.join("identify.json").display());
+    if let Some(copy) = &report.copied_to {
+        write_atomic(Path::new(copy), toml.as_bytes())?;
+        println!("copied the identified atlas to {copy} (write_atlas)");
+    }
+    if !report.termination.converged {
+        bail!(
+            "the identification did not converge ({}): {} holds its last point{}",
+            report.termination.text,
+            out.join(&report.atlas_file).display(),
+            if id.copy_path().is_some() { "; not copied to write_atlas" } else { "" }
+        );
+    }
     Ok(())
 }

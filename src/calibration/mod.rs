@@ -148,7 +148,10 @@ impl CalibrationSettings {
                 return Err(bad(&format!("displacements_mm[{j}]"), format!("{d:?}"), "must be finite"));
             }
         }
-        self.solver.validate()?;
+        self.solver.validate().map_err(|e| match e {
+            Error::Config { setting, value, reason } => bad(&format!("solver.{setting}"), value, reason),
+            other => other,
+        })?;
         for (name, b) in [("bounds.A", self.bounds.a), ("bounds.B", self.bounds.b)] {
             let [lo, hi] = b.pair();
             if lo.is_nan() || hi.is_nan() || lo >= hi {
@@ -245,6 +248,24 @@ pub fn calibrate_reusing(
 ) -> Result<Calibration> {
     settings.validate(atlas, Path::new("calibration settings"))?;
     let targets = Targets::compute(atlas, settings.law, &settings.displacements_mm);
+    for (spec, t) in atlas.ligaments.iter().zip(&targets.ligaments) {
+        if let Some(p) = t.points.iter().find(|p| !(p.force_3d.is_finite() && p.force_3d_sag.is_finite())) {
+            return Err(Error::invalid(
+                "atlas",
+                &format!("ligament {}", spec.name),
+                "A",
+                format!("{:?} (B = {:?})", spec.a, spec.b),
+                &format!(
+                    "the 3D force at the displacement {:?} mm overflows ({}): A or B is too large",
+                    p.displacement, p.force_3d
+                ),
+            ));
+        }
+    }
+    let fit_context = |i: usize| {
+        let spec = &atlas.ligaments[i];
+        format!("fitting ligament {} (literature A = {:?}, B = {:?})", spec.name, spec.a, spec.b)
+    };
     let bounds: LawBounds = [settings.bounds.a.pair(), settings.bounds.b.pair()];
     let member = |i: usize| {
         let spec = &atlas.ligaments[i];
@@ -270,9 +291,9 @@ pub fn calibrate_reusing(
         let members: Vec<GroupMember> = idx.iter().map(|&i| member(i)).collect();
         let mut flags = [false; 2];
         flags[tie.parameter.index()] = true;
-        for (i, report) in
-            idx.into_iter().zip(fit_group(settings.law, &members, flags, &bounds, &settings.solver, Sigma::Relative)?)
-        {
+        let reports = fit_group(settings.law, &members, flags, &bounds, &settings.solver, Sigma::Relative)
+            .map_err(|e| e.within(format!("fitting the ligaments tied in {:?}", tie.ligaments)))?;
+        for (i, report) in idx.into_iter().zip(reports) {
             fits[i] = Some(report);
         }
     }
@@ -287,9 +308,9 @@ pub fn calibrate_reusing(
         });
         *slot = match reused {
             Some(fit) => Some(fit),
-            None => {
-                fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver, Sigma::Relative)?.pop()
-            }
+            None => fit_group(settings.law, &[member(i)], [false; 2], &bounds, &settings.solver, Sigma::Relative)
+                .map_err(|e| e.within(fit_context(i)))?
+                .pop(),
         };
     }
     Ok(Calibration { targets, fits: fits.into_iter().map(|f| f.expect("every ligament fitted")).collect() })

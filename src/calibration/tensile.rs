@@ -73,7 +73,54 @@ impl TensileData {
             return Err(parse(format!("{} data rows; a two-parameter law needs at least 2", strain.len())));
         }
         let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        Ok(TensileData { name, strain, force, sigma: si.map(|_| sigma) })
+        let data = TensileData { name, strain, force, sigma: si.map(|_| sigma) };
+        data.check(path)?;
+        Ok(data)
+    }
+
+    /// Whether a ligament law can describe the data: Err if it cannot (no tension at a
+    /// positive strain, a constant force or strain), else the warnings (negative forces,
+    /// tension at no strain, strains that look like percent). `source` names the data in errors.
+    pub fn check(&self, source: &Path) -> Result<Vec<String>> {
+        let refuse = |field: &str, value: String, reason: &str| Error::invalid(source, "data", field, value, reason);
+        let range = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        let (f_lo, f_hi) = range(&self.force);
+        let (e_lo, e_hi) = range(&self.strain);
+        if self.strain.len() != self.force.len() || self.sigma.as_ref().is_some_and(|s| s.len() != self.strain.len()) {
+            return Err(refuse("strain", format!("{} values", self.strain.len()), "strain, force_n and sigma_n need one value per row"));
+        }
+        if let Some(bad) = self.strain.iter().chain(&self.force).chain(self.sigma.iter().flatten()).find(|v| !v.is_finite()) {
+            return Err(refuse("force_n", bad.to_string(), "every value must be finite"));
+        }
+        if let Some(s) = self.sigma.iter().flatten().find(|s| **s <= 0.0) {
+            return Err(refuse("sigma_n", s.to_string(), "every sigma must be > 0"));
+        }
+        if f_lo == f_hi {
+            return Err(refuse("force_n", format!("{f_lo} in every row"), "a constant force carries no stiffness: a ligament law cannot describe it"));
+        }
+        if e_lo == e_hi {
+            return Err(refuse("strain", format!("{e_lo} in every row"), "a single strain cannot determine a law"));
+        }
+        if !self.strain.iter().zip(&self.force).any(|(&e, &f)| e > 0.0 && f > 0.0) {
+            return Err(refuse(
+                "force_n",
+                format!("{f_lo} .. {f_hi}"),
+                "no row has force_n > 0 at strain > 0: a tension-only law (F > 0 only for eps > 0) cannot describe it",
+            ));
+        }
+        let mut warnings = Vec::new();
+        let negative = self.force.iter().filter(|&&f| f < 0.0).count();
+        if negative > 0 {
+            warnings.push(format!("{negative} row(s) have force_n < 0 (down to {f_lo} N), which a tension-only law cannot reach"));
+        }
+        let unstrained = self.strain.iter().zip(&self.force).filter(|(&e, &f)| e <= 0.0 && f > 0.0).count();
+        if unstrained > 0 {
+            warnings.push(format!("{unstrained} row(s) have force_n > 0 at strain <= 0, where the law's force is 0"));
+        }
+        if e_hi > 1.0 {
+            warnings.push(format!("the largest strain is {e_hi} (> 1, a doubled length): strains look like percent; give fractions (0.01 = 1 %)"));
+        }
+        Ok(warnings)
     }
 
     /// A start for (A, B) read off the data: the largest point lies on the law.
@@ -108,6 +155,8 @@ pub struct LawFitReport {
     pub sigma: Sigma,
     /// The fit and its statistics.
     pub fit: FitReport,
+    /// What in the data the law cannot describe (negative forces, percent strains…).
+    pub warnings: Vec<String>,
 }
 
 /// Fits `law` to the data from `start` (or the data's own start), with positive parameters.
@@ -118,6 +167,7 @@ pub fn fit_law(
     solver: &SolverSettings,
     absolute_sigma: bool,
 ) -> Result<LawFitReport> {
+    let warnings = data.check(Path::new(&data.name))?;
     let start = start.unwrap_or_else(|| data.default_start(law));
     let weight = match &data.sigma {
         Some(s) => s.iter().map(|v| 1.0 / v).collect(),
@@ -139,7 +189,7 @@ pub fn fit_law(
         start_b: None,
     };
     let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)?.remove(0);
-    Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit })
+    Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit, warnings })
 }
 
 #[cfg(test)]
@@ -183,6 +233,24 @@ mod tests {
         assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("sigma_n"));
         let (_d, path) = write("strain,force_n\n0.01,nan\n0.02,1\n");
         assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("finite"));
+    }
+
+    #[test]
+    fn data_a_law_cannot_describe_is_refused_or_warned_about() {
+        for (text, expect) in [
+            ("strain,force_n\n0.01,-1\n0.02,-2\n0.03,-5\n", "no row has force_n > 0 at strain > 0"),
+            ("strain,force_n\n0.01,5\n0.02,5\n0.03,5\n", "a constant force"),
+            ("strain,force_n\n0.02,1\n0.02,2\n", "a single strain"),
+        ] {
+            let (_d, path) = write(text);
+            let e = TensileData::from_csv(&path).unwrap_err().to_string();
+            assert!(e.contains("specimen.csv") && e.contains(expect), "{e}");
+        }
+        let (_d, path) = write("strain,force_n\n1,0.5\n2,2\n3,4\n4,8\n5,-1\n");
+        let data = TensileData::from_csv(&path).unwrap();
+        let r = fit_law(&data, Law::Funk, None, &SolverSettings::default(), false).unwrap();
+        assert!(r.warnings.iter().any(|w| w.contains("look like percent")), "{:?}", r.warnings);
+        assert!(r.warnings.iter().any(|w| w.contains("force_n < 0")), "{:?}", r.warnings);
     }
 
     #[test]

@@ -286,6 +286,11 @@ impl Experiment {
         Ok(())
     }
 
+    /// Every file the experiment reads: itself and its atlas.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        vec![self.path.clone(), self.atlas_path.clone()]
+    }
+
     /// The calibration settings of this experiment.
     pub fn calibration_settings(&self) -> CalibrationSettings {
         let c = &self.file.calibration;

@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::report::FigureFile;
-use super::tables::SWEEP_TEXT_COLUMNS;
+use super::tables::{SWEEP_OPTIONAL_COLUMNS, SWEEP_TEXT_COLUMNS};
 use super::{read_summary, write_atomic};
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
@@ -228,8 +228,9 @@ pub struct SweepTable {
 }
 
 impl SweepTable {
-    /// Reads a sweep CSV, keeping the accepted rows.
-    pub fn from_csv(path: &Path) -> Result<SweepTable> {
+    /// Reads a sweep CSV whole, keeping the accepted rows: it must hold `steps` rows (the
+    /// summary's count), each with every column, and an accepted row's numbers must be finite.
+    pub fn from_csv(path: &Path, steps: usize) -> Result<SweepTable> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
         let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
         let columns: Vec<String> =
@@ -237,23 +238,35 @@ impl SweepTable {
         let accepted =
             columns.iter().position(|c| c == "accepted").ok_or_else(|| parse("no `accepted` column".into()))?;
         let mut rows = Vec::new();
+        let mut count = 0;
         for record in reader.records() {
             let record = record.map_err(|e| parse(e.to_string()))?;
-            if record.get(accepted) != Some("true") {
-                continue;
+            count += 1;
+            let line = record.position().map_or(0, |p| p.line());
+            match record.get(accepted) {
+                Some("true") => {}
+                Some("false") => continue,
+                v => return Err(parse(format!("line {line}: `accepted` = {v:?} is neither true nor false"))),
             }
             let row = record
                 .iter()
                 .enumerate()
                 .map(|(i, v)| match v {
                     _ if SWEEP_TEXT_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
-                    "" => Ok(f64::NAN),
+                    "" if SWEEP_OPTIONAL_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
                     "true" => Ok(1.0),
                     "false" => Ok(0.0),
-                    _ => v.parse::<f64>().map_err(|_| parse(format!("{v:?} in `{}` is not a number", columns[i]))),
+                    _ => v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                        parse(format!("line {line}: `{}` = {v:?} is not a finite number in an accepted row", columns[i]))
+                    }),
                 })
                 .collect::<Result<Vec<f64>>>()?;
             rows.push(row);
+        }
+        if count != steps {
+            return Err(parse(format!(
+                "{count} rows where its summary.json has {steps} steps: the file is truncated or from another run"
+            )));
         }
         Ok(SweepTable { columns, rows })
     }
@@ -489,7 +502,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
     let tables: Vec<SweepTable> = summary
         .simulations
         .iter()
-        .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name))))
+        .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name)), s.steps))
         .collect::<Result<_>>()?;
     let names: Vec<String> = base.atlas.ligaments.iter().map(|l| l.name.clone()).collect();
     for (s, t) in summary.simulations.iter().zip(&tables) {
@@ -853,7 +866,7 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 written.extend(save(&fig, &out, &format!("tornado_{}", safe(output)))?);
             }
             Analysis::MonteCarlo { statistics } => {
-                let table = SweepTable::from_samples(&dir.join("samples.csv"))?;
+                let table = SweepTable::from_samples(&dir.join("samples.csv"), summary.evaluated)?;
                 let values: Vec<f64> =
                     table.column(output).unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
                 let st = &statistics[o];
@@ -912,19 +925,37 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
 }
 
 impl SweepTable {
-    /// The `ok` rows of a study's samples.csv, by column (message column dropped).
-    pub fn from_samples(path: &Path) -> Result<SweepTable> {
+    /// The `ok` rows of a study's samples.csv, by column (message column dropped); the file
+    /// must hold `samples` rows, each with every column, and an `ok` row's numbers be finite.
+    pub fn from_samples(path: &Path, samples: usize) -> Result<SweepTable> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
         let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
         let all: Vec<String> = reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
         let keep: Vec<usize> = (0..all.len()).filter(|&i| all[i] != "status" && all[i] != "message").collect();
         let mut rows = Vec::new();
+        let mut count = 0;
         for record in reader.records() {
             let record = record.map_err(|e| parse(e.to_string()))?;
+            count += 1;
             if record.get(1) != Some("ok") {
                 continue;
             }
-            rows.push(keep.iter().map(|&i| record.get(i).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)).collect());
+            let line = record.position().map_or(0, |p| p.line());
+            let row = keep
+                .iter()
+                .map(|&i| {
+                    let v = record.get(i).unwrap_or("");
+                    v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                        parse(format!("line {line}: `{}` = {v:?} is not a finite number in an `ok` row", all[i]))
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        if count != samples {
+            return Err(parse(format!(
+                "{count} rows where its summary.json has {samples} samples: the file is truncated or from another run"
+            )));
         }
         Ok(SweepTable { columns: keep.iter().map(|&i| all[i].clone()).collect(), rows })
     }

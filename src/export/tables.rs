@@ -39,6 +39,9 @@ pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
 /// Text columns of a sweep table (everything else is a number or a boolean).
 pub const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
 
+/// Columns of a sweep table that may be empty in an accepted row (no census was asked for).
+pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
+
 /// One row per load (or prescribed angle): the external moment (the reaction under angle
 /// control), pose in the paper's sense (θ \[deg\], plantarflexion positive), the residual
 /// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a

@@ -120,8 +120,11 @@ pub struct IdentifyFile {
     /// Finite-difference step of the sensitivities [parameter units].
     #[serde(default = "default_step")]
     pub step: f64,
-    /// Where to write the identified atlas, relative to this file.
-    pub write_atlas: PathBuf,
+    /// Where to copy the identified atlas as well (relative to this file), once the
+    /// identification has converged; it is always written to the output folder as
+    /// [`IDENTIFIED_ATLAS`]. Never one of the identification's inputs.
+    #[serde(default)]
+    pub write_atlas: Option<PathBuf>,
     /// Count a geometry whose ligament fits end on a bound (a ligament calibrated to A = 0,
     /// i.e. removed) as a failed evaluation, so that the identification keeps every ligament.
     #[serde(default = "yes")]
@@ -267,6 +270,22 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
 }
 
 impl Identification {
+    /// Every file the identification reads: itself, the experiment and its atlas, the
+    /// starting atlas and the curves.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let dir = self.path.parent().unwrap_or(Path::new("."));
+        let mut files = vec![self.path.clone()];
+        files.extend(self.problem.experiment.inputs());
+        files.extend(self.file.curves.iter().map(|c| dir.join(&c.file)));
+        files.dedup();
+        files
+    }
+
+    /// Where `write_atlas` asks for a copy of the identified atlas.
+    pub fn copy_path(&self) -> Option<PathBuf> {
+        self.file.write_atlas.as_ref().map(|w| self.path.parent().unwrap_or(Path::new(".")).join(w))
+    }
+
     /// Reads and checks an identification file.
     pub fn from_file(path: &Path) -> Result<Identification> {
         let file: IdentifyFile = read_toml(path, "identification TOML")?;
@@ -371,7 +390,19 @@ impl Identification {
             reject_bound_fits: file.reject_bound_fits,
             runs: Default::default(),
         };
-        Ok(Identification { path: path.to_path_buf(), file, problem, bounds })
+        let id = Identification { path: path.to_path_buf(), file, problem, bounds };
+        if let Some(copy) = id.copy_path().and_then(|c| std::fs::canonicalize(c).ok()) {
+            if let Some(input) = id.inputs().into_iter().find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == copy)) {
+                return Err(Error::invalid(
+                    path,
+                    "identification",
+                    "write_atlas",
+                    format!("{:?}", id.file.write_atlas.as_ref().map_or(String::new(), |w| w.display().to_string())),
+                    &format!("is {}, an input of this identification, which it would overwrite: name another file", input.display()),
+                ));
+            }
+        }
+        Ok(id)
     }
 }
 
@@ -452,9 +483,16 @@ pub struct IdentifyReport {
     pub starts: usize,
     /// Wall time \[s\].
     pub seconds: f64,
-    /// Where the identified atlas was written.
+    /// The identified atlas's file in the output folder ([`IDENTIFIED_ATLAS`]).
     pub atlas_file: String,
+    /// Where it was copied as well (`write_atlas`), if the file asks and the outer solver
+    /// converged.
+    #[serde(default)]
+    pub copied_to: Option<String>,
 }
+
+/// The identified atlas's file name in the output folder.
+pub const IDENTIFIED_ATLAS: &str = "identified_atlas.toml";
 
 /// Runs an identification and writes the identified atlas with its provenance.
 pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
@@ -554,7 +592,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .collect::<Option<Vec<f64>>>()
         .map(|v| rms(&mut v.into_iter()));
     let seconds = start.elapsed().as_secs_f64();
-    let atlas_file = id.path.parent().unwrap_or(Path::new(".")).join(&id.file.write_atlas);
+    let copied_to = id.copy_path().filter(|_| outcome.termination.converged);
     atlas.meta.name = format!("{}-identified", p.experiment.atlas.meta.name);
     atlas.meta.source = format!(
         "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
@@ -570,7 +608,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         outcome.termination.code,
         p.experiment.atlas.meta.source
     );
-    atlas.validate(&atlas_file)?;
+    atlas.validate(Path::new(IDENTIFIED_ATLAS))?;
     let report = IdentifyReport {
         name: id.file.name.clone(),
         experiment: p.experiment.path.display().to_string(),
@@ -587,7 +625,8 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         pipeline_runs: p.runs.load(std::sync::atomic::Ordering::Relaxed),
         starts: id.file.starts,
         seconds,
-        atlas_file: atlas_file.display().to_string(),
+        atlas_file: IDENTIFIED_ATLAS.to_string(),
+        copied_to: copied_to.map(|p| p.display().to_string()),
     };
     Ok((report, atlas))
 }

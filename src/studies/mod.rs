@@ -204,6 +204,13 @@ impl Study {
         Ok(Study { path: path.to_path_buf(), file, experiment, parameters, outputs, design })
     }
 
+    /// Every file the study reads: itself, its experiment and atlas.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut files = vec![self.path.clone()];
+        files.extend(self.experiment.inputs());
+        files
+    }
+
     /// Runs the pipeline for one perturbation; Err carries the reason the sample failed.
     pub fn evaluate(&self, deltas: &[f64], solver: &EquilibriumSolver) -> Result<Evaluated> {
         perturbed_outputs(&self.experiment, &self.parameters, deltas, &self.outputs, solver)
@@ -234,6 +241,26 @@ pub struct RunOptions {
     pub resume: bool,
     /// Show a progress bar on a terminal.
     pub progress: bool,
+}
+
+impl RunOptions {
+    /// Checks the thread count: 1 to [`THREADS_PER_CORE`] per core of this machine.
+    pub fn validate(&self) -> Result<()> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        match self.threads {
+            Some(t) if t == 0 || t > THREADS_PER_CORE * cores => Err(Error::invalid(
+                "command line",
+                "study",
+                "--threads",
+                t.to_string(),
+                &format!(
+                    "must be between 1 and {} ({THREADS_PER_CORE} per core of this machine)",
+                    THREADS_PER_CORE * cores
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// What a study run wrote.
@@ -317,39 +344,53 @@ const CHUNK: usize = 512;
 /// Longest time between two syncs of samples.csv to the disk.
 const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
-/// Reads the complete rows of samples.csv, returning them and the byte length they cover.
+/// Reads samples.csv whole, returning its rows and the byte length they cover. Only its last
+/// line may be incomplete (a run interrupted while writing it; it is dropped); any other row
+/// that is not a sample of this study, in order, is an error naming its line.
 fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<SampleRow>, usize)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
     let head = csv_line(header);
+    let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
     if !bytes.starts_with(&head) {
-        return Err(Error::Parse {
-            path: path.to_path_buf(),
-            format: "study samples CSV",
-            message: "its header does not match this study: remove the folder or run without --resume".into(),
-        });
+        return Err(parse("its header does not match this study: remove the folder or run without --resume".into()));
     }
     let mut rows = Vec::new();
     let mut offset = head.len();
     let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(&bytes[head.len()..]);
     let mut rec = csv::StringRecord::new();
-    while reader.read_record(&mut rec).unwrap_or(false) {
-        // Only whole lines count: an interrupted run may have left the last one half written.
-        let end = head.len() + reader.position().byte() as usize;
-        if bytes.get(end.wrapping_sub(1)) != Some(&b'\n') || rec.len() != header.len() {
-            break;
+    loop {
+        let line = rows.len() + 2;
+        match reader.read_record(&mut rec) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => return Err(parse(format!("line {line}: {e}"))),
         }
-        let index: usize = match rec[0].parse() {
-            Ok(i) if i == rows.len() => i,
-            _ => break,
-        };
-        let outs: Vec<f64> =
-            (header.len() - outputs..header.len()).map(|i| rec[i].parse().unwrap_or(f64::NAN)).collect();
+        let end = head.len() + reader.position().byte() as usize;
+        if bytes.get(end.wrapping_sub(1)) != Some(&b'\n') {
+            if end >= bytes.len() {
+                break; // the half-written last line of an interrupted run
+            }
+            return Err(parse(format!("line {line}: not a whole line")));
+        }
+        let bad = |what: String| parse(format!("line {line}: {what}; the file was changed or is from another run"));
+        if rec.len() != header.len() {
+            return Err(bad(format!("{} fields where the header has {}", rec.len(), header.len())));
+        }
+        if rec[0].parse::<usize>().ok() != Some(rows.len()) {
+            return Err(bad(format!("`index` = {:?} where sample {} comes next", &rec[0], rows.len())));
+        }
         let status = match &rec[1] {
             "ok" => SampleStatus::Ok,
             "partial" => SampleStatus::Partial,
-            _ => SampleStatus::Failed,
+            "failed" => SampleStatus::Failed,
+            other => return Err(bad(format!("`status` = {other:?} is none of ok, partial, failed"))),
         };
-        rows.push(SampleRow { index, status, message: rec[2].to_string(), outputs: outs });
+        let mut outs = Vec::with_capacity(outputs);
+        for i in header.len() - outputs..header.len() {
+            let v = rec[i].parse::<f64>().ok().filter(|v| status != SampleStatus::Ok || v.is_finite());
+            outs.push(v.ok_or_else(|| bad(format!("`{}` = {:?} is not a finite number in an `ok` row", header[i], &rec[i])))?);
+        }
+        rows.push(SampleRow { index: rows.len(), status, message: rec[2].to_string(), outputs: outs });
         offset = end;
     }
     Ok((rows, offset))
@@ -358,19 +399,7 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
 /// the analysis goes to `out/summary.json` (`export::study` writes its table and figures).
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if let Some(t) = opts.threads.filter(|&t| t == 0 || t > THREADS_PER_CORE * cores) {
-        return Err(Error::invalid(
-            "command line",
-            "study",
-            "--threads",
-            t.to_string(),
-            &format!(
-                "must be between 1 and {} ({THREADS_PER_CORE} per core of this machine)",
-                THREADS_PER_CORE * cores
-            ),
-        ));
-    }
+    opts.validate()?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let samples_path = out.join("samples.csv");

@@ -1,5 +1,7 @@
-//! File helpers shared by every layer that writes: atomic writes and CSV bytes. A leaf: it
-//! imports nothing of talus but the error type.
+//! File helpers shared by every layer that writes: atomic writes, CSV bytes and the output
+//! folder of a job. A leaf: it imports nothing of talus but the error type.
+
+pub mod job;
 
 use std::io::Write;
 use std::path::Path;
@@ -7,14 +9,42 @@ use std::path::Path;
 use crate::error::{Error, Result};
 
 /// Writes a file through a temporary sibling and a rename, so a reader never sees half of it.
+/// Only a regular file is ever replaced: a symlink, a FIFO, a device or a folder in the way is
+/// an error.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
+    refuse_special(path)?;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let mut file = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, "cannot create", e))?;
+    let _ = std::fs::remove_file(&tmp);
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(|e| Error::io(&tmp, "cannot create", e))?;
     file.write_all(contents).and_then(|_| file.sync_all()).map_err(|e| Error::io(&tmp, "cannot write", e))?;
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, "cannot move into place", e))
+}
+
+/// An error if `path` exists and is anything but a regular file (checked without following a
+/// symlink), so that no write replaces it.
+pub fn refuse_special(path: &Path) -> Result<()> {
+    let Ok(meta) = std::fs::symlink_metadata(path) else { return Ok(()) };
+    let kind = meta.file_type();
+    let what = if kind.is_file() {
+        return Ok(());
+    } else if kind.is_symlink() {
+        "a symbolic link"
+    } else if kind.is_dir() {
+        "a folder"
+    } else {
+        "a special file (FIFO, socket or device)"
+    };
+    Err(Error::Folder {
+        path: path.to_path_buf(),
+        reason: format!("is {what}; talus writes only regular files and will not replace it"),
+    })
 }
 
 /// A CSV table in memory: a header row, then the rows.

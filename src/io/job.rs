@@ -1,0 +1,532 @@
+//! An output folder that belongs to one job. The job locks the folder while it runs, writes a
+//! manifest (talus version, command line, SHA-256 of every input) before its first result, and
+//! at the end records every file it wrote with its hash. A folder holding another job's files is
+//! refused unless the job is forced, which empties it first; a rerun of the same job replaces
+//! exactly the files its previous run recorded; a resume refuses inputs that changed.
+
+use std::fs::File;
+use std::path::{Component, Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+
+/// The manifest's file name in a job's folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// Version of the manifest's layout.
+const SCHEMA_VERSION: u32 = 1;
+
+/// A file and its SHA-256.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileHash {
+    /// Path relative to the job's folder (inputs may lie outside it: `../..`).
+    pub path: String,
+    /// SHA-256 of its bytes, lowercase hexadecimal.
+    pub sha256: String,
+    /// Its length \[bytes\].
+    pub bytes: u64,
+}
+
+/// What a job's folder says about the job that wrote it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Layout version of this file.
+    pub schema_version: u32,
+    /// The talus that ran the job.
+    pub talus_version: String,
+    /// The kind of job (`run`, `study`, `batch`, `identify`).
+    pub job: String,
+    /// The job's main input as its folder sees it: what makes a second run the same job.
+    pub main_input: String,
+    /// The command line, arguments after the program name.
+    pub command: Vec<String>,
+    /// Every file the job read, with its hash when it started.
+    pub inputs: Vec<FileHash>,
+    /// Whether the job got to its end (with or without failed items); false while it runs or
+    /// if it was interrupted.
+    pub finished: bool,
+    /// Every file the job wrote, with its hash when it finished.
+    pub outputs: Vec<FileHash>,
+}
+
+/// How a job treats a folder that already holds files.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reuse {
+    /// Take an empty folder, or replace the files of a previous run of the same job.
+    Replace,
+    /// Continue an interrupted run of the same job, whose inputs must be unchanged.
+    Resume,
+    /// Empty the folder first, whatever it holds (never a folder holding the current folder,
+    /// a `.git`, or one of the job's inputs).
+    Force,
+}
+
+/// What a job is, for its manifest.
+#[derive(Clone, Debug)]
+pub struct JobSpec {
+    /// The kind of job (`run`, `study`…).
+    pub kind: &'static str,
+    /// The main input (the experiment, the study file, the atlas folder or glob).
+    pub main: PathBuf,
+    /// Every file the job reads.
+    pub inputs: Vec<PathBuf>,
+    /// The command line, arguments after the program name.
+    pub command: Vec<String>,
+    /// Whether an interrupted run can be resumed (it is then kept until resumed or forced).
+    pub resumable: bool,
+}
+
+/// A folder held by one job: locked until the job is dropped or finished.
+#[derive(Debug)]
+pub struct Job {
+    dir: PathBuf,
+    manifest: Manifest,
+    _lock: File,
+}
+
+impl Job {
+    /// Takes `dir` (creating it) for the job `spec`, as `reuse` allows; fails at once if another
+    /// job holds it.
+    pub fn open(dir: &Path, spec: &JobSpec, reuse: Reuse) -> Result<Job> {
+        let (lock, canonical) = lock(dir)?;
+        let previous = read_manifest(dir)?;
+        let inputs = spec.inputs.iter().map(|p| hash(p, &canonical)).collect::<Result<Vec<_>>>()?;
+        for (path, h) in spec.inputs.iter().zip(&inputs) {
+            if !h.path.starts_with("..") {
+                return Err(folder(
+                    path,
+                    format!("is an input of this job and lies inside its output folder {}: choose another --out", dir.display()),
+                ));
+            }
+        }
+        let main_input = relative_or_given(&spec.main, &canonical);
+        let entries = entries(dir)?;
+        let same = previous.as_ref().is_some_and(|m| m.job == spec.kind && m.main_input == main_input);
+        match (reuse, &previous) {
+            (_, None) if entries.is_empty() => {}
+            (Reuse::Force, _) => empty(dir, &canonical)?,
+            (_, None) => {
+                return Err(folder(
+                    dir,
+                    format!(
+                        "holds files that no talus job recorded (such as {}): choose another --out, or add --force to empty it",
+                        entries[0].display()
+                    ),
+                ))
+            }
+            (_, Some(m)) if !same => {
+                return Err(folder(
+                    dir,
+                    format!(
+                        "holds the results of `talus {}` ({MANIFEST}): choose another --out, or add --force to replace them",
+                        m.command.join(" ")
+                    ),
+                ))
+            }
+            (Reuse::Resume, Some(m)) => {
+                for (now, path) in inputs.iter().zip(&spec.inputs) {
+                    match m.inputs.iter().find(|i| i.path == now.path) {
+                        Some(then) if then.sha256 == now.sha256 => {}
+                        Some(_) => {
+                            return Err(folder(
+                                path,
+                                format!(
+                                    "changed since the run in {} started (SHA-256 in its {MANIFEST}): run without --resume to start anew",
+                                    dir.display()
+                                ),
+                            ))
+                        }
+                        None => {
+                            return Err(folder(
+                                path,
+                                format!(
+                                    "was not an input of the run in {} ({MANIFEST}): run without --resume to start anew",
+                                    dir.display()
+                                ),
+                            ))
+                        }
+                    }
+                }
+            }
+            (Reuse::Replace, Some(m)) if !m.finished && spec.resumable => {
+                return Err(folder(
+                    dir,
+                    format!(
+                        "holds an interrupted run of `talus {}`: add --resume to complete it, or --force to start anew",
+                        m.command.join(" ")
+                    ),
+                ))
+            }
+            (Reuse::Replace, Some(m)) => replace(dir, m, &entries)?,
+        }
+        let manifest = Manifest {
+            schema_version: SCHEMA_VERSION,
+            talus_version: env!("CARGO_PKG_VERSION").to_string(),
+            job: spec.kind.to_string(),
+            main_input,
+            command: spec.command.clone(),
+            inputs,
+            finished: false,
+            outputs: Vec::new(),
+        };
+        let job = Job { dir: dir.to_path_buf(), manifest, _lock: lock };
+        job.write_manifest()?;
+        Ok(job)
+    }
+
+    /// Takes the folder of a finished job of kind `kind` to add files to it (figures of a run),
+    /// after checking that every file it recorded is there, unchanged.
+    pub fn reopen(dir: &Path, kind: &str) -> Result<Job> {
+        let (lock, canonical) = lock(dir)?;
+        let manifest = read_manifest(dir)?.ok_or_else(|| {
+            folder(dir, format!("has no {MANIFEST}: it is not a folder that `talus {kind}` wrote (or it predates manifests)"))
+        })?;
+        if manifest.job != kind || !manifest.finished {
+            return Err(folder(
+                dir,
+                format!(
+                    "holds {} run of `talus {}`, not a finished `talus {kind}`",
+                    if manifest.finished { "a" } else { "an interrupted" },
+                    manifest.command.join(" ")
+                ),
+            ));
+        }
+        for out in &manifest.outputs {
+            let path = dir.join(&out.path);
+            let now = hash(&path, &canonical).map_err(|_| {
+                folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")))
+            })?;
+            if now.sha256 != out.sha256 {
+                return Err(folder(
+                    &path,
+                    format!(
+                        "changed since `talus {}` wrote it ({} bytes then, {} now; SHA-256 in {MANIFEST}): rerun the job",
+                        manifest.command.join(" "),
+                        out.bytes,
+                        now.bytes
+                    ),
+                ));
+            }
+        }
+        Ok(Job { dir: dir.to_path_buf(), manifest, _lock: lock })
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The manifest as it stands.
+    pub fn manifest(&self) -> &Manifest {
+        &self.manifest
+    }
+
+    /// Records every file in the folder as the job's output, marks it finished and releases the
+    /// folder.
+    pub fn finish(mut self) -> Result<Manifest> {
+        let canonical = canonical(&self.dir)?;
+        let mut outputs = Vec::new();
+        for rel in entries(&self.dir)? {
+            let path = self.dir.join(&rel);
+            if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
+                let mut h = hash(&path, &canonical)?;
+                h.path = portable(&rel);
+                outputs.push(h);
+            }
+        }
+        outputs.sort_by(|a, b| a.path.cmp(&b.path));
+        self.manifest.outputs = outputs;
+        self.manifest.finished = true;
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+
+    fn write_manifest(&self) -> Result<()> {
+        let json = serde_json::to_string_pretty(&self.manifest).expect("a manifest always serialises");
+        write_atomic(&self.dir.join(MANIFEST), format!("{json}\n").as_bytes())
+    }
+}
+
+fn folder(path: &Path, reason: String) -> Error {
+    Error::Folder { path: path.to_path_buf(), reason }
+}
+
+fn canonical(path: &Path) -> Result<PathBuf> {
+    std::fs::canonicalize(path).map_err(|e| Error::io(path, "cannot resolve", e))
+}
+
+/// Creates `dir` if need be and locks it (an advisory lock the system releases when the process
+/// ends, so a killed job leaves no stale lock).
+fn lock(dir: &Path) -> Result<(File, PathBuf)> {
+    if let Ok(m) = std::fs::metadata(dir) {
+        if !m.is_dir() {
+            return Err(folder(dir, "is not a folder: --out names the folder a job writes into".into()));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
+    let file = File::open(dir).map_err(|e| Error::io(dir, "cannot open folder", e))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let by = read_manifest(dir)
+                .ok()
+                .flatten()
+                .map_or(String::new(), |m| format!(" (`talus {}`)", m.command.join(" ")));
+            return Err(folder(dir, format!("is in use by another talus job{by}: wait for it, or choose another --out")));
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(dir, "cannot lock folder", e)),
+    }
+    Ok((file, canonical(dir)?))
+}
+
+fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
+    let path = dir.join(MANIFEST);
+    match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| Error::Parse {
+            path,
+            format: "job manifest JSON",
+            message: format!("{e} (add --force to empty the folder)"),
+        }),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(Error::io(path, "cannot read", e)),
+    }
+}
+
+/// The SHA-256 of a file, named relative to the folder `base`.
+fn hash(path: &Path, base: &Path) -> Result<FileHash> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let digest = Sha256::digest(&bytes);
+    Ok(FileHash {
+        path: relative_or_given(path, base),
+        sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+        bytes: bytes.len() as u64,
+    })
+}
+
+/// `path` relative to the folder `base` (both resolved), or as given if it cannot be resolved (a
+/// glob).
+fn relative_or_given(path: &Path, base: &Path) -> String {
+    match std::fs::canonicalize(path) {
+        Ok(p) => portable(&relative(base, &p)),
+        Err(_) => portable(path),
+    }
+}
+
+/// The path from the folder `from` to `to`, both absolute and resolved.
+fn relative(from: &Path, to: &Path) -> PathBuf {
+    let a: Vec<Component> = from.components().collect();
+    let b: Vec<Component> = to.components().collect();
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut out = PathBuf::new();
+    for _ in common..a.len() {
+        out.push("..");
+    }
+    for c in &b[common..] {
+        out.push(c.as_os_str());
+    }
+    out
+}
+
+/// A path with `/` separators, as manifests store it.
+fn portable(path: &Path) -> String {
+    path.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
+}
+
+/// Every entry of the folder that is not a folder, relative to it, the manifest left out;
+/// temporary files of interrupted atomic writes are removed on the way.
+fn entries(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut found = Vec::new();
+    walk(dir, Path::new(""), &mut found)?;
+    found.retain(|p| p != Path::new(MANIFEST));
+    found.sort();
+    Ok(found)
+}
+
+fn walk(root: &Path, rel: &Path, found: &mut Vec<PathBuf>) -> Result<()> {
+    let dir = root.join(rel);
+    let listing = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, "cannot list folder", e))?;
+    for entry in listing {
+        let entry = entry.map_err(|e| Error::io(&dir, "cannot list folder", e))?;
+        let path = rel.join(entry.file_name());
+        let kind = entry.file_type().map_err(|e| Error::io(root.join(&path), "cannot inspect", e))?;
+        if kind.is_dir() {
+            walk(root, &path, found)?;
+        } else if kind.is_file() && is_temporary(&entry.file_name().to_string_lossy()) {
+            let _ = std::fs::remove_file(root.join(&path));
+        } else {
+            found.push(path);
+        }
+    }
+    Ok(())
+}
+
+/// The temporary sibling that [`write_atomic`] writes first (`.NAME.tmpPID`).
+fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.rsplit_once(".tmp").is_some_and(|(_, pid)| pid.split('.').next().is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())))
+}
+
+/// Removes the files a finished previous run recorded; any other file is refused.
+fn replace(dir: &Path, previous: &Manifest, entries: &[PathBuf]) -> Result<()> {
+    let recorded = |p: &Path| previous.outputs.iter().any(|o| o.path == portable(p));
+    if previous.finished {
+        if let Some(other) = entries.iter().find(|p| !recorded(p)) {
+            return Err(folder(
+                &dir.join(other),
+                format!(
+                    "was not written by `talus {}`, whose results this folder holds: move it, or add --force to empty the folder",
+                    previous.command.join(" ")
+                ),
+            ));
+        }
+    }
+    // An interrupted run that cannot be resumed recorded nothing: every file is its own.
+    for rel in entries {
+        let path = dir.join(rel);
+        std::fs::remove_file(&path).map_err(|e| Error::io(&path, "cannot remove", e))?;
+    }
+    remove_empty_folders(dir, dir)
+}
+
+/// Empties the folder (for `--force`), unless it holds the current folder or a repository.
+fn empty(dir: &Path, canonical: &Path) -> Result<()> {
+    if std::env::current_dir().ok().and_then(|c| std::fs::canonicalize(c).ok()).is_some_and(|c| c.starts_with(canonical))
+    {
+        return Err(folder(dir, "holds the current folder: --force will not empty it".into()));
+    }
+    if dir.join(".git").exists() {
+        return Err(folder(dir, "holds a .git repository: --force will not empty it".into()));
+    }
+    let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list folder", e))?;
+    for entry in listing {
+        let entry = entry.map_err(|e| Error::io(dir, "cannot list folder", e))?;
+        let path = entry.path();
+        let removed = match entry.file_type() {
+            Ok(t) if t.is_dir() => std::fs::remove_dir_all(&path),
+            _ => std::fs::remove_file(&path),
+        };
+        removed.map_err(|e| Error::io(&path, "cannot remove", e))?;
+    }
+    Ok(())
+}
+
+fn remove_empty_folders(root: &Path, dir: &Path) -> Result<()> {
+    let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list folder", e))?;
+    for entry in listing.flatten() {
+        if entry.file_type().is_ok_and(|t| t.is_dir()) {
+            remove_empty_folders(root, &entry.path())?;
+        }
+    }
+    if dir != root && std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_none()) {
+        std::fs::remove_dir(dir).map_err(|e| Error::io(dir, "cannot remove", e))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(kind: &'static str, main: &Path, resumable: bool) -> JobSpec {
+        JobSpec {
+            kind,
+            main: main.to_path_buf(),
+            inputs: vec![main.to_path_buf()],
+            command: vec![kind.into(), main.display().to_string()],
+            resumable,
+        }
+    }
+
+    #[test]
+    fn a_folder_belongs_to_one_job() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (a, b) = (tmp.path().join("a.toml"), tmp.path().join("b.toml"));
+        std::fs::write(&a, "a").unwrap();
+        std::fs::write(&b, "b").unwrap();
+        let out = tmp.path().join("out");
+        let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        // A second job into the same folder fails at once while the first holds it.
+        let busy = Job::open(&out, &spec("run", &b, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(busy.contains("in use by another talus job (`talus run"), "{busy}");
+        write_atomic(&out.join("sub/x.csv"), b"1").unwrap();
+        let m = job.finish().unwrap();
+        assert_eq!(m.outputs.len(), 1);
+        assert_eq!(m.outputs[0].path, "sub/x.csv");
+        assert_eq!(m.inputs[0].path, "../a.toml");
+        // Another job is refused; the same job replaces exactly its files.
+        let other = Job::open(&out, &spec("run", &b, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(other.contains("holds the results of `talus run") && other.contains("--force"), "{other}");
+        let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        assert!(!out.join("sub").exists());
+        drop(again);
+        // A file nobody recorded is never removed without --force.
+        std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        job.finish().unwrap();
+        std::fs::write(out.join("later.txt"), "mine").unwrap();
+        let foreign = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(foreign.contains("later.txt") && foreign.contains("was not written by"), "{foreign}");
+        Job::open(&out, &spec("run", &b, false), Reuse::Force).unwrap().finish().unwrap();
+        assert!(!out.join("later.txt").exists() && !out.join("notes.txt").exists());
+    }
+
+    #[test]
+    fn resume_refuses_a_changed_input_and_replace_an_interrupted_run() {
+        let tmp = tempfile::tempdir().unwrap();
+        let a = tmp.path().join("study.toml");
+        std::fs::write(&a, "seed = 1").unwrap();
+        let out = tmp.path().join("out");
+        drop(Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap());
+        let e = Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap_err().to_string();
+        assert!(e.contains("interrupted") && e.contains("--resume"), "{e}");
+        drop(Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap());
+        std::fs::write(&a, "seed = 2").unwrap();
+        let e = Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap_err().to_string();
+        assert!(e.contains("study.toml: changed since the run"), "{e}");
+    }
+
+    #[test]
+    fn reopen_checks_every_recorded_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let a = tmp.path().join("e.toml");
+        std::fs::write(&a, "x").unwrap();
+        let out = tmp.path().join("out");
+        let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        write_atomic(&out.join("sim.csv"), b"1\n2\n").unwrap();
+        job.finish().unwrap();
+        drop(Job::reopen(&out, "run").unwrap());
+        std::fs::write(out.join("sim.csv"), b"1\n").unwrap();
+        let e = Job::reopen(&out, "run").unwrap_err().to_string();
+        assert!(e.contains("sim.csv: changed since `talus run") && e.contains("4 bytes then, 2 now"), "{e}");
+        assert!(Job::reopen(&out, "study").unwrap_err().to_string().contains("not a finished `talus study`"));
+    }
+
+    #[test]
+    fn inputs_inside_the_folder_and_force_on_the_current_folder_are_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        let a = out.join("atlas.toml");
+        std::fs::write(&a, "x").unwrap();
+        let e = Job::open(&out, &spec("identify", &a, false), Reuse::Force).unwrap_err().to_string();
+        assert!(e.contains("is an input of this job and lies inside"), "{e}");
+        assert!(a.exists());
+        let file = tmp.path().join("plain");
+        std::fs::write(&file, "x").unwrap();
+        let b = tmp.path().join("b.toml");
+        std::fs::write(&b, "b").unwrap();
+        assert!(Job::open(&file, &spec("run", &b, false), Reuse::Replace).unwrap_err().to_string().contains("not a folder"));
+    }
+
+    #[test]
+    fn temporary_names() {
+        assert!(is_temporary(".fitted.json.tmp1234"));
+        assert!(is_temporary(".fig.tmp99.png"));
+        assert!(!is_temporary("fitted.json"));
+        assert!(!is_temporary(".x.tmp"));
+    }
+}
