@@ -63,9 +63,10 @@ enum Command {
     ///
     /// Uses the paper's four displacements (±4 mm along x and y). Writes FILE (fitted.json:
     /// schema version, law, settings, per-ligament A \[N\], B, RMS residual \[N\], status,
-    /// iterations, termination reason, and the atlas itself) and, beside it, fitted.csv and
-    /// targets.csv (per ligament and displacement: 3D strain, 3D force \[N\], its sagittal
-    /// projection \[N\] and the planar strain). A fit that cannot be used (not converged,
+    /// iterations, termination reason, and the atlas itself) and, beside it and named after it,
+    /// FILE's stem .csv (the fits) and FILE's stem _targets.csv (per ligament and displacement:
+    /// 3D strain, 3D force \[N\], its sagittal projection \[N\] and the planar strain):
+    /// fitted.json, fitted.csv, fitted_targets.csv. A fit that cannot be used (not converged,
     /// non-physical) writes the two tables but no fitted.json, and exits non-zero.
     Calibrate {
         /// Atlas TOML (see atlas_geometry/borucka2019.toml).
@@ -313,7 +314,7 @@ fn run() -> anyhow::Result<()> {
         }
         Command::Identify { file, out, force } => identify_command(&file, out, reuse(false, force)),
         Command::Plot { results } => {
-            let job = Job::reopen(&results, "run")?;
+            let job = Job::reopen(&results, "run", &["figures/", "report.md"])?;
             let figures = talus::export::plot(&results)?;
             job.finish()?;
             for f in &figures {
@@ -357,7 +358,11 @@ fn refuse_input_as_output(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result
     for o in outputs {
         let Ok(o_real) = std::fs::canonicalize(o) else { continue };
         if let Some(i) = inputs.iter().find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == o_real)) {
-            bail!("{}: is an input of this command ({}); it would be overwritten: write elsewhere", o.display(), i.display());
+            bail!(
+                "{}: is an input of this command ({}); it would be overwritten: write elsewhere",
+                o.display(),
+                i.display()
+            );
         }
     }
     Ok(())

@@ -105,7 +105,7 @@ fn calibrate_then_sweep_reloads_the_fitted_model() {
     let o = talus(&["calibrate", "atlas_geometry/borucka2019.toml", "--out", fitted.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("exactly determined"));
-    assert!(dir.path().join("targets.csv").is_file() && dir.path().join("fitted.csv").is_file());
+    assert!(dir.path().join("fitted_targets.csv").is_file() && dir.path().join("fitted.csv").is_file());
     let o = talus(&["sweep", fitted.to_str().unwrap(), "--from", "-5", "--to", "5", "--steps", "11"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let stdout = text(&o.stdout);

@@ -71,7 +71,7 @@ fn plot_redraws_without_recomputing() {
         .args(["plot", dir.path().join("nothing").to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("summary.json"));
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("has no manifest.json"));
 }
 
 /// Every number of every committed CSV, compared with a fresh run to 1e-9 relative (absolute

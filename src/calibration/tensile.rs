@@ -83,20 +83,31 @@ impl TensileData {
     /// tension at no strain, strains that look like percent). `source` names the data in errors.
     pub fn check(&self, source: &Path) -> Result<Vec<String>> {
         let refuse = |field: &str, value: String, reason: &str| Error::invalid(source, "data", field, value, reason);
-        let range = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        let range =
+            |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
         let (f_lo, f_hi) = range(&self.force);
         let (e_lo, e_hi) = range(&self.strain);
         if self.strain.len() != self.force.len() || self.sigma.as_ref().is_some_and(|s| s.len() != self.strain.len()) {
-            return Err(refuse("strain", format!("{} values", self.strain.len()), "strain, force_n and sigma_n need one value per row"));
+            return Err(refuse(
+                "strain",
+                format!("{} values", self.strain.len()),
+                "strain, force_n and sigma_n need one value per row",
+            ));
         }
-        if let Some(bad) = self.strain.iter().chain(&self.force).chain(self.sigma.iter().flatten()).find(|v| !v.is_finite()) {
+        if let Some(bad) =
+            self.strain.iter().chain(&self.force).chain(self.sigma.iter().flatten()).find(|v| !v.is_finite())
+        {
             return Err(refuse("force_n", bad.to_string(), "every value must be finite"));
         }
         if let Some(s) = self.sigma.iter().flatten().find(|s| **s <= 0.0) {
             return Err(refuse("sigma_n", s.to_string(), "every sigma must be > 0"));
         }
         if f_lo == f_hi {
-            return Err(refuse("force_n", format!("{f_lo} in every row"), "a constant force carries no stiffness: a ligament law cannot describe it"));
+            return Err(refuse(
+                "force_n",
+                format!("{f_lo} in every row"),
+                "a constant force carries no stiffness: a ligament law cannot describe it",
+            ));
         }
         if e_lo == e_hi {
             return Err(refuse("strain", format!("{e_lo} in every row"), "a single strain cannot determine a law"));
@@ -111,7 +122,9 @@ impl TensileData {
         let mut warnings = Vec::new();
         let negative = self.force.iter().filter(|&&f| f < 0.0).count();
         if negative > 0 {
-            warnings.push(format!("{negative} row(s) have force_n < 0 (down to {f_lo} N), which a tension-only law cannot reach"));
+            warnings.push(format!(
+                "{negative} row(s) have force_n < 0 (down to {f_lo} N), which a tension-only law cannot reach"
+            ));
         }
         let unstrained = self.strain.iter().zip(&self.force).filter(|(&e, &f)| e <= 0.0 && f > 0.0).count();
         if unstrained > 0 {

@@ -257,7 +257,10 @@ impl SweepTable {
                     "true" => Ok(1.0),
                     "false" => Ok(0.0),
                     _ => v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                        parse(format!("line {line}: `{}` = {v:?} is not a finite number in an accepted row", columns[i]))
+                        parse(format!(
+                            "line {line}: `{}` = {v:?} is not a finite number in an accepted row",
+                            columns[i]
+                        ))
                     }),
                 })
                 .collect::<Result<Vec<f64>>>()?;

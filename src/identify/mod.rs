@@ -398,7 +398,10 @@ impl Identification {
                     "identification",
                     "write_atlas",
                     format!("{:?}", id.file.write_atlas.as_ref().map_or(String::new(), |w| w.display().to_string())),
-                    &format!("is {}, an input of this identification, which it would overwrite: name another file", input.display()),
+                    &format!(
+                        "is {}, an input of this identification, which it would overwrite: name another file",
+                        input.display()
+                    ),
                 ));
             }
         }

@@ -100,7 +100,10 @@ impl Job {
             if !h.path.starts_with("..") {
                 return Err(folder(
                     path,
-                    format!("is an input of this job and lies inside its output folder {}: choose another --out", dir.display()),
+                    format!(
+                        "is an input of this job and lies inside its output folder {}: choose another --out",
+                        dir.display()
+                    ),
                 ));
             }
         }
@@ -179,12 +182,16 @@ impl Job {
         Ok(job)
     }
 
-    /// Takes the folder of a finished job of kind `kind` to add files to it (figures of a run),
-    /// after checking that every file it recorded is there, unchanged.
-    pub fn reopen(dir: &Path, kind: &str) -> Result<Job> {
+    /// Takes the folder of a finished job of kind `kind` to (re)write files in it (the figures
+    /// of a run), after checking that every file it recorded is there, unchanged, except those
+    /// under the `redrawn` prefixes.
+    pub fn reopen(dir: &Path, kind: &str, redrawn: &[&str]) -> Result<Job> {
         let (lock, canonical) = lock(dir)?;
         let manifest = read_manifest(dir)?.ok_or_else(|| {
-            folder(dir, format!("has no {MANIFEST}: it is not a folder that `talus {kind}` wrote (or it predates manifests)"))
+            folder(
+                dir,
+                format!("has no {MANIFEST}: it is not a folder that `talus {kind}` wrote (or it predates manifests)"),
+            )
         })?;
         if manifest.job != kind || !manifest.finished {
             return Err(folder(
@@ -196,7 +203,7 @@ impl Job {
                 ),
             ));
         }
-        for out in &manifest.outputs {
+        for out in manifest.outputs.iter().filter(|o| !redrawn.iter().any(|r| o.path.starts_with(r))) {
             let path = dir.join(&out.path);
             let now = hash(&path, &canonical).map_err(|_| {
                 folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")))
@@ -277,7 +284,10 @@ fn lock(dir: &Path) -> Result<(File, PathBuf)> {
                 .ok()
                 .flatten()
                 .map_or(String::new(), |m| format!(" (`talus {}`)", m.command.join(" ")));
-            return Err(folder(dir, format!("is in use by another talus job{by}: wait for it, or choose another --out")));
+            return Err(folder(
+                dir,
+                format!("is in use by another talus job{by}: wait for it, or choose another --out"),
+            ));
         }
         Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(dir, "cannot lock folder", e)),
     }
@@ -367,7 +377,10 @@ fn walk(root: &Path, rel: &Path, found: &mut Vec<PathBuf>) -> Result<()> {
 
 /// The temporary sibling that [`write_atomic`] writes first (`.NAME.tmpPID`).
 fn is_temporary(name: &str) -> bool {
-    name.starts_with('.') && name.rsplit_once(".tmp").is_some_and(|(_, pid)| pid.split('.').next().is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit())))
+    name.starts_with('.')
+        && name.rsplit_once(".tmp").is_some_and(|(_, pid)| {
+            pid.split('.').next().is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+        })
 }
 
 /// Removes the files a finished previous run recorded; any other file is refused.
@@ -394,7 +407,10 @@ fn replace(dir: &Path, previous: &Manifest, entries: &[PathBuf]) -> Result<()> {
 
 /// Empties the folder (for `--force`), unless it holds the current folder or a repository.
 fn empty(dir: &Path, canonical: &Path) -> Result<()> {
-    if std::env::current_dir().ok().and_then(|c| std::fs::canonicalize(c).ok()).is_some_and(|c| c.starts_with(canonical))
+    if std::env::current_dir()
+        .ok()
+        .and_then(|c| std::fs::canonicalize(c).ok())
+        .is_some_and(|c| c.starts_with(canonical))
     {
         return Err(folder(dir, "holds the current folder: --force will not empty it".into()));
     }
@@ -498,11 +514,12 @@ mod tests {
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         write_atomic(&out.join("sim.csv"), b"1\n2\n").unwrap();
         job.finish().unwrap();
-        drop(Job::reopen(&out, "run").unwrap());
+        drop(Job::reopen(&out, "run", &[]).unwrap());
         std::fs::write(out.join("sim.csv"), b"1\n").unwrap();
-        let e = Job::reopen(&out, "run").unwrap_err().to_string();
+        let e = Job::reopen(&out, "run", &[]).unwrap_err().to_string();
         assert!(e.contains("sim.csv: changed since `talus run") && e.contains("4 bytes then, 2 now"), "{e}");
-        assert!(Job::reopen(&out, "study").unwrap_err().to_string().contains("not a finished `talus study`"));
+        assert!(Job::reopen(&out, "run", &["sim"]).is_ok());
+        assert!(Job::reopen(&out, "study", &[]).unwrap_err().to_string().contains("not a finished `talus study`"));
     }
 
     #[test]
@@ -519,7 +536,10 @@ mod tests {
         std::fs::write(&file, "x").unwrap();
         let b = tmp.path().join("b.toml");
         std::fs::write(&b, "b").unwrap();
-        assert!(Job::open(&file, &spec("run", &b, false), Reuse::Replace).unwrap_err().to_string().contains("not a folder"));
+        assert!(Job::open(&file, &spec("run", &b, false), Reuse::Replace)
+            .unwrap_err()
+            .to_string()
+            .contains("not a folder"));
     }
 
     #[test]

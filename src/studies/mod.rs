@@ -388,7 +388,9 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
         let mut outs = Vec::with_capacity(outputs);
         for i in header.len() - outputs..header.len() {
             let v = rec[i].parse::<f64>().ok().filter(|v| status != SampleStatus::Ok || v.is_finite());
-            outs.push(v.ok_or_else(|| bad(format!("`{}` = {:?} is not a finite number in an `ok` row", header[i], &rec[i])))?);
+            outs.push(v.ok_or_else(|| {
+                bad(format!("`{}` = {:?} is not a finite number in an `ok` row", header[i], &rec[i]))
+            })?);
         }
         rows.push(SampleRow { index: rows.len(), status, message: rec[2].to_string(), outputs: outs });
         offset = end;
