@@ -43,11 +43,11 @@ pub enum Error {
         /// What an admissible value is.
         reason: String,
     },
-    /// An output folder that a job cannot take: in use, holding another job's files, or not a
-    /// folder.
+    /// A file or folder that cannot be used as asked: an output folder in use or holding another
+    /// job's files, a FIFO where a file is read, a symlink where one is written.
     #[error("{path}: {reason}")]
-    Folder {
-        /// The folder (or the file in it that is in the way).
+    File {
+        /// The file or folder.
         path: PathBuf,
         /// Why, and what to do instead.
         reason: String,
@@ -161,13 +161,6 @@ pub fn count_setting<T: Into<u64> + Copy>(setting: &'static str, value: T) -> Re
     } else {
         Err(Error::Config { setting, value: value.into().to_string(), reason: "must be >= 1" })
     }
-}
-
-/// Reads a TOML file into `T`; errors name the file and, for `what` ("atlas", "experiment"…),
-/// the line and key that the parser could not take.
-pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path, what: &'static str) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, what, e))?;
-    parse_toml(&text, path, what)
 }
 
 /// Parses TOML text into `T`; `path` names the source in errors.

@@ -120,7 +120,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true)]
         to: f64,
         /// Number of loads (or angles), ends included.
-        #[arg(long, default_value_t = 51)]
+        #[arg(long, default_value_t = 51, allow_negative_numbers = true)]
         steps: usize,
         /// Prescribe the rotation (angle control, as a joint rig does) instead of the moment.
         #[arg(long)]
@@ -146,13 +146,13 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Worker threads [default: all cores].
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         threads: Option<usize>,
         /// Monte Carlo samples, Morris trajectories or Sobol base samples, overriding the file.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         samples: Option<usize>,
         /// Seed, overriding the file.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seed: Option<u64>,
         /// Complete an interrupted run in the output folder without recomputing its samples.
         #[arg(long, conflicts_with = "force")]
@@ -236,11 +236,12 @@ struct SolverArgs {
     /// Least-squares solver.
     #[arg(long, value_enum, default_value_t = SolverKind::Lm)]
     solver: SolverKind,
-    /// Number of starts (a seeded Latin hypercube within the bounds); 1 fits from the start only.
-    #[arg(long, default_value_t = 1)]
-    multistart: usize,
+    /// Number of starts (a seeded Latin hypercube within the bounds), 1 to 100000; 1 fits from
+    /// the start only.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=talus::solver::driver::MAX_STARTS as i64))]
+    multistart: u32,
     /// Seed of the multi-start.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     seed: u64,
     /// Run LM on (A, B) as MINPACK's lmder does, instead of on B with A eliminated by variable
     /// projection (the same minimum, in more steps).
@@ -252,7 +253,8 @@ impl SolverArgs {
     fn settings(&self) -> SolverSettings {
         SolverSettings {
             kind: self.solver,
-            multistart: (self.multistart > 1).then_some(MultiStart { starts: self.multistart, seed: self.seed }),
+            multistart: (self.multistart > 1)
+                .then_some(MultiStart { starts: self.multistart as usize, seed: self.seed }),
             separable: !self.no_projection,
             ..SolverSettings::default()
         }
@@ -454,7 +456,7 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
         .points
         .iter()
         .filter(|p| !p.accepted)
-        .map(|p| format!("{} {unit} ({})", p.prescribed, p.reason.map_or("unknown", |r| r.name())))
+        .map(|p| format!("{:?} {unit} ({})", p.prescribed, p.reason.map_or("unknown", |r| r.name())))
         .collect();
     if !failed.is_empty() {
         bail!("{} step(s) not accepted: {}", failed.len(), failed.join(", "));

@@ -235,5 +235,5 @@ fn a_batch_subject_with_another_ligament_set_is_refused_not_reported_empty() {
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!((&rows[0][2], &rows[1][2]), ("ok", "failed"));
-    assert!(rows[1][3].contains("differ from the batch's"), "{}", &rows[1][3]);
+    assert!(rows[1][3].contains("differs from the batch's"), "{}", &rows[1][3]);
 }

@@ -59,7 +59,7 @@ impl FittedModel {
 
     /// Reads fitted.json and checks its version, its atlas and that every ligament is fitted.
     pub fn from_file(path: &Path) -> Result<FittedModel> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read fitted model", e))?;
+        let text = crate::io::read_text(path, "fitted-model JSON")?;
         let model: FittedModel = serde_json::from_str(&text).map_err(|e| Error::Parse {
             path: path.to_path_buf(),
             format: "fitted-model JSON",

@@ -102,6 +102,7 @@ pub struct CalibrationSettings {
     /// The ligament law fitted.
     pub law: Law,
     /// TCS translations of the 3D model \[mm\].
+    #[serde(deserialize_with = "crate::geometry::atlas::points")]
     pub displacements_mm: Vec<[f64; 3]>,
     /// Solver and its tolerances.
     #[serde(default)]
@@ -155,7 +156,7 @@ impl CalibrationSettings {
         for (name, b) in [("bounds.A", self.bounds.a), ("bounds.B", self.bounds.b)] {
             let [lo, hi] = b.pair();
             if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(bad(name, format!("{b:?}"), "needs lower < upper"));
+                return Err(bad(name, format!("{{ lower = {lo:?}, upper = {hi:?} }}"), "needs lower < upper"));
             }
         }
         let known = |l: &str| atlas.ligament_index(l).is_some();

@@ -11,6 +11,12 @@ use crate::model::law::Law;
 use crate::solver::driver::SolverSettings;
 use crate::solver::statistics::Sigma;
 
+/// Largest force a tensile test may report \[N\].
+const MAX_FORCE_N: f64 = 1e12;
+
+/// Largest strain a tensile test may report (a fraction).
+const MAX_STRAIN: f64 = 1e3;
+
 /// Tensile-test points: strain (fraction, 0.01 = 1 %), force \[N\], and σ of the force \[N\].
 #[derive(Clone, Debug, PartialEq)]
 pub struct TensileData {
@@ -29,15 +35,20 @@ impl TensileData {
     /// errors name the file, line and column.
     pub fn from_csv(path: &Path) -> Result<TensileData> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "tensile CSV", message };
+        let mut bytes = crate::io::read_bytes(path, "tensile CSV")?;
+        // A byte-order mark (spreadsheets write one) is not part of the first column's name.
+        if bytes.starts_with(b"\xEF\xBB\xBF") {
+            bytes.drain(..3);
+        }
         let mut reader =
-            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_path(path).map_err(|e| match e
-                .into_kind()
-            {
-                csv::ErrorKind::Io(io) => Error::io(path, "cannot read tensile data", io),
-                other => parse(format!("{other:?}")),
-            })?;
+            csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(std::io::Cursor::new(bytes));
         let headers = reader.headers().map_err(|e| parse(e.to_string()))?.clone();
         let column = |name: &str| headers.iter().position(|h| h == name);
+        for name in ["strain", "force_n", "sigma_n"] {
+            if headers.iter().filter(|h| *h == name).count() > 1 {
+                return Err(parse(format!("the header names `{name}` twice")));
+            }
+        }
         let (Some(ci), Some(fi)) = (column("strain"), column("force_n")) else {
             return Err(parse(format!(
                 "the header must name `strain` and `force_n` columns; it has {:?}",
@@ -101,6 +112,20 @@ impl TensileData {
         }
         if let Some(s) = self.sigma.iter().flatten().find(|s| **s <= 0.0) {
             return Err(refuse("sigma_n", s.to_string(), "every sigma must be > 0"));
+        }
+        if f_lo.abs().max(f_hi.abs()) > MAX_FORCE_N {
+            return Err(refuse(
+                "force_n",
+                format!("{:?}", if f_hi.abs() > f_lo.abs() { f_hi } else { f_lo }),
+                "must be within ±1e12 N",
+            ));
+        }
+        if e_lo.abs().max(e_hi.abs()) > MAX_STRAIN {
+            return Err(refuse(
+                "strain",
+                format!("{:?}", if e_hi.abs() > e_lo.abs() { e_hi } else { e_lo }),
+                "must be within ±1000 (a fraction: 0.01 = 1 %)",
+            ));
         }
         if f_lo == f_hi {
             return Err(refuse(
@@ -181,6 +206,15 @@ pub fn fit_law(
     absolute_sigma: bool,
 ) -> Result<LawFitReport> {
     let warnings = data.check(Path::new(&data.name))?;
+    if let Some(s) = start.filter(|s| !s.iter().all(|v| v.is_finite() && *v > 0.0)) {
+        return Err(Error::invalid(
+            "command line",
+            "fit-law",
+            "--start",
+            format!("{},{}", s[0], s[1]),
+            "A and B must be finite and > 0 (the fit keeps them positive)",
+        ));
+    }
     let start = start.unwrap_or_else(|| data.default_start(law));
     let weight = match &data.sigma {
         Some(s) => s.iter().map(|v| 1.0 / v).collect(),
@@ -201,7 +235,9 @@ pub fn fit_law(
         fixed: [None; 2],
         start_b: None,
     };
-    let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)?.remove(0);
+    let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)
+        .map_err(|e| e.within(format!("fitting the {} law to {} from A, B = {start:?}", law.name(), data.name)))?
+        .remove(0);
     Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit, warnings })
 }
 

@@ -45,7 +45,7 @@ pub fn scipy_baseline_at_6_digits(dir: Option<&Path>) -> Result<(usize, usize)> 
     let (path, text) = match dir {
         Some(dir) => {
             let path = dir.join("scipy-baseline.csv");
-            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+            let text = crate::io::read_text(&path, "SciPy baseline CSV")?;
             (path, text)
         }
         None => (

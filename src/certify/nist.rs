@@ -157,7 +157,7 @@ impl Dataset {
 
     /// Parses one original `.dat` file (CRLF, trailing blanks and all).
     pub fn from_file(path: &Path) -> Result<Dataset> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read NIST dataset", e))?;
+        let text = crate::io::read_text(path, "NIST dataset")?;
         Dataset::from_text(&text, path)
     }
 

@@ -12,9 +12,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate_reusing, Bounds, Calibration, CalibrationSettings, Fixed, Tie};
-use crate::error::{read_toml, Error, Result};
+use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
+use crate::io::read_toml;
 use crate::model::law::Law;
 use crate::solver::driver::SolverSettings;
 use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
@@ -167,7 +168,7 @@ impl SimulationSpec {
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
     /// The displacements of the 3D model \[mm\] (default: the paper's ±4 mm along x and y).
-    #[serde(default = "paper_displacements")]
+    #[serde(default = "paper_displacements", deserialize_with = "crate::geometry::atlas::points")]
     pub displacements_mm: Vec<[f64; 3]>,
     /// Solver and its tolerances.
     #[serde(default)]
@@ -324,7 +325,11 @@ impl Experiment {
                         &self.path,
                         &entry,
                         "shift",
-                        format!("{:?}", m.shift),
+                        format!(
+                            "{} and value = {}",
+                            m.shift.map_or("none".into(), |v| v.to_string()),
+                            m.value.map_or("none".into(), |v| v.to_string())
+                        ),
                         "give exactly one of `shift` or `value`",
                     ))
                 }
@@ -434,7 +439,7 @@ impl std::fmt::Display for StepFailure {
             Control::Moment => "N*m",
             Control::Angle => "deg",
         };
-        write!(f, "{} at {} {unit}: {}", self.simulation, self.prescribed, self.reason)
+        write!(f, "{} at {:?} {unit}: {}", self.simulation, self.prescribed, self.reason)
     }
 }
 

@@ -159,12 +159,30 @@ impl Output {
     pub fn ligament(&self) -> Option<&str> {
         match self {
             Output::PeakForce(_, l)
+            | Output::PeakForceDorsi(_, l)
+            | Output::PeakForcePlantar(_, l)
+            | Output::FrontalAngle(l)
             | Output::PeakStrain(_, l)
             | Output::MeanAbsStrain(_, l)
             | Output::FitA(l)
             | Output::FitB(l) => Some(l),
             _ => None,
         }
+    }
+
+    /// Whether the experiment has what this output names: its simulation and its ligament.
+    pub fn check(&self, experiment: &super::Experiment) -> Result<(), String> {
+        if let Some(sim) = self.simulation() {
+            if !experiment.file.simulations.iter().any(|s| s.name == sim) {
+                return Err(format!("the experiment has no simulation `{sim}`"));
+            }
+        }
+        if let Some(l) = self.ligament() {
+            if experiment.atlas.ligament_index(l).is_none() {
+                return Err(format!("the atlas has no ligament `{l}`"));
+            }
+        }
+        Ok(())
     }
 
     /// The value in a run's results; None where it does not exist or depends on a load step

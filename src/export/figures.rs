@@ -232,7 +232,7 @@ impl SweepTable {
     /// summary's count), each with every column, and an accepted row's numbers must be finite.
     pub fn from_csv(path: &Path, steps: usize) -> Result<SweepTable> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
-        let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
+        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
         let columns: Vec<String> =
             reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
         let accepted =
@@ -932,7 +932,7 @@ impl SweepTable {
     /// must hold `samples` rows, each with every column, and an `ok` row's numbers be finite.
     pub fn from_samples(path: &Path, samples: usize) -> Result<SweepTable> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
-        let mut reader = csv::Reader::from_path(path).map_err(|e| parse(e.to_string()))?;
+        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
         let all: Vec<String> = reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
         let keep: Vec<usize> = (0..all.len()).filter(|&i| all[i] != "status" && all[i] != "message").collect();
         let mut rows = Vec::new();

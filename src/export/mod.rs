@@ -46,7 +46,7 @@ pub fn write_experiment(
 /// The summary.json of a results folder.
 pub fn read_summary(dir: &Path) -> Result<Summary> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, "cannot read", e))?;
+    let text = crate::io::read_text(&path, "summary JSON")?;
     serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
 }
 

@@ -17,6 +17,9 @@ use crate::error::{parse_toml, Error, Result};
 /// numerically meaningless.
 pub const MIN_SLACK_LENGTH_MM: f64 = 1e-3;
 
+/// Largest coordinate (and radius) an atlas may hold \[mm\]: a joint measures tens of mm.
+pub const MAX_COORDINATE_MM: f64 = 1e4;
+
 /// Largest penetration at neutral \[mm\] still taken as "touching" (rounding of the inputs).
 pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
 
@@ -47,8 +50,10 @@ pub struct LigamentSpec {
     /// Name (`ATT`…), used in outputs and parameter paths.
     pub name: String,
     /// Attachment on the tibia–fibula segment \[mm\], TFS frame.
+    #[serde(deserialize_with = "point")]
     pub tfs: [f64; 3],
     /// Attachment on the talus–calcaneus segment \[mm\], TCS frame.
+    #[serde(deserialize_with = "point")]
     pub tcs: [f64; 3],
     /// Literature stiffness coefficient A \[N\].
     #[serde(rename = "A")]
@@ -61,6 +66,30 @@ pub struct LigamentSpec {
     pub source: String,
 }
 
+/// A point as written, `[x, y, z]`: exactly three numbers (a TOML array of another length is
+/// an error, not truncated).
+pub fn point<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f64; 3], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v)
+        .map_err(|v| serde::de::Error::custom(format!("expected 3 coordinates [x, y, z] in mm, found {}", v.len())))
+}
+
+/// A list of points, each `[x, y, z]` (see [`point`]).
+pub fn points<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<[f64; 3]>, D::Error> {
+    let v = Vec::<Vec<f64>>::deserialize(d)?;
+    v.into_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            <[f64; 3]>::try_from(p).map_err(|p| {
+                serde::de::Error::custom(format!(
+                    "point {i}: expected 3 coordinates [x, y, z] in mm, found {}",
+                    p.len()
+                ))
+            })
+        })
+        .collect()
+}
+
 /// One Hertzian sphere–sphere pair: female sphere on the TFS, male sphere on the TCS.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -68,10 +97,12 @@ pub struct ContactSpec {
     /// Name (`medial`…), used in outputs and parameter paths.
     pub name: String,
     /// Centre of the female sphere \[mm\], TFS frame.
+    #[serde(deserialize_with = "point")]
     pub tfs_center: [f64; 3],
     /// Radius r_a of the female sphere \[mm\].
     pub tfs_radius: f64,
     /// Centre of the male sphere \[mm\], TCS frame.
+    #[serde(deserialize_with = "point")]
     pub tcs_center: [f64; 3],
     /// Radius r_b of the male sphere \[mm\], r_b < r_a.
     pub tcs_radius: f64,
@@ -131,7 +162,7 @@ impl ContactSpec {
 impl Atlas {
     /// Reads and validates an atlas file.
     pub fn from_file(path: &Path) -> Result<Atlas> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read atlas", e))?;
+        let text = crate::io::read_text(path, "atlas TOML")?;
         Atlas::from_toml_str(&text, path)
     }
 
@@ -197,10 +228,21 @@ impl Atlas {
             }
             Ok(())
         };
+        // Lengths [mm]: finite and within MAX_COORDINATE_MM.
+        let length = |entry: &str, field: &str, values: &[f64]| -> Result<()> {
+            finite(entry, field, values)?;
+            match values.iter().position(|v| v.abs() > MAX_COORDINATE_MM) {
+                Some(k) => {
+                    let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
+                    Err(bad(entry, &field, format!("{:?}", values[k]), "must be within ±10000 mm (the atlas is in mm)"))
+                }
+                None => Ok(()),
+            }
+        };
         for l in &self.ligaments {
             let entry = format!("ligament {:?}", l.name);
-            finite(&entry, "tfs", &l.tfs)?;
-            finite(&entry, "tcs", &l.tcs)?;
+            length(&entry, "tfs", &l.tfs)?;
+            length(&entry, "tcs", &l.tcs)?;
             finite(&entry, "A", &[l.a])?;
             finite(&entry, "B", &[l.b])?;
             if l.a <= 0.0 {
@@ -229,10 +271,10 @@ impl Atlas {
         }
         for c in &self.contacts {
             let entry = format!("contact {:?}", c.name);
-            finite(&entry, "tfs_center", &c.tfs_center)?;
-            finite(&entry, "tcs_center", &c.tcs_center)?;
-            finite(&entry, "tfs_radius", &[c.tfs_radius])?;
-            finite(&entry, "tcs_radius", &[c.tcs_radius])?;
+            length(&entry, "tfs_center", &c.tfs_center)?;
+            length(&entry, "tcs_center", &c.tcs_center)?;
+            length(&entry, "tfs_radius", &[c.tfs_radius])?;
+            length(&entry, "tcs_radius", &[c.tcs_radius])?;
             finite(&entry, "E", &[c.e])?;
             finite(&entry, "nu", &[c.nu])?;
             if c.tcs_radius <= 0.0 {

@@ -11,13 +11,15 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{read_toml, Error, Result};
+use crate::error::{Error, Result};
 use crate::experiment::output::Output;
 use crate::experiment::perturbed::perturbed_outputs_checked;
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::geometry::pattern;
+use crate::io::read_toml;
+use crate::solver::driver::MAX_STARTS;
 use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
@@ -247,8 +249,7 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
     let mut r = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| parse(e.to_string()))?;
+        .from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "curve CSV")?));
     let h = r.headers().map_err(|e| parse(e.to_string()))?.clone();
     let (Some(mi), Some(ti)) = (h.iter().position(|c| c == "m_ext_nm"), h.iter().position(|c| c == "theta_deg")) else {
         return Err(parse("the header must name `m_ext_nm` and `theta_deg`".into()));
@@ -267,6 +268,21 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
         out.push((num(mi, "m_ext_nm")?, num(ti, "theta_deg")?));
     }
     Ok(out)
+}
+
+/// A target's value, scale and weight: finite, scale > 0, weight >= 0.
+fn check_term(path: &Path, entry: &str, value: f64, scale: f64, weight: f64) -> Result<()> {
+    let bad = |field: &str, v: f64, reason: &str| Err(Error::invalid(path, entry, field, v.to_string(), reason));
+    if !value.is_finite() {
+        return bad("value", value, "must be finite");
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return bad("scale", scale, "must be finite and > 0");
+    }
+    if !(weight.is_finite() && weight >= 0.0) {
+        return bad("weight", weight, "must be finite and >= 0");
+    }
+    Ok(())
 }
 
 impl Identification {
@@ -290,6 +306,17 @@ impl Identification {
     pub fn from_file(path: &Path) -> Result<Identification> {
         let file: IdentifyFile = read_toml(path, "identification TOML")?;
         let dir = path.parent().unwrap_or(Path::new("."));
+        let bad =
+            |field: &str, value: String, reason: &str| Error::invalid(path, "identification", field, value, reason);
+        if !(file.step.is_finite() && file.step > 0.0) {
+            return Err(bad("step", file.step.to_string(), "the finite-difference step must be finite and > 0"));
+        }
+        if file.starts == 0 || file.starts > MAX_STARTS {
+            return Err(bad("starts", file.starts.to_string(), &format!("must be between 1 and {MAX_STARTS}")));
+        }
+        if file.max_iterations == 0 {
+            return Err(bad("max_iterations", "0".into(), "must be >= 1"));
+        }
         let mut experiment = Experiment::from_file(&dir.join(&file.experiment))?;
         if let Some(atlas) = &file.atlas {
             let atlas_path = dir.join(atlas);
@@ -329,27 +356,11 @@ impl Identification {
                 .output
                 .parse()
                 .map_err(|e: String| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
-            if let Some(sim) = output.simulation() {
-                if !experiment.file.simulations.iter().any(|s| s.name == sim) {
-                    return Err(Error::invalid(
-                        path,
-                        &entry,
-                        "output",
-                        format!("{:?}", t.output),
-                        "the experiment has no such simulation",
-                    ));
-                }
-            }
+            output
+                .check(&experiment)
+                .map_err(|e| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
             let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
-            if !(t.value.is_finite() && scale.is_finite() && scale > 0.0 && t.weight.is_finite() && t.weight >= 0.0) {
-                return Err(Error::invalid(
-                    path,
-                    &entry,
-                    "value",
-                    t.value.to_string(),
-                    "value, scale and weight must be finite, scale > 0, weight >= 0",
-                ));
-            }
+            check_term(path, &entry, t.value, scale, t.weight)?;
             terms.push(Term { output, value: t.value, scale, weight: t.weight });
         }
         for (k, c) in file.curves.iter().enumerate() {
@@ -362,7 +373,16 @@ impl Identification {
                     "the experiment has no such simulation",
                 ));
             }
-            for (m, theta) in read_curve(&dir.join(&c.file))? {
+            check_term(path, &format!("curve[{k}]"), 0.0, c.scale, c.weight)?;
+            let points = read_curve(&dir.join(&c.file))?;
+            if points.is_empty() {
+                return Err(Error::Parse {
+                    path: dir.join(&c.file),
+                    format: "curve CSV",
+                    message: "no data rows: a curve target needs at least one (m_ext_nm, theta_deg)".into(),
+                });
+            }
+            for (m, theta) in points {
                 terms.push(Term {
                     output: Output::ThetaAt(c.simulation.clone(), m),
                     value: theta,

@@ -260,7 +260,7 @@ impl Job {
 }
 
 fn folder(path: &Path, reason: String) -> Error {
-    Error::Folder { path: path.to_path_buf(), reason }
+    Error::File { path: path.to_path_buf(), reason }
 }
 
 fn canonical(path: &Path) -> Result<PathBuf> {

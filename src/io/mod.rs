@@ -6,7 +6,37 @@ pub mod job;
 use std::io::Write;
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::{parse_toml, Error, Result};
+
+/// Reads a whole input file. Only a regular file (or a symlink to one) is read: a FIFO or a
+/// device could block or never end, and a folder is no file.
+pub fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>> {
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => Err(Error::File {
+            path: path.to_path_buf(),
+            reason: format!(
+                "is not a regular file ({}): the {what} must be a file",
+                if m.is_dir() { "a folder" } else { "a FIFO, socket or device" }
+            ),
+        }),
+        _ => std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e)),
+    }
+}
+
+/// Reads a whole input file as UTF-8 text (see [`read_bytes`]).
+pub fn read_text(path: &Path, what: &'static str) -> Result<String> {
+    String::from_utf8(read_bytes(path, what)?).map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        format: what,
+        message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+    })
+}
+
+/// Reads a TOML file into `T`; errors name the file and, for `what` ("atlas", "experiment"…),
+/// the line and key that the parser could not take.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
+    parse_toml(&read_text(path, what)?, path, what)
+}
 
 /// Writes a file through a temporary sibling and a rename, so a reader never sees half of it.
 /// Only a regular file is ever replaced: a symlink, a FIFO, a device or a folder in the way is
@@ -41,7 +71,7 @@ pub fn refuse_special(path: &Path) -> Result<()> {
     } else {
         "a special file (FIFO, socket or device)"
     };
-    Err(Error::Folder {
+    Err(Error::File {
         path: path.to_path_buf(),
         reason: format!("is {what}; talus writes only regular files and will not replace it"),
     })

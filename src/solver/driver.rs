@@ -91,6 +91,9 @@ impl Default for SolverSettings {
     }
 }
 
+/// Most starts a multi-start may ask for (each is a whole fit).
+pub const MAX_STARTS: usize = 100_000;
+
 impl SolverSettings {
     /// Checks every setting.
     pub fn validate(&self) -> Result<()> {
@@ -98,6 +101,13 @@ impl SolverSettings {
         count_setting("max_iterations", self.max_iterations)?;
         if let Some(m) = self.multistart {
             count_setting("multistart.starts", m.starts as u64)?;
+            if m.starts > MAX_STARTS {
+                return Err(Error::Config {
+                    setting: "multistart.starts",
+                    value: m.starts.to_string(),
+                    reason: "must be <= 100000 (solver::driver::MAX_STARTS)",
+                });
+            }
         }
         Ok(())
     }

@@ -27,6 +27,9 @@ pub struct SweepSpec {
     pub steps: usize,
 }
 
+/// Largest external moment a sweep may prescribe \[N·m\].
+pub const MAX_MOMENT_NM: f64 = 1e4;
+
 impl SweepSpec {
     /// Checks the range; `context` names the file or flag.
     pub fn validate(&self, context: &str) -> Result<()> {
@@ -37,11 +40,14 @@ impl SweepSpec {
             value,
             reason: reason.into(),
         };
-        if !self.from_nm.is_finite() {
-            return Err(bad("from_nm", self.from_nm.to_string(), "must be finite"));
-        }
-        if !self.to_nm.is_finite() {
-            return Err(bad("to_nm", self.to_nm.to_string(), "must be finite"));
+        for (field, v) in [("from_nm", self.from_nm), ("to_nm", self.to_nm)] {
+            if !(v.is_finite() && v.abs() <= MAX_MOMENT_NM) {
+                return Err(bad(
+                    field,
+                    format!("{v:?}"),
+                    "must be finite and within -10000 .. 10000 N*m (an ankle carries a few hundred at most)",
+                ));
+            }
         }
         if self.steps < 2 || self.steps > 1_000_000 {
             return Err(bad("steps", self.steps.to_string(), "must be between 2 and 1000000"));

@@ -106,21 +106,41 @@ fn subject(file: &Path, experiment: Option<&Experiment>) -> Result<SubjectRun> {
 /// Runs every subject in parallel, in the order of `files`; a failing subject keeps its error
 /// and never stops the others.
 pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<SubjectResult> {
-    files
+    let mut results: Vec<SubjectResult> = files
         .par_iter()
         .map(|f| SubjectResult {
             subject: f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
             file: f.clone(),
             outcome: subject(f, experiment),
         })
-        .collect()
+        .collect();
+    // One table holds one ligament set: that of the first subject that ran.
+    let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
+    let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
+    for r in &mut results {
+        if let Ok(run) = &r.outcome {
+            if names(run) != ligaments {
+                r.outcome = Err(Error::invalid(
+                    &r.file,
+                    "atlas",
+                    "ligament",
+                    names(run).join(", "),
+                    &format!(
+                        "differs from the batch's ligaments ({}): batch subjects of one ligament set together",
+                        ligaments.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    results
 }
 
 /// The batch table, one row per subject: status `ok`, `partial` (load steps not accepted: the
 /// values that depend on them are empty, the message lists the steps) or `failed` (with the
 /// error), then A, B, RMS residual and status per ligament and, with an experiment, per
-/// simulation the ranges and peak forces. A subject whose ligaments differ from the first
-/// successful one's fails in its row.
+/// simulation the ranges and peak forces ([`run_batch`] fails a subject whose ligaments differ
+/// from the first successful one's).
 pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec<String>, Vec<Vec<String>>) {
     let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
     let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
@@ -143,15 +163,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
     let mut rows = Vec::with_capacity(results.len());
     for r in results {
         let mut row = vec![r.subject.clone(), r.file.display().to_string()];
-        let run = match &r.outcome {
-            Ok(run) if names(run) != ligaments => Err(format!(
-                "its ligaments ({}) differ from the batch's ({}): batch subjects of one ligament set together",
-                names(run).join(", "),
-                ligaments.join(", ")
-            )),
-            Ok(run) => Ok(run),
-            Err(e) => Err(e.chain()),
-        };
+        let run = r.outcome.as_ref().map_err(|e| e.chain());
         match run {
             Ok(run) => {
                 let failures = run.failures();

@@ -13,11 +13,12 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{read_toml, Error, Result};
+use crate::error::{Error, Result};
 use crate::experiment::output::Output;
 use crate::experiment::perturbed::{perturbed_outputs, Evaluated};
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
+use crate::io::read_toml;
 use crate::io::{csv_line, write_atomic};
 use crate::statics::equilibrium::EquilibriumSolver;
 use analysis::{analyse, Analysis, SampleRow, SampleStatus};
@@ -146,20 +147,7 @@ impl Study {
             .map(|o| o.parse::<Output>().map_err(|e| bad("outputs", format!("{o:?}"), &e)))
             .collect::<Result<Vec<Output>>>()?;
         for o in &outputs {
-            if let Some(sim) = o.simulation() {
-                if !experiment.file.simulations.iter().any(|s| s.name == sim) {
-                    return Err(bad(
-                        "outputs",
-                        format!("\"{o}\""),
-                        &format!("the experiment has no simulation `{sim}`"),
-                    ));
-                }
-            }
-            if let Some(l) = o.ligament() {
-                if experiment.atlas.ligament_index(l).is_none() {
-                    return Err(bad("outputs", format!("\"{o}\""), &format!("the atlas has no ligament `{l}`")));
-                }
-            }
+            o.check(&experiment).map_err(|e| bad("outputs", format!("\"{o}\""), &e))?;
         }
         let samples = overrides.samples.or(file.samples).unwrap_or(match file.method {
             Method::OneAtATime => 0,
@@ -348,7 +336,7 @@ const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 /// line may be incomplete (a run interrupted while writing it; it is dropped); any other row
 /// that is not a sample of this study, in order, is an error naming its line.
 fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<SampleRow>, usize)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let bytes = crate::io::read_bytes(path, "study samples CSV")?;
     let head = csv_line(header);
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
     if !bytes.starts_with(&head) {
