@@ -16,7 +16,7 @@
 //! | layer | modules |
 //! |---|---|
 //! | 0 | [`error`] |
-//! | 1 | [`io`] (atomic writes, CSV bytes) |
+//! | 1 | [`io`] (reading inputs, atomic writes, CSV bytes, the output folder of a job) |
 //! | 2 | [`geometry`], [`solver`] |
 //! | 3 | [`model`], [`certify`] |
 //! | 4 | [`targets`] |
