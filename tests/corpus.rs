@@ -190,15 +190,15 @@ fn setup(dir: &Path, step: &Step, background: &mut Vec<Child>) -> Result<(), Str
         }
     }
     if let Some(args) = &step.spawn {
-        let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
         let file = dir.join(step.wait_for.as_ref().ok_or("spawn needs wait_for")?);
+        let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
         wait_until(&file.display().to_string(), || file.exists(), &mut child);
         background.push(child);
     }
     if let Some(args) = &step.kill {
-        let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
         let file = dir.join(step.lines_in.as_ref().ok_or("kill needs lines_in")?);
         let n = step.lines.ok_or("kill needs lines")?;
+        let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
         wait_until(&format!("{} lines in {}", n, file.display()), || lines(&file) >= n, &mut child);
         child.kill().unwrap();
         child.wait().unwrap();
@@ -241,8 +241,11 @@ fn setup(dir: &Path, step: &Step, background: &mut Vec<Child>) -> Result<(), Str
     Ok(())
 }
 
-/// Runs one case; Err says what went wrong.
-fn run(path: &Path) -> Result<(String, Output), String> {
+/// A case's class and the command's output, or what went wrong.
+type Outcome = Result<(String, Output), String>;
+
+/// Runs one case.
+fn run(path: &Path) -> Outcome {
     let text = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
     let case: Case = toml::from_str(&text).map_err(|e| format!("case file: {e}"))?;
     let classes = ["malformed", "impossible", "overflow", "special", "stale", "concurrency", "resume"];
@@ -353,8 +356,8 @@ fn every_case_of_the_corpus_fails_as_it_states() {
     all.sort();
     let filter = std::env::var("TALUS_CORPUS").unwrap_or_default();
     all.retain(|p| p.to_string_lossy().contains(&filter));
-    assert!(filter.len() > 0 || all.len() >= 150, "the corpus has {} cases", all.len());
-    let results: Vec<(PathBuf, Result<(String, Output), String>)> = std::thread::scope(|s| {
+    assert!(!filter.is_empty() || all.len() >= 150, "the corpus has {} cases", all.len());
+    let results: Vec<(PathBuf, Outcome)> = std::thread::scope(|s| {
         let chunks: Vec<Vec<PathBuf>> = (0..2).map(|k| all.iter().skip(k).step_by(2).cloned().collect()).collect();
         let handles: Vec<_> = chunks
             .into_iter()

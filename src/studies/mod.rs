@@ -158,7 +158,7 @@ impl Study {
         if file.method != Method::OneAtATime && samples == 0 {
             return Err(bad("samples", "0".into(), "must be >= 1"));
         }
-        if file.method == Method::Morris && (file.levels < 2 || file.levels % 2 != 0) {
+        if file.method == Method::Morris && (file.levels < 2 || !file.levels.is_multiple_of(2)) {
             return Err(bad("levels", file.levels.to_string(), "Morris needs an even number of levels >= 2"));
         }
         let design = Design {
