@@ -2,7 +2,8 @@
 //! binary (bad files, impossible values, overflow, special files, stale folders, concurrency,
 //! kill and resume). Each case states the command, the exit status, the text the error must
 //! contain (the file, field and value it names) and the files that must survive untouched. No
-//! case may panic. `TALUS_CORPUS=NAME` runs the cases whose path contains NAME.
+//! case may panic. `TALUS_CORPUS=NAME` runs the cases whose path contains NAME;
+//! `TALUS_CORPUS_BIN=PATH` runs them against another build of talus.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -103,8 +104,10 @@ fn expand(text: &str) -> String {
     text.replace("{repo}", REPO)
 }
 
+/// The binary under test: this build's, or `TALUS_CORPUS_BIN` (to measure another build).
 fn talus(dir: &Path, args: &[String]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_talus"));
+    let bin = std::env::var_os("TALUS_CORPUS_BIN").unwrap_or_else(|| env!("CARGO_BIN_EXE_talus").into());
+    let mut c = Command::new(bin);
     c.args(args.iter().map(|a| expand(a))).current_dir(dir).stdin(Stdio::null());
     c
 }
@@ -143,15 +146,20 @@ fn output(mut command: Command) -> Result<Output, String> {
     })
 }
 
-fn wait_until(what: &str, mut done: impl FnMut() -> bool, child: &mut Child) {
+fn wait_until(what: &str, mut done: impl FnMut() -> bool, child: &mut Child) -> Result<(), String> {
     let start = Instant::now();
     while !done() {
         if let Ok(Some(status)) = child.try_wait() {
-            panic!("the background job ended ({status}) before {what}");
+            return Err(format!("the background job ended ({status}) before {what}"));
         }
-        assert!(start.elapsed() < Duration::from_secs(60), "timed out waiting for {what}");
+        if start.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(format!("TIMEOUT waiting for {what}"));
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
+    Ok(())
 }
 
 fn lines(path: &Path) -> usize {
@@ -169,6 +177,7 @@ fn materialize(dir: &Path, name: &str, spec: &FileSpec) -> Result<(), String> {
     };
     for [old, new] in &spec.replace {
         let text = String::from_utf8(bytes).map_err(|_| format!("file {name}: replace needs text"))?;
+        let old = expand(old);
         if !text.contains(old.as_str()) {
             return Err(format!("file {name}: {old:?} does not occur"));
         }
@@ -192,16 +201,18 @@ fn setup(dir: &Path, step: &Step, background: &mut Vec<Child>) -> Result<(), Str
     if let Some(args) = &step.spawn {
         let file = dir.join(step.wait_for.as_ref().ok_or("spawn needs wait_for")?);
         let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-        wait_until(&file.display().to_string(), || file.exists(), &mut child);
+        let waited = wait_until(&file.display().to_string(), || file.exists(), &mut child);
         background.push(child);
+        waited?;
     }
     if let Some(args) = &step.kill {
         let file = dir.join(step.lines_in.as_ref().ok_or("kill needs lines_in")?);
         let n = step.lines.ok_or("kill needs lines")?;
         let mut child = talus(dir, args).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-        wait_until(&format!("{} lines in {}", n, file.display()), || lines(&file) >= n, &mut child);
-        child.kill().unwrap();
-        child.wait().unwrap();
+        let waited = wait_until(&format!("{} lines in {}", n, file.display()), || lines(&file) >= n, &mut child);
+        let _ = child.kill();
+        let _ = child.wait();
+        waited?;
     }
     if let Some(f) = &step.fifo {
         let path = dir.join(f);
@@ -258,25 +269,22 @@ fn run(path: &Path) -> Outcome {
         materialize(dir, name, spec)?;
     }
     let mut background = Vec::new();
+    let stop = |background: Vec<Child>| {
+        for mut child in background {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    };
     for step in &case.setup {
-        setup(dir, step, &mut background)?;
+        if let Err(e) = setup(dir, step, &mut background) {
+            stop(background);
+            return Err(format!("setup: {e}"));
+        }
     }
     let before: Vec<Option<Vec<u8>>> = case.unchanged.iter().map(|f| std::fs::read(dir.join(f)).ok()).collect();
     let output = output(talus(dir, &case.args));
-    let output = match output {
-        Ok(o) => o,
-        Err(e) => {
-            for mut child in background {
-                let _ = child.kill();
-                let _ = child.wait();
-            }
-            return Err(e);
-        }
-    };
-    for mut child in background {
-        let _ = child.kill();
-        let _ = child.wait();
-    }
+    stop(background);
+    let output = output?;
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
     let mut problems = Vec::new();
