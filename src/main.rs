@@ -473,6 +473,12 @@ fn fit_law_command(
     solver: &SolverSettings,
 ) -> anyhow::Result<()> {
     let data = TensileData::from_csv(path)?;
+    if absolute_sigma && data.sigma.is_none() {
+        bail!(
+            "{}: --absolute-sigma takes the forces' standard deviations from a `sigma_n` column, which it lacks",
+            path.display()
+        );
+    }
     let report = fit_law(&data, law, start, solver, absolute_sigma)?;
     for w in &report.warnings {
         eprintln!("warning: {}: {w}", path.display());
