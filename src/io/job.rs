@@ -50,6 +50,9 @@ pub struct Manifest {
     /// Whether the job got to its end (with or without failed items); false while it runs or
     /// if it was interrupted.
     pub finished: bool,
+    /// Whether `outputs` lists every file the job wrote: true once it finished or returned an
+    /// error, false while it runs or if it was killed (its files are then unknown).
+    pub recorded: bool,
     /// Every file the job wrote, with its hash when it finished.
     pub outputs: Vec<FileHash>,
 }
@@ -94,7 +97,11 @@ impl Job {
     /// job holds it.
     pub fn open(dir: &Path, spec: &JobSpec, reuse: Reuse) -> Result<Job> {
         let (lock, canonical) = lock(dir)?;
-        let previous = read_manifest(dir)?;
+        // --force empties the folder whatever its manifest says, even one that does not parse.
+        let previous = match read_manifest(dir) {
+            Err(_) if reuse == Reuse::Force => None,
+            other => other?,
+        };
         let inputs = spec.inputs.iter().map(|p| hash(p, &canonical)).collect::<Result<Vec<_>>>()?;
         for (path, h) in spec.inputs.iter().zip(&inputs) {
             if !h.path.starts_with("..") {
@@ -132,6 +139,17 @@ impl Job {
                 ))
             }
             (Reuse::Resume, Some(m)) => {
+                if m.recorded {
+                    if let Some(other) = entries.iter().find(|p| !m.outputs.iter().any(|o| o.path == portable(p))) {
+                        return Err(folder(
+                            &dir.join(other),
+                            format!(
+                                "was not written by `talus {}`, whose run this folder holds: move it before resuming",
+                                m.command.join(" ")
+                            ),
+                        ));
+                    }
+                }
                 for (now, path) in inputs.iter().zip(&spec.inputs) {
                     match m.inputs.iter().find(|i| i.path == now.path) {
                         Some(then) if then.sha256 == now.sha256 => {}
@@ -175,6 +193,7 @@ impl Job {
             command: spec.command.clone(),
             inputs,
             finished: false,
+            recorded: false,
             outputs: Vec::new(),
         };
         let job = Job { dir: dir.to_path_buf(), manifest, _lock: lock };
@@ -236,6 +255,13 @@ impl Job {
     /// Records every file in the folder as the job's output, marks it finished and releases the
     /// folder.
     pub fn finish(mut self) -> Result<Manifest> {
+        self.record_outputs()?;
+        self.manifest.finished = true;
+        self.write_manifest()?;
+        Ok(self.manifest.clone())
+    }
+
+    fn record_outputs(&mut self) -> Result<()> {
         let canonical = canonical(&self.dir)?;
         let mut outputs = Vec::new();
         for rel in entries(&self.dir)? {
@@ -248,14 +274,24 @@ impl Job {
         }
         outputs.sort_by(|a, b| a.path.cmp(&b.path));
         self.manifest.outputs = outputs;
-        self.manifest.finished = true;
-        self.write_manifest()?;
-        Ok(self.manifest)
+        self.manifest.recorded = true;
+        Ok(())
     }
 
     fn write_manifest(&self) -> Result<()> {
         let json = serde_json::to_string_pretty(&self.manifest).expect("a manifest always serialises");
         write_atomic(&self.dir.join(MANIFEST), format!("{json}\n").as_bytes())
+    }
+}
+
+/// A job that ends without [`Job::finish`] (an error returned through it) still records the
+/// files it wrote, unfinished, so that a rerun can replace them; only a killed job leaves
+/// files unrecorded, and those need `--force` (or `--resume`).
+impl Drop for Job {
+    fn drop(&mut self) {
+        if !self.manifest.finished && self.record_outputs().is_ok() {
+            let _ = self.write_manifest();
+        }
     }
 }
 
@@ -383,21 +419,26 @@ fn is_temporary(name: &str) -> bool {
         })
 }
 
-/// Removes the files a finished previous run recorded; any other file is refused.
+/// Removes the files a previous run recorded; any other file is refused.
 fn replace(dir: &Path, previous: &Manifest, entries: &[PathBuf]) -> Result<()> {
     let recorded = |p: &Path| previous.outputs.iter().any(|o| o.path == portable(p));
-    if previous.finished {
-        if let Some(other) = entries.iter().find(|p| !recorded(p)) {
-            return Err(folder(
+    let command = previous.command.join(" ");
+    if let Some(other) = entries.iter().find(|p| !previous.recorded || !recorded(p)) {
+        return Err(if previous.recorded {
+            folder(
                 &dir.join(other),
+                format!("was not written by `talus {command}`, whose results this folder holds: move it, or add --force to empty the folder"),
+            )
+        } else {
+            folder(
+                dir,
                 format!(
-                    "was not written by `talus {}`, whose results this folder holds: move it, or add --force to empty the folder",
-                    previous.command.join(" ")
+                    "holds an interrupted run of `talus {command}` that could not record its files (such as {}): add --force to start anew",
+                    other.display()
                 ),
-            ));
-        }
+            )
+        });
     }
-    // An interrupted run that cannot be resumed recorded nothing: every file is its own.
     for rel in entries {
         let path = dir.join(rel);
         std::fs::remove_file(&path).map_err(|e| Error::io(&path, "cannot remove", e))?;
@@ -479,15 +520,20 @@ mod tests {
         let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         assert!(!out.join("sub").exists());
         drop(again);
-        // A file nobody recorded is never removed without --force.
+        // A file nobody recorded is never removed without --force, beside a run that failed or
+        // one that finished.
         std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(e.contains("was not written by") && e.contains("notes.txt"), "{e}");
+        assert!(out.join("notes.txt").exists());
+        std::fs::remove_file(out.join("notes.txt")).unwrap();
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         job.finish().unwrap();
         std::fs::write(out.join("later.txt"), "mine").unwrap();
         let foreign = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
         assert!(foreign.contains("later.txt") && foreign.contains("was not written by"), "{foreign}");
         Job::open(&out, &spec("run", &b, false), Reuse::Force).unwrap().finish().unwrap();
-        assert!(!out.join("later.txt").exists() && !out.join("notes.txt").exists());
+        assert!(!out.join("later.txt").exists());
     }
 
     #[test]
@@ -503,6 +549,29 @@ mod tests {
         std::fs::write(&a, "seed = 2").unwrap();
         let e = Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap_err().to_string();
         assert!(e.contains("study.toml: changed since the run"), "{e}");
+    }
+
+    #[test]
+    fn a_job_that_returned_an_error_is_replaced_a_killed_one_needs_force() {
+        let tmp = tempfile::tempdir().unwrap();
+        let a = tmp.path().join("e.toml");
+        std::fs::write(&a, "x").unwrap();
+        let out = tmp.path().join("out");
+        // Dropped (an error returned through it): its files are recorded, a rerun replaces them.
+        let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        write_atomic(&out.join("sim1.csv"), b"1").unwrap();
+        drop(job);
+        let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        assert!(!out.join("sim1.csv").exists());
+        // Killed (no destructor runs): the folder keeps the manifest of the start, which lists
+        // nothing, so the files written after are unknown, and nothing is removed without --force.
+        let start = std::fs::read(out.join(MANIFEST)).unwrap();
+        write_atomic(&out.join("sim2.csv"), b"2").unwrap();
+        drop(again);
+        std::fs::write(out.join(MANIFEST), start).unwrap();
+        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(e.contains("interrupted run") && e.contains("sim2.csv") && e.contains("--force"), "{e}");
+        assert!(out.join("sim2.csv").exists());
     }
 
     #[test]
