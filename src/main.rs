@@ -358,8 +358,7 @@ fn open_job(out: &Path, kind: &'static str, main: &Path, inputs: Vec<PathBuf>, r
 /// Refuses an output file that is one of the command's inputs (`--out` naming the atlas).
 fn refuse_input_as_output(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<()> {
     for o in outputs {
-        let Ok(o_real) = std::fs::canonicalize(o) else { continue };
-        if let Some(i) = inputs.iter().find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == o_real)) {
+        if let Some(i) = talus::io::input_at(o, inputs) {
             bail!(
                 "{}: is an input of this command ({}); it would be overwritten: write elsewhere",
                 o.display(),

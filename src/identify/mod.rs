@@ -411,8 +411,8 @@ impl Identification {
             runs: Default::default(),
         };
         let id = Identification { path: path.to_path_buf(), file, problem, bounds };
-        if let Some(copy) = id.copy_path().and_then(|c| std::fs::canonicalize(c).ok()) {
-            if let Some(input) = id.inputs().into_iter().find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == copy)) {
+        if let Some(copy) = id.copy_path() {
+            if let Some(input) = crate::io::input_at(&copy, &id.inputs()) {
                 return Err(Error::invalid(
                     path,
                     "identification",

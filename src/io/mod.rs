@@ -8,6 +8,13 @@ use std::path::Path;
 
 use crate::error::{parse_toml, Error, Result};
 
+/// The first of `inputs` that is the same file as `output` (both resolved; an output that does
+/// not exist yet is none of them): a write there would destroy an input.
+pub fn input_at<'a, P: AsRef<Path>>(output: &Path, inputs: &'a [P]) -> Option<&'a Path> {
+    let out = std::fs::canonicalize(output).ok()?;
+    inputs.iter().map(|i| i.as_ref()).find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == out))
+}
+
 /// Reads a whole input file. Only a regular file (or a symlink to one) is read: a FIFO or a
 /// device could block or never end, and a folder is no file.
 pub fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>> {
