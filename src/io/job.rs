@@ -488,6 +488,15 @@ fn remove_empty_folders(root: &Path, dir: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// A temporary folder with an input `name` and the output folder `out` (not yet created).
+    fn fixture(name: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let input = tmp.path().join(name);
+        std::fs::write(&input, "x").unwrap();
+        let out = tmp.path().join("out");
+        (tmp, input, out)
+    }
+
     fn spec(kind: &'static str, main: &Path, resumable: bool) -> JobSpec {
         JobSpec {
             kind,
@@ -538,10 +547,7 @@ mod tests {
 
     #[test]
     fn resume_refuses_a_changed_input_and_replace_an_interrupted_run() {
-        let tmp = tempfile::tempdir().unwrap();
-        let a = tmp.path().join("study.toml");
-        std::fs::write(&a, "seed = 1").unwrap();
-        let out = tmp.path().join("out");
+        let (_tmp, a, out) = fixture("study.toml");
         drop(Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap());
         let e = Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap_err().to_string();
         assert!(e.contains("interrupted") && e.contains("--resume"), "{e}");
@@ -553,10 +559,7 @@ mod tests {
 
     #[test]
     fn a_job_that_returned_an_error_is_replaced_a_killed_one_needs_force() {
-        let tmp = tempfile::tempdir().unwrap();
-        let a = tmp.path().join("e.toml");
-        std::fs::write(&a, "x").unwrap();
-        let out = tmp.path().join("out");
+        let (_tmp, a, out) = fixture("e.toml");
         // Dropped (an error returned through it): its files are recorded, a rerun replaces them.
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         write_atomic(&out.join("sim1.csv"), b"1").unwrap();
@@ -576,10 +579,7 @@ mod tests {
 
     #[test]
     fn reopen_checks_every_recorded_file() {
-        let tmp = tempfile::tempdir().unwrap();
-        let a = tmp.path().join("e.toml");
-        std::fs::write(&a, "x").unwrap();
-        let out = tmp.path().join("out");
+        let (_tmp, a, out) = fixture("e.toml");
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         write_atomic(&out.join("sim.csv"), b"1\n2\n").unwrap();
         job.finish().unwrap();
