@@ -176,9 +176,11 @@ fn main() {
 
     // Monte Carlo throughput: the bundled study's design, 4000 samples, at 1 and 2 threads
     // (the best of three runs each: the other core of a shared machine comes and goes).
-    let study =
-        Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(4000), seed: None })
-            .expect("study");
+    let study = Study::from_file(
+        Path::new("experiments/monte_carlo.toml"),
+        &Overrides { samples: Some(4000), seed: None, samples_from: None },
+    )
+    .expect("study");
     let mut rate = [0.0; 2];
     for (k, threads) in [1usize, 2].into_iter().enumerate() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
@@ -198,9 +200,11 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("talus-bench-{}", std::process::id()));
     let mut per_sample = Vec::new();
     for n in [1_000usize, 10_000, 100_000] {
-        let study =
-            Study::from_file(Path::new("experiments/monte_carlo.toml"), &Overrides { samples: Some(n), seed: None })
-                .expect("study");
+        let study = Study::from_file(
+            Path::new("experiments/monte_carlo.toml"),
+            &Overrides { samples: Some(n), seed: None, samples_from: None },
+        )
+        .expect("study");
         let t = Instant::now();
         run_study(&study, &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false })
             .expect("study");

@@ -34,6 +34,28 @@ struct Cli {
     command: Command,
 }
 
+/// What `talus study` can do besides running a study.
+#[derive(Subcommand)]
+enum StudyAction {
+    /// Merge the folders of every shard of a study (`--shard K/N`) into the files one
+    /// unsharded run writes, byte for byte; every shard must have finished, with the inputs
+    /// as they are now.
+    Merge {
+        /// The shards' output folders, all N of them, in any order.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder of the whole study.
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads for the analysis [default: all cores].
+        #[arg(long, allow_negative_numbers = true)]
+        threads: Option<usize>,
+        /// Take a folder that holds another job's files by emptying it first.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run an experiment file: calibrate its atlas, then every moment sweep.
@@ -139,9 +161,13 @@ enum Command {
     /// the method's table (oat.csv, monte_carlo.csv, morris.csv or sobol.csv) and figures/. A
     /// sample that fails is recorded with its reason and never stops the study; the files are
     /// identical for any --threads.
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Study {
+        #[command(subcommand)]
+        action: Option<StudyAction>,
         /// Study TOML (see experiments/sensitivity_oat.toml).
-        study: PathBuf,
+        #[arg(required = true)]
+        study: Option<PathBuf>,
         /// Output folder [default: results/<study name>/].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -161,6 +187,19 @@ enum Command {
         /// the current folder, a .git or an input of this job).
         #[arg(long)]
         force: bool,
+        /// Compute only shard K of N (K = 1..N) of the samples, for one task of a job array;
+        /// `talus study merge` joins the N folders into the whole study.
+        #[arg(long, value_name = "K/N", allow_hyphen_values = true)]
+        shard: Option<talus::studies::Shard>,
+        /// Also write OUT/salib/: SALib's problem.json, the design X.txt and the outputs Y.txt
+        /// in SALib's row order, and analyze.py (Morris and Sobol).
+        #[arg(long, conflicts_with = "shard")]
+        export_salib: bool,
+        /// Run a design made elsewhere instead of generating one: one row of parameter
+        /// perturbations per sample (numbers separated by blanks or commas, SALib's X as
+        /// `np.savetxt` writes it), in the method's row order (SALib's).
+        #[arg(long, conflicts_with = "samples", value_name = "FILE")]
+        samples_from: Option<PathBuf>,
     },
     /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
     ///
@@ -308,8 +347,25 @@ fn run() -> anyhow::Result<()> {
             fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
-        Command::Study { study, out, threads, samples, seed, resume, force } => {
-            study_command(&study, out, threads, talus::studies::Overrides { samples, seed }, reuse(resume, force))
+        Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
+            merge_command(&shards, &out, threads, reuse(false, force))
+        }
+        Command::Study {
+            action: None,
+            study,
+            out,
+            threads,
+            samples,
+            seed,
+            resume,
+            force,
+            shard,
+            export_salib,
+            samples_from,
+        } => {
+            let study = study.context("talus study needs a STUDY.toml (or `merge`)")?;
+            let overrides = talus::studies::Overrides { samples, seed, samples_from };
+            study_command(&study, out, threads, overrides, reuse(resume, force), shard, export_salib)
         }
         Command::Batch { atlases, experiment, out, force } => {
             batch_command(&atlases, experiment.as_deref(), &out, reuse(false, force))
@@ -551,19 +607,127 @@ fn study_command(
     threads: Option<usize>,
     overrides: talus::studies::Overrides,
     reuse: Reuse,
+    shard: Option<talus::studies::Shard>,
+    export_salib: bool,
 ) -> anyhow::Result<()> {
-    use talus::studies::{run_study, RunOptions, Study};
+    use talus::studies::design::Method;
+    use talus::studies::{run_shard, run_study, RunOptions, Study};
     let start = Instant::now();
     let study = Study::from_file(path, &overrides)?;
+    for w in &study.warnings {
+        eprintln!("warning: {w}");
+    }
+    if export_salib && !matches!(study.design.method, Method::Morris | Method::Sobol) {
+        bail!("--export-salib: SALib analyses Morris and Sobol designs; this study is {}", study.design.method.name());
+    }
     let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
     let options = RunOptions { out: out.clone(), threads, resume: reuse == Reuse::Resume, progress: true };
     options.validate()?;
     let job = open_job(&out, "study", path, study.inputs(), reuse)?;
+    if let Some(shard) = shard {
+        let s = run_shard(&study, &options, shard)?;
+        job.finish()?;
+        println!(
+            "study {} shard {}/{}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {:.2} s",
+            study.file.name,
+            shard.index,
+            shard.count,
+            s.first,
+            s.end,
+            s.total,
+            s.failed,
+            s.partial,
+            s.computed_now,
+            start.elapsed().as_secs_f64()
+        );
+        println!(
+            "wrote {}; join the {} shards with `talus study merge DIR_1 … DIR_{} --out DIR`",
+            out.display(),
+            shard.count,
+            shard.count
+        );
+        return Ok(());
+    }
     let summary = run_study(&study, &options)?;
     talus::export::study::write_study(&out, &summary)?;
+    if export_salib {
+        let rows = talus::studies::samples(&study, &out)?;
+        talus::export::study::write_salib(&out, &study, &rows)?;
+    }
     job.finish()?;
     print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `talus study merge`: finds the study from the first shard's manifest, checks that every
+/// shard ran it with the inputs as they are now, and writes the whole study.
+fn merge_command(shards: &[PathBuf], out: &Path, threads: Option<usize>, reuse: Reuse) -> anyhow::Result<()> {
+    use talus::io::job::Manifest;
+    use talus::studies::design::Design;
+    use talus::studies::{merge_shards, Overrides, Study, StudyFile};
+    let start = Instant::now();
+    // A shard folder as the output would lose its samples to the merge's own job.
+    if let Some(shard) = talus::io::input_at(out, shards) {
+        bail!("{}: is one of the shards ({}); merge into another folder", out.display(), shard.display());
+    }
+    let manifests = shards
+        .iter()
+        .map(|d| {
+            let m = Manifest::read(d)?;
+            if m.job != "study" || !m.finished {
+                bail!(
+                    "{}: is {}; merge takes finished study shards (resume an interrupted one with --resume)",
+                    d.display(),
+                    if m.job != "study" {
+                        format!("a `{}` job's folder", m.job)
+                    } else {
+                        "a shard that did not finish".into()
+                    }
+                );
+            }
+            Ok(m)
+        })
+        .collect::<anyhow::Result<Vec<Manifest>>>()?;
+    let first = &shards[0];
+    let recorded = talus::io::read_text(&first.join("study.json"), "study JSON")?;
+    let (_, design): (StudyFile, Design) = serde_json::from_str(&recorded)
+        .with_context(|| format!("{}: not a study's study.json", first.join("study.json").display()))?;
+    // The study and a design file it ran are found where the first shard's manifest saw them.
+    let path = first.join(&manifests[0].main_input);
+    let samples_from = match &design.given {
+        Some(g) => Some(
+            manifests[0]
+                .inputs
+                .iter()
+                .find(|i| i.sha256 == g.sha256)
+                .map(|i| first.join(&i.path))
+                .with_context(|| format!("{}: its design file is not among its inputs", first.display()))?,
+        ),
+        None => None,
+    };
+    let samples = if samples_from.is_some() { None } else { Some(design.samples) };
+    let study = Study::from_file(&path, &Overrides { samples, seed: Some(design.seed), samples_from })?;
+    let now = study
+        .inputs()
+        .iter()
+        .map(|p| Ok(talus::io::sha256_hex(&talus::io::read_bytes(p, "input")?)))
+        .collect::<anyhow::Result<Vec<String>>>()?;
+    for (dir, m) in shards.iter().zip(&manifests) {
+        if let Some(changed) = m.inputs.iter().find(|i| !now.contains(&i.sha256)) {
+            bail!("{}: its input {} has changed since the shard ran: rerun that shard", dir.display(), changed.path);
+        }
+    }
+    talus::studies::check_shards(&study, shards)?;
+    // The shards' files are inputs too: hashed in the manifest, and never in a folder --force empties.
+    let mut inputs = study.inputs();
+    inputs.extend(shards.iter().flat_map(|d| [d.join("samples.csv"), d.join(talus::studies::SHARD_FILE)]));
+    let job = open_job(out, "study", &path, inputs, reuse)?;
+    let summary = merge_shards(&study, shards, out, threads)?;
+    talus::export::study::write_study(out, &summary)?;
+    job.finish()?;
+    print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
+    println!("merged {} shards into {}", shards.len(), out.display());
     Ok(())
 }
 

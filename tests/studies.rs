@@ -126,7 +126,7 @@ fn identical_files_for_one_and_two_threads_and_after_a_resume() {
         }
     }
     // A resume with another seed is refused rather than mixing designs.
-    let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: None }).unwrap();
+    let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: None, samples_from: None }).unwrap();
     let e = run_study(&other, &RunOptions { out: two.clone(), threads: Some(1), resume: true, progress: false })
         .unwrap_err();
     assert!(e.to_string().contains("changed"), "{e}");
@@ -243,9 +243,11 @@ fn the_tornado_puts_the_largest_effect_on_top() {
 fn the_bundled_studies_run_with_few_failures() {
     let dir = tempfile::tempdir().unwrap();
     for (name, samples) in [("sensitivity_oat", None), ("monte_carlo", Some(60)), ("sobol", Some(6))] {
-        let study =
-            Study::from_file(&root().join(format!("experiments/{name}.toml")), &Overrides { samples, seed: None })
-                .unwrap();
+        let study = Study::from_file(
+            &root().join(format!("experiments/{name}.toml")),
+            &Overrides { samples, seed: None, samples_from: None },
+        )
+        .unwrap();
         let s = run_study(
             &study,
             &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: false },
@@ -294,12 +296,16 @@ fn sizes_from_user_numbers_are_refused_with_the_value() {
     let dir = tempfile::tempdir().unwrap();
     let sobol = "method = \"sobol\"\noutputs = [\"sim2.dorsiflexion_deg\"]\n[[parameter]]\npattern = \"*.tfs.*\"\nscale = 1.0\n";
     let path = study_file(dir.path(), "big", sobol);
-    let e = Study::from_file(&path, &Overrides { samples: Some(1_537_228_672_809_129_302), seed: None }).unwrap_err();
+    let e = Study::from_file(
+        &path,
+        &Overrides { samples: Some(1_537_228_672_809_129_302), seed: None, samples_from: None },
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("`samples` = 1537228672809129302"), "{e}");
     let e = Study::from_file(&study_file(dir.path(), "b0", &format!("bootstrap = 0\n{sobol}")), &Overrides::default())
         .unwrap_err();
     assert!(e.to_string().contains("`bootstrap` = 0"), "{e}");
-    let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None }).unwrap();
+    let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None, samples_from: None }).unwrap();
     let opts = RunOptions { out: dir.path().join("out"), threads: Some(100_000), resume: false, progress: false };
     let e = run_study(&study, &opts).unwrap_err();
     assert!(e.to_string().contains("`--threads` = 100000"), "{e}");

@@ -884,7 +884,7 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 };
                 written.extend(save(&fig, &out, &format!("histogram_{}", safe(output)))?);
             }
-            Analysis::Sobol { indices } => {
+            Analysis::Sobol { indices, .. } => {
                 let top = top_by(indices.iter().filter(|x| &x.output == output), |x| x.total_order);
                 let fig = Bars {
                     title: format!("Sobol indices of {output} (95 % bootstrap intervals)"),
@@ -910,14 +910,14 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 written.extend(save(&fig, &out, &format!("sobol_{}", safe(output)))?);
             }
             Analysis::Morris { measures } => {
-                let top = top_by(measures.iter().filter(|x| &x.output == output), |x| x.mu_star);
+                let top = top_by(measures.iter().filter(|x| &x.output == output), |x| x.mu_star_range);
                 let fig = Bars {
-                    title: format!("Morris μ* and σ of {output} (per unit of each parameter)"),
+                    title: format!("Morris μ* and σ of {output} (per each factor's whole range, as SALib)"),
                     x_label: "elementary effect".into(),
                     categories: top.iter().map(|x| x.parameter.clone()).collect(),
                     series: vec![
-                        bars("μ*", RGBColor(44, 160, 44), &top, |x| x.mu_star, Some(&|x| x.mu_star_ci)),
-                        bars("σ", RGBColor(148, 103, 189), &top, |x| x.sigma, None),
+                        bars("μ*", RGBColor(44, 160, 44), &top, |x| x.mu_star_range, Some(&|x| x.mu_star_range_ci)),
+                        bars("σ", RGBColor(148, 103, 189), &top, |x| x.sigma_range, None),
                     ],
                 };
                 written.extend(save(&fig, &out, &format!("morris_{}", safe(output)))?);

@@ -1,35 +1,38 @@
-//! A study's tables and figures, from its summary.
+//! A study's tables and figures, from its summary; and its design and outputs as SALib reads
+//! them.
 
 use std::path::Path;
 
 use crate::error::Result;
 use crate::io::{csv_bytes, write_atomic};
-use crate::studies::analysis::Analysis;
-use crate::studies::StudySummary;
+use crate::studies::analysis::{Analysis, SampleRow};
+use crate::studies::design::Method;
+use crate::studies::{Study, StudySummary};
 
-/// The method's table (oat.csv, monte_carlo.csv, morris.csv or sobol.csv) and, with the
-/// `plots` feature, the figures of a study's summary.
-pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
-    let (name, header, rows): (&str, Vec<&str>, Vec<Vec<String>>) = match &summary.analysis {
-        Analysis::OneAtATime { effects } => (
+/// A table: file name, header, rows.
+type Table = (&'static str, Vec<&'static str>, Vec<Vec<String>>);
+
+fn numbers(values: &[f64]) -> impl Iterator<Item = String> + '_ {
+    values.iter().map(|v| v.to_string())
+}
+
+/// The method's tables: oat.csv, monte_carlo.csv, morris.csv, or sobol.csv (and sobol_s2.csv
+/// with second order).
+fn tables(analysis: &Analysis) -> Vec<Table> {
+    match analysis {
+        Analysis::OneAtATime { effects } => vec![(
             "oat.csv",
             vec!["output", "parameter", "base", "plus", "minus", "per_unit", "swing"],
             effects
                 .iter()
                 .map(|e| {
-                    vec![
-                        e.output.clone(),
-                        e.parameter.clone(),
-                        e.base.to_string(),
-                        e.plus.to_string(),
-                        e.minus.to_string(),
-                        e.per_unit.to_string(),
-                        e.swing.to_string(),
-                    ]
+                    let mut r = vec![e.output.clone(), e.parameter.clone()];
+                    r.extend(numbers(&[e.base, e.plus, e.minus, e.per_unit, e.swing]));
+                    r
                 })
                 .collect(),
-        ),
-        Analysis::MonteCarlo { statistics } => (
+        )],
+        Analysis::MonteCarlo { statistics } => vec![(
             "monte_carlo.csv",
             vec![
                 "output",
@@ -51,63 +54,170 @@ pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
             statistics
                 .iter()
                 .map(|s| {
-                    let mut r = vec![
-                        s.output.clone(),
-                        s.n.to_string(),
-                        s.mean.to_string(),
-                        s.mean_ci.low.to_string(),
-                        s.mean_ci.high.to_string(),
-                    ];
-                    r.extend([s.std_dev, s.std_dev_ci.low, s.std_dev_ci.high].map(|v| v.to_string()));
-                    r.extend(s.percentiles.map(|v| v.to_string()));
+                    let mut r = vec![s.output.clone(), s.n.to_string()];
+                    r.extend(numbers(&[s.mean, s.mean_ci.low, s.mean_ci.high]));
+                    r.extend(numbers(&[s.std_dev, s.std_dev_ci.low, s.std_dev_ci.high]));
+                    r.extend(numbers(&s.percentiles));
                     r
                 })
                 .collect(),
-        ),
-        Analysis::Morris { measures } => (
+        )],
+        Analysis::Morris { measures } => vec![(
             "morris.csv",
-            vec!["output", "parameter", "n", "mu", "mu_star", "mu_star_ci_low", "mu_star_ci_high", "sigma"],
+            vec![
+                "output",
+                "factor",
+                "n",
+                "mu",
+                "mu_star",
+                "mu_star_ci_low",
+                "mu_star_ci_high",
+                "sigma",
+                "mu_range",
+                "mu_star_range",
+                "mu_star_range_ci_low",
+                "mu_star_range_ci_high",
+                "sigma_range",
+            ],
             measures
                 .iter()
                 .map(|m| {
-                    vec![
-                        m.output.clone(),
-                        m.parameter.clone(),
-                        m.n.to_string(),
-                        m.mu.to_string(),
-                        m.mu_star.to_string(),
-                        m.mu_star_ci.low.to_string(),
-                        m.mu_star_ci.high.to_string(),
-                        m.sigma.to_string(),
-                    ]
-                })
-                .collect(),
-        ),
-        Analysis::Sobol { indices } => (
-            "sobol.csv",
-            vec!["output", "parameter", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
-            indices
-                .iter()
-                .map(|x| {
-                    let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
-                    r.extend(
-                        [
-                            x.first_order,
-                            x.first_order_ci.low,
-                            x.first_order_ci.high,
-                            x.total_order,
-                            x.total_order_ci.low,
-                            x.total_order_ci.high,
-                        ]
-                        .map(|v| v.to_string()),
-                    );
+                    let mut r = vec![m.output.clone(), m.parameter.clone(), m.n.to_string()];
+                    r.extend(numbers(&[m.mu, m.mu_star, m.mu_star_ci.low, m.mu_star_ci.high, m.sigma]));
+                    r.extend(numbers(&[
+                        m.mu_range,
+                        m.mu_star_range,
+                        m.mu_star_range_ci.low,
+                        m.mu_star_range_ci.high,
+                        m.sigma_range,
+                    ]));
                     r
                 })
                 .collect(),
-        ),
-    };
-    write_atomic(&out.join(name), &csv_bytes(&header, rows))?;
+        )],
+        Analysis::Sobol { indices, pairs } => {
+            let mut t = vec![(
+                "sobol.csv",
+                vec!["output", "factor", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
+                indices
+                    .iter()
+                    .map(|x| {
+                        let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
+                        r.extend(numbers(&[x.first_order, x.first_order_ci.low, x.first_order_ci.high]));
+                        r.extend(numbers(&[x.total_order, x.total_order_ci.low, x.total_order_ci.high]));
+                        r
+                    })
+                    .collect(),
+            )];
+            if !pairs.is_empty() {
+                t.push((
+                    "sobol_s2.csv",
+                    vec!["output", "factor_1", "factor_2", "n", "S2", "S2_ci_low", "S2_ci_high"],
+                    pairs
+                        .iter()
+                        .map(|p| {
+                            let mut r = vec![p.output.clone(), p.first.clone(), p.second.clone(), p.n.to_string()];
+                            r.extend(numbers(&[p.second_order, p.second_order_ci.low, p.second_order_ci.high]));
+                            r
+                        })
+                        .collect(),
+                ));
+            }
+            t
+        }
+    }
+}
+
+/// The method's tables and, with the `plots` feature, the figures of a study's summary.
+pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
+    for (name, header, rows) in tables(&summary.analysis) {
+        write_atomic(&out.join(name), &csv_bytes(&header, rows))?;
+    }
     #[cfg(feature = "plots")]
     super::figures::draw_study(out, summary)?;
+    Ok(())
+}
+
+/// The folder `--export-salib` writes under a study's output folder.
+pub const SALIB_DIR: &str = "salib";
+
+/// Writes `out/salib/`: problem.json (SALib's problem: names, bounds of the perturbations,
+/// groups), X.txt (the design, a row per sample in SALib's row order, as `np.loadtxt` reads
+/// it), Y.txt (a column per output; NaN for a failed sample) and analyze.py, which runs
+/// SALib's analyser of the method on them. Morris and Sobol only.
+pub fn write_salib(out: &Path, study: &Study, rows: &[SampleRow]) -> Result<()> {
+    let dir = out.join(SALIB_DIR);
+    std::fs::create_dir_all(&dir).map_err(|e| crate::Error::io(&dir, "cannot create folder", e))?;
+    let (parameters, outputs) = study.names();
+    let design = &study.design;
+    let mut groups = vec![String::new(); parameters.len()];
+    for (f, members) in design.groups.iter().enumerate() {
+        for &p in members {
+            groups[p] = study.factors[f].clone();
+        }
+    }
+    let grouped = design.groups.iter().any(|m| m.len() > 1);
+    let mut problem = serde_json::json!({
+        "num_vars": parameters.len(),
+        "names": parameters,
+        "bounds": design.scales.iter().map(|s| [-s, *s]).collect::<Vec<_>>(),
+    });
+    if grouped {
+        problem["groups"] = serde_json::json!(groups);
+    }
+    let problem = serde_json::to_string_pretty(&problem).expect("a problem serialises");
+    write_atomic(&dir.join("problem.json"), problem.as_bytes())?;
+    let mut x =
+        format!("# talus study {}: one row of perturbations per sample ({})\n", study.file.name, parameters.join(" "));
+    let mut y = format!("# {}\n", outputs.join(" "));
+    for (i, row) in rows.iter().enumerate() {
+        x.push_str(&design.point(i).iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
+        x.push('\n');
+        y.push_str(&row.outputs.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
+        y.push('\n');
+    }
+    write_atomic(&dir.join("X.txt"), x.as_bytes())?;
+    write_atomic(&dir.join("Y.txt"), y.as_bytes())?;
+    let call = match design.method {
+        Method::Sobol => format!(
+            "sobol.analyze(problem, y, calc_second_order={}, num_resamples={}, seed={})",
+            if design.second_order { "True" } else { "False" },
+            study.file.bootstrap,
+            design.seed
+        ),
+        _ => format!(
+            "morris.analyze(problem, X, y, num_levels={}, num_resamples={}, seed={})",
+            design.levels, study.file.bootstrap, design.seed
+        ),
+    };
+    let module = if design.method == Method::Sobol { "sobol" } else { "morris" };
+    let script = format!(
+        r#""""SALib's analysis of talus study `{name}` (written by `talus study --export-salib`).
+
+Point estimates equal talus's {table} to rounding when every sample succeeded: talus analyses
+only the complete rows, SALib cannot skip a NaN. Confidence intervals differ by construction:
+SALib's are normal approximations (1.96 bootstrap standard deviations), talus's percentile
+bootstraps of its own resamples.
+"""
+import json
+import pathlib
+
+import numpy as np
+from SALib.analyze import {module}
+
+here = pathlib.Path(__file__).parent
+problem = json.loads((here / "problem.json").read_text())
+X = np.loadtxt(here / "X.txt", ndmin=2)
+Y = np.loadtxt(here / "Y.txt", ndmin=2)
+outputs = {outputs:?}
+for j, output in enumerate(outputs):
+    y = Y[:, j]
+    print(output)
+    print({call})
+"#,
+        name = study.file.name,
+        table = if design.method == Method::Sobol { "sobol.csv" } else { "morris.csv (its `_range` columns)" },
+    );
+    write_atomic(&dir.join("analyze.py"), script.as_bytes())?;
     Ok(())
 }

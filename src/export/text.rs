@@ -158,11 +158,12 @@ fn opt_raw(v: Option<f64>) -> String {
 pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(out,
-        "study {} ({:?}): {} samples over {} parameters, {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
+        "study {} ({}): {} samples over {} parameters ({} factors), {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
         summary.study,
-        method,
+        method.name(),
         summary.samples,
         summary.parameters.len(),
+        summary.factors.len(),
         summary.failed,
         summary.partial,
         summary.computed_now,
@@ -194,26 +195,56 @@ pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> Str
             }
         }
         Analysis::Morris { measures } => {
+            let _ = writeln!(out, "  mu* per unit of each factor's range (SALib's), 95 % bootstrap interval:");
             for o in &summary.outputs {
                 let mut m: Vec<_> = measures.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.mu_star.total_cmp(&a.mu_star));
-                let top: Vec<String> =
-                    m.iter().take(5).map(|x| format!("{} mu*={:.4}", x.parameter, x.mu_star)).collect();
-                let _ = writeln!(out, "  {o}: {}", top.join(", "));
-            }
-        }
-        Analysis::Sobol { indices } => {
-            for o in &summary.outputs {
-                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+                m.sort_by(|a, b| b.mu_star_range.total_cmp(&a.mu_star_range));
                 let top: Vec<String> = m
                     .iter()
                     .take(5)
-                    .map(|x| format!("{} S1={:.3} ST={:.3}", x.parameter, x.first_order, x.total_order))
+                    .map(|x| {
+                        format!(
+                            "{} {:.4} [{:.4}, {:.4}]",
+                            x.parameter, x.mu_star_range, x.mu_star_range_ci.low, x.mu_star_range_ci.high
+                        )
+                    })
                     .collect();
                 let _ = writeln!(out, "  {o}: {}", top.join(", "));
             }
         }
+        Analysis::Sobol { indices, pairs } => {
+            let _ = writeln!(out, "  S1 and ST with 95 % bootstrap intervals, by ST:");
+            for o in &summary.outputs {
+                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
+                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+                let _ = writeln!(out, "  {o} (N = {}):", m.first().map_or(0, |x| x.n));
+                for x in m.iter().take(5) {
+                    let _ = writeln!(
+                        out,
+                        "    {:<24} S1 {:6.3} [{:6.3}, {:6.3}]  ST {:6.3} [{:6.3}, {:6.3}]",
+                        x.parameter,
+                        x.first_order,
+                        x.first_order_ci.low,
+                        x.first_order_ci.high,
+                        x.total_order,
+                        x.total_order_ci.low,
+                        x.total_order_ci.high
+                    );
+                }
+                let mut p: Vec<_> = pairs.iter().filter(|x| &x.output == o).collect();
+                p.sort_by(|a, b| b.second_order.abs().total_cmp(&a.second_order.abs()));
+                for x in p.iter().take(3) {
+                    let _ = writeln!(
+                        out,
+                        "    S2 {} x {}: {:.3} [{:.3}, {:.3}]",
+                        x.first, x.second, x.second_order, x.second_order_ci.low, x.second_order_ci.high
+                    );
+                }
+            }
+        }
+    }
+    for w in &summary.warnings {
+        let _ = writeln!(out, "warning: {w}");
     }
     out
 }

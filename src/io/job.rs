@@ -8,7 +8,6 @@ use std::fs::File;
 use std::path::{Component, Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
@@ -330,6 +329,16 @@ fn lock(dir: &Path) -> Result<(File, PathBuf)> {
     Ok((file, canonical(dir)?))
 }
 
+impl Manifest {
+    /// The manifest of a job's folder; Err if the folder has none or it does not parse.
+    pub fn read(dir: &Path) -> Result<Manifest> {
+        read_manifest(dir)?.ok_or_else(|| Error::File {
+            path: dir.join(MANIFEST),
+            reason: "is missing: the folder is not a talus job's".into(),
+        })
+    }
+}
+
 fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     let path = dir.join(MANIFEST);
     match std::fs::read_to_string(&path) {
@@ -346,12 +355,7 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
 /// The SHA-256 of a file, named relative to the folder `base`.
 fn hash(path: &Path, base: &Path) -> Result<FileHash> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
-    let digest = Sha256::digest(&bytes);
-    Ok(FileHash {
-        path: relative_or_given(path, base),
-        sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
-        bytes: bytes.len() as u64,
-    })
+    Ok(FileHash { path: relative_or_given(path, base), sha256: super::sha256_hex(&bytes), bytes: bytes.len() as u64 })
 }
 
 /// `path` relative to the folder `base` (both resolved), or as given if it cannot be resolved (a

@@ -22,7 +22,7 @@ use crate::io::read_toml;
 use crate::io::{csv_line, write_atomic};
 use crate::statics::equilibrium::EquilibriumSolver;
 use analysis::{analyse, Analysis, SampleRow, SampleStatus};
-use design::{Design, Distribution, Method};
+use design::{Design, Distribution, Given, Method, Sequence, MAX_SOBOL_PARAMETERS, MAX_SOBOL_POINTS};
 
 /// A group of parameters and the size of their perturbation (±scale for one-at-a-time,
 /// σ for Gaussian Monte Carlo, the half-width of the uniform range otherwise).
@@ -33,6 +33,11 @@ pub struct ParameterGroup {
     pub pattern: String,
     /// Size of the perturbation [parameter units].
     pub scale: f64,
+    /// For Morris and Sobol: the factor these parameters belong to. Parameters of one group
+    /// move together and get one index (SALib's `groups`); a parameter without a group is a
+    /// factor of its own.
+    #[serde(default)]
+    pub group: Option<String>,
 }
 
 /// A study file as written.
@@ -57,6 +62,13 @@ pub struct StudyFile {
     /// Distribution of Monte Carlo samples.
     #[serde(default)]
     pub distribution: Distribution,
+    /// For Sobol: the base points, `sobol` (quasi-random, the default) or `pseudo-random`.
+    #[serde(default)]
+    pub sequence: Option<Sequence>,
+    /// For Sobol: also the second-order indices S2 of every pair of factors (N (2g + 2) runs
+    /// instead of N (g + 2)).
+    #[serde(default)]
+    pub second_order: bool,
     /// Morris grid levels (even).
     #[serde(default = "default_levels")]
     pub levels: usize,
@@ -96,6 +108,10 @@ pub struct Study {
     pub experiment: Experiment,
     /// The parameters the patterns name.
     pub parameters: Vec<ParameterPath>,
+    /// The names of the design's factors: its groups, or its parameters.
+    pub factors: Vec<String>,
+    /// What the user should know before trusting the results (a Sobol N not a power of 2).
+    pub warnings: Vec<String>,
     /// The outputs, parsed.
     pub outputs: Vec<Output>,
     /// The design.
@@ -109,6 +125,9 @@ pub struct Overrides {
     pub samples: Option<usize>,
     /// Seed, overriding the file.
     pub seed: Option<u64>,
+    /// A design made elsewhere (SALib's X, as `np.savetxt` writes it): one row of parameter
+    /// perturbations per sample, in the method's row order.
+    pub samples_from: Option<PathBuf>,
 }
 
 impl Study {
@@ -137,7 +156,9 @@ impl Study {
         }
         let expanded = crate::geometry::pattern::expand(&groups, &experiment.atlas, path)?;
         let scales = expanded.iter().map(|(_, k)| file.parameters[*k].scale).collect();
+        let entries: Vec<usize> = expanded.iter().map(|(_, k)| *k).collect();
         let parameters: Vec<ParameterPath> = expanded.into_iter().map(|(p, _)| p).collect();
+        let (factors, members) = factors(&file, &parameters, &entries, &bad)?;
         if file.outputs.is_empty() {
             return Err(bad("outputs", "[]".into(), "name at least one output"));
         }
@@ -161,26 +182,76 @@ impl Study {
         if file.method == Method::Morris && (file.levels < 2 || !file.levels.is_multiple_of(2)) {
             return Err(bad("levels", file.levels.to_string(), "Morris needs an even number of levels >= 2"));
         }
-        let design = Design {
+        if file.method != Method::Sobol {
+            if let Some(s) = file.sequence {
+                return Err(bad("sequence", format!("{s:?}"), "chooses the base points of a Sobol design only"));
+            }
+            if file.second_order {
+                return Err(bad("second_order", "true".into(), "second-order indices are a Sobol design's"));
+            }
+        }
+        let mut design = Design {
             method: file.method,
             scales,
+            groups: members,
             seed: overrides.seed.unwrap_or(file.seed),
             samples,
             distribution: file.distribution,
             levels: file.levels,
+            sequence: file.sequence.unwrap_or_default(),
+            second_order: file.second_order,
+            given: None,
         };
+        let mut warnings = Vec::new();
+        if let Some(from) = &overrides.samples_from {
+            if overrides.samples.is_some() {
+                return Err(bad("samples", samples.to_string(), "--samples and --samples-from exclude each other"));
+            }
+            let (given, rows) = given_design(from, &design)?;
+            design.samples = match file.method {
+                Method::Sobol => rows / design.sobol_step(),
+                Method::Morris => rows / (design.factors() + 1),
+                _ => rows,
+            };
+            design.given = Some(given);
+        }
         // Every size derived from the user's numbers is checked before anything is allocated.
         let per_sample = match file.method {
             Method::OneAtATime | Method::MonteCarlo => 1,
-            Method::Morris => parameters.len() + 1,
-            Method::Sobol => parameters.len() + 2,
+            Method::Morris => design.factors() + 1,
+            Method::Sobol => design.sobol_step(),
         };
-        if file.method != Method::OneAtATime && samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS) {
+        if file.method != Method::OneAtATime
+            && design.samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS)
+        {
             return Err(bad(
                 "samples",
                 samples.to_string(),
                 &format!("the design would need more than {MAX_RUNS} pipeline runs ({per_sample} per sample)"),
             ));
+        }
+        if design.given.is_none() && file.method == Method::Sobol && design.sequence == Sequence::Sobol {
+            if samples > MAX_SOBOL_POINTS || parameters.len() > MAX_SOBOL_PARAMETERS {
+                return Err(bad(
+                    "sequence",
+                    "sobol".into(),
+                    &format!(
+                        "the quasi-random sequence has {MAX_SOBOL_POINTS} points in {} dimensions, and this design needs \
+                         {samples} in {} (A and B): lower samples, or set sequence = \"pseudo-random\"",
+                        2 * MAX_SOBOL_PARAMETERS,
+                        2 * parameters.len()
+                    ),
+                ));
+            }
+            if !samples.is_power_of_two() {
+                warnings.push(format!(
+                    "{}: samples = {samples} is not a power of 2: the Sobol points are balanced only at powers of 2 \
+                     (use {} or {})",
+                    path.display(),
+                    samples.next_power_of_two() / 2,
+                    samples.next_power_of_two()
+                ));
+            }
         }
         if file.bootstrap == 0 || file.bootstrap > MAX_RUNS {
             return Err(bad(
@@ -189,13 +260,14 @@ impl Study {
                 &format!("must be between 1 and {MAX_RUNS}: the intervals are percentiles of the resamples"),
             ));
         }
-        Ok(Study { path: path.to_path_buf(), file, experiment, parameters, outputs, design })
+        Ok(Study { path: path.to_path_buf(), file, experiment, parameters, factors, warnings, outputs, design })
     }
 
-    /// Every file the study reads: itself, its experiment and atlas.
+    /// Every file the study reads: itself, its experiment and atlas (and a given design).
     pub fn inputs(&self) -> Vec<PathBuf> {
         let mut files = vec![self.path.clone()];
         files.extend(self.experiment.inputs());
+        files.extend(self.design.given.iter().map(|g| PathBuf::from(&g.source)));
         files
     }
 
@@ -216,6 +288,93 @@ impl Study {
         h.extend(outputs);
         h
     }
+}
+
+/// The factors of a design: per [[parameter]] entry with a `group`, one factor of that name
+/// holding all its parameters; every other parameter a factor of its own. Named in order of
+/// first appearance.
+fn factors(
+    file: &StudyFile,
+    parameters: &[ParameterPath],
+    entries: &[usize],
+    bad: &dyn Fn(&str, String, &str) -> Error,
+) -> Result<(Vec<String>, Vec<Vec<usize>>)> {
+    let (mut names, mut members): (Vec<String>, Vec<Vec<usize>>) = (Vec::new(), Vec::new());
+    let parameter_names: Vec<String> = parameters.iter().map(|p| p.to_string()).collect();
+    for (p, &k) in entries.iter().enumerate() {
+        let name = match &file.parameters[k].group {
+            None => parameter_names[p].clone(),
+            Some(g) => {
+                let field = format!("parameter[{k}].group");
+                if matches!(file.method, Method::OneAtATime | Method::MonteCarlo) {
+                    return Err(bad(&field, format!("{g:?}"), "groups are factors of Morris and Sobol designs"));
+                }
+                if g.trim().is_empty() || g.contains([',', '"', '\n']) {
+                    return Err(bad(&field, format!("{g:?}"), "needs a name without commas, quotes or line breaks"));
+                }
+                if parameter_names.contains(g) {
+                    return Err(bad(&field, format!("{g:?}"), "is the name of a parameter: name the group otherwise"));
+                }
+                g.clone()
+            }
+        };
+        match names.iter().position(|n| *n == name) {
+            Some(f) => members[f].push(p),
+            None => {
+                names.push(name);
+                members.push(vec![p]);
+            }
+        }
+    }
+    Ok((names, members))
+}
+
+/// Reads a design made elsewhere: numbers separated by blanks or commas, one row of k
+/// perturbations per line, `#` comments (SALib's `np.savetxt` output), in the layout of the
+/// design's method. Returns it and its row count.
+fn given_design(path: &Path, design: &Design) -> Result<(Given, usize)> {
+    let bytes = crate::io::read_bytes(path, "design file")?;
+    let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "design file", message };
+    let text = std::str::from_utf8(&bytes).map_err(|e| parse(format!("not UTF-8 text: {e}")))?;
+    let k = design.scales.len();
+    let mut rows = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or_default().trim();
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|f| !f.is_empty()).collect();
+        if fields.len() != k {
+            return Err(parse(format!("line {}: {} numbers where the study has {k} parameters", n + 1, fields.len())));
+        }
+        let row = fields
+            .iter()
+            .enumerate()
+            .map(|(c, f)| {
+                f.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| parse(format!("line {}, column {}: {f:?} is not a finite number", n + 1, c + 1)))
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(parse("holds no rows".into()));
+    }
+    if rows.len() > MAX_RUNS {
+        return Err(parse(format!("{} rows: a study runs at most {MAX_RUNS}", rows.len())));
+    }
+    design.check_layout(&rows).map_err(|e| parse(format!("{e} (method {:?})", design.method)))?;
+    let n = rows.len();
+    Ok((
+        Given {
+            source: path.display().to_string(),
+            sha256: crate::io::sha256_hex(&bytes),
+            rows: std::sync::Arc::new(rows),
+        },
+        n,
+    ))
 }
 
 /// How to run a study.
@@ -258,7 +417,7 @@ pub struct StudySummary {
     pub study: String,
     /// Its description.
     pub description: String,
-    /// The experiment file.
+    /// The experiment file, as the study file names it.
     pub experiment: String,
     /// Seed of the design.
     pub seed: u64,
@@ -268,6 +427,9 @@ pub struct StudySummary {
     pub parameters: Vec<String>,
     /// Their scales.
     pub scales: Vec<f64>,
+    /// The factors (groups, or the parameters themselves), in the order of the indices.
+    #[serde(default)]
+    pub factors: Vec<String>,
     /// The outputs.
     pub outputs: Vec<String>,
     /// Samples in samples.csv.
@@ -282,6 +444,9 @@ pub struct StudySummary {
     pub failures: Vec<(usize, String)>,
     /// Samples this run computed (the rest were resumed from disk).
     pub computed_now: usize,
+    /// What a reader must know before trusting the indices (S1 above ST beyond their intervals).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// The method's analysis.
     pub analysis: Analysis,
 }
@@ -334,8 +499,8 @@ const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// Reads samples.csv whole, returning its rows and the byte length they cover. Only its last
 /// line may be incomplete (a run interrupted while writing it; it is dropped); any other row
-/// that is not a sample of this study, in order, is an error naming its line.
-fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<SampleRow>, usize)> {
+/// that is not a sample of this study, in order from index `first`, is an error naming its line.
+fn read_samples(path: &Path, header: &[String], outputs: usize, first: usize) -> Result<(Vec<SampleRow>, usize)> {
     let bytes = crate::io::read_bytes(path, "study samples CSV")?;
     let head = csv_line(header);
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
@@ -364,8 +529,9 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
         if rec.len() != header.len() {
             return Err(bad(format!("{} fields where the header has {}", rec.len(), header.len())));
         }
-        if rec[0].parse::<usize>().ok() != Some(rows.len()) {
-            return Err(bad(format!("`index` = {:?} where sample {} comes next", &rec[0], rows.len())));
+        let index = first + rows.len();
+        if rec[0].parse::<usize>().ok() != Some(index) {
+            return Err(bad(format!("`index` = {:?} where sample {index} comes next", &rec[0])));
         }
         let status = match &rec[1] {
             "ok" => SampleStatus::Ok,
@@ -380,39 +546,110 @@ fn read_samples(path: &Path, header: &[String], outputs: usize) -> Result<(Vec<S
                 bad(format!("`{}` = {:?} is not a finite number in an `ok` row", header[i], &rec[i]))
             })?);
         }
-        rows.push(SampleRow { index: rows.len(), status, message: rec[2].to_string(), outputs: outs });
+        rows.push(SampleRow { index, status, message: rec[2].to_string(), outputs: outs });
         offset = end;
     }
     Ok((rows, offset))
 }
 
-/// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
-/// the analysis goes to `out/summary.json` (`export::study` writes its table and figures).
-pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
+/// A slice of a study's samples for one machine of a job array: shard `index` of `count`
+/// (1-based, as `K/N` on the command line) computes the samples
+/// ⌊total (K − 1) / N⌋ … ⌊total K / N⌋ − 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, 1 to `count`.
+    pub index: usize,
+    /// How many shards the study is split into.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The sample indices of this shard in a design of `total` samples.
+    pub fn range(&self, total: usize) -> std::ops::Range<usize> {
+        let at = |k: usize| (total as u128 * k as u128 / self.count as u128) as usize;
+        at(self.index - 1)..at(self.index)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Shard, String> {
+        let parsed = s
+            .split_once('/')
+            .and_then(|(k, n)| Some((k.trim().parse::<usize>().ok()?, n.trim().parse::<usize>().ok()?)));
+        match parsed {
+            Some((index, count)) if (1..=count).contains(&index) && count <= MAX_SHARDS => Ok(Shard { index, count }),
+            _ => Err(format!("`{s}` is not K/N with 1 <= K <= N <= {MAX_SHARDS} (shard K of N)")),
+        }
+    }
+}
+
+/// Most shards a study may be split into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// What a shard's folder says of itself (shard.json).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardSummary {
+    /// The shard.
+    pub shard: Shard,
+    /// Its first sample index.
+    pub first: usize,
+    /// One past its last sample index.
+    pub end: usize,
+    /// Samples in the whole design.
+    pub total: usize,
+    /// Samples this run computed (the rest were resumed from disk).
+    pub computed_now: usize,
+    /// Samples with no output.
+    pub failed: usize,
+    /// Samples with some outputs missing.
+    pub partial: usize,
+}
+
+/// The shard file of a shard's folder.
+pub const SHARD_FILE: &str = "shard.json";
+
+impl Study {
+    /// The design as study.json records it: what a resume and a merge must find unchanged.
+    fn config(&self) -> String {
+        serde_json::to_string_pretty(&(&self.file, &self.design)).expect("a study always serialises")
+    }
+}
+
+/// Evaluates the samples `range` of a study into `out/samples.csv` (resuming what a previous
+/// run wrote there), and returns every row of the range and how many this run computed.
+fn evaluate_range(
+    study: &Study,
+    opts: &RunOptions,
+    range: std::ops::Range<usize>,
+    shard: Option<Shard>,
+) -> Result<(Vec<SampleRow>, usize)> {
     opts.validate()?;
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let samples_path = out.join("samples.csv");
     let header = study.header();
-    let total = study.design.len();
     let config_path = out.join("study.json");
-    let config = serde_json::to_string_pretty(&(&study.file, &study.design)).expect("serialises");
+    let config = study.config();
+    let shard_path = out.join(SHARD_FILE);
     let mut done = 0;
     if opts.resume && samples_path.exists() {
         let previous = std::fs::read_to_string(&config_path).unwrap_or_default();
-        if previous != config {
+        let previous_shard =
+            std::fs::read(&shard_path).ok().and_then(|b| serde_json::from_slice::<ShardSummary>(&b).ok());
+        if previous != config || previous_shard.map(|p| p.shard) != shard {
             return Err(Error::Invalid {
                 path: config_path,
                 entry: "study".into(),
                 field: "design".into(),
                 value: "changed".into(),
-                reason:
-                    "the study or its seed/samples changed since this run started; run without --resume to start anew"
-                        .into(),
+                reason: "the study, its seed/samples or its shard changed since this run started; run without --resume to start anew"
+                    .into(),
             });
         }
-        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len())?;
-        done = rows.len().min(total);
+        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
+        done = rows.len().min(range.len());
         // Drop a line half written when the run was interrupted.
         let file = std::fs::OpenOptions::new()
             .write(true)
@@ -421,6 +658,20 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         file.set_len(length as u64).map_err(|e| Error::io(&samples_path, "cannot truncate", e))?;
     } else {
         write_atomic(&config_path, config.as_bytes())?;
+        if let Some(shard) = shard {
+            // Written first, so that an interrupted shard can resume; run_shard rewrites it.
+            let started = ShardSummary {
+                shard,
+                first: range.start,
+                end: range.end,
+                total: study.design.len(),
+                computed_now: 0,
+                failed: 0,
+                partial: 0,
+            };
+            let json = serde_json::to_string_pretty(&started).expect("a shard summary serialises");
+            write_atomic(&shard_path, json.as_bytes())?;
+        }
         write_atomic(&samples_path, &csv_line(&header))?;
     }
     let mut file = std::fs::OpenOptions::new()
@@ -431,13 +682,13 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| Error::solver("starting the thread pool", e))?;
-    let bar = Progress::new(opts.progress, total, done);
+    let bar = Progress::new(opts.progress, range.len(), done);
     let solver = EquilibriumSolver::new();
-    let computed_now = total - done;
-    let mut start = done;
+    let computed_now = range.len() - done;
+    let mut start = range.start + done;
     let mut synced = std::time::Instant::now();
-    while start < total {
-        let end = (start + CHUNK).min(total);
+    while start < range.end {
+        let end = (start + CHUNK).min(range.end);
         let rows: Vec<Vec<u8>> = pool.install(|| {
             (start..end)
                 .into_par_iter()
@@ -464,7 +715,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         file.write_all(&rows.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
         // Written rows survive the process; syncing them to the disk as well, at most once a
         // second, bounds what a power cut can lose without stalling both threads per chunk.
-        if end == total || synced.elapsed() >= SYNC_EVERY {
+        if end == range.end || synced.elapsed() >= SYNC_EVERY {
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
             synced = std::time::Instant::now();
         }
@@ -472,25 +723,167 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
         start = end;
     }
     bar.finish();
-    let (rows, _) = read_samples(&samples_path, &header, study.outputs.len())?;
+    let (rows, _) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
+    if rows.len() != range.len() {
+        return Err(Error::Parse {
+            path: samples_path,
+            format: "study samples CSV",
+            message: format!("holds {} samples where {} were written", rows.len(), range.len()),
+        });
+    }
+    Ok((rows, computed_now))
+}
+
+/// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
+/// the analysis goes to `out/summary.json` (`export::study` writes its table and figures).
+pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
+    let (rows, computed_now) = evaluate_range(study, opts, 0..study.design.len(), None)?;
+    summarise(study, &rows, computed_now, &opts.out, opts.threads)
+}
+
+/// Runs (or resumes) one shard of a study into `out`: its samples.csv holds only its slice of
+/// the samples, shard.json says which; [`merge_shards`] makes the whole study of all shards.
+pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<ShardSummary> {
+    let range = shard.range(study.design.len());
+    let (rows, computed_now) = evaluate_range(study, opts, range.clone(), Some(shard))?;
+    let summary = ShardSummary {
+        shard,
+        first: range.start,
+        end: range.end,
+        total: study.design.len(),
+        computed_now,
+        failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
+        partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("a shard summary serialises");
+    write_atomic(&opts.out.join(SHARD_FILE), json.as_bytes())?;
+    Ok(summary)
+}
+
+/// Checks the folders of every shard of a study before a merge: each of this study as it is
+/// now (study.json equal), each of 1..N of one split present once. Returns them in order.
+pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSummary, PathBuf)>> {
+    let config = study.config();
+    let total = study.design.len();
+    let mut found: Vec<(ShardSummary, PathBuf)> = Vec::new();
+    for dir in shards {
+        let path = dir.join(SHARD_FILE);
+        let text = crate::io::read_text(&path, "study shard JSON")?;
+        let summary: ShardSummary = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: path.clone(),
+            format: "study shard JSON",
+            message: e.to_string(),
+        })?;
+        let recorded = crate::io::read_text(&dir.join("study.json"), "study JSON")?;
+        if recorded != config {
+            return Err(Error::File {
+                path: dir.join("study.json"),
+                reason: format!(
+                    "is not the design of {} as it is now: the shards must come from one study",
+                    study.path.display()
+                ),
+            });
+        }
+        if summary.total != total || summary.shard.range(total) != (summary.first..summary.end) {
+            return Err(Error::File {
+                path,
+                reason: format!("does not describe a shard of this design of {total} samples"),
+            });
+        }
+        if let Some((_, other)) = found.iter().find(|(s, _)| s.shard == summary.shard) {
+            return Err(Error::File {
+                path,
+                reason: format!("is shard {}/{}, as {} is", summary.shard.index, summary.shard.count, other.display()),
+            });
+        }
+        found.push((summary, dir.clone()));
+    }
+    found.sort_by_key(|(s, _)| s.shard.index);
+    let count = found.first().map_or(0, |(s, _)| s.shard.count);
+    let indices: Vec<usize> =
+        found.iter().filter(|(s, _)| s.shard.count == count).map(|(s, _)| s.shard.index).collect();
+    if count == 0 || indices != (1..=count).collect::<Vec<_>>() {
+        let missing: Vec<String> =
+            (1..=count).filter(|i| !indices.contains(i)).map(|i| format!("{i}/{count}")).collect();
+        return Err(Error::invalid(
+            "command line",
+            "study merge",
+            "shards",
+            format!("{} folder(s)", shards.len()),
+            &format!("need every shard of one split exactly once; missing {}", missing.join(", ")),
+        ));
+    }
+    Ok(found)
+}
+
+/// Merges the folders of every shard of a study into `out`, as one unsharded run would have
+/// written it (samples.csv, study.json and summary.json byte for byte): the shards must pass
+/// [`check_shards`] and be complete.
+pub fn merge_shards(study: &Study, shards: &[PathBuf], out: &Path, threads: Option<usize>) -> Result<StudySummary> {
+    let found = check_shards(study, shards)?;
+    let (config, header, total) = (study.config(), study.header(), study.design.len());
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
+    let mut samples = csv_line(&header);
+    let mut rows = Vec::with_capacity(total);
+    for (s, dir) in &found {
+        let path = dir.join("samples.csv");
+        let (part, length) = read_samples(&path, &header, study.outputs.len(), s.first)?;
+        if part.len() != s.end - s.first {
+            return Err(Error::File {
+                path,
+                reason: format!(
+                    "holds {} of the shard's {} samples: resume the shard first",
+                    part.len(),
+                    s.end - s.first
+                ),
+            });
+        }
+        let bytes = crate::io::read_bytes(&path, "study samples CSV")?;
+        samples.extend_from_slice(&bytes[csv_line(&header).len()..length]);
+        rows.extend(part);
+    }
+    write_atomic(&out.join("study.json"), config.as_bytes())?;
+    write_atomic(&out.join("samples.csv"), &samples)?;
+    summarise(study, &rows, total, out, threads)
+}
+
+/// The rows of a finished study's samples.csv in `out` (for the SALib export).
+pub fn samples(study: &Study, out: &Path) -> Result<Vec<SampleRow>> {
+    Ok(read_samples(&out.join("samples.csv"), &study.header(), study.outputs.len(), 0)?.0)
+}
+
+/// Analyses a study's rows and writes summary.json.
+fn summarise(
+    study: &Study,
+    rows: &[SampleRow],
+    computed_now: usize,
+    out: &Path,
+    threads: Option<usize>,
+) -> Result<StudySummary> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::solver("starting the thread pool", e))?;
     let (params, outputs) = study.names();
-    let analysis = pool.install(|| analyse(&study.design, &rows, &params, &outputs, study.file.bootstrap));
+    let analysis = pool.install(|| analyse(&study.design, rows, &study.factors, &outputs, study.file.bootstrap));
     let failures: Vec<(usize, String)> =
         rows.iter().filter(|r| r.status != SampleStatus::Ok).take(20).map(|r| (r.index, r.message.clone())).collect();
     let summary = StudySummary {
         study: study.file.name.clone(),
         description: study.file.description.clone(),
-        experiment: study.experiment.path.display().to_string(),
+        experiment: study.file.experiment.display().to_string(),
         seed: study.design.seed,
-        samples: total,
+        samples: study.design.len(),
         parameters: params,
         scales: study.design.scales.clone(),
+        factors: study.factors.clone(),
         outputs,
         evaluated: rows.len(),
         failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
         partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
         failures,
         computed_now,
+        warnings: analysis.warnings(),
         analysis,
     };
     let json = serde_json::to_string_pretty(&summary).expect("a study summary always serialises");

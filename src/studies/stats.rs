@@ -31,6 +31,12 @@ pub fn std_dev_of(values: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
     (values.map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
 }
 
+/// Population standard deviation (n; NumPy's `np.std`), in two passes.
+pub fn population_std_dev(v: &[f64]) -> f64 {
+    let m = mean(v);
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+}
+
 /// Percentile p ∈ [0, 100] of sorted values, linear between order statistics (NumPy's default).
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
@@ -59,10 +65,23 @@ pub fn bootstrap<const K: usize>(
     seed: u64,
     stat: impl Fn(&[usize]) -> [f64; K] + Sync,
 ) -> [Interval; K] {
+    let intervals = bootstrap_all(n, resamples, seed, K, |idx| stat(idx).to_vec());
+    std::array::from_fn(|k| intervals[k])
+}
+
+/// Percentile bootstraps of the `width` statistics `stat` returns (as [`bootstrap`], for a
+/// number of statistics known at run time: every index of a Sobol analysis).
+pub fn bootstrap_all(
+    n: usize,
+    resamples: usize,
+    seed: u64,
+    width: usize,
+    stat: impl Fn(&[usize]) -> Vec<f64> + Sync,
+) -> Vec<Interval> {
     if n == 0 || resamples == 0 {
-        return [Interval { low: f64::NAN, high: f64::NAN }; K];
+        return vec![Interval { low: f64::NAN, high: f64::NAN }; width];
     }
-    let values: Vec<[f64; K]> = (0..resamples)
+    let values: Vec<Vec<f64>> = (0..resamples)
         .into_par_iter()
         .map(|b| {
             let mut rng = Rng::for_item(seed, b as u64);
@@ -70,11 +89,24 @@ pub fn bootstrap<const K: usize>(
             stat(&idx)
         })
         .collect();
-    std::array::from_fn(|k| {
-        let mut v: Vec<f64> = values.iter().map(|s| s[k]).filter(|x| x.is_finite()).collect();
-        v.sort_by(f64::total_cmp);
-        Interval { low: percentile(&v, 2.5), high: percentile(&v, 97.5) }
-    })
+    (0..width)
+        .map(|k| {
+            let mut v: Vec<f64> = values.iter().map(|s| s[k]).filter(|x| x.is_finite()).collect();
+            v.sort_by(f64::total_cmp);
+            Interval { low: percentile(&v, 2.5), high: percentile(&v, 97.5) }
+        })
+        .collect()
+}
+
+/// The seed of the bootstrap of item `item` (an output, or an output and a factor) of a study
+/// seeded by `seed`: a stream of its own, mixed (SplitMix64's finaliser) with a constant the
+/// design's streams do not use, so no resample repeats the draws of a sample.
+pub fn bootstrap_seed(seed: u64, item: u64) -> u64 {
+    const DOMAIN: u64 = 0x626F_6F74_7374_7261; // "bootstra"
+    let mut z = (seed ^ DOMAIN).wrapping_add(item.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// Standard normal deviate from two uniforms (Box–Muller).
@@ -112,5 +144,20 @@ mod tests {
         // The resample's mean and its copy's mean agree to the bit.
         let [again] = bootstrap(x.len(), 200, 5, |idx| [mean(&idx.iter().map(|&i| x[i]).collect::<Vec<_>>())]);
         assert_eq!(again, ci);
+    }
+
+    /// The bootstrap's draws are not the design's: the first uniforms of the resample streams
+    /// of 50 items never equal those of the first 10 000 sample streams of the same seed.
+    #[test]
+    fn bootstrap_streams_are_not_the_designs() {
+        for seed in [0u64, 7, 2019] {
+            let design: std::collections::HashSet<u64> =
+                (0..10_000).map(|i| Rng::for_item(seed, i).next_u64()).collect();
+            for item in 0..50 {
+                for b in 0..200 {
+                    assert!(!design.contains(&Rng::for_item(bootstrap_seed(seed, item), b).next_u64()));
+                }
+            }
+        }
     }
 }
