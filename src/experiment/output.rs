@@ -5,8 +5,10 @@
 //! `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
 //! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
 //! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
-//! ligament's frontal-plane projection to the z-axis \[deg\]) and `SIM.theta_deg_at.M` (the
-//! angle at the load M [N·m] of the simulation, interpolated).
+//! ligament's frontal-plane projection to the z-axis \[deg\]), and values at a point of a sweep,
+//! interpolated between the two accepted steps around it: `SIM.theta_deg_at.M`,
+//! `SIM.force_n_at.M.LIG`, `SIM.strain_at.M.LIG`, `SIM.contact_force_n_at.M` (at the moment
+//! M [N·m]) and `SIM.moment_nm_at.DEG` (the moment at the angle DEG, the paper's sense).
 
 use std::fmt;
 use std::str::FromStr;
@@ -16,6 +18,7 @@ use super::ExperimentResult;
 use crate::calibration::ligament::FitReport;
 use crate::geometry::atlas::Atlas;
 use crate::statics::model::paper_angle_deg;
+use crate::statics::sweep::{Control, SweepPoint};
 
 /// What an output is read from.
 pub struct Context<'a> {
@@ -28,6 +31,25 @@ pub struct Context<'a> {
     /// The run's results (sweep points, for `theta_deg_at`).
     pub result: &'a ExperimentResult,
 }
+
+/// What an output reads at a point of a sweep: at a moment M [N·m], the angle, a ligament's
+/// force or strain, the contact force; at an angle [deg], the moment.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AtQuantity {
+    /// `theta_deg_at.M` \[deg\].
+    Theta,
+    /// `force_n_at.M.LIG` \[N\].
+    Force(String),
+    /// `strain_at.M.LIG` (a fraction).
+    Strain(String),
+    /// `contact_force_n_at.M`: of both pairs \[N\].
+    Contact,
+    /// `moment_nm_at.DEG` \[N·m\].
+    Moment,
+}
+
+/// A number read off a sweep point (the coordinate of an `…_at.X` output, or its value).
+type Reading<'a> = Box<dyn Fn(&SweepPoint) -> f64 + 'a>;
 
 /// One output of interest.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,8 +78,8 @@ pub enum Output {
     MeanPeak3d(String),
     /// `frontal_angle.LIG`: of the frontal-plane projection to the z-axis \[deg\].
     FrontalAngle(String),
-    /// `SIM.theta_deg_at.M`: the angle at the load M \[N·m\], interpolated \[deg\].
-    ThetaAt(String, f64),
+    /// A value at a point of the sweep (`SIM.theta_deg_at.M`, …), interpolated.
+    At(String, AtQuantity, f64),
     /// `SIM.peak_strain.LIG` (a fraction).
     PeakStrain(String, String),
     /// `SIM.mean_abs_strain.LIG`: mean of |ε| over the steps (a fraction).
@@ -78,10 +100,18 @@ impl FromStr for Output {
             ["fit", lig, "A"] => Output::FitA(o(lig)),
             ["fit", lig, "B"] => Output::FitB(o(lig)),
             ["frontal_angle", lig] => Output::FrontalAngle(o(lig)),
-            [sim, "theta_deg_at", m @ ..] if !m.is_empty() => {
-                let text = m.join(".");
-                let load: f64 = text.parse().map_err(|_| format!("`{s}`: the load `{text}` is not a number"))?;
-                Output::ThetaAt(o(sim), load)
+            [sim, kind @ ("theta_deg_at" | "contact_force_n_at" | "moment_nm_at"), at @ ..] if !at.is_empty() => {
+                let quantity = match *kind {
+                    "theta_deg_at" => AtQuantity::Theta,
+                    "contact_force_n_at" => AtQuantity::Contact,
+                    _ => AtQuantity::Moment,
+                };
+                Output::At(o(sim), quantity, number(s, at)?)
+            }
+            [sim, kind @ ("force_n_at" | "strain_at"), at @ .., lig] if !at.is_empty() => {
+                let quantity =
+                    if *kind == "force_n_at" { AtQuantity::Force(o(lig)) } else { AtQuantity::Strain(o(lig)) };
+                Output::At(o(sim), quantity, number(s, at)?)
             }
             [sim, "peak_contact_force_dorsi_n"] => Output::PeakContactDorsi(o(sim)),
             [sim, "peak_contact_force_plantar_n"] => Output::PeakContactPlantar(o(sim)),
@@ -101,12 +131,22 @@ impl FromStr for Output {
                     "`{s}` is not an output: use SIM.dorsiflexion_deg, SIM.plantarflexion_deg, SIM.total_range_deg, \
                      SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
                      SIM.peak_force_n.LIG, SIM.peak_ligament_force_n, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
-                     SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, fit.LIG.A, fit.LIG.B or \
+                     SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, SIM.force_n_at.M.LIG, \
+                     SIM.strain_at.M.LIG, SIM.contact_force_n_at.M, SIM.moment_nm_at.DEG, fit.LIG.A, fit.LIG.B or \
                      frontal_angle.LIG"
                 ))
             }
         })
     }
+}
+
+/// The number of an `…_at.X` output, whose dots split it into parts.
+fn number(output: &str, parts: &[&str]) -> Result<f64, String> {
+    let text = parts.join(".");
+    text.parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("`{output}`: `{text}` is not a finite number"))
 }
 
 impl fmt::Display for Output {
@@ -124,7 +164,13 @@ impl fmt::Display for Output {
             Output::PeakForcePlantar(s, l) => write!(f, "{s}.peak_force_plantar_n.{l}"),
             Output::MeanPeak3d(s) => write!(f, "{s}.mean_peak_force_3d_n"),
             Output::FrontalAngle(l) => write!(f, "frontal_angle.{l}"),
-            Output::ThetaAt(s, m) => write!(f, "{s}.theta_deg_at.{m}"),
+            Output::At(s, q, x) => match q {
+                AtQuantity::Theta => write!(f, "{s}.theta_deg_at.{x}"),
+                AtQuantity::Force(l) => write!(f, "{s}.force_n_at.{x}.{l}"),
+                AtQuantity::Strain(l) => write!(f, "{s}.strain_at.{x}.{l}"),
+                AtQuantity::Contact => write!(f, "{s}.contact_force_n_at.{x}"),
+                AtQuantity::Moment => write!(f, "{s}.moment_nm_at.{x}"),
+            },
             Output::PeakStrain(s, l) => write!(f, "{s}.peak_strain.{l}"),
             Output::MeanAbsStrain(s, l) => write!(f, "{s}.mean_abs_strain.{l}"),
             Output::FitA(l) => write!(f, "fit.{l}.A"),
@@ -149,7 +195,7 @@ impl Output {
             | Output::PeakForceDorsi(s, _)
             | Output::PeakForcePlantar(s, _)
             | Output::MeanPeak3d(s)
-            | Output::ThetaAt(s, _)
+            | Output::At(s, ..)
             | Output::PeakStrain(s, _)
             | Output::MeanAbsStrain(s, _) => Some(s),
         }
@@ -165,16 +211,33 @@ impl Output {
             | Output::PeakStrain(_, l)
             | Output::MeanAbsStrain(_, l)
             | Output::FitA(l)
-            | Output::FitB(l) => Some(l),
+            | Output::FitB(l)
+            | Output::At(_, AtQuantity::Force(l) | AtQuantity::Strain(l), _) => Some(l),
             _ => None,
         }
     }
 
-    /// Whether the experiment has what this output names: its simulation and its ligament.
+    /// Whether the experiment has what this output names: its simulation, its ligament, and
+    /// the point of an `…_at.X` output within the sweep's prescribed range.
     pub fn check(&self, experiment: &super::Experiment) -> Result<(), String> {
         if let Some(sim) = self.simulation() {
-            if !experiment.file.simulations.iter().any(|s| s.name == sim) {
+            let Some(spec) = experiment.file.simulations.iter().find(|s| s.name == sim) else {
                 return Err(format!("the experiment has no simulation `{sim}`"));
+            };
+            if let Output::At(_, q, x) = self {
+                // A moment under moment control, an angle under angle control, is prescribed:
+                // its point must lie in the range (the other, a reaction, is known only after).
+                let (range, unit) = match (spec.control, q) {
+                    (Control::Moment, AtQuantity::Moment) | (Control::Angle, AtQuantity::Theta) => (None, ""),
+                    (Control::Moment, _) => (spec.from_nm.zip(spec.to_nm), "N·m"),
+                    (Control::Angle, AtQuantity::Moment) => (spec.from_deg.zip(spec.to_deg), "deg"),
+                    (Control::Angle, _) => (None, ""),
+                };
+                if let Some((a, b)) = range {
+                    if !(a.min(b) <= *x && *x <= a.max(b)) {
+                        return Err(format!("{x} is outside the range of `{sim}`, {a} to {b} {unit}"));
+                    }
+                }
             }
         }
         if let Some(l) = self.ligament() {
@@ -200,16 +263,37 @@ impl Output {
                 let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
                 Some(dy.abs().atan2(dz.abs()).to_degrees())
             }
-            Output::ThetaAt(s, m) => {
-                // Between the two steps around M, both accepted (never across a failed one).
-                let points = &run(s)?.sweep.points;
-                let w = points.windows(2).find(|w| w[0].m_ext_nm <= *m && *m <= w[1].m_ext_nm)?;
+            Output::At(s, q, x) => {
+                let run = run(s)?;
+                let control = run.sweep.control;
+                let angle =
+                    |p: &SweepPoint| if control == Control::Angle { p.prescribed } else { paper_angle_deg(p.q[0]) };
+                let lig = |l: &str| run.model.cables.iter().position(|c| c.name == l);
+                let (key, value): (Reading, Reading) = match q {
+                    AtQuantity::Theta => (Box::new(|p| p.m_ext_nm), Box::new(angle)),
+                    AtQuantity::Moment => (Box::new(angle), Box::new(|p| p.m_ext_nm)),
+                    AtQuantity::Contact => {
+                        (Box::new(|p| p.m_ext_nm), Box::new(|p| run.model.state(&p.q).contact_force()))
+                    }
+                    AtQuantity::Force(l) => {
+                        let i = lig(l)?;
+                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.state(&p.q).cables[i].force))
+                    }
+                    AtQuantity::Strain(l) => {
+                        let i = lig(l)?;
+                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.state(&p.q).cables[i].strain))
+                    }
+                };
+                // Between the two steps around x, both accepted (never across a failed one).
+                let w = run.sweep.points.windows(2).find(|w| {
+                    let (k0, k1) = (key(&w[0]), key(&w[1]));
+                    k0.min(k1) <= *x && *x <= k0.max(k1)
+                })?;
                 if !(w[0].accepted && w[1].accepted) {
                     return None;
                 }
-                let (m0, t0, m1, t1) =
-                    (w[0].m_ext_nm, paper_angle_deg(w[0].q[0]), w[1].m_ext_nm, paper_angle_deg(w[1].q[0]));
-                Some(if m1 == m0 { t0 } else { t0 + (t1 - t0) * (m - m0) / (m1 - m0) })
+                let (k0, v0, k1, v1) = (key(&w[0]), value(&w[0]), key(&w[1]), value(&w[1]));
+                Some(if k1 == k0 { v0 } else { v0 + (v1 - v0) * (x - k0) / (k1 - k0) })
             }
             _ => self.from_summaries(c.simulations),
         }
@@ -236,7 +320,7 @@ impl Output {
             Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
             Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
             Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::ThetaAt(..) => None,
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::At(..) => None,
         }
     }
 }

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::experiment::output::Output;
+use crate::experiment::output::{AtQuantity, Output};
 use crate::experiment::perturbed::perturbed_outputs_checked;
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
@@ -384,7 +384,7 @@ impl Identification {
             }
             for (m, theta) in points {
                 terms.push(Term {
-                    output: Output::ThetaAt(c.simulation.clone(), m),
+                    output: Output::At(c.simulation.clone(), AtQuantity::Theta, m),
                     value: theta,
                     scale: c.scale,
                     weight: c.weight,

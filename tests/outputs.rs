@@ -1,0 +1,113 @@
+//! Outputs at a point of a sweep (`SIM.force_n_at.M.LIG`, `SIM.strain_at.M.LIG`,
+//! `SIM.contact_force_n_at.M`, `SIM.theta_deg_at.M`, `SIM.moment_nm_at.DEG`): the value of the
+//! model's own state at a step, the linear interpolation of the two around a point between
+//! steps, and errors at load time for what the experiment does not have.
+
+use std::path::PathBuf;
+
+use talus::experiment::output::Output;
+use talus::experiment::perturbed::perturbed_outputs;
+use talus::experiment::{run_experiment, Experiment};
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::paper_angle_deg;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The outputs of an unperturbed run, as a study sample reads them.
+fn values(experiment: &Experiment, outputs: &[&str]) -> Vec<f64> {
+    let outputs: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
+    for o in &outputs {
+        o.check(experiment).unwrap();
+    }
+    perturbed_outputs(experiment, &[], &[], &outputs, &EquilibriumSolver::new()).unwrap().values
+}
+
+#[test]
+fn values_at_a_moment_are_the_states_at_its_step_or_between_two() {
+    let experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
+    let sim2 = result.simulations.iter().find(|s| s.spec.name == "sim2").unwrap();
+    let step = |m: f64| sim2.sweep.points.iter().find(|p| (p.m_ext_nm - m).abs() < 1e-12).unwrap();
+    let att = sim2.model.cables.iter().position(|c| c.name == "ATT").unwrap();
+    let ptt = sim2.model.cables.iter().position(|c| c.name == "PTT").unwrap();
+    // At the step of 4.8 N*m, and half-way between 0 and 0.2 N*m.
+    let (at, lo, hi) = (step(4.8), step(0.0), step(0.2));
+    let (s, l, h) = (sim2.model.state(&at.q), sim2.model.state(&lo.q), sim2.model.state(&hi.q));
+    let mid = |a: f64, b: f64| a + (b - a) * 0.5;
+    let expected = [
+        s.cables[att].force,
+        s.cables[att].strain,
+        s.contact_force(),
+        paper_angle_deg(at.q[0]),
+        mid(l.cables[ptt].force, h.cables[ptt].force),
+        mid(l.contact_force(), h.contact_force()),
+        mid(paper_angle_deg(lo.q[0]), paper_angle_deg(hi.q[0])),
+        4.8,
+    ];
+    let got = values(
+        &experiment,
+        &[
+            "sim2.force_n_at.4.8.ATT",
+            "sim2.strain_at.4.8.ATT",
+            "sim2.contact_force_n_at.4.8",
+            "sim2.theta_deg_at.4.8",
+            "sim2.force_n_at.0.1.PTT",
+            "sim2.contact_force_n_at.0.1",
+            "sim2.theta_deg_at.0.1",
+            &format!("sim2.moment_nm_at.{}", paper_angle_deg(at.q[0])),
+        ],
+    );
+    for (i, (g, e)) in got.iter().zip(expected).enumerate() {
+        assert!((g - e).abs() <= 1e-9 * e.abs().max(1.0), "output {i}: {g} vs {e}");
+    }
+    assert!(expected[0] > 0.0 && expected[2] > 0.0, "ATT is taut and the joint in contact in plantarflexion");
+}
+
+#[test]
+fn under_angle_control_the_moment_at_a_prescribed_angle_is_its_reaction() {
+    let experiment = Experiment::from_file(&root().join("experiments/angle_sim2.toml")).unwrap();
+    let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
+    let points = &result.simulations[0].sweep.points;
+    let p10 = points.iter().find(|p| p.prescribed == 10.0).unwrap();
+    let p11 = points.iter().find(|p| p.prescribed == 11.0).unwrap();
+    let got = values(&experiment, &["sim2_angle.moment_nm_at.10", "sim2_angle.moment_nm_at.10.5"]);
+    assert_eq!(got[0], p10.m_ext_nm);
+    assert!((got[1] - 0.5 * (p10.m_ext_nm + p11.m_ext_nm)).abs() < 1e-12, "{got:?}");
+}
+
+#[test]
+fn what_the_experiment_lacks_is_an_error_at_load_time() {
+    let experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let angle = Experiment::from_file(&root().join("experiments/angle_sim2.toml")).unwrap();
+    for (output, on, says) in [
+        ("sim2.force_n_at.2.XYZ", &experiment, "no ligament `XYZ`"),
+        ("sim9.strain_at.2.ATT", &experiment, "no simulation `sim9`"),
+        ("sim1.contact_force_n_at.0.5", &experiment, "outside the range of `sim1`, -0.2 to 0.2 N·m"),
+        ("sim2.theta_deg_at.-5.5", &experiment, "outside the range"),
+        ("sim2_angle.moment_nm_at.40", &angle, "outside the range of `sim2_angle`, -24 to 31 deg"),
+    ] {
+        let e = output.parse::<Output>().unwrap().check(on).unwrap_err();
+        assert!(e.contains(says), "{output}: {e}");
+    }
+    for bad in ["sim2.force_n_at.PTT", "sim2.force_n_at.x.PTT", "sim2.moment_nm_at.inf", "sim2.strain_at"] {
+        assert!(bad.parse::<Output>().is_err(), "{bad}");
+    }
+}
+
+#[test]
+fn every_output_prints_as_it_parses() {
+    for text in [
+        "sim2.force_n_at.-2.5.PTT",
+        "sim2.strain_at.0.1.ATF",
+        "sim2.contact_force_n_at.5",
+        "sim2.theta_deg_at.0.004",
+        "sim2_angle.moment_nm_at.-12.5",
+        "sim1.peak_force_dorsi_n.CF",
+        "frontal_angle.PTF",
+        "fit.TC.B",
+    ] {
+        assert_eq!(text.parse::<Output>().unwrap().to_string(), text);
+    }
+}
