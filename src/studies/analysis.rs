@@ -167,15 +167,16 @@ pub enum Analysis {
 
 impl Analysis {
     /// What a reader must know before trusting the indices: S1 above ST beyond both 95 %
-    /// intervals (impossible for converged estimates, since ST ≥ S1).
+    /// intervals (impossible for converged estimates, since ST ≥ S1) by more than
+    /// [`NEGLIGIBLE_INDEX`] (a factor without effect has both at the solver's noise, 1e-9).
     pub fn warnings(&self) -> Vec<String> {
         let Analysis::Sobol { indices, .. } = self else { return Vec::new() };
         indices
             .iter()
-            .filter(|x| x.first_order_ci.low > x.total_order_ci.high)
+            .filter(|x| x.first_order_ci.low > x.total_order_ci.high + NEGLIGIBLE_INDEX)
             .map(|x| {
                 format!(
-                    "{}: {}: S1 = {:.3} [{:.3}, {:.3}] exceeds ST = {:.3} [{:.3}, {:.3}] beyond their 95 % intervals: \
+                    "{}: {}: S1 = {:.4} [{:.4}, {:.4}] exceeds ST = {:.4} [{:.4}, {:.4}] beyond their 95 % intervals: \
                      the estimates have not converged at N = {}; raise samples",
                     x.output,
                     x.parameter,
@@ -191,6 +192,9 @@ impl Analysis {
             .collect()
     }
 }
+
+/// A gap between Sobol indices below which it means nothing: a thousandth of the variance.
+pub const NEGLIGIBLE_INDEX: f64 = 1e-3;
 
 /// Sobol indices from the outputs of the complete rows of a Saltelli design, normalised as
 /// SALib does (centred on the mean of every output, divided by their standard deviation), for
