@@ -8,8 +8,8 @@
 
 use std::f64::consts::PI;
 
-use talus::studies::analysis::reference::{g_function, g_function_indices, ishigami, ishigami_indices};
-use talus::studies::analysis::{analyse, Analysis, SampleRow, SampleStatus};
+use talus::studies::analysis::reference::{evaluate, g_function, g_function_indices, ishigami, ishigami_indices};
+use talus::studies::analysis::{analyse, Analysis};
 use talus::studies::design::{Design, Distribution, Method, Sequence};
 
 const SEEDS: u64 = 20;
@@ -19,14 +19,7 @@ type Case<'a> = (&'a str, Vec<f64>, &'a dyn Fn(&[f64]) -> f64, Vec<f64>, Vec<f64
 
 /// The largest |S1 − exact| and |ST − exact| of one design.
 fn errors(design: &Design, f: &dyn Fn(&[f64]) -> f64, s1: &[f64], st: &[f64]) -> (f64, f64) {
-    let rows: Vec<SampleRow> = (0..design.len())
-        .map(|i| SampleRow {
-            index: i,
-            status: SampleStatus::Ok,
-            message: String::new(),
-            outputs: vec![f(&design.point(i))],
-        })
-        .collect();
+    let rows = evaluate(design, f);
     let factors: Vec<String> = (0..design.factors()).map(|i| format!("x{}", i + 1)).collect();
     let Analysis::Sobol { indices, .. } = analyse(design, &rows, &factors, &["y".into()], 1) else {
         unreachable!("a Sobol design gives a Sobol analysis")

@@ -219,17 +219,7 @@ pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> Str
                 m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
                 let _ = writeln!(out, "  {o} (N = {}):", m.first().map_or(0, |x| x.n));
                 for x in m.iter().take(5) {
-                    let _ = writeln!(
-                        out,
-                        "    {:<24} S1 {:6.3} [{:6.3}, {:6.3}]  ST {:6.3} [{:6.3}, {:6.3}]",
-                        x.parameter,
-                        x.first_order,
-                        x.first_order_ci.low,
-                        x.first_order_ci.high,
-                        x.total_order,
-                        x.total_order_ci.low,
-                        x.total_order_ci.high
-                    );
+                    let _ = writeln!(out, "    {:<24} {}", x.parameter, x.text(3));
                 }
                 let mut p: Vec<_> = pairs.iter().filter(|x| &x.output == o).collect();
                 p.sort_by(|a, b| b.second_order.abs().total_cmp(&a.second_order.abs()));

@@ -120,6 +120,28 @@ pub struct SobolIndex {
     pub total_order_ci: Interval,
 }
 
+impl SobolIndex {
+    /// "S1 v [low, high]  ST v [low, high]" with `digits` decimals.
+    pub fn text(&self, digits: usize) -> String {
+        let (a, b) = (self.first_order_ci, self.total_order_ci);
+        format!(
+            "S1 {:.*} [{:.*}, {:.*}]  ST {:.*} [{:.*}, {:.*}]",
+            digits,
+            self.first_order,
+            digits,
+            a.low,
+            digits,
+            a.high,
+            digits,
+            self.total_order,
+            digits,
+            b.low,
+            digits,
+            b.high
+        )
+    }
+}
+
 /// The second-order index of two factors on one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SobolPair {
@@ -176,16 +198,11 @@ impl Analysis {
             .filter(|x| x.first_order_ci.low > x.total_order_ci.high + NEGLIGIBLE_INDEX)
             .map(|x| {
                 format!(
-                    "{}: {}: S1 = {:.4} [{:.4}, {:.4}] exceeds ST = {:.4} [{:.4}, {:.4}] beyond their 95 % intervals: \
-                     the estimates have not converged at N = {}; raise samples",
+                    "{}: {}: {}: S1 exceeds ST beyond their 95 % intervals: the estimates have not converged at \
+                     N = {}; raise samples",
                     x.output,
                     x.parameter,
-                    x.first_order,
-                    x.first_order_ci.low,
-                    x.first_order_ci.high,
-                    x.total_order,
-                    x.total_order_ci.low,
-                    x.total_order_ci.high,
+                    x.text(4),
                     x.n
                 )
             })
@@ -400,6 +417,20 @@ pub mod reference {
         ([v1 / v, v2 / v, 0.0], [(v1 + v13) / v, v2 / v, v13 / v], v13 / v)
     }
 
+    use super::{Design, SampleRow, SampleStatus};
+
+    /// The rows of a design evaluated by a function of the perturbations (one output, `y`).
+    pub fn evaluate(design: &Design, f: impl Fn(&[f64]) -> f64) -> Vec<SampleRow> {
+        (0..design.len())
+            .map(|i| SampleRow {
+                index: i,
+                status: SampleStatus::Ok,
+                message: String::new(),
+                outputs: vec![f(&design.point(i))],
+            })
+            .collect()
+    }
+
     /// Sobol's g-function: Π (|4 x_i − 2| + a_i) / (1 + a_i) on [0, 1]^k.
     pub fn g_function(x: &[f64], a: &[f64]) -> f64 {
         x.iter().zip(a).map(|(x, a)| ((4.0 * x - 2.0).abs() + a) / (1.0 + a)).product()
@@ -445,16 +476,7 @@ mod tests {
     }
 
     fn run(design: &Design, f: impl Fn(&[f64]) -> f64, resamples: usize) -> Analysis {
-        let rows: Vec<SampleRow> = (0..design.len())
-            .map(|i| SampleRow {
-                index: i,
-                status: SampleStatus::Ok,
-                message: String::new(),
-                outputs: vec![f(&design.point(i))],
-            })
-            .collect();
-        let factors = names(design.factors());
-        analyse(design, &rows, &factors, &["y".into()], resamples)
+        analyse(design, &evaluate(design, f), &names(design.factors()), &["y".into()], resamples)
     }
 
     fn sobol(a: &Analysis) -> (&[SobolIndex], &[SobolPair]) {
