@@ -33,7 +33,7 @@ pub struct Context<'a> {
 }
 
 /// What an output reads at a point of a sweep: at a moment M [N·m], the angle, a ligament's
-/// force or strain, the contact force; at an angle [deg], the moment.
+/// force or strain, the contact force; at an angle \[deg\], the moment.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AtQuantity {
     /// `theta_deg_at.M` \[deg\].
