@@ -462,4 +462,81 @@ mod tests {
         }
         assert!(cells.iter().all(|c| c.iter().all(|&n| n == 1)), "{cells:?}");
     }
+
+    /// A design of k parameters in g random groups (every group non-empty).
+    fn random_design(method: Method, k: usize, g: usize, assign: &[usize], second_order: bool, seed: u64) -> Design {
+        let mut groups: Vec<Vec<usize>> = vec![Vec::new(); g];
+        for (p, &a) in assign.iter().take(k).enumerate() {
+            groups[if p < g { p } else { a % g }].push(p);
+        }
+        groups.iter_mut().for_each(|m| m.sort_unstable());
+        Design {
+            method,
+            scales: (0..k).map(|p| 0.5 + p as f64).collect(),
+            groups,
+            seed,
+            samples: 3,
+            distribution: Distribution::Uniform,
+            levels: 4,
+            sequence: if seed.is_multiple_of(2) { Sequence::Sobol } else { Sequence::PseudoRandom },
+            second_order,
+            given: None,
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 600, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..Default::default() })]
+
+        /// Every generated Morris or Sobol design, grouped or not, with or without second order,
+        /// has the layout `--samples-from` checks; moving any one coordinate of any one row
+        /// (except where that row's value is copied elsewhere unchanged) breaks it, and the
+        /// check names a row of the block it broke.
+        #[test]
+        fn generated_designs_have_their_layout_and_one_change_breaks_it(
+            k in 1usize..7,
+            g_fraction in 0.0f64..1.0,
+            assign in proptest::collection::vec(0usize..7, 7),
+            sobol in proptest::bool::ANY,
+            second_order in proptest::bool::ANY,
+            seed in 0u64..1000,
+            row_pick in 0usize..1000,
+            col_pick in 0usize..7,
+        ) {
+            let g = 1 + ((k - 1) as f64 * g_fraction) as usize;
+            let method = if sobol { Method::Sobol } else { Method::Morris };
+            let d = random_design(method, k, g, &assign, sobol && second_order, seed);
+            let mut r = rows(&d);
+            proptest::prop_assert_eq!(r.len(), d.len());
+            proptest::prop_assert_eq!(d.check_layout(&r), Ok(()));
+            // Each factor's parameters move together (Morris) or are crossed together (Sobol).
+            let (i, c) = (row_pick % r.len(), col_pick % k);
+            r[i][c] += 0.25 * d.scales[c];
+            let block = if sobol { d.sobol_step() } else { d.factors() + 1 };
+            let err = d.check_layout(&r);
+            // In Sobol, every coordinate of every row is copied into another row of its block,
+            // but for A when one factor holds every column and there is no BA: AB_1 is then B,
+            // and A's values appear nowhere else. In Morris, any change moves a step off Δ or
+            // moves a factor that does not move there.
+            if sobol && g == 1 && !(second_order) && d.slot(i % block) == Slot::A {
+                proptest::prop_assert_eq!(err, Ok(()));
+                return Ok(());
+            }
+            let broken = err.clone().err();
+            proptest::prop_assert!(broken.is_some(), "row {} column {} of {:?}", i, c, d);
+            let named: usize = broken.unwrap().split(|ch: char| !ch.is_ascii_digit()).find(|w| !w.is_empty()).and_then(|w| w.parse().ok()).unwrap_or(0);
+            proptest::prop_assert!(named >= 1 && (named - 1) / block == i / block, "{:?} for row {}", err, i + 1);
+        }
+
+        /// Shards partition the samples: consecutive, disjoint, covering 0..total, any N.
+        #[test]
+        fn shards_partition_the_samples(total in 0usize..100_000, count in 1usize..200) {
+            let mut next = 0;
+            for index in 1..=count {
+                let r = crate::studies::Shard { index, count }.range(total);
+                proptest::prop_assert_eq!(r.start, next);
+                next = r.end;
+            }
+            proptest::prop_assert_eq!(next, total);
+        }
+    }
 }
