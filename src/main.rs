@@ -154,13 +154,15 @@ enum Command {
     /// Run a study: the whole pipeline re-run per sample of a design over atlas parameters.
     ///
     /// STUDY.toml names the experiment each sample runs, the method (one-at-a-time,
-    /// monte-carlo, morris, sobol), the perturbed parameters by pattern (`PTT.tfs.y`,
-    /// `*.tfs.*`, `medial.tcs_radius`, `ATT.A`) with their scale [parameter units: mm, N, MPa],
-    /// and the outputs. Writes under the output folder samples.csv (one row per sample, streamed
-    /// as samples finish: index, status, message, perturbations d:<PARAM>, outputs), summary.json,
-    /// the method's table (oat.csv, monte_carlo.csv, morris.csv or sobol.csv) and figures/. A
-    /// sample that fails is recorded with its reason and never stops the study; the files are
-    /// identical for any --threads.
+    /// monte-carlo, morris, sobol: quasi-random by default, `second_order = true` for S2), the
+    /// perturbed parameters by pattern (`PTT.tfs.y`, `*.tfs.*`, `medial.tcs_radius`, `ATT.A`)
+    /// with their scale [parameter units: mm, N, MPa] and an optional `group` (one factor for
+    /// Morris and Sobol), and the outputs. Writes under the output folder samples.csv (one row
+    /// per sample, streamed as samples finish: index, status, message, perturbations d:<PARAM>,
+    /// outputs), summary.json, the method's table (oat.csv, monte_carlo.csv, morris.csv, or
+    /// sobol.csv and sobol_s2.csv) and figures/. A sample that fails is recorded with its reason
+    /// and never stops the study; the files are identical for any --threads, and for any split
+    /// into --shard K/N merged by `talus study merge`.
     #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Study {
         #[command(subcommand)]
