@@ -22,7 +22,7 @@ use crate::statics::sweep::{Control, SweepPoint};
 
 /// What an output is read from.
 pub struct Context<'a> {
-    /// Every simulation's summary.
+    /// The summaries of the simulations (at least of those the outputs read them from).
     pub simulations: &'a [SimulationSummary],
     /// The base calibration's fits.
     pub fits: &'a [FitReport],
@@ -199,6 +199,11 @@ impl Output {
             | Output::PeakStrain(s, _)
             | Output::MeanAbsStrain(s, _) => Some(s),
         }
+    }
+
+    /// Whether the output is read off its simulation's summary ([`Output::from_summaries`]).
+    pub fn reads_summary(&self) -> bool {
+        !matches!(self, Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::At(..))
     }
 
     /// The ligament an output reads, if any.

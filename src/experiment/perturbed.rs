@@ -71,7 +71,14 @@ pub fn perturbed_outputs_checked(
             });
         }
     }
-    let sims: Vec<_> = result.simulations.iter().map(|s| summarize(s, &result)).collect();
+    // Summaries only of the simulations an output reads them from (each costs a model state
+    // per step): a value at a point, a fit or the atlas reads none.
+    let sims: Vec<_> = result
+        .simulations
+        .iter()
+        .filter(|s| outputs.iter().any(|o| o.reads_summary() && o.simulation() == Some(s.spec.name.as_str())))
+        .map(|s| summarize(s, &result))
+        .collect();
     let context = Context {
         simulations: &sims,
         fits: &result.calibrations[0].calibration.fits,

@@ -61,6 +61,16 @@ pub enum Sequence {
     PseudoRandom,
 }
 
+impl Sequence {
+    /// The sequence as a study file names it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Sequence::Sobol => "sobol",
+            Sequence::PseudoRandom => "pseudo-random",
+        }
+    }
+}
+
 /// Most base samples of a quasi-random Sobol design (the sequence's length, 2^16).
 pub const MAX_SOBOL_POINTS: usize = 1 << 16;
 

@@ -184,7 +184,7 @@ impl Study {
         }
         if file.method != Method::Sobol {
             if let Some(s) = file.sequence {
-                return Err(bad("sequence", format!("{s:?}"), "chooses the base points of a Sobol design only"));
+                return Err(bad("sequence", s.name().into(), "chooses the base points of a Sobol design only"));
             }
             if file.second_order {
                 return Err(bad("second_order", "true".into(), "second-order indices are a Sobol design's"));
@@ -365,7 +365,7 @@ fn given_design(path: &Path, design: &Design) -> Result<(Given, usize)> {
     if rows.len() > MAX_RUNS {
         return Err(parse(format!("{} rows: a study runs at most {MAX_RUNS}", rows.len())));
     }
-    design.check_layout(&rows).map_err(|e| parse(format!("{e} (method {:?})", design.method)))?;
+    design.check_layout(&rows).map_err(|e| parse(format!("{e} (method {})", design.method.name())))?;
     let n = rows.len();
     Ok((
         Given {
