@@ -111,3 +111,40 @@ fn every_output_prints_as_it_parses() {
         assert_eq!(text.parse::<Output>().unwrap().to_string(), text);
     }
 }
+
+/// `fit.LIG.A` reads the unmodified atlas's calibration wherever its simulation stands in the
+/// file (it read the first simulation's, a modified atlas's when that one came first).
+#[test]
+fn fit_outputs_read_the_base_calibration_whatever_the_simulation_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root().join("experiments/paper.toml")).unwrap();
+    let sim3 = text.find("[[simulation]]\nname = \"sim3\"").unwrap();
+    let first = text.find("[[simulation]]").unwrap();
+    let reordered = format!("{}{}\n{}", &text[..first], &text[sim3..], &text[first..sim3])
+        .replace("\"../atlas_geometry/", &format!("\"{}/atlas_geometry/", root().display()));
+    let path = dir.path().join("reordered.toml");
+    std::fs::write(&path, reordered).unwrap();
+    let reordered = Experiment::from_file(&path).unwrap();
+    assert_eq!(reordered.file.simulations[0].name, "sim3");
+    let paper = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let (a, b) = (values(&reordered, &["fit.PTT.A", "fit.PTT.B"]), values(&paper, &["fit.PTT.A", "fit.PTT.B"]));
+    assert_eq!(a, b);
+    let sim3_fit = run_experiment(&reordered, &EquilibriumSolver::new()).unwrap().calibrations[0]
+        .calibration
+        .fits
+        .iter()
+        .find(|f| f.name == "PTT")
+        .unwrap()
+        .a;
+    assert_ne!(a[0], sim3_fit, "sim3's own (modified) calibration differs");
+    // With every simulation modifying the atlas there is no base fit to read.
+    let only_sim3 = text[..first].to_string() + &text[sim3..];
+    let path = dir.path().join("only_sim3.toml");
+    std::fs::write(
+        &path,
+        only_sim3.replace("\"../atlas_geometry/", &format!("\"{}/atlas_geometry/", root().display())),
+    )
+    .unwrap();
+    let e = "fit.PTT.A".parse::<Output>().unwrap().check(&Experiment::from_file(&path).unwrap()).unwrap_err();
+    assert!(e.contains("no base calibration"), "{e}");
+}

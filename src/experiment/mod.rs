@@ -397,13 +397,19 @@ pub struct SimulationResult {
 /// Everything an experiment produced.
 #[derive(Clone, Debug)]
 pub struct ExperimentResult {
-    /// One per distinct atlas, `base` first.
+    /// One per distinct atlas, in the order the simulations first need them (`base`, the
+    /// unmodified atlas's, is first unless the first simulation modifies the atlas).
     pub calibrations: Vec<CalibratedAtlas>,
     /// One per simulation, in file order.
     pub simulations: Vec<SimulationResult>,
 }
 
 impl ExperimentResult {
+    /// The calibration of the unmodified atlas, if a simulation uses it.
+    pub fn base(&self) -> Option<&CalibratedAtlas> {
+        self.calibrations.iter().find(|c| c.label == "base")
+    }
+
     /// Every (simulation, prescribed load or angle, reason) whose equilibrium was not accepted.
     pub fn failures(&self) -> Vec<StepFailure> {
         self.simulations

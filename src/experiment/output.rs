@@ -24,7 +24,7 @@ use crate::statics::sweep::{Control, SweepPoint};
 pub struct Context<'a> {
     /// The summaries of the simulations (at least of those the outputs read them from).
     pub simulations: &'a [SimulationSummary],
-    /// The base calibration's fits.
+    /// The base calibration's fits (of the unmodified atlas; none if no simulation uses it).
     pub fits: &'a [FitReport],
     /// The atlas the run used.
     pub atlas: &'a Atlas,
@@ -244,6 +244,11 @@ impl Output {
                     }
                 }
             }
+        }
+        if matches!(self, Output::FitA(_) | Output::FitB(_))
+            && experiment.file.simulations.iter().all(|s| !s.modify.is_empty())
+        {
+            return Err("every simulation modifies the atlas: there is no base calibration to read the fit from".into());
         }
         if let Some(l) = self.ligament() {
             if experiment.atlas.ligament_index(l).is_none() {

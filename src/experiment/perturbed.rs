@@ -81,7 +81,7 @@ pub fn perturbed_outputs_checked(
         .collect();
     let context = Context {
         simulations: &sims,
-        fits: &result.calibrations[0].calibration.fits,
+        fits: result.base().map_or(&[], |c| &c.calibration.fits),
         atlas: &experiment.atlas,
         result: &result,
     };

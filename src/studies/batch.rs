@@ -98,7 +98,9 @@ fn subject(file: &Path, experiment: Option<&Experiment>) -> Result<SubjectRun> {
             let exp = Experiment { atlas, atlas_path: file.to_path_buf(), ..exp.clone() };
             let result = run_experiment(&exp, &EquilibriumSolver::new())?;
             let summaries = result.simulations.iter().map(|s| summarize(s, &result)).collect();
-            Ok(SubjectRun { fitted: result.calibrations[0].fitted.clone(), result: Some(result), summaries })
+            // The subject's own atlas as calibrated (a simulation that modifies it has its own).
+            let fitted = result.base().unwrap_or(&result.calibrations[0]).fitted.clone();
+            Ok(SubjectRun { fitted, result: Some(result), summaries })
         }
     }
 }
@@ -184,7 +186,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                 if let Some(result) = &run.result {
                     let context = Context {
                         simulations: &run.summaries,
-                        fits: &result.calibrations[0].calibration.fits,
+                        fits: result.base().map_or(&[], |c| &c.calibration.fits),
                         atlas: &run.fitted.atlas,
                         result,
                     };
