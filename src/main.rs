@@ -720,12 +720,12 @@ fn merge_command(shards: &[PathBuf], out: &Path, threads: Option<usize>, reuse: 
             bail!("{}: its input {} has changed since the shard ran: rerun that shard", dir.display(), changed.path);
         }
     }
-    talus::studies::check_shards(&study, shards)?;
+    let found = talus::studies::check_shards(&study, shards)?;
     // The shards' files are inputs too: hashed in the manifest, and never in a folder --force empties.
     let mut inputs = study.inputs();
     inputs.extend(shards.iter().flat_map(|d| [d.join("samples.csv"), d.join(talus::studies::SHARD_FILE)]));
     let job = open_job(out, "study", &path, inputs, reuse)?;
-    let summary = merge_shards(&study, shards, out, threads)?;
+    let summary = merge_shards(&study, &found, out, threads)?;
     talus::export::study::write_study(out, &summary)?;
     job.finish()?;
     print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));

@@ -501,7 +501,17 @@ const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 /// line may be incomplete (a run interrupted while writing it; it is dropped); any other row
 /// that is not a sample of this study, in order from index `first`, is an error naming its line.
 fn read_samples(path: &Path, header: &[String], outputs: usize, first: usize) -> Result<(Vec<SampleRow>, usize)> {
-    let bytes = crate::io::read_bytes(path, "study samples CSV")?;
+    parse_samples(path, &crate::io::read_bytes(path, "study samples CSV")?, header, outputs, first)
+}
+
+/// As [`read_samples`], on the bytes of `path` already read.
+fn parse_samples(
+    path: &Path,
+    bytes: &[u8],
+    header: &[String],
+    outputs: usize,
+    first: usize,
+) -> Result<(Vec<SampleRow>, usize)> {
     let head = csv_line(header);
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
     if !bytes.starts_with(&head) {
@@ -818,16 +828,21 @@ pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSumma
 
 /// Merges the folders of every shard of a study into `out`, as one unsharded run would have
 /// written it (samples.csv, study.json and summary.json byte for byte): the shards must pass
-/// [`check_shards`] and be complete.
-pub fn merge_shards(study: &Study, shards: &[PathBuf], out: &Path, threads: Option<usize>) -> Result<StudySummary> {
-    let found = check_shards(study, shards)?;
+/// [`check_shards`] (which returns `found`) and be complete.
+pub fn merge_shards(
+    study: &Study,
+    found: &[(ShardSummary, PathBuf)],
+    out: &Path,
+    threads: Option<usize>,
+) -> Result<StudySummary> {
     let (config, header, total) = (study.config(), study.header(), study.design.len());
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let mut samples = csv_line(&header);
     let mut rows = Vec::with_capacity(total);
-    for (s, dir) in &found {
+    for (s, dir) in found {
         let path = dir.join("samples.csv");
-        let (part, length) = read_samples(&path, &header, study.outputs.len(), s.first)?;
+        let bytes = crate::io::read_bytes(&path, "study samples CSV")?;
+        let (part, length) = parse_samples(&path, &bytes, &header, study.outputs.len(), s.first)?;
         if part.len() != s.end - s.first {
             return Err(Error::File {
                 path,
@@ -838,7 +853,6 @@ pub fn merge_shards(study: &Study, shards: &[PathBuf], out: &Path, threads: Opti
                 ),
             });
         }
-        let bytes = crate::io::read_bytes(&path, "study samples CSV")?;
         samples.extend_from_slice(&bytes[csv_line(&header).len()..length]);
         rows.extend(part);
     }
