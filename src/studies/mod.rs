@@ -627,6 +627,30 @@ impl Study {
     }
 }
 
+/// Writes a shard's shard.json: its slice of a design of `total` samples, and what its rows say.
+fn write_shard(
+    out: &Path,
+    shard: Shard,
+    total: usize,
+    computed_now: usize,
+    rows: &[SampleRow],
+) -> Result<ShardSummary> {
+    let range = shard.range(total);
+    let count = |status: SampleStatus| rows.iter().filter(|r| r.status == status).count();
+    let summary = ShardSummary {
+        shard,
+        first: range.start,
+        end: range.end,
+        total,
+        computed_now,
+        failed: count(SampleStatus::Failed),
+        partial: count(SampleStatus::Partial),
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("a shard summary serialises");
+    write_atomic(&out.join(SHARD_FILE), json.as_bytes())?;
+    Ok(summary)
+}
+
 /// Evaluates the samples `range` of a study into `out/samples.csv` (resuming what a previous
 /// run wrote there), and returns every row of the range and how many this run computed.
 fn evaluate_range(
@@ -670,17 +694,7 @@ fn evaluate_range(
         write_atomic(&config_path, config.as_bytes())?;
         if let Some(shard) = shard {
             // Written first, so that an interrupted shard can resume; run_shard rewrites it.
-            let started = ShardSummary {
-                shard,
-                first: range.start,
-                end: range.end,
-                total: study.design.len(),
-                computed_now: 0,
-                failed: 0,
-                partial: 0,
-            };
-            let json = serde_json::to_string_pretty(&started).expect("a shard summary serialises");
-            write_atomic(&shard_path, json.as_bytes())?;
+            write_shard(out, shard, study.design.len(), 0, &[])?;
         }
         write_atomic(&samples_path, &csv_line(&header))?;
     }
@@ -755,19 +769,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
 /// the samples, shard.json says which; [`merge_shards`] makes the whole study of all shards.
 pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<ShardSummary> {
     let range = shard.range(study.design.len());
-    let (rows, computed_now) = evaluate_range(study, opts, range.clone(), Some(shard))?;
-    let summary = ShardSummary {
-        shard,
-        first: range.start,
-        end: range.end,
-        total: study.design.len(),
-        computed_now,
-        failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
-        partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
-    };
-    let json = serde_json::to_string_pretty(&summary).expect("a shard summary serialises");
-    write_atomic(&opts.out.join(SHARD_FILE), json.as_bytes())?;
-    Ok(summary)
+    let (rows, computed_now) = evaluate_range(study, opts, range, Some(shard))?;
+    write_shard(&opts.out, shard, study.design.len(), computed_now, &rows)
 }
 
 /// Checks the folders of every shard of a study before a merge: each of this study as it is
