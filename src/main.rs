@@ -11,9 +11,10 @@ use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::{run_experiment, Experiment, Loading};
-use talus::export::{tables, text, write_experiment};
+use talus::export::{tables, text, write_experiment, write_osim};
 use talus::geometry::atlas::Atlas;
-use talus::io::job::{Job, JobSpec, Reuse};
+use talus::geometry::osim::{import_atlas, ImportOptions};
+use talus::io::job::{FileHash, Job, JobSpec, Reuse};
 use talus::io::write_atomic;
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
@@ -255,6 +256,55 @@ enum Command {
         /// A folder written by `talus run`.
         results: PathBuf,
     },
+    /// Export a fitted model as OpenSim models: the planar model and the 3D model behind it.
+    ///
+    /// SOURCE is a fitted.json (writes OUT, default SOURCE with .osim, and OUT's stem _3d.osim
+    /// beside it) or a results folder of `talus run` (writes, into the folder OUT, STEM.osim and
+    /// STEM_3d.osim for each of its fitted.json and SIM_fitted.json). The planar model: TFS
+    /// welded to ground, TCS on a PlanarJoint (theta [rad], px, py [m]; the paper's angle is
+    /// -theta in degrees), each ligament an ExpressionBasedPointToPointForce with its law and
+    /// fitted A, B (blankevoort: a Blankevoort1991Ligament), each Hertz pair a point-to-point
+    /// force K delta^1.5 between the sphere centres. The 3D model: TCS on a FreeJoint, 3D
+    /// attachments, literature A, B. Units m, N, Pa; provenance in the file's first comment.
+    ExportOsim {
+        /// fitted.json, or a folder written by `talus run`.
+        source: PathBuf,
+        /// The planar .osim file (for a folder: the folder to write into).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Read an atlas from an OpenSim model: ligament attachments and contact spheres.
+    ///
+    /// Each ligament is a force element of MODEL.osim (Ligament or Blankevoort1991Ligament with
+    /// a two-point path, PointToPointSpring, ExpressionBasedPointToPointForce) joining a TFS
+    /// body and a TCS body; each contact an ExpressionBasedPointToPointForce with talus's Hertz
+    /// expression. Points are expressed in the first TFS body's frame at the model's default
+    /// coordinates (the neutral pose), in mm. A, B come from a talus law the element carries
+    /// (Funk or literal expression, Blankevoort1991Ligament) or from --stiffness. Paths with
+    /// via points or wrapping, offset-frame path points and joints with spline functions are
+    /// refused, naming the element.
+    ImportOsim {
+        /// OpenSim model (.osim, OpenSim 4 format).
+        model: PathBuf,
+        /// The atlas TOML to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// The ligament elements, in atlas order [default: every ligament element].
+        #[arg(long, value_delimiter = ',')]
+        ligaments: Option<Vec<String>>,
+        /// Bodies of the tibia–fibula segment; the first one's frame is the atlas frame.
+        #[arg(long, value_delimiter = ',', default_value = "TFS")]
+        tfs_bodies: Vec<String>,
+        /// Bodies of the talus–calcaneus segment.
+        #[arg(long, value_delimiter = ',', default_value = "TCS")]
+        tcs_bodies: Vec<String>,
+        /// Literature A,B for every ligament (overrides what the elements carry).
+        #[arg(long, value_parser = parse_pair, allow_hyphen_values = true)]
+        stiffness: Option<[f64; 2]>,
+        /// The atlas's side: left or right.
+        #[arg(long, default_value = "")]
+        side: String,
+    },
     /// Certify the least-squares solver on independent references and print the table.
     ///
     /// `nist`: the 27 NIST StRD nonlinear-regression datasets from both starts; per run the
@@ -383,6 +433,11 @@ fn run() -> anyhow::Result<()> {
             println!("wrote {}", results.join("report.md").display());
             Ok(())
         }
+        Command::ExportOsim { source, out } => export_osim_command(&source, out),
+        Command::ImportOsim { model, out, ligaments, tfs_bodies, tcs_bodies, stiffness, side } => {
+            let options = ImportOptions { ligaments, tfs_bodies, tcs_bodies, stiffness, side };
+            import_osim_command(&model, &out, &options)
+        }
         Command::Sweep { fitted, from, to, steps, angle, out } => {
             let loading = match angle {
                 false => Loading::Moment(SweepSpec { from_nm: from, to_nm: to, steps }),
@@ -434,7 +489,8 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -
     let job = open_job(&out, "run", path, experiment.inputs(), reuse)?;
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
     let compute = start.elapsed();
-    let summary = write_experiment(&experiment, &result, &out, figures)?;
+    let sources = job.manifest().inputs.clone();
+    let summary = write_experiment(&experiment, &result, &out, figures, &sources)?;
     job.finish()?;
     print!("{}", text::table(&summary, &result));
     println!(
@@ -474,6 +530,73 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
         .with_context(|| format!("no {} written; see {}", out.display(), fits_csv.display()))?;
     write_atomic(out, fitted.to_json().as_bytes())?;
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `talus export-osim`: a fitted.json to FILE.osim and FILE_3d.osim, or every fitted model of a
+/// results folder into a folder.
+fn export_osim_command(source: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
+    let hash = |path: &Path| -> anyhow::Result<FileHash> {
+        let bytes = talus::io::read_bytes(path, "fitted-model JSON")?;
+        Ok(FileHash {
+            path: path.display().to_string(),
+            sha256: talus::io::sha256_hex(&bytes),
+            bytes: bytes.len() as u64,
+        })
+    };
+    if source.is_dir() {
+        let Some(dir) = out else {
+            bail!("{}: a results folder: name the folder to write the models into with --out", source.display());
+        };
+        let mut names: Vec<String> = std::fs::read_dir(source)
+            .with_context(|| format!("{}: cannot list", source.display()))?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .filter(|n| n == "fitted.json" || n.ends_with("_fitted.json"))
+            .collect();
+        names.sort();
+        if names.is_empty() {
+            bail!("{}: holds no fitted.json (is it a folder written by `talus run`?)", source.display());
+        }
+        std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
+        for name in names {
+            let path = source.join(&name);
+            let fitted = FittedModel::from_file(&path)?;
+            let planar = dir.join(name.replace(".json", ".osim"));
+            refuse_input_as_output(&[&planar], &[&path])?;
+            let spatial = write_osim(&fitted, &planar, &[hash(&path)?])?;
+            println!("wrote {} and {}", planar.display(), spatial.display());
+        }
+        return Ok(());
+    }
+    let fitted = FittedModel::from_file(source)?;
+    let planar = out.unwrap_or_else(|| source.with_extension("osim"));
+    if planar.extension().is_none_or(|e| e != "osim") {
+        bail!("--out {}: an OpenSim model is a .osim file", planar.display());
+    }
+    refuse_input_as_output(&[&planar], &[source])?;
+    let spatial = write_osim(&fitted, &planar, &[hash(source)?])?;
+    println!("wrote {} (planar) and {} (3D)", planar.display(), spatial.display());
+    Ok(())
+}
+
+/// `talus import-osim`: an atlas TOML from an OpenSim model's ligaments and contacts.
+fn import_osim_command(model: &Path, out: &Path, options: &ImportOptions) -> anyhow::Result<()> {
+    refuse_input_as_output(&[out], &[model])?;
+    let text = talus::io::read_text(model, "OpenSim model")?;
+    let imported = import_atlas(&text, model, options)?;
+    let header =
+        format!("# Atlas read by talus import-osim from {}. Coordinates in mm in the TFS frame.\n", model.display());
+    write_atomic(out, format!("{header}{}", imported.atlas.to_toml_string()).as_bytes())?;
+    for note in &imported.notes {
+        eprintln!("note: {note}");
+    }
+    let law = imported.law.map_or(String::new(), |l| format!("; its ligaments carry law {l}"));
+    println!(
+        "wrote {}: {} ligaments, {} contacts{law}",
+        out.display(),
+        imported.atlas.ligaments.len(),
+        imported.atlas.contacts.len()
+    );
     Ok(())
 }
 

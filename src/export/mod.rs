@@ -3,31 +3,37 @@
 pub mod batch;
 #[cfg(feature = "plots")]
 pub mod figures;
+pub mod osim;
 pub mod report;
 pub mod study;
 pub mod tables;
 pub mod text;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
+use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
 use crate::experiment::summary::{self, Summary};
 use crate::experiment::{Experiment, ExperimentResult};
+use crate::io::job::FileHash;
 use crate::io::write_atomic;
 
 /// Writes every output of an experiment under `out`: per calibration fitted.json, fitted.csv
 /// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
 /// its CSV, summary.json, then (with `figures`) the figures and report.md drawn from those
-/// files. Returns the summary.
+/// files, and per calibration its OpenSim models fitted.osim (planar) and fitted_3d.osim, whose
+/// provenance names `sources`. Returns the summary.
 pub fn write_experiment(
     experiment: &Experiment,
     result: &ExperimentResult,
     out: &Path,
     figures: bool,
+    sources: &[FileHash],
 ) -> Result<Summary> {
     for c in &result.calibrations {
         let prefix = if c.label == "base" { String::new() } else { format!("{}_", c.label) };
         write_atomic(&out.join(format!("{prefix}fitted.json")), c.fitted.to_json().as_bytes())?;
+        write_osim(&c.fitted, &out.join(format!("{prefix}fitted.osim")), sources)?;
         write_atomic(&out.join(format!("{prefix}fitted.csv")), &tables::fitted_csv(&c.calibration.fits))?;
         write_atomic(&out.join(format!("{prefix}targets.csv")), &tables::targets_csv(&c.calibration.targets))?;
     }
@@ -41,6 +47,16 @@ pub fn write_experiment(
         plot(out)?;
     }
     Ok(summary)
+}
+
+/// Writes the planar OpenSim model to `planar` and the 3D one beside it (`X.osim`: `X_3d.osim`);
+/// returns the 3D model's path.
+pub fn write_osim(fitted: &FittedModel, planar: &Path, sources: &[FileHash]) -> Result<PathBuf> {
+    let stem = planar.file_stem().map_or("model".into(), |s| s.to_string_lossy().into_owned());
+    let spatial = planar.with_file_name(format!("{stem}_3d.osim"));
+    write_atomic(planar, osim::osim_model(fitted, osim::OsimModel::Planar, sources).as_bytes())?;
+    write_atomic(&spatial, osim::osim_model(fitted, osim::OsimModel::Spatial, sources).as_bytes())?;
+    Ok(spatial)
 }
 
 /// The summary.json of a results folder.

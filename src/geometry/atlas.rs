@@ -126,7 +126,7 @@ pub struct Atlas {
     #[serde(rename = "ligament")]
     pub ligaments: Vec<LigamentSpec>,
     /// The `[[contact]]` entries.
-    #[serde(rename = "contact", default)]
+    #[serde(rename = "contact", default, skip_serializing_if = "Vec::is_empty")]
     pub contacts: Vec<ContactSpec>,
 }
 

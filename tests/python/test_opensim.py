@@ -1,0 +1,226 @@
+"""OpenSim computes talus's forces at talus's equilibria, from the models talus exports.
+
+Run by .ci/run in a virtual environment with opensim, numpy and pytest
+(tests/python/requirements.txt); TALUS_BIN names the talus binary. For three atlases (the two
+bundled ones and a seeded perturbation of the literature atlas), `talus run` writes the paper's
+three simulations and their OpenSim models (fitted.osim, sim3_fitted.osim, and the 3D models).
+OpenSim loads each model and, at every accepted equilibrium of sim1.csv, sim2.csv and sim3.csv,
+is set to talus's pose; then:
+- each ligament's tension (OpenSim's own evaluation of the element) equals talus's force;
+- the summed contact force equals talus's;
+- the generalized forces of all elements (OpenSim's inverse dynamics at rest, no gravity)
+  balance the applied moment: theta carries -M [N*m], px and py nothing, each to 1e-9 of the
+  sum of the elements' separate magnitudes on that coordinate.
+The 3D models are checked the same way against targets.csv under the four displacements.
+"""
+import csv
+import json
+import math
+import os
+import pathlib
+import random
+import subprocess
+import tomllib
+
+import pytest
+
+opensim = pytest.importorskip("opensim")
+# OpenSim logs to opensim.log in the working folder unless told not to.
+opensim.Logger.removeFileSink()
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+TALUS = os.environ.get("TALUS_BIN", str(REPO / "target" / "release" / "talus"))
+TOLERANCE = 1e-9
+# Below this force [N], a difference is judged absolutely: a ligament at slack to within the
+# rounding of the pose (printed in degrees and mm, read in rad and m) carries ~1e-17 N in one
+# program and 0 in the other. It is the equilibrium's own acceptance tolerance.
+FLOOR_N = 1e-10
+# Worst differences over every check, printed at the end (`pytest -s`) for the closing note.
+WORST = {}
+COUNT = {"equilibria": 0, "3D target points": 0}
+
+
+def note(key, value):
+    WORST[key] = max(WORST.get(key, 0.0), value)
+
+
+def toml_value(v):
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return repr(float(v))
+
+
+def write_atlas(atlas, path):
+    lines = ["[meta]"] + [f"{k} = {toml_value(v)}" for k, v in atlas["meta"].items()]
+    for table in ("ligament", "contact"):
+        for entry in atlas.get(table, []):
+            lines += ["", f"[[{table}]]"] + [f"{k} = {toml_value(v)}" for k, v in entry.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def perturbed_atlas(tmp):
+    """The literature atlas with every attachment moved by N(0, 0.5 mm), seed 2019."""
+    atlas = tomllib.loads((REPO / "atlas_geometry" / "borucka2019.toml").read_text())
+    rng = random.Random(2019)
+    for lig in atlas["ligament"]:
+        for key in ("tfs", "tcs"):
+            lig[key] = [x + rng.gauss(0.0, 0.5) for x in lig[key]]
+    atlas["meta"]["name"] = "borucka2019-perturbed"
+    path = tmp / "perturbed.toml"
+    write_atlas(atlas, path)
+    return path
+
+
+ATLASES = ["borucka2019-identified.toml", "borucka2019.toml", "perturbed"]
+
+
+@pytest.fixture(scope="module", params=ATLASES)
+def results(request, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("osim")
+    atlas = perturbed_atlas(tmp) if request.param == "perturbed" else REPO / "atlas_geometry" / request.param
+    text = (REPO / "experiments" / "paper.toml").read_text()
+    text = text.replace('atlas = "../atlas_geometry/borucka2019-identified.toml"', f'atlas = "{atlas}"')
+    experiment = tmp / "paper.toml"
+    experiment.write_text(text)
+    out = tmp / "run"
+    # A step that is not accepted makes the run exit non-zero after writing everything; the
+    # checks below use the accepted ones.
+    subprocess.run([TALUS, "run", str(experiment), "--out", str(out), "--no-figures"], capture_output=True)
+    assert (out / "summary.json").exists(), f"talus run failed on {request.param}"
+    return request.param, out
+
+
+def rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+class Model:
+    """An exported model loaded in OpenSim, at rest, without gravity."""
+
+    def __init__(self, path):
+        self.model = opensim.Model(str(path))
+        self.state = self.model.initSystem()
+        self.coordinates = self.model.getCoordinateSet()
+        self.forces = self.model.getForceSet()
+        self.solver = opensim.InverseDynamicsSolver(self.model)
+
+    def set(self, values):
+        for name, v in values.items():
+            self.coordinates.get(name).setValue(self.state, v, False)
+        self.model.assemble(self.state)
+        self.model.realizeDynamics(self.state)
+
+    def element(self, name):
+        return opensim.ExpressionBasedPointToPointForce.safeDownCast(self.forces.get(name))
+
+    def tension(self, name):
+        return self.element(name).getForceMagnitude(self.state)
+
+    def direction(self, name):
+        """Unit vector from the element's TFS point to its TCS point, in ground."""
+        e = self.element(name)
+        bodies = self.model.getBodySet()
+        a = bodies.get(e.getBody1Name()).findStationLocationInGround(self.state, e.getPoint1())
+        b = bodies.get(e.getBody2Name()).findStationLocationInGround(self.state, e.getPoint2())
+        d = [b.get(k) - a.get(k) for k in range(3)]
+        n = math.sqrt(sum(x * x for x in d))
+        return [x / n for x in d]
+
+    def generalized(self, only=None):
+        """Generalized forces the elements apply (all, or only the named one)."""
+        if only is not None:
+            for k in range(self.forces.getSize()):
+                f = self.forces.get(k)
+                f.setAppliesForce(self.state, f.getName() == only)
+        self.model.realizeDynamics(self.state)
+        tau = self.solver.solve(self.state, opensim.Vector(self.state.getNU(), 0.0))
+        if only is not None:
+            for k in range(self.forces.getSize()):
+                self.forces.get(k).setAppliesForce(self.state, True)
+            self.model.realizeDynamics(self.state)
+        # Inverse dynamics returns what must be applied to hold the pose: minus the elements'.
+        return [-tau.get(k) for k in range(tau.size())]
+
+
+def relative(a, b):
+    scale = max(abs(a), abs(b))
+    return 0.0 if scale == 0.0 else abs(a - b) / scale
+
+
+def agree(a, b):
+    """Equal to TOLERANCE relative, or to FLOOR_N where both forces are below it."""
+    return abs(a - b) <= max(TOLERANCE * max(abs(a), abs(b)), FLOOR_N)
+
+
+@pytest.mark.parametrize("sim", ["sim1", "sim2", "sim3"])
+def test_opensim_reproduces_the_planar_equilibria(results, sim):
+    name, out = results
+    prefix = "sim3_" if sim == "sim3" else ""
+    fitted = json.loads((out / f"{prefix}fitted.json").read_text())
+    ligaments = [l["name"] for l in fitted["atlas"]["ligament"]]
+    contacts = [c["name"] for c in fitted["atlas"].get("contact", [])]
+    model = Model(out / f"{prefix}fitted.osim")
+    accepted = [r for r in rows(out / f"{sim}.csv") if r["accepted"] == "true"]
+    assert len(accepted) >= 40, f"{name} {sim}: only {len(accepted)} accepted steps"
+    for r in accepted:
+        m_ext = float(r["m_ext_nm"])
+        model.set({
+            "theta": -math.radians(float(r["theta_deg"])),
+            "px": float(r["px_mm"]) / 1000.0,
+            "py": float(r["py_mm"]) / 1000.0,
+        })
+        where = f"{name} {sim} M = {m_ext} N*m"
+        COUNT["equilibria"] += 1
+        for lig in ligaments:
+            talus_force, opensim_force = float(r[f"force_{lig}_n"]), model.tension(lig)
+            if max(talus_force, opensim_force) >= FLOOR_N:
+                note("tension, relative (forces >= 1e-10 N)", relative(talus_force, opensim_force))
+            note("tension, absolute [N]", abs(talus_force - opensim_force))
+            assert agree(talus_force, opensim_force), f"{where}: {lig} {talus_force} vs {opensim_force}"
+        total = [0.0, 0.0]
+        for c in contacts:
+            f, d = model.tension(c), model.direction(c)
+            total = [total[0] + f * d[0], total[1] + f * d[1]]
+        talus_contact, opensim_contact = float(r["contact_force_n"]), math.hypot(*total)
+        note("contact, relative", relative(talus_contact, opensim_contact))
+        assert agree(talus_contact, opensim_contact), f"{where}: contact {talus_contact} vs {opensim_contact}"
+        q = model.generalized()
+        parts = [model.generalized(only=e) for e in ligaments + contacts]
+        # Applied: the elements' generalized forces plus the external moment -M on theta.
+        # The floor is talus's acceptance tolerance, 1e-10 N and N*mm: at the unloaded neutral
+        # pose every element is slack or nearly so, and the sums are ~1e-18.
+        for k, (coordinate, floor) in enumerate([("theta", 1e-13), ("px", FLOOR_N), ("py", FLOOR_N)]):
+            applied = -m_ext if k == 0 else 0.0
+            scale = sum(abs(p[k]) for p in parts) + abs(applied)
+            imbalance = abs(q[k] + applied)
+            if scale > 1e3 * floor:
+                note("balance, relative to the elements' sum", imbalance / scale)
+            note(f"balance, absolute, {coordinate}", imbalance)
+            assert imbalance <= max(TOLERANCE * scale, floor), f"{where}: {coordinate} {q[k]} + {applied}, scale {scale}"
+
+
+def test_opensim_reproduces_the_3d_targets(results):
+    name, out = results
+    for prefix in ["", "sim3_"]:
+        model = Model(out / f"{prefix}fitted_3d.osim")
+        for r in rows(out / f"{prefix}targets.csv"):
+            model.set({"tx": float(r["dx_mm"]) / 1000.0, "ty": float(r["dy_mm"]) / 1000.0, "tz": float(r["dz_mm"]) / 1000.0})
+            lig = r["ligament"]
+            COUNT["3D target points"] += 1
+            force = model.tension(lig)
+            sagittal = force * math.hypot(*model.direction(lig)[:2])
+            note("3D force, relative", relative(float(r["force_3d_n"]), force))
+            note("3D sagittal force, relative", relative(float(r["force_3d_sag_n"]), sagittal))
+            assert agree(float(r["force_3d_n"]), force), f"{name} {lig} {r}"
+            assert agree(float(r["force_3d_sag_n"]), sagittal), f"{name} {lig} {r}"
+
+
+def test_worst_differences_are_reported():
+    """Runs last (pytest keeps file order): prints the worst differences for the record."""
+    for key, value in sorted(WORST.items()):
+        print(f"worst {key}: {value:.3e}")
+    for key, value in COUNT.items():
+        print(f"checked {key}: {value}")
