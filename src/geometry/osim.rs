@@ -277,14 +277,32 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
             None
         }
     };
-    let mut in_frame = HashMap::new();
-    let mut to_frame = |body: &str| -> Result<Transform> {
-        if let Some(t) = in_frame.get(body) {
-            return Ok(*t);
-        }
-        let t = relative_transform(&joints, frame, body, path)?;
-        in_frame.insert(body.to_string(), t);
-        Ok(t)
+    // A force's two points as [TFS point, TCS point] in the atlas frame, whichever comes first.
+    let mut in_frame: HashMap<String, Transform> = HashMap::new();
+    let mut place = |([a, b], [ba, bb]): ([Vector3<f64>; 2], [String; 2]), entry: &str, what: &str| {
+        let (tfs, tcs) = match (side_of(&ba), side_of(&bb)) {
+            (Some(Side::Tfs), Some(Side::Tcs)) => ((a, ba), (b, bb)),
+            (Some(Side::Tcs), Some(Side::Tfs)) => ((b, bb), (a, ba)),
+            _ => {
+                return Err(bad(
+                    entry,
+                    "attachments",
+                    &format!("{ba}, {bb}"),
+                    &format!(
+                        "a {what} joins a TFS body ({:?}) and a TCS body ({:?}): name them with --tfs-bodies and --tcs-bodies",
+                        options.tfs_bodies, options.tcs_bodies
+                    ),
+                ));
+            }
+        };
+        let mut located = |(p, body): (Vector3<f64>, String)| -> Result<Vector3<f64>> {
+            if !in_frame.contains_key(&body) {
+                let t = relative_transform(&joints, frame, &body, path)?;
+                in_frame.insert(body.clone(), t);
+            }
+            Ok(in_frame[&body].apply(&p))
+        };
+        Ok([located(tfs)?, located(tcs)?])
     };
 
     let mut notes = Vec::new();
@@ -301,25 +319,12 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
             .then(|| text_of(*force, "expression").and_then(|e| ForceExpression::parse(&e)))
             .flatten();
         if let Some(ForceExpression::Hertz { e_pa, nu, r_a_m, r_b_m }) = expression {
-            let ([a, b], [ba, bb]) = reader.two_points(*force, &entry)?;
-            let (sa, sb) = (side_of(&ba), side_of(&bb));
-            let (tfs, tcs) = match (sa, sb) {
-                (Some(Side::Tfs), Some(Side::Tcs)) => ((a, ba), (b, bb)),
-                (Some(Side::Tcs), Some(Side::Tfs)) => ((b, bb), (a, ba)),
-                _ => {
-                    return Err(bad(
-                        &entry,
-                        "body1/body2",
-                        &format!("{ba}, {bb}"),
-                        "a contact joins a TFS body and a TCS body",
-                    ))
-                }
-            };
+            let [tfs, tcs] = place(reader.two_points(*force, &entry)?, &entry, "contact")?;
             contacts.push(ContactSpec {
                 name: name.clone(),
-                tfs_center: mm(&to_frame(&tfs.1)?.apply(&tfs.0)),
+                tfs_center: mm(&tfs),
                 tfs_radius: r_a_m * MM_PER_M,
-                tcs_center: mm(&to_frame(&tcs.1)?.apply(&tcs.0)),
+                tcs_center: mm(&tcs),
                 tcs_radius: r_b_m * MM_PER_M,
                 e: e_pa / PA_PER_MPA,
                 nu,
@@ -346,28 +351,12 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
                 "a ligament is read from a Ligament, Blankevoort1991Ligament, PointToPointSpring or ExpressionBasedPointToPointForce",
             ));
         }
-        let ([a, b], [ba, bb]) = if matches!(kind, "Blankevoort1991Ligament" | "Ligament") {
+        let points = if matches!(kind, "Blankevoort1991Ligament" | "Ligament") {
             reader.path_points(*force, &entry)?
         } else {
             reader.two_points(*force, &entry)?
         };
-        let (tfs, tcs) = match (side_of(&ba), side_of(&bb)) {
-            (Some(Side::Tfs), Some(Side::Tcs)) => ((a, ba), (b, bb)),
-            (Some(Side::Tcs), Some(Side::Tfs)) => ((b, bb), (a, ba)),
-            _ => {
-                return Err(bad(
-                    &entry,
-                    "attachments",
-                    &format!("{ba}, {bb}"),
-                    &format!(
-                        "a ligament joins a TFS body ({:?}) and a TCS body ({:?}): name them with --tfs-bodies and --tcs-bodies",
-                        options.tfs_bodies, options.tcs_bodies
-                    ),
-                ))
-            }
-        };
-        let tfs_point = to_frame(&tfs.1)?.apply(&tfs.0);
-        let tcs_point = to_frame(&tcs.1)?.apply(&tcs.0);
+        let [tfs_point, tcs_point] = place(points, &entry, "ligament")?;
         let neutral_m = (tcs_point - tfs_point).norm();
         let (law, params, slack_m) = match (kind, expression) {
             (_, Some(ForceExpression::Funk { a, b, slack_m })) => (Some("funk"), Some([a, b]), Some(slack_m)),
