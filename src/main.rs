@@ -66,7 +66,8 @@ enum Command {
     /// one SIM.csv per simulation (m_ext_nm, theta_deg, px_mm, py_mm, residual, accepted,
     /// strain_<LIG>, force_<LIG>_n, contact_force_n, penetration_<PAIR>_mm, stable,
     /// min_eigenvalue, stiffness_nm_per_rad, equilibria, method, reason, iterations,
-    /// evaluations) and summary.json. Exits non-zero, after writing everything,
+    /// evaluations), summary.json, and fitted.osim and fitted_3d.osim (the planar and the 3D
+    /// model as OpenSim models, see `talus export-osim --help`). Exits non-zero, after writing everything,
     /// if any load step was not accepted.
     Run {
         /// Experiment TOML (see experiments/paper.toml).

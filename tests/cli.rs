@@ -41,6 +41,10 @@ fn run_writes_every_output_and_prints_the_summary() {
         "sim3.csv",
         "sim3_fitted.json",
         "summary.json",
+        "fitted.osim",
+        "fitted_3d.osim",
+        "sim3_fitted.osim",
+        "sim3_fitted_3d.osim",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }

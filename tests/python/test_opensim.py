@@ -20,6 +20,7 @@ import os
 import pathlib
 import random
 import subprocess
+import sys
 import tomllib
 
 import pytest
@@ -216,6 +217,15 @@ def test_opensim_reproduces_the_3d_targets(results):
             note("3D sagittal force, relative", relative(float(r["force_3d_sag_n"]), sagittal))
             assert agree(float(r["force_3d_n"]), force), f"{name} {lig} {r}"
             assert agree(float(r["force_3d_sag_n"]), sagittal), f"{name} {lig} {r}"
+
+
+def test_the_example_script_plots_a_ligament_over_the_sweep(tmp_path):
+    out = tmp_path / "sweep.png"
+    run = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "opensim_sweep.py"), str(REPO / "results" / "paper"), "PTT", "--out", str(out)],
+        capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "51 equilibria" in run.stdout and out.stat().st_size > 10_000
 
 
 def test_worst_differences_are_reported():
