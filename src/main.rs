@@ -262,7 +262,7 @@ enum Command {
     /// SOURCE is a fitted.json (writes OUT, default SOURCE with .osim, and OUT's stem _3d.osim
     /// beside it) or a results folder of `talus run` (writes, into the folder OUT, STEM.osim and
     /// STEM_3d.osim for each of its fitted.json and SIM_fitted.json). The planar model: TFS
-    /// welded to ground, TCS on a PlanarJoint (theta [rad], px, py [m]; the paper's angle is
+    /// welded to ground, TCS on a PlanarJoint (theta in rad, px and py in m; the paper's angle is
     /// -theta in degrees), each ligament an ExpressionBasedPointToPointForce with its law and
     /// fitted A, B (blankevoort: a Blankevoort1991Ligament), each Hertz pair a point-to-point
     /// force K delta^1.5 between the sphere centres. The 3D model: TCS on a FreeJoint, 3D
@@ -537,14 +537,6 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
 /// `talus export-osim`: a fitted.json to FILE.osim and FILE_3d.osim, or every fitted model of a
 /// results folder into a folder.
 fn export_osim_command(source: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
-    let hash = |path: &Path| -> anyhow::Result<FileHash> {
-        let bytes = talus::io::read_bytes(path, "fitted-model JSON")?;
-        Ok(FileHash {
-            path: path.display().to_string(),
-            sha256: talus::io::sha256_hex(&bytes),
-            bytes: bytes.len() as u64,
-        })
-    };
     if source.is_dir() {
         let Some(dir) = out else {
             bail!("{}: a results folder: name the folder to write the models into with --out", source.display());
@@ -564,7 +556,7 @@ fn export_osim_command(source: &Path, out: Option<PathBuf>) -> anyhow::Result<()
             let fitted = FittedModel::from_file(&path)?;
             let planar = dir.join(name.replace(".json", ".osim"));
             refuse_input_as_output(&[&planar], &[&path])?;
-            let spatial = write_osim(&fitted, &planar, &[hash(&path)?])?;
+            let spatial = write_osim(&fitted, &planar, &[FileHash::of(&path, &dir)?])?;
             println!("wrote {} and {}", planar.display(), spatial.display());
         }
         return Ok(());
@@ -575,7 +567,9 @@ fn export_osim_command(source: &Path, out: Option<PathBuf>) -> anyhow::Result<()
         bail!("--out {}: an OpenSim model is a .osim file", planar.display());
     }
     refuse_input_as_output(&[&planar], &[source])?;
-    let spatial = write_osim(&fitted, &planar, &[hash(source)?])?;
+    let base = planar.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(base).with_context(|| format!("{}: cannot create folder", base.display()))?;
+    let spatial = write_osim(&fitted, &planar, &[FileHash::of(source, base)?])?;
     println!("wrote {} (planar) and {} (3D)", planar.display(), spatial.display());
     Ok(())
 }

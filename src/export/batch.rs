@@ -1,15 +1,18 @@
-//! A batch's files: batch.csv and, per subject, fitted.json and each simulation's CSV.
+//! A batch's files: batch.csv and, per subject, fitted.json, its OpenSim models and each
+//! simulation's CSV.
 
 use std::path::Path;
 
 use super::tables::sweep_csv;
+use super::write_osim;
 use crate::error::Result;
 use crate::experiment::Experiment;
+use crate::io::job::FileHash;
 use crate::io::{csv_bytes, write_atomic};
 use crate::studies::batch::{table, SubjectResult};
 
-/// Writes `out/<subject>/fitted.json` and `out/<subject>/<sim>.csv` for every subject that ran,
-/// then `out/batch.csv` (see [`table`]).
+/// Writes `out/<subject>/fitted.json`, `fitted.osim`, `fitted_3d.osim` and `<sim>.csv` for every
+/// subject that ran, then `out/batch.csv` (see [`table`]).
 pub fn write_batch(out: &Path, results: &[SubjectResult], experiment: Option<&Experiment>) -> Result<()> {
     for r in results {
         let Ok(run) = &r.outcome else { continue };
@@ -18,6 +21,11 @@ pub fn write_batch(out: &Path, results: &[SubjectResult], experiment: Option<&Ex
             write_atomic(&out.join(&r.subject).join(format!("{}.csv", sim.spec.name)), &csv)?;
         }
         write_atomic(&out.join(&r.subject).join("fitted.json"), run.fitted.to_json().as_bytes())?;
+        // The subject's atlas, hashed for the models' provenance as it is now (the batch's
+        // manifest has the hash it started from); one that has gone is left out.
+        let dir = out.join(&r.subject);
+        let source = FileHash::of(&r.file, &dir).ok();
+        write_osim(&run.fitted, &dir.join("fitted.osim"), source.as_slice())?;
     }
     let (header, rows) = table(results, experiment);
     write_atomic(&out.join("batch.csv"), &csv_bytes(&header, rows))

@@ -101,7 +101,7 @@ impl Job {
             Err(_) if reuse == Reuse::Force => None,
             other => other?,
         };
-        let inputs = spec.inputs.iter().map(|p| hash(p, &canonical)).collect::<Result<Vec<_>>>()?;
+        let inputs = spec.inputs.iter().map(|p| FileHash::of(p, &canonical)).collect::<Result<Vec<_>>>()?;
         for (path, h) in spec.inputs.iter().zip(&inputs) {
             if !h.path.starts_with("..") {
                 return Err(folder(
@@ -223,7 +223,7 @@ impl Job {
         }
         for out in manifest.outputs.iter().filter(|o| !redrawn.iter().any(|r| o.path.starts_with(r))) {
             let path = dir.join(&out.path);
-            let now = hash(&path, &canonical).map_err(|_| {
+            let now = FileHash::of(&path, &canonical).map_err(|_| {
                 folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")))
             })?;
             if now.sha256 != out.sha256 {
@@ -266,7 +266,7 @@ impl Job {
         for rel in entries(&self.dir)? {
             let path = self.dir.join(&rel);
             if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
-                let mut h = hash(&path, &canonical)?;
+                let mut h = FileHash::of(&path, &canonical)?;
                 h.path = portable(&rel);
                 outputs.push(h);
             }
@@ -353,9 +353,17 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
 }
 
 /// The SHA-256 of a file, named relative to the folder `base`.
-fn hash(path: &Path, base: &Path) -> Result<FileHash> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
-    Ok(FileHash { path: relative_or_given(path, base), sha256: super::sha256_hex(&bytes), bytes: bytes.len() as u64 })
+impl FileHash {
+    /// The file at `path` as it is now, named relative to the folder `base` (as a manifest of a
+    /// job in `base` names it), or as given where `base` does not exist yet.
+    pub fn of(path: &Path, base: &Path) -> Result<FileHash> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
+        let name = match std::fs::canonicalize(base) {
+            Ok(base) => relative_or_given(path, &base),
+            Err(_) => portable(path),
+        };
+        Ok(FileHash { path: name, sha256: super::sha256_hex(&bytes), bytes: bytes.len() as u64 })
+    }
 }
 
 /// `path` relative to the folder `base` (both resolved), or as given if it cannot be resolved (a
@@ -384,7 +392,17 @@ fn relative(from: &Path, to: &Path) -> PathBuf {
 
 /// A path with `/` separators, as manifests store it.
 fn portable(path: &Path) -> String {
-    path.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
+    let parts = path
+        .components()
+        .filter(|c| !matches!(c, Component::RootDir))
+        .map(|c| c.as_os_str().to_string_lossy())
+        .collect::<Vec<_>>()
+        .join("/");
+    if path.has_root() {
+        format!("/{parts}")
+    } else {
+        parts
+    }
 }
 
 /// Every entry of the folder that is not a folder, relative to it, the manifest left out;

@@ -1,9 +1,10 @@
 """OpenSim computes talus's forces at talus's equilibria, from the models talus exports.
 
 Run by .ci/run in a virtual environment with opensim, numpy and pytest
-(tests/python/requirements.txt); TALUS_BIN names the talus binary. For three atlases (the two
-bundled ones and a seeded perturbation of the literature atlas), `talus run` writes the paper's
-three simulations and their OpenSim models (fitted.osim, sim3_fitted.osim, and the 3D models).
+(tests/python/requirements.txt); TALUS_BIN names the talus binary. For five cases (the two
+bundled atlases and a seeded perturbation of the literature atlas under Funk's law, the
+literature atlas under the literal law, and under Blankevoort's with stiffness of its own),
+`talus run` writes the paper's three simulations and their OpenSim models (fitted.osim, sim3_fitted.osim, and the 3D models).
 OpenSim loads each model and, at every accepted equilibrium of sim1.csv, sim2.csv and sim3.csv,
 is set to talus's pose; then:
 - each ligament's tension (OpenSim's own evaluation of the element) equals talus's force;
@@ -38,11 +39,14 @@ TOLERANCE = 1e-9
 FLOOR_N = 1e-10
 # Worst differences over every check, printed at the end (`pytest -s`) for the closing note.
 WORST = {}
-COUNT = {"equilibria": 0, "3D target points": 0}
+COUNT = {"equilibria": 0, "3D target points": 0, "not accepted, skipped": 0, "literal ligaments at the jump, skipped": 0,
+         "balances at a literal jump, skipped": 0}
 
 
-def note(key, value):
-    WORST[key] = max(WORST.get(key, 0.0), value)
+def note(case, key, value):
+    """Keeps the worst value of `key`, over all cases and for `case`."""
+    for k in (key, f"{key} [{case}]"):
+        WORST[k] = max(WORST.get(k, 0.0), value)
 
 
 def toml_value(v):
@@ -74,15 +78,36 @@ def perturbed_atlas(tmp):
     return path
 
 
-ATLASES = ["borucka2019-identified.toml", "borucka2019.toml", "perturbed"]
+def blankevoort_atlas(tmp):
+    """The literature atlas with Blankevoort stiffness, k = A = 1500 N and eps_l = B = 0.03 (its
+    A, B are Funk's, which as k and eps_l would be a ligament too soft to hold any load)."""
+    atlas = tomllib.loads((REPO / "atlas_geometry" / "borucka2019.toml").read_text())
+    for lig in atlas["ligament"]:
+        lig["A"], lig["B"] = 1500.0, 0.03
+    atlas["meta"]["name"] = "borucka2019-blankevoort"
+    path = tmp / "blankevoort.toml"
+    write_atlas(atlas, path)
+    return path
 
 
-@pytest.fixture(scope="module", params=ATLASES)
+# (atlas, law): both bundled atlases and a perturbed one under Funk's law, and the literature
+# atlas under the literal law (ExpressionBasedPointToPointForce) and Blankevoort's (OpenSim's
+# Blankevoort1991Ligament).
+CASES = [("borucka2019-identified.toml", "funk"), ("borucka2019.toml", "funk"), ("perturbed", "funk"),
+         ("borucka2019.toml", "literal"), ("blankevoort", "blankevoort")]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: f"{c[0]}-{c[1]}")
 def results(request, tmp_path_factory):
+    atlas_name, law = request.param
     tmp = tmp_path_factory.mktemp("osim")
-    atlas = perturbed_atlas(tmp) if request.param == "perturbed" else REPO / "atlas_geometry" / request.param
+    made = {"perturbed": perturbed_atlas, "blankevoort": blankevoort_atlas}
+    atlas = made[atlas_name](tmp) if atlas_name in made else REPO / "atlas_geometry" / atlas_name
     text = (REPO / "experiments" / "paper.toml").read_text()
-    text = text.replace('atlas = "../atlas_geometry/borucka2019-identified.toml"', f'atlas = "{atlas}"')
+    for old, new in [('atlas = "../atlas_geometry/borucka2019-identified.toml"', f'atlas = "{atlas}"'),
+                     ('law = "funk"', f'law = "{law}"')]:
+        assert old in text
+        text = text.replace(old, new)
     experiment = tmp / "paper.toml"
     experiment.write_text(text)
     out = tmp / "run"
@@ -90,7 +115,7 @@ def results(request, tmp_path_factory):
     # checks below use the accepted ones.
     subprocess.run([TALUS, "run", str(experiment), "--out", str(out), "--no-figures"], capture_output=True)
     assert (out / "summary.json").exists(), f"talus run failed on {request.param}"
-    return request.param, out
+    return f"{atlas_name} {law}", out
 
 
 def rows(path):
@@ -118,14 +143,24 @@ class Model:
         return opensim.ExpressionBasedPointToPointForce.safeDownCast(self.forces.get(name))
 
     def tension(self, name):
-        return self.element(name).getForceMagnitude(self.state)
+        """OpenSim's tension of the element: an expression's magnitude, or a Blankevoort
+        ligament's total force."""
+        element = self.element(name)
+        if element is not None:
+            return element.getForceMagnitude(self.state)
+        ligament = opensim.Blankevoort1991Ligament.safeDownCast(self.forces.get(name))
+        return ligament.getTotalForce(self.state)
 
     def direction(self, name):
         """Unit vector from the element's TFS point to its TCS point, in ground."""
         e = self.element(name)
-        bodies = self.model.getBodySet()
-        a = bodies.get(e.getBody1Name()).findStationLocationInGround(self.state, e.getPoint1())
-        b = bodies.get(e.getBody2Name()).findStationLocationInGround(self.state, e.getPoint2())
+        if e is not None:
+            bodies = self.model.getBodySet()
+            a = bodies.get(e.getBody1Name()).findStationLocationInGround(self.state, e.getPoint1())
+            b = bodies.get(e.getBody2Name()).findStationLocationInGround(self.state, e.getPoint2())
+        else:
+            points = opensim.Blankevoort1991Ligament.safeDownCast(self.forces.get(name)).getGeometryPath().getPathPointSet()
+            a, b = (points.get(k).getLocationInGround(self.state) for k in (0, 1))
         d = [b.get(k) - a.get(k) for k in range(3)]
         n = math.sqrt(sum(x * x for x in d))
         return [x / n for x in d]
@@ -166,6 +201,7 @@ def test_opensim_reproduces_the_planar_equilibria(results, sim):
     model = Model(out / f"{prefix}fitted.osim")
     accepted = [r for r in rows(out / f"{sim}.csv") if r["accepted"] == "true"]
     assert len(accepted) >= 40, f"{name} {sim}: only {len(accepted)} accepted steps"
+    COUNT["not accepted, skipped"] += 51 - len(accepted)
     for r in accepted:
         m_ext = float(r["m_ext_nm"])
         model.set({
@@ -175,19 +211,30 @@ def test_opensim_reproduces_the_planar_equilibria(results, sim):
         })
         where = f"{name} {sim} M = {m_ext} N*m"
         COUNT["equilibria"] += 1
+        at_jump = False
         for lig in ligaments:
             talus_force, opensim_force = float(r[f"force_{lig}_n"]), model.tension(lig)
+            if "literal" in name and abs(float(r[f"strain_{lig}"])) < 1e-12:
+                # The literal law jumps from 0 to A/e at slack: a ligament exactly at slack (the
+                # unloaded neutral pose) is 0 or A/e by the last bit of its length.
+                COUNT["literal ligaments at the jump, skipped"] += 1
+                at_jump = True
+                continue
             if max(talus_force, opensim_force) >= FLOOR_N:
-                note("tension, relative (forces >= 1e-10 N)", relative(talus_force, opensim_force))
-            note("tension, absolute [N]", abs(talus_force - opensim_force))
+                note(name, "tension, relative (forces >= 1e-10 N)", relative(talus_force, opensim_force))
+            note(name, "tension, absolute [N]", abs(talus_force - opensim_force))
             assert agree(talus_force, opensim_force), f"{where}: {lig} {talus_force} vs {opensim_force}"
         total = [0.0, 0.0]
         for c in contacts:
             f, d = model.tension(c), model.direction(c)
             total = [total[0] + f * d[0], total[1] + f * d[1]]
         talus_contact, opensim_contact = float(r["contact_force_n"]), math.hypot(*total)
-        note("contact, relative", relative(talus_contact, opensim_contact))
+        note(name, "contact, relative", relative(talus_contact, opensim_contact))
         assert agree(talus_contact, opensim_contact), f"{where}: contact {talus_contact} vs {opensim_contact}"
+        if at_jump:
+            # OpenSim's sum then holds that A/e: the balance at this pose is not comparable.
+            COUNT["balances at a literal jump, skipped"] += 1
+            continue
         q = model.generalized()
         parts = [model.generalized(only=e) for e in ligaments + contacts]
         # Applied: the elements' generalized forces plus the external moment -M on theta.
@@ -198,8 +245,8 @@ def test_opensim_reproduces_the_planar_equilibria(results, sim):
             scale = sum(abs(p[k]) for p in parts) + abs(applied)
             imbalance = abs(q[k] + applied)
             if scale > 1e3 * floor:
-                note("balance, relative to the elements' sum", imbalance / scale)
-            note(f"balance, absolute, {coordinate}", imbalance)
+                note(name, "balance, relative to the elements' sum", imbalance / scale)
+            note(name, f"balance, absolute, {coordinate}", imbalance)
             assert imbalance <= max(TOLERANCE * scale, floor), f"{where}: {coordinate} {q[k]} + {applied}, scale {scale}"
 
 
@@ -213,8 +260,8 @@ def test_opensim_reproduces_the_3d_targets(results):
             COUNT["3D target points"] += 1
             force = model.tension(lig)
             sagittal = force * math.hypot(*model.direction(lig)[:2])
-            note("3D force, relative", relative(float(r["force_3d_n"]), force))
-            note("3D sagittal force, relative", relative(float(r["force_3d_sag_n"]), sagittal))
+            note(name, "3D force, relative", relative(float(r["force_3d_n"]), force))
+            note(name, "3D sagittal force, relative", relative(float(r["force_3d_sag_n"]), sagittal))
             assert agree(float(r["force_3d_n"]), force), f"{name} {lig} {r}"
             assert agree(float(r["force_3d_sag_n"]), sagittal), f"{name} {lig} {r}"
 
