@@ -223,12 +223,16 @@ impl Transform {
     }
 }
 
-/// A joint of the model: the child body's frame in the parent body's, at default coordinates.
-struct Joint {
+/// A joint of the model: its bodies and offset frames; its motion is evaluated only when a
+/// point's path to the atlas frame crosses it (a spline elsewhere in a full-body model is no
+/// obstacle).
+struct Joint<'a, 'i> {
     name: String,
+    node: roxmltree::Node<'a, 'i>,
     parent: String,
     child_body: String,
-    transform: Transform,
+    /// The joint's parent frame in the parent body's, and its child frame in the child body's.
+    offsets: [Transform; 2],
 }
 
 /// Reads an atlas from an OpenSim model: ligament attachments from path points (or a
@@ -267,7 +271,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
         }
     }
     let joints = reader.joints()?;
-    let frame = &options.tfs_bodies[0];
+    let frame = options.tfs_bodies.first().ok_or_else(|| bad("options", "tfs_bodies", "[]", "name the TFS bodies"))?;
     let side_of = |body: &str| {
         if options.tfs_bodies.iter().any(|b| b == body) {
             Some(Side::Tfs)
@@ -297,7 +301,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
         };
         let mut located = |(p, body): (Vector3<f64>, String)| -> Result<Vector3<f64>> {
             if !in_frame.contains_key(&body) {
-                let t = relative_transform(&joints, frame, &body, path)?;
+                let t = reader.relative_transform(&joints, frame, &body)?;
                 in_frame.insert(body.clone(), t);
             }
             Ok(in_frame[&body].apply(&p))
@@ -573,11 +577,11 @@ impl<'a, 'i> Reader<'a, 'i> {
     }
 
     /// Every joint, with its child body's frame in its parent body's at default coordinates.
-    fn joints(&self) -> Result<Vec<Joint>> {
+    fn joints(&self) -> Result<Vec<Joint<'a, 'i>>> {
         self.objects("JointSet").map(|j| self.joint(j)).collect()
     }
 
-    fn joint(&self, joint: roxmltree::Node) -> Result<Joint> {
+    fn joint(&self, joint: roxmltree::Node<'a, 'i>) -> Result<Joint<'a, 'i>> {
         let name = joint.attribute("name").unwrap_or("").to_string();
         let kind = joint.tag_name().name();
         let entry = format!("{kind} {name:?}");
@@ -601,10 +605,48 @@ impl<'a, 'i> Reader<'a, 'i> {
         let socket = |tag: &str| text_of(joint, tag).ok_or_else(|| self.bad(&entry, tag, "none", "missing"));
         let (parent, x_parent_f) = self.frame_body(&socket("socket_parent_frame")?, &entry, &offsets)?;
         let (child_body, x_child_m) = self.frame_body(&socket("socket_child_frame")?, &entry, &offsets)?;
-        let q = self.coordinates(joint, &entry)?;
-        let x_fm = self.mobilizer(joint, kind, &q, &entry)?;
-        let transform = x_parent_f.then(&x_fm).then(&x_child_m.inverse());
-        Ok(Joint { name, parent, child_body, transform })
+        Ok(Joint { name, node: joint, parent, child_body, offsets: [x_parent_f, x_child_m] })
+    }
+
+    /// The child body's frame in the parent body's at the default coordinates.
+    fn joint_transform(&self, joint: &Joint) -> Result<Transform> {
+        let kind = joint.node.tag_name().name();
+        let entry = format!("{kind} {:?}", joint.name);
+        let q = self.coordinates(joint.node, &entry)?;
+        let x_fm = self.mobilizer(joint.node, kind, &q, &entry)?;
+        Ok(joint.offsets[0].then(&x_fm).then(&joint.offsets[1].inverse()))
+    }
+
+    /// The frame of body `body` in the frame of body `frame`, through the joints between them.
+    fn relative_transform(&self, joints: &[Joint], frame: &str, body: &str) -> Result<Transform> {
+        // Each body's chain up to the root: (ancestor, the body's transform in it).
+        let chain = |start: &str| -> Result<Vec<(String, Transform)>> {
+            let mut out = vec![(start.to_string(), Transform::identity())];
+            let mut current = start.to_string();
+            while current != "ground" {
+                let joint = joints.iter().find(|j| j.child_body == current).ok_or_else(|| {
+                    self.bad(&format!("body {current:?}"), "joint", "none", "no joint connects this body to the model")
+                })?;
+                if out.iter().any(|(b, _)| *b == joint.parent) {
+                    return Err(self.bad(
+                        &format!("joint {:?}", joint.name),
+                        "parent",
+                        &joint.parent,
+                        "the joints form a loop",
+                    ));
+                }
+                let t = self.joint_transform(joint)?.then(&out.last().expect("non-empty").1);
+                out.push((joint.parent.clone(), t));
+                current = joint.parent.clone();
+            }
+            Ok(out)
+        };
+        let up_frame = chain(frame)?;
+        let up_body = chain(body)?;
+        let (common, x_common_body) =
+            up_body.iter().find(|(b, _)| up_frame.iter().any(|(f, _)| f == b)).expect("both chains end at ground");
+        let x_common_frame = &up_frame.iter().find(|(f, _)| f == common).expect("found above").1;
+        Ok(x_common_frame.inverse().then(x_common_body))
     }
 
     /// The body a socket's frame belongs to, and that frame in the body's.
@@ -766,45 +808,6 @@ impl<'a, 'i> Reader<'a, 'i> {
             )),
         }
     }
-}
-
-/// The frame of body `body` in the frame of body `frame`, through the joints between them.
-fn relative_transform(joints: &[Joint], frame: &str, body: &str, path: &Path) -> Result<Transform> {
-    // Each body's chain up to the root: (body, its transform in that ancestor).
-    let chain = |start: &str| -> Result<Vec<(String, Transform)>> {
-        let mut out = vec![(start.to_string(), Transform::identity())];
-        let mut current = start.to_string();
-        while current != "ground" {
-            let joint = joints.iter().find(|j| j.child_body == current).ok_or_else(|| {
-                Error::invalid(
-                    path,
-                    &format!("body {current:?}"),
-                    "joint",
-                    "none".into(),
-                    "no joint connects this body to the model",
-                )
-            })?;
-            let t = joint.transform.then(&out.last().expect("non-empty").1);
-            if out.iter().any(|(b, _)| *b == joint.parent) {
-                return Err(Error::invalid(
-                    path,
-                    &format!("joint {:?}", joint.name),
-                    "parent",
-                    joint.parent.clone(),
-                    "the joints form a loop",
-                ));
-            }
-            out.push((joint.parent.clone(), t));
-            current = joint.parent.clone();
-        }
-        Ok(out)
-    };
-    let up_frame = chain(frame)?;
-    let up_body = chain(body)?;
-    let (common, x_common_body) =
-        up_body.iter().find(|(b, _)| up_frame.iter().any(|(f, _)| f == b)).expect("both chains end at ground");
-    let x_common_frame = &up_frame.iter().find(|(f, _)| f == common).expect("found above").1;
-    Ok(x_common_frame.inverse().then(x_common_body))
 }
 
 #[cfg(test)]
