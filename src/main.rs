@@ -18,6 +18,7 @@ use talus::io::job::{FileHash, Job, JobSpec, Reuse};
 use talus::io::write_atomic;
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
+use talus::solver::statistics::Sigma;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::{paper_angle_deg, PlanarModel};
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
@@ -282,8 +283,8 @@ enum Command {
     /// expression. Points are expressed in the first TFS body's frame at the model's default
     /// coordinates (the neutral pose), in mm. A, B come from a talus law the element carries
     /// (Funk or literal expression, Blankevoort1991Ligament) or from --stiffness. Paths with
-    /// via points or wrapping, offset-frame path points and joints with spline functions are
-    /// refused, naming the element.
+    /// via points or wrapping, offset-frame path points and joints with spline functions between
+    /// the two segments are refused, naming the element (joints elsewhere are not evaluated).
     ImportOsim {
         /// OpenSim model (.osim, OpenSim 4 format).
         model: PathBuf,
@@ -663,17 +664,33 @@ fn fit_law_command(
     println!("{} ({} points), law {}", path.display(), f.n_points, report.law.formula());
     print!("{}", text::fit_table(std::slice::from_ref(f), ""));
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6}"));
+    let weighted = match (data.sigma.is_some(), st.sigma) {
+        (true, Sigma::Absolute) => format!(" (chi^2: weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
+        (true, Sigma::Relative) => format!(" (weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
+        (false, _) => String::new(),
+    };
+    // AIC and BIC as -2 ln L up to a constant: the profile over an unknown noise, or chi^2 for a
+    // known one; AICc while n/p < 40 (Burnham & Anderson), where it is defined.
+    let criterion = match st.criterion() {
+        Some((name, v)) => format!("{name} = {v:.6}; BIC = {}", opt(st.bic)),
+        None => format!("AICc undefined (n <= p + 1); AIC = {}; BIC = {}", opt(st.aic), opt(st.bic)),
+    };
     println!(
-        "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}; R^2 = {}; AIC = {}; BIC = {}; covariance {}",
+        "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}{weighted}; R^2 = {}; {criterion}; covariance {}",
         st.n,
         st.p,
-        st.n.saturating_sub(st.p),
+        st.dof,
         st.rss,
         opt(st.r_squared),
-        opt(st.aic),
-        opt(st.bic),
-        if absolute_sigma { "from the given sigma_n (absolute)" } else { "scaled by RSS/(n - p)" }
+        if absolute_sigma {
+            "from the given sigma_n (absolute; the criteria in their known-noise form)"
+        } else {
+            "scaled by RSS/(n - p)"
+        }
     );
+    if let Some(caveat) = &st.caveat {
+        println!("caveat: {caveat}");
+    }
     for m in f.minima.iter().skip(1) {
         println!("other minimum: A = {}, B = {}, RSS = {:.6e} ({} starts)", m.params[0], m.params[1], m.rss, m.starts);
     }

@@ -202,9 +202,9 @@ fn fit_law_reports_a_users_tensile_test() {
     let out = text(&o.stdout);
     assert!(out.contains("±") && out.contains("R^2") && out.contains("determined"), "{out}");
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let a = report["fit"]["A"].as_f64().unwrap();
+    let a = report["fit"]["A_n"].as_f64().unwrap();
     assert!((a - 1.5).abs() < 0.1, "{a}");
-    assert!(report["fit"]["correlation_ab"].as_f64().unwrap() < -0.9);
+    assert!(report["fit"]["corr_AB"].as_f64().unwrap() < -0.9);
     for solver in ["gauss-newton", "trust-region", "nelder-mead"] {
         let o = talus(&["fit-law", data.to_str().unwrap(), "--solver", solver]);
         assert!(o.status.success(), "{solver}: {}", text_of(&o));

@@ -11,8 +11,10 @@ use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::model::law::Law;
 
-/// Version of the fitted.json layout; bumped on any incompatible change.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the fitted.json layout; bumped on any incompatible change. 2: the fits' keys are
+/// the CSV's column names (`A_n`, `A_se_n`, `start_A_n`…) and their statistics carry `dof`,
+/// `aicc` and `caveat`; version 1 files are still read.
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// A calibrated planar model as written to fitted.json.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,12 +74,12 @@ impl FittedModel {
             value,
             reason: reason.into(),
         };
-        if model.schema_version != SCHEMA_VERSION {
+        if !(1..=SCHEMA_VERSION).contains(&model.schema_version) {
             return Err(bad(
                 "fitted model",
                 "schema_version",
                 model.schema_version.to_string(),
-                &format!("this talus reads schema version {SCHEMA_VERSION}"),
+                &format!("this talus reads schema versions 1 to {SCHEMA_VERSION}"),
             ));
         }
         model.atlas.validate(path)?;

@@ -366,23 +366,30 @@ impl FitStatus {
 pub struct FitReport {
     /// The ligament.
     pub name: String,
-    /// Fitted planar A \[N\].
-    #[serde(rename = "A")]
+    /// Fitted planar A \[N\]. (JSON keys are the CSV's column names; schema 1's are read too.)
+    #[serde(rename = "A_n", alias = "A")]
     pub a: f64,
     /// Fitted planar B [–].
     #[serde(rename = "B")]
     pub b: f64,
     /// Standard error of A \[N\], when the points determine it.
+    #[serde(rename = "A_se_n", alias = "std_error_a")]
     pub std_error_a: Option<f64>,
     /// Standard error of B, when the points determine it.
+    #[serde(rename = "B_se", alias = "std_error_b")]
     pub std_error_b: Option<f64>,
     /// Correlation of A and B, when both are free and determined.
+    #[serde(rename = "corr_AB", alias = "correlation_ab")]
     pub correlation_ab: Option<f64>,
-    /// The start of the fit: the literature A \[N\].
-    pub literature_a: f64,
-    /// The start of the fit: the literature B.
-    pub literature_b: f64,
-    /// RMS of this ligament's Eq. (10) residuals over all its points \[N\].
+    /// Where the fit started, A \[N\]: in a calibration the atlas's literature value, in
+    /// `fit-law` the given or data-derived start.
+    #[serde(rename = "start_A_n", alias = "literature_a")]
+    pub start_a: f64,
+    /// Where the fit started, B.
+    #[serde(rename = "start_B", alias = "literature_b")]
+    pub start_b: f64,
+    /// RMS of this ligament's Eq. (10) residuals over all its points \[N\], unweighted (the
+    /// weighted one, in units of σ, is `statistics.rms`).
     pub rms_residual_n: f64,
     /// Points of the fit (one per displacement).
     pub n_points: usize,
@@ -489,7 +496,9 @@ pub fn fit_group(
     for (i, (m, [ia, ib])) in members.iter().zip(&layout).enumerate() {
         let (a, b) = (outcome.params[*ia], outcome.params[*ib]);
         let n = m.member.strain.len();
-        let rss: f64 = outcome.residuals.rows(offset, n).norm_squared();
+        // In newtons: a weighted residual is w (F − t), w = 1/σ.
+        let rss: f64 =
+            outcome.residuals.rows(offset, n).iter().zip(&m.member.weight).map(|(r, w)| (r / w).powi(2)).sum();
         offset += n;
         let (termination, parameters, statistics, minima, active_bounds) =
             if i + 1 == members.len() { shared.take() } else { shared.clone() }.expect("taken by the last member");
@@ -502,8 +511,8 @@ pub fn fit_group(
             std_error_a: se(*ia),
             std_error_b: se(*ib),
             correlation_ab,
-            literature_a: m.literature[0],
-            literature_b: m.literature[1],
+            start_a: m.literature[0],
+            start_b: m.literature[1],
             rms_residual_n: (rss / n.max(1) as f64).sqrt(),
             n_points: n,
             n_taut: m.member.strain.iter().filter(|&&e| e > 0.0).count(),
@@ -651,7 +660,8 @@ mod tests {
                 (0..2).map(|k| (j.column(k).dot(&f) / (j.column(k).norm() * f.norm())).abs()).fold(0.0, f64::max)
             };
             assert!(cosine(&projected) < 1e-12, "{law:?}: {} (full run: {})", cosine(&projected), cosine(&full));
-            assert!(projected.rms_residual_n <= full.rms_residual_n * (1.0 + 1e-12));
+            // The weighted RMS is what both minimise (rms_residual_n is in newtons, unweighted).
+            assert!(projected.statistics.rms <= full.statistics.rms * (1.0 + 1e-12));
             assert_eq!((projected.status, projected.parameters.clone()), (full.status, full.parameters.clone()));
             let (se_p, se_f) = (projected.std_error_b.unwrap(), full.std_error_b.unwrap());
             assert!((se_p / se_f - 1.0).abs() < 1e-6, "{law:?}: se(B) {se_p} vs {se_f}");
@@ -695,7 +705,7 @@ mod tests {
                 let floor = 16.0 * f64::EPSILON * scale * (strains.len() as f64).sqrt() / f.norm();
                 proptest::prop_assert!(cosine < 1e-12 + floor, "cosine {cosine} (floor {floor})");
             }
-            proptest::prop_assert!(projected.rms_residual_n <= full.rms_residual_n * (1.0 + 1e-10) + 1e-14 * scale);
+            proptest::prop_assert!(projected.statistics.rms <= full.statistics.rms * (1.0 + 1e-10) + 1e-14 * scale);
         }
     }
 

@@ -30,6 +30,7 @@ pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
     );
     for f in fits {
         let mut notes = vec![f.termination.text.to_string()];
+        notes.extend(f.statistics.caveat.clone());
         notes.extend(f.fixed.iter().map(|p| format!("{p} fixed")));
         if !f.tied_with.is_empty() {
             notes.push(format!("tied with {}", f.tied_with.join(", ")));

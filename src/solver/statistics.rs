@@ -53,15 +53,30 @@ pub struct FitStatistics {
     pub rms: f64,
     /// 1 − RSS/TSS about the mean of the observations, when they are given.
     pub r_squared: Option<f64>,
-    /// n ln(RSS/n) + 2p, when RSS > 0 and n > p.
+    /// Residual degrees of freedom, n − p (0 when n ≤ p).
+    #[serde(default)]
+    pub dof: usize,
+    /// Akaike's criterion up to a constant. Unknown noise (`relative`): n ln(RSS/n) + 2p, when
+    /// RSS > 0 and n > p + 1. Known noise (`absolute`, residuals in units of σ): χ² + 2p, χ² = RSS.
     pub aic: Option<f64>,
-    /// n ln(RSS/n) + p ln n, when RSS > 0 and n > p.
+    /// AIC with the small-sample correction 2p(p + 1)/(n − p − 1), when n > p + 1 (Hurvich &
+    /// Tsai 1989); the one to compare while n/p < 40 (Burnham & Anderson 2002).
+    #[serde(default)]
+    pub aicc: Option<f64>,
+    /// Schwarz's criterion up to a constant: the AIC with p ln n in place of 2p.
     pub bic: Option<f64>,
+    /// Why the standard errors (or the criteria) should be read with care, when they should:
+    /// fewer than 3 residual degrees of freedom.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub caveat: Option<String>,
     /// How the covariance is scaled.
     pub sigma: Sigma,
     /// The covariance, or why it cannot be estimated.
     pub uncertainty: Uncertainty,
 }
+
+/// Student's t quantile t(0.975, k) for k = 1, 2 residual degrees of freedom.
+const T_975: [f64; 2] = [12.706, 4.303];
 
 /// Ratio of singular values below which JᵀJ is taken as singular.
 const RANK_RTOL: f64 = 1e-12;
@@ -76,9 +91,24 @@ impl FitStatistics {
             let tss: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
             1.0 - rss / tss
         });
-        let informative = n > p && rss > 0.0;
-        let ll = n as f64 * (rss / n as f64).ln();
+        // −2 ln L up to a constant: the profile over an unknown σ, or χ² for a known one.
+        let misfit = match sigma {
+            // At n = p + 1 the noise rests on one residual and AICc is undefined: none is given.
+            Sigma::Relative => (n > p + 1 && rss > 0.0).then(|| n as f64 * (rss / n as f64).ln()),
+            Sigma::Absolute => (n > 0).then_some(rss),
+        };
+        let (pf, nf) = (p as f64, n as f64);
+        let aic = misfit.map(|m| m + 2.0 * pf);
         let (rank, uncertainty) = uncertainty(jac, rss, sigma);
+        let dof = n.saturating_sub(p);
+        let caveat = match (&uncertainty, dof) {
+            (Uncertainty::Estimable { .. }, 1 | 2) => Some(format!(
+                "{dof} residual degree(s) of freedom: the standard errors are rough (95 % interval ± {} se, Student's t)",
+                T_975[dof - 1]
+            )),
+            (Uncertainty::Estimable { .. }, 0) => Some("no residual degree of freedom: the standard errors rest on the given sigma alone".into()),
+            _ => None,
+        };
         FitStatistics {
             n,
             p,
@@ -86,10 +116,23 @@ impl FitStatistics {
             rss,
             rms: (rss / n.max(1) as f64).sqrt(),
             r_squared,
-            aic: informative.then_some(ll + 2.0 * p as f64),
-            bic: informative.then_some(ll + p as f64 * (n as f64).ln()),
+            dof,
+            aic,
+            aicc: aic.filter(|_| n > p + 1).map(|a| a + 2.0 * pf * (pf + 1.0) / (nf - pf - 1.0)),
+            bic: misfit.map(|m| m + pf * nf.ln()),
+            caveat,
             sigma,
             uncertainty,
+        }
+    }
+
+    /// The criterion to compare models by: AICc while n/p < 40 and it is defined, else AIC,
+    /// with its name.
+    pub fn criterion(&self) -> Option<(&'static str, f64)> {
+        if (self.n as f64) < 40.0 * self.p as f64 {
+            self.aicc.map(|v| ("AICc", v))
+        } else {
+            self.aic.map(|v| ("AIC", v))
         }
     }
 
@@ -164,6 +207,28 @@ mod tests {
         assert!(
             (st.aic.unwrap() - (ll + 4.0)).abs() < 1e-12 && (st.bic.unwrap() - (ll + 2.0 * 5f64.ln())).abs() < 1e-12
         );
+    }
+
+    #[test]
+    fn small_samples_get_aicc_and_a_caveat_and_known_noise_its_own_criteria() {
+        // n = 3, p = 2: one degree of freedom, AICc undefined (n − p − 1 = 0).
+        let jac = DMatrix::from_fn(3, 2, |i, k| if k == 0 { 1.0 } else { i as f64 });
+        let r = DVector::from_vec(vec![0.1, -0.2, 0.1]);
+        let st = FitStatistics::new(&jac, &r, None, Sigma::Relative);
+        assert_eq!((st.dof, st.aic, st.aicc, st.bic), (1, None, None, None));
+        assert!(st.caveat.as_deref().unwrap().contains("± 12.706 se"), "{:?}", st.caveat);
+        assert_eq!(st.criterion(), None);
+        // n = 6, p = 2: AICc = AIC + 2·2·3/3 = AIC + 4; n/p < 40 picks it.
+        let jac = DMatrix::from_fn(6, 2, |i, k| if k == 0 { 1.0 } else { i as f64 });
+        let r = DVector::from_vec(vec![0.1, -0.2, 0.1, 0.05, -0.1, 0.05]);
+        let st = FitStatistics::new(&jac, &r, None, Sigma::Relative);
+        assert!((st.aicc.unwrap() - st.aic.unwrap() - 4.0).abs() < 1e-12 && st.caveat.is_none());
+        assert_eq!(st.criterion().unwrap().0, "AICc");
+        // Known noise: χ² + 2p and χ² + p ln n, whatever n ln(RSS/n) would say.
+        let known = FitStatistics::new(&jac, &r, None, Sigma::Absolute);
+        let chi2 = r.norm_squared();
+        assert!((known.aic.unwrap() - (chi2 + 4.0)).abs() < 1e-15);
+        assert!((known.bic.unwrap() - (chi2 + 2.0 * 6f64.ln())).abs() < 1e-15);
     }
 
     #[test]
