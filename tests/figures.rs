@@ -53,6 +53,15 @@ fn every_figure_is_written_readable_and_has_its_series() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| #2 PTT peak force, dorsiflexion [N] | 370.93 |"), "{report}");
     assert!(report.contains("![force_sim2](figures/force_sim2.png)"));
+    // A row that is no number says why, from the data; the atlas's provenance is its own.
+    assert!(
+        report.contains("| #3 drop of the plantarflexion contact force from #2 [N] (a) | ≈ 100 | none | — |"),
+        "{report}"
+    );
+    assert!(report.contains("(a) In #3, PTT is slack at every plantarflexion load"), "{report}");
+    assert!(report.contains("This run's atlas is `borucka2019-identified`: Identified by"), "{report}");
+    assert!(!report.contains("until the atlas is identified"), "{report}");
+    assert!(report.contains("- ATF: 4.06 mm on the plane of 20.78 mm in 3D;"), "{report}");
 }
 
 #[test]

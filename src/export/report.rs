@@ -5,10 +5,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::write_atomic;
+use crate::calibration::fitted::FittedModel;
 use crate::error::Result;
 use crate::experiment::output::Output;
 use crate::experiment::summary::{SimulationSummary, Summary};
 use crate::statics::sweep::Control;
+use crate::targets::Targets;
 
 /// A figure written, and what it shows.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -82,6 +84,46 @@ pub fn section3() -> Vec<PaperNumber> {
 /// The paper's "decrease close to 100 N" of the plantarflexion contact force from #2 to #3 \[N\].
 pub const SIM3_CONTACT_DROP_N: f64 = 100.0;
 
+/// Why a ligament whose sagittal projection is short reaches planar strains near 1 while its 3D
+/// strain stays small (the paper's Fig. 2: ATF and PTF run mostly along z): a paragraph per
+/// ligament whose planar slack length is under half its 3D one, with the numbers of this run.
+fn short_projections(md: &mut String, fitted: &FittedModel) {
+    let targets = Targets::compute(&fitted.atlas, fitted.law, &fitted.calibration.displacements_mm);
+    let mut lines = Vec::new();
+    for ((spec, t), fit) in fitted.atlas.ligaments.iter().zip(&targets.ligaments).zip(&fitted.ligaments) {
+        let (l2, l3) = (spec.slack_length_2d(), spec.slack_length_3d());
+        if l2 >= 0.5 * l3 {
+            continue;
+        }
+        let peak = |f: fn(&crate::targets::TargetPoint) -> f64| t.points.iter().map(f).fold(0.0, f64::max);
+        lines.push(format!(
+            "- {}: {:.2} mm on the plane of {:.2} mm in 3D; under the ±{:.0} mm displacements its planar strain reaches {:.3} while its 3D strain reaches {:.3}; planar B {:.3} against the 3D B {:.3}.",
+            spec.name,
+            l2,
+            l3,
+            fitted.calibration.displacements_mm.iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs())),
+            peak(|p| p.strain_2d),
+            peak(|p| p.strain_3d),
+            fit.b,
+            spec.b
+        ));
+    }
+    if lines.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "Ligaments that run mostly out of the sagittal plane have short projections: a displacement in the plane \
+         changes their planar length by a large fraction of it, and little of their 3D length. Their planar \
+         strains are therefore large (near 1 and beyond) where the 3D ones are small, and the fitted planar law \
+         takes a B far below the 3D one to give the same forces at them.\n"
+    );
+    for l in lines {
+        let _ = writeln!(md, "{l}");
+    }
+    let _ = writeln!(md);
+}
+
 /// RMS of the relative differences to the paper's reported values (bounds left out), and how
 /// many values it covers.
 pub fn rms_relative(summary: &Summary) -> (f64, usize) {
@@ -124,23 +166,49 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
         let _ =
             writeln!(md, "| {} | {} | {} | {} |", p.text, paper, talus.map_or("—".into(), |v| format!("{v:.2}")), diff);
     }
+    let mut footnotes = Vec::new();
     if let (Some(s2), Some(s3)) = (sim("sim2"), sim("sim3")) {
         let drop = s2.peak_contact_force_plantar_n - s3.peak_contact_force_plantar_n;
-        let _ = writeln!(
-            md,
-            "| #3 drop of the plantarflexion contact force from #2 [N] | ≈ {:.0} | {:.2} | {:+.1} % |",
-            SIM3_CONTACT_DROP_N,
-            drop,
-            100.0 * (drop / SIM3_CONTACT_DROP_N - 1.0)
-        );
+        if drop.abs() <= 1e-9 * s2.peak_contact_force_plantar_n.abs().max(1.0) {
+            let _ = writeln!(
+                md,
+                "| #3 drop of the plantarflexion contact force from #2 [N] (a) | ≈ {SIM3_CONTACT_DROP_N:.0} | none | — |"
+            );
+            let ptt = s3.ligaments.iter().find(|l| l.name == "PTT").map(|l| l.peak_force_plantar_n);
+            footnotes.push(match ptt {
+                Some(0.0) => "(a) In #3, PTT is slack at every plantarflexion load, so moving its TFS attachment \
+                    changes nothing there: #3's plantarflexion equilibria are #2's, and the contact force cannot drop."
+                    .to_string(),
+                _ => format!(
+                    "(a) #3's plantarflexion peak contact force equals #2's ({:.2} N): the change of #3 leaves it as it is.",
+                    s2.peak_contact_force_plantar_n
+                ),
+            });
+        } else {
+            let _ = writeln!(
+                md,
+                "| #3 drop of the plantarflexion contact force from #2 [N] | ≈ {:.0} | {:.2} | {:+.1} % |",
+                SIM3_CONTACT_DROP_N,
+                drop,
+                100.0 * (drop / SIM3_CONTACT_DROP_N - 1.0)
+            );
+        }
+    }
+    for f in &footnotes {
+        let _ = writeln!(md, "\n{f}");
     }
     let (rms, count) = rms_relative(summary);
     let _ = writeln!(md, "\nRMS of the relative differences over the {count} reported values: {:.1} %.", 100.0 * rms);
-    let _ = writeln!(
-        md,
-        "\nThe paper's geometry is unpublished; the bundled atlas is an estimate (see its `source` fields), so \
-         differences are expected until the atlas is identified from these numbers.\n"
-    );
+    // Where this run's atlas comes from, in its own words (the paper's geometry is unpublished).
+    let fitted = FittedModel::from_file(&dir.join("fitted.json")).ok();
+    let source = fitted
+        .as_ref()
+        .map(|f| format!("`{}`: {}", f.atlas.meta.name, f.atlas.meta.source))
+        .unwrap_or_else(|| format!("`{}`", summary.atlas));
+    let _ = writeln!(md, "\nThe paper's geometry is unpublished. This run's atlas is {source}\n");
+    if let Some(f) = &fitted {
+        short_projections(&mut md, f);
+    }
     let _ = writeln!(md, "## Simulations\n");
     let _ = writeln!(md, "| simulation | prescribed | accepted | dorsiflexion [deg] | plantarflexion [deg] | peak contact [N] | calibration |\n|---|---|---:|---:|---:|---:|---|");
     for s in &summary.simulations {
