@@ -253,7 +253,8 @@ enum Command {
     ///
     /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv files that
     /// `talus run` wrote; writes figures/*.svg and figures/*.png and report.md. Nothing is
-    /// recomputed but the continuous force-displacement curves of the Fig. 3 analogues.
+    /// recomputed but the continuous force-displacement curves of the Fig. 3 analogues and the
+    /// report's strains of ligaments with short sagittal projections (both from fitted.json).
     Plot {
         /// A folder written by `talus run`.
         results: PathBuf,
