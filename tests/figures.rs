@@ -1,8 +1,13 @@
 //! Figures and report: a file for each simulation, SVGs with the expected series, PNGs that
 //! decode at their size, and a fresh run that reproduces the committed results/paper numbers.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+#[path = "support/svg.rs"]
+mod svg;
+use svg::{Sample, Svg};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -43,13 +48,13 @@ fn every_figure_is_written_readable_and_has_its_series() {
         assert!(fig.join(format!("{extra}.svg")).is_file() && fig.join(format!("{extra}.png")).is_file(), "{extra}");
     }
     let svg = std::fs::read_to_string(fig.join("force_sim2.svg")).unwrap();
-    for label in ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "con.", "M_ext [N·m]", "force [N]"] {
+    for label in ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "con.", "Mₑₓₜ [N·m]", "force [N]"] {
         assert!(svg.contains(label), "force_sim2.svg lacks {label:?}");
     }
     assert!(svg.matches("<polyline").count() >= 7, "one polyline per series");
     assert_eq!(png_size(&fig.join("force_sim2.png")), (1000, 640));
     assert_eq!(png_size(&fig.join("fig3_PTT.png")), (1120, 860));
-    assert_eq!(png_size(&fig.join("model_sim2.png")), (1440, 560));
+    assert_eq!(png_size(&fig.join("model_sim2.png")), (1440, 520));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| #2 PTT peak force, dorsiflexion [N] | 370.93 |"), "{report}");
     assert!(report.contains("![force_sim2](figures/force_sim2.png)"));
@@ -117,4 +122,134 @@ fn a_fresh_run_reproduces_the_committed_results() {
         }
     }
     assert!(compared > 3000, "compared only {compared} numbers");
+}
+
+fn svgs(dir: &Path) -> Vec<(String, Svg)> {
+    let mut out: Vec<(String, Svg)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("svg"))
+        .map(|p| {
+            (p.file_name().unwrap().to_string_lossy().into_owned(), Svg::parse(&std::fs::read_to_string(&p).unwrap()))
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+/// Every figure of the paper's run and of a one-at-a-time and a Monte Carlo study, read back
+/// from its SVG: no text outside the canvas or on another text, no line outside the canvas,
+/// every legend entry drawn unlike the others of its legend, and a series drawn alike in every
+/// figure it appears in.
+#[test]
+fn figures_keep_their_text_inside_and_their_series_apart() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    run_paper(&out);
+    let mut figures = svgs(&out.join("figures"));
+    for (study, samples) in [("sensitivity_oat.toml", None), ("monte_carlo.toml", Some("60"))] {
+        let folder = dir.path().join(study);
+        let mut args = vec!["study", study, "--out", folder.to_str().unwrap(), "--threads", "2"];
+        if let Some(n) = samples {
+            args.extend(["--samples", n]);
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_talus"))
+            .args(&args)
+            .current_dir(root().join("experiments"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{study}: {}", String::from_utf8_lossy(&o.stderr));
+        let found = svgs(&folder.join("figures"));
+        assert!(!found.is_empty(), "{study} drew no figure");
+        figures.extend(found);
+    }
+    assert!(figures.len() >= 20, "{} figures", figures.len());
+    let mut styles: BTreeMap<String, (String, (String, bool))> = BTreeMap::new();
+    let mut entries = 0;
+    for (name, fig) in &figures {
+        let outside = fig.texts_outside();
+        assert!(outside.is_empty(), "{name}: text outside the {}x{} canvas: {outside:#?}", fig.width, fig.height);
+        let overlaps = fig.overlapping_texts();
+        assert!(overlaps.is_empty(), "{name}: texts overlap: {overlaps:#?}");
+        let off = fig.points.iter().filter(|&&(x, y)| x < 0.0 || y < 0.0 || x > fig.width || y > fig.height).count();
+        assert_eq!(off, 0, "{name}: {off} line points outside the canvas");
+        for legend in &fig.legends {
+            let mut seen: Vec<&Sample> = Vec::new();
+            for (label, sample) in legend {
+                assert!(!sample.color.is_empty(), "{name}: {label:?} has no visible sample");
+                assert!(!seen.contains(&sample), "{name}: {label:?} is drawn like another entry: {sample:?}");
+                seen.push(sample);
+                entries += 1;
+                // The same series (by its label) keeps its colour and dash across figures.
+                let key = (sample.color.clone(), sample.dashed);
+                if let Some((first, style)) = styles.get(label) {
+                    assert_eq!(style, &key, "{label:?} is drawn one way in {first} and another in {name}");
+                } else {
+                    styles.insert(label.clone(), (name.clone(), key));
+                }
+            }
+        }
+    }
+    assert!(entries > 100, "only {entries} legend entries read");
+    // The 3D target is a dot in its legend, and the literature curve a dashed line.
+    let fig3 = &figures.iter().find(|(n, _)| n == "fig3_ATT.svg").unwrap().1;
+    let legend: BTreeMap<_, _> = fig3.legends[0].iter().cloned().collect();
+    let target = legend.iter().find(|(l, _)| l.starts_with("target")).unwrap().1;
+    assert!(target.dot && !target.line, "{target:?}");
+    let literature = legend.iter().find(|(l, _)| l.starts_with("planar, literature")).unwrap().1;
+    assert!(literature.dashed, "{literature:?}");
+}
+
+/// The y-axis of each panel of Fig. 3 is set by the data (the 3D target and the fitted cable
+/// at it, both recomputed here from targets.csv and fitted.csv), not by the literature cable,
+/// which reaches 1e14 N for ATF; a slack panel says so.
+#[test]
+fn fig3_axes_hold_the_data_not_the_literature_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    run_paper(&out);
+    let rows = |name: &str| -> Vec<BTreeMap<String, String>> {
+        let mut r = csv::Reader::from_path(out.join(name)).unwrap();
+        let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        r.records().map(|x| h.iter().cloned().zip(x.unwrap().iter().map(String::from)).collect()).collect()
+    };
+    let fits = rows("fitted.csv");
+    let targets = rows("targets.csv");
+    let f = |r: &BTreeMap<String, String>, k: &str| r[k].parse::<f64>().unwrap();
+    let mut slack_panels = 0;
+    for fit in &fits {
+        let name = &fit["ligament"];
+        let (a, b) = (f(fit, "A_n"), f(fit, "B"));
+        let svg = Svg::parse(&std::fs::read_to_string(out.join(format!("figures/fig3_{name}.svg"))).unwrap());
+        let mine: Vec<_> = targets.iter().filter(|t| &t["ligament"] == name).collect();
+        assert_eq!(mine.len(), 4);
+        // Panels in reading order: two columns, two rows.
+        for (k, t) in mine.iter().enumerate() {
+            let (col, row) = (k % 2, k / 2);
+            let in_panel = |x: f64, y: f64| {
+                (x / (svg.width / 2.0)) as usize == col && ((y - 30.0) / ((svg.height - 30.0) / 2.0)) as usize == row
+            };
+            let ticks: Vec<f64> = svg
+                .texts
+                .iter()
+                .filter(|b| b.anchor == "end" && in_panel(b.x, b.y))
+                .map(|b| b.text.parse::<f64>().unwrap_or_else(|_| panic!("{name}: y tick {:?}", b.text)))
+                .collect();
+            assert!(ticks.len() >= 3, "{name} panel {k}: ticks {ticks:?}");
+            let top = ticks.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let strain = f(t, "strain_2d");
+            let fitted = if strain > 0.0 { a * (b * strain).exp_m1() } else { 0.0 };
+            let data = f(t, "force_3d_sag_n").max(fitted);
+            if data == 0.0 {
+                assert!(top <= 1.0 + 1e-12, "{name} panel {k}: slack, yet the axis reaches {top}");
+                slack_panels += 1;
+                let note =
+                    svg.texts.iter().any(|b| in_panel(b.x, b.y) && b.text.starts_with("slack under this displacement"));
+                assert!(note, "{name} panel {k} is empty and does not say why");
+            } else {
+                assert!(top <= 1.3 * data && top >= 0.6 * data, "{name} panel {k}: axis to {top} for data to {data}");
+            }
+        }
+    }
+    assert!(slack_panels >= 4, "{slack_panels} slack panels");
 }

@@ -9,6 +9,7 @@ use nalgebra::{Vector2, Vector3};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::glyphs::Raster;
 use super::report::FigureFile;
 use super::tables::{SWEEP_OPTIONAL_COLUMNS, SWEEP_TEXT_COLUMNS};
 use super::{read_summary, write_atomic};
@@ -23,9 +24,8 @@ const FONT: &str = "sans-serif";
 fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        // DejaVu Sans (Bitstream Vera licence, assets/fonts/LICENSE-DejaVu).
-        let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-        let registered = plotters::style::register_font(FONT, FontStyle::Normal, bytes);
+        // For plotters' estimates of text extents; the PNG's glyphs are set by `Raster`.
+        let registered = plotters::style::register_font(FONT, FontStyle::Normal, super::glyphs::FONT_BYTES);
         assert!(registered.is_ok(), "the bundled font is valid");
     });
 }
@@ -45,6 +45,17 @@ pub fn ligament_color(index: usize) -> RGBColor {
     PALETTE[index % PALETTE.len()]
 }
 
+/// How a series is stroked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stroke {
+    /// A solid line.
+    Solid,
+    /// A dashed line.
+    Dashed,
+    /// No line: markers only.
+    None,
+}
+
 /// One curve of a chart.
 #[derive(Clone, Debug)]
 pub struct Series {
@@ -54,12 +65,15 @@ pub struct Series {
     pub color: RGBColor,
     /// (x, y) points in data units.
     pub points: Vec<(f64, f64)>,
-    /// Dashed line.
-    pub dashed: bool,
-    /// A marker at every point.
+    /// How the line is drawn.
+    pub stroke: Stroke,
+    /// A filled circle at every point.
     pub markers: bool,
     /// Line width \[px\].
     pub width: u32,
+    /// Whether the axes' range holds this series; one that does not (a reference far off the
+    /// data) is cut where it leaves the axes, with an open triangle at each exit.
+    pub sets_range: bool,
 }
 
 /// A chart of curves with labelled axes.
@@ -73,6 +87,8 @@ pub struct LineChart {
     pub y_label: String,
     /// The curves.
     pub series: Vec<Series>,
+    /// Text in the middle of the plotting area: why it shows nothing, when it does not.
+    pub note: Option<String>,
 }
 
 /// Something that draws itself on any plotters backend.
@@ -90,8 +106,13 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
+/// The axes' ranges: those of the series that set the range, padded by 5 %.
 fn ranges(series: &[Series]) -> ((f64, f64), (f64, f64)) {
-    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let pts = series
+        .iter()
+        .filter(|s| s.sets_range)
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in pts {
         x0 = x0.min(x);
@@ -105,20 +126,86 @@ fn ranges(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     (padded(x0, x1), padded(y0, y1))
 }
 
+/// A polyline in data units.
+type Polyline = Vec<(f64, f64)>;
+
+/// A polyline cut to `lo <= y <= hi`: the pieces inside, and the points where it leaves.
+fn clip(points: &[(f64, f64)], (lo, hi): (f64, f64)) -> (Vec<Polyline>, Polyline) {
+    let inside = |y: f64| (lo..=hi).contains(&y);
+    let mut pieces: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut exits = Vec::new();
+    let mut current: Vec<(f64, f64)> = Vec::new();
+    for (k, &(x, y)) in points.iter().enumerate() {
+        if k > 0 {
+            let (px, py) = points[k - 1];
+            if inside(py) != inside(y) {
+                let edge = if y.max(py) > hi { hi } else { lo };
+                let t = (edge - py) / (y - py);
+                let cut = (px + t * (x - px), edge);
+                current.push(cut);
+                if inside(py) {
+                    exits.push(cut);
+                    pieces.push(std::mem::take(&mut current));
+                }
+            }
+        }
+        if inside(y) {
+            current.push((x, y));
+        }
+    }
+    if !current.is_empty() {
+        pieces.push(current);
+    }
+    (pieces, exits)
+}
+
+/// Tick labels for an axis from `lo` to `hi`: four significant digits of the span, trailing
+/// zeros dropped, or the exponent form beyond 1e5 and below 1e-3.
+fn tick_format(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let magnitude = lo.abs().max(hi.abs());
+    let scientific = magnitude >= 1e5 || (magnitude > 0.0 && magnitude < 1e-3);
+    let decimals = (3.0 - (hi - lo).abs().max(f64::MIN_POSITIVE).log10().floor()).clamp(0.0, 6.0) as usize;
+    move |v: &f64| {
+        if scientific {
+            return if *v == 0.0 { "0".into() } else { format!("{v:.1e}") };
+        }
+        let s = format!("{v:.decimals$}");
+        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+        if s == "-0" {
+            "0".into()
+        } else {
+            s
+        }
+    }
+}
+
+/// The widest label `format` gives on `lo..hi`, in pixels at `size`.
+fn widest_label(format: &dyn Fn(&f64) -> String, lo: f64, hi: f64, size: f64) -> u32 {
+    (0..=20)
+        .map(|k| super::glyphs::text_width(&format(&(lo + (hi - lo) * k as f64 / 20.0)), size))
+        .fold(0.0, f64::max)
+        .ceil() as u32
+}
+
 fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &LineChart) -> std::result::Result<(), String> {
     let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let ((x0, x1), (y0, y1)) = ranges(&c.series);
+    let (x_format, y_format) = (tick_format(x0, x1), tick_format(y0, y1));
+    // Room for the widest tick label, the tick marks and the rotated axis label.
+    let y_area = widest_label(&y_format, y0, y1, 13.0) + 12 + 26;
     let mut chart = ChartBuilder::on(area)
         .caption(&c.title, (FONT, 18))
         .margin(12)
         .x_label_area_size(42)
-        .y_label_area_size(62)
+        .y_label_area_size(y_area)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
     chart
         .configure_mesh()
         .x_desc(&c.x_label)
         .y_desc(&c.y_label)
+        .x_label_formatter(&x_format)
+        .y_label_formatter(&y_format)
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 14))
         .light_line_style(RGBColor(235, 235, 235))
@@ -127,18 +214,48 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &LineChart) 
     for s in &c.series {
         let style = s.color.stroke_width(s.width);
         let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
-        let anno = if s.dashed {
-            chart.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style)).map_err(e)?
-        } else {
-            chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(e)?
-        };
-        let color = s.color;
-        let width = s.width;
-        anno.label(&s.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(width)));
-        if s.markers {
-            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, s.color.filled()))).map_err(e)?;
+        let (pieces, exits) = if s.sets_range { (vec![pts.clone()], Vec::new()) } else { clip(&pts, (y0, y1)) };
+        for piece in &pieces {
+            match s.stroke {
+                Stroke::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(piece.clone(), 8, 5, style)).map_err(e)?;
+                }
+                Stroke::Solid => {
+                    chart.draw_series(LineSeries::new(piece.clone(), style)).map_err(e)?;
+                }
+                Stroke::None => {}
+            }
         }
+        chart.draw_series(exits.iter().map(|&p| TriangleMarker::new(p, 5, s.color.filled()))).map_err(e)?;
+        let anno = chart
+            .draw_series(pts.iter().filter(|_| s.markers).map(|&p| Circle::new(p, 4, s.color.filled())))
+            .map_err(e)?;
+        // The legend sample is drawn as the series is: a line, a dashed line, a dot. (One element
+        // type for every style: the parts a style lacks are transparent, and not written.)
+        let (stroke, markers, width) = (s.stroke, s.markers, s.width);
+        let line_color = if stroke == Stroke::None { TRANSPARENT } else { s.color.to_rgba() };
+        let dot_color = if markers || stroke == Stroke::None { s.color.to_rgba() } else { TRANSPARENT };
+        let gap = if stroke == Stroke::Dashed { 2 } else { 0 };
+        anno.label(&s.label).legend(move |at| {
+            let line = |from: i32, to: i32| PathElement::new(vec![(from, 0), (to, 0)], line_color.stroke_width(width));
+            EmptyElement::at(at)
+                + line(0, 8 - gap)
+                + line(8, 16 - gap)
+                + line(16, 22)
+                + Circle::new((11, 0), 4, dot_color.filled())
+        });
+    }
+    if let Some(note) = &c.note {
+        let style = TextStyle::from((FONT, 16).into_font()).color(&RGBColor(90, 90, 90)).pos(
+            plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ),
+        );
+        chart
+            .plotting_area()
+            .draw(&Text::new(note.clone(), ((x0 + x1) / 2.0, y0 + (y1 - y0) * 0.4), style))
+            .map_err(e)?;
     }
     draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 13)?;
     Ok(())
@@ -209,7 +326,7 @@ fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     let png_path = dir.join(format!("{stem}.png"));
     let tmp = dir.join(format!(".{stem}.tmp{}.png", std::process::id()));
     {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        let root = Raster(BitMapBackend::new(&tmp, size)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(&png_path, e.to_string()))?;
         fig.draw(&root).map_err(|m| fail(&png_path, m))?;
         root.present().map_err(|e| fail(&png_path, e.to_string()))?;
@@ -291,7 +408,7 @@ fn fmt_moment(m: f64) -> String {
     }
 }
 
-const M_LABEL: &str = "M_ext [N·m]   (− dorsiflexion, + plantarflexion)";
+const M_LABEL: &str = "Mₑₓₜ [N·m]   (− dorsiflexion, + plantarflexion)";
 const THETA_LABEL: &str = "Δθ [deg]   (− dorsiflexion, + plantarflexion)";
 
 fn xy(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
@@ -299,18 +416,32 @@ fn xy(x: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
 }
 
 fn curve(label: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
-    Series { label: label.into(), color, points, dashed: false, markers: false, width: 2 }
+    Series { label: label.into(), color, points, stroke: Stroke::Solid, markers: false, width: 2, sets_range: true }
+}
+
+/// The θ–M curve of the experiment's `j`-th simulation, in that simulation's colour and dash in
+/// every figure; the dashed ones come third and fourth, so that an overlay of #2 and #3 shows
+/// where they coincide.
+fn simulation_curve(j: usize, name: &str, points: Vec<(f64, f64)>) -> Series {
+    const STYLES: [(RGBColor, Stroke); 4] = [
+        (RGBColor(30, 30, 30), Stroke::Solid),
+        (RGBColor(200, 40, 40), Stroke::Solid),
+        (RGBColor(31, 119, 180), Stroke::Dashed),
+        (RGBColor(44, 160, 44), Stroke::Dashed),
+    ];
+    let (color, stroke) = STYLES[j % STYLES.len()];
+    Series { stroke, ..curve(name, color, points) }
 }
 
 /// Figs. 3 (per ligament): force vs displacement 0 → 4 mm along each direction, for the 3D
 /// ligament projected on the sagittal plane, the planar cable with literature (A, B) and with
-/// fitted (A, B); the dots are the calibration targets.
+/// fitted (A, B); the dots are the calibration targets. The axes hold the 3D force, the fitted
+/// cable and the target; the literature cable, which can reach 1e9 N, is cut where it leaves.
 fn target_figure(fitted: &FittedModel, index: usize) -> Grid {
     let spec = &fitted.atlas.ligaments[index];
     let fit = &fitted.ligaments[index];
     let law = fitted.law;
     let slack_2d = spec.slack_length_2d();
-    let color = ligament_color(index);
     let charts = fitted
         .calibration
         .displacements_mm
@@ -320,33 +451,62 @@ fn target_figure(fitted: &FittedModel, index: usize) -> Grid {
             let unit = [d[0] / reach, d[1] / reach, d[2] / reach];
             let samples: Vec<f64> = (0..=80).map(|k| reach * k as f64 / 80.0).collect();
             let at = |s: f64| target_point(spec, law, &[unit[0] * s, unit[1] * s, unit[2] * s]);
-            let planar = |params: [f64; 2]| samples.iter().map(|&s| (s, law.force(params, at(s).strain_2d))).collect();
+            let planar = |params: [f64; 2]| -> Vec<(f64, f64)> {
+                samples.iter().map(|&s| (s, law.force(params, at(s).strain_2d))).collect()
+            };
             let target = at(reach);
             let sag: Vec<(f64, f64)> = samples.iter().map(|&s| (s, at(s).force_3d_sag)).collect();
+            let fitted_curve = planar([fit.a, fit.b]);
+            let literature = planar([spec.a, spec.b]);
+            let shown_max = sag.iter().chain(&fitted_curve).map(|p| p.1).fold(target.force_3d_sag, f64::max);
+            let literature_end = literature.last().map_or(0.0, |p| p.1);
+            let literature_label = if literature_end > 1.05 * shown_max.max(0.0) + 1e-9 {
+                format!("planar, literature A, B (▲ leaves the axes; {} N at {reach} mm)", fmt_force(literature_end))
+            } else {
+                "planar, literature A, B".to_string()
+            };
+            let slack = sag.iter().chain(&fitted_curve).chain(&literature).all(|p| p.1 == 0.0);
             LineChart {
                 title: format!("{} displaced ({:+}, {:+}, {:+}) mm", spec.name, d[0], d[1], d[2]),
                 x_label: "displacement of the TCS [mm]".into(),
                 y_label: "force [N]".into(),
                 series: vec![
-                    Series { width: 6, ..curve("3D, projected on the sagittal plane", RGBColor(170, 170, 170), sag) },
+                    Series { width: 7, ..curve("3D, projected on the sagittal plane", RGBColor(200, 200, 200), sag) },
                     Series {
-                        dashed: true,
-                        ..curve("planar, literature A, B", RGBColor(200, 40, 40), planar([spec.a, spec.b]))
+                        stroke: Stroke::Dashed,
+                        sets_range: false,
+                        ..curve(&literature_label, RGBColor(30, 30, 30), literature)
                     },
-                    curve("planar, fitted A, B", color, planar([fit.a, fit.b])),
+                    curve(&format!("{}, planar, fitted A, B", spec.name), ligament_color(index), fitted_curve),
                     Series {
-                        label: format!("target (ε_2D = {:.3}, slack {:.1} mm)", target.strain_2d, slack_2d),
-                        color: RGBColor(30, 30, 30),
-                        points: vec![(reach, target.force_3d_sag)],
-                        dashed: false,
+                        label: format!(
+                            "target (planar strain {:.3}, planar slack {:.1} mm)",
+                            target.strain_2d, slack_2d
+                        ),
+                        stroke: Stroke::None,
                         markers: true,
-                        width: 2,
+                        ..curve("", RGBColor(30, 30, 30), vec![(reach, target.force_3d_sag)])
                     },
                 ],
+                note: slack.then(|| {
+                    format!(
+                        "slack under this displacement (strain {:.3} in 3D, {:.3} planar)",
+                        target.strain_3d, target.strain_2d
+                    )
+                }),
             }
         })
         .collect();
     Grid { title: format!("Fig. 3 analogue: {} ({} law)", spec.name, law.name()), cols: 2, charts }
+}
+
+/// A force for a legend: three significant digits, the exponent form from 1e5 N.
+fn fmt_force(f: f64) -> String {
+    match f.abs() {
+        a if a >= 1e5 => format!("{f:.2e}"),
+        a if a >= 100.0 => format!("{f:.0}"),
+        _ => format!("{f:.3}"),
+    }
 }
 
 /// Fig. 10 analogue: the model in the sagittal plane at a few poses.
@@ -395,7 +555,8 @@ fn circle(c: Vector2<f64>, r: f64) -> Vec<(f64, f64)> {
 
 impl Figure for ModelDrawing {
     fn size(&self) -> (u32, u32) {
-        (480 * self.poses.len() as u32, 560)
+        // Square plotting areas, so that the contact spheres are drawn as circles.
+        (480 * self.poses.len() as u32, 520)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
@@ -418,17 +579,20 @@ impl Figure for ModelDrawing {
         let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
         for (area, (label, q)) in panels.iter().zip(&self.poses) {
             let pose = Pose::from_q(q);
+            let (x_format, y_format) = (tick_format(cx - half, cx + half), tick_format(cy - half, cy + half));
             let mut chart = ChartBuilder::on(area)
                 .caption(label, (FONT, 16))
                 .margin(10)
                 .x_label_area_size(36)
-                .y_label_area_size(44)
+                .y_label_area_size(widest_label(&y_format, cy - half, cy + half, 12.0) + 12 + 24)
                 .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
                 .map_err(e)?;
             chart
                 .configure_mesh()
                 .x_desc("x, anterior [mm]")
                 .y_desc("y, superior [mm]")
+                .x_label_formatter(&x_format)
+                .y_label_formatter(&y_format)
                 .label_style((FONT, 12))
                 .axis_desc_style((FONT, 13))
                 .light_line_style(RGBColor(240, 240, 240))
@@ -508,7 +672,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
         .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name)), s.steps))
         .collect::<Result<_>>()?;
     let names: Vec<String> = base.atlas.ligaments.iter().map(|l| l.name.clone()).collect();
-    for (s, t) in summary.simulations.iter().zip(&tables) {
+    for (j, (s, t)) in summary.simulations.iter().zip(&tables).enumerate() {
         let refs = paper_numbers.iter().find(|(n, _)| *n == s.name).map_or(["", "", ""], |(_, r)| *r);
         let m = t.column("m_ext_nm").unwrap_or_default();
         let theta = t.column("theta_deg").unwrap_or_default();
@@ -517,7 +681,8 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             title: format!("Δθ vs M_ext — {title}"),
             x_label: M_LABEL.into(),
             y_label: THETA_LABEL.into(),
-            series: vec![Series { markers: true, ..curve(&s.name, RGBColor(30, 30, 30), xy(&m, &theta)) }],
+            series: vec![Series { markers: true, ..simulation_curve(j, &s.name, xy(&m, &theta)) }],
+            note: None,
         };
         let stem = format!("theta_{}", s.name);
         add(
@@ -538,6 +703,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
                     Some(curve(n, ligament_color(i), xy(&m, &y)))
                 })
                 .collect(),
+            note: None,
         };
         let stem = format!("strain_{}", s.name);
         add(
@@ -552,13 +718,14 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             .filter_map(|(i, n)| Some(curve(n, ligament_color(i), xy(&m, &t.column(&format!("force_{n}_n"))?))))
             .collect();
         if let Some(c) = t.column("contact_force_n") {
-            series.push(Series { dashed: true, ..curve("con.", BLACK, xy(&m, &c)) });
+            series.push(Series { stroke: Stroke::Dashed, ..curve("con.", BLACK, xy(&m, &c)) });
         }
         let forces = LineChart {
             title: format!("Ligament and contact forces — {title}"),
             x_label: M_LABEL.into(),
             y_label: "force [N]".into(),
             series,
+            note: None,
         };
         let stem = format!("force_{}", s.name);
         add(
@@ -580,18 +747,10 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
         let group: Vec<usize> = std::iter::once(i).chain(partners).collect();
         let series = group
             .iter()
-            .enumerate()
-            .map(|(k, &j)| {
+            .map(|&j| {
                 let t = &tables[j];
                 let pts = xy(&t.column("m_ext_nm").unwrap_or_default(), &t.column("theta_deg").unwrap_or_default());
-                Series {
-                    dashed: k > 0,
-                    ..curve(
-                        &summary.simulations[j].name,
-                        [BLACK, RGBColor(200, 40, 40), RGBColor(31, 119, 180)][k % 3],
-                        pts,
-                    )
-                }
+                simulation_curve(j, &summary.simulations[j].name, pts)
             })
             .collect();
         let label: Vec<&str> = group.iter().map(|&j| summary.simulations[j].name.as_str()).collect();
@@ -600,6 +759,7 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             x_label: M_LABEL.into(),
             y_label: THETA_LABEL.into(),
             series,
+            note: None,
         };
         let stem = format!("theta_{}", label.join("_"));
         add(
@@ -700,16 +860,18 @@ impl Figure for Bars {
         let (lo, hi) = padded(lo, hi);
         let n = self.categories.len() as f64;
         let names = self.categories.clone();
+        let widest = names.iter().map(|c| super::glyphs::text_width(c, 13.0)).fold(0.0, f64::max).ceil() as u32;
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 18))
             .margin(12)
             .x_label_area_size(42)
-            .y_label_area_size(160)
+            .y_label_area_size(widest + 16)
             .build_cartesian_2d(lo..hi, -0.5..(n - 0.5))
             .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
+            .x_label_formatter(&tick_format(lo, hi))
             .y_labels(self.categories.len().max(1))
             .y_label_formatter(&move |y: &f64| {
                 // The first category on top.
@@ -791,6 +953,8 @@ impl Figure for Histogram {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc("samples")
+            .x_label_formatter(&tick_format(lo, hi))
+            .y_label_formatter(&tick_format(0.0, top))
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
             .draw()
@@ -961,5 +1125,36 @@ impl SweepTable {
             )));
         }
         Ok(SweepTable { columns: keep.iter().map(|&i| all[i].clone()).collect(), rows })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_curve_is_cut_where_it_leaves_the_axes_and_resumes_where_it_returns() {
+        // Up through 1 between x = 1 and 2, back down through 1 between x = 3 and 4.
+        let pts = [(0.0, 0.0), (1.0, 0.5), (2.0, 1.5), (3.0, 3.0), (4.0, 0.0)];
+        let (pieces, exits) = clip(&pts, (0.0, 1.0));
+        assert_eq!(exits, vec![(1.5, 1.0)]);
+        assert_eq!(pieces.len(), 2);
+        assert_eq!(pieces[0], vec![(0.0, 0.0), (1.0, 0.5), (1.5, 1.0)]);
+        assert_eq!(pieces[1][0], (3.0 + 2.0 / 3.0, 1.0));
+        assert_eq!(*pieces[1].last().unwrap(), (4.0, 0.0));
+        let inside = [(0.0, 0.2), (1.0, 0.8)];
+        assert_eq!(clip(&inside, (0.0, 1.0)), (vec![inside.to_vec()], vec![]));
+    }
+
+    #[test]
+    fn tick_labels_are_short_and_exact() {
+        let f = tick_format(-0.05, 4.2);
+        assert_eq!((f(&0.5), f(&2.0), f(&-0.0), f(&0.25)), ("0.5".into(), "2".into(), "0".into(), "0.25".into()));
+        let big = tick_format(0.0, 1.4e14);
+        assert_eq!((big(&2e13), big(&0.0)), ("2.0e13".to_string(), "0".to_string()));
+        let forces = tick_format(-20.0, 420.0);
+        assert_eq!((forces(&350.0), forces(&-0.0)), ("350".to_string(), "0".to_string()));
+        let tiny = tick_format(-0.0002, 0.0009);
+        assert_eq!(tiny(&0.0005), "5.0e-4");
     }
 }

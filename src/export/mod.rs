@@ -3,6 +3,8 @@
 pub mod batch;
 #[cfg(feature = "plots")]
 pub mod figures;
+#[cfg(feature = "plots")]
+pub mod glyphs;
 pub mod osim;
 pub mod report;
 pub mod study;
