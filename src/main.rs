@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
+use talus::experiment::reduction::parent_sweeps;
 use talus::experiment::{run_experiment, Experiment, Loading};
 use talus::export::{tables, text, write_experiment, write_osim};
 use talus::geometry::atlas::Atlas;
@@ -67,9 +68,11 @@ enum Command {
     /// one SIM.csv per simulation (m_ext_nm, theta_deg, px_mm, py_mm, residual, accepted,
     /// strain_<LIG>, force_<LIG>_n, contact_force_n, penetration_<PAIR>_mm, stable,
     /// min_eigenvalue, stiffness_nm_per_rad, equilibria, method, reason, iterations,
-    /// evaluations), summary.json, and fitted.osim and fitted_3d.osim (the planar and the 3D
-    /// model as OpenSim models, see `talus export-osim --help`). Exits non-zero, after writing everything,
-    /// if any load step was not accepted.
+    /// evaluations), SIM_parent.csv (the same simulation on the 3D-cable parent model: the
+    /// planar motion and contacts with the 3D ligaments projected on the plane, which the planar
+    /// cables stand in for), summary.json, and fitted.osim and fitted_3d.osim (the planar and
+    /// the 3D model as OpenSim models, see `talus export-osim --help`). Exits non-zero, after
+    /// writing everything, if any load step was not accepted.
     Run {
         /// Experiment TOML (see experiments/paper.toml).
         experiment: PathBuf,
@@ -251,8 +254,8 @@ enum Command {
     },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
     ///
-    /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv files that
-    /// `talus run` wrote; writes figures/*.svg and figures/*.png and report.md. Nothing is
+    /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv and
+    /// SIM_parent.csv files that `talus run` wrote; writes figures/*.svg and figures/*.png and report.md. Nothing is
     /// recomputed but the continuous force-displacement curves of the Fig. 3 analogues and the
     /// report's strains of ligaments with short sagittal projections (both from fitted.json).
     Plot {
@@ -490,10 +493,17 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -
     let experiment = Experiment::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
     let job = open_job(&out, "run", path, experiment.inputs(), reuse)?;
-    let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
+    let solver = EquilibriumSolver::new();
+    let result = run_experiment(&experiment, &solver)?;
     let compute = start.elapsed();
+    // The planar reduction's check is an extra: a parent model that cannot be built or swept
+    // costs the report its comparison, not the run its results.
+    let parents = parent_sweeps(&experiment, &result, &solver).unwrap_or_else(|e| {
+        eprintln!("warning: no comparison with the 3D-cable parent model: {e}");
+        Vec::new()
+    });
     let sources = job.manifest().inputs.clone();
-    let summary = write_experiment(&experiment, &result, &out, figures, &sources)?;
+    let summary = write_experiment(&experiment, &result, &parents, &out, figures, &sources)?;
     job.finish()?;
     print!("{}", text::table(&summary, &result));
     println!(

@@ -253,3 +253,37 @@ fn fig3_axes_hold_the_data_not_the_literature_curve() {
     }
     assert!(slack_panels >= 4, "{slack_panels} slack panels");
 }
+
+/// The planar reduction against its 3D-cable parent, on the literature atlas: sim #2's ranges
+/// agree with an independent implementation (SciPy, issue #17: planar 24.49° / 32.12°, parent
+/// 24.48° / 32.15°), and the report and figure say so.
+#[test]
+fn the_report_compares_the_planar_model_with_its_3d_cable_parent() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = std::fs::read_to_string(root().join("experiments/paper.toml")).unwrap();
+    let literature = root().join("atlas_geometry/borucka2019.toml");
+    let text = paper
+        .replace("\"../atlas_geometry/borucka2019-identified.toml\"", &format!("{:?}", literature.to_str().unwrap()));
+    assert_ne!(text, paper, "paper.toml names its atlas as expected");
+    let experiment = dir.path().join("literature.toml");
+    std::fs::write(&experiment, text).unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(["run", experiment.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ends = |name: &str| {
+        let mut r = csv::Reader::from_path(out.join(name)).unwrap();
+        let h = r.headers().unwrap().clone();
+        let t = h.iter().position(|c| c == "theta_deg").unwrap();
+        let rows: Vec<f64> = r.records().map(|x| x.unwrap()[t].parse().unwrap()).collect();
+        (format!("{:.2}", -rows[0]), format!("{:.2}", rows[rows.len() - 1]))
+    };
+    assert_eq!(ends("sim2.csv"), ("24.49".into(), "32.12".into()));
+    assert_eq!(ends("sim2_parent.csv"), ("24.48".into(), "32.15".into()));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## The planar reduction against its 3D-cable parent"), "{report}");
+    assert!(report.contains("| sim2 | 51 | -24.49 / -24.48 deg | 32.12 / 32.15 deg |"), "{report}");
+    assert!(out.join("figures/reduction_sim2.svg").is_file());
+}

@@ -12,7 +12,7 @@ use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::TensileData;
 use talus::certify::nist::Dataset;
 use talus::experiment::Experiment;
-use talus::export::figures::SweepTable;
+use talus::export::tables::SweepTable;
 use talus::geometry::atlas::Atlas;
 use talus::identify::Identification;
 use talus::io::job::Job;

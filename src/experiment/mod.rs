@@ -4,6 +4,7 @@
 
 pub mod output;
 pub mod perturbed;
+pub mod reduction;
 pub mod summary;
 
 use std::path::{Path, PathBuf};

@@ -11,7 +11,7 @@ use plotters::prelude::*;
 
 use super::glyphs::Raster;
 use super::report::FigureFile;
-use super::tables::{SWEEP_OPTIONAL_COLUMNS, SWEEP_TEXT_COLUMNS};
+use super::tables::SweepTable;
 use super::{read_summary, write_atomic};
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
@@ -333,69 +333,6 @@ fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     }
     std::fs::rename(&tmp, &png_path).map_err(|e| Error::io(&png_path, "cannot move into place", e))?;
     Ok(vec![svg_path, png_path])
-}
-
-/// The accepted rows of a sweep CSV, by column.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SweepTable {
-    /// Header names.
-    pub columns: Vec<String>,
-    /// Numeric rows (text columns read as NaN).
-    pub rows: Vec<Vec<f64>>,
-}
-
-impl SweepTable {
-    /// Reads a sweep CSV whole, keeping the accepted rows: it must hold `steps` rows (the
-    /// summary's count), each with every column, and an accepted row's numbers must be finite.
-    pub fn from_csv(path: &Path, steps: usize) -> Result<SweepTable> {
-        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
-        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
-        let columns: Vec<String> =
-            reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
-        let accepted =
-            columns.iter().position(|c| c == "accepted").ok_or_else(|| parse("no `accepted` column".into()))?;
-        let mut rows = Vec::new();
-        let mut count = 0;
-        for record in reader.records() {
-            let record = record.map_err(|e| parse(e.to_string()))?;
-            count += 1;
-            let line = record.position().map_or(0, |p| p.line());
-            match record.get(accepted) {
-                Some("true") => {}
-                Some("false") => continue,
-                v => return Err(parse(format!("line {line}: `accepted` = {v:?} is neither true nor false"))),
-            }
-            let row = record
-                .iter()
-                .enumerate()
-                .map(|(i, v)| match v {
-                    _ if SWEEP_TEXT_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
-                    "" if SWEEP_OPTIONAL_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
-                    "true" => Ok(1.0),
-                    "false" => Ok(0.0),
-                    _ => v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                        parse(format!(
-                            "line {line}: `{}` = {v:?} is not a finite number in an accepted row",
-                            columns[i]
-                        ))
-                    }),
-                })
-                .collect::<Result<Vec<f64>>>()?;
-            rows.push(row);
-        }
-        if count != steps {
-            return Err(parse(format!(
-                "{count} rows where its summary.json has {steps} steps: the file is truncated or from another run"
-            )));
-        }
-        Ok(SweepTable { columns, rows })
-    }
-
-    /// A column by name.
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let i = self.columns.iter().position(|c| c == name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
-    }
 }
 
 /// A moment as the sweep prescribed it (shortest form), or to 3 decimals when it is a reaction.
@@ -769,6 +706,36 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             format!("angular displacement of {} overlaid", label.join(" and ")),
         )?;
     }
+    // Each simulation on the planar model and on its 3D-cable parent, where the parent was run.
+    for (s, t) in summary.simulations.iter().zip(&tables) {
+        let path = dir.join(format!("{}_parent.csv", s.name));
+        if !path.is_file() {
+            continue;
+        }
+        let parent = SweepTable::from_csv(&path, s.steps)?;
+        let line =
+            |t: &SweepTable| xy(&t.column("m_ext_nm").unwrap_or_default(), &t.column("theta_deg").unwrap_or_default());
+        let chart = LineChart {
+            title: format!("The planar reduction against its 3D-cable parent — {}", s.name),
+            x_label: M_LABEL.into(),
+            y_label: THETA_LABEL.into(),
+            series: vec![
+                Series { width: 3, ..curve("planar model (fitted cables)", RGBColor(30, 30, 30), line(t)) },
+                Series {
+                    stroke: Stroke::Dashed,
+                    ..curve("3D-cable parent (literature A, B)", RGBColor(230, 85, 13), line(&parent))
+                },
+            ],
+            note: None,
+        };
+        let stem = format!("reduction_{}", s.name);
+        add(
+            &|| save(&chart, &out, &stem),
+            stem.clone(),
+            "",
+            format!("angular displacement vs external moment of {} on the planar model and on the model it stands in for: the same motion and contacts with the 3D ligaments projected on the plane", s.name),
+        )?;
+    }
     // The model in the sagittal plane at the extreme loads of the widest sweep of each calibration.
     let mut drawn: Vec<String> = Vec::new();
     for s in &summary.simulations {
@@ -1089,43 +1056,6 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
         }
     }
     Ok(written)
-}
-
-impl SweepTable {
-    /// The `ok` rows of a study's samples.csv, by column (message column dropped); the file
-    /// must hold `samples` rows, each with every column, and an `ok` row's numbers be finite.
-    pub fn from_samples(path: &Path, samples: usize) -> Result<SweepTable> {
-        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
-        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
-        let all: Vec<String> = reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
-        let keep: Vec<usize> = (0..all.len()).filter(|&i| all[i] != "status" && all[i] != "message").collect();
-        let mut rows = Vec::new();
-        let mut count = 0;
-        for record in reader.records() {
-            let record = record.map_err(|e| parse(e.to_string()))?;
-            count += 1;
-            if record.get(1) != Some("ok") {
-                continue;
-            }
-            let line = record.position().map_or(0, |p| p.line());
-            let row = keep
-                .iter()
-                .map(|&i| {
-                    let v = record.get(i).unwrap_or("");
-                    v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
-                        parse(format!("line {line}: `{}` = {v:?} is not a finite number in an `ok` row", all[i]))
-                    })
-                })
-                .collect::<Result<Vec<f64>>>()?;
-            rows.push(row);
-        }
-        if count != samples {
-            return Err(parse(format!(
-                "{count} rows where its summary.json has {samples} samples: the file is truncated or from another run"
-            )));
-        }
-        Ok(SweepTable { columns: keep.iter().map(|&i| all[i].clone()).collect(), rows })
-    }
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ pub mod figures;
 #[cfg(feature = "plots")]
 pub mod glyphs;
 pub mod osim;
+pub mod reduction;
 pub mod report;
 pub mod study;
 pub mod tables;
@@ -15,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
+use crate::experiment::reduction::ParentSweep;
 use crate::experiment::summary::{self, Summary};
 use crate::experiment::{Experiment, ExperimentResult};
 use crate::io::job::FileHash;
@@ -24,10 +26,13 @@ use crate::io::write_atomic;
 /// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
 /// its CSV, summary.json, then (with `figures`) the figures and report.md drawn from those
 /// files, and per calibration its OpenSim models fitted.osim (planar) and fitted_3d.osim, whose
-/// provenance names `sources`. Returns the summary.
+/// provenance names `sources`. Each of `parents` (the simulations run on the 3D-cable parent
+/// model) is written as `{simulation}_parent.csv`, before the figures that compare them.
+/// Returns the summary.
 pub fn write_experiment(
     experiment: &Experiment,
     result: &ExperimentResult,
+    parents: &[ParentSweep],
     out: &Path,
     figures: bool,
     sources: &[FileHash],
@@ -41,6 +46,9 @@ pub fn write_experiment(
     }
     for s in &result.simulations {
         write_atomic(&out.join(format!("{}.csv", s.spec.name)), &tables::sweep_csv(&s.model, &s.sweep))?;
+    }
+    for p in parents {
+        write_atomic(&out.join(format!("{}_parent.csv", p.simulation)), &tables::sweep_csv(&p.model, &p.sweep))?;
     }
     let summary = summary::summary(experiment, result);
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");

@@ -236,7 +236,9 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
             let _ = writeln!(md, "- {line}");
         }
     }
-    let _ = writeln!(md, "\n## Figures\n");
+    let _ = writeln!(md);
+    super::reduction::section(&mut md, &super::reduction::reductions(dir, summary)?, summary.simulations.len());
+    let _ = writeln!(md, "## Figures\n");
     for f in figures {
         let paper = if f.paper.is_empty() { String::new() } else { format!("{} analogue: ", f.paper) };
         let _ = writeln!(md, "### {}{}\n\n{}\n\n![{}](figures/{}.png)\n", paper, f.stem, f.caption, f.stem, f.stem);

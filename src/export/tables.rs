@@ -1,6 +1,10 @@
-//! CSV tables: sweeps (sim*.csv), 3D targets (targets.csv) and fits (fitted.csv).
+//! CSV tables: sweeps (sim*.csv), 3D targets (targets.csv) and fits (fitted.csv), written; and
+//! sweeps and study samples read back, for the figures and the report.
+
+use std::path::Path;
 
 use crate::calibration::ligament::FitReport;
+use crate::error::{Error, Result};
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::statics::sweep::{Control, Sweep};
 use crate::targets::Targets;
@@ -186,4 +190,104 @@ pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
         })
         .collect();
     csv_bytes(&header, rows)
+}
+
+/// The accepted rows of a sweep CSV, by column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepTable {
+    /// Header names.
+    pub columns: Vec<String>,
+    /// Numeric rows (text columns read as NaN).
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl SweepTable {
+    /// Reads a sweep CSV whole, keeping the accepted rows: it must hold `steps` rows (the
+    /// summary's count), each with every column, and an accepted row's numbers must be finite.
+    pub fn from_csv(path: &Path, steps: usize) -> Result<SweepTable> {
+        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
+        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
+        let columns: Vec<String> =
+            reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
+        let accepted =
+            columns.iter().position(|c| c == "accepted").ok_or_else(|| parse("no `accepted` column".into()))?;
+        let mut rows = Vec::new();
+        let mut count = 0;
+        for record in reader.records() {
+            let record = record.map_err(|e| parse(e.to_string()))?;
+            count += 1;
+            let line = record.position().map_or(0, |p| p.line());
+            match record.get(accepted) {
+                Some("true") => {}
+                Some("false") => continue,
+                v => return Err(parse(format!("line {line}: `accepted` = {v:?} is neither true nor false"))),
+            }
+            let row = record
+                .iter()
+                .enumerate()
+                .map(|(i, v)| match v {
+                    _ if SWEEP_TEXT_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
+                    "" if SWEEP_OPTIONAL_COLUMNS.contains(&columns[i].as_str()) => Ok(f64::NAN),
+                    "true" => Ok(1.0),
+                    "false" => Ok(0.0),
+                    _ => v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                        parse(format!(
+                            "line {line}: `{}` = {v:?} is not a finite number in an accepted row",
+                            columns[i]
+                        ))
+                    }),
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        if count != steps {
+            return Err(parse(format!(
+                "{count} rows where its summary.json has {steps} steps: the file is truncated or from another run"
+            )));
+        }
+        Ok(SweepTable { columns, rows })
+    }
+
+    /// A column by name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+impl SweepTable {
+    /// The `ok` rows of a study's samples.csv, by column (message column dropped); the file
+    /// must hold `samples` rows, each with every column, and an `ok` row's numbers be finite.
+    pub fn from_samples(path: &Path, samples: usize) -> Result<SweepTable> {
+        let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
+        let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
+        let all: Vec<String> = reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
+        let keep: Vec<usize> = (0..all.len()).filter(|&i| all[i] != "status" && all[i] != "message").collect();
+        let mut rows = Vec::new();
+        let mut count = 0;
+        for record in reader.records() {
+            let record = record.map_err(|e| parse(e.to_string()))?;
+            count += 1;
+            if record.get(1) != Some("ok") {
+                continue;
+            }
+            let line = record.position().map_or(0, |p| p.line());
+            let row = keep
+                .iter()
+                .map(|&i| {
+                    let v = record.get(i).unwrap_or("");
+                    v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| {
+                        parse(format!("line {line}: `{}` = {v:?} is not a finite number in an `ok` row", all[i]))
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()?;
+            rows.push(row);
+        }
+        if count != samples {
+            return Err(parse(format!(
+                "{count} rows where its summary.json has {samples} samples: the file is truncated or from another run"
+            )));
+        }
+        Ok(SweepTable { columns: keep.iter().map(|&i| all[i].clone()).collect(), rows })
+    }
 }

@@ -19,6 +19,10 @@ pub struct Cable {
     pub tcs: Vector2<f64>,
     /// Slack length at neutral \[mm\] (Eq. 7).
     pub slack_length: f64,
+    /// Out-of-plane offset of the TCS attachment from the TFS one \[mm\], constant under planar
+    /// motion: 0 for the paper's planar cables; for the 3D cable the calibration stands in for,
+    /// its z difference, so that its length is √(l² + depth²) and its sagittal pull f·l/length.
+    pub depth: f64,
     /// The ligament law.
     pub law: Law,
     /// Planar stiffness [A, B].
@@ -28,11 +32,12 @@ pub struct Cable {
 /// What a cable does at one pose.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CableState {
-    /// Length \[mm\].
+    /// Length \[mm\] (in 3D for a cable with a depth).
     pub length: f64,
     /// Strain (length − slack) / slack (Eq. 7).
     pub strain: f64,
-    /// Force magnitude \[N\], zero when slack.
+    /// Magnitude of the force in the sagittal plane \[N\], zero when slack (for a planar cable,
+    /// its whole force).
     pub force: f64,
     /// (Fx, Fy, M) on the TCS [N, N, N·mm].
     pub load: Vector3<f64>,
@@ -63,25 +68,45 @@ impl Cable {
                 return Err(bad(field, v.to_string(), "must be finite and > 0"));
             }
         }
-        Ok(Cable { name: name.to_string(), tfs, tcs, slack_length, law, params })
+        Ok(Cable { name: name.to_string(), tfs, tcs, slack_length, depth: 0.0, law, params })
+    }
+
+    /// The 3D cable between two 3D attachments, moved by planar poses: its slack length is its
+    /// 3D length at neutral, and it pulls the TCS in the plane with the sagittal projection of
+    /// its force. The model that the calibration's planar cable stands in for.
+    pub fn spatial(name: &str, tfs: &[f64; 3], tcs: &[f64; 3], law: Law, params: [f64; 2]) -> Result<Cable> {
+        let mut cable = Cable::new(name, Vector2::new(tfs[0], tfs[1]), Vector2::new(tcs[0], tcs[1]), law, params)?;
+        cable.depth = tcs[2] - tfs[2];
+        cable.slack_length = cable.slack_length.hypot(cable.depth);
+        Ok(cable)
     }
 
     fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
         Span::new(&self.tfs, &self.tcs, pose, rotation)
     }
 
+    /// The cable's own length at a span: the span's, or √(l² + depth²).
+    fn length(&self, span: &Span) -> f64 {
+        if self.depth == 0.0 {
+            span.length
+        } else {
+            span.length.hypot(self.depth)
+        }
+    }
+
     /// Length, strain, force and load at a pose, with `rotation` = R(θ) computed once per pose.
     pub fn state(&self, pose: &Pose, rotation: &Matrix2<f64>) -> CableState {
         let span = self.span(pose, rotation);
-        let strain = (span.length - self.slack_length) / self.slack_length;
-        let force = self.law.force(self.params, strain);
-        CableState { length: span.length, strain, force, load: span.load(force) }
+        let length = self.length(&span);
+        let strain = (length - self.slack_length) / self.slack_length;
+        let force = self.law.force(self.params, strain) * (span.length / length);
+        CableState { length, strain, force, load: span.load(force) }
     }
 
     /// Strain energy \[N·mm\]: slack length times the law's energy per unit length.
     pub fn energy(&self, pose: &Pose, rotation: &Matrix2<f64>) -> f64 {
         let span = self.span(pose, rotation);
-        let strain = (span.length - self.slack_length) / self.slack_length;
+        let strain = (self.length(&span) - self.slack_length) / self.slack_length;
         self.slack_length * self.law.energy(self.params, strain)
     }
 
@@ -98,12 +123,100 @@ impl Cable {
         jac: &mut Matrix3<f64>,
     ) {
         let span = self.span(pose, rotation);
-        let strain = (span.length - self.slack_length) / self.slack_length;
+        let length = self.length(&span);
+        let strain = (length - self.slack_length) / self.slack_length;
         if strain < 0.0 || (strain == 0.0 && !taut_at_kink) {
             return;
         }
         let e = self.law.eval(self.params, strain);
-        *load += span.load(e.force);
-        span.add_load_jacobian(e.force, e.d_strain / self.slack_length, jac);
+        if self.depth == 0.0 {
+            *load += span.load(e.force);
+            span.add_load_jacobian(e.force, e.d_strain / self.slack_length, jac);
+        } else {
+            // The sagittal pull g(l) = f(L) l / L with L = √(l² + h²):
+            // g' = f'(L) (l/L)² + f h² / L³.
+            let c = span.length / length;
+            let g = e.force * c;
+            let dg = e.d_strain / self.slack_length * c * c + e.force * self.depth * self.depth / length.powi(3);
+            *load += span.load(g);
+            span.add_load_jacobian(g, dg, jac);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::atlas::Atlas;
+    use crate::targets::target_point;
+
+    fn literature() -> Atlas {
+        Atlas::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml"))
+            .unwrap()
+    }
+
+    /// Under a translation of the TCS, the 3D cable pulls with the 3D ligament's force projected
+    /// on the plane: what the calibration's targets compute by their own route.
+    #[test]
+    fn a_spatial_cable_pulls_with_the_targets_sagittal_force() {
+        let atlas = literature();
+        let mut checked = 0;
+        for spec in &atlas.ligaments {
+            let cable = Cable::spatial(&spec.name, &spec.tfs, &spec.tcs, Law::Funk, [spec.a, spec.b]).unwrap();
+            for d in [[4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0], [2.5, -1.5], [-3.0, 3.5]] {
+                let pose = Pose::from_q(&Vector3::new(0.0, d[0], d[1]));
+                let state = cable.state(&pose, &pose.rotation());
+                let target = target_point(spec, Law::Funk, &[d[0], d[1], 0.0]);
+                let scale = target.force_3d_sag.abs().max(1.0);
+                assert!(
+                    (state.force - target.force_3d_sag).abs() <= 1e-12 * scale,
+                    "{} at {d:?}: {} vs {}",
+                    spec.name,
+                    state.force,
+                    target.force_3d_sag
+                );
+                assert!((state.strain - target.strain_3d).abs() <= 1e-14, "{} strain", spec.name);
+                checked += usize::from(target.force_3d_sag > 0.0);
+            }
+        }
+        assert!(checked >= 10, "only {checked} taut cases");
+    }
+
+    /// The load Jacobian of a cable with depth, against central differences of its load.
+    #[test]
+    fn a_spatial_cables_jacobian_matches_central_differences() {
+        let cable = Cable::spatial("X", &[1.0, 30.0, 6.0], &[-4.0, 2.5, -3.0], Law::Funk, [2.0, 30.0]).unwrap();
+        let load = |q: &Vector3<f64>| {
+            let pose = Pose::from_q(q);
+            let (mut l, mut j) = (Vector3::zeros(), Matrix3::zeros());
+            cable.accumulate(&pose, &pose.rotation(), true, &mut l, &mut j);
+            (l, j)
+        };
+        for q in [Vector3::new(0.1, 0.5, -3.0), Vector3::new(-0.2, 1.0, -1.5), Vector3::new(0.05, -2.0, -4.0)] {
+            let (l, jac) = load(&q);
+            assert!(l.norm() > 0.0, "taut at {q:?}");
+            for j in 0..3 {
+                let mut dq = Vector3::zeros();
+                dq[j] = 1e-6;
+                let fd = (load(&(q + dq)).0 - load(&(q - dq)).0) / 2e-6;
+                for i in 0..3 {
+                    assert!(
+                        (jac[(i, j)] - fd[i]).abs() < 1e-6 * (1.0 + fd[i].abs()),
+                        "J[{i},{j}] {} vs {}",
+                        jac[(i, j)],
+                        fd[i]
+                    );
+                }
+            }
+        }
+    }
+
+    /// With no depth the spatial constructor is the planar cable, bit for bit.
+    #[test]
+    fn a_cable_in_the_plane_is_the_planar_cable() {
+        let (a, b) = ([1.0, 30.0, 0.0], [-4.0, 2.5, 0.0]);
+        let spatial = Cable::spatial("X", &a, &b, Law::Funk, [2.0, 30.0]).unwrap();
+        let planar = Cable::new("X", Vector2::new(1.0, 30.0), Vector2::new(-4.0, 2.5), Law::Funk, [2.0, 30.0]).unwrap();
+        assert_eq!(spatial, planar);
     }
 }

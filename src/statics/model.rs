@@ -70,22 +70,20 @@ impl PlanarModel {
             .zip(params)
             .map(|(l, p)| Cable::new(&l.name, sagittal(&l.tfs), sagittal(&l.tcs), law, *p))
             .collect::<Result<_>>()?;
-        let contacts = atlas
-            .contacts
+        Ok(PlanarModel { cables, contacts: contacts(atlas)? })
+    }
+
+    /// The model a calibration stands in for: the same planar motion and contact pairs, with
+    /// each ligament as its 3D cable at its literature (A, B), pulling with the sagittal
+    /// projection of its 3D force. Its sweeps measure the planar reduction's error.
+    pub fn parent(atlas: &Atlas, law: Law) -> Result<PlanarModel> {
+        atlas.validate(Path::new("PlanarModel::parent"))?;
+        let cables = atlas
+            .ligaments
             .iter()
-            .map(|c| {
-                Contact::new(
-                    &c.name,
-                    sagittal(&c.tfs_center),
-                    sagittal(&c.tcs_center),
-                    c.tfs_radius,
-                    c.tcs_radius,
-                    c.e,
-                    c.nu,
-                )
-            })
+            .map(|l| Cable::spatial(&l.name, &l.tfs, &l.tcs, law, [l.a, l.b]))
             .collect::<Result<_>>()?;
-        Ok(PlanarModel { cables, contacts })
+        Ok(PlanarModel { cables, contacts: contacts(atlas)? })
     }
 
     /// The planar model of a calibration, with its fitted stiffness.
@@ -149,6 +147,25 @@ impl PlanarModel {
             contacts: self.contacts.iter().map(|c| c.state(&pose, &rotation)).collect(),
         }
     }
+}
+
+/// The atlas's Hertz pairs, their centres projected on the sagittal plane.
+fn contacts(atlas: &Atlas) -> Result<Vec<Contact>> {
+    atlas
+        .contacts
+        .iter()
+        .map(|c| {
+            Contact::new(
+                &c.name,
+                sagittal(&c.tfs_center),
+                sagittal(&c.tcs_center),
+                c.tfs_radius,
+                c.tcs_radius,
+                c.e,
+                c.nu,
+            )
+        })
+        .collect()
 }
 
 /// The tangent stiffness at q: the Hessian of the elastic energy in q = (θ, px, py), rows and
