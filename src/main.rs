@@ -12,6 +12,7 @@ use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::reduction::parent_sweeps;
 use talus::experiment::{run_experiment, Experiment, Loading};
+use talus::export::measured::{Measured, MEASURED_CSV};
 use talus::export::{tables, text, write_experiment, write_osim};
 use talus::geometry::atlas::Atlas;
 use talus::geometry::osim::{import_atlas, ImportOptions};
@@ -258,9 +259,25 @@ enum Command {
     /// SIM_parent.csv files that `talus run` wrote; writes figures/*.svg and figures/*.png and report.md. Nothing is
     /// recomputed but the continuous force-displacement curves of the Fig. 3 analogues and the
     /// report's strains of ligaments with short sagittal projections (both from fitted.json).
+    ///
+    /// With --measured FILE.csv, a user's measurements are drawn beside the model and the
+    /// report gives their RMS difference; the file is kept in the folder as measured.csv, so
+    /// that a later `talus plot` draws it again. Its format: a header, then one row per
+    /// measured load; the first column `m_ext_nm` (the external moment in N*m, negative in
+    /// dorsiflexion), then any of `theta_deg` (the angle, negative in dorsiflexion),
+    /// `force_<LIG>_n` for the folder's ligaments and `contact_force_n`. An empty cell is a
+    /// quantity not measured at that load; every other cell must be a finite number. The model
+    /// is interpolated linearly between its accepted steps at each measured load.
     Plot {
         /// A folder written by `talus run`.
         results: PathBuf,
+        /// A CSV of measurements to draw beside the model (see above).
+        #[arg(long, value_name = "FILE.csv")]
+        measured: Option<PathBuf>,
+        /// The simulation to compare the measurements with [default: the one whose load range
+        /// holds the most measured loads].
+        #[arg(long, value_name = "SIM")]
+        simulation: Option<String>,
     },
     /// Export a fitted model as OpenSim models: the planar model and the 3D model behind it.
     ///
@@ -429,9 +446,21 @@ fn run() -> anyhow::Result<()> {
             batch_command(&atlases, experiment.as_deref(), &out, reuse(false, force))
         }
         Command::Identify { file, out, force } => identify_command(&file, out, reuse(false, force)),
-        Command::Plot { results } => {
-            let job = Job::reopen(&results, "run", &["figures/", "report.md"])?;
-            let figures = talus::export::plot(&results)?;
+        Command::Plot { results, measured, simulation } => {
+            let job = Job::reopen(&results, "run", &["figures/", "report.md", MEASURED_CSV])?;
+            if let Some(file) = &measured {
+                // Validated before it replaces the folder's copy.
+                let summary = talus::export::read_summary(&results)?;
+                let names: Vec<String> = summary
+                    .simulations
+                    .first()
+                    .map(|s| s.ligaments.iter().map(|l| l.name.clone()).collect())
+                    .unwrap_or_default();
+                Measured::from_csv(file, &names)?.simulation(&summary, simulation.as_deref())?;
+                let bytes = talus::io::read_bytes(file, "measurement CSV")?;
+                talus::io::write_atomic(&results.join(MEASURED_CSV), &bytes)?;
+            }
+            let figures = talus::export::plot(&results, simulation.as_deref())?;
             job.finish()?;
             for f in &figures {
                 println!("{}/figures/{}.{{svg,png}}: {}", results.display(), f.stem, f.caption);

@@ -287,3 +287,77 @@ fn the_report_compares_the_planar_model_with_its_3d_cable_parent() {
     assert!(report.contains("| sim2 | 51 | -24.49 / -24.48 deg | 32.12 / 32.15 deg |"), "{report}");
     assert!(out.join("figures/reduction_sim2.svg").is_file());
 }
+
+/// A user's measurements beside the model: a θ–M curve offset from sim2's by 0.25° at its own
+/// loads has an RMS difference of 0.25° (whatever the model), a load beyond the sweep is
+/// counted and left out, the copy kept in the folder is drawn again by a plain `talus plot`,
+/// and a malformed file is refused with its line and column, leaving the folder as it was.
+#[test]
+fn plot_overlays_measured_data_and_reports_its_rms_difference() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    run_paper(&out);
+    let mut r = csv::Reader::from_path(out.join("sim2.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let (m, t, f) = (
+        h.iter().position(|c| c == "m_ext_nm").unwrap(),
+        h.iter().position(|c| c == "theta_deg").unwrap(),
+        h.iter().position(|c| c == "force_PTT_n").unwrap(),
+    );
+    let mut text = "m_ext_nm,theta_deg,force_PTT_n\n".to_string();
+    for (k, rec) in r.records().enumerate() {
+        let rec = rec.unwrap();
+        if k % 5 == 0 {
+            let theta: f64 = rec[t].parse().unwrap();
+            let force = if k % 10 == 0 { rec[f].to_string() } else { String::new() };
+            text.push_str(&format!("{},{},{force}\n", &rec[m], theta + 0.25));
+        }
+    }
+    text.push_str("7.5,40,\n");
+    let measured = dir.path().join("cadaver.csv");
+    std::fs::write(&measured, &text).unwrap();
+    let plot =
+        |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_talus")).arg("plot").arg(&out).args(args).output().unwrap();
+    let o = plot(&["--measured", measured.to_str().unwrap(), "--simulation", "sim2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let row = |report: &str, column: &str| -> Vec<String> {
+        let line =
+            report.lines().find(|l| l.starts_with(&format!("| {column} |"))).unwrap_or_else(|| panic!("{report}"));
+        line.split('|').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect()
+    };
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert_eq!(row(&report, "theta_deg"), ["theta_deg", "11", "1", "0.250 deg", "0.250 deg"]);
+    assert_eq!(row(&report, "force_PTT_n"), ["force_PTT_n", "6", "0", "0.000 N", "0.000 N"]);
+    assert!(
+        out.join("figures/measured_theta_sim2.svg").is_file() && out.join("figures/measured_forces_sim2.svg").is_file()
+    );
+    assert_eq!(std::fs::read_to_string(out.join("measured.csv")).unwrap(), text);
+    // Without --simulation: the one whose range holds most measured loads (sim2 and sim3 hold
+    // 11 of 12, sim1 3), the first of equals.
+    let o = plot(&[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(out.join("report.md"))
+        .unwrap()
+        .contains("`measured.csv` (kept in this folder by `talus plot --measured`) against sim2:"));
+    let beyond = dir.path().join("beyond.csv");
+    std::fs::write(
+        &beyond,
+        "m_ext_nm,theta_deg
+9,50
+",
+    )
+    .unwrap();
+    let o = plot(&["--measured", beyond.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no simulation's loads reach it") && err.contains("--simulation"),
+        "{err}"
+    );
+    // A malformed file is refused before it replaces the kept copy.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "m_ext_nm,theta_deg\n1,2\n2,abc\n").unwrap();
+    let o = plot(&["--measured", bad.to_str().unwrap(), "--simulation", "sim2"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bad.csv") && err.contains("line 3: `theta_deg` = \"abc\""), "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("measured.csv")).unwrap(), text);
+}

@@ -10,6 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::glyphs::Raster;
+use super::measured::Overlay;
 use super::report::FigureFile;
 use super::tables::SweepTable;
 use super::{read_summary, write_atomic};
@@ -578,7 +579,7 @@ fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
 }
 
 /// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.
-pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
+pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
     let summary = read_summary(dir)?;
     let out = dir.join("figures");
     let mut figures = Vec::new();
@@ -735,6 +736,65 @@ pub fn draw_all(dir: &Path) -> Result<Vec<FigureFile>> {
             "",
             format!("angular displacement vs external moment of {} on the planar model and on the model it stands in for: the same motion and contacts with the 3D ligaments projected on the plane", s.name),
         )?;
+    }
+    // The user's measurements beside the simulation they are compared with.
+    if let Some(o) = measured {
+        let j = summary.simulations.iter().position(|s| s.name == o.simulation).unwrap_or(0);
+        let model =
+            |c: &str| xy(&o.table.column("m_ext_nm").unwrap_or_default(), &o.table.column(c).unwrap_or_default());
+        let dots = |label: String, color: RGBColor, points: Vec<(f64, f64)>| Series {
+            stroke: Stroke::None,
+            markers: true,
+            ..curve(&label, color, points)
+        };
+        let file = o.measured.path.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned());
+        if o.measured.columns.iter().any(|c| c == "theta_deg") {
+            let chart = LineChart {
+                title: format!("Measured and modelled Δθ vs M_ext — {}", o.simulation),
+                x_label: M_LABEL.into(),
+                y_label: THETA_LABEL.into(),
+                series: vec![
+                    simulation_curve(j, &o.simulation, model("theta_deg")),
+                    dots(format!("measured ({file})"), RGBColor(30, 30, 30), o.measured.series("theta_deg")),
+                ],
+                note: None,
+            };
+            let stem = format!("measured_theta_{}", o.simulation);
+            add(
+                &|| save(&chart, &out, &stem),
+                stem.clone(),
+                "",
+                format!("the measured angle beside {}'s", o.simulation),
+            )?;
+        }
+        let forces: Vec<&String> =
+            o.measured.columns.iter().filter(|c| c.starts_with("force_") || *c == "contact_force_n").collect();
+        if !forces.is_empty() {
+            let mut series = Vec::new();
+            for c in forces {
+                let (label, color, dashed) = match c.strip_prefix("force_").and_then(|n| n.strip_suffix("_n")) {
+                    Some(n) => (n.to_string(), ligament_color(names.iter().position(|x| x == n).unwrap_or(0)), false),
+                    None => ("con.".to_string(), BLACK, true),
+                };
+                let line = curve(&label, color, model(c));
+                series.push(if dashed { Series { stroke: Stroke::Dashed, ..line } } else { line });
+                series.push(dots(format!("{label} measured"), color, o.measured.series(c)));
+            }
+            let chart = LineChart {
+                title: format!("Measured and modelled forces — {}", o.simulation),
+                x_label: M_LABEL.into(),
+                y_label: "force [N]".into(),
+                series,
+                note: None,
+            };
+            let stem = format!("measured_forces_{}", o.simulation);
+            add(
+                &|| save(&chart, &out, &stem),
+                stem.clone(),
+                "",
+                format!("the measured forces beside {}'s", o.simulation),
+            )?;
+        }
     }
     // The model in the sagittal plane at the extreme loads of the widest sweep of each calibration.
     let mut drawn: Vec<String> = Vec::new();

@@ -5,6 +5,7 @@ pub mod batch;
 pub mod figures;
 #[cfg(feature = "plots")]
 pub mod glyphs;
+pub mod measured;
 pub mod osim;
 pub mod reduction;
 pub mod report;
@@ -54,7 +55,7 @@ pub fn write_experiment(
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
     if figures {
-        plot(out)?;
+        plot(out, None)?;
     }
     Ok(summary)
 }
@@ -76,17 +77,21 @@ pub fn read_summary(dir: &Path) -> Result<Summary> {
     serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
 }
 
-/// Draws the figures and writes report.md of a results folder from its files.
+/// Draws the figures and writes report.md of a results folder from its files, with its
+/// measurements (`measured.csv`, if any) against `simulation` (default: the first that spans
+/// them).
 #[cfg(feature = "plots")]
-pub fn plot(dir: &Path) -> Result<Vec<report::FigureFile>> {
-    let figures = figures::draw_all(dir)?;
-    report::write_report(dir, &read_summary(dir)?, &figures)?;
+pub fn plot(dir: &Path, simulation: Option<&str>) -> Result<Vec<report::FigureFile>> {
+    let summary = read_summary(dir)?;
+    let overlay = measured::Overlay::load(dir, &summary, simulation)?;
+    let figures = figures::draw_all(dir, overlay.as_ref())?;
+    report::write_report(dir, &summary, &figures, overlay.as_ref())?;
     Ok(figures)
 }
 
 /// Without the `plots` feature there are no figures to draw: an error that says so.
 #[cfg(not(feature = "plots"))]
-pub fn plot(dir: &Path) -> Result<Vec<report::FigureFile>> {
+pub fn plot(dir: &Path, _simulation: Option<&str>) -> Result<Vec<report::FigureFile>> {
     Err(Error::invalid(
         dir,
         "figures",

@@ -136,7 +136,12 @@ pub fn rms_relative(summary: &Summary) -> (f64, usize) {
 }
 
 /// Writes report.md in `dir` for a summary and its figures.
-pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Result<()> {
+pub fn write_report(
+    dir: &Path,
+    summary: &Summary,
+    figures: &[FigureFile],
+    measured: Option<&super::measured::Overlay>,
+) -> Result<()> {
     let mut md = String::new();
     let _ = writeln!(md, "# talus and Borucka & Ciszkiewicz (2019), side by side\n");
     let _ = writeln!(
@@ -238,6 +243,9 @@ pub fn write_report(dir: &Path, summary: &Summary, figures: &[FigureFile]) -> Re
     }
     let _ = writeln!(md);
     super::reduction::section(&mut md, &super::reduction::reductions(dir, summary)?, summary.simulations.len());
+    if let Some(m) = measured {
+        m.section(&mut md);
+    }
     let _ = writeln!(md, "## Figures\n");
     for f in figures {
         let paper = if f.paper.is_empty() { String::new() } else { format!("{} analogue: ", f.paper) };
