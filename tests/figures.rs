@@ -361,3 +361,23 @@ fn plot_overlays_measured_data_and_reports_its_rms_difference() {
     assert!(!o.status.success() && err.contains("bad.csv") && err.contains("line 3: `theta_deg` = \"abc\""), "{err}");
     assert_eq!(std::fs::read_to_string(out.join("measured.csv")).unwrap(), text);
 }
+
+/// A report for any experiment: the angle-controlled one is titled by its own name, leaves the
+/// paper's table out and says why, and keeps the sections derived from its own data.
+#[test]
+fn a_report_of_another_experiment_is_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("angle");
+    let o = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .args(["run", "experiments/angle_sim2.toml", "--out", out.to_str().unwrap()])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.starts_with("# talus report: experiment `angle_sim2`\n"), "{report}");
+    assert!(!report.contains("Section 3, number by number") && !report.contains("| #2 "), "{report}");
+    assert!(report.contains("this one differs, as it has no simulation `sim1`."), "{report}");
+    assert!(report.contains("| sim2_angle | 56 |"), "{report}");
+    assert!(report.contains("- ATF: 4.06 mm on the plane of 20.78 mm in 3D;"), "{report}");
+}

@@ -135,26 +135,45 @@ pub fn rms_relative(summary: &Summary) -> (f64, usize) {
     ((d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt(), d.len())
 }
 
-/// Writes report.md in `dir` for a summary and its figures.
-pub fn write_report(
-    dir: &Path,
-    summary: &Summary,
-    figures: &[FigureFile],
-    measured: Option<&super::measured::Overlay>,
-) -> Result<()> {
-    let mut md = String::new();
-    let _ = writeln!(md, "# talus and Borucka & Ciszkiewicz (2019), side by side\n");
-    let _ = writeln!(
-        md,
-        "Experiment `{}`, law `{}`, atlas `{}`, talus {}. Written by `talus run` (or `talus plot`); \
-         every talus number below comes from `summary.json` in this folder.\n",
-        summary.experiment, summary.law, summary.atlas, summary.talus_version
-    );
+/// Whether a summary is the paper's experiment: simulations named sim1, sim2 and sim3 under
+/// moment control, from −0.2 to 0.2 N·m, −5 to 5 and −5 to 5 in 51 steps each, sim1 and sim2
+/// on the experiment's own atlas and sim3 on a modified one (calibrated anew). Err says what
+/// differs.
+pub fn paper_experiment(summary: &Summary) -> std::result::Result<(), String> {
+    for (name, half, modified) in [("sim1", 0.2, false), ("sim2", 5.0, false), ("sim3", 5.0, true)] {
+        let Some(s) = summary.simulations.iter().find(|s| s.name == name) else {
+            return Err(format!("it has no simulation `{name}`"));
+        };
+        let range = s.prescribed_range();
+        if range != (Control::Moment, -half, half) || s.steps != 51 {
+            return Err(format!(
+                "its `{name}` prescribes {} {} .. {} in {} steps, where the paper's runs −{half} .. {half} N·m in 51",
+                if range.0 == Control::Angle { "angles" } else { "moments" },
+                range.1,
+                range.2,
+                s.steps
+            ));
+        }
+        if (s.calibration != "base") != modified {
+            return Err(format!(
+                "its `{name}` {} the atlas, where the paper's {}",
+                if modified { "does not modify" } else { "modifies" },
+                if modified { "moves PTT's TFS attachment" } else { "does not" }
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The paper's Section 3 table, row by row, with a footnote for each row that is no number.
+fn paper_table(md: &mut String, summary: &Summary) {
     let _ = writeln!(md, "## Section 3, number by number\n");
     let _ = writeln!(md, "| quantity | paper | talus | relative difference |\n|---|---:|---:|---:|");
     let sim = |name: &str| summary.simulations.iter().find(|s| s.name == name);
+    let mut missing = false;
     for p in &section3() {
         let talus = p.talus(&summary.simulations);
+        missing |= talus.is_none();
         let (paper, diff) = match (p.relation, talus) {
             ('<', Some(v)) => (
                 format!("< {:.2}", p.value),
@@ -168,8 +187,8 @@ pub fn write_report(
             (_, Some(v)) => (format!("{:.2}", p.value), format!("{:+.1} %", 100.0 * (v / p.value - 1.0))),
             (_, None) => (format!("{:.2}", p.value), "—".into()),
         };
-        let _ =
-            writeln!(md, "| {} | {} | {} | {} |", p.text, paper, talus.map_or("—".into(), |v| format!("{v:.2}")), diff);
+        let value = talus.map_or("— (b)".into(), |v| format!("{v:.2}"));
+        let _ = writeln!(md, "| {} | {} | {} | {} |", p.text, paper, value, diff);
     }
     let mut footnotes = Vec::new();
     if let (Some(s2), Some(s3)) = (sim("sim2"), sim("sim3")) {
@@ -199,11 +218,50 @@ pub fn write_report(
             );
         }
     }
+    if missing {
+        footnotes.push(
+            "(b) talus has no value: the step at that extreme load was not accepted (see Simulations), so the range \
+             or peak it bounds is not reported."
+                .to_string(),
+        );
+    }
     for f in &footnotes {
         let _ = writeln!(md, "\n{f}");
     }
     let (rms, count) = rms_relative(summary);
     let _ = writeln!(md, "\nRMS of the relative differences over the {count} reported values: {:.1} %.", 100.0 * rms);
+}
+
+/// Writes report.md in `dir` for a summary and its figures.
+pub fn write_report(
+    dir: &Path,
+    summary: &Summary,
+    figures: &[FigureFile],
+    measured: Option<&super::measured::Overlay>,
+) -> Result<()> {
+    let mut md = String::new();
+    let paper = paper_experiment(summary);
+    let title = match paper {
+        Ok(()) => "talus and Borucka & Ciszkiewicz (2019), side by side".to_string(),
+        Err(_) => format!("talus report: experiment `{}`", summary.experiment),
+    };
+    let _ = writeln!(md, "# {title}\n");
+    let _ = writeln!(
+        md,
+        "Experiment `{}`, law `{}`, atlas `{}`, talus {}. Written by `talus run` (or `talus plot`); \
+         every talus number below comes from the files in this folder.\n",
+        summary.experiment, summary.law, summary.atlas, summary.talus_version
+    );
+    match paper {
+        Ok(()) => paper_table(&mut md, summary),
+        Err(why) => {
+            let _ = writeln!(
+                md,
+                "The paper's Section 3 table is given only for the paper's experiment (simulations sim1 at \
+                 ±0.2 N·m, sim2 and sim3 at ±5 N·m in 51 steps, sim3 on a modified atlas): this one differs, as {why}."
+            );
+        }
+    }
     // Where this run's atlas comes from, in its own words (the paper's geometry is unpublished).
     let fitted = FittedModel::from_file(&dir.join("fitted.json")).ok();
     let source = fitted
@@ -257,6 +315,28 @@ pub fn write_report(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_paper_experiment_is_recognised_by_its_simulations() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/paper/summary.json");
+        let summary: Summary = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        assert_eq!(paper_experiment(&summary), Ok(()));
+        let mut other = summary.clone();
+        other.simulations[1].steps = 41;
+        assert_eq!(
+            paper_experiment(&other),
+            Err("its `sim2` prescribes moments -5 .. 5 in 41 steps, where the paper's runs −5 .. 5 N·m in 51".into())
+        );
+        let mut other = summary.clone();
+        other.simulations[2].calibration = "base".into();
+        assert_eq!(
+            paper_experiment(&other),
+            Err("its `sim3` does not modify the atlas, where the paper's moves PTT's TFS attachment".into())
+        );
+        let mut other = summary;
+        other.simulations.remove(0);
+        assert_eq!(paper_experiment(&other), Err("it has no simulation `sim1`".into()));
+    }
 
     #[test]
     fn every_row_of_section3_names_an_output_of_the_paper_experiment() {
