@@ -227,7 +227,11 @@ fn draw_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, c: &LineChart) 
                 Stroke::None => {}
             }
         }
-        chart.draw_series(exits.iter().map(|&p| TriangleMarker::new(p, 5, s.color.filled()))).map_err(e)?;
+        // Just inside the axes, so that the marker does not reach the caption above them.
+        let inset = |y: f64| y + 0.025 * (y1 - y0) * if y >= y1 { -1.0 } else { 1.0 };
+        chart
+            .draw_series(exits.iter().map(|&(x, y)| TriangleMarker::new((x, inset(y)), 5, s.color.filled())))
+            .map_err(e)?;
         let anno = chart
             .draw_series(pts.iter().filter(|_| s.markers).map(|&p| Circle::new(p, 4, s.color.filled())))
             .map_err(e)?;

@@ -147,40 +147,6 @@ impl Cable {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::atlas::Atlas;
-    use crate::targets::target_point;
-
-    fn literature() -> Atlas {
-        Atlas::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml"))
-            .unwrap()
-    }
-
-    /// Under a translation of the TCS, the 3D cable pulls with the 3D ligament's force projected
-    /// on the plane: what the calibration's targets compute by their own route.
-    #[test]
-    fn a_spatial_cable_pulls_with_the_targets_sagittal_force() {
-        let atlas = literature();
-        let mut checked = 0;
-        for spec in &atlas.ligaments {
-            let cable = Cable::spatial(&spec.name, &spec.tfs, &spec.tcs, Law::Funk, [spec.a, spec.b]).unwrap();
-            for d in [[4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0], [2.5, -1.5], [-3.0, 3.5]] {
-                let pose = Pose::from_q(&Vector3::new(0.0, d[0], d[1]));
-                let state = cable.state(&pose, &pose.rotation());
-                let target = target_point(spec, Law::Funk, &[d[0], d[1], 0.0]);
-                let scale = target.force_3d_sag.abs().max(1.0);
-                assert!(
-                    (state.force - target.force_3d_sag).abs() <= 1e-12 * scale,
-                    "{} at {d:?}: {} vs {}",
-                    spec.name,
-                    state.force,
-                    target.force_3d_sag
-                );
-                assert!((state.strain - target.strain_3d).abs() <= 1e-14, "{} strain", spec.name);
-                checked += usize::from(target.force_3d_sag > 0.0);
-            }
-        }
-        assert!(checked >= 10, "only {checked} taut cases");
-    }
 
     /// The load Jacobian of a cable with depth, against central differences of its load.
     #[test]
@@ -195,19 +161,7 @@ mod tests {
         for q in [Vector3::new(0.1, 0.5, -3.0), Vector3::new(-0.2, 1.0, -1.5), Vector3::new(0.05, -2.0, -4.0)] {
             let (l, jac) = load(&q);
             assert!(l.norm() > 0.0, "taut at {q:?}");
-            for j in 0..3 {
-                let mut dq = Vector3::zeros();
-                dq[j] = 1e-6;
-                let fd = (load(&(q + dq)).0 - load(&(q - dq)).0) / 2e-6;
-                for i in 0..3 {
-                    assert!(
-                        (jac[(i, j)] - fd[i]).abs() < 1e-6 * (1.0 + fd[i].abs()),
-                        "J[{i},{j}] {} vs {}",
-                        jac[(i, j)],
-                        fd[i]
-                    );
-                }
-            }
+            super::super::span::assert_jacobian_matches(&jac, &q, |q| load(q).0);
         }
     }
 

@@ -70,6 +70,29 @@ impl Span {
     }
 }
 
+/// Asserts that `jac` is the Jacobian of `load` at q, against central differences (step 1e-6,
+/// tolerance 1e-6 relative): for the tests of every element that adds a load.
+#[cfg(test)]
+pub(crate) fn assert_jacobian_matches(
+    jac: &Matrix3<f64>,
+    q: &Vector3<f64>,
+    load: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+) {
+    for j in 0..3 {
+        let mut dq = Vector3::zeros();
+        dq[j] = 1e-6;
+        let fd = (load(&(q + dq)) - load(&(q - dq))) / 2e-6;
+        for i in 0..3 {
+            assert!(
+                (jac[(i, j)] - fd[i]).abs() < 1e-6 * (1.0 + fd[i].abs()),
+                "J[{i},{j}] {} vs {}",
+                jac[(i, j)],
+                fd[i]
+            );
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -90,18 +113,6 @@ mod tests {
         let mut jac = Matrix3::identity();
         span.add_load_jacobian(k * (span.length - l0), k, &mut jac);
         jac -= Matrix3::identity();
-        for j in 0..3 {
-            let mut dq = Vector3::zeros();
-            dq[j] = 1e-6;
-            let fd = (load_at(&(q + dq), &a, &b_local, k, l0) - load_at(&(q - dq), &a, &b_local, k, l0)) / 2e-6;
-            for i in 0..3 {
-                assert!(
-                    (jac[(i, j)] - fd[i]).abs() < 1e-6 * (1.0 + fd[i].abs()),
-                    "J[{i},{j}] {} vs {}",
-                    jac[(i, j)],
-                    fd[i]
-                );
-            }
-        }
+        assert_jacobian_matches(&jac, &q, |q| load_at(q, &a, &b_local, k, l0));
     }
 }

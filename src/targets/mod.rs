@@ -105,6 +105,37 @@ impl Targets {
 mod tests {
     use super::*;
 
+    /// Under a translation of the TCS, the 3D cable pulls with the 3D ligament's force projected
+    /// on the plane: what the calibration's targets compute by their own route.
+    #[test]
+    fn a_spatial_cable_pulls_with_the_targets_sagittal_force() {
+        let atlas =
+            Atlas::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml"))
+                .unwrap();
+        let mut checked = 0;
+        for spec in &atlas.ligaments {
+            let cable =
+                crate::model::cable::Cable::spatial(&spec.name, &spec.tfs, &spec.tcs, Law::Funk, [spec.a, spec.b])
+                    .unwrap();
+            for d in [[4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0], [2.5, -1.5], [-3.0, 3.5]] {
+                let pose = crate::geometry::pose::Pose::from_q(&nalgebra::Vector3::new(0.0, d[0], d[1]));
+                let state = cable.state(&pose, &pose.rotation());
+                let target = target_point(spec, Law::Funk, &[d[0], d[1], 0.0]);
+                let scale = target.force_3d_sag.abs().max(1.0);
+                assert!(
+                    (state.force - target.force_3d_sag).abs() <= 1e-12 * scale,
+                    "{} at {d:?}: {} vs {}",
+                    spec.name,
+                    state.force,
+                    target.force_3d_sag
+                );
+                assert!((state.strain - target.strain_3d).abs() <= 1e-14, "{} strain", spec.name);
+                checked += usize::from(target.force_3d_sag > 0.0);
+            }
+        }
+        assert!(checked >= 10, "only {checked} taut cases");
+    }
+
     fn spec(tfs: [f64; 3], tcs: [f64; 3]) -> LigamentSpec {
         LigamentSpec { name: "L".into(), tfs, tcs, a: 2.0, b: 10.0, source: String::new() }
     }
