@@ -620,7 +620,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
         let theta = t.column("theta_deg").unwrap_or_default();
         let title = if s.description.is_empty() { s.name.clone() } else { s.description.clone() };
         let chart = LineChart {
-            title: format!("Δθ vs M_ext — {title}"),
+            title: format!("Δθ vs Mₑₓₜ — {title}"),
             x_label: M_LABEL.into(),
             y_label: THETA_LABEL.into(),
             series: vec![Series { markers: true, ..simulation_curve(j, &s.name, xy(&m, &theta)) }],
@@ -697,7 +697,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             .collect();
         let label: Vec<&str> = group.iter().map(|&j| summary.simulations[j].name.as_str()).collect();
         let chart = LineChart {
-            title: format!("Δθ vs M_ext — {}", label.join(" and ")),
+            title: format!("Δθ vs Mₑₓₜ — {}", label.join(" and ")),
             x_label: M_LABEL.into(),
             y_label: THETA_LABEL.into(),
             series,
@@ -754,7 +754,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
         let file = o.measured.path.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned());
         if o.measured.columns.iter().any(|c| c == "theta_deg") {
             let chart = LineChart {
-                title: format!("Measured and modelled Δθ vs M_ext — {}", o.simulation),
+                title: format!("Measured and modelled Δθ vs Mₑₓₜ — {}", o.simulation),
                 x_label: M_LABEL.into(),
                 y_label: THETA_LABEL.into(),
                 series: vec![

@@ -50,7 +50,7 @@ pub fn text_width(text: &str, size: f64) -> f64 {
     f64::from(layout(text, size).1)
 }
 
-/// A bitmap backend whose text is drawn by [`layout`], anchored as the SVG anchors it.
+/// A bitmap backend whose text is set glyph by glyph on the font's baseline, anchored as the SVG anchors it.
 pub struct Raster<'a>(pub BitMapBackend<'a>);
 
 impl DrawingBackend for Raster<'_> {
