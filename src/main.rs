@@ -12,7 +12,7 @@ use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::reduction::parent_sweeps;
 use talus::experiment::{run_experiment, Experiment, Loading};
-use talus::export::measured::{Measured, MEASURED_CSV};
+use talus::export::measured::{ligament_names, Measured, MEASURED_CSV};
 use talus::export::{tables, text, write_experiment, write_osim};
 use talus::geometry::atlas::Atlas;
 use talus::geometry::osim::{import_atlas, ImportOptions};
@@ -451,12 +451,7 @@ fn run() -> anyhow::Result<()> {
             if let Some(file) = &measured {
                 // Validated before it replaces the folder's copy.
                 let summary = talus::export::read_summary(&results)?;
-                let names: Vec<String> = summary
-                    .simulations
-                    .first()
-                    .map(|s| s.ligaments.iter().map(|l| l.name.clone()).collect())
-                    .unwrap_or_default();
-                Measured::from_csv(file, &names)?.simulation(&summary, simulation.as_deref())?;
+                Measured::from_csv(file, &ligament_names(&summary))?.simulation(&summary, simulation.as_deref())?;
                 let bytes = talus::io::read_bytes(file, "measurement CSV")?;
                 talus::io::write_atomic(&results.join(MEASURED_CSV), &bytes)?;
             }

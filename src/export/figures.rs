@@ -392,12 +392,16 @@ fn target_figure(fitted: &FittedModel, index: usize) -> Grid {
             let reach = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             let unit = [d[0] / reach, d[1] / reach, d[2] / reach];
             let samples: Vec<f64> = (0..=80).map(|k| reach * k as f64 / 80.0).collect();
-            let at = |s: f64| target_point(spec, law, &[unit[0] * s, unit[1] * s, unit[2] * s]);
+            // The targets' 3D and planar state at each sample, computed once for the three curves.
+            let states: Vec<_> = samples
+                .iter()
+                .map(|&s| (s, target_point(spec, law, &[unit[0] * s, unit[1] * s, unit[2] * s])))
+                .collect();
             let planar = |params: [f64; 2]| -> Vec<(f64, f64)> {
-                samples.iter().map(|&s| (s, law.force(params, at(s).strain_2d))).collect()
+                states.iter().map(|(s, p)| (*s, law.force(params, p.strain_2d))).collect()
             };
-            let target = at(reach);
-            let sag: Vec<(f64, f64)> = samples.iter().map(|&s| (s, at(s).force_3d_sag)).collect();
+            let target = &states.last().expect("81 samples").1;
+            let sag: Vec<(f64, f64)> = states.iter().map(|(s, p)| (*s, p.force_3d_sag)).collect();
             let fitted_curve = planar([fit.a, fit.b]);
             let literature = planar([spec.a, spec.b]);
             let shown_max = sag.iter().chain(&fitted_curve).map(|p| p.1).fold(target.force_3d_sag, f64::max);

@@ -152,18 +152,33 @@ pub struct Comparison {
     pub max_abs: f64,
 }
 
-/// The model's value of `column` at load `m`, interpolated linearly between its accepted
-/// steps (sorted by load); None outside them.
-pub fn model_at(table: &SweepTable, column: &str, m: f64) -> Option<f64> {
-    let (ms, vs) = (table.column("m_ext_nm")?, table.column(column)?);
-    let mut pts: Vec<(f64, f64)> = ms.into_iter().zip(vs).collect();
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let k = pts.partition_point(|p| p.0 < m);
-    match (k.checked_sub(1).map(|i| pts[i]), pts.get(k)) {
-        (_, Some(&(x, y))) if x == m => Some(y),
-        (Some((x0, y0)), Some(&(x1, y1))) => Some(y0 + (y1 - y0) * (m - x0) / (x1 - x0)),
-        _ => None,
+/// A model curve of one column against the load, sorted by load, for [`ModelCurve::at`].
+pub struct ModelCurve(Vec<(f64, f64)>);
+
+impl ModelCurve {
+    /// `column` of the table's accepted steps against `m_ext_nm`; None if either is missing.
+    pub fn of(table: &SweepTable, column: &str) -> Option<ModelCurve> {
+        let (ms, vs) = (table.column("m_ext_nm")?, table.column(column)?);
+        let mut pts: Vec<(f64, f64)> = ms.into_iter().zip(vs).collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Some(ModelCurve(pts))
     }
+
+    /// The value at load `m`, interpolated linearly between the steps; None outside them.
+    pub fn at(&self, m: f64) -> Option<f64> {
+        let pts = &self.0;
+        let k = pts.partition_point(|p| p.0 < m);
+        match (k.checked_sub(1).map(|i| pts[i]), pts.get(k)) {
+            (_, Some(&(x, y))) if x == m => Some(y),
+            (Some((x0, y0)), Some(&(x1, y1))) => Some(y0 + (y1 - y0) * (m - x0) / (x1 - x0)),
+            _ => None,
+        }
+    }
+}
+
+/// The folder's ligament names, as its summary lists them: the columns a measurement may have.
+pub fn ligament_names(summary: &Summary) -> Vec<String> {
+    summary.simulations.first().map(|s| s.ligaments.iter().map(|l| l.name.clone()).collect()).unwrap_or_default()
 }
 
 /// Every measured column against the simulation's table.
@@ -173,7 +188,8 @@ pub fn compare(measured: &Measured, table: &SweepTable) -> Vec<Comparison> {
         .iter()
         .map(|c| {
             let points = measured.series(c);
-            let d: Vec<f64> = points.iter().filter_map(|&(m, y)| model_at(table, c, m).map(|v| v - y)).collect();
+            let curve = ModelCurve::of(table, c);
+            let d: Vec<f64> = points.iter().filter_map(|&(m, y)| curve.as_ref()?.at(m).map(|v| v - y)).collect();
             Comparison {
                 column: c.clone(),
                 compared: d.len(),
@@ -207,12 +223,7 @@ impl Overlay {
         if !path.is_file() {
             return Ok(None);
         }
-        let ligaments: Vec<String> = summary
-            .simulations
-            .first()
-            .map(|s| s.ligaments.iter().map(|l| l.name.clone()).collect())
-            .unwrap_or_default();
-        let measured = Measured::from_csv(&path, &ligaments)?;
+        let measured = Measured::from_csv(&path, &ligament_names(summary))?;
         let simulation = measured.simulation(summary, simulation)?;
         let steps = summary.simulations.iter().find(|s| s.name == simulation).map_or(0, |s| s.steps);
         let table = SweepTable::from_csv(&dir.join(format!("{simulation}.csv")), steps)?;
@@ -301,10 +312,12 @@ mod tests {
             columns: vec!["m_ext_nm".into(), "theta_deg".into()],
             rows: vec![vec![1.0, 10.0], vec![-1.0, -10.0], vec![0.0, 0.0]],
         };
-        assert_eq!(model_at(&t, "theta_deg", 0.5), Some(5.0));
-        assert_eq!(model_at(&t, "theta_deg", -1.0), Some(-10.0));
-        assert_eq!(model_at(&t, "theta_deg", 1.0), Some(10.0));
-        assert_eq!(model_at(&t, "theta_deg", 1.5), None);
+        let curve = ModelCurve::of(&t, "theta_deg").unwrap();
+        assert_eq!(curve.at(0.5), Some(5.0));
+        assert_eq!(curve.at(-1.0), Some(-10.0));
+        assert_eq!(curve.at(1.0), Some(10.0));
+        assert_eq!(curve.at(1.5), None);
+        assert!(ModelCurve::of(&t, "force_ATT_n").is_none());
         let measured = Measured {
             path: "m.csv".into(),
             columns: vec!["theta_deg".into()],
