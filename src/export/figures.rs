@@ -13,9 +13,10 @@ use super::glyphs::Raster;
 use super::measured::Overlay;
 use super::report::FigureFile;
 use super::tables::SweepTable;
-use super::{read_summary, write_atomic};
+use super::write_atomic;
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
+use crate::experiment::summary::Summary;
 use crate::geometry::pose::Pose;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::targets::target_point;
@@ -580,6 +581,21 @@ impl Figure for ModelDrawing {
     }
 }
 
+/// The figures of a results folder as they are written: each saved under `out`, then listed.
+struct Drawn<'a> {
+    out: &'a Path,
+    figures: &'a mut Vec<FigureFile>,
+}
+
+impl Drawn<'_> {
+    /// Saves `fig` as `stem`.svg and .png and lists it with the paper figure it stands for.
+    fn add(&mut self, fig: &impl Figure, stem: String, paper: &str, caption: String) -> Result<()> {
+        save(fig, self.out, &stem)?;
+        self.figures.push(FigureFile { stem, paper: paper.into(), caption });
+        Ok(())
+    }
+}
+
 /// The fitted model of a calibration label in a results folder.
 fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
     let name = if label == "base" { "fitted.json".to_string() } else { format!("{label}_fitted.json") };
@@ -587,22 +603,17 @@ fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
 }
 
 /// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.
-pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
-    let summary = read_summary(dir)?;
+pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
     let out = dir.join("figures");
     let mut figures = Vec::new();
-    let mut add = |fig: &dyn Fn() -> Result<Vec<PathBuf>>, stem: String, paper: &str, caption: String| -> Result<()> {
-        fig()?;
-        figures.push(FigureFile { stem, paper: paper.into(), caption });
-        Ok(())
-    };
+    let mut saved = Drawn { out: &out, figures: &mut figures };
     let base = fitted_of(dir, "base")?;
     for i in 0..base.atlas.ligaments.len() {
         let name = base.atlas.ligaments[i].name.clone();
         let stem = format!("fig3_{name}");
-        add(
-            &|| save(&target_figure(&base, i), &out, &stem),
-            stem.clone(),
+        saved.add(
+            &target_figure(&base, i),
+            stem,
             "Fig. 3",
             format!("{name}: force vs displacement for the 3D ligament projected on the sagittal plane, the planar cable with literature and with fitted (A, B)"),
         )?;
@@ -631,12 +642,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             note: None,
         };
         let stem = format!("theta_{}", s.name);
-        add(
-            &|| save(&chart, &out, &stem),
-            stem.clone(),
-            refs[0],
-            format!("angular displacement vs external moment, {}", s.name),
-        )?;
+        saved.add(&chart, stem, refs[0], format!("angular displacement vs external moment, {}", s.name))?;
         let strains = LineChart {
             title: format!("Ligament strains (sagittal plane) — {title}"),
             x_label: M_LABEL.into(),
@@ -652,12 +658,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             note: None,
         };
         let stem = format!("strain_{}", s.name);
-        add(
-            &|| save(&strains, &out, &stem),
-            stem.clone(),
-            refs[1],
-            format!("strains of all ligaments vs external moment, {}", s.name),
-        )?;
+        saved.add(&strains, stem, refs[1], format!("strains of all ligaments vs external moment, {}", s.name))?;
         let mut series: Vec<Series> = names
             .iter()
             .enumerate()
@@ -674,9 +675,9 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             note: None,
         };
         let stem = format!("force_{}", s.name);
-        add(
-            &|| save(&forces, &out, &stem),
-            stem.clone(),
+        saved.add(
+            &forces,
+            stem,
             refs[2],
             format!("ligament forces and the magnitude of the contact force (con.) vs external moment, {}", s.name),
         )?;
@@ -708,12 +709,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             note: None,
         };
         let stem = format!("theta_{}", label.join("_"));
-        add(
-            &|| save(&chart, &out, &stem),
-            stem.clone(),
-            "Fig. 11",
-            format!("angular displacement of {} overlaid", label.join(" and ")),
-        )?;
+        saved.add(&chart, stem, "Fig. 11", format!("angular displacement of {} overlaid", label.join(" and ")))?;
     }
     // Each simulation on the planar model and on its 3D-cable parent, where the parent was run.
     for (s, t) in summary.simulations.iter().zip(&tables) {
@@ -738,9 +734,9 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             note: None,
         };
         let stem = format!("reduction_{}", s.name);
-        add(
-            &|| save(&chart, &out, &stem),
-            stem.clone(),
+        saved.add(
+            &chart,
+            stem,
             "",
             format!("angular displacement vs external moment of {} on the planar model and on the model it stands in for: the same motion and contacts with the 3D ligaments projected on the plane", s.name),
         )?;
@@ -768,12 +764,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
                 note: None,
             };
             let stem = format!("measured_theta_{}", o.simulation);
-            add(
-                &|| save(&chart, &out, &stem),
-                stem.clone(),
-                "",
-                format!("the measured angle beside {}'s", o.simulation),
-            )?;
+            saved.add(&chart, stem, "", format!("the measured angle beside {}'s", o.simulation))?;
         }
         let forces: Vec<&String> =
             o.measured.columns.iter().filter(|c| c.starts_with("force_") || *c == "contact_force_n").collect();
@@ -796,12 +787,7 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
                 note: None,
             };
             let stem = format!("measured_forces_{}", o.simulation);
-            add(
-                &|| save(&chart, &out, &stem),
-                stem.clone(),
-                "",
-                format!("the measured forces beside {}'s", o.simulation),
-            )?;
+            saved.add(&chart, stem, "", format!("the measured forces beside {}'s", o.simulation))?;
         }
     }
     // The model in the sagittal plane at the extreme loads of the widest sweep of each calibration.
@@ -855,9 +841,9 @@ pub fn draw_all(dir: &Path, measured: Option<&Overlay>) -> Result<Vec<FigureFile
             poses,
         };
         let stem = format!("model_{}", sim.name);
-        add(
-            &|| save(&drawing, &out, &stem),
-            stem.clone(),
+        saved.add(
+            &drawing,
+            stem,
             "Fig. 10",
             format!("the TFS (dark) and TCS (light) with cables (thick when taut) and contact circles, {} at its extreme loads", sim.name),
         )?;

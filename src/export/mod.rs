@@ -84,7 +84,7 @@ pub fn read_summary(dir: &Path) -> Result<Summary> {
 pub fn plot(dir: &Path, simulation: Option<&str>) -> Result<Vec<report::FigureFile>> {
     let summary = read_summary(dir)?;
     let overlay = measured::Overlay::load(dir, &summary, simulation)?;
-    let figures = figures::draw_all(dir, overlay.as_ref())?;
+    let figures = figures::draw_all(dir, &summary, overlay.as_ref())?;
     report::write_report(dir, &summary, &figures, overlay.as_ref())?;
     Ok(figures)
 }
