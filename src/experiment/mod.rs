@@ -25,7 +25,7 @@ use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Census, Control,
 use crate::targets::PAPER_DISPLACEMENTS_MM;
 
 /// One change to the atlas: `shift` adds to the value, `value` replaces it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Modification {
     /// The atlas number changed.
@@ -40,7 +40,7 @@ pub struct Modification {
 
 /// One sweep: external moments (`control = "moment"`, the default, with `from_nm`, `to_nm`)
 /// or prescribed angles (`control = "angle"`, with `from_deg`, `to_deg`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
     /// Name, used for its CSV file and in outputs (`sim1`).
@@ -165,7 +165,7 @@ impl SimulationSpec {
 }
 
 /// The `[calibration]` table: everything of [`CalibrationSettings`] but the law.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
     /// The displacements of the 3D model \[mm\] (default: the paper's ±4 mm along x and y).
@@ -202,7 +202,7 @@ impl Default for CalibrationSection {
 }
 
 /// An experiment file as written.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentFile {
     /// Name, the default results folder.
@@ -234,6 +234,19 @@ pub struct Experiment {
     pub atlas_path: PathBuf,
     /// The atlas, validated.
     pub atlas: Atlas,
+}
+
+/// Why a simulation's name cannot be used: its SIM.csv would be another file of the run's
+/// folder (fitted.csv, targets.csv, SIM_fitted.csv, SIM_targets.csv, measured.csv, or another
+/// simulation's SIM_parent.csv). None where it can.
+pub fn taken_file_name<'a>(name: &str, mut simulations: impl Iterator<Item = &'a str>) -> Option<String> {
+    let table =
+        ["fitted", "targets", "measured"].contains(&name) || name.ends_with("_fitted") || name.ends_with("_targets");
+    if table {
+        return Some(format!("{name}.csv would be one of the run's tables: choose another name"));
+    }
+    let parent = name.strip_suffix("_parent").filter(|sim| simulations.any(|s| s == *sim))?;
+    Some(format!("{name}.csv would be simulation {parent:?}'s parent sweep ({parent}_parent.csv): choose another name"))
 }
 
 impl Experiment {
@@ -281,6 +294,9 @@ impl Experiment {
                     format!("{:?}", s.name),
                     "names must be unique and use letters, digits, '_' or '-'",
                 ));
+            }
+            if let Some(reason) = taken_file_name(&s.name, f.simulations.iter().map(|s| s.name.as_str())) {
+                return Err(Error::invalid(path, &entry, "name", format!("{:?}", s.name), &reason));
             }
             s.loading(path, &entry)?;
             self.modified_atlas(s)?;
