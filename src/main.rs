@@ -13,10 +13,11 @@ use talus::calibration::{calibrate, CalibrationSettings};
 use talus::experiment::reduction::parent_sweeps;
 use talus::experiment::{run_experiment, Experiment, Loading};
 use talus::export::measured::{ligament_names, Measured, MEASURED_CSV};
-use talus::export::{tables, text, write_experiment, write_osim};
+use talus::export::{layouts, tables, text, write_experiment, write_osim};
 use talus::geometry::atlas::Atlas;
 use talus::geometry::osim::{import_atlas, ImportOptions};
 use talus::io::job::{FileHash, Job, JobSpec, Reuse};
+use talus::io::stamp::Sidecar;
 use talus::io::write_atomic;
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
@@ -95,7 +96,8 @@ enum Command {
     /// iterations, termination reason, and the atlas itself) and, beside it and named after it,
     /// FILE's stem .csv (the fits) and FILE's stem _targets.csv (per ligament and displacement:
     /// 3D strain, 3D force \[N\], its sagittal projection \[N\] and the planar strain):
-    /// fitted.json, fitted.csv, fitted_targets.csv. A fit that cannot be used (not converged,
+    /// fitted.json, fitted.csv, fitted_targets.csv, each table with its sidecar FILE.csv.json
+    /// (layout, SHA-256, talus version). A fit that cannot be used (not converged,
     /// non-physical) writes the two tables but no fitted.json, and exits non-zero.
     Calibrate {
         /// Atlas TOML (see atlas_geometry/borucka2019.toml).
@@ -154,7 +156,8 @@ enum Command {
         /// Prescribe the rotation (angle control, as a joint rig does) instead of the moment.
         #[arg(long)]
         angle: bool,
-        /// CSV file to write instead of standard output.
+        /// CSV file to write instead of standard output, with its sidecar FILE.csv.json
+        /// (layout, SHA-256, talus version).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -447,7 +450,7 @@ fn run() -> anyhow::Result<()> {
         }
         Command::Identify { file, out, force } => identify_command(&file, out, reuse(false, force)),
         Command::Plot { results, measured, simulation } => {
-            let job = Job::reopen(&results, "run", &["figures/", "report.md", MEASURED_CSV])?;
+            let job = Job::reopen(&results, "run", &["figures/", "report.md", MEASURED_CSV], layouts::layout)?;
             if let Some(file) = &measured {
                 // Validated before it replaces the folder's copy.
                 let summary = talus::export::read_summary(&results)?;
@@ -494,6 +497,7 @@ fn open_job(out: &Path, kind: &'static str, main: &Path, inputs: Vec<PathBuf>, r
         inputs,
         command: std::env::args().skip(1).collect(),
         resumable: kind == "study",
+        layout: layouts::layout,
     };
     Ok(Job::open(out, &spec, reuse)?)
 }
@@ -559,9 +563,10 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     if out.extension().is_none_or(|e| e != "json") {
         bail!("--out {}: the fitted model is a .json file", out.display());
     }
-    refuse_input_as_output(&[out, &fits_csv, &targets_csv], &[atlas_path])?;
-    write_atomic(&fits_csv, &tables::fitted_csv(&calibration.fits))?;
-    write_atomic(&targets_csv, &tables::targets_csv(&calibration.targets))?;
+    let sidecars = [Sidecar::path_of(&fits_csv), Sidecar::path_of(&targets_csv)];
+    refuse_input_as_output(&[out, &fits_csv, &targets_csv, &sidecars[0], &sidecars[1]], &[atlas_path])?;
+    Sidecar::write(&fits_csv, &tables::fitted_csv(&calibration.fits), layouts::FITS)?;
+    Sidecar::write(&targets_csv, &tables::targets_csv(&calibration.targets), layouts::TARGETS)?;
     // A fit that cannot be used yields no fitted.json: the tables above say why.
     let fitted = FittedModel::new(&atlas, &settings, &calibration)
         .with_context(|| format!("no {} written; see {}", out.display(), fits_csv.display()))?;
@@ -615,8 +620,11 @@ fn import_osim_command(model: &Path, out: &Path, options: &ImportOptions) -> any
     refuse_input_as_output(&[out], &[model])?;
     let text = talus::io::read_text(model, "OpenSim model")?;
     let imported = import_atlas(&text, model, options)?;
-    let header =
-        format!("# Atlas read by talus import-osim from {}. Coordinates in mm in the TFS frame.\n", model.display());
+    let header = format!(
+        "# Atlas read by talus {} import-osim from {}. Coordinates in mm in the TFS frame.\n",
+        talus::io::stamp::TALUS_VERSION,
+        model.display()
+    );
     write_atomic(out, format!("{header}{}", imported.atlas.to_toml_string()).as_bytes())?;
     for note in &imported.notes {
         eprintln!("note: {note}");
@@ -646,8 +654,8 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
     };
     match &out {
         Some(file) => {
-            refuse_input_as_output(&[file], &[path])?;
-            write_atomic(file, &csv)?;
+            refuse_input_as_output(&[file, &Sidecar::path_of(file)], &[path])?;
+            Sidecar::write(file, &csv, layouts::SWEEP)?;
             let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
                 Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
                 Some(p) => format!("not accepted at {} {unit}", p.prescribed),
@@ -731,7 +739,7 @@ fn fit_law_command(
     }
     if let Some(out) = out {
         refuse_input_as_output(&[out], &[path])?;
-        write_atomic(out, serde_json::to_string_pretty(&report)?.as_bytes())?;
+        talus::io::write_json(out, &report)?;
         println!("wrote {}", out.display());
     }
     if !f.status.usable() || f.status == talus::calibration::ligament::FitStatus::Underdetermined {
@@ -836,8 +844,7 @@ fn study_command(
 /// shard ran it with the inputs as they are now, and writes the whole study.
 fn merge_command(shards: &[PathBuf], out: &Path, threads: Option<usize>, reuse: Reuse) -> anyhow::Result<()> {
     use talus::io::job::Manifest;
-    use talus::studies::design::Design;
-    use talus::studies::{merge_shards, Overrides, Study, StudyFile};
+    use talus::studies::{merge_shards, Overrides, Study};
     let start = Instant::now();
     // A shard folder as the output would lose its samples to the merge's own job.
     if let Some(shard) = talus::io::input_at(out, shards) {
@@ -863,7 +870,7 @@ fn merge_command(shards: &[PathBuf], out: &Path, threads: Option<usize>, reuse: 
         .collect::<anyhow::Result<Vec<Manifest>>>()?;
     let first = &shards[0];
     let recorded = talus::io::read_text(&first.join("study.json"), "study JSON")?;
-    let (_, design): (StudyFile, Design) = serde_json::from_str(&recorded)
+    let talus::studies::StudyRecord { design, .. } = serde_json::from_str(&recorded)
         .with_context(|| format!("{}: not a study's study.json", first.join("study.json").display()))?;
     // The study and a design file it ran are found where the first shard's manifest saw them.
     let path = first.join(&manifests[0].main_input);
@@ -946,7 +953,7 @@ fn identify_command(path: &Path, out: Option<PathBuf>, reuse: Reuse) -> anyhow::
     let (report, atlas) = talus::identify::identify(&id)?;
     let toml = atlas.to_toml_string();
     write_atomic(&out.join(&report.atlas_file), toml.as_bytes())?;
-    write_atomic(&out.join("identify.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    talus::io::write_json(&out.join("identify.json"), &report)?;
     job.finish()?;
     print!("{}", text::identify_report(&report));
     println!("wrote {} and {}", out.join(&report.atlas_file).display(), out.join("identify.json").display());

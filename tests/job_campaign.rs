@@ -116,6 +116,7 @@ fn output_folders_follow_their_rules_over_random_job_sequences() {
                         inputs: vec![inputs[kind].clone()],
                         command: vec![KINDS[kind].into(), format!("{}.toml", KINDS[kind])],
                         resumable: kind == 1,
+                        layout: |_, _| None,
                     };
                     let expected = model.admits(kind, reuse);
                     let result = Job::open(&out, &spec, reuse);

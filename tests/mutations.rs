@@ -269,6 +269,7 @@ fn manifests() {
         inputs: vec![input.clone()],
         command: vec!["run".into(), "e.toml".into()],
         resumable: false,
+        layout: |_, _| None,
     };
     let job = Job::open(&out, &spec, talus::io::job::Reuse::Replace).unwrap();
     talus::io::write_atomic(&out.join("sim.csv"), b"1\n").unwrap();
@@ -278,7 +279,7 @@ fn manifests() {
     runner
         .run(&prop::collection::vec(edit(), 1..4), |edits| {
             std::fs::write(out.join("manifest.json"), apply(manifest.clone(), &edits)).unwrap();
-            let _ = Job::reopen(&out, "run", &[]);
+            let _ = Job::reopen(&out, "run", &[], |_, _| None);
             let _ = Job::open(&out, &spec, talus::io::job::Reuse::Resume);
             Ok(())
         })

@@ -9,6 +9,7 @@ use super::ligament::FitReport;
 use super::{Calibration, CalibrationSettings};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
+use crate::io::stamp::{Layout, TALUS_VERSION};
 use crate::model::law::Law;
 
 /// Version of the fitted.json layout; bumped on any incompatible change. 2: the fits' keys are
@@ -16,8 +17,11 @@ use crate::model::law::Law;
 /// `aicc` and `caveat`; version 1 files are still read.
 pub const SCHEMA_VERSION: u32 = 2;
 
+/// The layout of fitted.json.
+pub const LAYOUT: Layout = Layout { name: "fitted", version: SCHEMA_VERSION };
+
 /// A calibrated planar model as written to fitted.json.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FittedModel {
     /// Version of this layout ([`SCHEMA_VERSION`]).
@@ -50,7 +54,7 @@ impl FittedModel {
         }
         Ok(FittedModel {
             schema_version: SCHEMA_VERSION,
-            talus_version: env!("CARGO_PKG_VERSION").to_string(),
+            talus_version: TALUS_VERSION.to_string(),
             law: settings.law,
             calibration: settings.clone(),
             mean_peak_force_3d_n: calibration.targets.mean_peak_force_3d(),
@@ -108,8 +112,8 @@ impl FittedModel {
         Ok(model)
     }
 
-    /// Writes fitted.json (pretty, stable key order).
+    /// Writes fitted.json (pretty, stable key order, a final newline).
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a fitted model always serialises")
+        format!("{}\n", serde_json::to_string_pretty(self).expect("a fitted model always serialises"))
     }
 }

@@ -311,7 +311,7 @@ fn separable_outcome(
 }
 
 /// How far the target points determine the parameters, and whether the fit can be used.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum FitStatus {
     /// More informative points than free parameters and a full-rank Jacobian.
@@ -362,7 +362,7 @@ impl FitStatus {
 }
 
 /// The outcome of one ligament's fit, with the statistics of the group it was fitted in.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FitReport {
     /// The ligament.
     pub name: String,

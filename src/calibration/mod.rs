@@ -18,7 +18,7 @@ use crate::targets::{Targets, PAPER_DISPLACEMENTS_MM};
 use ligament::{fit_group, FitReport, GroupMember, LawBounds, Member};
 
 /// A or B of a ligament law.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum LawParam {
     /// The scale A \[N\].
     A,
@@ -36,7 +36,7 @@ impl LawParam {
 }
 
 /// Bounds of one parameter; a missing side is unbounded.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Bound {
     /// Lower bound, if any.
@@ -54,7 +54,7 @@ impl Bound {
 }
 
 /// Bounds of A and B for every ligament; by default both are positive.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Bounds {
     /// Bounds of A \[N\].
@@ -73,7 +73,7 @@ impl Default for Bounds {
 }
 
 /// A parameter held fixed: at `value`, or at its literature value.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Fixed {
     /// The ligament.
@@ -86,7 +86,7 @@ pub struct Fixed {
 }
 
 /// One parameter shared by several ligaments, which are then fitted together.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Tie {
     /// The shared parameter.
@@ -96,7 +96,7 @@ pub struct Tie {
 }
 
 /// What a calibration needs besides the atlas.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSettings {
     /// The ligament law fitted.

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use super::ligament::{fit_group, FitReport, GroupMember, Member};
 use crate::error::{Error, Result};
+use crate::io::stamp::{Layout, Stamp};
 use crate::model::law::Law;
 use crate::solver::driver::SolverSettings;
 use crate::solver::statistics::Sigma;
@@ -180,9 +181,15 @@ impl TensileData {
     }
 }
 
+/// The layout of `talus fit-law --out`'s JSON.
+pub const LAYOUT: Layout = Layout { name: "fit-law", version: 1 };
+
 /// What `talus fit-law` reports.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LawFitReport {
+    /// Its layout ([`LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
     /// The data file.
     pub data: String,
     /// The law fitted.
@@ -238,7 +245,15 @@ pub fn fit_law(
     let fit = fit_group(law, &[member], [false; 2], &[[0.0, f64::INFINITY]; 2], solver, sigma)
         .map_err(|e| e.within(format!("fitting the {} law to {} from A, B = {start:?}", law.name(), data.name)))?
         .remove(0);
-    Ok(LawFitReport { data: data.name.clone(), law, formula: law.formula().to_string(), sigma, fit, warnings })
+    Ok(LawFitReport {
+        stamp: LAYOUT.stamp(),
+        data: data.name.clone(),
+        law,
+        formula: law.formula().to_string(),
+        sigma,
+        fit,
+        warnings,
+    })
 }
 
 #[cfg(test)]

@@ -316,7 +316,7 @@ pub fn problems() -> Vec<Problem> {
 pub const ZERO_F: f64 = 1e-20;
 
 /// The outcome of one problem from its standard start.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct MghRow {
     /// Number of the problem.
     pub number: u32,

@@ -226,7 +226,7 @@ pub fn lre(x: f64, c: f64) -> f64 {
 }
 
 /// The outcome of one dataset from one start.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct NistRow {
     /// The dataset.
     pub dataset: String,

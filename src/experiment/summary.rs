@@ -4,13 +4,14 @@
 use serde::{Deserialize, Serialize};
 
 use super::{Experiment, ExperimentResult, SimulationResult};
+use crate::io::stamp::{Layout, Stamp};
 use crate::statics::equilibrium::FailureReason;
 use crate::statics::model::paper_angle_deg;
 use crate::statics::sweep::SweepPoint;
 use crate::statics::sweep::{Control, SnapThrough};
 
 /// Peaks of one ligament over the accepted steps of a sweep.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LigamentSummary {
     /// The ligament.
     pub name: String,
@@ -29,7 +30,7 @@ pub struct LigamentSummary {
 }
 
 /// A load step not accepted: where, and why.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FailedStep {
     /// The prescribed load [N·m] (moment control) or angle \[deg\] (angle control).
     pub at: f64,
@@ -38,7 +39,7 @@ pub struct FailedStep {
 }
 
 /// What one simulation produced.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SimulationSummary {
     /// The simulation.
     pub name: String,
@@ -96,13 +97,17 @@ pub struct SimulationSummary {
     pub mean_iterations_per_load: f64,
 }
 
+/// The layout of summary.json.
+pub const LAYOUT: Layout = Layout { name: "summary", version: 1 };
+
 /// summary.json.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Summary {
+    /// Its layout ([`LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
     /// The experiment's name.
     pub experiment: String,
-    /// The talus that wrote it.
-    pub talus_version: String,
     /// The ligament law.
     pub law: String,
     /// The atlas file.
@@ -228,8 +233,8 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
 /// The summary of a whole experiment.
 pub fn summary(experiment: &Experiment, result: &ExperimentResult) -> Summary {
     Summary {
+        stamp: LAYOUT.stamp(),
         experiment: experiment.file.name.clone(),
-        talus_version: env!("CARGO_PKG_VERSION").to_string(),
         law: experiment.file.law.name().to_string(),
         atlas: experiment.atlas_path.display().to_string(),
         simulations: result.simulations.iter().map(|s| summarize(s, result)).collect(),

@@ -5,6 +5,7 @@ pub mod batch;
 pub mod figures;
 #[cfg(feature = "plots")]
 pub mod glyphs;
+pub mod layouts;
 pub mod measured;
 pub mod osim;
 pub mod reduction;
@@ -52,8 +53,7 @@ pub fn write_experiment(
         write_atomic(&out.join(format!("{}_parent.csv", p.simulation)), &tables::sweep_csv(&p.model, &p.sweep))?;
     }
     let summary = summary::summary(experiment, result);
-    let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
-    write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    crate::io::write_json(&out.join("summary.json"), &summary)?;
     if figures {
         plot(out, None)?;
     }
@@ -74,7 +74,13 @@ pub fn write_osim(fitted: &FittedModel, planar: &Path, sources: &[FileHash]) -> 
 pub fn read_summary(dir: &Path) -> Result<Summary> {
     let path = dir.join("summary.json");
     let text = crate::io::read_text(&path, "summary JSON")?;
-    serde_json::from_str(&text).map_err(|e| Error::Parse { path, format: "summary JSON", message: e.to_string() })
+    let summary: Summary = serde_json::from_str(&text).map_err(|e| Error::Parse {
+        path: path.clone(),
+        format: "summary JSON",
+        message: e.to_string(),
+    })?;
+    summary.stamp.check(&path, "summary", crate::experiment::summary::LAYOUT)?;
+    Ok(summary)
 }
 
 /// Draws the figures and writes report.md of a results folder from its files, with its

@@ -13,7 +13,7 @@ use crate::statics::sweep::Control;
 use crate::targets::Targets;
 
 /// A figure written, and what it shows.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize, schemars::JsonSchema)]
 pub struct FigureFile {
     /// File stem under `figures/` (both .svg and .png exist).
     pub stem: String,
@@ -250,7 +250,7 @@ pub fn write_report(
         md,
         "Experiment `{}`, law `{}`, atlas `{}`, talus {}. Written by `talus run` (or `talus plot`); \
          every talus number below comes from the files in this folder.\n",
-        summary.experiment, summary.law, summary.atlas, summary.talus_version
+        summary.experiment, summary.law, summary.atlas, summary.stamp.talus_version
     );
     match paper {
         Ok(()) => paper_table(&mut md, summary),

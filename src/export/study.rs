@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use crate::error::Result;
-use crate::io::{csv_bytes, write_atomic};
+use crate::io::stamp::{Layout, Stamp, TALUS_VERSION};
+use crate::io::{csv_bytes, write_atomic, write_json};
 use crate::studies::analysis::{Analysis, SampleRow};
 use crate::studies::design::Method;
 use crate::studies::{Study, StudySummary};
@@ -138,6 +139,26 @@ pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
     Ok(())
 }
 
+/// The layout of salib/problem.json.
+pub const SALIB_PROBLEM: Layout = Layout { name: "salib-problem", version: 1 };
+
+/// salib/problem.json: SALib's problem dictionary (SALib reads its keys and ignores the stamp).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct SalibProblem {
+    /// Its layout ([`SALIB_PROBLEM`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
+    /// How many parameters.
+    pub num_vars: usize,
+    /// Their names, as in samples.csv.
+    pub names: Vec<String>,
+    /// Each parameter's perturbation range (±scale).
+    pub bounds: Vec<[f64; 2]>,
+    /// Each parameter's group, for a grouped design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groups: Option<Vec<String>>,
+}
+
 /// The folder `--export-salib` writes under a study's output folder.
 pub const SALIB_DIR: &str = "salib";
 
@@ -157,18 +178,19 @@ pub fn write_salib(out: &Path, study: &Study, rows: &[SampleRow]) -> Result<()> 
         }
     }
     let grouped = design.groups.iter().any(|m| m.len() > 1);
-    let mut problem = serde_json::json!({
-        "num_vars": parameters.len(),
-        "names": parameters,
-        "bounds": design.scales.iter().map(|s| [-s, *s]).collect::<Vec<_>>(),
-    });
-    if grouped {
-        problem["groups"] = serde_json::json!(groups);
-    }
-    let problem = serde_json::to_string_pretty(&problem).expect("a problem serialises");
-    write_atomic(&dir.join("problem.json"), problem.as_bytes())?;
-    let mut x =
-        format!("# talus study {}: one row of perturbations per sample ({})\n", study.file.name, parameters.join(" "));
+    let problem = SalibProblem {
+        stamp: SALIB_PROBLEM.stamp(),
+        num_vars: parameters.len(),
+        bounds: design.scales.iter().map(|s| [-s, *s]).collect(),
+        names: parameters.clone(),
+        groups: grouped.then_some(groups),
+    };
+    write_json(&dir.join("problem.json"), &problem)?;
+    let mut x = format!(
+        "# talus {TALUS_VERSION} study {}: one row of perturbations per sample ({})\n",
+        study.file.name,
+        parameters.join(" ")
+    );
     let mut y = format!("# {}\n", outputs.join(" "));
     for (i, row) in rows.iter().enumerate() {
         x.push_str(&design.point(i).iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));

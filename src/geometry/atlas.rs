@@ -24,7 +24,7 @@ pub const MAX_COORDINATE_MM: f64 = 1e4;
 pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
 
 /// Descriptive metadata of an atlas.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Meta {
     /// The atlas's name.
@@ -44,7 +44,7 @@ pub struct Meta {
 }
 
 /// One ligament: attachments on both segments and its literature (3D) stiffness.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LigamentSpec {
     /// Name (`ATT`…), used in outputs and parameter paths.
@@ -91,7 +91,7 @@ pub fn points<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec
 }
 
 /// One Hertzian sphere–sphere pair: female sphere on the TFS, male sphere on the TCS.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSpec {
     /// Name (`medial`…), used in outputs and parameter paths.
@@ -117,7 +117,7 @@ pub struct ContactSpec {
 }
 
 /// A whole atlas: any set of ligaments and contact pairs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Atlas {
     /// The `[meta]` table.

@@ -96,6 +96,21 @@ impl<'de> Deserialize<'de> for ParameterPath {
     }
 }
 
+/// A parameter path is written as its text: `ENTRY.FIELD[.AXIS]`.
+impl schemars::JsonSchema for ParameterPath {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "ParameterPath".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "string",
+            "pattern": r"^[^.]+\.(tfs|tcs|tfs_center|tcs_center)\.[xyz]$|^[^.]+\.(A|B|tfs_radius|tcs_radius|E|nu)$",
+            "description": "An atlas number: ENTRY.tfs.x|y|z, ENTRY.tcs.x|y|z, ENTRY.A, ENTRY.B, ENTRY.tfs_center.x|y|z, ENTRY.tcs_center.x|y|z, ENTRY.tfs_radius, ENTRY.tcs_radius, ENTRY.E or ENTRY.nu"
+        })
+    }
+}
+
 impl ParameterPath {
     /// A mutable reference to the addressed number, or an error naming what is missing.
     fn slot<'a>(&self, atlas: &'a mut Atlas, path: &Path) -> Result<&'a mut f64> {

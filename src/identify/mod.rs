@@ -19,6 +19,7 @@ use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::geometry::pattern;
 use crate::io::read_toml;
+use crate::io::stamp::{Layout, Stamp};
 use crate::solver::driver::MAX_STARTS;
 use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
@@ -27,7 +28,7 @@ use crate::statics::equilibrium::EquilibriumSolver;
 
 /// Parameters to identify: a pattern, the bound of the shift from the atlas, and optionally
 /// a prior (σ) pulling the shift toward zero.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct IdParameter {
     /// The atlas parameters (a pattern such as `PTT.tfs.*`).
@@ -41,7 +42,7 @@ pub struct IdParameter {
 
 /// A target value of one output; the residual is weight · (model − value) / scale, the scale
 /// being |value| (a relative error) unless given.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScalarTarget {
     /// The output (`sim1.dorsiflexion_deg`…).
@@ -58,7 +59,7 @@ pub struct ScalarTarget {
 
 /// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
 /// each of its moments with the simulation's interpolated angle; `scale` in degrees.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CurveTarget {
     /// The CSV, relative to the identification file.
@@ -94,7 +95,7 @@ fn default_starts() -> usize {
 }
 
 /// An identification file as written.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyFile {
     /// Name, the default results folder.
@@ -430,7 +431,7 @@ impl Identification {
 }
 
 /// One identified parameter.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct IdentifiedParameter {
     /// The parameter path.
     pub name: String,
@@ -447,7 +448,7 @@ pub struct IdentifiedParameter {
 }
 
 /// One target against the atlas and the identified atlas.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TargetOutcome {
     /// The output, or the curve point (`sim2.theta_deg_at.M`).
     pub output: String,
@@ -464,7 +465,7 @@ pub struct TargetOutcome {
 }
 
 /// What the targets determine.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Identifiability {
     /// Singular values of the scaled sensitivity matrix of the targets (prior rows left out).
     pub singular_values: Vec<f64>,
@@ -473,9 +474,15 @@ pub struct Identifiability {
     pub undetermined: Vec<Vec<(String, f64)>>,
 }
 
+/// The layout of identify.json.
+pub const LAYOUT: Layout = Layout { name: "identify", version: 1 };
+
 /// The report of an identification.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct IdentifyReport {
+    /// Its layout ([`LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
     /// The identification's name.
     pub name: String,
     /// The experiment file.
@@ -633,6 +640,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     );
     atlas.validate(Path::new(IDENTIFIED_ATLAS))?;
     let report = IdentifyReport {
+        stamp: LAYOUT.stamp(),
         name: id.file.name.clone(),
         experiment: p.experiment.path.display().to_string(),
         parameters,

@@ -10,16 +10,17 @@ use std::path::{Component, Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::io::write_atomic;
+use crate::io::stamp::{Layout, TALUS_VERSION};
+use crate::io::write_json;
 
 /// The manifest's file name in a job's folder.
 pub const MANIFEST: &str = "manifest.json";
 
-/// Version of the manifest's layout.
-const SCHEMA_VERSION: u32 = 1;
+/// The manifest's layout. 2: each output names its layout (`schema`, `schema_version`).
+pub const LAYOUT: Layout = Layout { name: "manifest", version: 2 };
 
 /// A file and its SHA-256.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FileHash {
     /// Path relative to the job's folder (inputs may lie outside it: `../..`).
@@ -28,10 +29,17 @@ pub struct FileHash {
     pub sha256: String,
     /// Its length \[bytes\].
     pub bytes: u64,
+    /// An output's layout (`sweep`, `fitted`…; the JSON Schema of a JSON file is
+    /// `schemas/NAME.schema.json`), where it has one of talus's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
+    /// That layout's version.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schema_version: Option<u32>,
 }
 
 /// What a job's folder says about the job that wrote it.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// Layout version of this file.
@@ -81,13 +89,20 @@ pub struct JobSpec {
     pub command: Vec<String>,
     /// Whether an interrupted run can be resumed (it is then kept until resumed or forced).
     pub resumable: bool,
+    /// The layout of an output, from the job's kind and the output's path in its folder.
+    pub layout: Describe,
 }
+
+/// Which layout an output of a job has: `(kind, path in the folder)`, None for a file without
+/// one of talus's (a figure, report.md, an .osim model).
+pub type Describe = fn(&str, &str) -> Option<Layout>;
 
 /// A folder held by one job: locked until the job is dropped or finished.
 #[derive(Debug)]
 pub struct Job {
     dir: PathBuf,
     manifest: Manifest,
+    layout: Describe,
     _lock: File,
 }
 
@@ -185,8 +200,8 @@ impl Job {
             (Reuse::Replace, Some(m)) => replace(dir, m, &entries)?,
         }
         let manifest = Manifest {
-            schema_version: SCHEMA_VERSION,
-            talus_version: env!("CARGO_PKG_VERSION").to_string(),
+            schema_version: LAYOUT.version,
+            talus_version: TALUS_VERSION.to_string(),
             job: spec.kind.to_string(),
             main_input,
             command: spec.command.clone(),
@@ -195,7 +210,7 @@ impl Job {
             recorded: false,
             outputs: Vec::new(),
         };
-        let job = Job { dir: dir.to_path_buf(), manifest, _lock: lock };
+        let job = Job { dir: dir.to_path_buf(), manifest, layout: spec.layout, _lock: lock };
         job.write_manifest()?;
         Ok(job)
     }
@@ -203,7 +218,7 @@ impl Job {
     /// Takes the folder of a finished job of kind `kind` to (re)write files in it (the figures
     /// of a run), after checking that every file it recorded is there, unchanged, except those
     /// under the `redrawn` prefixes.
-    pub fn reopen(dir: &Path, kind: &str, redrawn: &[&str]) -> Result<Job> {
+    pub fn reopen(dir: &Path, kind: &str, redrawn: &[&str], layout: Describe) -> Result<Job> {
         let (lock, canonical) = lock(dir)?;
         let manifest = read_manifest(dir)?.ok_or_else(|| {
             folder(
@@ -238,7 +253,7 @@ impl Job {
                 ));
             }
         }
-        Ok(Job { dir: dir.to_path_buf(), manifest, _lock: lock })
+        Ok(Job { dir: dir.to_path_buf(), manifest, layout, _lock: lock })
     }
 
     /// The folder.
@@ -268,6 +283,10 @@ impl Job {
             if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
                 let mut h = FileHash::of(&path, &canonical)?;
                 h.path = portable(&rel);
+                if let Some(layout) = (self.layout)(&self.manifest.job, &h.path) {
+                    h.schema = Some(layout.name.to_string());
+                    h.schema_version = Some(layout.version);
+                }
                 outputs.push(h);
             }
         }
@@ -278,8 +297,7 @@ impl Job {
     }
 
     fn write_manifest(&self) -> Result<()> {
-        let json = serde_json::to_string_pretty(&self.manifest).expect("a manifest always serialises");
-        write_atomic(&self.dir.join(MANIFEST), format!("{json}\n").as_bytes())
+        write_json(&self.dir.join(MANIFEST), &self.manifest)
     }
 }
 
@@ -342,11 +360,17 @@ impl Manifest {
 fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     let path = dir.join(MANIFEST);
     match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| Error::Parse {
-            path,
-            format: "job manifest JSON",
-            message: format!("{e} (add --force to empty the folder)"),
-        }),
+        Ok(text) => {
+            let m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Parse {
+                path: path.clone(),
+                format: "job manifest JSON",
+                message: format!("{e} (add --force to empty the folder)"),
+            })?;
+            let stamp =
+                crate::io::stamp::Stamp { schema_version: m.schema_version, talus_version: m.talus_version.clone() };
+            stamp.check(&path, "manifest", LAYOUT)?;
+            Ok(Some(m))
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(Error::io(path, "cannot read", e)),
     }
@@ -362,7 +386,13 @@ impl FileHash {
             Ok(base) => relative_or_given(path, &base),
             Err(_) => portable(path),
         };
-        Ok(FileHash { path: name, sha256: super::sha256_hex(&bytes), bytes: bytes.len() as u64 })
+        Ok(FileHash {
+            path: name,
+            sha256: super::sha256_hex(&bytes),
+            bytes: bytes.len() as u64,
+            schema: None,
+            schema_version: None,
+        })
     }
 }
 
@@ -509,6 +539,7 @@ fn remove_empty_folders(root: &Path, dir: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::write_atomic;
 
     /// A temporary folder with an input `name` and the output folder `out` (not yet created).
     fn fixture(name: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
@@ -526,6 +557,7 @@ mod tests {
             inputs: vec![main.to_path_buf()],
             command: vec![kind.into(), main.display().to_string()],
             resumable,
+            layout: |_, _| None,
         }
     }
 
@@ -605,12 +637,15 @@ mod tests {
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         write_atomic(&out.join("sim.csv"), b"1\n2\n").unwrap();
         job.finish().unwrap();
-        drop(Job::reopen(&out, "run", &[]).unwrap());
+        drop(Job::reopen(&out, "run", &[], |_, _| None).unwrap());
         std::fs::write(out.join("sim.csv"), b"1\n").unwrap();
-        let e = Job::reopen(&out, "run", &[]).unwrap_err().to_string();
+        let e = Job::reopen(&out, "run", &[], |_, _| None).unwrap_err().to_string();
         assert!(e.contains("sim.csv: changed since `talus run") && e.contains("4 bytes then, 2 now"), "{e}");
-        assert!(Job::reopen(&out, "run", &["sim"]).is_ok());
-        assert!(Job::reopen(&out, "study", &[]).unwrap_err().to_string().contains("not a finished `talus study`"));
+        assert!(Job::reopen(&out, "run", &["sim"], |_, _| None).is_ok());
+        assert!(Job::reopen(&out, "study", &[], |_, _| None)
+            .unwrap_err()
+            .to_string()
+            .contains("not a finished `talus study`"));
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! folder of a job. A leaf: it imports nothing of talus but the error type.
 
 pub mod job;
+pub mod stamp;
 
 use std::io::Write;
 use std::path::Path;
@@ -43,6 +44,13 @@ pub fn read_text(path: &Path, what: &'static str) -> Result<String> {
 /// the line and key that the parser could not take.
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
     parse_toml(&read_text(path, what)?, path, what)
+}
+
+/// Writes `value` as pretty JSON (stable key order, a final newline) through [`write_atomic`].
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let json = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::File { path: path.to_path_buf(), reason: format!("cannot be written as JSON: {e}") })?;
+    write_atomic(path, format!("{json}\n").as_bytes())
 }
 
 /// Writes a file through a temporary sibling and a rename, so a reader never sees half of it.

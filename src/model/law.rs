@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// A ligament law F(ε; A, B), zero for ε ≤ 0 (Eq. 8).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Law {

@@ -25,7 +25,7 @@ use super::statistics::{FitStatistics, Sigma};
 use crate::error::{count_setting, Error, Result};
 
 /// Which solver runs a fit.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverKind {
@@ -45,7 +45,7 @@ pub enum SolverKind {
 
 /// Multi-start: `starts` starting points (the given one first, then a seeded Latin hypercube
 /// within the bounds), every distinct minimum reported, the best one returned.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MultiStart {
     /// Starts, the given one included.
@@ -56,7 +56,7 @@ pub struct MultiStart {
 }
 
 /// Solver settings shared by every kind.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSettings {
     /// Which solver.
@@ -119,7 +119,7 @@ impl SolverSettings {
 }
 
 /// Why a fit stopped, in the same form for every solver.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Termination {
     /// The solver that stopped.
     pub solver: SolverKind,
@@ -132,7 +132,7 @@ pub struct Termination {
 }
 
 /// One distinct minimum found by multi-start.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Minimum {
     /// The parameters.
     pub params: Vec<f64>,

@@ -31,7 +31,7 @@ impl<T> LeastSquaresProblem for T where
 pub type LsState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
 
 /// Why the solver stopped (MINPACK's `info`, plus the cases MINPACK folds elsewhere).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum LmTermination {
     /// The residuals are exactly zero.

@@ -13,7 +13,7 @@ use super::lm::LeastSquaresProblem;
 use crate::error::{Error, Result};
 
 /// One parameter: its start, bounds (±∞ for none) and whether it is held fixed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ParamSpec {
     /// Name, in reports.
     pub name: Cow<'static, str>,

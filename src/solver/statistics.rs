@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 /// How the covariance is scaled.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Sigma {
     /// (JᵀJ)⁻¹ · RSS/(n − p): residuals in data units with unknown noise (SciPy's
@@ -19,7 +19,7 @@ pub enum Sigma {
 }
 
 /// Parameter uncertainty, when the data determine the parameters.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "state", rename_all = "kebab-case")]
 pub enum Uncertainty {
     /// The data determine the free parameters.
@@ -39,7 +39,7 @@ pub enum Uncertainty {
 }
 
 /// Statistics of a least-squares fit at its solution.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FitStatistics {
     /// Residuals that carry information (observations).
     pub n: usize,

@@ -12,7 +12,7 @@ use crate::error::{count_setting, positive_setting, Result};
 pub const ACCEPT_TOL: f64 = 1e-10;
 
 /// How an equilibrium was reached.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Damped Newton on Eq. (19) from the predictor.
@@ -35,7 +35,7 @@ impl Method {
 }
 
 /// Why a load has no accepted equilibrium.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum FailureReason {
     /// No pose within a full turn of the TCS balances the load: the reduced moment never

@@ -6,7 +6,7 @@ use nalgebra::{Matrix2, Matrix3, Vector2};
 use serde::Serialize;
 
 /// What the tangent stiffness says of one equilibrium.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Stability {
     /// Smallest eigenvalue of the tangent stiffness, in the mixed units of q = (θ \[rad\],
     /// px, py \[mm\]) (N·mm/rad², N/rad, N/mm). Its sign, not its size, is invariant to units.

@@ -16,7 +16,7 @@ use super::stability::{positive_definite, Stability};
 use crate::error::{Error, Result};
 
 /// Loads from `from_nm` to `to_nm` [N·m] in `steps` equal steps, ends included.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
     /// First external moment \[N·m\] (negative: dorsiflexion).
@@ -66,7 +66,7 @@ impl SweepSpec {
 
 /// Prescribed angles from `from_deg` to `to_deg` [deg, the paper's sense: plantarflexion
 /// positive] in `steps` equal steps, ends included.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct AngleSweepSpec {
     /// First angle \[deg\].
@@ -125,7 +125,7 @@ pub fn decimal_steps(from: f64, to: f64, steps: usize) -> Vec<f64> {
 }
 
 /// What a sweep prescribes.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Control {
     /// External moments; the pose is the result (the paper's simulations).
@@ -226,7 +226,7 @@ impl SweepPoint {
 
 /// A jump of the followed equilibrium between two consecutive loads: the branch it was on
 /// folded, and the joint snapped through to another.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SnapThrough {
     /// The last load of the old branch and the first of the new [N·m].
     pub from_nm: f64,

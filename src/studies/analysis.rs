@@ -34,7 +34,7 @@ pub struct SampleRow {
 }
 
 /// One parameter's one-at-a-time effect on one output.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct OatEffect {
     /// The output.
     pub output: String,
@@ -53,7 +53,7 @@ pub struct OatEffect {
 }
 
 /// Monte Carlo statistics of one output.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct McStats {
     /// The output.
     pub output: String,
@@ -75,7 +75,7 @@ pub struct McStats {
 /// (per mm of a coordinate; μ, μ*, σ) and per unit of the factor's range scaled to [0, 1], as
 /// SALib reports them (μ* × 2 scale; `_range`). A group of several parameters has no sign and no
 /// single unit, so only its `mu_star_range` (SALib's group μ*) is defined; the rest are NaN.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MorrisMeasure {
     /// The output.
     pub output: String,
@@ -102,7 +102,7 @@ pub struct MorrisMeasure {
 }
 
 /// Sobol first- and total-order indices of one factor on one output.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SobolIndex {
     /// The output.
     pub output: String,
@@ -143,7 +143,7 @@ impl SobolIndex {
 }
 
 /// The second-order index of two factors on one output.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SobolPair {
     /// The output.
     pub output: String,
@@ -160,7 +160,7 @@ pub struct SobolPair {
 }
 
 /// The results of a study, by method.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "method", rename_all = "kebab-case")]
 pub enum Analysis {
     /// One-at-a-time.

@@ -12,7 +12,7 @@ use super::stats::gaussian;
 use crate::solver::random::Rng;
 
 /// How a study samples its parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Each parameter alone at ±scale (the paper's simulation #3 is one such case).
@@ -38,7 +38,7 @@ impl Method {
 }
 
 /// The law of a Monte Carlo perturbation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Distribution {
     /// Normal with standard deviation `scale`.
@@ -49,7 +49,7 @@ pub enum Distribution {
 }
 
 /// Where the base matrices A and B of a Sobol design come from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Sequence {
     /// Owen-scrambled Sobol low-discrepancy points (Burley 2020, Joe–Kuo directions) in 2k
@@ -78,7 +78,7 @@ pub const MAX_SOBOL_POINTS: usize = 1 << 16;
 pub const MAX_SOBOL_PARAMETERS: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
 
 /// A design made elsewhere (`--samples-from`): its rows of perturbations, and their source.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Given {
     /// The file it was read from (not serialised: a merge of shards finds it elsewhere).
     #[serde(skip)]
@@ -91,7 +91,7 @@ pub struct Given {
 }
 
 /// A design: method, per-parameter scales, factors and settings.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Design {
     /// The sampling method.
     pub method: Method,

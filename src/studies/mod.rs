@@ -19,14 +19,15 @@ use crate::experiment::perturbed::{perturbed_outputs, Evaluated};
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
 use crate::io::read_toml;
-use crate::io::{csv_line, write_atomic};
+use crate::io::stamp::{Layout, Stamp};
+use crate::io::{csv_line, write_atomic, write_json};
 use crate::statics::equilibrium::EquilibriumSolver;
 use analysis::{analyse, Analysis, SampleRow, SampleStatus};
 use design::{Design, Distribution, Given, Method, Sequence, MAX_SOBOL_PARAMETERS, MAX_SOBOL_POINTS};
 
 /// A group of parameters and the size of their perturbation (±scale for one-at-a-time,
 /// σ for Gaussian Monte Carlo, the half-width of the uniform range otherwise).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ParameterGroup {
     /// Pattern of atlas parameters (`*.tfs.*`, `PTT.A`).
@@ -41,7 +42,7 @@ pub struct ParameterGroup {
 }
 
 /// A study file as written.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StudyFile {
     /// Name, the default results folder.
@@ -410,9 +411,15 @@ impl RunOptions {
     }
 }
 
+/// The layout of a study's summary.json.
+pub const SUMMARY_LAYOUT: Layout = Layout { name: "study-summary", version: 1 };
+
 /// What a study run wrote.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StudySummary {
+    /// Its layout ([`SUMMARY_LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
     /// The study's name.
     pub study: String,
     /// Its description.
@@ -565,7 +572,7 @@ fn parse_samples(
 /// A slice of a study's samples for one machine of a job array: shard `index` of `count`
 /// (1-based, as `K/N` on the command line) computes the samples
 /// ⌊total (K − 1) / N⌋ … ⌊total K / N⌋ − 1.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Shard {
     /// This shard, 1 to `count`.
     pub index: usize,
@@ -598,9 +605,15 @@ impl std::str::FromStr for Shard {
 /// Most shards a study may be split into.
 pub const MAX_SHARDS: usize = 100_000;
 
+/// The layout of shard.json.
+pub const SHARD_LAYOUT: Layout = Layout { name: "shard", version: 1 };
+
 /// What a shard's folder says of itself (shard.json).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ShardSummary {
+    /// Its layout ([`SHARD_LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
     /// The shard.
     pub shard: Shard,
     /// Its first sample index.
@@ -620,10 +633,28 @@ pub struct ShardSummary {
 /// The shard file of a shard's folder.
 pub const SHARD_FILE: &str = "shard.json";
 
+/// The layout of study.json.
+pub const RECORD_LAYOUT: Layout = Layout { name: "study", version: 1 };
+
+/// study.json: the study file and its design as a run saw them, what a resume and a merge must
+/// find unchanged (the talus version included: a study is not continued by another talus).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct StudyRecord {
+    /// Its layout ([`RECORD_LAYOUT`]) and the talus that wrote it.
+    #[serde(flatten)]
+    pub stamp: Stamp,
+    /// The study file.
+    pub study: StudyFile,
+    /// Its design.
+    pub design: Design,
+}
+
 impl Study {
-    /// The design as study.json records it: what a resume and a merge must find unchanged.
+    /// study.json's text.
     fn config(&self) -> String {
-        serde_json::to_string_pretty(&(&self.file, &self.design)).expect("a study always serialises")
+        let record =
+            StudyRecord { stamp: RECORD_LAYOUT.stamp(), study: self.file.clone(), design: self.design.clone() };
+        format!("{}\n", serde_json::to_string_pretty(&record).expect("a study always serialises"))
     }
 }
 
@@ -638,6 +669,7 @@ fn write_shard(
     let range = shard.range(total);
     let count = |status: SampleStatus| rows.iter().filter(|r| r.status == status).count();
     let summary = ShardSummary {
+        stamp: SHARD_LAYOUT.stamp(),
         shard,
         first: range.start,
         end: range.end,
@@ -646,8 +678,7 @@ fn write_shard(
         failed: count(SampleStatus::Failed),
         partial: count(SampleStatus::Partial),
     };
-    let json = serde_json::to_string_pretty(&summary).expect("a shard summary serialises");
-    write_atomic(&out.join(SHARD_FILE), json.as_bytes())?;
+    write_json(&out.join(SHARD_FILE), &summary)?;
     Ok(summary)
 }
 
@@ -678,7 +709,7 @@ fn evaluate_range(
                 entry: "study".into(),
                 field: "design".into(),
                 value: "changed".into(),
-                reason: "the study, its seed/samples or its shard changed since this run started; run without --resume to start anew"
+                reason: "the study, its seed/samples, its shard or the talus version changed since this run started; run without --resume to start anew"
                     .into(),
             });
         }
@@ -787,6 +818,7 @@ pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSumma
             format: "study shard JSON",
             message: e.to_string(),
         })?;
+        summary.stamp.check(&path, "study shard", SHARD_LAYOUT)?;
         let recorded = crate::io::read_text(&dir.join("study.json"), "study JSON")?;
         if recorded != config {
             return Err(Error::File {
@@ -886,6 +918,7 @@ fn summarise(
     let failures: Vec<(usize, String)> =
         rows.iter().filter(|r| r.status != SampleStatus::Ok).take(20).map(|r| (r.index, r.message.clone())).collect();
     let summary = StudySummary {
+        stamp: SUMMARY_LAYOUT.stamp(),
         study: study.file.name.clone(),
         description: study.file.description.clone(),
         experiment: study.file.experiment.display().to_string(),
@@ -903,7 +936,6 @@ fn summarise(
         warnings: analysis.warnings(),
         analysis,
     };
-    let json = serde_json::to_string_pretty(&summary).expect("a study summary always serialises");
-    write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    write_json(&out.join("summary.json"), &summary)?;
     Ok(summary)
 }

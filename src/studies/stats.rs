@@ -48,7 +48,7 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// A 95 % percentile-bootstrap interval of a statistic.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Interval {
     /// Lower end.
     pub low: f64,

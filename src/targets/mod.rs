@@ -14,7 +14,7 @@ pub const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
     [[4.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, -4.0, 0.0]];
 
 /// One ligament under one displacement.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TargetPoint {
     /// Translation of the TCS \[mm\].
     pub displacement: [f64; 3],
@@ -29,7 +29,7 @@ pub struct TargetPoint {
 }
 
 /// All target points of one ligament.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LigamentTargets {
     /// The ligament.
     pub name: String,
@@ -55,7 +55,7 @@ impl LigamentTargets {
 }
 
 /// The 3D targets of every ligament.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Targets {
     /// The law of the 3D model.
     pub law: Law,
