@@ -952,21 +952,26 @@ fn identify_command(path: &Path, out: Option<PathBuf>, reuse: Reuse) -> anyhow::
     let job = open_job(&out, "identify", path, id.inputs(), reuse)?;
     let (report, atlas) = talus::identify::identify(&id)?;
     let toml = atlas.to_toml_string();
-    write_atomic(&out.join(&report.atlas_file), toml.as_bytes())?;
+    // An atlas is written only from a converged fit: identify.json keeps the last point's values.
+    if let Some(file) = &report.atlas_file {
+        write_atomic(&out.join(file), toml.as_bytes())?;
+    }
     talus::io::write_json(&out.join("identify.json"), &report)?;
     job.finish()?;
     print!("{}", text::identify_report(&report));
-    println!("wrote {} and {}", out.join(&report.atlas_file).display(), out.join("identify.json").display());
+    match &report.atlas_file {
+        Some(file) => println!("wrote {} and {}", out.join(file).display(), out.join("identify.json").display()),
+        None => println!("wrote {}", out.join("identify.json").display()),
+    }
     if let Some(copy) = &report.copied_to {
         write_atomic(Path::new(copy), toml.as_bytes())?;
         println!("copied the identified atlas to {copy} (write_atlas)");
     }
     if !report.termination.converged {
         bail!(
-            "the identification did not converge ({}): {} holds its last point{}",
+            "the identification did not converge ({}): no atlas written; {} holds the values of its last point",
             report.termination.text,
-            out.join(&report.atlas_file).display(),
-            if id.copy_path().is_some() { "; not copied to write_atlas" } else { "" }
+            out.join("identify.json").display(),
         );
     }
     Ok(())

@@ -124,8 +124,8 @@ pub struct IdentifyFile {
     #[serde(default = "default_step")]
     pub step: f64,
     /// Where to copy the identified atlas as well (relative to this file), once the
-    /// identification has converged; it is always written to the output folder as
-    /// [`IDENTIFIED_ATLAS`]. Never one of the identification's inputs.
+    /// identification has converged; a converged one is always written to the output folder as
+    /// [`IDENTIFIED_ATLAS`], an unconverged one nowhere. Never one of the identification's inputs.
     #[serde(default)]
     pub write_atlas: Option<PathBuf>,
     /// Count a geometry whose ligament fits end on a bound (a ligament calibrated to A = 0,
@@ -513,8 +513,9 @@ pub struct IdentifyReport {
     pub starts: usize,
     /// Wall time \[s\].
     pub seconds: f64,
-    /// The identified atlas's file in the output folder ([`IDENTIFIED_ATLAS`]).
-    pub atlas_file: String,
+    /// The identified atlas's file in the output folder ([`IDENTIFIED_ATLAS`]); None when the
+    /// outer solver did not converge: no atlas is written from such a fit.
+    pub atlas_file: Option<String>,
     /// Where it was copied as well (`write_atlas`), if the file asks and the outer solver
     /// converged.
     #[serde(default)]
@@ -622,7 +623,8 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .collect::<Option<Vec<f64>>>()
         .map(|v| rms(&mut v.into_iter()));
     let seconds = start.elapsed().as_secs_f64();
-    let copied_to = id.copy_path().filter(|_| outcome.termination.converged);
+    let converged = outcome.termination.converged;
+    let copied_to = id.copy_path().filter(|_| converged);
     atlas.meta.name = format!("{}-identified", p.experiment.atlas.meta.name);
     atlas.meta.source = format!(
         "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
@@ -656,7 +658,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         pipeline_runs: p.runs.load(std::sync::atomic::Ordering::Relaxed),
         starts: id.file.starts,
         seconds,
-        atlas_file: IDENTIFIED_ATLAS.to_string(),
+        atlas_file: converged.then(|| IDENTIFIED_ATLAS.to_string()),
         copied_to: copied_to.map(|p| p.display().to_string()),
     };
     Ok((report, atlas))
