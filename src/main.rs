@@ -165,8 +165,8 @@ enum Command {
     ///
     /// STUDY.toml names the experiment each sample runs, the method (one-at-a-time,
     /// monte-carlo, morris, sobol: quasi-random by default, `second_order = true` for S2), the
-    /// perturbed parameters by pattern (`PTT.tfs.y`, `*.tfs.*`, `medial.tcs_radius`, `ATT.A`)
-    /// with their scale [parameter units: mm, N, MPa] and an optional `group` (one factor for
+    /// perturbed parameters by pattern (`PTT.tfs.y`, `*.tfs.*`, `medial.tcs_radius`, `ATT.A`,
+    /// `*.reference_strain`) with their scale [parameter units: mm, N, MPa, strain] and an optional `group` (one factor for
     /// Morris and Sobol), and the outputs. Writes under the output folder samples.csv (one row
     /// per sample, streamed as samples finish: index, status, message, perturbations d:<PARAM>,
     /// outputs), summary.json, the method's table (oat.csv, monte_carlo.csv, morris.csv, or

@@ -61,9 +61,22 @@ pub struct LigamentSpec {
     /// Literature stiffness exponent B [–].
     #[serde(rename = "B")]
     pub b: f64,
+    /// Strain at the neutral pose (a fraction), as OpenSim's Blankevoort1991Ligament and the
+    /// knee literature set slack lengths: slack length = neutral length / (1 + ε₀), in 3D and
+    /// in the plane. 0, the paper's "slack at neutral", by default; > 0 is pre-tension, < 0
+    /// laxity. Within ±[`MAX_REFERENCE_STRAIN`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub reference_strain: f64,
     /// Where its numbers come from.
     #[serde(default)]
     pub source: String,
+}
+
+/// Largest |reference strain| an atlas may give a ligament: 50 %, past any ligament's failure.
+pub const MAX_REFERENCE_STRAIN: f64 = 0.5;
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// A point as written, `[x, y, z]`: exactly three numbers (a TOML array of another length is
@@ -141,14 +154,15 @@ pub fn point3(v: &[f64; 3]) -> Vector3<f64> {
 }
 
 impl LigamentSpec {
-    /// Slack length in 3D \[mm\]: the attachment distance at neutral (Eq. 7).
+    /// Slack length in 3D \[mm\] (Eq. 7): the attachment distance at neutral over 1 + ε₀.
     pub fn slack_length_3d(&self) -> f64 {
-        (point3(&self.tcs) - point3(&self.tfs)).norm()
+        (point3(&self.tcs) - point3(&self.tfs)).norm() / (1.0 + self.reference_strain)
     }
 
-    /// Slack length of the planar cable \[mm\]: the projected attachment distance at neutral.
+    /// Slack length of the planar cable \[mm\] (Eq. 7): the projected attachment distance at
+    /// neutral over 1 + ε₀, so that its strain at neutral is the reference strain too.
     pub fn slack_length_2d(&self) -> f64 {
-        (sagittal(&self.tcs) - sagittal(&self.tfs)).norm()
+        (sagittal(&self.tcs) - sagittal(&self.tfs)).norm() / (1.0 + self.reference_strain)
     }
 }
 
@@ -250,6 +264,14 @@ impl Atlas {
             }
             if l.b <= 0.0 {
                 return Err(bad(&entry, "B", l.b.to_string(), "must be > 0"));
+            }
+            if l.reference_strain.is_nan() || l.reference_strain.abs() > MAX_REFERENCE_STRAIN {
+                return Err(bad(
+                    &entry,
+                    "reference_strain",
+                    l.reference_strain.to_string(),
+                    &format!("must be a strain (a fraction) within ±{MAX_REFERENCE_STRAIN}"),
+                ));
             }
             let l3 = l.slack_length_3d();
             if l3 < MIN_SLACK_LENGTH_MM {

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
-use super::atlas::{Atlas, ContactSpec, LigamentSpec, Meta};
+use super::atlas::{Atlas, ContactSpec, LigamentSpec, Meta, MAX_REFERENCE_STRAIN};
 use crate::error::{Error, Result};
 
 /// Millimetres per metre: atlas lengths are in mm, OpenSim's in m.
@@ -312,6 +312,8 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
     let mut notes = Vec::new();
     let mut laws: Vec<&'static str> = Vec::new();
     let mut ligaments = Vec::new();
+    // (ligament index, entry, slack length [m], neutral length [m]) of the elements that give one.
+    let mut slack_lengths = Vec::new();
     let mut contacts = Vec::new();
     let forces: Vec<roxmltree::Node> = reader.objects("ForceSet").collect();
     let wanted = options.ligaments.clone();
@@ -373,12 +375,15 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
             }
             _ => (None, None, None),
         };
+        // A slack length other than the neutral length is the ligament's strain at neutral.
         if let Some(slack) = slack_m {
             if (slack - neutral_m).abs() > 1e-9 * neutral_m {
+                slack_lengths.push((ligaments.len(), entry.clone(), slack, neutral_m));
                 notes.push(format!(
-                    "{name}: the element's slack length {:.6} mm differs from its neutral length {:.6} mm; the atlas takes the ligament slack at neutral",
+                    "{name}: the element's slack length {:.6} mm differs from its neutral length {:.6} mm: reference_strain = {:.6}",
                     slack * MM_PER_M,
-                    neutral_m * MM_PER_M
+                    neutral_m * MM_PER_M,
+                    neutral_m / slack - 1.0
                 ));
             }
         }
@@ -406,6 +411,8 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
             tcs: mm(&tcs_point),
             a: a_lit,
             b: b_lit,
+            // Set once the rest of the atlas is known valid (see below).
+            reference_strain: 0.0,
             source: format!("{model_name}: {kind} {name}"),
         });
     }
@@ -443,6 +450,25 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
         ligaments,
         contacts,
     };
+    atlas.validate(path)?;
+    // An element's slack length far from its neutral length is named as such, after every
+    // other check of the atlas (a misplaced point makes any slack length look wrong).
+    let mut atlas = atlas;
+    for (k, entry, slack, neutral_m) in slack_lengths {
+        let reference_strain = neutral_m / slack - 1.0;
+        if reference_strain.is_nan() || reference_strain.abs() > MAX_REFERENCE_STRAIN {
+            return Err(bad(
+                &entry,
+                "slack_length",
+                &format!("{:.6} mm", slack * MM_PER_M),
+                &format!(
+                    "against a neutral length of {:.6} mm is a reference strain of {reference_strain:.4}, outside ±{MAX_REFERENCE_STRAIN}",
+                    neutral_m * MM_PER_M
+                ),
+            ));
+        }
+        atlas.ligaments[k].reference_strain = reference_strain;
+    }
     atlas.validate(path)?;
     Ok(ImportedAtlas { atlas, law, notes })
 }

@@ -21,6 +21,8 @@ pub enum Field {
     A,
     /// Literature stiffness exponent B [–].
     B,
+    /// Strain at the neutral pose ε₀ (a fraction).
+    ReferenceStrain,
     /// Female sphere centre, coordinate 0..3.
     TfsCenter(usize),
     /// Male sphere centre, coordinate 0..3.
@@ -62,13 +64,14 @@ impl FromStr for ParameterPath {
             [_, "tcs_center", a] => Field::TcsCenter(axis(a)?),
             [_, "A"] => Field::A,
             [_, "B"] => Field::B,
+            [_, "reference_strain"] => Field::ReferenceStrain,
             [_, "tfs_radius"] => Field::TfsRadius,
             [_, "tcs_radius"] => Field::TcsRadius,
             [_, "E"] => Field::E,
             [_, "nu"] => Field::Nu,
             _ => {
                 return Err(format!(
-                    "`{s}` is not a parameter path: use ENTRY.tfs.x|y|z, ENTRY.tcs.x|y|z, ENTRY.A, ENTRY.B, \
+                    "`{s}` is not a parameter path: use ENTRY.tfs.x|y|z, ENTRY.tcs.x|y|z, ENTRY.A, ENTRY.B, ENTRY.reference_strain, \
                      ENTRY.tfs_center.x|y|z, ENTRY.tcs_center.x|y|z, ENTRY.tfs_radius, ENTRY.tcs_radius, ENTRY.E or ENTRY.nu"
                 ))
             }
@@ -105,8 +108,8 @@ impl schemars::JsonSchema for ParameterPath {
     fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
         schemars::json_schema!({
             "type": "string",
-            "pattern": r"^[^.]+\.(tfs|tcs|tfs_center|tcs_center)\.[xyz]$|^[^.]+\.(A|B|tfs_radius|tcs_radius|E|nu)$",
-            "description": "An atlas number: ENTRY.tfs.x|y|z, ENTRY.tcs.x|y|z, ENTRY.A, ENTRY.B, ENTRY.tfs_center.x|y|z, ENTRY.tcs_center.x|y|z, ENTRY.tfs_radius, ENTRY.tcs_radius, ENTRY.E or ENTRY.nu"
+            "pattern": r"^[^.]+\.(tfs|tcs|tfs_center|tcs_center)\.[xyz]$|^[^.]+\.(A|B|reference_strain|tfs_radius|tcs_radius|E|nu)$",
+            "description": "An atlas number: ENTRY.tfs.x|y|z, ENTRY.tcs.x|y|z, ENTRY.A, ENTRY.B, ENTRY.reference_strain, ENTRY.tfs_center.x|y|z, ENTRY.tcs_center.x|y|z, ENTRY.tfs_radius, ENTRY.tcs_radius, ENTRY.E or ENTRY.nu"
         })
     }
 }
@@ -127,7 +130,10 @@ impl ParameterPath {
                 Field::Tcs(k) => Ok(&mut l.tcs[k]),
                 Field::A => Ok(&mut l.a),
                 Field::B => Ok(&mut l.b),
-                _ => Err(missing(format!("`{}` is a ligament; it has tfs, tcs, A and B", self.entry))),
+                Field::ReferenceStrain => Ok(&mut l.reference_strain),
+                _ => {
+                    Err(missing(format!("`{}` is a ligament; it has tfs, tcs, A, B and reference_strain", self.entry)))
+                }
             };
         }
         if let Some(c) = atlas.contacts.iter_mut().find(|c| c.name == self.entry) {

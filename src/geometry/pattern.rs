@@ -14,7 +14,7 @@ pub fn all_parameters(atlas: &Atlas) -> Vec<String> {
         for f in ["tfs", "tcs"] {
             out.extend(["x", "y", "z"].map(|a| format!("{}.{f}.{a}", l.name)));
         }
-        out.extend([format!("{}.A", l.name), format!("{}.B", l.name)]);
+        out.extend([format!("{}.A", l.name), format!("{}.B", l.name), format!("{}.reference_strain", l.name)]);
     }
     for c in &atlas.contacts {
         for f in ["tfs_center", "tcs_center"] {

@@ -81,6 +81,13 @@ impl Cable {
         Ok(cable)
     }
 
+    /// The same cable strained ε₀ at neutral: its slack length divided by 1 + ε₀ (the atlas's
+    /// `reference_strain`, checked there to lie within ±50 %).
+    pub fn with_reference_strain(mut self, reference_strain: f64) -> Cable {
+        self.slack_length /= 1.0 + reference_strain;
+        self
+    }
+
     fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
         Span::new(&self.tfs, &self.tcs, pose, rotation)
     }

@@ -68,7 +68,10 @@ impl PlanarModel {
             .ligaments
             .iter()
             .zip(params)
-            .map(|(l, p)| Cable::new(&l.name, sagittal(&l.tfs), sagittal(&l.tcs), law, *p))
+            .map(|(l, p)| {
+                Ok(Cable::new(&l.name, sagittal(&l.tfs), sagittal(&l.tcs), law, *p)?
+                    .with_reference_strain(l.reference_strain))
+            })
             .collect::<Result<_>>()?;
         Ok(PlanarModel { cables, contacts: contacts(atlas)? })
     }
@@ -81,7 +84,9 @@ impl PlanarModel {
         let cables = atlas
             .ligaments
             .iter()
-            .map(|l| Cable::spatial(&l.name, &l.tfs, &l.tcs, law, [l.a, l.b]))
+            .map(|l| {
+                Ok(Cable::spatial(&l.name, &l.tfs, &l.tcs, law, [l.a, l.b])?.with_reference_strain(l.reference_strain))
+            })
             .collect::<Result<_>>()?;
         Ok(PlanarModel { cables, contacts: contacts(atlas)? })
     }

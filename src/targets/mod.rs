@@ -137,7 +137,7 @@ mod tests {
     }
 
     fn spec(tfs: [f64; 3], tcs: [f64; 3]) -> LigamentSpec {
-        LigamentSpec { name: "L".into(), tfs, tcs, a: 2.0, b: 10.0, source: String::new() }
+        LigamentSpec { name: "L".into(), tfs, tcs, a: 2.0, b: 10.0, reference_strain: 0.0, source: String::new() }
     }
 
     #[test]
