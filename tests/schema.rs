@@ -13,7 +13,9 @@ use talus::FittedModel;
 fn a_schema_1_fitted_model_reads_as_the_schema_2_one() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let old = FittedModel::from_file(&root.join("tests/data/fitted_schema1.json")).unwrap();
-    let new = FittedModel::from_file(&root.join("results/paper/fitted.json")).unwrap();
+    // The same atlas calibrated now, with the settings the old file records.
+    let calibration = talus::calibrate(&old.atlas, &old.calibration).unwrap();
+    let new = FittedModel::new(&old.atlas, &old.calibration, &calibration).unwrap();
     assert_eq!((old.schema_version, new.schema_version), (1, 2));
     assert_eq!(old.atlas, new.atlas);
     for (o, n) in old.ligaments.iter().zip(&new.ligaments) {

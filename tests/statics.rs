@@ -88,7 +88,9 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
 
 #[test]
 fn angle_control_holds_each_moment_controlled_equilibrium_with_its_moment() {
-    let experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let mut experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    // The atlas identified without a prior, whose sim2 reaches beyond ±4 N·m at its ends.
+    experiment.atlas = talus::Atlas::from_file(&root().join("atlas_geometry/borucka2019-identified.toml")).unwrap();
     let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let sim2 = &result.simulations[1];
     let angles: Vec<f64> = sim2.sweep.points.iter().map(|p| talus::statics::model::paper_angle_deg(p.q[0])).collect();

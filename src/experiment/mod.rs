@@ -5,6 +5,7 @@
 pub mod output;
 pub mod perturbed;
 pub mod reduction;
+pub mod sim3;
 pub mod summary;
 
 use std::path::{Path, PathBuf};

@@ -135,6 +135,33 @@ pub fn rms_relative(summary: &Summary) -> (f64, usize) {
     ((d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt(), d.len())
 }
 
+/// The paper's 12 headline numbers, as outputs: the dorsiflexion and plantarflexion ranges of
+/// #1–#3, and of #2 PTT's and ATT's peak forces, the peak contact force, TC's and CF's peak
+/// strains, and the 3D mean peak force.
+pub const HEADLINE: [&str; 12] = [
+    "sim1.dorsiflexion_deg",
+    "sim1.plantarflexion_deg",
+    "sim2.dorsiflexion_deg",
+    "sim2.plantarflexion_deg",
+    "sim3.dorsiflexion_deg",
+    "sim3.plantarflexion_deg",
+    "sim2.peak_force_dorsi_n.PTT",
+    "sim2.peak_force_plantar_n.ATT",
+    "sim2.peak_contact_force_n",
+    "sim2.peak_strain.TC",
+    "sim2.peak_strain.CF",
+    "sim2.mean_peak_force_3d_n",
+];
+
+/// How many of the [`HEADLINE`] numbers a summary reproduces within `tolerance` (relative).
+pub fn headline_within(summary: &Summary, tolerance: f64) -> usize {
+    section3()
+        .iter()
+        .filter(|p| HEADLINE.contains(&p.output.to_string().as_str()))
+        .filter(|p| p.talus(&summary.simulations).is_some_and(|v| (v / p.value - 1.0).abs() <= tolerance))
+        .count()
+}
+
 /// Whether a summary is the paper's experiment: simulations named sim1, sim2 and sim3 under
 /// moment control, from −0.2 to 0.2 N·m, −5 to 5 and −5 to 5 in 51 steps each, sim1 and sim2
 /// on the experiment's own atlas and sim3 on a modified one (calibrated anew). Err says what
@@ -201,7 +228,10 @@ fn paper_table(md: &mut String, summary: &Summary) {
             let ptt = s3.ligaments.iter().find(|l| l.name == "PTT").map(|l| l.peak_force_plantar_n);
             footnotes.push(match ptt {
                 Some(0.0) => "(a) In #3, PTT is slack at every plantarflexion load, so moving its TFS attachment \
-                    changes nothing there: #3's plantarflexion equilibria are #2's, and the contact force cannot drop."
+                    changes nothing there: #3's plantarflexion equilibria are #2's, and the contact force cannot drop. \
+                    No nearby reading of the change engages PTT there (`tests/sim3.rs` tries the shift in the TFS or \
+                    the TCS, ±1 mm, the slack length recomputed or kept, (A, B) refitted or kept; \
+                    `cargo run --release --example sim3_readings` prints what each gives)."
                     .to_string(),
                 _ => format!(
                     "(a) #3's plantarflexion peak contact force equals #2's ({:.2} N): the change of #3 leaves it as it is.",
@@ -229,7 +259,14 @@ fn paper_table(md: &mut String, summary: &Summary) {
         let _ = writeln!(md, "\n{f}");
     }
     let (rms, count) = rms_relative(summary);
-    let _ = writeln!(md, "\nRMS of the relative differences over the {count} reported values: {:.1} %.", 100.0 * rms);
+    let _ = writeln!(
+        md,
+        "\nRMS of the relative differences over the {count} reported values: {:.1} %. Headline numbers (ranges of #1–#3; \
+         #2's PTT and ATT peak forces, peak contact force, TC and CF peak strains; the 3D mean peak force) within 5 %: {} of {}.",
+        100.0 * rms,
+        headline_within(summary, 0.05),
+        HEADLINE.len()
+    );
 }
 
 /// Writes report.md in `dir` for a summary and its figures.
@@ -346,5 +383,23 @@ mod tests {
             assert!(["sim1", "sim2", "sim3"].contains(&p.output.simulation().unwrap()), "{}", p.output);
             assert!(p.value > 0.0 && matches!(p.relation, '=' | '<'));
         }
+        // Every headline number is a reported value of Section 3.
+        for h in HEADLINE {
+            assert!(rows.iter().any(|p| p.output.to_string() == h && p.relation == '='), "{h}");
+        }
+    }
+
+    #[test]
+    fn headline_numbers_are_counted_within_their_tolerance() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/paper/summary.json");
+        let mut summary: Summary = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let n = headline_within(&summary, 0.05);
+        assert_eq!(headline_within(&summary, f64::INFINITY), 12);
+        // Setting #1's dorsiflexion range to the paper's value puts it within any tolerance.
+        let sim1 = &mut summary.simulations[0];
+        let was_within = (sim1.dorsiflexion_deg.unwrap() / 10.79 - 1.0).abs() <= 0.05;
+        sim1.dorsiflexion_deg = Some(10.79);
+        assert_eq!(headline_within(&summary, 0.05), n + usize::from(!was_within));
+        assert!(headline_within(&summary, 0.0) >= 1);
     }
 }

@@ -625,7 +625,11 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let seconds = start.elapsed().as_secs_f64();
     let converged = outcome.termination.converged;
     let copied_to = id.copy_path().filter(|_| converged);
-    atlas.meta.name = format!("{}-identified", p.experiment.atlas.meta.name);
+    // Named after the file it is copied to, if any (`write_atlas`), else after its origin.
+    atlas.meta.name = match id.file.write_atlas.as_ref().and_then(|w| w.file_stem()) {
+        Some(stem) => stem.to_string_lossy().into_owned(),
+        None => format!("{}-identified", p.experiment.atlas.meta.name),
+    };
     atlas.meta.source = format!(
         "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
          0.5 sum r^2 {:.6e} -> {:.6e}, {} ({}). Original source: {}",

@@ -143,6 +143,17 @@ def build(rng, path):
         pa = bodyset.get(a_body).findStationLocationInAnotherFrame(state, a, tibia)
         pb = bodyset.get(b_body).findStationLocationInAnotherFrame(state, b, tibia)
         expected[name] = ([pa.get(i) * 1000.0 for i in range(3)], [pb.get(i) * 1000.0 for i in range(3)])
+    # Each element slack within 10 % of its neutral length: talus reads a slack length as the
+    # strain at neutral, and refuses one beyond 50 %.
+    text = path.read_text()
+    for name, _, _, _, _ in ligaments:
+        slack = math.dist(*expected[name]) / 1000.0 * rng.uniform(0.9, 1.1)
+        start = text.index(f'name="{name}"')
+        end = text.index("Force>" if "Expression" in text[text.rfind("<", 0, start):start] else "Ligament>", start)
+        block = text[start:end].replace("<slack_length>0.029999999999999999</slack_length>", f"<slack_length>{slack!r}</slack_length>")
+        block = block.replace("max(d-0.03,0)/0.03", f"max(d-{slack!r},0)/{slack!r}")
+        text = text[:start] + block + text[end:]
+    path.write_text(text)
     return expected
 
 

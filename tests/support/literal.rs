@@ -10,6 +10,8 @@ pub fn literal_experiment(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(root.join("experiments/paper.toml"))
         .unwrap()
         .replace("law = \"funk\"", "law = \"literal\"")
+        // The atlas these expectations were written on.
+        .replace("borucka2019-map.toml", "borucka2019-identified.toml")
         .replace("../atlas_geometry/", &format!("{}/", root.join("atlas_geometry").display()));
     let path = dir.join("literal.toml");
     std::fs::write(&path, text).unwrap();
