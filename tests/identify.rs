@@ -14,9 +14,14 @@ fn root() -> PathBuf {
 }
 
 fn truth(outputs: &[&str]) -> Vec<f64> {
+    truth_at(outputs, 0.8)
+}
+
+/// The outputs with PTT's TFS attachment moved `shift` mm in y.
+fn truth_at(outputs: &[&str], shift: f64) -> Vec<f64> {
     let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
     let outs: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
-    perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[0.8], &outs, &EquilibriumSolver::new())
+    perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[shift], &outs, &EquilibriumSolver::new())
         .unwrap()
         .complete()
         .unwrap()
@@ -50,6 +55,19 @@ fn recovers_a_known_shift_from_scalar_targets() {
     // One parameter, two targets: fully determined.
     assert!(report.identifiability.undetermined.is_empty(), "{:?}", report.identifiability);
     assert_eq!(report.identifiability.singular_values.len(), 1);
+    // The Laplace posterior sd is 1/|dr/dx|: the residuals' sensitivity by central differences
+    // of the outputs themselves, independently of identify's forward-difference Jacobian.
+    let h = 1e-3;
+    let (up, down) = (truth_at(&names, 0.8 + h), truth_at(&names, 0.8 - h));
+    let norm: f64 = up
+        .iter()
+        .zip(&down)
+        .zip(&values)
+        .map(|((u, d), v)| ((u - d) / (2.0 * h) / v.abs()).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let sd = report.parameters[0].posterior_sd.expect("determined");
+    assert!((sd * norm - 1.0).abs() < 1e-3, "sd {sd} against {}", 1.0 / norm);
 }
 
 #[test]
@@ -82,6 +100,16 @@ fn a_target_the_parameters_cannot_move_is_undetermined_and_bad_files_are_named()
         .unwrap();
     let (report, _) = identify(&id).unwrap();
     assert!(!report.identifiability.undetermined.is_empty(), "{:?}", report.identifiability);
+    assert_eq!(report.parameters[0].posterior_sd, None, "nothing determines it");
+    // With a prior, the prior alone determines it: the posterior sd is the prior's σ.
+    let id = Identification::from_file(&write(
+        dir.path(),
+        "prior_sigma = 0.7\n[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n",
+    ))
+    .unwrap();
+    let (report, _) = identify(&id).unwrap();
+    let sd = report.parameters[0].posterior_sd.expect("the prior determines it");
+    assert!((sd - 0.7).abs() < 1e-6, "{sd}");
     let e =
         Identification::from_file(&write(dir.path(), "[[target]]\noutput = \"sim7.dorsiflexion_deg\"\nvalue = 3.0\n"))
             .err()

@@ -281,17 +281,25 @@ pub fn identify_report(report: &IdentifyReport) -> String {
         report.rms_relative_atlas.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
         100.0 * report.rms_relative_identified
     );
-    let _ = writeln!(out, "\n{:<22} {:>10} {:>10} {:>8}", "parameter", "atlas", "identified", "shift");
+    let _ = writeln!(
+        out,
+        "\n{:<22} {:>10} {:>10} {:>8} {:>12}",
+        "parameter", "atlas", "identified", "shift", "posterior sd"
+    );
     for p in report.parameters.iter().filter(|p| p.shift.abs() > 1e-6) {
         let _ = writeln!(
             out,
-            "{:<22} {:>10.3} {:>10.3} {:>+8.3}{}",
+            "{:<22} {:>10.3} {:>10.3} {:>+8.3} {:>12}{}",
             p.name,
             p.atlas,
             p.identified,
             p.shift,
+            p.posterior_sd.map_or("-".into(), |s| format!("{s:.3}")),
             if p.at_bound { "  (at bound)" } else { "" }
         );
+    }
+    if report.parameters.iter().all(|p| p.posterior_sd.is_none()) {
+        let _ = writeln!(out, "posterior sd: none, the targets and priors leave a direction undetermined");
     }
     let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
     let _ = writeln!(out, "\nsingular values of the sensitivities: {}", sv.join(" "));

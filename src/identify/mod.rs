@@ -445,6 +445,28 @@ pub struct IdentifiedParameter {
     pub bound: f64,
     /// Whether the shift ends on its bound.
     pub at_bound: bool,
+    /// Its standard deviation under the Laplace approximation of the posterior at the
+    /// identified point, √((JᵀJ)⁻¹)ᵢᵢ over every residual (targets and priors), each residual
+    /// read as one standard deviation: meaningful where each target's `scale` is its
+    /// uncertainty and each `prior_sigma` an anatomical one. None where JᵀJ is singular
+    /// (a direction neither the targets nor a prior determine).
+    pub posterior_sd: Option<f64>,
+}
+
+/// √diag((JᵀJ)⁻¹) of a residual Jacobian, None where JᵀJ is singular to working precision.
+fn laplace_sd(jac: &DMatrix<f64>) -> Option<Vec<f64>> {
+    let svd = jac.clone().svd(false, true);
+    let smax = svd.singular_values.max();
+    if svd.singular_values.len() < jac.ncols() || svd.singular_values.min() <= 1e-10 * smax || smax == 0.0 {
+        return None;
+    }
+    let vt = svd.v_t.expect("requested");
+    // (JᵀJ)⁻¹ = V Σ⁻² Vᵀ: its diagonal without forming JᵀJ (which squares the condition number).
+    Some(
+        (0..jac.ncols())
+            .map(|i| (0..vt.nrows()).map(|k| (vt[(k, i)] / svd.singular_values[k]).powi(2)).sum::<f64>().sqrt())
+            .collect(),
+    )
 }
 
 /// One target against the atlas and the identified atlas.
@@ -584,9 +606,10 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
             )],
         );
     }
+    let posterior = laplace_sd(&jac);
     let mut atlas = p.experiment.atlas.clone();
     let mut parameters = Vec::new();
-    for ((name, shift), bound) in p.parameters.iter().zip(x).zip(&id.bounds) {
+    for (k, ((name, shift), bound)) in p.parameters.iter().zip(x).zip(&id.bounds).enumerate() {
         let before = name.get(&atlas, &id.path)?;
         name.set(&mut atlas, before + shift, &id.path)?;
         parameters.push(IdentifiedParameter {
@@ -596,6 +619,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
             shift: *shift,
             bound: *bound,
             at_bound: (shift.abs() - bound).abs() <= 1e-6 * bound,
+            posterior_sd: posterior.as_ref().map(|sd| sd[k]),
         });
     }
     let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
