@@ -39,7 +39,7 @@ fn row(label: &str, experiment: &Experiment, atlas: &Atlas, literature: &Atlas, 
         .iter()
         .map(|(name, mean, sd)| {
             let l = &atlas.ligaments[atlas.ligament_index(name).expect("bundled atlases have CF and ATF")];
-            let d: f64 = (0..3).map(|i| (l.tcs[i] - l.tfs[i]).powi(2)).sum::<f64>().sqrt();
+            let d = l.neutral_length_3d();
             format!("{d:.1} ({:+.1} SD)", (d - mean) / sd)
         })
         .collect();

@@ -10,9 +10,17 @@ use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::statics::equilibrium::EquilibriumSolver;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
-use crate::statics::sweep::Sweep;
 
 use super::{Experiment, Loading};
+
+/// The plantarflexion end of a sweep: what the readings compare.
+struct End {
+    theta_deg: f64,
+    /// Every ligament's force, then the contact force \[N\].
+    forces: Vec<f64>,
+    ptt_force_n: f64,
+    ptt_shortfall_mm: f64,
+}
 
 /// One reading of simulation #3 and what it gives at the plantarflexion end of the sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,22 +66,22 @@ pub fn sim3_readings(experiment: &Experiment, atlas: &Atlas, reference: &str) ->
     })?;
     let base_params = params(atlas)?;
     let solver = EquilibriumSolver::new();
-    let end = |model: &PlanarModel, loading: &Loading| -> Result<(f64, Vec<f64>, (f64, f64))> {
-        let sweep: Sweep = loading.run(model, &solver)?;
+    let end = |model: &PlanarModel, loading: &Loading| -> Result<End> {
+        let sweep = loading.run(model, &solver)?;
         let last = sweep.points.last().filter(|p| p.accepted).ok_or_else(|| {
             Error::solver("simulation #3 readings", "the plantarflexion end of the sweep is not accepted")
         })?;
         let state = model.state(&last.q);
         let mut forces: Vec<f64> = state.cables.iter().map(|c| c.force).collect();
         forces.push(state.contact_force());
-        let cable = &model.cables[ptt];
-        Ok((
-            paper_angle_deg(last.q[0]),
+        Ok(End {
+            theta_deg: paper_angle_deg(last.q[0]),
             forces,
-            (state.cables[ptt].force, cable.slack_length - state.cables[ptt].length),
-        ))
+            ptt_force_n: state.cables[ptt].force,
+            ptt_shortfall_mm: model.cables[ptt].slack_length - state.cables[ptt].length,
+        })
     };
-    let (theta2, forces2, _) = end(&PlanarModel::new(atlas, law, &base_params)?, &loading)?;
+    let sim2 = end(&PlanarModel::new(atlas, law, &base_params)?, &loading)?;
     let mut readings = Vec::new();
     for attachment in ["tfs", "tcs"] {
         for shift_mm in [1.0, -1.0] {
@@ -92,18 +100,21 @@ pub fn sim3_readings(experiment: &Experiment, atlas: &Atlas, reference: &str) ->
                     }
                     modified.validate(&experiment.path)?;
                     let p = if refitted { params(&modified)? } else { base_params.clone() };
-                    let (theta, forces, (ptt_force_n, ptt_shortfall_mm)) =
-                        end(&PlanarModel::new(&modified, law, &p)?, &loading)?;
-                    let delta_force_n = forces.iter().zip(&forces2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                    let e = end(&PlanarModel::new(&modified, law, &p)?, &loading)?;
                     readings.push(Sim3Reading {
                         attachment,
                         shift_mm,
                         slack_kept,
                         refitted,
-                        ptt_force_n,
-                        ptt_shortfall_mm,
-                        delta_theta_deg: theta - theta2,
-                        delta_force_n,
+                        ptt_force_n: e.ptt_force_n,
+                        ptt_shortfall_mm: e.ptt_shortfall_mm,
+                        delta_theta_deg: e.theta_deg - sim2.theta_deg,
+                        delta_force_n: e
+                            .forces
+                            .iter()
+                            .zip(&sim2.forces)
+                            .map(|(a, b)| (a - b).abs())
+                            .fold(0.0, f64::max),
                     });
                 }
             }

@@ -154,9 +154,14 @@ pub fn point3(v: &[f64; 3]) -> Vector3<f64> {
 }
 
 impl LigamentSpec {
-    /// Slack length in 3D \[mm\] (Eq. 7): the attachment distance at neutral over 1 + ε₀.
+    /// Length in 3D at the neutral pose \[mm\]: the attachment distance.
+    pub fn neutral_length_3d(&self) -> f64 {
+        (point3(&self.tcs) - point3(&self.tfs)).norm()
+    }
+
+    /// Slack length in 3D \[mm\] (Eq. 7): the neutral length over 1 + ε₀.
     pub fn slack_length_3d(&self) -> f64 {
-        (point3(&self.tcs) - point3(&self.tfs)).norm() / (1.0 + self.reference_strain)
+        self.neutral_length_3d() / (1.0 + self.reference_strain)
     }
 
     /// Slack length of the planar cable \[mm\] (Eq. 7): the projected attachment distance at
