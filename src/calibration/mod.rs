@@ -3,6 +3,7 @@
 
 pub mod fitted;
 pub mod ligament;
+pub mod sensitivity;
 pub mod tensile;
 
 use std::path::Path;
@@ -27,7 +28,8 @@ pub enum LawParam {
 }
 
 impl LawParam {
-    fn index(self) -> usize {
+    /// 0 for A, 1 for B.
+    pub fn index(self) -> usize {
         match self {
             LawParam::A => 0,
             LawParam::B => 1,

@@ -5,6 +5,7 @@
 pub mod output;
 pub mod perturbed;
 pub mod reduction;
+pub mod sensitivity;
 pub mod sim3;
 pub mod summary;
 

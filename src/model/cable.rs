@@ -3,10 +3,11 @@
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use super::law::Law;
-use super::span::Span;
+use super::span::{Span, SpanOf};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::MIN_SLACK_LENGTH_MM;
 use crate::geometry::pose::Pose;
+use crate::solver::dual::Real;
 
 /// One cable of the planar model.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,7 +44,62 @@ pub struct CableState {
     pub load: Vector3<f64>,
 }
 
+/// A cable's numbers over any [`Real`]: the [`Cable`] itself in f64, or with dual numbers
+/// whose derivatives carry the sensitivities of its state to the atlas.
+#[derive(Clone, Copy, Debug)]
+pub struct CableOf<T> {
+    /// Attachment on the TFS \[mm\].
+    pub tfs: [T; 2],
+    /// Attachment on the TCS in its own frame \[mm\].
+    pub tcs: [T; 2],
+    /// Slack length \[mm\] (Eq. 7).
+    pub slack_length: T,
+    /// Out-of-plane offset \[mm\] (see [`Cable::depth`]).
+    pub depth: T,
+    /// The ligament law.
+    pub law: Law,
+    /// Planar stiffness [A, B].
+    pub params: [T; 2],
+}
+
+/// What a cable does at one pose, over any [`Real`] (see [`CableState`]).
+#[derive(Clone, Copy, Debug)]
+pub struct CableStateOf<T> {
+    /// Length \[mm\].
+    pub length: T,
+    /// Strain (Eq. 7).
+    pub strain: T,
+    /// Magnitude of the force in the sagittal plane \[N\] (Eq. 8).
+    pub force: T,
+    /// (Fx, Fy, M) on the TCS (Eqs. 8, 9).
+    pub load: [T; 3],
+}
+
+impl<T: Real> CableOf<T> {
+    /// Length, strain, force and load at the pose q = (θ, px, py) (Eqs. 3–9): the one definition
+    /// of a cable's state, which [`Cable::state`] evaluates in f64.
+    pub fn state(&self, q: [T; 3]) -> CableStateOf<T> {
+        let span = SpanOf::new(self.tfs, self.tcs, q);
+        let length = if self.depth.value() == 0.0 { span.length } else { span.length.hypot(self.depth) };
+        let strain = (length - self.slack_length) / self.slack_length;
+        let force = self.law.force(self.params, strain) * (span.length / length);
+        CableStateOf { length, strain, force, load: span.load(force) }
+    }
+}
+
 impl Cable {
+    /// Its numbers, for [`CableOf::state`].
+    pub fn numbers(&self) -> CableOf<f64> {
+        CableOf {
+            tfs: [self.tfs.x, self.tfs.y],
+            tcs: [self.tcs.x, self.tcs.y],
+            slack_length: self.slack_length,
+            depth: self.depth,
+            law: self.law,
+            params: self.params,
+        }
+    }
+
     /// A cable whose slack length is its length at neutral. Err on non-finite attachments, a
     /// degenerate slack length (< `MIN_SLACK_LENGTH_MM`) or A, B not finite and > 0.
     pub fn new(name: &str, tfs: Vector2<f64>, tcs: Vector2<f64>, law: Law, params: [f64; 2]) -> Result<Cable> {
@@ -101,13 +157,10 @@ impl Cable {
         }
     }
 
-    /// Length, strain, force and load at a pose, with `rotation` = R(θ) computed once per pose.
-    pub fn state(&self, pose: &Pose, rotation: &Matrix2<f64>) -> CableState {
-        let span = self.span(pose, rotation);
-        let length = self.length(&span);
-        let strain = (length - self.slack_length) / self.slack_length;
-        let force = self.law.force(self.params, strain) * (span.length / length);
-        CableState { length, strain, force, load: span.load(force) }
+    /// Length, strain, force and load at a pose ([`CableOf::state`] in f64).
+    pub fn state(&self, pose: &Pose) -> CableState {
+        let s = self.numbers().state([pose.theta, pose.p.x, pose.p.y]);
+        CableState { length: s.length, strain: s.strain, force: s.force, load: Vector3::from(s.load) }
     }
 
     /// Strain energy \[N·mm\]: slack length times the law's energy per unit length.

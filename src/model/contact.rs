@@ -2,14 +2,58 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::span::Span;
+use super::span::{Span, SpanOf};
 use crate::error::{Error, Result};
 use crate::geometry::pose::Pose;
+use crate::solver::dual::Real;
 
 /// Generalised Hertz stiffness K = 2E / (3(1 − ν²)) · sqrt(r_a r_b / (r_a − r_b)) [N/mm^1.5]
 /// for a male sphere r_b inside a female sphere r_a of one material (Eq. 12).
-pub fn hertz_stiffness(e_mpa: f64, nu: f64, r_a: f64, r_b: f64) -> f64 {
-    2.0 * e_mpa / (3.0 * (1.0 - nu * nu)) * (r_a * r_b / (r_a - r_b)).sqrt()
+pub fn hertz_stiffness<T: Real>(e_mpa: T, nu: T, r_a: T, r_b: T) -> T {
+    e_mpa * 2.0 / ((T::c(1.0) - nu * nu) * 3.0) * (r_a * r_b / (r_a - r_b)).sqrt()
+}
+
+/// A contact pair's numbers over any [`Real`]: the [`Contact`] in f64, or dual numbers that
+/// carry the sensitivities of its state to the atlas.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactOf<T> {
+    /// Female sphere centre O_a on the TFS \[mm\].
+    pub tfs_center: [T; 2],
+    /// Male sphere centre in the TCS frame \[mm\].
+    pub tcs_center: [T; 2],
+    /// Female radius r_a \[mm\].
+    pub r_a: T,
+    /// Male radius r_b \[mm\].
+    pub r_b: T,
+    /// Stiffness K (Eq. 12).
+    pub stiffness: T,
+}
+
+/// What a contact pair does at one pose, over any [`Real`] (see [`ContactState`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ContactStateOf<T> {
+    /// Penetration δ \[mm\] (Eq. 13).
+    pub penetration: T,
+    /// Force K δ^1.5 \[N\] (Eq. 11).
+    pub force: T,
+    /// Point of application on the TCS (Eq. 17) \[mm\].
+    pub point: [T; 2],
+    /// (Fx, Fy, M) on the TCS (Eqs. 16, 18).
+    pub load: [T; 3],
+}
+
+impl<T: Real> ContactOf<T> {
+    /// Penetration, force, point of application and load at the pose q (Eqs. 11–18): the one
+    /// definition of a pair's state, which [`Contact::state`] evaluates in f64.
+    pub fn state(&self, q: [T; 3]) -> ContactStateOf<T> {
+        let span = SpanOf::new(self.tfs_center, self.tcs_center, q);
+        let penetration = span.length + self.r_b - self.r_a;
+        let force =
+            if penetration.value() > 0.0 { self.stiffness * penetration * penetration.sqrt() } else { T::c(0.0) };
+        let reach = self.r_b + penetration / 2.0;
+        let point = [span.b[0] + span.unit[0] * reach, span.b[1] + span.unit[1] * reach];
+        ContactStateOf { penetration, force, point, load: span.load(force) }
+    }
 }
 
 /// One contact pair of the planar model: its centres move with the projected pose, its radii
@@ -95,13 +139,26 @@ impl Contact {
         Span::new(&self.tfs_center, &self.tcs_center, pose, rotation)
     }
 
-    /// Penetration, force, point of application and load at a pose, with `rotation` = R(θ).
-    pub fn state(&self, pose: &Pose, rotation: &Matrix2<f64>) -> ContactState {
-        let span = self.span(pose, rotation);
-        let penetration = span.length + self.r_b - self.r_a;
-        let force = if penetration > 0.0 { self.hertz(penetration).0 } else { 0.0 };
-        let point = span.b + span.unit * (self.r_b + penetration / 2.0);
-        ContactState { penetration, force, point, load: span.load(force) }
+    /// Its numbers, for [`ContactOf::state`].
+    pub fn numbers(&self) -> ContactOf<f64> {
+        ContactOf {
+            tfs_center: [self.tfs_center.x, self.tfs_center.y],
+            tcs_center: [self.tcs_center.x, self.tcs_center.y],
+            r_a: self.r_a,
+            r_b: self.r_b,
+            stiffness: self.stiffness,
+        }
+    }
+
+    /// Penetration, force, point of application and load at a pose ([`ContactOf::state`] in f64).
+    pub fn state(&self, pose: &Pose) -> ContactState {
+        let s = self.numbers().state([pose.theta, pose.p.x, pose.p.y]);
+        ContactState {
+            penetration: s.penetration,
+            force: s.force,
+            point: Vector2::from(s.point),
+            load: Vector3::from(s.load),
+        }
     }
 
     /// Elastic energy (2/5) K δ^2.5 \[N·mm\], whose δ-derivative is the Hertz force (Eq. 11).
@@ -146,14 +203,14 @@ mod tests {
         let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3).unwrap();
         // Lift the TCS by 0.25 mm: δ = 1.25 + 2 − 3 = 0.25.
         let pose = Pose { theta: 0.0, p: Vector2::new(0.0, 0.25) };
-        let s = c.state(&pose, &pose.rotation());
+        let s = c.state(&pose);
         assert!((s.penetration - 0.25).abs() < 1e-15);
         assert!((s.force - c.stiffness * 0.125).abs() < 1e-12);
         assert!(s.load.y < 0.0 && s.load.x.abs() < 1e-15);
         // b_c = O_b + n (r_b + δ/2) = (0, 1.25 + 2.125).
         assert!((s.point - Vector2::new(0.0, 3.375)).norm() < 1e-14);
         let lower = Pose { theta: 0.0, p: Vector2::new(0.0, -0.1) };
-        let gap = c.state(&lower, &lower.rotation());
+        let gap = c.state(&lower);
         assert_eq!((gap.force, gap.load), (0.0, Vector3::zeros()));
     }
 }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::solver::dual::Real;
+
 /// A ligament law F(ε; A, B), zero for ε ≤ 0 (Eq. 8).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -17,15 +19,16 @@ pub enum Law {
     Blankevoort,
 }
 
-/// Force and its derivatives at one strain.
+/// Force and its derivatives at one strain, in f64 or in a dual number (whose own
+/// derivatives then carry second derivatives of the law, as the calibration's sensitivities need).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LawEval {
+pub struct LawEval<T = f64> {
     /// Force magnitude \[N\].
-    pub force: f64,
+    pub force: T,
     /// dF/dε \[N\]; at ε = 0 exactly, the right derivative (stiffness of loading out of slack).
-    pub d_strain: f64,
+    pub d_strain: T,
     /// dF/dA and dF/dB.
-    pub d_params: [f64; 2],
+    pub d_params: [T; 2],
 }
 
 impl Law {
@@ -66,13 +69,13 @@ impl Law {
     }
 
     /// Force magnitude \[N\] at strain ε for parameters [A, B].
-    pub fn force(self, [a, b]: [f64; 2], strain: f64) -> f64 {
+    pub fn force<T: Real>(self, [a, b]: [T; 2], strain: T) -> T {
         self.eval([a, b], strain).force
     }
 
     /// Force with its strain and parameter derivatives; one `exp` for a taut ligament, none
     /// for a slack one.
-    pub fn eval(self, [a, b]: [f64; 2], strain: f64) -> LawEval {
+    pub fn eval<T: Real>(self, [a, b]: [T; 2], strain: T) -> LawEval<T> {
         let g = self.shape(b, strain);
         LawEval { force: a * g.force, d_strain: a * g.d_strain, d_params: [g.force, a * g.d_params[1]] }
     }
@@ -106,9 +109,10 @@ impl Law {
 
     /// The law at A = 1, g(ε; B): every law here is linear in A (F = A g), which lets a fit
     /// eliminate A exactly (variable projection); `d_params[1]` is ∂g/∂B.
-    pub fn shape(self, b: f64, strain: f64) -> LawEval {
-        if strain < 0.0 {
-            return LawEval { force: 0.0, d_strain: 0.0, d_params: [0.0; 2] };
+    pub fn shape<T: Real>(self, b: T, strain: T) -> LawEval<T> {
+        if strain.value() < 0.0 {
+            let zero = T::c(0.0);
+            return LawEval { force: zero, d_strain: zero, d_params: [zero; 2] };
         }
         match self {
             Law::Funk => {
@@ -126,9 +130,10 @@ impl Law {
 
 /// g for ε ≥ 0 with dg/dε = B·e, where e is the exponential in g (Eq. 6 and Funk's law). At
 /// ε = 0 the force is zero and d_strain is the right derivative.
-fn exponential(b: f64, strain: f64, g: f64, e: f64) -> LawEval {
-    if strain == 0.0 {
-        return LawEval { force: 0.0, d_strain: b * e, d_params: [0.0; 2] };
+fn exponential<T: Real>(b: T, strain: T, g: T, e: T) -> LawEval<T> {
+    if strain.value() == 0.0 {
+        let zero = T::c(0.0);
+        return LawEval { force: zero, d_strain: b * e, d_params: [zero; 2] };
     }
     LawEval { force: g, d_strain: b * e, d_params: [g, strain * e] }
 }
@@ -143,12 +148,12 @@ fn excess_over_linear(x: f64) -> f64 {
 }
 
 /// Blankevoort's toe-linear law at ε ≥ 0 and k = 1, with transition parameter ε_l = `el`.
-fn blankevoort(el: f64, strain: f64) -> LawEval {
-    if strain <= 2.0 * el {
-        let q = strain * strain / (4.0 * el);
-        LawEval { force: q, d_strain: strain / (2.0 * el), d_params: [q, -q / el] }
+fn blankevoort<T: Real>(el: T, strain: T) -> LawEval<T> {
+    if strain.value() <= 2.0 * el.value() {
+        let q = strain * strain / (el * 4.0);
+        LawEval { force: q, d_strain: strain / (el * 2.0), d_params: [q, -q / el] }
     } else {
-        LawEval { force: strain - el, d_strain: 1.0, d_params: [strain - el, -1.0] }
+        LawEval { force: strain - el, d_strain: T::c(1.0), d_params: [strain - el, T::c(-1.0)] }
     }
 }
 

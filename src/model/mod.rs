@@ -4,3 +4,4 @@ pub mod cable;
 pub mod contact;
 pub mod law;
 pub mod span;
+pub mod tangent;

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix2, Matrix3, SVector, Vector2, Vector3};
 
 use crate::geometry::pose::{cross2, perp, Pose};
+use crate::solver::dual::Real;
 
 /// Distance between two points of any dimension (Eq. 3).
 pub fn distance<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>) -> f64 {
@@ -13,6 +14,36 @@ pub fn distance<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>) -> f64
 /// Engineering strain of a segment of slack length `slack` (Eq. 7).
 pub fn strain<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>, slack: f64) -> f64 {
     (distance(a, b) - slack) / slack
+}
+
+/// A span over any [`Real`], so that dual numbers carry sensitivities to the attachments and
+/// the pose through it: the moving point b = R(θ) b_local + p (Eqs. 4, 14), the length |b − a|
+/// (Eq. 3) and the unit vector from a to b (Eqs. 5, 15), at q = (θ, px, py).
+#[derive(Clone, Copy, Debug)]
+pub struct SpanOf<T> {
+    /// Moving point in the TFS frame \[mm\].
+    pub b: [T; 2],
+    /// Length |b − a| \[mm\].
+    pub length: T,
+    /// Unit vector from a to b.
+    pub unit: [T; 2],
+}
+
+impl<T: Real> SpanOf<T> {
+    /// The span from `a` to the TCS point `b_local` at the pose q.
+    pub fn new(a: [T; 2], b_local: [T; 2], q: [T; 3]) -> SpanOf<T> {
+        let (s, c) = (q[0].sin(), q[0].cos());
+        let b = [c * b_local[0] - s * b_local[1] + q[1], s * b_local[0] + c * b_local[1] + q[2]];
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let length = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        SpanOf { b, length, unit: [d[0] / length, d[1] / length] }
+    }
+
+    /// Load on the TCS of a pull of magnitude `f` toward a, as [`Span::load`].
+    pub fn load(&self, f: T) -> [T; 3] {
+        let force = [-self.unit[0] * f, -self.unit[1] * f];
+        [force[0], force[1], self.b[0] * force[1] - self.b[1] * force[0]]
+    }
 }
 
 /// The line from the fixed point `a` to the moving point b = R(θ) b_local + p at one pose.

@@ -46,6 +46,14 @@ pub trait Real:
     fn powf(self, p: f64) -> Self;
     /// xⁿ for an integer n.
     fn powi(self, n: i32) -> Self;
+    /// eˣ − 1, accurate near 0.
+    fn exp_m1(self) -> Self;
+    /// |x| (its derivative is sign(x), +1 at 0).
+    fn abs(self) -> Self;
+    /// atan2(self, x), the angle of the point (x, self).
+    fn atan2(self, x: Self) -> Self;
+    /// √(self² + y²) without overflow.
+    fn hypot(self, y: Self) -> Self;
 }
 
 impl Real for f64 {
@@ -79,102 +87,119 @@ impl Real for f64 {
     fn powi(self, n: i32) -> Self {
         f64::powi(self, n)
     }
+    fn exp_m1(self) -> Self {
+        f64::exp_m1(self)
+    }
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    fn atan2(self, x: Self) -> Self {
+        f64::atan2(self, x)
+    }
+    fn hypot(self, y: Self) -> Self {
+        f64::hypot(self, y)
+    }
 }
 
-/// A value with its gradient with respect to up to [`MAX_PARAMS`] parameters.
+/// A value with its gradient with respect to N parameters (by default [`MAX_PARAMS`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Dual {
+pub struct Dual<const N: usize = MAX_PARAMS> {
     /// The value.
     pub v: f64,
     /// Its derivatives by each parameter.
-    pub d: [f64; MAX_PARAMS],
+    pub d: [f64; N],
 }
 
-impl Dual {
+impl<const N: usize> Dual<N> {
     /// Parameter `k` with value `v`: its gradient is the k-th unit vector.
-    pub fn variable(v: f64, k: usize) -> Dual {
-        let mut d = [0.0; MAX_PARAMS];
+    pub fn variable(v: f64, k: usize) -> Dual<N> {
+        let mut d = [0.0; N];
         d[k] = 1.0;
         Dual { v, d }
     }
 
+    /// A value with a given gradient (a tangent carried in from an earlier stage).
+    pub fn with_gradient(v: f64, d: [f64; N]) -> Dual<N> {
+        Dual { v, d }
+    }
+
     /// Chain rule for a unary function with value f and derivative df at self.
-    fn chain(self, f: f64, df: f64) -> Dual {
+    fn chain(self, f: f64, df: f64) -> Dual<N> {
         Dual { v: f, d: self.d.map(|x| x * df) }
     }
 }
 
-impl Add for Dual {
-    type Output = Dual;
-    fn add(self, o: Dual) -> Dual {
+impl<const N: usize> Add for Dual<N> {
+    type Output = Dual<N>;
+    fn add(self, o: Dual<N>) -> Dual<N> {
         Dual { v: self.v + o.v, d: std::array::from_fn(|k| self.d[k] + o.d[k]) }
     }
 }
 
-impl Sub for Dual {
-    type Output = Dual;
-    fn sub(self, o: Dual) -> Dual {
+impl<const N: usize> Sub for Dual<N> {
+    type Output = Dual<N>;
+    fn sub(self, o: Dual<N>) -> Dual<N> {
         Dual { v: self.v - o.v, d: std::array::from_fn(|k| self.d[k] - o.d[k]) }
     }
 }
 
-impl Mul for Dual {
-    type Output = Dual;
+impl<const N: usize> Mul for Dual<N> {
+    type Output = Dual<N>;
     // The product rule adds; clippy cannot know.
     #[allow(clippy::suspicious_arithmetic_impl)]
-    fn mul(self, o: Dual) -> Dual {
+    fn mul(self, o: Dual<N>) -> Dual<N> {
         Dual { v: self.v * o.v, d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]) }
     }
 }
 
-impl Div for Dual {
-    type Output = Dual;
+impl<const N: usize> Div for Dual<N> {
+    type Output = Dual<N>;
     // The quotient rule subtracts; clippy cannot know.
     #[allow(clippy::suspicious_arithmetic_impl)]
-    fn div(self, o: Dual) -> Dual {
+    fn div(self, o: Dual<N>) -> Dual<N> {
         let q = self.v / o.v;
         Dual { v: q, d: std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v) }
     }
 }
 
-impl Neg for Dual {
-    type Output = Dual;
-    fn neg(self) -> Dual {
+impl<const N: usize> Neg for Dual<N> {
+    type Output = Dual<N>;
+    fn neg(self) -> Dual<N> {
         Dual { v: -self.v, d: self.d.map(|x| -x) }
     }
 }
 
-impl Add<f64> for Dual {
-    type Output = Dual;
-    fn add(self, o: f64) -> Dual {
+impl<const N: usize> Add<f64> for Dual<N> {
+    type Output = Dual<N>;
+    fn add(self, o: f64) -> Dual<N> {
         Dual { v: self.v + o, d: self.d }
     }
 }
 
-impl Sub<f64> for Dual {
-    type Output = Dual;
-    fn sub(self, o: f64) -> Dual {
+impl<const N: usize> Sub<f64> for Dual<N> {
+    type Output = Dual<N>;
+    fn sub(self, o: f64) -> Dual<N> {
         Dual { v: self.v - o, d: self.d }
     }
 }
 
-impl Mul<f64> for Dual {
-    type Output = Dual;
-    fn mul(self, o: f64) -> Dual {
+impl<const N: usize> Mul<f64> for Dual<N> {
+    type Output = Dual<N>;
+    fn mul(self, o: f64) -> Dual<N> {
         Dual { v: self.v * o, d: self.d.map(|x| x * o) }
     }
 }
 
-impl Div<f64> for Dual {
-    type Output = Dual;
-    fn div(self, o: f64) -> Dual {
+impl<const N: usize> Div<f64> for Dual<N> {
+    type Output = Dual<N>;
+    fn div(self, o: f64) -> Dual<N> {
         Dual { v: self.v / o, d: self.d.map(|x| x / o) }
     }
 }
 
-impl Real for Dual {
+impl<const N: usize> Real for Dual<N> {
     fn c(v: f64) -> Self {
-        Dual { v, d: [0.0; MAX_PARAMS] }
+        Dual { v, d: [0.0; N] }
     }
     fn value(self) -> f64 {
         self.v
@@ -205,6 +230,21 @@ impl Real for Dual {
     fn powi(self, n: i32) -> Self {
         self.chain(self.v.powi(n), n as f64 * self.v.powi(n - 1))
     }
+    fn exp_m1(self) -> Self {
+        self.chain(self.v.exp_m1(), self.v.exp())
+    }
+    fn abs(self) -> Self {
+        self.chain(self.v.abs(), if self.v < 0.0 { -1.0 } else { 1.0 })
+    }
+    fn atan2(self, x: Self) -> Self {
+        // d atan2(y, x) = (x dy − y dx) / (x² + y²).
+        let r2 = self.v * self.v + x.v * x.v;
+        Dual { v: self.v.atan2(x.v), d: std::array::from_fn(|k| (x.v * self.d[k] - self.v * x.d[k]) / r2) }
+    }
+    fn hypot(self, y: Self) -> Self {
+        let h = self.v.hypot(y.v);
+        Dual { v: h, d: std::array::from_fn(|k| (self.v * self.d[k] + y.v * y.d[k]) / h) }
+    }
 }
 
 #[cfg(test)]
@@ -212,18 +252,25 @@ mod tests {
     use super::*;
 
     fn f<T: Real>(x: T, y: T) -> T {
-        (x * y).exp() / (y.sqrt() + 1.0) - x.atan() * y.ln() + (x - 2.0).powi(3) + y.sin() * x.cos() + x.powf(1.5)
+        (x * y).exp() / (y.sqrt() + 1.0) - x.atan() * y.ln()
+            + (x - 2.0).powi(3)
+            + y.sin() * x.cos()
+            + x.powf(1.5)
+            + (x - y).exp_m1()
+            + (x - y).abs()
+            + y.atan2(x - 3.0)
+            + x.hypot(y * 2.0)
     }
 
     #[test]
     fn gradient_matches_central_differences() {
         let (x, y) = (0.7, 1.9);
-        let g = f(Dual::variable(x, 0), Dual::variable(y, 1));
+        let g = f(Dual::<2>::variable(x, 0), Dual::<2>::variable(y, 1));
         assert_eq!(g.v, f(x, y));
         let h = 1e-6;
         let fx = (f(x + h, y) - f(x - h, y)) / (2.0 * h);
         let fy = (f(x, y + h) - f(x, y - h)) / (2.0 * h);
-        assert!((g.d[0] - fx).abs() < 1e-8 && (g.d[1] - fy).abs() < 1e-8, "{:?} vs {fx} {fy}", &g.d[..2]);
+        assert!((g.d[0] - fx).abs() < 1e-8 && (g.d[1] - fy).abs() < 1e-8, "{:?} vs {fx} {fy}", g.d);
     }
 }
 

@@ -5,6 +5,7 @@ pub mod angle;
 pub mod bracket;
 pub mod equilibrium;
 pub mod model;
+pub mod sensitivity;
 pub mod stability;
 pub mod sweep;
 

@@ -146,10 +146,9 @@ impl PlanarModel {
     /// Per-element state at q, for reports.
     pub fn state(&self, q: &Vector3<f64>) -> ModelState {
         let pose = Pose::from_q(q);
-        let rotation = pose.rotation();
         ModelState {
-            cables: self.cables.iter().map(|c| c.state(&pose, &rotation)).collect(),
-            contacts: self.contacts.iter().map(|c| c.state(&pose, &rotation)).collect(),
+            cables: self.cables.iter().map(|c| c.state(&pose)).collect(),
+            contacts: self.contacts.iter().map(|c| c.state(&pose)).collect(),
         }
     }
 }

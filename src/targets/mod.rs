@@ -2,12 +2,12 @@
 //! displacements of the TCS; the magnitude of its force projected on the sagittal plane is what
 //! its planar cable must reproduce at its planar strain.
 
-use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::atlas::{point3, sagittal, Atlas, LigamentSpec};
+use crate::geometry::atlas::{Atlas, LigamentSpec};
 use crate::model::law::Law;
-use crate::model::span::strain;
+use crate::model::tangent::LigamentOf;
+use crate::solver::dual::Real;
 
 /// The paper's four displacements of the TCS \[mm\]: ±4 mm along x and along y.
 pub const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
@@ -63,18 +63,45 @@ pub struct Targets {
     pub ligaments: Vec<LigamentTargets>,
 }
 
+/// One target point over any [`Real`] (see [`TargetPoint`]): dual numbers carry its
+/// sensitivities to the atlas.
+#[derive(Clone, Copy, Debug)]
+pub struct TargetPointOf<T> {
+    /// Strain of the 3D ligament.
+    pub strain_3d: T,
+    /// Its force with literature (A, B) \[N\].
+    pub force_3d: T,
+    /// That force projected on the sagittal plane \[N\].
+    pub force_3d_sag: T,
+    /// Strain of the planar cable.
+    pub strain_2d: T,
+}
+
+/// One ligament of the 3D model, with literature stiffness, under a translation `d` of the TCS
+/// (Eqs. 3, 7, 8 in 3D and on the projected attachments): the one definition of a target point.
+pub fn target_point_of<T: Real>(l: &LigamentOf<T>, law: Law, d: &[f64; 3]) -> TargetPointOf<T> {
+    let v = [l.tcs[0] + d[0] - l.tfs[0], l.tcs[1] + d[1] - l.tfs[1], l.tcs[2] + d[2] - l.tfs[2]];
+    let length_3d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let slack_3d = l.slack_length_3d();
+    let strain_3d = (length_3d - slack_3d) / slack_3d;
+    let force_3d = law.force([l.a, l.b], strain_3d);
+    let (ux, uy) = (v[0] / length_3d, v[1] / length_3d);
+    let force_3d_sag = force_3d * (ux * ux + uy * uy).sqrt();
+    let length_2d = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    let slack_2d = l.slack_length_2d();
+    TargetPointOf { strain_3d, force_3d, force_3d_sag, strain_2d: (length_2d - slack_2d) / slack_2d }
+}
+
 /// One ligament of the 3D model, with literature stiffness, under a translation `d` of the TCS.
 pub fn target_point(spec: &LigamentSpec, law: Law, d: &[f64; 3]) -> TargetPoint {
-    let a3 = point3(&spec.tfs);
-    let b3 = point3(&spec.tcs) + Vector3::from(*d);
-    let strain_3d = strain(&a3, &b3, spec.slack_length_3d());
-    let force_3d = law.force([spec.a, spec.b], strain_3d);
-    let dir = (b3 - a3).normalize();
-    let force_3d_sag = force_3d * dir.xy().norm();
-    let a2 = sagittal(&spec.tfs);
-    let b2 = sagittal(&spec.tcs) + Vector2::new(d[0], d[1]);
-    let strain_2d = strain(&a2, &b2, spec.slack_length_2d());
-    TargetPoint { displacement: *d, strain_3d, force_3d, force_3d_sag, strain_2d }
+    let p = target_point_of(&LigamentOf::of(spec), law, d);
+    TargetPoint {
+        displacement: *d,
+        strain_3d: p.strain_3d,
+        force_3d: p.force_3d,
+        force_3d_sag: p.force_3d_sag,
+        strain_2d: p.strain_2d,
+    }
 }
 
 impl Targets {
@@ -119,7 +146,7 @@ mod tests {
                     .unwrap();
             for d in [[4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0], [2.5, -1.5], [-3.0, 3.5]] {
                 let pose = crate::geometry::pose::Pose::from_q(&nalgebra::Vector3::new(0.0, d[0], d[1]));
-                let state = cable.state(&pose, &pose.rotation());
+                let state = cable.state(&pose);
                 let target = target_point(spec, Law::Funk, &[d[0], d[1], 0.0]);
                 let scale = target.force_3d_sag.abs().max(1.0);
                 assert!(
