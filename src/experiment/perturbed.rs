@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::output::{Context, Output};
 use super::summary::summarize;
-use super::{run_experiment, Experiment};
+use super::{run_experiment, Experiment, ExperimentResult};
 use crate::error::{Error, Result};
 use crate::geometry::parameter::ParameterPath;
 use crate::statics::equilibrium::EquilibriumSolver;
@@ -43,19 +43,24 @@ pub fn perturbed_outputs(
     perturbed_outputs_checked(experiment, parameters, deltas, outputs, solver, false)
 }
 
-/// As [`perturbed_outputs`]; with `reject_bound_fits`, a run where any ligament's fit ends on
-/// a bound (a ligament whose stiffness collapses to A = 0, say) fails too.
-pub fn perturbed_outputs_checked(
+/// The experiment with `deltas` added to `parameters`, and its run; with `reject_bound_fits`,
+/// a run where any ligament's fit ends on a bound (a ligament whose stiffness collapses to
+/// A = 0, say) fails.
+pub fn perturbed_run(
     experiment: &Experiment,
     parameters: &[ParameterPath],
     deltas: &[f64],
-    outputs: &[Output],
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
-) -> Result<Evaluated> {
+) -> Result<(Experiment, ExperimentResult)> {
     let mut experiment = experiment.clone();
     for (p, d) in parameters.iter().zip(deltas) {
         p.shift(&mut experiment.atlas, *d, &experiment.path)?;
+    }
+    // No output reads a census (it only names loads with other equilibria), and it costs more
+    // than the sweeps it accompanies.
+    for sim in &mut experiment.file.simulations {
+        sim.census_deg = None;
     }
     experiment.atlas.validate(Path::new("perturbed atlas"))?;
     let result = run_experiment(&experiment, solver)?;
@@ -71,19 +76,37 @@ pub fn perturbed_outputs_checked(
             });
         }
     }
+    Ok((experiment, result))
+}
+
+/// As [`perturbed_outputs`], with [`perturbed_run`]'s `reject_bound_fits`.
+pub fn perturbed_outputs_checked(
+    experiment: &Experiment,
+    parameters: &[ParameterPath],
+    deltas: &[f64],
+    outputs: &[Output],
+    solver: &EquilibriumSolver,
+    reject_bound_fits: bool,
+) -> Result<Evaluated> {
+    let (experiment, result) = perturbed_run(experiment, parameters, deltas, solver, reject_bound_fits)?;
+    Ok(read_outputs(&experiment, &result, outputs))
+}
+
+/// The outputs of a run, NaN where unavailable, and why.
+pub fn read_outputs(experiment: &Experiment, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
     // Summaries only of the simulations an output reads them from (each costs a model state
     // per step): a value at a point, a fit or the atlas reads none.
     let sims: Vec<_> = result
         .simulations
         .iter()
         .filter(|s| outputs.iter().any(|o| o.reads_summary() && o.simulation() == Some(s.spec.name.as_str())))
-        .map(|s| summarize(s, &result))
+        .map(|s| summarize(s, result))
         .collect();
     let context = Context {
         simulations: &sims,
         fits: result.base().map_or(&[], |c| &c.calibration.fits),
         atlas: &experiment.atlas,
-        result: &result,
+        result,
     };
     let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
     let missing: Vec<String> =
@@ -97,5 +120,5 @@ pub fn perturbed_outputs_checked(
         why.push(format!("outputs not available: {}", missing.join(", ")));
     }
     let incomplete = (!why.is_empty()).then(|| why.join("; "));
-    Ok(Evaluated { values: values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(), incomplete })
+    Evaluated { values: values.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect(), incomplete }
 }

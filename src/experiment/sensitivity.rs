@@ -4,8 +4,11 @@
 //! equilibrium by the same theorem (∂q/∂p = −J⁻¹ ∂R/∂p, Eq. 19), and through the outputs' own
 //! formulas; [`WIDTH`] parameters per pass, the passes in parallel. No finite differences.
 
-use nalgebra::DMatrix;
+use std::cell::OnceCell;
+
+use nalgebra::{DMatrix, RowDVector};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use super::output::{AtQuantity, Output};
 use super::{Experiment, ExperimentResult};
@@ -14,29 +17,98 @@ use crate::error::{Error, Result};
 use crate::geometry::parameter::ParameterPath;
 use crate::model::tangent::AtlasOf;
 use crate::solver::dual::{Dual, Real, MAX_PARAMS};
-use crate::statics::sensitivity::{ModelStateOf, PlanarModelOf};
+use crate::statics::model::ModelState;
+use crate::statics::sensitivity::{step_tangent, NumberTangents, StepTangent, Tangent, NUMBERS};
 use crate::statics::sweep::Control;
 use crate::targets::target_point_of;
+
+/// How the derivatives of outputs by parameters are computed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum DerivativeMethod {
+    /// [`output_jacobian`]: exact, one run and one pass per [`WIDTH`] parameters.
+    #[default]
+    Exact,
+    /// Forward differences of whole runs, one run per parameter.
+    FiniteDifferences,
+}
 
 /// Parameters carried per pass.
 pub const WIDTH: usize = MAX_PARAMS;
 
 type D = Dual<WIDTH>;
 
-/// One calibrated atlas as dual numbers: its targets' peak 3D forces and its fitted (A, B).
-struct CalibrationOf {
-    atlas: AtlasOf<D>,
-    /// Per ligament, the peak over the displacements of its 3D force.
-    peak_force_3d: Vec<D>,
-    /// Per ligament, the fitted planar [A, B].
-    fits: Vec<[D; 2]>,
+/// One calibrated atlas's derivatives by every parameter: of each element's numbers (the
+/// [`NUMBERS`] × parameters matrices [`step_tangent`] takes), of each ligament's peak 3D force
+/// and of its fitted (A, B).
+struct CalibrationTangents {
+    cables: Vec<NumberTangents>,
+    contacts: Vec<NumberTangents>,
+    peak_force_3d: Vec<Tangent>,
+    fits: Vec<[Tangent; 2]>,
 }
 
-/// One accepted step of a sweep as dual numbers.
-struct StepOf {
-    m_ext_nm: f64,
-    theta: D,
-    state: ModelStateOf<D>,
+/// One pass's share of [`CalibrationTangents`] (its chunk of parameters), and of the frontal
+/// angles of the experiment's atlas.
+struct Pass {
+    cables: Vec<Vec<[D; NUMBERS]>>,
+    contacts: Vec<Vec<[D; NUMBERS]>>,
+    peak_force_3d: Vec<Vec<D>>,
+    fits: Vec<Vec<[D; 2]>>,
+    frontal: Vec<D>,
+}
+
+/// Degrees per radian.
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+/// The calibrations' stage of one chunk of parameters, in dual numbers: the 3D targets, the
+/// fits by the implicit function theorem, the element numbers they make.
+fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPath]) -> Result<Pass> {
+    let settings = experiment.calibration_settings();
+    let law = settings.law;
+    let mut out = Pass { cables: vec![], contacts: vec![], peak_force_3d: vec![], fits: vec![], frontal: vec![] };
+    for (i, c) in result.calibrations.iter().enumerate() {
+        let sim =
+            result.simulations.iter().find(|s| s.calibration == i).map(|s| &s.spec).ok_or_else(|| {
+                Error::numerical("sensitivities", format!("no simulation uses calibration {}", c.label))
+            })?;
+        let atlas = experiment.modified_atlas(sim)?;
+        let held: Vec<ParameterPath> =
+            sim.modify.iter().filter(|m| m.value.is_some()).map(|m| m.parameter.clone()).collect();
+        let numbers = AtlasOf::<D>::seeded(&atlas, chunk, &held)?;
+        let (mut cables, mut peaks, mut fits) = (vec![], vec![], vec![]);
+        for ((l, spec), fit) in numbers.ligaments.iter().zip(&atlas.ligaments).zip(&c.calibration.fits) {
+            let points: Vec<_> = settings.displacements_mm.iter().map(|d| target_point_of(l, law, d)).collect();
+            peaks.push(points.iter().map(|p| p.force_3d).fold(D::c(0.0), |m, f| if f.v > m.v { f } else { m }));
+            let mut fixed = [None; 2];
+            for f in settings.fixed.iter().filter(|f| f.ligament == spec.name) {
+                let k = f.parameter.index();
+                fixed[k] = Some(f.value.map_or([l.a, l.b][k], D::c));
+            }
+            let strain: Vec<D> = points.iter().map(|p| p.strain_2d).collect();
+            let target: Vec<D> = points.iter().map(|p| p.force_3d_sag).collect();
+            let [a, b] = fit_tangent(law, fit, &strain, &target, &vec![1.0; strain.len()], fixed)?;
+            let cable = l.cable(law, [a, b]);
+            cables.push([cable.tfs[0], cable.tfs[1], cable.tcs[0], cable.tcs[1], cable.slack_length, a, b]);
+            fits.push([a, b]);
+        }
+        let contacts = numbers
+            .contacts
+            .iter()
+            .map(|k| {
+                let c = k.contact();
+                [c.tfs_center[0], c.tfs_center[1], c.tcs_center[0], c.tcs_center[1], c.r_a, c.r_b, c.stiffness]
+            })
+            .collect();
+        out.cables.push(cables);
+        out.contacts.push(contacts);
+        out.peak_force_3d.push(peaks);
+        out.fits.push(fits);
+    }
+    let atlas = AtlasOf::<D>::seeded(&experiment.atlas, chunk, &[])?;
+    out.frontal =
+        atlas.ligaments.iter().map(|l| (l.tcs[1] - l.tfs[1]).abs().atan2((l.tcs[2] - l.tfs[2]).abs()) * DEG).collect();
+    Ok(out)
 }
 
 /// The derivatives of `outputs` (rows) by `parameters` (columns) of the run `result` of
@@ -49,228 +121,267 @@ pub fn output_jacobian(
     parameters: &[ParameterPath],
     outputs: &[Output],
 ) -> Result<DMatrix<f64>> {
+    let n = parameters.len();
     let chunks: Vec<&[ParameterPath]> = parameters.chunks(WIDTH).collect();
-    let columns =
-        chunks.par_iter().map(|chunk| pass(experiment, result, chunk, outputs)).collect::<Result<Vec<_>>>()?;
-    let mut jac = DMatrix::zeros(outputs.len(), parameters.len());
-    for (c, (chunk, values)) in chunks.iter().zip(columns).enumerate() {
-        for (i, v) in values.iter().enumerate() {
+    let passes = chunks.par_iter().map(|chunk| pass(experiment, result, chunk)).collect::<Result<Vec<_>>>()?;
+    // Gather the passes' columns into one derivative per parameter.
+    let tangent = |v: f64, d: &dyn Fn(&Pass) -> D| -> Tangent {
+        let mut row = RowDVector::zeros(n);
+        for (c, (chunk, p)) in chunks.iter().zip(&passes).enumerate() {
+            let x = d(p);
             for k in 0..chunk.len() {
-                jac[(i, c * WIDTH + k)] = v.d[k];
+                row[c * WIDTH + k] = x.d[k];
             }
         }
+        Tangent { v, d: row }
+    };
+    let numbers = |rows: &dyn Fn(&Pass) -> [D; NUMBERS]| -> NumberTangents {
+        let mut m = NumberTangents { d: vec![0.0; NUMBERS * n], n };
+        for (c, (chunk, p)) in chunks.iter().zip(&passes).enumerate() {
+            let x = rows(p);
+            for (j, xj) in x.iter().enumerate() {
+                for k in 0..chunk.len() {
+                    m.d[j * n + c * WIDTH + k] = xj.d[k];
+                }
+            }
+        }
+        m
+    };
+    let first = passes.first();
+    let calibrations: Vec<CalibrationTangents> = (0..result.calibrations.len())
+        .map(|i| {
+            let lig = first.map_or(0, |p| p.cables[i].len());
+            let con = first.map_or(0, |p| p.contacts[i].len());
+            CalibrationTangents {
+                cables: (0..lig).map(|l| numbers(&|p| p.cables[i][l])).collect(),
+                contacts: (0..con).map(|k| numbers(&|p| p.contacts[i][k])).collect(),
+                peak_force_3d: (0..lig)
+                    .map(|l| tangent(first.map_or(0.0, |p| p.peak_force_3d[i][l].v), &|p| p.peak_force_3d[i][l]))
+                    .collect(),
+                fits: (0..lig)
+                    .map(|l| {
+                        std::array::from_fn(|k| tangent(first.map_or(0.0, |p| p.fits[i][l][k].v), &|p| p.fits[i][l][k]))
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    let frontal: Vec<Tangent> = (0..experiment.atlas.ligaments.len())
+        .map(|l| tangent(first.map_or(0.0, |p| p.frontal[l].v), &|p| p.frontal[l]))
+        .collect();
+    let run = Run {
+        experiment,
+        result,
+        calibrations: &calibrations,
+        frontal: &frontal,
+        base: result.calibrations.iter().position(|c| c.label == "base"),
+        steps: result.simulations.iter().map(|s| s.sweep.points.iter().map(|_| OnceCell::new()).collect()).collect(),
+        n,
+    };
+    let mut jac = DMatrix::zeros(outputs.len(), n);
+    for (i, o) in outputs.iter().enumerate() {
+        let t = run.value(o).unwrap_or_else(|| {
+            Err(Error::numerical(format!("the sensitivity of {o}"), "the run has no value for it"))
+        })?;
+        jac.set_row(i, &t.d);
     }
     Ok(jac)
 }
 
-/// Every output as a dual number seeded on one chunk of parameters.
-fn pass(
-    experiment: &Experiment,
-    result: &ExperimentResult,
-    chunk: &[ParameterPath],
-    outputs: &[Output],
-) -> Result<Vec<D>> {
-    let settings = experiment.calibration_settings();
-    let law = settings.law;
-    let calibrations = result
-        .calibrations
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let sim = result.simulations.iter().find(|s| s.calibration == i).map(|s| &s.spec).ok_or_else(|| {
-                Error::numerical("sensitivities", format!("no simulation uses calibration {}", c.label))
-            })?;
-            let atlas = experiment.modified_atlas(sim)?;
-            let held: Vec<ParameterPath> =
-                sim.modify.iter().filter(|m| m.value.is_some()).map(|m| m.parameter.clone()).collect();
-            let numbers = AtlasOf::<D>::seeded(&atlas, chunk, &held)?;
-            let mut peak_force_3d = Vec::new();
-            let mut fits = Vec::new();
-            for ((l, spec), fit) in numbers.ligaments.iter().zip(&atlas.ligaments).zip(&c.calibration.fits) {
-                let points: Vec<_> = settings.displacements_mm.iter().map(|d| target_point_of(l, law, d)).collect();
-                peak_force_3d
-                    .push(points.iter().map(|p| p.force_3d).fold(D::c(0.0), |m, f| if f.v > m.v { f } else { m }));
-                let mut fixed = [None; 2];
-                for f in settings.fixed.iter().filter(|f| f.ligament == spec.name) {
-                    let k = f.parameter.index();
-                    fixed[k] = Some(f.value.map_or([l.a, l.b][k], D::c));
-                }
-                let strain: Vec<D> = points.iter().map(|p| p.strain_2d).collect();
-                let target: Vec<D> = points.iter().map(|p| p.force_3d_sag).collect();
-                fits.push(fit_tangent(law, fit, &strain, &target, &vec![1.0; strain.len()], fixed)?);
-            }
-            Ok(CalibrationOf { atlas: numbers, peak_force_3d, fits })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let sweeps = result
-        .simulations
-        .iter()
-        .map(|s| {
-            let needed = outputs.iter().any(|o| o.simulation() == Some(s.spec.name.as_str()));
-            if !needed {
-                return Ok(Vec::new());
-            }
-            if s.sweep.control == Control::Angle {
-                return Err(Error::numerical(
-                    format!("the sensitivities of simulation {}", s.spec.name),
-                    "exact sensitivities cover moment control only",
-                ));
-            }
-            let c = &calibrations[s.calibration];
-            let model = PlanarModelOf {
-                cables: c.atlas.ligaments.iter().zip(&c.fits).map(|(l, p)| l.cable(law, *p)).collect(),
-                contacts: c.atlas.contacts.iter().map(|k| k.contact()).collect(),
-            };
-            s.sweep
-                .points
-                .iter()
-                .map(|p| {
-                    if !p.accepted {
-                        return Ok(None);
-                    }
-                    let q = model
-                        .pose_tangent(&s.model, &p.q, p.m_ext_nm)
-                        .map_err(|e| e.within(format!("simulation {}", s.spec.name)))?;
-                    Ok(Some(StepOf { m_ext_nm: p.m_ext_nm, theta: q[0], state: model.state(q) }))
-                })
-                .collect::<Result<Vec<_>>>()
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let base = result.calibrations.iter().position(|c| c.label == "base");
-    let run = Run { experiment, result, sweeps: &sweeps, calibrations: &calibrations, base };
-    outputs
-        .iter()
-        .map(|o| match run.value(o) {
-            Some(v) => v,
-            None => Err(Error::numerical(format!("the sensitivity of {o}"), "the run has no value for it")),
-        })
-        .collect()
-}
-
-/// The first largest of `values` by value, or `floor` when none exceeds it.
-fn peak(values: impl Iterator<Item = D>, floor: Option<f64>) -> Option<D> {
-    let mut best: Option<D> = floor.map(D::c);
-    for v in values {
-        if best.is_none_or(|b| v.v > b.v) {
-            best = Some(v);
-        }
-    }
-    best
-}
-
-/// Degrees per radian.
-const DEG: f64 = 180.0 / std::f64::consts::PI;
-
-/// A run with its calibrations and accepted steps as dual numbers.
+/// A run with its calibrations' derivatives, and its steps' derivatives as outputs ask for them.
 struct Run<'a> {
     experiment: &'a Experiment,
     result: &'a ExperimentResult,
-    sweeps: &'a [Vec<Option<StepOf>>],
-    calibrations: &'a [CalibrationOf],
+    calibrations: &'a [CalibrationTangents],
+    frontal: &'a [Tangent],
     base: Option<usize>,
+    /// Per simulation and step, its derivatives once computed (or why they cannot be).
+    steps: Vec<Vec<OnceCell<std::result::Result<StepTangent, String>>>>,
+    n: usize,
+}
+
+/// What a peak is taken of.
+#[derive(Clone, Copy)]
+enum Quantity {
+    /// The summed contact force.
+    Contact,
+    /// Cable l's force.
+    Force(usize),
+    /// Cable l's strain.
+    Strain(usize),
+}
+
+impl Quantity {
+    /// Its value in f64, to choose a peak's step before its derivatives are asked for.
+    fn read(self, s: &ModelState) -> f64 {
+        match self {
+            Quantity::Contact => s.contact_force(),
+            Quantity::Force(l) => s.cables[l].force,
+            Quantity::Strain(l) => s.cables[l].strain,
+        }
+    }
+
+    /// Its value with its derivatives at a step.
+    fn pick(self, t: &StepTangent) -> Tangent {
+        match self {
+            Quantity::Contact => t.contact_force.clone(),
+            Quantity::Force(l) => t.cables[l].0.clone(),
+            Quantity::Strain(l) => t.cables[l].1.clone(),
+        }
+    }
 }
 
 impl Run<'_> {
-    fn sweep(&self, name: &str) -> Option<(usize, &[Option<StepOf>])> {
-        let i = self.result.simulations.iter().position(|s| s.spec.name == name)?;
-        Some((i, &self.sweeps[i]))
+    fn simulation(&self, name: &str) -> Option<usize> {
+        self.result.simulations.iter().position(|s| s.spec.name == name)
     }
 
-    /// Every step of a sweep, if every one was accepted (peaks and means need them all, as
-    /// [`Output::value`] does).
-    fn whole(&self, name: &str) -> Option<Vec<&StepOf>> {
-        self.sweep(name)?.1.iter().map(|p| p.as_ref()).collect()
+    /// The derivatives at step k of simulation i; None if that step was not accepted.
+    fn step(&self, i: usize, k: usize) -> Option<Result<&StepTangent>> {
+        let sim = &self.result.simulations[i];
+        let p = sim.sweep.points.get(k).filter(|p| p.accepted)?;
+        if sim.sweep.control == Control::Angle {
+            return Some(Err(Error::numerical(
+                format!("the sensitivities of simulation {}", sim.spec.name),
+                "exact sensitivities cover moment control only",
+            )));
+        }
+        let c = &self.calibrations[sim.calibration];
+        let t = self.steps[i][k].get_or_init(|| {
+            step_tangent(&sim.model, &p.q, p.m_ext_nm, &c.cables, &c.contacts).map_err(|e| e.to_string())
+        });
+        Some(t.as_ref().map_err(|e| Error::numerical(format!("simulation {}", sim.spec.name), e.clone())))
     }
 
-    /// One output's value as a dual number; None where the run lacks it.
-    fn value(&self, o: &Output) -> Option<Result<D>> {
-        let (result, calibrations, base) = (self.result, self.calibrations, self.base);
-        let sweep = |s: &str| self.sweep(s);
-        let whole = |s: &str| self.whole(s);
+    /// The indices of simulation i's steps, if every one was accepted (peaks and means need them
+    /// all, as [`Output::value`] does), with the side a step is on (dorsiflexion: M < 0).
+    fn whole(&self, i: usize) -> Option<Vec<usize>> {
+        let points = &self.result.simulations[i].sweep.points;
+        points.iter().all(|p| p.accepted).then(|| (0..points.len()).collect())
+    }
+
+    /// The largest of a quantity over `steps` of simulation i (the first if several) with its
+    /// derivatives, or `floor` when none exceeds it.
+    fn peak(&self, i: usize, steps: &[usize], floor: Option<f64>, quantity: Quantity) -> Option<Result<Tangent>> {
+        let sim = &self.result.simulations[i];
+        let mut best: Option<(Option<usize>, f64)> = floor.map(|f| (None, f));
+        for &k in steps {
+            let v = quantity.read(&sim.model.state(&sim.sweep.points[k].q));
+            if best.is_none_or(|(_, b)| v > b) {
+                best = Some((Some(k), v));
+            }
+        }
+        Some(match best? {
+            (None, f) => Ok(Tangent::constant(f, self.n)),
+            (Some(k), _) => self.step(i, k)?.map(|t| quantity.pick(t)),
+        })
+    }
+
+    /// One output's value with its derivatives; None where the run lacks it.
+    fn value(&self, o: &Output) -> Option<Result<Tangent>> {
         let lig = |name: &str| self.experiment.atlas.ligament_index(name);
-        let side = |steps: &[&StepOf], plantar: bool| -> Vec<usize> {
-            (0..steps.len()).filter(|&i| (steps[i].m_ext_nm > 0.0) == plantar && steps[i].m_ext_nm != 0.0).collect()
+        let side = |i: usize, plantar: bool| -> Option<Vec<usize>> {
+            let points = &self.result.simulations[i].sweep.points;
+            Some(
+                self.whole(i)?
+                    .into_iter()
+                    .filter(|&k| (points[k].m_ext_nm > 0.0) == plantar && points[k].m_ext_nm != 0.0)
+                    .collect(),
+            )
         };
-        let unsupported = |why: &str| Some(Err(Error::numerical(format!("the sensitivity of {o}"), why)));
-        let end = |s: &str, last: bool| -> Option<D> {
-            let (i, steps) = sweep(s)?;
-            let points = &result.simulations[i].sweep.points;
-            let (p, step) = if last { (points.last()?, steps.last()?) } else { (points.first()?, steps.first()?) };
-            let on_its_side = if last { p.prescribed > 0.0 } else { p.prescribed < 0.0 };
-            // Dorsiflexion θ° at the first step; plantarflexion −θ° at the last.
-            step.as_ref().filter(|_| on_its_side).map(|t| if last { -t.theta * DEG } else { t.theta * DEG })
+        // Dorsiflexion θ° at the first step, plantarflexion −θ° at the last, each on its side.
+        let end = |s: &str, last: bool| -> Option<Result<Tangent>> {
+            let i = self.simulation(s)?;
+            let points = &self.result.simulations[i].sweep.points;
+            let k = if last { points.len().checked_sub(1)? } else { 0 };
+            let on_its_side = if last { points[k].prescribed > 0.0 } else { points[k].prescribed < 0.0 };
+            if !on_its_side {
+                return None;
+            }
+            Some(self.step(i, k)?.map(|t| t.theta.scale(if last { -DEG } else { DEG })))
         };
-        Some(Ok(match o {
+        let peak_of = |s: &str, steps: Option<Vec<usize>>, floor: Option<f64>, quantity: Quantity| {
+            self.peak(self.simulation(s)?, &steps?, floor, quantity)
+        };
+        use Quantity::{Contact, Force, Strain};
+        let whole = |s: &str| self.whole(self.simulation(s)?);
+        let sides = |s: &str, plantar: bool| side(self.simulation(s)?, plantar);
+        Some(match o {
             Output::Dorsiflexion(s) => end(s, false)?,
             Output::Plantarflexion(s) => end(s, true)?,
-            Output::TotalRange(s) => end(s, false)? + end(s, true)?,
-            Output::PeakContact(s) => peak(whole(s)?.iter().map(|t| t.state.contact_force()), None)?,
-            Output::PeakContactDorsi(s) | Output::PeakContactPlantar(s) => {
-                let steps = whole(s)?;
-                let plantar = matches!(o, Output::PeakContactPlantar(_));
-                peak(side(&steps, plantar).into_iter().map(|i| steps[i].state.contact_force()), Some(0.0))?
-            }
-            Output::PeakForce(s, l) => {
-                let i = lig(l)?;
-                peak(whole(s)?.iter().map(|t| t.state.cables[i].force), None)?
-            }
+            Output::TotalRange(s) => match (end(s, false)?, end(s, true)?) {
+                (Ok(d), Ok(p)) => Ok(d.add(&p)),
+                (Err(e), _) | (_, Err(e)) => Err(e),
+            },
+            Output::PeakContact(s) => peak_of(s, whole(s), None, Contact)?,
+            Output::PeakContactDorsi(s) => peak_of(s, sides(s, false), Some(0.0), Contact)?,
+            Output::PeakContactPlantar(s) => peak_of(s, sides(s, true), Some(0.0), Contact)?,
+            Output::PeakForce(s, l) => peak_of(s, whole(s), None, Force(lig(l)?))?,
+            Output::PeakForceDorsi(s, l) => peak_of(s, sides(s, false), Some(0.0), Force(lig(l)?))?,
+            Output::PeakForcePlantar(s, l) => peak_of(s, sides(s, true), Some(0.0), Force(lig(l)?))?,
+            Output::PeakStrain(s, l) => peak_of(s, whole(s), None, Strain(lig(l)?))?,
             Output::PeakLigamentForce(s) => {
-                let steps = whole(s)?;
-                let n = steps.first()?.state.cables.len();
-                peak((0..n).filter_map(|i| peak(steps.iter().map(|t| t.state.cables[i].force), None)), None)?
-            }
-            Output::PeakForceDorsi(s, l) | Output::PeakForcePlantar(s, l) => {
-                let (i, steps) = (lig(l)?, whole(s)?);
-                let plantar = matches!(o, Output::PeakForcePlantar(..));
-                peak(side(&steps, plantar).into_iter().map(|k| steps[k].state.cables[i].force), Some(0.0))?
-            }
-            Output::PeakStrain(s, l) => {
-                let i = lig(l)?;
-                peak(whole(s)?.iter().map(|t| t.state.cables[i].strain), None)?
+                // The ligament whose peak is largest (the first if several), then its peak.
+                let i = self.simulation(s)?;
+                let steps = self.whole(i)?;
+                let sim = &self.result.simulations[i];
+                let states: Vec<ModelState> = steps.iter().map(|&k| sim.model.state(&sim.sweep.points[k].q)).collect();
+                let peak = |l: usize| states.iter().map(|m| m.cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
+                let best = (0..sim.model.cables.len()).reduce(|a, b| if peak(b) > peak(a) { b } else { a })?;
+                peak_of(s, Some(steps), None, Force(best))?
             }
             Output::MeanAbsStrain(s, l) => {
-                let (i, steps) = (lig(l)?, whole(s)?);
-                let sum = steps.iter().fold(D::c(0.0), |acc, t| acc + t.state.cables[i].strain.abs());
-                sum / steps.len().max(1) as f64
+                let (i, l) = (self.simulation(s)?, lig(l)?);
+                let steps = self.whole(i)?;
+                let mut sum = Tangent::constant(0.0, self.n);
+                for &k in &steps {
+                    match self.step(i, k)? {
+                        Ok(t) => sum = sum.add(&t.cables[l].1.abs()),
+                        Err(e) => return Some(Err(e)),
+                    }
+                }
+                Ok(sum.scale(1.0 / steps.len().max(1) as f64))
             }
             Output::MeanPeak3d(s) => {
-                let (i, _) = sweep(s)?;
-                let peaks = &calibrations[result.simulations[i].calibration].peak_force_3d;
-                peaks.iter().fold(D::c(0.0), |acc, p| acc + *p) / peaks.len() as f64
+                let i = self.simulation(s)?;
+                let peaks = &self.calibrations[self.result.simulations[i].calibration].peak_force_3d;
+                let sum = peaks.iter().fold(Tangent::constant(0.0, self.n), |acc, p| acc.add(p));
+                Ok(sum.scale(1.0 / peaks.len() as f64))
             }
-            Output::FrontalAngle(l) => {
-                let spec = &calibrations[base?].atlas.ligaments[lig(l)?];
-                let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
-                dy.abs().atan2(dz.abs()) * DEG
+            Output::FrontalAngle(l) => Ok(self.frontal[lig(l)?].clone()),
+            Output::FitA(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][0].clone()),
+            Output::FitB(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][1].clone()),
+            Output::At(_, AtQuantity::Moment, _) => {
+                return Some(Err(Error::numerical(
+                    format!("the sensitivity of {o}"),
+                    "the moment at an angle is not covered by exact sensitivities",
+                )))
             }
-            Output::FitA(l) => calibrations[base?].fits[lig(l)?][0],
-            Output::FitB(l) => calibrations[base?].fits[lig(l)?][1],
-            Output::At(_, AtQuantity::Moment, _) => return unsupported("the moment at an angle is not covered"),
             Output::At(s, q, x) => {
-                let (i, steps) = sweep(s)?;
-                let points = &result.simulations[i].sweep.points;
+                let i = self.simulation(s)?;
+                let points = &self.result.simulations[i].sweep.points;
                 let k = points.windows(2).position(|w| {
                     let (k0, k1) = (w[0].m_ext_nm, w[1].m_ext_nm);
                     k0.min(k1) <= *x && *x <= k0.max(k1)
                 })?;
-                let read = |t: &StepOf| -> Option<D> {
+                let read = |t: &StepTangent| -> Option<Tangent> {
                     Some(match q {
-                        AtQuantity::Theta => -t.theta * DEG,
-                        AtQuantity::Contact => t.state.contact_force(),
-                        AtQuantity::Force(l) => t.state.cables[lig(l)?].force,
-                        AtQuantity::Strain(l) => t.state.cables[lig(l)?].strain,
+                        AtQuantity::Theta => t.theta.scale(-DEG),
+                        AtQuantity::Contact => t.contact_force.clone(),
+                        AtQuantity::Force(l) => t.cables[lig(l)?].0.clone(),
+                        AtQuantity::Strain(l) => t.cables[lig(l)?].1.clone(),
                         AtQuantity::Moment => unreachable!("handled above"),
                     })
                 };
-                let (t0, t1) = (steps[k].as_ref()?, steps[k + 1].as_ref()?);
-                let (k0, k1) = (t0.m_ext_nm, t1.m_ext_nm);
+                let (t0, t1) = match (self.step(i, k)?, self.step(i, k + 1)?) {
+                    (Ok(a), Ok(b)) => (a, b),
+                    (Err(e), _) | (_, Err(e)) => return Some(Err(e)),
+                };
+                let (k0, k1) = (points[k].m_ext_nm, points[k + 1].m_ext_nm);
                 let (v0, v1) = (read(t0)?, read(t1)?);
-                if k1 == k0 {
-                    v0
-                } else {
-                    v0 + (v1 - v0) * ((x - k0) / (k1 - k0))
-                }
+                // v0 + (v1 − v0) w, the weight w fixed by the prescribed moments.
+                Ok(if k1 == k0 { v0 } else { v0.add(&v1.add(&v0.scale(-1.0)).scale((x - k0) / (k1 - k0))) })
             }
-        }))
+        })
     }
 }

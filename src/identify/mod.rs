@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::output::{AtQuantity, Output};
-use crate::experiment::perturbed::perturbed_outputs_checked;
+use crate::experiment::perturbed::{perturbed_outputs_checked, perturbed_run};
+use crate::experiment::sensitivity::{output_jacobian, DerivativeMethod};
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
@@ -108,9 +109,14 @@ pub struct IdentifyFile {
     /// The atlas to start from, relative to this file, instead of the experiment's own.
     #[serde(default)]
     pub atlas: Option<PathBuf>,
-    /// Outer solver: `lm` on finite-difference sensitivities or `nelder-mead`.
+    /// Outer solver: `lm` on the sensitivities or `nelder-mead`.
     #[serde(default)]
     pub solver: SolverKind,
+    /// How LM's sensitivities are computed: `exact` (the default: dual numbers and the implicit
+    /// function theorem through the fits and the equilibria) or `finite-differences` (forward
+    /// differences of whole runs, with `step`).
+    #[serde(default)]
+    pub sensitivities: DerivativeMethod,
     /// Starts (a seeded Latin hypercube within the bounds when > 1).
     #[serde(default = "default_starts")]
     pub starts: usize,
@@ -120,7 +126,7 @@ pub struct IdentifyFile {
     /// Iteration budget of the outer solver.
     #[serde(default = "default_iterations")]
     pub max_iterations: u64,
-    /// Finite-difference step of the sensitivities [parameter units].
+    /// Step of `finite-differences` sensitivities [parameter units].
     #[serde(default = "default_step")]
     pub step: f64,
     /// Where to copy the identified atlas as well (relative to this file), once the
@@ -160,6 +166,7 @@ pub struct IdentifyProblem {
     terms: Vec<Term>,
     priors: Vec<Option<f64>>,
     step: f64,
+    derivatives: DerivativeMethod,
     solver: EquilibriumSolver,
     reject_bound_fits: bool,
     /// Pipeline runs so far (shared by the clones the solvers make).
@@ -186,6 +193,24 @@ impl IdentifyProblem {
     fn n_residuals(&self) -> usize {
         self.terms.len() + self.priors.iter().filter(|p| p.is_some()).count()
     }
+
+    /// The residuals' exact Jacobian at shifts x: one run and [`output_jacobian`].
+    fn exact_jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>> {
+        self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let (experiment, result) =
+            perturbed_run(&self.experiment, &self.parameters, x, &self.solver, self.reject_bound_fits)?;
+        let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
+        let d = output_jacobian(&experiment, &result, &self.parameters, &outputs)?;
+        let mut jac = DMatrix::zeros(self.n_residuals(), x.len());
+        for (i, t) in self.terms.iter().enumerate() {
+            jac.set_row(i, &(d.row(i) * (t.weight / t.scale)));
+        }
+        let priors = self.priors.iter().enumerate().filter_map(|(k, p)| p.map(|s| (k, s)));
+        for (row, (k, sigma)) in (self.terms.len()..).zip(priors) {
+            jac[(row, k)] = 1.0 / sigma;
+        }
+        Ok(jac)
+    }
 }
 
 impl Operator for IdentifyProblem {
@@ -205,9 +230,12 @@ impl Jacobian for IdentifyProblem {
     type Param = DVector<f64>;
     type Jacobian = DMatrix<f64>;
 
-    /// Forward differences of the residuals (backward where the forward point fails), the
-    /// columns in parallel.
+    /// Exact ([`output_jacobian`]), or forward differences of the residuals (backward where
+    /// the forward point fails) with the columns in parallel.
     fn jacobian(&self, x: &DVector<f64>) -> std::result::Result<DMatrix<f64>, ArgminError> {
+        if self.derivatives == DerivativeMethod::Exact {
+            return self.exact_jacobian(x.as_slice()).map_err(|e| ArgminError::msg(e.to_string()));
+        }
         let base =
             self.residuals(x.as_slice()).ok_or_else(|| ArgminError::msg("the pipeline fails at the current point"))?;
         let columns: Vec<Option<Vec<f64>>> = (0..x.len())
@@ -407,6 +435,7 @@ impl Identification {
             terms,
             priors,
             step: file.step,
+            derivatives: file.sensitivities,
             solver: EquilibriumSolver::new(),
             reject_bound_fits: file.reject_bound_fits,
             runs: Default::default(),

@@ -1,92 +1,199 @@
 //! How an accepted equilibrium moves with the model's numbers, by the implicit function
-//! theorem: R(q; p) = 0 (Eq. 19) gives dq/dp = −(∂R/∂q)⁻¹ ∂R/∂p, with ∂R/∂q the analytic
-//! Jacobian Newton used and ∂R/∂p from the model written over dual numbers.
+//! theorem: R(q; z) = 0 (Eq. 19) gives dq/dp = −(∂R/∂q)⁻¹ (∂R/∂z)(dz/dp), with ∂R/∂q the
+//! analytic Jacobian Newton used, and ∂R/∂z element by element: each cable and contact pair
+//! is evaluated once in dual numbers seeded on its own [`NUMBERS`] numbers and on q, whatever
+//! the number of parameters p behind them (dz/dp comes from the calibration's stage).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, RowDVector};
 
-use super::equilibrium::solve3;
-use super::model::{external_moment_nmm, PlanarModel};
+use super::model::PlanarModel;
 use crate::error::{Error, Result};
-use crate::model::cable::{CableOf, CableStateOf};
-use crate::model::contact::{ContactOf, ContactStateOf};
+use crate::model::cable::CableOf;
+use crate::model::contact::ContactOf;
 use crate::solver::dual::{Dual, Real};
 
-/// The planar model's numbers over any [`Real`] (see [`PlanarModel`]).
-#[derive(Clone, Debug)]
-pub struct PlanarModelOf<T> {
-    /// One cable per ligament, in atlas order.
-    pub cables: Vec<CableOf<T>>,
-    /// The Hertz pairs.
-    pub contacts: Vec<ContactOf<T>>,
+/// Numbers per element: a cable's [a_x, a_y, b_x, b_y, slack length, A, B]; a contact pair's
+/// [O_a x, O_a y, O_b x, O_b y, r_a, r_b, K].
+pub const NUMBERS: usize = 7;
+
+/// An element's numbers and the pose, seeded.
+type Local = Dual<{ NUMBERS + 3 }>;
+
+/// A value with its derivatives by every parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tangent {
+    /// The value.
+    pub v: f64,
+    /// Its derivative by each parameter.
+    pub d: RowDVector<f64>,
 }
 
-/// Every element's state at one pose, over any [`Real`].
-#[derive(Clone, Debug)]
-pub struct ModelStateOf<T> {
-    /// Per cable.
-    pub cables: Vec<CableStateOf<T>>,
-    /// Per contact pair.
-    pub contacts: Vec<ContactStateOf<T>>,
-}
+impl Tangent {
+    /// A value that no parameter moves.
+    pub fn constant(v: f64, n: usize) -> Tangent {
+        Tangent { v, d: RowDVector::zeros(n) }
+    }
 
-impl<T: Real> ModelStateOf<T> {
-    /// Magnitude of the summed contact force of all pairs \[N\].
-    pub fn contact_force(&self) -> T {
-        let (fx, fy) = self.contacts.iter().fold((T::c(0.0), T::c(0.0)), |(x, y), c| (x + c.load[0], y + c.load[1]));
-        (fx * fx + fy * fy).sqrt()
+    /// c · self.
+    pub fn scale(&self, c: f64) -> Tangent {
+        Tangent { v: c * self.v, d: &self.d * c }
+    }
+
+    /// self + other.
+    pub fn add(&self, other: &Tangent) -> Tangent {
+        Tangent { v: self.v + other.v, d: &self.d + &other.d }
+    }
+
+    /// |self| (derivative sign(v), +1 at 0).
+    pub fn abs(&self) -> Tangent {
+        self.scale(if self.v < 0.0 { -1.0 } else { 1.0 }).with_value(self.v.abs())
+    }
+
+    fn with_value(mut self, v: f64) -> Tangent {
+        self.v = v;
+        self
     }
 }
 
-impl<T: Real> PlanarModelOf<T> {
-    /// Every element's state at q.
-    pub fn state(&self, q: [T; 3]) -> ModelStateOf<T> {
-        ModelStateOf {
-            cables: self.cables.iter().map(|c| c.state(q)).collect(),
-            contacts: self.contacts.iter().map(|c| c.state(q)).collect(),
+/// One accepted step with the derivatives of what outputs read there.
+#[derive(Clone, Debug)]
+pub struct StepTangent {
+    /// θ \[rad\].
+    pub theta: Tangent,
+    /// Per cable, its force \[N\] and strain.
+    pub cables: Vec<(Tangent, Tangent)>,
+    /// Magnitude of the summed contact force \[N\].
+    pub contact_force: Tangent,
+}
+
+/// The derivatives of one element's [`NUMBERS`] numbers by n parameters, row-major: number k's
+/// derivatives are `d[k * n..(k + 1) * n]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NumberTangents {
+    /// NUMBERS × n, row-major.
+    pub d: Vec<f64>,
+    /// Parameters.
+    pub n: usize,
+}
+
+impl NumberTangents {
+    fn row(&self, k: usize) -> &[f64] {
+        &self.d[k * self.n..(k + 1) * self.n]
+    }
+}
+
+/// The step at the accepted equilibrium q of `model` under `m_ext_nm`, with the derivatives
+/// of its pose, cable forces and strains and contact force by the parameters whose effect on
+/// each element's numbers is `cables[i]` and `contacts[j]`.
+/// Err where ∂R/∂q is singular (no unique motion).
+pub fn step_tangent(
+    model: &PlanarModel,
+    q: &nalgebra::Vector3<f64>,
+    m_ext_nm: f64,
+    cables: &[NumberTangents],
+    contacts: &[NumberTangents],
+) -> Result<StepTangent> {
+    let n = cables.first().or(contacts.first()).map_or(0, |z| z.n);
+    let seeded_q: [Local; 3] = std::array::from_fn(|i| Local::variable(q[i], NUMBERS + i));
+    let seed = |v: [f64; NUMBERS]| -> [Local; NUMBERS] { std::array::from_fn(|k| Local::variable(v[k], k)) };
+    let cable_states: Vec<_> = model
+        .cables
+        .iter()
+        .map(|c| {
+            let f = c.numbers();
+            let z = seed([f.tfs[0], f.tfs[1], f.tcs[0], f.tcs[1], f.slack_length, f.params[0], f.params[1]]);
+            CableOf {
+                tfs: [z[0], z[1]],
+                tcs: [z[2], z[3]],
+                slack_length: z[4],
+                depth: Local::c(f.depth),
+                law: f.law,
+                params: [z[5], z[6]],
+            }
+            .state(seeded_q)
+        })
+        .collect();
+    let contact_states: Vec<_> = model
+        .contacts
+        .iter()
+        .map(|c| {
+            let f = c.numbers();
+            let z =
+                seed([f.tfs_center[0], f.tfs_center[1], f.tcs_center[0], f.tcs_center[1], f.r_a, f.r_b, f.stiffness]);
+            ContactOf { tfs_center: [z[0], z[1]], tcs_center: [z[2], z[3]], r_a: z[4], r_b: z[5], stiffness: z[6] }
+                .state(seeded_q)
+        })
+        .collect();
+    // Adds ∂(value)/∂z · dz/dp of one element's local dual value to `row`, without temporaries.
+    let add_by_numbers = |x: &Local, dz: &NumberTangents, row: &mut [f64]| {
+        for k in (0..NUMBERS).filter(|&k| x.d[k] != 0.0) {
+            for (r, z) in row.iter_mut().zip(dz.row(k)) {
+                *r += x.d[k] * z;
+            }
+        }
+    };
+    // ∂R/∂p, summed over the elements (row-major, 3 × n).
+    let mut r_p = vec![0.0; 3 * n];
+    let loads =
+        cable_states.iter().map(|s| s.load).zip(cables).chain(contact_states.iter().map(|s| s.load).zip(contacts));
+    for (load, dz) in loads {
+        for (i, l) in load.iter().enumerate() {
+            add_by_numbers(l, dz, &mut r_p[i * n..(i + 1) * n]);
         }
     }
-
-    /// Residual loads (ΣFx, ΣFy, ΣM) on the TCS under an external moment [N·m] (Eq. 19).
-    pub fn residual(&self, q: [T; 3], m_ext_nm: f64) -> [T; 3] {
-        let state = self.state(q);
-        let loads = state.cables.iter().map(|c| c.load).chain(state.contacts.iter().map(|c| c.load));
-        loads.fold([T::c(0.0), T::c(0.0), T::c(external_moment_nmm(m_ext_nm))], |r, l| {
-            [r[0] + l[0], r[1] + l[1], r[2] + l[2]]
-        })
+    let (_, jac) = model.residual_and_jacobian(q, m_ext_nm);
+    let inverse: Matrix3<f64> = jac.try_inverse().ok_or_else(|| {
+        Error::numerical(
+            format!("the sensitivity of the equilibrium at {m_ext_nm} N*m"),
+            format!("the Jacobian of Eq. (19) is singular at q = {:?}", [q[0], q[1], q[2]]),
+        )
+    })?;
+    // dq/dp = −J⁻¹ ∂R/∂p (row-major, 3 × n).
+    let mut dq = vec![0.0; 3 * n];
+    for i in 0..3 {
+        for j in 0..3 {
+            let c = -inverse[(i, j)];
+            for (d, r) in dq[i * n..(i + 1) * n].iter_mut().zip(&r_p[j * n..(j + 1) * n]) {
+                *d += c * r;
+            }
+        }
     }
-}
-
-impl<const N: usize> PlanarModelOf<Dual<N>> {
-    /// The pose q of an accepted equilibrium of `model` (these numbers in f64) under `m_ext_nm`,
-    /// as dual numbers carrying dq/dp. Err where ∂R/∂q is singular (no unique motion).
-    pub fn pose_tangent(&self, model: &PlanarModel, q: &Vector3<f64>, m_ext_nm: f64) -> Result<[Dual<N>; 3]> {
-        let r = self.residual([q[0], q[1], q[2]].map(Dual::c), m_ext_nm);
-        let (_, jac) = model.residual_and_jacobian(q, m_ext_nm);
-        let columns = (0..N)
-            .map(|k| {
-                let rhs = Vector3::new(-r[0].d[k], -r[1].d[k], -r[2].d[k]);
-                if rhs == Vector3::zeros() {
-                    return Ok(rhs);
-                }
-                solve3(&jac, &rhs).ok_or_else(|| {
-                    Error::numerical(
-                        format!("the sensitivity of the equilibrium at {m_ext_nm} N*m"),
-                        format!("the Jacobian of Eq. (19) is singular at q = {:?}", [q[0], q[1], q[2]]),
-                    )
-                })
-            })
-            .collect::<Result<Vec<Vector3<f64>>>>()?;
-        Ok(std::array::from_fn(|i| Dual::with_gradient(q[i], std::array::from_fn(|k| columns[k][i]))))
+    // d(value)/dp = ∂/∂z · dz/dp + ∂/∂q · dq/dp.
+    let total = |x: &Local, dz: &NumberTangents| -> Tangent {
+        let mut d = vec![0.0; n];
+        add_by_numbers(x, dz, &mut d);
+        for i in 0..3 {
+            for (a, b) in d.iter_mut().zip(&dq[i * n..(i + 1) * n]) {
+                *a += x.d[NUMBERS + i] * b;
+            }
+        }
+        Tangent { v: x.v, d: RowDVector::from_vec(d) }
+    };
+    let (mut fx, mut fy) = (Tangent::constant(0.0, n), Tangent::constant(0.0, n));
+    for (load, dz) in contact_states.iter().map(|s| s.load).zip(contacts) {
+        fx = fx.add(&total(&load[0], dz));
+        fy = fy.add(&total(&load[1], dz));
     }
+    let magnitude = fx.v.hypot(fy.v);
+    let contact_force = if magnitude > 0.0 {
+        Tangent { v: magnitude, d: (&fx.d * fx.v + &fy.d * fy.v) / magnitude }
+    } else {
+        Tangent::constant(0.0, n)
+    };
+    Ok(StepTangent {
+        theta: Tangent { v: q[0], d: RowDVector::from_row_slice(&dq[..n]) },
+        cables: cable_states.iter().zip(cables).map(|(s, dz)| (total(&s.force, dz), total(&s.strain, dz))).collect(),
+        contact_force,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::cable::CableOf;
 
-    /// The ball-and-cable fixture with the cable's TCS attachment x as the parameter: dq/dx
-    /// against central differences of re-solved equilibria.
+    /// The ball-and-cable fixture with the cable's TCS attachment x as the parameter (its slack
+    /// length, the neutral length, moving with it): dq/dx against central differences of
+    /// re-solved equilibria.
     #[test]
     fn the_pose_moves_as_re_solved_equilibria_do() {
         let solver = crate::statics::equilibrium::EquilibriumSolver::new();
@@ -109,33 +216,16 @@ mod tests {
         for m in [0.4, 1.5] {
             let (model, q) = solve(10.0, m);
             let c = &model.cables[0];
-            let contact = model.contacts[0].numbers();
-            let of = PlanarModelOf::<Dual<1>> {
-                cables: vec![CableOf {
-                    tfs: [c.tfs.x, c.tfs.y].map(Dual::c),
-                    tcs: [Dual::variable(c.tcs.x, 0), Dual::c(c.tcs.y)],
-                    // The slack length is the neutral length, so it moves with the attachment.
-                    slack_length: (Dual::variable(c.tcs.x, 0) - c.tfs.x).hypot(Dual::c(c.tcs.y - c.tfs.y)),
-                    depth: Dual::c(0.0),
-                    law: c.law,
-                    params: c.params.map(Dual::c),
-                }],
-                contacts: vec![ContactOf {
-                    tfs_center: contact.tfs_center.map(Dual::c),
-                    tcs_center: contact.tcs_center.map(Dual::c),
-                    r_a: Dual::c(contact.r_a),
-                    r_b: Dual::c(contact.r_b),
-                    stiffness: Dual::c(contact.stiffness),
-                }],
-            };
-            let dq = of.pose_tangent(&model, &q, m).unwrap();
+            // dz/dx: b_x moves 1, the slack length (b − a)_x / l.
+            let mut dz = NumberTangents { d: vec![0.0; NUMBERS], n: 1 };
+            dz.d[2] = 1.0;
+            dz.d[4] = (c.tcs.x - c.tfs.x) / c.slack_length;
+            let t = step_tangent(&model, &q, m, &[dz], &[NumberTangents { d: vec![0.0; NUMBERS], n: 1 }]).unwrap();
             let h = 1e-5;
             let (qp, qm) = (solve(10.0 + h, m).1, solve(10.0 - h, m).1);
-            for i in 0..3 {
-                let fd = (qp[i] - qm[i]) / (2.0 * h);
-                assert!((dq[i].d[0] - fd).abs() <= 1e-6 * fd.abs().max(1e-3), "m {m} q{i}: {} vs {fd}", dq[i].d[0]);
-                assert_eq!(dq[i].v, q[i]);
-            }
+            let fd = (qp[0] - qm[0]) / (2.0 * h);
+            assert!((t.theta.d[0] - fd).abs() <= 1e-6 * fd.abs().max(1e-3), "m {m}: {} vs {fd}", t.theta.d[0]);
+            assert_eq!(t.theta.v, q[0]);
         }
     }
 }
