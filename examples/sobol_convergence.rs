@@ -21,7 +21,7 @@ type Case<'a> = (&'a str, Vec<f64>, &'a dyn Fn(&[f64]) -> f64, Vec<f64>, Vec<f64
 fn errors(design: &Design, f: &dyn Fn(&[f64]) -> f64, s1: &[f64], st: &[f64]) -> (f64, f64) {
     let rows = evaluate(design, f);
     let factors: Vec<String> = (0..design.factors()).map(|i| format!("x{}", i + 1)).collect();
-    let Analysis::Sobol { indices, .. } = analyse(design, &rows, &factors, &["y".into()], 1) else {
+    let Some(Analysis::Sobol { indices, .. }) = analyse(design, &rows, &factors, &["y".into()], 1) else {
         unreachable!("a Sobol design gives a Sobol analysis")
     };
     let worst = |got: &dyn Fn(usize) -> f64, exact: &[f64]| {

@@ -1053,6 +1053,21 @@ pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<
                 };
                 written.extend(save(&fig, &out, &format!("tornado_{}", safe(output)))?);
             }
+            Analysis::Local { derivatives } => {
+                let top: Vec<_> = derivatives.iter().filter(|d| &d.output == output).take(TOP).collect();
+                let fig = Bars {
+                    title: format!("Local: {output} (base {:.4})", top.first().map_or(f64::NAN, |d| d.base)),
+                    x_label: format!("linear change of {output} for +scale"),
+                    categories: top.iter().map(|d| d.parameter.clone()).collect(),
+                    series: vec![BarSeries {
+                        label: "derivative x scale".into(),
+                        color: RGBColor(31, 119, 180),
+                        spans: top.iter().map(|d| (0.0, d.per_scale)).collect(),
+                        intervals: None,
+                    }],
+                };
+                written.extend(save(&fig, &out, &format!("local_{}", safe(output)))?);
+            }
             Analysis::MonteCarlo { statistics } => {
                 let table = SweepTable::from_samples(&dir.join("samples.csv"), summary.evaluated)?;
                 let values: Vec<f64> =

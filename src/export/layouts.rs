@@ -16,9 +16,10 @@ pub const SAMPLES: Layout = Layout { name: "samples", version: 1 };
 pub const BATCH: Layout = Layout { name: "batch", version: 1 };
 /// measured.csv: a user's measurements, as `talus plot --measured` validated them.
 pub const MEASURED: Layout = Layout { name: "measured", version: 1 };
-/// The study tables: oat.csv, monte_carlo.csv, morris.csv, sobol.csv, sobol_s2.csv.
-pub const METHOD_TABLES: [Layout; 5] = [
+/// The study tables: oat.csv, monte_carlo.csv, morris.csv, sobol.csv, sobol_s2.csv, local.csv.
+pub const METHOD_TABLES: [Layout; 6] = [
     Layout { name: "oat", version: 1 },
+    Layout { name: "local", version: 1 },
     Layout { name: "monte_carlo", version: 1 },
     Layout { name: "morris", version: 1 },
     Layout { name: "sobol", version: 1 },

@@ -17,8 +17,8 @@ fn numbers(values: &[f64]) -> impl Iterator<Item = String> + '_ {
     values.iter().map(|v| v.to_string())
 }
 
-/// The method's tables: oat.csv, monte_carlo.csv, morris.csv, or sobol.csv (and sobol_s2.csv
-/// with second order).
+/// The method's tables: oat.csv, monte_carlo.csv, morris.csv, local.csv, or sobol.csv (and
+/// sobol_s2.csv with second order).
 fn tables(analysis: &Analysis) -> Vec<Table> {
     match analysis {
         Analysis::OneAtATime { effects } => vec![(
@@ -29,6 +29,18 @@ fn tables(analysis: &Analysis) -> Vec<Table> {
                 .map(|e| {
                     let mut r = vec![e.output.clone(), e.parameter.clone()];
                     r.extend(numbers(&[e.base, e.plus, e.minus, e.per_unit, e.swing]));
+                    r
+                })
+                .collect(),
+        )],
+        Analysis::Local { derivatives } => vec![(
+            "local.csv",
+            vec!["output", "parameter", "base", "value", "derivative", "per_scale", "elasticity"],
+            derivatives
+                .iter()
+                .map(|d| {
+                    let mut r = vec![d.output.clone(), d.parameter.clone()];
+                    r.extend(numbers(&[d.base, d.value, d.derivative, d.per_scale, d.elasticity.unwrap_or(f64::NAN)]));
                     r
                 })
                 .collect(),

@@ -186,6 +186,18 @@ pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> Str
                 let _ = writeln!(out, "  {o}: {}", top.join(", "));
             }
         }
+        Analysis::Local { derivatives } => {
+            let _ = writeln!(out, "  exact derivatives at the atlas, largest change per scale first:");
+            for o in &summary.outputs {
+                let top: Vec<String> = derivatives
+                    .iter()
+                    .filter(|d| &d.output == o)
+                    .take(5)
+                    .map(|d| format!("{} {:+.4e}/unit", d.parameter, d.derivative))
+                    .collect();
+                let _ = writeln!(out, "  {o}: {}", top.join(", "));
+            }
+        }
         Analysis::MonteCarlo { statistics } => {
             for s in statistics {
                 let _ = writeln!(

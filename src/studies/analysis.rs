@@ -52,6 +52,61 @@ pub struct OatEffect {
     pub swing: f64,
 }
 
+/// One exact derivative of an output by a parameter at the atlas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct LocalDerivative {
+    /// The output.
+    pub output: String,
+    /// The parameter.
+    pub parameter: String,
+    /// The output at the atlas.
+    pub base: f64,
+    /// The parameter's atlas value.
+    pub value: f64,
+    /// ∂output/∂parameter (per mm for coordinates).
+    pub derivative: f64,
+    /// derivative × scale: the linear change for a +scale move, comparable to a one-at-a-time
+    /// study's plus − base.
+    pub per_scale: f64,
+    /// derivative × value / base, the relative change per relative change; None where the
+    /// output or the parameter is zero at the atlas.
+    pub elasticity: Option<f64>,
+}
+
+/// A local study's analysis from its Jacobian (outputs × parameters) at the atlas, whose
+/// outputs are `base` and parameters `values`.
+pub fn local(
+    jacobian: &nalgebra::DMatrix<f64>,
+    base: &[f64],
+    outputs: &[String],
+    parameters: &[String],
+    values: &[f64],
+    scales: &[f64],
+) -> Analysis {
+    let mut derivatives = Vec::new();
+    for (o, output) in outputs.iter().enumerate() {
+        let mut per_output: Vec<LocalDerivative> = parameters
+            .iter()
+            .enumerate()
+            .map(|(p, parameter)| {
+                let d = jacobian[(o, p)];
+                LocalDerivative {
+                    output: output.clone(),
+                    parameter: parameter.clone(),
+                    base: base[o],
+                    value: values[p],
+                    derivative: d,
+                    per_scale: d * scales[p],
+                    elasticity: (base[o] != 0.0 && values[p] != 0.0).then(|| d * values[p] / base[o]),
+                }
+            })
+            .collect();
+        per_output.sort_by(|a, b| b.per_scale.abs().total_cmp(&a.per_scale.abs()).then(a.parameter.cmp(&b.parameter)));
+        derivatives.extend(per_output);
+    }
+    Analysis::Local { derivatives }
+}
+
 /// Monte Carlo statistics of one output.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct McStats {
@@ -178,6 +233,11 @@ pub enum Analysis {
         /// Per output and factor, μ, μ* and σ.
         measures: Vec<MorrisMeasure>,
     },
+    /// Exact local derivatives at the atlas.
+    Local {
+        /// Per output and parameter, ∂output/∂parameter, sorted per output by |per_scale|.
+        derivatives: Vec<LocalDerivative>,
+    },
     /// Sobol indices (Saltelli sampling).
     Sobol {
         /// Per output and factor, S1 and ST.
@@ -244,17 +304,19 @@ fn saltelli_indices(y: &[f64], design: &Design, rs: &[usize]) -> Vec<f64> {
 const PCTS: [f64; 7] = [2.5, 5.0, 25.0, 50.0, 75.0, 95.0, 97.5];
 
 /// Analyses the rows of a design (rows in index order, all of the design present); `factors`
-/// names the design's factors (its parameters, for one-at-a-time and Monte Carlo).
+/// names the design's factors (its parameters, for one-at-a-time and Monte Carlo). None for a
+/// local design, whose analysis ([`local`]) is made of derivatives, not of rows.
 pub fn analyse(
     design: &Design,
     rows: &[SampleRow],
     factors: &[String],
     outputs: &[String],
     resamples: usize,
-) -> Analysis {
+) -> Option<Analysis> {
     let (k, parameters) = (factors.len(), factors);
     let value = |i: usize, o: usize| rows[i].outputs[o];
-    match design.method {
+    Some(match design.method {
+        Method::Local => return None,
         Method::OneAtATime => {
             let mut effects = Vec::new();
             for (o, out) in outputs.iter().enumerate() {
@@ -395,7 +457,7 @@ pub fn analyse(
             }
             Analysis::Sobol { indices, pairs }
         }
-    }
+    })
 }
 
 /// The analytic Sobol indices of two test functions with known indices, and the functions, for
@@ -477,6 +539,7 @@ mod tests {
 
     fn run(design: &Design, f: impl Fn(&[f64]) -> f64, resamples: usize) -> Analysis {
         analyse(design, &evaluate(design, f), &names(design.factors()), &["y".into()], resamples)
+            .expect("a sampled design")
     }
 
     fn sobol(a: &Analysis) -> (&[SobolIndex], &[SobolPair]) {

@@ -23,6 +23,9 @@ pub enum Method {
     Morris,
     /// Sobol first-, total- (and optionally second-) order indices by Saltelli sampling in ±scale.
     Sobol,
+    /// Every ∂output/∂parameter at the atlas, exact, from one run (dual numbers and the implicit
+    /// function theorem through the fits and the equilibria).
+    Local,
 }
 
 impl Method {
@@ -33,6 +36,7 @@ impl Method {
             Method::MonteCarlo => "monte-carlo",
             Method::Morris => "morris",
             Method::Sobol => "sobol",
+            Method::Local => "local",
         }
     }
 }
@@ -168,6 +172,7 @@ impl Design {
         }
         match self.method {
             Method::OneAtATime => 1 + 2 * self.k(),
+            Method::Local => 1,
             Method::MonteCarlo => self.samples,
             Method::Morris => self.samples * (self.factors() + 1),
             Method::Sobol => self.samples * self.sobol_step(),
@@ -245,6 +250,7 @@ impl Design {
         }
         let k = self.k();
         match self.method {
+            Method::Local => vec![0.0; k],
             Method::OneAtATime => {
                 let mut d = vec![0.0; k];
                 if index > 0 {
@@ -300,6 +306,7 @@ impl Design {
         let differs = |a: &[f64], b: &[f64]| -> Vec<usize> { (0..a.len()).filter(|&p| a[p] != b[p]).collect() };
         match self.method {
             Method::OneAtATime => Err("one-at-a-time studies make their own design".into()),
+            Method::Local => Err("local studies evaluate the atlas itself".into()),
             Method::MonteCarlo => Ok(()),
             Method::Sobol => {
                 let step = self.sobol_step();

@@ -15,7 +15,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::output::Output;
-use crate::experiment::perturbed::{perturbed_outputs, Evaluated};
+use crate::experiment::perturbed::{perturbed_outputs, perturbed_run, Evaluated};
+use crate::experiment::sensitivity::output_jacobian;
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
 use crate::io::read_toml;
@@ -172,12 +173,12 @@ impl Study {
             o.check(&experiment).map_err(|e| bad("outputs", format!("\"{o}\""), &e))?;
         }
         let samples = overrides.samples.or(file.samples).unwrap_or(match file.method {
-            Method::OneAtATime => 0,
+            Method::OneAtATime | Method::Local => 0,
             Method::MonteCarlo => 1000,
             Method::Morris => 20,
             Method::Sobol => 256,
         });
-        if file.method != Method::OneAtATime && samples == 0 {
+        if !matches!(file.method, Method::OneAtATime | Method::Local) && samples == 0 {
             return Err(bad("samples", "0".into(), "must be >= 1"));
         }
         if file.method == Method::Morris && (file.levels < 2 || !file.levels.is_multiple_of(2)) {
@@ -218,11 +219,11 @@ impl Study {
         }
         // Every size derived from the user's numbers is checked before anything is allocated.
         let per_sample = match file.method {
-            Method::OneAtATime | Method::MonteCarlo => 1,
+            Method::OneAtATime | Method::MonteCarlo | Method::Local => 1,
             Method::Morris => design.factors() + 1,
             Method::Sobol => design.sobol_step(),
         };
-        if file.method != Method::OneAtATime
+        if !matches!(file.method, Method::OneAtATime | Method::Local)
             && design.samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS)
         {
             return Err(bad(
@@ -307,7 +308,7 @@ fn factors(
             None => parameter_names[p].clone(),
             Some(g) => {
                 let field = format!("parameter[{k}].group");
-                if matches!(file.method, Method::OneAtATime | Method::MonteCarlo) {
+                if matches!(file.method, Method::OneAtATime | Method::MonteCarlo | Method::Local) {
                     return Err(bad(&field, format!("{g:?}"), "groups are factors of Morris and Sobol designs"));
                 }
                 if g.trim().is_empty() || g.contains([',', '"', '\n']) {
@@ -902,6 +903,27 @@ pub fn samples(study: &Study, out: &Path) -> Result<Vec<SampleRow>> {
 }
 
 /// Analyses a study's rows and writes summary.json.
+/// A local study's analysis: the exact derivatives at the atlas (the run of its one sample).
+fn local_analysis(study: &Study, rows: &[SampleRow]) -> Result<Analysis> {
+    let row = rows.first().filter(|r| r.status == SampleStatus::Ok).ok_or_else(|| {
+        Error::numerical(
+            "the local study",
+            format!(
+                "the run at the atlas is not complete ({}): no derivative without every output",
+                rows.first().map_or("not run", |r| r.message.as_str())
+            ),
+        )
+    })?;
+    let zero = vec![0.0; study.parameters.len()];
+    let (experiment, result) =
+        perturbed_run(&study.experiment, &study.parameters, &zero, &EquilibriumSolver::new(), false)?;
+    let jacobian = output_jacobian(&experiment, &result, &study.parameters, &study.outputs)?;
+    let values =
+        study.parameters.iter().map(|p| p.get(&study.experiment.atlas, &study.path)).collect::<Result<Vec<f64>>>()?;
+    let (params, outputs) = study.names();
+    Ok(analysis::local(&jacobian, &row.outputs, &outputs, &params, &values, &study.design.scales))
+}
+
 fn summarise(
     study: &Study,
     rows: &[SampleRow],
@@ -914,7 +936,10 @@ fn summarise(
         .build()
         .map_err(|e| Error::solver("starting the thread pool", e))?;
     let (params, outputs) = study.names();
-    let analysis = pool.install(|| analyse(&study.design, rows, &study.factors, &outputs, study.file.bootstrap));
+    let analysis = match pool.install(|| analyse(&study.design, rows, &study.factors, &outputs, study.file.bootstrap)) {
+        Some(analysis) => analysis,
+        None => local_analysis(study, rows)?,
+    };
     let failures: Vec<(usize, String)> =
         rows.iter().filter(|r| r.status != SampleStatus::Ok).take(20).map(|r| (r.index, r.message.clone())).collect();
     let summary = StudySummary {
