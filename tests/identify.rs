@@ -118,3 +118,41 @@ fn a_target_the_parameters_cannot_move_is_undetermined_and_bad_files_are_named()
     let e = Identification::from_file(&write(dir.path(), "")).err().unwrap();
     assert!(e.to_string().contains("at least one"), "{e}");
 }
+
+/// Profiles: with one parameter, each point is the objective at x* + t, computed here from the
+/// outputs themselves; the covariance is the sd squared; a profile without a posterior is an
+/// error naming the field.
+#[test]
+fn a_profile_of_one_parameter_is_its_objective_and_needs_a_posterior() {
+    let names = ["sim2.dorsiflexion_deg"];
+    let value = truth(&names)[0] + 0.3;
+    let dir = tempfile::tempdir().unwrap();
+    // Top-level keys go before the [[parameter]] table that `write` starts with.
+    let with = |top: &str, body: &str| {
+        let path = write(dir.path(), body);
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, format!("{top}{text}")).unwrap();
+        path
+    };
+    let body = format!("prior_sigma = 0.5\n[[target]]\noutput = \"{}\"\nvalue = {value}\n", names[0]);
+    let id = Identification::from_file(&with("profiles = 1\nprofile_points = 4\nprofile_span = 2.0\n", &body)).unwrap();
+    let (report, _) = identify(&id).unwrap();
+    let shift = report.parameters[0].shift;
+    let sd = report.parameters[0].posterior_sd.unwrap();
+    let covariance = report.posterior_covariance.as_ref().unwrap();
+    assert!((covariance[0][0] - sd * sd).abs() <= 1e-12 * sd * sd, "{covariance:?} vs {sd}");
+    let [profile] = report.profiles.as_slice() else { panic!("{:?}", report.profiles) };
+    assert_eq!(profile.points.len(), 5, "2 each side and the identified point");
+    for p in &profile.points {
+        let x = shift + p.t;
+        let r0 = (truth_at(&names, x)[0] - value) / value.abs();
+        let expected = 0.5 * (r0 * r0 + (x / 0.5).powi(2));
+        assert!((p.objective - expected).abs() <= 1e-9 * expected, "t {}: {} vs {expected}", p.t, p.objective);
+        assert!((p.laplace - (report.objective_end + 0.5 * (p.t / sd).powi(2))).abs() < 1e-12);
+    }
+    let e =
+        Identification::from_file(&with("profiles = 1\n", "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
+            .and_then(|id| identify(&id).map(|_| ()))
+            .unwrap_err();
+    assert!(e.to_string().contains("profiles"), "{e}");
+}

@@ -313,6 +313,20 @@ pub fn identify_report(report: &IdentifyReport) -> String {
     if report.parameters.iter().all(|p| p.posterior_sd.is_none()) {
         let _ = writeln!(out, "posterior sd: none, the targets and priors leave a direction undetermined");
     }
+    for pr in &report.profiles {
+        let comps: Vec<String> = pr.direction.iter().map(|(n, c)| format!("{c:+.2}·{n}")).collect();
+        let _ = writeln!(out, "\nprofile along {} (posterior sd {:.3}):", comps.join(" "), pr.posterior_sd);
+        for pt in &pr.points {
+            let _ = writeln!(
+                out,
+                "  t {:>+9.3}  objective {:.6e}  Laplace {:.6e}{}",
+                pt.t,
+                pt.objective,
+                pt.laplace,
+                if pt.converged { "" } else { "  (not converged)" }
+            );
+        }
+    }
     let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
     let _ = writeln!(out, "\nsingular values of the sensitivities: {}", sv.join(" "));
     for d in &report.identifiability.undetermined {

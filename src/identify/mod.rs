@@ -3,6 +3,8 @@
 //! loop is the whole pipeline (3D targets, calibration, sweeps); scalar and curve targets, an
 //! optional prior toward the atlas, multi-start, and the identifiability of the result.
 
+pub mod profile;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -95,6 +97,14 @@ fn default_starts() -> usize {
     1
 }
 
+fn default_profile_points() -> usize {
+    8
+}
+
+fn default_profile_span() -> f64 {
+    3.0
+}
+
 /// An identification file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -134,6 +144,17 @@ pub struct IdentifyFile {
     /// [`IDENTIFIED_ATLAS`], an unconverged one nowhere. Never one of the identification's inputs.
     #[serde(default)]
     pub write_atlas: Option<PathBuf>,
+    /// Profiles of the objective along this many of the least determined directions of the
+    /// posterior (0: none), each at `profile_points` distances over ±`profile_span` posterior
+    /// sds; they need a posterior, so a prior or more targets than parameters.
+    #[serde(default)]
+    pub profiles: usize,
+    /// Points per profile.
+    #[serde(default = "default_profile_points")]
+    pub profile_points: usize,
+    /// Half-width of a profile, in posterior sds along its direction.
+    #[serde(default = "default_profile_span")]
+    pub profile_span: f64,
     /// Count a geometry whose ligament fits end on a bound (a ligament calibrated to A = 0,
     /// i.e. removed) as a failed evaluation, so that the identification keeps every ligament.
     #[serde(default = "yes")]
@@ -346,6 +367,12 @@ impl Identification {
         if file.max_iterations == 0 {
             return Err(bad("max_iterations", "0".into(), "must be >= 1"));
         }
+        if file.profiles > 0 && !(2..=1000).contains(&file.profile_points) {
+            return Err(bad("profile_points", file.profile_points.to_string(), "must be between 2 and 1000"));
+        }
+        if !(file.profile_span.is_finite() && file.profile_span > 0.0) {
+            return Err(bad("profile_span", file.profile_span.to_string(), "must be finite and > 0"));
+        }
         let mut experiment = Experiment::from_file(&dir.join(&file.experiment))?;
         if let Some(atlas) = &file.atlas {
             let atlas_path = dir.join(atlas);
@@ -482,22 +509,6 @@ pub struct IdentifiedParameter {
     pub posterior_sd: Option<f64>,
 }
 
-/// √diag((JᵀJ)⁻¹) of a residual Jacobian, None where JᵀJ is singular to working precision.
-fn laplace_sd(jac: &DMatrix<f64>) -> Option<Vec<f64>> {
-    let svd = jac.clone().svd(false, true);
-    let smax = svd.singular_values.max();
-    if svd.singular_values.len() < jac.ncols() || svd.singular_values.min() <= 1e-10 * smax || smax == 0.0 {
-        return None;
-    }
-    let vt = svd.v_t.expect("requested");
-    // (JᵀJ)⁻¹ = V Σ⁻² Vᵀ: its diagonal without forming JᵀJ (which squares the condition number).
-    Some(
-        (0..jac.ncols())
-            .map(|i| (0..vt.nrows()).map(|k| (vt[(k, i)] / svd.singular_values[k]).powi(2)).sum::<f64>().sqrt())
-            .collect(),
-    )
-}
-
 /// One target against the atlas and the identified atlas.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TargetOutcome {
@@ -552,6 +563,13 @@ pub struct IdentifyReport {
     pub rms_relative_identified: f64,
     /// What the targets determine.
     pub identifiability: Identifiability,
+    /// The Laplace posterior covariance of the parameters [parameter units²], rows and
+    /// columns in the order of `parameters`; None where `posterior_sd` is.
+    #[serde(default)]
+    pub posterior_covariance: Option<Vec<Vec<f64>>>,
+    /// Profiles of the objective along the least determined directions (`profiles`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub profiles: Vec<profile::Profile>,
     /// Why the outer solver stopped.
     pub termination: Termination,
     /// Outer iterations.
@@ -635,7 +653,9 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
             )],
         );
     }
-    let posterior = laplace_sd(&jac);
+    let laplace = profile::Laplace::of(&jac);
+    let posterior: Option<Vec<f64>> =
+        laplace.as_ref().map(|l| (0..l.covariance.nrows()).map(|i| l.covariance[(i, i)].sqrt()).collect());
     let mut atlas = p.experiment.atlas.clone();
     let mut parameters = Vec::new();
     for (k, ((name, shift), bound)) in p.parameters.iter().zip(x).zip(&id.bounds).enumerate() {
@@ -675,6 +695,23 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .map(|t| t.atlas_relative_difference)
         .collect::<Option<Vec<f64>>>()
         .map(|v| rms(&mut v.into_iter()));
+    let objective_end = objective(outcome.residuals.as_slice());
+    let profiles = match (&laplace, id.file.profiles) {
+        (_, 0) => Vec::new(),
+        (Some(l), count) => {
+            profile::profiles(p, x, objective_end, l, &names, (count, id.file.profile_points, id.file.profile_span))?
+        }
+        (None, _) => {
+            return Err(Error::invalid(
+                &id.path,
+                "identification",
+                "profiles",
+                id.file.profiles.to_string(),
+                "profiles need a posterior, and the targets and priors leave a direction undetermined: give the \
+                 parameters a prior_sigma",
+            ))
+        }
+    };
     let seconds = start.elapsed().as_secs_f64();
     let converged = outcome.termination.converged;
     let copied_to = id.copy_path().filter(|_| converged);
@@ -705,10 +742,14 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         parameters,
         targets,
         objective_start,
-        objective_end: objective(outcome.residuals.as_slice()),
+        objective_end,
         rms_relative_atlas,
         rms_relative_identified,
         identifiability: Identifiability { singular_values: sv, undetermined },
+        posterior_covariance: laplace
+            .as_ref()
+            .map(|l| (0..l.covariance.nrows()).map(|i| l.covariance.row(i).iter().copied().collect()).collect()),
+        profiles,
         termination: outcome.termination,
         iterations: outcome.iterations,
         evaluations: outcome.evaluations,
