@@ -156,3 +156,44 @@ fn a_profile_of_one_parameter_is_its_objective_and_needs_a_posterior() {
             .unwrap_err();
     assert!(e.to_string().contains("profiles"), "{e}");
 }
+
+/// A constraint that the truth violates binds: the identified PTT stays at its largest
+/// allowed 3D length instead of reaching the shift its targets ask for (0.8 mm), and a range
+/// without bounds is an error naming the constraint.
+#[test]
+fn a_binding_constraint_holds_and_bad_ranges_are_named() {
+    let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
+    let values = truth(&names);
+    let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
+    let ptt = &experiment.atlas.ligaments[experiment.atlas.ligament_index("PTT").unwrap()];
+    // PTT.tfs.y moves the TFS end along y: the length at a shift of 0.4 mm, by hand.
+    let d = [ptt.tcs[0] - ptt.tfs[0], ptt.tcs[1] - ptt.tfs[1] - 0.4, ptt.tcs[2] - ptt.tfs[2]];
+    let at_04 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let neutral = ptt.neutral_length_3d();
+    let (min, max) = if at_04 > neutral { (neutral - 5.0, at_04) } else { (at_04, neutral + 5.0) };
+    let dir = tempfile::tempdir().unwrap();
+    let mut body: String =
+        names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
+    body.push_str(&format!("[[constraint]]\noutput = \"length_3d.PTT\"\nmin = {min}\nmax = {max}\nweight = 1e4\n"));
+    let id = Identification::from_file(&write(dir.path(), &body)).unwrap();
+    let (report, _) = identify(&id).unwrap();
+    let [c] = report.constraints.as_slice() else { panic!("{:?}", report.constraints) };
+    assert!(c.satisfied || (c.identified - at_04).abs() < 1e-4, "{c:?}");
+    assert!((c.identified - at_04).abs() < 1e-3, "binds at {at_04}: {c:?}");
+    let shift = report.parameters[0].shift;
+    assert!((shift - 0.4).abs() < 1e-2, "shift {shift}, not the unconstrained 0.8");
+    let e = Identification::from_file(&write(
+        dir.path(),
+        "[[target]]\noutput = \"sim2.dorsiflexion_deg\"\nvalue = 20.0\n[[constraint]]\noutput = \"length_3d.PTT\"\n",
+    ))
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("constraint[0]") && e.to_string().contains("min"), "{e}");
+    let e = Identification::from_file(&write(
+        dir.path(),
+        "[[target]]\noutput = \"sim2.dorsiflexion_deg\"\nvalue = 20.0\n[[constraint]]\noutput = \"length_3d.XYZ\"\nmax = 3.0\n",
+    ))
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("constraint[0]") && e.to_string().contains("XYZ"), "{e}");
+}

@@ -38,6 +38,7 @@ const OUTPUTS: &[&str] = &[
     "sim3.mean_peak_force_3d_n",
     "frontal_angle.ATF",
     "frontal_angle.PTF",
+    "length_3d.CF",
     "fit.ATT.A",
     "fit.CF.B",
     "sim2.theta_deg_at.1.3",
@@ -173,7 +174,7 @@ fn stiffness_pre_tension_and_contact_parameters_match_central_differences_on_the
     ]);
     let (compared, skipped, worst) = compare(&e, &parameters, &outputs(), 1e-4);
     eprintln!("literature atlas, other parameters: {compared} compared, {skipped} skipped, worst {worst:e}");
-    assert!(compared >= 330 && skipped * 10 <= compared, "{compared} compared, {skipped} skipped");
+    assert!(compared >= 340 && skipped * 10 <= compared, "{compared} compared, {skipped} skipped");
 }
 
 /// A seeded campaign: 200 geometries, every attachment of the literature atlas moved by

@@ -5,7 +5,8 @@
 //! `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
 //! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
 //! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
-//! ligament's frontal-plane projection to the z-axis \[deg\]), and values at a point of a sweep,
+//! ligament's frontal-plane projection to the z-axis \[deg\]), `length_3d.LIG` (its 3D length at
+//! neutral \[mm\]), and values at a point of a sweep,
 //! interpolated between the two accepted steps around it: `SIM.theta_deg_at.M`,
 //! `SIM.force_n_at.M.LIG`, `SIM.strain_at.M.LIG`, `SIM.contact_force_n_at.M` (at the moment
 //! M [N·m]) and `SIM.moment_nm_at.DEG` (the moment at the angle DEG, the paper's sense).
@@ -78,6 +79,8 @@ pub enum Output {
     MeanPeak3d(String),
     /// `frontal_angle.LIG`: of the frontal-plane projection to the z-axis \[deg\].
     FrontalAngle(String),
+    /// `length_3d.LIG`: the ligament's 3D length at neutral \[mm\] (an anatomist's check).
+    Length3d(String),
     /// A value at a point of the sweep (`SIM.theta_deg_at.M`, …), interpolated.
     At(String, AtQuantity, f64),
     /// `SIM.peak_strain.LIG` (a fraction).
@@ -100,6 +103,7 @@ impl FromStr for Output {
             ["fit", lig, "A"] => Output::FitA(o(lig)),
             ["fit", lig, "B"] => Output::FitB(o(lig)),
             ["frontal_angle", lig] => Output::FrontalAngle(o(lig)),
+            ["length_3d", lig] => Output::Length3d(o(lig)),
             [sim, kind @ ("theta_deg_at" | "contact_force_n_at" | "moment_nm_at"), at @ ..] if !at.is_empty() => {
                 let quantity = match *kind {
                     "theta_deg_at" => AtQuantity::Theta,
@@ -132,8 +136,8 @@ impl FromStr for Output {
                      SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
                      SIM.peak_force_n.LIG, SIM.peak_ligament_force_n, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
                      SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, SIM.force_n_at.M.LIG, \
-                     SIM.strain_at.M.LIG, SIM.contact_force_n_at.M, SIM.moment_nm_at.DEG, fit.LIG.A, fit.LIG.B or \
-                     frontal_angle.LIG"
+                     SIM.strain_at.M.LIG, SIM.contact_force_n_at.M, SIM.moment_nm_at.DEG, fit.LIG.A, fit.LIG.B, \
+                     frontal_angle.LIG or length_3d.LIG"
                 ))
             }
         })
@@ -164,6 +168,7 @@ impl fmt::Display for Output {
             Output::PeakForcePlantar(s, l) => write!(f, "{s}.peak_force_plantar_n.{l}"),
             Output::MeanPeak3d(s) => write!(f, "{s}.mean_peak_force_3d_n"),
             Output::FrontalAngle(l) => write!(f, "frontal_angle.{l}"),
+            Output::Length3d(l) => write!(f, "length_3d.{l}"),
             Output::At(s, q, x) => match q {
                 AtQuantity::Theta => write!(f, "{s}.theta_deg_at.{x}"),
                 AtQuantity::Force(l) => write!(f, "{s}.force_n_at.{x}.{l}"),
@@ -183,7 +188,7 @@ impl Output {
     /// The simulation an output reads, if any.
     pub fn simulation(&self) -> Option<&str> {
         match self {
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) => None,
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) => None,
             Output::Dorsiflexion(s)
             | Output::Plantarflexion(s)
             | Output::TotalRange(s)
@@ -203,7 +208,10 @@ impl Output {
 
     /// Whether the output is read off its simulation's summary ([`Output::from_summaries`]).
     pub fn reads_summary(&self) -> bool {
-        !matches!(self, Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::At(..))
+        !matches!(
+            self,
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..)
+        )
     }
 
     /// The ligament an output reads, if any.
@@ -213,6 +221,7 @@ impl Output {
             | Output::PeakForceDorsi(_, l)
             | Output::PeakForcePlantar(_, l)
             | Output::FrontalAngle(l)
+            | Output::Length3d(l)
             | Output::PeakStrain(_, l)
             | Output::MeanAbsStrain(_, l)
             | Output::FitA(l)
@@ -273,6 +282,7 @@ impl Output {
                 let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
                 Some(dy.abs().atan2(dz.abs()).to_degrees())
             }
+            Output::Length3d(l) => Some(c.atlas.ligaments.iter().find(|x| &x.name == l)?.neutral_length_3d()),
             Output::At(s, q, x) => {
                 let run = run(s)?;
                 let control = run.sweep.control;
@@ -330,7 +340,7 @@ impl Output {
             Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
             Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
             Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::At(..) => None,
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..) => None,
         }
     }
 }

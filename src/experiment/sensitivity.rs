@@ -56,6 +56,7 @@ struct Pass {
     peak_force_3d: Vec<Vec<D>>,
     fits: Vec<Vec<[D; 2]>>,
     frontal: Vec<D>,
+    length_3d: Vec<D>,
 }
 
 /// Degrees per radian.
@@ -66,7 +67,14 @@ const DEG: f64 = 180.0 / std::f64::consts::PI;
 fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPath]) -> Result<Pass> {
     let settings = experiment.calibration_settings();
     let law = settings.law;
-    let mut out = Pass { cables: vec![], contacts: vec![], peak_force_3d: vec![], fits: vec![], frontal: vec![] };
+    let mut out = Pass {
+        cables: vec![],
+        contacts: vec![],
+        peak_force_3d: vec![],
+        fits: vec![],
+        frontal: vec![],
+        length_3d: vec![],
+    };
     for (i, c) in result.calibrations.iter().enumerate() {
         let sim =
             result.simulations.iter().find(|s| s.calibration == i).map(|s| &s.spec).ok_or_else(|| {
@@ -108,6 +116,7 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
     let atlas = AtlasOf::<D>::seeded(&experiment.atlas, chunk, &[])?;
     out.frontal =
         atlas.ligaments.iter().map(|l| (l.tcs[1] - l.tfs[1]).abs().atan2((l.tcs[2] - l.tfs[2]).abs()) * DEG).collect();
+    out.length_3d = atlas.ligaments.iter().map(|l| l.neutral_length_3d()).collect();
     Ok(out)
 }
 
@@ -169,11 +178,15 @@ pub fn output_jacobian(
     let frontal: Vec<Tangent> = (0..experiment.atlas.ligaments.len())
         .map(|l| tangent(first.map_or(0.0, |p| p.frontal[l].v), &|p| p.frontal[l]))
         .collect();
+    let length_3d: Vec<Tangent> = (0..experiment.atlas.ligaments.len())
+        .map(|l| tangent(first.map_or(0.0, |p| p.length_3d[l].v), &|p| p.length_3d[l]))
+        .collect();
     let run = Run {
         experiment,
         result,
         calibrations: &calibrations,
         frontal: &frontal,
+        length_3d: &length_3d,
         base: result.calibrations.iter().position(|c| c.label == "base"),
         steps: result.simulations.iter().map(|s| s.sweep.points.iter().map(|_| OnceCell::new()).collect()).collect(),
         n,
@@ -194,6 +207,7 @@ struct Run<'a> {
     result: &'a ExperimentResult,
     calibrations: &'a [CalibrationTangents],
     frontal: &'a [Tangent],
+    length_3d: &'a [Tangent],
     base: Option<usize>,
     /// Per simulation and step, its derivatives once computed (or why they cannot be).
     steps: Vec<Vec<OnceCell<std::result::Result<StepTangent, String>>>>,
@@ -349,6 +363,7 @@ impl Run<'_> {
                 Ok(sum.scale(1.0 / peaks.len() as f64))
             }
             Output::FrontalAngle(l) => Ok(self.frontal[lig(l)?].clone()),
+            Output::Length3d(l) => Ok(self.length_3d[lig(l)?].clone()),
             Output::FitA(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][0].clone()),
             Output::FitB(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][1].clone()),
             Output::At(_, AtQuantity::Moment, _) => {

@@ -313,6 +313,21 @@ pub fn identify_report(report: &IdentifyReport) -> String {
     if report.parameters.iter().all(|p| p.posterior_sd.is_none()) {
         let _ = writeln!(out, "posterior sd: none, the targets and priors leave a direction undetermined");
     }
+    for c in &report.constraints {
+        let range = format!(
+            "[{}, {}]",
+            c.min.map_or("-inf".into(), |v| format!("{v}")),
+            c.max.map_or("inf".into(), |v| format!("{v}"))
+        );
+        let _ = writeln!(
+            out,
+            "constraint {} in {range}: {} with the atlas, {:.4} identified{}",
+            c.output,
+            c.atlas.map_or("-".into(), |v| format!("{v:.4}")),
+            c.identified,
+            if c.satisfied { "" } else { "  (VIOLATED)" }
+        );
+    }
     for pr in &report.profiles {
         let comps: Vec<String> = pr.direction.iter().map(|(n, c)| format!("{c:+.2}·{n}")).collect();
         let _ = writeln!(out, "\nprofile along {} (posterior sd {:.3}):", comps.join(" "), pr.posterior_sd);

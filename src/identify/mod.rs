@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::output::{AtQuantity, Output};
-use crate::experiment::perturbed::{perturbed_outputs_checked, perturbed_run};
+use crate::experiment::perturbed::{perturbed_outputs_checked, perturbed_run, read_outputs};
 use crate::experiment::sensitivity::{output_jacobian, DerivativeMethod};
 use crate::experiment::Experiment;
 use crate::geometry::atlas::Atlas;
@@ -58,6 +58,33 @@ pub struct ScalarTarget {
     /// Weight of the residual.
     #[serde(default = "one")]
     pub weight: f64,
+}
+
+/// A range an output must stay in (an anatomist's check, such as a ligament's 3D length
+/// `length_3d.CF` within a published range): an exact penalty, zero inside [min, max] and
+/// weight · excess / scale outside, so that LM keeps it unless the targets pay more than the
+/// weight for leaving.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Constraint {
+    /// The output (`length_3d.CF`, `frontal_angle.ATF`…).
+    pub output: String,
+    /// Its least allowed value.
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// Its largest allowed value.
+    #[serde(default)]
+    pub max: Option<f64>,
+    /// Scale of the excess [output units] (default 1).
+    #[serde(default = "one")]
+    pub scale: f64,
+    /// Weight of the penalty (default 100: a 0.01-unit excess costs as much as a unit residual).
+    #[serde(default = "hundred")]
+    pub weight: f64,
+}
+
+fn hundred() -> f64 {
+    100.0
 }
 
 /// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
@@ -168,6 +195,9 @@ pub struct IdentifyFile {
     /// Moment–angle curve targets.
     #[serde(rename = "curve", default)]
     pub curves: Vec<CurveTarget>,
+    /// Ranges outputs must stay in.
+    #[serde(rename = "constraint", default)]
+    pub constraints: Vec<Constraint>,
 }
 
 /// One residual of the objective.
@@ -179,12 +209,38 @@ struct Term {
     weight: f64,
 }
 
-/// The outer problem: shifts of the parameters → weighted target residuals and prior terms.
+/// One constraint, checked: the penalty is weight · (v − max or min − v) / scale outside.
+#[derive(Clone, Debug, PartialEq)]
+struct Limit {
+    output: Output,
+    min: f64,
+    max: f64,
+    scale: f64,
+    weight: f64,
+}
+
+impl Limit {
+    /// The penalty residual at value v, and its derivative in v.
+    fn penalty(&self, v: f64) -> (f64, f64) {
+        let k = self.weight / self.scale;
+        if v > self.max {
+            (k * (v - self.max), k)
+        } else if v < self.min {
+            (k * (v - self.min), k)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+/// The outer problem: shifts of the parameters → weighted target residuals, constraint
+/// penalties and prior terms, in that order.
 #[derive(Clone)]
 pub struct IdentifyProblem {
     experiment: Experiment,
     parameters: Vec<ParameterPath>,
     terms: Vec<Term>,
+    limits: Vec<Limit>,
     priors: Vec<Option<f64>>,
     step: f64,
     derivatives: DerivativeMethod,
@@ -195,10 +251,16 @@ pub struct IdentifyProblem {
 }
 
 impl IdentifyProblem {
-    /// Model outputs at shifts x; Err when the pipeline fails there.
+    /// Every output the objective reads: the targets', then the constraints'.
+    fn read(&self) -> Vec<Output> {
+        self.terms.iter().map(|t| t.output.clone()).chain(self.limits.iter().map(|l| l.output.clone())).collect()
+    }
+
+    /// Model outputs at shifts x (the targets', then the constraints'); Err when the pipeline
+    /// fails there.
     pub fn outputs(&self, x: &[f64]) -> Result<Vec<f64>> {
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
+        let outputs = self.read();
         perturbed_outputs_checked(&self.experiment, &self.parameters, x, &outputs, &self.solver, self.reject_bound_fits)
             .and_then(|e| e.complete())
     }
@@ -207,12 +269,13 @@ impl IdentifyProblem {
     fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
         let model = self.outputs(x).ok()?;
         let mut r: Vec<f64> = self.terms.iter().zip(&model).map(|(t, m)| t.weight * (m - t.value) / t.scale).collect();
+        r.extend(self.limits.iter().zip(&model[self.terms.len()..]).map(|(l, v)| l.penalty(*v).0));
         r.extend(self.priors.iter().zip(x).filter_map(|(p, v)| p.map(|s| v / s)));
         Some(r)
     }
 
     fn n_residuals(&self) -> usize {
-        self.terms.len() + self.priors.iter().filter(|p| p.is_some()).count()
+        self.terms.len() + self.limits.len() + self.priors.iter().filter(|p| p.is_some()).count()
     }
 
     /// The residuals' exact Jacobian at shifts x: one run and [`output_jacobian`].
@@ -220,14 +283,21 @@ impl IdentifyProblem {
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let (experiment, result) =
             perturbed_run(&self.experiment, &self.parameters, x, &self.solver, self.reject_bound_fits)?;
-        let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
+        let outputs = self.read();
         let d = output_jacobian(&experiment, &result, &self.parameters, &outputs)?;
         let mut jac = DMatrix::zeros(self.n_residuals(), x.len());
         for (i, t) in self.terms.iter().enumerate() {
             jac.set_row(i, &(d.row(i) * (t.weight / t.scale)));
         }
+        let n = self.terms.len();
+        if !self.limits.is_empty() {
+            let values = read_outputs(&experiment, &result, &outputs[n..]).complete()?;
+            for (j, (l, v)) in self.limits.iter().zip(values).enumerate() {
+                jac.set_row(n + j, &(d.row(n + j) * l.penalty(v).1));
+            }
+        }
         let priors = self.priors.iter().enumerate().filter_map(|(k, p)| p.map(|s| (k, s)));
-        for (row, (k, sigma)) in (self.terms.len()..).zip(priors) {
+        for (row, (k, sigma)) in (n + self.limits.len()..).zip(priors) {
             jac[(row, k)] = 1.0 / sigma;
         }
         Ok(jac)
@@ -447,6 +517,22 @@ impl Identification {
                 });
             }
         }
+        let mut limits = Vec::new();
+        for (k, c) in file.constraints.iter().enumerate() {
+            let entry = format!("constraint[{k}]");
+            let bad = |field: &str, value: String, reason: &str| Error::invalid(path, &entry, field, value, reason);
+            let output: Output = c.output.parse().map_err(|e: String| bad("output", format!("{:?}", c.output), &e))?;
+            output.check(&experiment).map_err(|e| bad("output", format!("{:?}", c.output), &e))?;
+            let (min, max) = (c.min.unwrap_or(f64::NEG_INFINITY), c.max.unwrap_or(f64::INFINITY));
+            if c.min.is_none() && c.max.is_none() {
+                return Err(bad("min", "none".into(), "give `min`, `max` or both"));
+            }
+            if min.is_nan() || max.is_nan() || min >= max || min == f64::INFINITY || max == f64::NEG_INFINITY {
+                return Err(bad("max", format!("{max} (min = {min})"), "needs finite bounds with min < max"));
+            }
+            check_term(path, &entry, 0.0, c.scale, c.weight)?;
+            limits.push(Limit { output, min, max, scale: c.scale, weight: c.weight });
+        }
         if terms.is_empty() {
             return Err(Error::invalid(
                 path,
@@ -460,6 +546,7 @@ impl Identification {
             experiment,
             parameters,
             terms,
+            limits,
             priors,
             step: file.step,
             derivatives: file.sensitivities,
@@ -526,6 +613,23 @@ pub struct TargetOutcome {
     pub identified_relative_difference: f64,
 }
 
+/// One constraint against the atlas and the identified atlas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ConstraintOutcome {
+    /// The output.
+    pub output: String,
+    /// Its least allowed value (None: unbounded below).
+    pub min: Option<f64>,
+    /// Its largest allowed value (None: unbounded above).
+    pub max: Option<f64>,
+    /// The value with the starting atlas (None if its pipeline fails).
+    pub atlas: Option<f64>,
+    /// The value with the identified atlas.
+    pub identified: f64,
+    /// Whether the identified value is within [min, max].
+    pub satisfied: bool,
+}
+
 /// What the targets determine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Identifiability {
@@ -553,6 +657,9 @@ pub struct IdentifyReport {
     pub parameters: Vec<IdentifiedParameter>,
     /// Every target, atlas and identified.
     pub targets: Vec<TargetOutcome>,
+    /// Every constraint, atlas and identified.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constraints: Vec<ConstraintOutcome>,
     /// ½‖r‖² at the atlas.
     pub objective_start: f64,
     /// ½‖r‖² at the identified atlas.
@@ -685,6 +792,21 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
             identified_relative_difference: rel(identified[i], t.value),
         })
         .collect();
+    let n = p.terms.len();
+    let finite = |v: f64| Some(v).filter(|v| v.is_finite());
+    let constraints: Vec<ConstraintOutcome> = p
+        .limits
+        .iter()
+        .enumerate()
+        .map(|(j, l)| ConstraintOutcome {
+            output: l.output.to_string(),
+            min: finite(l.min),
+            max: finite(l.max),
+            atlas: at_atlas.as_ref().map(|v| v[n + j]),
+            identified: identified[n + j],
+            satisfied: l.min <= identified[n + j] && identified[n + j] <= l.max,
+        })
+        .collect();
     let rms = |d: &mut dyn Iterator<Item = f64>| {
         let v: Vec<f64> = d.collect();
         (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -741,6 +863,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         experiment: p.experiment.path.display().to_string(),
         parameters,
         targets,
+        constraints,
         objective_start,
         objective_end,
         rms_relative_atlas,

@@ -56,10 +56,14 @@ fn norm<T: Real>(v: [T; 3]) -> T {
 }
 
 impl<T: Real> LigamentOf<T> {
-    /// Slack length in 3D \[mm\] (Eq. 7): the neutral attachment distance over 1 + ε₀.
-    pub fn slack_length_3d(&self) -> T {
+    /// Length in 3D at the neutral pose \[mm\]: the attachment distance.
+    pub fn neutral_length_3d(&self) -> T {
         norm([self.tcs[0] - self.tfs[0], self.tcs[1] - self.tfs[1], self.tcs[2] - self.tfs[2]])
-            / (self.reference_strain + 1.0)
+    }
+
+    /// Slack length in 3D \[mm\] (Eq. 7): the neutral length over 1 + ε₀.
+    pub fn slack_length_3d(&self) -> T {
+        self.neutral_length_3d() / (self.reference_strain + 1.0)
     }
 
     /// Slack length of the planar cable \[mm\] (Eq. 7): the projected distance over 1 + ε₀.
