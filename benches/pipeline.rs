@@ -157,6 +157,44 @@ fn main() {
             black_box(Census::of(&model, census_deg).expect("a valid census"));
         }),
     ));
+    // The identification's Jacobian of its 16 targets by the 36 coordinates: exact (one run and
+    // the sensitivities) against forward differences (37 runs), one thread each.
+    let id = talus::identify::Identification::from_file(Path::new("experiments/identify_paper.toml")).expect("id");
+    let outputs: Vec<talus::experiment::output::Output> =
+        id.file.targets.iter().map(|t| t.output.parse().expect("an output")).collect();
+    // Its starting point: the paper experiment on the literature atlas.
+    let mut base = experiment.clone();
+    base.atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("atlas");
+    let parameters = talus::geometry::pattern::expand(
+        &id.file.parameters.iter().map(|p| p.pattern.clone()).collect::<Vec<_>>(),
+        &base.atlas,
+        Path::new("experiments/identify_paper.toml"),
+    )
+    .expect("patterns")
+    .into_iter()
+    .map(|(p, _)| p)
+    .collect::<Vec<_>>();
+    let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a pool");
+    let exact = median(budget, || {
+        one_thread.install(|| {
+            let (e, r) = talus::experiment::perturbed::perturbed_run(&base, &parameters, &[0.0; 36], &solver, true)
+                .expect("a run");
+            black_box(talus::experiment::sensitivity::output_jacobian(&e, &r, &parameters, &outputs).unwrap());
+        })
+    });
+    let forward = median(budget, || {
+        for k in 0..=parameters.len() {
+            let mut d = vec![0.0; parameters.len()];
+            if k > 0 {
+                d[k - 1] = 1e-4;
+            }
+            black_box(
+                talus::experiment::perturbed::perturbed_outputs(&base, &parameters, &d, &outputs, &solver).unwrap(),
+            );
+        }
+    });
+    rows.push(("identify_paper Jacobian, 16 x 36, exact (one thread)", exact));
+    rows.push(("identify_paper Jacobian, 16 x 36, forward differences", forward));
     let s = sweep(&model, &spec, &solver).expect("a valid sweep");
     let iterations: u32 = s.points.iter().map(|p| p.iterations).sum();
     let evaluations: u32 = s.points.iter().map(|p| p.evaluations).sum();
@@ -173,6 +211,7 @@ fn main() {
         s.points.len()
     );
     println!("first loads out of neutral (-0.2 and +0.2 N*m): {first_out:?} Newton iterations");
+    println!("identification Jacobian: forward differences take {:.1}x the exact one", forward / exact);
 
     // Monte Carlo throughput: the bundled study's design, 4000 samples, at 1 and 2 threads
     // (the best of three runs each: the other core of a shared machine comes and goes).

@@ -4,7 +4,8 @@
 //! [`model`] (ligament laws, cables, Hertz contacts) → [`targets`] (3D ligament forces under
 //! displacements, Section 2.3) → [`calibration`] (planar stiffness per ligament, Eq. 10) →
 //! [`statics`] (equilibrium, Eq. 19, moment and angle sweeps) → [`experiment`] (an atlas, a
-//! calibration and its simulations, with their summaries and named outputs) → [`studies`]
+//! calibration and its simulations, with their summaries, named outputs and their exact
+//! sensitivities to atlas parameters) → [`studies`]
 //! (sensitivity designs, batches) and [`identify`] (geometry from target outcomes) →
 //! [`export`] (CSV, JSON, figures, the printed report). [`solver`] holds the least-squares
 //! machinery and [`certify`] its certification on NIST StRD and MGH problems.
