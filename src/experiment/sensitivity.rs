@@ -189,6 +189,7 @@ pub fn output_jacobian(
         length_3d: &length_3d,
         base: result.calibrations.iter().position(|c| c.label == "base"),
         steps: result.simulations.iter().map(|s| s.sweep.points.iter().map(|_| OnceCell::new()).collect()).collect(),
+        states: result.simulations.iter().map(|_| OnceCell::new()).collect(),
         n,
     };
     let mut jac = DMatrix::zeros(outputs.len(), n);
@@ -211,6 +212,9 @@ struct Run<'a> {
     base: Option<usize>,
     /// Per simulation and step, its derivatives once computed (or why they cannot be).
     steps: Vec<Vec<OnceCell<std::result::Result<StepTangent, String>>>>,
+    /// Per simulation, every step's state in f64, once computed (the peaks choose their step
+    /// from them).
+    states: Vec<OnceCell<Vec<ModelState>>>,
     n: usize,
 }
 
@@ -246,6 +250,12 @@ impl Quantity {
 }
 
 impl Run<'_> {
+    /// Every step's state of simulation i in f64.
+    fn states(&self, i: usize) -> &[ModelState] {
+        let sim = &self.result.simulations[i];
+        self.states[i].get_or_init(|| sim.sweep.points.iter().map(|p| sim.model.state(&p.q)).collect())
+    }
+
     fn simulation(&self, name: &str) -> Option<usize> {
         self.result.simulations.iter().position(|s| s.spec.name == name)
     }
@@ -277,10 +287,9 @@ impl Run<'_> {
     /// The largest of a quantity over `steps` of simulation i (the first if several) with its
     /// derivatives, or `floor` when none exceeds it.
     fn peak(&self, i: usize, steps: &[usize], floor: Option<f64>, quantity: Quantity) -> Option<Result<Tangent>> {
-        let sim = &self.result.simulations[i];
         let mut best: Option<(Option<usize>, f64)> = floor.map(|f| (None, f));
         for &k in steps {
-            let v = quantity.read(&sim.model.state(&sim.sweep.points[k].q));
+            let v = quantity.read(&self.states(i)[k]);
             if best.is_none_or(|(_, b)| v > b) {
                 best = Some((Some(k), v));
             }
@@ -339,8 +348,9 @@ impl Run<'_> {
                 let i = self.simulation(s)?;
                 let steps = self.whole(i)?;
                 let sim = &self.result.simulations[i];
-                let states: Vec<ModelState> = steps.iter().map(|&k| sim.model.state(&sim.sweep.points[k].q)).collect();
-                let peak = |l: usize| states.iter().map(|m| m.cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
+                let states = self.states(i);
+                let peak =
+                    |l: usize| steps.iter().map(|&k| states[k].cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
                 let best = (0..sim.model.cables.len()).reduce(|a, b| if peak(b) > peak(a) { b } else { a })?;
                 peak_of(s, Some(steps), None, Force(best))?
             }
