@@ -330,15 +330,30 @@ fn save(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>> {
     }
     write_atomic(&svg_path, svg.as_bytes())?;
     let png_path = dir.join(format!("{stem}.png"));
-    let tmp = dir.join(format!(".{stem}.tmp{}.png", std::process::id()));
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     {
-        let root = Raster(BitMapBackend::new(&tmp, size)).into_drawing_area();
+        let root = Raster(BitMapBackend::with_buffer(&mut rgb, size)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(&png_path, e.to_string()))?;
         fig.draw(&root).map_err(|m| fail(&png_path, m))?;
         root.present().map_err(|e| fail(&png_path, e.to_string()))?;
     }
-    std::fs::rename(&tmp, &png_path).map_err(|e| Error::io(&png_path, "cannot move into place", e))?;
+    let png = encode_png(&rgb, size).map_err(|e| fail(&png_path, e.to_string()))?;
+    write_atomic(&png_path, &png)?;
     Ok(vec![svg_path, png_path])
+}
+
+/// An 8-bit RGB image as PNG, with the settings plotters' own file output used (fast
+/// compression, adaptive filtering), so that the bytes did not change when it was replaced.
+fn encode_png(rgb: &[u8], (width, height): (u32, u32)) -> std::result::Result<Vec<u8>, png::EncodingError> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Sub);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder.write_header()?.write_image_data(rgb)?;
+    Ok(bytes)
 }
 
 /// A moment as the sweep prescribed it (shortest form), or to 3 decimals when it is a reaction.
