@@ -2,7 +2,7 @@
 //! side on the NIST datasets and the ligament fits:
 //! `cargo run --release --example cross_check [NIST_DIR]` (the bundled datasets by default).
 
-#[path = "../tests/support/lm_crate.rs"]
+#[path = "../tests/integration/support/lm_crate.rs"]
 mod lm_crate;
 
 use nalgebra::DVector;

@@ -1,9 +1,9 @@
 //! The statics campaign at any size: `cargo run --release --example statics_campaign --
 //! ATLAS SIGMA_MM COUNT [SEED]`. Each perturbed atlas runs through experiments/paper.toml, and
-//! every load is judged against the independent reduced scan of tests/support/.
-#[path = "../tests/support/campaign.rs"]
+//! every load is judged against the independent reduced scan of tests/integration/support/.
+#[path = "../tests/integration/support/campaign.rs"]
 mod campaign;
-#[path = "../tests/support/reduced_scan.rs"]
+#[path = "../tests/integration/support/reduced_scan.rs"]
 mod reduced_scan;
 
 use std::path::Path;

@@ -27,7 +27,7 @@
 //! | 8 | [`studies`], [`identify`] |
 //! | 9 | [`export`], used only by the binary and by callers that write files |
 //!
-//! `tests/layers.rs` reads the sources and fails on any import against this table.
+//! `tests/integration/layers.rs` reads the sources and fails on any import against this table.
 //!
 //! # A calibration and a sweep
 //!

@@ -1,8 +1,7 @@
 //! talus's LM against the `levenberg-marquardt` crate (a MINPACK port) on the NIST datasets and
 //! the ligament fits: the same minima wherever the crate converges to the certified values.
 
-#[path = "support/lm_crate.rs"]
-mod lm_crate;
+use crate::support::lm_crate;
 
 use std::path::PathBuf;
 

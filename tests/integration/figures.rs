@@ -5,8 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-#[path = "support/svg.rs"]
-mod svg;
+use crate::support::svg;
 use svg::{Sample, Svg};
 
 fn root() -> PathBuf {

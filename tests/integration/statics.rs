@@ -3,11 +3,8 @@
 //! study keeps when load steps are not accepted.
 
 // Shared with the campaign, which uses all of it.
-#[path = "support/literal.rs"]
-mod literal;
-#[allow(dead_code)]
-#[path = "support/reduced_scan.rs"]
-mod reduced_scan;
+use crate::support::literal;
+use crate::support::reduced_scan;
 
 use literal::literal_experiment;
 

@@ -1,12 +1,9 @@
 //! The statics campaign in the tests: 1 000 perturbed atlases (σ = 1 and 2 mm around both
 //! bundled atlases) through the paper's three simulations. Whether an equilibrium exists at a
 //! load is decided by an independent dense scan of the reduced moment M(θ) over a whole turn
-//! (tests/support/reduced_scan.rs), never by the solver under test.
+//! (tests/integration/support/reduced_scan.rs), never by the solver under test.
 
-#[path = "support/campaign.rs"]
-mod campaign;
-#[path = "support/reduced_scan.rs"]
-mod reduced_scan;
+use crate::support::campaign;
 
 use std::path::{Path, PathBuf};
 

@@ -4,8 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-#[path = "support/literal.rs"]
-mod literal;
+use crate::support::literal;
 
 use talus::studies::analysis::Analysis;
 use talus::studies::{run_study, Overrides, RunOptions, Study};

@@ -70,7 +70,7 @@ enum Item {
 
 impl Svg {
     pub fn parse(svg: &str) -> Svg {
-        let font = FontRef::try_from_slice(include_bytes!("../../assets/fonts/DejaVuSans.ttf")).unwrap();
+        let font = FontRef::try_from_slice(include_bytes!("../../../assets/fonts/DejaVuSans.ttf")).unwrap();
         let upem = font.units_per_em().unwrap();
         let head = &svg[svg.find("<svg").unwrap()..];
         let head = &head[..head.find('>').unwrap()];

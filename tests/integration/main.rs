@@ -1,0 +1,30 @@
+//! talus's integration tests, one file per concern, built as one test binary: the crates they
+//! would be apart compile and link the same library code two dozen times over.
+//! `cargo test --release --test integration NAME::` runs one file's tests (`corpus::`,
+//! `statics_campaign::`…).
+
+mod support;
+
+mod api_errors;
+mod atlas_errors;
+mod certification;
+mod cli;
+mod corpus;
+mod cross_check;
+mod figures;
+mod identify;
+mod job_campaign;
+mod layers;
+mod mutations;
+mod osim;
+mod outputs;
+mod pipeline;
+mod reference_strain;
+mod schema;
+mod sensitivity;
+mod shards;
+mod sim3;
+mod solver_driver;
+mod statics;
+mod statics_campaign;
+mod studies;
