@@ -9,12 +9,7 @@ use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::statics::sweep::{Control, Sweep};
 use crate::targets::Targets;
 
-use crate::io::csv_bytes;
-
-/// Shortest decimal that reads back to the same double.
-fn num(v: f64) -> String {
-    format!("{v}")
-}
+use crate::io::table::{Table, Values};
 
 /// Header of a sweep table for this model.
 pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
@@ -50,146 +45,125 @@ pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
 /// control), pose in the paper's sense (θ \[deg\], plantarflexion positive), the residual
 /// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a
 /// constant moment (smallest eigenvalue of the tangent stiffness, and the rotational stiffness
-/// dM/dθ [N·m/rad]), the census's count of equilibria at the load, how it was solved, and for a load not accepted the reason, with NaN in
-/// every result column.
+/// dM/dθ [N·m/rad]), the census's count of equilibria at the load, how it was solved, and for
+/// a load not accepted the reason, with NaN in every result column. Columns as [`sweep_header`].
+pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
+    let points = &sweep.points;
+    let states: Vec<_> = points.iter().map(|p| p.accepted.then(|| model.state(&p.q))).collect();
+    let stability: Vec<_> = points.iter().map(|p| p.stability()).collect();
+    let of_state = |f: &dyn Fn(&crate::statics::model::ModelState) -> f64| -> Values {
+        Values::Float(states.iter().map(|s| s.as_ref().map_or(f64::NAN, f)).collect())
+    };
+    let accepted_q =
+        |k: usize| Values::Float(points.iter().map(|p| if p.accepted { p.q[k] } else { f64::NAN }).collect());
+    let mut t = Table::default();
+    t.push("m_ext_nm", Values::Float(points.iter().map(|p| p.m_ext_nm).collect()));
+    // Under angle control the angle is the one prescribed, exactly as given.
+    let theta = points.iter().map(|p| match (sweep.control, p.accepted) {
+        (Control::Angle, _) => p.prescribed,
+        (Control::Moment, true) => paper_angle_deg(p.q[0]),
+        (Control::Moment, false) => f64::NAN,
+    });
+    t.push("theta_deg", Values::Float(theta.collect()));
+    t.push("px_mm", accepted_q(1));
+    t.push("py_mm", accepted_q(2));
+    t.push("residual", Values::Float(points.iter().map(|p| p.residual_l1).collect()));
+    t.push("accepted", Values::Bool(points.iter().map(|p| Some(p.accepted)).collect()));
+    for (k, c) in model.cables.iter().enumerate() {
+        t.push(format!("strain_{}", c.name), of_state(&|s| s.cables[k].strain));
+    }
+    for (k, c) in model.cables.iter().enumerate() {
+        t.push(format!("force_{}_n", c.name), of_state(&|s| s.cables[k].force));
+    }
+    t.push("contact_force_n", of_state(&|s| s.contact_force()));
+    for (k, c) in model.contacts.iter().enumerate() {
+        t.push(format!("penetration_{}_mm", c.name), of_state(&|s| s.contacts[k].penetration));
+    }
+    t.push("stable", Values::Bool(stability.iter().map(|st| st.map(|st| st.stable())).collect()));
+    t.push(
+        "min_eigenvalue",
+        Values::Float(stability.iter().map(|st| st.map_or(f64::NAN, |st| st.min_eigenvalue)).collect()),
+    );
+    let stiffness = stability.iter().map(|st| st.map_or(f64::NAN, |st| st.rotational_stiffness / 1000.0));
+    t.push("stiffness_nm_per_rad", Values::Float(stiffness.collect()));
+    t.push("equilibria", Values::Count(points.iter().map(|p| p.equilibria.map(|n| n as u64)).collect()));
+    t.push("method", Values::Text(points.iter().map(|p| p.method.name().into()).collect()));
+    t.push(
+        "reason",
+        Values::Text(points.iter().map(|p| p.reason.map_or(String::new(), |r| r.name().into())).collect()),
+    );
+    t.push("iterations", Values::Count(points.iter().map(|p| Some(u64::from(p.iterations))).collect()));
+    t.push("evaluations", Values::Count(points.iter().map(|p| Some(u64::from(p.evaluations))).collect()));
+    debug_assert_eq!(t.columns.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(), sweep_header(model));
+    t
+}
+
+/// [`sweep_table`] as CSV.
 pub fn sweep_csv(model: &PlanarModel, sweep: &Sweep) -> Vec<u8> {
-    let header = sweep_header(model);
-    let rows: Vec<Vec<String>> = sweep
-        .points
-        .iter()
-        .map(|p| {
-            let mut row = vec![num(p.m_ext_nm)];
-            if p.accepted {
-                let s = model.state(&p.q);
-                // Under angle control the angle is the one prescribed, exactly as given.
-                let theta = if sweep.control == Control::Angle { p.prescribed } else { paper_angle_deg(p.q[0]) };
-                row.extend([num(theta), num(p.q[1]), num(p.q[2]), num(p.residual_l1), "true".into()]);
-                row.extend(s.cables.iter().map(|c| num(c.strain)));
-                row.extend(s.cables.iter().map(|c| num(c.force)));
-                row.push(num(s.contact_force()));
-                row.extend(s.contacts.iter().map(|c| num(c.penetration)));
-            } else {
-                let theta = if sweep.control == Control::Angle { num(p.prescribed) } else { "NaN".into() };
-                row.extend([theta, "NaN".into(), "NaN".into(), num(p.residual_l1), "false".into()]);
-                row.extend(std::iter::repeat_n("NaN".to_string(), 2 * model.cables.len() + 1 + model.contacts.len()));
-            }
-            match p.stability() {
-                Some(st) => {
-                    row.extend([st.stable().to_string(), num(st.min_eigenvalue), num(st.rotational_stiffness / 1000.0)])
-                }
-                None => row.extend(["NaN".into(), "NaN".into(), "NaN".into()]),
-            }
-            row.push(p.equilibria.map_or(String::new(), |n| n.to_string()));
-            row.push(p.method.name().into());
-            row.push(p.reason.map_or(String::new(), |r| r.name().into()));
-            row.extend([p.iterations.to_string(), p.evaluations.to_string()]);
-            row
-        })
-        .collect();
-    csv_bytes(&header, rows)
+    sweep_table(model, sweep).to_csv()
 }
 
 /// One row per ligament and displacement (Section 2.3).
-pub fn targets_csv(targets: &Targets) -> Vec<u8> {
-    let header: Vec<String> =
-        ["ligament", "dx_mm", "dy_mm", "dz_mm", "strain_3d", "force_3d_n", "force_3d_sag_n", "strain_2d"]
-            .map(String::from)
-            .into();
-    let rows: Vec<Vec<String>> = targets
-        .ligaments
-        .iter()
-        .flat_map(|l| {
-            l.points.iter().map(move |p| {
-                let d = p.displacement;
-                vec![
-                    l.name.clone(),
-                    num(d[0]),
-                    num(d[1]),
-                    num(d[2]),
-                    num(p.strain_3d),
-                    num(p.force_3d),
-                    num(p.force_3d_sag),
-                    num(p.strain_2d),
-                ]
-            })
-        })
-        .collect();
-    csv_bytes(&header, rows)
+pub fn targets_table(targets: &Targets) -> Table {
+    let rows: Vec<_> = targets.ligaments.iter().flat_map(|l| l.points.iter().map(move |p| (l, p))).collect();
+    let float =
+        |f: &dyn Fn(&crate::targets::TargetPoint) -> f64| Values::Float(rows.iter().map(|(_, p)| f(p)).collect());
+    let mut t = Table::default();
+    t.push("ligament", Values::Text(rows.iter().map(|(l, _)| l.name.clone()).collect()));
+    for (k, axis) in ["dx_mm", "dy_mm", "dz_mm"].into_iter().enumerate() {
+        t.push(axis, float(&|p| p.displacement[k]));
+    }
+    t.push("strain_3d", float(&|p| p.strain_3d));
+    t.push("force_3d_n", float(&|p| p.force_3d));
+    t.push("force_3d_sag_n", float(&|p| p.force_3d_sag));
+    t.push("strain_2d", float(&|p| p.strain_2d));
+    t
 }
 
-/// An optional number as text, empty when absent.
-fn opt(v: Option<f64>) -> String {
-    v.map(num).unwrap_or_default()
+/// [`targets_table`] as CSV.
+pub fn targets_csv(targets: &Targets) -> Vec<u8> {
+    targets_table(targets).to_csv()
 }
 
 /// One row per ligament fit: values, standard errors, correlation, goodness of fit, status.
+pub fn fitted_table(fits: &[FitReport]) -> Table {
+    let text = |f: &dyn Fn(&FitReport) -> String| Values::Text(fits.iter().map(f).collect());
+    let float = |f: &dyn Fn(&FitReport) -> f64| Values::Float(fits.iter().map(f).collect());
+    let opt = |f: &dyn Fn(&FitReport) -> Option<f64>| Values::OptFloat(fits.iter().map(f).collect());
+    let count = |f: &dyn Fn(&FitReport) -> u64| Values::Count(fits.iter().map(|r| Some(f(r))).collect());
+    let kebab = |v: serde_json::Value| v.as_str().unwrap_or_default().to_string();
+    let mut t = Table::default();
+    t.push("ligament", text(&|f| f.name.clone()));
+    t.push("A_n", float(&|f| f.a));
+    t.push("B", float(&|f| f.b));
+    t.push("A_se_n", opt(&|f| f.std_error_a));
+    t.push("B_se", opt(&|f| f.std_error_b));
+    t.push("corr_AB", opt(&|f| f.correlation_ab));
+    t.push("start_A_n", float(&|f| f.start_a));
+    t.push("start_B", float(&|f| f.start_b));
+    t.push("rms_residual_n", float(&|f| f.rms_residual_n));
+    t.push("n_points", count(&|f| f.n_points as u64));
+    t.push("n_taut", count(&|f| f.n_taut as u64));
+    t.push("dof", count(&|f| f.statistics.dof as u64));
+    t.push("r_squared", opt(&|f| f.statistics.r_squared));
+    t.push("aic", opt(&|f| f.statistics.aic));
+    t.push("aicc", opt(&|f| f.statistics.aicc));
+    t.push("bic", opt(&|f| f.statistics.bic));
+    t.push("status", text(&|f| kebab(serde_json::to_value(f.status).expect("an enum serialises"))));
+    t.push("caveat", text(&|f| f.statistics.caveat.clone().unwrap_or_default()));
+    t.push("fixed", text(&|f| f.fixed.join(" ")));
+    t.push("tied_with", text(&|f| f.tied_with.join(" ")));
+    t.push("active_bounds", text(&|f| f.active_bounds.join("; ")));
+    t.push("solver", text(&|f| kebab(serde_json::to_value(f.termination.solver).expect("an enum serialises"))));
+    t.push("iterations", count(&|f| f.iterations));
+    t.push("evaluations", count(&|f| f.evaluations));
+    t.push("termination", text(&|f| f.termination.code.to_string()));
+    t
+}
+
+/// [`fitted_table`] as CSV.
 pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
-    let header: Vec<String> = [
-        "ligament",
-        "A_n",
-        "B",
-        "A_se_n",
-        "B_se",
-        "corr_AB",
-        "start_A_n",
-        "start_B",
-        "rms_residual_n",
-        "n_points",
-        "n_taut",
-        "dof",
-        "r_squared",
-        "aic",
-        "aicc",
-        "bic",
-        "status",
-        "caveat",
-        "fixed",
-        "tied_with",
-        "active_bounds",
-        "solver",
-        "iterations",
-        "evaluations",
-        "termination",
-    ]
-    .map(String::from)
-    .into();
-    let rows: Vec<Vec<String>> = fits
-        .iter()
-        .map(|f| {
-            let status = serde_json::to_value(f.status).expect("enum").as_str().unwrap_or_default().to_string();
-            let solver =
-                serde_json::to_value(f.termination.solver).expect("enum").as_str().unwrap_or_default().to_string();
-            let st = &f.statistics;
-            vec![
-                f.name.clone(),
-                num(f.a),
-                num(f.b),
-                opt(f.std_error_a),
-                opt(f.std_error_b),
-                opt(f.correlation_ab),
-                num(f.start_a),
-                num(f.start_b),
-                num(f.rms_residual_n),
-                f.n_points.to_string(),
-                f.n_taut.to_string(),
-                st.dof.to_string(),
-                opt(st.r_squared),
-                opt(st.aic),
-                opt(st.aicc),
-                opt(st.bic),
-                status,
-                st.caveat.clone().unwrap_or_default(),
-                f.fixed.join(" "),
-                f.tied_with.join(" "),
-                f.active_bounds.join("; "),
-                solver,
-                f.iterations.to_string(),
-                f.evaluations.to_string(),
-                f.termination.code.to_string(),
-            ]
-        })
-        .collect();
-    csv_bytes(&header, rows)
+    fitted_table(fits).to_csv()
 }
 
 /// The accepted rows of a sweep CSV, by column.

@@ -3,6 +3,7 @@
 
 pub mod job;
 pub mod stamp;
+pub mod table;
 
 use std::io::Write;
 use std::path::Path;
