@@ -49,7 +49,7 @@ impl SweepSpec {
                 ));
             }
         }
-        if self.steps < 2 || self.steps > 1_000_000 {
+        if self.steps < 2 || self.steps > MAX_STEPS {
             return Err(bad("steps", self.steps.to_string(), "must be between 2 and 1000000"));
         }
         if self.from_nm >= self.to_nm {
@@ -92,7 +92,7 @@ impl AngleSweepSpec {
                 return Err(bad(field, v, "must be finite and within -180 .. 180"));
             }
         }
-        if self.steps < 2 || self.steps > 1_000_000 {
+        if self.steps < 2 || self.steps > MAX_STEPS {
             return Err(bad("steps", self.steps as f64, "must be between 2 and 1000000"));
         }
         if self.from_deg >= self.to_deg {
@@ -352,11 +352,44 @@ fn outward(values: &[f64]) -> [Vec<usize>; 2] {
 /// their reason, never dropped.
 pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
     spec.validate("sweep()")?;
-    let loads = spec.loads();
+    sweep_loads(model, &spec.loads(), solver)
+}
+
+/// Most loads (or angles) one sweep may prescribe.
+pub const MAX_STEPS: usize = 1_000_000;
+
+/// Checks a list of prescribed values: 1 to [`MAX_STEPS`] of them, each finite and at most
+/// `limit` in magnitude; errors name the list (`field`) and the index of the first bad value.
+fn validate_list(values: &[f64], field: &str, limit: f64, unit: &str) -> Result<()> {
+    let bad = |f: String, value: String, reason: String| Error::Invalid {
+        path: "sweep".into(),
+        entry: "sweep".into(),
+        field: f,
+        value,
+        reason,
+    };
+    if values.is_empty() || values.len() > MAX_STEPS {
+        return Err(bad(field.into(), format!("{} values", values.len()), format!("a sweep takes 1 to {MAX_STEPS}")));
+    }
+    match values.iter().position(|v| !(v.is_finite() && v.abs() <= limit)) {
+        Some(i) => Err(bad(
+            format!("{field}[{i}]"),
+            format!("{:?}", values[i]),
+            format!("must be finite and within -{limit} .. {limit} {unit}"),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A moment-controlled sweep at the given loads [N·m], in any order: each branch marches from
+/// neutral outward through the loads on its side, so the result does not depend on the order
+/// (a point per load, in the order given).
+pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
+    validate_list(loads, "moments", MAX_MOMENT_NM, "N*m")?;
     let neutral = solver.solve(model, 0.0, Vector3::zeros());
     let mut points: Vec<Option<SweepPoint>> = vec![None; loads.len()];
     let mut snaps = Vec::new();
-    for branch_indices in outward(&loads) {
+    for branch_indices in outward(loads) {
         let mut branch = neutral.ok().map(|eq| Branch { m: 0.0, eq, previous: None });
         for i in branch_indices {
             let target = loads[i];
@@ -455,9 +488,15 @@ fn advance(
 /// with each balance started from its neighbour's translation.
 pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
     spec.validate("angle_sweep()")?;
-    let angles = spec.angles_deg();
+    angle_sweep_at(model, &spec.angles_deg(), solver)
+}
+
+/// An angle-controlled sweep at the given angles [deg, the paper's sense], in any order, each
+/// within ±180°.
+pub fn angle_sweep_at(model: &PlanarModel, angles: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
+    validate_list(angles, "angles", 180.0, "deg")?;
     let mut points: Vec<Option<SweepPoint>> = vec![None; angles.len()];
-    for branch_indices in outward(&angles) {
+    for branch_indices in outward(angles) {
         let mut p = Vector2::zeros();
         for i in branch_indices {
             // The paper's angle is plantarflexion positive: θ = −angle about z.
