@@ -245,8 +245,11 @@ fn main() {
         )
         .expect("study");
         let t = Instant::now();
-        run_study(&study, &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false })
-            .expect("study");
+        run_study(
+            &study,
+            &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false, cancel: None },
+        )
+        .expect("study");
         per_sample.push((n, t.elapsed().as_secs_f64() / n as f64));
         let _ = std::fs::remove_dir_all(&dir);
     }

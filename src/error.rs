@@ -92,6 +92,16 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// A run stopped at its caller's request; what it finished is kept in its folder.
+    #[error("{path}: interrupted after {done} of {total} samples; they are kept, and a resumed run computes the rest")]
+    Interrupted {
+        /// The run's output folder.
+        path: PathBuf,
+        /// Samples finished and written.
+        done: usize,
+        /// Samples in the run.
+        total: usize,
+    },
     /// An error within a larger task: the task is this message, the error its source.
     #[error("{context}")]
     Within {

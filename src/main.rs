@@ -10,18 +10,16 @@ use clap::{Parser, Subcommand};
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law, TensileData};
 use talus::calibration::{calibrate, CalibrationSettings};
-use talus::experiment::reduction::parent_sweeps;
-use talus::experiment::{run_experiment, Experiment, Loading};
+use talus::experiment::{Experiment, Loading};
 use talus::export::measured::{ligament_names, Measured, MEASURED_CSV};
-use talus::export::{layouts, tables, text, write_experiment, write_osim};
+use talus::export::{layouts, tables, text, write_osim};
 use talus::geometry::atlas::Atlas;
 use talus::geometry::osim::{import_atlas, ImportOptions};
-use talus::io::job::{FileHash, Job, JobSpec, Reuse};
+use talus::io::job::{FileHash, Job, Reuse};
 use talus::io::stamp::Sidecar;
 use talus::io::write_atomic;
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
-use talus::solver::statistics::Sigma;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::{paper_angle_deg, PlanarModel};
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
@@ -491,15 +489,12 @@ fn reuse(resume: bool, force: bool) -> Reuse {
 
 /// Takes the output folder of a job: its lock and manifest (see `talus::io::job`).
 fn open_job(out: &Path, kind: &'static str, main: &Path, inputs: Vec<PathBuf>, reuse: Reuse) -> anyhow::Result<Job> {
-    let spec = JobSpec {
-        kind,
-        main: main.to_path_buf(),
-        inputs,
-        command: std::env::args().skip(1).collect(),
-        resumable: kind == "study",
-        layout: layouts::layout,
-    };
-    Ok(Job::open(out, &spec, reuse)?)
+    Ok(talus::export::jobs::open_job(out, kind, main, inputs, reuse, command_line())?)
+}
+
+/// The arguments after the program's name, for the manifest.
+fn command_line() -> Vec<String> {
+    std::env::args().skip(1).collect()
 }
 
 /// Refuses an output file that is one of the command's inputs (`--out` naming the atlas).
@@ -520,27 +515,18 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -
     let start = Instant::now();
     let experiment = Experiment::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
-    let job = open_job(&out, "run", path, experiment.inputs(), reuse)?;
-    let solver = EquilibriumSolver::new();
-    let result = run_experiment(&experiment, &solver)?;
-    let compute = start.elapsed();
-    // The planar reduction's check is an extra: a parent model that cannot be built or swept
-    // costs the report its comparison, not the run its results.
-    let parents = parent_sweeps(&experiment, &result, &solver).unwrap_or_else(|e| {
-        eprintln!("warning: no comparison with the 3D-cable parent model: {e}");
-        Vec::new()
-    });
-    let sources = job.manifest().inputs.clone();
-    let summary = write_experiment(&experiment, &result, &parents, &out, figures, &sources)?;
-    job.finish()?;
-    print!("{}", text::table(&summary, &result));
+    let run = talus::export::jobs::run_into(&experiment, path, &out, figures, reuse, command_line())?;
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    print!("{}", text::table(&run.summary, &run.result));
     println!(
         "wrote {} ({:.1} ms computing, {:.1} ms in all)",
         out.display(),
-        compute.as_secs_f64() * 1e3,
+        run.compute.as_secs_f64() * 1e3,
         start.elapsed().as_secs_f64() * 1e3
     );
-    let failures = result.failures();
+    let failures = run.result.failures();
     if !failures.is_empty() {
         let list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
         bail!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", failures.len(), list.join("; "));
@@ -557,20 +543,12 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     print!("{}", text::fit_table(&calibration.fits, ""));
     // The tables are named after FILE (X.json: X.csv and X_targets.csv), so that two
     // calibrations into one folder keep their own.
-    let fits_csv = out.with_extension("csv");
-    let stem = out.file_stem().map_or("fitted".into(), |s| s.to_string_lossy().into_owned());
-    let targets_csv = out.with_file_name(format!("{stem}_targets.csv"));
-    if out.extension().is_none_or(|e| e != "json") {
-        bail!("--out {}: the fitted model is a .json file", out.display());
-    }
-    let sidecars = [Sidecar::path_of(&fits_csv), Sidecar::path_of(&targets_csv)];
-    refuse_input_as_output(&[out, &fits_csv, &targets_csv, &sidecars[0], &sidecars[1]], &[atlas_path])?;
-    Sidecar::write(&fits_csv, &tables::fitted_csv(&calibration.fits), layouts::FITS)?;
-    Sidecar::write(&targets_csv, &tables::targets_csv(&calibration.targets), layouts::TARGETS)?;
-    // A fit that cannot be used yields no fitted.json: the tables above say why.
-    let fitted = FittedModel::new(&atlas, &settings, &calibration)
-        .with_context(|| format!("no {} written; see {}", out.display(), fits_csv.display()))?;
-    write_atomic(out, fitted.to_json().as_bytes())?;
+    let files = talus::export::jobs::calibration_files(out)
+        .map_err(|_| anyhow::anyhow!("--out {}: the fitted model is a .json file", out.display()))?;
+    let outputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    refuse_input_as_output(&outputs, &[atlas_path])?;
+    // A fit that cannot be used yields no fitted.json: the tables say why.
+    talus::export::jobs::write_calibration(out, &atlas, &settings, &calibration)?;
     println!("wrote {}", out.display());
     Ok(())
 }
@@ -702,41 +680,8 @@ fn fit_law_command(
     for w in &report.warnings {
         eprintln!("warning: {}: {w}", path.display());
     }
+    print!("{}", text::law_fit_report(&path.display().to_string(), &report, data.sigma.is_some(), absolute_sigma));
     let f = &report.fit;
-    let st = &f.statistics;
-    println!("{} ({} points), law {}", path.display(), f.n_points, report.law.formula());
-    print!("{}", text::fit_table(std::slice::from_ref(f), ""));
-    let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6}"));
-    let weighted = match (data.sigma.is_some(), st.sigma) {
-        (true, Sigma::Absolute) => format!(" (chi^2: weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
-        (true, Sigma::Relative) => format!(" (weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
-        (false, _) => String::new(),
-    };
-    // AIC and BIC as -2 ln L up to a constant: the profile over an unknown noise, or chi^2 for a
-    // known one; AICc while n/p < 40 (Burnham & Anderson), where it is defined.
-    let criterion = match st.criterion() {
-        Some((name, v)) => format!("{name} = {v:.6}; BIC = {}", opt(st.bic)),
-        None => format!("AICc undefined (n <= p + 1); AIC = {}; BIC = {}", opt(st.aic), opt(st.bic)),
-    };
-    println!(
-        "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}{weighted}; R^2 = {}; {criterion}; covariance {}",
-        st.n,
-        st.p,
-        st.dof,
-        st.rss,
-        opt(st.r_squared),
-        if absolute_sigma {
-            "from the given sigma_n (absolute; the criteria in their known-noise form)"
-        } else {
-            "scaled by RSS/(n - p)"
-        }
-    );
-    if let Some(caveat) = &st.caveat {
-        println!("caveat: {caveat}");
-    }
-    for m in f.minima.iter().skip(1) {
-        println!("other minimum: A = {}, B = {}, RSS = {:.6e} ({} starts)", m.params[0], m.params[1], m.rss, m.starts);
-    }
     if let Some(out) = out {
         refuse_input_as_output(&[out], &[path])?;
         talus::io::write_json(out, &report)?;
@@ -791,7 +736,7 @@ fn study_command(
     export_salib: bool,
 ) -> anyhow::Result<()> {
     use talus::studies::design::Method;
-    use talus::studies::{run_shard, run_study, RunOptions, Study};
+    use talus::studies::{run_shard, RunOptions, Study};
     let start = Instant::now();
     let study = Study::from_file(path, &overrides)?;
     for w in &study.warnings {
@@ -801,10 +746,11 @@ fn study_command(
         bail!("--export-salib: SALib analyses Morris and Sobol designs; this study is {}", study.design.method.name());
     }
     let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
-    let options = RunOptions { out: out.clone(), threads, resume: reuse == Reuse::Resume, progress: true };
+    let options =
+        RunOptions { out: out.clone(), threads, resume: reuse == Reuse::Resume, progress: true, cancel: None };
     options.validate()?;
-    let job = open_job(&out, "study", path, study.inputs(), reuse)?;
     if let Some(shard) = shard {
+        let job = open_job(&out, "study", path, study.inputs(), reuse)?;
         let s = run_shard(&study, &options, shard)?;
         job.finish()?;
         println!(
@@ -828,13 +774,7 @@ fn study_command(
         );
         return Ok(());
     }
-    let summary = run_study(&study, &options)?;
-    talus::export::study::write_study(&out, &summary)?;
-    if export_salib {
-        let rows = talus::studies::samples(&study, &out)?;
-        talus::export::study::write_salib(&out, &study, &rows)?;
-    }
-    job.finish()?;
+    let summary = talus::export::jobs::study_into(&study, path, &options, reuse, command_line(), export_salib)?;
     print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
     println!("wrote {}", out.display());
     Ok(())

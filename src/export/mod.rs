@@ -5,6 +5,7 @@ pub mod batch;
 pub mod figures;
 #[cfg(feature = "plots")]
 pub mod glyphs;
+pub mod jobs;
 pub mod layouts;
 pub mod measured;
 pub mod osim;

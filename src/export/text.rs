@@ -3,9 +3,11 @@
 use std::fmt::Write as _;
 
 use crate::calibration::ligament::FitReport;
+use crate::calibration::tensile::LawFitReport;
 use crate::experiment::summary::Summary;
 use crate::experiment::ExperimentResult;
 use crate::identify::IdentifyReport;
+use crate::solver::statistics::Sigma;
 use crate::statics::sweep::Control;
 use crate::studies::analysis::Analysis;
 use crate::studies::design::Method;
@@ -348,6 +350,54 @@ pub fn identify_report(report: &IdentifyReport) -> String {
         let comps: Vec<String> =
             d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
         let _ = writeln!(out, "undetermined: {}", comps.join(" "));
+    }
+    out
+}
+
+/// The report of `talus fit-law` (and of the Python package's `fit_law(...).report()`):
+/// the fit table, then n, p, dof, RSS, R², the information criteria, how the covariance is
+/// scaled, a caveat and the other minima of a multi-start. `source` names the data;
+/// `weighted` says whether the data had a σ column.
+pub fn law_fit_report(source: &str, report: &LawFitReport, weighted: bool, absolute_sigma: bool) -> String {
+    let f = &report.fit;
+    let st = &f.statistics;
+    let mut out = format!("{source} ({} points), law {}\n", f.n_points, report.law.formula());
+    out.push_str(&fit_table(std::slice::from_ref(f), ""));
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6}"));
+    let weighting = match (weighted, st.sigma) {
+        (true, Sigma::Absolute) => format!(" (chi^2: weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
+        (true, Sigma::Relative) => format!(" (weighted by 1/sigma_n; RMS {:.6e} in units of sigma)", st.rms),
+        (false, _) => String::new(),
+    };
+    // AIC and BIC as -2 ln L up to a constant: the profile over an unknown noise, or chi^2 for a
+    // known one; AICc while n/p < 40 (Burnham & Anderson), where it is defined.
+    let criterion = match st.criterion() {
+        Some((name, v)) => format!("{name} = {v:.6}; BIC = {}", opt(st.bic)),
+        None => format!("AICc undefined (n <= p + 1); AIC = {}; BIC = {}", opt(st.aic), opt(st.bic)),
+    };
+    let covariance = if absolute_sigma {
+        "from the given sigma_n (absolute; the criteria in their known-noise form)"
+    } else {
+        "scaled by RSS/(n - p)"
+    };
+    let _ = writeln!(
+        out,
+        "n = {} informative points, p = {}, dof = {}; RSS = {:.6e}{weighting}; R^2 = {}; {criterion}; covariance {covariance}",
+        st.n,
+        st.p,
+        st.dof,
+        st.rss,
+        opt(st.r_squared),
+    );
+    if let Some(caveat) = &st.caveat {
+        let _ = writeln!(out, "caveat: {caveat}");
+    }
+    for m in f.minima.iter().skip(1) {
+        let _ = writeln!(
+            out,
+            "other minimum: A = {}, B = {}, RSS = {:.6e} ({} starts)",
+            m.params[0], m.params[1], m.rss, m.starts
+        );
     }
     out
 }

@@ -390,6 +390,9 @@ pub struct RunOptions {
     pub resume: bool,
     /// Show a progress bar on a terminal.
     pub progress: bool,
+    /// Set by another thread (a Python caller's Ctrl-C) to stop the run after the samples being
+    /// evaluated: they are written, and the run returns [`Error::Interrupted`], resumable.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl RunOptions {
@@ -777,6 +780,10 @@ fn evaluate_range(
         }
         bar.advance(end - start);
         start = end;
+        if start < range.end && opts.cancel.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+            file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
+            return Err(Error::Interrupted { path: out.clone(), done: start - range.start, total: range.len() });
+        }
     }
     bar.finish();
     let (rows, _) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;

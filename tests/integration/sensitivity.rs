@@ -228,8 +228,13 @@ fn a_local_study_agrees_with_a_one_at_a_time_study_of_small_steps() {
         );
         std::fs::write(&path, body).unwrap();
         let study = talus::studies::Study::from_file(&path, &Default::default()).unwrap();
-        let opts =
-            talus::studies::RunOptions { out: dir.path().join(name), threads: Some(1), resume: false, progress: false };
+        let opts = talus::studies::RunOptions {
+            out: dir.path().join(name),
+            threads: Some(1),
+            resume: false,
+            progress: false,
+            cancel: None,
+        };
         talus::studies::run_study(&study, &opts).unwrap()
     };
     let local = write("local", "local", 1.0);
