@@ -1,0 +1,705 @@
+//! `talus._talus`: the compiled half of the Python package. Every number comes from the talus
+//! library itself; this file only converts between Python and Rust and releases the GIL while
+//! the library computes. The Python half (`talus/__init__.py`) builds the DataFrames.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::PyKeyboardInterrupt;
+use pyo3::prelude::*;
+use pyo3::types::{PyList, PyTuple};
+
+use talus::calibration::fitted::FittedModel;
+use talus::calibration::tensile::{fit_law as fit_law_rs, TensileData};
+use talus::calibration::{calibrate, Calibration as RsCalibration, CalibrationSettings};
+use talus::error::Error;
+use talus::experiment::{run_experiment as run_experiment_rs, summary, Experiment};
+use talus::export::{jobs, tables, text};
+use talus::geometry::atlas::Atlas as RsAtlas;
+use talus::geometry::parameter::ParameterPath;
+use talus::geometry::pattern::all_parameters;
+use talus::io::job::Reuse;
+use talus::io::table::{Table, Values};
+use talus::model::law::Law;
+use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::PlanarModel;
+use talus::statics::sweep::{angle_sweep_at, decimal_steps, sweep_loads, SweepSpec};
+use talus::studies::{Overrides, RunOptions, Study};
+use talus::targets::Targets;
+
+/// A library error as the Python exception of its kind (`talus.InvalidValueError`…), carrying
+/// the message with its causes and, where the error has them, `path`, `entry`, `field`,
+/// `value` and `reason` as attributes.
+fn py_err(e: Error) -> PyErr {
+    Python::attach(|py| build_exception(py, &e).unwrap_or_else(|failed| failed))
+}
+
+fn build_exception(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
+    let mut inner = e;
+    while let Error::Within { source, .. } = inner {
+        inner = source;
+    }
+    let (class, fields): (&str, [Option<String>; 5]) = match inner {
+        Error::Invalid { path, entry, field, value, reason } => (
+            "InvalidValueError",
+            [
+                Some(path.display().to_string()),
+                Some(entry.clone()),
+                Some(field.clone()),
+                Some(value.clone()),
+                Some(reason.clone()),
+            ],
+        ),
+        Error::Config { setting, value, reason } => (
+            "InvalidValueError",
+            [None, None, Some(setting.to_string()), Some(value.clone()), Some(reason.to_string())],
+        ),
+        Error::Parse { path, message, .. } => {
+            ("ParseError", [Some(path.display().to_string()), None, None, None, Some(message.clone())])
+        }
+        Error::Io { path, action, .. } => {
+            ("FileError", [Some(path.display().to_string()), None, None, None, Some(action.to_string())])
+        }
+        Error::File { path, reason } => {
+            ("FileError", [Some(path.display().to_string()), None, None, None, Some(reason.clone())])
+        }
+        Error::UnusableFit { ligament, reason, .. } => {
+            ("UnusableFitError", [None, Some(ligament.clone()), None, None, Some(reason.clone())])
+        }
+        Error::Interrupted { .. } => return Ok(PyKeyboardInterrupt::new_err(e.chain())),
+        _ => ("SolverError", [None, None, None, None, None]),
+    };
+    let errors = py.import("talus._errors")?;
+    let exception = errors.getattr(class)?.call1((e.chain(),))?;
+    for (name, value) in ["path", "entry", "field", "value", "reason"].into_iter().zip(fields) {
+        exception.setattr(name, value)?;
+    }
+    Ok(PyErr::from_value(exception))
+}
+
+/// A value given to a Python function that the library cannot take.
+fn invalid(function: &str, field: &str, value: String, reason: &str) -> PyErr {
+    py_err(Error::invalid(format!("talus.{function}"), "argument", field, value, reason))
+}
+
+/// A name of a serde enum (`"funk"`, `"gauss-newton"`) as the enum, or the error that lists the choices.
+fn parse_name<T: serde::de::DeserializeOwned>(function: &str, field: &str, name: &str, choices: &str) -> PyResult<T> {
+    serde_json::from_value(serde_json::Value::String(name.to_string()))
+        .map_err(|_| invalid(function, field, format!("{name:?}"), &format!("must be one of {choices}")))
+}
+
+/// The solver settings of a fit from the Python keywords.
+fn solver_settings(
+    function: &str,
+    solver: &str,
+    multistart: u32,
+    seed: u64,
+    projection: bool,
+) -> PyResult<SolverSettings> {
+    let kind: SolverKind = parse_name(function, "solver", solver, "lm, gauss-newton, trust-region, nelder-mead")?;
+    let max = talus::solver::driver::MAX_STARTS as u32;
+    if multistart == 0 || multistart > max {
+        return Err(invalid(function, "multistart", multistart.to_string(), &format!("must be between 1 and {max}")));
+    }
+    Ok(SolverSettings {
+        kind,
+        multistart: (multistart > 1).then_some(MultiStart { starts: multistart as usize, seed }),
+        separable: projection,
+        ..SolverSettings::default()
+    })
+}
+
+/// A table as `(names, rows, blocks)`, the block structure of a pandas DataFrame, built
+/// without copies on the Python side: each block is `(kind, data, positions, mask)` with kind
+/// `"float"`, `"int"`, `"bool"` or `"object"` (data a 2D array, one row per column, at the
+/// column positions given) or `"Int64"` / `"boolean"` (one column with absent values: data and
+/// the mask of the absent ones).
+fn table_to_py<'py>(py: Python<'py>, table: Table) -> PyResult<Bound<'py, PyTuple>> {
+    let rows = table.rows();
+    let names: Vec<String> = table.columns.iter().map(|(n, _)| n.clone()).collect();
+    let mut floats: (Vec<f64>, Vec<i64>) = (Vec::new(), Vec::new());
+    let mut ints: (Vec<i64>, Vec<i64>) = (Vec::new(), Vec::new());
+    let mut bools: (Vec<bool>, Vec<i64>) = (Vec::new(), Vec::new());
+    let mut texts: (Vec<Py<PyAny>>, Vec<i64>) = (Vec::new(), Vec::new());
+    let blocks = PyList::empty(py);
+    let none = || py.None().into_bound(py);
+    for (position, (_, values)) in table.columns.into_iter().enumerate() {
+        let at = position as i64;
+        match values {
+            Values::Float(v) => {
+                floats.0.extend(v);
+                floats.1.push(at);
+            }
+            Values::OptFloat(v) => {
+                floats.0.extend(v.into_iter().map(|x| x.unwrap_or(f64::NAN)));
+                floats.1.push(at);
+            }
+            Values::Count(v) if v.iter().all(Option::is_some) => {
+                ints.0.extend(v.into_iter().map(|x| x.map_or(0, |x| x as i64)));
+                ints.1.push(at);
+            }
+            Values::Bool(v) if v.iter().all(Option::is_some) => {
+                bools.0.extend(v.into_iter().map(|x| x.unwrap_or_default()));
+                bools.1.push(at);
+            }
+            Values::Count(v) => blocks.append(nullable(py, "Int64", v, |x| x as i64, at)?)?,
+            Values::Bool(v) => blocks.append(nullable(py, "boolean", v, |x| x, at)?)?,
+            Values::Text(v) => {
+                for t in v {
+                    texts.0.push(t.into_pyobject(py)?.into_any().unbind());
+                }
+                texts.1.push(at);
+            }
+        }
+    }
+    fn block<'py, T: numpy::Element>(
+        py: Python<'py>,
+        kind: &str,
+        (data, positions): (Vec<T>, Vec<i64>),
+        rows: usize,
+        mask: Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        if positions.is_empty() {
+            return Ok(None);
+        }
+        let array = PyArray1::from_vec(py, data).reshape([positions.len(), rows])?;
+        let positions = PyArray1::from_vec(py, positions);
+        Ok(Some(PyTuple::new(py, [kind.into_pyobject(py)?.into_any(), array.into_any(), positions.into_any(), mask])?))
+    }
+    for b in [
+        block(py, "float", floats, rows, none())?,
+        block(py, "int", ints, rows, none())?,
+        block(py, "bool", bools, rows, none())?,
+        block(py, "object", texts, rows, none())?,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        blocks.append(b)?;
+    }
+    PyTuple::new(py, [PyTuple::new(py, names)?.into_any(), rows.into_pyobject(py)?.into_any(), blocks.into_any()])
+}
+
+/// One column with absent values: `(kind, values, positions, mask)`.
+fn nullable<'py, T: Copy, E: numpy::Element + Default>(
+    py: Python<'py>,
+    kind: &str,
+    values: Vec<Option<T>>,
+    convert: impl Fn(T) -> E,
+    position: i64,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let data: Vec<E> = values.iter().map(|v| v.map(&convert).unwrap_or_default()).collect();
+    let mask: Vec<bool> = values.iter().map(Option::is_none).collect();
+    PyTuple::new(
+        py,
+        [
+            kind.into_pyobject(py)?.into_any(),
+            PyArray1::from_vec(py, data).into_any(),
+            PyArray1::from_vec(py, vec![position]).into_any(),
+            PyArray1::from_vec(py, mask).into_any(),
+        ],
+    )
+}
+
+/// An atlas: 3D attachments, literature stiffness and contact spheres (immutable; edits return
+/// a new atlas).
+#[pyclass(frozen, module = "talus._talus", name = "Atlas")]
+#[derive(Clone)]
+struct PyAtlas {
+    atlas: RsAtlas,
+    /// Where it came from, for error messages.
+    source: PathBuf,
+}
+
+#[pymethods]
+impl PyAtlas {
+    /// Reads an atlas TOML file.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, path: PathBuf) -> PyResult<PyAtlas> {
+        let atlas = py.detach(|| RsAtlas::from_file(&path)).map_err(py_err)?;
+        Ok(PyAtlas { atlas, source: path })
+    }
+
+    /// An atlas from the JSON text of a dict with the TOML file's keys; `source` names it in errors.
+    #[staticmethod]
+    fn from_json(text: &str, source: &str) -> PyResult<PyAtlas> {
+        let path = PathBuf::from(source);
+        let atlas: RsAtlas = serde_json::from_str(text)
+            .map_err(|e| py_err(Error::Parse { path: path.clone(), format: "atlas", message: e.to_string() }))?;
+        atlas.validate(&path).map_err(py_err)?;
+        Ok(PyAtlas { atlas, source: path })
+    }
+
+    /// The atlas as JSON (the TOML file's keys).
+    fn to_json(&self) -> String {
+        serde_json::to_string(&self.atlas).expect("an atlas serialises")
+    }
+
+    /// The atlas as TOML, as `talus identify` writes one.
+    fn to_toml(&self) -> String {
+        self.atlas.to_toml_string()
+    }
+
+    /// The atlas's name (`[meta] name`).
+    #[getter]
+    fn name(&self) -> String {
+        self.atlas.meta.name.clone()
+    }
+
+    /// Where the atlas came from.
+    #[getter]
+    fn source(&self) -> String {
+        self.source.display().to_string()
+    }
+
+    /// One row per ligament: attachments [mm], literature A [N] and B, reference strain, the
+    /// 3D length at neutral [mm].
+    fn ligament_columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let l = &self.atlas.ligaments;
+        let float = |f: &dyn Fn(&talus::geometry::atlas::LigamentSpec) -> f64| Values::Float(l.iter().map(f).collect());
+        let mut t = Table::default();
+        t.push("name", Values::Text(l.iter().map(|s| s.name.clone()).collect()));
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            t.push(format!("tfs_{axis}_mm"), float(&|s| s.tfs[k]));
+        }
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            t.push(format!("tcs_{axis}_mm"), float(&|s| s.tcs[k]));
+        }
+        t.push("A_n", float(&|s| s.a));
+        t.push("B", float(&|s| s.b));
+        t.push("reference_strain", float(&|s| s.reference_strain));
+        t.push("length_3d_mm", float(&|s| s.neutral_length_3d()));
+        t.push("source", Values::Text(l.iter().map(|s| s.source.clone()).collect()));
+        table_to_py(py, t)
+    }
+
+    /// One row per contact pair: sphere centres [mm] and radii [mm], E [MPa], ν, the
+    /// penetration at neutral [mm].
+    fn contact_columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let c = &self.atlas.contacts;
+        let float = |f: &dyn Fn(&talus::geometry::atlas::ContactSpec) -> f64| Values::Float(c.iter().map(f).collect());
+        let mut t = Table::default();
+        t.push("name", Values::Text(c.iter().map(|s| s.name.clone()).collect()));
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            t.push(format!("tfs_center_{axis}_mm"), float(&|s| s.tfs_center[k]));
+        }
+        t.push("tfs_radius_mm", float(&|s| s.tfs_radius));
+        for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
+            t.push(format!("tcs_center_{axis}_mm"), float(&|s| s.tcs_center[k]));
+        }
+        t.push("tcs_radius_mm", float(&|s| s.tcs_radius));
+        t.push("E_mpa", float(&|s| s.e));
+        t.push("nu", float(&|s| s.nu));
+        t.push("penetration_mm", float(&|s| s.neutral_penetration()));
+        t.push("source", Values::Text(c.iter().map(|s| s.source.clone()).collect()));
+        table_to_py(py, t)
+    }
+
+    /// Every parameter path of the atlas (`PTT.tfs.y`, `medial.tcs_radius`, `ATT.A`…).
+    fn parameters(&self) -> Vec<String> {
+        all_parameters(&self.atlas)
+    }
+
+    /// The value of one parameter path.
+    fn get(&self, path: &str) -> PyResult<f64> {
+        parameter(path, "Atlas.get")?.get(&self.atlas, &self.source).map_err(py_err)
+    }
+
+    /// A new atlas with the given parameters set to (or, with `shift`, moved by) the values.
+    fn edited(&self, values: Vec<(String, f64)>, shift: bool) -> PyResult<PyAtlas> {
+        let mut atlas = self.atlas.clone();
+        let function = if shift { "Atlas.shifted" } else { "Atlas.with_values" };
+        for (path, value) in values {
+            let p = parameter(&path, function)?;
+            if !value.is_finite() {
+                return Err(invalid(function, &path, format!("{value:?}"), "must be finite"));
+            }
+            match shift {
+                true => p.shift(&mut atlas, value, &self.source),
+                false => p.set(&mut atlas, value, &self.source),
+            }
+            .map_err(py_err)?;
+        }
+        atlas.validate(&self.source).map_err(py_err)?;
+        Ok(PyAtlas { atlas, source: self.source.clone() })
+    }
+
+    /// Calibrates the atlas (3D targets, then one planar fit per ligament, Eq. 10).
+    #[pyo3(signature = (law, displacements, solver, multistart, seed, projection))]
+    #[allow(clippy::too_many_arguments)]
+    fn calibrate(
+        &self,
+        py: Python<'_>,
+        law: &str,
+        displacements: Option<Vec<[f64; 3]>>,
+        solver: &str,
+        multistart: u32,
+        seed: u64,
+        projection: bool,
+    ) -> PyResult<PyCalibration> {
+        let law: Law = parse_name("Atlas.calibrate", "law", law, "funk, literal, blankevoort")?;
+        let mut settings = CalibrationSettings {
+            law,
+            solver: solver_settings("Atlas.calibrate", solver, multistart, seed, projection)?,
+            ..CalibrationSettings::default()
+        };
+        if let Some(d) = displacements {
+            settings.displacements_mm = d;
+        }
+        settings.validate(&self.atlas, Path::new("talus.Atlas.calibrate")).map_err(py_err)?;
+        let atlas = self.atlas.clone();
+        let calibration = py.detach(|| calibrate(&atlas, &settings)).map_err(py_err)?;
+        Ok(PyCalibration::new(atlas, self.source.clone(), settings, calibration))
+    }
+}
+
+/// One parameter path, or the error naming it.
+fn parameter(path: &str, function: &str) -> PyResult<ParameterPath> {
+    path.parse::<ParameterPath>().map_err(|reason| invalid(function, "path", format!("{path:?}"), &reason))
+}
+
+/// A calibrated atlas: its 3D targets, its fits and, when every fit can be used, the planar model.
+#[pyclass(frozen, module = "talus._talus", name = "Calibration")]
+struct PyCalibration {
+    atlas: RsAtlas,
+    source: PathBuf,
+    settings: CalibrationSettings,
+    calibration: RsCalibration,
+    /// The fitted model and its planar statics, or why a fit cannot be used.
+    model: Result<(FittedModel, PlanarModel), String>,
+}
+
+impl PyCalibration {
+    fn new(
+        atlas: RsAtlas,
+        source: PathBuf,
+        settings: CalibrationSettings,
+        calibration: RsCalibration,
+    ) -> PyCalibration {
+        let model = FittedModel::new(&atlas, &settings, &calibration)
+            .and_then(|f| PlanarModel::from_fitted(&f).map(|m| (f, m)))
+            .map_err(|e| e.chain());
+        PyCalibration { atlas, source, settings, calibration, model }
+    }
+
+    fn planar(&self) -> PyResult<&PlanarModel> {
+        match &self.model {
+            Ok((_, m)) => Ok(m),
+            Err(why) => Err(py_err(Error::numerical("this calibration has no planar model", why.clone()))),
+        }
+    }
+}
+
+#[pymethods]
+impl PyCalibration {
+    /// A fitted model written by `talus calibrate` or `talus run` (fitted.json).
+    #[staticmethod]
+    fn from_json(py: Python<'_>, path: PathBuf) -> PyResult<PyCalibration> {
+        let fitted = py.detach(|| FittedModel::from_file(&path)).map_err(py_err)?;
+        let settings = fitted.calibration.clone();
+        let targets = Targets::compute(&fitted.atlas, settings.law, &settings.displacements_mm);
+        let calibration = RsCalibration { targets, fits: fitted.ligaments.clone() };
+        let model = PlanarModel::from_fitted(&fitted).map_err(py_err)?;
+        Ok(PyCalibration {
+            atlas: fitted.atlas.clone(),
+            source: path,
+            settings,
+            calibration,
+            model: Ok((fitted, model)),
+        })
+    }
+
+    /// The fits, one row per ligament (the columns of fitted.csv).
+    fn fit_columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        table_to_py(py, tables::fitted_table(&self.calibration.fits))
+    }
+
+    /// The 3D targets, one row per ligament and displacement (the columns of targets.csv).
+    fn target_columns<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        table_to_py(py, tables::targets_table(&self.calibration.targets))
+    }
+
+    /// Whether every fit can be used in statics.
+    #[getter]
+    fn usable(&self) -> bool {
+        self.model.is_ok()
+    }
+
+    /// Why a fit cannot be used, or None.
+    #[getter]
+    fn unusable_reason(&self) -> Option<String> {
+        self.model.as_ref().err().cloned()
+    }
+
+    /// The law fitted.
+    #[getter]
+    fn law(&self) -> String {
+        self.settings.law.name().to_string()
+    }
+
+    /// The atlas calibrated.
+    #[getter]
+    fn atlas(&self) -> PyAtlas {
+        PyAtlas { atlas: self.atlas.clone(), source: self.source.clone() }
+    }
+
+    /// fitted.json's text (Err if a fit cannot be used).
+    fn fitted_json(&self) -> PyResult<String> {
+        self.planar()?;
+        Ok(self.model.as_ref().map(|(f, _)| f.to_json()).expect("checked"))
+    }
+
+    /// Writes what `talus calibrate --out PATH` writes: PATH, and beside it the two tables.
+    fn write(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        for file in jobs::calibration_files(&path).map_err(py_err)? {
+            if let Some(input) = talus::io::input_at(&file, &[&self.source]) {
+                return Err(py_err(Error::File {
+                    path: file.clone(),
+                    reason: format!("is the atlas this calibration read ({}); write elsewhere", input.display()),
+                }));
+            }
+        }
+        py.detach(|| jobs::write_calibration(&path, &self.atlas, &self.settings, &self.calibration)).map_err(py_err)?;
+        Ok(())
+    }
+}
+
+/// Solves the planar statics at each moment [N·m] (or, with `angles`, each prescribed angle
+/// [deg]); returns the sweep table's columns.
+#[pyfunction]
+#[pyo3(signature = (calibration, moments=None, angles=None))]
+fn sweep<'py>(
+    py: Python<'py>,
+    calibration: &PyCalibration,
+    moments: Option<PyReadonlyArray1<'py, f64>>,
+    angles: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let model = calibration.planar()?;
+    let solver = EquilibriumSolver::new();
+    let (values, angle) = match (&moments, &angles) {
+        (Some(m), None) => (m, false),
+        (None, Some(a)) => (a, true),
+        _ => {
+            return Err(invalid("sweep", "moments", "moments and angles".into(), "give one of moments= and angles="));
+        }
+    };
+    // Contiguous arrays are read in place; others are copied once.
+    let copied;
+    let loads: &[f64] = match values.as_slice() {
+        Ok(s) => s,
+        Err(_) => {
+            copied = values.as_array().to_vec();
+            &copied
+        }
+    };
+    let result = py
+        .detach(|| if angle { angle_sweep_at(model, loads, &solver) } else { sweep_loads(model, loads, &solver) })
+        .map_err(py_err)?;
+    table_to_py(py, tables::sweep_table(model, &result))
+}
+
+/// The seconds each of `repeats` moment sweeps takes inside the library alone (no Python
+/// objects): the baseline that `bench/python_overhead.py` measures `talus.sweep` against.
+#[pyfunction]
+fn sweep_seconds(py: Python<'_>, calibration: &PyCalibration, moments: Vec<f64>, repeats: usize) -> PyResult<Vec<f64>> {
+    let model = calibration.planar()?;
+    let solver = EquilibriumSolver::new();
+    py.detach(|| {
+        (0..repeats)
+            .map(|_| {
+                let start = std::time::Instant::now();
+                let result = sweep_loads(model, &moments, &solver)?;
+                std::hint::black_box(result);
+                Ok(start.elapsed().as_secs_f64())
+            })
+            .collect::<talus::Result<Vec<f64>>>()
+    })
+    .map_err(py_err)
+}
+
+/// `steps` loads from `start` to `stop`, ends included, as the CLI's `--from --to --steps`
+/// makes them (decimal steps come out as the nearest doubles).
+#[pyfunction]
+fn steps<'py>(py: Python<'py>, start: f64, stop: f64, num: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    SweepSpec { from_nm: start, to_nm: stop, steps: num }.validate("talus.steps").map_err(py_err)?;
+    Ok(PyArray1::from_vec(py, decimal_steps(start, stop, num)))
+}
+
+/// Runs an experiment file; with `out`, writes the folder `talus run` writes. Returns the
+/// summary's JSON, per simulation its table's columns, per calibration its fits' and targets'
+/// columns, the load steps not accepted and the warnings.
+#[pyfunction]
+#[pyo3(signature = (path, out, figures, force))]
+#[allow(clippy::type_complexity)]
+fn run_experiment<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    out: Option<PathBuf>,
+    figures: bool,
+    force: bool,
+) -> PyResult<(String, Bound<'py, PyList>, Bound<'py, PyList>, Vec<String>, Vec<String>)> {
+    let (result, summary, warnings) = py
+        .detach(|| -> talus::Result<_> {
+            let experiment = Experiment::from_file(&path)?;
+            match &out {
+                Some(out) => {
+                    let reuse = if force { Reuse::Force } else { Reuse::Replace };
+                    let command = vec!["(python) talus.run_experiment".into(), path.display().to_string()];
+                    let run = jobs::run_into(&experiment, &path, out, figures, reuse, command)?;
+                    Ok((run.result, run.summary, run.warnings))
+                }
+                None => {
+                    let result = run_experiment_rs(&experiment, &EquilibriumSolver::new())?;
+                    let summary = summary::summary(&experiment, &result);
+                    Ok((result, summary, Vec::new()))
+                }
+            }
+        })
+        .map_err(py_err)?;
+    let sims = PyList::empty(py);
+    for s in &result.simulations {
+        sims.append((s.spec.name.clone(), table_to_py(py, tables::sweep_table(&s.model, &s.sweep))?))?;
+    }
+    let calibrations = PyList::empty(py);
+    for c in &result.calibrations {
+        let fits = table_to_py(py, tables::fitted_table(&c.calibration.fits))?;
+        let targets = table_to_py(py, tables::targets_table(&c.calibration.targets))?;
+        calibrations.append((c.label.clone(), fits, targets))?;
+    }
+    let failures = result.failures().iter().map(|f| f.to_string()).collect();
+    let json = serde_json::to_string(&summary).expect("a summary serialises");
+    Ok((json, sims, calibrations, failures, warnings))
+}
+
+/// Runs (or resumes) a study file into `out`, as `talus study` does; returns the summary's
+/// JSON. Ctrl-C stops it after the samples being evaluated (they are kept: resume continues).
+#[pyfunction]
+#[pyo3(signature = (path, out, samples, seed, threads, resume, force))]
+#[allow(clippy::too_many_arguments)]
+fn study(
+    py: Python<'_>,
+    path: PathBuf,
+    out: PathBuf,
+    samples: Option<usize>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+    resume: bool,
+    force: bool,
+) -> PyResult<String> {
+    if resume && force {
+        return Err(invalid("study", "resume", "True".into(), "resume and force exclude each other"));
+    }
+    let study = Study::from_file(&path, &Overrides { samples, seed, samples_from: None }).map_err(py_err)?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let options = RunOptions { out: out.clone(), threads, resume, progress: false, cancel: Some(cancel.clone()) };
+    let reuse = match (resume, force) {
+        (true, _) => Reuse::Resume,
+        (_, true) => Reuse::Force,
+        _ => Reuse::Replace,
+    };
+    let command = vec!["(python) talus.study".into(), path.display().to_string()];
+    let (sender, receiver) = std::sync::mpsc::channel();
+    // A Mutex makes the receiver shareable with the GIL-free closures below.
+    let receiver = std::sync::Mutex::new(receiver);
+    let wait = |timeout: Duration| receiver.lock().expect("only this thread locks it").recv_timeout(timeout);
+    let worker = std::thread::spawn(move || {
+        let _ = sender.send(jobs::study_into(&study, &path, &options, reuse, command, false));
+    });
+    // The study runs on its own thread; this one waits without the GIL and looks for Ctrl-C
+    // (Python's signal handlers run only on the main thread, with the GIL) ten times a second.
+    let outcome = loop {
+        match py.detach(|| wait(Duration::from_millis(100))) {
+            Ok(outcome) => break outcome,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if let Err(interrupt) = py.check_signals() {
+                    cancel.store(true, Ordering::Relaxed);
+                    let finished = py.detach(|| wait(Duration::MAX));
+                    let _ = worker.join();
+                    return Err(match finished {
+                        Ok(Err(e @ Error::Interrupted { .. })) => PyKeyboardInterrupt::new_err(e.chain()),
+                        _ => interrupt,
+                    });
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(py_err(Error::numerical("talus.study", "the study's thread ended without a result")))
+            }
+        }
+    };
+    let _ = worker.join();
+    let summary = outcome.map_err(py_err)?;
+    Ok(serde_json::to_string(&summary).expect("a summary serialises"))
+}
+
+/// Fits a ligament law to tensile-test points; returns the report's JSON (as `talus fit-law
+/// --out` writes it) and its text (as `talus fit-law` prints it).
+#[pyfunction]
+#[pyo3(signature = (strain, force, sigma, law, start, absolute_sigma, solver, multistart, seed, projection, name))]
+#[allow(clippy::too_many_arguments)]
+fn fit_law(
+    py: Python<'_>,
+    strain: PyReadonlyArray1<'_, f64>,
+    force: PyReadonlyArray1<'_, f64>,
+    sigma: Option<PyReadonlyArray1<'_, f64>>,
+    law: &str,
+    start: Option<[f64; 2]>,
+    absolute_sigma: bool,
+    solver: &str,
+    multistart: u32,
+    seed: u64,
+    projection: bool,
+    name: &str,
+) -> PyResult<(String, String)> {
+    let law: Law = parse_name("fit_law", "law", law, "funk, literal, blankevoort")?;
+    let settings = solver_settings("fit_law", solver, multistart, seed, projection)?;
+    let data = TensileData {
+        name: name.to_string(),
+        strain: strain.as_array().to_vec(),
+        force: force.as_array().to_vec(),
+        sigma: sigma.map(|s| s.as_array().to_vec()),
+    };
+    if data.strain.len() < 2 {
+        return Err(invalid(
+            "fit_law",
+            "strain",
+            format!("{} values", data.strain.len()),
+            "a two-parameter law needs at least 2 points",
+        ));
+    }
+    let report = py.detach(|| fit_law_rs(&data, law, start, &settings, absolute_sigma)).map_err(py_err)?;
+    let text = text::law_fit_report(name, &report, data.sigma.is_some(), absolute_sigma);
+    Ok((serde_json::to_string(&report).expect("a report serialises"), text))
+}
+
+/// The force [N] of a ligament law with parameters (a, b) at each strain (a fraction).
+#[pyfunction]
+fn law_force<'py>(
+    py: Python<'py>,
+    law: &str,
+    a: f64,
+    b: f64,
+    strain: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let law: Law = parse_name("law_force", "law", law, "funk, literal, blankevoort")?;
+    Ok(PyArray1::from_vec(py, strain.as_array().iter().map(|&e| law.force([a, b], e)).collect()))
+}
+
+/// The compiled half of the talus package.
+#[pymodule]
+fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", talus::io::stamp::TALUS_VERSION)?;
+    m.add_class::<PyAtlas>()?;
+    m.add_class::<PyCalibration>()?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(steps, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_seconds, m)?)?;
+    m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(study, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_law, m)?)?;
+    m.add_function(wrap_pyfunction!(law_force, m)?)?;
+    Ok(())
+}

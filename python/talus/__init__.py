@@ -1,0 +1,567 @@
+"""talus: identify the parameters of planar joint models from 3D anatomy, then use them.
+
+The planar ankle of Borucka & Ciszkiewicz (Materials 2019, 12(16):2621), from Python: the same
+library as the ``talus`` command, with NumPy arrays in and pandas DataFrames out.
+
+Units: mm, N, N*mm and MPa inside; external moments in N*m. Sign: a negative moment is
+dorsiflexion, a positive one plantarflexion, and ``theta_deg`` is reported in that sense
+(plantarflexion positive), which is a negative rotation about z (x anterior, y superior).
+
+    >>> import numpy as np, talus
+    >>> atlas = talus.Atlas.from_toml("atlas_geometry/borucka2019-map.toml")
+    >>> calibration = atlas.calibrate()                  # Funk law, the paper's +-4 mm targets
+    >>> calibration.params[["A_n", "B", "A_se_n", "status"]]
+    >>> table = talus.sweep(calibration, np.linspace(-5, 5, 51))   # the paper's simulation #2
+
+Errors are :class:`TalusError` subclasses that carry the library's message (file, field,
+value): :class:`InvalidValueError`, :class:`ParseError`, :class:`FileError`,
+:class:`UnusableFitError`, :class:`SolverError`. Long computations release the GIL; Ctrl-C
+stops a :func:`study` after the samples being evaluated, keeping what it finished.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import _talus
+from ._errors import FileError, InvalidValueError, ParseError, SolverError, TalusError, UnusableFitError
+
+__version__: str = _talus.__version__
+
+__all__ = [
+    "Atlas",
+    "Calibration",
+    "ExperimentRun",
+    "FileError",
+    "InvalidValueError",
+    "LawFit",
+    "Parameter",
+    "ParseError",
+    "SolverError",
+    "StudyResult",
+    "TalusError",
+    "UnusableFitError",
+    "fit_law",
+    "run_experiment",
+    "steps",
+    "study",
+    "sweep",
+]
+
+PathLike = "str | os.PathLike[str]"
+
+
+try:  # pandas >= 3.0: a DataFrame straight from its blocks, without copies or type inference
+    from pandas.api.internals import create_dataframe_from_blocks as _from_blocks
+except ImportError:  # pragma: no cover - older pandas builds the frame column by column
+    _from_blocks = None
+
+
+@functools.lru_cache(maxsize=256)
+def _columns(names: tuple[str, ...]) -> pd.Index:
+    """The column Index of a table layout, built once (pandas takes ~50 us to build one of 31
+    names, a third of a sweep); an Index is immutable, so frames can share it."""
+    return pd.Index(names)
+
+
+def _frame(table: tuple) -> pd.DataFrame:
+    """A DataFrame from the compiled module's ``(names, rows, blocks)`` (see ``table_to_py``):
+    numbers, integers and booleans as NumPy blocks, text as object columns, and columns with
+    absent counts or booleans as pandas' nullable ``Int64`` and ``boolean``."""
+    names, rows, blocks = table
+    arrays = []
+    for kind, data, positions, mask in blocks:
+        if kind == "Int64":
+            data = pd.arrays.IntegerArray(data, mask)
+        elif kind == "boolean":
+            data = pd.arrays.BooleanArray(data, mask)
+        arrays.append((data, positions))
+    if _from_blocks is not None:
+        return _from_blocks(arrays, index=pd.RangeIndex(rows), columns=_columns(names))
+    columns = {}
+    for data, positions in arrays:
+        if data.ndim == 1:
+            columns[positions[0]] = data
+        else:
+            columns.update(zip(positions, data))
+    return pd.DataFrame({names[i]: columns[i] for i in range(len(names))}, copy=False)
+
+
+def _non_finite(value: Any, where: str) -> str | None:
+    """The path of the first non-finite number in nested dicts and lists, if any."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return where
+    if isinstance(value, Mapping):
+        for k, v in value.items():
+            found = _non_finite(v, f"{where}.{k}" if where else str(k))
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            found = _non_finite(v, f"{where}[{i}]")
+            if found:
+                return found
+    return None
+
+
+def _invalid(function: str, field_name: str, value: Any, reason: str) -> InvalidValueError:
+    e = InvalidValueError(f"talus.{function}: argument: `{field_name}` = {value!r}: {reason}")
+    e.path, e.entry, e.field, e.value, e.reason = f"talus.{function}", "argument", field_name, repr(value), reason
+    return e
+
+
+class Atlas:
+    """An atlas: the 3D attachments of each ligament on the TFS and the TCS [mm], its literature
+    stiffness (A [N], B) and reference strain, and the contact spheres (centres and radii [mm],
+    E [MPa], nu). Immutable: :meth:`with_values` and :meth:`shifted` return a new atlas."""
+
+    __slots__ = ("_inner",)
+
+    def __init__(self, inner: _talus.Atlas):
+        self._inner = inner
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Atlas:
+        """Reads an atlas TOML file (see ``atlas_geometry/borucka2019.toml``). Raises
+        :class:`ParseError` or :class:`InvalidValueError` naming the file, entry and field."""
+        return cls(_talus.Atlas.from_toml(os.fspath(path)))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "<dict>") -> Atlas:
+        """An atlas from a dict with the TOML file's keys (``meta``, ``ligament``: a list of
+        ligaments, ``contact``: a list of contact pairs), as :meth:`to_dict` returns; ``source``
+        names it in error messages."""
+        bad = _non_finite(data, "")
+        if bad:
+            raise _invalid("Atlas.from_dict", bad, "non-finite number", "every number of an atlas must be finite")
+        try:
+            text = json.dumps(data)
+        except TypeError as e:
+            raise _invalid("Atlas.from_dict", "data", type(data).__name__, f"not JSON-like: {e}") from None
+        return cls(_talus.Atlas.from_json(text, source))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The atlas as a dict with the TOML file's keys."""
+        return json.loads(self._inner.to_json())
+
+    def to_toml(self) -> str:
+        """The atlas as TOML text, as ``talus identify`` writes one."""
+        return self._inner.to_toml()
+
+    @property
+    def name(self) -> str:
+        """The atlas's name (``[meta] name``)."""
+        return self._inner.name
+
+    @property
+    def ligaments(self) -> pd.DataFrame:
+        """One row per ligament, indexed by name: ``tfs_{x,y,z}_mm``, ``tcs_{x,y,z}_mm``,
+        ``A_n``, ``B``, ``reference_strain``, ``length_3d_mm`` (at neutral) and ``source``."""
+        return _frame(self._inner.ligament_columns()).set_index("name")
+
+    @property
+    def contacts(self) -> pd.DataFrame:
+        """One row per contact pair, indexed by name: ``tfs_center_{x,y,z}_mm``,
+        ``tfs_radius_mm`` (female), ``tcs_center_{x,y,z}_mm``, ``tcs_radius_mm`` (male),
+        ``E_mpa``, ``nu``, ``penetration_mm`` (at neutral) and ``source``."""
+        return _frame(self._inner.contact_columns()).set_index("name")
+
+    @property
+    def parameters(self) -> list[str]:
+        """Every parameter path: ``PTT.tfs.y``, ``medial.tcs_radius``, ``ATT.A``…"""
+        return self._inner.parameters()
+
+    def __getitem__(self, path: str) -> float:
+        """The value of a parameter path, e.g. ``atlas["PTT.tfs.y"]`` [mm]."""
+        return self._inner.get(path)
+
+    def with_values(self, values: Mapping[str, float]) -> Atlas:
+        """A new atlas with the parameters set, e.g. ``atlas.with_values({"PTT.tfs.y": 12.5})``."""
+        return Atlas(self._inner.edited(list(values.items()), False))
+
+    def shifted(self, deltas: Mapping[str, float]) -> Atlas:
+        """A new atlas with the parameters moved, e.g. ``atlas.shifted({"PTT.tfs.y": 1.0})``
+        (the paper's simulation #3)."""
+        return Atlas(self._inner.edited(list(deltas.items()), True))
+
+    def calibrate(
+        self,
+        law: str = "funk",
+        displacements: Sequence[Sequence[float]] | np.ndarray | None = None,
+        solver: str = "lm",
+        *,
+        multistart: int = 1,
+        seed: int = 0,
+        projection: bool = True,
+    ) -> Calibration:
+        """Calibrates the atlas: the 3D targets under each TCS displacement, then per ligament
+        the planar (A, B) of Eq. 10, as ``talus calibrate`` does.
+
+        law: ``"funk"`` (F = A(exp(B eps) - 1)), ``"literal"`` (A exp(B eps - 1), as printed)
+            or ``"blankevoort"``.
+        displacements: TCS translations [mm], rows (dx, dy, dz); default the paper's four,
+            +-4 mm along x and y.
+        solver: ``"lm"`` (default), ``"gauss-newton"``, ``"trust-region"``, ``"nelder-mead"``.
+        multistart, seed: starts of a seeded Latin hypercube (1: from the literature values).
+        projection: LM on B with A eliminated (variable projection); False runs it on (A, B).
+        """
+        d = None if displacements is None else [[float(x) for x in row] for row in np.asarray(displacements)]
+        return Calibration(self._inner.calibrate(law, d, solver, multistart, seed, projection))
+
+    def __repr__(self) -> str:
+        return f"<talus.Atlas {self.name!r}: {len(self.ligaments)} ligaments, {len(self.contacts)} contacts>"
+
+
+class Calibration:
+    """A calibrated atlas: its 3D targets and per-ligament fits, and (when every fit can be
+    used) the planar model that :func:`sweep` solves."""
+
+    __slots__ = ("_inner",)
+
+    def __init__(self, inner: _talus.Calibration):
+        self._inner = inner
+
+    @classmethod
+    def from_json(cls, path: str | os.PathLike[str]) -> Calibration:
+        """A fitted model that ``talus calibrate`` or ``talus run`` wrote (fitted.json)."""
+        return cls(_talus.Calibration.from_json(os.fspath(path)))
+
+    @property
+    def params(self) -> pd.DataFrame:
+        """The fits, one row per ligament (indexed by name), with fitted.csv's columns: ``A_n``
+        [N], ``B``, standard errors ``A_se_n`` and ``B_se``, ``corr_AB``, the start, RMS residual
+        [N], points, ``dof``, R², AIC/AICc/BIC, ``status``, ``solver``, iterations, evaluations
+        and ``termination``."""
+        return _frame(self._inner.fit_columns()).set_index("ligament")
+
+    @property
+    def targets(self) -> pd.DataFrame:
+        """The 3D targets (targets.csv): per ligament and displacement ``dx_mm``, ``dy_mm``,
+        ``dz_mm``, ``strain_3d``, ``force_3d_n``, its sagittal projection ``force_3d_sag_n`` and
+        the planar strain ``strain_2d``."""
+        return _frame(self._inner.target_columns())
+
+    @property
+    def law(self) -> str:
+        """The law fitted."""
+        return self._inner.law
+
+    @property
+    def atlas(self) -> Atlas:
+        """The atlas calibrated."""
+        return Atlas(self._inner.atlas)
+
+    @property
+    def usable(self) -> bool:
+        """Whether every fit can be used in statics (see :attr:`unusable_reason`)."""
+        return self._inner.usable
+
+    @property
+    def unusable_reason(self) -> str | None:
+        """Why a fit cannot be used, or None."""
+        return self._inner.unusable_reason
+
+    def to_dict(self) -> dict[str, Any]:
+        """fitted.json as a dict. Raises :class:`SolverError` if a fit cannot be used."""
+        return json.loads(self._inner.fitted_json())
+
+    def to_json(self, path: str | os.PathLike[str]) -> None:
+        """Writes what ``talus calibrate --out PATH`` writes: PATH (fitted.json) and beside it,
+        named after it, the fits (``.csv``) and the targets (``_targets.csv``) with their
+        sidecars. A fit that cannot be used writes the two tables and raises
+        :class:`UnusableFitError`."""
+        self._inner.write(os.fspath(path))
+
+    def __repr__(self) -> str:
+        state = "usable" if self.usable else "NOT usable"
+        return f"<talus.Calibration of {self.atlas.name!r}, law {self.law}, {state}>"
+
+
+def steps(start: float, stop: float, num: int = 51) -> np.ndarray:
+    """``num`` loads from ``start`` to ``stop``, ends included, exactly as the CLI's ``--from
+    --to --steps`` makes them (decimal steps come out as the nearest doubles; ``np.linspace``
+    can differ in the last bit)."""
+    return _talus.steps(float(start), float(stop), int(num))
+
+
+def sweep(
+    calibration: Calibration | str | os.PathLike[str],
+    moments: Iterable[float] | np.ndarray | None = None,
+    *,
+    angles: Iterable[float] | np.ndarray | None = None,
+) -> pd.DataFrame:
+    """Solves the planar statics (Eq. 19) at each external moment, as ``talus sweep`` does.
+
+    calibration: a :class:`Calibration`, or the path of a fitted.json.
+    moments: external moments [N*m] (negative: dorsiflexion), in any order; each branch
+        marches outward from neutral. A contiguous float64 array is read without a copy.
+    angles: instead of moments, prescribed angles [deg, plantarflexion positive] (angle
+        control, as a joint rig does): the moment that holds each is the result.
+
+    Returns one row per load with the sweep CSV's columns: ``m_ext_nm``, ``theta_deg`` [deg],
+    ``px_mm``, ``py_mm``, ``residual`` (|Fx| + |Fy| + |M|), ``accepted`` (residual < 1e-10),
+    ``strain_<LIG>``, ``force_<LIG>_n`` [N], ``contact_force_n`` [N],
+    ``penetration_<PAIR>_mm``, ``stable``, ``min_eigenvalue``, ``stiffness_nm_per_rad``,
+    ``equilibria``, ``method``, ``reason`` (why a load was not accepted), ``iterations``,
+    ``evaluations``. A load not accepted keeps its row, with NaN in the result columns.
+    """
+    if not isinstance(calibration, Calibration):
+        calibration = Calibration.from_json(calibration)
+    if (moments is None) == (angles is None):
+        raise _invalid("sweep", "moments", "moments and angles", "give one of moments= and angles=")
+    values = np.ascontiguousarray(moments if angles is None else angles, dtype=np.float64)
+    if values.ndim != 1:
+        raise _invalid("sweep", "moments", f"an array of shape {values.shape}", "must be one-dimensional")
+    if angles is None:
+        return _frame(_talus.sweep(calibration._inner, moments=values))
+    return _frame(_talus.sweep(calibration._inner, angles=values))
+
+
+@dataclass(frozen=True)
+class ExperimentRun:
+    """What :func:`run_experiment` computed: ``summary`` (a row per simulation: ranges [deg],
+    peak contact force [N], accepted steps…), ``ligaments`` (per simulation and ligament: peak
+    force [N] and strain), ``sweeps`` (the per-simulation tables, as :func:`sweep` returns
+    them), ``fits`` and ``targets`` per calibration (``"base"``, or the name of a simulation
+    that modifies the atlas), the load steps not accepted, and ``raw``, summary.json itself."""
+
+    summary: pd.DataFrame
+    ligaments: pd.DataFrame
+    sweeps: dict[str, pd.DataFrame]
+    fits: dict[str, pd.DataFrame]
+    targets: dict[str, pd.DataFrame]
+    failures: list[str]
+    warnings: list[str]
+    raw: dict[str, Any] = field(repr=False)
+    out: Path | None = None
+
+
+def run_experiment(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    *,
+    figures: bool = True,
+    force: bool = False,
+) -> ExperimentRun:
+    """Runs an experiment file (see ``experiments/paper.toml``): calibrates its atlas, then
+    every simulation. With ``out``, writes the folder ``talus run --out OUT`` writes (fitted
+    models, tables, summary.json, OpenSim models, with ``figures`` the figures and report.md;
+    ``force`` empties a folder holding another job's files). Load steps that are not accepted
+    are listed in ``failures``, not raised."""
+    raw, sims, calibrations, failures, warnings = _talus.run_experiment(
+        os.fspath(path), None if out is None else os.fspath(out), figures, force
+    )
+    summary = json.loads(raw)
+    rows, ligament_rows = [], []
+    for s in summary["simulations"]:
+        rows.append({k: v for k, v in s.items() if k != "ligaments"})
+        ligament_rows.extend({"simulation": s["name"], **lig} for lig in s["ligaments"])
+    return ExperimentRun(
+        summary=pd.DataFrame(rows).set_index("name"),
+        ligaments=pd.DataFrame(ligament_rows),
+        sweeps={name: _frame(cols) for name, cols in sims},
+        fits={label: _frame(f).set_index("ligament") for label, f, _ in calibrations},
+        targets={label: _frame(t) for label, _, t in calibrations},
+        failures=failures,
+        warnings=warnings,
+        raw=summary,
+        out=None if out is None else Path(out),
+    )
+
+
+_METHOD_TABLES = {"one-at-a-time": "oat", "local": "local", "monte-carlo": "monte_carlo", "morris": "morris", "sobol": "sobol"}
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """What :func:`study` computed: ``samples`` (samples.csv: a row per sample with its status,
+    message, perturbations ``d:<PARAM>`` and outputs), ``indices`` (the method's table:
+    oat.csv, local.csv, monte_carlo.csv, morris.csv or sobol.csv), ``second_order``
+    (sobol_s2.csv, or None), ``summary`` (summary.json) and the folder ``out``."""
+
+    samples: pd.DataFrame
+    indices: pd.DataFrame
+    second_order: pd.DataFrame | None
+    summary: dict[str, Any] = field(repr=False)
+    out: Path | None = None
+
+
+def study(
+    path: str | os.PathLike[str],
+    *,
+    samples: int | None = None,
+    seed: int | None = None,
+    threads: int | None = None,
+    out: str | os.PathLike[str] | None = None,
+    resume: bool = False,
+    force: bool = False,
+) -> StudyResult:
+    """Runs a study file (see ``experiments/sensitivity_oat.toml``), re-running the whole
+    pipeline per sample, as ``talus study`` does.
+
+    samples, seed: override the file's Monte Carlo samples, Morris trajectories or Sobol base
+        samples, and its seed.
+    threads: worker threads (default: all cores); the results do not depend on it.
+    out: the output folder (samples.csv streamed as samples finish, summary.json, the method's
+        table, figures); default a temporary folder, removed once read.
+    resume: complete an interrupted run in ``out`` without recomputing its samples.
+    force: take a folder holding another job's files by emptying it first.
+
+    A sample that fails is recorded with its reason and never stops the study. Ctrl-C stops
+    it after the samples being evaluated and raises KeyboardInterrupt; with ``out`` they are
+    kept and ``resume=True`` computes the rest.
+    """
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="talus-study-") as tmp:
+            result = study(path, samples=samples, seed=seed, threads=threads, out=Path(tmp) / "study")
+            return StudyResult(result.samples, result.indices, result.second_order, result.summary, None)
+    raw = _talus.study(os.fspath(path), os.fspath(out), samples, seed, threads, resume, force)
+    summary = json.loads(raw)
+    folder = Path(out)
+    table = _METHOD_TABLES[summary["analysis"]["method"]]
+    s2 = folder / "sobol_s2.csv"
+    return StudyResult(
+        samples=pd.read_csv(folder / "samples.csv", keep_default_na=False, na_values=["NaN"]),
+        indices=pd.read_csv(folder / f"{table}.csv"),
+        second_order=pd.read_csv(s2) if s2.exists() else None,
+        summary=summary,
+        out=folder,
+    )
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A fitted parameter, as lmfit's: ``value``, ``stderr`` (None when the data do not
+    determine it) and ``correl`` (its correlation with each other parameter)."""
+
+    name: str
+    value: float
+    stderr: float | None
+    correl: dict[str, float]
+
+
+@dataclass(frozen=True)
+class LawFit:
+    """A ligament law fitted to tensile-test points, in the style of lmfit's ``MinimizerResult``:
+    ``params`` (name → :class:`Parameter`), ``covar`` and ``correl`` (matrices over
+    ``var_names``, None when not estimable), ``chisqr`` (the RSS, weighted by 1/sigma when
+    sigma is given), ``redchi``, ``aic``, ``bic``, ``r_squared``, ``ndata``, ``nvarys``,
+    ``nfree``, ``nfev``, ``success`` and ``message`` (the solver's termination), ``status``
+    (``determined``…), and :meth:`report`, the text ``talus fit-law`` prints."""
+
+    law: str
+    params: dict[str, Parameter]
+    var_names: list[str]
+    covar: np.ndarray | None
+    correl: np.ndarray | None
+    chisqr: float
+    redchi: float | None
+    aic: float | None
+    bic: float | None
+    r_squared: float | None
+    ndata: int
+    nvarys: int
+    nfree: int
+    nfev: int
+    success: bool
+    message: str
+    status: str
+    raw: dict[str, Any] = field(repr=False)
+    _text: str = field(repr=False, default="")
+
+    @property
+    def best_values(self) -> dict[str, float]:
+        """Parameter values by name."""
+        return {k: p.value for k, p in self.params.items()}
+
+    def eval(self, strain: Iterable[float] | np.ndarray) -> np.ndarray:
+        """The fitted law's force [N] at each strain (a fraction)."""
+        return _talus.law_force(self.law, self.params["A"].value, self.params["B"].value,
+                                np.ascontiguousarray(strain, dtype=np.float64))
+
+    def report(self) -> str:
+        """The report ``talus fit-law`` prints: values, standard errors, correlation, RSS,
+        R², AIC/BIC and the termination."""
+        return self._text
+
+    fit_report = report
+
+
+def fit_law(
+    strain: Iterable[float] | np.ndarray,
+    force: Iterable[float] | np.ndarray,
+    sigma: Iterable[float] | np.ndarray | None = None,
+    law: str = "funk",
+    *,
+    start: tuple[float, float] | None = None,
+    absolute_sigma: bool = False,
+    solver: str = "lm",
+    multistart: int = 1,
+    seed: int = 0,
+    projection: bool = True,
+    name: str = "data",
+) -> LawFit:
+    """Fits a ligament law to tensile-test points, as ``talus fit-law`` does.
+
+    strain: strains (fractions: 0.01 = 1 %); force: forces [N]; sigma: the standard deviation
+        of each force [N] (residuals weighted by 1/sigma), or None.
+    law: ``"funk"`` (F = A(exp(B eps) - 1)), ``"literal"`` or ``"blankevoort"`` (A = k [N],
+        B = eps_l).
+    start: (A, B) to start from (default: read off the data).
+    absolute_sigma: take sigma as known: covariance (JᵀWJ)⁻¹, not scaled by the residual
+        variance (as ``scipy.optimize.curve_fit``'s keyword of that name).
+    multistart, seed: starts of a seeded Latin hypercube; projection: LM on B with A
+        eliminated (False: on (A, B), as MINPACK's lmder).
+    """
+    as_array = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
+    raw_json, text = _talus.fit_law(
+        as_array(strain), as_array(force), None if sigma is None else as_array(sigma), law,
+        None if start is None else (float(start[0]), float(start[1])), absolute_sigma, solver,
+        multistart, seed, projection, name,
+    )
+    raw = json.loads(raw_json)
+    fit = raw["fit"]
+    st = fit["statistics"]
+    names = list(fit["parameters"])
+    unc = st["uncertainty"]
+    estimable = unc["state"] == "estimable"
+    covar = np.array(unc["covariance"]) if estimable else None
+    correl = np.array(unc["correlation"]) if estimable else None
+    stderr = unc["std_errors"] if estimable else [None] * len(names)
+    values = {"A": fit["A_n"], "B": fit["B"]}
+    params = {
+        n: Parameter(n, values[n], stderr[i],
+                     {m: float(correl[i, j]) for j, m in enumerate(names) if j != i} if estimable else {})
+        for i, n in enumerate(names)
+    }
+    return LawFit(
+        law=raw["law"],
+        params=params,
+        var_names=names,
+        covar=covar,
+        correl=correl,
+        chisqr=st["rss"],
+        redchi=st["rss"] / st["dof"] if st["dof"] > 0 else None,
+        aic=st.get("aic"),
+        bic=st.get("bic"),
+        r_squared=st.get("r_squared"),
+        ndata=st["n"],
+        nvarys=st["p"],
+        nfree=st["dof"],
+        nfev=fit["evaluations"],
+        success=bool(fit["termination"]["converged"]) and fit["status"] not in ("not-converged", "non-physical"),
+        message=fit["termination"]["text"],
+        status=fit["status"],
+        raw=raw,
+        _text=text,
+    )
