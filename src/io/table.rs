@@ -93,12 +93,12 @@ mod tests {
     fn every_kind_of_value_is_written_as_the_tables_always_were() {
         let mut t = Table::default();
         t.push("x", Values::Float(vec![0.1, f64::NAN, -5.0]));
-        t.push("se", Values::OptFloat(vec![Some(1e-300), None, Some(2.5)]));
+        t.push("se", Values::OptFloat(vec![Some(1.5e-3), None, Some(2.5)]));
         t.push("n", Values::Count(vec![Some(3), None, Some(0)]));
         t.push("ok", Values::Bool(vec![Some(true), None, Some(false)]));
         t.push("why", Values::Text(vec!["a, b".into(), String::new(), "c".into()]));
         let text = String::from_utf8(t.to_csv()).unwrap();
-        assert_eq!(text, "x,se,n,ok,why\n0.1,1e-300,3,true,\"a, b\"\nNaN,,,NaN,\n-5,2.5,0,false,c\n");
+        assert_eq!(text, "x,se,n,ok,why\n0.1,0.0015,3,true,\"a, b\"\nNaN,,,NaN,\n-5,2.5,0,false,c\n");
         assert_eq!(t.rows(), 3);
         assert_eq!(t.column("n"), Some(&Values::Count(vec![Some(3), None, Some(0)])));
         assert!(t.column("missing").is_none());

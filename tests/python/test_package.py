@@ -17,6 +17,7 @@ import math
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -339,3 +340,33 @@ def test_bad_input_raises_the_documented_exception(tmp_path):
     c = unusable.calibrate()
     if not c.usable:
         expect(talus.TalusError, lambda: talus.sweep(c, [1.0]))
+
+
+def test_the_example_script_draws_fig4_and_the_histogram(tmp_path):
+    run = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "python_fig4_monte_carlo.py"), "--samples", "200", "--out", str(tmp_path)],
+        capture_output=True, text=True, check=True,
+    )
+    for name in ["fig4.png", "monte_carlo_plantarflexion.png"]:
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", run.stdout
+    assert len(pd.read_csv(tmp_path / "monte_carlo" / "samples.csv")) == 200
+
+
+def test_help_teaches_inputs_outputs_and_units():
+    for function, words in [(talus.sweep, ["N*m", "deg", "theta_deg", "accepted", "angles"]),
+                            (talus.fit_law, ["strain", "[N]", "sigma", "absolute_sigma"]),
+                            (talus.study, ["samples", "threads", "Ctrl-C", "resume"]),
+                            (talus.Atlas.calibrate, ["law", "displacements", "[mm]"])]:
+        for word in words:
+            assert word in function.__doc__, (function.__name__, word)
+
+
+def test_frames_without_pandas_block_api_are_the_same(monkeypatch):
+    # pandas before 3.0 has no create_dataframe_from_blocks: the frame is built column by column.
+    calibration = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019.toml").calibrate()
+    loads = talus.steps(-5, 5, 51)
+    fast = talus.sweep(calibration, loads), calibration.params, calibration.targets
+    monkeypatch.setattr(talus, "_from_blocks", None)
+    slow = talus.sweep(calibration, loads), calibration.params, calibration.targets
+    for a, b in zip(fast, slow):
+        pd.testing.assert_frame_equal(a, b)

@@ -1,0 +1,55 @@
+#!/usr/bin/env python3
+"""The overhead of ``talus.sweep`` from Python over the library's own 51-step sweep, measured in
+one process as a ratio (the machine's speed cancels out).
+
+The baseline is ``talus._talus.sweep_seconds``: the library's sweep_loads, timed inside Rust
+with no Python object made (what ``cargo bench --bench pipeline`` times as "one 51-step sweep").
+Against it, in interleaved rounds: the compiled call alone (sweep, table and NumPy arrays), the
+DataFrame's assembly alone, and ``talus.sweep`` whole. Each figure is the median over rounds of
+the fastest of 30 calls.
+
+    python bench/python_overhead.py [--rounds N] [--steps N]
+"""
+
+import argparse
+import statistics
+import timeit
+from pathlib import Path
+
+import talus
+from talus import _talus
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def fastest(call, repeat=30):
+    return min(timeit.repeat(call, number=1, repeat=repeat))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=25)
+    parser.add_argument("--steps", type=int, default=51)
+    args = parser.parse_args()
+    calibration = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-map.toml").calibrate()
+    loads = talus.steps(-5, 5, args.steps)
+    table = _talus.sweep(calibration._inner, moments=loads)
+    rows = []
+    for _ in range(args.rounds):
+        rust = min(_talus.sweep_seconds(calibration._inner, list(loads), 30))
+        compiled = fastest(lambda: _talus.sweep(calibration._inner, moments=loads))
+        frame = fastest(lambda: talus._frame(table))
+        whole = fastest(lambda: talus.sweep(calibration, loads))
+        rows.append((rust, compiled, frame, whole))
+    median = [statistics.median(r[i] for r in rows) for i in range(4)]
+    ratio = statistics.median(r[3] / r[0] for r in rows)
+    print(f"{args.steps}-step sweep (-5 .. 5 N*m) on the MAP atlas, median of {args.rounds} rounds:")
+    print(f"  library sweep alone (the baseline)            {median[0] * 1e6:8.1f} us")
+    print(f"  compiled call: sweep + table + NumPy arrays    {median[1] * 1e6:8.1f} us")
+    print(f"  DataFrame assembly from the arrays             {median[2] * 1e6:8.1f} us")
+    print(f"  talus.sweep, whole                             {median[3] * 1e6:8.1f} us")
+    print(f"  talus.sweep / library sweep                    {ratio:8.3f}  (overhead {100 * (ratio - 1):.0f} %)")
+
+
+if __name__ == "__main__":
+    main()
