@@ -1,7 +1,7 @@
 //! talus's integration tests, one file per concern, built as one test binary: the crates they
 //! would be apart compile and link the same library code two dozen times over.
 //! `cargo test --release --test integration NAME::` runs one file's tests (`corpus::`,
-//! `statics_campaign::`…).
+//! `statics_campaign::`…). tests/job_campaign.rs stands apart (see there why).
 
 mod support;
 
@@ -13,7 +13,6 @@ mod corpus;
 mod cross_check;
 mod figures;
 mod identify;
-mod job_campaign;
 mod layers;
 mod mutations;
 mod osim;

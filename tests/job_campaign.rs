@@ -4,6 +4,11 @@
 //! from a small model of the rules written here, not from the code: a user's file is never
 //! removed but by --force, a rerun removes exactly what the previous run recorded, a resume
 //! refuses a changed input, and a finished folder's manifest lists exactly its files.
+//!
+//! A test binary of its own, not a module of tests/integration: it takes and drops folder locks
+//! in-process, one step right after another, and a subprocess that another test spawns from the
+//! same process holds a copy of every open file between its fork and its exec, the lock's
+//! included, for long enough to fail the next step of a sequence now and then.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
