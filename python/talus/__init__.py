@@ -92,8 +92,8 @@ def _frame(table: tuple) -> pd.DataFrame:
     for data, positions in arrays:
         if data.ndim == 1:
             columns[positions[0]] = data
-        else:
-            columns.update(zip(positions, data))
+        else:  # text stays an object column, as in the block path
+            columns.update((p, pd.Series(row, dtype=row.dtype, copy=False)) for p, row in zip(positions, data))
     return pd.DataFrame({names[i]: columns[i] for i in range(len(names))}, copy=False)
 
 

@@ -176,19 +176,28 @@ def test_study_writes_what_talus_study_writes(tmp_path):
 
 
 def test_ctrl_c_stops_a_study_and_a_resume_completes_it(tmp_path):
-    path = small_study(tmp_path, 4000)
+    # 20 000 samples take seconds at two threads; Ctrl-C comes 0.3 s in.
+    total = 20000
+    path = small_study(tmp_path, total)
     out = tmp_path / "interrupted"
-    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    # Python's own Ctrl-C handler, even where the process started with SIGINT ignored (a
+    # background job of a non-interactive shell, as CI may run this).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     started = time.monotonic()
     timer.start()
-    with pytest.raises(KeyboardInterrupt) as stopped:
-        talus.study(path, out=out, threads=2)
+    try:
+        with pytest.raises(KeyboardInterrupt) as stopped:
+            talus.study(path, out=out, threads=2)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - started < 20
     kept = pd.read_csv(out / "samples.csv")
-    assert 0 < len(kept) < 4000, len(kept)
+    assert 0 < len(kept) < total, len(kept)
     assert "interrupted after" in str(stopped.value) or str(stopped.value) == ""
     resumed = talus.study(path, out=out, threads=2, resume=True)
-    assert len(resumed.samples) == 4000
+    assert len(resumed.samples) == total
     cli("study", path, "--out", tmp_path / "whole", "--threads", 2)
     assert (out / "samples.csv").read_bytes() == (tmp_path / "whole" / "samples.csv").read_bytes()
 
