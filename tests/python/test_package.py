@@ -344,11 +344,6 @@ def test_bad_input_raises_the_documented_exception(tmp_path):
     expect(talus.TalusError, lambda: talus.run_experiment(bad_experiment))
     expect(talus.InvalidValueError, lambda: talus.study(small_study(tmp_path, 10), threads=0), field="--threads")
     expect(talus.InvalidValueError, lambda: talus.study(small_study(tmp_path, 10), out=tmp_path / "s", resume=True, force=True), field="resume")
-    # An atlas whose calibration cannot be used: the tables are written, fitted.json is not.
-    unusable = atlas.with_values({"ATT.A": 1e-9})
-    c = unusable.calibrate()
-    if not c.usable:
-        expect(talus.TalusError, lambda: talus.sweep(c, [1.0]))
 
 
 def test_the_example_script_draws_fig4_and_the_histogram(tmp_path):
@@ -379,3 +374,20 @@ def test_frames_without_pandas_block_api_are_the_same(monkeypatch):
     slow = talus.sweep(calibration, loads), calibration.params, calibration.targets
     for a, b in zip(fast, slow):
         pd.testing.assert_frame_equal(a, b)
+
+
+def test_an_unusable_calibration_writes_its_tables_and_raises(tmp_path):
+    # Blankevoort's law by Gauss-Newton on (A, B): PTT's normal matrix is singular, the fit aborts.
+    atlas_path = REPO / "atlas_geometry" / "borucka2019.toml"
+    run = cli("calibrate", atlas_path, "--law", "blankevoort", "--solver", "gauss-newton", "--no-projection",
+              "--out", tmp_path / "cli.json", check=False)
+    assert run.returncode != 0 and not (tmp_path / "cli.json").exists()
+    calibration = talus.Atlas.from_toml(atlas_path).calibrate(law="blankevoort", solver="gauss-newton", projection=False)
+    assert not calibration.usable and "NOT CONVERGED" in calibration.unusable_reason
+    e = expect(talus.UnusableFitError, lambda: calibration.to_json(tmp_path / "py.json"), entry="PTT")
+    assert "no " in str(e) and not (tmp_path / "py.json").exists()
+    for suffix in [".csv", "_targets.csv"]:
+        assert (tmp_path / f"py{suffix}").read_bytes() == (tmp_path / f"cli{suffix}").read_bytes(), suffix
+    csv_equals_frame(tmp_path / "cli.csv", calibration.params)
+    expect(talus.SolverError, lambda: talus.sweep(calibration, [1.0]))
+    expect(talus.SolverError, lambda: calibration.to_dict())
