@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use talus::calibration::calibrate;
 use talus::calibration::ligament::{fit_group, GroupMember, Member, Projected};
 use talus::experiment::{run_experiment, Experiment};
+use talus::export::tables::sweep_table;
 use talus::geometry::atlas::Atlas;
 use talus::solver::driver::SolverSettings;
 use talus::solver::statistics::Sigma;
@@ -125,6 +126,14 @@ fn main() {
         "one 51-step sweep (-5 .. 5 N*m)",
         median(budget, || {
             black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
+        }),
+    ));
+    // What the CSV and Python's DataFrame add to a sweep: each load's element states and stability.
+    let swept = sweep(&model, &spec, &solver).expect("a valid sweep");
+    rows.push((
+        "that sweep's table (the rows of its CSV and DataFrame)",
+        median(budget, || {
+            black_box(sweep_table(&model, &swept));
         }),
     ));
     rows.push((

@@ -3,7 +3,7 @@
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use super::law::Law;
-use super::span::{Span, SpanOf};
+use super::span::{PlacementOf, Span, SpanOf};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::MIN_SLACK_LENGTH_MM;
 use crate::geometry::pose::Pose;
@@ -76,10 +76,10 @@ pub struct CableStateOf<T> {
 }
 
 impl<T: Real> CableOf<T> {
-    /// Length, strain, force and load at the pose q = (θ, px, py) (Eqs. 3–9): the one definition
+    /// Length, strain, force and load at a placement of the TCS (Eqs. 3–9): the one definition
     /// of a cable's state, which [`Cable::state`] evaluates in f64.
-    pub fn state(&self, q: [T; 3]) -> CableStateOf<T> {
-        let span = SpanOf::new(self.tfs, self.tcs, q);
+    pub fn state(&self, at: &PlacementOf<T>) -> CableStateOf<T> {
+        let span = SpanOf::new(self.tfs, self.tcs, at);
         let length = if self.depth.value() == 0.0 { span.length } else { span.length.hypot(self.depth) };
         let strain = (length - self.slack_length) / self.slack_length;
         let force = self.law.force(self.params, strain) * (span.length / length);
@@ -157,9 +157,9 @@ impl Cable {
         }
     }
 
-    /// Length, strain, force and load at a pose ([`CableOf::state`] in f64).
-    pub fn state(&self, pose: &Pose) -> CableState {
-        let s = self.numbers().state([pose.theta, pose.p.x, pose.p.y]);
+    /// Length, strain, force and load at a placement ([`CableOf::state`] in f64).
+    pub fn state(&self, at: &PlacementOf<f64>) -> CableState {
+        let s = self.numbers().state(at);
         CableState { length: s.length, strain: s.strain, force: s.force, load: Vector3::from(s.load) }
     }
 

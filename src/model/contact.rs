@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::span::{Span, SpanOf};
+use super::span::{PlacementOf, Span, SpanOf};
 use crate::error::{Error, Result};
 use crate::geometry::pose::Pose;
 use crate::solver::dual::Real;
@@ -43,10 +43,10 @@ pub struct ContactStateOf<T> {
 }
 
 impl<T: Real> ContactOf<T> {
-    /// Penetration, force, point of application and load at the pose q (Eqs. 11–18): the one
-    /// definition of a pair's state, which [`Contact::state`] evaluates in f64.
-    pub fn state(&self, q: [T; 3]) -> ContactStateOf<T> {
-        let span = SpanOf::new(self.tfs_center, self.tcs_center, q);
+    /// Penetration, force, point of application and load at a placement of the TCS (Eqs.
+    /// 11–18): the one definition of a pair's state, which [`Contact::state`] evaluates in f64.
+    pub fn state(&self, at: &PlacementOf<T>) -> ContactStateOf<T> {
+        let span = SpanOf::new(self.tfs_center, self.tcs_center, at);
         let penetration = span.length + self.r_b - self.r_a;
         let force =
             if penetration.value() > 0.0 { self.stiffness * penetration * penetration.sqrt() } else { T::c(0.0) };
@@ -150,9 +150,10 @@ impl Contact {
         }
     }
 
-    /// Penetration, force, point of application and load at a pose ([`ContactOf::state`] in f64).
-    pub fn state(&self, pose: &Pose) -> ContactState {
-        let s = self.numbers().state([pose.theta, pose.p.x, pose.p.y]);
+    /// Penetration, force, point of application and load at a placement ([`ContactOf::state`]
+    /// in f64).
+    pub fn state(&self, at: &PlacementOf<f64>) -> ContactState {
+        let s = self.numbers().state(at);
         ContactState {
             penetration: s.penetration,
             force: s.force,
@@ -203,14 +204,14 @@ mod tests {
         let c = Contact::new("c", Vector2::new(0.0, 0.0), Vector2::new(0.0, 1.0), 3.0, 2.0, 10.0, 0.3).unwrap();
         // Lift the TCS by 0.25 mm: δ = 1.25 + 2 − 3 = 0.25.
         let pose = Pose { theta: 0.0, p: Vector2::new(0.0, 0.25) };
-        let s = c.state(&pose);
+        let s = c.state(&PlacementOf::of(&pose));
         assert!((s.penetration - 0.25).abs() < 1e-15);
         assert!((s.force - c.stiffness * 0.125).abs() < 1e-12);
         assert!(s.load.y < 0.0 && s.load.x.abs() < 1e-15);
         // b_c = O_b + n (r_b + δ/2) = (0, 1.25 + 2.125).
         assert!((s.point - Vector2::new(0.0, 3.375)).norm() < 1e-14);
         let lower = Pose { theta: 0.0, p: Vector2::new(0.0, -0.1) };
-        let gap = c.state(&lower);
+        let gap = c.state(&PlacementOf::of(&lower));
         assert_eq!((gap.force, gap.load), (0.0, Vector3::zeros()));
     }
 }

@@ -16,9 +16,35 @@ pub fn strain<const D: usize>(a: &SVector<f64, D>, b: &SVector<f64, D>, slack: f
     (distance(a, b) - slack) / slack
 }
 
+/// A pose q = (θ, px, py) over any [`Real`] with sin θ and cos θ computed once, so that the
+/// spans of all the elements at one pose share them (R(θ) of Eq. 1).
+#[derive(Clone, Copy, Debug)]
+pub struct PlacementOf<T> {
+    /// sin θ.
+    pub sin: T,
+    /// cos θ.
+    pub cos: T,
+    /// Translation (px, py) \[mm\].
+    pub p: [T; 2],
+}
+
+impl<T: Real> PlacementOf<T> {
+    /// The placement of q = (θ, px, py).
+    pub fn new(q: [T; 3]) -> PlacementOf<T> {
+        PlacementOf { sin: q[0].sin(), cos: q[0].cos(), p: [q[1], q[2]] }
+    }
+}
+
+impl PlacementOf<f64> {
+    /// The placement of a pose.
+    pub fn of(pose: &Pose) -> PlacementOf<f64> {
+        PlacementOf::new([pose.theta, pose.p.x, pose.p.y])
+    }
+}
+
 /// A span over any [`Real`], so that dual numbers carry sensitivities to the attachments and
 /// the pose through it: the moving point b = R(θ) b_local + p (Eqs. 4, 14), the length |b − a|
-/// (Eq. 3) and the unit vector from a to b (Eqs. 5, 15), at q = (θ, px, py).
+/// (Eq. 3) and the unit vector from a to b (Eqs. 5, 15), at a placement.
 #[derive(Clone, Copy, Debug)]
 pub struct SpanOf<T> {
     /// Moving point in the TFS frame \[mm\].
@@ -30,10 +56,10 @@ pub struct SpanOf<T> {
 }
 
 impl<T: Real> SpanOf<T> {
-    /// The span from `a` to the TCS point `b_local` at the pose q.
-    pub fn new(a: [T; 2], b_local: [T; 2], q: [T; 3]) -> SpanOf<T> {
-        let (s, c) = (q[0].sin(), q[0].cos());
-        let b = [c * b_local[0] - s * b_local[1] + q[1], s * b_local[0] + c * b_local[1] + q[2]];
+    /// The span from `a` to the TCS point `b_local` at a placement.
+    pub fn new(a: [T; 2], b_local: [T; 2], at: &PlacementOf<T>) -> SpanOf<T> {
+        let (s, c) = (at.sin, at.cos);
+        let b = [c * b_local[0] - s * b_local[1] + at.p[0], s * b_local[0] + c * b_local[1] + at.p[1]];
         let d = [b[0] - a[0], b[1] - a[1]];
         let length = (d[0] * d[0] + d[1] * d[1]).sqrt();
         SpanOf { b, length, unit: [d[0] / length, d[1] / length] }

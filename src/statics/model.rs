@@ -12,6 +12,7 @@ use crate::geometry::pose::Pose;
 use crate::model::cable::{Cable, CableState};
 use crate::model::contact::{Contact, ContactState};
 use crate::model::law::Law;
+use crate::model::span::PlacementOf;
 
 /// External moment about z [N·mm] for a moment in the paper's sense [N·m]: positive is
 /// plantarflexion, which in this frame (z lateral) is a negative rotation about z.
@@ -145,10 +146,10 @@ impl PlanarModel {
 
     /// Per-element state at q, for reports.
     pub fn state(&self, q: &Vector3<f64>) -> ModelState {
-        let pose = Pose::from_q(q);
+        let at = PlacementOf::new([q[0], q[1], q[2]]);
         ModelState {
-            cables: self.cables.iter().map(|c| c.state(&pose)).collect(),
-            contacts: self.contacts.iter().map(|c| c.state(&pose)).collect(),
+            cables: self.cables.iter().map(|c| c.state(&at)).collect(),
+            contacts: self.contacts.iter().map(|c| c.state(&at)).collect(),
         }
     }
 }

@@ -10,6 +10,7 @@ use super::model::PlanarModel;
 use crate::error::{Error, Result};
 use crate::model::cable::CableOf;
 use crate::model::contact::ContactOf;
+use crate::model::span::PlacementOf;
 use crate::solver::dual::{Dual, Real};
 
 /// Numbers per element: a cable's [a_x, a_y, b_x, b_y, slack length, A, B]; a contact pair's
@@ -94,7 +95,7 @@ pub fn step_tangent(
     contacts: &[NumberTangents],
 ) -> Result<StepTangent> {
     let n = cables.first().or(contacts.first()).map_or(0, |z| z.n);
-    let seeded_q: [Local; 3] = std::array::from_fn(|i| Local::variable(q[i], NUMBERS + i));
+    let at = PlacementOf::new(std::array::from_fn(|i| Local::variable(q[i], NUMBERS + i)));
     let seed = |v: [f64; NUMBERS]| -> [Local; NUMBERS] { std::array::from_fn(|k| Local::variable(v[k], k)) };
     let cable_states: Vec<_> = model
         .cables
@@ -110,7 +111,7 @@ pub fn step_tangent(
                 law: f.law,
                 params: [z[5], z[6]],
             }
-            .state(seeded_q)
+            .state(&at)
         })
         .collect();
     let contact_states: Vec<_> = model
@@ -121,7 +122,7 @@ pub fn step_tangent(
             let z =
                 seed([f.tfs_center[0], f.tfs_center[1], f.tcs_center[0], f.tcs_center[1], f.r_a, f.r_b, f.stiffness]);
             ContactOf { tfs_center: [z[0], z[1]], tcs_center: [z[2], z[3]], r_a: z[4], r_b: z[5], stiffness: z[6] }
-                .state(seeded_q)
+                .state(&at)
         })
         .collect();
     // Adds ∂(value)/∂z · dz/dp of one element's local dual value to `row`, without temporaries.

@@ -146,7 +146,7 @@ mod tests {
                     .unwrap();
             for d in [[4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0], [2.5, -1.5], [-3.0, 3.5]] {
                 let pose = crate::geometry::pose::Pose::from_q(&nalgebra::Vector3::new(0.0, d[0], d[1]));
-                let state = cable.state(&pose);
+                let state = cable.state(&crate::model::span::PlacementOf::of(&pose));
                 let target = target_point(spec, Law::Funk, &[d[0], d[1], 0.0]);
                 let scale = target.force_3d_sag.abs().max(1.0);
                 assert!(
