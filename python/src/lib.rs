@@ -2,6 +2,7 @@
 //! library itself; this file only converts between Python and Rust and releases the GIL while
 //! the library computes. The Python half (`talus/__init__.py`) builds the DataFrames.
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -10,7 +11,7 @@ use std::time::Duration;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
-use pyo3::types::{PyList, PyTuple};
+use pyo3::types::{PyList, PyString, PyTuple};
 
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law as fit_law_rs, TensileData};
@@ -121,12 +122,15 @@ fn solver_settings(
 fn table_to_py<'py>(py: Python<'py>, table: Table) -> PyResult<Bound<'py, PyTuple>> {
     let rows = table.rows();
     let names: Vec<String> = table.columns.iter().map(|(n, _)| n.clone()).collect();
-    let mut floats: (Vec<f64>, Vec<i64>) = (Vec::new(), Vec::new());
+    let float_columns =
+        table.columns.iter().filter(|(_, v)| matches!(v, Values::Float(_) | Values::OptFloat(_))).count();
+    let mut floats: (Vec<f64>, Vec<i64>) = (Vec::with_capacity(float_columns * rows), Vec::new());
     let mut ints: (Vec<i64>, Vec<i64>) = (Vec::new(), Vec::new());
     let mut bools: (Vec<bool>, Vec<i64>) = (Vec::new(), Vec::new());
     let mut texts: (Vec<Py<PyAny>>, Vec<i64>) = (Vec::new(), Vec::new());
     let blocks = PyList::empty(py);
     let none = || py.None().into_bound(py);
+    let mut strings = Strings::default();
     for (position, (_, values)) in table.columns.into_iter().enumerate() {
         let at = position as i64;
         match values {
@@ -150,7 +154,7 @@ fn table_to_py<'py>(py: Python<'py>, table: Table) -> PyResult<Bound<'py, PyTupl
             Values::Bool(v) => blocks.append(nullable(py, "boolean", v, |x| x, at)?)?,
             Values::Text(v) => {
                 for t in v {
-                    texts.0.push(t.into_pyobject(py)?.into_any().unbind());
+                    texts.0.push(strings.get(py, t));
                 }
                 texts.1.push(at);
             }
@@ -182,6 +186,27 @@ fn table_to_py<'py>(py: Python<'py>, table: Table) -> PyResult<Bound<'py, PyTupl
         blocks.append(b)?;
     }
     PyTuple::new(py, [PyTuple::new(py, names)?.into_any(), rows.into_pyobject(py)?.into_any(), blocks.into_any()])
+}
+
+/// The Python strings of a table's text cells, each distinct text made once: a sweep's method
+/// and reason columns repeat a few names over every row.
+#[derive(Default)]
+struct Strings(Vec<(Cow<'static, str>, Py<PyAny>)>);
+
+impl Strings {
+    /// Texts beyond this many distinct ones are made per cell, not looked up.
+    const CAPACITY: usize = 16;
+
+    fn get(&mut self, py: Python<'_>, text: Cow<'static, str>) -> Py<PyAny> {
+        if let Some((_, s)) = self.0.iter().find(|(t, _)| *t == text) {
+            return s.clone_ref(py);
+        }
+        let s = PyString::new(py, &text).into_any().unbind();
+        if self.0.len() < Self::CAPACITY {
+            self.0.push((text, s.clone_ref(py)));
+        }
+        s
+    }
 }
 
 /// One column with absent values: `(kind, values, positions, mask)`.
@@ -262,7 +287,7 @@ impl PyAtlas {
         let l = &self.atlas.ligaments;
         let float = |f: &dyn Fn(&talus::geometry::atlas::LigamentSpec) -> f64| Values::Float(l.iter().map(f).collect());
         let mut t = Table::default();
-        t.push("name", Values::Text(l.iter().map(|s| s.name.clone()).collect()));
+        t.push("name", Values::Text(l.iter().map(|s| s.name.clone().into()).collect()));
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             t.push(format!("tfs_{axis}_mm"), float(&|s| s.tfs[k]));
         }
@@ -273,7 +298,7 @@ impl PyAtlas {
         t.push("B", float(&|s| s.b));
         t.push("reference_strain", float(&|s| s.reference_strain));
         t.push("length_3d_mm", float(&|s| s.neutral_length_3d()));
-        t.push("source", Values::Text(l.iter().map(|s| s.source.clone()).collect()));
+        t.push("source", Values::Text(l.iter().map(|s| s.source.clone().into()).collect()));
         table_to_py(py, t)
     }
 
@@ -283,7 +308,7 @@ impl PyAtlas {
         let c = &self.atlas.contacts;
         let float = |f: &dyn Fn(&talus::geometry::atlas::ContactSpec) -> f64| Values::Float(c.iter().map(f).collect());
         let mut t = Table::default();
-        t.push("name", Values::Text(c.iter().map(|s| s.name.clone()).collect()));
+        t.push("name", Values::Text(c.iter().map(|s| s.name.clone().into()).collect()));
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             t.push(format!("tfs_center_{axis}_mm"), float(&|s| s.tfs_center[k]));
         }
@@ -295,7 +320,7 @@ impl PyAtlas {
         t.push("E_mpa", float(&|s| s.e));
         t.push("nu", float(&|s| s.nu));
         t.push("penetration_mm", float(&|s| s.neutral_penetration()));
-        t.push("source", Values::Text(c.iter().map(|s| s.source.clone()).collect()));
+        t.push("source", Values::Text(c.iter().map(|s| s.source.clone().into()).collect()));
         table_to_py(py, t)
     }
 

@@ -68,10 +68,12 @@ except ImportError:  # pragma: no cover - older pandas builds the frame column b
 
 
 @functools.lru_cache(maxsize=256)
-def _columns(names: tuple[str, ...]) -> pd.Index:
-    """The column Index of a table layout, built once (pandas takes ~50 us to build one of 31
-    names, a third of a sweep); an Index is immutable, so frames can share it."""
-    return pd.Index(names)
+def _index(labels: tuple[str, ...] | int) -> pd.Index:
+    """The column Index of a table layout (names) or the RangeIndex of its rows (a count),
+    built once: pandas takes ~60 us to build an Index of 31 names, more than half the sweep
+    itself. Each frame gets a view of it (~2 us), so that setting ``df.columns.name`` on one
+    frame leaves the others alone."""
+    return pd.RangeIndex(labels) if isinstance(labels, int) else pd.Index(labels)
 
 
 def _frame(table: tuple) -> pd.DataFrame:
@@ -87,7 +89,7 @@ def _frame(table: tuple) -> pd.DataFrame:
             data = pd.arrays.BooleanArray(data, mask)
         arrays.append((data, positions))
     if _from_blocks is not None:
-        return _from_blocks(arrays, index=pd.RangeIndex(rows), columns=_columns(names))
+        return _from_blocks(arrays, index=_index(rows).view(), columns=_index(names).view())
     columns = {}
     for data, positions in arrays:
         if data.ndim == 1:

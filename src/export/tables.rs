@@ -88,10 +88,7 @@ pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     t.push("stiffness_nm_per_rad", Values::Float(stiffness.collect()));
     t.push("equilibria", Values::Count(points.iter().map(|p| p.equilibria.map(|n| n as u64)).collect()));
     t.push("method", Values::Text(points.iter().map(|p| p.method.name().into()).collect()));
-    t.push(
-        "reason",
-        Values::Text(points.iter().map(|p| p.reason.map_or(String::new(), |r| r.name().into())).collect()),
-    );
+    t.push("reason", Values::Text(points.iter().map(|p| p.reason.map_or("", |r| r.name()).into()).collect()));
     t.push("iterations", Values::Count(points.iter().map(|p| Some(u64::from(p.iterations))).collect()));
     t.push("evaluations", Values::Count(points.iter().map(|p| Some(u64::from(p.evaluations))).collect()));
     debug_assert_eq!(t.columns.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(), sweep_header(model));
@@ -109,7 +106,7 @@ pub fn targets_table(targets: &Targets) -> Table {
     let float =
         |f: &dyn Fn(&crate::targets::TargetPoint) -> f64| Values::Float(rows.iter().map(|(_, p)| f(p)).collect());
     let mut t = Table::default();
-    t.push("ligament", Values::Text(rows.iter().map(|(l, _)| l.name.clone()).collect()));
+    t.push("ligament", Values::Text(rows.iter().map(|(l, _)| l.name.clone().into()).collect()));
     for (k, axis) in ["dx_mm", "dy_mm", "dz_mm"].into_iter().enumerate() {
         t.push(axis, float(&|p| p.displacement[k]));
     }
@@ -127,7 +124,7 @@ pub fn targets_csv(targets: &Targets) -> Vec<u8> {
 
 /// One row per ligament fit: values, standard errors, correlation, goodness of fit, status.
 pub fn fitted_table(fits: &[FitReport]) -> Table {
-    let text = |f: &dyn Fn(&FitReport) -> String| Values::Text(fits.iter().map(f).collect());
+    let text = |f: &dyn Fn(&FitReport) -> String| Values::Text(fits.iter().map(|r| f(r).into()).collect());
     let float = |f: &dyn Fn(&FitReport) -> f64| Values::Float(fits.iter().map(f).collect());
     let opt = |f: &dyn Fn(&FitReport) -> Option<f64>| Values::OptFloat(fits.iter().map(f).collect());
     let count = |f: &dyn Fn(&FitReport) -> u64| Values::Count(fits.iter().map(|r| Some(f(r))).collect());

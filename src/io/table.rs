@@ -1,6 +1,8 @@
 //! A table of typed columns: one definition of what a CSV file holds, written by the CLI as
 //! text and handed by the Python package to pandas as arrays, so that the two cannot differ.
 
+use std::borrow::Cow;
+
 use super::csv_bytes;
 
 /// The values of one column.
@@ -14,8 +16,8 @@ pub enum Values {
     Count(Vec<Option<u64>>),
     /// Booleans that may be absent (written `NaN`, as a result column of a load not accepted).
     Bool(Vec<Option<bool>>),
-    /// Text.
-    Text(Vec<String>),
+    /// Text; a fixed name (a method, a reason) is borrowed, not allocated per row.
+    Text(Vec<Cow<'static, str>>),
 }
 
 impl Values {
@@ -42,7 +44,7 @@ impl Values {
             Values::OptFloat(v) => v[i].map(|x| format!("{x}")).unwrap_or_default(),
             Values::Count(v) => v[i].map(|x| x.to_string()).unwrap_or_default(),
             Values::Bool(v) => v[i].map_or("NaN".to_string(), |b| b.to_string()),
-            Values::Text(v) => v[i].clone(),
+            Values::Text(v) => v[i].to_string(),
         }
     }
 }
@@ -96,7 +98,7 @@ mod tests {
         t.push("se", Values::OptFloat(vec![Some(1.5e-3), None, Some(2.5)]));
         t.push("n", Values::Count(vec![Some(3), None, Some(0)]));
         t.push("ok", Values::Bool(vec![Some(true), None, Some(false)]));
-        t.push("why", Values::Text(vec!["a, b".into(), String::new(), "c".into()]));
+        t.push("why", Values::Text(vec!["a, b".into(), "".into(), "c".into()]));
         let text = String::from_utf8(t.to_csv()).unwrap();
         assert_eq!(text, "x,se,n,ok,why\n0.1,0.0015,3,true,\"a, b\"\nNaN,,,NaN,\n-5,2.5,0,false,c\n");
         assert_eq!(t.rows(), 3);

@@ -376,6 +376,19 @@ def test_frames_without_pandas_block_api_are_the_same(monkeypatch):
         pd.testing.assert_frame_equal(a, b)
 
 
+def test_frames_of_one_layout_do_not_share_their_labels():
+    # The column and row Index of a layout are built once, but each frame owns a view of them:
+    # naming (or renaming in place) one frame's axes leaves the next frame's alone.
+    calibration = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-map.toml").calibrate()
+    first = talus.sweep(calibration, talus.steps(-1, 1, 5))
+    first.columns.name, first.index.name = "quantity", "step"
+    first.columns = [c.upper() for c in first.columns]
+    second = talus.sweep(calibration, talus.steps(-1, 1, 5))
+    assert (second.columns.name, second.index.name) == (None, None)
+    assert list(second.columns[:2]) == ["m_ext_nm", "theta_deg"]
+    assert calibration.params.columns.name is None
+
+
 def test_an_unusable_calibration_writes_its_tables_and_raises(tmp_path):
     # Blankevoort's law by Gauss-Newton on (A, B): PTT's normal matrix is singular, the fit aborts.
     atlas_path = REPO / "atlas_geometry" / "borucka2019.toml"
