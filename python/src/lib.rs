@@ -87,6 +87,22 @@ fn invalid(function: &str, field: &str, value: String, reason: &str) -> PyErr {
     py_err(Error::invalid(format!("talus.{function}"), "argument", field, value, reason))
 }
 
+/// A library error about a value that a Python keyword gave, named by that keyword: the
+/// library names it by the CLI's option or file column (`--threads`, `sigma_n[2]`, `to_nm`).
+/// `names` pairs the library's name with the keyword; other errors pass through.
+fn by_keyword<'a>(function: &'a str, names: &'a [(&str, &str)]) -> impl Fn(Error) -> PyErr + 'a {
+    move |e| {
+        if let Error::Invalid { field, value, reason, .. } = &e {
+            for (name, keyword) in names {
+                if let Some(rest) = field.strip_prefix(name).filter(|r| r.is_empty() || r.starts_with('[')) {
+                    return invalid(function, &format!("{keyword}{rest}"), value.clone(), reason);
+                }
+            }
+        }
+        py_err(e)
+    }
+}
+
 /// A name of a serde enum (`"funk"`, `"gauss-newton"`) as the enum, or the error that lists the choices.
 fn parse_name<T: serde::de::DeserializeOwned>(function: &str, field: &str, name: &str, choices: &str) -> PyResult<T> {
     serde_json::from_value(serde_json::Value::String(name.to_string()))
@@ -550,7 +566,9 @@ fn sweep_seconds(py: Python<'_>, calibration: &PyCalibration, moments: Vec<f64>,
 /// makes them (decimal steps come out as the nearest doubles).
 #[pyfunction]
 fn steps<'py>(py: Python<'py>, start: f64, stop: f64, num: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    SweepSpec { from_nm: start, to_nm: stop, steps: num }.validate("talus.steps").map_err(py_err)?;
+    SweepSpec { from_nm: start, to_nm: stop, steps: num }
+        .validate("talus.steps")
+        .map_err(by_keyword("steps", &[("from_nm", "start"), ("to_nm", "stop"), ("steps", "num")]))?;
     Ok(PyArray1::from_vec(py, decimal_steps(start, stop, num)))
 }
 
@@ -656,7 +674,7 @@ fn study(
         }
     };
     let _ = worker.join();
-    let summary = outcome.map_err(py_err)?;
+    let summary = outcome.map_err(by_keyword("study", &[("--threads", "threads")]))?;
     Ok(serde_json::to_string(&summary).expect("a summary serialises"))
 }
 
@@ -695,7 +713,9 @@ fn fit_law(
             "a two-parameter law needs at least 2 points",
         ));
     }
-    let report = py.detach(|| fit_law_rs(&data, law, start, &settings, absolute_sigma)).map_err(py_err)?;
+    let report = py
+        .detach(|| fit_law_rs(&data, law, start, &settings, absolute_sigma))
+        .map_err(by_keyword("fit_law", &[("--start", "start"), ("force_n", "force"), ("sigma_n", "sigma")]))?;
     let text = text::law_fit_report(name, &report, data.sigma.is_some(), absolute_sigma);
     Ok((serde_json::to_string(&report).expect("a report serialises"), text))
 }

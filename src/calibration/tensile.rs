@@ -106,13 +106,16 @@ impl TensileData {
                 "strain, force_n and sigma_n need one value per row",
             ));
         }
-        if let Some(bad) =
-            self.strain.iter().chain(&self.force).chain(self.sigma.iter().flatten()).find(|v| !v.is_finite())
-        {
-            return Err(refuse("force_n", bad.to_string(), "every value must be finite"));
+        // The column and row of the first bad value (rows count from 0 after the header).
+        let columns = [("strain", &self.strain[..]), ("force_n", &self.force[..])];
+        for (name, values) in columns.into_iter().chain(self.sigma.as_deref().map(|s| ("sigma_n", s))) {
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                return Err(refuse(&format!("{name}[{i}]"), values[i].to_string(), "every value must be finite"));
+            }
         }
-        if let Some(s) = self.sigma.iter().flatten().find(|s| **s <= 0.0) {
-            return Err(refuse("sigma_n", s.to_string(), "every sigma must be > 0"));
+        if let Some(i) = self.sigma.as_deref().and_then(|s| s.iter().position(|s| *s <= 0.0)) {
+            let s = self.sigma.as_deref().map_or(f64::NAN, |s| s[i]);
+            return Err(refuse(&format!("sigma_n[{i}]"), s.to_string(), "every sigma must be > 0"));
         }
         if f_lo.abs().max(f_hi.abs()) > MAX_FORCE_N {
             return Err(refuse(
@@ -297,6 +300,25 @@ mod tests {
         assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("sigma_n"));
         let (_d, path) = write("strain,force_n\n0.01,nan\n0.02,1\n");
         assert!(TensileData::from_csv(&path).unwrap_err().to_string().contains("finite"));
+    }
+
+    #[test]
+    fn data_given_in_memory_name_the_column_and_row_of_a_bad_value() {
+        let field = |strain: Vec<f64>, force: Vec<f64>, sigma: Option<Vec<f64>>| match (TensileData {
+            name: "d".into(),
+            strain,
+            force,
+            sigma,
+        })
+        .check(Path::new("d"))
+        {
+            Err(Error::Invalid { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(field(vec![0.01, f64::NAN, 0.03], vec![1.0, 2.0, 3.0], None), "strain[1]");
+        assert_eq!(field(vec![0.01, 0.02, 0.03], vec![1.0, 2.0, f64::INFINITY], None), "force_n[2]");
+        assert_eq!(field(vec![0.01, 0.02], vec![1.0, 2.0], Some(vec![1.0, f64::NAN])), "sigma_n[1]");
+        assert_eq!(field(vec![0.01, 0.02], vec![1.0, 2.0], Some(vec![0.0, 1.0])), "sigma_n[0]");
     }
 
     #[test]

@@ -296,7 +296,9 @@ def expect(exception, call, **attributes):
     with pytest.raises(exception) as raised:
         call()
     for name, text in attributes.items():
-        assert text in str(getattr(raised.value, name)), (name, getattr(raised.value, name), str(raised.value))
+        found = str(getattr(raised.value, name))
+        # The field is the Python keyword (or the atlas entry) itself; the rest need only contain the text.
+        assert found == text if name == "field" else text in found, (name, found, str(raised.value))
     return raised.value
 
 
@@ -331,18 +333,19 @@ def test_bad_input_raises_the_documented_exception(tmp_path):
     expect(talus.InvalidValueError, lambda: talus.sweep(calibration, np.zeros((2, 2))), field="moments")
     expect(talus.InvalidValueError, lambda: talus.sweep(calibration), field="moments")
     expect(talus.InvalidValueError, lambda: talus.sweep(calibration, angles=[200.0]), field="angles[0]")
-    expect(talus.InvalidValueError, lambda: talus.steps(5, -5, 11), field="to_nm")
+    expect(talus.InvalidValueError, lambda: talus.steps(5, -5, 11), field="stop")
     expect(talus.FileError, lambda: talus.sweep(tmp_path / "nothing.json", [1.0]), path="nothing.json")
     expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02], [1.0]), field="strain")
-    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, float("nan")], [1.0, 2.0]))
-    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0, 3.0], sigma=[1.0, 0.0, 1.0]), field="sigma_n")
+    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, float("nan")], [1.0, 2.0]), field="strain[1]")
+    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02], [1.0, float("inf")]), field="force[1]")
+    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0, 3.0], sigma=[1.0, 0.0, 1.0]), field="sigma[1]")
     expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0, 3.0], absolute_sigma=True), field="absolute_sigma")
     expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02], [1.0, 2.0], law="spring"), field="law")
-    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0, 3.0], start=(-1.0, 2.0)), field="--start")
+    expect(talus.InvalidValueError, lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0, 3.0], start=(-1.0, 2.0)), field="start")
     bad_experiment = tmp_path / "bad.toml"
     bad_experiment.write_text('name = "x"\natlas = "missing.toml"\n')
     expect(talus.TalusError, lambda: talus.run_experiment(bad_experiment))
-    expect(talus.InvalidValueError, lambda: talus.study(small_study(tmp_path, 10), threads=0), field="--threads")
+    expect(talus.InvalidValueError, lambda: talus.study(small_study(tmp_path, 10), threads=0), field="threads")
     expect(talus.InvalidValueError, lambda: talus.study(small_study(tmp_path, 10), out=tmp_path / "s", resume=True, force=True), field="resume")
 
 
