@@ -15,9 +15,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::output::{AtQuantity, Output};
-use crate::experiment::perturbed::{perturbed_outputs_checked, perturbed_run, read_outputs};
+use crate::experiment::perturbed::{perturbed_run, read_outputs};
 use crate::experiment::sensitivity::{output_jacobian, DerivativeMethod};
-use crate::experiment::Experiment;
+use crate::experiment::{Experiment, ExperimentResult};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::geometry::pattern;
@@ -248,6 +248,37 @@ pub struct IdentifyProblem {
     reject_bound_fits: bool,
     /// Pipeline runs so far (shared by the clones the solvers make).
     runs: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    /// The last run, which the exact Jacobian at the point just evaluated reuses.
+    last: LastRun,
+}
+
+/// A run of the pipeline at some shifts.
+type Run = std::sync::Arc<(Experiment, ExperimentResult)>;
+
+/// The last successful run of one problem and its shifts. LM evaluates the residuals at a point
+/// and then its Jacobian there: one run serves both. A clone starts empty, so that parallel
+/// starts keep their own.
+#[derive(Default)]
+struct LastRun(std::sync::Mutex<Option<(Vec<f64>, Run)>>);
+
+impl Clone for LastRun {
+    fn clone(&self) -> LastRun {
+        LastRun::default()
+    }
+}
+
+impl LastRun {
+    /// The run at exactly these shifts (bit for bit), if it is the last one.
+    fn at(&self, x: &[f64]) -> Option<Run> {
+        let last = self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        last.as_ref()
+            .filter(|(at, _)| at.len() == x.len() && at.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits()))
+            .map(|(_, run)| run.clone())
+    }
+
+    fn keep(&self, x: &[f64], run: Run) {
+        *self.0.lock().unwrap_or_else(|poisoned| poisoned.into_inner()) = Some((x.to_vec(), run));
+    }
 }
 
 impl IdentifyProblem {
@@ -256,13 +287,27 @@ impl IdentifyProblem {
         self.terms.iter().map(|t| t.output.clone()).chain(self.limits.iter().map(|l| l.output.clone())).collect()
     }
 
+    /// The pipeline run at shifts x: the last one if it was there, else a new one (counted).
+    fn run(&self, x: &[f64]) -> Result<Run> {
+        if let Some(run) = self.last.at(x) {
+            return Ok(run);
+        }
+        self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let run = Run::new(perturbed_run(&self.experiment, &self.parameters, x, &self.solver, self.reject_bound_fits)?);
+        self.last.keep(x, run.clone());
+        Ok(run)
+    }
+
+    /// Pipeline runs so far, by this problem and its clones.
+    pub fn pipeline_runs(&self) -> u64 {
+        self.runs.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
     /// Model outputs at shifts x (the targets', then the constraints'); Err when the pipeline
     /// fails there.
     pub fn outputs(&self, x: &[f64]) -> Result<Vec<f64>> {
-        self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let outputs = self.read();
-        perturbed_outputs_checked(&self.experiment, &self.parameters, x, &outputs, &self.solver, self.reject_bound_fits)
-            .and_then(|e| e.complete())
+        let run = self.run(x)?;
+        read_outputs(&run.0, &run.1, &self.read()).complete()
     }
 
     /// Residuals, or None where the pipeline fails.
@@ -278,20 +323,20 @@ impl IdentifyProblem {
         self.terms.len() + self.limits.len() + self.priors.iter().filter(|p| p.is_some()).count()
     }
 
-    /// The residuals' exact Jacobian at shifts x: one run and [`output_jacobian`].
+    /// The residuals' exact Jacobian at shifts x: the run there (usually the one the residuals
+    /// just made) and [`output_jacobian`].
     fn exact_jacobian(&self, x: &[f64]) -> Result<DMatrix<f64>> {
-        self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let (experiment, result) =
-            perturbed_run(&self.experiment, &self.parameters, x, &self.solver, self.reject_bound_fits)?;
+        let run = self.run(x)?;
+        let (experiment, result) = &*run;
         let outputs = self.read();
-        let d = output_jacobian(&experiment, &result, &self.parameters, &outputs)?;
+        let d = output_jacobian(experiment, result, &self.parameters, &outputs)?;
         let mut jac = DMatrix::zeros(self.n_residuals(), x.len());
         for (i, t) in self.terms.iter().enumerate() {
             jac.set_row(i, &(d.row(i) * (t.weight / t.scale)));
         }
         let n = self.terms.len();
         if !self.limits.is_empty() {
-            let values = read_outputs(&experiment, &result, &outputs[n..]).complete()?;
+            let values = read_outputs(experiment, result, &outputs[n..]).complete()?;
             for (j, (l, v)) in self.limits.iter().zip(values).enumerate() {
                 jac.set_row(n + j, &(d.row(n + j) * l.penalty(v).1));
             }
@@ -553,6 +598,7 @@ impl Identification {
             solver: EquilibriumSolver::new(),
             reject_bound_fits: file.reject_bound_fits,
             runs: Default::default(),
+            last: LastRun::default(),
         };
         let id = Identification { path: path.to_path_buf(), file, problem, bounds };
         if let Some(copy) = id.copy_path() {
@@ -876,7 +922,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         termination: outcome.termination,
         iterations: outcome.iterations,
         evaluations: outcome.evaluations,
-        pipeline_runs: p.runs.load(std::sync::atomic::Ordering::Relaxed),
+        pipeline_runs: p.pipeline_runs(),
         starts: id.file.starts,
         seconds,
         atlas_file: converged.then(|| IDENTIFIED_ATLAS.to_string()),

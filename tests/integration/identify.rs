@@ -71,6 +71,30 @@ fn recovers_a_known_shift_from_scalar_targets() {
 }
 
 #[test]
+fn the_exact_jacobian_at_the_point_just_evaluated_reuses_its_run() {
+    use argmin::core::Jacobian;
+    use nalgebra::DVector;
+    let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
+    let values = truth(&names);
+    let dir = tempfile::tempdir().unwrap();
+    let body: String =
+        names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
+    let problem = Identification::from_file(&write(dir.path(), &body)).unwrap().problem;
+    let x = DVector::from_vec(vec![0.3]);
+    problem.outputs(x.as_slice()).unwrap();
+    let runs = problem.pipeline_runs();
+    let reused = problem.jacobian(&x).unwrap();
+    assert_eq!(problem.pipeline_runs(), runs, "the residuals' run serves the Jacobian");
+    // A clone starts without a last run: it runs the pipeline again, to the same bits.
+    let fresh = problem.clone().jacobian(&x).unwrap();
+    assert_eq!(problem.pipeline_runs(), runs + 1);
+    assert_eq!(reused.as_slice(), fresh.as_slice());
+    // Another point, even the next double, is another run.
+    problem.jacobian(&DVector::from_vec(vec![0.3_f64.next_up()])).unwrap();
+    assert_eq!(problem.pipeline_runs(), runs + 2);
+}
+
+#[test]
 fn recovers_a_known_shift_from_a_moment_angle_curve() {
     let loads = [-5.0, -3.0, -1.0, 1.0, 3.0, 5.0];
     let names: Vec<String> = loads.iter().map(|m| format!("sim2.theta_deg_at.{m}")).collect();
