@@ -113,8 +113,7 @@ impl TensileData {
                 return Err(refuse(&format!("{name}[{i}]"), values[i].to_string(), "every value must be finite"));
             }
         }
-        if let Some(i) = self.sigma.as_deref().and_then(|s| s.iter().position(|s| *s <= 0.0)) {
-            let s = self.sigma.as_deref().map_or(f64::NAN, |s| s[i]);
+        if let Some((i, s)) = self.sigma.iter().flatten().enumerate().find(|(_, s)| **s <= 0.0) {
             return Err(refuse(&format!("sigma_n[{i}]"), s.to_string(), "every sigma must be > 0"));
         }
         if f_lo.abs().max(f_hi.abs()) > MAX_FORCE_N {

@@ -37,14 +37,22 @@ fn write(dir: &Path, body: &str) -> PathBuf {
     path
 }
 
+/// The two scalar targets of the synthetic identification.
+const SCALARS: [&str; 2] = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
+
+/// An identification of PTT.tfs.y from [`SCALARS`] at the truth, its file in `dir`.
+fn scalar_identification(dir: &Path) -> (Identification, Vec<f64>) {
+    let values = truth(&SCALARS);
+    let body: String =
+        SCALARS.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
+    (Identification::from_file(&write(dir, &body)).unwrap(), values)
+}
+
 #[test]
 fn recovers_a_known_shift_from_scalar_targets() {
-    let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
-    let values = truth(&names);
+    let names = SCALARS;
     let dir = tempfile::tempdir().unwrap();
-    let body: String =
-        names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
-    let id = Identification::from_file(&write(dir.path(), &body)).unwrap();
+    let (id, values) = scalar_identification(dir.path());
     let (report, atlas) = identify(&id).unwrap();
     let shift = report.parameters[0].shift;
     assert!((shift - 0.8).abs() < 1e-4, "shift {shift}: {report:?}");
@@ -74,12 +82,8 @@ fn recovers_a_known_shift_from_scalar_targets() {
 fn the_exact_jacobian_at_the_point_just_evaluated_reuses_its_run() {
     use argmin::core::Jacobian;
     use nalgebra::DVector;
-    let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
-    let values = truth(&names);
     let dir = tempfile::tempdir().unwrap();
-    let body: String =
-        names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
-    let problem = Identification::from_file(&write(dir.path(), &body)).unwrap().problem;
+    let problem = scalar_identification(dir.path()).0.problem;
     let x = DVector::from_vec(vec![0.3]);
     problem.outputs(x.as_slice()).unwrap();
     let runs = problem.pipeline_runs();
