@@ -256,7 +256,7 @@ fn main() {
         let t = Instant::now();
         run_study(
             &study,
-            &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: false, cancel: None },
+            &RunOptions { out: dir.clone(), threads: Some(2), resume: false, progress: None, cancel: None },
         )
         .expect("study");
         per_sample.push((n, t.elapsed().as_secs_f64() / n as f64));

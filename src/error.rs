@@ -32,7 +32,7 @@ pub enum Error {
     /// A value in an input file (or an argument) is out of its admissible range.
     #[error("{path}: {entry}: `{field}` = {value}: {reason}")]
     Invalid {
-        /// The file, or "command line", or the API call that received the value.
+        /// The file, or the in-memory value (`talus.Atlas.calibrate`, `sweep options`) that held it.
         path: PathBuf,
         /// The entry of the file (a ligament, a simulation…).
         entry: String,
@@ -50,6 +50,29 @@ pub enum Error {
         /// The file or folder.
         path: PathBuf,
         /// Why, and what to do instead.
+        reason: String,
+    },
+    /// An output folder (or file) that a job cannot take as asked. `actions` are what the caller
+    /// may do about it; each door (the CLI, Python) says them in its own words.
+    #[error("{path}: {reason}")]
+    Folder {
+        /// The folder, or the file in it that is in the way.
+        path: PathBuf,
+        /// What it holds, or why it cannot be used.
+        reason: String,
+        /// The choices that would let a job proceed, in the order to offer them.
+        actions: &'static [Action],
+    },
+    /// An option of a job (a keyword of the call, a command-line option) is out of its range.
+    #[error("{job}: `{option}` = {value}: {reason}")]
+    Argument {
+        /// The job (`study`, `fit-law`, `plot`…).
+        job: &'static str,
+        /// The option, by its name in the library's option struct (`threads`, `samples_from`).
+        option: &'static str,
+        /// The value given.
+        value: String,
+        /// What an admissible value is.
         reason: String,
     },
     /// A solver was configured with an inadmissible setting.
@@ -113,6 +136,23 @@ pub enum Error {
     },
 }
 
+/// What a caller can do about an output folder that a job refused ([`Error::Folder`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Write into another folder.
+    Elsewhere,
+    /// Run again with [`Reuse::Force`](crate::io::job::Reuse::Force).
+    Force,
+    /// Run again with [`Reuse::Resume`](crate::io::job::Reuse::Resume), to complete the run.
+    Resume,
+    /// Run again without resuming, to start anew.
+    Restart,
+    /// Move the file named out of the folder.
+    Move,
+    /// Wait for the job that holds the folder.
+    Wait,
+}
+
 /// Shorthand used throughout the library.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -125,6 +165,19 @@ impl Error {
     /// An inadmissible value in a file: which file, entry, field and value, and why.
     pub fn invalid(path: impl Into<PathBuf>, entry: &str, field: &str, value: String, reason: &str) -> Self {
         Error::Invalid { path: path.into(), entry: entry.into(), field: field.into(), value, reason: reason.into() }
+    }
+
+    /// An option of `job` out of its range.
+    pub fn argument(job: &'static str, option: &'static str, value: impl ToString, reason: impl Into<String>) -> Self {
+        Error::Argument { job, option, value: value.to_string(), reason: reason.into() }
+    }
+
+    /// The innermost error of a chain of [`Error::Within`]: the one that says what was wrong.
+    pub fn root(&self) -> &Error {
+        match self {
+            Error::Within { source, .. } => source.root(),
+            e => e,
+        }
     }
 
     /// A numerical failure in a named context.

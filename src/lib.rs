@@ -7,7 +7,8 @@
 //! calibration and its simulations, with their summaries, named outputs and their exact
 //! sensitivities to atlas parameters) → [`studies`]
 //! (sensitivity designs, batches) and [`identify`] (geometry from target outcomes) →
-//! [`export`] (CSV, JSON, figures, the printed report). [`solver`] holds the least-squares
+//! [`export`] (CSV, JSON, figures, the printed report) → [`jobs`] (each command of talus as one
+//! function, which the binary and the Python package call). [`solver`] holds the least-squares
 //! machinery and [`certify`] its certification on NIST StRD and MGH problems.
 //!
 //! # The layer rule
@@ -25,7 +26,8 @@
 //! | 6 | [`statics`] |
 //! | 7 | [`experiment`] |
 //! | 8 | [`studies`], [`identify`] |
-//! | 9 | [`export`], used only by the binary and by callers that write files |
+//! | 9 | [`export`] |
+//! | 10 | [`jobs`], what the binary and the Python package call |
 //!
 //! `tests/integration/layers.rs` reads the sources and fails on any import against this table.
 //!
@@ -61,6 +63,7 @@ pub mod export;
 pub mod geometry;
 pub mod identify;
 pub mod io;
+pub mod jobs;
 pub mod model;
 pub mod solver;
 pub mod statics;

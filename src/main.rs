@@ -1,27 +1,25 @@
-//! The `talus` command: a thin shell over the library.
+//! The `talus` command: parses its arguments, calls the library's job (`talus::jobs`) and
+//! prints what it returns. Errors are printed with their causes, and a refused folder or an
+//! option out of range with the command line's own words for what to do.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 
-use talus::calibration::fitted::FittedModel;
-use talus::calibration::tensile::{fit_law, TensileData};
-use talus::calibration::{calibrate, CalibrationSettings};
+use talus::calibration::CalibrationSettings;
+use talus::error::{Action, Error};
 use talus::experiment::{Experiment, Loading};
-use talus::export::measured::{ligament_names, Measured, MEASURED_CSV};
-use talus::export::{layouts, tables, text, write_osim};
-use talus::geometry::atlas::Atlas;
-use talus::geometry::osim::{import_atlas, ImportOptions};
-use talus::io::job::{FileHash, Job, Reuse};
-use talus::io::stamp::Sidecar;
-use talus::io::write_atomic;
+use talus::export::text;
+use talus::geometry::osim::ImportOptions;
+use talus::io::job::Reuse;
+use talus::jobs::{self, Folder};
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
-use talus::statics::equilibrium::EquilibriumSolver;
-use talus::statics::model::{paper_angle_deg, PlanarModel};
+use talus::statics::model::paper_angle_deg;
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
 
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
@@ -404,27 +402,67 @@ fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
-            for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+            let mut causes = e.chain();
+            eprintln!("error: {}", in_cli_words(causes.next().expect("an error")));
+            for cause in causes {
+                eprintln!("  caused by: {}", in_cli_words(cause));
+            }
+            if let Some(hint) = hint(&e) {
+                eprintln!("  {hint}");
             }
             ExitCode::FAILURE
         }
     }
 }
 
+/// An error as the command line names things: a job's option by its flag.
+fn in_cli_words(e: &(dyn std::error::Error + 'static)) -> String {
+    match e.downcast_ref::<Error>() {
+        Some(Error::Argument { option, value, reason, .. }) => format!("{} {value}: {reason}", flag(option)),
+        _ => e.to_string(),
+    }
+}
+
+/// The flag of a job's option (`samples_from`: `--samples-from`).
+fn flag(option: &str) -> String {
+    format!("--{}", option.replace('_', "-"))
+}
+
+/// What to do about a refused folder, in the command line's words.
+fn hint(e: &anyhow::Error) -> Option<String> {
+    let actions = e.chain().find_map(|c| match c.downcast_ref::<Error>().map(Error::root) {
+        Some(Error::Folder { actions, .. }) if !actions.is_empty() => Some(*actions),
+        _ => None,
+    })?;
+    let words: Vec<&str> = actions
+        .iter()
+        .map(|a| match a {
+            Action::Elsewhere => "choose another --out",
+            Action::Force => "add --force to empty it",
+            Action::Resume => "add --resume to complete it",
+            Action::Restart => "run without --resume to start anew",
+            Action::Move => "move that file out of the folder",
+            Action::Wait => "wait for that job",
+        })
+        .collect();
+    Some(format!("hint: {}", words.join(", or ")))
+}
+
 fn run() -> anyhow::Result<()> {
     match Cli::parse().command {
-        Command::Run { experiment, out, no_figures, force } => {
-            run_command(&experiment, out, !no_figures, reuse(false, force))
-        }
+        Command::Run { experiment, out, no_figures, force } => run_command(&experiment, out, !no_figures, force),
         Command::Calibrate { atlas, law, out, solver } => calibrate_command(&atlas, law, &out, solver.settings()),
         Command::FitLaw { data, law, start, absolute_sigma, out, solver } => {
-            fit_law_command(&data, law, start, absolute_sigma, out.as_deref(), &solver.settings())
+            let options = jobs::fit_law::LawFitOptions { law, start, absolute_sigma, solver: solver.settings() };
+            fit_law_command(&data, &options, out.as_deref())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
         Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
-            merge_command(&shards, &out, threads, reuse(false, force))
+            let start = Instant::now();
+            let (study, summary) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
+            print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
+            println!("merged {} shards into {}", shards.len(), out.display());
+            Ok(())
         }
         Command::Study {
             action: None,
@@ -441,81 +479,67 @@ fn run() -> anyhow::Result<()> {
         } => {
             let study = study.context("talus study needs a STUDY.toml (or `merge`)")?;
             let overrides = talus::studies::Overrides { samples, seed, samples_from };
-            study_command(&study, out, threads, overrides, reuse(resume, force), shard, export_salib)
+            let options = jobs::study::StudyOptions {
+                threads,
+                shard,
+                export_salib,
+                progress: Some(Arc::new(bar::Bar::default())),
+                cancel: None,
+            };
+            study_command(&study, out, &overrides, resume, force, &options)
         }
         Command::Batch { atlases, experiment, out, force } => {
-            batch_command(&atlases, experiment.as_deref(), &out, reuse(false, force))
+            batch_command(&atlases, experiment.as_deref(), &out, force)
         }
-        Command::Identify { file, out, force } => identify_command(&file, out, reuse(false, force)),
+        Command::Identify { file, out, force } => identify_command(&file, out, force),
         Command::Plot { results, measured, simulation } => {
-            let job = Job::reopen(&results, "run", &["figures/", "report.md", MEASURED_CSV], layouts::layout)?;
-            if let Some(file) = &measured {
-                // Validated before it replaces the folder's copy.
-                let summary = talus::export::read_summary(&results)?;
-                Measured::from_csv(file, &ligament_names(&summary))?.simulation(&summary, simulation.as_deref())?;
-                let bytes = talus::io::read_bytes(file, "measurement CSV")?;
-                talus::io::write_atomic(&results.join(MEASURED_CSV), &bytes)?;
-            }
-            let figures = talus::export::plot(&results, simulation.as_deref())?;
-            job.finish()?;
+            let figures = jobs::plot::plot(&results, measured.as_deref(), simulation.as_deref())?;
             for f in &figures {
                 println!("{}/figures/{}.{{svg,png}}: {}", results.display(), f.stem, f.caption);
             }
             println!("wrote {}", results.join("report.md").display());
             Ok(())
         }
-        Command::ExportOsim { source, out } => export_osim_command(&source, out),
+        Command::ExportOsim { source, out } => {
+            let exported = jobs::osim::export_osim(&source, out.as_deref())?;
+            for e in &exported {
+                println!("wrote {} (planar) and {} (3D)", e.planar.display(), e.spatial.display());
+            }
+            Ok(())
+        }
         Command::ImportOsim { model, out, ligaments, tfs_bodies, tcs_bodies, stiffness, side } => {
             let options = ImportOptions { ligaments, tfs_bodies, tcs_bodies, stiffness, side };
-            import_osim_command(&model, &out, &options)
+            let imported = jobs::osim::import_osim(&model, &out, &options)?;
+            for note in &imported.notes {
+                eprintln!("note: {note}");
+            }
+            let law = imported.law.map_or(String::new(), |l| format!("; its ligaments carry law {l}"));
+            let (ligaments, contacts) = (imported.atlas.ligaments.len(), imported.atlas.contacts.len());
+            println!("wrote {}: {ligaments} ligaments, {contacts} contacts{law}", out.display());
+            Ok(())
         }
         Command::Sweep { fitted, from, to, steps, angle, out } => {
             let loading = match angle {
                 false => Loading::Moment(SweepSpec { from_nm: from, to_nm: to, steps }),
                 true => Loading::Angle(AngleSweepSpec { from_deg: from, to_deg: to, steps }),
             };
-            sweep_command(&fitted, loading, out)
+            sweep_command(&fitted, &loading, out.as_deref())
         }
     }
 }
 
-fn reuse(resume: bool, force: bool) -> Reuse {
-    match (resume, force) {
-        (_, true) => Reuse::Force,
-        (true, false) => Reuse::Resume,
-        (false, false) => Reuse::Replace,
-    }
+/// The output folder of a job, as `--resume` and `--force` ask (clap refuses both); the
+/// manifest records the command line.
+fn folder(out: &Path, resume: bool, force: bool) -> anyhow::Result<Folder> {
+    let reuse = Reuse::asked("talus", resume, force)?;
+    Ok(Folder::new(out).with_reuse(reuse).with_command(std::env::args().skip(1).collect()))
 }
 
-/// Takes the output folder of a job: its lock and manifest (see `talus::io::job`).
-fn open_job(out: &Path, kind: &'static str, main: &Path, inputs: Vec<PathBuf>, reuse: Reuse) -> anyhow::Result<Job> {
-    Ok(talus::export::jobs::open_job(out, kind, main, inputs, reuse, command_line())?)
-}
-
-/// The arguments after the program's name, for the manifest.
-fn command_line() -> Vec<String> {
-    std::env::args().skip(1).collect()
-}
-
-/// Refuses an output file that is one of the command's inputs (`--out` naming the atlas).
-fn refuse_input_as_output(outputs: &[&Path], inputs: &[&Path]) -> anyhow::Result<()> {
-    for o in outputs {
-        if let Some(i) = talus::io::input_at(o, inputs) {
-            bail!(
-                "{}: is an input of this command ({}); it would be overwritten: write elsewhere",
-                o.display(),
-                i.display()
-            );
-        }
-    }
-    Ok(())
-}
-
-fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -> anyhow::Result<()> {
+fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, force: bool) -> anyhow::Result<()> {
     let start = Instant::now();
     let experiment = Experiment::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
-    let run = talus::export::jobs::run_into(&experiment, path, &out, figures, reuse, command_line())?;
+    let run = jobs::run::run(&experiment, path, &folder(&out, false, force)?, figures)?;
     for w in &run.warnings {
         eprintln!("warning: {w}");
     }
@@ -535,105 +559,25 @@ fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, reuse: Reuse) -
 }
 
 fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSettings) -> anyhow::Result<()> {
-    let atlas = Atlas::from_file(atlas_path)?;
     let settings = CalibrationSettings { law, solver, ..CalibrationSettings::default() };
-    let calibration = calibrate(&atlas, &settings).with_context(|| format!("calibrating {}", atlas_path.display()))?;
-    println!("{} ({}), law {}", atlas.meta.name, atlas_path.display(), law.formula());
-    println!("mean peak 3D force {:.2} N", calibration.targets.mean_peak_force_3d());
-    print!("{}", text::fit_table(&calibration.fits, ""));
-    // The tables are named after FILE (X.json: X.csv and X_targets.csv), so that two
-    // calibrations into one folder keep their own.
-    let files = talus::export::jobs::calibration_files(out)
-        .map_err(|_| anyhow::anyhow!("--out {}: the fitted model is a .json file", out.display()))?;
-    let outputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
-    refuse_input_as_output(&outputs, &[atlas_path])?;
-    // A fit that cannot be used yields no fitted.json: the tables say why.
-    talus::export::jobs::write_calibration(out, &atlas, &settings, &calibration)?;
+    let outcome = jobs::calibrate::calibrate_to(atlas_path, &settings, out)?;
+    println!("{} ({}), law {}", outcome.atlas.meta.name, atlas_path.display(), law.formula());
+    println!("mean peak 3D force {:.2} N", outcome.calibration.targets.mean_peak_force_3d());
+    print!("{}", text::fit_table(&outcome.calibration.fits, ""));
+    outcome.fitted?;
     println!("wrote {}", out.display());
     Ok(())
 }
 
-/// `talus export-osim`: a fitted.json to FILE.osim and FILE_3d.osim, or every fitted model of a
-/// results folder into a folder.
-fn export_osim_command(source: &Path, out: Option<PathBuf>) -> anyhow::Result<()> {
-    if source.is_dir() {
-        let Some(dir) = out else {
-            bail!("{}: a results folder: name the folder to write the models into with --out", source.display());
-        };
-        let mut names: Vec<String> = std::fs::read_dir(source)
-            .with_context(|| format!("{}: cannot list", source.display()))?
-            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
-            .filter(|n| n == "fitted.json" || n.ends_with("_fitted.json"))
-            .collect();
-        names.sort();
-        if names.is_empty() {
-            bail!("{}: holds no fitted.json (is it a folder written by `talus run`?)", source.display());
-        }
-        std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create folder", dir.display()))?;
-        for name in names {
-            let path = source.join(&name);
-            let fitted = FittedModel::from_file(&path)?;
-            let planar = dir.join(name.replace(".json", ".osim"));
-            refuse_input_as_output(&[&planar], &[&path])?;
-            let spatial = write_osim(&fitted, &planar, &[FileHash::of(&path, &dir)?])?;
-            println!("wrote {} and {}", planar.display(), spatial.display());
-        }
-        return Ok(());
-    }
-    let fitted = FittedModel::from_file(source)?;
-    let planar = out.unwrap_or_else(|| source.with_extension("osim"));
-    if planar.extension().is_none_or(|e| e != "osim") {
-        bail!("--out {}: an OpenSim model is a .osim file", planar.display());
-    }
-    refuse_input_as_output(&[&planar], &[source])?;
-    let base = planar.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(base).with_context(|| format!("{}: cannot create folder", base.display()))?;
-    let spatial = write_osim(&fitted, &planar, &[FileHash::of(source, base)?])?;
-    println!("wrote {} (planar) and {} (3D)", planar.display(), spatial.display());
-    Ok(())
-}
-
-/// `talus import-osim`: an atlas TOML from an OpenSim model's ligaments and contacts.
-fn import_osim_command(model: &Path, out: &Path, options: &ImportOptions) -> anyhow::Result<()> {
-    refuse_input_as_output(&[out], &[model])?;
-    let text = talus::io::read_text(model, "OpenSim model")?;
-    let imported = import_atlas(&text, model, options)?;
-    let header = format!(
-        "# Atlas read by talus {} import-osim from {}. Coordinates in mm in the TFS frame.\n",
-        talus::io::stamp::TALUS_VERSION,
-        model.display()
-    );
-    write_atomic(out, format!("{header}{}", imported.atlas.to_toml_string()).as_bytes())?;
-    for note in &imported.notes {
-        eprintln!("note: {note}");
-    }
-    let law = imported.law.map_or(String::new(), |l| format!("; its ligaments carry law {l}"));
-    println!(
-        "wrote {}: {} ligaments, {} contacts{law}",
-        out.display(),
-        imported.atlas.ligaments.len(),
-        imported.atlas.contacts.len()
-    );
-    Ok(())
-}
-
-fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow::Result<()> {
-    match &loading {
-        Loading::Moment(spec) => spec.validate("command line")?,
-        Loading::Angle(spec) => spec.validate("command line")?,
-    }
-    let fitted = FittedModel::from_file(path)?;
-    let model = PlanarModel::from_fitted(&fitted)?;
-    let result = loading.run(&model, &EquilibriumSolver::new())?;
-    let csv = tables::sweep_csv(&model, &result);
+fn sweep_command(path: &Path, loading: &Loading, out: Option<&Path>) -> anyhow::Result<()> {
+    let outcome = jobs::sweep::sweep_fitted(path, loading, out)?;
+    let result = &outcome.sweep;
     let unit = match result.control {
         Control::Moment => "N*m",
         Control::Angle => "deg",
     };
-    match &out {
+    match out {
         Some(file) => {
-            refuse_input_as_output(&[file, &Sidecar::path_of(file)], &[path])?;
-            Sidecar::write(file, &csv, layouts::SWEEP)?;
             let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
                 Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
                 Some(p) => format!("not accepted at {} {unit}", p.prescribed),
@@ -643,7 +587,7 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
         }
         None => {
             use std::io::Write;
-            std::io::stdout().write_all(&csv).context("writing to standard output")?;
+            std::io::stdout().write_all(&outcome.csv()).context("writing to standard output")?;
         }
     }
     for s in &result.snaps {
@@ -661,32 +605,17 @@ fn sweep_command(path: &Path, loading: Loading, out: Option<PathBuf>) -> anyhow:
     Ok(())
 }
 
-fn fit_law_command(
-    path: &Path,
-    law: Law,
-    start: Option<[f64; 2]>,
-    absolute_sigma: bool,
-    out: Option<&Path>,
-    solver: &SolverSettings,
-) -> anyhow::Result<()> {
-    let data = TensileData::from_csv(path)?;
-    if absolute_sigma && data.sigma.is_none() {
-        bail!(
-            "{}: --absolute-sigma takes the forces' standard deviations from a `sigma_n` column, which it lacks",
-            path.display()
-        );
-    }
-    let report = fit_law(&data, law, start, solver, absolute_sigma)?;
+fn fit_law_command(path: &Path, options: &jobs::fit_law::LawFitOptions, out: Option<&Path>) -> anyhow::Result<()> {
+    let jobs::fit_law::LawFitOutcome { data, report } = jobs::fit_law::fit_law_csv(path, options, out)?;
     for w in &report.warnings {
         eprintln!("warning: {}: {w}", path.display());
     }
-    print!("{}", text::law_fit_report(&path.display().to_string(), &report, data.sigma.is_some(), absolute_sigma));
-    let f = &report.fit;
+    let weighted = data.sigma.is_some();
+    print!("{}", text::law_fit_report(&path.display().to_string(), &report, weighted, options.absolute_sigma));
     if let Some(out) = out {
-        refuse_input_as_output(&[out], &[path])?;
-        talus::io::write_json(out, &report)?;
         println!("wrote {}", out.display());
     }
+    let f = &report.fit;
     if !f.status.usable() || f.status == talus::calibration::ligament::FitStatus::Underdetermined {
         bail!("the fit cannot be used: {} ({})", f.status.text(), f.termination.text);
     }
@@ -695,33 +624,27 @@ fn fit_law_command(
 
 fn selftest_command(suite: Suite, dir: Option<&Path>) -> anyhow::Result<()> {
     use talus::certify;
-    match suite {
+    let failed = match suite {
         Suite::Nist => {
-            let rows = certify::run_nist(dir)?;
-            print!("{}", certify::nist_table(&rows));
-            if let Ok((good, all)) = certify::scipy_baseline_at_6_digits(dir) {
+            let outcome = jobs::selftest::nist(dir)?;
+            print!("{}", certify::nist_table(&outcome.rows));
+            if let Some((good, all)) = outcome.scipy_at_6_digits {
                 println!("SciPy curve_fit with defaults (scipy-baseline.csv, not certified): {good}/{all} runs reach >= 6 digits in the parameters");
             }
-            let failed: Vec<String> = rows
-                .iter()
-                .filter(|r| !certify::nist_passes(r))
-                .map(|r| format!("{} start {}", r.dataset, r.start))
-                .collect();
-            if !failed.is_empty() {
-                bail!("{} NIST run(s) below the thresholds: {}", failed.len(), failed.join(", "));
-            }
+            outcome.failed()
         }
         Suite::Mgh => {
-            let rows = certify::mgh::problems()
-                .iter()
-                .map(|p| certify::mgh::certify(p, certify::nist::certification_solver()))
-                .collect::<talus::Result<Vec<_>>>()?;
+            let rows = jobs::selftest::mgh()?;
             print!("{}", certify::mgh_table(&rows));
-            let failed: Vec<String> = rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect();
-            if !failed.is_empty() {
-                bail!("{} MGH problem(s) missed: {}", failed.len(), failed.join(", "));
-            }
+            rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect()
         }
+    };
+    if !failed.is_empty() {
+        let suite = match suite {
+            Suite::Nist => "NIST run(s) below the thresholds",
+            Suite::Mgh => "MGH problem(s) missed",
+        };
+        bail!("{} {suite}: {}", failed.len(), failed.join(", "));
     }
     Ok(())
 }
@@ -729,154 +652,48 @@ fn selftest_command(suite: Suite, dir: Option<&Path>) -> anyhow::Result<()> {
 fn study_command(
     path: &Path,
     out: Option<PathBuf>,
-    threads: Option<usize>,
-    overrides: talus::studies::Overrides,
-    reuse: Reuse,
-    shard: Option<talus::studies::Shard>,
-    export_salib: bool,
+    overrides: &talus::studies::Overrides,
+    resume: bool,
+    force: bool,
+    options: &jobs::study::StudyOptions,
 ) -> anyhow::Result<()> {
-    use talus::studies::design::Method;
-    use talus::studies::{run_shard, RunOptions, Study};
     let start = Instant::now();
-    let study = Study::from_file(path, &overrides)?;
+    let study = talus::studies::Study::from_file(path, overrides)?;
     for w in &study.warnings {
         eprintln!("warning: {w}");
     }
-    if export_salib && !matches!(study.design.method, Method::Morris | Method::Sobol) {
-        bail!("--export-salib: SALib analyses Morris and Sobol designs; this study is {}", study.design.method.name());
-    }
     let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
-    let options =
-        RunOptions { out: out.clone(), threads, resume: reuse == Reuse::Resume, progress: true, cancel: None };
-    options.validate()?;
-    if let Some(shard) = shard {
-        let job = open_job(&out, "study", path, study.inputs(), reuse)?;
-        let s = run_shard(&study, &options, shard)?;
-        job.finish()?;
-        println!(
-            "study {} shard {}/{}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {:.2} s",
-            study.file.name,
-            shard.index,
-            shard.count,
-            s.first,
-            s.end,
-            s.total,
-            s.failed,
-            s.partial,
-            s.computed_now,
-            start.elapsed().as_secs_f64()
-        );
-        println!(
-            "wrote {}; join the {} shards with `talus study merge DIR_1 … DIR_{} --out DIR`",
-            out.display(),
-            shard.count,
-            shard.count
-        );
-        return Ok(());
-    }
-    let summary = talus::export::jobs::study_into(&study, path, &options, reuse, command_line(), export_salib)?;
-    print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
-    println!("wrote {}", out.display());
-    Ok(())
-}
-
-/// `talus study merge`: finds the study from the first shard's manifest, checks that every
-/// shard ran it with the inputs as they are now, and writes the whole study.
-fn merge_command(shards: &[PathBuf], out: &Path, threads: Option<usize>, reuse: Reuse) -> anyhow::Result<()> {
-    use talus::io::job::Manifest;
-    use talus::studies::{merge_shards, Overrides, Study};
-    let start = Instant::now();
-    // A shard folder as the output would lose its samples to the merge's own job.
-    if let Some(shard) = talus::io::input_at(out, shards) {
-        bail!("{}: is one of the shards ({}); merge into another folder", out.display(), shard.display());
-    }
-    let manifests = shards
-        .iter()
-        .map(|d| {
-            let m = Manifest::read(d)?;
-            if m.job != "study" || !m.finished {
-                bail!(
-                    "{}: is {}; merge takes finished study shards (resume an interrupted one with --resume)",
-                    d.display(),
-                    if m.job != "study" {
-                        format!("a `{}` job's folder", m.job)
-                    } else {
-                        "a shard that did not finish".into()
-                    }
-                );
-            }
-            Ok(m)
-        })
-        .collect::<anyhow::Result<Vec<Manifest>>>()?;
-    let first = &shards[0];
-    let recorded = talus::io::read_text(&first.join("study.json"), "study JSON")?;
-    let talus::studies::StudyRecord { design, .. } = serde_json::from_str(&recorded)
-        .with_context(|| format!("{}: not a study's study.json", first.join("study.json").display()))?;
-    // The study and a design file it ran are found where the first shard's manifest saw them.
-    let path = first.join(&manifests[0].main_input);
-    let samples_from = match &design.given {
-        Some(g) => Some(
-            manifests[0]
-                .inputs
-                .iter()
-                .find(|i| i.sha256 == g.sha256)
-                .map(|i| first.join(&i.path))
-                .with_context(|| format!("{}: its design file is not among its inputs", first.display()))?,
-        ),
-        None => None,
-    };
-    let samples = if samples_from.is_some() { None } else { Some(design.samples) };
-    let study = Study::from_file(&path, &Overrides { samples, seed: Some(design.seed), samples_from })?;
-    let now = study
-        .inputs()
-        .iter()
-        .map(|p| Ok(talus::io::sha256_hex(&talus::io::read_bytes(p, "input")?)))
-        .collect::<anyhow::Result<Vec<String>>>()?;
-    for (dir, m) in shards.iter().zip(&manifests) {
-        if let Some(changed) = m.inputs.iter().find(|i| !now.contains(&i.sha256)) {
-            bail!("{}: its input {} has changed since the shard ran: rerun that shard", dir.display(), changed.path);
+    match jobs::study::study(&study, path, &folder(&out, resume, force)?, options)? {
+        jobs::study::StudyOutcome::Whole(summary) => {
+            print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
+            println!("wrote {}", out.display());
+        }
+        jobs::study::StudyOutcome::Shard(s) => {
+            let (k, n) = (s.shard.index, s.shard.count);
+            println!(
+                "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {:.2} s",
+                study.file.name,
+                s.first,
+                s.end,
+                s.total,
+                s.failed,
+                s.partial,
+                s.computed_now,
+                start.elapsed().as_secs_f64()
+            );
+            println!("wrote {}; join the {n} shards with `talus study merge DIR_1 … DIR_{n} --out DIR`", out.display());
         }
     }
-    let found = talus::studies::check_shards(&study, shards)?;
-    // The shards' files are inputs too: hashed in the manifest, and never in a folder --force empties.
-    let mut inputs = study.inputs();
-    inputs.extend(shards.iter().flat_map(|d| [d.join("samples.csv"), d.join(talus::studies::SHARD_FILE)]));
-    let job = open_job(out, "study", &path, inputs, reuse)?;
-    let summary = merge_shards(&study, &found, out, threads)?;
-    talus::export::study::write_study(out, &summary)?;
-    job.finish()?;
-    print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
-    println!("merged {} shards into {}", shards.len(), out.display());
     Ok(())
 }
 
-fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, reuse: Reuse) -> anyhow::Result<()> {
-    use talus::studies::batch::{atlas_files, run_batch};
-    let files = atlas_files(atlases)?;
+fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, force: bool) -> anyhow::Result<()> {
     let experiment = experiment.map(Experiment::from_file).transpose()?;
-    let mut inputs = files.clone();
-    inputs.extend(experiment.iter().flat_map(|e| e.inputs()));
-    let job = open_job(out, "batch", atlases, inputs, reuse)?;
-    let results = run_batch(&files, experiment.as_ref());
-    talus::export::batch::write_batch(out, &results, experiment.as_ref())?;
-    job.finish()?;
-    let failed: Vec<String> = results
-        .iter()
-        .filter_map(|r| r.outcome.as_ref().err().map(|e| format!("{}: {}", r.subject, e.chain())))
-        .collect();
-    let partial: Vec<String> = results
-        .iter()
-        .filter_map(|r| r.outcome.as_ref().ok().map(|run| (r, run.failures())))
-        .filter(|(_, f)| !f.is_empty())
-        .map(|(r, f)| format!("{}: load steps not accepted: {}", r.subject, f.join("; ")))
-        .collect();
-    println!(
-        "{} subjects, {} failed, {} partial; wrote {}",
-        results.len(),
-        failed.len(),
-        partial.len(),
-        out.join("batch.csv").display()
-    );
+    let outcome = jobs::batch::batch(atlases, experiment.as_ref(), &folder(out, false, force)?)?;
+    let (failed, partial) = (outcome.failed(), outcome.partial());
+    let table = out.join("batch.csv");
+    let subjects = outcome.subjects.len();
+    println!("{subjects} subjects, {} failed, {} partial; wrote {}", failed.len(), partial.len(), table.display());
     for f in failed.iter().chain(&partial) {
         println!("  {f}");
     }
@@ -886,33 +703,63 @@ fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, reuse: R
     Ok(())
 }
 
-fn identify_command(path: &Path, out: Option<PathBuf>, reuse: Reuse) -> anyhow::Result<()> {
+fn identify_command(path: &Path, out: Option<PathBuf>, force: bool) -> anyhow::Result<()> {
     let id = talus::identify::Identification::from_file(path)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(&id.file.name));
-    let job = open_job(&out, "identify", path, id.inputs(), reuse)?;
-    let (report, atlas) = talus::identify::identify(&id)?;
-    let toml = atlas.to_toml_string();
-    // An atlas is written only from a converged fit: identify.json keeps the last point's values.
-    if let Some(file) = &report.atlas_file {
-        write_atomic(&out.join(file), toml.as_bytes())?;
+    let outcome = jobs::identify::identify(&id, path, &folder(&out, false, force)?)?;
+    print!("{}", text::identify_report(&outcome.report));
+    let record = outcome.record.display();
+    match &outcome.atlas_path {
+        Some(atlas) => println!("wrote {} and {record}", atlas.display()),
+        None => println!("wrote {record}"),
     }
-    talus::io::write_json(&out.join("identify.json"), &report)?;
-    job.finish()?;
-    print!("{}", text::identify_report(&report));
-    match &report.atlas_file {
-        Some(file) => println!("wrote {} and {}", out.join(file).display(), out.join("identify.json").display()),
-        None => println!("wrote {}", out.join("identify.json").display()),
+    if let Some(copy) = &outcome.copy {
+        println!("copied the identified atlas to {} (write_atlas)", copy.display());
     }
-    if let Some(copy) = &report.copied_to {
-        write_atomic(Path::new(copy), toml.as_bytes())?;
-        println!("copied the identified atlas to {copy} (write_atlas)");
-    }
-    if !report.termination.converged {
+    let termination = &outcome.report.termination;
+    if !termination.converged {
         bail!(
-            "the identification did not converge ({}): no atlas written; {} holds the values of its last point",
-            report.termination.text,
-            out.join("identify.json").display(),
+            "the identification did not converge ({}): no atlas written; {record} holds the values of its last point",
+            termination.text,
         );
     }
     Ok(())
+}
+
+/// The terminal's progress bar of a study (only on a terminal).
+mod bar {
+    use std::io::IsTerminal;
+
+    /// A bar drawn on standard error, hidden when that is not a terminal.
+    #[derive(Default)]
+    pub struct Bar(std::sync::OnceLock<indicatif::ProgressBar>);
+
+    impl talus::io::progress::Progress for Bar {
+        fn start(&self, total: usize, done: usize) {
+            let bar = if std::io::stderr().is_terminal() {
+                let b = indicatif::ProgressBar::new(total as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}")
+                        .expect("valid template"),
+                );
+                b.set_position(done as u64);
+                b
+            } else {
+                indicatif::ProgressBar::hidden()
+            };
+            let _ = self.0.set(bar);
+        }
+
+        fn advance(&self, items: usize) {
+            if let Some(b) = self.0.get() {
+                b.inc(items as u64);
+            }
+        }
+
+        fn finish(&self) {
+            if let Some(b) = self.0.get() {
+                b.finish_and_clear();
+            }
+        }
+    }
 }

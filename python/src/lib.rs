@@ -4,7 +4,7 @@
 
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -16,20 +16,22 @@ use pyo3::types::{PyList, PyString, PyTuple};
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law as fit_law_rs, TensileData};
 use talus::calibration::{calibrate, Calibration as RsCalibration, CalibrationSettings};
-use talus::error::Error;
+use talus::error::{Action, Error};
 use talus::experiment::{run_experiment as run_experiment_rs, summary, Experiment};
-use talus::export::{jobs, tables, text};
+use talus::export::{tables, text};
 use talus::geometry::atlas::Atlas as RsAtlas;
 use talus::geometry::parameter::ParameterPath;
 use talus::geometry::pattern::all_parameters;
 use talus::io::job::Reuse;
+use talus::io::progress::{Cancel, Progress};
 use talus::io::table::{Table, Values};
+use talus::jobs::{self, Folder};
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{angle_sweep_at, decimal_steps, sweep_loads, SweepSpec};
-use talus::studies::{Overrides, RunOptions, Study};
+use talus::studies::{Overrides, Shard, Study};
 use talus::targets::Targets;
 
 /// A library error as the Python exception of its kind (`talus.InvalidValueError`…), carrying
@@ -44,7 +46,22 @@ fn build_exception(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     while let Error::Within { source, .. } = inner {
         inner = source;
     }
+    let mut hint = String::new();
     let (class, fields): (&str, [Option<String>; 5]) = match inner {
+        Error::Argument { job, option, value, reason } => (
+            "InvalidValueError",
+            [
+                Some(format!("talus.{}", job.replace('-', "_"))),
+                Some("argument".into()),
+                Some(option.to_string()),
+                Some(value.clone()),
+                Some(reason.clone()),
+            ],
+        ),
+        Error::Folder { path, reason, actions } => {
+            hint = in_python_words(actions);
+            ("FileError", [Some(path.display().to_string()), None, None, None, Some(reason.clone())])
+        }
         Error::Invalid { path, entry, field, value, reason } => (
             "InvalidValueError",
             [
@@ -75,11 +92,31 @@ fn build_exception(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         _ => ("SolverError", [None, None, None, None, None]),
     };
     let errors = py.import("talus._errors")?;
-    let exception = errors.getattr(class)?.call1((e.chain(),))?;
+    let exception = errors.getattr(class)?.call1((format!("{}{hint}", e.chain()),))?;
     for (name, value) in ["path", "entry", "field", "value", "reason"].into_iter().zip(fields) {
         exception.setattr(name, value)?;
     }
     Ok(PyErr::from_value(exception))
+}
+
+/// What to do about a refused folder, in a Python caller's words (the keywords of the call).
+fn in_python_words(actions: &[Action]) -> String {
+    let words: Vec<&str> = actions
+        .iter()
+        .map(|a| match a {
+            Action::Elsewhere => "choose another out=",
+            Action::Force => "pass force=True to empty it",
+            Action::Resume => "pass resume=True to complete it",
+            Action::Restart => "pass resume=False to start anew",
+            Action::Move => "move that file out of the folder",
+            Action::Wait => "wait for that job",
+        })
+        .collect();
+    if words.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", words.join(", or "))
+    }
 }
 
 /// A value given to a Python function that the library cannot take.
@@ -88,7 +125,7 @@ fn invalid(function: &str, field: &str, value: String, reason: &str) -> PyErr {
 }
 
 /// A library error about a value that a Python keyword gave, named by that keyword: the
-/// library names it by the CLI's option or file column (`--threads`, `sigma_n[2]`, `to_nm`).
+/// library names a value given in memory by its column or field (`sigma_n[2]`, `to_nm`).
 /// `names` pairs the library's name with the keyword; other errors pass through.
 fn by_keyword<'a>(function: &'a str, names: &'a [(&str, &str)]) -> impl Fn(Error) -> PyErr + 'a {
     move |e| {
@@ -496,15 +533,11 @@ impl PyCalibration {
 
     /// Writes what `talus calibrate --out PATH` writes: PATH, and beside it the two tables.
     fn write(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        for file in jobs::calibration_files(&path).map_err(py_err)? {
-            if let Some(input) = talus::io::input_at(&file, &[&self.source]) {
-                return Err(py_err(Error::File {
-                    path: file.clone(),
-                    reason: format!("is the atlas this calibration read ({}); write elsewhere", input.display()),
-                }));
-            }
-        }
-        py.detach(|| jobs::write_calibration(&path, &self.atlas, &self.settings, &self.calibration)).map_err(py_err)?;
+        let files = jobs::calibrate::calibration_files(&path).map_err(py_err)?;
+        let outputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+        jobs::refuse_input_as_output(&outputs, &[&self.source]).map_err(py_err)?;
+        py.detach(|| jobs::calibrate::write_calibration(&path, &self.atlas, &self.settings, &self.calibration))
+            .map_err(py_err)?;
         Ok(())
     }
 }
@@ -572,11 +605,20 @@ fn steps<'py>(py: Python<'py>, start: f64, stop: f64, num: usize) -> PyResult<Bo
     Ok(PyArray1::from_vec(py, decimal_steps(start, stop, num)))
 }
 
-/// Runs an experiment file; with `out`, writes the folder `talus run` writes. Returns the
-/// summary's JSON, per simulation its table's columns, per calibration its fits' and targets'
-/// columns, the load steps not accepted and the warnings.
+/// The folder of a job called from Python: `out`, as `resume` and `force` ask; the manifest
+/// records the call.
+fn folder(function: &'static str, out: &Path, main: &Path, resume: bool, force: bool) -> PyResult<Folder> {
+    let reuse = Reuse::asked(function, resume, force).map_err(py_err)?;
+    let command = vec![format!("(python) talus.{function}"), main.display().to_string()];
+    Ok(Folder::new(out).with_reuse(reuse).with_command(command))
+}
+
+/// Runs an experiment file (with `atlas`, on that atlas instead of the file's); with `out`,
+/// writes the folder `talus run` writes. Returns the summary's JSON, per simulation its
+/// table's columns, per calibration its fits' and targets' columns, the load steps not
+/// accepted and the warnings.
 #[pyfunction]
-#[pyo3(signature = (path, out, figures, force))]
+#[pyo3(signature = (path, out, figures, force, atlas=None))]
 #[allow(clippy::type_complexity)]
 fn run_experiment<'py>(
     py: Python<'py>,
@@ -584,15 +626,28 @@ fn run_experiment<'py>(
     out: Option<PathBuf>,
     figures: bool,
     force: bool,
+    atlas: Option<&PyAtlas>,
 ) -> PyResult<(String, Bound<'py, PyList>, Bound<'py, PyList>, Vec<String>, Vec<String>)> {
+    let mut experiment = py.detach(|| Experiment::from_file(&path)).map_err(py_err)?;
+    if let Some(a) = atlas {
+        if out.is_some() {
+            return Err(invalid(
+                "run_experiment",
+                "atlas",
+                a.atlas.meta.name.clone(),
+                "an atlas in memory runs without out= (a folder's manifest names the files it read): \
+                 write it with Atlas.to_toml and name it in the experiment to keep a folder",
+            ));
+        }
+        experiment.calibration_settings().validate(&a.atlas, &a.source).map_err(py_err)?;
+        experiment = Experiment { atlas: a.atlas.clone(), atlas_path: a.source.clone(), ..experiment };
+    }
+    let folder = out.as_deref().map(|o| folder("run_experiment", o, &path, false, force)).transpose()?;
     let (result, summary, warnings) = py
         .detach(|| -> talus::Result<_> {
-            let experiment = Experiment::from_file(&path)?;
-            match &out {
-                Some(out) => {
-                    let reuse = if force { Reuse::Force } else { Reuse::Replace };
-                    let command = vec!["(python) talus.run_experiment".into(), path.display().to_string()];
-                    let run = jobs::run_into(&experiment, &path, out, figures, reuse, command)?;
+            match &folder {
+                Some(folder) => {
+                    let run = jobs::run::run(&experiment, &path, folder, figures)?;
                     Ok((run.result, run.summary, run.warnings))
                 }
                 None => {
@@ -618,10 +673,83 @@ fn run_experiment<'py>(
     Ok((json, sims, calibrations, failures, warnings))
 }
 
-/// Runs (or resumes) a study file into `out`, as `talus study` does; returns the summary's
-/// JSON. Ctrl-C stops it after the samples being evaluated (they are kept: resume continues).
+/// A study's progress as two counters, which the waiting Python thread reads and hands to its
+/// callback: the study's own thread never takes the GIL.
+#[derive(Default)]
+struct Counter {
+    total: std::sync::atomic::AtomicUsize,
+    done: std::sync::atomic::AtomicUsize,
+}
+
+impl Progress for Counter {
+    fn start(&self, total: usize, done: usize) {
+        self.total.store(total, Ordering::Relaxed);
+        self.done.store(done, Ordering::Relaxed);
+    }
+
+    fn advance(&self, items: usize) {
+        self.done.fetch_add(items, Ordering::Relaxed);
+    }
+}
+
+/// Runs `job` on a thread of its own while this one waits without the GIL, hands `progress`
+/// (done, total) to `callback` when it moves, and looks for Ctrl-C ten times a second (Python's
+/// signal handlers run only on the main thread, with the GIL): Ctrl-C raises `cancel` and waits
+/// for the job to stop after the work in flight.
+fn run_watched<T: Send + 'static>(
+    py: Python<'_>,
+    cancel: &Cancel,
+    progress: &Counter,
+    callback: Option<&Bound<'_, PyAny>>,
+    job: impl FnOnce() -> talus::Result<T> + Send + 'static,
+) -> PyResult<T> {
+    let (sender, receiver) = std::sync::mpsc::channel();
+    // A Mutex makes the receiver shareable with the GIL-free closures below.
+    let receiver = std::sync::Mutex::new(receiver);
+    let wait = |timeout: Duration| receiver.lock().expect("only this thread locks it").recv_timeout(timeout);
+    let worker = std::thread::spawn(move || {
+        let _ = sender.send(job());
+    });
+    let mut shown = (usize::MAX, usize::MAX);
+    let outcome = loop {
+        let now = (progress.done.load(Ordering::Relaxed), progress.total.load(Ordering::Relaxed));
+        if let Some(f) = callback.filter(|_| now != shown && now.1 > 0) {
+            f.call1(now)?;
+            shown = now;
+        }
+        match py.detach(|| wait(Duration::from_millis(100))) {
+            Ok(outcome) => break outcome,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                if let Err(interrupt) = py.check_signals() {
+                    cancel.raise();
+                    let finished = py.detach(|| wait(Duration::MAX));
+                    let _ = worker.join();
+                    return Err(match finished {
+                        Ok(Err(e @ Error::Interrupted { .. })) => PyKeyboardInterrupt::new_err(e.chain()),
+                        _ => interrupt,
+                    });
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(py_err(Error::numerical("talus", "the job's thread ended without a result")))
+            }
+        }
+    };
+    let _ = worker.join();
+    if let Some(f) = callback {
+        let now = (progress.done.load(Ordering::Relaxed), progress.total.load(Ordering::Relaxed));
+        if now != shown && now.1 > 0 {
+            f.call1(now)?;
+        }
+    }
+    outcome.map_err(py_err)
+}
+
+/// Runs (or resumes) a study file into `out`, as `talus study` does, whole or as shard
+/// `shard` = (k, n); returns `("whole", summary JSON)` or `("shard", the shard's JSON)`.
+/// Ctrl-C stops it after the samples being evaluated (they are kept: resume continues).
 #[pyfunction]
-#[pyo3(signature = (path, out, samples, seed, threads, resume, force))]
+#[pyo3(signature = (path, out, samples, seed, threads, resume, force, shard, samples_from, export_salib, progress))]
 #[allow(clippy::too_many_arguments)]
 fn study(
     py: Python<'_>,
@@ -632,50 +760,164 @@ fn study(
     threads: Option<usize>,
     resume: bool,
     force: bool,
-) -> PyResult<String> {
-    if resume && force {
-        return Err(invalid("study", "resume", "True".into(), "resume and force exclude each other"));
-    }
-    let study = Study::from_file(&path, &Overrides { samples, seed, samples_from: None }).map_err(py_err)?;
-    let cancel = Arc::new(AtomicBool::new(false));
-    let options = RunOptions { out: out.clone(), threads, resume, progress: false, cancel: Some(cancel.clone()) };
-    let reuse = match (resume, force) {
-        (true, _) => Reuse::Resume,
-        (_, true) => Reuse::Force,
-        _ => Reuse::Replace,
+    shard: Option<(usize, usize)>,
+    samples_from: Option<PathBuf>,
+    export_salib: bool,
+    progress: Option<Bound<'_, PyAny>>,
+) -> PyResult<(String, String)> {
+    let shard = shard
+        .map(|(index, count)| {
+            Shard::new(index, count).map_err(|reason| invalid("study", "shard", format!("({index}, {count})"), &reason))
+        })
+        .transpose()?;
+    let folder = folder("study", &out, &path, resume, force)?;
+    let study = py.detach(|| Study::from_file(&path, &Overrides { samples, seed, samples_from })).map_err(py_err)?;
+    let counter = Arc::new(Counter::default());
+    let cancel = Cancel::new();
+    let options = jobs::study::StudyOptions {
+        threads,
+        shard,
+        export_salib,
+        progress: Some(counter.clone()),
+        cancel: Some(cancel.clone()),
     };
-    let command = vec!["(python) talus.study".into(), path.display().to_string()];
-    let (sender, receiver) = std::sync::mpsc::channel();
-    // A Mutex makes the receiver shareable with the GIL-free closures below.
-    let receiver = std::sync::Mutex::new(receiver);
-    let wait = |timeout: Duration| receiver.lock().expect("only this thread locks it").recv_timeout(timeout);
-    let worker = std::thread::spawn(move || {
-        let _ = sender.send(jobs::study_into(&study, &path, &options, reuse, command, false));
-    });
-    // The study runs on its own thread; this one waits without the GIL and looks for Ctrl-C
-    // (Python's signal handlers run only on the main thread, with the GIL) ten times a second.
-    let outcome = loop {
-        match py.detach(|| wait(Duration::from_millis(100))) {
-            Ok(outcome) => break outcome,
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                if let Err(interrupt) = py.check_signals() {
-                    cancel.store(true, Ordering::Relaxed);
-                    let finished = py.detach(|| wait(Duration::MAX));
-                    let _ = worker.join();
-                    return Err(match finished {
-                        Ok(Err(e @ Error::Interrupted { .. })) => PyKeyboardInterrupt::new_err(e.chain()),
-                        _ => interrupt,
-                    });
-                }
-            }
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                return Err(py_err(Error::numerical("talus.study", "the study's thread ended without a result")))
-            }
+    let outcome = run_watched(py, &cancel, &counter, progress.as_ref(), move || {
+        jobs::study::study(&study, &path, &folder, &options)
+    })?;
+    Ok(match outcome {
+        jobs::study::StudyOutcome::Whole(summary) => {
+            ("whole".into(), serde_json::to_string(&summary).expect("a summary serialises"))
         }
-    };
-    let _ = worker.join();
-    let summary = outcome.map_err(by_keyword("study", &[("--threads", "threads")]))?;
+        jobs::study::StudyOutcome::Shard(s) => {
+            ("shard".into(), serde_json::to_string(&s).expect("a summary serialises"))
+        }
+    })
+}
+
+/// Merges the folders of every shard of one study into `out`, as `talus study merge` does;
+/// returns the whole study's summary JSON.
+#[pyfunction]
+#[pyo3(signature = (shards, out, threads, force))]
+fn merge_shards(
+    py: Python<'_>,
+    shards: Vec<PathBuf>,
+    out: PathBuf,
+    threads: Option<usize>,
+    force: bool,
+) -> PyResult<String> {
+    let main = shards.first().cloned().unwrap_or_default();
+    let folder = folder("merge_shards", &out, &main, false, force)?;
+    let (_, summary) = py.detach(|| jobs::study::merge(&shards, &folder, threads)).map_err(py_err)?;
     Ok(serde_json::to_string(&summary).expect("a summary serialises"))
+}
+
+/// Identifies attachment geometry as `talus identify` does, into `out`; returns identify.json's
+/// text, the atlas at the last point, and where the identified atlas was written (None from a
+/// fit that did not converge) and copied.
+#[pyfunction]
+#[pyo3(signature = (path, out, force))]
+fn identify(
+    py: Python<'_>,
+    path: PathBuf,
+    out: PathBuf,
+    force: bool,
+) -> PyResult<(String, PyAtlas, Option<PathBuf>, Option<PathBuf>)> {
+    let folder = folder("identify", &out, &path, false, force)?;
+    let outcome = py
+        .detach(|| {
+            let id = talus::identify::Identification::from_file(&path)?;
+            jobs::identify::identify(&id, &path, &folder)
+        })
+        .map_err(py_err)?;
+    let json = serde_json::to_string(&outcome.report).expect("a report serialises");
+    let source = outcome.atlas_path.clone().unwrap_or_else(|| outcome.record.clone());
+    Ok((json, PyAtlas { atlas: outcome.atlas, source }, outcome.atlas_path, outcome.copy))
+}
+
+/// Calibrates (and sweeps, per `experiment`) every atlas of a folder or glob into `out`, as
+/// `talus batch` does; returns batch.csv's header and rows (text, as the CSV has them), the
+/// failed subjects and the partial ones.
+#[pyfunction]
+#[pyo3(signature = (atlases, experiment, out, force))]
+#[allow(clippy::type_complexity)]
+fn batch(
+    py: Python<'_>,
+    atlases: PathBuf,
+    experiment: Option<PathBuf>,
+    out: PathBuf,
+    force: bool,
+) -> PyResult<(Vec<String>, Vec<Vec<String>>, Vec<String>, Vec<String>)> {
+    let folder = folder("batch", &out, &atlases, false, force)?;
+    py.detach(|| {
+        let experiment = experiment.as_deref().map(Experiment::from_file).transpose()?;
+        let outcome = jobs::batch::batch(&atlases, experiment.as_ref(), &folder)?;
+        let (header, rows) = talus::studies::batch::table(&outcome.subjects, experiment.as_ref());
+        Ok((header, rows, outcome.failed(), outcome.partial()))
+    })
+    .map_err(py_err)
+}
+
+/// Exports a fitted.json (or every fitted model of a run's folder) as OpenSim models, as
+/// `talus export-osim` does; returns (source, planar model, 3D model) per export.
+#[pyfunction]
+#[pyo3(signature = (source, out))]
+fn export_osim(py: Python<'_>, source: PathBuf, out: Option<PathBuf>) -> PyResult<Vec<(PathBuf, PathBuf, PathBuf)>> {
+    let exported = py.detach(|| jobs::osim::export_osim(&source, out.as_deref())).map_err(py_err)?;
+    Ok(exported.into_iter().map(|e| (e.source, e.planar, e.spatial)).collect())
+}
+
+/// Reads an atlas from an OpenSim model and writes it to `out`, as `talus import-osim` does;
+/// returns the atlas, the law its elements carry (if one) and the reader's notes.
+#[pyfunction]
+#[pyo3(signature = (model, out, ligaments, tfs_bodies, tcs_bodies, stiffness, side))]
+#[allow(clippy::too_many_arguments)]
+fn import_osim(
+    py: Python<'_>,
+    model: PathBuf,
+    out: PathBuf,
+    ligaments: Option<Vec<String>>,
+    tfs_bodies: Vec<String>,
+    tcs_bodies: Vec<String>,
+    stiffness: Option<[f64; 2]>,
+    side: String,
+) -> PyResult<(PyAtlas, Option<String>, Vec<String>)> {
+    let options = talus::geometry::osim::ImportOptions { ligaments, tfs_bodies, tcs_bodies, stiffness, side };
+    let imported = py.detach(|| jobs::osim::import_osim(&model, &out, &options)).map_err(py_err)?;
+    Ok((PyAtlas { atlas: imported.atlas, source: out }, imported.law.map(String::from), imported.notes))
+}
+
+/// Redraws the figures and report.md of a run's folder, with `measured` beside the model, as
+/// `talus plot` does; returns (stem, paper figure, caption) per figure.
+#[pyfunction]
+#[pyo3(signature = (results, measured, simulation))]
+fn plot(
+    py: Python<'_>,
+    results: PathBuf,
+    measured: Option<PathBuf>,
+    simulation: Option<String>,
+) -> PyResult<Vec<(String, String, String)>> {
+    let figures =
+        py.detach(|| jobs::plot::plot(&results, measured.as_deref(), simulation.as_deref())).map_err(py_err)?;
+    Ok(figures.into_iter().map(|f| (f.stem, f.paper, f.caption)).collect())
+}
+
+/// Certifies the least-squares solver (`nist` or `mgh`), as `talus selftest` does; returns the
+/// table's text and the runs that missed their thresholds.
+#[pyfunction]
+#[pyo3(signature = (suite, dir))]
+fn selftest(py: Python<'_>, suite: &str, dir: Option<PathBuf>) -> PyResult<(String, Vec<String>)> {
+    match suite {
+        "nist" => {
+            let outcome = py.detach(|| jobs::selftest::nist(dir.as_deref())).map_err(py_err)?;
+            Ok((talus::certify::nist_table(&outcome.rows), outcome.failed()))
+        }
+        "mgh" => {
+            let rows = py.detach(jobs::selftest::mgh).map_err(py_err)?;
+            let failed = rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect();
+            Ok((talus::certify::mgh_table(&rows), failed))
+        }
+        other => Err(invalid("selftest", "suite", format!("{other:?}"), "must be one of nist, mgh")),
+    }
 }
 
 /// Fits a ligament law to tensile-test points; returns the report's JSON (as `talus fit-law
@@ -715,7 +957,7 @@ fn fit_law(
     }
     let report = py
         .detach(|| fit_law_rs(&data, law, start, &settings, absolute_sigma))
-        .map_err(by_keyword("fit_law", &[("--start", "start"), ("force_n", "force"), ("sigma_n", "sigma")]))?;
+        .map_err(by_keyword("fit_law", &[("force_n", "force"), ("sigma_n", "sigma")]))?;
     let text = text::law_fit_report(name, &report, data.sigma.is_some(), absolute_sigma);
     Ok((serde_json::to_string(&report).expect("a report serialises"), text))
 }
@@ -744,6 +986,13 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(study, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_shards, m)?)?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(batch, m)?)?;
+    m.add_function(wrap_pyfunction!(export_osim, m)?)?;
+    m.add_function(wrap_pyfunction!(import_osim, m)?)?;
+    m.add_function(wrap_pyfunction!(plot, m)?)?;
+    m.add_function(wrap_pyfunction!(selftest, m)?)?;
     m.add_function(wrap_pyfunction!(fit_law, m)?)?;
     m.add_function(wrap_pyfunction!(law_force, m)?)?;
     Ok(())

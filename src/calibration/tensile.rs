@@ -216,10 +216,9 @@ pub fn fit_law(
 ) -> Result<LawFitReport> {
     let warnings = data.check(Path::new(&data.name))?;
     if let Some(s) = start.filter(|s| !s.iter().all(|v| v.is_finite() && *v > 0.0)) {
-        return Err(Error::invalid(
-            "command line",
+        return Err(Error::argument(
             "fit-law",
-            "--start",
+            "start",
             format!("{},{}", s[0], s[1]),
             "A and B must be finite and > 0 (the fit keeps them positive)",
         ));

@@ -100,13 +100,7 @@ impl Measured {
         let names: Vec<&str> = summary.simulations.iter().map(|s| s.name.as_str()).collect();
         if let Some(r) = requested {
             return names.iter().find(|n| **n == r).map(|n| n.to_string()).ok_or_else(|| {
-                Error::invalid(
-                    "command line",
-                    "--simulation",
-                    "simulation",
-                    r.into(),
-                    &format!("one of {}", names.join(", ")),
-                )
+                Error::argument("plot", "simulation", r, format!("must be one of {}", names.join(", ")))
             });
         }
         let held = |s: &crate::experiment::summary::SimulationSummary| {
@@ -130,7 +124,10 @@ impl Measured {
                     "m_ext_nm",
                     "range",
                     format!("{lo} .. {hi} N*m"),
-                    &format!("no simulation's loads reach it ({}): name one with --simulation", names.join(", ")),
+                    &format!(
+                        "no simulation's loads reach it ({}): name the simulation to compare with",
+                        names.join(", ")
+                    ),
                 ))
             }
         }

@@ -5,7 +5,6 @@ pub mod batch;
 pub mod figures;
 #[cfg(feature = "plots")]
 pub mod glyphs;
-pub mod jobs;
 pub mod layouts;
 pub mod measured;
 pub mod osim;
@@ -104,6 +103,6 @@ pub fn plot(dir: &Path, _simulation: Option<&str>) -> Result<Vec<report::FigureF
         "figures",
         "features",
         "no `plots`".into(),
-        "figures need talus built with the `plots` feature (on by default); run with --no-figures",
+        "figures need talus built with the `plots` feature (on by default); run without figures",
     ))
 }

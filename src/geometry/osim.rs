@@ -293,7 +293,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
                     "attachments",
                     &format!("{ba}, {bb}"),
                     &format!(
-                        "a {what} joins a TFS body ({:?}) and a TCS body ({:?}): name them with --tfs-bodies and --tcs-bodies",
+                        "a {what} joins a TFS body ({:?}) and a TCS body ({:?}): name them among the TFS bodies (tfs_bodies) and TCS bodies (tcs_bodies)",
                         options.tfs_bodies, options.tcs_bodies
                     ),
                 ));
@@ -389,7 +389,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
         }
         let [a_lit, b_lit] = match (params, options.stiffness) {
             (_, Some(given)) => {
-                notes.push(format!("{name}: A = {}, B = {} from --stiffness", given[0], given[1]));
+                notes.push(format!("{name}: A = {}, B = {} as given (stiffness)", given[0], given[1]));
                 given
             }
             (Some(p), None) => p,
@@ -398,7 +398,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
                     &entry,
                     "stiffness",
                     "none",
-                    "the element carries no talus law (Funk or literal expression, Blankevoort1991Ligament): give --stiffness A,B",
+                    "the element carries no talus law (Funk or literal expression, Blankevoort1991Ligament): give the literature A, B (stiffness)",
                 ))
             }
         };

@@ -9,7 +9,7 @@ use std::path::{Component, Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Action, Error, Result};
 use crate::io::stamp::{Layout, TALUS_VERSION};
 use crate::io::write_json;
 
@@ -76,6 +76,21 @@ pub enum Reuse {
     Force,
 }
 
+impl Reuse {
+    /// What a caller's two switches ask of a job's folder: resume it, force it, or neither
+    /// (replace a previous run of the same job); both at once is refused.
+    pub fn asked(job: &'static str, resume: bool, force: bool) -> Result<Reuse> {
+        match (resume, force) {
+            (true, true) => {
+                Err(Error::argument(job, "resume", true, "resuming a run and forcing a new one exclude each other"))
+            }
+            (true, false) => Ok(Reuse::Resume),
+            (false, true) => Ok(Reuse::Force),
+            (false, false) => Ok(Reuse::Replace),
+        }
+    }
+}
+
 /// What a job is, for its manifest.
 #[derive(Clone, Debug)]
 pub struct JobSpec {
@@ -121,10 +136,8 @@ impl Job {
             if !h.path.starts_with("..") {
                 return Err(folder(
                     path,
-                    format!(
-                        "is an input of this job and lies inside its output folder {}: choose another --out",
-                        dir.display()
-                    ),
+                    format!("is an input of this job and lies inside its output folder {}", dir.display()),
+                    &[Action::Elsewhere],
                 ));
             }
         }
@@ -137,19 +150,15 @@ impl Job {
             (_, None) => {
                 return Err(folder(
                     dir,
-                    format!(
-                        "holds files that no talus job recorded (such as {}): choose another --out, or add --force to empty it",
-                        entries[0].display()
-                    ),
+                    format!("holds files that no talus job recorded (such as {})", entries[0].display()),
+                    &[Action::Elsewhere, Action::Force],
                 ))
             }
             (_, Some(m)) if !same => {
                 return Err(folder(
                     dir,
-                    format!(
-                        "holds the results of `talus {}` ({MANIFEST}): choose another --out, or add --force to replace them",
-                        m.command.join(" ")
-                    ),
+                    format!("holds the results of `talus {}` ({MANIFEST})", m.command.join(" ")),
+                    &[Action::Elsewhere, Action::Force],
                 ))
             }
             (Reuse::Resume, Some(m)) => {
@@ -157,10 +166,8 @@ impl Job {
                     if let Some(other) = entries.iter().find(|p| !m.outputs.iter().any(|o| o.path == portable(p))) {
                         return Err(folder(
                             &dir.join(other),
-                            format!(
-                                "was not written by `talus {}`, whose run this folder holds: move it before resuming",
-                                m.command.join(" ")
-                            ),
+                            format!("was not written by `talus {}`, whose run this folder holds", m.command.join(" ")),
+                            &[Action::Move],
                         ));
                     }
                 }
@@ -171,18 +178,17 @@ impl Job {
                             return Err(folder(
                                 path,
                                 format!(
-                                    "changed since the run in {} started (SHA-256 in its {MANIFEST}): run without --resume to start anew",
+                                    "changed since the run in {} started (SHA-256 in its {MANIFEST})",
                                     dir.display()
                                 ),
+                                &[Action::Restart],
                             ))
                         }
                         None => {
                             return Err(folder(
                                 path,
-                                format!(
-                                    "was not an input of the run in {} ({MANIFEST}): run without --resume to start anew",
-                                    dir.display()
-                                ),
+                                format!("was not an input of the run in {} ({MANIFEST})", dir.display()),
+                                &[Action::Restart],
                             ))
                         }
                     }
@@ -191,10 +197,8 @@ impl Job {
             (Reuse::Replace, Some(m)) if !m.finished && spec.resumable => {
                 return Err(folder(
                     dir,
-                    format!(
-                        "holds an interrupted run of `talus {}`: add --resume to complete it, or --force to start anew",
-                        m.command.join(" ")
-                    ),
+                    format!("holds an interrupted run of `talus {}`", m.command.join(" ")),
+                    &[Action::Resume, Action::Force],
                 ))
             }
             (Reuse::Replace, Some(m)) => replace(dir, m, &entries)?,
@@ -224,6 +228,7 @@ impl Job {
             folder(
                 dir,
                 format!("has no {MANIFEST}: it is not a folder that `talus {kind}` wrote (or it predates manifests)"),
+                &[],
             )
         })?;
         if manifest.job != kind || !manifest.finished {
@@ -234,12 +239,13 @@ impl Job {
                     if manifest.finished { "a" } else { "an interrupted" },
                     manifest.command.join(" ")
                 ),
+                &[],
             ));
         }
         for out in manifest.outputs.iter().filter(|o| !redrawn.iter().any(|r| o.path.starts_with(r))) {
             let path = dir.join(&out.path);
             let now = FileHash::of(&path, &canonical).map_err(|_| {
-                folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")))
+                folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")), &[])
             })?;
             if now.sha256 != out.sha256 {
                 return Err(folder(
@@ -250,6 +256,7 @@ impl Job {
                         out.bytes,
                         now.bytes
                     ),
+                    &[],
                 ));
             }
         }
@@ -312,8 +319,8 @@ impl Drop for Job {
     }
 }
 
-fn folder(path: &Path, reason: String) -> Error {
-    Error::File { path: path.to_path_buf(), reason }
+fn folder(path: &Path, reason: String, actions: &'static [Action]) -> Error {
+    Error::Folder { path: path.to_path_buf(), reason, actions }
 }
 
 fn canonical(path: &Path) -> Result<PathBuf> {
@@ -325,7 +332,7 @@ fn canonical(path: &Path) -> Result<PathBuf> {
 fn lock(dir: &Path) -> Result<(File, PathBuf)> {
     if let Ok(m) = std::fs::metadata(dir) {
         if !m.is_dir() {
-            return Err(folder(dir, "is not a folder: --out names the folder a job writes into".into()));
+            return Err(folder(dir, "is not a folder: a job writes into a folder".into(), &[Action::Elsewhere]));
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
@@ -337,10 +344,7 @@ fn lock(dir: &Path) -> Result<(File, PathBuf)> {
                 .ok()
                 .flatten()
                 .map_or(String::new(), |m| format!(" (`talus {}`)", m.command.join(" ")));
-            return Err(folder(
-                dir,
-                format!("is in use by another talus job{by}: wait for it, or choose another --out"),
-            ));
+            return Err(folder(dir, format!("is in use by another talus job{by}"), &[Action::Wait, Action::Elsewhere]));
         }
         Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(dir, "cannot lock folder", e)),
     }
@@ -361,10 +365,8 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     let path = dir.join(MANIFEST);
     match std::fs::read_to_string(&path) {
         Ok(text) => {
-            let m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Parse {
-                path: path.clone(),
-                format: "job manifest JSON",
-                message: format!("{e} (add --force to empty the folder)"),
+            let m: Manifest = serde_json::from_str(&text).map_err(|e| {
+                folder(&path, format!("malformed job manifest JSON: {e}"), &[Action::Elsewhere, Action::Force])
             })?;
             let stamp =
                 crate::io::stamp::Stamp { schema_version: m.schema_version, talus_version: m.talus_version.clone() };
@@ -479,15 +481,17 @@ fn replace(dir: &Path, previous: &Manifest, entries: &[PathBuf]) -> Result<()> {
         return Err(if previous.recorded {
             folder(
                 &dir.join(other),
-                format!("was not written by `talus {command}`, whose results this folder holds: move it, or add --force to empty the folder"),
+                format!("was not written by `talus {command}`, whose results this folder holds"),
+                &[Action::Move, Action::Force],
             )
         } else {
             folder(
                 dir,
                 format!(
-                    "holds an interrupted run of `talus {command}` that could not record its files (such as {}): add --force to start anew",
+                    "holds an interrupted run of `talus {command}` that could not record its files (such as {})",
                     other.display()
                 ),
+                &[Action::Force],
             )
         });
     }
@@ -505,10 +509,10 @@ fn empty(dir: &Path, canonical: &Path) -> Result<()> {
         .and_then(|c| std::fs::canonicalize(c).ok())
         .is_some_and(|c| c.starts_with(canonical))
     {
-        return Err(folder(dir, "holds the current folder: --force will not empty it".into()));
+        return Err(folder(dir, "holds the current folder, which is never emptied".into(), &[Action::Elsewhere]));
     }
     if dir.join(".git").exists() {
-        return Err(folder(dir, "holds a .git repository: --force will not empty it".into()));
+        return Err(folder(dir, "holds a .git repository, which is never emptied".into(), &[Action::Elsewhere]));
     }
     let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list folder", e))?;
     for entry in listing {
@@ -540,6 +544,14 @@ fn remove_empty_folders(root: &Path, dir: &Path) -> Result<()> {
 mod tests {
     use super::*;
     use crate::io::write_atomic;
+
+    /// What the refusal offers the caller.
+    fn actions(e: &Error) -> &'static [Action] {
+        match e {
+            Error::Folder { actions, .. } => actions,
+            other => panic!("not a folder refusal: {other}"),
+        }
+    }
 
     /// A temporary folder with an input `name` and the output folder `out` (not yet created).
     fn fixture(name: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
@@ -578,8 +590,10 @@ mod tests {
         assert_eq!(m.outputs[0].path, "sub/x.csv");
         assert_eq!(m.inputs[0].path, "../a.toml");
         // Another job is refused; the same job replaces exactly its files.
-        let other = Job::open(&out, &spec("run", &b, false), Reuse::Replace).unwrap_err().to_string();
-        assert!(other.contains("holds the results of `talus run") && other.contains("--force"), "{other}");
+        let other = Job::open(&out, &spec("run", &b, false), Reuse::Replace).unwrap_err();
+        assert_eq!(actions(&other), [Action::Elsewhere, Action::Force]);
+        let other = other.to_string();
+        assert!(other.contains("holds the results of `talus run") && !other.contains("--"), "{other}");
         let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         assert!(!out.join("sub").exists());
         drop(again);
@@ -603,12 +617,14 @@ mod tests {
     fn resume_refuses_a_changed_input_and_replace_an_interrupted_run() {
         let (_tmp, a, out) = fixture("study.toml");
         drop(Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap());
-        let e = Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap_err().to_string();
-        assert!(e.contains("interrupted") && e.contains("--resume"), "{e}");
+        let e = Job::open(&out, &spec("study", &a, true), Reuse::Replace).unwrap_err();
+        assert_eq!(actions(&e), [Action::Resume, Action::Force]);
+        assert!(e.to_string().contains("interrupted"), "{e}");
         drop(Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap());
         std::fs::write(&a, "seed = 2").unwrap();
-        let e = Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap_err().to_string();
-        assert!(e.contains("study.toml: changed since the run"), "{e}");
+        let e = Job::open(&out, &spec("study", &a, true), Reuse::Resume).unwrap_err();
+        assert_eq!(actions(&e), [Action::Restart]);
+        assert!(e.to_string().contains("study.toml: changed since the run"), "{e}");
     }
 
     #[test]
@@ -626,8 +642,10 @@ mod tests {
         write_atomic(&out.join("sim2.csv"), b"2").unwrap();
         drop(again);
         std::fs::write(out.join(MANIFEST), start).unwrap();
-        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
-        assert!(e.contains("interrupted run") && e.contains("sim2.csv") && e.contains("--force"), "{e}");
+        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err();
+        assert_eq!(actions(&e), [Action::Force]);
+        let e = e.to_string();
+        assert!(e.contains("interrupted run") && e.contains("sim2.csv"), "{e}");
         assert!(out.join("sim2.csv").exists());
     }
 

@@ -2,6 +2,7 @@
 //! folder of a job. A leaf: it imports nothing of talus but the error type.
 
 pub mod job;
+pub mod progress;
 pub mod stamp;
 pub mod table;
 

@@ -13,12 +13,13 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Action, Error, Result};
 use crate::experiment::output::Output;
 use crate::experiment::perturbed::{perturbed_outputs, perturbed_run, Evaluated};
 use crate::experiment::sensitivity::output_jacobian;
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
+use crate::io::progress::{Cancel, Progress, Silent};
 use crate::io::read_toml;
 use crate::io::stamp::{Layout, Stamp};
 use crate::io::{csv_line, write_atomic, write_json};
@@ -120,7 +121,7 @@ pub struct Study {
     pub design: Design,
 }
 
-/// Command-line overrides of a study.
+/// Overrides of what a study file says: its samples, its seed, or a design given whole.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
     /// Samples, overriding the file.
@@ -207,7 +208,12 @@ impl Study {
         let mut warnings = Vec::new();
         if let Some(from) = &overrides.samples_from {
             if overrides.samples.is_some() {
-                return Err(bad("samples", samples.to_string(), "--samples and --samples-from exclude each other"));
+                return Err(Error::argument(
+                    "study",
+                    "samples",
+                    samples,
+                    "a sample count and a given design (samples_from) exclude each other",
+                ));
             }
             let (given, rows) = given_design(from, &design)?;
             design.samples = match file.method {
@@ -388,11 +394,11 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Complete an interrupted run in `out`.
     pub resume: bool,
-    /// Show a progress bar on a terminal.
-    pub progress: bool,
-    /// Set by another thread (a Python caller's Ctrl-C) to stop the run after the samples being
-    /// evaluated: they are written, and the run returns [`Error::Interrupted`], resumable.
-    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Told of the samples as they finish (a terminal bar, tqdm).
+    pub progress: Option<std::sync::Arc<dyn Progress>>,
+    /// Raised by another thread (Ctrl-C) to stop the run after the samples being evaluated:
+    /// they are written, and the run returns [`Error::Interrupted`], resumable.
+    pub cancel: Option<Cancel>,
 }
 
 impl RunOptions {
@@ -400,12 +406,11 @@ impl RunOptions {
     pub fn validate(&self) -> Result<()> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         match self.threads {
-            Some(t) if t == 0 || t > THREADS_PER_CORE * cores => Err(Error::invalid(
-                "command line",
+            Some(t) if t == 0 || t > THREADS_PER_CORE * cores => Err(Error::argument(
                 "study",
-                "--threads",
-                t.to_string(),
-                &format!(
+                "threads",
+                t,
+                format!(
                     "must be between 1 and {} ({THREADS_PER_CORE} per core of this machine)",
                     THREADS_PER_CORE * cores
                 ),
@@ -462,46 +467,6 @@ pub struct StudySummary {
     pub analysis: Analysis,
 }
 
-/// The terminal's progress bar of a study (feature `progress`, and only on a terminal).
-struct Progress {
-    #[cfg(feature = "progress")]
-    bar: indicatif::ProgressBar,
-}
-
-impl Progress {
-    #[cfg(feature = "progress")]
-    fn new(show: bool, total: usize, done: usize) -> Progress {
-        use std::io::IsTerminal;
-        let bar = if show && std::io::stderr().is_terminal() {
-            let b = indicatif::ProgressBar::new(total as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}")
-                    .expect("valid template"),
-            );
-            b.set_position(done as u64);
-            b
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
-        Progress { bar }
-    }
-
-    #[cfg(not(feature = "progress"))]
-    fn new(_show: bool, _total: usize, _done: usize) -> Progress {
-        Progress {}
-    }
-
-    fn advance(&self, _samples: usize) {
-        #[cfg(feature = "progress")]
-        self.bar.inc(_samples as u64);
-    }
-
-    fn finish(&self) {
-        #[cfg(feature = "progress")]
-        self.bar.finish_and_clear();
-    }
-}
-
 /// Samples evaluated in parallel between two flushes to disk.
 const CHUNK: usize = 512;
 
@@ -526,7 +491,11 @@ fn parse_samples(
     let head = csv_line(header);
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "study samples CSV", message };
     if !bytes.starts_with(&head) {
-        return Err(parse("its header does not match this study: remove the folder or run without --resume".into()));
+        return Err(Error::Folder {
+            path: path.to_path_buf(),
+            reason: "its header does not match this study".into(),
+            actions: &[Action::Restart],
+        });
     }
     let mut rows = Vec::new();
     let mut offset = head.len();
@@ -599,9 +568,19 @@ impl std::str::FromStr for Shard {
         let parsed = s
             .split_once('/')
             .and_then(|(k, n)| Some((k.trim().parse::<usize>().ok()?, n.trim().parse::<usize>().ok()?)));
-        match parsed {
-            Some((index, count)) if (1..=count).contains(&index) && count <= MAX_SHARDS => Ok(Shard { index, count }),
-            _ => Err(format!("`{s}` is not K/N with 1 <= K <= N <= {MAX_SHARDS} (shard K of N)")),
+        let not_a_shard = || format!("`{s}` is not K/N with 1 <= K <= N <= {MAX_SHARDS} (shard K of N)");
+        let (index, count) = parsed.ok_or_else(not_a_shard)?;
+        Shard::new(index, count).map_err(|_| not_a_shard())
+    }
+}
+
+impl Shard {
+    /// Shard `index` of `count`, or why there is no such shard.
+    pub fn new(index: usize, count: usize) -> std::result::Result<Shard, String> {
+        if (1..=count).contains(&index) && count <= MAX_SHARDS {
+            Ok(Shard { index, count })
+        } else {
+            Err(format!("shard {index} of {count}: need 1 <= k <= n <= {MAX_SHARDS}"))
         }
     }
 }
@@ -708,13 +687,11 @@ fn evaluate_range(
         let previous_shard =
             std::fs::read(&shard_path).ok().and_then(|b| serde_json::from_slice::<ShardSummary>(&b).ok());
         if previous != config || previous_shard.map(|p| p.shard) != shard {
-            return Err(Error::Invalid {
+            return Err(Error::Folder {
                 path: config_path,
-                entry: "study".into(),
-                field: "design".into(),
-                value: "changed".into(),
-                reason: "the study, its seed/samples, its shard or the talus version changed since this run started; run without --resume to start anew"
+                reason: "the study, its seed/samples, its shard or the talus version changed since this run started"
                     .into(),
+                actions: &[Action::Restart],
             });
         }
         let (rows, length) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
@@ -741,7 +718,8 @@ fn evaluate_range(
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| Error::solver("starting the thread pool", e))?;
-    let bar = Progress::new(opts.progress, range.len(), done);
+    let bar = opts.progress.clone().unwrap_or_else(|| std::sync::Arc::new(Silent));
+    bar.start(range.len(), done);
     let solver = EquilibriumSolver::new();
     let computed_now = range.len() - done;
     let mut start = range.start + done;
@@ -780,7 +758,8 @@ fn evaluate_range(
         }
         bar.advance(end - start);
         start = end;
-        if start < range.end && opts.cancel.as_ref().is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+        if start < range.end && opts.cancel.as_ref().is_some_and(Cancel::raised) {
+            bar.finish();
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
             return Err(Error::Interrupted { path: out.clone(), done: start - range.start, total: range.len() });
         }
@@ -858,12 +837,11 @@ pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSumma
     if count == 0 || indices != (1..=count).collect::<Vec<_>>() {
         let missing: Vec<String> =
             (1..=count).filter(|i| !indices.contains(i)).map(|i| format!("{i}/{count}")).collect();
-        return Err(Error::invalid(
-            "command line",
+        return Err(Error::argument(
             "study merge",
             "shards",
             format!("{} folder(s)", shards.len()),
-            &format!("need every shard of one split exactly once; missing {}", missing.join(", ")),
+            format!("need every shard of one split exactly once; missing {}", missing.join(", ")),
         ));
     }
     Ok(found)

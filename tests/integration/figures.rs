@@ -349,7 +349,9 @@ fn plot_overlays_measured_data_and_reports_its_rms_difference() {
     let o = plot(&["--measured", beyond.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !o.status.success() && err.contains("no simulation's loads reach it") && err.contains("--simulation"),
+        !o.status.success()
+            && err.contains("no simulation's loads reach it")
+            && err.contains("name the simulation to compare with"),
         "{err}"
     );
     // A malformed file is refused before it replaces the kept copy.

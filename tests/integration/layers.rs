@@ -16,6 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["experiment"],
     &["studies", "identify"],
     &["export"],
+    &["jobs"],
 ];
 
 fn rank(module: &str) -> Option<usize> {

@@ -13,6 +13,7 @@ mod corpus;
 mod cross_check;
 mod figures;
 mod identify;
+mod jobs;
 mod layers;
 mod mutations;
 mod osim;

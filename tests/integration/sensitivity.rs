@@ -232,7 +232,7 @@ fn a_local_study_agrees_with_a_one_at_a_time_study_of_small_steps() {
             out: dir.path().join(name),
             threads: Some(1),
             resume: false,
-            progress: false,
+            progress: None,
             cancel: None,
         };
         talus::studies::run_study(&study, &opts).unwrap()

@@ -1,9 +1,10 @@
 //! A study split into shards (`--shard K/N`) and merged (`talus study merge`) gives the files of
 //! one unsharded run byte for byte; a design given with `--samples-from` runs as given.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use crate::support::folder::hashes;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -13,24 +14,6 @@ fn talus(dir: &Path, args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_talus")).current_dir(dir).args(args).output().unwrap();
     assert!(out.status.success(), "talus {args:?}: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// SHA-256 of every file under `dir` but its manifest (which holds the command line).
-fn hashes(dir: &Path) -> BTreeMap<String, String> {
-    fn walk(base: &Path, dir: &Path, out: &mut BTreeMap<String, String>) {
-        for e in std::fs::read_dir(dir).unwrap() {
-            let path = e.unwrap().path();
-            if path.is_dir() {
-                walk(base, &path, out);
-            } else if path.file_name().unwrap() != "manifest.json" {
-                let name = path.strip_prefix(base).unwrap().display().to_string();
-                out.insert(name, talus::io::sha256_hex(&std::fs::read(&path).unwrap()));
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
 }
 
 /// A Sobol study with second order and a group (the two E of the cartilage as one factor), so

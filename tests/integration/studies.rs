@@ -26,7 +26,7 @@ fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies:
     let study = Study::from_file(path, &Overrides::default()).unwrap();
     let summary = run_study(
         &study,
-        &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: false, cancel: None },
+        &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: None, cancel: None },
     )
     .unwrap();
     talus::export::study::write_study(out, &summary).unwrap();
@@ -130,7 +130,7 @@ fn identical_files_for_one_and_two_threads_and_after_a_resume() {
     let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: None, samples_from: None }).unwrap();
     let e = run_study(
         &other,
-        &RunOptions { out: two.clone(), threads: Some(1), resume: true, progress: false, cancel: None },
+        &RunOptions { out: two.clone(), threads: Some(1), resume: true, progress: None, cancel: None },
     )
     .unwrap_err();
     assert!(e.to_string().contains("changed"), "{e}");
@@ -254,7 +254,7 @@ fn the_bundled_studies_run_with_few_failures() {
         .unwrap();
         let s = run_study(
             &study,
-            &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: false, cancel: None },
+            &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: None, cancel: None },
         )
         .unwrap();
         assert!(
@@ -310,14 +310,9 @@ fn sizes_from_user_numbers_are_refused_with_the_value() {
         .unwrap_err();
     assert!(e.to_string().contains("`bootstrap` = 0"), "{e}");
     let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None, samples_from: None }).unwrap();
-    let opts = RunOptions {
-        out: dir.path().join("out"),
-        threads: Some(100_000),
-        resume: false,
-        progress: false,
-        cancel: None,
-    };
+    let opts =
+        RunOptions { out: dir.path().join("out"), threads: Some(100_000), resume: false, progress: None, cancel: None };
     let e = run_study(&study, &opts).unwrap_err();
-    assert!(e.to_string().contains("`--threads` = 100000"), "{e}");
+    assert!(e.to_string().contains("`threads` = 100000"), "{e}");
     assert!(!dir.path().join("out").exists(), "nothing written");
 }

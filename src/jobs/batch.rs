@@ -1,0 +1,48 @@
+//! `talus batch`: every atlas of a folder or glob calibrated (and swept, per an experiment) in
+//! parallel, into one folder with a row per subject.
+
+use std::path::Path;
+
+use super::Folder;
+use crate::error::Result;
+use crate::experiment::Experiment;
+use crate::export::batch::write_batch;
+use crate::studies::batch::{atlas_files, run_batch, SubjectResult};
+
+/// Every subject's result, in file-name order.
+#[derive(Debug)]
+pub struct BatchOutcome {
+    /// One per atlas file; a failed subject holds its error.
+    pub subjects: Vec<SubjectResult>,
+}
+
+impl BatchOutcome {
+    /// The subjects that failed, each as `subject: error chain`.
+    pub fn failed(&self) -> Vec<String> {
+        let failed = self.subjects.iter().filter_map(|r| r.outcome.as_ref().err().map(|e| (r, e)));
+        failed.map(|(r, e)| format!("{}: {}", r.subject, e.chain())).collect()
+    }
+
+    /// The subjects with load steps not accepted, each as `subject: load steps not accepted: …`.
+    pub fn partial(&self) -> Vec<String> {
+        let runs = self.subjects.iter().filter_map(|r| r.outcome.as_ref().ok().map(|run| (r, run.failures())));
+        runs.filter(|(_, f)| !f.is_empty())
+            .map(|(r, f)| format!("{}: load steps not accepted: {}", r.subject, f.join("; ")))
+            .collect()
+    }
+}
+
+/// Calibrates every atlas that `atlases` names (a folder, or a glob such as
+/// `atlases/subject*.toml`), running `experiment`'s settings and simulations on each, into
+/// `folder` (batch.csv, and per subject its fitted.json and sweeps). A failing subject never
+/// stops the others.
+pub fn batch(atlases: &Path, experiment: Option<&Experiment>, folder: &Folder) -> Result<BatchOutcome> {
+    let files = atlas_files(atlases)?;
+    let mut inputs = files.clone();
+    inputs.extend(experiment.iter().flat_map(|e| e.inputs()));
+    let job = folder.open("batch", atlases, inputs)?;
+    let subjects = run_batch(&files, experiment);
+    write_batch(&folder.out, &subjects, experiment)?;
+    job.finish()?;
+    Ok(BatchOutcome { subjects })
+}

@@ -1,0 +1,28 @@
+//! `talus plot`: the figures and report.md of a run's folder redrawn from its files, with a
+//! user's measurements beside the model.
+
+use std::path::Path;
+
+use crate::error::Result;
+use crate::export::layouts;
+use crate::export::measured::{ligament_names, Measured, MEASURED_CSV};
+use crate::export::report::FigureFile;
+use crate::io::job::Job;
+
+/// Redraws the figures and report.md of the run folder `results`, after checking its files
+/// against its manifest. With `measured` (a CSV of measured loads), the measurements are
+/// validated, kept in the folder as measured.csv and drawn against `simulation` (default: the
+/// one whose load range holds the most of them).
+pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -> Result<Vec<FigureFile>> {
+    let job = Job::reopen(results, "run", &["figures/", "report.md", MEASURED_CSV], layouts::layout)?;
+    if let Some(file) = measured {
+        // Validated before it replaces the folder's copy.
+        let summary = crate::export::read_summary(results)?;
+        Measured::from_csv(file, &ligament_names(&summary))?.simulation(&summary, simulation)?;
+        let bytes = crate::io::read_bytes(file, "measurement CSV")?;
+        crate::io::write_atomic(&results.join(MEASURED_CSV), &bytes)?;
+    }
+    let figures = crate::export::plot(results, simulation)?;
+    job.finish()?;
+    Ok(figures)
+}
