@@ -59,9 +59,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         s if s.is_empty() => vec![f64::INFINITY, 4.0, 2.0, 1.0, 0.5],
         s => s,
     };
-    let experiment = Experiment::from_file(&root.join("experiments/paper.toml"))?;
-    let literature = Atlas::from_file(&root.join("atlas_geometry/borucka2019.toml"))?;
-    let bundled = Atlas::from_file(&root.join("atlas_geometry/borucka2019-identified.toml"))?;
+    let experiment = Experiment::from_file(root.join("experiments/paper.toml"))?;
+    let literature = Atlas::from_file(root.join("atlas_geometry/borucka2019.toml"))?;
+    let bundled = Atlas::from_file(root.join("atlas_geometry/borucka2019-identified.toml"))?;
     println!("| atlas | headline within 5 % | RMS over 22 | RMS shift [mm] | largest shift [mm] | on ±5 mm bound | CF 3D [mm] | ATF 3D [mm] | identification |");
     println!("|---|---|---|---|---|---|---|---|---|");
     println!("{}", row("literature (σ = 0)", &experiment, &literature, &literature, "")?);

@@ -12,11 +12,11 @@ use talus::geometry::atlas::Atlas;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let experiment = Experiment::from_file(&root.join("experiments/paper.toml"))?;
+    let experiment = Experiment::from_file(root.join("experiments/paper.toml"))?;
     println!("| atlas | moved | shift [mm] | slack length | (A, B) | PTT force [N] | PTT shortfall [mm] | Δθ vs #2 [deg] | max ΔF vs #2 [N] |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for file in ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml"] {
-        let atlas = Atlas::from_file(&root.join("atlas_geometry").join(file))?;
+        let atlas = Atlas::from_file(root.join("atlas_geometry").join(file))?;
         for r in sim3_readings(&experiment, &atlas, "sim2")? {
             println!(
                 "| {file} | PTT.{}.y | {:+} | {} | {} | {} | {:.2} | {:.1e} | {:.1e} |",

@@ -8,16 +8,17 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// A file could not be read or written.
-    #[error("{path}: {action}")]
+    /// A file could not be read or written. The operating system's reason is part of the
+    /// message (a leaf of the chain, not a separate cause): "nope.toml: cannot read: No such
+    /// file or directory (os error 2)".
+    #[error("{path}: {action}: {os}")]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// What was being attempted ("cannot read", "cannot create folder"…).
         action: &'static str,
-        /// The operating system's error.
-        #[source]
-        source: std::io::Error,
+        /// The operating system's error (its `kind()` says which).
+        os: std::io::Error,
     },
     /// A file is not valid TOML/JSON/CSV, or lacks a required key.
     #[error("{path}: malformed {format}: {message}")]
@@ -64,12 +65,14 @@ pub enum Error {
         actions: &'static [Action],
     },
     /// An option of a job (a keyword of the call, a command-line option) is out of its range.
-    #[error("{job}: `{option}` = {value}: {reason}")]
+    #[error("{job}: `{option}{}` = {value}: {reason}", index.map_or(String::new(), |i| format!("[{i}]")))]
     Argument {
         /// The job (`study`, `fit-law`, `plot`…).
         job: &'static str,
         /// The option, by its name in the library's option struct (`threads`, `samples_from`).
         option: &'static str,
+        /// Which element of a list the value is (`moments[3]`), if the option is a list.
+        index: Option<usize>,
         /// The value given.
         value: String,
         /// What an admissible value is.
@@ -159,7 +162,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 impl Error {
     /// Wraps an I/O failure with the path and what was being attempted.
     pub fn io(path: impl Into<PathBuf>, action: &'static str, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), action, source }
+        Error::Io { path: path.into(), action, os: source }
     }
 
     /// An inadmissible value in a file: which file, entry, field and value, and why.
@@ -169,7 +172,7 @@ impl Error {
 
     /// An option of `job` out of its range.
     pub fn argument(job: &'static str, option: &'static str, value: impl ToString, reason: impl Into<String>) -> Self {
-        Error::Argument { job, option, value: value.to_string(), reason: reason.into() }
+        Error::Argument { job, option, index: None, value: value.to_string(), reason: reason.into() }
     }
 
     /// The innermost error of a chain of [`Error::Within`]: the one that says what was wrong.

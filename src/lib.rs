@@ -34,25 +34,24 @@
 //! # A calibration and a sweep
 //!
 //! ```
-//! use talus::{calibrate, paper_angle_deg, sweep, Atlas, CalibrationSettings, EquilibriumSolver};
-//! use talus::{FittedModel, PlanarModel, SweepSpec};
+//! use talus::{Atlas, CalibrationSettings, FittedModel, PlanarModel, SweepSpec};
 //!
 //! # fn main() -> talus::Result<()> {
-//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/atlas_geometry/borucka2019.toml");
-//! let atlas = Atlas::from_file(std::path::Path::new(path))?;
-//! let settings = CalibrationSettings::default(); // Funk law, the paper's ±4 mm displacements
-//! let calibration = calibrate(&atlas, &settings)?;
-//! let fitted = FittedModel::new(&atlas, &settings, &calibration)?; // Err if a fit is unusable
-//! let model = PlanarModel::from_fitted(&fitted)?;
+//! let atlas = Atlas::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/atlas_geometry/borucka2019.toml"))?;
+//! // Funk law, the paper's ±4 mm displacements; Err if a fit cannot be used.
+//! let fitted = FittedModel::calibrated(&atlas, &CalibrationSettings::default())?;
 //! let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 }; // the paper's simulation #2
-//! let result = sweep(&model, &spec, &EquilibriumSolver::new())?;
-//! let last = result.points.last().expect("51 steps");
-//! assert!(last.accepted, "|ΣFx| + |ΣFy| + |ΣM| < 1e-10");
-//! let plantarflexion = paper_angle_deg(last.q[0]);
+//! let sweep = PlanarModel::from_fitted(&fitted)?.sweep(&spec)?;
+//! let last = sweep.points.last().expect("51 steps");
+//! // Accepted only when |ΣFx| + |ΣFy| + |ΣM| < 1e-10; None otherwise.
+//! let plantarflexion = last.theta_deg().expect("accepted");
 //! assert!((20.0..50.0).contains(&plantarflexion), "{plantarflexion} deg at +5 N·m");
 //! # Ok(())
 //! # }
 //! ```
+//!
+//! Every command of the `talus` binary is one function of [`jobs`], for a program that wants
+//! what the CLI writes: `jobs::run::run`, `jobs::study::study`, `jobs::identify::identify`…
 #![warn(missing_docs)]
 
 pub mod calibration;

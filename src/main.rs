@@ -19,7 +19,6 @@ use talus::io::job::Reuse;
 use talus::jobs::{self, Folder};
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
-use talus::statics::model::paper_angle_deg;
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
 
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
@@ -418,7 +417,9 @@ fn main() -> ExitCode {
 /// An error as the command line names things: a job's option by its flag.
 fn in_cli_words(e: &(dyn std::error::Error + 'static)) -> String {
     match e.downcast_ref::<Error>() {
-        Some(Error::Argument { option, value, reason, .. }) => format!("{} {value}: {reason}", flag(option)),
+        Some(Error::Argument { option, index: None, value, reason, .. }) => {
+            format!("{} {value}: {reason}", flag(option))
+        }
         _ => e.to_string(),
     }
 }
@@ -578,9 +579,9 @@ fn sweep_command(path: &Path, loading: &Loading, out: Option<&Path>) -> anyhow::
     };
     match out {
         Some(file) => {
-            let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p {
-                Some(p) if p.accepted => format!("theta {:.2} deg at {} N*m", paper_angle_deg(p.q[0]), p.m_ext_nm),
-                Some(p) => format!("not accepted at {} {unit}", p.prescribed),
+            let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p.map(|p| (p, p.theta_deg())) {
+                Some((p, Some(theta))) => format!("theta {theta:.2} deg at {} N*m", p.m_ext_nm),
+                Some((p, None)) => format!("not accepted at {} {unit}", p.prescribed),
                 None => String::new(),
             };
             eprintln!("wrote {}: {}; {}", file.display(), end(result.points.first()), end(result.points.last()));

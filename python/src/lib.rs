@@ -48,12 +48,12 @@ fn build_exception(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
     }
     let mut hint = String::new();
     let (class, fields): (&str, [Option<String>; 5]) = match inner {
-        Error::Argument { job, option, value, reason } => (
+        Error::Argument { job, option, index, value, reason } => (
             "InvalidValueError",
             [
                 Some(format!("talus.{}", job.replace('-', "_"))),
                 Some("argument".into()),
-                Some(option.to_string()),
+                Some(format!("{option}{}", index.map_or(String::new(), |i| format!("[{i}]")))),
                 Some(value.clone()),
                 Some(reason.clone()),
             ],
@@ -79,8 +79,8 @@ fn build_exception(py: Python<'_>, e: &Error) -> PyResult<PyErr> {
         Error::Parse { path, message, .. } => {
             ("ParseError", [Some(path.display().to_string()), None, None, None, Some(message.clone())])
         }
-        Error::Io { path, action, .. } => {
-            ("FileError", [Some(path.display().to_string()), None, None, None, Some(action.to_string())])
+        Error::Io { path, action, os } => {
+            ("FileError", [Some(path.display().to_string()), None, None, None, Some(format!("{action}: {os}"))])
         }
         Error::File { path, reason } => {
             ("FileError", [Some(path.display().to_string()), None, None, None, Some(reason.clone())])

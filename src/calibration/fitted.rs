@@ -41,6 +41,12 @@ pub struct FittedModel {
 }
 
 impl FittedModel {
+    /// Calibrates `atlas` with `settings` (3D targets, then Eq. 10 per ligament) and keeps the
+    /// result: the one call from an atlas to a model that statics can solve.
+    pub fn calibrated(atlas: &Atlas, settings: &CalibrationSettings) -> Result<FittedModel> {
+        FittedModel::new(atlas, settings, &super::calibrate(atlas, settings)?)
+    }
+
     /// Bundles a calibration with its atlas and settings; Err naming the first ligament whose
     /// fit cannot be used (not converged, non-physical), so a fitted model is always usable.
     pub fn new(atlas: &Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> Result<FittedModel> {
@@ -64,7 +70,8 @@ impl FittedModel {
     }
 
     /// Reads fitted.json and checks its version, its atlas and that every ligament is fitted.
-    pub fn from_file(path: &Path) -> Result<FittedModel> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<FittedModel> {
+        let path = path.as_ref();
         let text = crate::io::read_text(path, "fitted-model JSON")?;
         let model: FittedModel = serde_json::from_str(&text).map_err(|e| Error::Parse {
             path: path.to_path_buf(),

@@ -326,7 +326,7 @@ mod tests {
     #[test]
     fn settings_that_do_not_fit_the_atlas_are_an_error_not_a_panic() {
         let atlas =
-            Atlas::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml")).unwrap();
+            Atlas::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml")).unwrap();
         let tie: Tie = toml::from_str("parameter = \"B\"\nligaments = [\"XYZ\", \"ABC\"]").unwrap();
         let settings = CalibrationSettings { tied: vec![tie], ..CalibrationSettings::default() };
         let e = calibrate(&atlas, &settings).unwrap_err().to_string();

@@ -94,7 +94,8 @@ impl TensileData {
     /// positive strain, a constant force or strain), else the warnings (negative forces,
     /// tension at no strain, strains that look like percent). `source` names the data in errors.
     pub fn check(&self, source: &Path) -> Result<Vec<String>> {
-        let refuse = |field: &str, value: String, reason: &str| Error::invalid(source, "data", field, value, reason);
+        let refuse =
+            |field: &str, value: String, reason: &str| Error::invalid(source, "tensile data", field, value, reason);
         let range =
             |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)));
         let (f_lo, f_hi) = range(&self.force);
@@ -103,7 +104,7 @@ impl TensileData {
             return Err(refuse(
                 "strain",
                 format!("{} values", self.strain.len()),
-                "strain, force_n and sigma_n need one value per row",
+                "the strains, forces and sigmas need one value per point",
             ));
         }
         // The column and row of the first bad value (rows count from 0 after the header).

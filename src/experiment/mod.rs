@@ -253,7 +253,8 @@ pub fn taken_file_name<'a>(name: &str, mut simulations: impl Iterator<Item = &'a
 
 impl Experiment {
     /// Reads an experiment and its atlas; every simulation's sweep and modifications are checked.
-    pub fn from_file(path: &Path) -> Result<Experiment> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Experiment> {
+        let path = path.as_ref();
         let file: ExperimentFile = read_toml(path, "experiment TOML")?;
         let atlas_path = normalize(&path.parent().unwrap_or(Path::new(".")).join(&file.atlas));
         let atlas = Atlas::from_file(&atlas_path)?;

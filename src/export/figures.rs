@@ -614,7 +614,7 @@ impl Drawn<'_> {
 /// The fitted model of a calibration label in a results folder.
 fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
     let name = if label == "base" { "fitted.json".to_string() } else { format!("{label}_fitted.json") };
-    FittedModel::from_file(&dir.join(name))
+    FittedModel::from_file(dir.join(name))
 }
 
 /// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.

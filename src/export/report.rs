@@ -229,7 +229,7 @@ fn paper_table(md: &mut String, summary: &Summary) {
             footnotes.push(match ptt {
                 Some(0.0) => "(a) In #3, PTT is slack at every plantarflexion load, so moving its TFS attachment \
                     changes nothing there: #3's plantarflexion equilibria are #2's, and the contact force cannot drop. \
-                    No nearby reading of the change engages PTT there (`tests/sim3.rs` tries the shift in the TFS or \
+                    No nearby reading of the change engages PTT there (`tests/integration/sim3.rs` tries the shift in the TFS or \
                     the TCS, ±1 mm, the slack length recomputed or kept, (A, B) refitted or kept; \
                     `cargo run --release --example sim3_readings` prints what each gives)."
                     .to_string(),
@@ -300,7 +300,7 @@ pub fn write_report(
         }
     }
     // Where this run's atlas comes from, in its own words (the paper's geometry is unpublished).
-    let fitted = FittedModel::from_file(&dir.join("fitted.json")).ok();
+    let fitted = FittedModel::from_file(dir.join("fitted.json")).ok();
     let source = fitted
         .as_ref()
         .map(|f| format!("`{}`: {}", f.atlas.meta.name, f.atlas.meta.source))

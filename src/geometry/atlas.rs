@@ -180,7 +180,8 @@ impl ContactSpec {
 
 impl Atlas {
     /// Reads and validates an atlas file.
-    pub fn from_file(path: &Path) -> Result<Atlas> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Atlas> {
+        let path = path.as_ref();
         let text = crate::io::read_text(path, "atlas TOML")?;
         Atlas::from_toml_str(&text, path)
     }

@@ -468,7 +468,8 @@ impl Identification {
     }
 
     /// Reads and checks an identification file.
-    pub fn from_file(path: &Path) -> Result<Identification> {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Identification> {
+        let path = path.as_ref();
         let file: IdentifyFile = read_toml(path, "identification TOML")?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let bad =
@@ -488,7 +489,7 @@ impl Identification {
         if !(file.profile_span.is_finite() && file.profile_span > 0.0) {
             return Err(bad("profile_span", file.profile_span.to_string(), "must be finite and > 0"));
         }
-        let mut experiment = Experiment::from_file(&dir.join(&file.experiment))?;
+        let mut experiment = Experiment::from_file(dir.join(&file.experiment))?;
         if let Some(atlas) = &file.atlas {
             let atlas_path = dir.join(atlas);
             experiment.atlas = Atlas::from_file(&atlas_path)?;

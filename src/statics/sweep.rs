@@ -53,7 +53,7 @@ impl SweepSpec {
             return Err(bad("steps", self.steps.to_string(), "must be between 2 and 1000000"));
         }
         if self.from_nm >= self.to_nm {
-            return Err(bad("to_nm", self.to_nm.to_string(), "must exceed from_nm"));
+            return Err(bad("to_nm", self.to_nm.to_string(), "must exceed the first load (from_nm)"));
         }
         Ok(())
     }
@@ -96,7 +96,7 @@ impl AngleSweepSpec {
             return Err(bad("steps", self.steps as f64, "must be between 2 and 1000000"));
         }
         if self.from_deg >= self.to_deg {
-            return Err(bad("to_deg", self.to_deg, "must exceed from_deg"));
+            return Err(bad("to_deg", self.to_deg, "must exceed the first angle (from_deg)"));
         }
         Ok(())
     }
@@ -164,7 +164,20 @@ pub struct SweepPoint {
     pub equilibria: Option<u32>,
 }
 
+impl PlanarModel {
+    /// The moment sweep `spec` with the default solver (see [`sweep`]).
+    pub fn sweep(&self, spec: &SweepSpec) -> Result<Sweep> {
+        sweep(self, spec, &EquilibriumSolver::new())
+    }
+}
+
 impl SweepPoint {
+    /// The angle in degrees in the paper's sense (plantarflexion positive; a negative rotation
+    /// about z), or None where the load was not accepted (`q` is then no result).
+    pub fn theta_deg(&self) -> Option<f64> {
+        self.accepted.then(|| super::model::paper_angle_deg(self.q[0]))
+    }
+
     /// Stability of an accepted equilibrium under a constant moment.
     pub fn stability(&self) -> Option<Stability> {
         self.stiffness.as_ref().map(Stability::of)
@@ -360,23 +373,19 @@ pub const MAX_STEPS: usize = 1_000_000;
 
 /// Checks a list of prescribed values: 1 to [`MAX_STEPS`] of them, each finite and at most
 /// `limit` in magnitude; errors name the list (`field`) and the index of the first bad value.
-fn validate_list(values: &[f64], field: &str, limit: f64, unit: &str) -> Result<()> {
-    let bad = |f: String, value: String, reason: String| Error::Invalid {
-        path: "sweep".into(),
-        entry: "sweep".into(),
-        field: f,
-        value,
-        reason,
-    };
+fn validate_list(values: &[f64], field: &'static str, limit: f64, unit: &str) -> Result<()> {
     if values.is_empty() || values.len() > MAX_STEPS {
-        return Err(bad(field.into(), format!("{} values", values.len()), format!("a sweep takes 1 to {MAX_STEPS}")));
+        let reason = format!("a sweep takes 1 to {MAX_STEPS}");
+        return Err(Error::argument("sweep", field, format!("{} values", values.len()), reason));
     }
     match values.iter().position(|v| !(v.is_finite() && v.abs() <= limit)) {
-        Some(i) => Err(bad(
-            format!("{field}[{i}]"),
-            format!("{:?}", values[i]),
-            format!("must be finite and within -{limit} .. {limit} {unit}"),
-        )),
+        Some(i) => Err(Error::Argument {
+            job: "sweep",
+            option: field,
+            index: Some(i),
+            value: format!("{:?}", values[i]),
+            reason: format!("must be finite and within -{limit} .. {limit} {unit}"),
+        }),
         None => Ok(()),
     }
 }

@@ -135,7 +135,8 @@ pub struct Overrides {
 
 impl Study {
     /// Reads a study, its experiment and atlas, and checks patterns, outputs and settings.
-    pub fn from_file(path: &Path, overrides: &Overrides) -> Result<Study> {
+    pub fn from_file(path: impl AsRef<Path>, overrides: &Overrides) -> Result<Study> {
+        let path = path.as_ref();
         let file: StudyFile = read_toml(path, "study TOML")?;
         let bad = |field: &str, value: String, reason: &str| Error::Invalid {
             path: path.to_path_buf(),
@@ -147,7 +148,7 @@ impl Study {
         if file.name.trim().is_empty() || file.name.contains(['/', '\\']) {
             return Err(bad("name", format!("{:?}", file.name), "needs a name usable as a folder"));
         }
-        let experiment = Experiment::from_file(&path.parent().unwrap_or(Path::new(".")).join(&file.experiment))?;
+        let experiment = Experiment::from_file(path.parent().unwrap_or(Path::new(".")).join(&file.experiment))?;
         let groups: Vec<String> = file.parameters.iter().map(|g| g.pattern.clone()).collect();
         if groups.is_empty() {
             return Err(bad("parameter", "[]".into(), "at least one [[parameter]] is required"));

@@ -137,7 +137,7 @@ mod tests {
     #[test]
     fn a_spatial_cable_pulls_with_the_targets_sagittal_force() {
         let atlas =
-            Atlas::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml"))
+            Atlas::from_file(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml"))
                 .unwrap();
         let mut checked = 0;
         for spec in &atlas.ligaments {

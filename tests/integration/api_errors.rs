@@ -47,7 +47,7 @@ impl Rng {
 }
 
 fn atlas() -> Atlas {
-    Atlas::from_file(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml")).unwrap()
+    Atlas::from_file(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019.toml")).unwrap()
 }
 
 /// One case: what it calls, whether it was made invalid, and the outcome (Ok = true).

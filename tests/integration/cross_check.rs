@@ -41,7 +41,7 @@ fn same_minima_as_the_minpack_port_on_nist() {
 
 #[test]
 fn same_ligament_fits_as_the_minpack_port() {
-    let atlas = Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap();
+    let atlas = Atlas::from_file(root().join("atlas_geometry/borucka2019.toml")).unwrap();
     // LM on (A, B) as lmder runs it, and LM on B with A projected out (the default).
     for separable in [false, true] {
         for (fit, problem, start) in lm_crate::ligament_problems(&atlas, separable) {

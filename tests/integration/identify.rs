@@ -19,7 +19,7 @@ fn truth(outputs: &[&str]) -> Vec<f64> {
 
 /// The outputs with PTT's TFS attachment moved `shift` mm in y.
 fn truth_at(outputs: &[&str], shift: f64) -> Vec<f64> {
-    let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/study_base.toml")).unwrap();
     let outs: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
     perturbed_outputs(&experiment, &["PTT.tfs.y".parse().unwrap()], &[shift], &outs, &EquilibriumSolver::new())
         .unwrap()
@@ -45,7 +45,7 @@ fn scalar_identification(dir: &Path) -> (Identification, Vec<f64>) {
     let values = truth(&SCALARS);
     let body: String =
         SCALARS.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
-    (Identification::from_file(&write(dir, &body)).unwrap(), values)
+    (Identification::from_file(write(dir, &body)).unwrap(), values)
 }
 
 #[test]
@@ -110,7 +110,7 @@ fn recovers_a_known_shift_from_a_moment_angle_curve() {
         csv.push_str(&format!("{m},{t}\n"));
     }
     std::fs::write(dir.path().join("curve.csv"), csv).unwrap();
-    let id = Identification::from_file(&write(
+    let id = Identification::from_file(write(
         dir.path(),
         "[[curve]]\nfile = \"curve.csv\"\nsimulation = \"sim2\"\nscale = 0.1\n",
     ))
@@ -124,13 +124,13 @@ fn recovers_a_known_shift_from_a_moment_angle_curve() {
 fn a_target_the_parameters_cannot_move_is_undetermined_and_bad_files_are_named() {
     let dir = tempfile::tempdir().unwrap();
     // PTT's TFS y does not touch ATF's frontal angle: the sensitivity is zero.
-    let id = Identification::from_file(&write(dir.path(), "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
+    let id = Identification::from_file(write(dir.path(), "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
         .unwrap();
     let (report, _) = identify(&id).unwrap();
     assert!(!report.identifiability.undetermined.is_empty(), "{:?}", report.identifiability);
     assert_eq!(report.parameters[0].posterior_sd, None, "nothing determines it");
     // With a prior, the prior alone determines it: the posterior sd is the prior's σ.
-    let id = Identification::from_file(&write(
+    let id = Identification::from_file(write(
         dir.path(),
         "prior_sigma = 0.7\n[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n",
     ))
@@ -139,11 +139,11 @@ fn a_target_the_parameters_cannot_move_is_undetermined_and_bad_files_are_named()
     let sd = report.parameters[0].posterior_sd.expect("the prior determines it");
     assert!((sd - 0.7).abs() < 1e-6, "{sd}");
     let e =
-        Identification::from_file(&write(dir.path(), "[[target]]\noutput = \"sim7.dorsiflexion_deg\"\nvalue = 3.0\n"))
+        Identification::from_file(write(dir.path(), "[[target]]\noutput = \"sim7.dorsiflexion_deg\"\nvalue = 3.0\n"))
             .err()
             .unwrap();
     assert!(e.to_string().contains("target[0]") && e.to_string().contains("sim7"), "{e}");
-    let e = Identification::from_file(&write(dir.path(), "")).err().unwrap();
+    let e = Identification::from_file(write(dir.path(), "")).err().unwrap();
     assert!(e.to_string().contains("at least one"), "{e}");
 }
 
@@ -163,7 +163,7 @@ fn a_profile_of_one_parameter_is_its_objective_and_needs_a_posterior() {
         path
     };
     let body = format!("prior_sigma = 0.5\n[[target]]\noutput = \"{}\"\nvalue = {value}\n", names[0]);
-    let id = Identification::from_file(&with("profiles = 1\nprofile_points = 4\nprofile_span = 2.0\n", &body)).unwrap();
+    let id = Identification::from_file(with("profiles = 1\nprofile_points = 4\nprofile_span = 2.0\n", &body)).unwrap();
     let (report, _) = identify(&id).unwrap();
     let shift = report.parameters[0].shift;
     let sd = report.parameters[0].posterior_sd.unwrap();
@@ -179,7 +179,7 @@ fn a_profile_of_one_parameter_is_its_objective_and_needs_a_posterior() {
         assert!((p.laplace - (report.objective_end + 0.5 * (p.t / sd).powi(2))).abs() < 1e-12);
     }
     let e =
-        Identification::from_file(&with("profiles = 1\n", "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
+        Identification::from_file(with("profiles = 1\n", "[[target]]\noutput = \"frontal_angle.ATF\"\nvalue = 3.0\n"))
             .and_then(|id| identify(&id).map(|_| ()))
             .unwrap_err();
     assert!(e.to_string().contains("profiles"), "{e}");
@@ -192,7 +192,7 @@ fn a_profile_of_one_parameter_is_its_objective_and_needs_a_posterior() {
 fn a_binding_constraint_holds_and_bad_ranges_are_named() {
     let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
     let values = truth(&names);
-    let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/study_base.toml")).unwrap();
     let ptt = &experiment.atlas.ligaments[experiment.atlas.ligament_index("PTT").unwrap()];
     // PTT.tfs.y moves the TFS end along y: the length at a shift of 0.4 mm, by hand.
     let d = [ptt.tcs[0] - ptt.tfs[0], ptt.tcs[1] - ptt.tfs[1] - 0.4, ptt.tcs[2] - ptt.tfs[2]];
@@ -203,21 +203,21 @@ fn a_binding_constraint_holds_and_bad_ranges_are_named() {
     let mut body: String =
         names.iter().zip(&values).map(|(n, v)| format!("[[target]]\noutput = \"{n}\"\nvalue = {v}\n")).collect();
     body.push_str(&format!("[[constraint]]\noutput = \"length_3d.PTT\"\nmin = {min}\nmax = {max}\nweight = 1e4\n"));
-    let id = Identification::from_file(&write(dir.path(), &body)).unwrap();
+    let id = Identification::from_file(write(dir.path(), &body)).unwrap();
     let (report, _) = identify(&id).unwrap();
     let [c] = report.constraints.as_slice() else { panic!("{:?}", report.constraints) };
     assert!(c.satisfied || (c.identified - at_04).abs() < 1e-4, "{c:?}");
     assert!((c.identified - at_04).abs() < 1e-3, "binds at {at_04}: {c:?}");
     let shift = report.parameters[0].shift;
     assert!((shift - 0.4).abs() < 1e-2, "shift {shift}, not the unconstrained 0.8");
-    let e = Identification::from_file(&write(
+    let e = Identification::from_file(write(
         dir.path(),
         "[[target]]\noutput = \"sim2.dorsiflexion_deg\"\nvalue = 20.0\n[[constraint]]\noutput = \"length_3d.PTT\"\n",
     ))
     .err()
     .unwrap();
     assert!(e.to_string().contains("constraint[0]") && e.to_string().contains("min"), "{e}");
-    let e = Identification::from_file(&write(
+    let e = Identification::from_file(write(
         dir.path(),
         "[[target]]\noutput = \"sim2.dorsiflexion_deg\"\nvalue = 20.0\n[[constraint]]\noutput = \"length_3d.XYZ\"\nmax = 3.0\n",
     ))

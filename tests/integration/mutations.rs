@@ -164,7 +164,7 @@ proptest! {
     fn atlas(edits in prop::collection::vec(edit(), 1..4), literature in any::<bool>()) {
         let src = if literature { "atlas_geometry/borucka2019.toml" } else { "atlas_geometry/borucka2019-identified.toml" };
         let bytes = apply(bundled(src), &edits);
-        if let Ok(a) = with_file("atlas.toml", &bytes, Atlas::from_file) {
+        if let Ok(a) = with_file("atlas.toml", &bytes, |p| Atlas::from_file(p)) {
             prop_assert!(finite_atlas(&a), "accepted a non-finite atlas");
         }
     }
@@ -173,7 +173,7 @@ proptest! {
     fn experiment(edits in prop::collection::vec(edit(), 1..4), which in 0usize..3) {
         let src = ["experiments/paper.toml", "experiments/angle_sim2.toml", "experiments/study_base.toml"][which];
         let bytes = apply(bundled(src), &edits);
-        if let Ok(e) = with_file("experiment.toml", &bytes, Experiment::from_file) {
+        if let Ok(e) = with_file("experiment.toml", &bytes, |p| Experiment::from_file(p)) {
             prop_assert!(finite_atlas(&e.atlas));
             prop_assert!(e.file.simulations.iter().all(|s| s.steps >= 2));
         }
@@ -192,14 +192,14 @@ proptest! {
     #[test]
     fn identification(edits in prop::collection::vec(edit(), 1..4)) {
         let bytes = apply(bundled("experiments/identify_paper.toml"), &edits);
-        let _ = with_file("identify.toml", &bytes, Identification::from_file);
+        let _ = with_file("identify.toml", &bytes, |p| Identification::from_file(p));
     }
 
     #[test]
     fn fitted_model(edits in prop::collection::vec(edit(), 1..4), sim3 in any::<bool>()) {
         let src = if sim3 { "results/paper/sim3_fitted.json" } else { "results/paper/fitted.json" };
         let bytes = apply(bundled(src), &edits);
-        if let Ok(f) = with_file("fitted.json", &bytes, FittedModel::from_file) {
+        if let Ok(f) = with_file("fitted.json", &bytes, |p| FittedModel::from_file(p)) {
             prop_assert!(finite_atlas(&f.atlas));
             prop_assert!(f.ligaments.iter().all(|l| l.a.is_finite() && l.b.is_finite()));
             prop_assert!(talus::PlanarModel::from_fitted(&f).is_ok() || f.ligaments.len() != f.atlas.ligaments.len());

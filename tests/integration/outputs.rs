@@ -26,7 +26,7 @@ fn values(experiment: &Experiment, outputs: &[&str]) -> Vec<f64> {
 
 #[test]
 fn values_at_a_moment_are_the_states_at_its_step_or_between_two() {
-    let experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let sim2 = result.simulations.iter().find(|s| s.spec.name == "sim2").unwrap();
     let step = |m: f64| sim2.sweep.points.iter().find(|p| (p.m_ext_nm - m).abs() < 1e-12).unwrap();
@@ -67,7 +67,7 @@ fn values_at_a_moment_are_the_states_at_its_step_or_between_two() {
 
 #[test]
 fn under_angle_control_the_moment_at_a_prescribed_angle_is_its_reaction() {
-    let experiment = Experiment::from_file(&root().join("experiments/angle_sim2.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/angle_sim2.toml")).unwrap();
     let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let points = &result.simulations[0].sweep.points;
     let p10 = points.iter().find(|p| p.prescribed == 10.0).unwrap();
@@ -79,8 +79,8 @@ fn under_angle_control_the_moment_at_a_prescribed_angle_is_its_reaction() {
 
 #[test]
 fn what_the_experiment_lacks_is_an_error_at_load_time() {
-    let experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
-    let angle = Experiment::from_file(&root().join("experiments/angle_sim2.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
+    let angle = Experiment::from_file(root().join("experiments/angle_sim2.toml")).unwrap();
     for (output, on, says) in [
         ("sim2.force_n_at.2.XYZ", &experiment, "no ligament `XYZ`"),
         ("sim9.strain_at.2.ATT", &experiment, "no simulation `sim9`"),
@@ -126,7 +126,7 @@ fn fit_outputs_read_the_base_calibration_whatever_the_simulation_order() {
     std::fs::write(&path, reordered).unwrap();
     let reordered = Experiment::from_file(&path).unwrap();
     assert_eq!(reordered.file.simulations[0].name, "sim3");
-    let paper = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let paper = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     let (a, b) = (values(&reordered, &["fit.PTT.A", "fit.PTT.B"]), values(&paper, &["fit.PTT.A", "fit.PTT.B"]));
     assert_eq!(a, b);
     let sim3_fit = run_experiment(&reordered, &EquilibriumSolver::new()).unwrap().calibrations[0]

@@ -16,7 +16,7 @@ fn root() -> PathBuf {
 }
 
 fn bundled() -> Atlas {
-    Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap()
+    Atlas::from_file(root().join("atlas_geometry/borucka2019.toml")).unwrap()
 }
 
 fn calibrated_sweep(atlas: &Atlas, spec: &SweepSpec) -> (PlanarModel, Sweep) {
@@ -212,7 +212,7 @@ fn fitted_json_round_trips_with_its_report() {
 
 #[test]
 fn an_experiment_reuses_unchanged_fits_and_gets_the_same_calibration() {
-    let experiment = talus::experiment::Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let experiment = talus::experiment::Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     let result = talus::experiment::run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let sim3 = &experiment.file.simulations[2];
     let modified = experiment.modified_atlas(sim3).unwrap();

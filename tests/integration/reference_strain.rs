@@ -23,7 +23,7 @@ fn root() -> PathBuf {
 }
 
 fn literature() -> Atlas {
-    Atlas::from_file(&root().join("atlas_geometry/borucka2019.toml")).unwrap()
+    Atlas::from_file(root().join("atlas_geometry/borucka2019.toml")).unwrap()
 }
 
 /// The literature atlas with ε₀ = 0.03·(k − 2.5) on ligament k: pre-tension and laxity.
@@ -93,7 +93,7 @@ fn it_is_a_named_parameter_checked_in_range() {
 
 #[test]
 fn identify_recovers_a_pre_tension_from_the_outcomes_it_explains() {
-    let experiment = Experiment::from_file(&root().join("experiments/study_base.toml")).unwrap();
+    let experiment = Experiment::from_file(root().join("experiments/study_base.toml")).unwrap();
     let names = ["sim2.dorsiflexion_deg", "sim2.peak_force_dorsi_n.PTT"];
     let outputs: Vec<Output> = names.iter().map(|o| o.parse().unwrap()).collect();
     let truth = perturbed_outputs(

@@ -12,7 +12,7 @@ use talus::FittedModel;
 #[test]
 fn a_schema_1_fitted_model_reads_as_the_schema_2_one() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let old = FittedModel::from_file(&root.join("tests/data/fitted_schema1.json")).unwrap();
+    let old = FittedModel::from_file(root.join("tests/data/fitted_schema1.json")).unwrap();
     // The same atlas calibrated now, with the settings the old file records.
     let calibration = talus::calibrate(&old.atlas, &old.calibration).unwrap();
     let new = FittedModel::new(&old.atlas, &old.calibration, &calibration).unwrap();

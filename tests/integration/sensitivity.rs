@@ -48,7 +48,7 @@ const OUTPUTS: &[&str] = &[
 ];
 
 fn experiment(atlas: Option<&str>) -> Experiment {
-    let mut e = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let mut e = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     if let Some(a) = atlas {
         e.atlas_path = root().join(a);
         e.atlas = talus::Atlas::from_file(&e.atlas_path).unwrap();

@@ -85,9 +85,9 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
 
 #[test]
 fn angle_control_holds_each_moment_controlled_equilibrium_with_its_moment() {
-    let mut experiment = Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let mut experiment = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     // The atlas identified without a prior, whose sim2 reaches beyond ±4 N·m at its ends.
-    experiment.atlas = talus::Atlas::from_file(&root().join("atlas_geometry/borucka2019-identified.toml")).unwrap();
+    experiment.atlas = talus::Atlas::from_file(root().join("atlas_geometry/borucka2019-identified.toml")).unwrap();
     let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let sim2 = &result.simulations[1];
     let angles: Vec<f64> = sim2.sweep.points.iter().map(|p| talus::statics::model::paper_angle_deg(p.q[0])).collect();
@@ -163,7 +163,7 @@ fn angle_simulations_run_from_experiment_files_and_the_command_line() {
 #[test]
 fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     let dir = tempfile::tempdir().unwrap();
-    let experiment = Experiment::from_file(&literal_experiment(dir.path())).unwrap();
+    let experiment = Experiment::from_file(literal_experiment(dir.path())).unwrap();
     let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     let failures = result.failures();
     assert_eq!(failures.len(), 2, "{failures:?}");

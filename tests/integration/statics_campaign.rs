@@ -50,7 +50,7 @@ fn the_atlases_newton_alone_failed_on_are_solved() {
         ("atlas_geometry/borucka2019-identified.toml", 1.0, [25u64, 38, 52].as_slice()),
         ("atlas_geometry/borucka2019.toml", 2.0, [59u64, 120].as_slice()),
     ];
-    let experiment = talus::experiment::Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let experiment = talus::experiment::Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     for (atlas, sigma, indices) in cases {
         let base = talus::geometry::atlas::Atlas::from_file(Path::new(&root().join(atlas))).unwrap();
         for &i in indices {
@@ -73,11 +73,11 @@ fn the_atlases_newton_alone_failed_on_are_solved() {
 /// that Newton from neutral cannot cross.
 #[test]
 fn the_largest_free_play_rolls_of_the_campaign_are_crossed() {
-    let experiment = talus::experiment::Experiment::from_file(&root().join("experiments/paper.toml")).unwrap();
+    let experiment = talus::experiment::Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     for (atlas, index, at_least_deg) in
         [("atlas_geometry/borucka2019-identified.toml", 135, 48.0), ("atlas_geometry/borucka2019.toml", 38, 41.0)]
     {
-        let base = talus::geometry::atlas::Atlas::from_file(&root().join(atlas)).unwrap();
+        let base = talus::geometry::atlas::Atlas::from_file(root().join(atlas)).unwrap();
         let mut e = experiment.clone();
         e.atlas = campaign::perturbed(&base, 2.0, 7, index);
         let r = talus::experiment::run_experiment(&e, &talus::statics::equilibrium::EquilibriumSolver::new()).unwrap();

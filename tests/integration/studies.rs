@@ -35,12 +35,12 @@ fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies:
 
 #[test]
 fn the_bundled_one_at_a_time_study_names_all_36_coordinates() {
-    let study = Study::from_file(&root().join("experiments/sensitivity_oat.toml"), &Overrides::default()).unwrap();
+    let study = Study::from_file(root().join("experiments/sensitivity_oat.toml"), &Overrides::default()).unwrap();
     assert_eq!(study.parameters.len(), 36);
     assert_eq!(study.design.len(), 73);
     assert_eq!(study.parameters[0].to_string(), "ATT.tfs.x");
     for name in ["monte_carlo", "sobol"] {
-        Study::from_file(&root().join(format!("experiments/{name}.toml")), &Overrides::default()).unwrap();
+        Study::from_file(root().join(format!("experiments/{name}.toml")), &Overrides::default()).unwrap();
     }
 }
 
@@ -166,9 +166,9 @@ fn morris_and_sobol_studies_write_their_tables() {
 #[test]
 fn bad_study_files_name_their_field() {
     let dir = tempfile::tempdir().unwrap();
-    let e = Study::from_file(&study_file(dir.path(), "p", "method = \"sobol\"\noutputs = [\"sim2.plantarflexion_deg\"]\n[[parameter]]\npattern = \"XYZ.*\"\nscale = 1.0\n"), &Overrides::default()).unwrap_err();
+    let e = Study::from_file(study_file(dir.path(), "p", "method = \"sobol\"\noutputs = [\"sim2.plantarflexion_deg\"]\n[[parameter]]\npattern = \"XYZ.*\"\nscale = 1.0\n"), &Overrides::default()).unwrap_err();
     assert!(e.to_string().contains("XYZ.*") && e.to_string().contains("matches no parameter"), "{e}");
-    let e = Study::from_file(&study_file(dir.path(), "o", "method = \"sobol\"\noutputs = [\"sim9.plantarflexion_deg\"]\n[[parameter]]\npattern = \"ATT.A\"\nscale = 1.0\n"), &Overrides::default()).unwrap_err();
+    let e = Study::from_file(study_file(dir.path(), "o", "method = \"sobol\"\noutputs = [\"sim9.plantarflexion_deg\"]\n[[parameter]]\npattern = \"ATT.A\"\nscale = 1.0\n"), &Overrides::default()).unwrap_err();
     assert!(e.to_string().contains("sim9"), "{e}");
 }
 
@@ -248,7 +248,7 @@ fn the_bundled_studies_run_with_few_failures() {
     let dir = tempfile::tempdir().unwrap();
     for (name, samples) in [("sensitivity_oat", None), ("monte_carlo", Some(60)), ("sobol", Some(6))] {
         let study = Study::from_file(
-            &root().join(format!("experiments/{name}.toml")),
+            root().join(format!("experiments/{name}.toml")),
             &Overrides { samples, seed: None, samples_from: None },
         )
         .unwrap();
@@ -306,7 +306,7 @@ fn sizes_from_user_numbers_are_refused_with_the_value() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("`samples` = 1537228672809129302"), "{e}");
-    let e = Study::from_file(&study_file(dir.path(), "b0", &format!("bootstrap = 0\n{sobol}")), &Overrides::default())
+    let e = Study::from_file(study_file(dir.path(), "b0", &format!("bootstrap = 0\n{sobol}")), &Overrides::default())
         .unwrap_err();
     assert!(e.to_string().contains("`bootstrap` = 0"), "{e}");
     let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None, samples_from: None }).unwrap();

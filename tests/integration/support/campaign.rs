@@ -1,5 +1,5 @@
 //! The statics campaign: perturbed atlases through the paper's simulations, every load judged
-//! against the independent reduced scan. Shared by tests/statics_campaign.rs (1 000 atlases)
+//! against the independent reduced scan. Shared by tests/integration/statics_campaign.rs (1 000 atlases)
 //! and examples/statics_campaign.rs (any number).
 
 use std::path::Path;

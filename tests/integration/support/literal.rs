@@ -1,6 +1,6 @@
 //! The paper's experiment with the law as printed (F = A exp(Bε − 1), a jump to A/e at slack):
 //! simulation #1's first plantarflexion load and one load of #3 have no pose that balances
-//! them. Shared by tests/statics.rs and tests/studies.rs.
+//! them. Shared by tests/integration/statics.rs and tests/integration/studies.rs.
 
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //! the translation that balances the forces (Levenberg–Marquardt on the force residual, a
 //! different method from the library's energy-Newton) and the moment M(θ) that holds it.
 //! A moment M has an equilibrium exactly where M(θ) − M changes sign between grid points.
-//! Shared by tests/statics_campaign.rs and examples/statics_campaign.rs.
+//! Shared by tests/integration/statics_campaign.rs and examples/statics_campaign.rs.
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 use talus::statics::model::PlanarModel;
