@@ -21,7 +21,9 @@ stops a :func:`study` after the samples being evaluated, keeping what it finishe
 
 from __future__ import annotations
 
+import csv
 import functools
+import io
 import json
 import math
 import os
@@ -40,19 +42,33 @@ __version__: str = _talus.__version__
 
 __all__ = [
     "Atlas",
+    "BatchResult",
     "Calibration",
     "ExperimentRun",
+    "Exported",
+    "FigureFile",
     "FileError",
+    "IdentifyResult",
+    "ImportedAtlas",
     "InvalidValueError",
     "LawFit",
     "Parameter",
     "ParseError",
+    "ShardResult",
     "SolverError",
     "StudyResult",
     "TalusError",
     "UnusableFitError",
+    "batch",
+    "export_osim",
     "fit_law",
+    "identify",
+    "import_osim",
+    "merge_shards",
+    "plot",
+    "report",
     "run_experiment",
+    "selftest",
     "steps",
     "study",
     "sweep",
@@ -217,7 +233,16 @@ class Atlas:
         multistart, seed: starts of a seeded Latin hypercube (1: from the literature values).
         projection: LM on B with A eliminated (variable projection); False runs it on (A, B).
         """
-        d = None if displacements is None else [[float(x) for x in row] for row in np.asarray(displacements)]
+        d = None
+        if displacements is not None:
+            try:
+                rows = np.asarray(displacements, dtype=np.float64)
+            except (TypeError, ValueError) as e:
+                raise _invalid("Atlas.calibrate", "displacements", displacements, f"not an array of numbers: {e}") from None
+            if rows.ndim != 2 or rows.shape[1] != 3:
+                raise _invalid("Atlas.calibrate", "displacements", f"an array of shape {rows.shape}",
+                               "must be rows (dx, dy, dz) [mm]: shape (n, 3)")
+            d = rows.tolist()
         return Calibration(self._inner.calibrate(law, d, solver, multistart, seed, projection))
 
     def __repr__(self) -> str:
@@ -354,17 +379,24 @@ def run_experiment(
     *,
     figures: bool = True,
     force: bool = False,
+    atlas: Atlas | None = None,
 ) -> ExperimentRun:
     """Runs an experiment file (see ``experiments/paper.toml``): calibrates its atlas, then
     every simulation. With ``out``, writes the folder ``talus run --out OUT`` writes (fitted
     models, tables, summary.json, OpenSim models, with ``figures`` the figures and report.md;
-    ``force`` empties a folder holding another job's files). Load steps that are not accepted
-    are listed in ``failures``, not raised."""
+    ``force`` empties a folder holding another job's files). With ``atlas`` (an
+    :class:`Atlas`, edited in memory), the experiment runs on it instead of its file's atlas,
+    in memory only (``out`` must be None). Load steps that are not accepted are listed in
+    ``failures``, not raised."""
+    if atlas is not None and not isinstance(atlas, Atlas):
+        raise _invalid("run_experiment", "atlas", type(atlas).__name__, "must be a talus.Atlas")
     raw, sims, calibrations, failures, warnings = _talus.run_experiment(
-        os.fspath(path), None if out is None else os.fspath(out), figures, force
+        os.fspath(path), None if out is None else os.fspath(out), figures, force,
+        None if atlas is None else atlas._inner,
     )
     summary = json.loads(raw)
-    rows, ligament_rows = [], []
+    rows: list[dict[str, Any]] = []
+    ligament_rows: list[dict[str, Any]] = []
     for s in summary["simulations"]:
         rows.append({k: v for k, v in s.items() if k != "ligaments"})
         ligament_rows.extend({"simulation": s["name"], **lig} for lig in s["ligaments"])
@@ -398,6 +430,64 @@ class StudyResult:
     out: Path | None = None
 
 
+@dataclass(frozen=True)
+class ShardResult:
+    """What one shard of a study computed (``study(..., shard=(k, n))``): ``samples`` (its rows
+    of samples.csv), ``shard`` (k, n), its sample range ``first`` .. ``end`` of ``total``, the
+    ``failed`` and ``partial`` counts, ``summary`` (shard.json) and the folder ``out``, which
+    :func:`merge_shards` joins with the other shards'."""
+
+    samples: pd.DataFrame
+    shard: tuple[int, int]
+    first: int
+    end: int
+    total: int
+    failed: int
+    partial: int
+    summary: dict[str, Any] = field(repr=False)
+    out: Path
+
+
+def _progress_bar(progress: Any) -> Any:
+    """The callback ``(done, total)`` of a long job: ``progress`` itself if callable, a tqdm bar
+    if True and tqdm is installed (silent without it), none if False."""
+    if callable(progress):
+        return progress
+    if not progress:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
+    bar = None
+
+    def update(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, initial=done, unit="sample")
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return update
+
+
+def _read_samples(folder: Path) -> pd.DataFrame:
+    return pd.read_csv(folder / "samples.csv", keep_default_na=False, na_values=["NaN"])
+
+
+def _study_result(summary: dict[str, Any], folder: Path | None, read_from: Path) -> StudyResult:
+    table = _METHOD_TABLES[summary["analysis"]["method"]]
+    s2 = read_from / "sobol_s2.csv"
+    return StudyResult(
+        samples=_read_samples(read_from),
+        indices=pd.read_csv(read_from / f"{table}.csv"),
+        second_order=pd.read_csv(s2) if s2.exists() else None,
+        summary=summary,
+        out=folder,
+    )
+
+
 def study(
     path: str | os.PathLike[str],
     *,
@@ -407,7 +497,11 @@ def study(
     out: str | os.PathLike[str] | None = None,
     resume: bool = False,
     force: bool = False,
-) -> StudyResult:
+    shard: tuple[int, int] | None = None,
+    samples_from: str | os.PathLike[str] | None = None,
+    export_salib: bool = False,
+    progress: Any = True,
+) -> StudyResult | ShardResult:
     """Runs a study file (see ``experiments/sensitivity_oat.toml``), re-running the whole
     pipeline per sample, as ``talus study`` does.
 
@@ -418,27 +512,253 @@ def study(
         table, figures); default a temporary folder, removed once read.
     resume: complete an interrupted run in ``out`` without recomputing its samples.
     force: take a folder holding another job's files by emptying it first.
+    shard: ``(k, n)``: compute only shard k of n (1 <= k <= n) into ``out`` and return a
+        :class:`ShardResult`; :func:`merge_shards` joins the n folders into the whole study,
+        byte for byte what one unsharded run writes.
+    samples_from: run a design made elsewhere (SALib's X, as ``np.savetxt`` writes it) instead
+        of generating one.
+    export_salib: also write ``out/salib/`` (SALib's problem, X, Y and analyze.py).
+    progress: a bar (tqdm, if installed) while samples finish; False for none, or a callable
+        ``progress(done, total)``.
 
     A sample that fails is recorded with its reason and never stops the study. Ctrl-C stops
     it after the samples being evaluated and raises KeyboardInterrupt; with ``out`` they are
     kept and ``resume=True`` computes the rest.
     """
+    for name, value in (("samples", samples), ("seed", seed), ("threads", threads)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0):
+            raise _invalid("study", name, value, "must be a whole number >= 0")
+    if shard is not None:
+        if (not isinstance(shard, (tuple, list)) or len(shard) != 2
+                or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0 for v in shard)):
+            raise _invalid("study", "shard", shard, "must be (k, n): shard k of n, 1 <= k <= n")
+        if out is None:
+            raise _invalid("study", "out", None, "a shard is written to a folder for merge_shards: give out=")
+        shard = (int(shard[0]), int(shard[1]))
     if out is None:
         with tempfile.TemporaryDirectory(prefix="talus-study-") as tmp:
-            result = study(path, samples=samples, seed=seed, threads=threads, out=Path(tmp) / "study")
+            result = study(path, samples=samples, seed=seed, threads=threads, out=Path(tmp) / "study",
+                           samples_from=samples_from, progress=progress)
+            assert isinstance(result, StudyResult)
             return StudyResult(result.samples, result.indices, result.second_order, result.summary, None)
-    raw = _talus.study(os.fspath(path), os.fspath(out), samples, seed, threads, resume, force)
+    kind, raw = _talus.study(
+        os.fspath(path), os.fspath(out), samples, seed, threads, resume, force, shard,
+        None if samples_from is None else os.fspath(samples_from), export_salib, _progress_bar(progress),
+    )
     summary = json.loads(raw)
     folder = Path(out)
-    table = _METHOD_TABLES[summary["analysis"]["method"]]
-    s2 = folder / "sobol_s2.csv"
-    return StudyResult(
-        samples=pd.read_csv(folder / "samples.csv", keep_default_na=False, na_values=["NaN"]),
-        indices=pd.read_csv(folder / f"{table}.csv"),
-        second_order=pd.read_csv(s2) if s2.exists() else None,
-        summary=summary,
-        out=folder,
+    if kind == "shard":
+        return ShardResult(
+            samples=_read_samples(folder),
+            shard=(summary["shard"]["index"], summary["shard"]["count"]),
+            first=summary["first"],
+            end=summary["end"],
+            total=summary["total"],
+            failed=summary["failed"],
+            partial=summary["partial"],
+            summary=summary,
+            out=folder,
+        )
+    return _study_result(summary, folder, folder)
+
+
+def merge_shards(
+    shards: Sequence[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    *,
+    threads: int | None = None,
+    force: bool = False,
+) -> StudyResult:
+    """Merges the folders of every shard of one study (``study(..., shard=(k, n))`` or ``talus
+    study --shard K/N``, in any order) into ``out``, as ``talus study merge`` does: the files one
+    unsharded run writes, byte for byte. Every shard must have finished, with the inputs as they
+    are now."""
+    if isinstance(shards, (str, os.PathLike)):
+        raise _invalid("merge_shards", "shards", os.fspath(shards), "must be a list of the shards' folders")
+    raw = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force)
+    return _study_result(json.loads(raw), Path(out), Path(out))
+
+
+@dataclass(frozen=True)
+class IdentifyResult:
+    """What :func:`identify` found: ``report`` (identify.json: identified values and shifts,
+    each target against the atlas and the identified atlas, identifiability, the solver's
+    termination), ``atlas`` (at the last point: the identified atlas if ``converged``),
+    ``atlas_path`` (where it was written, None from a fit that did not converge), ``copy``
+    (its copy to the file's ``write_atlas``, if any) and the folder ``out``."""
+
+    report: dict[str, Any] = field(repr=False)
+    atlas: Atlas
+    converged: bool
+    atlas_path: Path | None
+    copy: Path | None
+    out: Path
+
+
+def identify(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    force: bool = False,
+) -> IdentifyResult:
+    """Identifies attachment geometry from target outcomes, as ``talus identify`` does (see
+    ``experiments/identify_paper.toml``): an outer least-squares fit over named, bounded atlas
+    parameters [mm] whose inner loop is the whole pipeline. Writes ``out/identify.json`` and,
+    once the fit has converged, the identified atlas. A fit that did not converge is returned
+    with ``converged=False`` (no atlas written), not raised."""
+    raw, atlas, atlas_path, copy = _talus.identify(os.fspath(path), os.fspath(out), force)
+    report = json.loads(raw)
+    return IdentifyResult(
+        report=report,
+        atlas=Atlas(atlas),
+        converged=bool(report["termination"]["converged"]),
+        atlas_path=None if atlas_path is None else Path(atlas_path),
+        copy=None if copy is None else Path(copy),
+        out=Path(out),
     )
+
+
+def _csv_frame(header: list[str], rows: list[list[str]]) -> pd.DataFrame:
+    """A table of text cells as pandas reads the CSV the CLI writes of it (numbers as numbers,
+    empty cells as NaN), from memory."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    text.seek(0)
+    return pd.read_csv(text)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What :func:`batch` computed: ``table`` (batch.csv, a row per subject in file-name order:
+    status ``ok``, ``partial`` or ``failed`` with its message, then per ligament A [N], B, RMS
+    residual [N] and fit status, and per simulation the ranges [deg] and peak forces [N]),
+    ``failed`` and ``partial`` (one text per subject) and the folder ``out``."""
+
+    table: pd.DataFrame
+    failed: list[str]
+    partial: list[str]
+    out: Path
+
+
+def batch(
+    atlases: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    experiment: str | os.PathLike[str] | None = None,
+    force: bool = False,
+) -> BatchResult:
+    """Calibrates (and, with ``experiment``, sweeps) every atlas of a folder or glob (such as
+    ``atlases/subject*.toml``) in parallel, as ``talus batch`` does, into ``out`` (batch.csv
+    and per subject its fitted.json and sweeps). A failing subject is reported in its row and
+    never stops the batch."""
+    header, rows, failed, partial = _talus.batch(
+        os.fspath(atlases), None if experiment is None else os.fspath(experiment), os.fspath(out), force
+    )
+    table = _csv_frame(header, rows)
+    return BatchResult(table=table.set_index("subject"), failed=failed, partial=partial, out=Path(out))
+
+
+@dataclass(frozen=True)
+class Exported:
+    """One fitted model exported to OpenSim: the ``source`` fitted.json, the ``planar`` model
+    (TCS on a PlanarJoint) and the ``spatial`` (3D) one."""
+
+    source: Path
+    planar: Path
+    spatial: Path
+
+
+def export_osim(
+    source: str | os.PathLike[str] | Calibration,
+    out: str | os.PathLike[str] | None = None,
+) -> list[Exported]:
+    """Exports a fitted model as OpenSim models, as ``talus export-osim`` does: a fitted.json
+    (to ``out``, default the same name with .osim, and ``out``'s stem ``_3d.osim`` beside it),
+    or every fitted model of a ``talus run`` folder into the folder ``out``. Units in the
+    models: m, N, Pa."""
+    if isinstance(source, Calibration):
+        raise _invalid("export_osim", "source", "a Calibration",
+                       "write it with Calibration.to_json first: a model's provenance names its fitted.json")
+    pairs = _talus.export_osim(os.fspath(source), None if out is None else os.fspath(out))
+    return [Exported(Path(s), Path(p), Path(d)) for s, p, d in pairs]
+
+
+@dataclass(frozen=True)
+class ImportedAtlas:
+    """An atlas read from an OpenSim model: the ``atlas``, the ``law`` its ligament elements
+    carry (``funk``, ``literal``, ``blankevoort`` or None) and the reader's ``notes``."""
+
+    atlas: Atlas
+    law: str | None
+    notes: list[str]
+
+
+def import_osim(
+    model: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    ligaments: Sequence[str] | None = None,
+    tfs_bodies: Sequence[str] = ("TFS",),
+    tcs_bodies: Sequence[str] = ("TCS",),
+    stiffness: tuple[float, float] | None = None,
+    side: str = "",
+) -> ImportedAtlas:
+    """Reads an atlas from an OpenSim model (.osim, OpenSim 4) and writes it as TOML to
+    ``out``, as ``talus import-osim`` does: the ligament elements (in atlas order; default
+    every ligament element), attachments and contact spheres in mm in the first TFS body's
+    frame at the model's default pose. ``stiffness`` is the literature (A [N], B) of every
+    ligament, for elements that carry no talus law; ``side`` is ``left`` or ``right``."""
+    if isinstance(tfs_bodies, str) or isinstance(tcs_bodies, str):
+        raise _invalid("import_osim", "tfs_bodies" if isinstance(tfs_bodies, str) else "tcs_bodies",
+                       tfs_bodies if isinstance(tfs_bodies, str) else tcs_bodies, "must be a list of body names")
+    pair = None if stiffness is None else (float(stiffness[0]), float(stiffness[1]))
+    atlas, law, notes = _talus.import_osim(
+        os.fspath(model), os.fspath(out), None if ligaments is None else list(ligaments),
+        list(tfs_bodies), list(tcs_bodies), pair, side,
+    )
+    return ImportedAtlas(Atlas(atlas), law, notes)
+
+
+@dataclass(frozen=True)
+class FigureFile:
+    """A figure of a results folder: ``figures/<stem>.svg`` and ``.png``, the ``paper`` figure it
+    stands for (if any) and its ``caption``."""
+
+    stem: str
+    paper: str
+    caption: str
+    svg: Path
+    png: Path
+
+
+def report(
+    results: str | os.PathLike[str],
+    *,
+    measured: str | os.PathLike[str] | None = None,
+    simulation: str | None = None,
+) -> list[FigureFile]:
+    """Redraws the figures and report.md of a ``talus run`` folder from its files (checked
+    against its manifest first), as ``talus plot`` does. With ``measured`` (a CSV: ``m_ext_nm``
+    [N*m], then any of ``theta_deg`` [deg], ``force_<LIG>_n`` [N], ``contact_force_n`` [N]),
+    the measurements are drawn beside ``simulation`` (default: the one whose loads hold most of
+    them) and kept in the folder as measured.csv."""
+    folder = Path(results)
+    figures = _talus.plot(os.fspath(results), None if measured is None else os.fspath(measured), simulation)
+    return [FigureFile(stem, paper, caption, folder / "figures" / f"{stem}.svg", folder / "figures" / f"{stem}.png")
+            for stem, paper, caption in figures]
+
+
+plot = report
+
+
+def selftest(suite: str = "nist", *, dir: str | os.PathLike[str] | None = None) -> tuple[str, list[str]]:
+    """Certifies the least-squares solver, as ``talus selftest`` does: ``"nist"`` (the 27 NIST
+    StRD datasets from both starts; ``dir`` holds other copies of their .dat files) or
+    ``"mgh"`` (the Moré–Garbow–Hillstrom problems). Returns the table's text and the runs that
+    missed their thresholds (empty when all pass)."""
+    return _talus.selftest(suite, None if dir is None else os.fspath(dir))
 
 
 @dataclass(frozen=True)
@@ -541,11 +861,12 @@ def fit_law(
     correl = np.array(unc["correlation"]) if estimable else None
     stderr = unc["std_errors"] if estimable else [None] * len(names)
     values = {"A": fit["A_n"], "B": fit["B"]}
-    params = {
-        n: Parameter(n, values[n], stderr[i],
-                     {m: float(correl[i, j]) for j, m in enumerate(names) if j != i} if estimable else {})
-        for i, n in enumerate(names)
-    }
+    def correlations(i: int) -> dict[str, float]:
+        if correl is None:
+            return {}
+        return {m: float(correl[i, j]) for j, m in enumerate(names) if j != i}
+
+    params = {n: Parameter(n, values[n], stderr[i], correlations(i)) for i, n in enumerate(names)}
     return LawFit(
         law=raw["law"],
         params=params,

@@ -2,16 +2,37 @@
 public API in talus/__init__.py; these functions return tables as ``(names, rows, blocks)``,
 the block structure of a DataFrame (see ``talus._frame``)."""
 
-from typing import Any
+from pathlib import Path
+from typing import Any, Callable, final
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+__all__ = [
+    "__version__",
+    "Atlas",
+    "Calibration",
+    "sweep",
+    "steps",
+    "sweep_seconds",
+    "run_experiment",
+    "study",
+    "merge_shards",
+    "identify",
+    "batch",
+    "export_osim",
+    "import_osim",
+    "plot",
+    "selftest",
+    "fit_law",
+    "law_force",
+]
 
-Block = tuple[str, npt.NDArray[Any], npt.NDArray[np.int64], npt.NDArray[np.bool_] | None]
-Table = tuple[tuple[str, ...], int, list[Block]]
+_Block = tuple[str, npt.NDArray[Any], npt.NDArray[np.int64], npt.NDArray[np.bool_] | None]
+_Table = tuple[tuple[str, ...], int, list[_Block]]
 
+@final
 class Atlas:
     @staticmethod
     def from_toml(path: str) -> Atlas: ...
@@ -23,8 +44,8 @@ class Atlas:
     def name(self) -> str: ...
     @property
     def source(self) -> str: ...
-    def ligament_columns(self) -> Table: ...
-    def contact_columns(self) -> Table: ...
+    def ligament_columns(self) -> _Table: ...
+    def contact_columns(self) -> _Table: ...
     def parameters(self) -> list[str]: ...
     def get(self, path: str) -> float: ...
     def edited(self, values: list[tuple[str, float]], shift: bool) -> Atlas: ...
@@ -38,11 +59,12 @@ class Atlas:
         projection: bool,
     ) -> Calibration: ...
 
+@final
 class Calibration:
     @staticmethod
     def from_json(path: str) -> Calibration: ...
-    def fit_columns(self) -> Table: ...
-    def target_columns(self) -> Table: ...
+    def fit_columns(self) -> _Table: ...
+    def target_columns(self) -> _Table: ...
     @property
     def usable(self) -> bool: ...
     @property
@@ -58,12 +80,12 @@ def sweep(
     calibration: Calibration,
     moments: npt.NDArray[np.float64] | None = None,
     angles: npt.NDArray[np.float64] | None = None,
-) -> Table: ...
+) -> _Table: ...
 def sweep_seconds(calibration: Calibration, moments: list[float], repeats: int) -> list[float]: ...
 def steps(start: float, stop: float, num: int) -> npt.NDArray[np.float64]: ...
 def run_experiment(
-    path: str, out: str | None, figures: bool, force: bool
-) -> tuple[str, list[tuple[str, Table]], list[tuple[str, Table, Table]], list[str], list[str]]: ...
+    path: str, out: str | None, figures: bool, force: bool, atlas: Atlas | None = None
+) -> tuple[str, list[tuple[str, _Table]], list[tuple[str, _Table, _Table]], list[str], list[str]]: ...
 def study(
     path: str,
     out: str,
@@ -72,7 +94,28 @@ def study(
     threads: int | None,
     resume: bool,
     force: bool,
-) -> str: ...
+    shard: tuple[int, int] | None,
+    samples_from: str | None,
+    export_salib: bool,
+    progress: Callable[[int, int], object] | None,
+) -> tuple[str, str]: ...
+def merge_shards(shards: list[str], out: str, threads: int | None, force: bool) -> str: ...
+def identify(path: str, out: str, force: bool) -> tuple[str, Atlas, Path | None, Path | None]: ...
+def batch(
+    atlases: str, experiment: str | None, out: str, force: bool
+) -> tuple[list[str], list[list[str]], list[str], list[str]]: ...
+def export_osim(source: str, out: str | None) -> list[tuple[Path, Path, Path]]: ...
+def import_osim(
+    model: str,
+    out: str,
+    ligaments: list[str] | None,
+    tfs_bodies: list[str],
+    tcs_bodies: list[str],
+    stiffness: tuple[float, float] | None,
+    side: str,
+) -> tuple[Atlas, str | None, list[str]]: ...
+def plot(results: str, measured: str | None, simulation: str | None) -> list[tuple[str, str, str]]: ...
+def selftest(suite: str, dir: str | None) -> tuple[str, list[str]]: ...
 def fit_law(
     strain: npt.NDArray[np.float64],
     force: npt.NDArray[np.float64],
