@@ -11,8 +11,8 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::equilibrium::FailureReason;
 use super::model::{tangent_stiffness, PlanarModel};
+use super::outcome::FailureReason;
 use super::stability::Stability;
 
 /// Longest translation of one Newton step \[mm\].

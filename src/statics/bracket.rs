@@ -17,8 +17,8 @@
 use nalgebra::Vector3;
 
 use super::angle::{balance_at, Balanced};
-use super::equilibrium::{Equilibrium, Failure, FailureReason, Method};
 use super::model::{residual_l1, PlanarModel};
+use super::outcome::{Equilibrium, Failure, FailureReason, Method};
 use super::stability::rotational_stiffness;
 
 /// Longest scan step in θ \[rad\]: folds narrower than this may be stepped over.

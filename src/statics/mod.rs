@@ -1,10 +1,15 @@
 //! Planar statics: the assembled model and its energy, equilibrium solves (Eq. 19), the
 //! reduced problem at a prescribed angle, the reduced-moment scan, stability, and sweeps.
+//!
+//! Imports within the layer run one way: `model`, `outcome` and `stability` are leaves;
+//! `angle` uses them; `bracket` uses `angle`; `equilibrium` (Newton, then the scan) uses
+//! `bracket`; `sweep` uses them all.
 
 pub mod angle;
 pub mod bracket;
 pub mod equilibrium;
 pub mod model;
+pub mod outcome;
 pub mod sensitivity;
 pub mod stability;
 pub mod sweep;

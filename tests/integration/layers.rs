@@ -118,3 +118,96 @@ fn upward_sideways_and_unknown_imports_are_caught_downward_ones_pass() {
         ]
     );
 }
+
+/// The sibling files a file of a module folder names through `super::` (and `crate::MODULE::`),
+/// in its code before `#[cfg(test)]`: `module` is the folder, `text` the file.
+fn sibling_imports(module: &str, text: &str) -> BTreeSet<String> {
+    let code = text.split("#[cfg(test)]").next().unwrap_or("");
+    let mut found = BTreeSet::new();
+    for line in code.lines().map(str::trim_start).filter(|l| !l.starts_with("//")) {
+        let code = line.split("//").next().unwrap_or("");
+        let own = format!("crate::{module}::");
+        for prefix in ["super::", own.as_str()] {
+            for (i, _) in code.match_indices(prefix) {
+                let rest = &code[i + prefix.len()..];
+                if rest.starts_with("super::") {
+                    continue;
+                }
+                let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                if !name.is_empty() && name.chars().next().is_some_and(|c| c.is_lowercase()) {
+                    found.insert(name);
+                }
+            }
+        }
+    }
+    found
+}
+
+/// A cycle in the graph `edges` (file → files it imports), as the files along it, if any.
+fn cycle(edges: &std::collections::BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    fn visit(
+        node: &str,
+        edges: &std::collections::BTreeMap<String, BTreeSet<String>>,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) -> Option<Vec<String>> {
+        if let Some(at) = path.iter().position(|p| p == node) {
+            return Some(path[at..].iter().cloned().chain([node.to_string()]).collect());
+        }
+        if done.contains(node) {
+            return None;
+        }
+        path.push(node.to_string());
+        for next in edges.get(node).into_iter().flatten() {
+            if let Some(c) = visit(next, edges, path, done) {
+                return Some(c);
+            }
+        }
+        path.pop();
+        done.insert(node.to_string());
+        None
+    }
+    let mut done = BTreeSet::new();
+    edges.keys().find_map(|k| visit(k, edges, &mut Vec::new(), &mut done))
+}
+
+/// Within a module folder, the files import each other one way: no circle (the statics had
+/// angle → equilibrium → bracket → angle, through the types of a solve's outcome).
+#[test]
+fn no_module_folder_has_an_import_circle() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    for entry in std::fs::read_dir(&src).unwrap() {
+        let dir = entry.unwrap().path();
+        if !dir.is_dir() {
+            continue;
+        }
+        let module = dir.file_name().unwrap().to_string_lossy().into_owned();
+        let mut edges = std::collections::BTreeMap::new();
+        for file in std::fs::read_dir(&dir).unwrap() {
+            let path = file.unwrap().path();
+            let Some(stem) = path.file_stem().map(|s| s.to_string_lossy().into_owned()) else { continue };
+            if path.extension().is_none_or(|e| e != "rs") || stem == "mod" {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            edges.insert(stem.clone(), sibling_imports(&module, &text).into_iter().filter(|s| *s != stem).collect());
+        }
+        assert_eq!(cycle(&edges), None, "src/{module}: an import circle");
+    }
+}
+
+#[test]
+fn the_circle_finder_finds_a_circle_and_passes_a_chain() {
+    let graph = |pairs: &[(&str, &[&str])]| {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.iter().map(|s| s.to_string()).collect::<BTreeSet<String>>()))
+            .collect::<std::collections::BTreeMap<_, _>>()
+    };
+    let circle = graph(&[("angle", &["equilibrium"]), ("bracket", &["angle"]), ("equilibrium", &["bracket"])]);
+    assert_eq!(cycle(&circle).unwrap(), ["angle", "equilibrium", "bracket", "angle"]);
+    let chain = graph(&[("angle", &["outcome"]), ("bracket", &["angle", "outcome"]), ("equilibrium", &["bracket"])]);
+    assert_eq!(cycle(&chain), None);
+    let text = "use super::outcome::FailureReason;\nlet s = crate::statics::bracket::bracket();\n// super::x\n#[cfg(test)]\nuse super::sweep;";
+    assert_eq!(sibling_imports("statics", text).into_iter().collect::<Vec<_>>(), ["bracket", "outcome"]);
+}
