@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use talus::calibration::calibrate;
 use talus::calibration::ligament::{fit_group, GroupMember, Member, Projected};
 use talus::experiment::{run_experiment, Experiment};
-use talus::export::tables::sweep_table;
+use talus::formats::tables::sweep_table;
 use talus::geometry::atlas::Atlas;
 use talus::solver::driver::SolverSettings;
 use talus::solver::statistics::Sigma;

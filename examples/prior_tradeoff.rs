@@ -12,9 +12,9 @@ use std::path::Path;
 
 use talus::experiment::summary::summary;
 use talus::experiment::{run_experiment, Experiment};
-use talus::export::report::{headline_within, rms_relative, HEADLINE};
 use talus::geometry::atlas::Atlas;
 use talus::identify::{identify, Identification};
+use talus::report::markdown::{headline_within, rms_relative, HEADLINE};
 use talus::statics::equilibrium::EquilibriumSolver;
 
 /// In-vivo 3D lengths at neutral (de Asla et al. 2009, J Orthop Surg Res 4:22): mean, SD \[mm\].

@@ -7,7 +7,8 @@
 //! calibration and its simulations, with their summaries, named outputs and their exact
 //! sensitivities to atlas parameters) → [`studies`]
 //! (sensitivity designs, batches) and [`identify`] (geometry from target outcomes) →
-//! [`export`] (CSV, JSON, figures, the printed report) → [`jobs`] (each command of talus as one
+//! [`formats`] (the files: CSV tables, JSON summaries, OpenSim models) → [`report`] (figures,
+//! report.md, the printed text) → [`jobs`] (each command of talus as one
 //! function, which the binary and the Python package call). [`solver`] holds the least-squares
 //! machinery and [`certify`] its certification on NIST StRD and MGH problems.
 //!
@@ -26,8 +27,9 @@
 //! | 6 | [`statics`] |
 //! | 7 | [`experiment`] |
 //! | 8 | [`studies`], [`identify`] |
-//! | 9 | [`export`] |
-//! | 10 | [`jobs`], what the binary and the Python package call |
+//! | 9 | [`formats`] |
+//! | 10 | [`report`] |
+//! | 11 | [`jobs`], what the binary and the Python package call |
 //!
 //! `tests/integration/layers.rs` reads the sources and fails on any import against this table.
 //!
@@ -58,12 +60,13 @@ pub mod calibration;
 pub mod certify;
 pub mod error;
 pub mod experiment;
-pub mod export;
+pub mod formats;
 pub mod geometry;
 pub mod identify;
 pub mod io;
 pub mod jobs;
 pub mod model;
+pub mod report;
 pub mod solver;
 pub mod statics;
 pub mod studies;

@@ -13,11 +13,11 @@ use clap::{Parser, Subcommand};
 use talus::calibration::CalibrationSettings;
 use talus::error::{Action, Error};
 use talus::experiment::{Experiment, Loading};
-use talus::export::text;
 use talus::geometry::osim::ImportOptions;
 use talus::io::job::Reuse;
 use talus::jobs::{self, Folder};
 use talus::model::law::Law;
+use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
 

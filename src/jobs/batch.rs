@@ -6,7 +6,7 @@ use std::path::Path;
 use super::Folder;
 use crate::error::Result;
 use crate::experiment::Experiment;
-use crate::export::batch::write_batch;
+use crate::formats::batch::write_batch;
 use crate::studies::batch::{atlas_files, run_batch, SubjectResult};
 
 /// Every subject's result, in file-name order.

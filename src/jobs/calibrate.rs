@@ -7,7 +7,7 @@ use super::refuse_input_as_output;
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate, Calibration, CalibrationSettings};
 use crate::error::{Error, Result};
-use crate::export::{layouts, tables};
+use crate::formats::{layouts, tables};
 use crate::geometry::atlas::Atlas;
 use crate::io::stamp::Sidecar;
 use crate::io::write_atomic;

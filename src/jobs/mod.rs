@@ -32,7 +32,7 @@ pub mod sweep;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Action, Error, Result};
-use crate::export::layouts;
+use crate::formats::layouts;
 use crate::io::job::{Job, JobSpec, Reuse};
 
 /// The output folder of a job: where, how a folder that already holds files is treated, and the

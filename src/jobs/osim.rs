@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use super::refuse_input_as_output;
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
-use crate::export::write_osim;
+use crate::formats::write_osim;
 use crate::geometry::osim::{import_atlas, ImportOptions, ImportedAtlas};
 use crate::io::job::FileHash;
 use crate::io::write_atomic;

@@ -4,10 +4,10 @@
 use std::path::Path;
 
 use crate::error::Result;
-use crate::export::layouts;
-use crate::export::measured::{ligament_names, Measured, MEASURED_CSV};
-use crate::export::report::FigureFile;
+use crate::formats::layouts;
 use crate::io::job::Job;
+use crate::report::markdown::FigureFile;
+use crate::report::measured::{ligament_names, Measured, MEASURED_CSV};
 
 /// Redraws the figures and report.md of the run folder `results`, after checking its files
 /// against its manifest. With `measured` (a CSV of measured loads), the measurements are
@@ -17,12 +17,12 @@ pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -
     let job = Job::reopen(results, "run", &["figures/", "report.md", MEASURED_CSV], layouts::layout)?;
     if let Some(file) = measured {
         // Validated before it replaces the folder's copy.
-        let summary = crate::export::read_summary(results)?;
+        let summary = crate::formats::read_summary(results)?;
         Measured::from_csv(file, &ligament_names(&summary))?.simulation(&summary, simulation)?;
         let bytes = crate::io::read_bytes(file, "measurement CSV")?;
         crate::io::write_atomic(&results.join(MEASURED_CSV), &bytes)?;
     }
-    let figures = crate::export::plot(results, simulation)?;
+    let figures = crate::report::plot(results, simulation)?;
     job.finish()?;
     Ok(figures)
 }

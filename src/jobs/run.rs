@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::experiment::reduction::parent_sweeps;
 use crate::experiment::summary::Summary;
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
-use crate::export::write_experiment;
+use crate::formats::write_experiment;
 use crate::statics::equilibrium::EquilibriumSolver;
 
 /// What a run computed and wrote.
@@ -40,7 +40,10 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
         Vec::new()
     });
     let sources = job.manifest().inputs.clone();
-    let summary = write_experiment(experiment, &result, &parents, &folder.out, figures, &sources)?;
+    let summary = write_experiment(experiment, &result, &parents, &folder.out, &sources)?;
+    if figures {
+        crate::report::plot(&folder.out, None)?;
+    }
     job.finish()?;
     Ok(RunOutcome { result, summary, compute, warnings })
 }

@@ -6,9 +6,10 @@ use std::sync::Arc;
 
 use super::Folder;
 use crate::error::{Error, Result};
-use crate::export::study::{write_salib, write_study};
+use crate::formats::study::{write_salib, write_study};
 use crate::io::job::{Manifest, Reuse};
 use crate::io::progress::{Cancel, Progress};
+use crate::report::draw_study;
 use crate::studies::design::Method;
 use crate::studies::{
     check_shards, merge_shards, run_shard, run_study, samples, Overrides, RunOptions, Shard, ShardSummary, Study,
@@ -74,6 +75,7 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
         None => {
             let summary = run_study(study, &run)?;
             write_study(&folder.out, &summary)?;
+            draw_study(&folder.out, &summary)?;
             if options.export_salib {
                 write_salib(&folder.out, study, &samples(study, &folder.out)?)?;
             }
@@ -121,6 +123,7 @@ pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Res
     let job = folder.open("study", &study.path, inputs)?;
     let summary = merge_shards(&study, &found, &folder.out, threads)?;
     write_study(&folder.out, &summary)?;
+    draw_study(&folder.out, &summary)?;
     job.finish()?;
     Ok((study, summary))
 }

@@ -6,7 +6,7 @@ use super::refuse_input_as_output;
 use crate::calibration::fitted::FittedModel;
 use crate::error::Result;
 use crate::experiment::Loading;
-use crate::export::{layouts, tables};
+use crate::formats::{layouts, tables};
 use crate::io::stamp::Sidecar;
 use crate::statics::equilibrium::EquilibriumSolver;
 use crate::statics::model::PlanarModel;

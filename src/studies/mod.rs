@@ -778,7 +778,7 @@ fn evaluate_range(
 }
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
-/// the analysis goes to `out/summary.json` (`export::study` writes its table and figures).
+/// the analysis goes to `out/summary.json` (`formats::study` writes its tables, `report::draw_study` its figures).
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
     let (rows, computed_now) = evaluate_range(study, opts, 0..study.design.len(), None)?;
     summarise(study, &rows, computed_now, &opts.out, opts.threads)

@@ -50,7 +50,7 @@ fn run_writes_the_folder_of_the_in_memory_pipeline_and_refuses_another_jobs_fold
     let memory = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
     assert_eq!(run.summary, talus::experiment::summary::summary(&experiment, &memory));
     assert!(run.result.failures().is_empty());
-    let written = talus::export::read_summary(&out).unwrap();
+    let written = talus::formats::read_summary(&out).unwrap();
     assert_eq!(written, run.summary);
     // The same job replaces its files; another job's folder is refused with its choices.
     jobs::run::run(&experiment, &path, &Folder::new(&out), false).unwrap();
@@ -90,7 +90,7 @@ fn calibrate_sweep_fit_law_and_export_import_round_trip() {
     let s = jobs::sweep::sweep_fitted(&fitted_path, &loading, Some(&csv)).unwrap();
     let model = talus::PlanarModel::from_fitted(&fitted).unwrap();
     let memory = loading.run(&model, &EquilibriumSolver::new()).unwrap();
-    assert_eq!(std::fs::read(&csv).unwrap(), talus::export::tables::sweep_csv(&model, &memory));
+    assert_eq!(std::fs::read(&csv).unwrap(), talus::formats::tables::sweep_csv(&model, &memory));
     assert_eq!(s.csv(), std::fs::read(&csv).unwrap());
     let bad = Loading::Moment(SweepSpec { from_nm: f64::NAN, to_nm: 5.0, steps: 51 });
     assert!(jobs::sweep::sweep_fitted(&fitted_path, &bad, None).is_err());

@@ -15,7 +15,8 @@ const LAYERS: &[&[&str]] = &[
     &["statics"],
     &["experiment"],
     &["studies", "identify"],
-    &["export"],
+    &["formats"],
+    &["report"],
     &["jobs"],
 ];
 
@@ -105,9 +106,9 @@ fn upward_sideways_and_unknown_imports_are_caught_downward_ones_pass() {
     let sources = [
         source("statics/sweep.rs", "use crate::model::law::Law;\nuse crate::studies::Study;"),
         source("identify/mod.rs", "use crate::studies::pattern;"),
-        source("export/mod.rs", "use crate::studies::StudySummary;\nuse crate::export::tables;"),
+        source("formats/mod.rs", "use crate::studies::StudySummary;\nuse crate::formats::tables;"),
         source("extra.rs", "use crate::error::Error;"),
-        source("main.rs", "use crate::export::text;"),
+        source("main.rs", "use crate::report::text;"),
     ];
     assert_eq!(
         violations(&sources),

@@ -12,7 +12,7 @@ use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::TensileData;
 use talus::certify::nist::Dataset;
 use talus::experiment::Experiment;
-use talus::export::tables::SweepTable;
+use talus::formats::tables::SweepTable;
 use talus::geometry::atlas::Atlas;
 use talus::identify::Identification;
 use talus::io::job::Job;
@@ -252,7 +252,7 @@ proptest! {
         let bytes = apply(bundled("results/paper/summary.json"), &edits);
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("summary.json"), &bytes).unwrap();
-        let _ = talus::export::read_summary(dir.path());
+        let _ = talus::formats::read_summary(dir.path());
     }
 }
 

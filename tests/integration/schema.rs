@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use talus::export::layouts::json_schemas;
+use talus::formats::layouts::json_schemas;
 use talus::FittedModel;
 
 #[test]

@@ -200,7 +200,7 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     let out = dir.path().join("batch");
     let results =
         talus::studies::batch::run_batch(&talus::studies::batch::atlas_files(&atlases).unwrap(), Some(&experiment));
-    talus::export::batch::write_batch(&out, &results, Some(&experiment)).unwrap();
+    talus::formats::batch::write_batch(&out, &results, Some(&experiment)).unwrap();
     assert!(results[0].outcome.is_ok());
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
@@ -230,7 +230,7 @@ fn a_batch_subject_with_another_ligament_set_is_refused_not_reported_empty() {
     let out = dir.path().join("out");
     let files = talus::studies::batch::atlas_files(&atlases).unwrap();
     let results = talus::studies::batch::run_batch(&files, None);
-    talus::export::batch::write_batch(&out, &results, None).unwrap();
+    talus::formats::batch::write_batch(&out, &results, None).unwrap();
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!((&rows[0][2], &rows[1][2]), ("ok", "failed"));

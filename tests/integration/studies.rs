@@ -29,7 +29,8 @@ fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies:
         &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: None, cancel: None },
     )
     .unwrap();
-    talus::export::study::write_study(out, &summary).unwrap();
+    talus::formats::study::write_study(out, &summary).unwrap();
+    talus::report::draw_study(out, &summary).unwrap();
     summary
 }
 

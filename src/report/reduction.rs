@@ -4,9 +4,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::tables::SweepTable;
 use crate::error::Result;
 use crate::experiment::summary::Summary;
+use crate::formats::tables::SweepTable;
 use crate::statics::sweep::Control;
 
 /// The largest absolute difference of one quantity over the compared steps, and where.

@@ -141,13 +141,11 @@ fn tables(analysis: &Analysis) -> Vec<Table> {
     }
 }
 
-/// The method's tables and, with the `plots` feature, the figures of a study's summary.
+/// The method's tables of a study's summary (its figures are [`crate::report::draw_study`]'s).
 pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
     for (name, header, rows) in tables(&summary.analysis) {
         write_atomic(&out.join(name), &csv_bytes(&header, rows))?;
     }
-    #[cfg(feature = "plots")]
-    super::figures::draw_study(out, summary)?;
     Ok(())
 }
 

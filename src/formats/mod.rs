@@ -1,18 +1,12 @@
-//! Export: CSV tables, JSON summaries and the printed report, written atomically.
+//! The files talus writes and reads back, by format: the CSV tables and their layouts, the
+//! JSON summaries, the OpenSim models, a batch's and a study's files, all written atomically.
+//! The figures and the report drawn from them are [`crate::report`]'s.
 
 pub mod batch;
-#[cfg(feature = "plots")]
-pub mod figures;
-#[cfg(feature = "plots")]
-pub mod glyphs;
 pub mod layouts;
-pub mod measured;
 pub mod osim;
-pub mod reduction;
-pub mod report;
 pub mod study;
 pub mod tables;
-pub mod text;
 
 use std::path::{Path, PathBuf};
 
@@ -24,19 +18,17 @@ use crate::experiment::{Experiment, ExperimentResult};
 use crate::io::job::FileHash;
 use crate::io::write_atomic;
 
-/// Writes every output of an experiment under `out`: per calibration fitted.json, fitted.csv
-/// and targets.csv (prefixed with the simulation name for a modified atlas), per simulation
-/// its CSV, summary.json, then (with `figures`) the figures and report.md drawn from those
-/// files, and per calibration its OpenSim models fitted.osim (planar) and fitted_3d.osim, whose
-/// provenance names `sources`. Each of `parents` (the simulations run on the 3D-cable parent
-/// model) is written as `{simulation}_parent.csv`, before the figures that compare them.
-/// Returns the summary.
+/// Writes every file of an experiment's results under `out`: per calibration fitted.json,
+/// fitted.csv and targets.csv (prefixed with the simulation name for a modified atlas) and its
+/// OpenSim models fitted.osim (planar) and fitted_3d.osim, whose provenance names `sources`;
+/// per simulation its CSV; each of `parents` (the simulations run on the 3D-cable parent
+/// model) as `{simulation}_parent.csv`; then summary.json. Returns the summary. The figures
+/// and report.md are drawn from these files ([`crate::report::plot`]).
 pub fn write_experiment(
     experiment: &Experiment,
     result: &ExperimentResult,
     parents: &[ParentSweep],
     out: &Path,
-    figures: bool,
     sources: &[FileHash],
 ) -> Result<Summary> {
     for c in &result.calibrations {
@@ -54,9 +46,6 @@ pub fn write_experiment(
     }
     let summary = summary::summary(experiment, result);
     crate::io::write_json(&out.join("summary.json"), &summary)?;
-    if figures {
-        plot(out, None)?;
-    }
     Ok(summary)
 }
 
@@ -81,28 +70,4 @@ pub fn read_summary(dir: &Path) -> Result<Summary> {
     })?;
     summary.stamp.check(&path, "summary", crate::experiment::summary::LAYOUT)?;
     Ok(summary)
-}
-
-/// Draws the figures and writes report.md of a results folder from its files, with its
-/// measurements (`measured.csv`, if any) against `simulation` (default: the first that spans
-/// them).
-#[cfg(feature = "plots")]
-pub fn plot(dir: &Path, simulation: Option<&str>) -> Result<Vec<report::FigureFile>> {
-    let summary = read_summary(dir)?;
-    let overlay = measured::Overlay::load(dir, &summary, simulation)?;
-    let figures = figures::draw_all(dir, &summary, overlay.as_ref())?;
-    report::write_report(dir, &summary, &figures, overlay.as_ref())?;
-    Ok(figures)
-}
-
-/// Without the `plots` feature there are no figures to draw: an error that says so.
-#[cfg(not(feature = "plots"))]
-pub fn plot(dir: &Path, _simulation: Option<&str>) -> Result<Vec<report::FigureFile>> {
-    Err(Error::invalid(
-        dir,
-        "figures",
-        "features",
-        "no `plots`".into(),
-        "figures need talus built with the `plots` feature (on by default); run without figures",
-    ))
 }

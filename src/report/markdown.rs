@@ -4,11 +4,11 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::write_atomic;
 use crate::calibration::fitted::FittedModel;
 use crate::error::Result;
 use crate::experiment::output::Output;
 use crate::experiment::summary::{SimulationSummary, Summary};
+use crate::io::write_atomic;
 use crate::statics::sweep::Control;
 use crate::targets::Targets;
 

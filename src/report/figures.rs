@@ -10,14 +10,14 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::glyphs::Raster;
+use super::markdown::FigureFile;
 use super::measured::Overlay;
-use super::report::FigureFile;
-use super::tables::SweepTable;
-use super::write_atomic;
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
 use crate::experiment::summary::Summary;
+use crate::formats::tables::SweepTable;
 use crate::geometry::pose::Pose;
+use crate::io::write_atomic;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::targets::target_point;
 
@@ -617,34 +617,55 @@ fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
     FittedModel::from_file(dir.join(name))
 }
 
-/// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files.
+/// Draws every figure of a results folder into `dir/figures/`, from its CSV and JSON files:
+/// the 3D targets (Fig. 3), each simulation's angle, strains and forces (Figs. 4–9, 11, 12),
+/// the overlays of simulations over one range (Fig. 11), the planar reduction against its
+/// parent, the user's measurements, and the model in the plane (Fig. 10).
 pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
     let out = dir.join("figures");
     let mut figures = Vec::new();
     let mut saved = Drawn { out: &out, figures: &mut figures };
     let base = fitted_of(dir, "base")?;
-    for i in 0..base.atlas.ligaments.len() {
-        let name = base.atlas.ligaments[i].name.clone();
-        let stem = format!("fig3_{name}");
-        saved.add(
-            &target_figure(&base, i),
-            stem,
-            "Fig. 3",
-            format!("{name}: force vs displacement for the 3D ligament projected on the sagittal plane, the planar cable with literature and with fitted (A, B)"),
-        )?;
-    }
-    let paper_numbers = [
-        ("sim1", ["Fig. 4", "Fig. 5", "Fig. 6"]),
-        ("sim2", ["Fig. 7", "Fig. 8", "Fig. 9"]),
-        ("sim3", ["Fig. 11", "", "Fig. 12"]),
-    ];
+    draw_targets(&mut saved, &base)?;
     let tables: Vec<SweepTable> = summary
         .simulations
         .iter()
         .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name)), s.steps))
         .collect::<Result<_>>()?;
     let names: Vec<String> = base.atlas.ligaments.iter().map(|l| l.name.clone()).collect();
-    for (j, (s, t)) in summary.simulations.iter().zip(&tables).enumerate() {
+    draw_simulations(&mut saved, summary, &tables, &names)?;
+    draw_overlays(&mut saved, summary, &tables)?;
+    draw_reductions(&mut saved, dir, summary, &tables)?;
+    if let Some(o) = measured {
+        draw_measured(&mut saved, summary, o, &names)?;
+    }
+    draw_models(&mut saved, dir, summary, &tables)?;
+    Ok(figures)
+}
+
+/// Fig. 3: per ligament, force against displacement for the 3D target and the planar cable.
+fn draw_targets(saved: &mut Drawn, base: &FittedModel) -> Result<()> {
+    for i in 0..base.atlas.ligaments.len() {
+        let name = base.atlas.ligaments[i].name.clone();
+        let stem = format!("fig3_{name}");
+        saved.add(
+            &target_figure(base, i),
+            stem,
+            "Fig. 3",
+            format!("{name}: force vs displacement for the 3D ligament projected on the sagittal plane, the planar cable with literature and with fitted (A, B)"),
+        )?;
+    }
+    Ok(())
+}
+
+/// Per simulation, the angle, the strains and the forces against the moment (Figs. 4–9, 11, 12).
+fn draw_simulations(saved: &mut Drawn, summary: &Summary, tables: &[SweepTable], names: &[String]) -> Result<()> {
+    let paper_numbers = [
+        ("sim1", ["Fig. 4", "Fig. 5", "Fig. 6"]),
+        ("sim2", ["Fig. 7", "Fig. 8", "Fig. 9"]),
+        ("sim3", ["Fig. 11", "", "Fig. 12"]),
+    ];
+    for (j, (s, t)) in summary.simulations.iter().zip(tables).enumerate() {
         let refs = paper_numbers.iter().find(|(n, _)| *n == s.name).map_or(["", "", ""], |(_, r)| *r);
         let m = t.column("m_ext_nm").unwrap_or_default();
         let theta = t.column("theta_deg").unwrap_or_default();
@@ -697,7 +718,11 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
             format!("ligament forces and the magnitude of the contact force (con.) vs external moment, {}", s.name),
         )?;
     }
-    // Overlays of simulations that share a load range (the paper's #2 and #3).
+    Ok(())
+}
+
+/// The angle of simulations that share a load range, overlaid (the paper's #2 and #3, Fig. 11).
+fn draw_overlays(saved: &mut Drawn, summary: &Summary, tables: &[SweepTable]) -> Result<()> {
     for (i, a) in summary.simulations.iter().enumerate() {
         let range = a.prescribed_range();
         let partners: Vec<usize> = (i + 1..summary.simulations.len())
@@ -726,8 +751,12 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
         let stem = format!("theta_{}", label.join("_"));
         saved.add(&chart, stem, "Fig. 11", format!("angular displacement of {} overlaid", label.join(" and ")))?;
     }
-    // Each simulation on the planar model and on its 3D-cable parent, where the parent was run.
-    for (s, t) in summary.simulations.iter().zip(&tables) {
+    Ok(())
+}
+
+/// Each simulation on the planar model and on its 3D-cable parent, where the parent was run.
+fn draw_reductions(saved: &mut Drawn, dir: &Path, summary: &Summary, tables: &[SweepTable]) -> Result<()> {
+    for (s, t) in summary.simulations.iter().zip(tables) {
         let path = dir.join(format!("{}_parent.csv", s.name));
         if !path.is_file() {
             continue;
@@ -756,56 +785,62 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
             format!("angular displacement vs external moment of {} on the planar model and on the model it stands in for: the same motion and contacts with the 3D ligaments projected on the plane", s.name),
         )?;
     }
-    // The user's measurements beside the simulation they are compared with.
-    if let Some(o) = measured {
-        let j = summary.simulations.iter().position(|s| s.name == o.simulation).unwrap_or(0);
-        let model =
-            |c: &str| xy(&o.table.column("m_ext_nm").unwrap_or_default(), &o.table.column(c).unwrap_or_default());
-        let dots = |label: String, color: RGBColor, points: Vec<(f64, f64)>| Series {
-            stroke: Stroke::None,
-            markers: true,
-            ..curve(&label, color, points)
+    Ok(())
+}
+
+/// The user's measurements beside the simulation they are compared with.
+fn draw_measured(saved: &mut Drawn, summary: &Summary, o: &Overlay, names: &[String]) -> Result<()> {
+    let j = summary.simulations.iter().position(|s| s.name == o.simulation).unwrap_or(0);
+    let model = |c: &str| xy(&o.table.column("m_ext_nm").unwrap_or_default(), &o.table.column(c).unwrap_or_default());
+    let dots = |label: String, color: RGBColor, points: Vec<(f64, f64)>| Series {
+        stroke: Stroke::None,
+        markers: true,
+        ..curve(&label, color, points)
+    };
+    let file = o.measured.path.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned());
+    if o.measured.columns.iter().any(|c| c == "theta_deg") {
+        let chart = LineChart {
+            title: format!("Measured and modelled Δθ vs Mₑₓₜ — {}", o.simulation),
+            x_label: M_LABEL.into(),
+            y_label: THETA_LABEL.into(),
+            series: vec![
+                simulation_curve(j, &o.simulation, model("theta_deg")),
+                dots(format!("measured ({file})"), RGBColor(30, 30, 30), o.measured.series("theta_deg")),
+            ],
+            note: None,
         };
-        let file = o.measured.path.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned());
-        if o.measured.columns.iter().any(|c| c == "theta_deg") {
-            let chart = LineChart {
-                title: format!("Measured and modelled Δθ vs Mₑₓₜ — {}", o.simulation),
-                x_label: M_LABEL.into(),
-                y_label: THETA_LABEL.into(),
-                series: vec![
-                    simulation_curve(j, &o.simulation, model("theta_deg")),
-                    dots(format!("measured ({file})"), RGBColor(30, 30, 30), o.measured.series("theta_deg")),
-                ],
-                note: None,
-            };
-            let stem = format!("measured_theta_{}", o.simulation);
-            saved.add(&chart, stem, "", format!("the measured angle beside {}'s", o.simulation))?;
-        }
-        let forces: Vec<&String> =
-            o.measured.columns.iter().filter(|c| c.starts_with("force_") || *c == "contact_force_n").collect();
-        if !forces.is_empty() {
-            let mut series = Vec::new();
-            for c in forces {
-                let (label, color, dashed) = match c.strip_prefix("force_").and_then(|n| n.strip_suffix("_n")) {
-                    Some(n) => (n.to_string(), ligament_color(names.iter().position(|x| x == n).unwrap_or(0)), false),
-                    None => ("con.".to_string(), BLACK, true),
-                };
-                let line = curve(&label, color, model(c));
-                series.push(if dashed { Series { stroke: Stroke::Dashed, ..line } } else { line });
-                series.push(dots(format!("{label} measured"), color, o.measured.series(c)));
-            }
-            let chart = LineChart {
-                title: format!("Measured and modelled forces — {}", o.simulation),
-                x_label: M_LABEL.into(),
-                y_label: "force [N]".into(),
-                series,
-                note: None,
-            };
-            let stem = format!("measured_forces_{}", o.simulation);
-            saved.add(&chart, stem, "", format!("the measured forces beside {}'s", o.simulation))?;
-        }
+        let stem = format!("measured_theta_{}", o.simulation);
+        saved.add(&chart, stem, "", format!("the measured angle beside {}'s", o.simulation))?;
     }
-    // The model in the sagittal plane at the extreme loads of the widest sweep of each calibration.
+    let forces: Vec<&String> =
+        o.measured.columns.iter().filter(|c| c.starts_with("force_") || *c == "contact_force_n").collect();
+    if !forces.is_empty() {
+        let mut series = Vec::new();
+        for c in forces {
+            let (label, color, dashed) = match c.strip_prefix("force_").and_then(|n| n.strip_suffix("_n")) {
+                Some(n) => (n.to_string(), ligament_color(names.iter().position(|x| x == n).unwrap_or(0)), false),
+                None => ("con.".to_string(), BLACK, true),
+            };
+            let line = curve(&label, color, model(c));
+            series.push(if dashed { Series { stroke: Stroke::Dashed, ..line } } else { line });
+            series.push(dots(format!("{label} measured"), color, o.measured.series(c)));
+        }
+        let chart = LineChart {
+            title: format!("Measured and modelled forces — {}", o.simulation),
+            x_label: M_LABEL.into(),
+            y_label: "force [N]".into(),
+            series,
+            note: None,
+        };
+        let stem = format!("measured_forces_{}", o.simulation);
+        saved.add(&chart, stem, "", format!("the measured forces beside {}'s", o.simulation))?;
+    }
+    Ok(())
+}
+
+/// The model in the sagittal plane at the extreme loads of the widest sweep of each
+/// calibration (Fig. 10).
+fn draw_models(saved: &mut Drawn, dir: &Path, summary: &Summary, tables: &[SweepTable]) -> Result<()> {
     let mut drawn: Vec<String> = Vec::new();
     for s in &summary.simulations {
         if drawn.contains(&s.calibration) {
@@ -814,7 +849,7 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
         let widest = summary
             .simulations
             .iter()
-            .zip(&tables)
+            .zip(tables)
             .filter(|(o, _)| o.calibration == s.calibration)
             .max_by(|a, b| {
                 let span = |s: &crate::experiment::summary::SimulationSummary| {
@@ -863,7 +898,7 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
             format!("the TFS (dark) and TCS (light) with cables (thick when taut) and contact circles, {} at its extreme loads", sim.name),
         )?;
     }
-    Ok(figures)
+    Ok(())
 }
 
 /// Horizontal bars per category, several series side by side, with optional intervals: the

@@ -8,9 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::tables::SweepTable;
 use crate::error::{Error, Result};
 use crate::experiment::summary::Summary;
+use crate::formats::tables::SweepTable;
 
 /// The file name under which `talus plot --measured` keeps a copy in the results folder.
 pub const MEASURED_CSV: &str = "measured.csv";
