@@ -759,101 +759,20 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .map(|(name, b)| ParamSpec::free(name.to_string(), 0.0).bounded(-b, *b))
         .collect();
     let params = Parameterization::new(specs)?;
-    let settings = SolverSettings {
-        kind: id.file.solver,
-        ftol: 1e-10,
-        xtol: 1e-10,
-        max_evaluations: 100_000,
-        max_iterations: id.file.max_iterations,
-        multistart: (id.file.starts > 1).then_some(MultiStart { starts: id.file.starts, seed: id.file.seed }),
-        separable: false,
-    };
     let zero = vec![0.0; p.parameters.len()];
     let at_atlas = p.outputs(&zero).ok();
-    let objective = |r: &[f64]| 0.5 * r.iter().map(|v| v * v).sum::<f64>();
-    let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| objective(&r));
-    let outcome = fit(p.clone(), &params, &settings, None, Sigma::Relative)?;
+    let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| half_sum_of_squares(&r));
+    let outcome = fit(p.clone(), &params, &outer_settings(&id.file), None, Sigma::Relative)?;
     let x = &outcome.params;
     let identified = p.outputs(x).map_err(|e| e.within("the pipeline on the identified atlas"))?;
     let jac = p
         .jacobian(&DVector::from_column_slice(x))
         .map_err(|e| Error::solver("sensitivities at the identified atlas", e))?;
-    let data = jac.rows(0, p.terms.len()).into_owned();
-    let svd = data.clone().svd(false, true);
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
-    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
-    let vt = svd.v_t.expect("requested");
     let names: Vec<String> = p.parameters.iter().map(|q| q.to_string()).collect();
-    let top = |row: DVector<f64>| {
-        let mut comps: Vec<(String, f64)> = names.iter().cloned().zip(row.iter().copied()).collect();
-        comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-        comps.truncate(4);
-        comps
-    };
-    let smax = sv.first().copied().unwrap_or(0.0);
-    let mut undetermined: Vec<Vec<(String, f64)>> =
-        order.iter().filter(|&&i| svd.singular_values[i] <= 1e-3 * smax).map(|&i| top(vt.row(i).transpose())).collect();
-    let null = p.parameters.len().saturating_sub(p.terms.len());
-    if null > 0 {
-        undetermined.insert(
-            0,
-            vec![(
-                format!(
-                    "{null} combinations beyond the {} targets (the null space of the sensitivities)",
-                    p.terms.len()
-                ),
-                f64::NAN,
-            )],
-        );
-    }
+    let identifiability = identifiability(&jac, p.terms.len(), &names);
     let laplace = profile::Laplace::of(&jac);
-    let posterior: Option<Vec<f64>> =
-        laplace.as_ref().map(|l| (0..l.covariance.nrows()).map(|i| l.covariance[(i, i)].sqrt()).collect());
-    let mut atlas = p.experiment.atlas.clone();
-    let mut parameters = Vec::new();
-    for (k, ((name, shift), bound)) in p.parameters.iter().zip(x).zip(&id.bounds).enumerate() {
-        let before = name.get(&atlas, &id.path)?;
-        name.set(&mut atlas, before + shift, &id.path)?;
-        parameters.push(IdentifiedParameter {
-            name: name.to_string(),
-            atlas: before,
-            identified: before + shift,
-            shift: *shift,
-            bound: *bound,
-            at_bound: (shift.abs() - bound).abs() <= 1e-6 * bound,
-            posterior_sd: posterior.as_ref().map(|sd| sd[k]),
-        });
-    }
-    let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
-    let targets: Vec<TargetOutcome> = p
-        .terms
-        .iter()
-        .enumerate()
-        .map(|(i, t)| TargetOutcome {
-            output: t.output.to_string(),
-            target: t.value,
-            atlas: at_atlas.as_ref().map(|v| v[i]),
-            identified: identified[i],
-            atlas_relative_difference: at_atlas.as_ref().map(|v| rel(v[i], t.value)),
-            identified_relative_difference: rel(identified[i], t.value),
-        })
-        .collect();
-    let n = p.terms.len();
-    let finite = |v: f64| Some(v).filter(|v| v.is_finite());
-    let constraints: Vec<ConstraintOutcome> = p
-        .limits
-        .iter()
-        .enumerate()
-        .map(|(j, l)| ConstraintOutcome {
-            output: l.output.to_string(),
-            min: finite(l.min),
-            max: finite(l.max),
-            atlas: at_atlas.as_ref().map(|v| v[n + j]),
-            identified: identified[n + j],
-            satisfied: l.min <= identified[n + j] && identified[n + j] <= l.max,
-        })
-        .collect();
+    let (mut atlas, parameters) = shifted_atlas(id, x, laplace.as_ref())?;
+    let (targets, constraints) = outcomes(p, at_atlas.as_deref(), &identified);
     let rms = |d: &mut dyn Iterator<Item = f64>| {
         let v: Vec<f64> = d.collect();
         (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -864,7 +783,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .map(|t| t.atlas_relative_difference)
         .collect::<Option<Vec<f64>>>()
         .map(|v| rms(&mut v.into_iter()));
-    let objective_end = objective(outcome.residuals.as_slice());
+    let objective_end = half_sum_of_squares(outcome.residuals.as_slice());
     let profiles = match (&laplace, id.file.profiles) {
         (_, 0) => Vec::new(),
         (Some(l), count) => {
@@ -884,26 +803,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let seconds = start.elapsed().as_secs_f64();
     let converged = outcome.termination.converged;
     let copied_to = id.copy_path().filter(|_| converged);
-    // Named after the file it is copied to, if any (`write_atlas`), else after its origin.
-    atlas.meta.name = match id.file.write_atlas.as_ref().and_then(|w| w.file_stem()) {
-        Some(stem) => stem.to_string_lossy().into_owned(),
-        None => format!("{}-identified", p.experiment.atlas.meta.name),
-    };
-    atlas.meta.source = format!(
-        "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
-         0.5 sum r^2 {:.6e} -> {:.6e}, {} ({}). Original source: {}",
-        id.path.display(),
-        id.file.description,
-        today(),
-        p.experiment.atlas_path.display(),
-        p.parameters.len(),
-        objective_start,
-        objective(outcome.residuals.as_slice()),
-        outcome.termination.text,
-        outcome.termination.code,
-        p.experiment.atlas.meta.source
-    );
-    atlas.validate(Path::new(IDENTIFIED_ATLAS))?;
+    record_provenance(&mut atlas, id, (objective_start, objective_end), &outcome.termination)?;
     let report = IdentifyReport {
         stamp: LAYOUT.stamp(),
         name: id.file.name.clone(),
@@ -915,7 +815,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         objective_end,
         rms_relative_atlas,
         rms_relative_identified,
-        identifiability: Identifiability { singular_values: sv, undetermined },
+        identifiability,
         posterior_covariance: laplace
             .as_ref()
             .map(|l| (0..l.covariance.nrows()).map(|i| l.covariance.row(i).iter().copied().collect()).collect()),
@@ -930,6 +830,149 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         copied_to: copied_to.map(|p| p.display().to_string()),
     };
     Ok((report, atlas))
+}
+
+/// The objective of the outer fit, ½ Σ r².
+fn half_sum_of_squares(r: &[f64]) -> f64 {
+    0.5 * r.iter().map(|v| v * v).sum::<f64>()
+}
+
+/// The outer solver as the file sets it: tight tolerances, its iterations and starts.
+fn outer_settings(file: &IdentifyFile) -> SolverSettings {
+    SolverSettings {
+        kind: file.solver,
+        ftol: 1e-10,
+        xtol: 1e-10,
+        max_evaluations: 100_000,
+        max_iterations: file.max_iterations,
+        multistart: (file.starts > 1).then_some(MultiStart { starts: file.starts, seed: file.seed }),
+        separable: false,
+    }
+}
+
+/// The singular values of the targets' rows of the sensitivities (`targets` of them, priors and
+/// constraints below) and the combinations they leave undetermined (below 1e-3 of the largest,
+/// and the null space when there are fewer targets than parameters), by their four largest
+/// components.
+fn identifiability(jac: &DMatrix<f64>, targets: usize, names: &[String]) -> Identifiability {
+    let data = jac.rows(0, targets).into_owned();
+    let svd = data.svd(false, true);
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
+    let vt = svd.v_t.expect("requested");
+    let top = |row: DVector<f64>| {
+        let mut comps: Vec<(String, f64)> = names.iter().cloned().zip(row.iter().copied()).collect();
+        comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        comps.truncate(4);
+        comps
+    };
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let mut undetermined: Vec<Vec<(String, f64)>> =
+        order.iter().filter(|&&i| svd.singular_values[i] <= 1e-3 * smax).map(|&i| top(vt.row(i).transpose())).collect();
+    let null = names.len().saturating_sub(targets);
+    if null > 0 {
+        let what = format!("{null} combinations beyond the {targets} targets (the null space of the sensitivities)");
+        undetermined.insert(0, vec![(what, f64::NAN)]);
+    }
+    Identifiability { singular_values: sv, undetermined }
+}
+
+/// The atlas moved by the shifts `x`, and each parameter before and after, with its
+/// posterior sd where the Laplace posterior exists.
+fn shifted_atlas(
+    id: &Identification,
+    x: &[f64],
+    laplace: Option<&profile::Laplace>,
+) -> Result<(Atlas, Vec<IdentifiedParameter>)> {
+    let p = &id.problem;
+    let posterior: Option<Vec<f64>> =
+        laplace.map(|l| (0..l.covariance.nrows()).map(|i| l.covariance[(i, i)].sqrt()).collect());
+    let mut atlas = p.experiment.atlas.clone();
+    let mut parameters = Vec::new();
+    for (k, ((name, shift), bound)) in p.parameters.iter().zip(x).zip(&id.bounds).enumerate() {
+        let before = name.get(&atlas, &id.path)?;
+        name.set(&mut atlas, before + shift, &id.path)?;
+        parameters.push(IdentifiedParameter {
+            name: name.to_string(),
+            atlas: before,
+            identified: before + shift,
+            shift: *shift,
+            bound: *bound,
+            at_bound: (shift.abs() - bound).abs() <= 1e-6 * bound,
+            posterior_sd: posterior.as_ref().map(|sd| sd[k]),
+        });
+    }
+    Ok((atlas, parameters))
+}
+
+/// Each target and constraint at the atlas (`at_atlas`, when its pipeline ran) and at the
+/// identified atlas (`identified`: the targets' outputs, then the constraints').
+fn outcomes(
+    p: &IdentifyProblem,
+    at_atlas: Option<&[f64]>,
+    identified: &[f64],
+) -> (Vec<TargetOutcome>, Vec<ConstraintOutcome>) {
+    let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
+    let targets = p
+        .terms
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TargetOutcome {
+            output: t.output.to_string(),
+            target: t.value,
+            atlas: at_atlas.map(|v| v[i]),
+            identified: identified[i],
+            atlas_relative_difference: at_atlas.map(|v| rel(v[i], t.value)),
+            identified_relative_difference: rel(identified[i], t.value),
+        })
+        .collect();
+    let n = p.terms.len();
+    let finite = |v: f64| Some(v).filter(|v| v.is_finite());
+    let constraints = p
+        .limits
+        .iter()
+        .enumerate()
+        .map(|(j, l)| ConstraintOutcome {
+            output: l.output.to_string(),
+            min: finite(l.min),
+            max: finite(l.max),
+            atlas: at_atlas.map(|v| v[n + j]),
+            identified: identified[n + j],
+            satisfied: l.min <= identified[n + j] && identified[n + j] <= l.max,
+        })
+        .collect();
+    (targets, constraints)
+}
+
+/// Names the identified atlas (after the file it is copied to, if any, else after its origin)
+/// and records in its `source` how it was identified; then checks it.
+fn record_provenance(
+    atlas: &mut Atlas,
+    id: &Identification,
+    (objective_start, objective_end): (f64, f64),
+    termination: &Termination,
+) -> Result<()> {
+    let p = &id.problem;
+    atlas.meta.name = match id.file.write_atlas.as_ref().and_then(|w| w.file_stem()) {
+        Some(stem) => stem.to_string_lossy().into_owned(),
+        None => format!("{}-identified", p.experiment.atlas.meta.name),
+    };
+    atlas.meta.source = format!(
+        "Identified by `talus identify {}` ({}) on {} from the atlas {}: {} parameters within their bounds, objective \
+         0.5 sum r^2 {:.6e} -> {:.6e}, {} ({}). Original source: {}",
+        id.path.display(),
+        id.file.description,
+        today(),
+        p.experiment.atlas_path.display(),
+        p.parameters.len(),
+        objective_start,
+        objective_end,
+        termination.text,
+        termination.code,
+        p.experiment.atlas.meta.source
+    );
+    atlas.validate(Path::new(IDENTIFIED_ATLAS))
 }
 
 /// Today's date (UTC) as YYYY-MM-DD, from the system clock.
