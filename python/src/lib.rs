@@ -479,12 +479,12 @@ impl PyCalibration {
     #[staticmethod]
     fn from_json(py: Python<'_>, path: PathBuf) -> PyResult<PyCalibration> {
         let fitted = py.detach(|| FittedModel::from_file(&path)).map_err(py_err)?;
-        let settings = fitted.calibration.clone();
-        let targets = Targets::compute(&fitted.atlas, settings.law, &settings.displacements_mm);
-        let calibration = RsCalibration { targets, fits: fitted.ligaments.clone() };
+        let settings = fitted.settings().clone();
+        let targets = Targets::compute(fitted.atlas(), settings.law, &settings.displacements_mm);
+        let calibration = RsCalibration { targets, fits: fitted.fits().to_vec() };
         let model = PlanarModel::from_fitted(&fitted).map_err(py_err)?;
         Ok(PyCalibration {
-            atlas: fitted.atlas.clone(),
+            atlas: fitted.atlas().clone(),
             source: path,
             settings,
             calibration,

@@ -25,19 +25,53 @@ pub const LAYOUT: Layout = Layout { name: "fitted", version: SCHEMA_VERSION };
 #[serde(deny_unknown_fields)]
 pub struct FittedModel {
     /// Version of this layout ([`SCHEMA_VERSION`]).
-    pub schema_version: u32,
+    schema_version: u32,
     /// The talus that wrote the file.
-    pub talus_version: String,
+    talus_version: String,
     /// The ligament law the fits are for.
-    pub law: Law,
+    law: Law,
     /// The settings the calibration ran with.
-    pub calibration: CalibrationSettings,
+    calibration: CalibrationSettings,
     /// Mean over ligaments of the peak 3D force under the displacements \[N\].
-    pub mean_peak_force_3d_n: f64,
+    mean_peak_force_3d_n: f64,
     /// The per-ligament fits, in atlas order.
-    pub ligaments: Vec<FitReport>,
+    ligaments: Vec<FitReport>,
     /// The atlas (possibly modified by an experiment) that was calibrated.
-    pub atlas: Atlas,
+    atlas: Atlas,
+}
+
+/// A fitted model is read, never edited: every fit in it can be used, and its fits belong to
+/// its atlas and settings ([`FittedModel::new`], [`FittedModel::from_file`] check both).
+impl FittedModel {
+    /// The ligament law the fits are for.
+    pub fn law(&self) -> Law {
+        self.law
+    }
+
+    /// The settings the calibration ran with (law, displacements, solver).
+    pub fn settings(&self) -> &CalibrationSettings {
+        &self.calibration
+    }
+
+    /// The per-ligament fits, in atlas order: A \[N\], B, their statistics and termination.
+    pub fn fits(&self) -> &[FitReport] {
+        &self.ligaments
+    }
+
+    /// The atlas (possibly modified by an experiment) that was calibrated.
+    pub fn atlas(&self) -> &Atlas {
+        &self.atlas
+    }
+
+    /// Mean over ligaments of the peak 3D force under the displacements \[N\].
+    pub fn mean_peak_force_3d_n(&self) -> f64 {
+        self.mean_peak_force_3d_n
+    }
+
+    /// The talus that wrote it, and its layout version ([`SCHEMA_VERSION`]).
+    pub fn written_by(&self) -> (&str, u32) {
+        (&self.talus_version, self.schema_version)
+    }
 }
 
 impl FittedModel {

@@ -31,7 +31,7 @@ pub enum OsimModel {
 /// The .osim text of `fitted` as `which` model; `sources` (the files it came from, with their
 /// hashes) and the fitted values with their standard errors go into its provenance comment.
 pub fn osim_model(fitted: &FittedModel, which: OsimModel, sources: &[FileHash]) -> String {
-    let atlas = &fitted.atlas;
+    let atlas = fitted.atlas();
     let planar = which == OsimModel::Planar;
     let mut x = Xml::default();
     x.line(r#"<?xml version="1.0" encoding="UTF-8" ?>"#);
@@ -43,9 +43,9 @@ pub fn osim_model(fitted: &FittedModel, which: OsimModel, sources: &[FileHash]) 
         "credits",
         &format!(
             "Written by talus {} from the atlas {:?}, law {}",
-            fitted.talus_version,
+            fitted.written_by().0,
             atlas.meta.name,
-            fitted.law.name()
+            fitted.law().name()
         ),
     );
     x.leaf(
@@ -70,14 +70,14 @@ pub fn osim_model(fitted: &FittedModel, which: OsimModel, sources: &[FileHash]) 
     joints(&mut x, planar);
     x.open("ForceSet", "forceset");
     x.open_plain("objects");
-    for (spec, fit) in atlas.ligaments.iter().zip(&fitted.ligaments) {
+    for (spec, fit) in atlas.ligaments.iter().zip(fitted.fits()) {
         let (tfs, tcs, slack_mm, params) = if planar {
             let (a, b) = (sagittal(&spec.tfs), sagittal(&spec.tcs));
             ([a.x, a.y, 0.0], [b.x, b.y, 0.0], spec.slack_length_2d(), [fit.a, fit.b])
         } else {
             (spec.tfs, spec.tcs, spec.slack_length_3d(), [spec.a, spec.b])
         };
-        ligament(&mut x, &spec.name, fitted.law, params, &tfs, &tcs, slack_mm / MM_PER_M);
+        ligament(&mut x, &spec.name, fitted.law(), params, &tfs, &tcs, slack_mm / MM_PER_M);
     }
     for c in &atlas.contacts {
         let (a, b) = if planar {
@@ -207,14 +207,14 @@ fn metres(p: &[f64; 3]) -> String {
 
 /// The header comment: what the file is, where it came from, and the fitted values.
 fn provenance(fitted: &FittedModel, which: OsimModel, sources: &[FileHash]) -> String {
-    let atlas: &Atlas = &fitted.atlas;
+    let atlas: &Atlas = fitted.atlas();
     let mut s = String::new();
     let what = match which {
         OsimModel::Planar => "the fitted planar model",
         OsimModel::Spatial => "the 3D ligament model the planar model was calibrated from",
     };
-    let _ = writeln!(s, "talus {}: {what} of atlas {:?} as an OpenSim model.", fitted.talus_version, atlas.meta.name);
-    let _ = writeln!(s, "Units: m, N, Pa. Law: {}.", fitted.law.formula());
+    let _ = writeln!(s, "talus {}: {what} of atlas {:?} as an OpenSim model.", fitted.written_by().0, atlas.meta.name);
+    let _ = writeln!(s, "Units: m, N, Pa. Law: {}.", fitted.law().formula());
     let _ = writeln!(s, "Atlas source: {}", atlas.meta.source);
     for f in sources {
         let _ = writeln!(s, "Source file {} sha256 {}", f.path, f.sha256);
@@ -224,7 +224,7 @@ fn provenance(fitted: &FittedModel, which: OsimModel, sources: &[FileHash]) -> S
         "ligament, planar A [N] (standard error), planar B (standard error), fit status, literature A [N], literature B, planar slack [mm], 3D slack [mm]"
     );
     let se = |v: Option<f64>| v.map_or("no standard error".to_string(), |v| format!("se {v}"));
-    for (spec, fit) in atlas.ligaments.iter().zip(&fitted.ligaments) {
+    for (spec, fit) in atlas.ligaments.iter().zip(fitted.fits()) {
         let _ = writeln!(
             s,
             "{}, {} ({}), {} ({}), {}, {}, {}, {}, {}",
@@ -306,7 +306,10 @@ mod tests {
 
     fn fitted(law: Law) -> FittedModel {
         let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/atlas_geometry/borucka2019.toml"));
-        let atlas = Atlas::from_file(path).unwrap();
+        fitted_from(Atlas::from_file(path).unwrap(), law)
+    }
+
+    fn fitted_from(atlas: Atlas, law: Law) -> FittedModel {
         let settings = CalibrationSettings { law, ..CalibrationSettings::default() };
         let calibration = calibrate(&atlas, &settings).unwrap();
         FittedModel::new(&atlas, &settings, &calibration).unwrap()
@@ -319,7 +322,7 @@ mod tests {
             let text = osim_model(&model, OsimModel::Spatial, &[]);
             let read = import_atlas(&text, Path::new("x.osim"), &ImportOptions::default()).unwrap();
             assert_eq!(read.law, Some(law.name()));
-            let (a, b) = (&model.atlas, &read.atlas);
+            let (a, b) = (model.atlas(), &read.atlas);
             assert_eq!(a.ligaments.len(), b.ligaments.len());
             for (l, m) in a.ligaments.iter().zip(&b.ligaments) {
                 assert_eq!(l.name, m.name);
@@ -346,7 +349,7 @@ mod tests {
         let text = osim_model(&model, OsimModel::Planar, &[]);
         assert!(text.contains("<PlanarJoint name=\"ankle\">"));
         let read = import_atlas(&text, Path::new("x.osim"), &ImportOptions::default()).unwrap();
-        for ((l, fit), m) in model.atlas.ligaments.iter().zip(&model.ligaments).zip(&read.atlas.ligaments) {
+        for ((l, fit), m) in model.atlas().ligaments.iter().zip(model.fits()).zip(&read.atlas.ligaments) {
             assert_eq!([m.a, m.b], [fit.a, fit.b]);
             assert_eq!(m.tfs[2], 0.0);
             assert!((m.slack_length_3d() - l.slack_length_2d()).abs() < 1e-12);
@@ -355,9 +358,11 @@ mod tests {
 
     #[test]
     fn comments_stay_comments() {
-        let mut model = fitted(Law::Funk);
-        model.atlas.meta.source = "a -- b --> <c> & d".into();
-        model.atlas.meta.name = "x (PTT.tfs.y +1) a/b\\c*d".into();
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/atlas_geometry/borucka2019.toml"));
+        let mut atlas = Atlas::from_file(path).unwrap();
+        atlas.meta.source = "a -- b --> <c> & d".into();
+        atlas.meta.name = "x (PTT.tfs.y +1) a/b\\c*d".into();
+        let model = fitted_from(atlas, Law::Funk);
         let text = osim_model(&model, OsimModel::Planar, &[]);
         roxmltree::Document::parse(&text).expect("well-formed XML");
         assert!(text.contains("a - - b - -> <c> & d"));

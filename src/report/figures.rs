@@ -396,12 +396,12 @@ fn simulation_curve(j: usize, name: &str, points: Vec<(f64, f64)>) -> Series {
 /// fitted (A, B); the dots are the calibration targets. The axes hold the 3D force, the fitted
 /// cable and the target; the literature cable, which can reach 1e9 N, is cut where it leaves.
 fn target_figure(fitted: &FittedModel, index: usize) -> Grid {
-    let spec = &fitted.atlas.ligaments[index];
-    let fit = &fitted.ligaments[index];
-    let law = fitted.law;
+    let spec = &fitted.atlas().ligaments[index];
+    let fit = &fitted.fits()[index];
+    let law = fitted.law();
     let slack_2d = spec.slack_length_2d();
     let charts = fitted
-        .calibration
+        .settings()
         .displacements_mm
         .iter()
         .map(|d| {
@@ -632,7 +632,7 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
         .iter()
         .map(|s| SweepTable::from_csv(&dir.join(format!("{}.csv", s.name)), s.steps))
         .collect::<Result<_>>()?;
-    let names: Vec<String> = base.atlas.ligaments.iter().map(|l| l.name.clone()).collect();
+    let names: Vec<String> = base.atlas().ligaments.iter().map(|l| l.name.clone()).collect();
     draw_simulations(&mut saved, summary, &tables, &names)?;
     draw_overlays(&mut saved, summary, &tables)?;
     draw_reductions(&mut saved, dir, summary, &tables)?;
@@ -645,8 +645,8 @@ pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Re
 
 /// Fig. 3: per ligament, force against displacement for the 3D target and the planar cable.
 fn draw_targets(saved: &mut Drawn, base: &FittedModel) -> Result<()> {
-    for i in 0..base.atlas.ligaments.len() {
-        let name = base.atlas.ligaments[i].name.clone();
+    for i in 0..base.atlas().ligaments.len() {
+        let name = base.atlas().ligaments[i].name.clone();
         let stem = format!("fig3_{name}");
         saved.add(
             &target_figure(base, i),
@@ -885,7 +885,8 @@ fn draw_models(saved: &mut Drawn, dir: &Path, summary: &Summary, tables: &[Sweep
         let drawing = ModelDrawing {
             title: format!(
                 "Fig. 10 analogue: the model in the sagittal plane — {} ({})",
-                sim.name, fitted.atlas.meta.name
+                sim.name,
+                fitted.atlas().meta.name
             ),
             model: PlanarModel::from_fitted(&fitted)?,
             poses,

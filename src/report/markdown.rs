@@ -88,9 +88,9 @@ pub const SIM3_CONTACT_DROP_N: f64 = 100.0;
 /// strain stays small (the paper's Fig. 2: ATF and PTF run mostly along z): a paragraph per
 /// ligament whose planar slack length is under half its 3D one, with the numbers of this run.
 fn short_projections(md: &mut String, fitted: &FittedModel) {
-    let targets = Targets::compute(&fitted.atlas, fitted.law, &fitted.calibration.displacements_mm);
+    let targets = Targets::compute(fitted.atlas(), fitted.law(), &fitted.settings().displacements_mm);
     let mut lines = Vec::new();
-    for ((spec, t), fit) in fitted.atlas.ligaments.iter().zip(&targets.ligaments).zip(&fitted.ligaments) {
+    for ((spec, t), fit) in fitted.atlas().ligaments.iter().zip(&targets.ligaments).zip(fitted.fits()) {
         let (l2, l3) = (spec.slack_length_2d(), spec.slack_length_3d());
         if l2 >= 0.5 * l3 {
             continue;
@@ -101,7 +101,7 @@ fn short_projections(md: &mut String, fitted: &FittedModel) {
             spec.name,
             l2,
             l3,
-            fitted.calibration.displacements_mm.iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs())),
+            fitted.settings().displacements_mm.iter().flatten().fold(0.0, |m: f64, v| m.max(v.abs())),
             peak(|p| p.strain_2d),
             peak(|p| p.strain_3d),
             fit.b,
@@ -303,7 +303,7 @@ pub fn write_report(
     let fitted = FittedModel::from_file(dir.join("fitted.json")).ok();
     let source = fitted
         .as_ref()
-        .map(|f| format!("`{}`: {}", f.atlas.meta.name, f.atlas.meta.source))
+        .map(|f| format!("`{}`: {}", f.atlas().meta.name, f.atlas().meta.source))
         .unwrap_or_else(|| format!("`{}`", summary.atlas));
     let _ = writeln!(md, "\nThe paper's geometry is unpublished. This run's atlas is {source}\n");
     if let Some(f) = &fitted {

@@ -69,7 +69,7 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
             "\ncalibration {}: mean peak 3D force {:.2} N over {} displacements",
             c.label,
             c.calibration.targets.mean_peak_force_3d(),
-            c.fitted.calibration.displacements_mm.len()
+            c.fitted.settings().displacements_mm.len()
         );
         out.push_str(&fit_table(&c.calibration.fits, "  "));
     }

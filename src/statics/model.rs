@@ -94,8 +94,8 @@ impl PlanarModel {
 
     /// The planar model of a calibration, with its fitted stiffness.
     pub fn from_fitted(fitted: &FittedModel) -> Result<PlanarModel> {
-        let params: Vec<[f64; 2]> = fitted.ligaments.iter().map(|l| [l.a, l.b]).collect();
-        PlanarModel::new(&fitted.atlas, fitted.law, &params)
+        let params: Vec<[f64; 2]> = fitted.fits().iter().map(|l| [l.a, l.b]).collect();
+        PlanarModel::new(fitted.atlas(), fitted.law(), &params)
     }
 
     /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external moment [N·m],

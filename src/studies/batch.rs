@@ -117,7 +117,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<Subj
         })
         .collect();
     // One table holds one ligament set: that of the first subject that ran.
-    let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
+    let names = |run: &SubjectRun| run.fitted.fits().iter().map(|l| l.name.clone()).collect::<Vec<String>>();
     let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
     for r in &mut results {
         if let Ok(run) = &r.outcome {
@@ -144,7 +144,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<Subj
 /// simulation the ranges and peak forces ([`run_batch`] fails a subject whose ligaments differ
 /// from the first successful one's).
 pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec<String>, Vec<Vec<String>>) {
-    let names = |run: &SubjectRun| run.fitted.ligaments.iter().map(|l| l.name.clone()).collect::<Vec<String>>();
+    let names = |run: &SubjectRun| run.fitted.fits().iter().map(|l| l.name.clone()).collect::<Vec<String>>();
     let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
     let sims: Vec<String> =
         experiment.map(|e| e.file.simulations.iter().map(|s| s.name.clone()).collect()).unwrap_or_default();
@@ -175,7 +175,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                         row.extend(["partial".to_string(), format!("load steps not accepted: {}", failures.join("; "))])
                     }
                 }
-                for f in &run.fitted.ligaments {
+                for f in run.fitted.fits() {
                     row.extend([
                         f.a.to_string(),
                         f.b.to_string(),
@@ -187,7 +187,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                     let context = Context {
                         simulations: &run.summaries,
                         fits: result.base().map_or(&[], |c| &c.calibration.fits),
-                        atlas: &run.fitted.atlas,
+                        atlas: run.fitted.atlas(),
                         result,
                     };
                     row.extend(columns.iter().map(|c| c.value(&context).map(|v| v.to_string()).unwrap_or_default()));

@@ -115,7 +115,7 @@ fn case(rng: &mut Rng, atlas: &Atlas, fitted: &FittedModel, model: &PlanarModel)
             (format!("Contact::new, {what}"), invalid, c.is_ok())
         }
         2 => {
-            let mut params: Vec<[f64; 2]> = fitted.ligaments.iter().map(|l| [l.a, l.b]).collect();
+            let mut params: Vec<[f64; 2]> = fitted.fits().iter().map(|l| [l.a, l.b]).collect();
             let mut atlas = atlas.clone();
             let what = if invalid {
                 match rng.below(3) {

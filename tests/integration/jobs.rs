@@ -120,8 +120,8 @@ fn calibrate_sweep_fit_law_and_export_import_round_trip() {
     let back = dir.path().join("back.toml");
     let options = talus::geometry::osim::ImportOptions::default();
     let imported = jobs::osim::import_osim(&exported[0].spatial, &back, &options).unwrap();
-    assert_eq!(imported.atlas.ligaments.len(), fitted.atlas.ligaments.len());
-    for (x, y) in imported.atlas.ligaments.iter().zip(&fitted.atlas.ligaments) {
+    assert_eq!(imported.atlas.ligaments.len(), fitted.atlas().ligaments.len());
+    for (x, y) in imported.atlas.ligaments.iter().zip(&fitted.atlas().ligaments) {
         for k in 0..3 {
             assert!((x.tfs[k] - y.tfs[k]).abs() < 1e-9 && (x.tcs[k] - y.tcs[k]).abs() < 1e-9, "{}", x.name);
         }

@@ -200,9 +200,9 @@ proptest! {
         let src = if sim3 { "results/paper/sim3_fitted.json" } else { "results/paper/fitted.json" };
         let bytes = apply(bundled(src), &edits);
         if let Ok(f) = with_file("fitted.json", &bytes, |p| FittedModel::from_file(p)) {
-            prop_assert!(finite_atlas(&f.atlas));
-            prop_assert!(f.ligaments.iter().all(|l| l.a.is_finite() && l.b.is_finite()));
-            prop_assert!(talus::PlanarModel::from_fitted(&f).is_ok() || f.ligaments.len() != f.atlas.ligaments.len());
+            prop_assert!(finite_atlas(f.atlas()));
+            prop_assert!(f.fits().iter().all(|l| l.a.is_finite() && l.b.is_finite()));
+            prop_assert!(talus::PlanarModel::from_fitted(&f).is_ok() || f.fits().len() != f.atlas().ligaments.len());
         }
     }
 

@@ -206,7 +206,7 @@ fn fitted_json_round_trips_with_its_report() {
     std::fs::write(&path, fitted.to_json()).unwrap();
     let back = talus::calibration::fitted::FittedModel::from_file(&path).unwrap();
     assert!(back == fitted, "fitted.json does not read back bit for bit");
-    let att = &back.ligaments[0];
+    let att = &back.fits()[0];
     assert!(att.std_error_a.unwrap() > 0.0 && att.correlation_ab.unwrap() < -0.99);
 }
 

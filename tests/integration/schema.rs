@@ -14,11 +14,11 @@ fn a_schema_1_fitted_model_reads_as_the_schema_2_one() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let old = FittedModel::from_file(root.join("tests/data/fitted_schema1.json")).unwrap();
     // The same atlas calibrated now, with the settings the old file records.
-    let calibration = talus::calibrate(&old.atlas, &old.calibration).unwrap();
-    let new = FittedModel::new(&old.atlas, &old.calibration, &calibration).unwrap();
-    assert_eq!((old.schema_version, new.schema_version), (1, 2));
-    assert_eq!(old.atlas, new.atlas);
-    for (o, n) in old.ligaments.iter().zip(&new.ligaments) {
+    let calibration = talus::calibrate(old.atlas(), old.settings()).unwrap();
+    let new = FittedModel::new(old.atlas(), old.settings(), &calibration).unwrap();
+    assert_eq!((old.written_by().1, new.written_by().1), (1, 2));
+    assert_eq!(old.atlas(), new.atlas());
+    for (o, n) in old.fits().iter().zip(new.fits()) {
         assert_eq!(
             (o.a, o.b, o.std_error_a, o.std_error_b, o.correlation_ab, o.start_a, o.start_b),
             (n.a, n.b, n.std_error_a, n.std_error_b, n.correlation_ab, n.start_a, n.start_b),
