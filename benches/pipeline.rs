@@ -18,7 +18,7 @@ use talus::statics::bracket::bracket;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{sweep, Census, SweepSpec};
-use talus::studies::{run_study, Overrides, RunOptions, Study};
+use talus::studies::{run_study, Overrides, RunOptions, Samples, Study};
 
 /// Median time of `f` over repeats filling about `budget`, after a warm-up.
 fn median(budget: Duration, mut f: impl FnMut()) -> f64 {
@@ -226,7 +226,7 @@ fn main() {
     // (the best of three runs each: the other core of a shared machine comes and goes).
     let study = Study::from_file(
         Path::new("experiments/monte_carlo.toml"),
-        &Overrides { samples: Some(4000), seed: None, samples_from: None },
+        &Overrides { samples: Samples::Count(4000), seed: None },
     )
     .expect("study");
     let mut rate = [0.0; 2];
@@ -250,7 +250,7 @@ fn main() {
     for n in [1_000usize, 10_000, 100_000] {
         let study = Study::from_file(
             Path::new("experiments/monte_carlo.toml"),
-            &Overrides { samples: Some(n), seed: None, samples_from: None },
+            &Overrides { samples: Samples::Count(n), seed: None },
         )
         .expect("study");
         let t = Instant::now();

@@ -479,7 +479,8 @@ fn run() -> anyhow::Result<()> {
             samples_from,
         } => {
             let study = study.context("talus study needs a STUDY.toml (or `merge`)")?;
-            let overrides = talus::studies::Overrides { samples, seed, samples_from };
+            let samples = talus::studies::Samples::asked("study", samples, samples_from)?;
+            let overrides = talus::studies::Overrides { samples, seed };
             let options = jobs::study::StudyOptions {
                 threads,
                 shard,

@@ -772,7 +772,8 @@ fn study(
         })
         .transpose()?;
     let folder = folder("study", &out, &path, resume, force)?;
-    let study = py.detach(|| Study::from_file(&path, &Overrides { samples, seed, samples_from })).map_err(py_err)?;
+    let samples = talus::studies::Samples::asked("study", samples, samples_from).map_err(py_err)?;
+    let study = py.detach(|| Study::from_file(&path, &Overrides { samples, seed })).map_err(py_err)?;
     let counter = Arc::new(Counter::default());
     let cancel = Cancel::new();
     let options = jobs::study::StudyOptions {

@@ -12,8 +12,8 @@ use crate::io::progress::{Cancel, Progress};
 use crate::report::draw_study;
 use crate::studies::design::Method;
 use crate::studies::{
-    check_shards, merge_shards, run_shard, run_study, samples, Overrides, RunOptions, Shard, ShardSummary, Study,
-    StudyRecord, StudySummary, SHARD_FILE,
+    check_shards, merge_shards, run_shard, run_study, samples, Overrides, RunOptions, Samples, Shard, ShardSummary,
+    Study, StudyRecord, StudySummary, SHARD_FILE,
 };
 
 /// How to run a study.
@@ -156,14 +156,13 @@ fn recorded_study(first: &Path, manifest: &Manifest) -> Result<Study> {
         message: e.to_string(),
     })?;
     let path = first.join(&manifest.main_input);
-    let samples_from = match &design.given {
-        Some(g) => {
-            Some(manifest.inputs.iter().find(|i| i.sha256 == g.sha256).map(|i| first.join(&i.path)).ok_or_else(
-                || Error::File { path: first.to_path_buf(), reason: "its design file is not among its inputs".into() },
-            )?)
-        }
-        None => None,
+    let samples = match &design.given {
+        Some(g) => Samples::Given(
+            manifest.inputs.iter().find(|i| i.sha256 == g.sha256).map(|i| first.join(&i.path)).ok_or_else(|| {
+                Error::File { path: first.to_path_buf(), reason: "its design file is not among its inputs".into() }
+            })?,
+        ),
+        None => Samples::Count(design.samples),
     };
-    let samples = if samples_from.is_some() { None } else { Some(design.samples) };
-    Study::from_file(&path, &Overrides { samples, seed: Some(design.seed), samples_from })
+    Study::from_file(&path, &Overrides { samples, seed: Some(design.seed) })
 }

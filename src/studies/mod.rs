@@ -121,16 +121,44 @@ pub struct Study {
     pub design: Design,
 }
 
-/// Overrides of what a study file says: its samples, its seed, or a design given whole.
+/// Overrides of what a study file says: its samples (or a design given whole) and its seed.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
-    /// Samples, overriding the file.
-    pub samples: Option<usize>,
+    /// Where the samples come from.
+    pub samples: Samples,
     /// Seed, overriding the file.
     pub seed: Option<u64>,
+}
+
+/// Where a study's samples come from: one choice, so that a count and a given design cannot
+/// both be asked for.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Samples {
+    /// As the file says (or the method's default).
+    #[default]
+    AsFiled,
+    /// This many (Monte Carlo samples, Morris trajectories or Sobol base samples).
+    Count(usize),
     /// A design made elsewhere (SALib's X, as `np.savetxt` writes it): one row of parameter
     /// perturbations per sample, in the method's row order.
-    pub samples_from: Option<PathBuf>,
+    Given(PathBuf),
+}
+
+impl Samples {
+    /// The choice of the two switches a caller has (a count, a design file); Err if both.
+    pub fn asked(job: &'static str, count: Option<usize>, given: Option<PathBuf>) -> Result<Samples> {
+        match (count, given) {
+            (Some(n), Some(_)) => Err(Error::argument(
+                job,
+                "samples",
+                n,
+                "a sample count and a given design (samples_from) exclude each other",
+            )),
+            (Some(n), None) => Ok(Samples::Count(n)),
+            (None, Some(path)) => Ok(Samples::Given(path)),
+            (None, None) => Ok(Samples::AsFiled),
+        }
+    }
 }
 
 impl Study {
@@ -174,7 +202,11 @@ impl Study {
         for o in &outputs {
             o.check(&experiment).map_err(|e| bad("outputs", format!("\"{o}\""), &e))?;
         }
-        let samples = overrides.samples.or(file.samples).unwrap_or(match file.method {
+        let count = match overrides.samples {
+            Samples::Count(n) => Some(n),
+            _ => None,
+        };
+        let samples = count.or(file.samples).unwrap_or(match file.method {
             Method::OneAtATime | Method::Local => 0,
             Method::MonteCarlo => 1000,
             Method::Morris => 20,
@@ -207,15 +239,7 @@ impl Study {
             given: None,
         };
         let mut warnings = Vec::new();
-        if let Some(from) = &overrides.samples_from {
-            if overrides.samples.is_some() {
-                return Err(Error::argument(
-                    "study",
-                    "samples",
-                    samples,
-                    "a sample count and a given design (samples_from) exclude each other",
-                ));
-            }
+        if let Samples::Given(from) = &overrides.samples {
             let (given, rows) = given_design(from, &design)?;
             design.samples = match file.method {
                 Method::Sobol => rows / design.sobol_step(),

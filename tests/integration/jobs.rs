@@ -14,7 +14,7 @@ use talus::io::progress::{Cancel, Progress};
 use talus::jobs::{self, Folder};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::sweep::SweepSpec;
-use talus::studies::{Overrides, Shard, Study};
+use talus::studies::{Overrides, Samples, Shard, Study};
 
 use crate::support::folder::hashes;
 
@@ -156,7 +156,7 @@ impl Progress for Count {
 fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     let dir = tempfile::tempdir().unwrap();
     let path = study_file(dir.path(), "monte_carlo.toml");
-    let overrides = Overrides { samples: Some(24), ..Overrides::default() };
+    let overrides = Overrides { samples: Samples::Count(24), ..Overrides::default() };
     let study = Study::from_file(&path, &overrides).unwrap();
     let count = Arc::new(Count::default());
     let options = jobs::study::StudyOptions { progress: Some(count.clone()), ..Default::default() };
@@ -188,7 +188,7 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     // A cancelled study stops, keeps its samples, and a resume completes the same study.
     let cancel = Cancel::new();
     cancel.raise();
-    let big = Study::from_file(&path, &Overrides { samples: Some(1100), ..Overrides::default() }).unwrap();
+    let big = Study::from_file(&path, &Overrides { samples: Samples::Count(1100), ..Overrides::default() }).unwrap();
     let stopped = dir.path().join("stopped");
     let options = jobs::study::StudyOptions { cancel: Some(cancel), threads: Some(2), ..Default::default() };
     let e = jobs::study::study(&big, &path, &Folder::new(&stopped), &options).unwrap_err();

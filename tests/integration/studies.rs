@@ -7,7 +7,7 @@ use std::process::Command;
 use crate::support::literal;
 
 use talus::studies::analysis::Analysis;
-use talus::studies::{run_study, Overrides, RunOptions, Study};
+use talus::studies::{run_study, Overrides, RunOptions, Samples, Study};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -128,7 +128,7 @@ fn identical_files_for_one_and_two_threads_and_after_a_resume() {
         }
     }
     // A resume with another seed is refused rather than mixing designs.
-    let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: None, samples_from: None }).unwrap();
+    let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: Samples::AsFiled }).unwrap();
     let e = run_study(
         &other,
         &RunOptions { out: two.clone(), threads: Some(1), resume: true, progress: None, cancel: None },
@@ -250,7 +250,7 @@ fn the_bundled_studies_run_with_few_failures() {
     for (name, samples) in [("sensitivity_oat", None), ("monte_carlo", Some(60)), ("sobol", Some(6))] {
         let study = Study::from_file(
             root().join(format!("experiments/{name}.toml")),
-            &Overrides { samples, seed: None, samples_from: None },
+            &Overrides { samples: samples.map_or(Samples::AsFiled, Samples::Count), seed: None },
         )
         .unwrap();
         let s = run_study(
@@ -301,16 +301,13 @@ fn sizes_from_user_numbers_are_refused_with_the_value() {
     let dir = tempfile::tempdir().unwrap();
     let sobol = "method = \"sobol\"\noutputs = [\"sim2.dorsiflexion_deg\"]\n[[parameter]]\npattern = \"*.tfs.*\"\nscale = 1.0\n";
     let path = study_file(dir.path(), "big", sobol);
-    let e = Study::from_file(
-        &path,
-        &Overrides { samples: Some(1_537_228_672_809_129_302), seed: None, samples_from: None },
-    )
-    .unwrap_err();
+    let e = Study::from_file(&path, &Overrides { samples: Samples::Count(1_537_228_672_809_129_302), seed: None })
+        .unwrap_err();
     assert!(e.to_string().contains("`samples` = 1537228672809129302"), "{e}");
     let e = Study::from_file(study_file(dir.path(), "b0", &format!("bootstrap = 0\n{sobol}")), &Overrides::default())
         .unwrap_err();
     assert!(e.to_string().contains("`bootstrap` = 0"), "{e}");
-    let study = Study::from_file(&path, &Overrides { samples: Some(2), seed: None, samples_from: None }).unwrap();
+    let study = Study::from_file(&path, &Overrides { samples: Samples::Count(2), seed: None }).unwrap();
     let opts =
         RunOptions { out: dir.path().join("out"), threads: Some(100_000), resume: false, progress: None, cancel: None };
     let e = run_study(&study, &opts).unwrap_err();
