@@ -181,6 +181,8 @@ def test_bad_arguments_name_their_keyword_and_refusals_speak_python(tmp_path):
     expect_keyword(lambda: talus.study(path, shard=(1, 2)), "out")
     expect_keyword(lambda: talus.study(path, shard=(1, 2), out=tmp_path / "x", export_salib=True), "export_salib")
     expect_keyword(lambda: talus.study(path, threads=0), "threads")
+    (tmp_path / "X.txt").write_text("0 0\n")
+    expect_keyword(lambda: talus.study(path, samples=8, samples_from=tmp_path / "X.txt"), "samples")
     expect_keyword(lambda: talus.merge_shards(str(tmp_path), tmp_path / "m"), "shards")
     expect_keyword(lambda: talus.merge_shards([], tmp_path / "m"), "shards")
     atlas = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019.toml")
