@@ -372,6 +372,41 @@ class ExperimentRun:
     raw: dict[str, Any] = field(repr=False)
     out: Path | None = None
 
+    def figure(self, simulation: str, kind: str = "theta") -> Any:
+        """A simulation's curves as a matplotlib Figure, drawn from :attr:`sweeps` (what the
+        PNG files of ``talus plot`` show, to restyle or combine): ``kind`` ``"theta"`` (the
+        angle [deg] against the moment [N*m], the paper's Figs. 4, 7, 11), ``"strain"`` (each
+        ligament's sagittal strain [%], Figs. 5, 8) or ``"force"`` (each ligament's force and
+        the contact force [N], Figs. 6, 9, 12). Negative moments and angles are dorsiflexion.
+        Loads not accepted are gaps. Needs matplotlib."""
+        if simulation not in self.sweeps:
+            raise _invalid("ExperimentRun.figure", "simulation", simulation, f"must be one of {', '.join(self.sweeps)}")
+        if kind not in ("theta", "strain", "force"):
+            raise _invalid("ExperimentRun.figure", "kind", kind, "must be one of theta, strain, force")
+        from matplotlib.figure import Figure
+
+        table = self.sweeps[simulation]
+        fig = Figure(figsize=(7, 4.5))
+        ax = fig.add_subplot()
+        m = table["m_ext_nm"].to_numpy()
+        if kind == "theta":
+            ax.plot(m, table["theta_deg"].to_numpy(), marker="o", markersize=3, label=simulation)
+            ax.set_ylabel("Δθ [deg]   (− dorsiflexion, + plantarflexion)")
+        else:
+            prefix, suffix, scale = ("strain_", "", 100.0) if kind == "strain" else ("force_", "_n", 1.0)
+            for column in table.columns:
+                if column.startswith(prefix) and column.endswith(suffix) and column != "force_n":
+                    name = column[len(prefix):len(column) - len(suffix)] if suffix else column[len(prefix):]
+                    ax.plot(m, scale * table[column].to_numpy(), label=name)
+            if kind == "force":
+                ax.plot(m, table["contact_force_n"].to_numpy(), "k--", label="con.")
+            ax.set_ylabel("strain [%]   (negative: slack)" if kind == "strain" else "force [N]")
+        ax.set_xlabel("Mₑₓₜ [N·m]   (− dorsiflexion, + plantarflexion)")
+        ax.set_title(f"{simulation}: {kind}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+        return fig
+
 
 def run_experiment(
     path: str | os.PathLike[str],

@@ -232,3 +232,25 @@ def test_messages_name_each_thing_once_and_carry_their_cause(tmp_path):
         talus.Atlas.from_toml(tmp_path / "nope.toml")
     assert "nope.toml: cannot read: No such file or directory" in str(missing.value), str(missing.value)
     assert "No such file" in missing.value.reason
+
+
+def test_a_figure_comes_back_as_a_matplotlib_figure_of_the_sweep(tmp_path):
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    run = talus.run_experiment(REPO / "experiments" / "paper.toml")
+    table = run.sweeps["sim2"]
+    theta = run.figure("sim2")
+    assert isinstance(theta, Figure)
+    (line,) = theta.axes[0].get_lines()
+    assert (line.get_xdata() == table["m_ext_nm"].to_numpy()).all()
+    assert (line.get_ydata() == table["theta_deg"].to_numpy()).all()
+    forces = run.figure("sim2", "force").axes[0]
+    labels = [l.get_label() for l in forces.get_lines()]
+    assert labels == ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "con."]
+    strain = run.figure("sim1", "strain").axes[0].get_lines()[0]
+    assert (strain.get_ydata() == 100.0 * run.sweeps["sim1"]["strain_ATT"].to_numpy()).all()
+    run.figure("sim3", "force").savefig(tmp_path / "sim3.png")
+    assert (tmp_path / "sim3.png").stat().st_size > 1000
+    expect_keyword(lambda: run.figure("sim9"), "simulation")
+    expect_keyword(lambda: run.figure("sim2", "moment"), "kind")
