@@ -211,12 +211,45 @@ impl Error {
     }
 }
 
+/// The rules of admissible values, each with one test and one wording, so that every check of
+/// the library (a file's value, an option, a solver setting) says the same rule the same way.
+pub mod rule {
+    /// What a value that must be finite and positive is told.
+    pub const POSITIVE: &str = "must be finite and > 0";
+
+    /// Whether `v` is finite and > 0 ([`POSITIVE`]).
+    pub fn positive(v: f64) -> bool {
+        v.is_finite() && v > 0.0
+    }
+
+    /// The most starts of a multi-start fit (a seeded Latin hypercube), by every door.
+    pub const MAX_STARTS: usize = 100_000;
+
+    /// What a count of starts outside 1 ..= [`MAX_STARTS`] is told.
+    pub const STARTS: &str = "must be between 1 and 100000";
+
+    /// Whether `n` starts are admissible ([`STARTS`]).
+    pub fn starts(n: usize) -> bool {
+        (1..=MAX_STARTS).contains(&n)
+    }
+
+    #[cfg(test)]
+    mod tests {
+        #[test]
+        fn the_wording_of_the_starts_names_the_limit() {
+            assert!(super::STARTS.ends_with(&super::MAX_STARTS.to_string()));
+            assert!(super::starts(1) && super::starts(super::MAX_STARTS));
+            assert!(!super::starts(0) && !super::starts(super::MAX_STARTS + 1));
+        }
+    }
+}
+
 /// A solver setting that must be finite and > 0.
 pub fn positive_setting(setting: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
+    if rule::positive(value) {
         Ok(value)
     } else {
-        Err(Error::Config { setting, value: value.to_string(), reason: "must be finite and > 0" })
+        Err(Error::Config { setting, value: value.to_string(), reason: rule::POSITIVE })
     }
 }
 

@@ -156,9 +156,9 @@ fn solver_settings(
     projection: bool,
 ) -> PyResult<SolverSettings> {
     let kind: SolverKind = parse_name(function, "solver", solver, "lm, gauss-newton, trust-region, nelder-mead")?;
-    let max = talus::solver::driver::MAX_STARTS as u32;
-    if multistart == 0 || multistart > max {
-        return Err(invalid(function, "multistart", multistart.to_string(), &format!("must be between 1 and {max}")));
+    use talus::error::rule;
+    if !rule::starts(multistart as usize) {
+        return Err(invalid(function, "multistart", multistart.to_string(), rule::STARTS));
     }
     Ok(SolverSettings {
         kind,

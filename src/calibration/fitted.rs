@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ligament::FitReport;
 use super::{Calibration, CalibrationSettings};
-use crate::error::{Error, Result};
+use crate::error::{rule, Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::io::stamp::{Layout, TALUS_VERSION};
 use crate::model::law::Law;
@@ -140,11 +140,11 @@ impl FittedModel {
         }
         for l in &model.ligaments {
             let entry = format!("ligament {:?}", l.name);
-            if !(l.a.is_finite() && l.a > 0.0) {
-                return Err(bad(&entry, "A", l.a.to_string(), "must be finite and > 0"));
+            if !rule::positive(l.a) {
+                return Err(bad(&entry, "A", l.a.to_string(), rule::POSITIVE));
             }
-            if !(l.b.is_finite() && l.b > 0.0) {
-                return Err(bad(&entry, "B", l.b.to_string(), "must be finite and > 0"));
+            if !rule::positive(l.b) {
+                return Err(bad(&entry, "B", l.b.to_string(), rule::POSITIVE));
             }
             if !l.status.usable() {
                 return Err(bad(&entry, "status", l.status.text().to_string(), "this fit cannot be used"));

@@ -13,7 +13,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{rule, Error, Result};
 use crate::experiment::output::{AtQuantity, Output};
 use crate::experiment::perturbed::{perturbed_run, read_outputs};
 use crate::experiment::sensitivity::{output_jacobian, DerivativeMethod};
@@ -23,7 +23,6 @@ use crate::geometry::parameter::ParameterPath;
 use crate::geometry::pattern;
 use crate::io::read_toml;
 use crate::io::stamp::{Layout, Stamp};
-use crate::solver::driver::MAX_STARTS;
 use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
@@ -441,8 +440,8 @@ fn check_term(path: &Path, entry: &str, value: f64, scale: f64, weight: f64) -> 
     if !value.is_finite() {
         return bad("value", value, "must be finite");
     }
-    if !(scale.is_finite() && scale > 0.0) {
-        return bad("scale", scale, "must be finite and > 0");
+    if !rule::positive(scale) {
+        return bad("scale", scale, rule::POSITIVE);
     }
     if !(weight.is_finite() && weight >= 0.0) {
         return bad("weight", weight, "must be finite and >= 0");
@@ -474,11 +473,11 @@ impl Identification {
         let dir = path.parent().unwrap_or(Path::new("."));
         let bad =
             |field: &str, value: String, reason: &str| Error::invalid(path, "identification", field, value, reason);
-        if !(file.step.is_finite() && file.step > 0.0) {
-            return Err(bad("step", file.step.to_string(), "the finite-difference step must be finite and > 0"));
+        if !rule::positive(file.step) {
+            return Err(bad("step", file.step.to_string(), rule::POSITIVE));
         }
-        if file.starts == 0 || file.starts > MAX_STARTS {
-            return Err(bad("starts", file.starts.to_string(), &format!("must be between 1 and {MAX_STARTS}")));
+        if !rule::starts(file.starts) {
+            return Err(bad("starts", file.starts.to_string(), rule::STARTS));
         }
         if file.max_iterations == 0 {
             return Err(bad("max_iterations", "0".into(), "must be >= 1"));
@@ -486,8 +485,8 @@ impl Identification {
         if file.profiles > 0 && !(2..=1000).contains(&file.profile_points) {
             return Err(bad("profile_points", file.profile_points.to_string(), "must be between 2 and 1000"));
         }
-        if !(file.profile_span.is_finite() && file.profile_span > 0.0) {
-            return Err(bad("profile_span", file.profile_span.to_string(), "must be finite and > 0"));
+        if !rule::positive(file.profile_span) {
+            return Err(bad("profile_span", file.profile_span.to_string(), rule::POSITIVE));
         }
         let mut experiment = Experiment::from_file(dir.join(&file.experiment))?;
         if let Some(atlas) = &file.atlas {
@@ -497,22 +496,22 @@ impl Identification {
             experiment.atlas_path = atlas_path;
         }
         for (k, p) in file.parameters.iter().enumerate() {
-            if !(p.bound.is_finite() && p.bound > 0.0) {
+            if !rule::positive(p.bound) {
                 return Err(Error::invalid(
                     path,
                     &format!("parameter[{k}]"),
                     "bound",
                     p.bound.to_string(),
-                    "must be finite and > 0",
+                    rule::POSITIVE,
                 ));
             }
-            if let Some(s) = p.prior_sigma.filter(|s| !(s.is_finite() && *s > 0.0)) {
+            if let Some(s) = p.prior_sigma.filter(|s| !rule::positive(*s)) {
                 return Err(Error::invalid(
                     path,
                     &format!("parameter[{k}]"),
                     "prior_sigma",
                     s.to_string(),
-                    "must be finite and > 0",
+                    rule::POSITIVE,
                 ));
             }
         }

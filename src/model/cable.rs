@@ -120,8 +120,8 @@ impl Cable {
             ));
         }
         for (field, v) in [("A", params[0]), ("B", params[1])] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(bad(field, v.to_string(), "must be finite and > 0"));
+            if !crate::error::rule::positive(v) {
+                return Err(bad(field, v.to_string(), crate::error::rule::POSITIVE));
             }
         }
         Ok(Cable { name: name.to_string(), tfs, tcs, slack_length, depth: 0.0, law, params })

@@ -113,8 +113,8 @@ impl Contact {
         if !(r_a.is_finite() && r_a > r_b) {
             return Err(bad("r_a", r_a.to_string(), &format!("the female sphere needs finite r_a > r_b = {r_b} mm")));
         }
-        if !(e_mpa.is_finite() && e_mpa > 0.0) {
-            return Err(bad("E", e_mpa.to_string(), "must be finite and > 0 MPa"));
+        if !crate::error::rule::positive(e_mpa) {
+            return Err(bad("E", format!("{e_mpa} MPa"), crate::error::rule::POSITIVE));
         }
         if !(0.0..0.5).contains(&nu) {
             return Err(bad("nu", nu.to_string(), "must satisfy 0 <= nu < 0.5"));

@@ -92,7 +92,7 @@ impl Default for SolverSettings {
 }
 
 /// Most starts a multi-start may ask for (each is a whole fit).
-pub const MAX_STARTS: usize = 100_000;
+pub const MAX_STARTS: usize = crate::error::rule::MAX_STARTS;
 
 impl SolverSettings {
     /// Checks every setting.
@@ -100,12 +100,11 @@ impl SolverSettings {
         self.lm()?;
         count_setting("max_iterations", self.max_iterations)?;
         if let Some(m) = self.multistart {
-            count_setting("multistart.starts", m.starts as u64)?;
-            if m.starts > MAX_STARTS {
+            if !crate::error::rule::starts(m.starts) {
                 return Err(Error::Config {
                     setting: "multistart.starts",
                     value: m.starts.to_string(),
-                    reason: "must be <= 100000 (solver::driver::MAX_STARTS)",
+                    reason: crate::error::rule::STARTS,
                 });
             }
         }

@@ -182,8 +182,8 @@ impl Study {
             return Err(bad("parameter", "[]".into(), "at least one [[parameter]] is required"));
         }
         for (k, g) in file.parameters.iter().enumerate() {
-            if !(g.scale.is_finite() && g.scale > 0.0) {
-                return Err(bad(&format!("parameter[{k}].scale"), g.scale.to_string(), "must be finite and > 0"));
+            if !crate::error::rule::positive(g.scale) {
+                return Err(bad(&format!("parameter[{k}].scale"), g.scale.to_string(), crate::error::rule::POSITIVE));
             }
         }
         let expanded = crate::geometry::pattern::expand(&groups, &experiment.atlas, path)?;
