@@ -110,14 +110,12 @@ fn line_range(lines: &[&str], label: &str, path: &Path) -> Result<(usize, usize)
     let bad = |why: &str| Error::Parse { path: path.into(), format: "NIST StRD", message: format!("{label}: {why}") };
     let line =
         lines.iter().find(|l| l.contains(label) && l.contains("lines")).ok_or_else(|| bad("header line missing"))?;
-    let nums: Vec<usize> = line
-        .split(|c: char| !c.is_ascii_digit())
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse().expect("digits"))
-        .collect();
+    // A number too long for usize is no line of this file: refused below like any other.
+    let nums: Vec<Option<usize>> =
+        line.split(|c: char| !c.is_ascii_digit()).filter(|s| !s.is_empty()).map(|s| s.parse().ok()).collect();
     match nums.as_slice() {
-        [a, b] if a <= b && *b <= lines.len() => Ok((*a, *b)),
-        _ => Err(bad(&format!("cannot read the line range in {line:?}"))),
+        [Some(a), Some(b)] if 1 <= *a && a <= b && *b <= lines.len() => Ok((*a, *b)),
+        _ => Err(bad(&format!("cannot read the line range in {line:?} (lines 1 to {} of this file)", lines.len()))),
     }
 }
 

@@ -180,8 +180,14 @@ impl SweepTable {
         let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
         let columns: Vec<String> =
             reader.headers().map_err(|e| parse(e.to_string()))?.iter().map(String::from).collect();
-        let accepted =
-            columns.iter().position(|c| c == "accepted").ok_or_else(|| parse("no `accepted` column".into()))?;
+        // The columns every reader of a sweep takes (figures, the report, measured data): one
+        // missing would read as an empty curve.
+        let find =
+            |name: &str| columns.iter().position(|c| c == name).ok_or_else(|| parse(format!("no `{name}` column")));
+        for required in ["m_ext_nm", "theta_deg", "px_mm", "py_mm"] {
+            find(required)?;
+        }
+        let accepted = find("accepted")?;
         let mut rows = Vec::new();
         let mut count = 0;
         for record in reader.records() {

@@ -225,8 +225,10 @@ proptest! {
         let name = ["sim1", "sim2", "sim3"][which];
         let bytes = apply(bundled(&format!("results/paper/{name}.csv")), &edits);
         if let Ok(t) = with_file("sim.csv", &bytes, |p| SweepTable::from_csv(p, 51)) {
-            let theta = t.column("theta_deg").unwrap_or_default();
-            prop_assert!(theta.iter().all(|v| v.is_finite()), "accepted a non-finite angle");
+            // A table that reads has every column its readers take, and finite angles.
+            let theta = t.column("theta_deg");
+            prop_assert!(theta.is_some(), "accepted a sweep CSV without theta_deg");
+            prop_assert!(theta.unwrap().iter().all(|v| v.is_finite()), "accepted a non-finite angle");
         }
     }
 
@@ -284,4 +286,69 @@ fn manifests() {
             Ok(())
         })
         .unwrap();
+}
+
+/// The numbers of an atlas file that are values of its own (not inside a string), with the key
+/// of the line they stand on: `(start, end, key)` in bytes of the whole text.
+fn atlas_values(text: &str) -> Vec<(usize, usize, String)> {
+    let mut found = Vec::new();
+    let mut offset = 0;
+    let mut in_text = false;
+    for line in text.split_inclusive('\n') {
+        let quotes = line.matches("\"\"\"").count();
+        let outside = !in_text && quotes == 0;
+        in_text ^= quotes % 2 == 1;
+        if let Some(eq) = line.find('=').filter(|_| outside) {
+            let key = line[..eq].trim();
+            let value = &line[eq + 1..];
+            if !key.is_empty() && !key.starts_with('#') && !value.trim_start().starts_with('"') {
+                let at = offset + eq + 1;
+                found.extend(numbers(value.as_bytes()).into_iter().map(|(s, e)| (at + s, at + e, key.to_string())));
+            }
+        }
+        offset += line.len();
+    }
+    found
+}
+
+/// Both sides of every value of the literature atlas, one at a time: moved by one part in a
+/// billion it is accepted and read as written (the rest unchanged); made `nan` it is refused,
+/// and the error names the value's key. The expectation comes from the file alone: the key is
+/// read off the edited line, the value parsed from its own text.
+#[test]
+fn every_atlas_value_is_read_as_written_and_a_nan_there_is_refused_by_its_key() {
+    let path = "atlas_geometry/borucka2019.toml";
+    let text = String::from_utf8(bundled(path)).unwrap();
+    let original = with_file("atlas.toml", text.as_bytes(), |p| Atlas::from_file(p)).unwrap();
+    let values = atlas_values(&text);
+    assert!(values.len() >= 50, "{} values found", values.len());
+    let mut checked = 0;
+    for (s, e, key) in &values {
+        let token = &text[*s..*e];
+        if !token.contains('.') {
+            continue; // a count, not a measurement
+        }
+        // The spheres touch at neutral, so a sphere's centre or radius moved either way may
+        // make them penetrate, which an atlas refuses by design: their good side is not
+        // decided by the file alone, and only their bad side is checked.
+        if !key.ends_with("_center") && !key.ends_with("_radius") {
+            let v: f64 = token.parse().unwrap();
+            let moved = v * (1.0 + 1e-9) + if v == 0.0 { 1e-12 } else { 0.0 };
+            let good = format!("{}{moved:?}{}", &text[..*s], &text[*e..]);
+            let read = with_file("atlas.toml", good.as_bytes(), |p| Atlas::from_file(p))
+                .unwrap_or_else(|err| panic!("{key} = {moved:?} (was {token}) refused: {err}"));
+            let before = serde_json::to_value(&original).unwrap().to_string();
+            let after = serde_json::to_value(&read).unwrap().to_string();
+            assert_ne!(before, after, "{key}: the edit to {moved:?} was not read");
+            let restored = after.replace(&format!("{moved:?}"), &format!("{v:?}"));
+            assert_eq!(restored, before, "{key}: more than the value changed");
+        }
+        let bad = format!("{}nan{}", &text[..*s], &text[*e..]);
+        let err = with_file("atlas.toml", bad.as_bytes(), |p| Atlas::from_file(p))
+            .map(|_| ())
+            .expect_err(&format!("{key} = nan (was {token}) accepted"));
+        assert!(err.to_string().contains(&format!("`{key}")), "{key} = nan: the error does not name it: {err}");
+        checked += 1;
+    }
+    assert!(checked >= 50, "{checked} values checked");
 }

@@ -214,13 +214,21 @@ def test_a_study_releases_the_gil(tmp_path):
 
     counter = threading.Thread(target=count)
     counter.start()
-    started = time.monotonic()
-    talus.study(path, threads=1)
-    elapsed = time.monotonic() - started
+    reports = []  # (time, samples done), from the study's progress as it computes
+    talus.study(path, threads=1, progress=lambda done_, total: reports.append((time.monotonic(), done_)))
+    finished = time.monotonic()
     done.set()
     counter.join()
-    # A thread that held the GIL for the whole study would leave the counter no tick at all.
-    assert len(ticks) > 0.2 * elapsed / 0.001, (len(ticks), elapsed)
+    # Overlap, not speed: while the study computed (from its first report of finished samples
+    # to its end), the other thread ran in every third of that time. A study that held the GIL
+    # would leave it no tick inside the interval but at the study's own pauses.
+    computing = [t for t, n in reports if n > 0]
+    assert computing, reports
+    start, end = computing[0], finished
+    assert end - start > 0.05, (start, end)
+    thirds = [sum(1 for t in ticks if start + k * (end - start) / 3 < t < start + (k + 1) * (end - start) / 3)
+              for k in range(3)]
+    assert all(n >= 3 for n in thirds), thirds
 
 
 def funk(strain, a, b):
@@ -293,12 +301,18 @@ def test_editing_returns_a_new_atlas():
 
 
 def expect(exception, call, **attributes):
+    """The call raises `exception`, whose attributes hold the texts given (the field exactly),
+    and whose message is not empty and names the field it gives."""
     with pytest.raises(exception) as raised:
         call()
+    message = str(raised.value)
+    assert message.strip(), f"an empty message from {exception.__name__}"
     for name, text in attributes.items():
         found = str(getattr(raised.value, name))
         # The field is the Python keyword (or the atlas entry) itself; the rest need only contain the text.
-        assert found == text if name == "field" else text in found, (name, found, str(raised.value))
+        assert found == text if name == "field" else text in found, (name, found, message)
+        if name == "field":
+            assert text in message, f"the message does not name the field {text!r}: {message!r}"
     return raised.value
 
 
