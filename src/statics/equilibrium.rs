@@ -204,26 +204,84 @@ impl EquilibriumSolver {
         m_ext_nm: f64,
         guess: Guess,
     ) -> std::result::Result<Equilibrium, Failure> {
-        let newton = match self.newton_from(model, m_ext_nm, guess) {
-            Ok(eq) => return Ok(eq),
-            Err(f) => f,
-        };
-        if !self.bracketing {
-            return Err(newton);
+        match self.newton_then_scan(model, m_ext_nm, guess, guess.q, |_| Some(())) {
+            Ok(solved) => Ok(solved.equilibrium),
+            Err(Unsolved { scan: Some(f), .. }) => Err(f),
+            // Newton's equilibrium is always kept here: only its failure comes back unsolved.
+            Err(Unsolved { newton, .. }) => newton,
         }
-        match super::bracket::bracket(model, m_ext_nm, guess.q, self.tolerance) {
-            Ok(found) => Ok(Equilibrium {
-                iterations: found.equilibrium.iterations + newton.iterations,
-                evaluations: found.equilibrium.evaluations + newton.evaluations,
-                ..found.equilibrium
+    }
+
+    /// Newton from `guess`, kept if `keep` returns something for its equilibrium; otherwise
+    /// (with bracketing on) the reduced-moment scan from `scan_from`. The iterations and
+    /// evaluations of a scan include Newton's. What a sweep follows a branch with: it keeps
+    /// only an equilibrium on its branch and scans from the branch's last pose.
+    // Unsolved carries Newton's equilibrium (184 bytes): returned once per load, on the stack;
+    // a Box would allocate on every failed load.
+    #[allow(clippy::result_large_err)]
+    pub fn newton_then_scan<T>(
+        &self,
+        model: &PlanarModel,
+        m_ext_nm: f64,
+        guess: Guess,
+        scan_from: Vector3<f64>,
+        keep: impl Fn(&Equilibrium) -> Option<T>,
+    ) -> std::result::Result<Solved<T>, Unsolved> {
+        let newton = self.newton_from(model, m_ext_nm, guess);
+        if let Ok(eq) = &newton {
+            if let Some(kept) = keep(eq) {
+                return Ok(Solved { equilibrium: *eq, snapped: false, kept: Some(kept) });
+            }
+        }
+        if !self.bracketing {
+            return Err(Unsolved { newton, scan: None });
+        }
+        let (iterations, evaluations) = match &newton {
+            Ok(eq) => (eq.iterations, eq.evaluations),
+            Err(f) => (f.iterations, f.evaluations),
+        };
+        match super::bracket::bracket(model, m_ext_nm, scan_from, self.tolerance) {
+            Ok(found) => Ok(Solved {
+                equilibrium: Equilibrium {
+                    iterations: found.equilibrium.iterations + iterations,
+                    evaluations: found.equilibrium.evaluations + evaluations,
+                    ..found.equilibrium
+                },
+                snapped: found.snapped,
+                kept: None,
             }),
-            Err(f) => Err(Failure {
-                iterations: f.iterations + newton.iterations,
-                evaluations: f.evaluations + newton.evaluations,
-                ..f
+            Err(f) => Err(Unsolved {
+                newton,
+                scan: Some(Failure {
+                    iterations: f.iterations + iterations,
+                    evaluations: f.evaluations + evaluations,
+                    ..f
+                }),
             }),
         }
     }
+}
+
+/// An equilibrium that [`EquilibriumSolver::newton_then_scan`] accepted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solved<T> {
+    /// The equilibrium; its method says whether Newton or the scan found it, and its counts
+    /// include Newton's when the scan did.
+    pub equilibrium: Equilibrium,
+    /// The scan reached it by snap-through (see [`super::bracket::Bracketed::snapped`]).
+    pub snapped: bool,
+    /// What `keep` returned for Newton's equilibrium; None when the scan found it.
+    pub kept: Option<T>,
+}
+
+/// Why [`EquilibriumSolver::newton_then_scan`] found no equilibrium: Newton's outcome (an
+/// equilibrium it did not keep, or its failure) and the scan's failure, if it ran.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Unsolved {
+    /// What Newton ended with.
+    pub newton: std::result::Result<Equilibrium, Failure>,
+    /// The scan's failure (its counts include Newton's), if bracketing was on.
+    pub scan: Option<Failure>,
 }
 
 #[cfg(test)]

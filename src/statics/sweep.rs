@@ -9,8 +9,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::angle::balance_at;
-use super::bracket::bracket;
-use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method};
+use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method, Unsolved};
 use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarModel};
 use super::stability::{positive_definite, Stability};
 use crate::error::{Error, Result};
@@ -431,53 +430,29 @@ fn advance(
     snaps: &mut Vec<SnapThrough>,
 ) -> SweepPoint {
     let (guess, spent) = branch.predict(model, target);
-    let newton = solver.newton_from(model, target, guess);
-    let (mut iterations, mut evaluations) = match &newton {
-        Ok(eq) => (eq.iterations, eq.evaluations + spent),
-        Err(f) => (f.iterations, f.evaluations + spent),
-    };
-    let continued = newton.as_ref().ok().and_then(|eq| branch.continues(eq, target));
-    let (eq, method, snapped) = match newton {
-        Ok(eq) if continued.is_some() => (eq, Method::Newton, false),
-        attempt if solver.bracketing() => match bracket(model, target, branch.eq.q, solver.tolerance()) {
-            Ok(found) => {
-                iterations += found.equilibrium.iterations;
-                evaluations += found.equilibrium.evaluations;
-                (found.equilibrium, Method::Bracketing, found.snapped)
-            }
-            Err(f) => {
-                let best = match attempt {
-                    Err(n) if n.best_residual_l1 < f.best_residual_l1 => (n.best_q, n.best_residual_l1),
-                    _ => (f.best_q, f.best_residual_l1),
-                };
-                return SweepPoint::failed(
-                    target,
-                    target,
-                    f.reason,
-                    best,
-                    (iterations + f.iterations, evaluations + f.evaluations),
-                );
-            }
-        },
-        Ok(eq) => {
-            return SweepPoint::failed(
-                target,
-                target,
-                FailureReason::LeftBranch,
-                (eq.q, residual_l1(&eq.residual)),
-                (iterations, evaluations),
-            )
+    // Newton's equilibrium is kept only on the followed branch; else the scan from its last pose.
+    let solved = solver.newton_then_scan(model, target, guess, branch.eq.q, |eq| branch.continues(eq, target));
+    let (eq, continued, snapped) = match solved {
+        Ok(s) => (s.equilibrium, s.kept, s.snapped),
+        Err(Unsolved { newton, scan: Some(f) }) => {
+            let best = match newton {
+                Err(n) if n.best_residual_l1 < f.best_residual_l1 => (n.best_q, n.best_residual_l1),
+                _ => (f.best_q, f.best_residual_l1),
+            };
+            return SweepPoint::failed(target, target, f.reason, best, (f.iterations, f.evaluations + spent));
         }
-        Err(f) => {
-            return SweepPoint::failed(
-                target,
-                target,
-                f.reason,
-                (f.best_q, f.best_residual_l1),
-                (iterations, evaluations),
-            )
+        Err(Unsolved { newton: Ok(eq), scan: None }) => {
+            let best = (eq.q, residual_l1(&eq.residual));
+            let cost = (eq.iterations, eq.evaluations + spent);
+            return SweepPoint::failed(target, target, FailureReason::LeftBranch, best, cost);
+        }
+        Err(Unsolved { newton: Err(f), scan: None }) => {
+            let best = (f.best_q, f.best_residual_l1);
+            return SweepPoint::failed(target, target, f.reason, best, (f.iterations, f.evaluations + spent));
         }
     };
+    let (iterations, evaluations) = (eq.iterations, eq.evaluations + spent);
+    let method = eq.method;
     if snapped {
         snaps.push(SnapThrough {
             from_nm: branch.m,
