@@ -272,150 +272,13 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
     }
     let joints = reader.joints()?;
     let frame = options.tfs_bodies.first().ok_or_else(|| bad("options", "tfs_bodies", "[]", "name the TFS bodies"))?;
-    let side_of = |body: &str| {
-        if options.tfs_bodies.iter().any(|b| b == body) {
-            Some(Side::Tfs)
-        } else if options.tcs_bodies.iter().any(|b| b == body) {
-            Some(Side::Tcs)
-        } else {
-            None
-        }
-    };
-    // A force's two points as [TFS point, TCS point] in the atlas frame, whichever comes first.
-    let mut in_frame: HashMap<String, Transform> = HashMap::new();
-    let mut place = |([a, b], [ba, bb]): ([Vector3<f64>; 2], [String; 2]), entry: &str, what: &str| {
-        let (tfs, tcs) = match (side_of(&ba), side_of(&bb)) {
-            (Some(Side::Tfs), Some(Side::Tcs)) => ((a, ba), (b, bb)),
-            (Some(Side::Tcs), Some(Side::Tfs)) => ((b, bb), (a, ba)),
-            _ => {
-                return Err(bad(
-                    entry,
-                    "attachments",
-                    &format!("{ba}, {bb}"),
-                    &format!(
-                        "a {what} joins a TFS body ({:?}) and a TCS body ({:?}): name them among the TFS bodies (tfs_bodies) and TCS bodies (tcs_bodies)",
-                        options.tfs_bodies, options.tcs_bodies
-                    ),
-                ));
-            }
-        };
-        let mut located = |(p, body): (Vector3<f64>, String)| -> Result<Vector3<f64>> {
-            if !in_frame.contains_key(&body) {
-                let t = reader.relative_transform(&joints, frame, &body)?;
-                in_frame.insert(body.clone(), t);
-            }
-            Ok(in_frame[&body].apply(&p))
-        };
-        Ok([located(tfs)?, located(tcs)?])
-    };
-
-    let mut notes = Vec::new();
-    let mut laws: Vec<&'static str> = Vec::new();
-    let mut ligaments = Vec::new();
-    // (ligament index, entry, slack length [m], neutral length [m]) of the elements that give one.
-    let mut slack_lengths = Vec::new();
-    let mut contacts = Vec::new();
-    let forces: Vec<roxmltree::Node> = reader.objects("ForceSet").collect();
-    let wanted = options.ligaments.clone();
-    for force in &forces {
-        let name = force.attribute("name").unwrap_or("").to_string();
-        let kind = force.tag_name().name();
-        let entry = format!("{kind} {name:?}");
-        let expression = (kind == "ExpressionBasedPointToPointForce")
-            .then(|| text_of(*force, "expression").and_then(|e| ForceExpression::parse(&e)))
-            .flatten();
-        if let Some(ForceExpression::Hertz { e_pa, nu, r_a_m, r_b_m }) = expression {
-            let [tfs, tcs] = place(reader.two_points(*force, &entry)?, &entry, "contact")?;
-            contacts.push(ContactSpec {
-                name: name.clone(),
-                tfs_center: mm(&tfs),
-                tfs_radius: r_a_m * MM_PER_M,
-                tcs_center: mm(&tcs),
-                tcs_radius: r_b_m * MM_PER_M,
-                e: e_pa / PA_PER_MPA,
-                nu,
-                source: format!("{model_name}: {kind} {name} (talus's Hertz expression)"),
-            });
-            continue;
-        }
-        let is_ligament = matches!(
-            kind,
-            "ExpressionBasedPointToPointForce" | "Blankevoort1991Ligament" | "Ligament" | "PointToPointSpring"
-        );
-        let selected = match &wanted {
-            Some(list) => list.contains(&name),
-            None => is_ligament,
-        };
-        if !selected {
-            continue;
-        }
-        if !is_ligament {
-            return Err(bad(
-                &entry,
-                "type",
-                kind,
-                "a ligament is read from a Ligament, Blankevoort1991Ligament, PointToPointSpring or ExpressionBasedPointToPointForce",
-            ));
-        }
-        let points = if matches!(kind, "Blankevoort1991Ligament" | "Ligament") {
-            reader.path_points(*force, &entry)?
-        } else {
-            reader.two_points(*force, &entry)?
-        };
-        let [tfs_point, tcs_point] = place(points, &entry, "ligament")?;
-        let neutral_m = (tcs_point - tfs_point).norm();
-        let (law, params, slack_m) = match (kind, expression) {
-            (_, Some(ForceExpression::Funk { a, b, slack_m })) => (Some("funk"), Some([a, b]), Some(slack_m)),
-            (_, Some(ForceExpression::Literal { a, b, slack_m })) => (Some("literal"), Some([a, b]), Some(slack_m)),
-            ("Blankevoort1991Ligament", _) => {
-                let k = reader.number(*force, "linear_stiffness", &entry)?;
-                let transition = reader.number(*force, "transition_strain", &entry)?;
-                let slack = reader.number(*force, "slack_length", &entry)?;
-                (Some("blankevoort"), Some([k, transition / 2.0]), Some(slack))
-            }
-            _ => (None, None, None),
-        };
-        // A slack length other than the neutral length is the ligament's strain at neutral.
-        if let Some(slack) = slack_m {
-            if (slack - neutral_m).abs() > 1e-9 * neutral_m {
-                slack_lengths.push((ligaments.len(), entry.clone(), slack, neutral_m));
-                notes.push(format!(
-                    "{name}: the element's slack length {:.6} mm differs from its neutral length {:.6} mm: reference_strain = {:.6}",
-                    slack * MM_PER_M,
-                    neutral_m * MM_PER_M,
-                    neutral_m / slack - 1.0
-                ));
-            }
-        }
-        let [a_lit, b_lit] = match (params, options.stiffness) {
-            (_, Some(given)) => {
-                notes.push(format!("{name}: A = {}, B = {} as given (stiffness)", given[0], given[1]));
-                given
-            }
-            (Some(p), None) => p,
-            (None, None) => {
-                return Err(bad(
-                    &entry,
-                    "stiffness",
-                    "none",
-                    "the element carries no talus law (Funk or literal expression, Blankevoort1991Ligament): give the literature A, B (stiffness)",
-                ))
-            }
-        };
-        if options.stiffness.is_none() {
-            laws.extend(law);
-        }
-        ligaments.push(LigamentSpec {
-            name: name.clone(),
-            tfs: mm(&tfs_point),
-            tcs: mm(&tcs_point),
-            a: a_lit,
-            b: b_lit,
-            // Set once the rest of the atlas is known valid (see below).
-            reference_strain: 0.0,
-            source: format!("{model_name}: {kind} {name}"),
-        });
+    let mut placer = Placer { reader: &reader, joints: &joints, frame, options, in_frame: HashMap::new() };
+    let mut read = Elements::default();
+    for force in reader.objects("ForceSet") {
+        read.element(force, &mut placer, &model_name)?;
     }
+    let Elements { mut ligaments, contacts, slack_lengths, mut notes, mut laws } = read;
+    let wanted = &options.ligaments;
     if let Some(list) = &wanted {
         if let Some(missing) = list.iter().find(|n| !ligaments.iter().any(|l: &LigamentSpec| &l.name == *n)) {
             return Err(bad("ForceSet", "ligament", missing, "no force element of that name"));
@@ -471,6 +334,182 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
     }
     atlas.validate(path)?;
     Ok(ImportedAtlas { atlas, law, notes })
+}
+
+/// Places a force's two points in the atlas frame as [TFS point, TCS point], whichever the
+/// model lists first, each body's transform to the first TFS body's frame found once.
+struct Placer<'r, 'a, 'i> {
+    reader: &'r Reader<'a, 'i>,
+    joints: &'r [Joint<'a, 'i>],
+    frame: &'r str,
+    options: &'r ImportOptions,
+    in_frame: HashMap<String, Transform>,
+}
+
+impl Placer<'_, '_, '_> {
+    fn side_of(&self, body: &str) -> Option<Side> {
+        if self.options.tfs_bodies.iter().any(|b| b == body) {
+            Some(Side::Tfs)
+        } else if self.options.tcs_bodies.iter().any(|b| b == body) {
+            Some(Side::Tcs)
+        } else {
+            None
+        }
+    }
+
+    fn place(
+        &mut self,
+        ([a, b], [ba, bb]): ([Vector3<f64>; 2], [String; 2]),
+        entry: &str,
+        what: &str,
+    ) -> Result<[Vector3<f64>; 2]> {
+        let (tfs, tcs) = match (self.side_of(&ba), self.side_of(&bb)) {
+            (Some(Side::Tfs), Some(Side::Tcs)) => ((a, ba), (b, bb)),
+            (Some(Side::Tcs), Some(Side::Tfs)) => ((b, bb), (a, ba)),
+            _ => {
+                return Err(Error::invalid(
+                    self.reader.path,
+                    entry,
+                    "attachments",
+                    format!("{ba}, {bb}"),
+                    &format!(
+                        "a {what} joins a TFS body ({:?}) and a TCS body ({:?}): name them among the TFS bodies (tfs_bodies) and TCS bodies (tcs_bodies)",
+                        self.options.tfs_bodies, self.options.tcs_bodies
+                    ),
+                ));
+            }
+        };
+        Ok([self.located(tfs)?, self.located(tcs)?])
+    }
+
+    fn located(&mut self, (p, body): (Vector3<f64>, String)) -> Result<Vector3<f64>> {
+        if !self.in_frame.contains_key(&body) {
+            let t = self.reader.relative_transform(self.joints, self.frame, &body)?;
+            self.in_frame.insert(body.clone(), t);
+        }
+        Ok(self.in_frame[&body].apply(&p))
+    }
+}
+
+/// What the ForceSet holds for an atlas, element by element.
+#[derive(Default)]
+struct Elements {
+    ligaments: Vec<LigamentSpec>,
+    contacts: Vec<ContactSpec>,
+    /// (ligament index, entry, slack length [m], neutral length [m]) of the elements that give one.
+    slack_lengths: Vec<(usize, String, f64, f64)>,
+    notes: Vec<String>,
+    laws: Vec<&'static str>,
+}
+
+impl Elements {
+    /// Reads one force element: a contact (talus's Hertz expression), a ligament selected by
+    /// the options (Ligament, Blankevoort1991Ligament, PointToPointSpring or an
+    /// ExpressionBasedPointToPointForce), or nothing.
+    fn element(&mut self, force: roxmltree::Node, placer: &mut Placer, model_name: &str) -> Result<()> {
+        let (reader, options) = (placer.reader, placer.options);
+        let bad = |entry: &str, field: &str, value: &str, reason: &str| {
+            Error::invalid(reader.path, entry, field, value.to_string(), reason)
+        };
+        let name = force.attribute("name").unwrap_or("").to_string();
+        let kind = force.tag_name().name();
+        let entry = format!("{kind} {name:?}");
+        let expression = (kind == "ExpressionBasedPointToPointForce")
+            .then(|| text_of(force, "expression").and_then(|e| ForceExpression::parse(&e)))
+            .flatten();
+        if let Some(ForceExpression::Hertz { e_pa, nu, r_a_m, r_b_m }) = expression {
+            let [tfs, tcs] = placer.place(reader.two_points(force, &entry)?, &entry, "contact")?;
+            self.contacts.push(ContactSpec {
+                name: name.clone(),
+                tfs_center: mm(&tfs),
+                tfs_radius: r_a_m * MM_PER_M,
+                tcs_center: mm(&tcs),
+                tcs_radius: r_b_m * MM_PER_M,
+                e: e_pa / PA_PER_MPA,
+                nu,
+                source: format!("{model_name}: {kind} {name} (talus's Hertz expression)"),
+            });
+            return Ok(());
+        }
+        let is_ligament = matches!(
+            kind,
+            "ExpressionBasedPointToPointForce" | "Blankevoort1991Ligament" | "Ligament" | "PointToPointSpring"
+        );
+        let selected = match &options.ligaments {
+            Some(list) => list.contains(&name),
+            None => is_ligament,
+        };
+        if !selected {
+            return Ok(());
+        }
+        if !is_ligament {
+            return Err(bad(
+                &entry,
+                "type",
+                kind,
+                "a ligament is read from a Ligament, Blankevoort1991Ligament, PointToPointSpring or ExpressionBasedPointToPointForce",
+            ));
+        }
+        let points = if matches!(kind, "Blankevoort1991Ligament" | "Ligament") {
+            reader.path_points(force, &entry)?
+        } else {
+            reader.two_points(force, &entry)?
+        };
+        let [tfs_point, tcs_point] = placer.place(points, &entry, "ligament")?;
+        let neutral_m = (tcs_point - tfs_point).norm();
+        let (law, params, slack_m) = match (kind, expression) {
+            (_, Some(ForceExpression::Funk { a, b, slack_m })) => (Some("funk"), Some([a, b]), Some(slack_m)),
+            (_, Some(ForceExpression::Literal { a, b, slack_m })) => (Some("literal"), Some([a, b]), Some(slack_m)),
+            ("Blankevoort1991Ligament", _) => {
+                let k = reader.number(force, "linear_stiffness", &entry)?;
+                let transition = reader.number(force, "transition_strain", &entry)?;
+                let slack = reader.number(force, "slack_length", &entry)?;
+                (Some("blankevoort"), Some([k, transition / 2.0]), Some(slack))
+            }
+            _ => (None, None, None),
+        };
+        // A slack length other than the neutral length is the ligament's strain at neutral.
+        if let Some(slack) = slack_m {
+            if (slack - neutral_m).abs() > 1e-9 * neutral_m {
+                self.slack_lengths.push((self.ligaments.len(), entry.clone(), slack, neutral_m));
+                self.notes.push(format!(
+                    "{name}: the element's slack length {:.6} mm differs from its neutral length {:.6} mm: reference_strain = {:.6}",
+                    slack * MM_PER_M,
+                    neutral_m * MM_PER_M,
+                    neutral_m / slack - 1.0
+                ));
+            }
+        }
+        let [a_lit, b_lit] = match (params, options.stiffness) {
+            (_, Some(given)) => {
+                self.notes.push(format!("{name}: A = {}, B = {} as given (stiffness)", given[0], given[1]));
+                given
+            }
+            (Some(p), None) => p,
+            (None, None) => {
+                return Err(bad(
+                    &entry,
+                    "stiffness",
+                    "none",
+                    "the element carries no talus law (Funk or literal expression, Blankevoort1991Ligament): give the literature A, B (stiffness)",
+                ))
+            }
+        };
+        if options.stiffness.is_none() {
+            self.laws.extend(law);
+        }
+        self.ligaments.push(LigamentSpec {
+            name: name.clone(),
+            tfs: mm(&tfs_point),
+            tcs: mm(&tcs_point),
+            a: a_lit,
+            b: b_lit,
+            // Set once the rest of the atlas is known valid (see import_atlas).
+            reference_strain: 0.0,
+            source: format!("{model_name}: {kind} {name}"),
+        });
+        Ok(())
+    }
 }
 
 #[derive(Clone, Copy, PartialEq)]
