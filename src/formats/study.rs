@@ -224,7 +224,7 @@ pub fn write_salib(out: &Path, study: &Study, rows: &[SampleRow]) -> Result<()> 
     };
     let module = if design.method == Method::Sobol { "sobol" } else { "morris" };
     let script = format!(
-        r#""""SALib's analysis of talus study `{name}` (written by `talus study --export-salib`).
+        r#""""SALib's analysis of talus study `{name}` (written with the study, as its SALib export).
 
 Point estimates equal talus's {table} to rounding when every sample succeeded: talus analyses
 only the complete rows, SALib cannot skip a NaN. Confidence intervals differ by construction:

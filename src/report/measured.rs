@@ -238,7 +238,7 @@ impl Overlay {
         );
         let _ = writeln!(
             md,
-            "`{MEASURED_CSV}` (kept in this folder by `talus plot --measured`) against {}: the model's value at each measured load is interpolated linearly between its accepted steps; loads outside them are not compared.
+            "`{MEASURED_CSV}` (the measurements this folder keeps, drawn with its figures) against {}: the model's value at each measured load is interpolated linearly between its accepted steps; loads outside them are not compared.
 ",
             self.simulation
         );

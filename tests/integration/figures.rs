@@ -337,7 +337,7 @@ fn plot_overlays_measured_data_and_reports_its_rms_difference() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read_to_string(out.join("report.md"))
         .unwrap()
-        .contains("`measured.csv` (kept in this folder by `talus plot --measured`) against sim2:"));
+        .contains("`measured.csv` (the measurements this folder keeps, drawn with its figures) against sim2:"));
     let beyond = dir.path().join("beyond.csv");
     std::fs::write(
         &beyond,

@@ -242,9 +242,9 @@ fn identify_plot_and_selftest_run_as_library_calls() {
 
     let mgh = jobs::selftest::mgh().unwrap();
     assert!(
-        mgh.iter().all(|r| r.reached),
+        mgh.rows.iter().all(|r| r.reached),
         "{:?}",
-        mgh.iter().filter(|r| !r.reached).map(|r| &r.name).collect::<Vec<_>>()
+        mgh.rows.iter().filter(|r| !r.reached).map(|r| &r.name).collect::<Vec<_>>()
     );
 }
 
@@ -253,8 +253,8 @@ fn identify_plot_and_selftest_run_as_library_calls() {
 /// texts of written documents (a report, SALib's script) is a failure here.
 #[test]
 fn no_library_message_names_a_command_line_option() {
-    // Commands quoted in the documents a job writes for a reader (report.md, SALib's script).
-    let documents = ["`talus plot --measured`", "`talus study --export-salib`", "`cargo run --release --example"];
+    // Cargo's own options, quoted in report.md for a reader who reruns an example.
+    let documents = ["`cargo run --release --example"];
     let mut found = Vec::new();
     let mut files = Vec::new();
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
