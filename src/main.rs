@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 
 use talus::calibration::CalibrationSettings;
@@ -19,7 +19,7 @@ use talus::jobs::{self, Folder};
 use talus::model::law::Law;
 use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
-use talus::statics::sweep::{AngleSweepSpec, Control, SweepSpec};
+use talus::statics::sweep::{AngleSweepSpec, SweepSpec};
 
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
 ///
@@ -537,35 +537,31 @@ fn folder(out: &Path, resume: bool, force: bool) -> anyhow::Result<Folder> {
     Ok(Folder::new(out).with_reuse(reuse).with_command(std::env::args().skip(1).collect()))
 }
 
+/// Ends a command: Err with the outcome's failure (a step not accepted, a fit not usable…),
+/// after everything was written and printed.
+fn verdict(failure: Option<String>) -> anyhow::Result<()> {
+    match failure {
+        Some(why) => Err(anyhow::anyhow!(why)),
+        None => Ok(()),
+    }
+}
+
 fn run_command(path: &Path, out: Option<PathBuf>, figures: bool, force: bool) -> anyhow::Result<()> {
     let start = Instant::now();
     let experiment = Experiment::from_file(path)?;
-    let out = out.unwrap_or_else(|| Path::new("results").join(&experiment.file.name));
+    let out = out.unwrap_or_else(|| jobs::default_folder(&experiment.file.name));
     let run = jobs::run::run(&experiment, path, &folder(&out, false, force)?, figures)?;
     for w in &run.warnings {
         eprintln!("warning: {w}");
     }
-    print!("{}", text::table(&run.summary, &run.result));
-    println!(
-        "wrote {} ({:.1} ms computing, {:.1} ms in all)",
-        out.display(),
-        run.compute.as_secs_f64() * 1e3,
-        start.elapsed().as_secs_f64() * 1e3
-    );
-    let failures = run.result.failures();
-    if !failures.is_empty() {
-        let list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
-        bail!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", failures.len(), list.join("; "));
-    }
-    Ok(())
+    print!("{}", run.report(&out, start.elapsed()));
+    verdict(run.failure())
 }
 
 fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSettings) -> anyhow::Result<()> {
     let settings = CalibrationSettings { law, solver, ..CalibrationSettings::default() };
     let outcome = jobs::calibrate::calibrate_to(atlas_path, &settings, out)?;
-    println!("{} ({}), law {}", outcome.atlas.meta.name, atlas_path.display(), law.formula());
-    println!("mean peak 3D force {:.2} N", outcome.calibration.targets.mean_peak_force_3d());
-    print!("{}", text::fit_table(&outcome.calibration.fits, ""));
+    print!("{}", outcome.report(atlas_path));
     outcome.fitted?;
     println!("wrote {}", out.display());
     Ok(())
@@ -573,82 +569,38 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
 
 fn sweep_command(path: &Path, loading: &Loading, out: Option<&Path>) -> anyhow::Result<()> {
     let outcome = jobs::sweep::sweep_fitted(path, loading, out)?;
-    let result = &outcome.sweep;
-    let unit = match result.control {
-        Control::Moment => "N*m",
-        Control::Angle => "deg",
-    };
     match out {
-        Some(file) => {
-            let end = |p: Option<&talus::statics::sweep::SweepPoint>| match p.map(|p| (p, p.theta_deg())) {
-                Some((p, Some(theta))) => format!("theta {theta:.2} deg at {} N*m", p.m_ext_nm),
-                Some((p, None)) => format!("not accepted at {} {unit}", p.prescribed),
-                None => String::new(),
-            };
-            eprintln!("wrote {}: {}; {}", file.display(), end(result.points.first()), end(result.points.last()));
-        }
+        Some(file) => eprintln!("wrote {}: {}", file.display(), outcome.ends()),
         None => {
             use std::io::Write;
             std::io::stdout().write_all(&outcome.csv()).context("writing to standard output")?;
         }
     }
-    for s in &result.snaps {
+    for s in &outcome.sweep.snaps {
         eprintln!("{s}");
     }
-    let failed: Vec<String> = result
-        .points
-        .iter()
-        .filter(|p| !p.accepted)
-        .map(|p| format!("{:?} {unit} ({})", p.prescribed, p.reason.map_or("unknown", |r| r.name())))
-        .collect();
-    if !failed.is_empty() {
-        bail!("{} step(s) not accepted: {}", failed.len(), failed.join(", "));
-    }
-    Ok(())
+    verdict(outcome.failure())
 }
 
 fn fit_law_command(path: &Path, options: &jobs::fit_law::LawFitOptions, out: Option<&Path>) -> anyhow::Result<()> {
-    let jobs::fit_law::LawFitOutcome { data, report } = jobs::fit_law::fit_law_csv(path, options, out)?;
-    for w in &report.warnings {
+    let outcome = jobs::fit_law::fit_law_csv(path, options, out)?;
+    for w in &outcome.report.warnings {
         eprintln!("warning: {}: {w}", path.display());
     }
-    let weighted = data.sigma.is_some();
-    print!("{}", text::law_fit_report(&path.display().to_string(), &report, weighted, options.absolute_sigma));
+    print!("{}", outcome.report(&path.display().to_string(), options.absolute_sigma));
     if let Some(out) = out {
         println!("wrote {}", out.display());
     }
-    let f = &report.fit;
-    if !f.status.usable() || f.status == talus::calibration::ligament::FitStatus::Underdetermined {
-        bail!("the fit cannot be used: {} ({})", f.status.text(), f.termination.text);
-    }
-    Ok(())
+    verdict(outcome.failure())
 }
 
 fn selftest_command(suite: Suite, dir: Option<&Path>) -> anyhow::Result<()> {
-    use talus::certify;
-    let failed = match suite {
-        Suite::Nist => {
-            let outcome = jobs::selftest::nist(dir)?;
-            print!("{}", certify::nist_table(&outcome.rows));
-            if let Some((good, all)) = outcome.scipy_at_6_digits {
-                println!("SciPy curve_fit with defaults (scipy-baseline.csv, not certified): {good}/{all} runs reach >= 6 digits in the parameters");
-            }
-            outcome.failed()
-        }
-        Suite::Mgh => {
-            let rows = jobs::selftest::mgh()?;
-            print!("{}", certify::mgh_table(&rows));
-            rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect()
-        }
+    let (report, failure) = match suite {
+        Suite::Nist => jobs::selftest::nist(dir).map(|o| (o.report(), o.failure()))?,
+        Suite::Mgh => jobs::selftest::mgh().map(|o| (o.report(), o.failure()))?,
     };
-    if !failed.is_empty() {
-        let suite = match suite {
-            Suite::Nist => "NIST run(s) below the thresholds",
-            Suite::Mgh => "MGH problem(s) missed",
-        };
-        bail!("{} {suite}: {}", failed.len(), failed.join(", "));
-    }
-    Ok(())
+    print!("{report}");
+    verdict(failure)
 }
 
 fn study_command(
@@ -664,68 +616,25 @@ fn study_command(
     for w in &study.warnings {
         eprintln!("warning: {w}");
     }
-    let out = out.unwrap_or_else(|| Path::new("results").join(&study.file.name));
-    match jobs::study::study(&study, path, &folder(&out, resume, force)?, options)? {
-        jobs::study::StudyOutcome::Whole(summary) => {
-            print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
-            println!("wrote {}", out.display());
-        }
-        jobs::study::StudyOutcome::Shard(s) => {
-            let (k, n) = (s.shard.index, s.shard.count);
-            println!(
-                "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {:.2} s",
-                study.file.name,
-                s.first,
-                s.end,
-                s.total,
-                s.failed,
-                s.partial,
-                s.computed_now,
-                start.elapsed().as_secs_f64()
-            );
-            println!("wrote {}; join the {n} shards with `talus study merge DIR_1 … DIR_{n} --out DIR`", out.display());
-        }
-    }
+    let out = out.unwrap_or_else(|| jobs::default_folder(&study.file.name));
+    let outcome = jobs::study::study(&study, path, &folder(&out, resume, force)?, options)?;
+    print!("{}", outcome.report(&study, &out, start.elapsed().as_secs_f64()));
     Ok(())
 }
 
 fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, force: bool) -> anyhow::Result<()> {
     let experiment = experiment.map(Experiment::from_file).transpose()?;
     let outcome = jobs::batch::batch(atlases, experiment.as_ref(), &folder(out, false, force)?)?;
-    let (failed, partial) = (outcome.failed(), outcome.partial());
-    let table = out.join("batch.csv");
-    let subjects = outcome.subjects.len();
-    println!("{subjects} subjects, {} failed, {} partial; wrote {}", failed.len(), partial.len(), table.display());
-    for f in failed.iter().chain(&partial) {
-        println!("  {f}");
-    }
-    if !failed.is_empty() || !partial.is_empty() {
-        bail!("{} subject(s) failed and {} partial (see batch.csv)", failed.len(), partial.len());
-    }
-    Ok(())
+    print!("{}", outcome.report(out));
+    verdict(outcome.failure())
 }
 
 fn identify_command(path: &Path, out: Option<PathBuf>, force: bool) -> anyhow::Result<()> {
     let id = talus::identify::Identification::from_file(path)?;
-    let out = out.unwrap_or_else(|| Path::new("results").join(&id.file.name));
+    let out = out.unwrap_or_else(|| jobs::default_folder(&id.file.name));
     let outcome = jobs::identify::identify(&id, path, &folder(&out, false, force)?)?;
-    print!("{}", text::identify_report(&outcome.report));
-    let record = outcome.record.display();
-    match &outcome.atlas_path {
-        Some(atlas) => println!("wrote {} and {record}", atlas.display()),
-        None => println!("wrote {record}"),
-    }
-    if let Some(copy) = &outcome.copy {
-        println!("copied the identified atlas to {} (write_atlas)", copy.display());
-    }
-    let termination = &outcome.report.termination;
-    if !termination.converged {
-        bail!(
-            "the identification did not converge ({}): no atlas written; {record} holds the values of its last point",
-            termination.text,
-        );
-    }
-    Ok(())
+    print!("{}", outcome.report());
+    verdict(outcome.failure())
 }
 
 /// The terminal's progress bar of a study (only on a terminal).

@@ -903,20 +903,19 @@ fn plot(
     Ok(figures.into_iter().map(|f| (f.stem, f.paper, f.caption)).collect())
 }
 
-/// Certifies the least-squares solver (`nist` or `mgh`), as `talus selftest` does; returns the
-/// table's text and the runs that missed their thresholds.
+/// Certifies the least-squares solver (`nist` or `mgh`), as `talus selftest` does; returns what it
+/// prints (the table) and the runs that missed their thresholds.
 #[pyfunction]
 #[pyo3(signature = (suite, dir))]
 fn selftest(py: Python<'_>, suite: &str, dir: Option<PathBuf>) -> PyResult<(String, Vec<String>)> {
     match suite {
         "nist" => {
             let outcome = py.detach(|| jobs::selftest::nist(dir.as_deref())).map_err(py_err)?;
-            Ok((talus::certify::nist_table(&outcome.rows), outcome.failed()))
+            Ok((outcome.report(), outcome.failed()))
         }
         "mgh" => {
-            let rows = py.detach(jobs::selftest::mgh).map_err(py_err)?;
-            let failed = rows.iter().filter(|r| !r.reached).map(|r| r.name.clone()).collect();
-            Ok((talus::certify::mgh_table(&rows), failed))
+            let outcome = py.detach(jobs::selftest::mgh).map_err(py_err)?;
+            Ok((outcome.report(), outcome.failed()))
         }
         other => Err(invalid("selftest", "suite", format!("{other:?}"), "must be one of nist, mgh")),
     }

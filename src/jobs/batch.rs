@@ -23,6 +23,29 @@ impl BatchOutcome {
         failed.map(|(r, e)| format!("{}: {}", r.subject, e.chain())).collect()
     }
 
+    /// The counts, where batch.csv is, and a line per subject that failed or is partial.
+    pub fn report(&self, out: &Path) -> String {
+        let (failed, partial) = (self.failed(), self.partial());
+        let table = out.join("batch.csv");
+        let mut text = format!(
+            "{} subjects, {} failed, {} partial; wrote {}\n",
+            self.subjects.len(),
+            failed.len(),
+            partial.len(),
+            table.display()
+        );
+        for f in failed.iter().chain(&partial) {
+            text.push_str(&format!("  {f}\n"));
+        }
+        text
+    }
+
+    /// How many subjects failed or are partial, as one sentence; None when all ran whole.
+    pub fn failure(&self) -> Option<String> {
+        let (failed, partial) = (self.failed().len(), self.partial().len());
+        (failed + partial > 0).then(|| format!("{failed} subject(s) failed and {partial} partial (see batch.csv)"))
+    }
+
     /// The subjects with load steps not accepted, each as `subject: load steps not accepted: …`.
     pub fn partial(&self) -> Vec<String> {
         let runs = self.subjects.iter().filter_map(|r| r.outcome.as_ref().ok().map(|run| (r, run.failures())));

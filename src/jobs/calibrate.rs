@@ -11,17 +11,34 @@ use crate::formats::{layouts, tables};
 use crate::geometry::atlas::Atlas;
 use crate::io::stamp::Sidecar;
 use crate::io::write_atomic;
+use crate::model::law::Law;
 
 /// What a calibration computed and wrote.
 #[derive(Debug)]
 pub struct CalibrateOutcome {
     /// The atlas read.
     pub atlas: Atlas,
+    /// The law fitted.
+    pub law: Law,
     /// Its targets and fits.
     pub calibration: Calibration,
     /// The fitted model written to fitted.json, or why a fit cannot be used (the tables were
     /// written all the same, to say why).
     pub fitted: Result<FittedModel>,
+}
+
+impl CalibrateOutcome {
+    /// The atlas and law, the mean peak 3D force and the fits' table (`atlas_path` names the atlas).
+    pub fn report(&self, atlas_path: &Path) -> String {
+        format!(
+            "{} ({}), law {}\nmean peak 3D force {:.2} N\n{}",
+            self.atlas.meta.name,
+            atlas_path.display(),
+            self.law.formula(),
+            self.calibration.targets.mean_peak_force_3d(),
+            crate::report::text::fit_table(&self.calibration.fits, "")
+        )
+    }
 }
 
 /// Calibrates the atlas at `atlas_path` with `settings` and writes [`calibration_files`]`(out)`.
@@ -36,7 +53,7 @@ pub fn calibrate_to(atlas_path: &Path, settings: &CalibrationSettings, out: &Pat
         Err(e) if matches!(e.root(), Error::Io { .. } | Error::File { .. } | Error::Folder { .. }) => return Err(e),
         fitted => fitted,
     };
-    Ok(CalibrateOutcome { atlas, calibration, fitted })
+    Ok(CalibrateOutcome { atlas, law: settings.law, calibration, fitted })
 }
 
 /// The files a calibration into `out` writes: `out` (fitted.json), then, named after it, the

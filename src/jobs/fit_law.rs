@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use super::refuse_input_as_output;
+use crate::calibration::ligament::FitStatus;
 use crate::calibration::tensile::{fit_law, LawFitReport, TensileData};
 use crate::error::{Error, Result};
 use crate::model::law::Law;
@@ -15,6 +16,21 @@ pub struct LawFitOutcome {
     pub data: TensileData,
     /// The fit: parameters, standard errors, statistics, termination.
     pub report: LawFitReport,
+}
+
+impl LawFitOutcome {
+    /// The report `talus fit-law` prints: values, standard errors, correlation, statistics and
+    /// termination (`name` names the data; `absolute_sigma` as the fit was asked).
+    pub fn report(&self, name: &str, absolute_sigma: bool) -> String {
+        crate::report::text::law_fit_report(name, &self.report, self.data.sigma.is_some(), absolute_sigma)
+    }
+
+    /// Why the fit cannot be used (not converged, non-physical, or its data leave it undetermined); None if it can.
+    pub fn failure(&self) -> Option<String> {
+        let f = &self.report.fit;
+        (!f.status.usable() || f.status == FitStatus::Underdetermined)
+            .then(|| format!("the fit cannot be used: {} ({})", f.status.text(), f.termination.text))
+    }
 }
 
 /// How to fit a law to tensile data.

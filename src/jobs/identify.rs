@@ -24,6 +24,34 @@ pub struct IdentifyOutcome {
     pub copy: Option<PathBuf>,
 }
 
+impl IdentifyOutcome {
+    /// The identification's report, then what it wrote where.
+    pub fn report(&self) -> String {
+        let mut text = crate::report::text::identify_report(&self.report);
+        let record = self.record.display();
+        text.push_str(&match &self.atlas_path {
+            Some(atlas) => format!("wrote {} and {record}\n", atlas.display()),
+            None => format!("wrote {record}\n"),
+        });
+        if let Some(copy) = &self.copy {
+            text.push_str(&format!("copied the identified atlas to {} (write_atlas)\n", copy.display()));
+        }
+        text
+    }
+
+    /// That the fit did not converge (and so wrote no atlas), as one sentence; None if it did.
+    pub fn failure(&self) -> Option<String> {
+        let termination = &self.report.termination;
+        (!termination.converged).then(|| {
+            format!(
+                "the identification did not converge ({}): no atlas written; {} holds the values of its last point",
+                termination.text,
+                self.record.display()
+            )
+        })
+    }
+}
+
 /// Identifies `id` (read from `main`) into `folder`: identify.json always, the identified atlas
 /// (and its copy to the file's `write_atlas`) only from a converged fit.
 pub fn identify(id: &Identification, main: &Path, folder: &Folder) -> Result<IdentifyOutcome> {

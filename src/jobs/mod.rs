@@ -79,6 +79,11 @@ impl Folder {
     }
 }
 
+/// The folder a job writes when its caller names none: `results/<name>/`, beside the caller.
+pub fn default_folder(name: &str) -> PathBuf {
+    Path::new("results").join(name)
+}
+
 /// Refuses an output file that is one of the job's inputs (an output named as the atlas).
 pub fn refuse_input_as_output(outputs: &[&Path], inputs: &[&Path]) -> Result<()> {
     for o in outputs {

@@ -24,6 +24,30 @@ pub struct RunOutcome {
     pub warnings: Vec<String>,
 }
 
+impl RunOutcome {
+    /// The summary table, then where the run wrote and how long it took (`total`: the caller's
+    /// whole time, reading the experiment included).
+    pub fn report(&self, out: &Path, total: Duration) -> String {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let mut text = crate::report::text::table(&self.summary, &self.result);
+        text.push_str(&format!(
+            "wrote {} ({:.1} ms computing, {:.1} ms in all)\n",
+            out.display(),
+            ms(self.compute),
+            ms(total)
+        ));
+        text
+    }
+
+    /// The load steps not accepted, as one sentence; None when every step was.
+    pub fn failure(&self) -> Option<String> {
+        let failures = self.result.failures();
+        let list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
+        (!list.is_empty())
+            .then(|| format!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", list.len(), list.join("; ")))
+    }
+}
+
 /// Runs `experiment` (read from `main`) into `folder`, with the figures and report.md when
 /// `figures`. Load steps not accepted are in the outcome, not an error.
 pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool) -> Result<RunOutcome> {

@@ -40,6 +40,35 @@ pub enum StudyOutcome {
     Shard(ShardSummary),
 }
 
+impl StudyOutcome {
+    /// What a study's run says of itself: a whole study's analysis, or a shard's samples and
+    /// how to join the shards (`seconds`: the caller's whole time).
+    pub fn report(&self, study: &Study, out: &Path, seconds: f64) -> String {
+        match self {
+            StudyOutcome::Whole(summary) => format!(
+                "{}wrote {}\n",
+                crate::report::text::study_report(summary, study.design.method, seconds),
+                out.display()
+            ),
+            StudyOutcome::Shard(s) => {
+                let (k, n) = (s.shard.index, s.shard.count);
+                format!(
+                    "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {seconds:.2} s\n\
+                     wrote {}; join the {n} shards with `talus study merge DIR_1 … DIR_{n} --out DIR`\n",
+                    study.file.name,
+                    s.first,
+                    s.end,
+                    s.total,
+                    s.failed,
+                    s.partial,
+                    s.computed_now,
+                    out.display()
+                )
+            }
+        }
+    }
+}
+
 /// Runs `study` (read from `main`) into `folder`, whole or as `options.shard`; a resumed
 /// folder keeps the samples it holds.
 pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions) -> Result<StudyOutcome> {

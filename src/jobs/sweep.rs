@@ -10,7 +10,7 @@ use crate::formats::{layouts, tables};
 use crate::io::stamp::Sidecar;
 use crate::statics::equilibrium::EquilibriumSolver;
 use crate::statics::model::PlanarModel;
-use crate::statics::sweep::Sweep;
+use crate::statics::sweep::{Control, Sweep, SweepPoint};
 
 /// A sweep and the model it ran on.
 #[derive(Debug)]
@@ -25,6 +25,36 @@ impl SweepOutcome {
     /// The sweep table as CSV (the bytes written to `out`).
     pub fn csv(&self) -> Vec<u8> {
         tables::sweep_csv(&self.model, &self.sweep)
+    }
+
+    /// The unit of what was prescribed.
+    fn unit(&self) -> &'static str {
+        match self.sweep.control {
+            Control::Moment => "N*m",
+            Control::Angle => "deg",
+        }
+    }
+
+    /// The first and last points, in a line: the angle and moment of each, or that it was not accepted.
+    pub fn ends(&self) -> String {
+        let end = |p: Option<&SweepPoint>| match p.map(|p| (p, p.theta_deg())) {
+            Some((p, Some(theta))) => format!("theta {theta:.2} deg at {} N*m", p.m_ext_nm),
+            Some((p, None)) => format!("not accepted at {} {}", p.prescribed, self.unit()),
+            None => String::new(),
+        };
+        format!("{}; {}", end(self.sweep.points.first()), end(self.sweep.points.last()))
+    }
+
+    /// The steps not accepted, each with its reason, as one sentence; None when every step was.
+    pub fn failure(&self) -> Option<String> {
+        let failed: Vec<String> = self
+            .sweep
+            .points
+            .iter()
+            .filter(|p| !p.accepted)
+            .map(|p| format!("{:?} {} ({})", p.prescribed, self.unit(), p.reason.map_or("unknown", |r| r.name())))
+            .collect();
+        (!failed.is_empty()).then(|| format!("{} step(s) not accepted: {}", failed.len(), failed.join(", ")))
     }
 }
 
