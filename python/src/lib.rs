@@ -853,8 +853,9 @@ fn batch(
     py.detach(|| {
         let experiment = experiment.as_deref().map(Experiment::from_file).transpose()?;
         let outcome = jobs::batch::batch(&atlases, experiment.as_ref(), &folder)?;
-        let (header, rows) = talus::studies::batch::table(&outcome.subjects, experiment.as_ref());
-        Ok((header, rows, outcome.failed(), outcome.partial()))
+        let (failed, partial) = (outcome.failed(), outcome.partial());
+        let (header, rows) = outcome.table;
+        Ok((header, rows, failed, partial))
     })
     .map_err(py_err)
 }

@@ -12,8 +12,12 @@ use crate::io::{csv_bytes, write_atomic};
 use crate::studies::batch::{table, SubjectResult};
 
 /// Writes `out/<subject>/fitted.json`, `fitted.osim`, `fitted_3d.osim` and `<sim>.csv` for every
-/// subject that ran, then `out/batch.csv` (see [`table`]).
-pub fn write_batch(out: &Path, results: &[SubjectResult], experiment: Option<&Experiment>) -> Result<()> {
+/// subject that ran, then `out/batch.csv`, the batch's [`table`] (header and rows); returns it.
+pub fn write_batch(
+    out: &Path,
+    results: &[SubjectResult],
+    experiment: Option<&Experiment>,
+) -> Result<(Vec<String>, Vec<Vec<String>>)> {
     for r in results {
         let Ok(run) = &r.outcome else { continue };
         for sim in run.result.iter().flat_map(|result| &result.simulations) {
@@ -28,5 +32,6 @@ pub fn write_batch(out: &Path, results: &[SubjectResult], experiment: Option<&Ex
         write_osim(&run.fitted, &dir.join("fitted.osim"), source.as_slice())?;
     }
     let (header, rows) = table(results, experiment);
-    write_atomic(&out.join("batch.csv"), &csv_bytes(&header, rows))
+    write_atomic(&out.join("batch.csv"), &csv_bytes(&header, rows.iter().cloned()))?;
+    Ok((header, rows))
 }

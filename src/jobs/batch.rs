@@ -14,6 +14,8 @@ use crate::studies::batch::{atlas_files, run_batch, SubjectResult};
 pub struct BatchOutcome {
     /// One per atlas file; a failed subject holds its error.
     pub subjects: Vec<SubjectResult>,
+    /// batch.csv as written: its header, and a row of text cells per subject.
+    pub table: (Vec<String>, Vec<Vec<String>>),
 }
 
 impl BatchOutcome {
@@ -42,7 +44,8 @@ impl BatchOutcome {
 
     /// How many subjects failed or are partial, as one sentence; None when all ran whole.
     pub fn failure(&self) -> Option<String> {
-        let (failed, partial) = (self.failed().len(), self.partial().len());
+        let failed = self.subjects.iter().filter(|r| r.outcome.is_err()).count();
+        let partial = self.subjects.iter().filter(|r| r.outcome.as_ref().is_ok_and(|run| run.has_failures())).count();
         (failed + partial > 0).then(|| format!("{failed} subject(s) failed and {partial} partial (see batch.csv)"))
     }
 
@@ -65,7 +68,7 @@ pub fn batch(atlases: &Path, experiment: Option<&Experiment>, folder: &Folder) -
     inputs.extend(experiment.iter().flat_map(|e| e.inputs()));
     let job = folder.open("batch", atlases, inputs)?;
     let subjects = run_batch(&files, experiment);
-    write_batch(&folder.out, &subjects, experiment)?;
+    let table = write_batch(&folder.out, &subjects, experiment)?;
     job.finish()?;
-    Ok(BatchOutcome { subjects })
+    Ok(BatchOutcome { subjects, table })
 }

@@ -14,6 +14,7 @@ pub mod text;
 use std::path::Path;
 
 use crate::error::Result;
+#[cfg(feature = "plots")]
 use crate::formats::read_summary;
 
 /// Draws the figures and writes report.md of a results folder from its files, with its
@@ -31,7 +32,6 @@ pub fn plot(dir: &Path, simulation: Option<&str>) -> Result<Vec<markdown::Figure
 /// Without the `plots` feature there are no figures to draw: an error that says so.
 #[cfg(not(feature = "plots"))]
 pub fn plot(dir: &Path, _simulation: Option<&str>) -> Result<Vec<markdown::FigureFile>> {
-    let _ = read_summary;
     Err(crate::error::Error::invalid(
         dir,
         "figures",

@@ -82,6 +82,11 @@ impl SubjectRun {
     pub fn failures(&self) -> Vec<String> {
         self.result.iter().flat_map(|r| r.failures()).map(|f| f.to_string()).collect()
     }
+
+    /// Whether any load step was not accepted (without writing out which).
+    pub fn has_failures(&self) -> bool {
+        self.result.iter().flat_map(|r| &r.simulations).any(|s| s.sweep.points.iter().any(|p| !p.accepted))
+    }
 }
 
 /// Calibrates (and sweeps) one atlas.
