@@ -54,12 +54,18 @@ fn run_writes_the_folder_of_the_in_memory_pipeline_and_refuses_another_jobs_fold
     assert_eq!(written, run.summary);
     // The same job replaces its files; another job's folder is refused with its choices.
     jobs::run::run(&experiment, &path, &Folder::new(&out), false).unwrap();
-    let atlases = root().join("atlas_geometry");
+    // The bundled atlases, copied: the folder the test reads is its own.
+    let atlases = dir.path().join("atlases");
+    std::fs::create_dir(&atlases).unwrap();
+    for entry in std::fs::read_dir(root().join("atlas_geometry")).unwrap() {
+        let file = entry.unwrap().path();
+        std::fs::copy(&file, atlases.join(file.file_name().unwrap())).unwrap();
+    }
     let e = jobs::batch::batch(&atlases, None, &Folder::new(&out)).unwrap_err();
     assert_eq!(actions(&e), [Action::Elsewhere, Action::Force]);
     assert!(!e.chain().contains("--"), "{}", e.chain());
     let forced = Folder::new(&out).with_reuse(Reuse::Force);
-    let batch = jobs::batch::batch(&atlases, None, &forced).unwrap();
+    let batch = jobs::batch::batch(&atlases, None, &forced).unwrap_or_else(|e| panic!("{}", e.chain()));
     assert!(batch.failed().is_empty() && batch.partial().is_empty(), "{:?}", batch.failed());
     assert_eq!(batch.subjects.len(), std::fs::read_dir(&atlases).unwrap().count());
     let table = std::fs::read_to_string(out.join("batch.csv")).unwrap();
