@@ -26,6 +26,7 @@ use crate::io::stamp::{Layout, Stamp};
 use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
+use crate::solver::svd::{svd, Svd};
 use crate::statics::equilibrium::EquilibriumSolver;
 
 /// Parameters to identify: a pattern, the bound of the shift from the atlas, and optionally
@@ -855,26 +856,22 @@ fn outer_settings(file: &IdentifyFile) -> SolverSettings {
 /// components.
 fn identifiability(jac: &DMatrix<f64>, targets: usize, names: &[String]) -> Identifiability {
     let data = jac.rows(0, targets).into_owned();
-    let svd = data.svd(false, true);
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
-    let sv: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
-    let vt = svd.v_t.expect("requested");
+    let Svd { s: sv, v, .. } = svd(&data);
     let top = |row: DVector<f64>| {
         let mut comps: Vec<(String, f64)> = names.iter().cloned().zip(row.iter().copied()).collect();
         comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
         comps.truncate(4);
         comps
     };
-    let smax = sv.first().copied().unwrap_or(0.0);
+    let smax = sv.iter().copied().next().unwrap_or(0.0);
     let mut undetermined: Vec<Vec<(String, f64)>> =
-        order.iter().filter(|&&i| svd.singular_values[i] <= 1e-3 * smax).map(|&i| top(vt.row(i).transpose())).collect();
+        (0..sv.len()).filter(|&i| sv[i] <= 1e-3 * smax).map(|i| top(v.column(i).into_owned())).collect();
     let null = names.len().saturating_sub(targets);
     if null > 0 {
         let what = format!("{null} combinations beyond the {targets} targets (the null space of the sensitivities)");
         undetermined.insert(0, vec![(what, f64::NAN)]);
     }
-    Identifiability { singular_values: sv, undetermined }
+    Identifiability { singular_values: sv.iter().copied().collect(), undetermined }
 }
 
 /// The atlas moved by the shifts `x`, and each parameter before and after, with its

@@ -12,6 +12,7 @@ use crate::error::Result;
 use crate::solver::driver::{fit, SolverKind, SolverSettings};
 use crate::solver::parameters::{ParamSpec, Parameterization};
 use crate::solver::statistics::Sigma;
+use crate::solver::svd::{svd, Svd};
 
 /// The Laplace posterior at the identified point: (JᵀJ)⁻¹ = V Σ⁻² Vᵀ over every residual
 /// (targets and priors) from the SVD of J, and its directions, least determined first.
@@ -29,21 +30,19 @@ impl Laplace {
     /// None where JᵀJ is singular to working precision (a direction neither the targets nor a
     /// prior determine), or J has fewer rows than columns.
     pub fn of(jac: &DMatrix<f64>) -> Option<Laplace> {
-        let svd = jac.clone().svd(false, true);
-        let s = &svd.singular_values;
+        let Svd { s, v, .. } = svd(jac);
         let smax = s.max();
         if s.len() < jac.ncols() || smax == 0.0 || s.min() <= 1e-10 * smax {
             return None;
         }
-        let vt = svd.v_t.expect("requested");
-        let mut order: Vec<usize> = (0..s.len()).collect();
-        order.sort_by(|&a, &b| s[a].total_cmp(&s[b]));
-        let directions = DMatrix::from_fn(jac.ncols(), s.len(), |i, k| vt[(order[k], i)]);
-        let scaled = DMatrix::from_fn(jac.ncols(), s.len(), |i, k| vt[(k, i)] / s[k]);
+        // s is largest first: the directions, least determined (largest sd) first, run backwards.
+        let k = s.len();
+        let directions = DMatrix::from_fn(jac.ncols(), k, |i, j| v[(i, k - 1 - j)]);
+        let scaled = DMatrix::from_fn(jac.ncols(), k, |i, j| v[(i, j)] / s[j]);
         Some(Laplace {
             covariance: &scaled * scaled.transpose(),
             directions,
-            sds: order.iter().map(|&k| 1.0 / s[k]).collect(),
+            sds: (0..k).rev().map(|j| 1.0 / s[j]).collect(),
         })
     }
 }
