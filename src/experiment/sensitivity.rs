@@ -303,36 +303,16 @@ impl Run<'_> {
     /// One output's value with its derivatives; None where the run lacks it.
     fn value(&self, o: &Output) -> Option<Result<Tangent>> {
         let lig = |name: &str| self.experiment.atlas.ligament_index(name);
-        let side = |i: usize, plantar: bool| -> Option<Vec<usize>> {
-            let points = &self.result.simulations[i].sweep.points;
-            Some(
-                self.whole(i)?
-                    .into_iter()
-                    .filter(|&k| (points[k].m_ext_nm > 0.0) == plantar && points[k].m_ext_nm != 0.0)
-                    .collect(),
-            )
-        };
-        // Dorsiflexion θ° at the first step, plantarflexion −θ° at the last, each on its side.
-        let end = |s: &str, last: bool| -> Option<Result<Tangent>> {
-            let i = self.simulation(s)?;
-            let points = &self.result.simulations[i].sweep.points;
-            let k = if last { points.len().checked_sub(1)? } else { 0 };
-            let on_its_side = if last { points[k].prescribed > 0.0 } else { points[k].prescribed < 0.0 };
-            if !on_its_side {
-                return None;
-            }
-            Some(self.step(i, k)?.map(|t| t.theta.scale(if last { -DEG } else { DEG })))
-        };
         let peak_of = |s: &str, steps: Option<Vec<usize>>, floor: Option<f64>, quantity: Quantity| {
             self.peak(self.simulation(s)?, &steps?, floor, quantity)
         };
         use Quantity::{Contact, Force, Strain};
         let whole = |s: &str| self.whole(self.simulation(s)?);
-        let sides = |s: &str, plantar: bool| side(self.simulation(s)?, plantar);
+        let sides = |s: &str, plantar: bool| self.side(self.simulation(s)?, plantar);
         Some(match o {
-            Output::Dorsiflexion(s) => end(s, false)?,
-            Output::Plantarflexion(s) => end(s, true)?,
-            Output::TotalRange(s) => match (end(s, false)?, end(s, true)?) {
+            Output::Dorsiflexion(s) => self.end(s, false)?,
+            Output::Plantarflexion(s) => self.end(s, true)?,
+            Output::TotalRange(s) => match (self.end(s, false)?, self.end(s, true)?) {
                 (Ok(d), Ok(p)) => Ok(d.add(&p)),
                 (Err(e), _) | (_, Err(e)) => Err(e),
             },
@@ -343,29 +323,8 @@ impl Run<'_> {
             Output::PeakForceDorsi(s, l) => peak_of(s, sides(s, false), Some(0.0), Force(lig(l)?))?,
             Output::PeakForcePlantar(s, l) => peak_of(s, sides(s, true), Some(0.0), Force(lig(l)?))?,
             Output::PeakStrain(s, l) => peak_of(s, whole(s), None, Strain(lig(l)?))?,
-            Output::PeakLigamentForce(s) => {
-                // The ligament whose peak is largest (the first if several), then its peak.
-                let i = self.simulation(s)?;
-                let steps = self.whole(i)?;
-                let sim = &self.result.simulations[i];
-                let states = self.states(i);
-                let peak =
-                    |l: usize| steps.iter().map(|&k| states[k].cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
-                let best = (0..sim.model.cables.len()).reduce(|a, b| if peak(b) > peak(a) { b } else { a })?;
-                peak_of(s, Some(steps), None, Force(best))?
-            }
-            Output::MeanAbsStrain(s, l) => {
-                let (i, l) = (self.simulation(s)?, lig(l)?);
-                let steps = self.whole(i)?;
-                let mut sum = Tangent::constant(0.0, self.n);
-                for &k in &steps {
-                    match self.step(i, k)? {
-                        Ok(t) => sum = sum.add(&t.cables[l].1.abs()),
-                        Err(e) => return Some(Err(e)),
-                    }
-                }
-                Ok(sum.scale(1.0 / steps.len().max(1) as f64))
-            }
+            Output::PeakLigamentForce(s) => self.peak_ligament_force(s)?,
+            Output::MeanAbsStrain(s, l) => self.mean_abs_strain(s, lig(l)?)?,
             Output::MeanPeak3d(s) => {
                 let i = self.simulation(s)?;
                 let peaks = &self.calibrations[self.result.simulations[i].calibration].peak_force_3d;
@@ -376,37 +335,91 @@ impl Run<'_> {
             Output::Length3d(l) => Ok(self.length_3d[lig(l)?].clone()),
             Output::FitA(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][0].clone()),
             Output::FitB(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][1].clone()),
-            Output::At(_, AtQuantity::Moment, _) => {
-                return Some(Err(Error::numerical(
-                    format!("the sensitivity of {o}"),
-                    "the moment at an angle is not covered by exact sensitivities",
-                )))
-            }
-            Output::At(s, q, x) => {
-                let i = self.simulation(s)?;
-                let points = &self.result.simulations[i].sweep.points;
-                let k = points.windows(2).position(|w| {
-                    let (k0, k1) = (w[0].m_ext_nm, w[1].m_ext_nm);
-                    k0.min(k1) <= *x && *x <= k0.max(k1)
-                })?;
-                let read = |t: &StepTangent| -> Option<Tangent> {
-                    Some(match q {
-                        AtQuantity::Theta => t.theta.scale(-DEG),
-                        AtQuantity::Contact => t.contact_force.clone(),
-                        AtQuantity::Force(l) => t.cables[lig(l)?].0.clone(),
-                        AtQuantity::Strain(l) => t.cables[lig(l)?].1.clone(),
-                        AtQuantity::Moment => unreachable!("handled above"),
-                    })
-                };
-                let (t0, t1) = match (self.step(i, k)?, self.step(i, k + 1)?) {
-                    (Ok(a), Ok(b)) => (a, b),
-                    (Err(e), _) | (_, Err(e)) => return Some(Err(e)),
-                };
-                let (k0, k1) = (points[k].m_ext_nm, points[k + 1].m_ext_nm);
-                let (v0, v1) = (read(t0)?, read(t1)?);
-                // v0 + (v1 − v0) w, the weight w fixed by the prescribed moments.
-                Ok(if k1 == k0 { v0 } else { v0.add(&v1.add(&v0.scale(-1.0)).scale((x - k0) / (k1 - k0))) })
-            }
+            Output::At(s, q, x) => self.at(o, s, q, *x)?,
         })
+    }
+
+    /// The steps of simulation `i` on one side of neutral (plantarflexion or dorsiflexion).
+    fn side(&self, i: usize, plantar: bool) -> Option<Vec<usize>> {
+        let points = &self.result.simulations[i].sweep.points;
+        Some(
+            self.whole(i)?
+                .into_iter()
+                .filter(|&k| (points[k].m_ext_nm > 0.0) == plantar && points[k].m_ext_nm != 0.0)
+                .collect(),
+        )
+    }
+
+    /// Dorsiflexion θ° at the first step, plantarflexion −θ° at the last, each on its side.
+    fn end(&self, s: &str, last: bool) -> Option<Result<Tangent>> {
+        let i = self.simulation(s)?;
+        let points = &self.result.simulations[i].sweep.points;
+        let k = if last { points.len().checked_sub(1)? } else { 0 };
+        let on_its_side = if last { points[k].prescribed > 0.0 } else { points[k].prescribed < 0.0 };
+        if !on_its_side {
+            return None;
+        }
+        Some(self.step(i, k)?.map(|t| t.theta.scale(if last { -DEG } else { DEG })))
+    }
+
+    /// The peak force of the ligament whose peak is largest (the first if several).
+    fn peak_ligament_force(&self, s: &str) -> Option<Result<Tangent>> {
+        // The ligament whose peak is largest (the first if several), then its peak.
+        let i = self.simulation(s)?;
+        let steps = self.whole(i)?;
+        let sim = &self.result.simulations[i];
+        let states = self.states(i);
+        let peak = |l: usize| steps.iter().map(|&k| states[k].cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
+        let best = (0..sim.model.cables.len()).reduce(|a, b| if peak(b) > peak(a) { b } else { a })?;
+        self.peak(i, &steps, None, Quantity::Force(best))
+    }
+
+    /// The mean of |strain| of ligament `l` over the simulation's steps.
+    fn mean_abs_strain(&self, s: &str, l: usize) -> Option<Result<Tangent>> {
+        let i = self.simulation(s)?;
+        let steps = self.whole(i)?;
+        let mut sum = Tangent::constant(0.0, self.n);
+        for &k in &steps {
+            match self.step(i, k)? {
+                Ok(t) => sum = sum.add(&t.cables[l].1.abs()),
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        Some(Ok(sum.scale(1.0 / steps.len().max(1) as f64)))
+    }
+
+    /// A quantity at the moment `x` [N·m] (output `o`), interpolated between the two steps that
+    /// bracket it.
+    fn at(&self, o: &Output, s: &str, q: &AtQuantity, x: f64) -> Option<Result<Tangent>> {
+        if *q == AtQuantity::Moment {
+            return Some(Err(Error::numerical(
+                format!("the sensitivity of {o}"),
+                "the moment at an angle is not covered by exact sensitivities",
+            )));
+        }
+        let lig = |name: &str| self.experiment.atlas.ligament_index(name);
+        let i = self.simulation(s)?;
+        let points = &self.result.simulations[i].sweep.points;
+        let k = points.windows(2).position(|w| {
+            let (k0, k1) = (w[0].m_ext_nm, w[1].m_ext_nm);
+            k0.min(k1) <= x && x <= k0.max(k1)
+        })?;
+        let read = |t: &StepTangent| -> Option<Tangent> {
+            Some(match q {
+                AtQuantity::Theta => t.theta.scale(-DEG),
+                AtQuantity::Contact => t.contact_force.clone(),
+                AtQuantity::Force(l) => t.cables[lig(l)?].0.clone(),
+                AtQuantity::Strain(l) => t.cables[lig(l)?].1.clone(),
+                AtQuantity::Moment => return None, // refused above
+            })
+        };
+        let (t0, t1) = match (self.step(i, k)?, self.step(i, k + 1)?) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return Some(Err(e)),
+        };
+        let (k0, k1) = (points[k].m_ext_nm, points[k + 1].m_ext_nm);
+        let (v0, v1) = (read(t0)?, read(t1)?);
+        // v0 + (v1 − v0) w, the weight w fixed by the prescribed moments.
+        Some(Ok(if k1 == k0 { v0 } else { v0.add(&v1.add(&v0.scale(-1.0)).scale((x - k0) / (k1 - k0))) }))
     }
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::error::Result;
 use crate::io::stamp::{Layout, Stamp, TALUS_VERSION};
 use crate::io::{csv_bytes, write_atomic, write_json};
-use crate::studies::analysis::{Analysis, SampleRow};
+use crate::studies::analysis::{Analysis, SampleRow, SobolIndex, SobolPair};
 use crate::studies::design::Method;
 use crate::studies::{Study, StudySummary};
 
@@ -16,6 +16,42 @@ type Table = (&'static str, Vec<&'static str>, Vec<Vec<String>>);
 fn numbers(values: &[f64]) -> impl Iterator<Item = String> + '_ {
     values.iter().map(|v| v.to_string())
 }
+
+/// The columns of monte_carlo.csv.
+const MONTE_CARLO_COLUMNS: [&str; 15] = [
+    "output",
+    "n",
+    "mean",
+    "mean_ci_low",
+    "mean_ci_high",
+    "std_dev",
+    "std_dev_ci_low",
+    "std_dev_ci_high",
+    "p2.5",
+    "p5",
+    "p25",
+    "p50",
+    "p75",
+    "p95",
+    "p97.5",
+];
+
+/// The columns of morris.csv.
+const MORRIS_COLUMNS: [&str; 13] = [
+    "output",
+    "factor",
+    "n",
+    "mu",
+    "mu_star",
+    "mu_star_ci_low",
+    "mu_star_ci_high",
+    "sigma",
+    "mu_range",
+    "mu_star_range",
+    "mu_star_range_ci_low",
+    "mu_star_range_ci_high",
+    "sigma_range",
+];
 
 /// The method's tables: oat.csv, monte_carlo.csv, morris.csv, local.csv, or sobol.csv (and
 /// sobol_s2.csv with second order).
@@ -47,23 +83,7 @@ fn tables(analysis: &Analysis) -> Vec<Table> {
         )],
         Analysis::MonteCarlo { statistics } => vec![(
             "monte_carlo.csv",
-            vec![
-                "output",
-                "n",
-                "mean",
-                "mean_ci_low",
-                "mean_ci_high",
-                "std_dev",
-                "std_dev_ci_low",
-                "std_dev_ci_high",
-                "p2.5",
-                "p5",
-                "p25",
-                "p50",
-                "p75",
-                "p95",
-                "p97.5",
-            ],
+            MONTE_CARLO_COLUMNS.to_vec(),
             statistics
                 .iter()
                 .map(|s| {
@@ -77,21 +97,7 @@ fn tables(analysis: &Analysis) -> Vec<Table> {
         )],
         Analysis::Morris { measures } => vec![(
             "morris.csv",
-            vec![
-                "output",
-                "factor",
-                "n",
-                "mu",
-                "mu_star",
-                "mu_star_ci_low",
-                "mu_star_ci_high",
-                "sigma",
-                "mu_range",
-                "mu_star_range",
-                "mu_star_range_ci_low",
-                "mu_star_range_ci_high",
-                "sigma_range",
-            ],
+            MORRIS_COLUMNS.to_vec(),
             measures
                 .iter()
                 .map(|m| {
@@ -108,37 +114,40 @@ fn tables(analysis: &Analysis) -> Vec<Table> {
                 })
                 .collect(),
         )],
-        Analysis::Sobol { indices, pairs } => {
-            let mut t = vec![(
-                "sobol.csv",
-                vec!["output", "factor", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
-                indices
-                    .iter()
-                    .map(|x| {
-                        let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
-                        r.extend(numbers(&[x.first_order, x.first_order_ci.low, x.first_order_ci.high]));
-                        r.extend(numbers(&[x.total_order, x.total_order_ci.low, x.total_order_ci.high]));
-                        r
-                    })
-                    .collect(),
-            )];
-            if !pairs.is_empty() {
-                t.push((
-                    "sobol_s2.csv",
-                    vec!["output", "factor_1", "factor_2", "n", "S2", "S2_ci_low", "S2_ci_high"],
-                    pairs
-                        .iter()
-                        .map(|p| {
-                            let mut r = vec![p.output.clone(), p.first.clone(), p.second.clone(), p.n.to_string()];
-                            r.extend(numbers(&[p.second_order, p.second_order_ci.low, p.second_order_ci.high]));
-                            r
-                        })
-                        .collect(),
-                ));
-            }
-            t
-        }
+        Analysis::Sobol { indices, pairs } => sobol_tables(indices, pairs),
     }
+}
+
+/// sobol.csv, and sobol_s2.csv when the design has second-order pairs.
+fn sobol_tables(indices: &[SobolIndex], pairs: &[SobolPair]) -> Vec<Table> {
+    let mut t = vec![(
+        "sobol.csv",
+        vec!["output", "factor", "n", "S1", "S1_ci_low", "S1_ci_high", "ST", "ST_ci_low", "ST_ci_high"],
+        indices
+            .iter()
+            .map(|x| {
+                let mut r = vec![x.output.clone(), x.parameter.clone(), x.n.to_string()];
+                r.extend(numbers(&[x.first_order, x.first_order_ci.low, x.first_order_ci.high]));
+                r.extend(numbers(&[x.total_order, x.total_order_ci.low, x.total_order_ci.high]));
+                r
+            })
+            .collect(),
+    )];
+    if !pairs.is_empty() {
+        t.push((
+            "sobol_s2.csv",
+            vec!["output", "factor_1", "factor_2", "n", "S2", "S2_ci_low", "S2_ci_high"],
+            pairs
+                .iter()
+                .map(|p| {
+                    let mut r = vec![p.output.clone(), p.first.clone(), p.second.clone(), p.n.to_string()];
+                    r.extend(numbers(&[p.second_order, p.second_order_ci.low, p.second_order_ci.high]));
+                    r
+                })
+                .collect(),
+        ));
+    }
+    t
 }
 
 /// The method's tables of a study's summary (its figures are [`crate::report::draw_study`]'s).

@@ -205,19 +205,20 @@ impl Atlas {
 
     /// Checks every rule of the file format; errors name file, entry, field and value.
     pub fn validate(&self, path: &Path) -> Result<()> {
-        let bad = |entry: &str, field: &str, value: String, reason: &str| Error::Invalid {
-            path: path.to_path_buf(),
-            entry: entry.to_string(),
-            field: field.to_string(),
-            value,
-            reason: reason.to_string(),
-        };
+        let rules = Rules { path };
         if self.meta.name.trim().is_empty() {
-            return Err(bad("[meta]", "name", "\"\"".into(), "the atlas needs a name"));
+            return Err(rules.bad("[meta]", "name", "\"\"".into(), "the atlas needs a name"));
         }
         if self.ligaments.is_empty() {
-            return Err(bad("atlas", "ligament", "[]".into(), "at least one [[ligament]] is required"));
+            return Err(rules.bad("atlas", "ligament", "[]".into(), "at least one [[ligament]] is required"));
         }
+        self.check_names(&rules)?;
+        self.ligaments.iter().try_for_each(|l| check_ligament(l, &rules))?;
+        self.contacts.iter().try_for_each(|c| check_contact(c, &rules))
+    }
+
+    /// Each ligament's and contact's name: letters, digits, '_' or '-', unique across both.
+    fn check_names(&self, rules: &Rules) -> Result<()> {
         let mut names = HashSet::new();
         let entries = self
             .ligaments
@@ -228,10 +229,15 @@ impl Atlas {
         for (entry, name) in entries {
             let valid = !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
             if !valid {
-                return Err(bad(&entry, "name", format!("{name:?}"), "names use letters, digits, '_' or '-' only"));
+                return Err(rules.bad(
+                    &entry,
+                    "name",
+                    format!("{name:?}"),
+                    "names use letters, digits, '_' or '-' only",
+                ));
             }
             if !names.insert(name.clone()) {
-                return Err(bad(
+                return Err(rules.bad(
                     &entry,
                     "name",
                     format!("{name:?}"),
@@ -239,99 +245,131 @@ impl Atlas {
                 ));
             }
         }
-        let finite = |entry: &str, field: &str, values: &[f64]| -> Result<()> {
-            for (k, v) in values.iter().enumerate() {
-                if !v.is_finite() {
-                    let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
-                    return Err(bad(entry, &field, v.to_string(), "must be a finite number"));
-                }
-            }
-            Ok(())
-        };
-        // Lengths [mm]: finite and within MAX_COORDINATE_MM.
-        let length = |entry: &str, field: &str, values: &[f64]| -> Result<()> {
-            finite(entry, field, values)?;
-            match values.iter().position(|v| v.abs() > MAX_COORDINATE_MM) {
-                Some(k) => {
-                    let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
-                    Err(bad(entry, &field, format!("{:?}", values[k]), "must be within ±10000 mm (the atlas is in mm)"))
-                }
-                None => Ok(()),
-            }
-        };
-        for l in &self.ligaments {
-            let entry = format!("ligament {:?}", l.name);
-            length(&entry, "tfs", &l.tfs)?;
-            length(&entry, "tcs", &l.tcs)?;
-            finite(&entry, "A", &[l.a])?;
-            finite(&entry, "B", &[l.b])?;
-            if l.a <= 0.0 {
-                return Err(bad(&entry, "A", l.a.to_string(), "must be > 0 N"));
-            }
-            if l.b <= 0.0 {
-                return Err(bad(&entry, "B", l.b.to_string(), "must be > 0"));
-            }
-            if l.reference_strain.is_nan() || l.reference_strain.abs() > MAX_REFERENCE_STRAIN {
-                return Err(bad(
-                    &entry,
-                    "reference_strain",
-                    l.reference_strain.to_string(),
-                    &format!("must be a strain (a fraction) within ±{MAX_REFERENCE_STRAIN}"),
-                ));
-            }
-            let l3 = l.slack_length_3d();
-            if l3 < MIN_SLACK_LENGTH_MM {
-                return Err(bad(
-                    &entry,
-                    "tcs",
-                    format!("{:?}", l.tcs),
-                    &format!(
-                    "3D slack length {l3:e} mm is degenerate (tfs and tcs coincide; need >= {MIN_SLACK_LENGTH_MM} mm)"
-                ),
-                ));
-            }
-            let l2 = l.slack_length_2d();
-            if l2 < MIN_SLACK_LENGTH_MM {
-                return Err(bad(&entry, "tcs", format!("{:?}", l.tcs), &format!(
-                    "planar slack length {l2:e} mm is degenerate (the ligament is perpendicular to the sagittal plane; need >= {MIN_SLACK_LENGTH_MM} mm)"
-                )));
-            }
+        Ok(())
+    }
+}
+
+/// The atlas file's rules, each refusal naming the file.
+struct Rules<'a> {
+    path: &'a Path,
+}
+
+impl Rules<'_> {
+    fn bad(&self, entry: &str, field: &str, value: String, reason: &str) -> Error {
+        Error::Invalid {
+            path: self.path.to_path_buf(),
+            entry: entry.to_string(),
+            field: field.to_string(),
+            value,
+            reason: reason.to_string(),
         }
-        for c in &self.contacts {
-            let entry = format!("contact {:?}", c.name);
-            length(&entry, "tfs_center", &c.tfs_center)?;
-            length(&entry, "tcs_center", &c.tcs_center)?;
-            length(&entry, "tfs_radius", &[c.tfs_radius])?;
-            length(&entry, "tcs_radius", &[c.tcs_radius])?;
-            finite(&entry, "E", &[c.e])?;
-            finite(&entry, "nu", &[c.nu])?;
-            if c.tcs_radius <= 0.0 {
-                return Err(bad(&entry, "tcs_radius", c.tcs_radius.to_string(), "the male sphere needs r_b > 0 mm"));
-            }
-            if c.tfs_radius <= c.tcs_radius {
-                return Err(bad(
-                    &entry,
-                    "tfs_radius",
-                    c.tfs_radius.to_string(),
-                    &format!("the female sphere needs r_a > r_b = {} mm", c.tcs_radius),
-                ));
-            }
-            if c.e <= 0.0 {
-                return Err(bad(&entry, "E", c.e.to_string(), "must be > 0 MPa"));
-            }
-            if !(0.0..0.5).contains(&c.nu) {
-                return Err(bad(&entry, "nu", c.nu.to_string(), "must satisfy 0 <= nu < 0.5"));
-            }
-            let delta = c.neutral_penetration();
-            if delta > NEUTRAL_PENETRATION_TOL_MM {
-                return Err(bad(
-                    &entry,
-                    "tcs_center",
-                    format!("{:?}", c.tcs_center),
-                    &format!("the spheres penetrate by {delta:e} mm at neutral; the model must be unloaded there"),
-                ));
+    }
+
+    /// Every value finite; a vector's field is named with its index.
+    fn finite(&self, entry: &str, field: &str, values: &[f64]) -> Result<()> {
+        for (k, v) in values.iter().enumerate() {
+            if !v.is_finite() {
+                let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
+                return Err(self.bad(entry, &field, v.to_string(), "must be a finite number"));
             }
         }
         Ok(())
     }
+
+    /// Lengths [mm]: finite and within MAX_COORDINATE_MM.
+    fn length(&self, entry: &str, field: &str, values: &[f64]) -> Result<()> {
+        self.finite(entry, field, values)?;
+        match values.iter().position(|v| v.abs() > MAX_COORDINATE_MM) {
+            Some(k) => {
+                let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
+                Err(self.bad(
+                    entry,
+                    &field,
+                    format!("{:?}", values[k]),
+                    "must be within ±10000 mm (the atlas is in mm)",
+                ))
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+/// A ligament's attachments, law and reference strain, and slack lengths that are not degenerate
+/// in 3D or in the sagittal plane.
+fn check_ligament(l: &LigamentSpec, rules: &Rules) -> Result<()> {
+    let entry = format!("ligament {:?}", l.name);
+    rules.length(&entry, "tfs", &l.tfs)?;
+    rules.length(&entry, "tcs", &l.tcs)?;
+    rules.finite(&entry, "A", &[l.a])?;
+    rules.finite(&entry, "B", &[l.b])?;
+    if l.a <= 0.0 {
+        return Err(rules.bad(&entry, "A", l.a.to_string(), "must be > 0 N"));
+    }
+    if l.b <= 0.0 {
+        return Err(rules.bad(&entry, "B", l.b.to_string(), "must be > 0"));
+    }
+    if l.reference_strain.is_nan() || l.reference_strain.abs() > MAX_REFERENCE_STRAIN {
+        return Err(rules.bad(
+            &entry,
+            "reference_strain",
+            l.reference_strain.to_string(),
+            &format!("must be a strain (a fraction) within ±{MAX_REFERENCE_STRAIN}"),
+        ));
+    }
+    let l3 = l.slack_length_3d();
+    if l3 < MIN_SLACK_LENGTH_MM {
+        return Err(rules.bad(
+            &entry,
+            "tcs",
+            format!("{:?}", l.tcs),
+            &format!(
+                "3D slack length {l3:e} mm is degenerate (tfs and tcs coincide; need >= {MIN_SLACK_LENGTH_MM} mm)"
+            ),
+        ));
+    }
+    let l2 = l.slack_length_2d();
+    if l2 < MIN_SLACK_LENGTH_MM {
+        return Err(rules.bad(&entry, "tcs", format!("{:?}", l.tcs), &format!(
+                "planar slack length {l2:e} mm is degenerate (the ligament is perpendicular to the sagittal plane; need >= {MIN_SLACK_LENGTH_MM} mm)"
+            )));
+    }
+    Ok(())
+}
+
+/// A contact's spheres (female r_a > male r_b > 0), material, and no penetration at neutral.
+fn check_contact(c: &ContactSpec, rules: &Rules) -> Result<()> {
+    let entry = format!("contact {:?}", c.name);
+    rules.length(&entry, "tfs_center", &c.tfs_center)?;
+    rules.length(&entry, "tcs_center", &c.tcs_center)?;
+    rules.length(&entry, "tfs_radius", &[c.tfs_radius])?;
+    rules.length(&entry, "tcs_radius", &[c.tcs_radius])?;
+    rules.finite(&entry, "E", &[c.e])?;
+    rules.finite(&entry, "nu", &[c.nu])?;
+    if c.tcs_radius <= 0.0 {
+        return Err(rules.bad(&entry, "tcs_radius", c.tcs_radius.to_string(), "the male sphere needs r_b > 0 mm"));
+    }
+    if c.tfs_radius <= c.tcs_radius {
+        return Err(rules.bad(
+            &entry,
+            "tfs_radius",
+            c.tfs_radius.to_string(),
+            &format!("the female sphere needs r_a > r_b = {} mm", c.tcs_radius),
+        ));
+    }
+    if c.e <= 0.0 {
+        return Err(rules.bad(&entry, "E", c.e.to_string(), "must be > 0 MPa"));
+    }
+    if !(0.0..0.5).contains(&c.nu) {
+        return Err(rules.bad(&entry, "nu", c.nu.to_string(), "must satisfy 0 <= nu < 0.5"));
+    }
+    let delta = c.neutral_penetration();
+    if delta > NEUTRAL_PENETRATION_TOL_MM {
+        return Err(rules.bad(
+            &entry,
+            "tcs_center",
+            format!("{:?}", c.tcs_center),
+            &format!("the spheres penetrate by {delta:e} mm at neutral; the model must be unloaded there"),
+        ));
+    }
+    Ok(())
 }

@@ -472,113 +472,15 @@ impl Identification {
         let path = path.as_ref();
         let file: IdentifyFile = read_toml(path, "identification TOML")?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let bad =
-            |field: &str, value: String, reason: &str| Error::invalid(path, "identification", field, value, reason);
-        if !rule::positive(file.step) {
-            return Err(bad("step", file.step.to_string(), rule::POSITIVE));
-        }
-        if !rule::starts(file.starts) {
-            return Err(bad("starts", file.starts.to_string(), rule::STARTS));
-        }
-        if file.max_iterations == 0 {
-            return Err(bad("max_iterations", "0".into(), "must be >= 1"));
-        }
-        if file.profiles > 0 && !(2..=1000).contains(&file.profile_points) {
-            return Err(bad("profile_points", file.profile_points.to_string(), "must be between 2 and 1000"));
-        }
-        if !rule::positive(file.profile_span) {
-            return Err(bad("profile_span", file.profile_span.to_string(), rule::POSITIVE));
-        }
-        let mut experiment = Experiment::from_file(dir.join(&file.experiment))?;
-        if let Some(atlas) = &file.atlas {
-            let atlas_path = dir.join(atlas);
-            experiment.atlas = Atlas::from_file(&atlas_path)?;
-            experiment.calibration_settings().validate(&experiment.atlas, &atlas_path)?;
-            experiment.atlas_path = atlas_path;
-        }
-        for (k, p) in file.parameters.iter().enumerate() {
-            if !rule::positive(p.bound) {
-                return Err(Error::invalid(
-                    path,
-                    &format!("parameter[{k}]"),
-                    "bound",
-                    p.bound.to_string(),
-                    rule::POSITIVE,
-                ));
-            }
-            if let Some(s) = p.prior_sigma.filter(|s| !rule::positive(*s)) {
-                return Err(Error::invalid(
-                    path,
-                    &format!("parameter[{k}]"),
-                    "prior_sigma",
-                    s.to_string(),
-                    rule::POSITIVE,
-                ));
-            }
-        }
+        check_settings(path, &file)?;
+        let experiment = experiment_of(dir, &file)?;
         let groups: Vec<String> = file.parameters.iter().map(|p| p.pattern.clone()).collect();
         let expanded = pattern::expand(&groups, &experiment.atlas, path)?;
         let bounds = expanded.iter().map(|(_, k)| file.parameters[*k].bound).collect();
         let priors = expanded.iter().map(|(_, k)| file.parameters[*k].prior_sigma).collect();
         let parameters = expanded.into_iter().map(|(p, _)| p).collect();
-        let mut terms = Vec::new();
-        for (k, t) in file.targets.iter().enumerate() {
-            let entry = format!("target[{k}]");
-            let output: Output = t
-                .output
-                .parse()
-                .map_err(|e: String| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
-            output
-                .check(&experiment)
-                .map_err(|e| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
-            let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
-            check_term(path, &entry, t.value, scale, t.weight)?;
-            terms.push(Term { output, value: t.value, scale, weight: t.weight });
-        }
-        for (k, c) in file.curves.iter().enumerate() {
-            if !experiment.file.simulations.iter().any(|s| s.name == c.simulation) {
-                return Err(Error::invalid(
-                    path,
-                    &format!("curve[{k}]"),
-                    "simulation",
-                    format!("{:?}", c.simulation),
-                    "the experiment has no such simulation",
-                ));
-            }
-            check_term(path, &format!("curve[{k}]"), 0.0, c.scale, c.weight)?;
-            let points = read_curve(&dir.join(&c.file))?;
-            if points.is_empty() {
-                return Err(Error::Parse {
-                    path: dir.join(&c.file),
-                    format: "curve CSV",
-                    message: "no data rows: a curve target needs at least one (m_ext_nm, theta_deg)".into(),
-                });
-            }
-            for (m, theta) in points {
-                terms.push(Term {
-                    output: Output::At(c.simulation.clone(), AtQuantity::Theta, m),
-                    value: theta,
-                    scale: c.scale,
-                    weight: c.weight,
-                });
-            }
-        }
-        let mut limits = Vec::new();
-        for (k, c) in file.constraints.iter().enumerate() {
-            let entry = format!("constraint[{k}]");
-            let bad = |field: &str, value: String, reason: &str| Error::invalid(path, &entry, field, value, reason);
-            let output: Output = c.output.parse().map_err(|e: String| bad("output", format!("{:?}", c.output), &e))?;
-            output.check(&experiment).map_err(|e| bad("output", format!("{:?}", c.output), &e))?;
-            let (min, max) = (c.min.unwrap_or(f64::NEG_INFINITY), c.max.unwrap_or(f64::INFINITY));
-            if c.min.is_none() && c.max.is_none() {
-                return Err(bad("min", "none".into(), "give `min`, `max` or both"));
-            }
-            if min.is_nan() || max.is_nan() || min >= max || min == f64::INFINITY || max == f64::NEG_INFINITY {
-                return Err(bad("max", format!("{max} (min = {min})"), "needs finite bounds with min < max"));
-            }
-            check_term(path, &entry, 0.0, c.scale, c.weight)?;
-            limits.push(Limit { output, min, max, scale: c.scale, weight: c.weight });
-        }
+        let terms = target_terms(path, dir, &file, &experiment)?;
+        let limits = constraint_limits(path, &file, &experiment)?;
         if terms.is_empty() {
             return Err(Error::invalid(
                 path,
@@ -602,13 +504,19 @@ impl Identification {
             last: LastRun::default(),
         };
         let id = Identification { path: path.to_path_buf(), file, problem, bounds };
-        if let Some(copy) = id.copy_path() {
-            if let Some(input) = crate::io::input_at(&copy, &id.inputs()) {
+        id.check_write_atlas()?;
+        Ok(id)
+    }
+
+    /// Refuses a `write_atlas` that names one of the identification's inputs.
+    fn check_write_atlas(&self) -> Result<()> {
+        if let Some(copy) = self.copy_path() {
+            if let Some(input) = crate::io::input_at(&copy, &self.inputs()) {
                 return Err(Error::invalid(
-                    path,
+                    &self.path,
                     "identification",
                     "write_atlas",
-                    format!("{:?}", id.file.write_atlas.as_ref().map_or(String::new(), |w| w.display().to_string())),
+                    format!("{:?}", self.file.write_atlas.as_ref().map_or(String::new(), |w| w.display().to_string())),
                     &format!(
                         "is {}, an input of this identification, which it would overwrite: name another file",
                         input.display()
@@ -616,8 +524,115 @@ impl Identification {
                 ));
             }
         }
-        Ok(id)
+        Ok(())
     }
+}
+
+/// The identification's scalar settings and each parameter group's bound and prior.
+fn check_settings(path: &Path, file: &IdentifyFile) -> Result<()> {
+    let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "identification", field, value, reason);
+    if !rule::positive(file.step) {
+        return Err(bad("step", file.step.to_string(), rule::POSITIVE));
+    }
+    if !rule::starts(file.starts) {
+        return Err(bad("starts", file.starts.to_string(), rule::STARTS));
+    }
+    if file.max_iterations == 0 {
+        return Err(bad("max_iterations", "0".into(), "must be >= 1"));
+    }
+    if file.profiles > 0 && !(2..=1000).contains(&file.profile_points) {
+        return Err(bad("profile_points", file.profile_points.to_string(), "must be between 2 and 1000"));
+    }
+    if !rule::positive(file.profile_span) {
+        return Err(bad("profile_span", file.profile_span.to_string(), rule::POSITIVE));
+    }
+    for (k, p) in file.parameters.iter().enumerate() {
+        if !rule::positive(p.bound) {
+            return Err(Error::invalid(path, &format!("parameter[{k}]"), "bound", p.bound.to_string(), rule::POSITIVE));
+        }
+        if let Some(s) = p.prior_sigma.filter(|s| !rule::positive(*s)) {
+            return Err(Error::invalid(path, &format!("parameter[{k}]"), "prior_sigma", s.to_string(), rule::POSITIVE));
+        }
+    }
+    Ok(())
+}
+
+/// The experiment the identification fits, on its own `atlas` when the file names one.
+fn experiment_of(dir: &Path, file: &IdentifyFile) -> Result<Experiment> {
+    let mut experiment = Experiment::from_file(dir.join(&file.experiment))?;
+    if let Some(atlas) = &file.atlas {
+        let atlas_path = dir.join(atlas);
+        experiment.atlas = Atlas::from_file(&atlas_path)?;
+        experiment.calibration_settings().validate(&experiment.atlas, &atlas_path)?;
+        experiment.atlas_path = atlas_path;
+    }
+    Ok(experiment)
+}
+
+/// The target terms: each `[[target]]`, then each point of each `[[curve]]` file.
+fn target_terms(path: &Path, dir: &Path, file: &IdentifyFile, experiment: &Experiment) -> Result<Vec<Term>> {
+    let mut terms = Vec::new();
+    for (k, t) in file.targets.iter().enumerate() {
+        let entry = format!("target[{k}]");
+        let output: Output = t
+            .output
+            .parse()
+            .map_err(|e: String| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
+        output.check(experiment).map_err(|e| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
+        let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
+        check_term(path, &entry, t.value, scale, t.weight)?;
+        terms.push(Term { output, value: t.value, scale, weight: t.weight });
+    }
+    for (k, c) in file.curves.iter().enumerate() {
+        if !experiment.file.simulations.iter().any(|s| s.name == c.simulation) {
+            return Err(Error::invalid(
+                path,
+                &format!("curve[{k}]"),
+                "simulation",
+                format!("{:?}", c.simulation),
+                "the experiment has no such simulation",
+            ));
+        }
+        check_term(path, &format!("curve[{k}]"), 0.0, c.scale, c.weight)?;
+        let points = read_curve(&dir.join(&c.file))?;
+        if points.is_empty() {
+            return Err(Error::Parse {
+                path: dir.join(&c.file),
+                format: "curve CSV",
+                message: "no data rows: a curve target needs at least one (m_ext_nm, theta_deg)".into(),
+            });
+        }
+        for (m, theta) in points {
+            terms.push(Term {
+                output: Output::At(c.simulation.clone(), AtQuantity::Theta, m),
+                value: theta,
+                scale: c.scale,
+                weight: c.weight,
+            });
+        }
+    }
+    Ok(terms)
+}
+
+/// The soft constraints, `[[constraint]]`, each a range of an output.
+fn constraint_limits(path: &Path, file: &IdentifyFile, experiment: &Experiment) -> Result<Vec<Limit>> {
+    let mut limits = Vec::new();
+    for (k, c) in file.constraints.iter().enumerate() {
+        let entry = format!("constraint[{k}]");
+        let bad = |field: &str, value: String, reason: &str| Error::invalid(path, &entry, field, value, reason);
+        let output: Output = c.output.parse().map_err(|e: String| bad("output", format!("{:?}", c.output), &e))?;
+        output.check(experiment).map_err(|e| bad("output", format!("{:?}", c.output), &e))?;
+        let (min, max) = (c.min.unwrap_or(f64::NEG_INFINITY), c.max.unwrap_or(f64::INFINITY));
+        if c.min.is_none() && c.max.is_none() {
+            return Err(bad("min", "none".into(), "give `min`, `max` or both"));
+        }
+        if min.is_nan() || max.is_nan() || min >= max || min == f64::INFINITY || max == f64::NEG_INFINITY {
+            return Err(bad("max", format!("{max} (min = {min})"), "needs finite bounds with min < max"));
+        }
+        check_term(path, &entry, 0.0, c.scale, c.weight)?;
+        limits.push(Limit { output, min, max, scale: c.scale, weight: c.weight });
+    }
+    Ok(limits)
 }
 
 /// One identified parameter.

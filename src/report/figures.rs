@@ -19,6 +19,7 @@ use crate::formats::tables::SweepTable;
 use crate::geometry::pose::Pose;
 use crate::io::write_atomic;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
+use crate::studies::analysis::{LocalDerivative, McStats, MorrisMeasure, OatEffect, SobolIndex};
 use crate::targets::target_point;
 
 const FONT: &str = "sans-serif";
@@ -1078,104 +1079,110 @@ const TOP: usize = 15;
 pub fn draw_study(dir: &Path, summary: &crate::studies::StudySummary) -> Result<Vec<PathBuf>> {
     use crate::studies::analysis::Analysis;
     let out = dir.join("figures");
+    let samples = match summary.analysis {
+        Analysis::MonteCarlo { .. } => Some(SweepTable::from_samples(&dir.join("samples.csv"), summary.evaluated)?),
+        _ => None,
+    };
     let mut written = Vec::new();
     for (o, output) in summary.outputs.iter().enumerate() {
-        match &summary.analysis {
-            Analysis::OneAtATime { effects } => {
-                let top: Vec<_> = effects.iter().filter(|e| &e.output == output).take(TOP).collect();
-                let fig = Bars {
-                    title: format!("One-at-a-time: {output} (base {:.4})", top.first().map_or(f64::NAN, |e| e.base)),
-                    x_label: format!("change of {output}"),
-                    categories: top.iter().map(|e| e.parameter.clone()).collect(),
-                    series: vec![
-                        BarSeries {
-                            label: "+scale".into(),
-                            color: RGBColor(31, 119, 180),
-                            spans: top.iter().map(|e| (0.0, e.plus - e.base)).collect(),
-                            intervals: None,
-                        },
-                        BarSeries {
-                            label: "−scale".into(),
-                            color: RGBColor(255, 127, 14),
-                            spans: top.iter().map(|e| (0.0, e.minus - e.base)).collect(),
-                            intervals: None,
-                        },
-                    ],
-                };
-                written.extend(save(&fig, &out, &format!("tornado_{}", safe(output)))?);
-            }
-            Analysis::Local { derivatives } => {
-                let top: Vec<_> = derivatives.iter().filter(|d| &d.output == output).take(TOP).collect();
-                let fig = Bars {
-                    title: format!("Local: {output} (base {:.4})", top.first().map_or(f64::NAN, |d| d.base)),
-                    x_label: format!("linear change of {output} for +scale"),
-                    categories: top.iter().map(|d| d.parameter.clone()).collect(),
-                    series: vec![BarSeries {
-                        label: "derivative x scale".into(),
-                        color: RGBColor(31, 119, 180),
-                        spans: top.iter().map(|d| (0.0, d.per_scale)).collect(),
-                        intervals: None,
-                    }],
-                };
-                written.extend(save(&fig, &out, &format!("local_{}", safe(output)))?);
-            }
+        let stem = |prefix: &str| format!("{prefix}_{}", safe(output));
+        written.extend(match &summary.analysis {
+            Analysis::OneAtATime { effects } => save(&oat_bars(effects, output), &out, &stem("tornado"))?,
+            Analysis::Local { derivatives } => save(&local_bars(derivatives, output), &out, &stem("local"))?,
             Analysis::MonteCarlo { statistics } => {
-                let table = SweepTable::from_samples(&dir.join("samples.csv"), summary.evaluated)?;
-                let values: Vec<f64> =
-                    table.column(output).unwrap_or_default().into_iter().filter(|v| v.is_finite()).collect();
-                let st = &statistics[o];
-                let fig = Histogram {
-                    title: format!(
-                        "Monte Carlo: {output}, n = {}, mean {:.4} [{:.4}, {:.4}], sd {:.4}",
-                        st.n, st.mean, st.mean_ci.low, st.mean_ci.high, st.std_dev
-                    ),
-                    x_label: output.clone(),
-                    values,
-                    bins: 40,
-                };
-                written.extend(save(&fig, &out, &format!("histogram_{}", safe(output)))?);
+                let column = samples.as_ref().and_then(|t| t.column(output)).ok_or_else(|| Error::Parse {
+                    path: dir.join("samples.csv"),
+                    format: "study samples CSV",
+                    message: format!("has no column {output:?}, an output of the study"),
+                })?;
+                save(&histogram(&statistics[o], output, column), &out, &stem("histogram"))?
             }
-            Analysis::Sobol { indices, .. } => {
-                let top = top_by(indices.iter().filter(|x| &x.output == output), |x| x.total_order);
-                let fig = Bars {
-                    title: format!("Sobol indices of {output} (95 % bootstrap intervals)"),
-                    x_label: "index".into(),
-                    categories: top.iter().map(|x| x.parameter.clone()).collect(),
-                    series: vec![
-                        bars(
-                            "first order S1",
-                            RGBColor(31, 119, 180),
-                            &top,
-                            |x| x.first_order,
-                            Some(&|x| x.first_order_ci),
-                        ),
-                        bars(
-                            "total order ST",
-                            RGBColor(214, 39, 40),
-                            &top,
-                            |x| x.total_order,
-                            Some(&|x| x.total_order_ci),
-                        ),
-                    ],
-                };
-                written.extend(save(&fig, &out, &format!("sobol_{}", safe(output)))?);
-            }
-            Analysis::Morris { measures } => {
-                let top = top_by(measures.iter().filter(|x| &x.output == output), |x| x.mu_star_range);
-                let fig = Bars {
-                    title: format!("Morris μ* and σ of {output} (per each factor's whole range, as SALib)"),
-                    x_label: "elementary effect".into(),
-                    categories: top.iter().map(|x| x.parameter.clone()).collect(),
-                    series: vec![
-                        bars("μ*", RGBColor(44, 160, 44), &top, |x| x.mu_star_range, Some(&|x| x.mu_star_range_ci)),
-                        bars("σ", RGBColor(148, 103, 189), &top, |x| x.sigma_range, None),
-                    ],
-                };
-                written.extend(save(&fig, &out, &format!("morris_{}", safe(output)))?);
-            }
-        }
+            Analysis::Sobol { indices, .. } => save(&sobol_bars(indices, output), &out, &stem("sobol"))?,
+            Analysis::Morris { measures } => save(&morris_bars(measures, output), &out, &stem("morris"))?,
+        });
     }
     Ok(written)
+}
+
+/// The tornado of a one-at-a-time study: each parameter's change of `output` at ±scale.
+fn oat_bars(effects: &[OatEffect], output: &str) -> Bars {
+    let top: Vec<_> = effects.iter().filter(|e| e.output == output).take(TOP).collect();
+    Bars {
+        title: format!("One-at-a-time: {output} (base {:.4})", top.first().map_or(f64::NAN, |e| e.base)),
+        x_label: format!("change of {output}"),
+        categories: top.iter().map(|e| e.parameter.clone()).collect(),
+        series: vec![
+            BarSeries {
+                label: "+scale".into(),
+                color: RGBColor(31, 119, 180),
+                spans: top.iter().map(|e| (0.0, e.plus - e.base)).collect(),
+                intervals: None,
+            },
+            BarSeries {
+                label: "−scale".into(),
+                color: RGBColor(255, 127, 14),
+                spans: top.iter().map(|e| (0.0, e.minus - e.base)).collect(),
+                intervals: None,
+            },
+        ],
+    }
+}
+
+/// The linear change of `output` for +scale of each parameter, from the local derivatives.
+fn local_bars(derivatives: &[LocalDerivative], output: &str) -> Bars {
+    let top: Vec<_> = derivatives.iter().filter(|d| d.output == output).take(TOP).collect();
+    Bars {
+        title: format!("Local: {output} (base {:.4})", top.first().map_or(f64::NAN, |d| d.base)),
+        x_label: format!("linear change of {output} for +scale"),
+        categories: top.iter().map(|d| d.parameter.clone()).collect(),
+        series: vec![BarSeries {
+            label: "derivative x scale".into(),
+            color: RGBColor(31, 119, 180),
+            spans: top.iter().map(|d| (0.0, d.per_scale)).collect(),
+            intervals: None,
+        }],
+    }
+}
+
+/// The histogram of a Monte Carlo output's finite values, titled with its statistics.
+fn histogram(st: &McStats, output: &str, column: Vec<f64>) -> Histogram {
+    Histogram {
+        title: format!(
+            "Monte Carlo: {output}, n = {}, mean {:.4} [{:.4}, {:.4}], sd {:.4}",
+            st.n, st.mean, st.mean_ci.low, st.mean_ci.high, st.std_dev
+        ),
+        x_label: output.to_string(),
+        values: column.into_iter().filter(|v| v.is_finite()).collect(),
+        bins: 40,
+    }
+}
+
+/// First- and total-order Sobol indices of `output`, largest total order first.
+fn sobol_bars(indices: &[SobolIndex], output: &str) -> Bars {
+    let top = top_by(indices.iter().filter(|x| x.output == output), |x| x.total_order);
+    Bars {
+        title: format!("Sobol indices of {output} (95 % bootstrap intervals)"),
+        x_label: "index".into(),
+        categories: top.iter().map(|x| x.parameter.clone()).collect(),
+        series: vec![
+            bars("first order S1", RGBColor(31, 119, 180), &top, |x| x.first_order, Some(&|x| x.first_order_ci)),
+            bars("total order ST", RGBColor(214, 39, 40), &top, |x| x.total_order, Some(&|x| x.total_order_ci)),
+        ],
+    }
+}
+
+/// Morris μ* and σ of `output`, largest μ* first.
+fn morris_bars(measures: &[MorrisMeasure], output: &str) -> Bars {
+    let top = top_by(measures.iter().filter(|x| x.output == output), |x| x.mu_star_range);
+    Bars {
+        title: format!("Morris μ* and σ of {output} (per each factor's whole range, as SALib)"),
+        x_label: "elementary effect".into(),
+        categories: top.iter().map(|x| x.parameter.clone()).collect(),
+        series: vec![
+            bars("μ*", RGBColor(44, 160, 44), &top, |x| x.mu_star_range, Some(&|x| x.mu_star_range_ci)),
+            bars("σ", RGBColor(148, 103, 189), &top, |x| x.sigma_range, None),
+        ],
+    }
 }
 
 #[cfg(test)]

@@ -313,151 +313,168 @@ pub fn analyse(
     outputs: &[String],
     resamples: usize,
 ) -> Option<Analysis> {
-    let (k, parameters) = (factors.len(), factors);
-    let value = |i: usize, o: usize| rows[i].outputs[o];
     Some(match design.method {
         Method::Local => return None,
-        Method::OneAtATime => {
-            let mut effects = Vec::new();
-            for (o, out) in outputs.iter().enumerate() {
-                let mut per_output: Vec<OatEffect> = (0..k)
-                    .map(|p| {
-                        let (base, plus, minus) = (value(0, o), value(1 + 2 * p, o), value(2 + 2 * p, o));
-                        OatEffect {
-                            output: out.clone(),
-                            parameter: parameters[p].clone(),
-                            base,
-                            plus,
-                            minus,
-                            per_unit: (plus - minus) / (2.0 * design.scales[p]),
-                            swing: (plus - base).abs().max((minus - base).abs()),
-                        }
-                    })
-                    .collect();
-                per_output.sort_by(|a, b| b.swing.total_cmp(&a.swing).then(a.parameter.cmp(&b.parameter)));
-                effects.extend(per_output);
-            }
-            Analysis::OneAtATime { effects }
-        }
-        Method::MonteCarlo => Analysis::MonteCarlo {
-            statistics: outputs
-                .iter()
-                .enumerate()
-                .map(|(o, out)| {
-                    let v: Vec<f64> = (0..rows.len()).map(|i| value(i, o)).filter(|x| x.is_finite()).collect();
-                    let mut sorted = v.clone();
-                    sorted.sort_by(f64::total_cmp);
-                    let seed = bootstrap_seed(design.seed, o as u64);
-                    let [mean_ci, std_dev_ci] = bootstrap(v.len(), resamples, seed, |idx| {
-                        let resample = idx.iter().map(|&i| v[i]);
-                        [mean_of(resample.clone()), std_dev_of(resample)]
-                    });
-                    McStats {
-                        output: out.clone(),
-                        n: v.len(),
-                        mean: mean(&v),
-                        mean_ci,
-                        std_dev: std_dev(&v),
-                        std_dev_ci,
-                        percentiles: PCTS.map(|p| percentile(&sorted, p)),
-                    }
-                })
-                .collect(),
-        },
-        Method::Morris => {
-            let g = design.factors();
-            let mut measures = Vec::new();
-            let points: Vec<Vec<f64>> = (0..rows.len()).map(|i| design.point(i)).collect();
-            for (o, out) in outputs.iter().enumerate() {
-                // Per factor, its elementary effects per unit of its range, one per trajectory.
-                let mut ee: Vec<Vec<f64>> = vec![Vec::new(); g];
-                for t in 0..rows.len() / (g + 1) {
-                    for j in t * (g + 1) + 1..(t + 1) * (g + 1) {
-                        let (a, b) = (&points[j - 1], &points[j]);
-                        let Some(p) = (0..a.len()).find(|&p| a[p] != b[p]) else { continue };
-                        let Some(f) = design.groups.iter().position(|m| m.contains(&p)) else { continue };
-                        let unit = (b[p] - a[p]) / (2.0 * design.scales[p]);
-                        let step = if design.groups[f].len() == 1 { unit } else { unit.abs() };
-                        let e = (value(j, o) - value(j - 1, o)) / step;
-                        if e.is_finite() {
-                            ee[f].push(e);
-                        }
-                    }
-                }
-                for (f, e) in ee.iter().enumerate() {
-                    let abs: Vec<f64> = e.iter().map(|x| x.abs()).collect();
-                    // Per unit of the parameter: a single parameter's range is 2 scale wide.
-                    let per_unit = match design.groups[f].as_slice() {
-                        [p] => 1.0 / (2.0 * design.scales[*p]),
-                        _ => f64::NAN,
-                    };
-                    let signed = |v: f64| if design.groups[f].len() == 1 { v } else { f64::NAN };
-                    let seed = bootstrap_seed(design.seed, (o * g + f) as u64);
-                    let [range_ci] =
-                        bootstrap(abs.len(), resamples, seed, |idx| [mean_of(idx.iter().map(|&i| abs[i]))]);
-                    let mu_star_range = mean(&abs);
-                    measures.push(MorrisMeasure {
-                        output: out.clone(),
-                        parameter: factors[f].clone(),
-                        n: e.len(),
-                        mu: signed(mean(e)) * per_unit,
-                        mu_star: mu_star_range * per_unit,
-                        mu_star_ci: Interval { low: range_ci.low * per_unit, high: range_ci.high * per_unit },
-                        sigma: signed(std_dev(e)) * per_unit,
-                        mu_range: signed(mean(e)),
-                        mu_star_range,
-                        mu_star_range_ci: range_ci,
-                        sigma_range: signed(std_dev(e)),
-                    });
-                }
-            }
-            Analysis::Morris { measures }
-        }
-        Method::Sobol => {
-            let (step, g) = (design.sobol_step(), design.factors());
-            let (mut indices, mut pairs) = (Vec::new(), Vec::new());
-            for (o, out) in outputs.iter().enumerate() {
-                let complete: Vec<usize> =
-                    (0..rows.len() / step).filter(|&r| (0..step).all(|s| value(r * step + s, o).is_finite())).collect();
-                let raw: Vec<f64> =
-                    complete.iter().flat_map(|&r| (0..step).map(move |s| r * step + s)).map(|i| value(i, o)).collect();
-                let (m, sd) = (mean(&raw), population_std_dev(&raw));
-                let y: Vec<f64> = raw.iter().map(|v| (v - m) / sd).collect();
-                let all: Vec<usize> = (0..complete.len()).collect();
-                let point = saltelli_indices(&y, design, &all);
-                let seed = bootstrap_seed(design.seed, o as u64);
-                let ci = bootstrap_all(complete.len(), resamples, seed, point.len(), |idx| {
-                    saltelli_indices(&y, design, idx)
-                });
-                for j in 0..g {
-                    indices.push(SobolIndex {
-                        output: out.clone(),
-                        parameter: factors[j].clone(),
-                        n: complete.len(),
-                        first_order: point[j],
-                        first_order_ci: ci[j],
-                        total_order: point[g + j],
-                        total_order_ci: ci[g + j],
-                    });
-                }
-                let mut at = 2 * g..point.len();
-                for j in 0..g {
-                    for k in j + 1..g {
-                        let Some(i) = at.next() else { break };
-                        pairs.push(SobolPair {
-                            output: out.clone(),
-                            first: factors[j].clone(),
-                            second: factors[k].clone(),
-                            n: complete.len(),
-                            second_order: point[i],
-                            second_order_ci: ci[i],
-                        });
-                    }
-                }
-            }
-            Analysis::Sobol { indices, pairs }
-        }
+        Method::OneAtATime => one_at_a_time(design, rows, factors, outputs),
+        Method::MonteCarlo => monte_carlo(design, rows, outputs, resamples),
+        Method::Morris => morris(design, rows, factors, outputs, resamples),
+        Method::Sobol => sobol(design, rows, factors, outputs, resamples),
     })
+}
+
+/// One-at-a-time: per output, each parameter's effect (rows 1 + 2p and 2 + 2p against the base
+/// row 0), largest swing first.
+fn one_at_a_time(design: &Design, rows: &[SampleRow], factors: &[String], outputs: &[String]) -> Analysis {
+    let value = |i: usize, o: usize| rows[i].outputs[o];
+    let mut effects = Vec::new();
+    for (o, out) in outputs.iter().enumerate() {
+        let mut per_output: Vec<OatEffect> = (0..factors.len())
+            .map(|p| {
+                let (base, plus, minus) = (value(0, o), value(1 + 2 * p, o), value(2 + 2 * p, o));
+                OatEffect {
+                    output: out.clone(),
+                    parameter: factors[p].clone(),
+                    base,
+                    plus,
+                    minus,
+                    per_unit: (plus - minus) / (2.0 * design.scales[p]),
+                    swing: (plus - base).abs().max((minus - base).abs()),
+                }
+            })
+            .collect();
+        per_output.sort_by(|a, b| b.swing.total_cmp(&a.swing).then(a.parameter.cmp(&b.parameter)));
+        effects.extend(per_output);
+    }
+    Analysis::OneAtATime { effects }
+}
+
+/// Monte Carlo: per output, mean, standard deviation (with bootstrap intervals) and percentiles
+/// of its finite values.
+fn monte_carlo(design: &Design, rows: &[SampleRow], outputs: &[String], resamples: usize) -> Analysis {
+    let value = |i: usize, o: usize| rows[i].outputs[o];
+    Analysis::MonteCarlo {
+        statistics: outputs
+            .iter()
+            .enumerate()
+            .map(|(o, out)| {
+                let v: Vec<f64> = (0..rows.len()).map(|i| value(i, o)).filter(|x| x.is_finite()).collect();
+                let mut sorted = v.clone();
+                sorted.sort_by(f64::total_cmp);
+                let seed = bootstrap_seed(design.seed, o as u64);
+                let [mean_ci, std_dev_ci] = bootstrap(v.len(), resamples, seed, |idx| {
+                    let resample = idx.iter().map(|&i| v[i]);
+                    [mean_of(resample.clone()), std_dev_of(resample)]
+                });
+                McStats {
+                    output: out.clone(),
+                    n: v.len(),
+                    mean: mean(&v),
+                    mean_ci,
+                    std_dev: std_dev(&v),
+                    std_dev_ci,
+                    percentiles: PCTS.map(|p| percentile(&sorted, p)),
+                }
+            })
+            .collect(),
+    }
+}
+
+/// Morris: per output and factor, the elementary effects of its trajectories summarised as μ, μ*
+/// and σ, per unit of the parameter and of its range.
+fn morris(design: &Design, rows: &[SampleRow], factors: &[String], outputs: &[String], resamples: usize) -> Analysis {
+    let value = |i: usize, o: usize| rows[i].outputs[o];
+    let g = design.factors();
+    let mut measures = Vec::new();
+    let points: Vec<Vec<f64>> = (0..rows.len()).map(|i| design.point(i)).collect();
+    for (o, out) in outputs.iter().enumerate() {
+        // Per factor, its elementary effects per unit of its range, one per trajectory.
+        let mut ee: Vec<Vec<f64>> = vec![Vec::new(); g];
+        for t in 0..rows.len() / (g + 1) {
+            for j in t * (g + 1) + 1..(t + 1) * (g + 1) {
+                let (a, b) = (&points[j - 1], &points[j]);
+                let Some(p) = (0..a.len()).find(|&p| a[p] != b[p]) else { continue };
+                let Some(f) = design.groups.iter().position(|m| m.contains(&p)) else { continue };
+                let unit = (b[p] - a[p]) / (2.0 * design.scales[p]);
+                let step = if design.groups[f].len() == 1 { unit } else { unit.abs() };
+                let e = (value(j, o) - value(j - 1, o)) / step;
+                if e.is_finite() {
+                    ee[f].push(e);
+                }
+            }
+        }
+        for (f, e) in ee.iter().enumerate() {
+            let abs: Vec<f64> = e.iter().map(|x| x.abs()).collect();
+            // Per unit of the parameter: a single parameter's range is 2 scale wide.
+            let per_unit = match design.groups[f].as_slice() {
+                [p] => 1.0 / (2.0 * design.scales[*p]),
+                _ => f64::NAN,
+            };
+            let signed = |v: f64| if design.groups[f].len() == 1 { v } else { f64::NAN };
+            let seed = bootstrap_seed(design.seed, (o * g + f) as u64);
+            let [range_ci] = bootstrap(abs.len(), resamples, seed, |idx| [mean_of(idx.iter().map(|&i| abs[i]))]);
+            let mu_star_range = mean(&abs);
+            measures.push(MorrisMeasure {
+                output: out.clone(),
+                parameter: factors[f].clone(),
+                n: e.len(),
+                mu: signed(mean(e)) * per_unit,
+                mu_star: mu_star_range * per_unit,
+                mu_star_ci: Interval { low: range_ci.low * per_unit, high: range_ci.high * per_unit },
+                sigma: signed(std_dev(e)) * per_unit,
+                mu_range: signed(mean(e)),
+                mu_star_range,
+                mu_star_range_ci: range_ci,
+                sigma_range: signed(std_dev(e)),
+            });
+        }
+    }
+    Analysis::Morris { measures }
+}
+
+/// Sobol: per output, first- and total-order indices (and second-order pairs when the design has
+/// them) on the standardised outputs of the complete Saltelli blocks, with bootstrap intervals.
+fn sobol(design: &Design, rows: &[SampleRow], factors: &[String], outputs: &[String], resamples: usize) -> Analysis {
+    let value = |i: usize, o: usize| rows[i].outputs[o];
+    let (step, g) = (design.sobol_step(), design.factors());
+    let (mut indices, mut pairs) = (Vec::new(), Vec::new());
+    for (o, out) in outputs.iter().enumerate() {
+        let complete: Vec<usize> =
+            (0..rows.len() / step).filter(|&r| (0..step).all(|s| value(r * step + s, o).is_finite())).collect();
+        let raw: Vec<f64> =
+            complete.iter().flat_map(|&r| (0..step).map(move |s| r * step + s)).map(|i| value(i, o)).collect();
+        let (m, sd) = (mean(&raw), population_std_dev(&raw));
+        let y: Vec<f64> = raw.iter().map(|v| (v - m) / sd).collect();
+        let all: Vec<usize> = (0..complete.len()).collect();
+        let point = saltelli_indices(&y, design, &all);
+        let seed = bootstrap_seed(design.seed, o as u64);
+        let ci = bootstrap_all(complete.len(), resamples, seed, point.len(), |idx| saltelli_indices(&y, design, idx));
+        for j in 0..g {
+            indices.push(SobolIndex {
+                output: out.clone(),
+                parameter: factors[j].clone(),
+                n: complete.len(),
+                first_order: point[j],
+                first_order_ci: ci[j],
+                total_order: point[g + j],
+                total_order_ci: ci[g + j],
+            });
+        }
+        let mut at = 2 * g..point.len();
+        for j in 0..g {
+            for k in j + 1..g {
+                let Some(i) = at.next() else { break };
+                pairs.push(SobolPair {
+                    output: out.clone(),
+                    first: factors[j].clone(),
+                    second: factors[k].clone(),
+                    n: complete.len(),
+                    second_order: point[i],
+                    second_order_ci: ci[i],
+                });
+            }
+        }
+    }
+    Analysis::Sobol { indices, pairs }
 }
 
 /// The analytic Sobol indices of two test functions with known indices, and the functions, for

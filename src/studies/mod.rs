@@ -191,41 +191,8 @@ impl Study {
         let entries: Vec<usize> = expanded.iter().map(|(_, k)| *k).collect();
         let parameters: Vec<ParameterPath> = expanded.into_iter().map(|(p, _)| p).collect();
         let (factors, members) = factors(&file, &parameters, &entries, &bad)?;
-        if file.outputs.is_empty() {
-            return Err(bad("outputs", "[]".into(), "name at least one output"));
-        }
-        let outputs = file
-            .outputs
-            .iter()
-            .map(|o| o.parse::<Output>().map_err(|e| bad("outputs", format!("{o:?}"), &e)))
-            .collect::<Result<Vec<Output>>>()?;
-        for o in &outputs {
-            o.check(&experiment).map_err(|e| bad("outputs", format!("\"{o}\""), &e))?;
-        }
-        let count = match overrides.samples {
-            Samples::Count(n) => Some(n),
-            _ => None,
-        };
-        let samples = count.or(file.samples).unwrap_or(match file.method {
-            Method::OneAtATime | Method::Local => 0,
-            Method::MonteCarlo => 1000,
-            Method::Morris => 20,
-            Method::Sobol => 256,
-        });
-        if !matches!(file.method, Method::OneAtATime | Method::Local) && samples == 0 {
-            return Err(bad("samples", "0".into(), "must be >= 1"));
-        }
-        if file.method == Method::Morris && (file.levels < 2 || !file.levels.is_multiple_of(2)) {
-            return Err(bad("levels", file.levels.to_string(), "Morris needs an even number of levels >= 2"));
-        }
-        if file.method != Method::Sobol {
-            if let Some(s) = file.sequence {
-                return Err(bad("sequence", s.name().into(), "chooses the base points of a Sobol design only"));
-            }
-            if file.second_order {
-                return Err(bad("second_order", "true".into(), "second-order indices are a Sobol design's"));
-            }
-        }
+        let outputs = study_outputs(&file, &experiment, &bad)?;
+        let samples = sample_count(&file, overrides, &bad)?;
         let mut design = Design {
             method: file.method,
             scales,
@@ -248,51 +215,7 @@ impl Study {
             };
             design.given = Some(given);
         }
-        // Every size derived from the user's numbers is checked before anything is allocated.
-        let per_sample = match file.method {
-            Method::OneAtATime | Method::MonteCarlo | Method::Local => 1,
-            Method::Morris => design.factors() + 1,
-            Method::Sobol => design.sobol_step(),
-        };
-        if !matches!(file.method, Method::OneAtATime | Method::Local)
-            && design.samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS)
-        {
-            return Err(bad(
-                "samples",
-                samples.to_string(),
-                &format!("the design would need more than {MAX_RUNS} pipeline runs ({per_sample} per sample)"),
-            ));
-        }
-        if design.given.is_none() && file.method == Method::Sobol && design.sequence == Sequence::Sobol {
-            if samples > MAX_SOBOL_POINTS || parameters.len() > MAX_SOBOL_PARAMETERS {
-                return Err(bad(
-                    "sequence",
-                    "sobol".into(),
-                    &format!(
-                        "the quasi-random sequence has {MAX_SOBOL_POINTS} points in {} dimensions, and this design needs \
-                         {samples} in {} (A and B): lower samples, or set sequence = \"pseudo-random\"",
-                        2 * MAX_SOBOL_PARAMETERS,
-                        2 * parameters.len()
-                    ),
-                ));
-            }
-            if !samples.is_power_of_two() {
-                warnings.push(format!(
-                    "{}: samples = {samples} is not a power of 2: the Sobol points are balanced only at powers of 2 \
-                     (use {} or {})",
-                    path.display(),
-                    samples.next_power_of_two() / 2,
-                    samples.next_power_of_two()
-                ));
-            }
-        }
-        if file.bootstrap == 0 || file.bootstrap > MAX_RUNS {
-            return Err(bad(
-                "bootstrap",
-                file.bootstrap.to_string(),
-                &format!("must be between 1 and {MAX_RUNS}: the intervals are percentiles of the resamples"),
-            ));
-        }
+        warnings.extend(check_size(path, &file, &design, parameters.len(), &bad)?);
         Ok(Study { path: path.to_path_buf(), file, experiment, parameters, factors, warnings, outputs, design })
     }
 
@@ -321,6 +244,115 @@ impl Study {
         h.extend(outputs);
         h
     }
+}
+
+/// The study's outputs, parsed and checked against its experiment.
+fn study_outputs(
+    file: &StudyFile,
+    experiment: &Experiment,
+    bad: &dyn Fn(&str, String, &str) -> Error,
+) -> Result<Vec<Output>> {
+    if file.outputs.is_empty() {
+        return Err(bad("outputs", "[]".into(), "name at least one output"));
+    }
+    let outputs: Vec<Output> = file
+        .outputs
+        .iter()
+        .map(|o| o.parse::<Output>().map_err(|e| bad("outputs", format!("{o:?}"), &e)))
+        .collect::<Result<Vec<Output>>>()?;
+    for o in &outputs {
+        o.check(experiment).map_err(|e| bad("outputs", format!("\"{o}\""), &e))?;
+    }
+    Ok(outputs)
+}
+
+/// The samples asked (the override, the file, or the method's default), and the settings that
+/// belong to one method only.
+fn sample_count(file: &StudyFile, overrides: &Overrides, bad: &dyn Fn(&str, String, &str) -> Error) -> Result<usize> {
+    let count = match overrides.samples {
+        Samples::Count(n) => Some(n),
+        _ => None,
+    };
+    let samples = count.or(file.samples).unwrap_or(match file.method {
+        Method::OneAtATime | Method::Local => 0,
+        Method::MonteCarlo => 1000,
+        Method::Morris => 20,
+        Method::Sobol => 256,
+    });
+    if !matches!(file.method, Method::OneAtATime | Method::Local) && samples == 0 {
+        return Err(bad("samples", "0".into(), "must be >= 1"));
+    }
+    if file.method == Method::Morris && (file.levels < 2 || !file.levels.is_multiple_of(2)) {
+        return Err(bad("levels", file.levels.to_string(), "Morris needs an even number of levels >= 2"));
+    }
+    if file.method != Method::Sobol {
+        if let Some(s) = file.sequence {
+            return Err(bad("sequence", s.name().into(), "chooses the base points of a Sobol design only"));
+        }
+        if file.second_order {
+            return Err(bad("second_order", "true".into(), "second-order indices are a Sobol design's"));
+        }
+    }
+    Ok(samples)
+}
+
+/// Checks every size derived from the user's numbers before anything is allocated; the
+/// warnings a Sobol design's sample count deserves.
+fn check_size(
+    path: &Path,
+    file: &StudyFile,
+    design: &Design,
+    parameters: usize,
+    bad: &dyn Fn(&str, String, &str) -> Error,
+) -> Result<Vec<String>> {
+    let samples = design.samples;
+    let mut warnings = Vec::new();
+    // Every size derived from the user's numbers is checked before anything is allocated.
+    let per_sample = match file.method {
+        Method::OneAtATime | Method::MonteCarlo | Method::Local => 1,
+        Method::Morris => design.factors() + 1,
+        Method::Sobol => design.sobol_step(),
+    };
+    if !matches!(file.method, Method::OneAtATime | Method::Local)
+        && design.samples.checked_mul(per_sample).is_none_or(|runs| runs > MAX_RUNS)
+    {
+        return Err(bad(
+            "samples",
+            samples.to_string(),
+            &format!("the design would need more than {MAX_RUNS} pipeline runs ({per_sample} per sample)"),
+        ));
+    }
+    if design.given.is_none() && file.method == Method::Sobol && design.sequence == Sequence::Sobol {
+        if samples > MAX_SOBOL_POINTS || parameters > MAX_SOBOL_PARAMETERS {
+            return Err(bad(
+                "sequence",
+                "sobol".into(),
+                &format!(
+                    "the quasi-random sequence has {MAX_SOBOL_POINTS} points in {} dimensions, and this design needs \
+                     {samples} in {} (A and B): lower samples, or set sequence = \"pseudo-random\"",
+                    2 * MAX_SOBOL_PARAMETERS,
+                    2 * parameters
+                ),
+            ));
+        }
+        if !samples.is_power_of_two() {
+            warnings.push(format!(
+                "{}: samples = {samples} is not a power of 2: the Sobol points are balanced only at powers of 2 \
+                 (use {} or {})",
+                path.display(),
+                samples.next_power_of_two() / 2,
+                samples.next_power_of_two()
+            ));
+        }
+    }
+    if file.bootstrap == 0 || file.bootstrap > MAX_RUNS {
+        return Err(bad(
+            "bootstrap",
+            file.bootstrap.to_string(),
+            &format!("must be between 1 and {MAX_RUNS}: the intervals are percentiles of the resamples"),
+        ));
+    }
+    Ok(warnings)
 }
 
 /// The factors of a design: per [[parameter]] entry with a `group`, one factor of that name
@@ -703,38 +735,7 @@ fn evaluate_range(
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let samples_path = out.join("samples.csv");
     let header = study.header();
-    let config_path = out.join("study.json");
-    let config = study.config();
-    let shard_path = out.join(SHARD_FILE);
-    let mut done = 0;
-    if opts.resume && samples_path.exists() {
-        let previous = std::fs::read_to_string(&config_path).unwrap_or_default();
-        let previous_shard =
-            std::fs::read(&shard_path).ok().and_then(|b| serde_json::from_slice::<ShardSummary>(&b).ok());
-        if previous != config || previous_shard.map(|p| p.shard) != shard {
-            return Err(Error::Folder {
-                path: config_path,
-                reason: "the study, its seed/samples, its shard or the talus version changed since this run started"
-                    .into(),
-                actions: &[Action::Restart],
-            });
-        }
-        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
-        done = rows.len().min(range.len());
-        // Drop a line half written when the run was interrupted.
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .open(&samples_path)
-            .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
-        file.set_len(length as u64).map_err(|e| Error::io(&samples_path, "cannot truncate", e))?;
-    } else {
-        write_atomic(&config_path, config.as_bytes())?;
-        if let Some(shard) = shard {
-            // Written first, so that an interrupted shard can resume; run_shard rewrites it.
-            write_shard(out, shard, study.design.len(), 0, &[])?;
-        }
-        write_atomic(&samples_path, &csv_line(&header))?;
-    }
+    let done = start_or_resume(study, opts, &range, shard)?;
     let mut file = std::fs::OpenOptions::new()
         .append(true)
         .open(&samples_path)
@@ -751,29 +752,8 @@ fn evaluate_range(
     let mut synced = std::time::Instant::now();
     while start < range.end {
         let end = (start + CHUNK).min(range.end);
-        let rows: Vec<Vec<u8>> = pool.install(|| {
-            (start..end)
-                .into_par_iter()
-                .map(|i| {
-                    let deltas = study.design.point(i);
-                    let mut fields = vec![i.to_string()];
-                    let result = study.evaluate(&deltas, &solver);
-                    match &result {
-                        Ok(Evaluated { incomplete: None, .. }) => fields.extend(["ok".to_string(), String::new()]),
-                        Ok(Evaluated { incomplete: Some(m), .. }) => {
-                            fields.extend(["partial".to_string(), m.replace('\n', " ")])
-                        }
-                        Err(e) => fields.extend(["failed".to_string(), e.chain().replace('\n', " ")]),
-                    }
-                    fields.extend(deltas.iter().map(|d| format!("{d}")));
-                    match result {
-                        Ok(e) => fields.extend(e.values.iter().map(|x| format!("{x}"))),
-                        Err(_) => fields.extend(std::iter::repeat_n("NaN".to_string(), study.outputs.len())),
-                    }
-                    csv_line(&fields)
-                })
-                .collect()
-        });
+        let rows: Vec<Vec<u8>> =
+            pool.install(|| (start..end).into_par_iter().map(|i| sample_line(study, i, &solver)).collect());
         file.write_all(&rows.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
         // Written rows survive the process; syncing them to the disk as well, at most once a
         // second, bounds what a power cut can lose without stalling both threads per chunk.
@@ -799,6 +779,70 @@ fn evaluate_range(
         });
     }
     Ok((rows, computed_now))
+}
+
+/// Starts `out/samples.csv` (with study.json and a shard's record), or, resuming, checks that
+/// the study is the one that began there and drops a line half written; the rows already done.
+fn start_or_resume(
+    study: &Study,
+    opts: &RunOptions,
+    range: &std::ops::Range<usize>,
+    shard: Option<Shard>,
+) -> Result<usize> {
+    let out = &opts.out;
+    let samples_path = out.join("samples.csv");
+    let header = study.header();
+    let config_path = out.join("study.json");
+    let config = study.config();
+    let shard_path = out.join(SHARD_FILE);
+    if opts.resume && samples_path.exists() {
+        let previous = std::fs::read_to_string(&config_path).unwrap_or_default();
+        let previous_shard =
+            std::fs::read(&shard_path).ok().and_then(|b| serde_json::from_slice::<ShardSummary>(&b).ok());
+        if previous != config || previous_shard.map(|p| p.shard) != shard {
+            return Err(Error::Folder {
+                path: config_path,
+                reason: "the study, its seed/samples, its shard or the talus version changed since this run started"
+                    .into(),
+                actions: &[Action::Restart],
+            });
+        }
+        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
+        let done = rows.len().min(range.len());
+        // Drop a line half written when the run was interrupted.
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&samples_path)
+            .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
+        file.set_len(length as u64).map_err(|e| Error::io(&samples_path, "cannot truncate", e))?;
+        return Ok(done);
+    }
+    write_atomic(&config_path, config.as_bytes())?;
+    if let Some(shard) = shard {
+        // Written first, so that an interrupted shard can resume; run_shard rewrites it.
+        write_shard(out, shard, study.design.len(), 0, &[])?;
+    }
+    write_atomic(&samples_path, &csv_line(&header))?;
+    Ok(0)
+}
+
+/// One sample's CSV line: its index, status (ok, partial or failed, with the reason), the
+/// design's deltas and the outputs (NaN where the sample failed).
+fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> Vec<u8> {
+    let deltas = study.design.point(i);
+    let mut fields = vec![i.to_string()];
+    let result = study.evaluate(&deltas, solver);
+    match &result {
+        Ok(Evaluated { incomplete: None, .. }) => fields.extend(["ok".to_string(), String::new()]),
+        Ok(Evaluated { incomplete: Some(m), .. }) => fields.extend(["partial".to_string(), m.replace('\n', " ")]),
+        Err(e) => fields.extend(["failed".to_string(), e.chain().replace('\n', " ")]),
+    }
+    fields.extend(deltas.iter().map(|d| format!("{d}")));
+    match result {
+        Ok(e) => fields.extend(e.values.iter().map(|x| format!("{x}"))),
+        Err(_) => fields.extend(std::iter::repeat_n("NaN".to_string(), study.outputs.len())),
+    }
+    csv_line(&fields)
 }
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
