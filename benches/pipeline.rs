@@ -2,6 +2,10 @@
 //! Carlo throughput at 1 and 2 threads: `cargo bench --bench pipeline [-- --json FILE]`.
 //! Absolute times on shared machines are noise; compare ratios measured in the same run
 //! (bench/compare.sh runs the SciPy baseline beside it).
+//!
+//! A bench binary, not criterion: the ratios it reports are against baselines run in the same
+//! process (and the SciPy one beside it), which criterion's saved baselines of earlier runs are
+//! not; criterion 0.8 would bring 27 crates new to talus, cc among them (cargo tree, 2026-12-23).
 
 use std::hint::black_box;
 use std::path::Path;

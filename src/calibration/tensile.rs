@@ -166,7 +166,7 @@ impl TensileData {
     }
 
     /// A start for (A, B) read off the data: the largest point lies on the law.
-    pub fn default_start(&self, law: Law) -> [f64; 2] {
+    fn default_start(&self, law: Law) -> [f64; 2] {
         let (e_max, f_max) = self.strain.iter().zip(&self.force).fold((0.0f64, 0.0f64), |(e, f), (&x, &y)| {
             if x > e {
                 (x, y.max(f))

@@ -80,7 +80,7 @@ pub fn perturbed_run(
 }
 
 /// As [`perturbed_outputs`], with [`perturbed_run`]'s `reject_bound_fits`.
-pub fn perturbed_outputs_checked(
+fn perturbed_outputs_checked(
     experiment: &Experiment,
     parameters: &[ParameterPath],
     deltas: &[f64],

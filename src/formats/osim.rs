@@ -5,6 +5,11 @@
 //! Each ligament is an `ExpressionBasedPointToPointForce` carrying its law exactly (Funk or
 //! literal) or OpenSim's own `Blankevoort1991Ligament`; each Hertz pair a point-to-point force
 //! between the sphere centres (see [`ForceExpression`]). `talus import-osim` reads these back.
+//!
+//! Written as text, not with quick-xml's writer: names are limited to letters, digits, `_` and `-`
+//! when an atlas is read, and numbers are Rust's shortest round-trip form, so nothing needs
+//! escaping; the files are read back with roxmltree in the tests and loaded by OpenSim 4.5 in the
+//! cross-check, and quick-xml would add a crate to save none of that.
 
 use std::fmt::Write;
 

@@ -1,5 +1,9 @@
 //! CSV tables: sweeps (sim*.csv), 3D targets (targets.csv) and fits (fitted.csv), written; and
 //! sweeps and study samples read back, for the figures and the report.
+//!
+//! Read by the csv crate's records, not its serde rows: a sweep's columns depend on the atlas
+//! (a force and a strain per ligament), so no fixed struct holds a row, and a refusal names the
+//! file, line, column and value, which serde's messages give only as a byte position.
 
 use std::path::Path;
 
@@ -12,7 +16,7 @@ use crate::targets::Targets;
 use crate::io::table::{Table, Values};
 
 /// Header of a sweep table for this model.
-pub fn sweep_header(model: &PlanarModel) -> Vec<String> {
+fn sweep_header(model: &PlanarModel) -> Vec<String> {
     let mut h: Vec<String> =
         ["m_ext_nm", "theta_deg", "px_mm", "py_mm", "residual", "accepted"].map(String::from).into();
     h.extend(model.cables.iter().map(|c| format!("strain_{}", c.name)));
@@ -46,7 +50,7 @@ pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
 /// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a
 /// constant moment (smallest eigenvalue of the tangent stiffness, and the rotational stiffness
 /// dM/dθ [N·m/rad]), the census's count of equilibria at the load, how it was solved, and for
-/// a load not accepted the reason, with NaN in every result column. Columns as [`sweep_header`].
+/// a load not accepted the reason, with NaN in every result column. Columns as `sweep_header` names them.
 pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     let points = &sweep.points;
     let states: Vec<_> = points.iter().map(|p| p.accepted.then(|| model.state(&p.q))).collect();

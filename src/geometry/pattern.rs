@@ -1,5 +1,10 @@
 //! Parameter patterns such as `*.tfs.*`, `PTT.tfs.y` or `medial.tcs_radius`: `*` matches any
 //! text within one dot-separated segment; a pattern names every atlas number it matches.
+//!
+//! Hand-written, not globset or glob: `*` stops at a dot, where both crates' wildcards stop at a
+//! path separator, and a pattern is matched once per file read against the bundled atlas's 74
+//! names; globset would bring 5 crates new to talus (aho-corasick, bstr, log, regex-automata and
+//! itself), glob 1 (measured with cargo tree, 2026-12-23).
 
 use std::path::Path;
 

@@ -1,4 +1,9 @@
 //! The planar pose q = (θ, px, py) of the TCS in the TFS frame (Eqs. 1, 2, 4, 14).
+//!
+//! Not nalgebra's Isometry2: the statics solve for the coordinates q themselves and differentiate
+//! R(θ) for their exact tangent, which a unit complex keeps neither of; and 64 points through a
+//! pose took 132 ns with Isometry2 against 67 ns with the Matrix2 here (release, best of 7,
+//! 2026-12-23).
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 

@@ -463,7 +463,7 @@ impl Identification {
     }
 
     /// Where `write_atlas` asks for a copy of the identified atlas.
-    pub fn copy_path(&self) -> Option<PathBuf> {
+    fn copy_path(&self) -> Option<PathBuf> {
         self.file.write_atlas.as_ref().map(|w| self.path.parent().unwrap_or(Path::new(".")).join(w))
     }
 

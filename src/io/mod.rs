@@ -76,7 +76,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
 
 /// An error if `path` exists and is anything but a regular file (checked without following a
 /// symlink), so that no write replaces it.
-pub fn refuse_special(path: &Path) -> Result<()> {
+fn refuse_special(path: &Path) -> Result<()> {
     let Ok(meta) = std::fs::symlink_metadata(path) else { return Ok(()) };
     let kind = meta.file_type();
     let what = if kind.is_file() {

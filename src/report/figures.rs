@@ -34,7 +34,7 @@ fn register_font() {
 }
 
 /// One colour per ligament, the same in every figure; the contact force is black.
-pub fn ligament_color(index: usize) -> RGBColor {
+fn ligament_color(index: usize) -> RGBColor {
     const PALETTE: [RGBColor; 8] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),

@@ -45,7 +45,7 @@ impl PaperNumber {
 }
 
 /// Section 3 of Borucka & Ciszkiewicz 2019, number by number.
-pub fn section3() -> Vec<PaperNumber> {
+fn section3() -> Vec<PaperNumber> {
     let row = |output: &str, relation: char, value: f64, text: &'static str| PaperNumber {
         output: output.parse().expect("the rows below name valid outputs"),
         value,
@@ -166,7 +166,7 @@ pub fn headline_within(summary: &Summary, tolerance: f64) -> usize {
 /// moment control, from −0.2 to 0.2 N·m, −5 to 5 and −5 to 5 in 51 steps each, sim1 and sim2
 /// on the experiment's own atlas and sim3 on a modified one (calibrated anew). Err says what
 /// differs.
-pub fn paper_experiment(summary: &Summary) -> std::result::Result<(), String> {
+fn paper_experiment(summary: &Summary) -> std::result::Result<(), String> {
     for (name, half, modified) in [("sim1", 0.2, false), ("sim2", 5.0, false), ("sim3", 5.0, true)] {
         let Some(s) = summary.simulations.iter().find(|s| s.name == name) else {
             return Err(format!("it has no simulation `{name}`"));

@@ -5,10 +5,10 @@
 #[cfg(feature = "plots")]
 pub mod figures;
 #[cfg(feature = "plots")]
-pub mod glyphs;
+pub(crate) mod glyphs;
 pub mod markdown;
 pub mod measured;
-pub mod reduction;
+pub(crate) mod reduction;
 pub mod text;
 
 use std::path::Path;

@@ -7,6 +7,10 @@
 //! their minimum; with MINPACK-style forward differences (h = √ε·|x|) in their place, on the
 //! same solver, 45/54 NIST runs pass (parameters mean 7.8 digits, min 4.7; standard
 //! deviations mean 6.6, min 4.0) and 20/21 MGH problems. Measured 2026-12-16.
+//!
+//! Not num-dual: its 0.16 needs nalgebra 0.35 where talus is on 0.34 (two nalgebras in one
+//! build) and brings 6 crates new to talus (glam, simba 0.10, wide among them; cargo tree,
+//! 2026-12-23), for the value-and-gradient type these 317 lines are.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

@@ -7,4 +7,4 @@ pub mod lm;
 pub mod parameters;
 pub mod random;
 pub mod statistics;
-pub mod svd;
+pub(crate) mod svd;

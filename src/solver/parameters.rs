@@ -133,7 +133,7 @@ impl Parameterization {
     }
 
     /// All external values at internal coordinates u.
-    pub fn external_values(&self, u: &DVector<f64>) -> DVector<f64> {
+    fn external_values(&self, u: &DVector<f64>) -> DVector<f64> {
         let mut x = DVector::from_iterator(self.specs.len(), self.specs.iter().map(|s| s.start));
         for (k, &i) in self.free.iter().enumerate() {
             x[i] = self.specs[i].to_external(u[k]).0;

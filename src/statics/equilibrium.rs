@@ -117,7 +117,7 @@ impl EquilibriumSolver {
     }
 
     /// Damped Newton from a guess whose residual and Jacobian may already be known.
-    pub fn newton_from(
+    fn newton_from(
         &self,
         model: &PlanarModel,
         m_ext_nm: f64,
@@ -198,7 +198,7 @@ impl EquilibriumSolver {
 
     /// As [`EquilibriumSolver::solve`], from a guess whose evaluation may be known: Newton,
     /// then the reduced-moment scan from the guess's pose.
-    pub fn solve_from(
+    fn solve_from(
         &self,
         model: &PlanarModel,
         m_ext_nm: f64,

@@ -72,7 +72,7 @@ impl FailureReason {
     }
 
     /// What the name means, for error messages.
-    pub fn explain(self) -> &'static str {
+    fn explain(self) -> &'static str {
         match self {
             FailureReason::NoEquilibrium => "no pose within a full turn balances this moment",
             FailureReason::Discontinuity => "the joint's moment jumps across this load: a law with a jump at slack",

@@ -101,7 +101,7 @@ impl AngleSweepSpec {
     }
 
     /// The angles \[deg\], equally spaced (see [`decimal_steps`]).
-    pub fn angles_deg(&self) -> Vec<f64> {
+    fn angles_deg(&self) -> Vec<f64> {
         decimal_steps(self.from_deg, self.to_deg, self.steps)
     }
 }
@@ -252,7 +252,7 @@ pub struct SnapThrough {
 
 impl SnapThrough {
     /// The jump \[deg\].
-    pub fn jump_deg(&self) -> f64 {
+    fn jump_deg(&self) -> f64 {
         self.to_deg - self.from_deg
     }
 }

@@ -201,7 +201,7 @@ impl Design {
     }
 
     /// The Morris step Δ = p / (2 (p − 1)) on the unit interval.
-    pub fn morris_delta(&self) -> f64 {
+    fn morris_delta(&self) -> f64 {
         self.levels as f64 / (2.0 * (self.levels as f64 - 1.0))
     }
 

@@ -109,7 +109,11 @@ pub fn bootstrap_seed(seed: u64, item: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Standard normal deviate from two uniforms (Box–Muller).
+/// Standard normal deviate from two uniforms (Box–Muller). Not rand_distr's ziggurat: that is
+/// faster (4 ns against 27 ns a deviate, release, 2026-12-23), but a Monte Carlo sample draws at
+/// most one deviate per parameter (under 1 µs of a sample's ~300 µs), and a switch would change
+/// every seeded design users have already run; rand_distr 0.6 also needs rand_core 0.10 where
+/// talus's xoshiro is on 0.9.
 pub fn gaussian(rng: &mut Rng) -> f64 {
     let u1 = 1.0 - rng.uniform();
     let u2 = rng.uniform();
