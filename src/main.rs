@@ -21,6 +21,11 @@ use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::sweep::{AngleSweepSpec, SweepSpec};
 
+/// What `--force` does, for every command that has it.
+const FORCE_HELP: &str = "Replace the files that another talus job (or an interrupted run) recorded in the \
+     folder. Only those: a folder that holds any other file is refused, naming it. Never /, the home folder, a \
+     folder holding the current folder or a .git, or one holding an input of this job";
+
 /// Planar joint models from 3D anatomy: the planar ankle of Borucka & Ciszkiewicz (2019).
 ///
 /// Units: mm, N, N*mm and MPa inside; external moments in N*m. Sign: a negative moment is
@@ -50,8 +55,7 @@ enum StudyAction {
         /// Worker threads for the analysis [default: all cores].
         #[arg(long, allow_negative_numbers = true)]
         threads: Option<usize>,
-        /// Take a folder that holds another job's files by emptying it first.
-        #[arg(long)]
+        #[arg(long, help = FORCE_HELP)]
         force: bool,
     },
 }
@@ -79,9 +83,7 @@ enum Command {
         /// Skip the figures and report.md (most of the wall time); `talus plot` draws them later.
         #[arg(long)]
         no_figures: bool,
-        /// Take a folder that holds another job's files by emptying it first (never one holding
-        /// the current folder, a .git or an input of this job).
-        #[arg(long)]
+        #[arg(long, help = FORCE_HELP)]
         force: bool,
     },
     /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
@@ -190,9 +192,7 @@ enum Command {
         /// Complete an interrupted run in the output folder without recomputing its samples.
         #[arg(long, conflicts_with = "force")]
         resume: bool,
-        /// Take a folder that holds another job's files by emptying it first (never one holding
-        /// the current folder, a .git or an input of this job).
-        #[arg(long)]
+        #[arg(long, help = FORCE_HELP)]
         force: bool,
         /// Compute only shard K of N (K = 1..N) of the samples, for one task of a job array;
         /// `talus study merge` joins the N folders into the whole study.
@@ -224,9 +224,7 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Take a folder that holds another job's files by emptying it first (never one holding
-        /// the current folder, a .git or an input of this job).
-        #[arg(long)]
+        #[arg(long, help = FORCE_HELP)]
         force: bool,
     },
     /// Identify attachment geometry from target outcomes: an outer least-squares fit over
@@ -246,9 +244,7 @@ enum Command {
         /// Folder for identify.json and identified_atlas.toml [default: results/<name>/].
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Take a folder that holds another job's files by emptying it first (never one holding
-        /// the current folder, a .git or an input of this job).
-        #[arg(long)]
+        #[arg(long, help = FORCE_HELP)]
         force: bool,
     },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
@@ -439,10 +435,10 @@ fn hint(e: &anyhow::Error) -> Option<String> {
         .iter()
         .map(|a| match a {
             Action::Elsewhere => "choose another --out",
-            Action::Force => "add --force to empty it",
+            Action::Force => "add --force to replace them",
             Action::Resume => "add --resume to complete it",
             Action::Restart => "run without --resume to start anew",
-            Action::Move => "move that file out of the folder",
+            Action::Move => "move them out of the folder",
             Action::Wait => "wait for that job",
         })
         .collect();

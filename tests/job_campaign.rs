@@ -2,8 +2,9 @@
 //! that finish, fail or are killed, with every way of taking a folder (replace, resume, force),
 //! user files dropped in between and inputs edited. The expected outcome of each step comes
 //! from a small model of the rules written here, not from the code: a user's file is never
-//! removed but by --force, a rerun removes exactly what the previous run recorded, a resume
-//! refuses a changed input, and a finished folder's manifest lists exactly its files.
+//! removed, not even by --force; a folder is taken only when every file in it is the previous
+//! job's (recorded, or journaled by a killed one); a resume refuses a changed input; and a
+//! finished folder's manifest lists exactly its files.
 //!
 //! A test binary of its own, not a module of tests/integration: it takes and drops folder locks
 //! in-process, one step right after another, and a subprocess that another test spawns from the
@@ -13,7 +14,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use talus::io::job::{Job, JobSpec, Reuse, MANIFEST};
+use talus::io::job::{Job, JobSpec, Reuse, JOURNAL, MANIFEST};
 
 /// Who wrote a file of the folder.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,13 +23,13 @@ enum Owner {
     Job,
 }
 
-/// The model's view of the manifest.
+/// The model's view of the manifest (and journal) a job left.
 #[derive(Clone, Debug)]
 struct Recorded {
     kind: usize,
     finished: bool,
-    /// Whether the run recorded its files (it finished or returned an error; not if killed).
-    recorded: bool,
+    /// The files the job wrote or kept: recorded when it finished or returned an error,
+    /// journaled when it was killed.
     files: Vec<String>,
     input_version: u32,
 }
@@ -46,17 +47,15 @@ impl Model {
     /// Whether taking the folder for `kind` with `reuse` succeeds, by the rules.
     fn admits(&self, kind: usize, reuse: Reuse) -> bool {
         let resumable = kind == 1;
-        match (&self.manifest, reuse) {
-            (None, Reuse::Force) => true,
-            (None, _) => self.files.is_empty(),
-            (Some(_), Reuse::Force) => true,
-            (Some(m), _) if m.kind != kind => false,
-            (Some(m), Reuse::Resume) => {
-                m.input_version == self.versions[kind]
-                    && (!m.recorded || self.files.keys().all(|f| m.files.contains(f)))
-            }
-            (Some(m), Reuse::Replace) if !m.finished && resumable => false,
-            (Some(m), Reuse::Replace) => self.files.keys().all(|f| m.recorded && m.files.contains(f)),
+        let Some(m) = &self.manifest else { return self.files.is_empty() };
+        if !self.files.keys().all(|f| m.files.contains(f)) {
+            return false;
+        }
+        match reuse {
+            Reuse::Force => true,
+            _ if m.kind != kind => false,
+            Reuse::Resume => m.input_version == self.versions[kind],
+            Reuse::Replace => m.finished || !resumable,
         }
     }
 }
@@ -76,7 +75,7 @@ fn listing(dir: &Path) -> Vec<String> {
     if let Ok(rd) = std::fs::read_dir(dir) {
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
-            if name != MANIFEST {
+            if name != MANIFEST && name != JOURNAL {
                 out.push(name);
             }
         }
@@ -131,73 +130,39 @@ fn output_folders_follow_their_rules_over_random_job_sequences() {
                         assert_eq!(listing(&out), model.files.keys().cloned().collect::<Vec<_>>(), "{context}");
                         continue;
                     };
-                    let users_before: Vec<String> =
-                        model.files.iter().filter(|(_, o)| **o == Owner::User).map(|(f, _)| f.clone()).collect();
-                    // What taking the folder removed, by the rules.
-                    match reuse {
-                        Reuse::Force => model.files.clear(),
-                        // Resuming a killed run adopts what its folder holds: its own files are
-                        // not told from others (documented).
-                        Reuse::Resume => {
-                            if model.manifest.as_ref().is_some_and(|m| !m.recorded) {
-                                model.files.values_mut().for_each(|o| *o = Owner::Job);
-                            }
-                        }
-                        Reuse::Replace => {
-                            let recorded = model.manifest.as_ref().map(|m| m.files.clone()).unwrap_or_default();
-                            model.files.retain(|f, _| !recorded.contains(f));
-                        }
-                    }
-                    if reuse != Reuse::Force {
-                        for u in &users_before {
-                            assert!(out.join(u).exists(), "{context}: the user's {u} was removed without --force");
-                        }
+                    let users: Vec<&String> =
+                        model.files.iter().filter(|(_, o)| **o == Owner::User).map(|(f, _)| f).collect();
+                    assert!(users.is_empty(), "{context}: a folder holding the user's {users:?} was taken");
+                    // What taking the folder removed, by the rules: everything, which was the
+                    // previous job's, except for a resume, which keeps it.
+                    if reuse != Reuse::Resume {
+                        model.files.clear();
                     }
                     let version = model.versions[kind];
                     let ending = draw.below(3);
                     let written: Vec<String> = (0..draw.below(4)).map(|i| format!("{}_{i}.csv", KINDS[kind])).collect();
+                    for f in &written {
+                        talus::io::write_atomic(&out.join(f), b"1").unwrap();
+                        model.files.insert(f.clone(), Owner::Job);
+                    }
+                    let files: Vec<String> = model.files.keys().cloned().collect();
                     if ending == 2 {
                         // Killed: no destructor runs, so the folder keeps the manifest written at
-                        // the start (restored here after the drop that releases the lock).
+                        // the start and the journal (both restored here after the drop that
+                        // releases the lock).
                         let start = std::fs::read(out.join(MANIFEST)).unwrap();
-                        let present: Vec<String> = model.files.keys().cloned().collect();
+                        let journal = std::fs::read(out.join(JOURNAL)).unwrap();
                         drop(job);
                         std::fs::write(out.join(MANIFEST), start).unwrap();
-                        for f in &written {
-                            talus::io::write_atomic(&out.join(f), b"1").unwrap();
-                            model.files.insert(f.clone(), Owner::Job);
-                        }
-                        model.manifest = Some(Recorded {
-                            kind,
-                            finished: false,
-                            recorded: false,
-                            files: present,
-                            input_version: version,
-                        });
+                        std::fs::write(out.join(JOURNAL), journal).unwrap();
+                    } else if ending == 0 {
+                        let manifest = job.finish().unwrap();
+                        let listed: Vec<String> = manifest.outputs.iter().map(|o| o.path.clone()).collect();
+                        assert_eq!(listed, files, "{context}: a finished manifest lists exactly the folder's files");
                     } else {
-                        for f in &written {
-                            talus::io::write_atomic(&out.join(f), b"1").unwrap();
-                            model.files.insert(f.clone(), Owner::Job);
-                        }
-                        let files: Vec<String> = model.files.keys().cloned().collect();
-                        if ending == 0 {
-                            let manifest = job.finish().unwrap();
-                            let listed: Vec<String> = manifest.outputs.iter().map(|o| o.path.clone()).collect();
-                            assert_eq!(
-                                listed, files,
-                                "{context}: a finished manifest lists exactly the folder's files"
-                            );
-                        } else {
-                            drop(job); // an error returned through the job
-                        }
-                        model.manifest = Some(Recorded {
-                            kind,
-                            finished: ending == 0,
-                            recorded: true,
-                            files,
-                            input_version: version,
-                        });
+                        drop(job); // an error returned through the job
                     }
+                    model.manifest = Some(Recorded { kind, finished: ending == 0, files, input_version: version });
                 }
             }
             assert_eq!(listing(&out), model.files.keys().cloned().collect::<Vec<_>>(), "{context}");

@@ -110,10 +110,10 @@ fn in_python_words(actions: &[Action]) -> String {
         .iter()
         .map(|a| match a {
             Action::Elsewhere => "choose another out=",
-            Action::Force => "pass force=True to empty it",
+            Action::Force => "pass force=True to replace them",
             Action::Resume => "pass resume=True to complete it",
             Action::Restart => "pass resume=False to start anew",
-            Action::Move => "move that file out of the folder",
+            Action::Move => "move them out of the folder",
             Action::Wait => "wait for that job",
         })
         .collect();

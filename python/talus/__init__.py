@@ -419,7 +419,7 @@ def run_experiment(
     """Runs an experiment file (see ``experiments/paper.toml``): calibrates its atlas, then
     every simulation. With ``out``, writes the folder ``talus run --out OUT`` writes (fitted
     models, tables, summary.json, OpenSim models, with ``figures`` the figures and report.md;
-    ``force`` empties a folder holding another job's files). With ``atlas`` (an
+    ``force`` replaces another job's files, never a file no talus job wrote). With ``atlas`` (an
     :class:`Atlas`, edited in memory), the experiment runs on it instead of its file's atlas,
     in memory only (``out`` must be None). Load steps that are not accepted are listed in
     ``failures``, not raised."""
@@ -546,7 +546,7 @@ def study(
     out: the output folder (samples.csv streamed as samples finish, summary.json, the method's
         table, figures); default a temporary folder, removed once read.
     resume: complete an interrupted run in ``out`` without recomputing its samples.
-    force: take a folder holding another job's files by emptying it first.
+    force: replace another job's files in the folder (never a file no talus job wrote).
     shard: ``(k, n)``: compute only shard k of n (1 <= k <= n) into ``out`` and return a
         :class:`ShardResult`; :func:`merge_shards` joins the n folders into the whole study,
         byte for byte what one unsharded run writes.

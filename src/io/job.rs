@@ -1,11 +1,15 @@
 //! An output folder that belongs to one job. The job locks the folder while it runs, writes a
 //! manifest (talus version, command line, SHA-256 of every input) before its first result, and
-//! at the end records every file it wrote with its hash. A folder holding another job's files is
-//! refused unless the job is forced, which empties it first; a rerun of the same job replaces
-//! exactly the files its previous run recorded; a resume refuses inputs that changed.
+//! at the end records every file it wrote with its hash. While it runs, each file it writes is
+//! named in a journal before it appears, so a killed job's files are known too. A folder is
+//! taken only if every file in it is one that a talus job recorded or journaled: a rerun of the
+//! same job replaces them, `--force` replaces another job's, and any other file is refused, by
+//! name, even with `--force`; a resume refuses inputs that changed.
 
 use std::fs::File;
+use std::io::Write;
 use std::path::{Component, Path, PathBuf};
+use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
@@ -15,6 +19,13 @@ use crate::io::write_json;
 
 /// The manifest's file name in a job's folder.
 pub const MANIFEST: &str = "manifest.json";
+
+/// The journal's file name in a job's folder: one line per file the running job writes, each
+/// written before its file appears; removed once the manifest records them.
+pub const JOURNAL: &str = ".talus-journal";
+
+/// How many files a refusal names.
+const NAMED: usize = 5;
 
 /// The manifest's layout. 2: each output names its layout (`schema`, `schema_version`).
 pub const LAYOUT: Layout = Layout { name: "manifest", version: 2 };
@@ -71,8 +82,9 @@ pub enum Reuse {
     Replace,
     /// Continue an interrupted run of the same job, whose inputs must be unchanged.
     Resume,
-    /// Empty the folder first, whatever it holds (never a folder holding the current folder,
-    /// a `.git`, or one of the job's inputs).
+    /// Replace another job's files, or an interrupted run's: only files a talus job recorded
+    /// or journaled, and never in `/`, the home folder, a folder holding the current folder or
+    /// a `.git`.
     Force,
 }
 
@@ -116,8 +128,11 @@ pub type Describe = fn(&str, &str) -> Option<Layout>;
 #[derive(Debug)]
 pub struct Job {
     dir: PathBuf,
+    canonical: PathBuf,
     manifest: Manifest,
     layout: Describe,
+    /// Whether the journal is closed (the manifest then records the job's files).
+    closed: bool,
     _lock: File,
 }
 
@@ -126,11 +141,10 @@ impl Job {
     /// job holds it.
     pub fn open(dir: &Path, spec: &JobSpec, reuse: Reuse) -> Result<Job> {
         let (lock, canonical) = lock(dir)?;
-        // --force empties the folder whatever its manifest says, even one that does not parse.
-        let previous = match read_manifest(dir) {
-            Err(_) if reuse == Reuse::Force => None,
-            other => other?,
-        };
+        if reuse == Reuse::Force {
+            guard(dir, &canonical)?;
+        }
+        let previous = read_manifest(dir)?;
         let inputs = spec.inputs.iter().map(|p| FileHash::of(p, &canonical)).collect::<Result<Vec<_>>>()?;
         for (path, h) in spec.inputs.iter().zip(&inputs) {
             if !h.path.starts_with("..") {
@@ -143,66 +157,11 @@ impl Job {
         }
         let main_input = relative_or_given(&spec.main, &canonical);
         let entries = entries(dir)?;
-        let same = previous.as_ref().is_some_and(|m| m.job == spec.kind && m.main_input == main_input);
-        match (reuse, &previous) {
-            (_, None) if entries.is_empty() => {}
-            (Reuse::Force, _) => empty(dir, &canonical)?,
-            (_, None) => {
-                return Err(folder(
-                    dir,
-                    format!("holds files that no talus job recorded (such as {})", entries[0].display()),
-                    &[Action::Elsewhere, Action::Force],
-                ))
-            }
-            (_, Some(m)) if !same => {
-                return Err(folder(
-                    dir,
-                    format!("holds the results of `talus {}` ({MANIFEST})", m.command.join(" ")),
-                    &[Action::Elsewhere, Action::Force],
-                ))
-            }
-            (Reuse::Resume, Some(m)) => {
-                if m.recorded {
-                    if let Some(other) = entries.iter().find(|p| !m.outputs.iter().any(|o| o.path == portable(p))) {
-                        return Err(folder(
-                            &dir.join(other),
-                            format!("was not written by `talus {}`, whose run this folder holds", m.command.join(" ")),
-                            &[Action::Move],
-                        ));
-                    }
-                }
-                for (now, path) in inputs.iter().zip(&spec.inputs) {
-                    match m.inputs.iter().find(|i| i.path == now.path) {
-                        Some(then) if then.sha256 == now.sha256 => {}
-                        Some(_) => {
-                            return Err(folder(
-                                path,
-                                format!(
-                                    "changed since the run in {} started (SHA-256 in its {MANIFEST})",
-                                    dir.display()
-                                ),
-                                &[Action::Restart],
-                            ))
-                        }
-                        None => {
-                            return Err(folder(
-                                path,
-                                format!("was not an input of the run in {} ({MANIFEST})", dir.display()),
-                                &[Action::Restart],
-                            ))
-                        }
-                    }
-                }
-            }
-            (Reuse::Replace, Some(m)) if !m.finished && spec.resumable => {
-                return Err(folder(
-                    dir,
-                    format!("holds an interrupted run of `talus {}`", m.command.join(" ")),
-                    &[Action::Resume, Action::Force],
-                ))
-            }
-            (Reuse::Replace, Some(m)) => replace(dir, m, &entries)?,
-        }
+        let kept = match &previous {
+            None if entries.is_empty() => Vec::new(),
+            None => return Err(unrecorded(dir, &entries, None)),
+            Some(m) => take(dir, m, &entries, spec, &main_input, reuse, &inputs)?,
+        };
         let manifest = Manifest {
             schema_version: LAYOUT.version,
             talus_version: TALUS_VERSION.to_string(),
@@ -214,9 +173,26 @@ impl Job {
             recorded: false,
             outputs: Vec::new(),
         };
-        let job = Job { dir: dir.to_path_buf(), manifest, layout: spec.layout, _lock: lock };
+        let job = Job { dir: dir.to_path_buf(), canonical, manifest, layout: spec.layout, closed: false, _lock: lock };
         job.write_manifest()?;
-        Ok(job)
+        job.start_journal(&kept)
+    }
+
+    /// Starts the job's journal with the files it keeps (a resumed run's), and registers it for
+    /// [`journal`].
+    fn start_journal(mut self, kept: &[String]) -> Result<Job> {
+        let path = self.dir.join(JOURNAL);
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .truncate(true)
+            .open(&path)
+            .map_err(|e| Error::io(&path, "cannot create", e))?;
+        let lines: String = kept.iter().map(|k| format!("{k}\n")).collect();
+        file.write_all(lines.as_bytes()).map_err(|e| Error::io(&path, "cannot write", e))?;
+        open_jobs().push((self.canonical.clone(), file));
+        self.closed = false;
+        Ok(self)
     }
 
     /// Takes the folder of a finished job of kind `kind` to (re)write files in it (the figures
@@ -260,7 +236,9 @@ impl Job {
                 ));
             }
         }
-        Ok(Job { dir: dir.to_path_buf(), manifest, layout, _lock: lock })
+        let kept: Vec<String> = manifest.outputs.iter().map(|o| o.path.clone()).collect();
+        let job = Job { dir: dir.to_path_buf(), canonical, manifest, layout, closed: false, _lock: lock };
+        job.start_journal(&kept)
     }
 
     /// The folder.
@@ -273,23 +251,27 @@ impl Job {
         &self.manifest
     }
 
-    /// Records every file in the folder as the job's output, marks it finished and releases the
-    /// folder.
+    /// Records every file the job wrote (its journal's) as its outputs, marks it finished and
+    /// releases the folder.
     pub fn finish(mut self) -> Result<Manifest> {
         self.record_outputs()?;
         self.manifest.finished = true;
         self.write_manifest()?;
+        self.close_journal();
         Ok(self.manifest.clone())
     }
 
+    /// The journal's files that are regular files now, with their hashes, as the outputs.
     fn record_outputs(&mut self) -> Result<()> {
-        let canonical = canonical(&self.dir)?;
+        let mut names = read_journal(&self.dir);
+        names.sort();
+        names.dedup();
         let mut outputs = Vec::new();
-        for rel in entries(&self.dir)? {
-            let path = self.dir.join(&rel);
+        for name in names.iter().filter(|n| *n != MANIFEST && *n != JOURNAL) {
+            let path = self.dir.join(name);
             if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
-                let mut h = FileHash::of(&path, &canonical)?;
-                h.path = portable(&rel);
+                let mut h = FileHash::of(&path, &self.canonical)?;
+                h.path = name.clone();
                 if let Some(layout) = (self.layout)(&self.manifest.job, &h.path) {
                     h.schema = Some(layout.name.to_string());
                     h.schema_version = Some(layout.version);
@@ -297,26 +279,76 @@ impl Job {
                 outputs.push(h);
             }
         }
-        outputs.sort_by(|a, b| a.path.cmp(&b.path));
         self.manifest.outputs = outputs;
         self.manifest.recorded = true;
         Ok(())
     }
 
+    /// Unregisters the journal and removes it, once the manifest records what it named.
+    fn close_journal(&mut self) {
+        if !self.closed {
+            open_jobs().retain(|(dir, _)| dir != &self.canonical);
+            let _ = std::fs::remove_file(self.dir.join(JOURNAL));
+            self.closed = true;
+        }
+    }
+
+    /// Writes the manifest through a rename, then syncs the folder, so that after a crash the
+    /// folder holds the old manifest or the new one, whole.
     fn write_manifest(&self) -> Result<()> {
-        write_json(&self.dir.join(MANIFEST), &self.manifest)
+        write_json(&self.dir.join(MANIFEST), &self.manifest)?;
+        #[cfg(unix)]
+        File::open(&self.dir).and_then(|d| d.sync_all()).map_err(|e| Error::io(&self.dir, "cannot sync", e))?;
+        Ok(())
     }
 }
 
 /// A job that ends without [`Job::finish`] (an error returned through it) still records the
-/// files it wrote, unfinished, so that a rerun can replace them; only a killed job leaves
-/// files unrecorded, and those need `--force` (or `--resume`).
+/// files it wrote, so that a rerun can replace them; a killed job leaves its journal instead.
 impl Drop for Job {
     fn drop(&mut self) {
-        if !self.manifest.finished && self.record_outputs().is_ok() {
-            let _ = self.write_manifest();
+        if self.closed {
+            return;
+        }
+        if self.record_outputs().is_ok() && self.write_manifest().is_ok() {
+            self.close_journal();
+        } else {
+            open_jobs().retain(|(dir, _)| dir != &self.canonical);
         }
     }
+}
+
+/// The folders of the jobs open in this process, each with its journal.
+static OPEN_JOBS: Mutex<Vec<(PathBuf, File)>> = Mutex::new(Vec::new());
+
+fn open_jobs() -> std::sync::MutexGuard<'static, Vec<(PathBuf, File)>> {
+    // A panic while the list was held leaves it whole: every change is one push or retain.
+    OPEN_JOBS.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Names `path` in the journal of the open job whose folder holds it, before the file appears
+/// there ([`crate::io::write_atomic`] calls it); nothing when no job of this process holds it.
+pub(crate) fn journal(path: &Path) -> Result<()> {
+    let mut open = open_jobs();
+    if open.is_empty() {
+        return Ok(());
+    }
+    let (Some(parent), Some(name)) = (path.parent(), path.file_name()) else { return Ok(()) };
+    let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+    let Ok(full) = std::fs::canonicalize(parent).map(|p| p.join(name)) else { return Ok(()) };
+    // The deepest job folder that holds the file.
+    let holder = open.iter_mut().filter(|(dir, _)| full.starts_with(dir)).max_by_key(|(dir, _)| dir.as_os_str().len());
+    if let Some((dir, file)) = holder {
+        let rel = full.strip_prefix(&*dir).map(portable).unwrap_or_default();
+        file.write_all(format!("{rel}\n").as_bytes()).map_err(|e| Error::io(dir.join(JOURNAL), "cannot append", e))?;
+    }
+    Ok(())
+}
+
+/// The files a job's journal names (none without a journal).
+fn read_journal(dir: &Path) -> Vec<String> {
+    let bytes = std::fs::read(dir.join(JOURNAL)).unwrap_or_default();
+    String::from_utf8_lossy(&bytes).lines().filter(|l| !l.is_empty()).map(str::to_string).collect()
 }
 
 fn folder(path: &Path, reason: String, actions: &'static [Action]) -> Error {
@@ -365,9 +397,8 @@ fn read_manifest(dir: &Path) -> Result<Option<Manifest>> {
     let path = dir.join(MANIFEST);
     match std::fs::read_to_string(&path) {
         Ok(text) => {
-            let m: Manifest = serde_json::from_str(&text).map_err(|e| {
-                folder(&path, format!("malformed job manifest JSON: {e}"), &[Action::Elsewhere, Action::Force])
-            })?;
+            let m: Manifest = serde_json::from_str(&text)
+                .map_err(|e| folder(&path, format!("malformed job manifest JSON: {e}"), &[Action::Elsewhere]))?;
             let stamp =
                 crate::io::stamp::Stamp { schema_version: m.schema_version, talus_version: m.talus_version.clone() };
             stamp.check(&path, "manifest", LAYOUT)?;
@@ -437,12 +468,12 @@ fn portable(path: &Path) -> String {
     }
 }
 
-/// Every entry of the folder that is not a folder, relative to it, the manifest left out;
+/// Every entry of the folder that is not a folder, relative to it, the manifest and journal left out;
 /// temporary files of interrupted atomic writes are removed on the way.
 fn entries(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut found = Vec::new();
     walk(dir, Path::new(""), &mut found)?;
-    found.retain(|p| p != Path::new(MANIFEST));
+    found.retain(|p| p != Path::new(MANIFEST) && p != Path::new(JOURNAL));
     found.sort();
     Ok(found)
 }
@@ -473,69 +504,128 @@ fn is_temporary(name: &str) -> bool {
         })
 }
 
-/// Removes the files a previous run recorded; any other file is refused.
-fn replace(dir: &Path, previous: &Manifest, entries: &[PathBuf]) -> Result<()> {
-    let recorded = |p: &Path| previous.outputs.iter().any(|o| o.path == portable(p));
-    let command = previous.command.join(" ");
-    if let Some(other) = entries.iter().find(|p| !previous.recorded || !recorded(p)) {
-        return Err(if previous.recorded {
-            folder(
-                &dir.join(other),
-                format!("was not written by `talus {command}`, whose results this folder holds"),
-                &[Action::Move, Action::Force],
-            )
-        } else {
-            folder(
-                dir,
-                format!(
-                    "holds an interrupted run of `talus {command}` that could not record its files (such as {})",
-                    other.display()
-                ),
-                &[Action::Force],
-            )
-        });
+/// Takes a folder that holds the manifest `m` of a previous job for `spec`, as `reuse` allows:
+/// checks it and removes the previous job's files (the files a resume keeps, returned).
+#[allow(clippy::too_many_arguments)]
+fn take(
+    dir: &Path,
+    m: &Manifest,
+    entries: &[PathBuf],
+    spec: &JobSpec,
+    main_input: &str,
+    reuse: Reuse,
+    inputs: &[FileHash],
+) -> Result<Vec<String>> {
+    let owned = owned(dir, m);
+    let others: Vec<&PathBuf> = entries.iter().filter(|p| !owned.contains(&portable(p))).collect();
+    let same = m.job == spec.kind && m.main_input == main_input;
+    match reuse {
+        Reuse::Force => {
+            if !others.is_empty() {
+                return Err(unrecorded(dir, &others, Some(m)));
+            }
+            remove(dir, entries)?;
+            Ok(Vec::new())
+        }
+        _ if !same => Err(folder(
+            dir,
+            format!("holds the results of `talus {}` ({MANIFEST})", m.command.join(" ")),
+            &[Action::Elsewhere, Action::Force],
+        )),
+        _ if !others.is_empty() => Err(unrecorded(dir, &others, Some(m))),
+        Reuse::Resume => {
+            check_inputs(dir, m, spec, inputs)?;
+            Ok(entries.iter().map(|p| portable(p)).collect())
+        }
+        Reuse::Replace if !m.finished && spec.resumable => Err(folder(
+            dir,
+            format!("holds an interrupted run of `talus {}`", m.command.join(" ")),
+            &[Action::Resume, Action::Force],
+        )),
+        Reuse::Replace => {
+            remove(dir, entries)?;
+            Ok(Vec::new())
+        }
     }
-    for rel in entries {
-        let path = dir.join(rel);
-        std::fs::remove_file(&path).map_err(|e| Error::io(&path, "cannot remove", e))?;
-    }
-    remove_empty_folders(dir, dir)
 }
 
-/// Empties the folder (for `--force`), unless it holds the current folder or a repository.
-fn empty(dir: &Path, canonical: &Path) -> Result<()> {
-    if std::env::current_dir()
-        .ok()
-        .and_then(|c| std::fs::canonicalize(c).ok())
-        .is_some_and(|c| c.starts_with(canonical))
-    {
-        return Err(folder(dir, "holds the current folder, which is never emptied".into(), &[Action::Elsewhere]));
+/// The files a previous job owns: those its manifest recorded, and those its journal named if
+/// it was killed.
+fn owned(dir: &Path, m: &Manifest) -> std::collections::BTreeSet<String> {
+    let mut owned: std::collections::BTreeSet<String> = m.outputs.iter().map(|o| o.path.clone()).collect();
+    owned.extend(read_journal(dir));
+    owned
+}
+
+/// The refusal of a folder that holds files no talus job wrote, naming the first few.
+fn unrecorded<P: AsRef<Path>>(dir: &Path, others: &[P], m: Option<&Manifest>) -> Error {
+    let mut names: Vec<String> = others.iter().take(NAMED).map(|p| p.as_ref().display().to_string()).collect();
+    if others.len() > NAMED {
+        names.push(format!("and {} more", others.len() - NAMED));
     }
-    if dir.join(".git").exists() {
-        return Err(folder(dir, "holds a .git repository, which is never emptied".into(), &[Action::Elsewhere]));
-    }
-    let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list folder", e))?;
-    for entry in listing {
-        let entry = entry.map_err(|e| Error::io(dir, "cannot list folder", e))?;
-        let path = entry.path();
-        let removed = match entry.file_type() {
-            Ok(t) if t.is_dir() => std::fs::remove_dir_all(&path),
-            _ => std::fs::remove_file(&path),
-        };
-        removed.map_err(|e| Error::io(&path, "cannot remove", e))?;
+    let whose =
+        m.map_or(String::from("no talus job wrote"), |m| format!("`talus {}` did not write", m.command.join(" ")));
+    folder(
+        dir,
+        format!("holds files that {whose}, which talus never removes: {}", names.join(", ")),
+        &[Action::Move, Action::Elsewhere],
+    )
+}
+
+/// A resume refuses an input that changed since the run started, or one it did not read.
+fn check_inputs(dir: &Path, m: &Manifest, spec: &JobSpec, inputs: &[FileHash]) -> Result<()> {
+    for (now, path) in inputs.iter().zip(&spec.inputs) {
+        match m.inputs.iter().find(|i| i.path == now.path) {
+            Some(then) if then.sha256 == now.sha256 => {}
+            Some(_) => {
+                return Err(folder(
+                    path,
+                    format!("changed since the run in {} started (SHA-256 in its {MANIFEST})", dir.display()),
+                    &[Action::Restart],
+                ))
+            }
+            None => {
+                return Err(folder(
+                    path,
+                    format!("was not an input of the run in {} ({MANIFEST})", dir.display()),
+                    &[Action::Restart],
+                ))
+            }
+        }
     }
     Ok(())
 }
 
-fn remove_empty_folders(root: &Path, dir: &Path) -> Result<()> {
-    let listing = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list folder", e))?;
-    for entry in listing.flatten() {
-        if entry.file_type().is_ok_and(|t| t.is_dir()) {
-            remove_empty_folders(root, &entry.path())?;
+/// Refuses to force a folder that must never be replaced: `/`, the home folder, one holding
+/// the current folder, or one holding a `.git`.
+fn guard(dir: &Path, canonical: &Path) -> Result<()> {
+    let home = std::env::var_os("HOME").and_then(|h| std::fs::canonicalize(h).ok());
+    let current = std::env::current_dir().ok().and_then(|c| std::fs::canonicalize(c).ok());
+    let why = if canonical.parent().is_none() {
+        "is the root folder"
+    } else if home.as_deref() == Some(canonical) {
+        "is the home folder"
+    } else if current.is_some_and(|c| c.starts_with(canonical)) {
+        "holds the current folder"
+    } else if dir.join(".git").exists() {
+        "holds a .git repository"
+    } else {
+        return Ok(());
+    };
+    Err(folder(dir, format!("{why}, which talus never replaces"), &[Action::Elsewhere]))
+}
+
+/// Removes the files `entries` (relative to `dir`), then each folder they leave empty.
+fn remove(dir: &Path, entries: &[PathBuf]) -> Result<()> {
+    for rel in entries {
+        let path = dir.join(rel);
+        std::fs::remove_file(&path).map_err(|e| Error::io(&path, "cannot remove", e))?;
+        for parent in rel.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty()) {
+            let at = dir.join(parent);
+            if std::fs::remove_dir(&at).is_err() {
+                break; // not empty (or already gone)
+            }
         }
-    }
-    if dir != root && std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_none()) {
-        std::fs::remove_dir(dir).map_err(|e| Error::io(dir, "cannot remove", e))?;
     }
     Ok(())
 }
@@ -597,20 +687,41 @@ mod tests {
         let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         assert!(!out.join("sub").exists());
         drop(again);
-        // A file nobody recorded is never removed without --force, beside a run that failed or
-        // one that finished.
+        // A file no job wrote is never removed, beside a run that failed or one that finished,
+        // not even by --force; a refusal names it and leaves everything in place.
         std::fs::write(out.join("notes.txt"), "mine").unwrap();
-        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
-        assert!(e.contains("was not written by") && e.contains("notes.txt"), "{e}");
-        assert!(out.join("notes.txt").exists());
+        for reuse in [Reuse::Replace, Reuse::Force] {
+            let e = Job::open(&out, &spec("run", &a, false), reuse).unwrap_err();
+            assert_eq!(actions(&e), [Action::Move, Action::Elsewhere]);
+            let e = e.to_string();
+            assert!(e.contains("did not write") && e.contains("notes.txt"), "{e}");
+            assert!(out.join("notes.txt").exists());
+        }
         std::fs::remove_file(out.join("notes.txt")).unwrap();
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
+        write_atomic(&out.join("fig/a.png"), b"1").unwrap();
         job.finish().unwrap();
         std::fs::write(out.join("later.txt"), "mine").unwrap();
-        let foreign = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
-        assert!(foreign.contains("later.txt") && foreign.contains("was not written by"), "{foreign}");
+        std::fs::create_dir_all(out.join("sub")).unwrap();
+        std::fs::write(out.join("sub/data.csv"), "mine").unwrap();
+        let foreign = Job::open(&out, &spec("run", &b, false), Reuse::Force).unwrap_err().to_string();
+        assert!(foreign.contains("later.txt, sub/data.csv") && foreign.contains("did not write"), "{foreign}");
+        // Another job's own files are replaced by --force, the folders they leave empty with them.
+        std::fs::remove_file(out.join("later.txt")).unwrap();
+        std::fs::remove_dir_all(out.join("sub")).unwrap();
         Job::open(&out, &spec("run", &b, false), Reuse::Force).unwrap().finish().unwrap();
-        assert!(!out.join("later.txt").exists());
+        assert!(!out.join("fig").exists());
+        // Files in a folder without a manifest are no job's: refused, at most five named.
+        let bare = out.parent().unwrap().join("bare");
+        for k in 0..7 {
+            write_atomic(&bare.join(format!("f{k}.txt")), b"x").unwrap();
+        }
+        let e = Job::open(&bare, &spec("run", &a, false), Reuse::Force).unwrap_err().to_string();
+        assert!(
+            e.contains("no talus job wrote") && e.contains(": f0.txt, f1.txt, f2.txt, f3.txt, f4.txt, and 2 more"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_dir(&bare).unwrap().count(), 7);
     }
 
     #[test]
@@ -628,25 +739,31 @@ mod tests {
     }
 
     #[test]
-    fn a_job_that_returned_an_error_is_replaced_a_killed_one_needs_force() {
+    fn a_job_that_returned_an_error_or_was_killed_is_replaced() {
         let (_tmp, a, out) = fixture("e.toml");
         // Dropped (an error returned through it): its files are recorded, a rerun replaces them.
         let job = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         write_atomic(&out.join("sim1.csv"), b"1").unwrap();
         drop(job);
+        assert!(!out.join(JOURNAL).exists());
         let again = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap();
         assert!(!out.join("sim1.csv").exists());
-        // Killed (no destructor runs): the folder keeps the manifest of the start, which lists
-        // nothing, so the files written after are unknown, and nothing is removed without --force.
-        let start = std::fs::read(out.join(MANIFEST)).unwrap();
-        write_atomic(&out.join("sim2.csv"), b"2").unwrap();
+        // Killed (no destructor runs): the folder keeps the manifest of the start and the
+        // journal, which names the files written since; a rerun replaces those, and refuses a
+        // file dropped in after the kill.
+        write_atomic(&out.join("sub/sim2.csv"), b"2").unwrap();
+        let (start, journal) = (std::fs::read(out.join(MANIFEST)).unwrap(), std::fs::read(out.join(JOURNAL)).unwrap());
         drop(again);
-        std::fs::write(out.join(MANIFEST), start).unwrap();
-        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err();
-        assert_eq!(actions(&e), [Action::Force]);
-        let e = e.to_string();
-        assert!(e.contains("interrupted run") && e.contains("sim2.csv"), "{e}");
-        assert!(out.join("sim2.csv").exists());
+        std::fs::write(out.join(MANIFEST), &start).unwrap();
+        std::fs::write(out.join(JOURNAL), &journal).unwrap();
+        assert_eq!(String::from_utf8_lossy(&journal), "sub/sim2.csv\n");
+        std::fs::write(out.join("notes.txt"), "mine").unwrap();
+        let e = Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap_err().to_string();
+        assert!(e.contains("did not write") && e.contains("notes.txt"), "{e}");
+        assert!(out.join("sub/sim2.csv").exists());
+        std::fs::remove_file(out.join("notes.txt")).unwrap();
+        Job::open(&out, &spec("run", &a, false), Reuse::Replace).unwrap().finish().unwrap();
+        assert!(!out.join("sub").exists());
     }
 
     #[test]

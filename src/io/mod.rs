@@ -62,6 +62,7 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     refuse_special(path)?;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
+    job::journal(path)?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
     let _ = std::fs::remove_file(&tmp);

@@ -146,7 +146,7 @@ pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Res
         }
     }
     let found = check_shards(&study, shards)?;
-    // The shards' files are inputs too: hashed in the manifest, and never in a folder a force empties.
+    // The shards' files are inputs too: hashed in the manifest, and never inside the merged folder.
     let mut inputs = study.inputs();
     inputs.extend(shards.iter().flat_map(|d| [d.join("samples.csv"), d.join(SHARD_FILE)]));
     let job = folder.open("study", &study.path, inputs)?;
