@@ -218,24 +218,7 @@ impl Job {
                 &[],
             ));
         }
-        for out in manifest.outputs.iter().filter(|o| !redrawn.iter().any(|r| o.path.starts_with(r))) {
-            let path = dir.join(&out.path);
-            let now = FileHash::of(&path, &canonical).map_err(|_| {
-                folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", manifest.command.join(" ")), &[])
-            })?;
-            if now.sha256 != out.sha256 {
-                return Err(folder(
-                    &path,
-                    format!(
-                        "changed since `talus {}` wrote it ({} bytes then, {} now; SHA-256 in {MANIFEST}): rerun the job",
-                        manifest.command.join(" "),
-                        out.bytes,
-                        now.bytes
-                    ),
-                    &[],
-                ));
-            }
-        }
+        manifest.verify(dir, redrawn)?;
         let kept: Vec<String> = manifest.outputs.iter().map(|o| o.path.clone()).collect();
         let job = Job { dir: dir.to_path_buf(), canonical, manifest, layout, closed: false, _lock: lock };
         job.start_journal(&kept)
@@ -384,6 +367,31 @@ fn lock(dir: &Path) -> Result<(File, PathBuf)> {
 }
 
 impl Manifest {
+    /// Checks that every output the manifest recorded in `dir` is there with the size and
+    /// SHA-256 it had, except those under the `skipped` prefixes; the error names the file.
+    pub fn verify(&self, dir: &Path, skipped: &[&str]) -> Result<()> {
+        let base = canonical(dir)?;
+        for out in self.outputs.iter().filter(|o| !skipped.iter().any(|r| o.path.starts_with(r))) {
+            let path = dir.join(&out.path);
+            let now = FileHash::of(&path, &base).map_err(|_| {
+                folder(&path, format!("is missing: `talus {}` wrote it ({MANIFEST})", self.command.join(" ")), &[])
+            })?;
+            if now.sha256 != out.sha256 {
+                return Err(folder(
+                    &path,
+                    format!(
+                        "changed since `talus {}` wrote it ({} bytes then, {} now; SHA-256 in {MANIFEST}): rerun the job",
+                        self.command.join(" "),
+                        out.bytes,
+                        now.bytes
+                    ),
+                    &[],
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The manifest of a job's folder; Err if the folder has none or it does not parse.
     pub fn read(dir: &Path) -> Result<Manifest> {
         read_manifest(dir)?.ok_or_else(|| Error::File {

@@ -157,7 +157,8 @@ pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Res
     Ok((study, summary))
 }
 
-/// The manifest of a shard's folder, which must be a finished study's.
+/// The manifest of a shard's folder, which must be a finished study's whose files are all as it
+/// recorded them (size and SHA-256).
 fn finished_shard(dir: &Path) -> Result<Manifest> {
     let m = Manifest::read(dir)?;
     if m.job != "study" || !m.finished {
@@ -171,6 +172,8 @@ fn finished_shard(dir: &Path) -> Result<Manifest> {
             actions: &[crate::error::Action::Resume],
         });
     }
+    // Shards travel between machines and file systems: every file must be as the shard wrote it.
+    m.verify(dir, &[])?;
     Ok(m)
 }
 

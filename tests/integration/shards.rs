@@ -69,6 +69,25 @@ fn four_merged_shards_are_the_unsharded_run_byte_for_byte() {
     // Each shard holds its slice only.
     let s1 = std::fs::read_to_string(d.join("s1/samples.csv")).unwrap();
     assert_eq!(s1.lines().count(), 1 + 80);
+
+    // One output of one finished shard ×1.5, as a copy between machines might garble it: the
+    // merge refuses it, naming the file and the shard, and writes nothing.
+    let path = d.join("s3/samples.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let last = lines.last_mut().unwrap();
+    let (head, value) = last.rsplit_once(',').unwrap();
+    *last = format!("{head},{}", value.parse::<f64>().unwrap() * 1.5);
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_talus"))
+        .current_dir(d)
+        .args(["study", "merge", "s1", "s2", "s3", "s4", "--out", "tampered"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a tampered shard was merged");
+    assert!(err.contains("s3/samples.csv") && err.contains("changed since") && err.contains("--shard 3/4"), "{err}");
+    assert!(!d.join("tampered/samples.csv").exists());
 }
 
 #[test]
