@@ -457,7 +457,10 @@ fn run() -> anyhow::Result<()> {
         Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
             let start = Instant::now();
             let (study, summary) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
-            print!("{}", text::study_report(&summary, study.design.method, start.elapsed().as_secs_f64()));
+            print!(
+                "{}",
+                text::study_report(&summary, study.design.method, summary.samples, start.elapsed().as_secs_f64())
+            );
             println!("merged {} shards into {}", shards.len(), out.display());
             Ok(())
         }

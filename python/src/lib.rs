@@ -791,10 +791,10 @@ fn study(
         jobs::study::study(&study, &path, &folder, &options)
     })?;
     Ok(match outcome {
-        jobs::study::StudyOutcome::Whole(summary) => {
+        jobs::study::StudyOutcome::Whole { summary, .. } => {
             ("whole".into(), serde_json::to_string(&summary).expect("a summary serialises"))
         }
-        jobs::study::StudyOutcome::Shard(s) => {
+        jobs::study::StudyOutcome::Shard { summary: s, .. } => {
             ("shard".into(), serde_json::to_string(&s).expect("a summary serialises"))
         }
     })

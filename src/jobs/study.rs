@@ -35,9 +35,19 @@ pub struct StudyOptions {
 #[derive(Debug)]
 pub enum StudyOutcome {
     /// A whole study, analysed.
-    Whole(Box<StudySummary>),
+    Whole {
+        /// summary.json's contents.
+        summary: Box<StudySummary>,
+        /// Samples this call computed (the rest were resumed from the folder).
+        computed_now: usize,
+    },
     /// One shard: its samples only, to be merged.
-    Shard(ShardSummary),
+    Shard {
+        /// shard.json's contents.
+        summary: ShardSummary,
+        /// Samples this call computed.
+        computed_now: usize,
+    },
 }
 
 impl StudyOutcome {
@@ -45,12 +55,12 @@ impl StudyOutcome {
     /// how to join the shards (`seconds`: the caller's whole time).
     pub fn report(&self, study: &Study, out: &Path, seconds: f64) -> String {
         match self {
-            StudyOutcome::Whole(summary) => format!(
+            StudyOutcome::Whole { summary, computed_now } => format!(
                 "{}wrote {}\n",
-                crate::report::text::study_report(summary, study.design.method, seconds),
+                crate::report::text::study_report(summary, study.design.method, *computed_now, seconds),
                 out.display()
             ),
-            StudyOutcome::Shard(s) => {
+            StudyOutcome::Shard { summary: s, computed_now } => {
                 let (k, n) = (s.shard.index, s.shard.count);
                 format!(
                     "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {seconds:.2} s\n\
@@ -61,7 +71,7 @@ impl StudyOutcome {
                     s.total,
                     s.failed,
                     s.partial,
-                    s.computed_now,
+                    computed_now,
                     out.display()
                 )
             }
@@ -100,15 +110,18 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
     run.validate()?;
     let job = folder.open("study", main, study.inputs())?;
     let outcome = match options.shard {
-        Some(shard) => StudyOutcome::Shard(run_shard(study, &run, shard)?),
+        Some(shard) => {
+            let (summary, computed_now) = run_shard(study, &run, shard)?;
+            StudyOutcome::Shard { summary, computed_now }
+        }
         None => {
-            let summary = run_study(study, &run)?;
+            let (summary, computed_now) = run_study(study, &run)?;
             write_study(&folder.out, &summary)?;
             draw_study(&folder.out, &summary)?;
             if options.export_salib {
                 write_salib(&folder.out, study, &samples(study, &folder.out)?)?;
             }
-            StudyOutcome::Whole(Box::new(summary))
+            StudyOutcome::Whole { summary: Box::new(summary), computed_now }
         }
     };
     job.finish()?;

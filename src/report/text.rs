@@ -158,7 +158,7 @@ fn opt_raw(v: Option<f64>) -> String {
 
 /// What a study run found, for the terminal: counts, the first failures, and per output its
 /// most influential parameters (or its distribution, for Monte Carlo).
-pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> String {
+pub fn study_report(summary: &StudySummary, method: Method, computed_now: usize, seconds: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(out,
         "study {} ({}): {} samples over {} parameters ({} factors), {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
@@ -169,9 +169,9 @@ pub fn study_report(summary: &StudySummary, method: Method, seconds: f64) -> Str
         summary.factors.len(),
         summary.failed,
         summary.partial,
-        summary.computed_now,
+        computed_now,
         seconds,
-        summary.computed_now as f64 / seconds
+        computed_now as f64 / seconds
     );
     for (i, m) in &summary.failures {
         let _ = writeln!(out, "  sample {i} failed or partial: {m}");

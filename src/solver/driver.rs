@@ -474,7 +474,9 @@ where
                 .into_par_iter()
                 .map(|u0| {
                     let run = run_within_bounds(&bounded, u0, settings)?;
-                    let rss = bounded.problem.apply(&run.x).map(|f| f.norm_squared()).unwrap_or(f64::INFINITY);
+                    // On a clone of its own: a problem that caches its last evaluation (identify's
+                    // pipeline runs) then counts the same work whatever the order the starts end in.
+                    let rss = bounded.problem.clone().apply(&run.x).map(|f| f.norm_squared()).unwrap_or(f64::INFINITY);
                     Ok((run, if rss.is_finite() { rss } else { f64::INFINITY }))
                 })
                 .collect();

@@ -478,7 +478,7 @@ impl RunOptions {
 }
 
 /// The layout of a study's summary.json.
-pub const SUMMARY_LAYOUT: Layout = Layout { name: "study-summary", version: 1 };
+pub const SUMMARY_LAYOUT: Layout = Layout { name: "study-summary", version: 2 };
 
 /// What a study run wrote.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -515,8 +515,6 @@ pub struct StudySummary {
     pub partial: usize,
     /// The first failed or partial samples, with their reasons.
     pub failures: Vec<(usize, String)>,
-    /// Samples this run computed (the rest were resumed from disk).
-    pub computed_now: usize,
     /// What a reader must know before trusting the indices (S1 above ST beyond their intervals).
     #[serde(default)]
     pub warnings: Vec<String>,
@@ -646,7 +644,7 @@ impl Shard {
 pub const MAX_SHARDS: usize = 100_000;
 
 /// The layout of shard.json.
-pub const SHARD_LAYOUT: Layout = Layout { name: "shard", version: 1 };
+pub const SHARD_LAYOUT: Layout = Layout { name: "shard", version: 2 };
 
 /// What a shard's folder says of itself (shard.json).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -662,8 +660,6 @@ pub struct ShardSummary {
     pub end: usize,
     /// Samples in the whole design.
     pub total: usize,
-    /// Samples this run computed (the rest were resumed from disk).
-    pub computed_now: usize,
     /// Samples with no output.
     pub failed: usize,
     /// Samples with some outputs missing.
@@ -699,13 +695,7 @@ impl Study {
 }
 
 /// Writes a shard's shard.json: its slice of a design of `total` samples, and what its rows say.
-fn write_shard(
-    out: &Path,
-    shard: Shard,
-    total: usize,
-    computed_now: usize,
-    rows: &[SampleRow],
-) -> Result<ShardSummary> {
+fn write_shard(out: &Path, shard: Shard, total: usize, rows: &[SampleRow]) -> Result<ShardSummary> {
     let range = shard.range(total);
     let count = |status: SampleStatus| rows.iter().filter(|r| r.status == status).count();
     let summary = ShardSummary {
@@ -714,7 +704,6 @@ fn write_shard(
         first: range.start,
         end: range.end,
         total,
-        computed_now,
         failed: count(SampleStatus::Failed),
         partial: count(SampleStatus::Partial),
     };
@@ -820,7 +809,7 @@ fn start_or_resume(
     write_atomic(&config_path, config.as_bytes())?;
     if let Some(shard) = shard {
         // Written first, so that an interrupted shard can resume; run_shard rewrites it.
-        write_shard(out, shard, study.design.len(), 0, &[])?;
+        write_shard(out, shard, study.design.len(), &[])?;
     }
     write_atomic(&samples_path, &csv_line(&header))?;
     Ok(0)
@@ -847,17 +836,20 @@ fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> Vec<u8> {
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
 /// the analysis goes to `out/summary.json` (`formats::study` writes its tables, `report::draw_study` its figures).
-pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudySummary> {
+/// Returns the summary and how many samples this call computed (the rest were resumed): the
+/// files are the same however often the study was interrupted.
+pub fn run_study(study: &Study, opts: &RunOptions) -> Result<(StudySummary, usize)> {
     let (rows, computed_now) = evaluate_range(study, opts, 0..study.design.len(), None)?;
-    summarise(study, &rows, computed_now, &opts.out, opts.threads)
+    Ok((summarise(study, &rows, &opts.out, opts.threads)?, computed_now))
 }
 
 /// Runs (or resumes) one shard of a study into `out`: its samples.csv holds only its slice of
 /// the samples, shard.json says which; [`merge_shards`] makes the whole study of all shards.
-pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<ShardSummary> {
+/// Returns shard.json's summary and how many samples this call computed.
+pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<(ShardSummary, usize)> {
     let range = shard.range(study.design.len());
     let (rows, computed_now) = evaluate_range(study, opts, range, Some(shard))?;
-    write_shard(&opts.out, shard, study.design.len(), computed_now, &rows)
+    Ok((write_shard(&opts.out, shard, study.design.len(), &rows)?, computed_now))
 }
 
 /// Checks the folders of every shard of a study before a merge: each of this study as it is
@@ -948,7 +940,7 @@ pub fn merge_shards(
     }
     write_atomic(&out.join("study.json"), config.as_bytes())?;
     write_atomic(&out.join("samples.csv"), &samples)?;
-    summarise(study, &rows, total, out, threads)
+    summarise(study, &rows, out, threads)
 }
 
 /// The rows of a finished study's samples.csv in `out` (for the SALib export).
@@ -978,13 +970,7 @@ fn local_analysis(study: &Study, rows: &[SampleRow]) -> Result<Analysis> {
     Ok(analysis::local(&jacobian, &row.outputs, &outputs, &params, &values, &study.design.scales))
 }
 
-fn summarise(
-    study: &Study,
-    rows: &[SampleRow],
-    computed_now: usize,
-    out: &Path,
-    threads: Option<usize>,
-) -> Result<StudySummary> {
+fn summarise(study: &Study, rows: &[SampleRow], out: &Path, threads: Option<usize>) -> Result<StudySummary> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -1011,7 +997,6 @@ fn summarise(
         failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
         partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
         failures,
-        computed_now,
         warnings: analysis.warnings(),
         analysis,
     };

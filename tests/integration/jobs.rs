@@ -168,7 +168,7 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     let options = jobs::study::StudyOptions { progress: Some(count.clone()), ..Default::default() };
     let whole = dir.path().join("whole");
     let outcome = jobs::study::study(&study, &path, &Folder::new(&whole), &options).unwrap();
-    let jobs::study::StudyOutcome::Whole(summary) = outcome else { panic!("a whole study") };
+    let jobs::study::StudyOutcome::Whole { summary, .. } = outcome else { panic!("a whole study") };
     assert_eq!(summary.samples, 24);
     assert_eq!((count.total.load(Ordering::Relaxed), count.done.load(Ordering::Relaxed)), (24, 24));
     assert_eq!(count.finished.load(Ordering::Relaxed), 1);
@@ -178,7 +178,7 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
         let out = dir.path().join(format!("shard{k}"));
         let options = jobs::study::StudyOptions { shard: Some(Shard::new(k, 3).unwrap()), ..Default::default() };
         let outcome = jobs::study::study(&study, &path, &Folder::new(&out), &options).unwrap();
-        let jobs::study::StudyOutcome::Shard(s) = outcome else { panic!("a shard") };
+        let jobs::study::StudyOutcome::Shard { summary: s, .. } = outcome else { panic!("a shard") };
         assert_eq!((s.shard.index, s.total), (k, 24));
         shards.push(out);
     }
@@ -202,11 +202,12 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     let e = jobs::study::study(&big, &path, &Folder::new(&stopped), &Default::default()).unwrap_err();
     assert_eq!(actions(&e), [Action::Resume, Action::Force]);
     let resumed = Folder::new(&stopped).with_reuse(Reuse::Resume);
-    let jobs::study::StudyOutcome::Whole(s) = jobs::study::study(&big, &path, &resumed, &Default::default()).unwrap()
+    let jobs::study::StudyOutcome::Whole { summary: s, computed_now } =
+        jobs::study::study(&big, &path, &resumed, &Default::default()).unwrap()
     else {
         panic!("a whole study")
     };
-    assert_eq!((s.samples, s.computed_now), (1100, 1100 - 512));
+    assert_eq!((s.samples, computed_now), (1100, 1100 - 512));
     let e = jobs::study::study(
         &study,
         &path,

@@ -23,15 +23,20 @@ fn study_file(dir: &Path, name: &str, body: &str) -> PathBuf {
 }
 
 fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies::StudySummary {
+    run_counted(path, out, threads, resume).0
+}
+
+/// [`run`], with how many samples the call computed.
+fn run_counted(path: &Path, out: &Path, threads: usize, resume: bool) -> (talus::studies::StudySummary, usize) {
     let study = Study::from_file(path, &Overrides::default()).unwrap();
-    let summary = run_study(
+    let (summary, computed) = run_study(
         &study,
         &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: None, cancel: None },
     )
     .unwrap();
     talus::formats::study::write_study(out, &summary).unwrap();
     talus::report::draw_study(out, &summary).unwrap();
-    summary
+    (summary, computed)
 }
 
 #[test]
@@ -109,23 +114,12 @@ fn identical_files_for_one_and_two_threads_and_after_a_resume() {
     let lines: Vec<&str> = full.split_inclusive('\n').collect();
     let cut: String = lines[..251].concat() + &lines[251][..lines[251].len() / 2];
     std::fs::write(two.join("samples.csv"), cut).unwrap();
-    let resumed = run(&path, &two, 2, true);
-    assert_eq!(resumed.computed_now, 350);
+    let (_, computed) = run_counted(&path, &two, 2, true);
+    assert_eq!(computed, 350);
     for f in ["samples.csv", "summary.json", "monte_carlo.csv"] {
         let (a, b) = (std::fs::read(one.join(f)).unwrap(), std::fs::read(two.join(f)).unwrap());
-        if f == "summary.json" {
-            // Identical but for how many samples this run computed.
-            let strip = |v: &[u8]| {
-                String::from_utf8_lossy(v)
-                    .lines()
-                    .filter(|l| !l.contains("computed_now"))
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            };
-            assert_eq!(strip(&a), strip(&b));
-        } else {
-            assert_eq!(a, b, "{f} differs after the resume");
-        }
+        // Identical, summary.json included: it does not say how often the study was interrupted.
+        assert_eq!(a, b, "{f} differs after the resume");
     }
     // A resume with another seed is refused rather than mixing designs.
     let other = Study::from_file(&path, &Overrides { seed: Some(6), samples: Samples::AsFiled }).unwrap();
@@ -253,7 +247,7 @@ fn the_bundled_studies_run_with_few_failures() {
             &Overrides { samples: samples.map_or(Samples::AsFiled, Samples::Count), seed: None },
         )
         .unwrap();
-        let s = run_study(
+        let (s, _) = run_study(
             &study,
             &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: None, cancel: None },
         )
