@@ -543,6 +543,11 @@ fn take(
         _ if !others.is_empty() => Err(unrecorded(dir, &others, Some(m))),
         Reuse::Resume => {
             check_inputs(dir, m, spec, inputs)?;
+            // What the run recorded must be as it recorded it (a killed run's rows are vouched
+            // for by the job itself, as it resumes).
+            if m.recorded {
+                m.verify(dir, &[])?;
+            }
             Ok(entries.iter().map(|p| portable(p)).collect())
         }
         Reuse::Replace if !m.finished && spec.resumable => Err(folder(

@@ -5,6 +5,7 @@
 pub mod analysis;
 pub mod batch;
 pub mod design;
+pub mod row_sums;
 pub mod stats;
 
 use std::io::Write;
@@ -725,10 +726,11 @@ fn evaluate_range(
     let samples_path = out.join("samples.csv");
     let header = study.header();
     let done = start_or_resume(study, opts, &range, shard)?;
-    let mut file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&samples_path)
-        .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
+    let append = |path: &Path| {
+        std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path, "cannot open", e))
+    };
+    let sums_path = out.join(row_sums::SUMS_FILE);
+    let (mut file, mut sums) = (append(&samples_path)?, append(&sums_path)?);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -744,10 +746,15 @@ fn evaluate_range(
         let rows: Vec<Vec<u8>> =
             pool.install(|| (start..end).into_par_iter().map(|i| sample_line(study, i, &solver)).collect());
         file.write_all(&rows.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        // Then the lines that vouch for them: a crash between the two leaves rows a resume
+        // computes again.
+        let lines: String = rows.iter().enumerate().map(|(k, r)| row_sums::line(start + k, r)).collect();
+        sums.write_all(lines.as_bytes()).map_err(|e| Error::io(&sums_path, "cannot append", e))?;
         // Written rows survive the process; syncing them to the disk as well, at most once a
         // second, bounds what a power cut can lose without stalling both threads per chunk.
         if end == range.end || synced.elapsed() >= SYNC_EVERY {
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
+            sums.sync_data().map_err(|e| Error::io(&sums_path, "cannot sync", e))?;
             synced = std::time::Instant::now();
         }
         bar.advance(end - start);
@@ -755,6 +762,7 @@ fn evaluate_range(
         if start < range.end && opts.cancel.as_ref().is_some_and(Cancel::raised) {
             bar.finish();
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
+            sums.sync_data().map_err(|e| Error::io(&sums_path, "cannot sync", e))?;
             return Err(Error::Interrupted { path: out.clone(), done: start - range.start, total: range.len() });
         }
     }
@@ -796,23 +804,50 @@ fn start_or_resume(
                 actions: &[Action::Restart],
             });
         }
-        let (rows, length) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
-        let done = rows.len().min(range.len());
-        // Drop a line half written when the run was interrupted.
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .open(&samples_path)
-            .map_err(|e| Error::io(&samples_path, "cannot open", e))?;
-        file.set_len(length as u64).map_err(|e| Error::io(&samples_path, "cannot truncate", e))?;
-        return Ok(done);
+        return keep_vouched_rows(study, out, range);
     }
     write_atomic(&config_path, config.as_bytes())?;
     if let Some(shard) = shard {
         // Written first, so that an interrupted shard can resume; run_shard rewrites it.
         write_shard(out, shard, study.design.len(), &[])?;
     }
+    write_atomic(&out.join(row_sums::SUMS_FILE), b"")?;
     write_atomic(&samples_path, &csv_line(&header))?;
     Ok(0)
+}
+
+/// Resuming: keeps the rows of `out/samples.csv` that samples.sums vouches for, in order, and
+/// cuts both files after them (a row changed, cut short or not vouched for is computed again);
+/// the rows kept.
+fn keep_vouched_rows(study: &Study, out: &Path, range: &std::ops::Range<usize>) -> Result<usize> {
+    let (samples_path, sums_path) = (out.join("samples.csv"), out.join(row_sums::SUMS_FILE));
+    let header = study.header();
+    let bytes = crate::io::read_bytes(&samples_path, "study samples CSV")?;
+    let head = csv_line(&header).len();
+    let sums = match std::fs::read(&sums_path) {
+        Ok(sums) => sums,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(Error::io(&sums_path, "cannot read", e)),
+    };
+    let (rows, length, sums_length) = row_sums::vouched(&bytes, head, &sums, range.start);
+    // The kept rows must still read as this study's (its header included).
+    parse_samples(
+        &samples_path,
+        &bytes[..length.max(head.min(bytes.len()))],
+        &header,
+        study.outputs.len(),
+        range.start,
+    )?;
+    for (path, length) in [(&samples_path, length), (&sums_path, sums_length)] {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(|e| Error::io(path, "cannot open", e))?;
+        file.set_len(length as u64).map_err(|e| Error::io(path, "cannot truncate", e))?;
+    }
+    Ok(rows.min(range.len()))
 }
 
 /// One sample's CSV line: its index, status (ok, partial or failed, with the reason), the
@@ -920,8 +955,10 @@ pub fn merge_shards(
     let (config, header, total) = (study.config(), study.header(), study.design.len());
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let mut samples = csv_line(&header);
+    let mut sums = Vec::new();
     let mut rows = Vec::with_capacity(total);
     for (s, dir) in found {
+        sums.extend(crate::io::read_bytes(&dir.join(row_sums::SUMS_FILE), "study row sums")?);
         let path = dir.join("samples.csv");
         let bytes = crate::io::read_bytes(&path, "study samples CSV")?;
         let (part, length) = parse_samples(&path, &bytes, &header, study.outputs.len(), s.first)?;
@@ -940,6 +977,7 @@ pub fn merge_shards(
     }
     write_atomic(&out.join("study.json"), config.as_bytes())?;
     write_atomic(&out.join("samples.csv"), &samples)?;
+    write_atomic(&out.join(row_sums::SUMS_FILE), &sums)?;
     summarise(study, &rows, out, threads)
 }
 
