@@ -196,6 +196,7 @@ impl Residuals for Problem {
                 f[29] = x[0];
                 f[30] = x[1] - x[0] * x[0] - 1.0;
             }
+            // Problems are made only by problems() below, from the numbers matched above.
             other => unreachable!("MGH problem #{other} is not encoded"),
         }
     }

@@ -83,6 +83,7 @@ fn model<T: Real>(name: &str, b: &[T], x: &[f64]) -> T {
         }
         "Rat43" => b[0] / (((b[1] - b[2] * t).exp() + 1.0).ln() / b[3]).exp(),
         "Bennett5" => b[0] * (-(b[1] + t).ln() / b[2]).exp(),
+        // Dataset::from_file and bundled refuse any name outside DATASETS, all matched above.
         other => unreachable!("unknown NIST model {other}"),
     }
 }

@@ -250,6 +250,18 @@ proptest! {
     }
 
     #[test]
+    fn osim_model(edits in prop::collection::vec(edit(), 1..4), planar in any::<bool>()) {
+        let src = if planar { "results/paper/fitted.osim" } else { "results/paper/fitted_3d.osim" };
+        let bytes = apply(bundled(src), &edits);
+        if let Ok(text) = String::from_utf8(bytes) {
+            let options = talus::geometry::osim::ImportOptions::default();
+            if let Ok(imported) = talus::geometry::osim::import_atlas(&text, Path::new("mutated.osim"), &options) {
+                prop_assert!(finite_atlas(&imported.atlas), "imported a non-finite atlas");
+            }
+        }
+    }
+
+    #[test]
     fn summary_json(edits in prop::collection::vec(edit(), 1..4)) {
         let bytes = apply(bundled("results/paper/summary.json"), &edits);
         let dir = tempfile::tempdir().unwrap();
