@@ -134,6 +134,26 @@ impl Default for CalibrationSettings {
 }
 
 impl CalibrationSettings {
+    /// Each bound of A and B a number (±inf for none), the lower below the upper.
+    fn check_bounds(&self, bad: &dyn Fn(&str, String, &str) -> Error) -> Result<()> {
+        for (name, b) in [("bounds.A", self.bounds.a), ("bounds.B", self.bounds.b)] {
+            let [lo, hi] = b.pair();
+            for (end, v) in [("lower", lo), ("upper", hi)] {
+                if v.is_nan() {
+                    return Err(bad(
+                        &format!("{name}.{end}"),
+                        "NaN".into(),
+                        "must be a number (give ±inf for no bound)",
+                    ));
+                }
+            }
+            if lo >= hi {
+                return Err(bad(name, format!("{{ lower = {lo:?}, upper = {hi:?} }}"), "needs lower < upper"));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks the settings against an atlas; `path` names the file they came from.
     pub fn validate(&self, atlas: &Atlas, path: &Path) -> Result<()> {
         let bad = |field: &str, value: String, reason: &str| Error::Invalid {
@@ -155,12 +175,7 @@ impl CalibrationSettings {
             Error::Config { setting, value, reason } => bad(&format!("solver.{setting}"), value, reason),
             other => other,
         })?;
-        for (name, b) in [("bounds.A", self.bounds.a), ("bounds.B", self.bounds.b)] {
-            let [lo, hi] = b.pair();
-            if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(bad(name, format!("{{ lower = {lo:?}, upper = {hi:?} }}"), "needs lower < upper"));
-            }
-        }
+        self.check_bounds(&bad)?;
         let known = |l: &str| atlas.ligament_index(l).is_some();
         let mut seen = std::collections::HashSet::new();
         for (k, f) in self.fixed.iter().enumerate() {

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::{Experiment, ExperimentResult, SimulationResult};
 use crate::io::stamp::{Layout, Stamp};
 use crate::statics::equilibrium::FailureReason;
-use crate::statics::model::paper_angle_deg;
+use crate::statics::model::{paper_angle_deg, ModelState};
 use crate::statics::sweep::SweepPoint;
 use crate::statics::sweep::{Control, SnapThrough};
 
@@ -131,6 +131,37 @@ fn argmax(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     values.fold((0.0, f64::NAN), |best, (v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
 }
 
+/// The largest value of `f` over the states on one side of neutral (plantarflexion loads, or
+/// dorsiflexion ones), 0 without any.
+fn side_peak(states: &[(f64, ModelState)], plantar: bool, f: impl Fn(&ModelState) -> f64) -> f64 {
+    states.iter().filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0).map(|(_, s)| f(s)).fold(0.0, f64::max)
+}
+
+/// Each ligament's peaks (force overall and on each side, strain) and mean |strain| over the
+/// accepted states `(moment, state)`.
+fn ligament_summaries(sim: &SimulationResult, states: &[(f64, ModelState)]) -> Vec<LigamentSummary> {
+    sim.model
+        .cables
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let (peak_force_n, peak_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.cables[i].force, *m)));
+            let peak_strain = states.iter().map(|(_, s)| s.cables[i].strain).fold(f64::NEG_INFINITY, f64::max);
+            let mean_abs_strain =
+                states.iter().map(|(_, s)| s.cables[i].strain.abs()).sum::<f64>() / states.len().max(1) as f64;
+            LigamentSummary {
+                name: c.name.clone(),
+                peak_force_n,
+                peak_force_at_nm,
+                peak_force_dorsi_n: side_peak(states, false, |s| s.cables[i].force),
+                peak_force_plantar_n: side_peak(states, true, |s| s.cables[i].force),
+                peak_strain,
+                mean_abs_strain,
+            }
+        })
+        .collect()
+}
+
 /// The summary of one simulation, from its accepted steps only.
 pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
     let sweep = &sim.sweep;
@@ -150,42 +181,9 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
     let result_angle = |p: Option<&SweepPoint>| p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0]));
     let dorsiflexion_deg = first.filter(|p| p.prescribed < 0.0).and(result_angle(first)).map(|t| -t);
     let plantarflexion_deg = last.filter(|p| p.prescribed > 0.0).and(result_angle(last));
-    let ligaments = sim
-        .model
-        .cables
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let (peak_force_n, peak_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.cables[i].force, *m)));
-            let side = |plantar: bool| {
-                states
-                    .iter()
-                    .filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0)
-                    .map(|(_, s)| s.cables[i].force)
-                    .fold(0.0, f64::max)
-            };
-            let peak_strain = states.iter().map(|(_, s)| s.cables[i].strain).fold(f64::NEG_INFINITY, f64::max);
-            let mean_abs_strain =
-                states.iter().map(|(_, s)| s.cables[i].strain.abs()).sum::<f64>() / states.len().max(1) as f64;
-            LigamentSummary {
-                name: c.name.clone(),
-                peak_force_n,
-                peak_force_at_nm,
-                peak_force_dorsi_n: side(false),
-                peak_force_plantar_n: side(true),
-                peak_strain,
-                mean_abs_strain,
-            }
-        })
-        .collect();
+    let ligaments = ligament_summaries(sim, &states);
     let (peak_contact_force_n, peak_contact_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.contact_force(), *m)));
-    let contact_side = |plantar: bool| {
-        states
-            .iter()
-            .filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0)
-            .map(|(_, s)| s.contact_force())
-            .fold(0.0, f64::max)
-    };
+    let contact_side = |plantar: bool| side_peak(&states, plantar, |s| s.contact_force());
     let calibration = &result.calibrations[sim.calibration];
     let points = sim.sweep.points.len().max(1) as f64;
     SimulationSummary {

@@ -799,22 +799,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .collect::<Option<Vec<f64>>>()
         .map(|v| rms(&mut v.into_iter()));
     let objective_end = half_sum_of_squares(outcome.residuals.as_slice());
-    let profiles = match (&laplace, id.file.profiles) {
-        (_, 0) => Vec::new(),
-        (Some(l), count) => {
-            profile::profiles(p, x, objective_end, l, &names, (count, id.file.profile_points, id.file.profile_span))?
-        }
-        (None, _) => {
-            return Err(Error::invalid(
-                &id.path,
-                "identification",
-                "profiles",
-                id.file.profiles.to_string(),
-                "profiles need a posterior, and the targets and priors leave a direction undetermined: give the \
-                 parameters a prior_sigma",
-            ))
-        }
-    };
+    let profiles = profiles_at(id, x, objective_end, laplace.as_ref(), &names)?;
     let seconds = start.elapsed().as_secs_f64();
     let converged = outcome.termination.converged;
     let copied_to = id.copy_path().filter(|_| converged);
@@ -863,6 +848,34 @@ fn outer_settings(file: &IdentifyFile) -> SolverSettings {
         multistart: (file.starts > 1).then_some(MultiStart { starts: file.starts, seed: file.seed }),
         separable: false,
     }
+}
+
+/// The profiles the identification asks for, along the posterior's least determined
+/// directions from the identified shifts `x`; an error if it asks for some without a posterior.
+fn profiles_at(
+    id: &Identification,
+    x: &[f64],
+    objective_end: f64,
+    laplace: Option<&profile::Laplace>,
+    names: &[String],
+) -> Result<Vec<profile::Profile>> {
+    let p = &id.problem;
+    Ok(match (laplace, id.file.profiles) {
+        (_, 0) => Vec::new(),
+        (Some(l), count) => {
+            profile::profiles(p, x, objective_end, l, names, (count, id.file.profile_points, id.file.profile_span))?
+        }
+        (None, _) => {
+            return Err(Error::invalid(
+                &id.path,
+                "identification",
+                "profiles",
+                id.file.profiles.to_string(),
+                "profiles need a posterior, and the targets and priors leave a direction undetermined: give the \
+                 parameters a prior_sigma",
+            ))
+        }
+    })
 }
 
 /// The singular values of the targets' rows of the sensitivities (`targets` of them, priors and

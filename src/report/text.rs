@@ -9,7 +9,7 @@ use crate::experiment::ExperimentResult;
 use crate::identify::IdentifyReport;
 use crate::solver::statistics::Sigma;
 use crate::statics::sweep::Control;
-use crate::studies::analysis::Analysis;
+use crate::studies::analysis::{Analysis, MorrisMeasure, SobolIndex, SobolPair};
 use crate::studies::design::Method;
 use crate::studies::StudySummary;
 
@@ -209,49 +209,56 @@ pub fn study_report(summary: &StudySummary, method: Method, computed_now: usize,
                 );
             }
         }
-        Analysis::Morris { measures } => {
-            let _ = writeln!(out, "  mu* per unit of each factor's range (SALib's), 95 % bootstrap interval:");
-            for o in &summary.outputs {
-                let mut m: Vec<_> = measures.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.mu_star_range.total_cmp(&a.mu_star_range));
-                let top: Vec<String> = m
-                    .iter()
-                    .take(5)
-                    .map(|x| {
-                        format!(
-                            "{} {:.4} [{:.4}, {:.4}]",
-                            x.parameter, x.mu_star_range, x.mu_star_range_ci.low, x.mu_star_range_ci.high
-                        )
-                    })
-                    .collect();
-                let _ = writeln!(out, "  {o}: {}", top.join(", "));
-            }
-        }
-        Analysis::Sobol { indices, pairs } => {
-            let _ = writeln!(out, "  S1 and ST with 95 % bootstrap intervals, by ST:");
-            for o in &summary.outputs {
-                let mut m: Vec<_> = indices.iter().filter(|x| &x.output == o).collect();
-                m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
-                let _ = writeln!(out, "  {o} (N = {}):", m.first().map_or(0, |x| x.n));
-                for x in m.iter().take(5) {
-                    let _ = writeln!(out, "    {:<24} {}", x.parameter, x.text(3));
-                }
-                let mut p: Vec<_> = pairs.iter().filter(|x| &x.output == o).collect();
-                p.sort_by(|a, b| b.second_order.abs().total_cmp(&a.second_order.abs()));
-                for x in p.iter().take(3) {
-                    let _ = writeln!(
-                        out,
-                        "    S2 {} x {}: {:.3} [{:.3}, {:.3}]",
-                        x.first, x.second, x.second_order, x.second_order_ci.low, x.second_order_ci.high
-                    );
-                }
-            }
-        }
+        Analysis::Morris { measures } => morris_lines(&mut out, &summary.outputs, measures),
+        Analysis::Sobol { indices, pairs } => sobol_lines(&mut out, &summary.outputs, indices, pairs),
     }
     for w in &summary.warnings {
         let _ = writeln!(out, "warning: {w}");
     }
     out
+}
+
+/// Per output, the five factors of largest μ* (per unit of each factor's range) with their
+/// intervals.
+fn morris_lines(out: &mut String, outputs: &[String], measures: &[MorrisMeasure]) {
+    let _ = writeln!(out, "  mu* per unit of each factor's range (SALib's), 95 % bootstrap interval:");
+    for o in outputs {
+        let mut m: Vec<_> = measures.iter().filter(|x| x.output == *o).collect();
+        m.sort_by(|a, b| b.mu_star_range.total_cmp(&a.mu_star_range));
+        let top: Vec<String> = m
+            .iter()
+            .take(5)
+            .map(|x| {
+                format!(
+                    "{} {:.4} [{:.4}, {:.4}]",
+                    x.parameter, x.mu_star_range, x.mu_star_range_ci.low, x.mu_star_range_ci.high
+                )
+            })
+            .collect();
+        let _ = writeln!(out, "  {o}: {}", top.join(", "));
+    }
+}
+
+/// Per output, the five factors of largest ST with S1, and the three largest |S2| pairs.
+fn sobol_lines(out: &mut String, outputs: &[String], indices: &[SobolIndex], pairs: &[SobolPair]) {
+    let _ = writeln!(out, "  S1 and ST with 95 % bootstrap intervals, by ST:");
+    for o in outputs {
+        let mut m: Vec<_> = indices.iter().filter(|x| x.output == *o).collect();
+        m.sort_by(|a, b| b.total_order.total_cmp(&a.total_order));
+        let _ = writeln!(out, "  {o} (N = {}):", m.first().map_or(0, |x| x.n));
+        for x in m.iter().take(5) {
+            let _ = writeln!(out, "    {:<24} {}", x.parameter, x.text(3));
+        }
+        let mut p: Vec<_> = pairs.iter().filter(|x| x.output == *o).collect();
+        p.sort_by(|a, b| b.second_order.abs().total_cmp(&a.second_order.abs()));
+        for x in p.iter().take(3) {
+            let _ = writeln!(
+                out,
+                "    S2 {} x {}: {:.3} [{:.3}, {:.3}]",
+                x.first, x.second, x.second_order, x.second_order_ci.low, x.second_order_ci.high
+            );
+        }
+    }
 }
 
 /// An identification's outcome, for the terminal: objective, each target against the atlas and
@@ -270,6 +277,21 @@ pub fn identify_report(report: &IdentifyReport) -> String {
         report.termination.text,
         report.starts
     );
+    target_lines(&mut out, report);
+    parameter_lines(&mut out, report);
+    constraint_and_profile_lines(&mut out, report);
+    let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
+    let _ = writeln!(out, "\nsingular values of the sensitivities: {}", sv.join(" "));
+    for d in &report.identifiability.undetermined {
+        let comps: Vec<String> =
+            d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
+        let _ = writeln!(out, "undetermined: {}", comps.join(" "));
+    }
+    out
+}
+
+/// Each target against the atlas and the identified atlas, and their RMS relative difference.
+fn target_lines(out: &mut String, report: &IdentifyReport) {
     let _ = writeln!(
         out,
         "\n{:<34} {:>12} {:>12} {:>9} {:>12} {:>9}",
@@ -295,6 +317,10 @@ pub fn identify_report(report: &IdentifyReport) -> String {
         report.rms_relative_atlas.map_or("-".into(), |v| format!("{:.2} %", 100.0 * v)),
         100.0 * report.rms_relative_identified
     );
+}
+
+/// The parameters that moved, with their posterior sd where the posterior exists.
+fn parameter_lines(out: &mut String, report: &IdentifyReport) {
     let _ = writeln!(
         out,
         "\n{:<22} {:>10} {:>10} {:>8} {:>12}",
@@ -315,6 +341,10 @@ pub fn identify_report(report: &IdentifyReport) -> String {
     if report.parameters.iter().all(|p| p.posterior_sd.is_none()) {
         let _ = writeln!(out, "posterior sd: none, the targets and priors leave a direction undetermined");
     }
+}
+
+/// Each constraint's range and value, then each profile's points.
+fn constraint_and_profile_lines(out: &mut String, report: &IdentifyReport) {
     for c in &report.constraints {
         let range = format!(
             "[{}, {}]",
@@ -344,14 +374,6 @@ pub fn identify_report(report: &IdentifyReport) -> String {
             );
         }
     }
-    let sv: Vec<String> = report.identifiability.singular_values.iter().map(|v| format!("{v:.3e}")).collect();
-    let _ = writeln!(out, "\nsingular values of the sensitivities: {}", sv.join(" "));
-    for d in &report.identifiability.undetermined {
-        let comps: Vec<String> =
-            d.iter().map(|(n, c)| if c.is_nan() { n.clone() } else { format!("{c:+.2}·{n}") }).collect();
-        let _ = writeln!(out, "undetermined: {}", comps.join(" "));
-    }
-    out
 }
 
 /// The report of `talus fit-law` (and of the Python package's `fit_law(...).report()`):

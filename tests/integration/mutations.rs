@@ -315,12 +315,107 @@ fn atlas_values(text: &str) -> Vec<(usize, usize, String)> {
             let value = &line[eq + 1..];
             if !key.is_empty() && !key.starts_with('#') && !value.trim_start().starts_with('"') {
                 let at = offset + eq + 1;
-                found.extend(numbers(value.as_bytes()).into_iter().map(|(s, e)| (at + s, at + e, key.to_string())));
+                for (s, e) in numbers(value.as_bytes()) {
+                    // In an inline table (`{ lower = 0.0 }`) the key is the nearest one before.
+                    let inner = value[..s].rfind('=').map(|k| value[..k].trim_end());
+                    let inner =
+                        inner.map(|t| &t[t.rfind(|c: char| !(c.is_alphanumeric() || c == '_')).map_or(0, |i| i + 1)..]);
+                    found.push((at + s, at + e, inner.filter(|k| !k.is_empty()).unwrap_or(key).to_string()));
+                }
             }
         }
         offset += line.len();
     }
     found
+}
+
+/// Every leaf of a JSON value with its path, in order.
+fn leaves(v: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
+    fn walk(v: &serde_json::Value, at: String, out: &mut Vec<(String, serde_json::Value)>) {
+        match v {
+            serde_json::Value::Object(m) => m.iter().for_each(|(k, x)| walk(x, format!("{at}.{k}"), out)),
+            serde_json::Value::Array(a) => a.iter().enumerate().for_each(|(i, x)| walk(x, format!("{at}[{i}]"), out)),
+            leaf => out.push((at, leaf.clone())),
+        }
+    }
+    let mut out = Vec::new();
+    walk(v, String::new(), &mut out);
+    out
+}
+
+/// Both sides of every fractional value of the file `path`, one at a time: moved by one part in
+/// a billion it is accepted and read as written (the rest unchanged, as `read` shows it); made
+/// `nan` it is refused, and the error names the value's key. The expectation comes from the file
+/// alone: the key is read off the edited line, the value parsed from its own text. Keys for
+/// which `good_side` is false have only their bad side checked. Returns how many were checked.
+fn both_sides_of_every_value<T>(
+    path: &str,
+    name: &str,
+    parse: impl Fn(&Path) -> talus::error::Result<T>,
+    read: impl Fn(&T) -> serde_json::Value,
+    good_side: impl Fn(&str) -> bool,
+) -> usize {
+    let text = String::from_utf8(bundled(path)).unwrap();
+    let before = read(&with_file(name, text.as_bytes(), &parse).unwrap());
+    let mut checked = 0;
+    for (s, e, key) in atlas_values(&text) {
+        let token = &text[s..e];
+        if !token.contains('.') {
+            continue; // a count, not a measurement
+        }
+        if good_side(&key) {
+            let v: f64 = token.parse().unwrap();
+            let moved = v * (1.0 + 1e-9) + if v == 0.0 { 1e-12 } else { 0.0 };
+            let good = format!("{}{moved:?}{}", &text[..s], &text[e..]);
+            let after = read(
+                &with_file(name, good.as_bytes(), &parse)
+                    .unwrap_or_else(|err| panic!("{path}: {key} = {moved:?} (was {token}) refused: {err}")),
+            );
+            // Exactly one number of what was read changed, from the value to the edit.
+            let (was, now) = (leaves(&before), leaves(&after));
+            assert_eq!(was.len(), now.len(), "{path}: {key}: the edit changed the shape of what was read");
+            let changed: Vec<_> = was.iter().zip(&now).filter(|(a, b)| a != b).collect();
+            assert_eq!(changed.len(), 1, "{path}: {key}: {} values changed for one edit: {changed:?}", changed.len());
+            let ((at, a), (_, b)) = changed[0];
+            assert_eq!((a.as_f64(), b.as_f64()), (Some(v), Some(moved)), "{path}: {key}: {at} read wrong");
+        }
+        let bad = format!("{}nan{}", &text[..s], &text[e..]);
+        let err = with_file(name, bad.as_bytes(), &parse)
+            .map(|_| ())
+            .expect_err(&format!("{path}: {key} = nan (was {token}) accepted"));
+        // Named by its key, or by a field path that ends in it (`bounds.A` for `A` in [bounds]).
+        let err = err.to_string();
+        let named =
+            err.contains(&format!("`{key}")) || err.contains(&format!(".{key}`")) || err.contains(&format!(".{key}["));
+        assert!(named, "{path}: {key} = nan: the error does not name it: {err}");
+        checked += 1;
+    }
+    checked
+}
+
+/// The experiments' and studies' values, both sides (see [`both_sides_of_every_value`]).
+#[test]
+fn every_experiment_and_study_value_is_read_as_written_and_a_nan_there_is_refused_by_its_key() {
+    let mut checked = 0;
+    for path in ["experiments/paper.toml", "experiments/angle_sim2.toml"] {
+        checked += both_sides_of_every_value(
+            path,
+            "experiment.toml",
+            |p| Experiment::from_file(p),
+            |e| serde_json::to_value(&e.file).unwrap(),
+            |_| true,
+        );
+    }
+    for path in ["experiments/monte_carlo.toml", "experiments/sobol.toml", "experiments/sensitivity_oat.toml"] {
+        checked += both_sides_of_every_value(
+            path,
+            "study.toml",
+            |p| Study::from_file(p, &Overrides::default()),
+            |s| serde_json::to_value(&s.file).unwrap(),
+            |_| true,
+        );
+    }
+    assert!(checked >= 10, "{checked} values checked");
 }
 
 /// Both sides of every value of the literature atlas, one at a time: moved by one part in a
