@@ -456,10 +456,15 @@ fn run() -> anyhow::Result<()> {
         Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
         Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
             let start = Instant::now();
-            let (study, summary) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
+            let (study, merged) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
             print!(
                 "{}",
-                text::study_report(&summary, study.design.method, summary.samples, start.elapsed().as_secs_f64())
+                text::study_report(
+                    &merged.summary,
+                    study.design.method,
+                    merged.summary.samples,
+                    start.elapsed().as_secs_f64()
+                )
             );
             println!("merged {} shards into {}", shards.len(), out.display());
             Ok(())

@@ -756,8 +756,8 @@ fn run_watched<T: Send + 'static>(
 #[pyfunction]
 #[pyo3(signature = (path, out, samples, seed, threads, resume, force, shard, samples_from, export_salib, progress))]
 #[allow(clippy::too_many_arguments)]
-fn study(
-    py: Python<'_>,
+fn study<'py>(
+    py: Python<'py>,
     path: PathBuf,
     out: PathBuf,
     samples: Option<usize>,
@@ -768,8 +768,8 @@ fn study(
     shard: Option<(usize, usize)>,
     samples_from: Option<PathBuf>,
     export_salib: bool,
-    progress: Option<Bound<'_, PyAny>>,
-) -> PyResult<(String, String)> {
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<StudyReturn<'py>> {
     let shard = shard
         .map(|(index, count)| {
             Shard::new(index, count).map_err(|reason| invalid("study", "shard", format!("({index}, {count})"), &reason))
@@ -787,34 +787,84 @@ fn study(
         progress: Some(counter.clone()),
         cancel: Some(cancel.clone()),
     };
+    let (header, design) = (study.header(), study.design.clone());
     let outcome = run_watched(py, &cancel, &counter, progress.as_ref(), move || {
         jobs::study::study(&study, &path, &folder, &options)
     })?;
     Ok(match outcome {
-        jobs::study::StudyOutcome::Whole { summary, .. } => {
-            ("whole".into(), serde_json::to_string(&summary).expect("a summary serialises"))
-        }
-        jobs::study::StudyOutcome::Shard { summary: s, .. } => {
-            ("shard".into(), serde_json::to_string(&s).expect("a summary serialises"))
-        }
+        jobs::study::StudyOutcome::Whole(run) => (
+            "whole".into(),
+            serde_json::to_string(&run.summary).expect("a summary serialises"),
+            sample_columns(py, header, &design, &run.rows),
+            method_tables(&run.summary.analysis),
+        ),
+        jobs::study::StudyOutcome::Shard(run) => (
+            "shard".into(),
+            serde_json::to_string(&run.summary).expect("a summary serialises"),
+            sample_columns(py, header, &design, &run.rows),
+            Vec::new(),
+        ),
     })
+}
+
+/// What `study` returns: whole or shard, the summary's JSON, the rows by column, and the
+/// method's tables (none for a shard).
+type StudyReturn<'py> = (String, String, SampleColumns<'py>, Vec<MethodTable>);
+
+/// One of a study method's tables: file name, header, rows of text cells.
+type MethodTable = (String, Vec<String>, Vec<Vec<String>>);
+
+/// A study's rows as samples.csv holds them, by column: the column names, then index, status,
+/// message, and the perturbations and outputs as one row-major array (a row per sample).
+type SampleColumns<'py> = (Vec<String>, Vec<usize>, Vec<String>, Vec<String>, Bound<'py, PyArray1<f64>>);
+
+fn sample_columns<'py>(
+    py: Python<'py>,
+    header: Vec<String>,
+    design: &talus::studies::design::Design,
+    rows: &[talus::studies::analysis::SampleRow],
+) -> SampleColumns<'py> {
+    let mut values = Vec::with_capacity(rows.len() * header.len().saturating_sub(3));
+    for r in rows {
+        values.extend(design.point(r.index));
+        values.extend(&r.outputs);
+    }
+    (
+        header,
+        rows.iter().map(|r| r.index).collect(),
+        rows.iter().map(|r| r.status.name().to_string()).collect(),
+        rows.iter().map(|r| r.message.clone()).collect(),
+        PyArray1::from_vec(py, values),
+    )
+}
+
+/// The method's tables (oat.csv, monte_carlo.csv…) as the study writes them: name, header, rows.
+fn method_tables(analysis: &talus::studies::analysis::Analysis) -> Vec<MethodTable> {
+    talus::formats::study::tables(analysis)
+        .into_iter()
+        .map(|(name, header, rows)| (name.to_string(), header.into_iter().map(String::from).collect(), rows))
+        .collect()
 }
 
 /// Merges the folders of every shard of one study into `out`, as `talus study merge` does;
 /// returns the whole study's summary JSON.
 #[pyfunction]
 #[pyo3(signature = (shards, out, threads, force))]
-fn merge_shards(
-    py: Python<'_>,
+fn merge_shards<'py>(
+    py: Python<'py>,
     shards: Vec<PathBuf>,
     out: PathBuf,
     threads: Option<usize>,
     force: bool,
-) -> PyResult<String> {
+) -> PyResult<(String, SampleColumns<'py>, Vec<MethodTable>)> {
     let main = shards.first().cloned().unwrap_or_default();
     let folder = folder("merge_shards", &out, &main, false, force)?;
-    let (_, summary) = py.detach(|| jobs::study::merge(&shards, &folder, threads)).map_err(py_err)?;
-    Ok(serde_json::to_string(&summary).expect("a summary serialises"))
+    let (study, merged) = py.detach(|| jobs::study::merge(&shards, &folder, threads)).map_err(py_err)?;
+    Ok((
+        serde_json::to_string(&merged.summary).expect("a summary serialises"),
+        sample_columns(py, study.header(), &study.design, &merged.rows),
+        method_tables(&merged.summary.analysis),
+    ))
 }
 
 /// Identifies attachment geometry as `talus identify` does, into `out`; returns identify.json's

@@ -507,17 +507,23 @@ def _progress_bar(progress: Any) -> Any:
     return update
 
 
-def _read_samples(folder: Path) -> pd.DataFrame:
-    return pd.read_csv(folder / "samples.csv", keep_default_na=False, na_values=["NaN"])
+def _samples_frame(columns: Any) -> pd.DataFrame:
+    """samples.csv's table from the rows the library computed, in memory: index, status,
+    message, then each perturbation ``d:PARAMETER`` and output (NaN where unavailable)."""
+    names, index, status, message, values = columns
+    numbers = np.asarray(values, dtype=float).reshape(len(index), len(names) - 3)
+    frame = {names[0]: np.asarray(index, dtype=np.int64), names[1]: status, names[2]: message}
+    frame.update({name: numbers[:, j] for j, name in enumerate(names[3:])})
+    return pd.DataFrame(frame)
 
 
-def _study_result(summary: dict[str, Any], folder: Path | None, read_from: Path) -> StudyResult:
+def _study_result(summary: dict[str, Any], folder: Path | None, columns: Any, tables: Any) -> StudyResult:
+    by_name = {name: _csv_frame(header, rows) for name, header, rows in tables}
     table = _METHOD_TABLES[summary["analysis"]["method"]]
-    s2 = read_from / "sobol_s2.csv"
     return StudyResult(
-        samples=_read_samples(read_from),
-        indices=pd.read_csv(read_from / f"{table}.csv"),
-        second_order=pd.read_csv(s2) if s2.exists() else None,
+        samples=_samples_frame(columns),
+        indices=by_name[f"{table}.csv"],
+        second_order=by_name.get("sobol_s2.csv"),
         summary=summary,
         out=folder,
     )
@@ -576,7 +582,7 @@ def study(
                            samples_from=samples_from, progress=progress)
             assert isinstance(result, StudyResult)
             return StudyResult(result.samples, result.indices, result.second_order, result.summary, None)
-    kind, raw = _talus.study(
+    kind, raw, columns, tables = _talus.study(
         os.fspath(path), os.fspath(out), samples, seed, threads, resume, force, shard,
         None if samples_from is None else os.fspath(samples_from), export_salib, _progress_bar(progress),
     )
@@ -584,7 +590,7 @@ def study(
     folder = Path(out)
     if kind == "shard":
         return ShardResult(
-            samples=_read_samples(folder),
+            samples=_samples_frame(columns),
             shard=(summary["shard"]["index"], summary["shard"]["count"]),
             first=summary["first"],
             end=summary["end"],
@@ -594,7 +600,7 @@ def study(
             summary=summary,
             out=folder,
         )
-    return _study_result(summary, folder, folder)
+    return _study_result(summary, folder, columns, tables)
 
 
 def merge_shards(
@@ -610,8 +616,8 @@ def merge_shards(
     are now."""
     if isinstance(shards, (str, os.PathLike)):
         raise _invalid("merge_shards", "shards", os.fspath(shards), "must be a list of the shards' folders")
-    raw = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force)
-    return _study_result(json.loads(raw), Path(out), Path(out))
+    raw, columns, tables = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force)
+    return _study_result(json.loads(raw), Path(out), columns, tables)
 
 
 @dataclass(frozen=True)

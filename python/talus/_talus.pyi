@@ -31,6 +31,9 @@ __all__ = [
 
 _Block = tuple[str, npt.NDArray[Any], npt.NDArray[np.int64], npt.NDArray[np.bool_] | None]
 _Table = tuple[tuple[str, ...], int, list[_Block]]
+# A study's rows by column: names, index, status, message, and the perturbations and outputs
+# row-major.
+_SampleColumns = tuple[list[str], list[int], list[str], list[str], npt.NDArray[np.float64]]
 
 @final
 class Atlas:
@@ -98,8 +101,10 @@ def study(
     samples_from: str | None,
     export_salib: bool,
     progress: Callable[[int, int], object] | None,
-) -> tuple[str, str]: ...
-def merge_shards(shards: list[str], out: str, threads: int | None, force: bool) -> str: ...
+) -> tuple[str, str, _SampleColumns, list[tuple[str, list[str], list[list[str]]]]]: ...
+def merge_shards(
+    shards: list[str], out: str, threads: int | None, force: bool
+) -> tuple[str, _SampleColumns, list[tuple[str, list[str], list[list[str]]]]]: ...
 def identify(path: str, out: str, force: bool) -> tuple[str, Atlas, Path | None, Path | None]: ...
 def batch(
     atlases: str, experiment: str | None, out: str, force: bool

@@ -11,7 +11,7 @@ use crate::studies::design::Method;
 use crate::studies::{Study, StudySummary};
 
 /// A table: file name, header, rows.
-type Table = (&'static str, Vec<&'static str>, Vec<Vec<String>>);
+pub type Table = (&'static str, Vec<&'static str>, Vec<Vec<String>>);
 
 fn numbers(values: &[f64]) -> impl Iterator<Item = String> + '_ {
     values.iter().map(|v| v.to_string())
@@ -55,7 +55,7 @@ const MORRIS_COLUMNS: [&str; 13] = [
 
 /// The method's tables: oat.csv, monte_carlo.csv, morris.csv, local.csv, or sobol.csv (and
 /// sobol_s2.csv with second order).
-fn tables(analysis: &Analysis) -> Vec<Table> {
+pub fn tables(analysis: &Analysis) -> Vec<Table> {
     match analysis {
         Analysis::OneAtATime { effects } => vec![(
             "oat.csv",

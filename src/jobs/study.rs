@@ -12,8 +12,8 @@ use crate::io::progress::{Cancel, Progress};
 use crate::report::draw_study;
 use crate::studies::design::Method;
 use crate::studies::{
-    check_shards, merge_shards, run_shard, run_study, samples, Overrides, RunOptions, Samples, Shard, ShardSummary,
-    Study, StudyRecord, StudySummary, SHARD_FILE,
+    check_shards, merge_shards, run_shard, run_study, Overrides, RunOptions, Samples, Shard, ShardSummary, Study,
+    StudyRecord, StudyRun, StudySummary, SHARD_FILE,
 };
 
 /// How to run a study.
@@ -35,19 +35,9 @@ pub struct StudyOptions {
 #[derive(Debug)]
 pub enum StudyOutcome {
     /// A whole study, analysed.
-    Whole {
-        /// summary.json's contents.
-        summary: Box<StudySummary>,
-        /// Samples this call computed (the rest were resumed from the folder).
-        computed_now: usize,
-    },
+    Whole(Box<StudyRun<StudySummary>>),
     /// One shard: its samples only, to be merged.
-    Shard {
-        /// shard.json's contents.
-        summary: ShardSummary,
-        /// Samples this call computed.
-        computed_now: usize,
-    },
+    Shard(StudyRun<ShardSummary>),
 }
 
 impl StudyOutcome {
@@ -55,12 +45,12 @@ impl StudyOutcome {
     /// how to join the shards (`seconds`: the caller's whole time).
     pub fn report(&self, study: &Study, out: &Path, seconds: f64) -> String {
         match self {
-            StudyOutcome::Whole { summary, computed_now } => format!(
+            StudyOutcome::Whole(run) => format!(
                 "{}wrote {}\n",
-                crate::report::text::study_report(summary, study.design.method, *computed_now, seconds),
+                crate::report::text::study_report(&run.summary, study.design.method, run.computed_now, seconds),
                 out.display()
             ),
-            StudyOutcome::Shard { summary: s, computed_now } => {
+            StudyOutcome::Shard(StudyRun { summary: s, computed_now, .. }) => {
                 let (k, n) = (s.shard.index, s.shard.count);
                 format!(
                     "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {seconds:.2} s\n\
@@ -110,18 +100,15 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
     run.validate()?;
     let job = folder.open("study", main, study.inputs())?;
     let outcome = match options.shard {
-        Some(shard) => {
-            let (summary, computed_now) = run_shard(study, &run, shard)?;
-            StudyOutcome::Shard { summary, computed_now }
-        }
+        Some(shard) => StudyOutcome::Shard(run_shard(study, &run, shard)?),
         None => {
-            let (summary, computed_now) = run_study(study, &run)?;
-            write_study(&folder.out, &summary)?;
-            draw_study(&folder.out, &summary)?;
+            let ran = run_study(study, &run)?;
+            write_study(&folder.out, &ran.summary)?;
+            draw_study(&folder.out, &ran.summary)?;
             if options.export_salib {
-                write_salib(&folder.out, study, &samples(study, &folder.out)?)?;
+                write_salib(&folder.out, study, &ran.rows)?;
             }
-            StudyOutcome::Whole { summary: Box::new(summary), computed_now }
+            StudyOutcome::Whole(Box::new(ran))
         }
     };
     job.finish()?;
@@ -131,7 +118,7 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
 /// Merges the folders of every shard of one study into `folder`, as one whole run writes it
 /// (byte for byte). The study is found where the first shard's manifest saw it; every shard
 /// must have finished, with the inputs as they are now. Returns the study and its summary.
-pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Result<(Study, StudySummary)> {
+pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Result<(Study, StudyRun<StudySummary>)> {
     let Some(first) = shards.first() else {
         return Err(Error::argument("study merge", "shards", "none", "name the folders of every shard"));
     };
@@ -163,11 +150,11 @@ pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Res
     let mut inputs = study.inputs();
     inputs.extend(shards.iter().flat_map(|d| [d.join("samples.csv"), d.join(SHARD_FILE)]));
     let job = folder.open("study", &study.path, inputs)?;
-    let summary = merge_shards(&study, &found, &folder.out, threads)?;
-    write_study(&folder.out, &summary)?;
-    draw_study(&folder.out, &summary)?;
+    let merged = merge_shards(&study, &found, &folder.out, threads)?;
+    write_study(&folder.out, &merged.summary)?;
+    draw_study(&folder.out, &merged.summary)?;
     job.finish()?;
-    Ok((study, summary))
+    Ok((study, merged))
 }
 
 /// The manifest of a shard's folder, which must be a finished study's whose files are all as it

@@ -20,6 +20,17 @@ pub enum SampleStatus {
     Failed,
 }
 
+impl SampleStatus {
+    /// The word samples.csv writes for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SampleStatus::Ok => "ok",
+            SampleStatus::Partial => "partial",
+            SampleStatus::Failed => "failed",
+        }
+    }
+}
+
 /// One evaluated sample as read back from samples.csv; unavailable outputs are NaN.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampleRow {

@@ -238,7 +238,9 @@ impl Study {
         (self.parameters.iter().map(|p| p.to_string()).collect(), self.outputs.iter().map(|o| o.to_string()).collect())
     }
 
-    fn header(&self) -> Vec<String> {
+    /// samples.csv's columns: index, status, message, `d:PARAMETER` per parameter (its
+    /// perturbation), then the outputs.
+    pub fn header(&self) -> Vec<String> {
         let (params, outputs) = self.names();
         let mut h: Vec<String> = ["index", "status", "message"].map(String::from).into();
         h.extend(params.iter().map(|p| format!("d:{p}")));
@@ -857,9 +859,11 @@ fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> Vec<u8> {
     let mut fields = vec![i.to_string()];
     let result = study.evaluate(&deltas, solver);
     match &result {
-        Ok(Evaluated { incomplete: None, .. }) => fields.extend(["ok".to_string(), String::new()]),
-        Ok(Evaluated { incomplete: Some(m), .. }) => fields.extend(["partial".to_string(), m.replace('\n', " ")]),
-        Err(e) => fields.extend(["failed".to_string(), e.chain().replace('\n', " ")]),
+        Ok(Evaluated { incomplete: None, .. }) => fields.extend([SampleStatus::Ok.name().to_string(), String::new()]),
+        Ok(Evaluated { incomplete: Some(m), .. }) => {
+            fields.extend([SampleStatus::Partial.name().to_string(), m.replace('\n', " ")])
+        }
+        Err(e) => fields.extend([SampleStatus::Failed.name().to_string(), e.chain().replace('\n', " ")]),
     }
     fields.extend(deltas.iter().map(|d| format!("{d}")));
     match result {
@@ -871,20 +875,33 @@ fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> Vec<u8> {
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
 /// the analysis goes to `out/summary.json` (`formats::study` writes its tables, `report::draw_study` its figures).
-/// Returns the summary and how many samples this call computed (the rest were resumed): the
-/// files are the same however often the study was interrupted.
-pub fn run_study(study: &Study, opts: &RunOptions) -> Result<(StudySummary, usize)> {
+/// The files are the same however often the study was interrupted.
+pub fn run_study(study: &Study, opts: &RunOptions) -> Result<StudyRun<StudySummary>> {
     let (rows, computed_now) = evaluate_range(study, opts, 0..study.design.len(), None)?;
-    Ok((summarise(study, &rows, &opts.out, opts.threads)?, computed_now))
+    let summary = summarise(study, &rows, &opts.out, opts.threads)?;
+    Ok(StudyRun { summary, rows, computed_now })
+}
+
+/// What a run of a study (or of one shard) computed: its summary (summary.json, or shard.json),
+/// its rows in design order (samples.csv's, parsed), and how many of them this call computed
+/// (the rest were resumed from the folder, or merged from shards).
+#[derive(Clone, Debug)]
+pub struct StudyRun<S> {
+    /// summary.json's (or shard.json's) contents.
+    pub summary: S,
+    /// The rows, in design order.
+    pub rows: Vec<SampleRow>,
+    /// Rows this call computed.
+    pub computed_now: usize,
 }
 
 /// Runs (or resumes) one shard of a study into `out`: its samples.csv holds only its slice of
 /// the samples, shard.json says which; [`merge_shards`] makes the whole study of all shards.
-/// Returns shard.json's summary and how many samples this call computed.
-pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<(ShardSummary, usize)> {
+pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<StudyRun<ShardSummary>> {
     let range = shard.range(study.design.len());
     let (rows, computed_now) = evaluate_range(study, opts, range, Some(shard))?;
-    Ok((write_shard(&opts.out, shard, study.design.len(), &rows)?, computed_now))
+    let summary = write_shard(&opts.out, shard, study.design.len(), &rows)?;
+    Ok(StudyRun { summary, rows, computed_now })
 }
 
 /// Checks the folders of every shard of a study before a merge: each of this study as it is
@@ -951,7 +968,7 @@ pub fn merge_shards(
     found: &[(ShardSummary, PathBuf)],
     out: &Path,
     threads: Option<usize>,
-) -> Result<StudySummary> {
+) -> Result<StudyRun<StudySummary>> {
     let (config, header, total) = (study.config(), study.header(), study.design.len());
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let mut samples = csv_line(&header);
@@ -978,15 +995,10 @@ pub fn merge_shards(
     write_atomic(&out.join("study.json"), config.as_bytes())?;
     write_atomic(&out.join("samples.csv"), &samples)?;
     write_atomic(&out.join(row_sums::SUMS_FILE), &sums)?;
-    summarise(study, &rows, out, threads)
+    let summary = summarise(study, &rows, out, threads)?;
+    Ok(StudyRun { summary, rows, computed_now: 0 })
 }
 
-/// The rows of a finished study's samples.csv in `out` (for the SALib export).
-pub fn samples(study: &Study, out: &Path) -> Result<Vec<SampleRow>> {
-    Ok(read_samples(&out.join("samples.csv"), &study.header(), study.outputs.len(), 0)?.0)
-}
-
-/// Analyses a study's rows and writes summary.json.
 /// A local study's analysis: the exact derivatives at the atlas (the run of its one sample).
 fn local_analysis(study: &Study, rows: &[SampleRow]) -> Result<Analysis> {
     let row = rows.first().filter(|r| r.status == SampleStatus::Ok).ok_or_else(|| {

@@ -168,7 +168,10 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     let options = jobs::study::StudyOptions { progress: Some(count.clone()), ..Default::default() };
     let whole = dir.path().join("whole");
     let outcome = jobs::study::study(&study, &path, &Folder::new(&whole), &options).unwrap();
-    let jobs::study::StudyOutcome::Whole { summary, .. } = outcome else { panic!("a whole study") };
+    let jobs::study::StudyOutcome::Whole(run) = outcome else { panic!("a whole study") };
+    let summary = &run.summary;
+    assert_eq!(run.rows.len(), 24);
+    assert!(run.rows.iter().enumerate().all(|(i, r)| r.index == i));
     assert_eq!(summary.samples, 24);
     assert_eq!((count.total.load(Ordering::Relaxed), count.done.load(Ordering::Relaxed)), (24, 24));
     assert_eq!(count.finished.load(Ordering::Relaxed), 1);
@@ -178,15 +181,18 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
         let out = dir.path().join(format!("shard{k}"));
         let options = jobs::study::StudyOptions { shard: Some(Shard::new(k, 3).unwrap()), ..Default::default() };
         let outcome = jobs::study::study(&study, &path, &Folder::new(&out), &options).unwrap();
-        let jobs::study::StudyOutcome::Shard { summary: s, .. } = outcome else { panic!("a shard") };
+        let jobs::study::StudyOutcome::Shard(run) = outcome else { panic!("a shard") };
+        let s = &run.summary;
+        assert_eq!(run.rows.len(), s.end - s.first);
         assert_eq!((s.shard.index, s.total), (k, 24));
         shards.push(out);
     }
     let merged = dir.path().join("merged");
     let e = jobs::study::merge(&shards[..2], &Folder::new(&merged), None).unwrap_err();
     assert!(matches!(e.root(), Error::Argument { option: "shards", .. }), "{e}");
-    let (_, summary) = jobs::study::merge(&shards, &Folder::new(&merged).with_reuse(Reuse::Force), None).unwrap();
-    assert_eq!(summary.samples, 24);
+    let (_, merged_run) = jobs::study::merge(&shards, &Folder::new(&merged).with_reuse(Reuse::Force), None).unwrap();
+    assert_eq!(merged_run.summary.samples, 24);
+    assert_eq!(merged_run.rows, run.rows);
     assert_eq!(hashes(&merged), hashes(&whole));
     let e = jobs::study::merge(&shards, &Folder::new(&shards[0]), None).unwrap_err();
     assert_eq!(actions(&e), [Action::Elsewhere]);
@@ -202,12 +208,11 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
     let e = jobs::study::study(&big, &path, &Folder::new(&stopped), &Default::default()).unwrap_err();
     assert_eq!(actions(&e), [Action::Resume, Action::Force]);
     let resumed = Folder::new(&stopped).with_reuse(Reuse::Resume);
-    let jobs::study::StudyOutcome::Whole { summary: s, computed_now } =
-        jobs::study::study(&big, &path, &resumed, &Default::default()).unwrap()
+    let jobs::study::StudyOutcome::Whole(run) = jobs::study::study(&big, &path, &resumed, &Default::default()).unwrap()
     else {
         panic!("a whole study")
     };
-    assert_eq!((s.samples, computed_now), (1100, 1100 - 512));
+    assert_eq!((run.summary.samples, run.computed_now), (1100, 1100 - 512));
     let e = jobs::study::study(
         &study,
         &path,

@@ -235,7 +235,7 @@ fn a_local_study_agrees_with_a_one_at_a_time_study_of_small_steps() {
             progress: None,
             cancel: None,
         };
-        talus::studies::run_study(&study, &opts).unwrap().0
+        talus::studies::run_study(&study, &opts).unwrap().summary
     };
     let local = write("local", "local", 1.0);
     let oat = write("oat", "one-at-a-time", 1e-4);

@@ -29,7 +29,7 @@ fn run(path: &Path, out: &Path, threads: usize, resume: bool) -> talus::studies:
 /// [`run`], with how many samples the call computed.
 fn run_counted(path: &Path, out: &Path, threads: usize, resume: bool) -> (talus::studies::StudySummary, usize) {
     let study = Study::from_file(path, &Overrides::default()).unwrap();
-    let (summary, computed) = run_study(
+    let talus::studies::StudyRun { summary, computed_now: computed, .. } = run_study(
         &study,
         &RunOptions { out: out.to_path_buf(), threads: Some(threads), resume, progress: None, cancel: None },
     )
@@ -247,11 +247,12 @@ fn the_bundled_studies_run_with_few_failures() {
             &Overrides { samples: samples.map_or(Samples::AsFiled, Samples::Count), seed: None },
         )
         .unwrap();
-        let (s, _) = run_study(
+        let s = run_study(
             &study,
             &RunOptions { out: dir.path().join(name), threads: Some(2), resume: false, progress: None, cancel: None },
         )
-        .unwrap();
+        .unwrap()
+        .summary;
         assert!(
             s.failed * 20 <= s.evaluated,
             "{name}: {} of {} samples failed: {:?}",

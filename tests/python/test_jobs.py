@@ -97,6 +97,10 @@ def test_a_study_in_two_shards_on_a_local_dask_cluster_merges_into_the_whole_stu
     whole = {name: data for name, data in whole.items() if not name.startswith("salib")}
     assert without_manifest(tmp_path / "merged") == whole
     pd.testing.assert_frame_equal(merged.indices, pd.read_csv(tmp_path / "whole" / "sobol.csv"))
+    on_disk = pd.read_csv(tmp_path / "whole" / "samples.csv", keep_default_na=False, na_values=["NaN"])
+    pd.testing.assert_frame_equal(merged.samples, on_disk, check_dtype=False, check_exact=True)
+    shard_rows = pd.concat([r.samples for r in results], ignore_index=True)
+    pd.testing.assert_frame_equal(shard_rows, merged.samples, check_exact=True)
     # The same study unsharded from Python, with SALib's files: the CLI's bytes.
     talus.study(path, samples=8, out=tmp_path / "py", export_salib=True)
     assert without_manifest(tmp_path / "py") == without_manifest(tmp_path / "whole")

@@ -170,6 +170,10 @@ def test_study_writes_what_talus_study_writes(tmp_path):
     assert len(result.samples) == 300 and set(result.samples["status"]) <= {"ok", "partial", "failed"}
     assert list(result.indices.columns) == list(pd.read_csv(tmp_path / "cli" / "monte_carlo.csv").columns)
     assert result.summary["analysis"]["method"] == "monte-carlo" and result.second_order is None
+    # The tables come from memory, not from the files the call wrote: the same values.
+    on_disk = pd.read_csv(tmp_path / "cli" / "samples.csv", keep_default_na=False, na_values=["NaN"])
+    pd.testing.assert_frame_equal(result.samples, on_disk, check_dtype=False, check_exact=True)
+    pd.testing.assert_frame_equal(result.indices, pd.read_csv(tmp_path / "cli" / "monte_carlo.csv"), check_exact=True)
     memory = talus.study(path)
     assert memory.out is None
     pd.testing.assert_frame_equal(memory.samples, result.samples)
