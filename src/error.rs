@@ -118,15 +118,22 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
-    /// A run stopped at its caller's request; what it finished is kept in its folder.
-    #[error("{path}: interrupted after {done} of {total} samples; they are kept, and a resumed run computes the rest")]
+    /// A run stopped at its caller's request: a study keeps what it finished in its folder, a
+    /// batch writes nothing.
+    #[error("{path}: interrupted after {done} of {total} {}", if *resumable {
+        "samples; they are kept, and a resumed run computes the rest"
+    } else {
+        "items; nothing was written"
+    })]
     Interrupted {
         /// The run's output folder.
         path: PathBuf,
-        /// Samples finished and written.
+        /// Items finished (and, for a study, written).
         done: usize,
-        /// Samples in the run.
+        /// Items in the run.
         total: usize,
+        /// Whether the folder keeps what was done, for a resumed run.
+        resumable: bool,
     },
     /// An error within a larger task: the task is this message, the error its source.
     #[error("{context}")]

@@ -628,7 +628,8 @@ fn study_command(
 
 fn batch_command(atlases: &Path, experiment: Option<&Path>, out: &Path, force: bool) -> anyhow::Result<()> {
     let experiment = experiment.map(Experiment::from_file).transpose()?;
-    let outcome = jobs::batch::batch(atlases, experiment.as_ref(), &folder(out, false, force)?)?;
+    let options = jobs::batch::BatchOptions { progress: Some(Arc::new(bar::Bar::default())), cancel: None };
+    let outcome = jobs::batch::batch(atlases, experiment.as_ref(), &folder(out, false, force)?, &options)?;
     print!("{}", outcome.report(out));
     verdict(outcome.failure())
 }

@@ -894,7 +894,7 @@ fn identify(
 /// `talus batch` does; returns batch.csv's header and rows (text, as the CSV has them), the
 /// failed subjects and the partial ones.
 #[pyfunction]
-#[pyo3(signature = (atlases, experiment, out, force))]
+#[pyo3(signature = (atlases, experiment, out, force, progress))]
 #[allow(clippy::type_complexity)]
 fn batch(
     py: Python<'_>,
@@ -902,16 +902,19 @@ fn batch(
     experiment: Option<PathBuf>,
     out: PathBuf,
     force: bool,
+    progress: Option<Bound<'_, PyAny>>,
 ) -> PyResult<(Vec<String>, Vec<Vec<String>>, Vec<String>, Vec<String>)> {
     let folder = folder("batch", &out, &atlases, false, force)?;
-    py.detach(|| {
-        let experiment = experiment.as_deref().map(Experiment::from_file).transpose()?;
-        let outcome = jobs::batch::batch(&atlases, experiment.as_ref(), &folder)?;
-        let (failed, partial) = (outcome.failed(), outcome.partial());
-        let (header, rows) = outcome.table;
-        Ok((header, rows, failed, partial))
-    })
-    .map_err(py_err)
+    let experiment = py.detach(|| experiment.as_deref().map(Experiment::from_file).transpose()).map_err(py_err)?;
+    let counter = Arc::new(Counter::default());
+    let cancel = Cancel::new();
+    let options = jobs::batch::BatchOptions { progress: Some(counter.clone()), cancel: Some(cancel.clone()) };
+    let outcome = run_watched(py, &cancel, &counter, progress.as_ref(), move || {
+        jobs::batch::batch(&atlases, experiment.as_ref(), &folder, &options)
+    })?;
+    let (failed, partial) = (outcome.failed(), outcome.partial());
+    let (header, rows) = outcome.table;
+    Ok((header, rows, failed, partial))
 }
 
 /// Exports a fitted.json (or every fitted model of a run's folder) as OpenSim models, as

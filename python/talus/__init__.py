@@ -483,7 +483,7 @@ class ShardResult:
     out: Path
 
 
-def _progress_bar(progress: Any) -> Any:
+def _progress_bar(progress: Any, unit: str = "sample") -> Any:
     """The callback ``(done, total)`` of a long job: ``progress`` itself if callable, a tqdm bar
     if True and tqdm is installed (silent without it), none if False."""
     if callable(progress):
@@ -499,7 +499,7 @@ def _progress_bar(progress: Any) -> Any:
     def update(done: int, total: int) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=total, initial=done, unit="sample")
+            bar = tqdm(total=total, initial=done, unit=unit)
         bar.update(done - bar.n)
         if done >= total:
             bar.close()
@@ -689,13 +689,17 @@ def batch(
     *,
     experiment: str | os.PathLike[str] | None = None,
     force: bool = False,
+    progress: Any = True,
 ) -> BatchResult:
     """Calibrates (and, with ``experiment``, sweeps) every atlas of a folder or glob (such as
     ``atlases/subject*.toml``) in parallel, as ``talus batch`` does, into ``out`` (batch.csv
     and per subject its fitted.json and sweeps). A failing subject is reported in its row and
-    never stops the batch."""
+    never stops the batch. progress: a bar (tqdm, if installed) as subjects finish; False for
+    none, or a callable ``progress(done, total)``. Ctrl-C stops it after the subjects being
+    computed and raises KeyboardInterrupt; nothing is written then."""
     header, rows, failed, partial = _talus.batch(
-        os.fspath(atlases), None if experiment is None else os.fspath(experiment), os.fspath(out), force
+        os.fspath(atlases), None if experiment is None else os.fspath(experiment), os.fspath(out), force,
+        _progress_bar(progress, "subject"),
     )
     table = _csv_frame(header, rows)
     return BatchResult(table=table.set_index("subject"), failed=failed, partial=partial, out=Path(out))

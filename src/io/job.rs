@@ -27,6 +27,9 @@ pub const JOURNAL: &str = ".talus-journal";
 /// How many files a refusal names.
 const NAMED: usize = 5;
 
+/// Tries of a busy lock, 10 ms apart, before the folder is taken to be another job's.
+const LOCK_TRIES: usize = 20;
+
 /// The manifest's layout. 2: each output names its layout (`schema`, `schema_version`).
 pub const LAYOUT: Layout = Layout { name: "manifest", version: 2 };
 
@@ -352,7 +355,20 @@ fn lock(dir: &Path) -> Result<(File, PathBuf)> {
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create folder", e))?;
     let file = File::open(dir).map_err(|e| Error::io(dir, "cannot open folder", e))?;
-    match file.try_lock() {
+    // A lock held for a moment only is not another job's: a thread of this process that forks
+    // a subprocess (a test, a Python program) lends that child a copy of every open file, this
+    // lock's included, until the child execs. A few tries over 0.2 s ride that out.
+    let mut tries = 0;
+    let locked = loop {
+        match file.try_lock() {
+            Err(std::fs::TryLockError::WouldBlock) if tries < LOCK_TRIES => {
+                tries += 1;
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            other => break other,
+        }
+    };
+    match locked {
         Ok(()) => {}
         Err(std::fs::TryLockError::WouldBlock) => {
             let by = read_manifest(dir)

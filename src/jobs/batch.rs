@@ -2,11 +2,13 @@
 //! parallel, into one folder with a row per subject.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use super::Folder;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::experiment::Experiment;
 use crate::formats::batch::write_batch;
+use crate::io::progress::{Cancel, Progress, Silent};
 use crate::studies::batch::{atlas_files, run_batch, SubjectResult};
 
 /// Every subject's result, in file-name order.
@@ -58,16 +60,32 @@ impl BatchOutcome {
     }
 }
 
+/// What a batch reports to, and what stops it.
+#[derive(Clone, Debug, Default)]
+pub struct BatchOptions {
+    /// Told of each subject as it ends.
+    pub progress: Option<Arc<dyn Progress>>,
+    /// Raised to stop the batch after the subjects in flight; nothing is written then.
+    pub cancel: Option<Cancel>,
+}
+
 /// Calibrates every atlas that `atlases` names (a folder, or a glob such as
 /// `atlases/subject*.toml`), running `experiment`'s settings and simulations on each, into
 /// `folder` (batch.csv, and per subject its fitted.json and sweeps). A failing subject never
 /// stops the others.
-pub fn batch(atlases: &Path, experiment: Option<&Experiment>, folder: &Folder) -> Result<BatchOutcome> {
+pub fn batch(
+    atlases: &Path,
+    experiment: Option<&Experiment>,
+    folder: &Folder,
+    options: &BatchOptions,
+) -> Result<BatchOutcome> {
     let files = atlas_files(atlases)?;
     let mut inputs = files.clone();
     inputs.extend(experiment.iter().flat_map(|e| e.inputs()));
     let job = folder.open("batch", atlases, inputs)?;
-    let subjects = run_batch(&files, experiment);
+    let progress = options.progress.clone().unwrap_or_else(|| Arc::new(Silent));
+    let subjects = run_batch(&files, experiment, progress.as_ref(), options.cancel.as_ref())
+        .map_err(|done| Error::Interrupted { path: folder.out.clone(), done, total: files.len(), resumable: false })?;
     let table = write_batch(&folder.out, &subjects, experiment)?;
     job.finish()?;
     Ok(BatchOutcome { subjects, table })

@@ -13,6 +13,7 @@ use crate::experiment::output::{Context, Output};
 use crate::experiment::summary::{summarize, SimulationSummary};
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
 use crate::geometry::atlas::Atlas;
+use crate::io::progress::{Cancel, Progress};
 use crate::statics::equilibrium::EquilibriumSolver;
 
 /// The atlas files a folder or a glob (`*` and `?` in the file name) names, sorted.
@@ -110,17 +111,36 @@ fn subject(file: &Path, experiment: Option<&Experiment>) -> Result<SubjectRun> {
     }
 }
 
-/// Runs every subject in parallel, in the order of `files`; a failing subject keeps its error
-/// and never stops the others.
-pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<SubjectResult> {
-    let mut results: Vec<SubjectResult> = files
+/// Runs every subject in parallel, in the order of `files`, telling `progress` of each one that
+/// ends; a failing subject keeps its error and never stops the others. Once `cancel` is raised,
+/// the subjects not started yet are skipped, and Err says how many had ended.
+pub fn run_batch(
+    files: &[PathBuf],
+    experiment: Option<&Experiment>,
+    progress: &dyn Progress,
+    cancel: Option<&Cancel>,
+) -> std::result::Result<Vec<SubjectResult>, usize> {
+    progress.start(files.len(), 0);
+    let results: Vec<Option<SubjectResult>> = files
         .par_iter()
-        .map(|f| SubjectResult {
-            subject: f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
-            file: f.clone(),
-            outcome: subject(f, experiment),
+        .map(|f| {
+            if cancel.is_some_and(Cancel::raised) {
+                return None;
+            }
+            let outcome = subject(f, experiment);
+            progress.advance(1);
+            Some(SubjectResult {
+                subject: f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                file: f.clone(),
+                outcome,
+            })
         })
         .collect();
+    progress.finish();
+    if cancel.is_some_and(Cancel::raised) {
+        return Err(results.iter().flatten().count());
+    }
+    let mut results: Vec<SubjectResult> = results.into_iter().flatten().collect();
     // One table holds one ligament set: that of the first subject that ran.
     let names = |run: &SubjectRun| run.fitted.fits().iter().map(|l| l.name.clone()).collect::<Vec<String>>();
     let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
@@ -140,7 +160,7 @@ pub fn run_batch(files: &[PathBuf], experiment: Option<&Experiment>) -> Vec<Subj
             }
         }
     }
-    results
+    Ok(results)
 }
 
 /// The batch table, one row per subject: status `ok`, `partial` (load steps not accepted: the

@@ -765,7 +765,12 @@ fn evaluate_range(
             bar.finish();
             file.sync_data().map_err(|e| Error::io(&samples_path, "cannot sync", e))?;
             sums.sync_data().map_err(|e| Error::io(&sums_path, "cannot sync", e))?;
-            return Err(Error::Interrupted { path: out.clone(), done: start - range.start, total: range.len() });
+            return Err(Error::Interrupted {
+                path: out.clone(),
+                done: start - range.start,
+                total: range.len(),
+                resumable: true,
+            });
         }
     }
     bar.finish();

@@ -61,13 +61,25 @@ fn run_writes_the_folder_of_the_in_memory_pipeline_and_refuses_another_jobs_fold
         let file = entry.unwrap().path();
         std::fs::copy(&file, atlases.join(file.file_name().unwrap())).unwrap();
     }
-    let e = jobs::batch::batch(&atlases, None, &Folder::new(&out)).unwrap_err();
+    let e = jobs::batch::batch(&atlases, None, &Folder::new(&out), &Default::default()).unwrap_err();
     assert_eq!(actions(&e), [Action::Elsewhere, Action::Force]);
     assert!(!e.chain().contains("--"), "{}", e.chain());
     let forced = Folder::new(&out).with_reuse(Reuse::Force);
-    let batch = jobs::batch::batch(&atlases, None, &forced).unwrap_or_else(|e| panic!("{}", e.chain()));
+    // A batch cancelled before it starts computes and writes nothing, and says so.
+    let cancel = Cancel::new();
+    cancel.raise();
+    let stopped = jobs::batch::BatchOptions { cancel: Some(cancel), ..Default::default() };
+    let e = jobs::batch::batch(&atlases, None, &forced, &stopped).unwrap_err();
+    assert!(matches!(e, Error::Interrupted { done: 0, resumable: false, .. }), "{e}");
+    assert!(e.to_string().contains("nothing was written") && !out.join("batch.csv").exists(), "{e}");
+    let count = Arc::new(Count::default());
+    let options = jobs::batch::BatchOptions { progress: Some(count.clone()), ..Default::default() };
+    let batch = jobs::batch::batch(&atlases, None, &forced, &options).unwrap_or_else(|e| panic!("{}", e.chain()));
     assert!(batch.failed().is_empty() && batch.partial().is_empty(), "{:?}", batch.failed());
-    assert_eq!(batch.subjects.len(), std::fs::read_dir(&atlases).unwrap().count());
+    let subjects = std::fs::read_dir(&atlases).unwrap().count();
+    assert_eq!(batch.subjects.len(), subjects);
+    assert_eq!((count.total.load(Ordering::Relaxed), count.done.load(Ordering::Relaxed)), (subjects, subjects));
+    assert_eq!(count.finished.load(Ordering::Relaxed), 1);
     let table = std::fs::read_to_string(out.join("batch.csv")).unwrap();
     assert_eq!(table.lines().count(), batch.subjects.len() + 1);
 }

@@ -198,8 +198,13 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     std::fs::create_dir(&atlases).unwrap();
     std::fs::copy(root().join("atlas_geometry/borucka2019-identified.toml"), atlases.join("s1.toml")).unwrap();
     let out = dir.path().join("batch");
-    let results =
-        talus::studies::batch::run_batch(&talus::studies::batch::atlas_files(&atlases).unwrap(), Some(&experiment));
+    let results = talus::studies::batch::run_batch(
+        &talus::studies::batch::atlas_files(&atlases).unwrap(),
+        Some(&experiment),
+        &talus::io::progress::Silent,
+        None,
+    )
+    .unwrap();
     talus::formats::batch::write_batch(&out, &results, Some(&experiment)).unwrap();
     assert!(results[0].outcome.is_ok());
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
@@ -229,7 +234,7 @@ fn a_batch_subject_with_another_ligament_set_is_refused_not_reported_empty() {
     std::fs::write(atlases.join("b.toml"), format!("{}{}", &full[..cut], &rest[end..])).unwrap();
     let out = dir.path().join("out");
     let files = talus::studies::batch::atlas_files(&atlases).unwrap();
-    let results = talus::studies::batch::run_batch(&files, None);
+    let results = talus::studies::batch::run_batch(&files, None, &talus::io::progress::Silent, None).unwrap();
     talus::formats::batch::write_batch(&out, &results, None).unwrap();
     let mut r = csv::Reader::from_path(out.join("batch.csv")).unwrap();
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();

@@ -72,7 +72,9 @@ def test_batch_over_two_atlases_writes_what_talus_batch_writes(tmp_path):
         shutil.copy(REPO / "atlas_geometry" / name, atlases / name)
     experiment = REPO / "experiments" / "paper.toml"
     cli("batch", atlases, "--experiment", experiment, "--out", tmp_path / "cli")
-    result = talus.batch(atlases, tmp_path / "py", experiment=experiment)
+    calls = []
+    result = talus.batch(atlases, tmp_path / "py", experiment=experiment, progress=lambda d, t: calls.append((d, t)))
+    assert calls and calls[-1] == (2, 2) and all(t == 2 for _, t in calls), calls
     assert without_manifest(tmp_path / "py") == without_manifest(tmp_path / "cli")
     expected = pd.read_csv(tmp_path / "cli" / "batch.csv").set_index("subject")
     pd.testing.assert_frame_equal(result.table, expected, check_dtype=False)
