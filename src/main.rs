@@ -17,7 +17,6 @@ use talus::geometry::osim::ImportOptions;
 use talus::io::job::Reuse;
 use talus::jobs::{self, Folder};
 use talus::model::law::Law;
-use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::sweep::{AngleSweepSpec, SweepSpec};
 
@@ -457,16 +456,7 @@ fn run() -> anyhow::Result<()> {
         Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
             let start = Instant::now();
             let (study, merged) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
-            print!(
-                "{}",
-                text::study_report(
-                    &merged.summary,
-                    study.design.method,
-                    merged.summary.samples,
-                    start.elapsed().as_secs_f64()
-                )
-            );
-            println!("merged {} shards into {}", shards.len(), out.display());
+            print!("{}", jobs::study::merge_report(&study, &merged, shards.len(), &out, start.elapsed().as_secs_f64()));
             Ok(())
         }
         Command::Study {
@@ -500,17 +490,11 @@ fn run() -> anyhow::Result<()> {
         Command::Identify { file, out, force } => identify_command(&file, out, force),
         Command::Plot { results, measured, simulation } => {
             let figures = jobs::plot::plot(&results, measured.as_deref(), simulation.as_deref())?;
-            for f in &figures {
-                println!("{}/figures/{}.{{svg,png}}: {}", results.display(), f.stem, f.caption);
-            }
-            println!("wrote {}", results.join("report.md").display());
+            print!("{}", jobs::plot::report(&results, &figures));
             Ok(())
         }
         Command::ExportOsim { source, out } => {
-            let exported = jobs::osim::export_osim(&source, out.as_deref())?;
-            for e in &exported {
-                println!("wrote {} (planar) and {} (3D)", e.planar.display(), e.spatial.display());
-            }
+            print!("{}", jobs::osim::export_report(&jobs::osim::export_osim(&source, out.as_deref())?));
             Ok(())
         }
         Command::ImportOsim { model, out, ligaments, tfs_bodies, tcs_bodies, stiffness, side } => {
@@ -519,9 +503,7 @@ fn run() -> anyhow::Result<()> {
             for note in &imported.notes {
                 eprintln!("note: {note}");
             }
-            let law = imported.law.map_or(String::new(), |l| format!("; its ligaments carry law {l}"));
-            let (ligaments, contacts) = (imported.atlas.ligaments.len(), imported.atlas.contacts.len());
-            println!("wrote {}: {ligaments} ligaments, {contacts} contacts{law}", out.display());
+            print!("{}", jobs::osim::import_report(&imported, &out));
             Ok(())
         }
         Command::Sweep { fitted, from, to, steps, angle, out } => {

@@ -891,7 +891,7 @@ fn identifiability(jac: &DMatrix<f64>, targets: usize, names: &[String]) -> Iden
         comps.truncate(4);
         comps
     };
-    let smax = sv.iter().copied().next().unwrap_or(0.0);
+    let smax = sv.get(0).copied().unwrap_or(0.0);
     let mut undetermined: Vec<Vec<(String, f64)>> =
         (0..sv.len()).filter(|&i| sv[i] <= 1e-3 * smax).map(|i| top(v.column(i).into_owned())).collect();
     let null = names.len().saturating_sub(targets);

@@ -273,10 +273,15 @@ impl Job {
     /// Unregisters the journal and removes it, once the manifest records what it named.
     fn close_journal(&mut self) {
         if !self.closed {
-            open_jobs().retain(|(dir, _)| dir != &self.canonical);
+            self.unregister();
             let _ = std::fs::remove_file(self.dir.join(JOURNAL));
             self.closed = true;
         }
+    }
+
+    /// Stops naming this process's writes into the folder in its journal.
+    fn unregister(&self) {
+        open_jobs().retain(|(dir, _)| dir != &self.canonical);
     }
 
     /// Writes the manifest through a rename, then syncs the folder, so that after a crash the
@@ -299,7 +304,7 @@ impl Drop for Job {
         if self.record_outputs().is_ok() && self.write_manifest().is_ok() {
             self.close_journal();
         } else {
-            open_jobs().retain(|(dir, _)| dir != &self.canonical);
+            self.unregister();
         }
     }
 }

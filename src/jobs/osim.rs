@@ -82,3 +82,18 @@ pub fn import_osim(model: &Path, out: &Path, options: &ImportOptions) -> Result<
     write_atomic(out, format!("{header}{}", imported.atlas.to_toml_string()).as_bytes())?;
     Ok(imported)
 }
+
+/// What `talus export-osim` prints: a line per exported model pair.
+pub fn export_report(exported: &[Exported]) -> String {
+    exported
+        .iter()
+        .map(|e| format!("wrote {} (planar) and {} (3D)\n", e.planar.display(), e.spatial.display()))
+        .collect()
+}
+
+/// What `talus import-osim` prints once the atlas is written to `out` (its notes go apart).
+pub fn import_report(imported: &ImportedAtlas, out: &Path) -> String {
+    let law = imported.law.map_or(String::new(), |l| format!("; its ligaments carry law {l}"));
+    let (ligaments, contacts) = (imported.atlas.ligaments.len(), imported.atlas.contacts.len());
+    format!("wrote {}: {ligaments} ligaments, {contacts} contacts{law}\n", out.display())
+}

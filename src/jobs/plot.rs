@@ -26,3 +26,13 @@ pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -
     job.finish()?;
     Ok(figures)
 }
+
+/// What `talus plot` prints: each figure of `results` with its caption, then report.md.
+pub fn report(results: &Path, figures: &[FigureFile]) -> String {
+    let mut text: String = figures
+        .iter()
+        .map(|f| format!("{}/figures/{}.{{svg,png}}: {}\n", results.display(), f.stem, f.caption))
+        .collect();
+    text.push_str(&format!("wrote {}\n", results.join("report.md").display()));
+    text
+}

@@ -198,3 +198,13 @@ fn recorded_study(first: &Path, manifest: &Manifest) -> Result<Study> {
     };
     Study::from_file(&path, &Overrides { samples, seed: Some(design.seed) })
 }
+
+/// What `talus study merge` prints: the merged study's report (`seconds`: the caller's whole
+/// time), then how many shards went into `out`.
+pub fn merge_report(study: &Study, merged: &StudyRun<StudySummary>, shards: usize, out: &Path, seconds: f64) -> String {
+    format!(
+        "{}merged {shards} shards into {}\n",
+        crate::report::text::study_report(&merged.summary, study.design.method, merged.summary.samples, seconds),
+        out.display()
+    )
+}
