@@ -48,7 +48,34 @@ fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
     let b = (a - Matrix3::from_diagonal_element(q)) / p;
     let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
     let phi = r.acos() / 3.0;
-    q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos()
+    let estimate = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    refine_root(a, estimate)
+}
+
+/// Newton steps on det(A − λI) from `lambda`. The closed form loses accuracy where acos is
+/// ill-conditioned (r near ±1: two eigenvalues close beside a far one, as a joint's 1e5 N·mm/rad
+/// beside 1e2 N/mm makes them), by up to p·√ε; the determinant and its derivative, computed from
+/// the entries, have the root to working precision in two or three steps.
+fn refine_root(a: &Matrix3<f64>, mut lambda: f64) -> f64 {
+    let f = |l: f64| (a - Matrix3::from_diagonal_element(l)).determinant();
+    for _ in 0..4 {
+        let m = a - Matrix3::from_diagonal_element(lambda);
+        // d/dλ det(A − λI) = −(the sum of the principal 2×2 minors of A − λI).
+        let minors = m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(2, 1)] + m[(0, 0)] * m[(2, 2)] - m[(0, 2)] * m[(2, 0)]
+            + m[(0, 0)] * m[(1, 1)]
+            - m[(0, 1)] * m[(1, 0)];
+        let (value, slope) = (m.determinant(), -minors);
+        if value == 0.0 || slope == 0.0 || !slope.is_finite() {
+            break;
+        }
+        let next = lambda - value / slope;
+        // A step that does not bring the determinant closer to 0 (a double root) is not taken.
+        if !next.is_finite() || f(next).abs() >= value.abs() {
+            break;
+        }
+        lambda = next;
+    }
+    lambda
 }
 
 /// dM/dθ with the translations in balance: K_θθ − K_θp K_pp⁻¹ K_pθ; K_θθ where K_pp is
