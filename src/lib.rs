@@ -3,7 +3,8 @@
 //! The pipeline, one folder per stage: [`geometry`] (atlas, pose, parameter paths) →
 //! [`model`] (ligament laws, cables, Hertz contacts) → [`targets`] (3D ligament forces under
 //! displacements, Section 2.3) → [`calibration`] (planar stiffness per ligament, Eq. 10) →
-//! [`statics`] (equilibrium, Eq. 19, moment and angle sweeps) → [`experiment`] (an atlas, a
+//! [`statics`] (equilibrium, Eq. 19, moment and angle sweeps) → [`spatial`] (the same joint's
+//! 3D model in six degrees of freedom, with angle control and sectioning) → [`experiment`] (an atlas, a
 //! calibration and its simulations, with their summaries, named outputs and their exact
 //! sensitivities to atlas parameters) → [`studies`]
 //! (sensitivity designs, batches) and [`identify`] (geometry from target outcomes) →
@@ -25,11 +26,12 @@
 //! | 4 | [`targets`] |
 //! | 5 | [`calibration`] |
 //! | 6 | [`statics`] |
-//! | 7 | [`experiment`] |
-//! | 8 | [`studies`], [`identify`] |
-//! | 9 | [`formats`] |
-//! | 10 | [`report`] |
-//! | 11 | [`jobs`], what the binary and the Python package call |
+//! | 7 | [`spatial`] |
+//! | 8 | [`experiment`] |
+//! | 9 | [`studies`], [`identify`] |
+//! | 10 | [`formats`] |
+//! | 11 | [`report`] |
+//! | 12 | [`jobs`], what the binary and the Python package call |
 //!
 //! `tests/integration/layers.rs` reads the sources and fails on any import against this table.
 //!
@@ -68,6 +70,7 @@ pub mod jobs;
 pub mod model;
 pub mod report;
 pub mod solver;
+pub mod spatial;
 pub mod statics;
 pub mod studies;
 pub mod targets;

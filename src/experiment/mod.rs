@@ -7,6 +7,8 @@ pub mod perturbed;
 pub mod reduction;
 pub mod sensitivity;
 pub mod sim3;
+pub mod spatial;
+pub mod spatial_summary;
 pub mod summary;
 
 use std::path::{Path, PathBuf};
@@ -220,9 +222,12 @@ pub struct ExperimentFile {
     /// How the atlas is calibrated.
     #[serde(default)]
     pub calibration: CalibrationSection,
-    /// The sweeps.
-    #[serde(rename = "simulation")]
+    /// The planar sweeps.
+    #[serde(rename = "simulation", default)]
     pub simulations: Vec<SimulationSpec>,
+    /// The spatial sweeps, on the atlas's 3D model ([`spatial`]).
+    #[serde(rename = "spatial", default, skip_serializing_if = "Vec::is_empty")]
+    pub spatial: Vec<spatial::SpatialSpec>,
 }
 
 /// A loaded, validated experiment.
@@ -276,15 +281,16 @@ impl Experiment {
             ));
         }
         self.calibration_settings().validate(&self.atlas, path)?;
-        if f.simulations.is_empty() {
+        if f.simulations.is_empty() && f.spatial.is_empty() {
             return Err(Error::invalid(
                 path,
                 "experiment",
                 "simulation",
                 "[]".into(),
-                "at least one [[simulation]] is required",
+                "at least one [[simulation]] or [[spatial]] is required",
             ));
         }
+        spatial::validate_all(self)?;
         let mut names = std::collections::HashSet::new();
         for (i, s) in f.simulations.iter().enumerate() {
             let entry = format!("simulation[{i}] {:?}", s.name);

@@ -10,6 +10,8 @@ pub const SWEEP: Layout = Layout { name: "sweep", version: 1 };
 pub const FITS: Layout = Layout { name: "fits", version: 1 };
 /// targets.csv, SIM_targets.csv: one row per ligament and displacement.
 pub const TARGETS: Layout = Layout { name: "targets", version: 1 };
+/// spatial/NAME.csv of a run: one row per moment of a spatial sweep.
+pub const SPATIAL_SWEEP: Layout = Layout { name: "spatial-sweep", version: 1 };
 /// A study's samples.csv: one row per sample.
 pub const SAMPLES: Layout = Layout { name: "samples", version: 1 };
 /// A batch's batch.csv: one row per subject.
@@ -43,6 +45,8 @@ pub fn layout(job: &str, path: &str) -> Option<Layout> {
         ("run", "", "csv") if fitted => FITS,
         ("run", "", "csv") if targets => TARGETS,
         ("run", "", "csv") => SWEEP,
+        ("run", crate::experiment::spatial::FOLDER, "csv") => SPATIAL_SWEEP,
+        ("run", crate::experiment::spatial::FOLDER, "json") if stem == "summary" => crate::experiment::spatial::LAYOUT,
         ("batch", "", "csv") if stem == "batch" => BATCH,
         ("batch", _, "csv") => SWEEP,
         ("study", "", "json") if stem == "summary" => crate::studies::SUMMARY_LAYOUT,
@@ -64,6 +68,7 @@ pub fn json_schemas() -> Vec<(Layout, schemars::Schema)> {
         (crate::calibration::fitted::LAYOUT, schema_for!(crate::calibration::fitted::FittedModel)),
         (crate::experiment::summary::LAYOUT, schema_for!(crate::experiment::summary::Summary)),
         (crate::io::job::LAYOUT, schema_for!(crate::io::job::Manifest)),
+        (crate::experiment::spatial::LAYOUT, schema_for!(crate::experiment::spatial_summary::SpatialSummary)),
         (crate::studies::SUMMARY_LAYOUT, schema_for!(crate::studies::StudySummary)),
         (crate::studies::RECORD_LAYOUT, schema_for!(crate::studies::StudyRecord)),
         (crate::studies::SHARD_LAYOUT, schema_for!(crate::studies::ShardSummary)),

@@ -5,6 +5,7 @@
 pub mod batch;
 pub mod layouts;
 pub mod osim;
+pub mod spatial;
 pub mod study;
 pub mod tables;
 

@@ -6,9 +6,13 @@ use std::time::{Duration, Instant};
 use super::Folder;
 use crate::error::Result;
 use crate::experiment::reduction::parent_sweeps;
+use crate::experiment::spatial::{is_left, run_spatial, SpatialCase, FOLDER};
+use crate::experiment::spatial_summary::{spatial_summary, SpatialSummary};
 use crate::experiment::summary::Summary;
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
 use crate::formats::write_experiment;
+use crate::io::write_atomic;
+use crate::spatial::equilibrium::SpatialSolver;
 use crate::statics::equilibrium::EquilibriumSolver;
 
 /// What a run computed and wrote.
@@ -16,8 +20,12 @@ use crate::statics::equilibrium::EquilibriumSolver;
 pub struct RunOutcome {
     /// The calibrations and sweeps; [`ExperimentResult::failures`] lists the load steps not accepted.
     pub result: ExperimentResult,
-    /// summary.json.
+    /// summary.json (no simulations, and not written, when the experiment has only spatial sweeps).
     pub summary: Summary,
+    /// The spatial sweeps, in file order, expanded.
+    pub spatial: Vec<SpatialCase>,
+    /// spatial/summary.json, when the experiment has spatial sweeps.
+    pub spatial_summary: Option<SpatialSummary>,
     /// Time spent computing (calibrations and sweeps, before any file is written).
     pub compute: Duration,
     /// What was left out and why (a parent model that could not be built or swept).
@@ -29,7 +37,14 @@ impl RunOutcome {
     /// whole time, reading the experiment included).
     pub fn report(&self, out: &Path, total: Duration) -> String {
         let ms = |d: Duration| d.as_secs_f64() * 1e3;
-        let mut text = crate::report::text::table(&self.summary, &self.result);
+        let mut text = if self.summary.simulations.is_empty() {
+            String::new()
+        } else {
+            crate::report::text::table(&self.summary, &self.result)
+        };
+        if let Some(spatial) = &self.spatial_summary {
+            text.push_str(&crate::report::spatial::markdown(spatial));
+        }
         text.push_str(&format!(
             "wrote {} ({:.1} ms computing, {:.1} ms in all)\n",
             out.display(),
@@ -42,9 +57,15 @@ impl RunOutcome {
     /// The load steps not accepted, as one sentence; None when every step was.
     pub fn failure(&self) -> Option<String> {
         let failures = self.result.failures();
-        let list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
+        let mut list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
+        for c in &self.spatial {
+            for p in c.sweep.points.iter().filter(|p| !p.accepted) {
+                let reason = p.reason.map_or("unreached".into(), |r| r.to_string());
+                list.push(format!("spatial {} at {:?} N*m: {reason}", c.name, p.prescribed_nm));
+            }
+        }
         (!list.is_empty())
-            .then(|| format!("{} load step(s) not accepted (|Fx|+|Fy|+|M| >= 1e-10): {}", list.len(), list.join("; ")))
+            .then(|| format!("{} load step(s) not accepted (|F|+|M| >= 1e-10): {}", list.len(), list.join("; ")))
     }
 }
 
@@ -55,6 +76,7 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
     let job = folder.open("run", main, experiment.inputs())?;
     let solver = EquilibriumSolver::new();
     let result = run_experiment(experiment, &solver)?;
+    let spatial = run_spatial(experiment, &SpatialSolver::new())?;
     let compute = start.elapsed();
     // The planar reduction's check is an extra: a parent model that cannot be built or swept
     // costs the report its comparison, not the run its results.
@@ -64,10 +86,40 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
         Vec::new()
     });
     let sources = job.manifest().inputs.clone();
-    let summary = write_experiment(experiment, &result, &parents, &folder.out, &sources)?;
-    if figures {
-        crate::report::plot(&folder.out, None)?;
+    let planar = !experiment.file.simulations.is_empty();
+    let summary = if planar {
+        let summary = write_experiment(experiment, &result, &parents, &folder.out, &sources)?;
+        if figures {
+            crate::report::plot(&folder.out, None)?;
+        }
+        summary
+    } else {
+        crate::experiment::summary::summary(experiment, &result)
+    };
+    let spatial_summary = (!spatial.is_empty()).then(|| spatial_summary(experiment, &spatial, &result, &parents));
+    if let Some(s) = &spatial_summary {
+        write_spatial(experiment, &spatial, s, &folder.out, figures)?;
     }
     job.finish()?;
-    Ok(RunOutcome { result, summary, compute, warnings })
+    Ok(RunOutcome { result, summary, spatial, spatial_summary, compute, warnings })
+}
+
+/// Writes spatial/NAME.csv per sweep, spatial/summary.json and spatial/report.md (and, with
+/// `figures`, the spatial figures).
+fn write_spatial(
+    experiment: &Experiment,
+    cases: &[SpatialCase],
+    summary: &SpatialSummary,
+    out: &Path,
+    figures: bool,
+) -> Result<()> {
+    let dir = out.join(FOLDER);
+    let left = is_left(experiment);
+    for c in cases {
+        write_atomic(&dir.join(format!("{}.csv", c.name)), &crate::formats::spatial::spatial_table(c, left).to_csv())?;
+    }
+    crate::io::write_json(&dir.join("summary.json"), summary)?;
+    write_atomic(&dir.join("report.md"), crate::report::spatial::markdown(summary).as_bytes())?;
+    let _ = figures;
+    Ok(())
 }

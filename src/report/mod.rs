@@ -9,6 +9,7 @@ pub(crate) mod glyphs;
 pub mod markdown;
 pub mod measured;
 pub(crate) mod reduction;
+pub mod spatial;
 pub mod text;
 
 use std::path::Path;

@@ -16,6 +16,9 @@ pub enum Method {
     Bracketing,
     /// Angle control: the forces balanced at a prescribed rotation.
     Balance,
+    /// Spatial statics: load continuation could not reach the load; the damped motion of
+    /// pseudo-transient continuation did ([`crate::spatial::relax`]).
+    Relaxation,
 }
 
 impl Method {
@@ -25,6 +28,7 @@ impl Method {
             Method::Newton => "newton",
             Method::Bracketing => "bracketing",
             Method::Balance => "balance",
+            Method::Relaxation => "relaxation",
         }
     }
 }

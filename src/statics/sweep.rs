@@ -352,7 +352,7 @@ impl Branch {
 
 /// Indices of `values` from zero outward: the non-negative ones ascending, then the negative
 /// ones descending.
-fn outward(values: &[f64]) -> [Vec<usize>; 2] {
+pub(crate) fn outward(values: &[f64]) -> [Vec<usize>; 2] {
     let mut up: Vec<usize> = (0..values.len()).filter(|&i| values[i] >= 0.0).collect();
     let mut down: Vec<usize> = (0..values.len()).filter(|&i| values[i] < 0.0).collect();
     up.sort_by(|&a, &b| values[a].total_cmp(&values[b]));

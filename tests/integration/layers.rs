@@ -13,6 +13,7 @@ const LAYERS: &[&[&str]] = &[
     &["targets"],
     &["calibration"],
     &["statics"],
+    &["spatial"],
     &["experiment"],
     &["studies", "identify"],
     &["formats"],

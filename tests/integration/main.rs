@@ -25,6 +25,7 @@ mod sensitivity;
 mod shards;
 mod sim3;
 mod solver_driver;
+mod spatial;
 mod statics;
 mod statics_campaign;
 mod studies;

@@ -1,0 +1,415 @@
+//! Spatial equilibrium of the TCS (Eq. 19 in six degrees of freedom): damped Newton in the
+//! chart on static-size types, with any chart coordinates held (angle control, the planar
+//! reduction), and load continuation that halves its step where Newton cannot reach the next
+//! load from the last equilibrium (free play, kinks). Acceptance is the paper's: the net load
+//! with the holding reaction, |ΣF| + |ΣM| summed over its six components, below 1e-10.
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+use super::model::{Load, SpatialModel};
+use super::pose::{jcs_axes, Chart, SpatialPose, ALPHA, BETA};
+use crate::error::{count_setting, positive_setting, Result};
+use crate::statics::equilibrium::ACCEPT_TOL;
+use crate::statics::outcome::{FailureReason, Method};
+
+/// Which chart coordinates (α, β, γ, tx, ty, tz) are held at their given values.
+pub type Held = [bool; 6];
+
+/// Every coordinate free: moment control in six degrees of freedom.
+pub const FREE: Held = [false; 6];
+
+/// The planar reduction: β, γ and tz held at zero, leaving the paper's (θ, px, py).
+pub const PLANAR: Held = [false, true, true, false, false, true];
+
+/// Newton stops below this fraction of the tolerance: the net load summed by another route
+/// (another rounding, as a reader recomputes it from the outputs) differs by up to ~3e-11 at
+/// the bundled atlas's loads. Where no step lowers it further, below the tolerance is accepted.
+pub(super) const MARGIN: f64 = 0.5;
+
+/// An accepted spatial equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialEquilibrium {
+    /// The chart coordinates.
+    pub x: Chart,
+    /// The load applied, with the reaction that holds the held coordinates.
+    pub load: Load,
+    /// The net load left on the TCS with that reaction, (F \[N\], M about the TFS origin \[N·mm\]).
+    pub residual: Vector6<f64>,
+    /// dQ/dx there (for the next step's predictor).
+    pub jacobian: Matrix6<f64>,
+    /// Newton iterations.
+    pub iterations: u32,
+    /// Model evaluations.
+    pub evaluations: u32,
+    /// How it was found.
+    pub method: Method,
+}
+
+impl SpatialEquilibrium {
+    /// The pose.
+    pub fn pose(&self) -> SpatialPose {
+        SpatialPose::from_chart(&self.x)
+    }
+
+    /// |ΣF| + |ΣM| summed over the six components.
+    pub fn residual_l1(&self) -> f64 {
+        self.residual.abs().sum()
+    }
+}
+
+/// A solve that did not reach the threshold: its best point (never a result) and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialFailure {
+    /// The best chart point found.
+    pub best_x: Chart,
+    /// |ΣF| + |ΣM| there.
+    pub best_residual_l1: f64,
+    /// Newton iterations spent.
+    pub iterations: u32,
+    /// Model evaluations spent.
+    pub evaluations: u32,
+    /// Why.
+    pub reason: FailureReason,
+}
+
+/// Damped Newton settings for the spatial statics, built with validating `with_*` methods.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialSolver {
+    tolerance: f64,
+    max_iterations: u32,
+    max_step: [f64; 2],
+    max_halvings: u32,
+}
+
+impl Default for SpatialSolver {
+    fn default() -> Self {
+        SpatialSolver { tolerance: ACCEPT_TOL, max_iterations: 40, max_step: [0.1, 1.0], max_halvings: 10 }
+    }
+}
+
+/// The reaction that holds the held coordinates, from the generalised forces Q there: the
+/// force −Q_t on held translations, and the couple m with Bᵀ·m = −Q_rot on held rotations.
+fn reaction(q: &Vector6<f64>, held: &Held, b: &Matrix3<f64>) -> Option<Load> {
+    let mask = |i: usize| if held[i] { -q[i] } else { 0.0 };
+    let rot = Vector3::new(mask(0), mask(1), mask(2));
+    let moment = if rot == Vector3::zeros() { rot } else { b.transpose().lu().solve(&rot)? };
+    Some(Load { moment, force: Vector3::new(mask(3), mask(4), mask(5)) })
+}
+
+/// The net load (F, M_O) left with the reaction on: Bᵀ·M_t and F are Q on the free coordinates.
+fn residual_with_reaction(q: &Vector6<f64>, held: &Held, x: &Chart, b: &Matrix3<f64>) -> Option<Vector6<f64>> {
+    let free = |i: usize| if held[i] { 0.0 } else { q[i] };
+    let rot = Vector3::new(free(0), free(1), free(2));
+    let m_t = if rot == Vector3::zeros() { rot } else { b.transpose().lu().solve(&rot)? };
+    let f = Vector3::new(free(3), free(4), free(5));
+    let m_o = m_t + x.fixed_rows::<3>(3).cross(&f);
+    Some(Vector6::new(f.x, f.y, f.z, m_o.x, m_o.y, m_o.z))
+}
+
+/// Solves the Newton system on the free coordinates (held rows and columns as identity).
+pub(super) fn solve_free(jac: &Matrix6<f64>, rhs: &Vector6<f64>, held: &Held) -> Option<Vector6<f64>> {
+    let mut a = *jac;
+    let mut b = *rhs;
+    for i in 0..6 {
+        if held[i] {
+            a.row_mut(i).fill(0.0);
+            a.column_mut(i).fill(0.0);
+            a[(i, i)] = 1.0;
+            b[i] = 0.0;
+        }
+    }
+    let dx = a.lu().solve(&b)?;
+    dx.iter().all(|v| v.is_finite()).then_some(dx)
+}
+
+fn masked_norm_squared(q: &Vector6<f64>, held: &Held) -> f64 {
+    (0..6).filter(|&i| !held[i]).map(|i| q[i] * q[i]).sum()
+}
+
+impl SpatialSolver {
+    /// The paper's acceptance (1e-10 over the six components).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Acceptance threshold on |ΣF| + |ΣM|.
+    pub fn with_tolerance(mut self, tol: f64) -> Result<Self> {
+        self.tolerance = positive_setting("tolerance", tol)?;
+        Ok(self)
+    }
+
+    /// Newton iterations per solve.
+    pub fn with_max_iterations(mut self, n: u32) -> Result<Self> {
+        self.max_iterations = count_setting("max_iterations", n)?;
+        Ok(self)
+    }
+
+    /// The acceptance threshold.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// Damped Newton under `load` from `x0`, the held coordinates kept at x0's values.
+    pub fn newton(
+        &self,
+        model: &SpatialModel,
+        load: &Load,
+        held: &Held,
+        x0: Chart,
+    ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
+        let mut x = x0;
+        let (mut q, mut jac) = model.residual_and_jacobian(&x, load);
+        let mut evaluations = 1;
+        let mut damping: f64 = 1.0;
+        for iteration in 0..=self.max_iterations {
+            let (l1, accepted) = self.verdict(model, load, held, &x, &q, self.tolerance * MARGIN);
+            let failure = move |reason| SpatialFailure {
+                best_x: x,
+                best_residual_l1: l1,
+                iterations: iteration,
+                evaluations,
+                reason,
+            };
+            if let Some((residual, total)) = accepted {
+                return Ok(SpatialEquilibrium {
+                    x,
+                    load: total,
+                    residual,
+                    jacobian: jac,
+                    iterations: iteration,
+                    evaluations,
+                    method: Method::Newton,
+                });
+            }
+            if !l1.is_finite() {
+                return Err(failure(FailureReason::NonFinite));
+            }
+            if iteration == self.max_iterations {
+                return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), |_| {
+                    failure(FailureReason::BudgetExhausted)
+                });
+            }
+            let Some(mut dx) = solve_free(&jac, &-q, held) else { return Err(failure(FailureReason::Stalled)) };
+            let reach =
+                (dx.fixed_rows::<3>(0).amax() / self.max_step[0]).max(dx.fixed_rows::<3>(3).norm() / self.max_step[1]);
+            if reach > 1.0 {
+                dx /= reach;
+            }
+            let merit = masked_norm_squared(&q, held);
+            let mut alpha = (2.0 * damping).min(1.0);
+            loop {
+                let trial = x + dx * alpha;
+                let (qt, jt) = model.residual_and_jacobian(&trial, load);
+                evaluations += 1;
+                let mt = masked_norm_squared(&qt, held);
+                if mt.is_finite() && mt <= (1.0 - 2e-4 * alpha) * merit {
+                    (x, q, jac) = (trial, qt, jt);
+                    damping = alpha;
+                    break;
+                }
+                alpha *= 0.5;
+                if alpha < 1e-10 {
+                    return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), failure);
+                }
+            }
+        }
+        unreachable!("the loop returns at its last iteration")
+    }
+
+    /// The acceptance test at x, where the generalised forces are `q`: |ΣF| + |ΣM| with the
+    /// reaction on, and the total load and net load when it is below `within`. The net load
+    /// is derived from Q while it is far from the tolerance; near it, it is computed directly
+    /// from the pose and the total load, as a reader of the outputs would recompute it.
+    pub(super) fn verdict(
+        &self,
+        model: &SpatialModel,
+        load: &Load,
+        held: &Held,
+        x: &Chart,
+        q: &Vector6<f64>,
+        within: f64,
+    ) -> (f64, Option<(Vector6<f64>, Load)>) {
+        let b = jcs_axes(x[ALPHA], x[BETA]);
+        let estimate = residual_with_reaction(q, held, x, &b).map_or(f64::NAN, |r| r.abs().sum());
+        if estimate.is_nan() || estimate >= 4.0 * self.tolerance {
+            return (estimate, None);
+        }
+        let Some(r) = reaction(q, held, &b) else { return (estimate, None) };
+        let total = Load { moment: load.moment + r.moment, force: load.force + r.force };
+        let residual = model.wrench(&SpatialPose::from_chart(x), &total);
+        let l1 = residual.abs().sum();
+        (l1, (l1 < within).then_some((residual, total)))
+    }
+
+    /// Where Newton can lower the net load no further: accepted if it is below the tolerance
+    /// itself, else the failure.
+    #[allow(clippy::too_many_arguments)]
+    fn at_the_floor(
+        &self,
+        model: &SpatialModel,
+        load: &Load,
+        held: &Held,
+        x: Chart,
+        (q, jacobian): (Vector6<f64>, Matrix6<f64>),
+        (iterations, evaluations): (u32, u32),
+        failure: impl Fn(FailureReason) -> SpatialFailure,
+    ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
+        match self.verdict(model, load, held, &x, &q, self.tolerance) {
+            (_, Some((residual, total))) => Ok(SpatialEquilibrium {
+                x,
+                load: total,
+                residual,
+                jacobian,
+                iterations,
+                evaluations,
+                method: Method::Newton,
+            }),
+            _ => Err(failure(FailureReason::Stalled)),
+        }
+    }
+
+    /// From the equilibrium `from` (under `from_load`) to `to_load` with the held coordinates
+    /// moved to `held_values`' (the free ones of `held_values` are ignored): the whole step
+    /// first, then halves of it as each part succeeds, up to 2^10 parts. `keep` decides
+    /// whether an equilibrium continues the followed branch.
+    pub fn continue_to(
+        &self,
+        model: &SpatialModel,
+        held: &Held,
+        from: (&Chart, &Load),
+        to: (&Chart, &Load),
+        keep: impl Fn(&SpatialEquilibrium, &Chart) -> bool,
+    ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
+        let (mut x, mut s) = (*from.0, 0.0f64);
+        let (mut ds, mut halvings) = (1.0f64, 0);
+        let (mut iterations, mut evaluations) = (0, 0);
+        let at = |x: &Chart, s: f64| -> (Chart, Load) {
+            let mut target = *x;
+            for i in 0..6 {
+                if held[i] {
+                    target[i] = from.0[i] + (to.0[i] - from.0[i]) * s;
+                }
+            }
+            let load = Load {
+                moment: from.1.moment + (to.1.moment - from.1.moment) * s,
+                force: from.1.force + (to.1.force - from.1.force) * s,
+            };
+            (target, load)
+        };
+        loop {
+            let next = if s + ds >= 1.0 { 1.0 } else { s + ds };
+            let (start, load) = at(&x, next);
+            match self.newton(model, &load, held, start) {
+                Ok(eq) if keep(&eq, &x) => {
+                    iterations += eq.iterations;
+                    evaluations += eq.evaluations;
+                    if next == 1.0 {
+                        return Ok(SpatialEquilibrium { iterations, evaluations, ..eq });
+                    }
+                    (x, s) = (eq.x, next);
+                    ds = (2.0 * ds).min(1.0);
+                }
+                outcome => {
+                    let spent = match &outcome {
+                        Ok(eq) => (eq.iterations, eq.evaluations),
+                        Err(f) => (f.iterations, f.evaluations),
+                    };
+                    iterations += spent.0;
+                    evaluations += spent.1;
+                    halvings += 1;
+                    ds /= 2.0;
+                    if halvings > self.max_halvings {
+                        return Err(match outcome {
+                            Ok(eq) => SpatialFailure {
+                                best_x: eq.x,
+                                best_residual_l1: eq.residual_l1(),
+                                iterations,
+                                evaluations,
+                                reason: FailureReason::LeftBranch,
+                            },
+                            Err(f) => SpatialFailure { iterations, evaluations, ..f },
+                        });
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The tangent stiffness on the rotation manifold at an equilibrium, in the twist of the TCS
+/// about its origin (ω \[rad\], v \[mm\]): S = −P⁻ᵀ·(dQ/dx)·P⁻¹ with P = diag(B, I), which at an
+/// equilibrium does not depend on the chart; rows and columns (ωx, ωy, ωz, vx, vy, vz).
+pub fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+    let b = jcs_axes(x[ALPHA], x[BETA]);
+    let inv = b.try_inverse()?;
+    let mut p_inv = Matrix6::identity();
+    p_inv.fixed_view_mut::<3, 3>(0, 0).copy_from(&inv);
+    Some(-(p_inv.transpose() * jacobian * p_inv))
+}
+
+/// Stability of an equilibrium: the smallest eigenvalue of the symmetric part of the tangent
+/// stiffness (mixed units N·mm/rad², N/rad, N/mm) and whether it is positive. A constant moment
+/// in space is not conservative, so the stiffness is not symmetric: its skew part is −½[M]×.
+/// Positive second-order work (Hill's criterion: the symmetric part positive definite) is
+/// sufficient for stability, and it is what `stable` reports. Held coordinates are left out.
+pub fn stability(x: &Chart, jacobian: &Matrix6<f64>, held: &Held) -> Option<(f64, bool)> {
+    let s = tangent_stiffness(x, jacobian)?;
+    let sym = (s + s.transpose()) / 2.0;
+    let free: Vec<usize> = (0..6).filter(|&i| !held[i]).collect();
+    if free.len() == 6 {
+        let min = sym.symmetric_eigenvalues().min();
+        return Some((min, min > 0.0));
+    }
+    // The held coordinates of the chart are the twist's where they are held: rotations held in
+    // the chart are not twist components, so the restricted stiffness is taken in the chart.
+    let k = -(jacobian + jacobian.transpose()) / 2.0;
+    let n = free.len();
+    let sub = nalgebra::DMatrix::from_fn(n, n, |i, j| k[(free[i], free[j])]);
+    let min = sub.symmetric_eigenvalues().min();
+    Some((min, min > 0.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::atlas::Atlas;
+    use crate::model::law::Law;
+
+    fn model() -> SpatialModel {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019-map.toml");
+        SpatialModel::new(&Atlas::from_file(&path).unwrap(), Law::Funk, &[]).unwrap()
+    }
+
+    #[test]
+    fn newton_balances_an_inversion_moment_in_six_dof() {
+        let m = model();
+        let load = Load { moment: Vector3::new(1000.0, 0.0, 0.0), force: Vector3::zeros() };
+        let solver = SpatialSolver::new();
+        let eq = solver
+            .continue_to(&m, &FREE, (&Chart::zeros(), &Load::default()), (&Chart::zeros(), &load), |_, _| true)
+            .unwrap();
+        let w = m.wrench(&eq.pose(), &load);
+        assert!(w.abs().sum() < ACCEPT_TOL, "{w}");
+        // +x is inversion for a right ankle.
+        assert!(eq.x[BETA] > 0.0, "{}", eq.x);
+        let (min, stable) = stability(&eq.x, &eq.jacobian, &FREE).unwrap();
+        assert!(stable, "{min}");
+    }
+
+    #[test]
+    fn a_held_angle_is_held_and_its_reaction_balances() {
+        let m = model();
+        let x0 = Chart::new(-0.2, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let held = [true, false, false, false, false, false];
+        let eq = SpatialSolver::new()
+            .continue_to(&m, &held, (&Chart::zeros(), &Load::default()), (&x0, &Load::default()), |_, _| true)
+            .unwrap();
+        assert_eq!(eq.x[ALPHA], -0.2);
+        // The reaction moment, applied as a load, balances the pose exactly.
+        let w = m.wrench(&eq.pose(), &eq.load);
+        assert!(w.abs().sum() < 1e-9, "{w}");
+        // Plantarflexion is held by a moment toward dorsiflexion... the reaction resists the
+        // ligaments' pull back to neutral: a negative rotation needs a negative z moment.
+        assert!(eq.load.moment.z < 0.0, "{:?}", eq.load);
+    }
+}

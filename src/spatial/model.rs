@@ -1,0 +1,456 @@
+//! The spatial model: the atlas's six ligaments as 3D cables and its two Hertz sphere pairs,
+//! between the fixed TFS and the TCS in six degrees of freedom. One element type serves both:
+//! a pull of magnitude f(l) from a point fixed on the TFS toward a point carried by the TCS
+//! (a cable, Eqs. 3–9 in 3D, with the law of Eq. 6; a contact, Eqs. 11–16 and 18 in 3D).
+//!
+//! The residual is the net load on the TCS as generalised forces in the chart
+//! x = (α, β, γ, t): Q = (Bᵀ·M_t, F), with F the net force, M_t the net moment about the TCS
+//! origin and B the joint coordinate system's axes ([`super::pose::jcs_axes`]). Its Jacobian
+//! dQ/dx is exact: the elements' stiffness through dp/dx = [−[r]×·B, I] and the chart's own
+//! curvature (dB/dα, dB/dβ).
+
+use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
+
+use super::pose::{jcs_axes, Chart, SpatialPose, ALPHA, BETA};
+use crate::error::{Error, Result};
+use crate::geometry::atlas::{point3, Atlas};
+use crate::model::contact::hertz_stiffness;
+use crate::model::law::Law;
+
+type Matrix3x6 = SMatrix<f64, 3, 6>;
+
+/// A ligament as a 3D cable: tension-only, slack at its neutral length over 1 + ε₀.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialCable {
+    /// The ligament.
+    pub name: String,
+    /// Attachment on the TFS \[mm\].
+    pub tfs: Vector3<f64>,
+    /// Attachment on the TCS, in its own frame \[mm\].
+    pub tcs: Vector3<f64>,
+    /// Slack length \[mm\] (Eq. 7 in 3D).
+    pub slack_length: f64,
+    /// The ligament law (Eq. 6).
+    pub law: Law,
+    /// Its [A, B].
+    pub params: [f64; 2],
+}
+
+/// A Hertz sphere pair: the female sphere on the TFS, the male one carried by the TCS.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialContact {
+    /// The pair.
+    pub name: String,
+    /// Female centre O_a on the TFS \[mm\].
+    pub tfs_center: Vector3<f64>,
+    /// Male centre in the TCS frame \[mm\].
+    pub tcs_center: Vector3<f64>,
+    /// r_b − r_a \[mm\], so that δ = |O_b − O_a| + r_b − r_a (Eq. 13).
+    pub offset: f64,
+    /// K [N/mm^1.5] (Eq. 12).
+    pub stiffness: f64,
+}
+
+/// The external load on the TCS, in TFS components: a moment about the TFS origin and a force
+/// acting at the TCS origin.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Load {
+    /// Moment \[N·mm\].
+    pub moment: Vector3<f64>,
+    /// Force \[N\].
+    pub force: Vector3<f64>,
+}
+
+/// The spatial model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialModel {
+    /// The ligaments that are not cut, in atlas order.
+    pub cables: Vec<SpatialCable>,
+    /// The contact pairs.
+    pub contacts: Vec<SpatialContact>,
+}
+
+/// What one cable does at a pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialCableState {
+    /// Length \[mm\].
+    pub length: f64,
+    /// Strain (Eq. 7).
+    pub strain: f64,
+    /// Force magnitude \[N\] (Eq. 8), zero when slack.
+    pub force: f64,
+    /// The force on the TCS \[N\].
+    pub vector: Vector3<f64>,
+}
+
+/// What one contact pair does at a pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialContactState {
+    /// Penetration δ \[mm\] (Eq. 13); negative is a gap.
+    pub penetration: f64,
+    /// Force K δ^1.5 \[N\] (Eq. 11), zero when δ ≤ 0.
+    pub force: f64,
+}
+
+/// Every element's state at a pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialState {
+    /// Per cable of the model.
+    pub cables: Vec<SpatialCableState>,
+    /// Per contact pair.
+    pub contacts: Vec<SpatialContactState>,
+}
+
+/// The net load on the TCS and its derivatives in the chart, summed element by element.
+struct Assembly {
+    force: Vector3<f64>,
+    moment: Vector3<f64>,
+    d_force: Matrix3x6,
+    d_moment: Matrix3x6,
+}
+
+/// The cross-product matrix: skew(a)·b = a × b.
+fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// The pull of one element at a pose: the moving point p = R·local + t, its lever r = R·local,
+/// and the unit vector and length from the fixed point to p.
+struct Pull {
+    p: Vector3<f64>,
+    r: Vector3<f64>,
+    unit: Vector3<f64>,
+    length: f64,
+}
+
+impl Pull {
+    fn new(fixed: &Vector3<f64>, local: &Vector3<f64>, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> Pull {
+        let r = rotation * local;
+        let p = r + t;
+        let d = p - fixed;
+        let length = d.norm();
+        Pull { p, r, unit: d / length, length }
+    }
+}
+
+impl Assembly {
+    /// Adds a pull of magnitude `f` toward the fixed point, with df/dl = `df`: F = −u f,
+    /// M = p × F, dF = −K·G with K = (f/l)(I − u uᵀ) + f' u uᵀ and G = dp/dx = [−[r]×·B, I],
+    /// dM = −[F]×·G + [p]×·dF.
+    fn add(&mut self, pull: &Pull, f: f64, df: f64, b: &Matrix3<f64>) {
+        let u = pull.unit;
+        let a = f / pull.length;
+        let k = Matrix3::from_diagonal_element(a) + u * u.transpose() * (df - a);
+        let mut g = Matrix3x6::zeros();
+        g.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&pull.r) * b));
+        g.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+        let force = -u * f;
+        let d_force = -k * g;
+        self.force += force;
+        self.moment += pull.p.cross(&force);
+        self.d_force += d_force;
+        self.d_moment += -skew(&force) * g + skew(&pull.p) * d_force;
+    }
+}
+
+impl SpatialCable {
+    /// Strain and force (with dF/dl) at a pull's length; at exactly zero strain the stiffness
+    /// of loading out of slack when `taut_at_kink`.
+    fn eval(&self, length: f64, taut_at_kink: bool) -> Option<(f64, f64, f64)> {
+        let strain = (length - self.slack_length) / self.slack_length;
+        if strain < 0.0 || (strain == 0.0 && !taut_at_kink) {
+            return None;
+        }
+        let e = self.law.eval(self.params, strain);
+        Some((strain, e.force, e.d_strain / self.slack_length))
+    }
+}
+
+impl SpatialContact {
+    /// Force K δ^1.5 and its derivative 1.5 K δ^0.5 at a centre distance, None without contact.
+    fn eval(&self, length: f64) -> Option<(f64, f64)> {
+        let delta = length + self.offset;
+        (delta > 0.0).then(|| {
+            let root = delta.sqrt();
+            (self.stiffness * delta * root, 1.5 * self.stiffness * root)
+        })
+    }
+}
+
+impl SpatialModel {
+    /// The atlas in 3D with its literature (A, B) under `law`, without the ligaments named in
+    /// `cut`. Err if the atlas is invalid or a cut name is not one of its ligaments.
+    pub fn new(atlas: &Atlas, law: Law, cut: &[String]) -> Result<SpatialModel> {
+        atlas.validate(std::path::Path::new("SpatialModel::new"))?;
+        for name in cut {
+            if !atlas.ligaments.iter().any(|l| &l.name == name) {
+                let names: Vec<&str> = atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
+                return Err(Error::invalid(
+                    "SpatialModel::new",
+                    "sectioning",
+                    "cut",
+                    format!("{name:?}"),
+                    &format!("is not a ligament of the atlas ({})", names.join(", ")),
+                ));
+            }
+        }
+        let cables = atlas
+            .ligaments
+            .iter()
+            .filter(|l| !cut.contains(&l.name))
+            .map(|l| SpatialCable {
+                name: l.name.clone(),
+                tfs: point3(&l.tfs),
+                tcs: point3(&l.tcs),
+                slack_length: l.slack_length_3d(),
+                law,
+                params: [l.a, l.b],
+            })
+            .collect();
+        let contacts = atlas
+            .contacts
+            .iter()
+            .map(|c| SpatialContact {
+                name: c.name.clone(),
+                tfs_center: point3(&c.tfs_center),
+                tcs_center: point3(&c.tcs_center),
+                offset: c.tcs_radius - c.tfs_radius,
+                stiffness: hertz_stiffness(c.e, c.nu, c.tfs_radius, c.tcs_radius),
+            })
+            .collect();
+        Ok(SpatialModel { cables, contacts })
+    }
+
+    fn assemble(&self, x: &Chart, load: &Load, taut_at_kink: bool) -> (SpatialPose, Assembly) {
+        let pose = SpatialPose::from_chart(x);
+        let rotation = pose.matrix();
+        let t = pose.translation;
+        let b = jcs_axes(x[ALPHA], x[BETA]);
+        let mut sum = Assembly {
+            force: load.force,
+            moment: load.moment + t.cross(&load.force),
+            d_force: Matrix3x6::zeros(),
+            d_moment: Matrix3x6::zeros(),
+        };
+        // d(t × F_ext)/dt = −[F_ext]×.
+        sum.d_moment.fixed_view_mut::<3, 3>(0, 3).copy_from(&-skew(&load.force));
+        for c in &self.cables {
+            let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
+            if let Some((_, f, df)) = c.eval(pull.length, taut_at_kink) {
+                sum.add(&pull, f, df, &b);
+            }
+        }
+        for c in &self.contacts {
+            let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
+            if let Some((f, df)) = c.eval(pull.length) {
+                sum.add(&pull, f, df, &b);
+            }
+        }
+        (pose, sum)
+    }
+
+    /// The net load on the TCS, (F \[N\], M about the TFS origin \[N·mm\]), at a pose.
+    pub fn wrench(&self, pose: &SpatialPose, load: &Load) -> Vector6<f64> {
+        let rotation = pose.matrix();
+        let t = pose.translation;
+        let (mut force, mut moment) = (load.force, load.moment + t.cross(&load.force));
+        let state = self.state(pose);
+        for (c, s) in self.cables.iter().zip(&state.cables) {
+            let p = rotation * c.tcs + t;
+            force += s.vector;
+            moment += p.cross(&s.vector);
+        }
+        for c in &self.contacts {
+            let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
+            if let Some((f, _)) = c.eval(pull.length) {
+                force -= pull.unit * f;
+                moment += pull.p.cross(&(-pull.unit * f));
+            }
+        }
+        Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
+    }
+
+    /// Generalised forces Q = (Bᵀ·M_t, F) in the chart and their exact Jacobian dQ/dx. A cable
+    /// exactly at slack contributes the stiffness of loading out of slack, which lets Newton
+    /// leave neutral (every ligament sits there at its kink).
+    pub fn residual_and_jacobian(&self, x: &Chart, load: &Load) -> (Vector6<f64>, Matrix6<f64>) {
+        self.generalised(x, load, true)
+    }
+
+    /// As [`SpatialModel::residual_and_jacobian`], with a cable at its kink counted slack when
+    /// `taut_at_kink` is false: the stiffness certainly there whichever way the joint moves.
+    pub fn generalised(&self, x: &Chart, load: &Load, taut_at_kink: bool) -> (Vector6<f64>, Matrix6<f64>) {
+        let (pose, sum) = self.assemble(x, load, taut_at_kink);
+        let t = pose.translation;
+        let b = jcs_axes(x[ALPHA], x[BETA]);
+        // M_t = M_O − t × F; dM_t = dM_O + [F]×·dt/dx − [t]×·dF.
+        let m_t = sum.moment - t.cross(&sum.force);
+        let mut d_m_t = sum.d_moment - skew(&t) * sum.d_force;
+        let fx = skew(&sum.force);
+        for j in 0..3 {
+            for i in 0..3 {
+                d_m_t[(i, 3 + j)] += fx[(i, j)];
+            }
+        }
+        let q_rot = b.transpose() * m_t;
+        let mut d_q_rot = b.transpose() * d_m_t;
+        // The chart's curvature: ∂B/∂α = [0, Z × e2, Z × e3], ∂B/∂β = [0, 0, e2 × e3].
+        let (e2, e3) = (b.column(1).into_owned(), b.column(2).into_owned());
+        let z = Vector3::z();
+        d_q_rot[(1, ALPHA)] += z.cross(&e2).dot(&m_t);
+        d_q_rot[(2, ALPHA)] += z.cross(&e3).dot(&m_t);
+        d_q_rot[(2, BETA)] += e2.cross(&e3).dot(&m_t);
+        let q = Vector6::new(q_rot.x, q_rot.y, q_rot.z, sum.force.x, sum.force.y, sum.force.z);
+        let mut jac = Matrix6::zeros();
+        jac.fixed_view_mut::<3, 6>(0, 0).copy_from(&d_q_rot);
+        jac.fixed_view_mut::<3, 6>(3, 0).copy_from(&sum.d_force);
+        (q, jac)
+    }
+
+    /// Elastic energy of the cables and contacts \[N·mm\]: with no external load, Q = −∂V/∂x.
+    pub fn energy(&self, pose: &SpatialPose) -> f64 {
+        let rotation = pose.matrix();
+        let t = pose.translation;
+        let cables: f64 = self
+            .cables
+            .iter()
+            .map(|c| {
+                let l = (rotation * c.tcs + t - c.tfs).norm();
+                c.slack_length * c.law.energy(c.params, (l - c.slack_length) / c.slack_length)
+            })
+            .sum();
+        let contacts: f64 = self
+            .contacts
+            .iter()
+            .map(|c| {
+                let delta = (rotation * c.tcs_center + t - c.tfs_center).norm() + c.offset;
+                if delta > 0.0 {
+                    0.4 * c.stiffness * delta.powf(2.5)
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        cables + contacts
+    }
+
+    /// Every element's state at a pose.
+    pub fn state(&self, pose: &SpatialPose) -> SpatialState {
+        let rotation = pose.matrix();
+        let t = pose.translation;
+        let cables = self
+            .cables
+            .iter()
+            .map(|c| {
+                let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
+                let strain = (pull.length - c.slack_length) / c.slack_length;
+                let force = c.law.force(c.params, strain);
+                SpatialCableState { length: pull.length, strain, force, vector: -pull.unit * force }
+            })
+            .collect();
+        let contacts = self
+            .contacts
+            .iter()
+            .map(|c| {
+                let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
+                SpatialContactState {
+                    penetration: pull.length + c.offset,
+                    force: c.eval(pull.length).map_or(0.0, |e| e.0),
+                }
+            })
+            .collect();
+        SpatialState { cables, contacts }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    pub(crate) fn bundled() -> Atlas {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019-map.toml");
+        Atlas::from_file(&path).unwrap()
+    }
+
+    #[test]
+    fn neutral_is_unloaded_and_a_cut_ligament_is_gone() {
+        let m = SpatialModel::new(&bundled(), Law::Funk, &[]).unwrap();
+        let (q, _) = m.residual_and_jacobian(&Chart::zeros(), &Load::default());
+        assert!(q.abs().max() < 1e-12, "{q}");
+        let cut = SpatialModel::new(&bundled(), Law::Funk, &["ATF".into(), "CF".into()]).unwrap();
+        assert_eq!(cut.cables.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["ATT", "TC", "PTT", "PTF"]);
+        let e = SpatialModel::new(&bundled(), Law::Funk, &["ACL".into()]).unwrap_err();
+        assert!(e.to_string().contains("\"ACL\"") && e.to_string().contains("ATT, TC"), "{e}");
+    }
+
+    /// A hand-built case: one cable along −y from (0, 10, 0) to the TCS point (0, 0, 0), A = 2,
+    /// B = 10, strained 10 % by t = (0, −1, 0): it pulls +y with 2(e − 1) N.
+    #[test]
+    fn a_single_cable_pulls_with_its_law() {
+        let m = SpatialModel {
+            cables: vec![SpatialCable {
+                name: "L".into(),
+                tfs: Vector3::new(0.0, 10.0, 0.0),
+                tcs: Vector3::zeros(),
+                slack_length: 10.0,
+                law: Law::Funk,
+                params: [2.0, 10.0],
+            }],
+            contacts: Vec::new(),
+        };
+        let x = Chart::new(0.0, 0.0, 0.0, 0.0, -1.0, 0.0);
+        let w = m.wrench(&SpatialPose::from_chart(&x), &Load::default());
+        let f = 2.0 * (1f64.exp() - 1.0);
+        assert!((w[1] - f).abs() < 1e-13 && w[0] == 0.0 && w[2] == 0.0, "{w}");
+        // Its line passes through the TFS origin's y axis: no moment about the origin.
+        assert!(w.fixed_rows::<3>(3).norm() < 1e-13);
+    }
+
+    fn model() -> SpatialModel {
+        let mut m = SpatialModel::new(&bundled(), Law::Funk, &[]).unwrap();
+        for c in &mut m.cables {
+            c.params = [c.params[0] * 0.8, c.params[1] * 0.9];
+        }
+        m
+    }
+
+    proptest! {
+        /// The generalised forces are minus the energy's gradient, and the Jacobian is exact,
+        /// against central differences, away from the kinks.
+        #[test]
+        fn residual_is_the_energy_gradient_and_the_jacobian_is_exact(
+            a in -0.5f64..0.5, b in -0.3f64..0.3, g in -0.3f64..0.3,
+            tx in -2.0f64..2.0, ty in -2.0f64..2.0, tz in -2.0f64..2.0,
+            mx in -5e3f64..5e3, fz in -300.0f64..300.0) {
+            let m = model();
+            let x = Chart::new(a, b, g, tx, ty, tz);
+            let s = m.state(&SpatialPose::from_chart(&x));
+            prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
+            prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
+            let (q0, _) = m.residual_and_jacobian(&x, &Load::default());
+            let load = Load { moment: Vector3::new(mx, 0.3 * mx, -0.5 * mx), force: Vector3::new(0.2 * fz, fz, -0.1 * fz) };
+            let (q, jac) = m.residual_and_jacobian(&x, &load);
+            for k in 0..6 {
+                let h = if k < 3 { 1e-7 } else { 1e-6 };
+                let mut dx = Chart::zeros();
+                dx[k] = h;
+                let dv = (m.energy(&SpatialPose::from_chart(&(x + dx))) - m.energy(&SpatialPose::from_chart(&(x - dx)))) / (2.0 * h);
+                prop_assert!((dv + q0[k]).abs() <= 1e-6 * (q0.abs().max() + 1.0), "dV/dx{k} = {dv} vs {}", -q0[k]);
+                let fd = (m.residual_and_jacobian(&(x + dx), &load).0 - m.residual_and_jacobian(&(x - dx), &load).0) / (2.0 * h);
+                let scale = jac.column(k).abs().max() + q.abs().max() * 1e-3 + 1.0;
+                for i in 0..6 {
+                    prop_assert!((jac[(i, k)] - fd[i]).abs() <= 1e-5 * scale, "J[{i},{k}] = {} vs {}", jac[(i, k)], fd[i]);
+                }
+            }
+            // The wrench and the generalised forces agree: Q = (Bᵀ (M_O − t × F), F).
+            let w = m.wrench(&SpatialPose::from_chart(&x), &load);
+            let t = Vector3::new(tx, ty, tz);
+            let f = w.fixed_rows::<3>(0).into_owned();
+            let mt = w.fixed_rows::<3>(3).into_owned() - t.cross(&f);
+            let qr = jcs_axes(a, b).transpose() * mt;
+            prop_assert!((q.fixed_rows::<3>(0) - qr).abs().max() <= 1e-9 * (1.0 + qr.abs().max()));
+            prop_assert!((q.fixed_rows::<3>(3) - f).abs().max() <= 1e-9 * (1.0 + f.abs().max()));
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! Spatial sweeps: equilibria at a list of moments about one anatomical axis, marching outward
+//! from the unloaded joint in both directions, each load reached from its neighbour's
+//! equilibrium by load continuation ([`super::equilibrium::SpatialSolver::continue_to`]). The
+//! held coordinates (a prescribed plantarflexion, the planar reduction) and a constant force
+//! are brought in first, from neutral.
+
+use nalgebra::{Matrix6, Vector3, Vector6};
+use serde::{Deserialize, Serialize};
+
+use super::equilibrium::{stability, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver};
+use super::model::{Load, SpatialModel};
+use super::pose::{Chart, SpatialPose};
+use crate::statics::outcome::{FailureReason, Method};
+use crate::statics::sweep::outward;
+
+/// The anatomical axis a sweep's moment turns the joint about, and the sense a positive
+/// moment has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum Axis {
+    /// About the TFS z axis; positive is plantarflexion (a moment about −z), as in the paper.
+    Plantarflexion,
+    /// About the TFS x (anterior) axis; positive is inversion (about +x for a right ankle).
+    Inversion,
+    /// About the TFS y (superior) axis; positive is internal rotation (about +y, right ankle).
+    InternalRotation,
+}
+
+impl Axis {
+    /// The name in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::Plantarflexion => "plantarflexion",
+            Axis::Inversion => "inversion",
+            Axis::InternalRotation => "internal-rotation",
+        }
+    }
+
+    /// The unit moment \[N·mm per N·m\] of a positive moment, in TFS components.
+    pub fn moment_nmm(self, left: bool) -> Vector3<f64> {
+        let mirror = if left { -1000.0 } else { 1000.0 };
+        match self {
+            Axis::Plantarflexion => Vector3::new(0.0, 0.0, -1000.0),
+            Axis::Inversion => Vector3::new(mirror, 0.0, 0.0),
+            Axis::InternalRotation => Vector3::new(0.0, mirror, 0.0),
+        }
+    }
+
+    /// Index of the chart coordinate (α, β, γ) that this axis's moment turns most.
+    pub fn chart_index(self) -> usize {
+        self.angle_index()
+    }
+
+    /// Index of the anatomical angle this axis turns (plantarflexion, inversion, internal
+    /// rotation).
+    pub fn angle_index(self) -> usize {
+        match self {
+            Axis::Plantarflexion => 0,
+            Axis::Inversion => 1,
+            Axis::InternalRotation => 2,
+        }
+    }
+}
+
+/// What a spatial sweep prescribes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialLoading {
+    /// The axis of the moments.
+    pub axis: Axis,
+    /// The moments [N·m], positive in the axis's sense.
+    pub moments_nm: Vec<f64>,
+    /// A constant force on the TCS at its origin \[N\], TFS components.
+    pub force_n: Vector3<f64>,
+    /// The chart coordinates held, at their values in `held_at`.
+    pub held: Held,
+    /// The values of the held coordinates.
+    pub held_at: Chart,
+    /// A left atlas: the axes' senses mirror.
+    pub left: bool,
+}
+
+/// The outcome at one moment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialPoint {
+    /// The moment prescribed [N·m, the axis's sense].
+    pub prescribed_nm: f64,
+    /// The load applied, with the reaction that holds held coordinates.
+    pub load: Load,
+    /// Whether the net load fell below the threshold; if not, `x` is only the best point found.
+    pub accepted: bool,
+    /// The chart coordinates.
+    pub x: Chart,
+    /// |ΣF| + |ΣM| there.
+    pub residual_l1: f64,
+    /// Smallest eigenvalue of the stiffness's symmetric part, for an accepted point.
+    pub min_eigenvalue: Option<f64>,
+    /// Whether that eigenvalue is positive.
+    pub stable: Option<bool>,
+    /// How it was solved.
+    pub method: Method,
+    /// Why it was not accepted.
+    pub reason: Option<FailureReason>,
+    /// Newton iterations.
+    pub iterations: u32,
+    /// Model evaluations.
+    pub evaluations: u32,
+}
+
+impl SpatialPoint {
+    /// The pose, for an accepted point.
+    pub fn pose(&self) -> Option<SpatialPose> {
+        self.accepted.then(|| SpatialPose::from_chart(&self.x))
+    }
+}
+
+/// All points of a sweep, in the order of its moments.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialSweep {
+    /// What was prescribed.
+    pub loading: SpatialLoading,
+    /// One per moment.
+    pub points: Vec<SpatialPoint>,
+}
+
+/// Largest change of a joint angle \[rad\] accepted between consecutive equilibria.
+const MAX_JUMP_RAD: f64 = 0.5;
+
+impl SpatialLoading {
+    /// The prescribed load at a moment [N·m].
+    pub fn load(&self, m_nm: f64) -> Load {
+        Load { moment: self.axis.moment_nmm(self.left) * m_nm, force: self.force_n }
+    }
+}
+
+fn point(m: f64, eq: &SpatialEquilibrium, model: &SpatialModel, held: &Held) -> SpatialPoint {
+    // At neutral every cable sits at its kink: the stiffness certainly there counts them slack.
+    let jacobian: Matrix6<f64> =
+        if eq.x == Chart::zeros() { model.generalised(&eq.x, &eq.load, false).1 } else { eq.jacobian };
+    let s = stability(&eq.x, &jacobian, held);
+    SpatialPoint {
+        prescribed_nm: m,
+        load: eq.load,
+        accepted: true,
+        x: eq.x,
+        residual_l1: eq.residual_l1(),
+        min_eigenvalue: s.map(|s| s.0),
+        stable: s.map(|s| s.1),
+        method: eq.method,
+        reason: None,
+        iterations: eq.iterations,
+        evaluations: eq.evaluations,
+    }
+}
+
+fn failed(m: f64, load: Load, reason: FailureReason, best: (Chart, f64), cost: (u32, u32)) -> SpatialPoint {
+    SpatialPoint {
+        prescribed_nm: m,
+        load,
+        accepted: false,
+        x: best.0,
+        residual_l1: best.1,
+        min_eigenvalue: None,
+        stable: None,
+        method: Method::Newton,
+        reason: Some(reason),
+        iterations: cost.0,
+        evaluations: cost.1,
+    }
+}
+
+/// Whether `eq` continues the branch last at `from`: no joint angle jumps by more than
+/// [`MAX_JUMP_RAD`].
+fn continues(eq: &SpatialEquilibrium, from: &Chart) -> bool {
+    (0..3).all(|i| (eq.x[i] - from[i]).abs() <= MAX_JUMP_RAD)
+}
+
+/// Runs a sweep: the held coordinates and the force brought in from neutral, then every moment
+/// from zero outward. Every moment gets a point; those not accepted carry their reason.
+pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &SpatialSolver) -> SpatialSweep {
+    let held = &loading.held;
+    let zero = Chart::zeros();
+    let base =
+        solver.continue_to(model, held, (&zero, &Load::default()), (&loading.held_at, &loading.load(0.0)), continues);
+    let [up, down] = outward(&loading.moments_nm);
+    let mut points: Vec<Option<SpatialPoint>> = vec![None; loading.moments_nm.len()];
+    for indices in [up, down] {
+        let mut last: Option<(f64, SpatialEquilibrium)> = base.ok().map(|eq| (0.0, eq));
+        for i in indices {
+            let m = loading.moments_nm[i];
+            let target = loading.load(m);
+            points[i] = Some(match &last {
+                None => failed(m, target, FailureReason::Unreached, (Chart::repeat(f64::NAN), f64::NAN), (0, 0)),
+                Some((m0, eq0)) => {
+                    let continued =
+                        solver.continue_to(model, held, (&eq0.x, &loading.load(*m0)), (&eq0.x, &target), continues);
+                    let found = continued.or_else(|f| {
+                        solver.relax(model, &target, held, eq0.x).map_err(|s| SpatialFailure {
+                            iterations: s.iterations + f.iterations,
+                            evaluations: s.evaluations + f.evaluations,
+                            ..s
+                        })
+                    });
+                    match found {
+                        Ok(eq) => {
+                            let p = point(m, &eq, model, held);
+                            last = Some((m, eq));
+                            p
+                        }
+                        Err(f) => {
+                            let p = failed(
+                                m,
+                                target,
+                                f.reason,
+                                (f.best_x, f.best_residual_l1),
+                                (f.iterations, f.evaluations),
+                            );
+                            last = None;
+                            p
+                        }
+                    }
+                }
+            });
+        }
+    }
+    SpatialSweep {
+        loading: loading.clone(),
+        points: points.into_iter().map(|p| p.expect("every moment is visited")).collect(),
+    }
+}
+
+/// The net load on the TCS at an accepted point, recomputed from its pose and applied load.
+pub fn recomputed_residual(model: &SpatialModel, p: &SpatialPoint) -> Option<Vector6<f64>> {
+    p.pose().map(|pose| model.wrench(&pose, &p.load))
+}
