@@ -18,21 +18,25 @@ use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{decimal_steps, sweep, SweepSpec};
 
-/// Median time of `f` over repeats filling about `budget`, after a warm-up.
-fn median(budget: Duration, mut f: impl FnMut()) -> f64 {
-    let t = Instant::now();
-    f();
-    let once = t.elapsed().as_secs_f64().max(1e-9);
-    let n = ((budget.as_secs_f64() / once) as usize).clamp(5, 20_000);
-    let mut times: Vec<f64> = (0..n)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times[n / 2]
+/// Medians of `base` and `f` timed in alternation (one of each per round, over about
+/// `budget`), and the median of their per-round ratios: a shared machine's slow and fast
+/// spells fall on both alike.
+fn paired(budget: Duration, mut base: impl FnMut(), mut f: impl FnMut()) -> (f64, f64, f64) {
+    let time = |g: &mut dyn FnMut()| {
+        let t = Instant::now();
+        g();
+        t.elapsed().as_secs_f64()
+    };
+    let once = time(&mut base) + time(&mut f);
+    let n = ((budget.as_secs_f64() / once.max(1e-9)) as usize).clamp(5, 20_000);
+    let mut rounds: Vec<(f64, f64)> = (0..n).map(|_| (time(&mut base), time(&mut f))).collect();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut ratios: Vec<f64> = rounds.iter().map(|(b, x)| x / b).collect();
+    let (mut bs, mut xs): (Vec<f64>, Vec<f64>) = rounds.drain(..).unzip();
+    (median(&mut bs), median(&mut xs), median(&mut ratios))
 }
 
 fn main() {
@@ -45,10 +49,9 @@ fn main() {
     let spatial = SpatialModel::new(&experiment.atlas, settings.law, &[]).expect("a valid model");
     let (solver, spatial_solver) = (EquilibriumSolver::new(), SpatialSolver::new());
     let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
-    let planar_time = median(budget, || {
+    let planar_sweep = || {
         black_box(sweep(&planar, &spec, &solver).expect("a valid sweep"));
-    });
-    println!("{:<52} {:>9.1} µs", "planar sweep, -5 .. 5 N*m, 51 steps", planar_time * 1e6);
+    };
     for axis in [Axis::Plantarflexion, Axis::Inversion, Axis::InternalRotation] {
         let loading = SpatialLoading {
             axis,
@@ -58,16 +61,17 @@ fn main() {
             held_at: Chart::zeros(),
             left: false,
         };
-        let t = median(budget, || {
+        let (base, t, ratio) = paired(budget, planar_sweep, || {
             black_box(spatial_sweep(&spatial, &loading, &spatial_solver));
         });
         let s = spatial_sweep(&spatial, &loading, &spatial_solver);
         let evaluations: u32 = s.points.iter().map(|p| p.evaluations).sum();
         println!(
-            "{:<52} {:>9.1} µs  {:>5.2}x planar  ({:.1} evaluations per step)",
+            "{:<44} {:>8.1} µs against the planar sweep's {:>6.1} µs: {:.2}x ({:.1} evaluations per step)",
             format!("6-DOF sweep about {}, 51 steps", axis.name()),
             t * 1e6,
-            t / planar_time,
+            base * 1e6,
+            ratio,
             evaluations as f64 / 51.0
         );
     }

@@ -217,7 +217,10 @@ fn summarize(case: &SpatialCase, spec: &super::spatial::SpatialSpec, left: bool)
             .filter(|p| !p.accepted)
             .map(|p| FailedStep { at: p.prescribed_nm, reason: p.reason.unwrap_or(FailureReason::Unreached) })
             .collect(),
-        unstable_steps: points.iter().filter(|p| p.stable == Some(false) && p.x != nalgebra::Vector6::zeros()).count(),
+        unstable_steps: points
+            .iter()
+            .filter(|p| p.stability().is_some_and(|s| !s.1) && p.x != nalgebra::Vector6::zeros())
+            .count(),
         ligaments,
     }
 }

@@ -54,8 +54,9 @@ pub fn spatial_table(case: &SpatialCase, left: bool) -> Table {
     }
     t.push("residual", float(&|p| p.residual_l1));
     t.push("accepted", Values::Bool(points.iter().map(|p| Some(p.accepted)).collect()));
-    t.push("stable", Values::Bool(points.iter().map(|p| p.stable).collect()));
-    t.push("min_eigenvalue", float(&|p| p.min_eigenvalue.unwrap_or(f64::NAN)));
+    let stability: Vec<Option<(f64, bool)>> = points.iter().map(|p| p.stability()).collect();
+    t.push("stable", Values::Bool(stability.iter().map(|s| s.map(|s| s.1)).collect()));
+    t.push("min_eigenvalue", Values::Float(stability.iter().map(|s| s.map_or(f64::NAN, |s| s.0)).collect()));
     t.push("reason", Values::Text(points.iter().map(|p| p.reason.map_or("", |r| r.name()).into()).collect()));
     t.push("method", Values::Text(points.iter().map(|p| p.method.name().into()).collect()));
     t.push("iterations", Values::Count(points.iter().map(|p| Some(u64::from(p.iterations))).collect()));

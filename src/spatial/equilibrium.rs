@@ -7,7 +7,7 @@
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::model::{Load, SpatialModel};
-use super::pose::{jcs_axes, Chart, SpatialPose, ALPHA, BETA};
+use super::pose::{dual_axes, jcs_axes, Chart, SpatialPose, ALPHA, BETA};
 use crate::error::{count_setting, positive_setting, Result};
 use crate::statics::equilibrium::ACCEPT_TOL;
 use crate::statics::outcome::{FailureReason, Method};
@@ -83,7 +83,7 @@ pub struct SpatialSolver {
 
 impl Default for SpatialSolver {
     fn default() -> Self {
-        SpatialSolver { tolerance: ACCEPT_TOL, max_iterations: 40, max_step: [0.1, 1.0], max_halvings: 10 }
+        SpatialSolver { tolerance: ACCEPT_TOL, max_iterations: 40, max_step: [0.1, 1.0], max_halvings: 3 }
     }
 }
 
@@ -92,7 +92,7 @@ impl Default for SpatialSolver {
 fn reaction(q: &Vector6<f64>, held: &Held, b: &Matrix3<f64>) -> Option<Load> {
     let mask = |i: usize| if held[i] { -q[i] } else { 0.0 };
     let rot = Vector3::new(mask(0), mask(1), mask(2));
-    let moment = if rot == Vector3::zeros() { rot } else { b.transpose().lu().solve(&rot)? };
+    let moment = if rot == Vector3::zeros() { rot } else { dual_axes(b)? * rot };
     Some(Load { moment, force: Vector3::new(mask(3), mask(4), mask(5)) })
 }
 
@@ -100,10 +100,76 @@ fn reaction(q: &Vector6<f64>, held: &Held, b: &Matrix3<f64>) -> Option<Load> {
 fn residual_with_reaction(q: &Vector6<f64>, held: &Held, x: &Chart, b: &Matrix3<f64>) -> Option<Vector6<f64>> {
     let free = |i: usize| if held[i] { 0.0 } else { q[i] };
     let rot = Vector3::new(free(0), free(1), free(2));
-    let m_t = if rot == Vector3::zeros() { rot } else { b.transpose().lu().solve(&rot)? };
+    let m_t = if rot == Vector3::zeros() { rot } else { dual_axes(b)? * rot };
     let f = Vector3::new(free(3), free(4), free(5));
     let m_o = m_t + x.fixed_rows::<3>(3).cross(&f);
     Some(Vector6::new(f.x, f.y, f.z, m_o.x, m_o.y, m_o.z))
+}
+
+/// Where a load continuation starts: an equilibrium and its load, with what the predictor may
+/// use — its Jacobian, and the branch's equilibrium before it.
+#[derive(Clone, Copy, Debug)]
+pub struct Start<'a> {
+    /// The chart coordinates.
+    pub x: &'a Chart,
+    /// The load there (without the reaction of held coordinates).
+    pub load: &'a Load,
+    /// dQ/dx there, for the tangent predictor.
+    pub jacobian: Option<&'a Matrix6<f64>>,
+    /// The equilibrium before it on the same branch and its load, for the second-order term.
+    pub previous: Option<(&'a Chart, &'a Load)>,
+}
+
+impl<'a> Start<'a> {
+    /// A start with nothing known but the point and its load.
+    pub fn at(x: &'a Chart, load: &'a Load) -> Start<'a> {
+        Start { x, load, jacobian: None, previous: None }
+    }
+}
+
+/// The predictor from the equilibrium x (Jacobian `jac`, under `from`) to `target` (x with the
+/// held coordinates moved) under `to`: the tangent −J⁻¹·ΔQ on the free coordinates, with ΔQ
+/// the change of Q that the load's change (Bᵀ·ΔM, ΔF) and the held coordinates' (J·Δx) make;
+/// and, when the branch's previous equilibrium lies on the same line of loads, the curvature
+/// through it. A step longer than 0.2 rad or 2 mm (a kink ahead) is not trusted: `target`.
+fn predict(
+    x: &Chart,
+    jac: &Matrix6<f64>,
+    held: &Held,
+    target: &Chart,
+    (from, to): (&Load, &Load),
+    previous: Option<(&Chart, &Load)>,
+) -> Chart {
+    let b = jcs_axes(x[ALPHA], x[BETA]);
+    let m = b.transpose() * (to.moment - from.moment);
+    let f = to.force - from.force;
+    let dq = Vector6::new(m.x, m.y, m.z, f.x, f.y, f.z) + jac * (target - x);
+    let Some(tangent) = solve_free(jac, &-dq, held) else { return *target };
+    if tangent.fixed_rows::<3>(0).amax() > 0.2 || tangent.fixed_rows::<3>(3).amax() > 2.0 {
+        return *target;
+    }
+    let linear = target + tangent;
+    let Some((x_prev, l_prev)) = previous else { return linear };
+    // The previous load at σ along the step (σ = −1 for equal steps back): kept only on one line.
+    let (step, back) = (load_vector(to) - load_vector(from), load_vector(l_prev) - load_vector(from));
+    let sigma = back.dot(&step) / step.norm_squared();
+    let on_line = (back - step * sigma).norm() <= 1e-9 * back.norm() && sigma < 0.0 && held_unchanged(x, target, held);
+    if !on_line {
+        return linear;
+    }
+    let curvature = (x_prev - x - tangent * sigma) / (sigma * sigma);
+    if curvature.amax() > 0.5 * tangent.amax().max(1e-12) {
+        return linear;
+    }
+    linear + curvature
+}
+
+fn load_vector(l: &Load) -> Vector6<f64> {
+    Vector6::new(l.moment.x, l.moment.y, l.moment.z, l.force.x, l.force.y, l.force.z)
+}
+
+fn held_unchanged(x: &Chart, target: &Chart, held: &Held) -> bool {
+    (0..6).all(|i| !held[i] || x[i] == target[i])
 }
 
 /// Solves the Newton system on the free coordinates (held rows and columns as identity).
@@ -208,7 +274,9 @@ impl SpatialSolver {
                     break;
                 }
                 alpha *= 0.5;
-                if alpha < 1e-10 {
+                // Below the tolerance already, a step that does not lower the net load is at
+                // the rounding floor: no smaller one will.
+                if alpha < 1e-10 || l1 < self.tolerance {
                     return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), failure);
                 }
             }
@@ -270,17 +338,20 @@ impl SpatialSolver {
 
     /// From the equilibrium `from` (under `from_load`) to `to_load` with the held coordinates
     /// moved to `held_values`' (the free ones of `held_values` are ignored): the whole step
-    /// first, then halves of it as each part succeeds, up to 2^10 parts. `keep` decides
+    /// first, then halves of it as each part succeeds, up to 2^3 parts. `keep` decides
     /// whether an equilibrium continues the followed branch.
     pub fn continue_to(
         &self,
         model: &SpatialModel,
         held: &Held,
-        from: (&Chart, &Load),
+        start: Start<'_>,
         to: (&Chart, &Load),
         keep: impl Fn(&SpatialEquilibrium, &Chart) -> bool,
     ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
+        let from = (start.x, start.load);
         let (mut x, mut s) = (*from.0, 0.0f64);
+        let (mut jacobian, mut last_load) = (start.jacobian.copied(), *from.1);
+        let mut previous = start.previous.map(|(x, l)| (*x, *l));
         let (mut ds, mut halvings) = (1.0f64, 0);
         let (mut iterations, mut evaluations) = (0, 0);
         let at = |x: &Chart, s: f64| -> (Chart, Load) {
@@ -298,7 +369,13 @@ impl SpatialSolver {
         };
         loop {
             let next = if s + ds >= 1.0 { 1.0 } else { s + ds };
-            let (start, load) = at(&x, next);
+            let (target, load) = at(&x, next);
+            let start = match &jacobian {
+                Some(j) if x != Chart::zeros() => {
+                    predict(&x, j, held, &target, (&last_load, &load), previous.as_ref().map(|(x, l)| (x, l)))
+                }
+                _ => target,
+            };
             match self.newton(model, &load, held, start) {
                 Ok(eq) if keep(&eq, &x) => {
                     iterations += eq.iterations;
@@ -306,7 +383,9 @@ impl SpatialSolver {
                     if next == 1.0 {
                         return Ok(SpatialEquilibrium { iterations, evaluations, ..eq });
                     }
+                    previous = Some((x, last_load));
                     (x, s) = (eq.x, next);
+                    (jacobian, last_load) = (Some(eq.jacobian), load);
                     ds = (2.0 * ds).min(1.0);
                 }
                 outcome => {
@@ -340,33 +419,42 @@ impl SpatialSolver {
 /// about its origin (ω \[rad\], v \[mm\]): S = −P⁻ᵀ·(dQ/dx)·P⁻¹ with P = diag(B, I), which at an
 /// equilibrium does not depend on the chart; rows and columns (ωx, ωy, ωz, vx, vy, vz).
 pub fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
-    let b = jcs_axes(x[ALPHA], x[BETA]);
-    let inv = b.try_inverse()?;
+    let inv = dual_axes(&jcs_axes(x[ALPHA], x[BETA]))?.transpose();
     let mut p_inv = Matrix6::identity();
     p_inv.fixed_view_mut::<3, 3>(0, 0).copy_from(&inv);
     Some(-(p_inv.transpose() * jacobian * p_inv))
 }
 
-/// Stability of an equilibrium: the smallest eigenvalue of the symmetric part of the tangent
-/// stiffness (mixed units N·mm/rad², N/rad, N/mm) and whether it is positive. A constant moment
-/// in space is not conservative, so the stiffness is not symmetric: its skew part is −½[M]×.
-/// Positive second-order work (Hill's criterion: the symmetric part positive definite) is
-/// sufficient for stability, and it is what `stable` reports. Held coordinates are left out.
-pub fn stability(x: &Chart, jacobian: &Matrix6<f64>, held: &Held) -> Option<(f64, bool)> {
-    let s = tangent_stiffness(x, jacobian)?;
-    let sym = (s + s.transpose()) / 2.0;
-    let free: Vec<usize> = (0..6).filter(|&i| !held[i]).collect();
-    if free.len() == 6 {
-        let min = sym.symmetric_eigenvalues().min();
-        return Some((min, min > 0.0));
+/// The symmetric stiffness whose definiteness decides an equilibrium's stability. A constant
+/// moment in space is not conservative, so the tangent stiffness is not symmetric (its skew
+/// part is −½[M]×); positive second-order work (Hill's criterion: the symmetric part positive
+/// definite) is sufficient for stability. With every coordinate free it is the symmetric part
+/// of [`tangent_stiffness`]; with some held, the symmetric part of −dQ/dx on the free chart
+/// coordinates (held rotations are chart coordinates, not twist components), the held rows
+/// and columns zero.
+pub fn stiffness(x: &Chart, jacobian: &Matrix6<f64>, held: &Held) -> Option<Matrix6<f64>> {
+    if *held == FREE {
+        let s = tangent_stiffness(x, jacobian)?;
+        return Some((s + s.transpose()) / 2.0);
     }
-    // The held coordinates of the chart are the twist's where they are held: rotations held in
-    // the chart are not twist components, so the restricted stiffness is taken in the chart.
-    let k = -(jacobian + jacobian.transpose()) / 2.0;
-    let n = free.len();
-    let sub = nalgebra::DMatrix::from_fn(n, n, |i, j| k[(free[i], free[j])]);
-    let min = sub.symmetric_eigenvalues().min();
-    Some((min, min > 0.0))
+    let mut k = -(jacobian + jacobian.transpose()) / 2.0;
+    for i in (0..6).filter(|&i| held[i]) {
+        k.row_mut(i).fill(0.0);
+        k.column_mut(i).fill(0.0);
+    }
+    Some(k)
+}
+
+/// The smallest eigenvalue of a [`stiffness`] over the free coordinates (mixed units
+/// N·mm/rad², N/rad, N/mm) and whether it is positive: the equilibrium is then stable.
+pub fn stability(k: &Matrix6<f64>, held: &Held) -> (f64, bool) {
+    let min = if *held == FREE {
+        k.symmetric_eigenvalues().min()
+    } else {
+        let free: Vec<usize> = (0..6).filter(|&i| !held[i]).collect();
+        nalgebra::DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]).symmetric_eigenvalues().min()
+    };
+    (min, min > 0.0)
 }
 
 #[cfg(test)]
@@ -386,13 +474,13 @@ mod tests {
         let load = Load { moment: Vector3::new(1000.0, 0.0, 0.0), force: Vector3::zeros() };
         let solver = SpatialSolver::new();
         let eq = solver
-            .continue_to(&m, &FREE, (&Chart::zeros(), &Load::default()), (&Chart::zeros(), &load), |_, _| true)
+            .continue_to(&m, &FREE, Start::at(&Chart::zeros(), &Load::default()), (&Chart::zeros(), &load), |_, _| true)
             .unwrap();
         let w = m.wrench(&eq.pose(), &load);
         assert!(w.abs().sum() < ACCEPT_TOL, "{w}");
         // +x is inversion for a right ankle.
         assert!(eq.x[BETA] > 0.0, "{}", eq.x);
-        let (min, stable) = stability(&eq.x, &eq.jacobian, &FREE).unwrap();
+        let (min, stable) = stability(&stiffness(&eq.x, &eq.jacobian, &FREE).unwrap(), &FREE);
         assert!(stable, "{min}");
     }
 
@@ -402,7 +490,7 @@ mod tests {
         let x0 = Chart::new(-0.2, 0.0, 0.0, 0.0, 0.0, 0.0);
         let held = [true, false, false, false, false, false];
         let eq = SpatialSolver::new()
-            .continue_to(&m, &held, (&Chart::zeros(), &Load::default()), (&x0, &Load::default()), |_, _| true)
+            .continue_to(&m, &held, Start::at(&Chart::zeros(), &Load::default()), (&x0, &Load::default()), |_, _| true)
             .unwrap();
         assert_eq!(eq.x[ALPHA], -0.2);
         // The reaction moment, applied as a load, balances the pose exactly.

@@ -9,15 +9,13 @@
 //! dQ/dx is exact: the elements' stiffness through dp/dx = [−[r]×·B, I] and the chart's own
 //! curvature (dB/dα, dB/dβ).
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
-use super::pose::{jcs_axes, Chart, SpatialPose, ALPHA, BETA};
+use super::pose::{jcs_axes_of, Chart, SpatialPose, ALPHA, BETA};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::{point3, Atlas};
 use crate::model::contact::hertz_stiffness;
 use crate::model::law::Law;
-
-type Matrix3x6 = SMatrix<f64, 3, 6>;
 
 /// A ligament as a 3D cable: tension-only, slack at its neutral length over 1 + ε₀.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,12 +99,16 @@ pub struct SpatialState {
     pub contacts: Vec<SpatialContactState>,
 }
 
-/// The net load on the TCS and its derivatives in the chart, summed element by element.
+/// The net load on the TCS (its moment about the TCS origin) and their derivatives in the
+/// twist of the TCS about its origin (ω, δt), summed element by element; the chart's B is
+/// applied once, to the sums.
 struct Assembly {
     force: Vector3<f64>,
     moment: Vector3<f64>,
-    d_force: Matrix3x6,
-    d_moment: Matrix3x6,
+    d_force_w: Matrix3<f64>,
+    d_force_t: Matrix3<f64>,
+    d_moment_w: Matrix3<f64>,
+    d_moment_t: Matrix3<f64>,
 }
 
 /// The cross-product matrix: skew(a)·b = a × b.
@@ -134,22 +136,26 @@ impl Pull {
 }
 
 impl Assembly {
-    /// Adds a pull of magnitude `f` toward the fixed point, with df/dl = `df`: F = −u f,
-    /// M = p × F, dF = −K·G with K = (f/l)(I − u uᵀ) + f' u uᵀ and G = dp/dx = [−[r]×·B, I],
-    /// dM = −[F]×·G + [p]×·dF.
-    fn add(&mut self, pull: &Pull, f: f64, df: f64, b: &Matrix3<f64>) {
+    /// Adds a pull of magnitude `f` toward the fixed point, with df/dl = `df`, at the lever r
+    /// from the TCS origin: F = −u f, M_t = r × F, and with dp = ω × r + δt, dr = ω × r and
+    /// dF = −K dp for K = (f/l)(I − u uᵀ) + f' u uᵀ: dF/dω = K[r]× = −([r]×K)ᵀ, dF/dδt = −K,
+    /// dM_t/dω = [F]×[r]× + [r]×K[r]×, dM_t/dδt = −[r]×K.
+    #[inline]
+    fn add(&mut self, pull: &Pull, f: f64, df: f64) {
         let u = pull.unit;
         let a = f / pull.length;
         let k = Matrix3::from_diagonal_element(a) + u * u.transpose() * (df - a);
-        let mut g = Matrix3x6::zeros();
-        g.fixed_view_mut::<3, 3>(0, 0).copy_from(&(-skew(&pull.r) * b));
-        g.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
         let force = -u * f;
-        let d_force = -k * g;
+        let r = skew(&pull.r);
+        let rk = r * k;
+        // [F]×[r]× = r Fᵀ − (F·r) I.
+        let fr = pull.r * force.transpose() - Matrix3::from_diagonal_element(force.dot(&pull.r));
         self.force += force;
-        self.moment += pull.p.cross(&force);
-        self.d_force += d_force;
-        self.d_moment += -skew(&force) * g + skew(&pull.p) * d_force;
+        self.moment += pull.r.cross(&force);
+        self.d_force_w -= rk.transpose();
+        self.d_force_t -= k;
+        self.d_moment_w += fr + rk * r;
+        self.d_moment_t -= rk;
     }
 }
 
@@ -225,25 +231,25 @@ impl SpatialModel {
         let pose = SpatialPose::from_chart(x);
         let rotation = pose.matrix();
         let t = pose.translation;
-        let b = jcs_axes(x[ALPHA], x[BETA]);
+        // The external force acts at the TCS origin: no moment about it.
         let mut sum = Assembly {
             force: load.force,
-            moment: load.moment + t.cross(&load.force),
-            d_force: Matrix3x6::zeros(),
-            d_moment: Matrix3x6::zeros(),
+            moment: load.moment,
+            d_force_w: Matrix3::zeros(),
+            d_force_t: Matrix3::zeros(),
+            d_moment_w: Matrix3::zeros(),
+            d_moment_t: Matrix3::zeros(),
         };
-        // d(t × F_ext)/dt = −[F_ext]×.
-        sum.d_moment.fixed_view_mut::<3, 3>(0, 3).copy_from(&-skew(&load.force));
         for c in &self.cables {
             let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
             if let Some((_, f, df)) = c.eval(pull.length, taut_at_kink) {
-                sum.add(&pull, f, df, &b);
+                sum.add(&pull, f, df);
             }
         }
         for c in &self.contacts {
             let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
             if let Some((f, df)) = c.eval(pull.length) {
-                sum.add(&pull, f, df, &b);
+                sum.add(&pull, f, df);
             }
         }
         (pose, sum)
@@ -254,17 +260,21 @@ impl SpatialModel {
         let rotation = pose.matrix();
         let t = pose.translation;
         let (mut force, mut moment) = (load.force, load.moment + t.cross(&load.force));
-        let state = self.state(pose);
-        for (c, s) in self.cables.iter().zip(&state.cables) {
-            let p = rotation * c.tcs + t;
-            force += s.vector;
-            moment += p.cross(&s.vector);
+        let mut add = |pull: &Pull, f: f64| {
+            let pulled = -pull.unit * f;
+            force += pulled;
+            moment += pull.p.cross(&pulled);
+        };
+        for c in &self.cables {
+            let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
+            if let Some((_, f, _)) = c.eval(pull.length, false) {
+                add(&pull, f);
+            }
         }
         for c in &self.contacts {
             let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
             if let Some((f, _)) = c.eval(pull.length) {
-                force -= pull.unit * f;
-                moment += pull.p.cross(&(-pull.unit * f));
+                add(&pull, f);
             }
         }
         Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
@@ -281,29 +291,24 @@ impl SpatialModel {
     /// `taut_at_kink` is false: the stiffness certainly there whichever way the joint moves.
     pub fn generalised(&self, x: &Chart, load: &Load, taut_at_kink: bool) -> (Vector6<f64>, Matrix6<f64>) {
         let (pose, sum) = self.assemble(x, load, taut_at_kink);
-        let t = pose.translation;
-        let b = jcs_axes(x[ALPHA], x[BETA]);
-        // M_t = M_O − t × F; dM_t = dM_O + [F]×·dt/dx − [t]×·dF.
-        let m_t = sum.moment - t.cross(&sum.force);
-        let mut d_m_t = sum.d_moment - skew(&t) * sum.d_force;
-        let fx = skew(&sum.force);
-        for j in 0..3 {
-            for i in 0..3 {
-                d_m_t[(i, 3 + j)] += fx[(i, j)];
-            }
-        }
-        let q_rot = b.transpose() * m_t;
-        let mut d_q_rot = b.transpose() * d_m_t;
+        let b = jcs_axes_of(&pose.matrix());
+        let bt = b.transpose();
+        // In the chart, dω = B dα: the rotation columns are the twist's times B.
+        let m_t = sum.moment;
+        let q_rot = bt * m_t;
+        let mut d_q_rot_w = bt * sum.d_moment_w * b;
         // The chart's curvature: ∂B/∂α = [0, Z × e2, Z × e3], ∂B/∂β = [0, 0, e2 × e3].
         let (e2, e3) = (b.column(1).into_owned(), b.column(2).into_owned());
         let z = Vector3::z();
-        d_q_rot[(1, ALPHA)] += z.cross(&e2).dot(&m_t);
-        d_q_rot[(2, ALPHA)] += z.cross(&e3).dot(&m_t);
-        d_q_rot[(2, BETA)] += e2.cross(&e3).dot(&m_t);
-        let q = Vector6::new(q_rot.x, q_rot.y, q_rot.z, sum.force.x, sum.force.y, sum.force.z);
+        d_q_rot_w[(1, ALPHA)] += z.cross(&e2).dot(&m_t);
+        d_q_rot_w[(2, ALPHA)] += z.cross(&e3).dot(&m_t);
+        d_q_rot_w[(2, BETA)] += e2.cross(&e3).dot(&m_t);
         let mut jac = Matrix6::zeros();
-        jac.fixed_view_mut::<3, 6>(0, 0).copy_from(&d_q_rot);
-        jac.fixed_view_mut::<3, 6>(3, 0).copy_from(&sum.d_force);
+        jac.fixed_view_mut::<3, 3>(0, 0).copy_from(&d_q_rot_w);
+        jac.fixed_view_mut::<3, 3>(0, 3).copy_from(&(bt * sum.d_moment_t));
+        jac.fixed_view_mut::<3, 3>(3, 0).copy_from(&(sum.d_force_w * b));
+        jac.fixed_view_mut::<3, 3>(3, 3).copy_from(&sum.d_force_t);
+        let q = Vector6::new(q_rot.x, q_rot.y, q_rot.z, sum.force.x, sum.force.y, sum.force.z);
         (q, jac)
     }
 
@@ -448,7 +453,7 @@ mod tests {
             let t = Vector3::new(tx, ty, tz);
             let f = w.fixed_rows::<3>(0).into_owned();
             let mt = w.fixed_rows::<3>(3).into_owned() - t.cross(&f);
-            let qr = jcs_axes(a, b).transpose() * mt;
+            let qr = super::super::pose::jcs_axes(a, b).transpose() * mt;
             prop_assert!((q.fixed_rows::<3>(0) - qr).abs().max() <= 1e-9 * (1.0 + qr.abs().max()));
             prop_assert!((q.fixed_rows::<3>(3) - f).abs().max() <= 1e-9 * (1.0 + f.abs().max()));
         }

@@ -97,6 +97,22 @@ pub fn jcs_axes(alpha: f64, beta: f64) -> Matrix3<f64> {
     Matrix3::new(0.0, ca, -sa * cb, 0.0, sa, ca * cb, 1.0, 0.0, sb)
 }
 
+/// The same axes from the rotation matrix, without trigonometry: e3 is R's second column and
+/// e2 = (R₁₁, −R₀₁, 0)/cos β (cos β > 0 within the chart).
+pub fn jcs_axes_of(r: &Matrix3<f64>) -> Matrix3<f64> {
+    let c = r[(1, 1)].hypot(r[(0, 1)]);
+    Matrix3::new(0.0, r[(1, 1)] / c, r[(0, 1)], 0.0, -r[(0, 1)] / c, r[(1, 1)], 1.0, 0.0, r[(2, 1)])
+}
+
+/// The dual basis of B's columns, B⁻ᵀ = [e2 × e3, e3 × e1, e1 × e2] / det B, so that Bᵀ·m = v
+/// is m = B⁻ᵀ·v; None where B is singular (β at ±90°, outside the chart).
+pub fn dual_axes(b: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let (e1, e2, e3) = (b.column(0), b.column(1), b.column(2));
+    let (d1, d2, d3) = (e2.cross(&e3), e3.cross(&e1), e1.cross(&e2));
+    let det = e1.dot(&d1);
+    (det.abs() > 1e-12).then(|| Matrix3::from_columns(&[d1, d2, d3]) / det)
+}
+
 /// The anatomical angles of a pose \[deg\]: (plantarflexion, inversion, internal rotation),
 /// each positive in its named sense (see the module's convention); `left` mirrors the last two.
 pub fn anatomical_deg(pose: &SpatialPose, left: bool) -> [f64; 3] {
@@ -137,6 +153,9 @@ mod tests {
         let x = Chart::new(0.3, -0.25, 0.4, 0.0, 0.0, 0.0);
         let b = jcs_axes(x[0], x[1]);
         let r = SpatialPose::from_chart(&x).matrix();
+        assert!((jcs_axes_of(&r) - b).abs().max() < 1e-15);
+        let dual = dual_axes(&b).unwrap();
+        assert!((dual.transpose() * b - Matrix3::identity()).abs().max() < 1e-15);
         for k in 0..3 {
             let mut dx = Chart::zeros();
             dx[k] = 1e-7;

@@ -76,7 +76,7 @@ impl SpatialSolver {
                 dt /= 4.0;
                 continue;
             }
-            dt *= (size / next.max(1e-300)).min(10.0);
+            dt *= if next < size { (size / next.max(1e-300)).clamp(2.0, 10.0) } else { 1.0 };
             (x, q, jac, size) = (trial, qt, jt, next);
         }
         Err(SpatialFailure {

@@ -7,7 +7,7 @@
 use nalgebra::{Matrix6, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
-use super::equilibrium::{stability, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver};
+use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start, FREE};
 use super::model::{Load, SpatialModel};
 use super::pose::{Chart, SpatialPose};
 use crate::statics::outcome::{FailureReason, Method};
@@ -92,10 +92,10 @@ pub struct SpatialPoint {
     pub x: Chart,
     /// |ΣF| + |ΣM| there.
     pub residual_l1: f64,
-    /// Smallest eigenvalue of the stiffness's symmetric part, for an accepted point.
-    pub min_eigenvalue: Option<f64>,
-    /// Whether that eigenvalue is positive.
-    pub stable: Option<bool>,
+    /// The symmetric stiffness that decides stability ([`stiffness`]), for an accepted point.
+    pub stiffness: Option<Matrix6<f64>>,
+    /// The coordinates held.
+    pub held: Held,
     /// How it was solved.
     pub method: Method,
     /// Why it was not accepted.
@@ -107,6 +107,12 @@ pub struct SpatialPoint {
 }
 
 impl SpatialPoint {
+    /// The smallest eigenvalue of the stiffness and whether it is positive (stable), for an
+    /// accepted point.
+    pub fn stability(&self) -> Option<(f64, bool)> {
+        self.stiffness.as_ref().map(|k| stability(k, &self.held))
+    }
+
     /// The pose, for an accepted point.
     pub fn pose(&self) -> Option<SpatialPose> {
         self.accepted.then(|| SpatialPose::from_chart(&self.x))
@@ -136,15 +142,14 @@ fn point(m: f64, eq: &SpatialEquilibrium, model: &SpatialModel, held: &Held) -> 
     // At neutral every cable sits at its kink: the stiffness certainly there counts them slack.
     let jacobian: Matrix6<f64> =
         if eq.x == Chart::zeros() { model.generalised(&eq.x, &eq.load, false).1 } else { eq.jacobian };
-    let s = stability(&eq.x, &jacobian, held);
     SpatialPoint {
         prescribed_nm: m,
         load: eq.load,
         accepted: true,
         x: eq.x,
         residual_l1: eq.residual_l1(),
-        min_eigenvalue: s.map(|s| s.0),
-        stable: s.map(|s| s.1),
+        stiffness: stiffness(&eq.x, &jacobian, held),
+        held: *held,
         method: eq.method,
         reason: None,
         iterations: eq.iterations,
@@ -159,8 +164,8 @@ fn failed(m: f64, load: Load, reason: FailureReason, best: (Chart, f64), cost: (
         accepted: false,
         x: best.0,
         residual_l1: best.1,
-        min_eigenvalue: None,
-        stable: None,
+        stiffness: None,
+        held: FREE,
         method: Method::Newton,
         reason: Some(reason),
         iterations: cost.0,
@@ -179,30 +184,64 @@ fn continues(eq: &SpatialEquilibrium, from: &Chart) -> bool {
 pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &SpatialSolver) -> SpatialSweep {
     let held = &loading.held;
     let zero = Chart::zeros();
-    let base =
-        solver.continue_to(model, held, (&zero, &Load::default()), (&loading.held_at, &loading.load(0.0)), continues);
+    let unloaded = loading.load(0.0);
+    let base = solver
+        .continue_to(model, held, Start::at(&zero, &Load::default()), (&loading.held_at, &unloaded), continues)
+        .or_else(|_| solver.relax(model, &unloaded, held, loading.held_at));
     let [up, down] = outward(&loading.moments_nm);
     let mut points: Vec<Option<SpatialPoint>> = vec![None; loading.moments_nm.len()];
     for indices in [up, down] {
         let mut last: Option<(f64, SpatialEquilibrium)> = base.ok().map(|eq| (0.0, eq));
+        // The branch's equilibrium before the last (its moment and coordinates).
+        let mut before: Option<(f64, Chart)> = None;
         for i in indices {
             let m = loading.moments_nm[i];
             let target = loading.load(m);
             points[i] = Some(match &last {
                 None => failed(m, target, FailureReason::Unreached, (Chart::repeat(f64::NAN), f64::NAN), (0, 0)),
                 Some((m0, eq0)) => {
-                    let continued =
-                        solver.continue_to(model, held, (&eq0.x, &loading.load(*m0)), (&eq0.x, &target), continues);
-                    let found = continued.or_else(|f| {
-                        solver.relax(model, &target, held, eq0.x).map_err(|s| SpatialFailure {
-                            iterations: s.iterations + f.iterations,
-                            evaluations: s.evaluations + f.evaluations,
-                            ..s
+                    // Out of neutral, where every element sits at its kink, Newton's one-sided
+                    // tangent misleads it (it stalls after ~60 evaluations on the bundled atlas):
+                    // the damped motion starts there at once.
+                    let continued = if eq0.x == Chart::zeros() {
+                        Err(SpatialFailure {
+                            best_x: eq0.x,
+                            best_residual_l1: f64::NAN,
+                            iterations: 0,
+                            evaluations: 0,
+                            reason: FailureReason::Stalled,
                         })
+                    } else {
+                        let from_load = loading.load(*m0);
+                        let prev_load = before.map(|(m, _)| loading.load(m));
+                        let start = Start {
+                            x: &eq0.x,
+                            load: &from_load,
+                            jacobian: Some(&eq0.jacobian),
+                            previous: before.as_ref().zip(prev_load.as_ref()).map(|((_, x), l)| (x, l)),
+                        };
+                        solver.continue_to(model, held, start, (&eq0.x, &target), continues)
+                    };
+                    let found = continued.or_else(|f| {
+                        // The relaxation's counts include the continuation's that failed.
+                        let spent = (f.iterations, f.evaluations);
+                        match solver.relax(model, &target, held, eq0.x) {
+                            Ok(eq) => Ok(SpatialEquilibrium {
+                                iterations: eq.iterations + spent.0,
+                                evaluations: eq.evaluations + spent.1,
+                                ..eq
+                            }),
+                            Err(s) => Err(SpatialFailure {
+                                iterations: s.iterations + spent.0,
+                                evaluations: s.evaluations + spent.1,
+                                ..s
+                            }),
+                        }
                     });
                     match found {
                         Ok(eq) => {
                             let p = point(m, &eq, model, held);
+                            before = Some((*m0, eq0.x));
                             last = Some((m, eq));
                             p
                         }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Vector3};
 use talus::experiment::Experiment;
 use talus::geometry::atlas::Atlas;
-use talus::spatial::equilibrium::{SpatialSolver, PLANAR};
+use talus::spatial::equilibrium::{SpatialSolver, Start, PLANAR};
 use talus::spatial::model::{Load, SpatialModel};
 use talus::spatial::pose::{Chart, SpatialPose};
 use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
@@ -117,7 +117,7 @@ fn locked_points(
             let mut target = x;
             target[0] = -angles[i].to_radians();
             let none = Load::default();
-            let eq = solver.continue_to(model, &held, (&x, &none), (&target, &none), |_, _| true).unwrap();
+            let eq = solver.continue_to(model, &held, Start::at(&x, &none), (&target, &none), |_, _| true).unwrap();
             x = eq.x;
             found[i] = Some((eq.x, eq.load));
         }
