@@ -26,6 +26,7 @@ mod shards;
 mod sim3;
 mod solver_driver;
 mod spatial;
+mod spatial_campaign;
 mod statics;
 mod statics_campaign;
 mod studies;

@@ -1,0 +1,150 @@
+//! The spatial campaign: perturbed atlases (every attachment coordinate shifted by a seeded
+//! Gaussian, σ = 1 and 2 mm, 1 000 atlases each in CI and 10 000 behind `--ignored`, around the
+//! default atlas) through the three ±5 N·m sweeps in six degrees of freedom, and the inversion
+//! sweep again with ATF and CF cut (free play until ATT engages). Every accepted step's net load is computed
+//! again from its pose and applied load; a step not accepted counts as missed when a
+//! multi-start from a grid of 75 poses (Newton, then the damped motion, from each) finds an
+//! equilibrium under its load that the wrench confirms: existence judged apart from the
+//! sweep's path.
+
+use crate::support::campaign::perturbed;
+
+use std::path::PathBuf;
+
+use talus::geometry::atlas::Atlas;
+use talus::spatial::equilibrium::{SpatialSolver, FREE};
+use talus::spatial::model::{Load, SpatialModel};
+use talus::spatial::pose::{Chart, SpatialPose};
+use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
+use talus::statics::sweep::decimal_steps;
+
+#[derive(Debug, Default)]
+struct Tally {
+    atlases: usize,
+    invalid: usize,
+    steps: usize,
+    accepted: usize,
+    missed: usize,
+    without_equilibrium: usize,
+    bad_residual: usize,
+    worst_residual: f64,
+}
+
+/// Whether some pose balances `load`, by Newton and then the damped motion from each pose of a
+/// grid (α in 5 values over ±0.6 rad, β and γ in 3 values over ±0.3 rad, t at zero), each
+/// outcome confirmed by the wrench.
+fn exists(model: &SpatialModel, load: &Load, solver: &SpatialSolver) -> bool {
+    let tol = solver.tolerance();
+    for a in [-0.6, -0.3, 0.0, 0.3, 0.6] {
+        for b in [-0.3, 0.0, 0.3] {
+            for g in [-0.3, 0.0, 0.3] {
+                let x0 = Chart::new(a, b, g, 0.0, 0.0, 0.0);
+                let found = solver.newton(model, load, &FREE, x0).or_else(|_| solver.relax(model, load, &FREE, x0));
+                if let Ok(eq) = found {
+                    if model.wrench(&SpatialPose::from_chart(&eq.x), &eq.load).abs().sum() < tol {
+                        return true;
+                    }
+                }
+            }
+        }
+    }
+    false
+}
+
+fn campaign(sigma: f64, count: u64, seed: u64) -> Tally {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let base = Atlas::from_file(root.join("atlas_geometry/borucka2019-map.toml")).unwrap();
+    let solver = SpatialSolver::new();
+    let mut t = Tally::default();
+    for i in 0..count {
+        let atlas = perturbed(&base, sigma, seed, i);
+        let Ok(model) = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &[]) else {
+            t.invalid += 1;
+            continue;
+        };
+        t.atlases += 1;
+        let Ok(sectioned) = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &["ATF".into(), "CF".into()])
+        else {
+            t.invalid += 1;
+            continue;
+        };
+        let cases = [
+            (&model, Axis::Plantarflexion),
+            (&model, Axis::Inversion),
+            (&model, Axis::InternalRotation),
+            (&sectioned, Axis::Inversion),
+        ];
+        for (model, axis) in cases {
+            let loading = SpatialLoading {
+                axis,
+                moments_nm: decimal_steps(-5.0, 5.0, 41),
+                force_n: nalgebra::Vector3::zeros(),
+                held: FREE,
+                held_at: Chart::zeros(),
+                left: false,
+            };
+            for p in spatial_sweep(model, &loading, &solver).points {
+                t.steps += 1;
+                match p.pose() {
+                    Some(pose) => {
+                        t.accepted += 1;
+                        let r = model.wrench(&pose, &p.load).abs().sum();
+                        t.worst_residual = t.worst_residual.max(r);
+                        t.bad_residual += usize::from(r >= solver.tolerance());
+                    }
+                    None if exists(model, &p.load, &solver) => {
+                        t.missed += 1;
+                        eprintln!("#{i} {} at {} N*m: missed ({:?})", axis.name(), p.prescribed_nm, p.reason);
+                    }
+                    None => t.without_equilibrium += 1,
+                }
+            }
+        }
+    }
+    eprintln!("sigma {sigma}: {t:?}");
+    t
+}
+
+#[test]
+fn every_spatial_step_with_an_equilibrium_is_accepted_on_2000_atlases() {
+    for (sigma, seed) in [(1.0, 11), (2.0, 13)] {
+        let t = campaign(sigma, 1000, seed);
+        assert_eq!((t.missed, t.bad_residual), (0, 0), "{t:?}");
+        assert!(t.atlases >= 990 && t.steps >= 990 * 164, "{t:?}");
+    }
+}
+
+#[test]
+#[ignore = "the long campaign, 10 000 atlases at 2 mm: cargo test --release -- --ignored spatial_campaign"]
+fn every_spatial_step_with_an_equilibrium_is_accepted_on_10000_atlases() {
+    let t = campaign(2.0, 10_000, 17);
+    assert_eq!((t.missed, t.bad_residual), (0, 0), "{t:?}");
+}
+
+/// The judge itself: an equilibrium under 5 N·m of plantarflexion exists for the intact default
+/// atlas, and none for its contacts alone: every contact force passes through its sphere's
+/// centre, and both centres lie on one line parallel to z, so no contact force has a moment
+/// about it to oppose a moment about z.
+#[test]
+fn the_grid_judge_finds_an_equilibrium_where_one_exists_and_none_where_none_does() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let atlas = Atlas::from_file(root.join("atlas_geometry/borucka2019-map.toml")).unwrap();
+    let all: Vec<String> = atlas.ligaments.iter().map(|l| l.name.clone()).collect();
+    let load = Load { moment: nalgebra::Vector3::new(0.0, 0.0, -5000.0), force: nalgebra::Vector3::zeros() };
+    let solver = SpatialSolver::new();
+    let intact = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &[]).unwrap();
+    assert!(exists(&intact, &load, &solver));
+    let bare = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &all).unwrap();
+    assert!(!exists(&bare, &load, &solver));
+    // And the sweep on it accepts the unloaded step only, naming why for the others.
+    let loading = SpatialLoading {
+        axis: Axis::Plantarflexion,
+        moments_nm: vec![0.0, 5.0],
+        force_n: nalgebra::Vector3::zeros(),
+        held: FREE,
+        held_at: Chart::zeros(),
+        left: false,
+    };
+    let s = spatial_sweep(&bare, &loading, &solver);
+    assert!(s.points[0].accepted && !s.points[1].accepted && s.points[1].reason.is_some(), "{:?}", s.points[1]);
+}
