@@ -581,6 +581,55 @@ fn sweep<'py>(
     table_to_py(py, tables::sweep_table(model, &result))
 }
 
+/// Solves the spatial statics of an atlas's 3D model in six degrees of freedom at each moment
+/// [N·m, positive in the axis's sense]; returns the spatial table's columns (spatial/NAME.csv).
+#[pyfunction]
+#[pyo3(signature = (atlas, moments, axis, plantarflexion_deg, axial_n, cut, dof, law))]
+#[allow(clippy::too_many_arguments)]
+fn spatial_sweep<'py>(
+    py: Python<'py>,
+    atlas: &PyAtlas,
+    moments: PyReadonlyArray1<'py, f64>,
+    axis: &str,
+    plantarflexion_deg: Option<f64>,
+    axial_n: f64,
+    cut: Vec<String>,
+    dof: &str,
+    law: &str,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let f = "spatial_sweep";
+    let options = talus::experiment::spatial::SpatialOptions {
+        axis: parse_name(f, "axis", axis, "plantarflexion, inversion, internal-rotation")?,
+        plantarflexion_deg,
+        axial_n,
+        cut,
+        dof: parse_name(f, "dof", dof, "six, planar")?,
+    };
+    let law: Law = parse_name(f, "law", law, "funk, literal, blankevoort")?;
+    let copied;
+    let values: &[f64] = match moments.as_slice() {
+        Ok(s) => s,
+        Err(_) => {
+            copied = moments.as_array().to_vec();
+            &copied
+        }
+    };
+    let solver = talus::spatial::equilibrium::SpatialSolver::new();
+    let case = py
+        .detach(|| talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, values, &solver))
+        .map_err(by_keyword(
+            f,
+            &[
+                ("plantarflexion_deg", "plantarflexion_deg"),
+                ("axial_n", "axial_n"),
+                ("cut", "cut"),
+                ("moments", "moments"),
+            ],
+        ))?;
+    let left = atlas.atlas.meta.side.eq_ignore_ascii_case("left");
+    table_to_py(py, talus::formats::spatial::spatial_table(&case, left))
+}
+
 /// The seconds each of `repeats` moment sweeps takes inside the library alone (no Python
 /// objects): the baseline that `bench/python_overhead.py` measures `talus.sweep` against.
 #[pyfunction]
@@ -1041,6 +1090,7 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyAtlas>()?;
     m.add_class::<PyCalibration>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(spatial_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(steps, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;

@@ -71,6 +71,7 @@ __all__ = [
     "selftest",
     "steps",
     "study",
+    "spatial_sweep",
     "sweep",
 ]
 
@@ -352,6 +353,63 @@ def sweep(
     if angles is None:
         return _frame(_talus.sweep(calibration._inner, moments=values))
     return _frame(_talus.sweep(calibration._inner, angles=values))
+
+
+def spatial_sweep(
+    atlas: Atlas | str | os.PathLike[str],
+    moments: Iterable[float] | np.ndarray,
+    *,
+    axis: str = "plantarflexion",
+    plantarflexion_deg: float | None = None,
+    axial_n: float = 0.0,
+    cut: Sequence[str] = (),
+    dof: str = "six",
+    law: str = "funk",
+) -> pd.DataFrame:
+    """Solves the atlas's 3D model in six degrees of freedom at each moment, as a
+    ``[[spatial]]`` sweep of ``talus run`` does: its ligaments as 3D cables at their literature
+    (A, B), its contacts as 3D Hertz sphere pairs, no calibration.
+
+    atlas: an :class:`Atlas`, or the path of an atlas TOML.
+    moments: moments [N*m] about ``axis``, positive in its sense, in any order; each branch
+        marches outward from the unloaded joint.
+    axis: ``"plantarflexion"`` (about -z), ``"inversion"`` (about +x for a right ankle) or
+        ``"internal-rotation"`` (about +y for a right ankle).
+    plantarflexion_deg: hold the rotation about the tibial z at this angle [deg] (angle
+        control: the other five coordinates free); None leaves it free.
+    axial_n: axial compression [N], a force along +y on the TCS at its origin.
+    cut: ligaments removed (``["ATF", "CF"]``).
+    dof: ``"six"``, or ``"planar"`` (rotations about x and y and z translation held at zero).
+    law: the ligament law, ``"funk"`` (the default), ``"literal"`` or ``"blankevoort"``.
+
+    Returns one row per moment with the columns of spatial/NAME.csv: ``prescribed_nm``, the
+    applied load ``m_x_nm, m_y_nm, m_z_nm`` [N*m] and ``f_x_n, f_y_n, f_z_n`` [N] (TFS
+    components, with the reaction that holds a prescribed angle), the pose ``tx_mm, ty_mm,
+    tz_mm, qw, qx, qy, qz``, the ISB angles ``plantarflexion_deg, inversion_deg,
+    internal_rotation_deg``, per ligament ``length_<LIG>_mm, strain_<LIG>, force_<LIG>_n``, per
+    contact ``force_<PAIR>_n, penetration_<PAIR>_mm``, and ``residual`` (|F| + |M|, six
+    components), ``accepted`` (residual < 1e-10), ``stable``, ``min_eigenvalue``, ``reason``,
+    ``method``, ``iterations``, ``evaluations``. A moment not accepted keeps its row, with NaN
+    in the result columns.
+    """
+    if not isinstance(atlas, Atlas):
+        atlas = Atlas.from_toml(atlas)
+    values = np.ascontiguousarray(moments, dtype=np.float64)
+    if values.ndim != 1:
+        raise _invalid("spatial_sweep", "moments", f"an array of shape {values.shape}", "must be one-dimensional")
+    if isinstance(cut, str):
+        raise _invalid("spatial_sweep", "cut", repr(cut), "a list of ligament names, such as ['ATF']")
+    frame = _talus.spatial_sweep(
+        atlas._inner,
+        values,
+        axis,
+        None if plantarflexion_deg is None else float(plantarflexion_deg),
+        float(axial_n),
+        list(cut),
+        dof,
+        law,
+    )
+    return _frame(frame)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ __all__ = [
     "Atlas",
     "Calibration",
     "sweep",
+    "spatial_sweep",
     "steps",
     "sweep_seconds",
     "run_experiment",
@@ -83,6 +84,16 @@ def sweep(
     calibration: Calibration,
     moments: npt.NDArray[np.float64] | None = None,
     angles: npt.NDArray[np.float64] | None = None,
+) -> _Table: ...
+def spatial_sweep(
+    atlas: Atlas,
+    moments: npt.NDArray[np.float64],
+    axis: str,
+    plantarflexion_deg: float | None,
+    axial_n: float,
+    cut: list[str],
+    dof: str,
+    law: str,
 ) -> _Table: ...
 def sweep_seconds(calibration: Calibration, moments: list[float], repeats: int) -> list[float]: ...
 def steps(start: float, stop: float, num: int) -> npt.NDArray[np.float64]: ...

@@ -68,6 +68,110 @@ pub struct SpatialSpec {
     pub dof: Dof,
 }
 
+/// What one spatial sweep prescribes besides its moments: the axis, a held plantarflexion, an
+/// axial compression, the ligaments cut and the free coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpatialOptions {
+    /// The axis of the moments.
+    pub axis: Axis,
+    /// A prescribed plantarflexion \[deg\] (α held), or None (α free).
+    pub plantarflexion_deg: Option<f64>,
+    /// Axial compression \[N\], a force along +y on the TCS at its origin.
+    pub axial_n: f64,
+    /// The ligaments cut.
+    pub cut: Vec<String>,
+    /// The free coordinates.
+    pub dof: Dof,
+}
+
+impl SpatialOptions {
+    /// Checks the options against the atlas; `path` and `entry` name them in errors (the fields
+    /// are named as in a `[[spatial]]` entry).
+    pub fn validate(&self, path: &Path, entry: &str, atlas: &crate::geometry::atlas::Atlas) -> Result<()> {
+        let bad = |field: &str, value: String, reason: &str| Err(Error::invalid(path, entry, field, value, reason));
+        if let Some(pf) = self.plantarflexion_deg {
+            if !(pf.is_finite() && pf.abs() <= 60.0) {
+                return bad("plantarflexion_deg", format!("{pf:?}"), "must be finite and within -60 .. 60 deg");
+            }
+        }
+        if !(self.axial_n.is_finite() && (0.0..=MAX_AXIAL_N).contains(&self.axial_n)) {
+            return bad("axial_n", format!("{:?}", self.axial_n), "a compression: finite, 0 .. 10000 N");
+        }
+        let names: Vec<&str> = atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
+        for (j, name) in self.cut.iter().enumerate() {
+            if !names.contains(&name.as_str()) {
+                let reason = format!("is not a ligament of the atlas ({})", names.join(", "));
+                return bad(&format!("cut[{j}]"), format!("{name:?}"), &reason);
+            }
+            if self.cut[..j].contains(name) {
+                return bad(&format!("cut[{j}]"), format!("{name:?}"), "is cut twice in this set");
+            }
+        }
+        Ok(())
+    }
+
+    /// The loading of these options at `moments_nm`, on a right or left atlas.
+    pub fn loading(&self, moments_nm: Vec<f64>, left: bool) -> SpatialLoading {
+        let mut held: Held = if self.dof == Dof::Planar { PLANAR } else { FREE };
+        let mut held_at = Chart::zeros();
+        if let Some(pf) = self.plantarflexion_deg {
+            held[ALPHA] = true;
+            held_at[ALPHA] = -pf.to_radians();
+        }
+        SpatialLoading {
+            axis: self.axis,
+            moments_nm,
+            force_n: Vector3::new(0.0, self.axial_n, 0.0),
+            held,
+            held_at,
+            left,
+        }
+    }
+}
+
+/// One spatial sweep of `atlas` (under `law`) at the moments given [N·m, in the axis's sense]:
+/// what `talus.spatial_sweep` runs. Err on options the atlas refuses or a moment that is not
+/// finite or beyond ±10 000 N·m.
+pub fn sweep_atlas(
+    atlas: &crate::geometry::atlas::Atlas,
+    law: crate::model::law::Law,
+    options: &SpatialOptions,
+    moments_nm: &[f64],
+    solver: &SpatialSolver,
+) -> Result<SpatialCase> {
+    let path = Path::new("spatial_sweep");
+    options.validate(path, "options", atlas)?;
+    if moments_nm.is_empty() || moments_nm.len() > MAX_STEPS {
+        return Err(Error::invalid(
+            path,
+            "options",
+            "moments",
+            format!("{} values", moments_nm.len()),
+            "a sweep takes 1 to 1000000",
+        ));
+    }
+    if let Some(i) = moments_nm.iter().position(|m| !(m.is_finite() && m.abs() <= MAX_MOMENT_NM)) {
+        return Err(Error::invalid(
+            path,
+            "options",
+            &format!("moments[{i}]"),
+            format!("{:?}", moments_nm[i]),
+            "must be finite and within -10000 .. 10000 N*m",
+        ));
+    }
+    let model = SpatialModel::new(atlas, law, &options.cut)?;
+    let left = atlas.meta.side.eq_ignore_ascii_case("left");
+    let sweep = spatial_sweep(&model, &options.loading(moments_nm.to_vec(), left), solver);
+    Ok(SpatialCase {
+        name: "spatial_sweep".into(),
+        entry: "spatial_sweep".into(),
+        plantarflexion_deg: options.plantarflexion_deg,
+        cut: options.cut.clone(),
+        model,
+        sweep,
+    })
+}
+
 /// One sweep of an expanded `[[spatial]]` entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpatialCase {
@@ -125,24 +229,10 @@ impl SpatialSpec {
                 );
             }
         }
-        if !(self.axial_n.is_finite() && (0.0..=MAX_AXIAL_N).contains(&self.axial_n)) {
-            return bad("axial_n", format!("{:?}", self.axial_n), "a compression: finite, 0 .. 10000 N");
-        }
-        let names: Vec<&str> = experiment.atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
         for (k, cut) in self.sections.iter().enumerate() {
-            for (j, name) in cut.iter().enumerate() {
-                if !names.contains(&name.as_str()) {
-                    return bad(
-                        &format!("sections[{k}][{j}]"),
-                        format!("{name:?}"),
-                        &format!("is not a ligament of the atlas ({})", names.join(", ")),
-                    );
-                }
-                if cut[..j].contains(name) {
-                    return bad(&format!("sections[{k}][{j}]"), format!("{name:?}"), "is cut twice in this set");
-                }
-            }
+            self.options(None, cut).validate(path, &format!("{entry} sections[{k}]"), &experiment.atlas)?;
         }
+        self.options(None, &[]).validate(path, entry, &experiment.atlas)?;
         Ok(())
     }
 
@@ -172,21 +262,8 @@ impl SpatialSpec {
         out
     }
 
-    fn loading(&self, plantarflexion_deg: Option<f64>, left: bool) -> SpatialLoading {
-        let mut held: Held = if self.dof == Dof::Planar { PLANAR } else { FREE };
-        let mut held_at = Chart::zeros();
-        if let Some(pf) = plantarflexion_deg {
-            held[ALPHA] = true;
-            held_at[ALPHA] = -pf.to_radians();
-        }
-        SpatialLoading {
-            axis: self.axis,
-            moments_nm: decimal_steps(self.from_nm, self.to_nm, self.steps),
-            force_n: Vector3::new(0.0, self.axial_n, 0.0),
-            held,
-            held_at,
-            left,
-        }
+    fn options(&self, plantarflexion_deg: Option<f64>, cut: &[String]) -> SpatialOptions {
+        SpatialOptions { axis: self.axis, plantarflexion_deg, axial_n: self.axial_n, cut: cut.to_vec(), dof: self.dof }
     }
 }
 
@@ -224,7 +301,8 @@ pub fn run_spatial(experiment: &Experiment, solver: &SpatialSolver) -> Result<Ve
         for (name, pf, cut) in s.cases() {
             let model = SpatialModel::new(&experiment.atlas, experiment.file.law, &cut)
                 .map_err(|e| e.within(format!("{}: spatial sweep {name:?}", experiment.path.display())))?;
-            let sweep = spatial_sweep(&model, &s.loading(pf, left), solver);
+            let moments = decimal_steps(s.from_nm, s.to_nm, s.steps);
+            let sweep = spatial_sweep(&model, &s.options(pf, &cut).loading(moments, left), solver);
             out.push(SpatialCase { name, entry: s.name.clone(), plantarflexion_deg: pf, cut, model, sweep });
         }
     }

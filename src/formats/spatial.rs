@@ -9,7 +9,8 @@ use crate::spatial::pose::anatomical_deg;
 use crate::spatial::sweep::SpatialPoint;
 
 /// The table of one case; cut ligaments have no columns. Rows not accepted carry NaN in every
-/// result column and their reason.
+/// result column and their reason. The applied moment includes the reaction that holds a
+/// prescribed plantarflexion (a couple along the JCS's dual axis of α, so with x and y parts).
 pub fn spatial_table(case: &SpatialCase, left: bool) -> Table {
     let points = &case.sweep.points;
     let states: Vec<Option<SpatialState>> =
@@ -35,13 +36,14 @@ pub fn spatial_table(case: &SpatialCase, left: bool) -> Table {
     for (k, name) in ["qw", "qx", "qy", "qz"].into_iter().enumerate() {
         t.push(name, Values::Float(points.iter().map(|p| p.pose().map_or(f64::NAN, |pose| pose.wxyz()[k])).collect()));
     }
+    // A prescribed plantarflexion is written exactly as given, not as computed back from the pose.
+    let angle = |p: &SpatialPoint, k: usize| match (k, case.plantarflexion_deg, p.pose()) {
+        (_, _, None) => f64::NAN,
+        (0, Some(pf), Some(_)) => pf,
+        (_, _, Some(pose)) => anatomical_deg(&pose, left)[k],
+    };
     for (k, name) in ["plantarflexion_deg", "inversion_deg", "internal_rotation_deg"].into_iter().enumerate() {
-        t.push(
-            name,
-            Values::Float(
-                points.iter().map(|p| p.pose().map_or(f64::NAN, |pose| anatomical_deg(&pose, left)[k])).collect(),
-            ),
-        );
+        t.push(name, Values::Float(points.iter().map(|p| angle(p, k)).collect()));
     }
     for (k, c) in case.model.cables.iter().enumerate() {
         t.push(format!("length_{}_mm", c.name), of_state(&|s| s.cables[k].length));
