@@ -180,6 +180,12 @@ impl SweepTable {
     /// Reads a sweep CSV whole, keeping the accepted rows: it must hold `steps` rows (the
     /// summary's count), each with every column, and an accepted row's numbers must be finite.
     pub fn from_csv(path: &Path, steps: usize) -> Result<SweepTable> {
+        SweepTable::read(path, steps, &["m_ext_nm", "theta_deg", "px_mm", "py_mm"])
+    }
+
+    /// As [`SweepTable::from_csv`], for a sweep table whose `required` columns are given (a
+    /// spatial sweep's, spatial/NAME.csv, has its own).
+    pub fn read(path: &Path, steps: usize, required: &[&str]) -> Result<SweepTable> {
         let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "sweep CSV", message };
         let mut reader = csv::Reader::from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "CSV")?));
         let columns: Vec<String> =
@@ -188,8 +194,8 @@ impl SweepTable {
         // missing would read as an empty curve.
         let find =
             |name: &str| columns.iter().position(|c| c == name).ok_or_else(|| parse(format!("no `{name}` column")));
-        for required in ["m_ext_nm", "theta_deg", "px_mm", "py_mm"] {
-            find(required)?;
+        for name in required {
+            find(name)?;
         }
         let accepted = find("accepted")?;
         let mut rows = Vec::new();

@@ -119,7 +119,15 @@ fn write_spatial(
         write_atomic(&dir.join(format!("{}.csv", c.name)), &crate::formats::spatial::spatial_table(c, left).to_csv())?;
     }
     crate::io::write_json(&dir.join("summary.json"), summary)?;
-    write_atomic(&dir.join("report.md"), crate::report::spatial::markdown(summary).as_bytes())?;
-    let _ = figures;
+    #[cfg(feature = "plots")]
+    let drawn = if figures { crate::report::figures::draw_spatial(&dir, summary)? } else { Vec::new() };
+    #[cfg(not(feature = "plots"))]
+    let drawn = {
+        let _ = figures;
+        Vec::new()
+    };
+    let mut report = crate::report::spatial::markdown(summary);
+    report.push_str(&crate::report::spatial::figure_list(&drawn));
+    write_atomic(&dir.join("report.md"), report.as_bytes())?;
     Ok(())
 }

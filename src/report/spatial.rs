@@ -78,3 +78,15 @@ pub fn markdown(summary: &SpatialSummary) -> String {
     }
     s
 }
+
+/// The figures' list for spatial/report.md: each with its caption, linked to its PNG.
+pub fn figure_list(figures: &[super::markdown::FigureFile]) -> String {
+    if figures.is_empty() {
+        return String::new();
+    }
+    let mut s = "\n## Figures\n\n".to_string();
+    for f in figures {
+        s.push_str(&format!("- [{}](figures/{}.png): {}\n", f.stem, f.stem, f.caption));
+    }
+    s
+}
