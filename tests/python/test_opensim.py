@@ -12,7 +12,9 @@ is set to talus's pose; then:
 - the generalized forces of all elements (OpenSim's inverse dynamics at rest, no gravity)
   balance the applied moment: theta carries -M [N*m], px and py nothing, each to 1e-9 of the
   sum of the elements' separate magnitudes on that coordinate.
-The 3D models are checked the same way against targets.csv under the four displacements.
+The 3D models are checked the same way against targets.csv under the four displacements, and
+at every 6-DOF equilibrium of experiments/spatial.toml and sprain.toml (the FreeJoint set to the
+spatial CSV's pose): the generalized forces of the elements balance the applied couple and force.
 """
 import csv
 import json
@@ -273,6 +275,68 @@ def test_the_example_script_plots_a_ligament_over_the_sweep(tmp_path):
         capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "51 equilibria" in run.stdout and out.stat().st_size > 10_000
+
+
+def euler_xyz(qw, qx, qy, qz):
+    """Body-fixed X-Y-Z angles (OpenSim's FreeJoint rx, ry, rz) of a unit quaternion:
+    R = Rx(a) Ry(b) Rz(c), so R02 = sin b, R12 = -sin a cos b, R22 = cos a cos b, R01 = -cos b sin c,
+    R00 = cos b cos c."""
+    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    w, x, y, z = qw / n, qx / n, qy / n, qz / n
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r12, r22 = 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)
+    return math.atan2(-r12, r22), math.asin(max(-1.0, min(1.0, r02))), math.atan2(-r01, r00)
+
+
+@pytest.fixture(scope="module")
+def spatial_runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("spatial")
+    for name in ("spatial", "sprain"):
+        subprocess.run([TALUS, "run", f"experiments/{name}.toml", "--out", str(tmp / name), "--no-figures"],
+                       capture_output=True, cwd=REPO, check=True)
+    return tmp
+
+
+def test_opensim_balances_the_spatial_equilibria(spatial_runs):
+    """OpenSim's inverse dynamics of the 3D export (TCS on a FreeJoint), set to every accepted
+    6-DOF equilibrium of experiments/spatial.toml and sprain.toml (cut ligaments switched off),
+    balances talus's applied load: the couple on rx, ry, rz (the FreeJoint's speeds are the
+    angular velocity in the TFS frame, its generalized forces moments about the TCS origin, where
+    the force acts) and the force on tx, ty, tz, each to 1e-9 of the sum of the elements' separate
+    magnitudes on that coordinate. The pose goes in as body-fixed X-Y-Z angles of the CSV's
+    quaternion."""
+    model = Model(spatial_runs / "spatial" / "fitted_3d.osim")
+    names = [model.forces.get(k).getName() for k in range(model.forces.getSize())]
+    checked = 0
+    for run in ("spatial", "sprain"):
+        summary = json.loads((spatial_runs / run / "spatial" / "summary.json").read_text())
+        for case in summary["cases"]:
+            active = [n for n in names if n not in case["cut"]]
+            for r in rows(spatial_runs / run / "spatial" / f"{case['name']}.csv"):
+                assert r["accepted"] == "true", f"{case['name']} {r['prescribed_nm']}"
+                a, b, c = euler_xyz(*(float(r[k]) for k in ("qw", "qx", "qy", "qz")))
+                model.set({"rx": a, "ry": b, "rz": c, "tx": float(r["tx_mm"]) / 1000.0,
+                           "ty": float(r["ty_mm"]) / 1000.0, "tz": float(r["tz_mm"]) / 1000.0})
+                parts = [model.generalized(only=e) for e in active]
+                couple = [float(r[f"m_{k}_nm"]) for k in "xyz"]
+                force = [float(r[f"f_{k}_n"]) for k in "xyz"]
+                # The FreeJoint's speeds are the angular velocity in the parent (TFS) frame and the
+                # velocity of the TCS origin: the load's generalized forces are the couple (the
+                # force acts at the TCS origin, with no moment about it) and the force.
+                applied = couple + force
+                where = f"{case['name']} at {r['prescribed_nm']} N*m"
+                for k, coordinate in enumerate(["rx", "ry", "rz", "tx", "ty", "tz"]):
+                    total = sum(p[k] for p in parts)
+                    scale = sum(abs(p[k]) for p in parts) + abs(applied[k])
+                    imbalance = abs(total + applied[k])
+                    if scale > 1e-6:
+                        note("spatial", "6-DOF balance, relative to the elements' sum", imbalance / scale)
+                    floor = 1e-13 if k < 3 else FLOOR_N
+                    assert imbalance <= max(TOLERANCE * scale, floor), f"{where}: {coordinate} {total} + {applied[k]}, scale {scale}"
+                checked += 1
+    COUNT["6-DOF equilibria"] = checked
+    assert checked == 3 * 51 + 12 * 41
+
 
 
 def test_worst_differences_are_reported():
