@@ -21,7 +21,7 @@ use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law as fit_law_rs, TensileData};
 use talus::calibration::{calibrate, Calibration as RsCalibration, CalibrationSettings};
 use talus::error::{Action, Error};
-use talus::experiment::{run_experiment as run_experiment_rs, summary, Experiment};
+use talus::experiment::Experiment;
 use talus::formats::tables;
 use talus::geometry::atlas::Atlas as RsAtlas;
 use talus::geometry::parameter::ParameterPath;
@@ -670,7 +670,8 @@ fn folder(function: &'static str, out: &Path, main: &Path, resume: bool, force: 
 /// Runs an experiment file (with `atlas`, on that atlas instead of the file's); with `out`,
 /// writes the folder `talus run` writes. Returns the summary's JSON, per simulation its
 /// table's columns, per calibration its fits' and targets' columns, the load steps not
-/// accepted and the warnings.
+/// accepted (planar and spatial), the warnings, per spatial sweep its table's columns, and
+/// the spatial summary's JSON (None without spatial sweeps).
 #[pyfunction]
 #[pyo3(signature = (path, out, figures, force, atlas=None))]
 #[allow(clippy::type_complexity)]
@@ -681,7 +682,15 @@ fn run_experiment<'py>(
     figures: bool,
     force: bool,
     atlas: Option<&PyAtlas>,
-) -> PyResult<(String, Bound<'py, PyList>, Bound<'py, PyList>, Vec<String>, Vec<String>)> {
+) -> PyResult<(
+    String,
+    Bound<'py, PyList>,
+    Bound<'py, PyList>,
+    Vec<String>,
+    Vec<String>,
+    Bound<'py, PyList>,
+    Option<String>,
+)> {
     let mut experiment = py.detach(|| Experiment::from_file(&path)).map_err(py_err)?;
     if let Some(a) = atlas {
         if out.is_some() {
@@ -697,21 +706,13 @@ fn run_experiment<'py>(
         experiment = Experiment { atlas: a.atlas.clone(), atlas_path: a.source.clone(), ..experiment };
     }
     let folder = out.as_deref().map(|o| folder("run_experiment", o, &path, false, force)).transpose()?;
-    let (result, summary, warnings) = py
-        .detach(|| -> talus::Result<_> {
-            match &folder {
-                Some(folder) => {
-                    let run = jobs::run::run(&experiment, &path, folder, figures)?;
-                    Ok((run.result, run.summary, run.warnings))
-                }
-                None => {
-                    let result = run_experiment_rs(&experiment, &EquilibriumSolver::new())?;
-                    let summary = summary::summary(&experiment, &result);
-                    Ok((result, summary, Vec::new()))
-                }
-            }
+    let run = py
+        .detach(|| match &folder {
+            Some(folder) => jobs::run::run(&experiment, &path, folder, figures),
+            None => jobs::run::compute(&experiment).map(|(run, _)| run),
         })
         .map_err(py_err)?;
+    let (result, summary, warnings) = (&run.result, &run.summary, run.warnings.clone());
     let sims = PyList::empty(py);
     for s in &result.simulations {
         sims.append((s.spec.name.clone(), table_to_py(py, tables::sweep_table(&s.model, &s.sweep))?))?;
@@ -722,9 +723,14 @@ fn run_experiment<'py>(
         let targets = table_to_py(py, tables::targets_table(&c.calibration.targets))?;
         calibrations.append((c.label.clone(), fits, targets))?;
     }
-    let failures = result.failures().iter().map(|f| f.to_string()).collect();
-    let json = serde_json::to_string(&summary).expect("a summary serialises");
-    Ok((json, sims, calibrations, failures, warnings))
+    let spatial = PyList::empty(py);
+    let left = talus::experiment::spatial::is_left(&experiment);
+    for c in &run.spatial {
+        spatial.append((c.name.clone(), table_to_py(py, talus::formats::spatial::spatial_table(c, left))?))?;
+    }
+    let json = serde_json::to_string(summary).expect("a summary serialises");
+    let spatial_json = run.spatial_summary.as_ref().map(|s| serde_json::to_string(s).expect("a summary serialises"));
+    Ok((json, sims, calibrations, run.failures(), warnings, spatial, spatial_json))
 }
 
 /// A study's progress as two counters, which the waiting Python thread reads and hands to its

@@ -418,7 +418,10 @@ class ExperimentRun:
     peak contact force [N], accepted steps…), ``ligaments`` (per simulation and ligament: peak
     force [N] and strain), ``sweeps`` (the per-simulation tables, as :func:`sweep` returns
     them), ``fits`` and ``targets`` per calibration (``"base"``, or the name of a simulation
-    that modifies the atlas), the load steps not accepted, and ``raw``, summary.json itself."""
+    that modifies the atlas), the load steps not accepted, and ``raw``, summary.json itself;
+    for the experiment's ``[[spatial]]`` sweeps, ``spatial`` (their tables, as
+    :func:`spatial_sweep` returns them, by sweep name) and ``spatial_raw``
+    (spatial/summary.json)."""
 
     summary: pd.DataFrame
     ligaments: pd.DataFrame
@@ -429,6 +432,8 @@ class ExperimentRun:
     warnings: list[str]
     raw: dict[str, Any] = field(repr=False)
     out: Path | None = None
+    spatial: dict[str, pd.DataFrame] = field(default_factory=dict)
+    spatial_raw: dict[str, Any] | None = field(default=None, repr=False)
 
     def figure(self, simulation: str, kind: str = "theta") -> Any:
         """A simulation's curves as a matplotlib Figure, drawn from :attr:`sweeps` (what the
@@ -483,7 +488,7 @@ def run_experiment(
     ``failures``, not raised."""
     if atlas is not None and not isinstance(atlas, Atlas):
         raise _invalid("run_experiment", "atlas", type(atlas).__name__, "must be a talus.Atlas")
-    raw, sims, calibrations, failures, warnings = _talus.run_experiment(
+    raw, sims, calibrations, failures, warnings, spatial, spatial_raw = _talus.run_experiment(
         os.fspath(path), None if out is None else os.fspath(out), figures, force,
         None if atlas is None else atlas._inner,
     )
@@ -494,7 +499,7 @@ def run_experiment(
         rows.append({k: v for k, v in s.items() if k != "ligaments"})
         ligament_rows.extend({"simulation": s["name"], **lig} for lig in s["ligaments"])
     return ExperimentRun(
-        summary=pd.DataFrame(rows).set_index("name"),
+        summary=pd.DataFrame(rows, columns=None if rows else ["name"]).set_index("name"),
         ligaments=pd.DataFrame(ligament_rows),
         sweeps={name: _frame(cols) for name, cols in sims},
         fits={label: _frame(f).set_index("ligament") for label, f, _ in calibrations},
@@ -503,6 +508,8 @@ def run_experiment(
         warnings=warnings,
         raw=summary,
         out=None if out is None else Path(out),
+        spatial={name: _frame(cols) for name, cols in spatial},
+        spatial_raw=None if spatial_raw is None else json.loads(spatial_raw),
     )
 
 

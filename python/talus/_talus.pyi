@@ -99,7 +99,15 @@ def sweep_seconds(calibration: Calibration, moments: list[float], repeats: int) 
 def steps(start: float, stop: float, num: int) -> npt.NDArray[np.float64]: ...
 def run_experiment(
     path: str, out: str | None, figures: bool, force: bool, atlas: Atlas | None = None
-) -> tuple[str, list[tuple[str, _Table]], list[tuple[str, _Table, _Table]], list[str], list[str]]: ...
+) -> tuple[
+    str,
+    list[tuple[str, _Table]],
+    list[tuple[str, _Table, _Table]],
+    list[str],
+    list[str],
+    list[tuple[str, _Table]],
+    str | None,
+]: ...
 def study(
     path: str,
     out: str,

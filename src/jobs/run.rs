@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use super::Folder;
 use crate::error::Result;
-use crate::experiment::reduction::parent_sweeps;
+use crate::experiment::reduction::{parent_sweeps, ParentSweep};
 use crate::experiment::spatial::{is_left, run_spatial, SpatialCase, FOLDER};
 use crate::experiment::spatial_summary::{spatial_summary, SpatialSummary};
 use crate::experiment::summary::Summary;
@@ -54,16 +54,21 @@ impl RunOutcome {
         text
     }
 
-    /// The load steps not accepted, as one sentence; None when every step was.
-    pub fn failure(&self) -> Option<String> {
-        let failures = self.result.failures();
-        let mut list: Vec<String> = failures.iter().map(|f| f.to_string()).collect();
+    /// Every load step not accepted, planar and spatial, one sentence each.
+    pub fn failures(&self) -> Vec<String> {
+        let mut list: Vec<String> = self.result.failures().iter().map(|f| f.to_string()).collect();
         for c in &self.spatial {
             for p in c.sweep.points.iter().filter(|p| !p.accepted) {
                 let reason = p.reason.map_or("unreached".into(), |r| r.to_string());
                 list.push(format!("spatial {} at {:?} N*m: {reason}", c.name, p.prescribed_nm));
             }
         }
+        list
+    }
+
+    /// The load steps not accepted, as one sentence; None when every step was.
+    pub fn failure(&self) -> Option<String> {
+        let list = self.failures();
         (!list.is_empty())
             .then(|| format!("{} load step(s) not accepted (|F|+|M| >= 1e-10): {}", list.len(), list.join("; ")))
     }
@@ -72,8 +77,27 @@ impl RunOutcome {
 /// Runs `experiment` (read from `main`) into `folder`, with the figures and report.md when
 /// `figures`. Load steps not accepted are in the outcome, not an error.
 pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool) -> Result<RunOutcome> {
-    let start = Instant::now();
     let job = folder.open("run", main, experiment.inputs())?;
+    let (outcome, parents) = compute(experiment)?;
+    let sources = job.manifest().inputs.clone();
+    if !experiment.file.simulations.is_empty() {
+        write_experiment(experiment, &outcome.result, &parents, &folder.out, &sources)?;
+        if figures {
+            crate::report::plot(&folder.out, None)?;
+        }
+    }
+    if let Some(s) = &outcome.spatial_summary {
+        write_spatial(experiment, &outcome.spatial, s, &folder.out, figures)?;
+    }
+    job.finish()?;
+    Ok(outcome)
+}
+
+/// What [`run`] computes, without writing anything: the calibrations and sweeps, the parent
+/// sweeps (the planar reduction's check), the spatial sweeps and their summary. What Python's
+/// `run_experiment` without a folder returns.
+pub fn compute(experiment: &Experiment) -> Result<(RunOutcome, Vec<ParentSweep>)> {
+    let start = Instant::now();
     let solver = EquilibriumSolver::new();
     let result = run_experiment(experiment, &solver)?;
     let spatial = run_spatial(experiment, &SpatialSolver::new())?;
@@ -85,23 +109,9 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
         warnings.push(format!("no comparison with the 3D-cable parent model: {e}"));
         Vec::new()
     });
-    let sources = job.manifest().inputs.clone();
-    let planar = !experiment.file.simulations.is_empty();
-    let summary = if planar {
-        let summary = write_experiment(experiment, &result, &parents, &folder.out, &sources)?;
-        if figures {
-            crate::report::plot(&folder.out, None)?;
-        }
-        summary
-    } else {
-        crate::experiment::summary::summary(experiment, &result)
-    };
+    let summary = crate::experiment::summary::summary(experiment, &result);
     let spatial_summary = (!spatial.is_empty()).then(|| spatial_summary(experiment, &spatial, &result, &parents));
-    if let Some(s) = &spatial_summary {
-        write_spatial(experiment, &spatial, s, &folder.out, figures)?;
-    }
-    job.finish()?;
-    Ok(RunOutcome { result, summary, spatial, spatial_summary, compute, warnings })
+    Ok((RunOutcome { result, summary, spatial, spatial_summary, compute, warnings }, parents))
 }
 
 /// Writes spatial/NAME.csv per sweep, spatial/summary.json and spatial/report.md (and, with

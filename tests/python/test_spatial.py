@@ -47,3 +47,16 @@ def test_bad_spatial_input_names_the_keyword():
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, [0.0, float("nan")]), field="moments[1]")
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, cut="ATF"), field="cut")
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, axial_n=-5.0), field="axial_n")
+
+
+def test_run_experiment_returns_the_spatial_sweeps(runs, tmp_path):
+    run = talus.run_experiment(REPO / "experiments" / "sprain.toml")
+    assert run.failures == [] and run.sweeps == {} and len(run.summary) == 0
+    assert sorted(run.spatial) == sorted(c["name"] for c in run.spatial_raw["cases"])
+    for name, frame in run.spatial.items():
+        csv_equals_frame(runs / "sprain" / "spatial" / f"{name}.csv", frame)
+    # With a folder, the same tables and the files of `talus run`.
+    written = talus.run_experiment(REPO / "experiments" / "spatial.toml", tmp_path / "out", figures=False)
+    assert (tmp_path / "out" / "spatial" / "summary.json").exists()
+    csv_equals_frame(runs / "spatial" / "spatial" / "inversion.csv", written.spatial["inversion"])
+    assert written.spatial_raw["reduction"][0]["planar"] == "sim2"
