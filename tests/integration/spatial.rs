@@ -183,7 +183,8 @@ fn balance(atlas: &Atlas, cut: &[String], c: &HashMap<String, Vec<String>>, i: u
 
 /// Every accepted step of experiments/spatial.toml and sprain.toml balances to 1e-10 when its
 /// net load is computed again from the CSV's quaternion, translation and applied load alone;
-/// and every step of the bundled runs is accepted.
+/// every step of the bundled runs is accepted; and results/spatial and results/sprain hold
+/// exactly the tables this talus writes.
 #[test]
 fn every_spatial_step_balances_from_its_csv_pose_alone() {
     let dir = tempfile::tempdir().unwrap();
@@ -197,7 +198,16 @@ fn every_spatial_step_balances_from_its_csv_pose_alone() {
         assert_eq!(run.failure(), None);
         let summary = run.spatial_summary.as_ref().unwrap();
         for case in &summary.cases {
-            let (n, c) = columns(&out.join("spatial").join(format!("{}.csv", case.name)));
+            let written = out.join("spatial").join(format!("{}.csv", case.name));
+            // The bundled results are what this talus writes, byte for byte.
+            let bundled = root().join("results").join(name).join("spatial").join(format!("{}.csv", case.name));
+            assert!(
+                std::fs::read(&written).unwrap() == std::fs::read(&bundled).unwrap(),
+                "{} differs from {}",
+                bundled.display(),
+                written.display()
+            );
+            let (n, c) = columns(&written);
             for i in 0..n {
                 assert_eq!(c["accepted"][i], "true", "{} row {i}", case.name);
                 let (l1, rounding) = balance(&e.atlas, &case.cut, &c, i);
