@@ -547,6 +547,14 @@ impl PyCalibration {
     }
 }
 
+/// A numpy array's numbers: a contiguous array read in place, another copied once.
+fn in_place<'a>(array: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
+    match array.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(array.as_array().to_vec()),
+    }
+}
+
 /// Solves the planar statics at each moment [N·m] (or, with `angles`, each prescribed angle
 /// [deg]); returns the sweep table's columns.
 #[pyfunction]
@@ -566,17 +574,9 @@ fn sweep<'py>(
             return Err(invalid("sweep", "moments", "moments and angles".into(), "give one of moments= and angles="));
         }
     };
-    // Contiguous arrays are read in place; others are copied once.
-    let copied;
-    let loads: &[f64] = match values.as_slice() {
-        Ok(s) => s,
-        Err(_) => {
-            copied = values.as_array().to_vec();
-            &copied
-        }
-    };
+    let loads = in_place(values);
     let result = py
-        .detach(|| if angle { angle_sweep_at(model, loads, &solver) } else { sweep_loads(model, loads, &solver) })
+        .detach(|| if angle { angle_sweep_at(model, &loads, &solver) } else { sweep_loads(model, &loads, &solver) })
         .map_err(py_err)?;
     table_to_py(py, tables::sweep_table(model, &result))
 }
@@ -606,17 +606,10 @@ fn spatial_sweep<'py>(
         dof: parse_name(f, "dof", dof, "six, planar")?,
     };
     let law: Law = parse_name(f, "law", law, "funk, literal, blankevoort")?;
-    let copied;
-    let values: &[f64] = match moments.as_slice() {
-        Ok(s) => s,
-        Err(_) => {
-            copied = moments.as_array().to_vec();
-            &copied
-        }
-    };
+    let values = in_place(&moments);
     let solver = talus::spatial::equilibrium::SpatialSolver::new();
     let case = py
-        .detach(|| talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, values, &solver))
+        .detach(|| talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, &values, &solver))
         .map_err(by_keyword(
             f,
             &[
