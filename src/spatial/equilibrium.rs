@@ -427,7 +427,7 @@ pub fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f
 
 /// The symmetric stiffness whose definiteness decides an equilibrium's stability. A constant
 /// moment in space is not conservative, so the tangent stiffness is not symmetric (its skew
-/// part is −½[M]×); positive second-order work (Hill's criterion: the symmetric part positive
+/// part is −½\[M\]×); positive second-order work (Hill's criterion: the symmetric part positive
 /// definite) is sufficient for stability. With every coordinate free it is the symmetric part
 /// of [`tangent_stiffness`]; with some held, the symmetric part of −dQ/dx on the free chart
 /// coordinates (held rotations are chart coordinates, not twist components), the held rows

@@ -6,8 +6,8 @@
 //! The residual is the net load on the TCS as generalised forces in the chart
 //! x = (α, β, γ, t): Q = (Bᵀ·M_t, F), with F the net force, M_t the net moment about the TCS
 //! origin and B the joint coordinate system's axes ([`super::pose::jcs_axes`]). Its Jacobian
-//! dQ/dx is exact: the elements' stiffness through dp/dx = [−[r]×·B, I] and the chart's own
-//! curvature (dB/dα, dB/dβ).
+//! dQ/dx is exact: the elements' stiffness in the twist of the TCS about its origin, times B
+//! for the rotation columns, and the chart's own curvature (dB/dα, dB/dβ).
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
