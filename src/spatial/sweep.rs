@@ -4,7 +4,7 @@
 //! held coordinates (a prescribed plantarflexion, the planar reduction) and a constant force
 //! are brought in first, from neutral.
 
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start, FREE};
@@ -44,11 +44,6 @@ impl Axis {
             Axis::Inversion => Vector3::new(mirror, 0.0, 0.0),
             Axis::InternalRotation => Vector3::new(0.0, mirror, 0.0),
         }
-    }
-
-    /// Index of the chart coordinate (α, β, γ) that this axis's moment turns most.
-    pub fn chart_index(self) -> usize {
-        self.angle_index()
     }
 
     /// Index of the anatomical angle this axis turns (plantarflexion, inversion, internal
@@ -265,9 +260,4 @@ pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &Sp
         loading: loading.clone(),
         points: points.into_iter().map(|p| p.expect("every moment is visited")).collect(),
     }
-}
-
-/// The net load on the TCS at an accepted point, recomputed from its pose and applied load.
-pub fn recomputed_residual(model: &SpatialModel, p: &SpatialPoint) -> Option<Vector6<f64>> {
-    p.pose().map(|pose| model.wrench(&pose, &p.load))
 }
