@@ -1185,6 +1185,13 @@ fn morris_bars(measures: &[MorrisMeasure], output: &str) -> Bars {
     }
 }
 
+/// The anatomical angles' columns and names, in the order of [`crate::spatial::pose::anatomical_deg`].
+const SPATIAL_ANGLES: [(&str, &str); 3] = [
+    ("plantarflexion_deg", "plantarflexion"),
+    ("inversion_deg", "inversion"),
+    ("internal_rotation_deg", "internal rotation"),
+];
+
 /// The spatial sweeps' figures, drawn from spatial/NAME.csv and spatial/summary.json into
 /// `dir`/figures: per sweep the three anatomical angles against the moment, and its ligaments'
 /// forces and strains against the angle about its axis; per sectioning sequence the angle
@@ -1193,89 +1200,27 @@ pub fn draw_spatial(
     dir: &Path,
     summary: &crate::experiment::spatial_summary::SpatialSummary,
 ) -> Result<Vec<FigureFile>> {
-    const ANGLES: [&str; 3] = ["plantarflexion_deg", "inversion_deg", "internal_rotation_deg"];
-    const NAMES: [&str; 3] = ["plantarflexion", "inversion", "internal rotation"];
-    let required = ["prescribed_nm", "plantarflexion_deg", "inversion_deg", "internal_rotation_deg"];
     let mut figures = Vec::new();
     let out = dir.join("figures");
     let mut saved = Drawn { out: &out, figures: &mut figures };
-    let mut tables = std::collections::HashMap::new();
+    let mut curves = std::collections::HashMap::new();
     for c in &summary.cases {
+        let required = ["prescribed_nm", SPATIAL_ANGLES[0].0, SPATIAL_ANGLES[1].0, SPATIAL_ANGLES[2].0];
         let t = SweepTable::read(&dir.join(format!("{}.csv", c.name)), c.steps, &required)?;
-        let m = t.column("prescribed_nm").unwrap_or_default();
-        let k = c.axis.angle_index();
-        let moment_label = format!("moment about the {} axis [N·m]   (+ {})", NAMES[k], NAMES[k]);
-        let angles = LineChart {
-            title: format!("Joint angles vs moment — {}", c.name),
-            x_label: moment_label.clone(),
-            y_label: "angle [deg]   (+ plantarflexion, inversion, internal rotation)".into(),
-            series: (0..3)
-                .map(|i| Series {
-                    markers: i == k,
-                    ..simulation_curve(i, NAMES[i], xy(&m, &t.column(ANGLES[i]).unwrap_or_default()))
-                })
-                .collect(),
-            note: None,
-        };
-        saved.add(
-            &angles,
-            format!("spatial_angles_{}", c.name),
-            "",
-            format!("the ISB joint angles against the moment, {}", c.name),
-        )?;
-        let angle = t.column(ANGLES[k]).unwrap_or_default();
-        let per_ligament = |prefix: &str, suffix: &str, scale: f64| -> Vec<Series> {
-            c.ligaments
-                .iter()
-                .enumerate()
-                .filter_map(|(i, l)| {
-                    let y: Vec<f64> =
-                        t.column(&format!("{prefix}{}{suffix}", l.name))?.iter().map(|v| v * scale).collect();
-                    Some(curve(&l.name, ligament_color(i), xy(&angle, &y)))
-                })
-                .collect()
-        };
-        let angle_label = format!("{} [deg]", NAMES[k]);
-        let grid = Grid {
-            title: format!("Ligaments against the {} angle — {}", NAMES[k], c.name),
-            cols: 2,
-            charts: vec![
-                LineChart {
-                    title: "force".into(),
-                    x_label: angle_label.clone(),
-                    y_label: "force [N]".into(),
-                    series: per_ligament("force_", "_n", 1.0),
-                    note: None,
-                },
-                LineChart {
-                    title: "strain (3D)".into(),
-                    x_label: angle_label,
-                    y_label: "strain [%]   (negative: slack)".into(),
-                    series: per_ligament("strain_", "", 100.0),
-                    note: None,
-                },
-            ],
-        };
-        saved.add(
-            &grid,
-            format!("spatial_ligaments_{}", c.name),
-            "",
-            format!("ligament forces and strains against the {} angle, {}", NAMES[k], c.name),
-        )?;
-        tables.insert(c.name.clone(), (m, angle));
+        draw_spatial_case(&mut saved, c, &t)?;
+        let axis = SPATIAL_ANGLES[c.axis.angle_index()].0;
+        curves.insert(
+            c.name.clone(),
+            (t.column("prescribed_nm").unwrap_or_default(), t.column(axis).unwrap_or_default()),
+        );
     }
     for q in &summary.sectioning {
-        let k = q.axis.angle_index();
-        let cases: Vec<_> = summary
-            .cases
-            .iter()
-            .filter(|c| c.entry == q.entry && c.plantarflexion_deg == q.plantarflexion_deg)
-            .collect();
+        let name = SPATIAL_ANGLES[q.axis.angle_index()].1;
+        let cases = summary.cases.iter().filter(|c| c.entry == q.entry && c.plantarflexion_deg == q.plantarflexion_deg);
         let series = cases
-            .iter()
             .enumerate()
             .filter_map(|(i, c)| {
-                let (m, a) = tables.get(&c.name)?;
+                let (m, a) = curves.get(&c.name)?;
                 let label = if c.cut.is_empty() { "intact".to_string() } else { c.cut.join("+") };
                 Some(simulation_curve(i, &label, xy(m, a)))
             })
@@ -1283,8 +1228,8 @@ pub fn draw_spatial(
         let at = q.plantarflexion_deg.map_or(String::new(), |pf| format!(" at {pf} deg plantarflexion"));
         let chart = LineChart {
             title: format!("Sectioning — {}{at}", q.entry),
-            x_label: format!("moment about the {} axis [N·m]", NAMES[k]),
-            y_label: format!("{} [deg]", NAMES[k]),
+            x_label: format!("moment about the {name} axis [N·m]"),
+            y_label: format!("{name} [deg]"),
             series,
             note: None,
         };
@@ -1293,14 +1238,69 @@ pub fn draw_spatial(
             q.entry,
             q.plantarflexion_deg.map_or(String::new(), |pf| format!("_pf{pf}"))
         );
-        saved.add(
-            &chart,
-            stem,
-            "",
-            format!("the {} angle against the moment after each cut, {}{at}", NAMES[k], q.entry),
-        )?;
+        saved.add(&chart, stem, "", format!("the {name} angle against the moment after each cut, {}{at}", q.entry))?;
     }
     Ok(figures)
+}
+
+/// One spatial sweep's two figures: its angles against the moment, and its ligaments' forces
+/// and strains against the angle about its axis.
+fn draw_spatial_case(
+    saved: &mut Drawn,
+    c: &crate::experiment::spatial_summary::SpatialCaseSummary,
+    t: &SweepTable,
+) -> Result<()> {
+    let m = t.column("prescribed_nm").unwrap_or_default();
+    let k = c.axis.angle_index();
+    let name = SPATIAL_ANGLES[k].1;
+    let angles = LineChart {
+        title: format!("Joint angles vs moment — {}", c.name),
+        x_label: format!("moment about the {name} axis [N·m]   (+ {name})"),
+        y_label: "angle [deg]   (+ plantarflexion, inversion, internal rotation)".into(),
+        series: SPATIAL_ANGLES
+            .iter()
+            .enumerate()
+            .map(|(i, (column, label))| Series {
+                markers: i == k,
+                ..simulation_curve(i, label, xy(&m, &t.column(column).unwrap_or_default()))
+            })
+            .collect(),
+        note: None,
+    };
+    saved.add(
+        &angles,
+        format!("spatial_angles_{}", c.name),
+        "",
+        format!("the ISB joint angles against the moment, {}", c.name),
+    )?;
+    let angle = t.column(SPATIAL_ANGLES[k].0).unwrap_or_default();
+    let per_ligament = |prefix: &str, suffix: &str, scale: f64| -> Vec<Series> {
+        c.ligaments
+            .iter()
+            .enumerate()
+            .filter_map(|(i, l)| {
+                let y: Vec<f64> = t.column(&format!("{prefix}{}{suffix}", l.name))?.iter().map(|v| v * scale).collect();
+                Some(curve(&l.name, ligament_color(i), xy(&angle, &y)))
+            })
+            .collect()
+    };
+    let chart = |title: &str, y_label: &str, series| LineChart {
+        title: title.into(),
+        x_label: format!("{name} [deg]"),
+        y_label: y_label.into(),
+        series,
+        note: None,
+    };
+    let grid = Grid {
+        title: format!("Ligaments against the {name} angle — {}", c.name),
+        cols: 2,
+        charts: vec![
+            chart("force", "force [N]", per_ligament("force_", "_n", 1.0)),
+            chart("strain (3D)", "strain [%]   (negative: slack)", per_ligament("strain_", "", 100.0)),
+        ],
+    };
+    let caption = format!("ligament forces and strains against the {name} angle, {}", c.name);
+    saved.add(&grid, format!("spatial_ligaments_{}", c.name), "", caption)
 }
 
 #[cfg(test)]

@@ -192,66 +192,22 @@ pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &Sp
         for i in indices {
             let m = loading.moments_nm[i];
             let target = loading.load(m);
-            points[i] = Some(match &last {
-                None => failed(m, target, FailureReason::Unreached, (Chart::repeat(f64::NAN), f64::NAN), (0, 0)),
-                Some((m0, eq0)) => {
-                    // Out of neutral, where every element sits at its kink, Newton's one-sided
-                    // tangent misleads it (it stalls after ~60 evaluations on the bundled atlas):
-                    // the damped motion starts there at once.
-                    let continued = if eq0.x == Chart::zeros() {
-                        Err(SpatialFailure {
-                            best_x: eq0.x,
-                            best_residual_l1: f64::NAN,
-                            iterations: 0,
-                            evaluations: 0,
-                            reason: FailureReason::Stalled,
-                        })
-                    } else {
-                        let from_load = loading.load(*m0);
-                        let prev_load = before.map(|(m, _)| loading.load(m));
-                        let start = Start {
-                            x: &eq0.x,
-                            load: &from_load,
-                            jacobian: Some(&eq0.jacobian),
-                            previous: before.as_ref().zip(prev_load.as_ref()).map(|((_, x), l)| (x, l)),
-                        };
-                        solver.continue_to(model, held, start, (&eq0.x, &target), continues)
-                    };
-                    let found = continued.or_else(|f| {
-                        // The relaxation's counts include the continuation's that failed.
-                        let spent = (f.iterations, f.evaluations);
-                        match solver.relax(model, &target, held, eq0.x) {
-                            Ok(eq) => Ok(SpatialEquilibrium {
-                                iterations: eq.iterations + spent.0,
-                                evaluations: eq.evaluations + spent.1,
-                                ..eq
-                            }),
-                            Err(s) => Err(SpatialFailure {
-                                iterations: s.iterations + spent.0,
-                                evaluations: s.evaluations + spent.1,
-                                ..s
-                            }),
-                        }
-                    });
-                    match found {
-                        Ok(eq) => {
-                            let p = point(m, &eq, model, held);
-                            before = Some((*m0, eq0.x));
-                            last = Some((m, eq));
-                            p
-                        }
-                        Err(f) => {
-                            let p = failed(
-                                m,
-                                target,
-                                f.reason,
-                                (f.best_x, f.best_residual_l1),
-                                (f.iterations, f.evaluations),
-                            );
-                            last = None;
-                            p
-                        }
-                    }
+            let Some((m0, eq0)) = &last else {
+                let nowhere = (Chart::repeat(f64::NAN), f64::NAN);
+                points[i] = Some(failed(m, target, FailureReason::Unreached, nowhere, (0, 0)));
+                continue;
+            };
+            points[i] = Some(match advance(model, loading, solver, (*m0, eq0), before, m) {
+                Ok(eq) => {
+                    let p = point(m, &eq, model, held);
+                    before = Some((*m0, eq0.x));
+                    last = Some((m, eq));
+                    p
+                }
+                Err(f) => {
+                    let cost = (f.iterations, f.evaluations);
+                    last = None;
+                    failed(m, target, f.reason, (f.best_x, f.best_residual_l1), cost)
                 }
             });
         }
@@ -259,5 +215,43 @@ pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &Sp
     SpatialSweep {
         loading: loading.clone(),
         points: points.into_iter().map(|p| p.expect("every moment is visited")).collect(),
+    }
+}
+
+/// From the branch's last equilibrium (at moment `m0`, with the one `before` it) to moment
+/// `m`: load continuation, then the damped motion where it fails. Out of neutral, where every
+/// element sits at its kink, Newton's one-sided tangent misleads it (it stalls after ~60
+/// evaluations on the bundled atlas): the damped motion starts there at once. The counts
+/// include those of a continuation that failed.
+fn advance(
+    model: &SpatialModel,
+    loading: &SpatialLoading,
+    solver: &SpatialSolver,
+    (m0, eq0): (f64, &SpatialEquilibrium),
+    before: Option<(f64, Chart)>,
+    m: f64,
+) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
+    let (held, target) = (&loading.held, loading.load(m));
+    let spent = if eq0.x == Chart::zeros() {
+        (0, 0)
+    } else {
+        let from_load = loading.load(m0);
+        let prev_load = before.map(|(m, _)| loading.load(m));
+        let start = Start {
+            x: &eq0.x,
+            load: &from_load,
+            jacobian: Some(&eq0.jacobian),
+            previous: before.as_ref().zip(prev_load.as_ref()).map(|((_, x), l)| (x, l)),
+        };
+        match solver.continue_to(model, held, start, (&eq0.x, &target), continues) {
+            Ok(eq) => return Ok(eq),
+            Err(f) => (f.iterations, f.evaluations),
+        }
+    };
+    match solver.relax(model, &target, held, eq0.x) {
+        Ok(eq) => {
+            Ok(SpatialEquilibrium { iterations: eq.iterations + spent.0, evaluations: eq.evaluations + spent.1, ..eq })
+        }
+        Err(f) => Err(SpatialFailure { iterations: f.iterations + spent.0, evaluations: f.evaluations + spent.1, ..f }),
     }
 }
