@@ -76,7 +76,9 @@ impl SpatialSolver {
                 dt /= 4.0;
                 continue;
             }
-            dt *= if next < size { (size / next.max(1e-300)).clamp(2.0, 10.0) } else { 1.0 };
+            // Growing where the residual falls; where it rises, Δt back to at most 1 (mm/N):
+            // at a huge Δt the step is Newton's, which can cycle between two poses forever.
+            dt = if next < size { dt * (size / next.max(1e-300)).clamp(2.0, 10.0) } else { dt.min(1.0) };
             (x, q, jac, size) = (trial, qt, jt, next);
         }
         Err(SpatialFailure {

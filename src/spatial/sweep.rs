@@ -204,11 +204,9 @@ pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &Sp
                     last = Some((m, eq));
                     p
                 }
-                Err(f) => {
-                    let cost = (f.iterations, f.evaluations);
-                    last = None;
-                    failed(m, target, f.reason, (f.best_x, f.best_residual_l1), cost)
-                }
+                // The branch goes on from its last equilibrium: a load not reached does not
+                // leave the larger ones unreached.
+                Err(f) => failed(m, target, f.reason, (f.best_x, f.best_residual_l1), (f.iterations, f.evaluations)),
             });
         }
     }

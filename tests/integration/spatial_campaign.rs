@@ -94,7 +94,8 @@ fn campaign(sigma: f64, count: u64, seed: u64) -> Tally {
                     }
                     None if exists(model, &p.load, &solver) => {
                         t.missed += 1;
-                        eprintln!("#{i} {} at {} N*m: missed ({:?})", axis.name(), p.prescribed_nm, p.reason);
+                        let which = if model.cables.len() < 6 { "sectioned " } else { "" };
+                        eprintln!("#{i} {which}{} at {} N*m: missed ({:?})", axis.name(), p.prescribed_nm, p.reason);
                     }
                     None => t.without_equilibrium += 1,
                 }
@@ -147,4 +148,20 @@ fn the_grid_judge_finds_an_equilibrium_where_one_exists_and_none_where_none_does
     };
     let s = spatial_sweep(&bare, &loading, &solver);
     assert!(s.points[0].accepted && !s.points[1].accepted && s.points[1].reason.is_some(), "{:?}", s.points[1]);
+}
+
+/// Found by the 10 000-atlas campaign (seed 17, σ = 2 mm, #7564, ATF and CF cut): out of
+/// neutral under −0.25 N·m of inversion the damped motion grew Δt without bound and its steps,
+/// Newton's by then, cycled between two poses 0.21 from balance until the budget ran out. The
+/// equilibrium lies 26° of dorsiflexion away; Δt now falls back where the residual rises.
+#[test]
+fn the_damped_motion_leaves_a_newton_cycle() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let base = Atlas::from_file(root.join("atlas_geometry/borucka2019-map.toml")).unwrap();
+    let atlas = perturbed(&base, 2.0, 17, 7564);
+    let m = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &["ATF".into(), "CF".into()]).unwrap();
+    let load = Load { moment: nalgebra::Vector3::new(-250.0, 0.0, 0.0), force: nalgebra::Vector3::zeros() };
+    let eq = SpatialSolver::new().relax(&m, &load, &FREE, Chart::zeros()).unwrap();
+    assert!(m.wrench(&SpatialPose::from_chart(&eq.x), &eq.load).abs().sum() < 1e-10);
+    assert!((eq.x[0] - -0.457_823_612_767_387).abs() < 1e-9, "{}", eq.x);
 }
