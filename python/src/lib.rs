@@ -619,7 +619,7 @@ fn spatial_sweep<'py>(
                 ("moments", "moments"),
             ],
         ))?;
-    let left = atlas.atlas.meta.side.eq_ignore_ascii_case("left");
+    let left = atlas.atlas.is_left();
     table_to_py(py, talus::formats::spatial::spatial_table(&case, left))
 }
 
@@ -717,7 +717,7 @@ fn run_experiment<'py>(
         calibrations.append((c.label.clone(), fits, targets))?;
     }
     let spatial = PyList::empty(py);
-    let left = talus::experiment::spatial::is_left(&experiment);
+    let left = experiment.atlas.is_left();
     for c in &run.spatial {
         spatial.append((c.name.clone(), table_to_py(py, talus::formats::spatial::spatial_table(c, left))?))?;
     }

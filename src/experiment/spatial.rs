@@ -110,6 +110,28 @@ impl SpatialOptions {
         Ok(())
     }
 
+    /// The sweep of `atlas` under `law` with these options at `moments_nm`, as the case `name`
+    /// of the entry `entry`.
+    pub fn sweep(
+        &self,
+        atlas: &crate::geometry::atlas::Atlas,
+        law: crate::model::law::Law,
+        moments_nm: Vec<f64>,
+        solver: &SpatialSolver,
+        (name, entry): (&str, &str),
+    ) -> Result<SpatialCase> {
+        let model = SpatialModel::new(atlas, law, &self.cut)?;
+        let sweep = spatial_sweep(&model, &self.loading(moments_nm, atlas.is_left()), solver);
+        Ok(SpatialCase {
+            name: name.into(),
+            entry: entry.into(),
+            plantarflexion_deg: self.plantarflexion_deg,
+            cut: self.cut.clone(),
+            model,
+            sweep,
+        })
+    }
+
     /// The loading of these options at `moments_nm`, on a right or left atlas.
     pub fn loading(&self, moments_nm: Vec<f64>, left: bool) -> SpatialLoading {
         let mut held: Held = if self.dof == Dof::Planar { PLANAR } else { FREE };
@@ -159,17 +181,7 @@ pub fn sweep_atlas(
             "must be finite and within -10000 .. 10000 N*m",
         ));
     }
-    let model = SpatialModel::new(atlas, law, &options.cut)?;
-    let left = atlas.meta.side.eq_ignore_ascii_case("left");
-    let sweep = spatial_sweep(&model, &options.loading(moments_nm.to_vec(), left), solver);
-    Ok(SpatialCase {
-        name: "spatial_sweep".into(),
-        entry: "spatial_sweep".into(),
-        plantarflexion_deg: options.plantarflexion_deg,
-        cut: options.cut.clone(),
-        model,
-        sweep,
-    })
+    options.sweep(atlas, law, moments_nm.to_vec(), solver, ("spatial_sweep", "spatial_sweep"))
 }
 
 /// One sweep of an expanded `[[spatial]]` entry.
@@ -288,22 +300,17 @@ pub fn validate_all(experiment: &Experiment) -> Result<()> {
     Ok(())
 }
 
-/// Whether the atlas is a left ankle (its `side`).
-pub fn is_left(experiment: &Experiment) -> bool {
-    experiment.atlas.meta.side.eq_ignore_ascii_case("left")
-}
-
 /// Runs every spatial sweep of the experiment on its atlas, under its law.
 pub fn run_spatial(experiment: &Experiment, solver: &SpatialSolver) -> Result<Vec<SpatialCase>> {
-    let left = is_left(experiment);
     let mut out = Vec::new();
     for s in &experiment.file.spatial {
         for (name, pf, cut) in s.cases() {
-            let model = SpatialModel::new(&experiment.atlas, experiment.file.law, &cut)
-                .map_err(|e| e.within(format!("{}: spatial sweep {name:?}", experiment.path.display())))?;
             let moments = decimal_steps(s.from_nm, s.to_nm, s.steps);
-            let sweep = spatial_sweep(&model, &s.options(pf, &cut).loading(moments, left), solver);
-            out.push(SpatialCase { name, entry: s.name.clone(), plantarflexion_deg: pf, cut, model, sweep });
+            let case = s
+                .options(pf, &cut)
+                .sweep(&experiment.atlas, experiment.file.law, moments, solver, (&name, &s.name))
+                .map_err(|e| e.within(format!("{}: spatial sweep {name:?}", experiment.path.display())))?;
+            out.push(case);
         }
     }
     Ok(out)

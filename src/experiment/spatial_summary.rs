@@ -219,7 +219,7 @@ fn summarize(case: &SpatialCase, spec: &super::spatial::SpatialSpec, left: bool)
             .collect(),
         unstable_steps: points
             .iter()
-            .filter(|p| p.stability().is_some_and(|s| !s.1) && p.x != nalgebra::Vector6::zeros())
+            .filter(|p| case.sweep.stability(p).is_some_and(|s| !s.1) && p.x != nalgebra::Vector6::zeros())
             .count(),
         ligaments,
     }
@@ -346,7 +346,7 @@ pub fn spatial_summary(
     planar: &ExperimentResult,
     parents: &[ParentSweep],
 ) -> SpatialSummary {
-    let left = super::spatial::is_left(experiment);
+    let left = experiment.atlas.is_left();
     let spec_of = |c: &SpatialCase| experiment.file.spatial.iter().find(|s| s.name == c.entry).expect("a case's entry");
     SpatialSummary {
         stamp: LAYOUT.stamp(),

@@ -56,7 +56,7 @@ pub fn spatial_table(case: &SpatialCase, left: bool) -> Table {
     }
     t.push("residual", float(&|p| p.residual_l1));
     t.push("accepted", Values::Bool(points.iter().map(|p| Some(p.accepted)).collect()));
-    let stability: Vec<Option<(f64, bool)>> = points.iter().map(|p| p.stability()).collect();
+    let stability: Vec<Option<(f64, bool)>> = points.iter().map(|p| case.sweep.stability(p)).collect();
     t.push("stable", Values::Bool(stability.iter().map(|s| s.map(|s| s.1)).collect()));
     t.push("min_eigenvalue", Values::Float(stability.iter().map(|s| s.map_or(f64::NAN, |s| s.0)).collect()));
     t.push("reason", Values::Text(points.iter().map(|p| p.reason.map_or("", |r| r.name()).into()).collect()));

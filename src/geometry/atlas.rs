@@ -179,6 +179,11 @@ impl ContactSpec {
 }
 
 impl Atlas {
+    /// A left ankle (`side = "left"`): its z axis, x × y, points medially.
+    pub fn is_left(&self) -> bool {
+        self.meta.side.eq_ignore_ascii_case("left")
+    }
+
     /// Reads and validates an atlas file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Atlas> {
         let path = path.as_ref();

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use super::Folder;
 use crate::error::Result;
 use crate::experiment::reduction::{parent_sweeps, ParentSweep};
-use crate::experiment::spatial::{is_left, run_spatial, SpatialCase, FOLDER};
+use crate::experiment::spatial::{run_spatial, SpatialCase, FOLDER};
 use crate::experiment::spatial_summary::{spatial_summary, SpatialSummary};
 use crate::experiment::summary::Summary;
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
@@ -124,7 +124,7 @@ fn write_spatial(
     figures: bool,
 ) -> Result<()> {
     let dir = out.join(FOLDER);
-    let left = is_left(experiment);
+    let left = experiment.atlas.is_left();
     for c in cases {
         write_atomic(&dir.join(format!("{}.csv", c.name)), &crate::formats::spatial::spatial_table(c, left).to_csv())?;
     }

@@ -7,7 +7,7 @@
 use nalgebra::{Matrix6, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start, FREE};
+use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start};
 use super::model::{Load, SpatialModel};
 use super::pose::{Chart, SpatialPose};
 use crate::statics::outcome::{FailureReason, Method};
@@ -89,8 +89,6 @@ pub struct SpatialPoint {
     pub residual_l1: f64,
     /// The symmetric stiffness that decides stability ([`stiffness`]), for an accepted point.
     pub stiffness: Option<Matrix6<f64>>,
-    /// The coordinates held.
-    pub held: Held,
     /// How it was solved.
     pub method: Method,
     /// Why it was not accepted.
@@ -102,12 +100,6 @@ pub struct SpatialPoint {
 }
 
 impl SpatialPoint {
-    /// The smallest eigenvalue of the stiffness and whether it is positive (stable), for an
-    /// accepted point.
-    pub fn stability(&self) -> Option<(f64, bool)> {
-        self.stiffness.as_ref().map(|k| stability(k, &self.held))
-    }
-
     /// The pose, for an accepted point.
     pub fn pose(&self) -> Option<SpatialPose> {
         self.accepted.then(|| SpatialPose::from_chart(&self.x))
@@ -121,6 +113,14 @@ pub struct SpatialSweep {
     pub loading: SpatialLoading,
     /// One per moment.
     pub points: Vec<SpatialPoint>,
+}
+
+impl SpatialSweep {
+    /// The smallest eigenvalue of a point's stiffness and whether it is positive (stable), for
+    /// an accepted point of this sweep (its held coordinates are the loading's).
+    pub fn stability(&self, p: &SpatialPoint) -> Option<(f64, bool)> {
+        p.stiffness.as_ref().map(|k| stability(k, &self.loading.held))
+    }
 }
 
 /// Largest change of a joint angle \[rad\] accepted between consecutive equilibria.
@@ -144,7 +144,6 @@ fn point(m: f64, eq: &SpatialEquilibrium, model: &SpatialModel, held: &Held) -> 
         x: eq.x,
         residual_l1: eq.residual_l1(),
         stiffness: stiffness(&eq.x, &jacobian, held),
-        held: *held,
         method: eq.method,
         reason: None,
         iterations: eq.iterations,
@@ -160,7 +159,6 @@ fn failed(m: f64, load: Load, reason: FailureReason, best: (Chart, f64), cost: (
         x: best.0,
         residual_l1: best.1,
         stiffness: None,
-        held: FREE,
         method: Method::Newton,
         reason: Some(reason),
         iterations: cost.0,
