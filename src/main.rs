@@ -56,6 +56,9 @@ enum StudyAction {
         threads: Option<usize>,
         #[arg(long, help = FORCE_HELP)]
         force: bool,
+        /// Skip the figures (for a small study, most of its time).
+        #[arg(long)]
+        no_figures: bool,
     },
 }
 
@@ -206,6 +209,9 @@ enum Command {
         /// `np.savetxt` writes it), in the method's row order (SALib's).
         #[arg(long, conflicts_with = "samples", value_name = "FILE")]
         samples_from: Option<PathBuf>,
+        /// Skip the figures (for a small study, most of its time).
+        #[arg(long)]
+        no_figures: bool,
     },
     /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
     ///
@@ -453,9 +459,9 @@ fn run() -> anyhow::Result<()> {
             fit_law_command(&data, &options, out.as_deref())
         }
         Command::Selftest { suite, dir } => selftest_command(suite, dir.as_deref()),
-        Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force }), .. } => {
+        Command::Study { action: Some(StudyAction::Merge { shards, out, threads, force, no_figures }), .. } => {
             let start = Instant::now();
-            let (study, merged) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads)?;
+            let (study, merged) = jobs::study::merge(&shards, &folder(&out, false, force)?, threads, !no_figures)?;
             print!("{}", jobs::study::merge_report(&study, &merged, shards.len(), &out, start.elapsed().as_secs_f64()));
             Ok(())
         }
@@ -471,6 +477,7 @@ fn run() -> anyhow::Result<()> {
             shard,
             export_salib,
             samples_from,
+            no_figures,
         } => {
             let study = study.context("talus study needs a STUDY.toml (or `merge`)")?;
             let samples = talus::studies::Samples::asked("study", samples, samples_from)?;
@@ -479,6 +486,7 @@ fn run() -> anyhow::Result<()> {
                 threads,
                 shard,
                 export_salib,
+                figures: !no_figures,
                 progress: Some(Arc::new(bar::Bar::default())),
                 cancel: None,
             };

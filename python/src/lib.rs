@@ -802,7 +802,7 @@ fn run_watched<T: Send + 'static>(
 /// `shard` = (k, n); returns `("whole", summary JSON)` or `("shard", the shard's JSON)`.
 /// Ctrl-C stops it after the samples being evaluated (they are kept: resume continues).
 #[pyfunction]
-#[pyo3(signature = (path, out, samples, seed, threads, resume, force, shard, samples_from, export_salib, progress))]
+#[pyo3(signature = (path, out, samples, seed, threads, resume, force, shard, samples_from, export_salib, figures, progress))]
 #[allow(clippy::too_many_arguments)]
 fn study<'py>(
     py: Python<'py>,
@@ -816,6 +816,7 @@ fn study<'py>(
     shard: Option<(usize, usize)>,
     samples_from: Option<PathBuf>,
     export_salib: bool,
+    figures: bool,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<StudyReturn<'py>> {
     let shard = shard
@@ -832,6 +833,7 @@ fn study<'py>(
         threads,
         shard,
         export_salib,
+        figures,
         progress: Some(counter.clone()),
         cancel: Some(cancel.clone()),
     };
@@ -897,17 +899,18 @@ fn method_tables(analysis: &talus::studies::analysis::Analysis) -> Vec<MethodTab
 /// Merges the folders of every shard of one study into `out`, as `talus study merge` does;
 /// returns the whole study's summary JSON.
 #[pyfunction]
-#[pyo3(signature = (shards, out, threads, force))]
+#[pyo3(signature = (shards, out, threads, force, figures))]
 fn merge_shards<'py>(
     py: Python<'py>,
     shards: Vec<PathBuf>,
     out: PathBuf,
     threads: Option<usize>,
     force: bool,
+    figures: bool,
 ) -> PyResult<(String, SampleColumns<'py>, Vec<MethodTable>)> {
     let main = shards.first().cloned().unwrap_or_default();
     let folder = folder("merge_shards", &out, &main, false, force)?;
-    let (study, merged) = py.detach(|| jobs::study::merge(&shards, &folder, threads)).map_err(py_err)?;
+    let (study, merged) = py.detach(|| jobs::study::merge(&shards, &folder, threads, figures)).map_err(py_err)?;
     Ok((
         serde_json::to_string(&merged.summary).expect("a summary serialises"),
         sample_columns(py, study.header(), &study.design, &merged.rows),

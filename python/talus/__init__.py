@@ -606,6 +606,7 @@ def study(
     shard: tuple[int, int] | None = None,
     samples_from: str | os.PathLike[str] | None = None,
     export_salib: bool = False,
+    figures: bool = False,
     progress: Any = True,
 ) -> StudyResult | ShardResult:
     """Runs a study file (see ``experiments/sensitivity_oat.toml``), re-running the whole
@@ -624,6 +625,8 @@ def study(
     samples_from: run a design made elsewhere (SALib's X, as ``np.savetxt`` writes it) instead
         of generating one.
     export_salib: also write ``out/salib/`` (SALib's problem, X, Y and analyze.py).
+    figures: also draw the study's figures into ``out/figures/`` (off by default: for a small
+        study they cost more than its samples).
     progress: a bar (tqdm, if installed) while samples finish; False for none, or a callable
         ``progress(done, total)``.
 
@@ -649,7 +652,8 @@ def study(
             return StudyResult(result.samples, result.indices, result.second_order, result.summary, None)
     kind, raw, columns, tables = _talus.study(
         os.fspath(path), os.fspath(out), samples, seed, threads, resume, force, shard,
-        None if samples_from is None else os.fspath(samples_from), export_salib, _progress_bar(progress),
+        None if samples_from is None else os.fspath(samples_from), export_salib, figures,
+        _progress_bar(progress),
     )
     summary = json.loads(raw)
     folder = Path(out)
@@ -674,14 +678,15 @@ def merge_shards(
     *,
     threads: int | None = None,
     force: bool = False,
+    figures: bool = False,
 ) -> StudyResult:
     """Merges the folders of every shard of one study (``study(..., shard=(k, n))`` or ``talus
     study --shard K/N``, in any order) into ``out``, as ``talus study merge`` does: the files one
     unsharded run writes, byte for byte. Every shard must have finished, with the inputs as they
-    are now."""
+    are now. ``figures`` also draws the study's figures."""
     if isinstance(shards, (str, os.PathLike)):
         raise _invalid("merge_shards", "shards", os.fspath(shards), "must be a list of the shards' folders")
-    raw, columns, tables = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force)
+    raw, columns, tables = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force, figures)
     return _study_result(json.loads(raw), Path(out), columns, tables)
 
 

@@ -119,10 +119,11 @@ def study(
     shard: tuple[int, int] | None,
     samples_from: str | None,
     export_salib: bool,
+    figures: bool,
     progress: Callable[[int, int], object] | None,
 ) -> tuple[str, str, _SampleColumns, list[tuple[str, list[str], list[list[str]]]]]: ...
 def merge_shards(
-    shards: list[str], out: str, threads: int | None, force: bool
+    shards: list[str], out: str, threads: int | None, force: bool, figures: bool
 ) -> tuple[str, _SampleColumns, list[tuple[str, list[str], list[list[str]]]]]: ...
 def identify(path: str, out: str, force: bool) -> tuple[str, Atlas, Path | None, Path | None]: ...
 def batch(

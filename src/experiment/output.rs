@@ -14,23 +14,48 @@
 use std::fmt;
 use std::str::FromStr;
 
-use super::summary::SimulationSummary;
+use std::cell::OnceCell;
+
+use super::summary::{ranges, AcceptedSteps, SimulationSummary};
 use super::ExperimentResult;
 use crate::calibration::ligament::FitReport;
 use crate::geometry::atlas::Atlas;
 use crate::statics::model::paper_angle_deg;
 use crate::statics::sweep::{Control, SweepPoint};
 
-/// What an output is read from.
+/// What an output is read from: a run, its base fits and its atlas. The peaks and means of a
+/// simulation are read off its accepted steps, placed once per simulation and only for the
+/// elements an output names (a study's sample builds no table and no summary).
 pub struct Context<'a> {
-    /// The summaries of the simulations (at least of those the outputs read them from).
-    pub simulations: &'a [SimulationSummary],
     /// The base calibration's fits (of the unmodified atlas; none if no simulation uses it).
-    pub fits: &'a [FitReport],
+    fits: &'a [FitReport],
     /// The atlas the run used.
-    pub atlas: &'a Atlas,
-    /// The run's results (sweep points, for `theta_deg_at`).
-    pub result: &'a ExperimentResult,
+    atlas: &'a Atlas,
+    /// The run's results.
+    result: &'a ExperimentResult,
+    /// Per simulation, its accepted steps once an output has asked for them, when every step
+    /// was accepted (a peak or mean over the accepted ones only would be biased).
+    whole: Vec<OnceCell<Option<AcceptedSteps<'a>>>>,
+}
+
+impl<'a> Context<'a> {
+    /// The context of a run on `atlas`, its fits those of its base calibration.
+    pub fn new(result: &'a ExperimentResult, atlas: &'a Atlas) -> Context<'a> {
+        Context {
+            fits: result.base().map_or(&[], |c| &c.calibration.fits),
+            atlas,
+            result,
+            whole: result.simulations.iter().map(|_| OnceCell::new()).collect(),
+        }
+    }
+
+    /// The accepted steps of simulation `k`, if every one of its steps was accepted.
+    fn whole_sweep(&self, k: usize) -> Option<&AcceptedSteps<'a>> {
+        let sim = &self.result.simulations[k];
+        self.whole[k]
+            .get_or_init(|| sim.sweep.points.iter().all(|p| p.accepted).then(|| AcceptedSteps::of(sim)))
+            .as_ref()
+    }
 }
 
 /// What an output reads at a point of a sweep: at a moment M [N·m], the angle, a ligament's
@@ -206,14 +231,6 @@ impl Output {
         }
     }
 
-    /// Whether the output is read off its simulation's summary ([`Output::from_summaries`]).
-    pub fn reads_summary(&self) -> bool {
-        !matches!(
-            self,
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..)
-        )
-    }
-
     /// The ligament an output reads, if any.
     pub fn ligament(&self) -> Option<&str> {
         match self {
@@ -315,7 +332,40 @@ impl Output {
                 let (k0, v0, k1, v1) = (key(&w[0]), value(&w[0]), key(&w[1]), value(&w[1]));
                 Some(if k1 == k0 { v0 } else { v0 + (v1 - v0) * (x - k0) / (k1 - k0) })
             }
-            _ => self.from_summaries(c.simulations),
+            _ => self.of_run(c),
+        }
+    }
+
+    /// The value of an output [`Output::from_summaries`] reads, computed from the run itself,
+    /// with the same rule (a peak or mean needs every step accepted).
+    fn of_run(&self, c: &Context) -> Option<f64> {
+        let k = c.result.simulations.iter().position(|r| Some(r.spec.name.as_str()) == self.simulation())?;
+        let sim = &c.result.simulations[k];
+        let lig = |l: &str| sim.model.cables.iter().position(|x| x.name == l);
+        let whole = || c.whole_sweep(k);
+        match self {
+            Output::Dorsiflexion(_) => ranges(&sim.sweep).0,
+            Output::Plantarflexion(_) => ranges(&sim.sweep).1,
+            Output::TotalRange(_) => {
+                let (d, p) = ranges(&sim.sweep);
+                d.zip(p).map(|(d, p)| d + p)
+            }
+            Output::PeakContact(_) => Some(whole()?.contact().peak_n),
+            Output::PeakContactDorsi(_) => Some(whole()?.contact().dorsi_n),
+            Output::PeakContactPlantar(_) => Some(whole()?.contact().plantar_n),
+            Output::PeakForce(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_n),
+            Output::PeakLigamentForce(_) => {
+                let steps = whole()?;
+                (0..sim.model.cables.len()).map(|i| steps.ligament(i).peak_force_n).reduce(f64::max)
+            }
+            Output::PeakForceDorsi(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_dorsi_n),
+            Output::PeakForcePlantar(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_plantar_n),
+            Output::PeakStrain(_, l) => Some(whole()?.ligament(lig(l)?).peak_strain),
+            Output::MeanAbsStrain(_, l) => Some(whole()?.ligament(lig(l)?).mean_abs_strain),
+            Output::MeanPeak3d(_) => {
+                Some(c.result.calibrations[sim.calibration].calibration.targets.mean_peak_force_3d())
+            }
+            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..) => None,
         }
     }
 

@@ -4,7 +4,6 @@
 use std::path::Path;
 
 use super::output::{Context, Output};
-use super::summary::summarize;
 use super::{run_experiment, Experiment, ExperimentResult};
 use crate::error::{Error, Result};
 use crate::geometry::parameter::ParameterPath;
@@ -94,20 +93,7 @@ fn perturbed_outputs_checked(
 
 /// The outputs of a run, NaN where unavailable, and why.
 pub fn read_outputs(experiment: &Experiment, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
-    // Summaries only of the simulations an output reads them from (each costs a model state
-    // per step): a value at a point, a fit or the atlas reads none.
-    let sims: Vec<_> = result
-        .simulations
-        .iter()
-        .filter(|s| outputs.iter().any(|o| o.reads_summary() && o.simulation() == Some(s.spec.name.as_str())))
-        .map(|s| summarize(s, result))
-        .collect();
-    let context = Context {
-        simulations: &sims,
-        fits: result.base().map_or(&[], |c| &c.calibration.fits),
-        atlas: &experiment.atlas,
-        result,
-    };
+    let context = Context::new(result, &experiment.atlas);
     let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
     let missing: Vec<String> =
         outputs.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(o, _)| o.to_string()).collect();

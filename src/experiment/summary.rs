@@ -5,10 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use super::{Experiment, ExperimentResult, SimulationResult};
 use crate::io::stamp::{Layout, Stamp};
+use crate::model::span::PlacementOf;
 use crate::statics::equilibrium::FailureReason;
-use crate::statics::model::{paper_angle_deg, ModelState};
-use crate::statics::sweep::SweepPoint;
-use crate::statics::sweep::{Control, SnapThrough};
+use crate::statics::model::paper_angle_deg;
+use crate::statics::sweep::{Control, SnapThrough, Sweep, SweepPoint};
 
 /// Peaks of one ligament over the accepted steps of a sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -131,42 +131,99 @@ fn argmax(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     values.fold((0.0, f64::NAN), |best, (v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
 }
 
-/// The largest value of `f` over the states on one side of neutral (plantarflexion loads, or
-/// dorsiflexion ones), 0 without any.
-fn side_peak(states: &[(f64, ModelState)], plantar: bool, f: impl Fn(&ModelState) -> f64) -> f64 {
-    states.iter().filter(|(m, _)| (*m > 0.0) == plantar && *m != 0.0).map(|(_, s)| f(s)).fold(0.0, f64::max)
+/// The peaks of the summed contact force over the accepted steps of a sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactPeaks {
+    /// Over the sweep \[N\].
+    pub peak_n: f64,
+    /// Load at which it occurs \[N·m\].
+    pub at_nm: f64,
+    /// Over the dorsiflexion loads (M < 0) \[N\].
+    pub dorsi_n: f64,
+    /// Over the plantarflexion loads (M > 0) \[N\].
+    pub plantar_n: f64,
 }
 
-/// Each ligament's peaks (force overall and on each side, strain) and mean |strain| over the
-/// accepted states `(moment, state)`.
-fn ligament_summaries(sim: &SimulationResult, states: &[(f64, ModelState)]) -> Vec<LigamentSummary> {
-    sim.model
-        .cables
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let (peak_force_n, peak_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.cables[i].force, *m)));
-            let peak_strain = states.iter().map(|(_, s)| s.cables[i].strain).fold(f64::NEG_INFINITY, f64::max);
-            let mean_abs_strain =
-                states.iter().map(|(_, s)| s.cables[i].strain.abs()).sum::<f64>() / states.len().max(1) as f64;
-            LigamentSummary {
-                name: c.name.clone(),
-                peak_force_n,
-                peak_force_at_nm,
-                peak_force_dorsi_n: side_peak(states, false, |s| s.cables[i].force),
-                peak_force_plantar_n: side_peak(states, true, |s| s.cables[i].force),
-                peak_strain,
-                mean_abs_strain,
-            }
-        })
-        .collect()
+/// The accepted steps of a simulation with the TCS placed at each: what its peaks and means
+/// are read from, one element at a time, so that a study reading one ligament's peak computes
+/// that ligament's state alone.
+pub struct AcceptedSteps<'a> {
+    sim: &'a SimulationResult,
+    moments: Vec<f64>,
+    at: Vec<PlacementOf<f64>>,
+}
+
+impl<'a> AcceptedSteps<'a> {
+    /// The accepted steps of `sim`, in sweep order.
+    pub fn of(sim: &'a SimulationResult) -> AcceptedSteps<'a> {
+        let accepted = sim.sweep.points.iter().filter(|p| p.accepted);
+        let (moments, at) = accepted.map(|p| (p.m_ext_nm, PlacementOf::new([p.q[0], p.q[1], p.q[2]]))).unzip();
+        AcceptedSteps { sim, moments, at }
+    }
+
+    /// The largest of `values` over the loads on one side of neutral (plantarflexion, or
+    /// dorsiflexion), 0 without any.
+    fn side_peak(&self, values: &[f64], plantar: bool) -> f64 {
+        self.moments
+            .iter()
+            .zip(values)
+            .filter(|(m, _)| (**m > 0.0) == plantar && **m != 0.0)
+            .map(|(_, v)| *v)
+            .fold(0.0, f64::max)
+    }
+
+    /// Ligament `i`'s peaks (force overall and on each side, strain) and mean |strain|.
+    pub fn ligament(&self, i: usize) -> LigamentSummary {
+        let cable = &self.sim.model.cables[i];
+        let (forces, strains): (Vec<f64>, Vec<f64>) = self
+            .at
+            .iter()
+            .map(|at| {
+                let s = cable.state(at);
+                (s.force, s.strain)
+            })
+            .unzip();
+        let (peak_force_n, peak_force_at_nm) = argmax(forces.iter().copied().zip(self.moments.iter().copied()));
+        LigamentSummary {
+            name: cable.name.clone(),
+            peak_force_n,
+            peak_force_at_nm,
+            peak_force_dorsi_n: self.side_peak(&forces, false),
+            peak_force_plantar_n: self.side_peak(&forces, true),
+            peak_strain: strains.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            mean_abs_strain: strains.iter().map(|e| e.abs()).sum::<f64>() / strains.len().max(1) as f64,
+        }
+    }
+
+    /// The peaks of the summed contact force of all pairs.
+    pub fn contact(&self) -> ContactPeaks {
+        let forces: Vec<f64> = self.at.iter().map(|at| self.sim.model.contact_force(at)).collect();
+        let (peak_n, at_nm) = argmax(forces.iter().copied().zip(self.moments.iter().copied()));
+        ContactPeaks {
+            peak_n,
+            at_nm,
+            dorsi_n: self.side_peak(&forces, false),
+            plantar_n: self.side_peak(&forces, true),
+        }
+    }
+}
+
+/// The ranges of a sweep \[deg\]: dorsiflexion at its most negative prescribed step (as a
+/// positive number) and plantarflexion at its most positive one, each where that step was
+/// accepted and lies on its side of neutral.
+pub fn ranges(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
+    let (first, last) = (sweep.points.first(), sweep.points.last());
+    let result_angle = |p: Option<&SweepPoint>| p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0]));
+    let dorsiflexion_deg = first.filter(|p| p.prescribed < 0.0).and(result_angle(first)).map(|t| -t);
+    let plantarflexion_deg = last.filter(|p| p.prescribed > 0.0).and(result_angle(last));
+    (dorsiflexion_deg, plantarflexion_deg)
 }
 
 /// The summary of one simulation, from its accepted steps only.
 pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
     let sweep = &sim.sweep;
     let accepted: Vec<_> = sweep.points.iter().filter(|p| p.accepted).collect();
-    let states: Vec<_> = accepted.iter().map(|p| (p.m_ext_nm, sim.model.state(&p.q))).collect();
+    let steps = AcceptedSteps::of(sim);
     let (first, last) = (sweep.points.first(), sweep.points.last());
     // Prescribed values are known whether or not their step was accepted; results only if it was.
     let angle = |p: Option<&SweepPoint>| match sweep.control {
@@ -177,13 +234,9 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         Control::Moment => p.map(|p| p.m_ext_nm),
         Control::Angle => p.filter(|p| p.accepted).map(|p| p.m_ext_nm),
     };
-    // The ranges at the most negative and most positive prescribed step.
-    let result_angle = |p: Option<&SweepPoint>| p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0]));
-    let dorsiflexion_deg = first.filter(|p| p.prescribed < 0.0).and(result_angle(first)).map(|t| -t);
-    let plantarflexion_deg = last.filter(|p| p.prescribed > 0.0).and(result_angle(last));
-    let ligaments = ligament_summaries(sim, &states);
-    let (peak_contact_force_n, peak_contact_force_at_nm) = argmax(states.iter().map(|(m, s)| (s.contact_force(), *m)));
-    let contact_side = |plantar: bool| side_peak(&states, plantar, |s| s.contact_force());
+    let (dorsiflexion_deg, plantarflexion_deg) = ranges(sweep);
+    let ligaments = (0..sim.model.cables.len()).map(|i| steps.ligament(i)).collect();
+    let contact = steps.contact();
     let calibration = &result.calibrations[sim.calibration];
     let points = sim.sweep.points.len().max(1) as f64;
     SimulationSummary {
@@ -217,10 +270,10 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         dorsiflexion_deg,
         plantarflexion_deg,
         total_range_deg: dorsiflexion_deg.zip(plantarflexion_deg).map(|(d, p)| d + p),
-        peak_contact_force_n,
-        peak_contact_force_at_nm,
-        peak_contact_force_dorsi_n: contact_side(false),
-        peak_contact_force_plantar_n: contact_side(true),
+        peak_contact_force_n: contact.peak_n,
+        peak_contact_force_at_nm: contact.at_nm,
+        peak_contact_force_dorsi_n: contact.dorsi_n,
+        peak_contact_force_plantar_n: contact.plantar_n,
         ligaments,
         calibration: calibration.label.clone(),
         mean_peak_force_3d_n: calibration.calibration.targets.mean_peak_force_3d(),

@@ -25,6 +25,8 @@ pub struct StudyOptions {
     pub shard: Option<Shard>,
     /// Also write `salib/`: SALib's problem, design and outputs (Morris and Sobol, whole studies).
     pub export_salib: bool,
+    /// Draw the figures of a whole study (most of a small study's time; off by default).
+    pub figures: bool,
     /// Told of the samples as they finish.
     pub progress: Option<Arc<dyn Progress>>,
     /// Raised to stop the study after the samples in flight, leaving a resumable folder.
@@ -104,7 +106,9 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
         None => {
             let ran = run_study(study, &run)?;
             write_study(&folder.out, &ran.summary)?;
-            draw_study(&folder.out, &ran.summary)?;
+            if options.figures {
+                draw_study(&folder.out, &ran.summary)?;
+            }
             if options.export_salib {
                 write_salib(&folder.out, study, &ran.rows)?;
             }
@@ -117,8 +121,14 @@ pub fn study(study: &Study, main: &Path, folder: &Folder, options: &StudyOptions
 
 /// Merges the folders of every shard of one study into `folder`, as one whole run writes it
 /// (byte for byte). The study is found where the first shard's manifest saw it; every shard
-/// must have finished, with the inputs as they are now. Returns the study and its summary.
-pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Result<(Study, StudyRun<StudySummary>)> {
+/// must have finished, with the inputs as they are now; `figures` draws the study's figures.
+/// Returns the study and its summary.
+pub fn merge(
+    shards: &[PathBuf],
+    folder: &Folder,
+    threads: Option<usize>,
+    figures: bool,
+) -> Result<(Study, StudyRun<StudySummary>)> {
     let Some(first) = shards.first() else {
         return Err(Error::argument("study merge", "shards", "none", "name the folders of every shard"));
     };
@@ -152,7 +162,9 @@ pub fn merge(shards: &[PathBuf], folder: &Folder, threads: Option<usize>) -> Res
     let job = folder.open("study", &study.path, inputs)?;
     let merged = merge_shards(&study, &found, &folder.out, threads)?;
     write_study(&folder.out, &merged.summary)?;
-    draw_study(&folder.out, &merged.summary)?;
+    if figures {
+        draw_study(&folder.out, &merged.summary)?;
+    }
     job.finish()?;
     Ok((study, merged))
 }

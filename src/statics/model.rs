@@ -47,8 +47,13 @@ pub struct ModelState {
 impl ModelState {
     /// Magnitude of the summed contact force of all pairs \[N\].
     pub fn contact_force(&self) -> f64 {
-        self.contacts.iter().map(|c| c.load.xy()).sum::<nalgebra::Vector2<f64>>().norm()
+        summed_force(self.contacts.iter().map(|c| c.load))
     }
+}
+
+/// Magnitude of the sum of in-plane loads (Fx, Fy, M) \[N\].
+fn summed_force(loads: impl Iterator<Item = Vector3<f64>>) -> f64 {
+    loads.map(|l| l.xy()).sum::<nalgebra::Vector2<f64>>().norm()
 }
 
 impl PlanarModel {
@@ -142,6 +147,12 @@ impl PlanarModel {
     /// Residual loads only (Eq. 19).
     pub fn residual(&self, q: &Vector3<f64>, m_ext_nm: f64) -> Vector3<f64> {
         self.residual_and_jacobian(q, m_ext_nm).0
+    }
+
+    /// Magnitude of the summed contact force of all pairs at a placement \[N\]: the
+    /// [`ModelState::contact_force`] of its state, without the cables'.
+    pub fn contact_force(&self, at: &PlacementOf<f64>) -> f64 {
+        summed_force(self.contacts.iter().map(|c| c.state(at).load))
     }
 
     /// Per-element state at q, for reports.

@@ -209,12 +209,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                     ]);
                 }
                 if let Some(result) = &run.result {
-                    let context = Context {
-                        simulations: &run.summaries,
-                        fits: result.base().map_or(&[], |c| &c.calibration.fits),
-                        atlas: run.fitted.atlas(),
-                        result,
-                    };
+                    let context = Context::new(result, run.fitted.atlas());
                     row.extend(columns.iter().map(|c| c.value(&context).map(|v| v.to_string()).unwrap_or_default()));
                 }
             }

@@ -531,14 +531,10 @@ const CHUNK: usize = 512;
 /// Longest time between two syncs of samples.csv to the disk.
 const SYNC_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
-/// Reads samples.csv whole, returning its rows and the byte length they cover. Only its last
-/// line may be incomplete (a run interrupted while writing it; it is dropped); any other row
-/// that is not a sample of this study, in order from index `first`, is an error naming its line.
-fn read_samples(path: &Path, header: &[String], outputs: usize, first: usize) -> Result<(Vec<SampleRow>, usize)> {
-    parse_samples(path, &crate::io::read_bytes(path, "study samples CSV")?, header, outputs, first)
-}
-
-/// As [`read_samples`], on the bytes of `path` already read.
+/// Parses the bytes of samples.csv (`path`), returning its rows and the byte length they
+/// cover. Only its last line may be incomplete (a run interrupted while writing it; it is
+/// dropped); any other row that is not a sample of this study, in order from index `first`, is
+/// an error naming its line.
 fn parse_samples(
     path: &Path,
     bytes: &[u8],
@@ -715,7 +711,9 @@ fn write_shard(out: &Path, shard: Shard, total: usize, rows: &[SampleRow]) -> Re
 }
 
 /// Evaluates the samples `range` of a study into `out/samples.csv` (resuming what a previous
-/// run wrote there), and returns every row of the range and how many this run computed.
+/// run wrote there), and returns every row of the range and how many this run computed. The
+/// rows are kept as they are computed (the resumed ones as read once): samples.csv is never
+/// read back whole.
 fn evaluate_range(
     study: &Study,
     opts: &RunOptions,
@@ -726,8 +724,8 @@ fn evaluate_range(
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, "cannot create folder", e))?;
     let samples_path = out.join("samples.csv");
-    let header = study.header();
-    let done = start_or_resume(study, opts, &range, shard)?;
+    let mut kept = start_or_resume(study, opts, &range, shard)?;
+    let done = kept.len().min(range.len());
     let append = |path: &Path| {
         std::fs::OpenOptions::new().append(true).open(path).map_err(|e| Error::io(path, "cannot open", e))
     };
@@ -745,12 +743,13 @@ fn evaluate_range(
     let mut synced = std::time::Instant::now();
     while start < range.end {
         let end = (start + CHUNK).min(range.end);
-        let rows: Vec<Vec<u8>> =
-            pool.install(|| (start..end).into_par_iter().map(|i| sample_line(study, i, &solver)).collect());
-        file.write_all(&rows.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        let (computed, lines): (Vec<SampleRow>, Vec<Vec<u8>>) =
+            pool.install(|| (start..end).into_par_iter().map(|i| sample_line(study, i, &solver)).unzip());
+        file.write_all(&lines.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
+        kept.extend(computed);
         // Then the lines that vouch for them: a crash between the two leaves rows a resume
         // computes again.
-        let lines: String = rows.iter().enumerate().map(|(k, r)| row_sums::line(start + k, r)).collect();
+        let lines: String = lines.iter().enumerate().map(|(k, r)| row_sums::line(start + k, r)).collect();
         sums.write_all(lines.as_bytes()).map_err(|e| Error::io(&sums_path, "cannot append", e))?;
         // Written rows survive the process; syncing them to the disk as well, at most once a
         // second, bounds what a power cut can lose without stalling both threads per chunk.
@@ -774,15 +773,14 @@ fn evaluate_range(
         }
     }
     bar.finish();
-    let (rows, _) = read_samples(&samples_path, &header, study.outputs.len(), range.start)?;
-    if rows.len() != range.len() {
+    if kept.len() != range.len() {
         return Err(Error::Parse {
             path: samples_path,
             format: "study samples CSV",
-            message: format!("holds {} samples where {} were written", rows.len(), range.len()),
+            message: format!("holds {} samples where {} were written", kept.len(), range.len()),
         });
     }
-    Ok((rows, computed_now))
+    Ok((kept, computed_now))
 }
 
 /// Starts `out/samples.csv` (with study.json and a shard's record), or, resuming, checks that
@@ -792,7 +790,7 @@ fn start_or_resume(
     opts: &RunOptions,
     range: &std::ops::Range<usize>,
     shard: Option<Shard>,
-) -> Result<usize> {
+) -> Result<Vec<SampleRow>> {
     let out = &opts.out;
     let samples_path = out.join("samples.csv");
     let header = study.header();
@@ -811,7 +809,7 @@ fn start_or_resume(
                 actions: &[Action::Restart],
             });
         }
-        return keep_vouched_rows(study, out, range);
+        return keep_vouched_rows(study, out, range.start);
     }
     write_atomic(&config_path, config.as_bytes())?;
     if let Some(shard) = shard {
@@ -820,13 +818,13 @@ fn start_or_resume(
     }
     write_atomic(&out.join(row_sums::SUMS_FILE), b"")?;
     write_atomic(&samples_path, &csv_line(&header))?;
-    Ok(0)
+    Ok(Vec::new())
 }
 
 /// Resuming: keeps the rows of `out/samples.csv` that samples.sums vouches for, in order, and
 /// cuts both files after them (a row changed, cut short or not vouched for is computed again);
-/// the rows kept.
-fn keep_vouched_rows(study: &Study, out: &Path, range: &std::ops::Range<usize>) -> Result<usize> {
+/// the rows kept, numbered from `first`.
+fn keep_vouched_rows(study: &Study, out: &Path, first: usize) -> Result<Vec<SampleRow>> {
     let (samples_path, sums_path) = (out.join("samples.csv"), out.join(row_sums::SUMS_FILE));
     let header = study.header();
     let bytes = crate::io::read_bytes(&samples_path, "study samples CSV")?;
@@ -836,15 +834,10 @@ fn keep_vouched_rows(study: &Study, out: &Path, range: &std::ops::Range<usize>) 
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
         Err(e) => return Err(Error::io(&sums_path, "cannot read", e)),
     };
-    let (rows, length, sums_length) = row_sums::vouched(&bytes, head, &sums, range.start);
+    let (_, length, sums_length) = row_sums::vouched(&bytes, head, &sums, first);
     // The kept rows must still read as this study's (its header included).
-    parse_samples(
-        &samples_path,
-        &bytes[..length.max(head.min(bytes.len()))],
-        &header,
-        study.outputs.len(),
-        range.start,
-    )?;
+    let (rows, _) =
+        parse_samples(&samples_path, &bytes[..length.max(head.min(bytes.len()))], &header, study.outputs.len(), first)?;
     for (path, length) in [(&samples_path, length), (&sums_path, sums_length)] {
         let file = std::fs::OpenOptions::new()
             .write(true)
@@ -854,28 +847,21 @@ fn keep_vouched_rows(study: &Study, out: &Path, range: &std::ops::Range<usize>) 
             .map_err(|e| Error::io(path, "cannot open", e))?;
         file.set_len(length as u64).map_err(|e| Error::io(path, "cannot truncate", e))?;
     }
-    Ok(rows.min(range.len()))
+    Ok(rows)
 }
 
-/// One sample's CSV line: its index, status (ok, partial or failed, with the reason), the
-/// design's deltas and the outputs (NaN where the sample failed).
-fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> Vec<u8> {
+/// One sample: its row, and its CSV line (index, status ok, partial or failed with the reason,
+/// the design's deltas and the outputs, NaN where the sample failed), which reads back as the row.
+fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> (SampleRow, Vec<u8>) {
     let deltas = study.design.point(i);
-    let mut fields = vec![i.to_string()];
-    let result = study.evaluate(&deltas, solver);
-    match &result {
-        Ok(Evaluated { incomplete: None, .. }) => fields.extend([SampleStatus::Ok.name().to_string(), String::new()]),
-        Ok(Evaluated { incomplete: Some(m), .. }) => {
-            fields.extend([SampleStatus::Partial.name().to_string(), m.replace('\n', " ")])
-        }
-        Err(e) => fields.extend([SampleStatus::Failed.name().to_string(), e.chain().replace('\n', " ")]),
-    }
-    fields.extend(deltas.iter().map(|d| format!("{d}")));
-    match result {
-        Ok(e) => fields.extend(e.values.iter().map(|x| format!("{x}"))),
-        Err(_) => fields.extend(std::iter::repeat_n("NaN".to_string(), study.outputs.len())),
-    }
-    csv_line(&fields)
+    let (status, message, outputs) = match study.evaluate(&deltas, solver) {
+        Ok(Evaluated { incomplete: None, values }) => (SampleStatus::Ok, String::new(), values),
+        Ok(Evaluated { incomplete: Some(m), values }) => (SampleStatus::Partial, m.replace('\n', " "), values),
+        Err(e) => (SampleStatus::Failed, e.chain().replace('\n', " "), vec![f64::NAN; study.outputs.len()]),
+    };
+    let mut fields = vec![i.to_string(), status.name().to_string(), message.clone()];
+    fields.extend(deltas.iter().chain(&outputs).map(|x| format!("{x}")));
+    (SampleRow { index: i, status, message, outputs }, csv_line(&fields))
 }
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then

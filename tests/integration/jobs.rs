@@ -200,13 +200,14 @@ fn a_study_in_shards_merges_into_the_whole_study_and_reports_its_progress() {
         shards.push(out);
     }
     let merged = dir.path().join("merged");
-    let e = jobs::study::merge(&shards[..2], &Folder::new(&merged), None).unwrap_err();
+    let e = jobs::study::merge(&shards[..2], &Folder::new(&merged), None, false).unwrap_err();
     assert!(matches!(e.root(), Error::Argument { option: "shards", .. }), "{e}");
-    let (_, merged_run) = jobs::study::merge(&shards, &Folder::new(&merged).with_reuse(Reuse::Force), None).unwrap();
+    let (_, merged_run) =
+        jobs::study::merge(&shards, &Folder::new(&merged).with_reuse(Reuse::Force), None, false).unwrap();
     assert_eq!(merged_run.summary.samples, 24);
     assert_eq!(merged_run.rows, run.rows);
     assert_eq!(hashes(&merged), hashes(&whole));
-    let e = jobs::study::merge(&shards, &Folder::new(&shards[0]), None).unwrap_err();
+    let e = jobs::study::merge(&shards, &Folder::new(&shards[0]), None, false).unwrap_err();
     assert_eq!(actions(&e), [Action::Elsewhere]);
 
     // A cancelled study stops, keeps its samples, and a resume completes the same study.

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Instructions per job, counted by callgrind as the difference between two repeat counts (so
+# that start-up cancels), and wall time per job:
+#   - one Monte Carlo sample of experiments/monte_carlo.toml (the library's sample path);
+#   - one sample of a whole `talus study` (its CSV row and row sum included), and a study's
+#     fixed cost without figures (bootstrap = 10, as issue #33 measured);
+#   - the paper pipeline on the literature atlas, census off (bench/scipy_baseline.py's);
+#   - sim #2's 51-step sweep on the literature atlas.
+# Usage: bench/instructions.sh [--quick] [REV]. With REV (a commit), the same rows for that
+# commit, built in a temporary worktree, and the ratio of this tree to it. --quick runs each job
+# a few times, for CI: it must build and run, nothing is asserted. Without valgrind, wall times only.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+quick=0
+if [ "${1:-}" = "--quick" ]; then quick=1; shift; fi
+rev=${1:-}
+work=$(mktemp -d)
+trap 'git worktree remove --force "$work/base" 2>/dev/null || true; rm -rf "$work"' EXIT
+if [ $quick = 1 ]; then lo=1; hi=3; slo=2; shi=6; else lo=2; hi=10; slo=20; shi=100; fi
+have_valgrind=0
+command -v valgrind > /dev/null && have_valgrind=1
+
+# Builds the tree at $1 and prints its talus binary and instructions bench binary.
+build() {
+    local bench
+    (cd "$1" && cargo build --release --locked --quiet --bin talus) >&2
+    bench=$(cd "$1" && cargo bench --locked --no-run --bench instructions 2>&1 \
+        | sed -n 's/.*Executable .*(\(.*\)).*/\1/p' | tail -1)
+    echo "$1/target/release/talus" "$1/$bench"
+}
+
+# Instructions of a command (callgrind), or 0 without valgrind.
+count() {
+    if [ $have_valgrind = 1 ]; then
+        valgrind --tool=callgrind --callgrind-out-file=/dev/null "$@" 2>&1 > /dev/null \
+            | sed -n 's/.*Collected : \([0-9]*\).*/\1/p'
+    else
+        "$@" > /dev/null
+        echo 0
+    fi
+}
+
+# Seconds of a command.
+seconds() {
+    local t0 t1
+    t0=$(date +%s.%N)
+    "$@" > /dev/null
+    t1=$(date +%s.%N)
+    awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }'
+}
+
+# The rows of one tree (run from inside it: the jobs read experiments/ relatively).
+measure() {
+    local tree=$1 talus=$2 bench=$3 name
+    sed 's/^bootstrap = .*/bootstrap = 10/' "$tree/experiments/monte_carlo.toml" > "$tree/experiments/.bench_mc.toml"
+    (
+        cd "$tree"
+        for job in sample paper sweep; do
+            local a b
+            a=$(count "$bench" "$job" $lo)
+            b=$(count "$bench" "$job" $hi)
+            local t
+            t=$(seconds "$bench" "$job" $hi)
+            echo "$job $(( (b - a) / (hi - lo) )) $(awk -v t="$t" -v n=$hi 'BEGIN { print t / n }')"
+        done
+        local a b
+        a=$(count "$talus" study experiments/.bench_mc.toml --samples $slo --threads 1 --no-figures --out "$work/s1")
+        b=$(count "$talus" study experiments/.bench_mc.toml --samples $shi --threads 1 --no-figures --out "$work/s2")
+        rm -rf "$work/s1" "$work/s2"
+        local per=$(( (b - a) / (shi - slo) ))
+        echo "study-sample $per 0"
+        echo "study-fixed $(( a - slo * per )) 0"
+    )
+    rm -f "$tree/experiments/.bench_mc.toml"
+}
+
+read -r talus bench < <(build "$PWD")
+measure "$PWD" "$talus" "$bench" > "$work/now"
+if [ -n "$rev" ]; then
+    git worktree add --quiet --detach "$work/base" "$rev"
+    read -r btalus bbench < <(build "$work/base")
+    measure "$work/base" "$btalus" "$bbench" > "$work/base.txt"
+fi
+[ $have_valgrind = 1 ] || echo "(valgrind is not installed: no instruction counts, wall times only)"
+printf '%-14s %14s %12s' job instructions "wall/job"
+[ -n "$rev" ] && printf ' %14s %9s' "at ${rev:0:10}" ratio
+echo
+while read -r job ir t; do
+    printf '%-14s %14s %10.1f µs' "$job" "$ir" "$(awk -v t="$t" 'BEGIN { print t * 1e6 }')"
+    if [ -n "$rev" ]; then
+        base=$(awk -v j="$job" '$1 == j { print $2 }' "$work/base.txt")
+        if [ "${base:-0}" -gt 0 ]; then printf ' %14s %8.3fx' "$base" "$(awk -v a="$ir" -v b="$base" 'BEGIN { print a / b }')"; fi
+    fi
+    echo
+done < "$work/now"

@@ -1,0 +1,65 @@
+//! One job repeated K times, for counting instructions under callgrind (bench/instructions.sh
+//! takes the difference between two K, so that start-up cancels): `sample K` evaluates K
+//! Monte Carlo samples of experiments/monte_carlo.toml on one thread (the study's sample path,
+//! without its CSV); `paper K` runs the paper experiment K times on the literature atlas with
+//! its census off (the pipeline of bench/scipy_baseline.py); `sweep K` runs sim #2's 51-step
+//! sweep K times on the literature atlas's calibrated model.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use talus::calibration::calibrate;
+use talus::experiment::{run_experiment, Experiment};
+use talus::geometry::atlas::Atlas;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::PlanarModel;
+use talus::statics::sweep::{sweep, SweepSpec};
+use talus::studies::{Overrides, Samples, Study};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let (job, k) = match args.as_slice() {
+        [job, k] => (job.as_str(), k.parse::<usize>().expect("K is a count")),
+        _ => panic!("usage: instructions sample|paper|sweep K"),
+    };
+    let solver = EquilibriumSolver::new();
+    match job {
+        "sample" => {
+            let study = Study::from_file(
+                Path::new("experiments/monte_carlo.toml"),
+                &Overrides { samples: Samples::Count(k.max(1)), seed: None },
+            )
+            .expect("the bundled study");
+            for i in 0..k {
+                black_box(study.evaluate(&study.design.point(i), &solver).expect("a sample"));
+            }
+        }
+        "paper" => {
+            let mut experiment = literature_paper();
+            for sim in &mut experiment.file.simulations {
+                sim.census_deg = None;
+            }
+            for _ in 0..k {
+                black_box(run_experiment(&experiment, &solver).expect("the paper experiment"));
+            }
+        }
+        "sweep" => {
+            let experiment = literature_paper();
+            let settings = experiment.calibration_settings();
+            let c = calibrate(&experiment.atlas, &settings).expect("calibration");
+            let model = PlanarModel::new(&experiment.atlas, settings.law, &c.params()).expect("a valid model");
+            let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
+            for _ in 0..k {
+                black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
+            }
+        }
+        other => panic!("no job {other:?}: sample, paper or sweep"),
+    }
+}
+
+/// The paper experiment on the literature atlas.
+fn literature_paper() -> Experiment {
+    let mut experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("the paper experiment");
+    experiment.atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("the literature atlas");
+    experiment
+}
