@@ -224,31 +224,24 @@ impl Atlas {
 
     /// Each ligament's and contact's name: letters, digits, '_' or '-', unique across both.
     fn check_names(&self, rules: &Rules) -> Result<()> {
-        let mut names = HashSet::new();
+        // The entry's label is formatted only for an error: validation runs once per study sample.
+        let mut names: HashSet<&str> = HashSet::new();
         let entries = self
             .ligaments
             .iter()
             .enumerate()
-            .map(|(i, l)| (format!("ligament[{i}]"), &l.name))
-            .chain(self.contacts.iter().enumerate().map(|(i, c)| (format!("contact[{i}]"), &c.name)));
-        for (entry, name) in entries {
+            .map(|(i, l)| (("ligament", i), &l.name))
+            .chain(self.contacts.iter().enumerate().map(|(i, c)| (("contact", i), &c.name)));
+        for ((kind, i), name) in entries {
             let valid = !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-            if !valid {
-                return Err(rules.bad(
-                    &entry,
-                    "name",
-                    format!("{name:?}"),
-                    "names use letters, digits, '_' or '-' only",
-                ));
-            }
-            if !names.insert(name.clone()) {
-                return Err(rules.bad(
-                    &entry,
-                    "name",
-                    format!("{name:?}"),
-                    "names must be unique across ligaments and contacts",
-                ));
-            }
+            let reason = if !valid {
+                "names use letters, digits, '_' or '-' only"
+            } else if !names.insert(name) {
+                "names must be unique across ligaments and contacts"
+            } else {
+                continue;
+            };
+            return Err(rules.bad(&format!("{kind}[{i}]"), "name", format!("{name:?}"), reason));
         }
         Ok(())
     }

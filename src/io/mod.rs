@@ -111,9 +111,151 @@ pub fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec
     w.into_inner().expect("writing to memory")
 }
 
+/// Appends `x` as `format!("{x}")` writes it (the shortest digits that read back as `x`, laid
+/// out without an exponent), from ryu's digits: a fifth of the instructions, for the rows a
+/// study streams.
+pub fn push_f64(out: &mut Vec<u8>, x: f64) {
+    if !x.is_finite() || short_decimal(x) {
+        // Where two shortest decimals can lie equally close, ryu rounds to even and Display up:
+        // only a double whose exact decimal has at most 18 significant digits (or that is huge).
+        out.extend_from_slice(format!("{x}").as_bytes());
+        return;
+    }
+    let mut buffer = ryu::Buffer::new();
+    let text = buffer.format_finite(x).as_bytes();
+    let (negative, text) = match text.split_first() {
+        Some((b'-', rest)) => (true, rest),
+        _ => (false, text),
+    };
+    if negative {
+        out.push(b'-');
+    }
+    // ryu writes d.ddd, ddd.d or d.ddde±x: the digits D and the exponent E of x = 0.D × 10^E.
+    let (mantissa, exponent) = match text.iter().position(|&c| c == b'e') {
+        Some(k) => {
+            (&text[..k], std::str::from_utf8(&text[k + 1..]).ok().and_then(|e| e.parse::<i32>().ok()).unwrap_or(0))
+        }
+        None => (text, 0),
+    };
+    let point = mantissa.iter().position(|&c| c == b'.').unwrap_or(mantissa.len());
+    // At most 17 significant digits, and a zero before or after the point.
+    let mut all = [0u8; 24];
+    let mut n_all = 0;
+    for &c in mantissa.iter().filter(|&&c| c != b'.') {
+        all[n_all] = c;
+        n_all += 1;
+    }
+    let leading = all[..n_all].iter().take_while(|&&c| c == b'0').count();
+    let trailing = all[leading..n_all].iter().rev().take_while(|&&c| c == b'0').count();
+    let digits = &all[leading..n_all - trailing];
+    if digits.is_empty() {
+        out.push(b'0');
+        return;
+    }
+    let e = point as i32 - leading as i32 + exponent;
+    let n = digits.len() as i32;
+    if e <= 0 {
+        out.extend_from_slice(b"0.");
+        out.extend(std::iter::repeat_n(b'0', (-e) as usize));
+        out.extend_from_slice(digits);
+    } else if e >= n {
+        out.extend_from_slice(digits);
+        out.extend(std::iter::repeat_n(b'0', (e - n) as usize));
+    } else {
+        out.extend_from_slice(&digits[..e as usize]);
+        out.push(b'.');
+        out.extend_from_slice(&digits[e as usize..]);
+    }
+}
+
+/// Whether the exact decimal value of a finite `x` has at most 18 significant digits, or
+/// `|x|` ≥ 2⁶⁴ (where this is not worked out): the only doubles at which two shortest decimals
+/// of at most 17 digits can lie equally close (their midpoint is `x` itself).
+fn short_decimal(x: f64) -> bool {
+    let bits = x.to_bits();
+    let (raw_exponent, fraction) = (((bits >> 52) & 0x7ff) as i32, bits & ((1u64 << 52) - 1));
+    let (mantissa, exponent) =
+        if raw_exponent == 0 { (fraction, -1074) } else { (fraction | 1 << 52, raw_exponent - 1075) };
+    if mantissa == 0 {
+        return true;
+    }
+    // x = m 2^e with m odd.
+    let zeros = mantissa.trailing_zeros();
+    let (m, e) = ((mantissa >> zeros) as u128, exponent + zeros as i32);
+    const LIMIT: u128 = 1_000_000_000_000_000_000; // 10^18
+    if e < 0 {
+        // x = m 5^-e / 10^-e, and m 5^-e is odd: its digits are x's significant digits.
+        -e <= 27 && m * 5u128.pow((-e) as u32) < LIMIT
+    } else if e <= 64 {
+        let mut v = m << e;
+        while v % 10 == 0 {
+            v /= 10;
+        }
+        v < LIMIT
+    } else {
+        true
+    }
+}
+
 /// One CSV line in memory, quoted as needed.
 pub fn csv_line<S: AsRef<str>>(fields: &[S]) -> Vec<u8> {
     let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
     w.write_record(fields.iter().map(|f| f.as_ref())).expect("writing to memory");
     w.into_inner().expect("writing to memory")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::{RngCore, SeedableRng};
+
+    fn text(x: f64) -> String {
+        let mut out = Vec::new();
+        push_f64(&mut out, x);
+        String::from_utf8(out).unwrap()
+    }
+
+    #[test]
+    fn floats_are_written_as_display_writes_them() {
+        for x in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1e-7,
+            1e16,
+            1e22,
+            1e300,
+            5e-324,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            123.456,
+            -4.8,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.000012,
+            1234567890123456789.0,
+            // A tie: ryu's shortest rounds to even (…225.2), Display up (…225.3).
+            f64::from_bits(0x43010ab465d9c14a),
+        ] {
+            assert_eq!(text(x), format!("{x}"), "{x:e}");
+        }
+        // A seeded campaign: 10^6 doubles of every exponent (random bit patterns) and 10^6 of a
+        // study's sizes (perturbations and outputs, decimals of up to 17 digits).
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(33);
+        for k in 0..2_000_000 {
+            let x = if k % 2 == 0 {
+                f64::from_bits(rng.next_u64())
+            } else {
+                let digits = 1 + rng.next_u64() % 17;
+                let mantissa = (rng.next_u64() % 10u64.pow(digits as u32)) as f64;
+                mantissa
+                    * 10f64.powi((rng.next_u64() % 30) as i32 - 20)
+                    * if rng.next_u64() % 2 == 0 { 1.0 } else { -1.0 }
+            };
+            assert_eq!(text(x), format!("{x}"), "{:#x}", x.to_bits());
+        }
+    }
 }

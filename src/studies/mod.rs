@@ -859,9 +859,14 @@ fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> (SampleRo
         Ok(Evaluated { incomplete: Some(m), values }) => (SampleStatus::Partial, m.replace('\n', " "), values),
         Err(e) => (SampleStatus::Failed, e.chain().replace('\n', " "), vec![f64::NAN; study.outputs.len()]),
     };
-    let mut fields = vec![i.to_string(), status.name().to_string(), message.clone()];
-    fields.extend(deltas.iter().chain(&outputs).map(|x| format!("{x}")));
-    (SampleRow { index: i, status, message, outputs }, csv_line(&fields))
+    let mut line = csv_line(&[i.to_string().as_str(), status.name(), &message]);
+    line.pop(); // its line break: the numbers follow
+    for x in deltas.iter().chain(&outputs) {
+        line.push(b',');
+        crate::io::push_f64(&mut line, *x);
+    }
+    line.push(b'\n');
+    (SampleRow { index: i, status, message, outputs }, line)
 }
 
 /// Runs (or resumes) a study; every result streams to `out/samples.csv` as it finishes, then
