@@ -2,16 +2,24 @@
 # talus beside a SciPy baseline of the same pipeline, in one invocation on this machine:
 # installs numpy and scipy, checks that the baseline reproduces talus's numbers, times both,
 # and prints stage, talus median, SciPy median and their ratio.
+# Usage: bench/compare.sh [--quick] (--quick: a few repeats, for CI; nothing asserted). PYTHON
+# names an interpreter that has numpy and scipy (default python3, which gets them by pip),
+# TALUS_BIN a talus binary built already.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python3 -m pip install --quiet numpy scipy
+quick=()
+if [ "${1:-}" = "--quick" ]; then quick=(--quick); fi
+python=${PYTHON:-python3}
+"$python" -c "import numpy, scipy" 2> /dev/null || "$python" -m pip install --quiet numpy scipy
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-cargo build --release --quiet
-./target/release/talus run experiments/paper.toml --out "$work/paper" > /dev/null
-python3 bench/scipy_baseline.py --talus-results "$work/paper" --json "$work/scipy.json"
-cargo bench --quiet --bench pipeline -- --json "$work/talus.json"
-python3 - "$work/talus.json" "$work/scipy.json" <<'PY'
+# TALUS_BIN: a talus binary built already (CI's, from `cargo test --release`).
+talus=${TALUS_BIN:-}
+if [ -z "$talus" ]; then cargo build --release --locked --quiet --bin talus; talus=./target/release/talus; fi
+"$talus" run experiments/paper.toml --out "$work/paper" > /dev/null
+"$python" bench/scipy_baseline.py --talus-results "$work/paper" --json "$work/scipy.json" "${quick[@]}"
+cargo bench --locked --quiet --bench pipeline -- --json "$work/talus.json" "${quick[@]}"
+"$python" - "$work/talus.json" "$work/scipy.json" <<'PY'
 import json, sys
 talus, scipy = (json.load(open(p)) for p in sys.argv[1:3])
 print(f"\n{'stage':<58} {'talus':>12} {'SciPy':>12} {'ratio':>9}")

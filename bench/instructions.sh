@@ -5,7 +5,7 @@
 #   - one sample of a whole `talus study` (its CSV row and row sum included), and a study's
 #     fixed cost without figures (bootstrap = 10, as issue #33 measured);
 #   - the paper pipeline on the literature atlas, census off (bench/scipy_baseline.py's);
-#   - sim #2's 51-step sweep on the literature atlas.
+#   - sim #2's 51-step sweep on the literature atlas, and its calibration.
 # Usage: bench/instructions.sh [--quick] [REV]. With REV (a commit), the same rows for that
 # commit, built in a temporary worktree, and the ratio of this tree to it. --quick runs each job
 # a few times, for CI: it must build and run, nothing is asserted. Without valgrind, wall times only.
@@ -20,13 +20,18 @@ if [ $quick = 1 ]; then lo=1; hi=3; slo=2; shi=6; else lo=2; hi=10; slo=20; shi=
 have_valgrind=0
 command -v valgrind > /dev/null && have_valgrind=1
 
-# Builds the tree at $1 and prints its talus binary and instructions bench binary.
+# Builds the tree at $1 and prints its talus binary and instructions bench binary (this tree's
+# talus is TALUS_BIN where given: CI's, built by `cargo test --release`).
 build() {
-    local bench
-    (cd "$1" && cargo build --release --locked --quiet --bin talus) >&2
+    local bench talus=$1/target/release/talus
+    if [ "$1" = "$PWD" ] && [ -n "${TALUS_BIN:-}" ]; then
+        talus=$TALUS_BIN
+    else
+        (cd "$1" && cargo build --release --locked --quiet --bin talus) >&2
+    fi
     bench=$(cd "$1" && cargo bench --locked --no-run --bench instructions 2>&1 \
         | sed -n 's/.*Executable .*(\(.*\)).*/\1/p' | tail -1)
-    echo "$1/target/release/talus" "$1/$bench"
+    echo "$talus" "$1/$bench"
 }
 
 # Instructions of a command (callgrind), or 0 without valgrind.
@@ -55,21 +60,22 @@ measure() {
     sed 's/^bootstrap = .*/bootstrap = 10/' "$tree/experiments/monte_carlo.toml" > "$tree/experiments/.bench_mc.toml"
     (
         cd "$tree"
-        for job in sample paper sweep; do
+        for job in sample paper sweep calibration; do
             local a b
             a=$(count "$bench" "$job" $lo)
             b=$(count "$bench" "$job" $hi)
-            local t
-            t=$(seconds "$bench" "$job" $hi)
-            echo "$job $(( (b - a) / (hi - lo) )) $(awk -v t="$t" -v n=$hi 'BEGIN { print t / n }')"
+            local t0 t1
+            t0=$(seconds "$bench" "$job" $lo)
+            t1=$(seconds "$bench" "$job" $hi)
+            echo "$job $(( (b - a) / (hi - lo) )) $(awk -v a="$t0" -v b="$t1" -v n=$((hi - lo)) 'BEGIN { print (b - a) / n }')"
         done
         local a b
         a=$(count "$talus" study experiments/.bench_mc.toml --samples $slo --threads 1 --no-figures --out "$work/s1")
         b=$(count "$talus" study experiments/.bench_mc.toml --samples $shi --threads 1 --no-figures --out "$work/s2")
         rm -rf "$work/s1" "$work/s2"
         local per=$(( (b - a) / (shi - slo) ))
-        echo "study-sample $per 0"
-        echo "study-fixed $(( a - slo * per )) 0"
+        echo "study-sample $per -"
+        echo "study-fixed $(( a - slo * per )) -"
     )
     rm -f "$tree/experiments/.bench_mc.toml"
 }
@@ -86,7 +92,8 @@ printf '%-14s %14s %12s' job instructions "wall/job"
 [ -n "$rev" ] && printf ' %14s %9s' "at ${rev:0:10}" ratio
 echo
 while read -r job ir t; do
-    printf '%-14s %14s %10.1f µs' "$job" "$ir" "$(awk -v t="$t" 'BEGIN { print t * 1e6 }')"
+    if [ "$t" = "-" ]; then printf '%-14s %14s %13s' "$job" "$ir" "-"; else
+        printf '%-14s %14s %10.1f µs' "$job" "$ir" "$(awk -v t="$t" 'BEGIN { print t * 1e6 }')"; fi
     if [ -n "$rev" ]; then
         base=$(awk -v j="$job" '$1 == j { print $2 }' "$work/base.txt")
         if [ "${base:-0}" -gt 0 ]; then printf ' %14s %8.3fx' "$base" "$(awk -v a="$ir" -v b="$base" 'BEGIN { print a / b }')"; fi

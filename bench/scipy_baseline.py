@@ -7,7 +7,9 @@ the analytic Jacobian, warm-started from the previous step, marching outward fro
 halving a step that does not reach |Fx| + |Fy| + |M| < 1e-10. Before any timing counts it checks
 that it reproduces talus's numbers (fitted A, B and sweep angles) to 1e-8 relative.
 
-    python3 bench/scipy_baseline.py --talus-results DIR [--json FILE]
+    python3 bench/scipy_baseline.py --talus-results DIR [--json FILE] [--quick]
+
+(--quick: each stage timed a few times, for CI: it must run and reproduce talus's numbers.)
 """
 import argparse
 import csv
@@ -204,7 +206,12 @@ def experiment(atlas):
     return out, cache
 
 
+QUICK = [False]
+
+
 def median_time(fn, budget=2.0, cap=200):
+    if QUICK[0]:
+        budget, cap = 0.0, 3
     t = time.perf_counter()
     fn()
     once = max(time.perf_counter() - t, 1e-9)
@@ -223,7 +230,7 @@ def check(results_dir, atlas):
         fitted = json.load(f)
     worst = 0.0
     for p, lig in zip(calibrate(atlas), fitted["ligaments"]):
-        for mine, theirs in zip(p, (lig["A"], lig["B"])):
+        for mine, theirs in zip(p, (lig["A_n"], lig["B"])):
             worst = max(worst, abs(mine - theirs) / abs(theirs))
     out, _ = experiment(atlas)
     for name, (theta, loads) in out.items():
@@ -241,7 +248,10 @@ def main():
     ap.add_argument("--experiment", default="experiments/paper.toml")
     ap.add_argument("--talus-results", required=True, help="folder written by `talus run experiments/paper.toml`")
     ap.add_argument("--json")
+    ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
+    if args.quick:
+        QUICK[0] = True
     atlas, sims = load_experiment(args.experiment)
     SIMS.extend(sims)
     worst = check(args.talus_results, atlas)

@@ -3,7 +3,9 @@
 //! Monte Carlo samples of experiments/monte_carlo.toml on one thread (the study's sample path,
 //! without its CSV); `paper K` runs the paper experiment K times on the literature atlas with
 //! its census off (the pipeline of bench/scipy_baseline.py); `sweep K` runs sim #2's 51-step
-//! sweep K times on the literature atlas's calibrated model.
+//! sweep K times on the literature atlas's calibrated model; `calibration K` calibrates the
+//! literature atlas K times. Any of them is a loop for a profiler (`cargo build --profile
+//! profiling` keeps line tables).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -20,7 +22,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
     let (job, k) = match args.as_slice() {
         [job, k] => (job.as_str(), k.parse::<usize>().expect("K is a count")),
-        _ => panic!("usage: instructions sample|paper|sweep K"),
+        _ => panic!("usage: instructions sample|paper|sweep|calibration K"),
     };
     let solver = EquilibriumSolver::new();
     match job {
@@ -53,7 +55,14 @@ fn main() {
                 black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
             }
         }
-        other => panic!("no job {other:?}: sample, paper or sweep"),
+        "calibration" => {
+            let experiment = literature_paper();
+            let settings = experiment.calibration_settings();
+            for _ in 0..k {
+                black_box(calibrate(&experiment.atlas, &settings).expect("calibration"));
+            }
+        }
+        other => panic!("no job {other:?}: sample, paper, sweep or calibration"),
     }
 }
 

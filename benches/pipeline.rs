@@ -1,5 +1,6 @@
 //! Benchmarks of every pipeline stage, as medians over repeated runs in one process, and Monte
-//! Carlo throughput at 1 and 2 threads: `cargo bench --bench pipeline [-- --json FILE]`.
+//! Carlo throughput at 1 and 2 threads: `cargo bench --bench pipeline [-- --json FILE] [--quick]`
+//! (`--quick`: a few repeats of each stage and small studies, for CI: it must build and run).
 //! Absolute times on shared machines are noise; compare ratios measured in the same run
 //! (bench/compare.sh runs the SciPy baseline beside it).
 //!
@@ -47,7 +48,8 @@ fn work(n: u64) -> f64 {
 
 fn main() {
     let json = std::env::args().skip_while(|a| a != "--json").nth(1);
-    let budget = Duration::from_millis(800);
+    let quick = std::env::args().any(|a| a == "--quick");
+    let budget = Duration::from_millis(if quick { 1 } else { 800 });
     // Every stage on the atlas of the paper experiment, as the SciPy baseline does.
     // The pipeline as the SciPy baseline runs it: the census of equilibria (census_deg) is a
     // report of talus's own, timed on its own row.
@@ -230,7 +232,7 @@ fn main() {
     // (the best of three runs each: the other core of a shared machine comes and goes).
     let study = Study::from_file(
         Path::new("experiments/monte_carlo.toml"),
-        &Overrides { samples: Samples::Count(4000), seed: None },
+        &Overrides { samples: Samples::Count(if quick { 40 } else { 4000 }), seed: None },
     )
     .expect("study");
     let mut rate = [0.0; 2];
@@ -251,7 +253,8 @@ fn main() {
     // 2 threads, from 1 000 to 100 000 samples: time per sample.
     let dir = std::env::temp_dir().join(format!("talus-bench-{}", std::process::id()));
     let mut per_sample = Vec::new();
-    for n in [1_000usize, 10_000, 100_000] {
+    let sizes: &[usize] = if quick { &[100] } else { &[1_000, 10_000, 100_000] };
+    for &n in sizes {
         let study = Study::from_file(
             Path::new("experiments/monte_carlo.toml"),
             &Overrides { samples: Samples::Count(n), seed: None },

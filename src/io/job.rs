@@ -443,19 +443,36 @@ impl FileHash {
     /// The file at `path` as it is now, named relative to the folder `base` (as a manifest of a
     /// job in `base` names it), or as given where `base` does not exist yet.
     pub fn of(path: &Path, base: &Path) -> Result<FileHash> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
+        let (sha256, bytes) = sha256_of_file(path)?;
         let name = match std::fs::canonicalize(base) {
             Ok(base) => relative_or_given(path, &base),
             Err(_) => portable(path),
         };
-        Ok(FileHash {
-            path: name,
-            sha256: super::sha256_hex(&bytes),
-            bytes: bytes.len() as u64,
-            schema: None,
-            schema_version: None,
-        })
+        Ok(FileHash { path: name, sha256, bytes, schema: None, schema_version: None })
     }
+}
+
+/// The SHA-256 (lowercase hexadecimal) and length of a file, read in blocks: a study's
+/// samples.csv of a million rows (810 MB) is never held in memory whole.
+fn sha256_of_file(path: &Path) -> Result<(String, u64)> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut file = File::open(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let mut hasher = sha2::Sha256::new();
+    let mut block = vec![0u8; 1 << 16];
+    let mut length = 0u64;
+    loop {
+        match file.read(&mut block) {
+            Ok(0) => break,
+            Ok(n) => {
+                hasher.update(&block[..n]);
+                length += n as u64;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(Error::io(path, "cannot read", e)),
+        }
+    }
+    Ok((super::hex(&hasher.finalize()), length))
 }
 
 /// `path` relative to the folder `base` (both resolved), or as given if it cannot be resolved (a

@@ -746,7 +746,9 @@ fn evaluate_range(
         let (computed, lines): (Vec<SampleRow>, Vec<Vec<u8>>) =
             pool.install(|| (start..end).into_par_iter().map(|i| sample_line(study, i, &solver)).unzip());
         file.write_all(&lines.concat()).map_err(|e| Error::io(&samples_path, "cannot append", e))?;
-        kept.extend(computed);
+        // Copied on this thread, so that the rows kept for the analysis do not pin the memory
+        // of the workers' arenas, where each sample's temporaries come and go.
+        kept.extend(computed.into_iter().map(|r| SampleRow { outputs: r.outputs.as_slice().to_vec(), ..r }));
         // Then the lines that vouch for them: a crash between the two leaves rows a resume
         // computes again.
         let lines: String = lines.iter().enumerate().map(|(k, r)| row_sums::line(start + k, r)).collect();
