@@ -85,7 +85,7 @@ def test_batch_over_two_atlases_writes_what_talus_batch_writes(tmp_path):
 def test_a_study_in_two_shards_on_a_local_dask_cluster_merges_into_the_whole_study(tmp_path):
     distributed = pytest.importorskip("distributed")
     path = sobol_study(tmp_path)
-    cli("study", path, "--out", tmp_path / "whole", "--samples", 8, "--export-salib")
+    cli("study", path, "--out", tmp_path / "whole", "--samples", 8, "--export-salib", "--no-figures")
     shards = [tmp_path / f"shard{k}" for k in (1, 2)]
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         with distributed.Client(cluster) as client:
@@ -213,7 +213,7 @@ def test_the_dask_example_runs_shards_on_a_local_cluster_and_merges_them(tmp_pat
     import sys
 
     path = sobol_study(tmp_path)
-    cli("study", path, "--out", tmp_path / "whole", "--samples", 8)
+    cli("study", path, "--out", tmp_path / "whole", "--samples", 8, "--no-figures")
     run = subprocess.run([sys.executable, str(REPO / "examples" / "dask_shards.py"), str(path), str(tmp_path / "merged"),
                           "--shards", "3", "--jobs", "2", "--samples", "8", "--local"],
                          capture_output=True, text=True, cwd=tmp_path)
