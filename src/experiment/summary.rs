@@ -1,6 +1,8 @@
 //! What Section 3 of the paper reports, per simulation, computed from a run's sweeps: ranges,
 //! peaks, failures and stability (summary.json).
 
+use std::cell::OnceCell;
+
 use serde::{Deserialize, Serialize};
 
 use super::{Experiment, ExperimentResult, SimulationResult};
@@ -146,11 +148,13 @@ pub struct ContactPeaks {
 
 /// The accepted steps of a simulation with the TCS placed at each: what its peaks and means
 /// are read from, one element at a time, so that a study reading one ligament's peak computes
-/// that ligament's state alone.
+/// that ligament's state alone, and once however many of its outputs it reads.
 pub struct AcceptedSteps<'a> {
     sim: &'a SimulationResult,
     moments: Vec<f64>,
     at: Vec<PlacementOf<f64>>,
+    ligaments: Vec<OnceCell<LigamentSummary>>,
+    contact: OnceCell<ContactPeaks>,
 }
 
 impl<'a> AcceptedSteps<'a> {
@@ -158,7 +162,8 @@ impl<'a> AcceptedSteps<'a> {
     pub fn of(sim: &'a SimulationResult) -> AcceptedSteps<'a> {
         let accepted = sim.sweep.points.iter().filter(|p| p.accepted);
         let (moments, at) = accepted.map(|p| (p.m_ext_nm, PlacementOf::new([p.q[0], p.q[1], p.q[2]]))).unzip();
-        AcceptedSteps { sim, moments, at }
+        let ligaments = sim.model.cables.iter().map(|_| OnceCell::new()).collect();
+        AcceptedSteps { sim, moments, at, ligaments, contact: OnceCell::new() }
     }
 
     /// The largest of `values` over the loads on one side of neutral (plantarflexion, or
@@ -173,7 +178,11 @@ impl<'a> AcceptedSteps<'a> {
     }
 
     /// Ligament `i`'s peaks (force overall and on each side, strain) and mean |strain|.
-    pub fn ligament(&self, i: usize) -> LigamentSummary {
+    pub fn ligament(&self, i: usize) -> &LigamentSummary {
+        self.ligaments[i].get_or_init(|| self.ligament_now(i))
+    }
+
+    fn ligament_now(&self, i: usize) -> LigamentSummary {
         let cable = &self.sim.model.cables[i];
         let (forces, strains): (Vec<f64>, Vec<f64>) = self
             .at
@@ -197,6 +206,10 @@ impl<'a> AcceptedSteps<'a> {
 
     /// The peaks of the summed contact force of all pairs.
     pub fn contact(&self) -> ContactPeaks {
+        *self.contact.get_or_init(|| self.contact_now())
+    }
+
+    fn contact_now(&self) -> ContactPeaks {
         let forces: Vec<f64> = self.at.iter().map(|at| self.sim.model.contact_force(at)).collect();
         let (peak_n, at_nm) = argmax(forces.iter().copied().zip(self.moments.iter().copied()));
         ContactPeaks {
@@ -235,7 +248,7 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         Control::Angle => p.filter(|p| p.accepted).map(|p| p.m_ext_nm),
     };
     let (dorsiflexion_deg, plantarflexion_deg) = ranges(sweep);
-    let ligaments = (0..sim.model.cables.len()).map(|i| steps.ligament(i)).collect();
+    let ligaments = (0..sim.model.cables.len()).map(|i| steps.ligament(i).clone()).collect();
     let contact = steps.contact();
     let calibration = &result.calibrations[sim.calibration];
     let points = sim.sweep.points.len().max(1) as f64;
