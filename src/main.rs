@@ -252,6 +252,42 @@ enum Command {
         #[arg(long, help = FORCE_HELP)]
         force: bool,
     },
+    /// Promote the atlas an identification wrote into FOLDER to an atlas file the experiments
+    /// name (such as atlas_geometry/NAME.toml): only from a converged fit. Identifications
+    /// write only into their own folder; this is the explicit step that replaces a bundled atlas.
+    Promote {
+        /// The identification's folder (identify.json and identified_atlas.toml).
+        folder: PathBuf,
+        /// The atlas file to write.
+        #[arg(long)]
+        to: PathBuf,
+    },
+    /// The trade-off between an identification's targets and its anatomical priors: the
+    /// identification at each weight of its [anatomy] table, each atlas run through the
+    /// experiment and scored (headline numbers within 5 %, RMS over the paper's reported
+    /// values, worst |z| over the anatomy, in-vivo signs), with reference atlases beside them.
+    ///
+    /// Writes OUT/tradeoff.csv, tradeoff.json, atlas_wW.toml per weight and pareto.svg/.png,
+    /// and prints the table with the chosen atlas (every |z| <= 2 and every sign as in vivo,
+    /// then the most headline numbers within 5 %, then the lowest RMS) in bold.
+    Tradeoff {
+        /// Identification TOML with an [anatomy] table (experiments/identify_plausible.toml).
+        file: PathBuf,
+        /// Anatomy weights, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        weights: Vec<f64>,
+        /// Reference atlases scored beside (repeatable).
+        #[arg(long = "reference")]
+        references: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the Pareto figure.
+        #[arg(long)]
+        no_figures: bool,
+        #[arg(long, help = FORCE_HELP)]
+        force: bool,
+    },
     /// Redraw the figures (and report.md) of a results folder from its CSV and JSON files.
     ///
     /// Reads summary.json, fitted.json (and SIM_fitted.json) and the SIM.csv and
@@ -496,6 +532,18 @@ fn run() -> anyhow::Result<()> {
             batch_command(&atlases, experiment.as_deref(), &out, force)
         }
         Command::Identify { file, out, force } => identify_command(&file, out, force),
+        Command::Promote { folder, to } => {
+            let to = jobs::identify::promote(&folder, &to)?;
+            println!("promoted {} to {}", folder.join(talus::identify::IDENTIFIED_ATLAS).display(), to.display());
+            Ok(())
+        }
+        Command::Tradeoff { file, weights, references, out, no_figures, force } => {
+            let id = talus::identify::Identification::from_file(&file)?;
+            let outcome =
+                jobs::tradeoff::tradeoff(&id, &file, &weights, &references, &folder(&out, false, force)?, !no_figures)?;
+            print!("{}", outcome.report());
+            Ok(())
+        }
         Command::Plot { results, measured, simulation } => {
             let figures = jobs::plot::plot(&results, measured.as_deref(), simulation.as_deref())?;
             print!("{}", jobs::plot::report(&results, &figures));

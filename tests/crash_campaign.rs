@@ -47,7 +47,7 @@ fn inputs(dir: &Path) {
     copy("atlas_geometry/borucka2019-map.toml", "atlas.toml", &[]);
     copy("atlas_geometry/borucka2019.toml", "atlases/literature.toml", &[]);
     copy("atlas_geometry/borucka2019-map.toml", "atlases/map.toml", &[]);
-    copy("experiments/paper.toml", "exp.toml", &[("../atlas_geometry/borucka2019-map.toml", "atlas.toml")]);
+    copy("experiments/paper.toml", "exp.toml", &[("../atlas_geometry/borucka2019-plausible.toml", "atlas.toml")]);
     copy("experiments/study_base.toml", "base.toml", &[("../atlas_geometry/borucka2019.toml", "atlas.toml")]);
     copy(
         "experiments/monte_carlo.toml",

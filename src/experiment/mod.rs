@@ -4,6 +4,7 @@
 
 pub mod output;
 pub mod perturbed;
+pub mod plausibility;
 pub mod reduction;
 pub mod sensitivity;
 pub mod sim3;

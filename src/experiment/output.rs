@@ -6,7 +6,9 @@
 //! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
 //! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
 //! ligament's frontal-plane projection to the z-axis \[deg\]), `length_3d.LIG` (its 3D length at
-//! neutral \[mm\]), and values at a point of a sweep,
+//! neutral \[mm\]), `SIM.length_change_dorsi.LIG` and `SIM.length_change_plantar.LIG` (its 3D
+//! length at the sweep's dorsiflexion or plantarflexion end over its neutral one, minus 1: de Asla
+//! et al. 2009's in-vivo measure), and values at a point of a sweep,
 //! interpolated between the two accepted steps around it: `SIM.theta_deg_at.M`,
 //! `SIM.force_n_at.M.LIG`, `SIM.strain_at.M.LIG`, `SIM.contact_force_n_at.M` (at the moment
 //! M [N·m]) and `SIM.moment_nm_at.DEG` (the moment at the angle DEG, the paper's sense).
@@ -16,6 +18,7 @@ use std::str::FromStr;
 
 use std::cell::OnceCell;
 
+use super::plausibility::length_change;
 use super::summary::{ranges, AcceptedSteps, SimulationSummary};
 use super::ExperimentResult;
 use crate::calibration::ligament::FitReport;
@@ -108,6 +111,10 @@ pub enum Output {
     Length3d(String),
     /// A value at a point of the sweep (`SIM.theta_deg_at.M`, …), interpolated.
     At(String, AtQuantity, f64),
+    /// `SIM.length_change_dorsi.LIG`: 3D length at the dorsiflexion end over neutral, − 1.
+    LengthChangeDorsi(String, String),
+    /// `SIM.length_change_plantar.LIG`: 3D length at the plantarflexion end over neutral, − 1.
+    LengthChangePlantar(String, String),
     /// `SIM.peak_strain.LIG` (a fraction).
     PeakStrain(String, String),
     /// `SIM.mean_abs_strain.LIG`: mean of |ε| over the steps (a fraction).
@@ -154,13 +161,16 @@ impl FromStr for Output {
             [sim, "peak_force_n", lig] => Output::PeakForce(o(sim), o(lig)),
             [sim, "peak_ligament_force_n"] => Output::PeakLigamentForce(o(sim)),
             [sim, "peak_strain", lig] => Output::PeakStrain(o(sim), o(lig)),
+            [sim, "length_change_dorsi", lig] => Output::LengthChangeDorsi(o(sim), o(lig)),
+            [sim, "length_change_plantar", lig] => Output::LengthChangePlantar(o(sim), o(lig)),
             [sim, "mean_abs_strain", lig] => Output::MeanAbsStrain(o(sim), o(lig)),
             _ => {
                 return Err(format!(
                     "`{s}` is not an output: use SIM.dorsiflexion_deg, SIM.plantarflexion_deg, SIM.total_range_deg, \
                      SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
                      SIM.peak_force_n.LIG, SIM.peak_ligament_force_n, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
-                     SIM.mean_abs_strain.LIG, SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, SIM.force_n_at.M.LIG, \
+                     SIM.mean_abs_strain.LIG, SIM.length_change_dorsi.LIG, SIM.length_change_plantar.LIG, \
+                     SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, SIM.force_n_at.M.LIG, \
                      SIM.strain_at.M.LIG, SIM.contact_force_n_at.M, SIM.moment_nm_at.DEG, fit.LIG.A, fit.LIG.B, \
                      frontal_angle.LIG or length_3d.LIG"
                 ))
@@ -202,6 +212,8 @@ impl fmt::Display for Output {
                 AtQuantity::Moment => write!(f, "{s}.moment_nm_at.{x}"),
             },
             Output::PeakStrain(s, l) => write!(f, "{s}.peak_strain.{l}"),
+            Output::LengthChangeDorsi(s, l) => write!(f, "{s}.length_change_dorsi.{l}"),
+            Output::LengthChangePlantar(s, l) => write!(f, "{s}.length_change_plantar.{l}"),
             Output::MeanAbsStrain(s, l) => write!(f, "{s}.mean_abs_strain.{l}"),
             Output::FitA(l) => write!(f, "fit.{l}.A"),
             Output::FitB(l) => write!(f, "fit.{l}.B"),
@@ -227,6 +239,8 @@ impl Output {
             | Output::MeanPeak3d(s)
             | Output::At(s, ..)
             | Output::PeakStrain(s, _)
+            | Output::LengthChangeDorsi(s, _)
+            | Output::LengthChangePlantar(s, _)
             | Output::MeanAbsStrain(s, _) => Some(s),
         }
     }
@@ -240,6 +254,8 @@ impl Output {
             | Output::FrontalAngle(l)
             | Output::Length3d(l)
             | Output::PeakStrain(_, l)
+            | Output::LengthChangeDorsi(_, l)
+            | Output::LengthChangePlantar(_, l)
             | Output::MeanAbsStrain(_, l)
             | Output::FitA(l)
             | Output::FitB(l)
@@ -362,6 +378,11 @@ impl Output {
             Output::PeakForcePlantar(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_plantar_n),
             Output::PeakStrain(_, l) => Some(whole()?.ligament(lig(l)?).peak_strain),
             Output::MeanAbsStrain(_, l) => Some(whole()?.ligament(lig(l)?).mean_abs_strain),
+            Output::LengthChangeDorsi(_, l) | Output::LengthChangePlantar(_, l) => {
+                let atlas = c.result.calibrations[sim.calibration].fitted.atlas();
+                let plantar = matches!(self, Output::LengthChangePlantar(..));
+                length_change(&atlas.ligaments[atlas.ligament_index(l)?], &sim.sweep, plantar)
+            }
             Output::MeanPeak3d(_) => {
                 Some(c.result.calibrations[sim.calibration].calibration.targets.mean_peak_force_3d())
             }
@@ -390,7 +411,13 @@ impl Output {
             Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
             Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
             Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..) => None,
+            Output::FitA(_)
+            | Output::FitB(_)
+            | Output::FrontalAngle(_)
+            | Output::Length3d(_)
+            | Output::LengthChangeDorsi(..)
+            | Output::LengthChangePlantar(..)
+            | Output::At(..) => None,
         }
     }
 }

@@ -15,7 +15,7 @@ use super::{Experiment, ExperimentResult};
 use crate::calibration::sensitivity::fit_tangent;
 use crate::error::{Error, Result};
 use crate::geometry::parameter::ParameterPath;
-use crate::model::tangent::AtlasOf;
+use crate::model::tangent::{AtlasOf, LigamentOf};
 use crate::solver::dual::{Dual, Real, MAX_PARAMS};
 use crate::statics::model::ModelState;
 use crate::statics::sensitivity::{step_tangent, NumberTangents, StepTangent, Tangent, NUMBERS};
@@ -46,6 +46,8 @@ struct CalibrationTangents {
     contacts: Vec<NumberTangents>,
     peak_force_3d: Vec<Tangent>,
     fits: Vec<[Tangent; 2]>,
+    /// Per ligament, its attachments' six coordinates (TFS x, y, z, then TCS).
+    attachments: Vec<[Tangent; 6]>,
 }
 
 /// One pass's share of [`CalibrationTangents`] (its chunk of parameters), and of the frontal
@@ -55,6 +57,7 @@ struct Pass {
     contacts: Vec<Vec<[D; NUMBERS]>>,
     peak_force_3d: Vec<Vec<D>>,
     fits: Vec<Vec<[D; 2]>>,
+    attachments: Vec<Vec<[D; 6]>>,
     frontal: Vec<D>,
     length_3d: Vec<D>,
 }
@@ -72,6 +75,7 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
         contacts: vec![],
         peak_force_3d: vec![],
         fits: vec![],
+        attachments: vec![],
         frontal: vec![],
         length_3d: vec![],
     };
@@ -112,6 +116,9 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
         out.contacts.push(contacts);
         out.peak_force_3d.push(peaks);
         out.fits.push(fits);
+        out.attachments.push(
+            numbers.ligaments.iter().map(|l| [l.tfs[0], l.tfs[1], l.tfs[2], l.tcs[0], l.tcs[1], l.tcs[2]]).collect(),
+        );
     }
     let atlas = AtlasOf::<D>::seeded(&experiment.atlas, chunk, &[])?;
     out.frontal =
@@ -170,6 +177,13 @@ pub fn output_jacobian(
                 fits: (0..lig)
                     .map(|l| {
                         std::array::from_fn(|k| tangent(first.map_or(0.0, |p| p.fits[i][l][k].v), &|p| p.fits[i][l][k]))
+                    })
+                    .collect(),
+                attachments: (0..lig)
+                    .map(|l| {
+                        std::array::from_fn(|k| {
+                            tangent(first.map_or(0.0, |p| p.attachments[i][l][k].v), &|p| p.attachments[i][l][k])
+                        })
                     })
                     .collect(),
             }
@@ -325,6 +339,8 @@ impl Run<'_> {
             Output::PeakStrain(s, l) => peak_of(s, whole(s), None, Strain(lig(l)?))?,
             Output::PeakLigamentForce(s) => self.peak_ligament_force(s)?,
             Output::MeanAbsStrain(s, l) => self.mean_abs_strain(s, lig(l)?)?,
+            Output::LengthChangeDorsi(s, l) => self.length_change(s, lig(l)?, false)?,
+            Output::LengthChangePlantar(s, l) => self.length_change(s, lig(l)?, true)?,
             Output::MeanPeak3d(s) => {
                 let i = self.simulation(s)?;
                 let peaks = &self.calibrations[self.result.simulations[i].calibration].peak_force_3d;
@@ -386,6 +402,37 @@ impl Run<'_> {
             }
         }
         Some(Ok(sum.scale(1.0 / steps.len().max(1) as f64)))
+    }
+
+    /// Ligament `l`'s 3D length at an end of simulation `s` over its neutral length, − 1: its
+    /// partial derivatives by the six attachment coordinates and the pose (local dual numbers),
+    /// chained with theirs by the parameters.
+    fn length_change(&self, s: &str, l: usize, plantar: bool) -> Option<Result<Tangent>> {
+        let i = self.simulation(s)?;
+        let sim = &self.result.simulations[i];
+        sim.sweep.end_step(plantar)?;
+        let k = if plantar { sim.sweep.points.len() - 1 } else { 0 };
+        let t = match self.step(i, k)? {
+            Ok(t) => t,
+            Err(e) => return Some(Err(e)),
+        };
+        let z = &self.calibrations[sim.calibration].attachments[l];
+        let q = [&t.theta, &t.p[0], &t.p[1]];
+        let var = |k: usize, v: f64| Dual::<9>::variable(v, k);
+        let ligament = LigamentOf {
+            tfs: std::array::from_fn(|j| var(j, z[j].v)),
+            tcs: std::array::from_fn(|j| var(3 + j, z[3 + j].v)),
+            a: Dual::c(0.0),
+            b: Dual::c(0.0),
+            reference_strain: Dual::c(0.0),
+        };
+        let change =
+            ligament.length_3d_at(std::array::from_fn(|j| var(6 + j, q[j].v))) / ligament.neutral_length_3d() - 1.0;
+        let mut d = RowDVector::zeros(self.n);
+        for (j, x) in z.iter().chain(q).enumerate() {
+            d += &x.d * change.d[j];
+        }
+        Some(Ok(Tangent { v: change.v, d }))
     }
 
     /// A quantity at the moment `x` [N·m] (output `o`), interpolated between the two steps that

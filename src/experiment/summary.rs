@@ -116,6 +116,9 @@ pub struct Summary {
     pub atlas: String,
     /// One per simulation.
     pub simulations: Vec<SimulationSummary>,
+    /// The atlas against the bundled anatomical priors.
+    #[serde(default)]
+    pub plausibility: Option<super::plausibility::Plausibility>,
 }
 
 impl SimulationSummary {
@@ -225,11 +228,8 @@ impl<'a> AcceptedSteps<'a> {
 /// positive number) and plantarflexion at its most positive one, each where that step was
 /// accepted and lies on its side of neutral.
 pub fn ranges(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
-    let (first, last) = (sweep.points.first(), sweep.points.last());
-    let result_angle = |p: Option<&SweepPoint>| p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0]));
-    let dorsiflexion_deg = first.filter(|p| p.prescribed < 0.0).and(result_angle(first)).map(|t| -t);
-    let plantarflexion_deg = last.filter(|p| p.prescribed > 0.0).and(result_angle(last));
-    (dorsiflexion_deg, plantarflexion_deg)
+    let angle = |plantar| sweep.end_step(plantar).map(|p| paper_angle_deg(p.q[0]));
+    (angle(false).map(|t| -t), angle(true))
 }
 
 /// The summary of one simulation, from its accepted steps only.
@@ -302,5 +302,10 @@ pub fn summary(experiment: &Experiment, result: &ExperimentResult) -> Summary {
         law: experiment.file.law.name().to_string(),
         atlas: experiment.atlas_path.display().to_string(),
         simulations: result.simulations.iter().map(|s| summarize(s, result)).collect(),
+        plausibility: Some(super::plausibility::plausibility(
+            &crate::geometry::priors::Priors::bundled(),
+            &experiment.atlas,
+            result,
+        )),
     }
 }

@@ -219,7 +219,13 @@ impl Atlas {
         }
         self.check_names(&rules)?;
         self.ligaments.iter().try_for_each(|l| check_ligament(l, &rules))?;
-        self.contacts.iter().try_for_each(|c| check_contact(c, &rules))
+        self.contacts.iter().try_for_each(|c| check_contact(c, &rules))?;
+        let attachments: Vec<_> = self
+            .ligaments
+            .iter()
+            .map(|l| super::anatomy::Attachments { name: &l.name, tfs: l.tfs, tcs: l.tcs })
+            .collect();
+        super::anatomy::check_sides(&self.meta.side, &attachments, path)
     }
 
     /// Each ligament's and contact's name: letters, digits, '_' or '-', unique across both.

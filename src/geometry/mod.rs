@@ -1,7 +1,10 @@
-//! Geometry: the atlas file, named parameters and the planar pose.
+//! Geometry: the atlas file, the anatomy it must respect and the priors it is measured against,
+//! named parameters and the planar pose.
 
+pub mod anatomy;
 pub mod atlas;
 pub mod osim;
 pub mod parameter;
 pub mod pattern;
 pub mod pose;
+pub mod priors;

@@ -4,6 +4,7 @@
 //! optional prior toward the atlas, multi-start, and the identifiability of the result.
 
 pub mod profile;
+pub mod tradeoff;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -21,6 +22,7 @@ use crate::experiment::{Experiment, ExperimentResult};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::geometry::pattern;
+use crate::geometry::priors::{End, Priors};
 use crate::io::read_toml;
 use crate::io::stamp::{Layout, Stamp};
 use crate::solver::driver::{fit, MultiStart, SolverKind, SolverSettings, Termination};
@@ -85,6 +87,30 @@ pub struct Constraint {
 
 fn hundred() -> f64 {
     100.0
+}
+
+/// The anatomical priors weighed into the objective ([`Priors`]): each ligament's neutral 3D
+/// length and each length change along `simulation` as a residual weight · (value − mean) / SD,
+/// and each change's in-vivo sign as an exact penalty.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AnatomyTerms {
+    /// The priors file, relative to this file (default: the bundled priors).
+    #[serde(default)]
+    pub priors: Option<PathBuf>,
+    /// The simulation the length changes are read along.
+    pub simulation: String,
+    /// Weight of every prior's residual (0: reported beside the targets, not fitted).
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// Least magnitude of a change with its in-vivo sign (a fraction, default 0.005), below
+    /// which the penalty 100 · (shortfall) applies; 0 turns the sign penalty off.
+    #[serde(default = "default_sign_margin")]
+    pub sign_margin: f64,
+}
+
+fn default_sign_margin() -> f64 {
+    0.005
 }
 
 /// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
@@ -198,6 +224,9 @@ pub struct IdentifyFile {
     /// Ranges outputs must stay in.
     #[serde(rename = "constraint", default)]
     pub constraints: Vec<Constraint>,
+    /// Anatomical priors weighed into the objective.
+    #[serde(default)]
+    pub anatomy: Option<AnatomyTerms>,
 }
 
 /// One residual of the objective.
@@ -234,13 +263,16 @@ impl Limit {
 }
 
 /// The outer problem: shifts of the parameters → weighted target residuals, constraint
-/// penalties and prior terms, in that order.
+/// penalties (the anatomy's sign penalties among them), anatomical prior terms and coordinate
+/// prior terms, in that order.
 #[derive(Clone)]
 pub struct IdentifyProblem {
     experiment: Experiment,
     parameters: Vec<ParameterPath>,
     terms: Vec<Term>,
     limits: Vec<Limit>,
+    /// The anatomical priors' residuals: value the prior's mean, scale its SD.
+    anatomy: Vec<Term>,
     priors: Vec<Option<f64>>,
     step: f64,
     derivatives: DerivativeMethod,
@@ -282,9 +314,13 @@ impl LastRun {
 }
 
 impl IdentifyProblem {
-    /// Every output the objective reads: the targets', then the constraints'.
+    /// Every output the objective reads: the targets', the constraints', the anatomy's.
     fn read(&self) -> Vec<Output> {
-        self.terms.iter().map(|t| t.output.clone()).chain(self.limits.iter().map(|l| l.output.clone())).collect()
+        let terms = self.terms.iter().map(|t| t.output.clone());
+        terms
+            .chain(self.limits.iter().map(|l| l.output.clone()))
+            .chain(self.anatomy.iter().map(|t| t.output.clone()))
+            .collect()
     }
 
     /// The pipeline run at shifts x: the last one if it was there, else a new one (counted).
@@ -298,13 +334,18 @@ impl IdentifyProblem {
         Ok(run)
     }
 
+    /// The experiment whose pipeline is the inner loop.
+    pub fn experiment(&self) -> &Experiment {
+        &self.experiment
+    }
+
     /// Pipeline runs so far, by this problem and its clones.
     pub fn pipeline_runs(&self) -> u64 {
         self.runs.load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// Model outputs at shifts x (the targets', then the constraints'); Err when the pipeline
-    /// fails there.
+    /// Model outputs at shifts x (the targets', the constraints', the anatomy's); Err when the
+    /// pipeline fails there.
     pub fn outputs(&self, x: &[f64]) -> Result<Vec<f64>> {
         let run = self.run(x)?;
         read_outputs(&run.0, &run.1, &self.read()).complete()
@@ -313,14 +354,17 @@ impl IdentifyProblem {
     /// Residuals, or None where the pipeline fails.
     fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
         let model = self.outputs(x).ok()?;
-        let mut r: Vec<f64> = self.terms.iter().zip(&model).map(|(t, m)| t.weight * (m - t.value) / t.scale).collect();
-        r.extend(self.limits.iter().zip(&model[self.terms.len()..]).map(|(l, v)| l.penalty(*v).0));
+        let term = |(t, m): (&Term, &f64)| t.weight * (m - t.value) / t.scale;
+        let (n, k) = (self.terms.len(), self.limits.len());
+        let mut r: Vec<f64> = self.terms.iter().zip(&model).map(term).collect();
+        r.extend(self.limits.iter().zip(&model[n..]).map(|(l, v)| l.penalty(*v).0));
+        r.extend(self.anatomy.iter().zip(&model[n + k..]).map(term));
         r.extend(self.priors.iter().zip(x).filter_map(|(p, v)| p.map(|s| v / s)));
         Some(r)
     }
 
     fn n_residuals(&self) -> usize {
-        self.terms.len() + self.limits.len() + self.priors.iter().filter(|p| p.is_some()).count()
+        self.terms.len() + self.limits.len() + self.anatomy.len() + self.priors.iter().filter(|p| p.is_some()).count()
     }
 
     /// The residuals' exact Jacobian at shifts x: the run there (usually the one the residuals
@@ -336,13 +380,17 @@ impl IdentifyProblem {
         }
         let n = self.terms.len();
         if !self.limits.is_empty() {
-            let values = read_outputs(experiment, result, &outputs[n..]).complete()?;
+            let values = read_outputs(experiment, result, &outputs[n..n + self.limits.len()]).complete()?;
             for (j, (l, v)) in self.limits.iter().zip(values).enumerate() {
                 jac.set_row(n + j, &(d.row(n + j) * l.penalty(v).1));
             }
         }
+        let n = n + self.limits.len();
+        for (j, t) in self.anatomy.iter().enumerate() {
+            jac.set_row(n + j, &(d.row(n + j) * (t.weight / t.scale)));
+        }
         let priors = self.priors.iter().enumerate().filter_map(|(k, p)| p.map(|s| (k, s)));
-        for (row, (k, sigma)) in (n + self.limits.len()..).zip(priors) {
+        for (row, (k, sigma)) in (n + self.anatomy.len()..).zip(priors) {
             jac[(row, k)] = 1.0 / sigma;
         }
         Ok(jac)
@@ -458,6 +506,7 @@ impl Identification {
         let mut files = vec![self.path.clone()];
         files.extend(self.problem.experiment.inputs());
         files.extend(self.file.curves.iter().map(|c| dir.join(&c.file)));
+        files.extend(self.file.anatomy.iter().filter_map(|a| a.priors.as_ref()).map(|p| dir.join(p)));
         files.dedup();
         files
     }
@@ -480,7 +529,11 @@ impl Identification {
         let priors = expanded.iter().map(|(_, k)| file.parameters[*k].prior_sigma).collect();
         let parameters = expanded.into_iter().map(|(p, _)| p).collect();
         let terms = target_terms(path, dir, &file, &experiment)?;
-        let limits = constraint_limits(path, &file, &experiment)?;
+        let mut limits = constraint_limits(path, &file, &experiment)?;
+        let anatomy = match &file.anatomy {
+            Some(a) => anatomy_terms(path, dir, a, &experiment, &mut limits)?,
+            None => Vec::new(),
+        };
         if terms.is_empty() {
             return Err(Error::invalid(
                 path,
@@ -495,6 +548,7 @@ impl Identification {
             parameters,
             terms,
             limits,
+            anatomy,
             priors,
             step: file.step,
             derivatives: file.sensitivities,
@@ -506,6 +560,29 @@ impl Identification {
         let id = Identification { path: path.to_path_buf(), file, problem, bounds };
         id.check_write_atlas()?;
         Ok(id)
+    }
+
+    /// The same identification with every anatomical prior weighing `weight` (a point of the
+    /// trade-off between the targets and the anatomy); Err if the file has no `[anatomy]`.
+    pub fn with_anatomy_weight(&self, weight: f64) -> Result<Identification> {
+        let mut file = self.file.clone();
+        let Some(anatomy) = file.anatomy.as_mut() else {
+            return Err(Error::invalid(
+                &self.path,
+                "identification",
+                "anatomy",
+                "none".into(),
+                "a trade-off needs an [anatomy] table",
+            ));
+        };
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(Error::invalid(&self.path, "anatomy", "weight", weight.to_string(), "must be finite and >= 0"));
+        }
+        anatomy.weight = weight;
+        let mut problem = self.problem.clone();
+        problem.runs = Default::default();
+        problem.anatomy.iter_mut().for_each(|t| t.weight = weight);
+        Ok(Identification { path: self.path.clone(), file, problem, bounds: self.bounds.clone() })
     }
 
     /// Refuses a `write_atlas` that names one of the identification's inputs.
@@ -635,6 +712,55 @@ fn constraint_limits(path: &Path, file: &IdentifyFile, experiment: &Experiment) 
     Ok(limits)
 }
 
+/// The anatomical priors' residuals (a neutral length and a length change per prior whose
+/// ligament the atlas has), and each change's sign penalty appended to `limits`.
+fn anatomy_terms(
+    path: &Path,
+    dir: &Path,
+    a: &AnatomyTerms,
+    experiment: &Experiment,
+    limits: &mut Vec<Limit>,
+) -> Result<Vec<Term>> {
+    let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "anatomy", field, value, reason);
+    if !(a.weight.is_finite() && a.weight >= 0.0) {
+        return Err(bad("weight", a.weight.to_string(), "must be finite and >= 0"));
+    }
+    if !(a.sign_margin.is_finite() && a.sign_margin >= 0.0) {
+        return Err(bad("sign_margin", a.sign_margin.to_string(), "must be finite and >= 0"));
+    }
+    let priors = match &a.priors {
+        Some(p) => Priors::from_file(dir.join(p))?,
+        None => Priors::bundled(),
+    };
+    let has = |l: &str| experiment.atlas.ligament_index(l).is_some();
+    let mut terms: Vec<Term> = priors
+        .length
+        .iter()
+        .filter(|p| has(&p.ligament))
+        .map(|p| Term {
+            output: Output::Length3d(p.ligament.clone()),
+            value: p.mean_mm,
+            scale: p.sd_mm,
+            weight: a.weight,
+        })
+        .collect();
+    for p in priors.length_change.iter().filter(|p| has(&p.ligament)) {
+        let (s, l) = (a.simulation.clone(), p.ligament.clone());
+        let output = match p.end {
+            End::Dorsi => Output::LengthChangeDorsi(s, l),
+            End::Plantar => Output::LengthChangePlantar(s, l),
+        };
+        output.check(experiment).map_err(|e| bad("simulation", format!("{:?}", a.simulation), &e))?;
+        if a.sign_margin > 0.0 {
+            let (min, max) =
+                if p.mean > 0.0 { (a.sign_margin, f64::INFINITY) } else { (f64::NEG_INFINITY, -a.sign_margin) };
+            limits.push(Limit { output: output.clone(), min, max, scale: 1.0, weight: hundred() });
+        }
+        terms.push(Term { output, value: p.mean, scale: p.sd, weight: a.weight });
+    }
+    Ok(terms)
+}
+
 /// One identified parameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct IdentifiedParameter {
@@ -692,6 +818,23 @@ pub struct ConstraintOutcome {
     pub satisfied: bool,
 }
 
+/// One anatomical prior against the atlas and the identified atlas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct AnatomyOutcome {
+    /// The output (`length_3d.CF`, `sim2.length_change_plantar.CF`).
+    pub output: String,
+    /// The prior's mean.
+    pub mean: f64,
+    /// The prior's SD.
+    pub sd: f64,
+    /// The value with the starting atlas (None if its pipeline fails).
+    pub atlas: Option<f64>,
+    /// The value with the identified atlas.
+    pub identified: f64,
+    /// (identified − mean) / SD.
+    pub z: f64,
+}
+
 /// What the targets determine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Identifiability {
@@ -722,6 +865,9 @@ pub struct IdentifyReport {
     /// Every constraint, atlas and identified.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub constraints: Vec<ConstraintOutcome>,
+    /// Every anatomical prior, atlas and identified.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub anatomy: Vec<AnatomyOutcome>,
     /// ½‖r‖² at the atlas.
     pub objective_start: f64,
     /// ½‖r‖² at the identified atlas.
@@ -787,7 +933,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let identifiability = identifiability(&jac, p.terms.len(), &names);
     let laplace = profile::Laplace::of(&jac);
     let (mut atlas, parameters) = shifted_atlas(id, x, laplace.as_ref())?;
-    let (targets, constraints) = outcomes(p, at_atlas.as_deref(), &identified);
+    let (targets, constraints, anatomy) = outcomes(p, at_atlas.as_deref(), &identified);
     let rms = |d: &mut dyn Iterator<Item = f64>| {
         let v: Vec<f64> = d.collect();
         (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
@@ -811,6 +957,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         parameters,
         targets,
         constraints,
+        anatomy,
         objective_start,
         objective_end,
         rms_relative_atlas,
@@ -930,13 +1077,13 @@ fn shifted_atlas(
     Ok((atlas, parameters))
 }
 
-/// Each target and constraint at the atlas (`at_atlas`, when its pipeline ran) and at the
-/// identified atlas (`identified`: the targets' outputs, then the constraints').
+/// Each target, constraint and anatomical prior at the atlas (`at_atlas`, when its pipeline
+/// ran) and at the identified atlas (`identified`: the outputs in [`IdentifyProblem::read`]'s order).
 fn outcomes(
     p: &IdentifyProblem,
     at_atlas: Option<&[f64]>,
     identified: &[f64],
-) -> (Vec<TargetOutcome>, Vec<ConstraintOutcome>) {
+) -> (Vec<TargetOutcome>, Vec<ConstraintOutcome>, Vec<AnatomyOutcome>) {
     let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
     let targets = p
         .terms
@@ -966,7 +1113,21 @@ fn outcomes(
             satisfied: l.min <= identified[n + j] && identified[n + j] <= l.max,
         })
         .collect();
-    (targets, constraints)
+    let n = n + p.limits.len();
+    let anatomy = p
+        .anatomy
+        .iter()
+        .enumerate()
+        .map(|(j, t)| AnatomyOutcome {
+            output: t.output.to_string(),
+            mean: t.value,
+            sd: t.scale,
+            atlas: at_atlas.map(|v| v[n + j]),
+            identified: identified[n + j],
+            z: (identified[n + j] - t.value) / t.scale,
+        })
+        .collect();
+    (targets, constraints, anatomy)
 }
 
 /// Names the identified atlas (after the file it is copied to, if any, else after its origin)

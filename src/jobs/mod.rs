@@ -13,6 +13,8 @@
 //! | `talus study` | [`study::study`] (whole or one shard), [`study::merge`] | a folder |
 //! | `talus batch` | [`batch::batch`] | a folder |
 //! | `talus identify` | [`identify::identify`] | a folder (and `write_atlas`) |
+//! | `talus promote` | [`identify::promote`] | the atlas file it names |
+//! | `talus tradeoff` | [`tradeoff::tradeoff`] | a folder |
 //! | `talus export-osim` | [`osim::export_osim`] | .osim models |
 //! | `talus import-osim` | [`osim::import_osim`] | an atlas TOML |
 //! | `talus plot` | [`plot::plot`] | a run folder's figures and report.md |
@@ -28,6 +30,7 @@ pub mod run;
 pub mod selftest;
 pub mod study;
 pub mod sweep;
+pub mod tradeoff;
 
 use std::path::{Path, PathBuf};
 

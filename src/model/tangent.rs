@@ -61,6 +61,14 @@ impl<T: Real> LigamentOf<T> {
         norm([self.tcs[0] - self.tfs[0], self.tcs[1] - self.tfs[1], self.tcs[2] - self.tfs[2]])
     }
 
+    /// Length in 3D \[mm\] with the TCS end carried by the planar pose q = (θ, px, py): the TCS
+    /// attachment turns about z and moves in the sagittal plane, its z unchanged (Eqs. 1, 4).
+    pub fn length_3d_at(&self, q: [T; 3]) -> T {
+        let (s, c) = (q[0].sin(), q[0].cos());
+        let b = self.tcs;
+        norm([c * b[0] - s * b[1] + q[1] - self.tfs[0], s * b[0] + c * b[1] + q[2] - self.tfs[1], b[2] - self.tfs[2]])
+    }
+
     /// Slack length in 3D \[mm\] (Eq. 7): the neutral length over 1 + ε₀.
     pub fn slack_length_3d(&self) -> T {
         self.neutral_length_3d() / (self.reference_strain + 1.0)

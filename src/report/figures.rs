@@ -1303,6 +1303,53 @@ fn draw_spatial_case(
     saved.add(&grid, format!("spatial_ligaments_{}", c.name), "", caption)
 }
 
+/// The trade-off between the paper and the anatomy (`talus tradeoff`): the RMS relative
+/// difference over the paper's reported values against the worst |z| of the anatomy, one
+/// marker per weight joined in weight order, the Pareto front, each reference atlas and the
+/// chosen one on their own (pareto.svg and pareto.png in `dir`).
+pub fn draw_tradeoff(
+    dir: &Path,
+    points: &[crate::identify::tradeoff::TradeoffPoint],
+    chosen: Option<usize>,
+) -> Result<Vec<PathBuf>> {
+    let at = |p: &crate::identify::tradeoff::TradeoffPoint| (100.0 * p.rms_relative, p.worst_abs_z);
+    let marker = |label: String, color: RGBColor, points: Vec<(f64, f64)>, stroke: Stroke| Series {
+        label,
+        color,
+        points,
+        stroke,
+        markers: true,
+        width: 2,
+        sets_range: true,
+    };
+    let identified: Vec<_> = points.iter().filter(|p| p.weight.is_some()).collect();
+    let mut front: Vec<(f64, f64)> = identified.iter().filter(|p| p.pareto).map(|p| at(p)).collect();
+    front.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut series = vec![
+        marker(
+            "identified, by anatomy weight".into(),
+            RGBColor(150, 150, 150),
+            identified.iter().map(|p| at(p)).collect(),
+            Stroke::Dashed,
+        ),
+        marker("Pareto front".into(), ligament_color(0), front, Stroke::Solid),
+    ];
+    for (k, p) in points.iter().enumerate().filter(|(_, p)| p.weight.is_none()) {
+        series.push(marker(p.label.clone(), ligament_color(2 + k), vec![at(p)], Stroke::None));
+    }
+    if let Some(p) = chosen.and_then(|i| points.get(i)) {
+        series.push(marker(format!("chosen ({})", p.label), ligament_color(1), vec![at(p)], Stroke::None));
+    }
+    let chart = LineChart {
+        title: "Paper fidelity against anatomical plausibility".into(),
+        x_label: "RMS relative difference over the paper's reported values [%]".into(),
+        y_label: "worst |z| over lengths and length changes".into(),
+        series,
+        note: None,
+    };
+    save(&chart, dir, "pareto")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

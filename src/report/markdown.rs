@@ -269,6 +269,62 @@ fn paper_table(md: &mut String, summary: &Summary) {
     );
 }
 
+/// The atlas's anatomy against the priors: neutral lengths and length changes as z-scores, the
+/// in-vivo signs, the cartilage's compression.
+fn plausibility_table(md: &mut String, p: &crate::experiment::plausibility::Plausibility) {
+    let _ = writeln!(
+        md,
+        "## Anatomical plausibility
+"
+    );
+    let _ = writeln!(
+        md,
+        "Against the priors `{}` (data/anatomy_priors.toml, each with its source).\n\n\
+         | ligament | 3D length at neutral [mm] | published mean ± SD [mm] | z |\n|---|---:|---:|---:|",
+        p.priors
+    );
+    for l in &p.lengths {
+        let _ =
+            writeln!(md, "| {} | {:.2} | {:.2} ± {:.2} | {:+.2} |", l.ligament, l.length_mm, l.mean_mm, l.sd_mm, l.z);
+    }
+    if let Some(sim) = &p.simulation {
+        let _ = writeln!(
+            md,
+            "\n| ligament | to the end of {sim} | change | in vivo (de Asla et al. 2009) | z | sign as in vivo |\n|---|---|---:|---:|---:|---|"
+        );
+        for c in &p.changes {
+            let pct = |v: f64| format!("{:+.1} %", 100.0 * v);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} ± {:.1} % | {} | {} |",
+                c.ligament,
+                if c.end == crate::geometry::priors::End::Plantar { "plantarflexion" } else { "dorsiflexion" },
+                c.change.map_or("—".into(), pct),
+                pct(c.mean),
+                100.0 * c.sd,
+                c.z.map_or("—".into(), |z| format!("{z:+.2}")),
+                c.sign_as_in_vivo.map_or("—", |s| if s { "yes" } else { "**no**" }),
+            );
+        }
+    }
+    if let Some(c) = &p.cartilage {
+        let _ = writeln!(
+            md,
+            "\nPeak penetration of the contact pairs (the cartilage's compression): {:.3} mm, {:.0} % of the {:.2} mm of \
+             talar and tibial cartilage together.",
+            c.peak_penetration_mm,
+            100.0 * c.fraction,
+            c.cartilage_mm
+        );
+    }
+    let signs = match p.signs_as_in_vivo {
+        Some(true) => "every length change has its in-vivo sign",
+        Some(false) => "some length change has the opposite sign to in vivo",
+        None => "no length change could be read",
+    };
+    let _ = writeln!(md, "\nWorst |z| over the lengths and length changes: {:.2}; {signs}.\n", p.worst_abs_z);
+}
+
 /// Writes report.md in `dir` for a summary and its figures.
 pub fn write_report(
     dir: &Path,
@@ -306,6 +362,9 @@ pub fn write_report(
         .map(|f| format!("`{}`: {}", f.atlas().meta.name, f.atlas().meta.source))
         .unwrap_or_else(|| format!("`{}`", summary.atlas));
     let _ = writeln!(md, "\nThe paper's geometry is unpublished. This run's atlas is {source}\n");
+    if let Some(p) = &summary.plausibility {
+        plausibility_table(&mut md, p);
+    }
     if let Some(f) = &fitted {
         short_projections(&mut md, f);
     }

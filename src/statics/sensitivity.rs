@@ -61,6 +61,8 @@ impl Tangent {
 pub struct StepTangent {
     /// θ \[rad\].
     pub theta: Tangent,
+    /// The translation (px, py) \[mm\].
+    pub p: [Tangent; 2],
     /// Per cable, its force \[N\] and strain.
     pub cables: Vec<(Tangent, Tangent)>,
     /// Magnitude of the summed contact force \[N\].
@@ -183,6 +185,10 @@ pub fn step_tangent(
     };
     Ok(StepTangent {
         theta: Tangent { v: q[0], d: RowDVector::from_row_slice(&dq[..n]) },
+        p: std::array::from_fn(|i| Tangent {
+            v: q[i + 1],
+            d: RowDVector::from_row_slice(&dq[(i + 1) * n..(i + 2) * n]),
+        }),
         cables: cable_states.iter().zip(cables).map(|(s, dz)| (total(&s.force, dz), total(&s.strain, dz))).collect(),
         contact_force,
     })

@@ -287,6 +287,15 @@ impl Sweep {
     pub fn failed_loads(&self) -> Vec<f64> {
         self.points.iter().filter(|p| !p.accepted).map(|p| p.prescribed).collect()
     }
+
+    /// The step a range is read at: the most negative prescribed one (dorsiflexion) or the
+    /// most positive (plantarflexion, `plantar`), where it was accepted and lies on its side of
+    /// neutral.
+    pub fn end_step(&self, plantar: bool) -> Option<&SweepPoint> {
+        let p = if plantar { self.points.last() } else { self.points.first() }?;
+        let on_its_side = if plantar { p.prescribed > 0.0 } else { p.prescribed < 0.0 };
+        (on_its_side && p.accepted).then_some(p)
+    }
 }
 
 /// Largest rotation \[rad\] accepted from Newton between consecutive equilibria; a longer jump

@@ -63,9 +63,9 @@ fn every_figure_is_written_readable_and_has_its_series() {
         "{report}"
     );
     assert!(report.contains("(a) In #3, PTT is slack at every plantarflexion load"), "{report}");
-    assert!(report.contains("This run's atlas is `borucka2019-map`: Identified by"), "{report}");
+    assert!(report.contains("This run's atlas is `borucka2019-plausible`: Identified by"), "{report}");
     assert!(!report.contains("until the atlas is identified"), "{report}");
-    assert!(report.contains("- PTF: 9.77 mm on the plane of 22.26 mm in 3D;"), "{report}");
+    assert!(report.contains("- PTF: 9.46 mm on the plane of 21.53 mm in 3D;"), "{report}");
 }
 
 #[test]
@@ -261,8 +261,8 @@ fn the_report_compares_the_planar_model_with_its_3d_cable_parent() {
     let dir = tempfile::tempdir().unwrap();
     let paper = std::fs::read_to_string(root().join("experiments/paper.toml")).unwrap();
     let literature = root().join("atlas_geometry/borucka2019.toml");
-    let text =
-        paper.replace("\"../atlas_geometry/borucka2019-map.toml\"", &format!("{:?}", literature.to_str().unwrap()));
+    let text = paper
+        .replace("\"../atlas_geometry/borucka2019-plausible.toml\"", &format!("{:?}", literature.to_str().unwrap()));
     assert_ne!(text, paper, "paper.toml names its atlas as expected");
     let experiment = dir.path().join("literature.toml");
     std::fs::write(&experiment, text).unwrap();

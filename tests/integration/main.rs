@@ -5,6 +5,7 @@
 
 mod support;
 
+mod anatomy;
 mod api_errors;
 mod atlas_errors;
 mod certification;

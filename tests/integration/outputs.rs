@@ -106,6 +106,8 @@ fn every_output_prints_as_it_parses() {
         "sim2_angle.moment_nm_at.-12.5",
         "sim1.peak_force_dorsi_n.CF",
         "frontal_angle.PTF",
+        "sim2.length_change_plantar.CF",
+        "sim3.length_change_dorsi.PTT",
         "fit.TC.B",
     ] {
         assert_eq!(text.parse::<Output>().unwrap().to_string(), text);

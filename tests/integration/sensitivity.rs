@@ -39,6 +39,9 @@ const OUTPUTS: &[&str] = &[
     "frontal_angle.ATF",
     "frontal_angle.PTF",
     "length_3d.CF",
+    "sim2.length_change_plantar.CF",
+    "sim2.length_change_dorsi.ATF",
+    "sim3.length_change_dorsi.PTT",
     "fit.ATT.A",
     "fit.CF.B",
     "sim2.theta_deg_at.1.3",
@@ -144,7 +147,7 @@ fn attachments(e: &Experiment) -> Vec<ParameterPath> {
 
 #[test]
 fn every_output_by_every_attachment_matches_central_differences_on_the_map_atlas() {
-    let e = experiment(None);
+    let e = experiment(Some("atlas_geometry/borucka2019-map.toml"));
     let (compared, skipped, worst) = compare(&e, &attachments(&e), &outputs(), 1e-4);
     eprintln!("MAP atlas: {compared} entries compared, {skipped} skipped at kinks, worst relative error {worst:e}");
     assert!(compared >= 800 && skipped * 20 <= compared, "{compared} compared, {skipped} skipped");

@@ -111,7 +111,9 @@ fn every_spatial_step_with_an_equilibrium_is_accepted_on_2000_atlases() {
     for (sigma, seed) in [(1.0, 11), (2.0, 13)] {
         let t = campaign(sigma, 1000, seed);
         assert_eq!((t.missed, t.bad_residual), (0, 0), "{t:?}");
-        assert!(t.atlases >= 990 && t.steps >= 990 * 164, "{t:?}");
+        // The loader refuses an atlas whose attachment is carried across the sagittal plane, to
+        // the other side of the joint (PTF's talar attachment lies 3 mm lateral): 59 of 1000 at 2 mm.
+        assert!(t.atlases >= 900 && t.steps >= 900 * 164, "{t:?}");
     }
 }
 

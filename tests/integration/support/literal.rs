@@ -11,7 +11,7 @@ pub fn literal_experiment(dir: &Path) -> PathBuf {
         .unwrap()
         .replace("law = \"funk\"", "law = \"literal\"")
         // The atlas these expectations were written on.
-        .replace("borucka2019-map.toml", "borucka2019-identified.toml")
+        .replace("borucka2019-plausible.toml", "borucka2019-identified.toml")
         .replace("../atlas_geometry/", &format!("{}/", root.join("atlas_geometry").display()));
     let path = dir.join("literal.toml");
     std::fs::write(&path, text).unwrap();

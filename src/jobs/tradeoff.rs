@@ -1,0 +1,169 @@
+//! `talus tradeoff`: an identification with anatomical priors run at each of their weights, its
+//! atlases scored against the paper and the anatomy beside reference atlases, written as
+//! tradeoff.csv, tradeoff.json, one atlas per weight and the Pareto figure.
+
+use std::path::{Path, PathBuf};
+
+use super::Folder;
+use crate::error::Result;
+use crate::experiment::plausibility::plausibility;
+use crate::experiment::run_experiment;
+use crate::geometry::atlas::Atlas;
+use crate::geometry::priors::Priors;
+use crate::identify::tradeoff::{choose, mark_pareto, TradeoffPoint};
+use crate::identify::{identify, Identification};
+use crate::io::write_atomic;
+use crate::report::markdown::{headline_within, rms_relative};
+use crate::statics::equilibrium::EquilibriumSolver;
+
+/// The largest |z| the chosen atlas may have (every length and change within 2 SD).
+pub const MAX_Z: f64 = 2.0;
+
+/// An atlas run through `id`'s experiment and scored against `priors`.
+pub fn score(
+    id: &Identification,
+    label: &str,
+    weight: Option<f64>,
+    atlas: &Atlas,
+    priors: &Priors,
+) -> Result<TradeoffPoint> {
+    let mut experiment = id.problem.experiment().clone();
+    experiment.atlas = atlas.clone();
+    let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
+    let summary = crate::experiment::summary::summary(&experiment, &result);
+    let p = plausibility(priors, atlas, &result);
+    Ok(TradeoffPoint {
+        label: label.to_string(),
+        weight,
+        converged: true,
+        headline_within_5pct: headline_within(&summary, 0.05),
+        rms_relative: rms_relative(&summary).0,
+        worst_abs_z: p.worst_abs_z,
+        signs_as_in_vivo: p.signs_as_in_vivo.unwrap_or(false),
+        pareto: false,
+    })
+}
+
+/// The identification at each of `weights`, then each of `references`, scored; the identified
+/// atlases in the order of `weights`. A weight whose identification fails is an error naming it.
+pub fn sweep(
+    id: &Identification,
+    weights: &[f64],
+    references: &[(String, Atlas)],
+    priors: &Priors,
+) -> Result<(Vec<TradeoffPoint>, Vec<Atlas>)> {
+    let mut points = Vec::new();
+    let mut atlases = Vec::new();
+    for &w in weights {
+        let at = id.with_anatomy_weight(w)?;
+        let (report, atlas) =
+            identify(&at).map_err(|e| e.within(format!("the identification at anatomy weight {w}")))?;
+        let mut point = score(&at, &format!("weight {w}"), Some(w), &atlas, priors)?;
+        point.converged = report.termination.converged;
+        points.push(point);
+        atlases.push(atlas);
+    }
+    for (name, atlas) in references {
+        points.push(score(id, name, None, atlas, priors)?);
+    }
+    mark_pareto(&mut points);
+    Ok((points, atlases))
+}
+
+/// What a trade-off found and wrote.
+#[derive(Debug)]
+pub struct TradeoffOutcome {
+    /// Every point: the weights', then the references'.
+    pub points: Vec<TradeoffPoint>,
+    /// The chosen point ([`choose`] with [`MAX_Z`]), if any qualifies.
+    pub chosen: Option<usize>,
+    /// The atlas identified at each weight, in the folder.
+    pub atlases: Vec<PathBuf>,
+}
+
+impl TradeoffOutcome {
+    /// The points as a Markdown table, the chosen one in bold.
+    pub fn report(&self) -> String {
+        let mut t = String::from(
+            "| atlas | converged | headline within 5 % | RMS over the reported values | worst abs z | signs as in vivo | Pareto |\n|---|---|---|---|---|---|---|\n",
+        );
+        for (i, p) in self.points.iter().enumerate() {
+            let bold = if Some(i) == self.chosen { "**" } else { "" };
+            t.push_str(&format!(
+                "| {bold}{}{bold} | {} | {} of 12 | {:.2} % | {:.2} | {} | {} |\n",
+                p.label,
+                if p.converged { "yes" } else { "no" },
+                p.headline_within_5pct,
+                100.0 * p.rms_relative,
+                p.worst_abs_z,
+                if p.signs_as_in_vivo { "yes" } else { "no" },
+                if p.pareto { "yes" } else { "" },
+            ));
+        }
+        t
+    }
+}
+
+/// Runs `id` (read from `main`) at each of `weights` and scores its atlases beside the
+/// `references` (name, atlas file), writing into `folder`: tradeoff.json and tradeoff.csv, each
+/// weight's identified atlas as `atlas_wW.toml`, and with `figures` pareto.svg and pareto.png.
+pub fn tradeoff(
+    id: &Identification,
+    main: &Path,
+    weights: &[f64],
+    references: &[PathBuf],
+    folder: &Folder,
+    figures: bool,
+) -> Result<TradeoffOutcome> {
+    let mut inputs = id.inputs();
+    inputs.extend(references.iter().cloned());
+    let job = folder.open("tradeoff", main, inputs)?;
+    let refs = references
+        .iter()
+        .map(|p| {
+            Ok((
+                p.file_stem().map_or(p.display().to_string(), |s| s.to_string_lossy().into_owned()),
+                Atlas::from_file(p)?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let priors = match id.file.anatomy.as_ref().and_then(|a| a.priors.as_ref()) {
+        Some(p) => Priors::from_file(id.path.parent().unwrap_or(Path::new(".")).join(p))?,
+        None => Priors::bundled(),
+    };
+    let (points, identified) = sweep(id, weights, &refs, &priors)?;
+    let chosen = choose(&points, MAX_Z);
+    let mut atlases = Vec::new();
+    for (w, atlas) in weights.iter().zip(&identified) {
+        let path = folder.out.join(format!("atlas_w{w}.toml"));
+        write_atomic(&path, atlas.to_toml_string().as_bytes())?;
+        atlases.push(path);
+    }
+    crate::io::write_json(&folder.out.join("tradeoff.json"), &points)?;
+    let mut csv = String::from(
+        "label,weight,converged,headline_within_5pct,rms_relative,worst_abs_z,signs_as_in_vivo,pareto,chosen\n",
+    );
+    for (i, p) in points.iter().enumerate() {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            p.label,
+            p.weight.map_or(String::new(), |w| w.to_string()),
+            p.converged,
+            p.headline_within_5pct,
+            p.rms_relative,
+            p.worst_abs_z,
+            p.signs_as_in_vivo,
+            p.pareto,
+            Some(i) == chosen
+        ));
+    }
+    write_atomic(&folder.out.join("tradeoff.csv"), csv.as_bytes())?;
+    #[cfg(feature = "plots")]
+    if figures {
+        crate::report::figures::draw_tradeoff(&folder.out, &points, chosen)?;
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = figures;
+    job.finish()?;
+    Ok(TradeoffOutcome { points, chosen, atlases })
+}

@@ -1,0 +1,208 @@
+//! Anatomy an atlas must respect (each named ligament on its side, the declared side), the
+//! mirror identity of a left atlas, the priors' report, and the promotion of an identified atlas.
+
+use std::path::PathBuf;
+
+use talus::experiment::plausibility::plausibility;
+use talus::experiment::spatial::{sweep_atlas, Dof, SpatialOptions};
+use talus::geometry::priors::Priors;
+use talus::spatial::equilibrium::SpatialSolver;
+use talus::spatial::pose::anatomical_deg;
+use talus::spatial::sweep::Axis;
+use talus::{run_experiment, Atlas, EquilibriumSolver, Experiment, Law};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn default_atlas() -> Atlas {
+    Atlas::from_file(root().join("atlas_geometry/borucka2019-plausible.toml")).unwrap()
+}
+
+/// The atlas with every z negated and declared `left`: the same ankle's mirror image.
+fn mirrored_left(atlas: &Atlas) -> Atlas {
+    let mut m = atlas.clone();
+    m.meta.side = "left".into();
+    for l in &mut m.ligaments {
+        l.tfs[2] = -l.tfs[2];
+        l.tcs[2] = -l.tcs[2];
+    }
+    for c in &mut m.contacts {
+        c.tfs_center[2] = -c.tfs_center[2];
+        c.tcs_center[2] = -c.tcs_center[2];
+    }
+    m
+}
+
+/// A small seeded generator (SplitMix64), so that the campaign is the same on every machine.
+struct Seeded(u64);
+
+impl Seeded {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// 2000 atlases, each attachment's z drawn on either side (or on the plane), each side declared
+/// right, left or omitted: the expected verdict is decided here from the anatomy alone (a
+/// lateral ligament's z ≥ 0 in a right atlas, ≤ 0 in a left one; a medial one the reverse),
+/// and the loader must refuse exactly the wrong ones, naming the file and the entry.
+#[test]
+fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_side() {
+    let base = default_atlas();
+    let mut rng = Seeded(31);
+    let (mut refused, mut mirrored) = (0, 0);
+    for case in 0..2000 {
+        let mut atlas = base.clone();
+        let side = ["right", "left", ""][(rng.next() % 3) as usize];
+        atlas.meta.side = side.into();
+        let lateral_z = if side == "left" { -1.0 } else { 1.0 };
+        // Mostly every attachment on one side or the other, sometimes one moved across or onto z = 0.
+        let flip_all = rng.unit() < 0.25;
+        let mut expect_wrong = Vec::new();
+        for (i, l) in atlas.ligaments.iter_mut().enumerate() {
+            let lateral = ["ATF", "CF", "PTF"].contains(&l.name.as_str());
+            let want = if lateral { lateral_z } else { -lateral_z };
+            for (k, p) in [&mut l.tfs, &mut l.tcs].into_iter().enumerate() {
+                let magnitude = 1.0 + 20.0 * rng.unit();
+                let u = rng.unit();
+                let z = if flip_all || u < 0.05 {
+                    -want * magnitude
+                } else if u < 0.08 {
+                    0.0
+                } else {
+                    want * magnitude
+                };
+                p[2] = z;
+                if z * want < 0.0 {
+                    expect_wrong.push((i, k));
+                }
+            }
+        }
+        let path = PathBuf::from(format!("case{case}.toml"));
+        let verdict = Atlas::from_toml_str(&atlas.to_toml_string(), &path);
+        match (expect_wrong.first(), verdict) {
+            (None, Ok(_)) => {}
+            (Some(_), Err(e)) => {
+                refused += 1;
+                let text = e.to_string();
+                assert!(text.contains(&path.display().to_string()), "{text}");
+                if flip_all {
+                    mirrored += 1;
+                    assert!(text.contains("side") && text.contains("ankle's coordinates"), "case {case}: {text}");
+                } else {
+                    let (i, k) = expect_wrong[0];
+                    let field = ["tfs", "tcs"][k];
+                    assert!(text.contains(&format!("ligament[{i}]")) && text.contains(field), "case {case}: {text}");
+                }
+            }
+            (expected, got) => panic!("case {case}: expected a refusal at {expected:?}, got {got:?}"),
+        }
+    }
+    // The campaign exercised both verdicts and both kinds of refusal.
+    assert!(refused > 500 && mirrored > 300 && refused < 1900, "refused {refused}, mirrored {mirrored}");
+}
+
+#[test]
+fn an_unknown_side_and_a_left_atlas_given_as_right_are_refused_with_what_to_do() {
+    let mut atlas = default_atlas();
+    atlas.meta.side = "lft".into();
+    let e = Atlas::from_toml_str(&atlas.to_toml_string(), &PathBuf::from("a.toml")).unwrap_err().to_string();
+    assert!(e.contains("a.toml") && e.contains("side") && e.contains("\"lft\""), "{e}");
+    let mut left_as_right = mirrored_left(&default_atlas());
+    left_as_right.meta.side = "right".into();
+    let e = Atlas::from_toml_str(&left_as_right.to_toml_string(), &PathBuf::from("b.toml")).unwrap_err().to_string();
+    assert!(e.contains("left ankle's coordinates") && e.contains("set side = \"left\""), "{e}");
+}
+
+/// The mirrored left atlas gives the right one's results: the planar pipeline the same numbers
+/// bit for bit (its sagittal projection is the same), and the 6-DOF sweeps about every axis the
+/// same anatomical angles (z mirrored, inversion and internal rotation measured in their sense).
+#[test]
+fn a_mirrored_left_atlas_gives_the_mirrored_results_of_the_right_one() {
+    let right = default_atlas();
+    let left = mirrored_left(&right);
+    let text = left.to_toml_string();
+    assert!(Atlas::from_toml_str(&text, &PathBuf::from("left.toml")).is_ok());
+    let mut e = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
+    let solver = EquilibriumSolver::new();
+    e.atlas = right.clone();
+    let r = run_experiment(&e, &solver).unwrap();
+    e.atlas = left.clone();
+    let l = run_experiment(&e, &solver).unwrap();
+    for (a, b) in r.simulations.iter().zip(&l.simulations) {
+        for (p, q) in a.sweep.points.iter().zip(&b.sweep.points) {
+            assert_eq!(p.q, q.q, "{} at {} N*m", a.spec.name, p.m_ext_nm);
+        }
+    }
+    let moments: Vec<f64> = (0..11).map(|k| -5.0 + k as f64).collect();
+    for axis in [Axis::Plantarflexion, Axis::Inversion, Axis::InternalRotation] {
+        let options = SpatialOptions { axis, plantarflexion_deg: None, axial_n: 0.0, cut: vec![], dof: Dof::Six };
+        let sr = sweep_atlas(&right, Law::Funk, &options, &moments, &SpatialSolver::new()).unwrap();
+        let sl = sweep_atlas(&left, Law::Funk, &options, &moments, &SpatialSolver::new()).unwrap();
+        for (p, q) in sr.sweep.points.iter().zip(&sl.sweep.points) {
+            let (a, b) = (anatomical_deg(&p.pose().unwrap(), false), anatomical_deg(&q.pose().unwrap(), true));
+            for k in 0..3 {
+                assert!(
+                    (a[k] - b[k]).abs() <= 1e-8,
+                    "{axis:?} at {} N*m, angle {k}: {} vs {}",
+                    p.prescribed_nm,
+                    a[k],
+                    b[k]
+                );
+            }
+        }
+    }
+}
+
+/// The default atlas meets the plausibility it was chosen for (README's criterion): every
+/// neutral length and length change within 2 SD of its prior, every change with its in-vivo sign.
+#[test]
+fn the_default_atlas_is_plausible_and_the_map_atlas_is_not() {
+    let e = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
+    let solver = EquilibriumSolver::new();
+    let p = plausibility(&Priors::bundled(), &e.atlas, &run_experiment(&e, &solver).unwrap());
+    assert_eq!(p.simulation.as_deref(), Some("sim2"));
+    assert_eq!((p.lengths.len(), p.changes.len()), (6, 4));
+    assert!(p.worst_abs_z <= 2.0 && p.signs_as_in_vivo == Some(true), "{p:?}");
+    assert!(p.cartilage.as_ref().is_some_and(|c| c.fraction < 1.0), "{:?}", p.cartilage);
+    let mut map = e.clone();
+    map.atlas = Atlas::from_file(root().join("atlas_geometry/borucka2019-map.toml")).unwrap();
+    let q = plausibility(&Priors::bundled(), &map.atlas, &run_experiment(&map, &solver).unwrap());
+    // ATT 2.28 SD short, and CF lengthening into plantarflexion where in vivo it shortens.
+    let att = q.lengths.iter().find(|l| l.ligament == "ATT").unwrap();
+    assert!((att.z + 2.28).abs() < 0.01, "{att:?}");
+    let cf = q.changes.iter().find(|c| c.ligament == "CF" && c.end == talus::geometry::priors::End::Plantar).unwrap();
+    assert_eq!(cf.sign_as_in_vivo, Some(false), "{cf:?}");
+}
+
+/// identify writes only into its folder; promote copies a converged fit's atlas where it is
+/// told, named after the file, and refuses a fit that did not converge.
+#[test]
+fn promote_copies_a_converged_identification_and_refuses_an_unconverged_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = root().join("results/identify_plausible");
+    let to = dir.path().join("promoted.toml");
+    talus::jobs::identify::promote(&folder, &to).unwrap();
+    let promoted = Atlas::from_file(&to).unwrap();
+    assert_eq!(promoted.meta.name, "promoted");
+    assert_eq!(promoted.ligaments, default_atlas().ligaments);
+    let unconverged = dir.path().join("unconverged");
+    std::fs::create_dir(&unconverged).unwrap();
+    std::fs::write(
+        unconverged.join("identify.json"),
+        r#"{"atlas_file": null, "termination": {"text": "the iteration limit"}}"#,
+    )
+    .unwrap();
+    let e = talus::jobs::identify::promote(&unconverged, &dir.path().join("x.toml")).unwrap_err().to_string();
+    assert!(e.contains("identify.json") && e.contains("did not converge") && e.contains("iteration limit"), "{e}");
+    assert!(!dir.path().join("x.toml").exists());
+}
