@@ -17,7 +17,7 @@ use talus::identify::{identify, Identification};
 use talus::report::markdown::{headline_within, rms_relative, HEADLINE};
 use talus::statics::equilibrium::EquilibriumSolver;
 
-/// In-vivo 3D lengths at neutral (de Asla et al. 2009, J Orthop Surg Res 4:22): mean, SD \[mm\].
+/// In-vivo 3D lengths at neutral (de Asla et al. 2009, J Orthop Surg Res 4:7): mean, SD \[mm\].
 const IN_VIVO: [(&str, f64, f64); 2] = [("CF", 28.0, 2.9), ("ATF", 16.3, 3.0)];
 
 fn row(label: &str, experiment: &Experiment, atlas: &Atlas, literature: &Atlas, extra: &str) -> talus::Result<String> {

@@ -941,6 +941,37 @@ fn identify(
     Ok((json, PyAtlas { atlas: outcome.atlas, source }, outcome.atlas_path, outcome.copy))
 }
 
+/// Promotes an identification's atlas from `folder` to `to`, as `talus promote` does.
+#[pyfunction]
+#[pyo3(signature = (folder, to))]
+fn promote(py: Python<'_>, folder: PathBuf, to: PathBuf) -> PyResult<PathBuf> {
+    py.detach(|| jobs::identify::promote(&folder, &to)).map_err(py_err)
+}
+
+/// The trade-off of an identification's anatomy weights into `out`, as `talus tradeoff` does;
+/// returns tradeoff.json's text, the chosen point's index and each weight's atlas file.
+#[pyfunction]
+#[pyo3(signature = (path, weights, references, out, figures, force))]
+fn tradeoff(
+    py: Python<'_>,
+    path: PathBuf,
+    weights: Vec<f64>,
+    references: Vec<PathBuf>,
+    out: PathBuf,
+    figures: bool,
+    force: bool,
+) -> PyResult<(String, Option<usize>, Vec<PathBuf>)> {
+    let folder = folder("tradeoff", &out, &path, false, force)?;
+    let outcome = py
+        .detach(|| {
+            let id = talus::identify::Identification::from_file(&path)?;
+            jobs::tradeoff::tradeoff(&id, &path, &weights, &references, &folder, figures)
+        })
+        .map_err(py_err)?;
+    let json = serde_json::to_string(&outcome.points).expect("trade-off points serialise");
+    Ok((json, outcome.chosen, outcome.atlases))
+}
+
 /// Calibrates (and sweeps, per `experiment`) every atlas of a folder or glob into `out`, as
 /// `talus batch` does; returns batch.csv's header and rows (text, as the CSV has them), the
 /// failed subjects and the partial ones.
@@ -1099,6 +1130,8 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study, m)?)?;
     m.add_function(wrap_pyfunction!(merge_shards, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(promote, m)?)?;
+    m.add_function(wrap_pyfunction!(tradeoff, m)?)?;
     m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add_function(wrap_pyfunction!(export_osim, m)?)?;
     m.add_function(wrap_pyfunction!(import_osim, m)?)?;

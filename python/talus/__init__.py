@@ -58,6 +58,7 @@ __all__ = [
     "SolverError",
     "StudyResult",
     "TalusError",
+    "TradeoffResult",
     "UnusableFitError",
     "batch",
     "export_osim",
@@ -66,6 +67,7 @@ __all__ = [
     "import_osim",
     "merge_shards",
     "plot",
+    "promote",
     "report",
     "run_experiment",
     "selftest",
@@ -73,6 +75,7 @@ __all__ = [
     "study",
     "spatial_sweep",
     "sweep",
+    "tradeoff",
 ]
 
 PathLike = "str | os.PathLike[str]"
@@ -726,6 +729,46 @@ def identify(
         atlas_path=None if atlas_path is None else Path(atlas_path),
         copy=None if copy is None else Path(copy),
         out=Path(out),
+    )
+
+
+def promote(folder: str | os.PathLike[str], to: str | os.PathLike[str]) -> Path:
+    """Promotes the atlas an identification wrote into ``folder`` to the atlas file ``to``
+    (named after it), as ``talus promote`` does: only from a converged fit. Returns ``to``."""
+    return Path(_talus.promote(os.fspath(folder), os.fspath(to)))
+
+
+@dataclass(frozen=True)
+class TradeoffResult:
+    """What :func:`tradeoff` found: ``table`` (one row per weight, then per reference atlas:
+    headline numbers within 5 %, RMS over the paper's reported values, worst |z| over the
+    anatomy, in-vivo signs, Pareto), ``chosen`` (the row the README's criterion picks, or None),
+    ``atlases`` (each weight's identified atlas file) and the folder ``out``."""
+
+    table: pd.DataFrame
+    chosen: int | None
+    atlases: list[Path]
+    out: Path
+
+
+def tradeoff(
+    path: str | os.PathLike[str],
+    weights: Sequence[float],
+    out: str | os.PathLike[str],
+    *,
+    references: Sequence[str | os.PathLike[str]] = (),
+    figures: bool = False,
+    force: bool = False,
+) -> TradeoffResult:
+    """The trade-off between an identification's targets and its ``[anatomy]`` priors, as
+    ``talus tradeoff`` does (see ``experiments/identify_plausible.toml``): the identification at
+    each weight, each atlas scored beside the ``references``, into ``out`` (the Pareto figure
+    only with ``figures=True``)."""
+    raw, chosen, atlases = _talus.tradeoff(
+        os.fspath(path), [float(w) for w in weights], [os.fspath(r) for r in references], os.fspath(out), figures, force
+    )
+    return TradeoffResult(
+        table=pd.DataFrame(json.loads(raw)), chosen=chosen, atlases=[Path(a) for a in atlases], out=Path(out)
     )
 
 

@@ -21,6 +21,8 @@ __all__ = [
     "study",
     "merge_shards",
     "identify",
+    "promote",
+    "tradeoff",
     "batch",
     "export_osim",
     "import_osim",
@@ -126,6 +128,10 @@ def merge_shards(
     shards: list[str], out: str, threads: int | None, force: bool, figures: bool
 ) -> tuple[str, _SampleColumns, list[tuple[str, list[str], list[list[str]]]]]: ...
 def identify(path: str, out: str, force: bool) -> tuple[str, Atlas, Path | None, Path | None]: ...
+def promote(folder: str, to: str) -> Path: ...
+def tradeoff(
+    path: str, weights: list[float], references: list[str], out: str, figures: bool, force: bool
+) -> tuple[str, int | None, list[Path]]: ...
 def batch(
     atlases: str, experiment: str | None, out: str, force: bool, progress: Callable[[int, int], object] | None
 ) -> tuple[list[str], list[list[str]], list[str], list[str]]: ...

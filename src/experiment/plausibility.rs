@@ -1,6 +1,7 @@
 //! How plausible a run's atlas is: each ligament's 3D neutral length and its length changes to
 //! the ends of a sweep against the anatomical priors ([`Priors`]), as z-scores with the sign each
-//! change takes in vivo, and the contacts' peak penetration against the cartilage's thickness.
+//! change takes in vivo, the contacts' peak penetration against the cartilage's thickness, and
+//! the male spheres' radii against the talar dome's.
 
 use serde::{Deserialize, Serialize};
 
@@ -56,6 +57,23 @@ pub struct ChangeCheck {
     pub source: String,
 }
 
+/// A contact pair's male (talar) sphere radius against a radius of the talar dome.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct RadiusCheck {
+    /// The contact pair.
+    pub contact: String,
+    /// The section of the dome.
+    pub region: String,
+    /// The male sphere's radius \[mm\].
+    pub radius_mm: f64,
+    /// The prior's mean \[mm\].
+    pub mean_mm: f64,
+    /// The prior's SD \[mm\].
+    pub sd_mm: f64,
+    /// (radius − mean) / SD.
+    pub z: f64,
+}
+
 /// The contacts' peak penetration (the cartilage's compression) against its thickness.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CartilageCheck {
@@ -80,6 +98,9 @@ pub struct Plausibility {
     pub changes: Vec<ChangeCheck>,
     /// Cartilage compression.
     pub cartilage: Option<CartilageCheck>,
+    /// The male spheres' radii against the talar dome's (not in `worst_abs_z`).
+    #[serde(default)]
+    pub radii: Vec<RadiusCheck>,
     /// The largest |z| over the lengths and the changes.
     pub worst_abs_z: f64,
     /// Whether every change has its in-vivo sign (None where none could be read).
@@ -154,6 +175,21 @@ pub fn plausibility(priors: &Priors, atlas: &Atlas, result: &ExperimentResult) -
             .reduce(f64::max)?;
         Some(CartilageCheck { peak_penetration_mm: peak, cartilage_mm, fraction: peak / cartilage_mm })
     });
+    let radii = priors
+        .radius
+        .iter()
+        .filter_map(|p| {
+            let c = atlas.contacts.iter().find(|c| c.name == p.contact)?;
+            Some(RadiusCheck {
+                contact: p.contact.clone(),
+                region: p.region.clone(),
+                radius_mm: c.tcs_radius,
+                mean_mm: p.mean_mm,
+                sd_mm: p.sd_mm,
+                z: (c.tcs_radius - p.mean_mm) / p.sd_mm,
+            })
+        })
+        .collect();
     let worst_abs_z =
         lengths.iter().map(|l| l.z.abs()).chain(changes.iter().filter_map(|c| c.z.map(f64::abs))).fold(0.0, f64::max);
     let signs: Vec<bool> = changes.iter().filter_map(|c| c.sign_as_in_vivo).collect();
@@ -163,6 +199,7 @@ pub fn plausibility(priors: &Priors, atlas: &Atlas, result: &ExperimentResult) -
         lengths,
         changes,
         cartilage,
+        radii,
         worst_abs_z,
         signs_as_in_vivo: (!signs.is_empty()).then(|| signs.iter().all(|&s| s)),
     }

@@ -1,5 +1,5 @@
 //! Anatomical priors: published ligament lengths, in-vivo length changes through the sagittal
-//! arc and cartilage thickness, each with its source (`data/anatomy_priors.toml`, also
+//! arc, cartilage thickness and the talar dome's radii, each with its source (`data/anatomy_priors.toml`, also
 //! built into talus as [`Priors::bundled`]). What a plausible atlas is measured against.
 
 use std::collections::HashSet;
@@ -100,6 +100,27 @@ pub struct CartilagePrior {
     pub source: String,
 }
 
+/// A sagittal radius of curvature of the talar dome, compared with a contact pair's male
+/// (TCS) sphere.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RadiusPrior {
+    /// The atlas contact pair (`medial`, `lateral`).
+    pub contact: String,
+    /// The section of the dome measured (`anterior`, `posterior`).
+    pub region: String,
+    /// Mean radius \[mm\].
+    pub mean_mm: f64,
+    /// Its standard deviation \[mm\].
+    pub sd_mm: f64,
+    /// Subjects.
+    pub n: u32,
+    /// What was measured, and how.
+    pub measured: String,
+    /// Author, year, journal.
+    pub source: String,
+}
+
 /// A priors file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -115,6 +136,9 @@ pub struct Priors {
     /// Cartilage layers.
     #[serde(default)]
     pub cartilage: Vec<CartilagePrior>,
+    /// Radii of curvature of the talar dome.
+    #[serde(default)]
+    pub radius: Vec<RadiusPrior>,
 }
 
 impl Priors {
@@ -182,6 +206,9 @@ impl Priors {
         for (k, p) in self.cartilage.iter().enumerate() {
             check(format!("cartilage[{k}]"), p.mean_mm, p.sd_mm, p.n, &p.source)?;
         }
+        for (k, p) in self.radius.iter().enumerate() {
+            check(format!("radius[{k}]"), p.mean_mm, p.sd_mm, p.n, &p.source)?;
+        }
         Ok(())
     }
 
@@ -208,6 +235,7 @@ mod tests {
         let cf = p.length_change.iter().find(|c| c.ligament == "CF" && c.end == End::Plantar).unwrap();
         assert!((cf.mean - (26.6 / 28.0 - 1.0)).abs() < 1e-4);
         assert!((p.cartilage_mm().unwrap() - 2.26).abs() < 1e-12);
+        assert_eq!(p.radius.len(), 4);
     }
 
     #[test]

@@ -317,6 +317,19 @@ fn plausibility_table(md: &mut String, p: &crate::experiment::plausibility::Plau
             c.cartilage_mm
         );
     }
+    if !p.radii.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n| contact | talar sphere radius [mm] | talar dome, section: mean ± SD [mm] | z |\n|---|---:|---:|---:|"
+        );
+        for r in &p.radii {
+            let _ = writeln!(
+                md,
+                "| {} | {:.2} | {}: {:.2} ± {:.2} | {:+.2} |",
+                r.contact, r.radius_mm, r.region, r.mean_mm, r.sd_mm, r.z
+            );
+        }
+    }
     let signs = match p.signs_as_in_vivo {
         Some(true) => "every length change has its in-vivo sign",
         Some(false) => "some length change has the opposite sign to in vivo",

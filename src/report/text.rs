@@ -104,8 +104,30 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
         );
     }
     let _ = writeln!(out, "\nangles in degrees (dorsiflexion at the most negative load, plantarflexion at the most positive); peak forces over the sweep");
+    if let Some(p) = &summary.plausibility {
+        out.push_str(&plausibility_line(p));
+    }
     out.push_str(&statics_notes(summary));
     out
+}
+
+/// The atlas's anatomy in one line: each length's z, the worst |z| and the in-vivo signs.
+fn plausibility_line(p: &crate::experiment::plausibility::Plausibility) -> String {
+    let z: Vec<String> = p.lengths.iter().map(|l| format!("{} {:+.2}", l.ligament, l.z)).collect();
+    let wrong: Vec<String> = p
+        .changes
+        .iter()
+        .filter(|c| c.sign_as_in_vivo == Some(false))
+        .map(|c| format!("{} into {}", c.ligament, c.end.as_str()))
+        .collect();
+    let signs = match (p.signs_as_in_vivo, wrong.is_empty()) {
+        (None, _) => "no length change read".to_string(),
+        (Some(_), true) => {
+            format!("every length change along {} with its in-vivo sign", p.simulation.as_deref().unwrap_or("?"))
+        }
+        (Some(_), false) => format!("opposite to in vivo: {}", wrong.join(", ")),
+    };
+    format!("anatomy (z of the neutral lengths): {}; worst |z| {:.2}; {signs}\n", z.join(", "), p.worst_abs_z)
 }
 
 /// Snap-throughs, unstable equilibria and failed steps of every simulation, one line each;

@@ -11,6 +11,8 @@ use talus::spatial::pose::anatomical_deg;
 use talus::spatial::sweep::Axis;
 use talus::{run_experiment, Atlas, EquilibriumSolver, Experiment, Law};
 
+use crate::support::campaign::Draws;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -34,23 +36,6 @@ fn mirrored_left(atlas: &Atlas) -> Atlas {
     m
 }
 
-/// A small seeded generator (SplitMix64), so that the campaign is the same on every machine.
-struct Seeded(u64);
-
-impl Seeded {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// 2000 atlases, each attachment's z drawn on either side (or on the plane), each side declared
 /// right, left or omitted: the expected verdict is decided here from the anatomy alone (a
 /// lateral ligament's z ≥ 0 in a right atlas, ≤ 0 in a left one; a medial one the reverse),
@@ -58,22 +43,22 @@ impl Seeded {
 #[test]
 fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_side() {
     let base = default_atlas();
-    let mut rng = Seeded(31);
+    let mut rng = Draws::for_item(31, 0);
     let (mut refused, mut mirrored) = (0, 0);
     for case in 0..2000 {
         let mut atlas = base.clone();
-        let side = ["right", "left", ""][(rng.next() % 3) as usize];
+        let side = ["right", "left", ""][(rng.next_u64() % 3) as usize];
         atlas.meta.side = side.into();
         let lateral_z = if side == "left" { -1.0 } else { 1.0 };
         // Mostly every attachment on one side or the other, sometimes one moved across or onto z = 0.
-        let flip_all = rng.unit() < 0.25;
+        let flip_all = rng.uniform() < 0.25;
         let mut expect_wrong = Vec::new();
         for (i, l) in atlas.ligaments.iter_mut().enumerate() {
             let lateral = ["ATF", "CF", "PTF"].contains(&l.name.as_str());
             let want = if lateral { lateral_z } else { -lateral_z };
             for (k, p) in [&mut l.tfs, &mut l.tcs].into_iter().enumerate() {
-                let magnitude = 1.0 + 20.0 * rng.unit();
-                let u = rng.unit();
+                let magnitude = 1.0 + 20.0 * rng.uniform();
+                let u = rng.uniform();
                 let z = if flip_all || u < 0.05 {
                     -want * magnitude
                 } else if u < 0.08 {

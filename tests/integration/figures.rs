@@ -63,9 +63,13 @@ fn every_figure_is_written_readable_and_has_its_series() {
         "{report}"
     );
     assert!(report.contains("(a) In #3, PTT is slack at every plantarflexion load"), "{report}");
-    assert!(report.contains("This run's atlas is `borucka2019-plausible`: Identified by"), "{report}");
+    // Read off the experiment's own atlas, so that promoting another default breaks nothing here.
+    let atlas = talus::Experiment::from_file(root().join("experiments/paper.toml")).unwrap().atlas;
+    assert!(report.contains(&format!("This run's atlas is `{}`: Identified by", atlas.meta.name)), "{report}");
     assert!(!report.contains("until the atlas is identified"), "{report}");
-    assert!(report.contains("- PTF: 9.46 mm on the plane of 21.53 mm in 3D;"), "{report}");
+    let ptf = &atlas.ligaments[atlas.ligament_index("PTF").unwrap()];
+    let line = format!("- PTF: {:.2} mm on the plane of {:.2} mm in 3D;", ptf.slack_length_2d(), ptf.slack_length_3d());
+    assert!(report.contains(&line), "{line}\n{report}");
 }
 
 #[test]

@@ -65,6 +65,37 @@ def test_identify_writes_what_talus_identify_writes(tmp_path):
         assert result.atlas[p["name"]] == p["identified"], p["name"]
 
 
+def test_tradeoff_and_promote_write_what_the_cli_writes(tmp_path):
+    source = REPO / "experiments" / "identify_plausible.toml"
+    reference = REPO / "atlas_geometry" / "borucka2019-map.toml"
+    args = ("--weights", "0,0.08", "--reference", reference, "--no-figures")
+    cli("tradeoff", source, *args, "--out", tmp_path / "cli")
+    result = talus.tradeoff(source, [0, 0.08], tmp_path / "py", references=[reference])
+    cli_points = json.loads((tmp_path / "cli" / "tradeoff.json").read_text())
+    assert list(result.table.columns) == list(cli_points[0])
+    assert len(result.table) == len(cli_points) == 3
+    for row, point in zip(result.table.to_dict("records"), cli_points):
+        for key, value in point.items():
+            assert pd.isna(row[key]) if value is None else row[key] == value, (key, row[key], value)
+    assert [p.name for p in result.atlases] == ["atlas_w0.toml", "atlas_w0.08.toml"]
+    for atlas in result.atlases:
+        assert atlas.read_bytes() == (tmp_path / "cli" / atlas.name).read_bytes()
+    # The criterion picks the weight whose atlas is plausible (every |z| <= 2, the in-vivo signs).
+    chosen = result.table.iloc[result.chosen]
+    assert chosen["weight"] == 0.08 and chosen["worst_abs_z"] <= 2 and chosen["signs_as_in_vivo"]
+    assert not result.table.iloc[-1]["signs_as_in_vivo"]  # the MAP atlas: CF lengthens into plantarflexion
+    # identify writes only into its folder; promote is the step that writes elsewhere.
+    identified = talus.identify(source, tmp_path / "id")
+    assert identified.converged and identified.copy is None
+    to = talus.promote(tmp_path / "id", tmp_path / "promoted.toml")
+    cli("promote", tmp_path / "id", "--to", tmp_path / "promoted_cli.toml")
+    promoted = talus.Atlas.from_toml(to)
+    assert promoted.to_toml() == talus.Atlas.from_toml(tmp_path / "promoted_cli.toml").to_toml().replace(
+        'name = "promoted_cli"', 'name = "promoted"'
+    )
+    assert talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-plausible.toml")["ATT.tfs.x"] == promoted["ATT.tfs.x"]
+
+
 def test_batch_over_two_atlases_writes_what_talus_batch_writes(tmp_path):
     atlases = tmp_path / "atlases"
     atlases.mkdir()
@@ -148,7 +179,7 @@ def test_run_experiment_on_an_atlas_in_memory_is_the_run_of_that_atlas_written_o
     atlas = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-map.toml").shifted({"PTT.tfs.y": 0.5})
     (tmp_path / "edited.toml").write_text(atlas.to_toml())
     text = (REPO / "experiments" / "paper.toml").read_text()
-    text = text.replace('atlas = "../atlas_geometry/borucka2019-map.toml"', f'atlas = "{tmp_path / "edited.toml"}"')
+    text = text.replace('atlas = "../atlas_geometry/borucka2019-plausible.toml"', f'atlas = "{tmp_path / "edited.toml"}"')
     (tmp_path / "edited_paper.toml").write_text(text)
     memory = talus.run_experiment(REPO / "experiments" / "paper.toml", atlas=atlas)
     written = talus.run_experiment(tmp_path / "edited_paper.toml")

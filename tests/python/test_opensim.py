@@ -106,7 +106,7 @@ def results(request, tmp_path_factory):
     made = {"perturbed": perturbed_atlas, "blankevoort": blankevoort_atlas}
     atlas = made[atlas_name](tmp) if atlas_name in made else REPO / "atlas_geometry" / atlas_name
     text = (REPO / "experiments" / "paper.toml").read_text()
-    for old, new in [('atlas = "../atlas_geometry/borucka2019-map.toml"', f'atlas = "{atlas}"'),
+    for old, new in [('atlas = "../atlas_geometry/borucka2019-plausible.toml"', f'atlas = "{atlas}"'),
                      ('law = "funk"', f'law = "{law}"')]:
         assert old in text
         text = text.replace(old, new)

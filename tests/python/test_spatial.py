@@ -4,6 +4,7 @@ raises the documented exception naming the keyword and value."""
 
 import os
 import subprocess
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,8 @@ from test_package import csv_equals_frame, expect
 
 REPO = Path(__file__).resolve().parents[2]
 TALUS = os.environ["TALUS_BIN"]
-ATLAS = REPO / "atlas_geometry" / "borucka2019-map.toml"
+# The atlas the two experiments name (read off spatial.toml, so that promoting another breaks nothing).
+ATLAS = (REPO / "experiments" / tomllib.loads((REPO / "experiments" / "spatial.toml").read_text())["atlas"]).resolve()
 
 
 @pytest.fixture(scope="module")

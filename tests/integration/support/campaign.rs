@@ -49,22 +49,25 @@ pub struct Tally {
 /// The campaign's own generator: SplitMix64 (Steele, Lea & Flood 2014) with Box–Muller
 /// deviates, frozen here as test data, since the campaign's atlases and the indices its
 /// regression tests name were drawn from it (talus's own generator may change).
-struct Draws(u64);
+pub struct Draws(u64);
 
 impl Draws {
-    fn for_item(seed: u64, index: u64) -> Draws {
+    /// The generator of item `index` of a campaign seeded `seed`.
+    pub fn for_item(seed: u64, index: u64) -> Draws {
         let mut g = Draws(seed ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03));
         g.next_u64();
         g
     }
-    fn next_u64(&mut self) -> u64 {
+    /// The next 64 bits.
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
     }
-    fn uniform(&mut self) -> f64 {
+    /// A uniform deviate in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
     fn gaussian(&mut self) -> f64 {
