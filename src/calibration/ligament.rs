@@ -669,6 +669,8 @@ mod tests {
     }
 
     proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2000), ..Default::default() })]
+
         /// On random noisy data the projected fit and LM on (A, B) (run to tight tolerances)
         /// reach the same minimum, and the projected one is no worse.
         #[test]

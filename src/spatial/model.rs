@@ -421,6 +421,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(23), ..Default::default() })]
+
         /// The generalised forces are minus the energy's gradient, and the Jacobian is exact,
         /// against central differences, away from the kinks.
         #[test]

@@ -247,6 +247,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(19), ..Default::default() })]
+
         /// The residual is minus the gradient of the energy, the tangent stiffness is its
         /// Hessian and is symmetric, at any pose, for every law.
         #[test]

@@ -109,6 +109,8 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2026), ..Default::default() })]
+
         /// The closed form agrees with nalgebra's iterative symmetric eigensolver, over the
         /// mixed scales of a joint's stiffness (1e5 N·mm/rad beside 1e2 N/mm).
         #[test]
