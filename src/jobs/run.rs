@@ -82,12 +82,13 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
     let sources = job.manifest().inputs.clone();
     if !experiment.file.simulations.is_empty() {
         write_experiment(experiment, &outcome.result, &parents, &folder.out, &sources)?;
-        if figures {
-            crate::report::plot(&folder.out, None)?;
-        }
     }
+    // The spatial report first, so that report.md links it.
     if let Some(s) = &outcome.spatial_summary {
         write_spatial(experiment, &outcome.spatial, s, &folder.out, figures)?;
+    }
+    if figures && !experiment.file.simulations.is_empty() {
+        crate::report::plot(&folder.out, None)?;
     }
     job.finish()?;
     Ok(outcome)

@@ -358,6 +358,9 @@ pub fn write_report(
          every talus number below comes from the files in this folder.\n",
         summary.experiment, summary.law, summary.atlas, summary.stamp.talus_version
     );
+    if dir.join("spatial").join("report.md").is_file() {
+        let _ = writeln!(md, "The experiment's six-degree-of-freedom sweeps have their own report: [spatial/report.md](spatial/report.md).\n");
+    }
     match paper {
         Ok(()) => paper_table(&mut md, summary),
         Err(why) => {
