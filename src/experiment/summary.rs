@@ -303,7 +303,7 @@ pub fn summary(experiment: &Experiment, result: &ExperimentResult) -> Summary {
         atlas: experiment.atlas_path.display().to_string(),
         simulations: result.simulations.iter().map(|s| summarize(s, result)).collect(),
         plausibility: Some(super::plausibility::plausibility(
-            &crate::geometry::priors::Priors::bundled(),
+            crate::geometry::priors::Priors::bundled(),
             &experiment.atlas,
             result,
         )),

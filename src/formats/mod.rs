@@ -14,8 +14,8 @@ use std::path::{Path, PathBuf};
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
 use crate::experiment::reduction::ParentSweep;
-use crate::experiment::summary::{self, Summary};
-use crate::experiment::{Experiment, ExperimentResult};
+use crate::experiment::summary::Summary;
+use crate::experiment::ExperimentResult;
 use crate::io::job::FileHash;
 use crate::io::write_atomic;
 
@@ -23,15 +23,15 @@ use crate::io::write_atomic;
 /// fitted.csv and targets.csv (prefixed with the simulation name for a modified atlas) and its
 /// OpenSim models fitted.osim (planar) and fitted_3d.osim, whose provenance names `sources`;
 /// per simulation its CSV; each of `parents` (the simulations run on the 3D-cable parent
-/// model) as `{simulation}_parent.csv`; then summary.json. Returns the summary. The figures
-/// and report.md are drawn from these files ([`crate::report::plot`]).
+/// model) as `{simulation}_parent.csv`; then `summary` (the run's, computed once) as
+/// summary.json. The figures and report.md are drawn from these files ([`crate::report::plot`]).
 pub fn write_experiment(
-    experiment: &Experiment,
+    summary: &Summary,
     result: &ExperimentResult,
     parents: &[ParentSweep],
     out: &Path,
     sources: &[FileHash],
-) -> Result<Summary> {
+) -> Result<()> {
     for c in &result.calibrations {
         let prefix = if c.label == "base" { String::new() } else { format!("{}_", c.label) };
         write_atomic(&out.join(format!("{prefix}fitted.json")), c.fitted.to_json().as_bytes())?;
@@ -45,9 +45,7 @@ pub fn write_experiment(
     for p in parents {
         write_atomic(&out.join(format!("{}_parent.csv", p.simulation)), &tables::sweep_csv(&p.model, &p.sweep))?;
     }
-    let summary = summary::summary(experiment, result);
-    crate::io::write_json(&out.join("summary.json"), &summary)?;
-    Ok(summary)
+    crate::io::write_json(&out.join("summary.json"), summary)
 }
 
 /// Writes the planar OpenSim model to `planar` and the 3D one beside it (`X.osim`: `X_3d.osim`);

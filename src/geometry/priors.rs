@@ -142,10 +142,13 @@ pub struct Priors {
 }
 
 impl Priors {
-    /// The priors built into talus (the repository's `data/anatomy_priors.toml`).
-    pub fn bundled() -> Priors {
-        let text = include_str!("../../data/anatomy_priors.toml");
-        Priors::from_toml_str(text, Path::new(BUNDLED_PATH)).expect("the bundled priors are valid")
+    /// The priors built into talus (the repository's `data/anatomy_priors.toml`), parsed once.
+    pub fn bundled() -> &'static Priors {
+        static BUNDLED: std::sync::OnceLock<Priors> = std::sync::OnceLock::new();
+        BUNDLED.get_or_init(|| {
+            let text = include_str!("../../data/anatomy_priors.toml");
+            Priors::from_toml_str(text, Path::new(BUNDLED_PATH)).expect("the bundled priors are valid")
+        })
     }
 
     /// Reads and checks a priors file.

@@ -113,6 +113,26 @@ fn default_sign_margin() -> f64 {
     0.005
 }
 
+impl AnatomyTerms {
+    /// The priors the table names (relative to `dir`, the identification file's folder), or the
+    /// bundled ones.
+    pub fn read_priors(&self, dir: &Path) -> Result<std::borrow::Cow<'static, Priors>> {
+        Ok(match &self.priors {
+            Some(p) => std::borrow::Cow::Owned(Priors::from_file(dir.join(p))?),
+            None => std::borrow::Cow::Borrowed(Priors::bundled()),
+        })
+    }
+}
+
+/// An anatomy weight: finite and ≥ 0, else the error naming `path`'s `[anatomy] weight`.
+fn check_anatomy_weight(path: &Path, weight: f64) -> Result<()> {
+    if weight.is_finite() && weight >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(path, "anatomy", "weight", weight.to_string(), "must be finite and >= 0"))
+    }
+}
+
 /// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
 /// each of its moments with the simulation's interpolated angle; `scale` in degrees.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -575,9 +595,7 @@ impl Identification {
                 "a trade-off needs an [anatomy] table",
             ));
         };
-        if !(weight.is_finite() && weight >= 0.0) {
-            return Err(Error::invalid(&self.path, "anatomy", "weight", weight.to_string(), "must be finite and >= 0"));
-        }
+        check_anatomy_weight(&self.path, weight)?;
         anatomy.weight = weight;
         let mut problem = self.problem.clone();
         problem.runs = Default::default();
@@ -722,16 +740,11 @@ fn anatomy_terms(
     limits: &mut Vec<Limit>,
 ) -> Result<Vec<Term>> {
     let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "anatomy", field, value, reason);
-    if !(a.weight.is_finite() && a.weight >= 0.0) {
-        return Err(bad("weight", a.weight.to_string(), "must be finite and >= 0"));
-    }
+    check_anatomy_weight(path, a.weight)?;
     if !(a.sign_margin.is_finite() && a.sign_margin >= 0.0) {
         return Err(bad("sign_margin", a.sign_margin.to_string(), "must be finite and >= 0"));
     }
-    let priors = match &a.priors {
-        Some(p) => Priors::from_file(dir.join(p))?,
-        None => Priors::bundled(),
-    };
+    let priors = a.read_priors(dir)?;
     let has = |l: &str| experiment.atlas.ligament_index(l).is_some();
     let mut terms: Vec<Term> = priors
         .length

@@ -81,7 +81,7 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
     let (outcome, parents) = compute(experiment)?;
     let sources = job.manifest().inputs.clone();
     if !experiment.file.simulations.is_empty() {
-        write_experiment(experiment, &outcome.result, &parents, &folder.out, &sources)?;
+        write_experiment(&outcome.summary, &outcome.result, &parents, &folder.out, &sources)?;
     }
     // The spatial report first, so that report.md links it.
     if let Some(s) = &outcome.spatial_summary {

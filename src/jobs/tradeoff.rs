@@ -12,6 +12,7 @@ use crate::geometry::atlas::Atlas;
 use crate::geometry::priors::Priors;
 use crate::identify::tradeoff::{choose, mark_pareto, TradeoffPoint};
 use crate::identify::{identify, Identification};
+use crate::io::table::{Table, Values};
 use crate::io::write_atomic;
 use crate::report::markdown::{headline_within, rms_relative};
 use crate::statics::equilibrium::EquilibriumSolver;
@@ -68,6 +69,25 @@ pub fn sweep(
     }
     mark_pareto(&mut points);
     Ok((points, atlases))
+}
+
+/// The points as tradeoff.csv's table, one row each, with the chosen one marked.
+fn tradeoff_table(points: &[TradeoffPoint], chosen: Option<usize>) -> Table {
+    let column = |f: &dyn Fn(&TradeoffPoint) -> f64| Values::Float(points.iter().map(f).collect());
+    let flag = |f: &dyn Fn(usize, &TradeoffPoint) -> bool| {
+        Values::Bool(points.iter().enumerate().map(|(i, p)| Some(f(i, p))).collect())
+    };
+    let mut t = Table::default();
+    t.push("label", Values::Text(points.iter().map(|p| p.label.clone().into()).collect()));
+    t.push("weight", Values::OptFloat(points.iter().map(|p| p.weight).collect()));
+    t.push("converged", flag(&|_, p| p.converged));
+    t.push("headline_within_5pct", Values::Count(points.iter().map(|p| Some(p.headline_within_5pct as u64)).collect()));
+    t.push("rms_relative", column(&|p| p.rms_relative));
+    t.push("worst_abs_z", column(&|p| p.worst_abs_z));
+    t.push("signs_as_in_vivo", flag(&|_, p| p.signs_as_in_vivo));
+    t.push("pareto", flag(&|_, p| p.pareto));
+    t.push("chosen", flag(&|i, _| Some(i) == chosen));
+    t
 }
 
 /// What a trade-off found and wrote.
@@ -127,9 +147,9 @@ pub fn tradeoff(
             ))
         })
         .collect::<Result<Vec<_>>>()?;
-    let priors = match id.file.anatomy.as_ref().and_then(|a| a.priors.as_ref()) {
-        Some(p) => Priors::from_file(id.path.parent().unwrap_or(Path::new(".")).join(p))?,
-        None => Priors::bundled(),
+    let priors = match &id.file.anatomy {
+        Some(a) => a.read_priors(id.path.parent().unwrap_or(Path::new(".")))?,
+        None => std::borrow::Cow::Borrowed(Priors::bundled()),
     };
     let (points, identified) = sweep(id, weights, &refs, &priors)?;
     let chosen = choose(&points, MAX_Z);
@@ -140,24 +160,7 @@ pub fn tradeoff(
         atlases.push(path);
     }
     crate::io::write_json(&folder.out.join("tradeoff.json"), &points)?;
-    let mut csv = String::from(
-        "label,weight,converged,headline_within_5pct,rms_relative,worst_abs_z,signs_as_in_vivo,pareto,chosen\n",
-    );
-    for (i, p) in points.iter().enumerate() {
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            p.label,
-            p.weight.map_or(String::new(), |w| w.to_string()),
-            p.converged,
-            p.headline_within_5pct,
-            p.rms_relative,
-            p.worst_abs_z,
-            p.signs_as_in_vivo,
-            p.pareto,
-            Some(i) == chosen
-        ));
-    }
-    write_atomic(&folder.out.join("tradeoff.csv"), csv.as_bytes())?;
+    write_atomic(&folder.out.join("tradeoff.csv"), &tradeoff_table(&points, chosen).to_csv())?;
     #[cfg(feature = "plots")]
     if figures {
         crate::report::figures::draw_tradeoff(&folder.out, &points, chosen)?;

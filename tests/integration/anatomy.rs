@@ -154,14 +154,14 @@ fn a_mirrored_left_atlas_gives_the_mirrored_results_of_the_right_one() {
 fn the_default_atlas_is_plausible_and_the_map_atlas_is_not() {
     let e = Experiment::from_file(root().join("experiments/paper.toml")).unwrap();
     let solver = EquilibriumSolver::new();
-    let p = plausibility(&Priors::bundled(), &e.atlas, &run_experiment(&e, &solver).unwrap());
+    let p = plausibility(Priors::bundled(), &e.atlas, &run_experiment(&e, &solver).unwrap());
     assert_eq!(p.simulation.as_deref(), Some("sim2"));
     assert_eq!((p.lengths.len(), p.changes.len()), (6, 4));
     assert!(p.worst_abs_z <= 2.0 && p.signs_as_in_vivo == Some(true), "{p:?}");
     assert!(p.cartilage.as_ref().is_some_and(|c| c.fraction < 1.0), "{:?}", p.cartilage);
     let mut map = e.clone();
     map.atlas = Atlas::from_file(root().join("atlas_geometry/borucka2019-map.toml")).unwrap();
-    let q = plausibility(&Priors::bundled(), &map.atlas, &run_experiment(&map, &solver).unwrap());
+    let q = plausibility(Priors::bundled(), &map.atlas, &run_experiment(&map, &solver).unwrap());
     // ATT 2.28 SD short, and CF lengthening into plantarflexion where in vivo it shortens.
     let att = q.lengths.iter().find(|l| l.ligament == "ATT").unwrap();
     assert!((att.z + 2.28).abs() < 0.01, "{att:?}");
