@@ -84,6 +84,11 @@ impl FittedModel {
     /// Bundles a calibration with its atlas and settings; Err naming the first ligament whose
     /// fit cannot be used (not converged, non-physical), so a fitted model is always usable.
     pub fn new(atlas: &Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> Result<FittedModel> {
+        FittedModel::with_atlas(atlas.clone(), settings, calibration)
+    }
+
+    /// As [`FittedModel::new`], keeping `atlas` itself rather than a copy.
+    pub fn with_atlas(atlas: Atlas, settings: &CalibrationSettings, calibration: &Calibration) -> Result<FittedModel> {
         if let Some(bad) = calibration.fits.iter().find(|f| !f.status.usable()) {
             return Err(Error::UnusableFit {
                 ligament: bad.name.clone(),
@@ -99,7 +104,7 @@ impl FittedModel {
             calibration: settings.clone(),
             mean_peak_force_3d_n: calibration.targets.mean_peak_force_3d(),
             ligaments: calibration.fits.clone(),
-            atlas: atlas.clone(),
+            atlas,
         })
     }
 

@@ -12,6 +12,7 @@ pub mod spatial;
 pub mod spatial_summary;
 pub mod summary;
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -334,7 +335,16 @@ impl Experiment {
 
     /// The atlas of one simulation, with its modifications applied and validated.
     pub fn modified_atlas(&self, sim: &SimulationSpec) -> Result<Atlas> {
-        let mut atlas = self.atlas.clone();
+        self.modified(&self.atlas, sim).map(Cow::into_owned)
+    }
+
+    /// `atlas` with a simulation's modifications applied and validated; borrowed as it is when
+    /// the simulation modifies nothing.
+    fn modified<'a>(&self, atlas: &'a Atlas, sim: &SimulationSpec) -> Result<Cow<'a, Atlas>> {
+        if sim.modify.is_empty() {
+            return Ok(Cow::Borrowed(atlas));
+        }
+        let mut atlas = atlas.clone();
         for (k, m) in sim.modify.iter().enumerate() {
             let entry = format!("simulation {:?} modify[{k}]", sim.name);
             let old = m.parameter.get(&atlas, &self.path)?;
@@ -363,11 +373,9 @@ impl Experiment {
             };
             m.parameter.set(&mut atlas, new, &self.path)?;
         }
-        if !sim.modify.is_empty() {
-            atlas.meta.name = format!("{} ({})", atlas.meta.name, describe(&sim.modify));
-            atlas.validate(&self.path.with_file_name(format!("{} [simulation {}]", self.path.display(), sim.name)))?;
-        }
-        Ok(atlas)
+        atlas.meta.name = format!("{} ({})", atlas.meta.name, describe(&sim.modify));
+        atlas.validate(&self.path.with_file_name(format!("{} [simulation {}]", self.path.display(), sim.name)))?;
+        Ok(Cow::Owned(atlas))
     }
 }
 
@@ -479,42 +487,68 @@ impl std::fmt::Display for StepFailure {
 /// Calibrates each distinct atlas once, then runs every sweep. A fit that cannot be used
 /// (not converged, non-physical) is an error naming the ligament.
 pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Result<ExperimentResult> {
+    run_on(experiment, &experiment.atlas, Censuses::AsWritten, solver)
+}
+
+/// Whether a run takes the censuses its simulations ask for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Censuses {
+    /// As the file says.
+    AsWritten,
+    /// None: the run is read at outputs, which never read a census (it only names loads with
+    /// other equilibria, and costs more than the sweeps it accompanies).
+    Skipped,
+}
+
+/// [`run_experiment`] on `atlas` in place of the experiment's own (validated by the caller):
+/// a study's or an identification's perturbed atlas, without a copy of the experiment.
+pub(crate) fn run_on(
+    experiment: &Experiment,
+    atlas: &Atlas,
+    censuses: Censuses,
+    solver: &EquilibriumSolver,
+) -> Result<ExperimentResult> {
     let settings = experiment.calibration_settings();
-    let mut calibrations: Vec<(Atlas, CalibratedAtlas)> = Vec::new();
+    let mut calibrations: Vec<CalibratedAtlas> = Vec::new();
     let mut simulations = Vec::new();
-    let mut censuses: Vec<(usize, f64, Census)> = Vec::new();
+    let mut taken: Vec<(usize, f64, Census)> = Vec::new();
     for sim in &experiment.file.simulations {
-        let atlas = experiment.modified_atlas(sim)?;
-        let index = match calibrations.iter().position(|(a, _)| *a == atlas) {
+        let atlas = experiment.modified(atlas, sim)?;
+        let index = match calibrations.iter().position(|c| *c.fitted.atlas() == *atlas) {
             Some(i) => i,
             None => {
                 let previous: Vec<(&Atlas, &Calibration)> =
-                    calibrations.iter().map(|(a, c)| (a, &c.calibration)).collect();
+                    calibrations.iter().map(|c| (c.fitted.atlas(), &c.calibration)).collect();
                 let calibration = calibrate_reusing(&atlas, &settings, &previous)?;
                 let label = if sim.modify.is_empty() { "base".to_string() } else { sim.name.clone() };
-                let fitted = FittedModel::new(&atlas, &settings, &calibration).map_err(|e| {
+                let fitted = FittedModel::with_atlas(atlas.into_owned(), &settings, &calibration).map_err(|e| {
                     e.within(format!("{}: calibration for simulation {}", experiment.path.display(), sim.name))
                 })?;
-                calibrations.push((atlas, CalibratedAtlas { label, calibration, fitted }));
+                calibrations.push(CalibratedAtlas { label, calibration, fitted });
                 calibrations.len() - 1
             }
         };
-        let model = PlanarModel::from_fitted(&calibrations[index].1.fitted)?;
+        let model = PlanarModel::from_fitted(&calibrations[index].fitted)?;
         let entry = format!("simulation {:?}", sim.name);
         let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver)?;
-        if let Some(half_range) = sim.census_deg {
-            // One census per calibrated model and range (the paper's #1 and #2 share one).
-            let known = censuses.iter().position(|(i, h, _)| *i == index && *h == half_range);
-            let k = match known {
-                Some(k) => k,
-                None => {
-                    censuses.push((index, half_range, Census::of(&model, half_range)?));
-                    censuses.len() - 1
-                }
-            };
-            censuses[k].2.count(&mut result);
+        let mut spec = sim.clone();
+        match (censuses, sim.census_deg) {
+            (Censuses::AsWritten, Some(half_range)) => {
+                // One census per calibrated model and range (the paper's #1 and #2 share one).
+                let known = taken.iter().position(|(i, h, _)| *i == index && *h == half_range);
+                let k = match known {
+                    Some(k) => k,
+                    None => {
+                        taken.push((index, half_range, Census::of(&model, half_range)?));
+                        taken.len() - 1
+                    }
+                };
+                taken[k].2.count(&mut result);
+            }
+            (Censuses::Skipped, _) => spec.census_deg = None,
+            (Censuses::AsWritten, None) => {}
         }
-        simulations.push(SimulationResult { spec: sim.clone(), calibration: index, model, sweep: result });
+        simulations.push(SimulationResult { spec, calibration: index, model, sweep: result });
     }
-    Ok(ExperimentResult { calibrations: calibrations.into_iter().map(|(_, c)| c).collect(), simulations })
+    Ok(ExperimentResult { calibrations, simulations })
 }

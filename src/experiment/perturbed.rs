@@ -4,8 +4,9 @@
 use std::path::Path;
 
 use super::output::{Context, Output};
-use super::{run_experiment, Experiment, ExperimentResult};
+use super::{run_on, Censuses, Experiment, ExperimentResult};
 use crate::error::{Error, Result};
+use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
 use crate::statics::equilibrium::EquilibriumSolver;
 
@@ -39,7 +40,8 @@ pub fn perturbed_outputs(
     outputs: &[Output],
     solver: &EquilibriumSolver,
 ) -> Result<Evaluated> {
-    perturbed_outputs_checked(experiment, parameters, deltas, outputs, solver, false)
+    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, false)?;
+    Ok(read_outputs(&atlas, &result, outputs))
 }
 
 /// The experiment with `deltas` added to `parameters`, and its run; with `reject_bound_fits`,
@@ -52,17 +54,31 @@ pub fn perturbed_run(
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
 ) -> Result<(Experiment, ExperimentResult)> {
-    let mut experiment = experiment.clone();
-    for (p, d) in parameters.iter().zip(deltas) {
-        p.shift(&mut experiment.atlas, *d, &experiment.path)?;
-    }
-    // No output reads a census (it only names loads with other equilibria), and it costs more
-    // than the sweeps it accompanies.
-    for sim in &mut experiment.file.simulations {
+    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, reject_bound_fits)?;
+    let mut file = experiment.file.clone();
+    for sim in &mut file.simulations {
         sim.census_deg = None;
     }
-    experiment.atlas.validate(Path::new("perturbed atlas"))?;
-    let result = run_experiment(&experiment, solver)?;
+    let perturbed =
+        Experiment { path: experiment.path.clone(), file, atlas_path: experiment.atlas_path.clone(), atlas };
+    Ok((perturbed, result))
+}
+
+/// The perturbed atlas and its run without censuses (see [`perturbed_run`]): the experiment
+/// itself is read, never copied, since a study runs it once per sample.
+fn shifted_run(
+    experiment: &Experiment,
+    parameters: &[ParameterPath],
+    deltas: &[f64],
+    solver: &EquilibriumSolver,
+    reject_bound_fits: bool,
+) -> Result<(Atlas, ExperimentResult)> {
+    let mut atlas = experiment.atlas.clone();
+    for (p, d) in parameters.iter().zip(deltas) {
+        p.shift(&mut atlas, *d, &experiment.path)?;
+    }
+    atlas.validate(Path::new("perturbed atlas"))?;
+    let result = run_on(experiment, &atlas, Censuses::Skipped, solver)?;
     if reject_bound_fits {
         if let Some(f) =
             result.calibrations.iter().flat_map(|c| &c.calibration.fits).find(|f| !f.active_bounds.is_empty())
@@ -75,25 +91,12 @@ pub fn perturbed_run(
             });
         }
     }
-    Ok((experiment, result))
+    Ok((atlas, result))
 }
 
-/// As [`perturbed_outputs`], with [`perturbed_run`]'s `reject_bound_fits`.
-fn perturbed_outputs_checked(
-    experiment: &Experiment,
-    parameters: &[ParameterPath],
-    deltas: &[f64],
-    outputs: &[Output],
-    solver: &EquilibriumSolver,
-    reject_bound_fits: bool,
-) -> Result<Evaluated> {
-    let (experiment, result) = perturbed_run(experiment, parameters, deltas, solver, reject_bound_fits)?;
-    Ok(read_outputs(&experiment, &result, outputs))
-}
-
-/// The outputs of a run, NaN where unavailable, and why.
-pub fn read_outputs(experiment: &Experiment, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
-    let context = Context::new(result, &experiment.atlas);
+/// The outputs of a run on `atlas`, NaN where unavailable, and why.
+pub fn read_outputs(atlas: &Atlas, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
+    let context = Context::new(result, atlas);
     let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
     let missing: Vec<String> =
         outputs.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(o, _)| o.to_string()).collect();

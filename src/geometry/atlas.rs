@@ -5,7 +5,6 @@
 //! `tcs_radius`, `E`, `nu`, `source`. Coordinates are in mm in the TFS frame (x anterior,
 //! y superior, z = x × y); TCS points are in the TCS frame, which equals the TFS frame at neutral.
 
-use std::collections::HashSet;
 use std::path::Path;
 
 use nalgebra::{Vector2, Vector3};
@@ -212,10 +211,15 @@ impl Atlas {
     pub fn validate(&self, path: &Path) -> Result<()> {
         let rules = Rules { path };
         if self.meta.name.trim().is_empty() {
-            return Err(rules.bad("[meta]", "name", "\"\"".into(), "the atlas needs a name"));
+            return Err(rules.bad(Entry::Table("[meta]"), "name", "\"\"".into(), "the atlas needs a name"));
         }
         if self.ligaments.is_empty() {
-            return Err(rules.bad("atlas", "ligament", "[]".into(), "at least one [[ligament]] is required"));
+            return Err(rules.bad(
+                Entry::Table("atlas"),
+                "ligament",
+                "[]".into(),
+                "at least one [[ligament]] is required",
+            ));
         }
         self.check_names(&rules)?;
         self.ligaments.iter().try_for_each(|l| check_ligament(l, &rules))?;
@@ -230,26 +234,45 @@ impl Atlas {
 
     /// Each ligament's and contact's name: letters, digits, '_' or '-', unique across both.
     fn check_names(&self, rules: &Rules) -> Result<()> {
-        // The entry's label is formatted only for an error: validation runs once per study sample.
-        let mut names: HashSet<&str> = HashSet::new();
-        let entries = self
-            .ligaments
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (("ligament", i), &l.name))
-            .chain(self.contacts.iter().enumerate().map(|(i, c)| (("contact", i), &c.name)));
-        for ((kind, i), name) in entries {
+        // Labels are formatted only for an error, and an atlas has few names, each compared with
+        // the ones before it: validation runs once per study sample, and must cost little.
+        let names = || {
+            let ligaments = self.ligaments.iter().enumerate().map(|(i, l)| (Entry::Indexed("ligament", i), &l.name));
+            ligaments.chain(self.contacts.iter().enumerate().map(|(i, c)| (Entry::Indexed("contact", i), &c.name)))
+        };
+        for (k, (entry, name)) in names().enumerate() {
             let valid = !name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
             let reason = if !valid {
                 "names use letters, digits, '_' or '-' only"
-            } else if !names.insert(name) {
+            } else if names().take(k).any(|(_, earlier)| earlier == name) {
                 "names must be unique across ligaments and contacts"
             } else {
                 continue;
             };
-            return Err(rules.bad(&format!("{kind}[{i}]"), "name", format!("{name:?}"), reason));
+            return Err(rules.bad(entry, "name", format!("{name:?}"), reason));
         }
         Ok(())
+    }
+}
+
+/// The entry an atlas refusal names, formatted only when there is one.
+#[derive(Clone, Copy)]
+enum Entry<'a> {
+    /// A table by its header: `[meta]`, `atlas`.
+    Table(&'static str),
+    /// The i-th entry of a list: `ligament[2]`.
+    Indexed(&'static str, usize),
+    /// An element by its name: `ligament "ATT"`.
+    Named(&'static str, &'a str),
+}
+
+impl std::fmt::Display for Entry<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Entry::Table(t) => f.write_str(t),
+            Entry::Indexed(kind, i) => write!(f, "{kind}[{i}]"),
+            Entry::Named(kind, name) => write!(f, "{kind} {name:?}"),
+        }
     }
 }
 
@@ -259,7 +282,7 @@ struct Rules<'a> {
 }
 
 impl Rules<'_> {
-    fn bad(&self, entry: &str, field: &str, value: String, reason: &str) -> Error {
+    fn bad(&self, entry: Entry, field: &str, value: String, reason: &str) -> Error {
         Error::Invalid {
             path: self.path.to_path_buf(),
             entry: entry.to_string(),
@@ -270,7 +293,7 @@ impl Rules<'_> {
     }
 
     /// Every value finite; a vector's field is named with its index.
-    fn finite(&self, entry: &str, field: &str, values: &[f64]) -> Result<()> {
+    fn finite(&self, entry: Entry, field: &str, values: &[f64]) -> Result<()> {
         for (k, v) in values.iter().enumerate() {
             if !v.is_finite() {
                 let field = if values.len() > 1 { format!("{field}[{k}]") } else { field.to_string() };
@@ -281,7 +304,7 @@ impl Rules<'_> {
     }
 
     /// Lengths [mm]: finite and within MAX_COORDINATE_MM.
-    fn length(&self, entry: &str, field: &str, values: &[f64]) -> Result<()> {
+    fn length(&self, entry: Entry, field: &str, values: &[f64]) -> Result<()> {
         self.finite(entry, field, values)?;
         match values.iter().position(|v| v.abs() > MAX_COORDINATE_MM) {
             Some(k) => {
@@ -301,20 +324,20 @@ impl Rules<'_> {
 /// A ligament's attachments, law and reference strain, and slack lengths that are not degenerate
 /// in 3D or in the sagittal plane.
 fn check_ligament(l: &LigamentSpec, rules: &Rules) -> Result<()> {
-    let entry = format!("ligament {:?}", l.name);
-    rules.length(&entry, "tfs", &l.tfs)?;
-    rules.length(&entry, "tcs", &l.tcs)?;
-    rules.finite(&entry, "A", &[l.a])?;
-    rules.finite(&entry, "B", &[l.b])?;
+    let entry = Entry::Named("ligament", &l.name);
+    rules.length(entry, "tfs", &l.tfs)?;
+    rules.length(entry, "tcs", &l.tcs)?;
+    rules.finite(entry, "A", &[l.a])?;
+    rules.finite(entry, "B", &[l.b])?;
     if l.a <= 0.0 {
-        return Err(rules.bad(&entry, "A", l.a.to_string(), "must be > 0 N"));
+        return Err(rules.bad(entry, "A", l.a.to_string(), "must be > 0 N"));
     }
     if l.b <= 0.0 {
-        return Err(rules.bad(&entry, "B", l.b.to_string(), "must be > 0"));
+        return Err(rules.bad(entry, "B", l.b.to_string(), "must be > 0"));
     }
     if l.reference_strain.is_nan() || l.reference_strain.abs() > MAX_REFERENCE_STRAIN {
         return Err(rules.bad(
-            &entry,
+            entry,
             "reference_strain",
             l.reference_strain.to_string(),
             &format!("must be a strain (a fraction) within ±{MAX_REFERENCE_STRAIN}"),
@@ -323,7 +346,7 @@ fn check_ligament(l: &LigamentSpec, rules: &Rules) -> Result<()> {
     let l3 = l.slack_length_3d();
     if l3 < MIN_SLACK_LENGTH_MM {
         return Err(rules.bad(
-            &entry,
+            entry,
             "tcs",
             format!("{:?}", l.tcs),
             &format!(
@@ -333,7 +356,7 @@ fn check_ligament(l: &LigamentSpec, rules: &Rules) -> Result<()> {
     }
     let l2 = l.slack_length_2d();
     if l2 < MIN_SLACK_LENGTH_MM {
-        return Err(rules.bad(&entry, "tcs", format!("{:?}", l.tcs), &format!(
+        return Err(rules.bad(entry, "tcs", format!("{:?}", l.tcs), &format!(
                 "planar slack length {l2:e} mm is degenerate (the ligament is perpendicular to the sagittal plane; need >= {MIN_SLACK_LENGTH_MM} mm)"
             )));
     }
@@ -342,34 +365,34 @@ fn check_ligament(l: &LigamentSpec, rules: &Rules) -> Result<()> {
 
 /// A contact's spheres (female r_a > male r_b > 0), material, and no penetration at neutral.
 fn check_contact(c: &ContactSpec, rules: &Rules) -> Result<()> {
-    let entry = format!("contact {:?}", c.name);
-    rules.length(&entry, "tfs_center", &c.tfs_center)?;
-    rules.length(&entry, "tcs_center", &c.tcs_center)?;
-    rules.length(&entry, "tfs_radius", &[c.tfs_radius])?;
-    rules.length(&entry, "tcs_radius", &[c.tcs_radius])?;
-    rules.finite(&entry, "E", &[c.e])?;
-    rules.finite(&entry, "nu", &[c.nu])?;
+    let entry = Entry::Named("contact", &c.name);
+    rules.length(entry, "tfs_center", &c.tfs_center)?;
+    rules.length(entry, "tcs_center", &c.tcs_center)?;
+    rules.length(entry, "tfs_radius", &[c.tfs_radius])?;
+    rules.length(entry, "tcs_radius", &[c.tcs_radius])?;
+    rules.finite(entry, "E", &[c.e])?;
+    rules.finite(entry, "nu", &[c.nu])?;
     if c.tcs_radius <= 0.0 {
-        return Err(rules.bad(&entry, "tcs_radius", c.tcs_radius.to_string(), "the male sphere needs r_b > 0 mm"));
+        return Err(rules.bad(entry, "tcs_radius", c.tcs_radius.to_string(), "the male sphere needs r_b > 0 mm"));
     }
     if c.tfs_radius <= c.tcs_radius {
         return Err(rules.bad(
-            &entry,
+            entry,
             "tfs_radius",
             c.tfs_radius.to_string(),
             &format!("the female sphere needs r_a > r_b = {} mm", c.tcs_radius),
         ));
     }
     if c.e <= 0.0 {
-        return Err(rules.bad(&entry, "E", c.e.to_string(), "must be > 0 MPa"));
+        return Err(rules.bad(entry, "E", c.e.to_string(), "must be > 0 MPa"));
     }
     if !(0.0..0.5).contains(&c.nu) {
-        return Err(rules.bad(&entry, "nu", c.nu.to_string(), "must satisfy 0 <= nu < 0.5"));
+        return Err(rules.bad(entry, "nu", c.nu.to_string(), "must satisfy 0 <= nu < 0.5"));
     }
     let delta = c.neutral_penetration();
     if delta > NEUTRAL_PENETRATION_TOL_MM {
         return Err(rules.bad(
-            &entry,
+            entry,
             "tcs_center",
             format!("{:?}", c.tcs_center),
             &format!("the spheres penetrate by {delta:e} mm at neutral; the model must be unloaded there"),

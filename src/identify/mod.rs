@@ -368,7 +368,7 @@ impl IdentifyProblem {
     /// pipeline fails there.
     pub fn outputs(&self, x: &[f64]) -> Result<Vec<f64>> {
         let run = self.run(x)?;
-        read_outputs(&run.0, &run.1, &self.read()).complete()
+        read_outputs(&run.0.atlas, &run.1, &self.read()).complete()
     }
 
     /// Residuals, or None where the pipeline fails.
@@ -400,7 +400,7 @@ impl IdentifyProblem {
         }
         let n = self.terms.len();
         if !self.limits.is_empty() {
-            let values = read_outputs(experiment, result, &outputs[n..n + self.limits.len()]).complete()?;
+            let values = read_outputs(&experiment.atlas, result, &outputs[n..n + self.limits.len()]).complete()?;
             for (j, (l, v)) in self.limits.iter().zip(values).enumerate() {
                 jac.set_row(n + j, &(d.row(n + j) * l.penalty(v).1));
             }
