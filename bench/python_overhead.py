@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """The overhead of ``talus.sweep`` from Python over the library's own 51-step sweep, measured in
-one process as a ratio (the machine's speed cancels out).
+one process as ratios (the machine's speed cancels out).
 
-The baseline is ``talus._talus.sweep_seconds``: the library's sweep_loads, timed inside Rust
-with no Python object made (what ``cargo bench --bench pipeline`` times as "one 51-step sweep").
-Against it, in interleaved rounds: the compiled call alone (sweep, table and NumPy arrays), the
-DataFrame's assembly alone, and ``talus.sweep`` whole. Each figure is the median over rounds of
-the fastest of 30 calls.
+Two baselines, both ``talus._talus.sweep_seconds`` (timed inside Rust, no Python object made):
+the library's sweep_loads alone (what ``cargo bench --bench pipeline`` times as "one 51-step
+sweep"), and the same call as ``talus.sweep`` from Rust: sweep_loads and its table (the sweep
+CSV's columns). Against them, in interleaved rounds: the compiled call alone (sweep, table and
+NumPy arrays), the DataFrame's assembly alone, and ``talus.sweep`` whole. Each figure is the
+median over rounds of the fastest of 30 calls.
 
     python bench/python_overhead.py [--rounds N] [--steps N]
 """
@@ -36,19 +37,23 @@ def main():
     table = _talus.sweep(calibration._inner, moments=loads)
     rows = []
     for _ in range(args.rounds):
-        rust = min(_talus.sweep_seconds(calibration._inner, list(loads), 30))
+        alone = min(_talus.sweep_seconds(calibration._inner, list(loads), 30, False))
+        same = min(_talus.sweep_seconds(calibration._inner, list(loads), 30, True))
         compiled = fastest(lambda: _talus.sweep(calibration._inner, moments=loads))
         frame = fastest(lambda: talus._frame(table))
         whole = fastest(lambda: talus.sweep(calibration, loads))
-        rows.append((rust, compiled, frame, whole))
-    median = [statistics.median(r[i] for r in rows) for i in range(4)]
-    ratio = statistics.median(r[3] / r[0] for r in rows)
+        rows.append((alone, same, compiled, frame, whole))
+    median = [statistics.median(r[i] for r in rows) for i in range(5)]
+    over = [statistics.median(r[4] / r[i] for r in rows) for i in (0, 1)]
     print(f"{args.steps}-step sweep (-5 .. 5 N*m) on the MAP atlas, median of {args.rounds} rounds:")
-    print(f"  library sweep alone (the baseline)            {median[0] * 1e6:8.1f} us")
-    print(f"  compiled call: sweep + table + NumPy arrays    {median[1] * 1e6:8.1f} us")
-    print(f"  DataFrame assembly from the arrays             {median[2] * 1e6:8.1f} us")
-    print(f"  talus.sweep, whole                             {median[3] * 1e6:8.1f} us")
-    print(f"  talus.sweep / library sweep                    {ratio:8.3f}  (overhead {100 * (ratio - 1):.0f} %)")
+    print(f"  library sweep alone (baseline 1)                {median[0] * 1e6:8.1f} us")
+    print(f"  library sweep + table (baseline 2: the same     {median[1] * 1e6:8.1f} us")
+    print("    call as talus.sweep, from Rust)")
+    print(f"  compiled call: sweep + table + NumPy arrays     {median[2] * 1e6:8.1f} us")
+    print(f"  DataFrame assembly from the arrays              {median[3] * 1e6:8.1f} us")
+    print(f"  talus.sweep, whole                              {median[4] * 1e6:8.1f} us")
+    print(f"  talus.sweep / baseline 1                        {over[0]:8.3f}  (overhead {100 * (over[0] - 1):.0f} %)")
+    print(f"  talus.sweep / baseline 2                        {over[1]:8.3f}  (overhead {100 * (over[1] - 1):.0f} %)")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 //! Monte Carlo samples of experiments/monte_carlo.toml on one thread (the study's sample path,
 //! without its CSV); `paper K` runs the paper experiment K times on the literature atlas with
 //! its census off (the pipeline of bench/scipy_baseline.py); `sweep K` runs sim #2's 51-step
-//! sweep K times on the literature atlas's calibrated model; `calibration K` calibrates the
+//! sweep K times on the literature atlas's calibrated model; `table K` builds that sweep's table
+//! (its CSV's columns, what `talus.sweep` returns beside it) K times; `calibration K` calibrates the
 //! literature atlas K times. Any of them is a loop for a profiler (`cargo build --profile
 //! profiling` keeps line tables).
 
@@ -12,6 +13,7 @@ use std::path::Path;
 
 use talus::calibration::calibrate;
 use talus::experiment::{run_experiment, Experiment};
+use talus::formats::tables::sweep_table;
 use talus::geometry::atlas::Atlas;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
@@ -22,7 +24,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
     let (job, k) = match args.as_slice() {
         [job, k] => (job.as_str(), k.parse::<usize>().expect("K is a count")),
-        _ => panic!("usage: instructions sample|paper|sweep|calibration K"),
+        _ => panic!("usage: instructions sample|paper|sweep|table|calibration K"),
     };
     let solver = EquilibriumSolver::new();
     match job {
@@ -55,6 +57,17 @@ fn main() {
                 black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
             }
         }
+        "table" => {
+            let experiment = literature_paper();
+            let settings = experiment.calibration_settings();
+            let c = calibrate(&experiment.atlas, &settings).expect("calibration");
+            let model = PlanarModel::new(&experiment.atlas, settings.law, &c.params()).expect("a valid model");
+            let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
+            let swept = sweep(&model, &spec, &solver).expect("a valid sweep");
+            for _ in 0..k {
+                black_box(sweep_table(&model, &swept));
+            }
+        }
         "calibration" => {
             let experiment = literature_paper();
             let settings = experiment.calibration_settings();
@@ -62,7 +75,7 @@ fn main() {
                 black_box(calibrate(&experiment.atlas, &settings).expect("calibration"));
             }
         }
-        other => panic!("no job {other:?}: sample, paper, sweep or calibration"),
+        other => panic!("no job {other:?}: sample, paper, sweep, table or calibration"),
     }
 }
 

@@ -575,10 +575,15 @@ fn sweep<'py>(
         }
     };
     let loads = in_place(values);
-    let result = py
-        .detach(|| if angle { angle_sweep_at(model, &loads, &solver) } else { sweep_loads(model, &loads, &solver) })
+    // The sweep and its table with the GIL released: only the arrays are made holding it.
+    let table = py
+        .detach(|| {
+            let result =
+                if angle { angle_sweep_at(model, &loads, &solver) } else { sweep_loads(model, &loads, &solver) };
+            result.map(|r| tables::sweep_table(model, &r))
+        })
         .map_err(py_err)?;
-    table_to_py(py, tables::sweep_table(model, &result))
+    table_to_py(py, table)
 }
 
 /// Solves the spatial statics of an atlas's 3D model in six degrees of freedom at each moment
@@ -608,8 +613,12 @@ fn spatial_sweep<'py>(
     let law: Law = parse_name(f, "law", law, "funk, literal, blankevoort")?;
     let values = in_place(&moments);
     let solver = talus::spatial::equilibrium::SpatialSolver::new();
-    let case = py
-        .detach(|| talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, &values, &solver))
+    let left = atlas.atlas.is_left();
+    let table = py
+        .detach(|| {
+            let case = talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, &values, &solver);
+            case.map(|c| talus::formats::spatial::spatial_table(&c, left))
+        })
         .map_err(by_keyword(
             f,
             &[
@@ -619,14 +628,20 @@ fn spatial_sweep<'py>(
                 ("moments", "moments"),
             ],
         ))?;
-    let left = atlas.atlas.is_left();
-    table_to_py(py, talus::formats::spatial::spatial_table(&case, left))
+    table_to_py(py, table)
 }
 
 /// The seconds each of `repeats` moment sweeps takes inside the library alone (no Python
-/// objects): the baseline that `bench/python_overhead.py` measures `talus.sweep` against.
+/// objects), with `table` its table too (the same call as `talus.sweep` from Rust): the
+/// baselines that `bench/python_overhead.py` measures `talus.sweep` against.
 #[pyfunction]
-fn sweep_seconds(py: Python<'_>, calibration: &PyCalibration, moments: Vec<f64>, repeats: usize) -> PyResult<Vec<f64>> {
+fn sweep_seconds(
+    py: Python<'_>,
+    calibration: &PyCalibration,
+    moments: Vec<f64>,
+    repeats: usize,
+    table: bool,
+) -> PyResult<Vec<f64>> {
     let model = calibration.planar()?;
     let solver = EquilibriumSolver::new();
     py.detach(|| {
@@ -634,6 +649,9 @@ fn sweep_seconds(py: Python<'_>, calibration: &PyCalibration, moments: Vec<f64>,
             .map(|_| {
                 let start = std::time::Instant::now();
                 let result = sweep_loads(model, &moments, &solver)?;
+                if table {
+                    std::hint::black_box(tables::sweep_table(model, &result));
+                }
                 std::hint::black_box(result);
                 Ok(start.elapsed().as_secs_f64())
             })
@@ -699,27 +717,45 @@ fn run_experiment<'py>(
         experiment = Experiment { atlas: a.atlas.clone(), atlas_path: a.source.clone(), ..experiment };
     }
     let folder = out.as_deref().map(|o| folder("run_experiment", o, &path, false, force)).transpose()?;
-    let run = py
-        .detach(|| match &folder {
-            Some(folder) => jobs::run::run(&experiment, &path, folder, figures),
-            None => jobs::run::compute(&experiment).map(|(run, _)| run),
+    // The run and every table with the GIL released: only the arrays are made holding it.
+    let left = experiment.atlas.is_left();
+    let (run, sim_tables, calibration_tables, spatial_tables) = py
+        .detach(|| {
+            let run = match &folder {
+                Some(folder) => jobs::run::run(&experiment, &path, folder, figures),
+                None => jobs::run::compute(&experiment).map(|(run, _)| run),
+            }?;
+            let result = &run.result;
+            let sims: Vec<_> = result
+                .simulations
+                .iter()
+                .map(|s| (s.spec.name.clone(), tables::sweep_table(&s.model, &s.sweep)))
+                .collect();
+            let calibrations: Vec<_> = result
+                .calibrations
+                .iter()
+                .map(|c| {
+                    let fits = tables::fitted_table(&c.calibration.fits);
+                    (c.label.clone(), fits, tables::targets_table(&c.calibration.targets))
+                })
+                .collect();
+            let spatial: Vec<_> =
+                run.spatial.iter().map(|c| (c.name.clone(), talus::formats::spatial::spatial_table(c, left))).collect();
+            Ok::<_, Error>((run, sims, calibrations, spatial))
         })
         .map_err(py_err)?;
-    let (result, summary, warnings) = (&run.result, &run.summary, run.warnings.clone());
+    let (summary, warnings) = (&run.summary, run.warnings.clone());
     let sims = PyList::empty(py);
-    for s in &result.simulations {
-        sims.append((s.spec.name.clone(), table_to_py(py, tables::sweep_table(&s.model, &s.sweep))?))?;
+    for (name, table) in sim_tables {
+        sims.append((name, table_to_py(py, table)?))?;
     }
     let calibrations = PyList::empty(py);
-    for c in &result.calibrations {
-        let fits = table_to_py(py, tables::fitted_table(&c.calibration.fits))?;
-        let targets = table_to_py(py, tables::targets_table(&c.calibration.targets))?;
-        calibrations.append((c.label.clone(), fits, targets))?;
+    for (label, fits, targets) in calibration_tables {
+        calibrations.append((label, table_to_py(py, fits)?, table_to_py(py, targets)?))?;
     }
     let spatial = PyList::empty(py);
-    let left = experiment.atlas.is_left();
-    for c in &run.spatial {
-        spatial.append((c.name.clone(), table_to_py(py, talus::formats::spatial::spatial_table(c, left))?))?;
+    for (name, table) in spatial_tables {
+        spatial.append((name, table_to_py(py, table)?))?;
     }
     let json = serde_json::to_string(summary).expect("a summary serialises");
     let spatial_json = run.spatial_summary.as_ref().map(|s| serde_json::to_string(s).expect("a summary serialises"));

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use crate::calibration::ligament::FitReport;
 use crate::error::{Error, Result};
+use crate::model::span::PlacementOf;
 use crate::statics::model::{paper_angle_deg, PlanarModel};
 use crate::statics::sweep::{Control, Sweep};
 use crate::targets::Targets;
@@ -53,11 +54,14 @@ pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
 /// a load not accepted the reason, with NaN in every result column. Columns as `sweep_header` names them.
 pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     let points = &sweep.points;
-    let states: Vec<_> = points.iter().map(|p| p.accepted.then(|| model.state(&p.q))).collect();
-    let stability: Vec<_> = points.iter().map(|p| p.stability()).collect();
-    let of_state = |f: &dyn Fn(&crate::statics::model::ModelState) -> f64| -> Values {
-        Values::Float(states.iter().map(|s| s.as_ref().map_or(f64::NAN, f)).collect())
+    // Each accepted pose placed once (its sin and cos), each element's state made where its
+    // columns are: no per-row state, so that a table costs little beside its sweep.
+    let placed: Vec<Option<PlacementOf<f64>>> =
+        points.iter().map(|p| p.accepted.then(|| PlacementOf::new([p.q[0], p.q[1], p.q[2]]))).collect();
+    let at_each = |f: &dyn Fn(&PlacementOf<f64>) -> f64| -> Values {
+        Values::Float(placed.iter().map(|at| at.as_ref().map_or(f64::NAN, f)).collect())
     };
+    let stability: Vec<_> = points.iter().map(|p| p.stability()).collect();
     let accepted_q =
         |k: usize| Values::Float(points.iter().map(|p| if p.accepted { p.q[k] } else { f64::NAN }).collect());
     let mut t = Table::default();
@@ -73,15 +77,24 @@ pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     t.push("py_mm", accepted_q(2));
     t.push("residual", Values::Float(points.iter().map(|p| p.residual_l1).collect()));
     t.push("accepted", Values::Bool(points.iter().map(|p| Some(p.accepted)).collect()));
-    for (k, c) in model.cables.iter().enumerate() {
-        t.push(format!("strain_{}", c.name), of_state(&|s| s.cables[k].strain));
+    let (strains, forces): (Vec<Values>, Vec<Values>) = model
+        .cables
+        .iter()
+        .map(|c| {
+            let states = placed.iter().map(|at| at.as_ref().map(|at| c.state(at)));
+            let (strain, force) = states.map(|s| s.map_or((f64::NAN, f64::NAN), |s| (s.strain, s.force))).unzip();
+            (Values::Float(strain), Values::Float(force))
+        })
+        .unzip();
+    for (c, strain) in model.cables.iter().zip(strains) {
+        t.push(format!("strain_{}", c.name), strain);
     }
-    for (k, c) in model.cables.iter().enumerate() {
-        t.push(format!("force_{}_n", c.name), of_state(&|s| s.cables[k].force));
+    for (c, force) in model.cables.iter().zip(forces) {
+        t.push(format!("force_{}_n", c.name), force);
     }
-    t.push("contact_force_n", of_state(&|s| s.contact_force()));
-    for (k, c) in model.contacts.iter().enumerate() {
-        t.push(format!("penetration_{}_mm", c.name), of_state(&|s| s.contacts[k].penetration));
+    t.push("contact_force_n", at_each(&|at| model.contact_force(at)));
+    for c in &model.contacts {
+        t.push(format!("penetration_{}_mm", c.name), at_each(&|at| c.state(at).penetration));
     }
     t.push("stable", Values::Bool(stability.iter().map(|st| st.map(|st| st.stable())).collect()));
     t.push(
