@@ -23,6 +23,7 @@ use super::summary::{ranges, AcceptedSteps, SimulationSummary};
 use super::ExperimentResult;
 use crate::calibration::ligament::FitReport;
 use crate::geometry::atlas::Atlas;
+use crate::model::span::PlacementOf;
 use crate::statics::model::paper_angle_deg;
 use crate::statics::sweep::{Control, SweepPoint};
 
@@ -321,20 +322,22 @@ impl Output {
                 let control = run.sweep.control;
                 let angle =
                     |p: &SweepPoint| if control == Control::Angle { p.prescribed } else { paper_angle_deg(p.q[0]) };
-                let lig = |l: &str| run.model.cables.iter().position(|c| c.name == l);
+                let cable = |l: &str| run.model.cables.iter().find(|c| c.name == l);
+                // Only the element read is placed: the whole model's state is not needed.
+                let at = |p: &SweepPoint| PlacementOf::new([p.q[0], p.q[1], p.q[2]]);
                 let (key, value): (Reading, Reading) = match q {
                     AtQuantity::Theta => (Box::new(|p| p.m_ext_nm), Box::new(angle)),
                     AtQuantity::Moment => (Box::new(angle), Box::new(|p| p.m_ext_nm)),
                     AtQuantity::Contact => {
-                        (Box::new(|p| p.m_ext_nm), Box::new(|p| run.model.state(&p.q).contact_force()))
+                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.contact_force(&at(p))))
                     }
                     AtQuantity::Force(l) => {
-                        let i = lig(l)?;
-                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.state(&p.q).cables[i].force))
+                        let c = cable(l)?;
+                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| c.state(&at(p)).force))
                     }
                     AtQuantity::Strain(l) => {
-                        let i = lig(l)?;
-                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.state(&p.q).cables[i].strain))
+                        let c = cable(l)?;
+                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| c.state(&at(p)).strain))
                     }
                 };
                 // Between the two steps around x, both accepted (never across a failed one).
