@@ -48,21 +48,13 @@ fn main() {
             }
         }
         "sweep" => {
-            let experiment = literature_paper();
-            let settings = experiment.calibration_settings();
-            let c = calibrate(&experiment.atlas, &settings).expect("calibration");
-            let model = PlanarModel::new(&experiment.atlas, settings.law, &c.params()).expect("a valid model");
-            let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
+            let (model, spec) = literature_sim2();
             for _ in 0..k {
                 black_box(sweep(&model, &spec, &solver).expect("a valid sweep"));
             }
         }
         "table" => {
-            let experiment = literature_paper();
-            let settings = experiment.calibration_settings();
-            let c = calibrate(&experiment.atlas, &settings).expect("calibration");
-            let model = PlanarModel::new(&experiment.atlas, settings.law, &c.params()).expect("a valid model");
-            let spec = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 };
+            let (model, spec) = literature_sim2();
             let swept = sweep(&model, &spec, &solver).expect("a valid sweep");
             for _ in 0..k {
                 black_box(sweep_table(&model, &swept));
@@ -84,4 +76,13 @@ fn literature_paper() -> Experiment {
     let mut experiment = Experiment::from_file(Path::new("experiments/paper.toml")).expect("the paper experiment");
     experiment.atlas = Atlas::from_file(Path::new("atlas_geometry/borucka2019.toml")).expect("the literature atlas");
     experiment
+}
+
+/// The literature atlas's calibrated planar model and sim #2's loads (−5 .. 5 N·m, 51 steps).
+fn literature_sim2() -> (PlanarModel, SweepSpec) {
+    let experiment = literature_paper();
+    let settings = experiment.calibration_settings();
+    let c = calibrate(&experiment.atlas, &settings).expect("calibration");
+    let model = PlanarModel::new(&experiment.atlas, settings.law, &c.params()).expect("a valid model");
+    (model, SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 })
 }
