@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use talus::calibration::calibrate;
+use talus::equilibrium::decimal_steps;
 use talus::experiment::Experiment;
 use talus::spatial::equilibrium::{SpatialSolver, FREE};
 use talus::spatial::model::SpatialModel;
@@ -16,7 +17,7 @@ use talus::spatial::pose::Chart;
 use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
-use talus::statics::sweep::{decimal_steps, sweep, SweepSpec};
+use talus::statics::sweep::{sweep, SweepSpec};
 
 /// Medians of `base` and `f` timed in alternation (one of each per round, over about
 /// `budget`), and the median of their per-round ratios: a shared machine's slow and fast

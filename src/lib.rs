@@ -22,16 +22,15 @@
 //! | 0 | [`error`] |
 //! | 1 | [`io`] (reading inputs, atomic writes, CSV bytes, the output folder of a job) |
 //! | 2 | [`geometry`], [`solver`] |
-//! | 3 | [`model`], [`certify`] |
+//! | 3 | [`model`], [`equilibrium`], [`certify`] |
 //! | 4 | [`targets`] |
 //! | 5 | [`calibration`] |
-//! | 6 | [`statics`] |
-//! | 7 | [`spatial`] |
-//! | 8 | [`experiment`] |
-//! | 9 | [`studies`], [`identify`] |
-//! | 10 | [`formats`] |
-//! | 11 | [`report`] |
-//! | 12 | [`jobs`], what the binary and the Python package call |
+//! | 6 | [`statics`], [`spatial`]: the two models, side by side |
+//! | 7 | [`experiment`] |
+//! | 8 | [`studies`], [`identify`] |
+//! | 9 | [`formats`] |
+//! | 10 | [`report`] |
+//! | 11 | [`jobs`], what the binary and the Python package call |
 //!
 //! `tests/integration/layers.rs` reads the sources and fails on any import against this table.
 //!
@@ -60,6 +59,7 @@
 
 pub mod calibration;
 pub mod certify;
+pub mod equilibrium;
 pub mod error;
 pub mod experiment;
 pub mod formats;

@@ -20,6 +20,7 @@ use pyo3::types::{PyList, PyString, PyTuple};
 use talus::calibration::fitted::FittedModel;
 use talus::calibration::tensile::{fit_law as fit_law_rs, TensileData};
 use talus::calibration::{calibrate, Calibration as RsCalibration, CalibrationSettings};
+use talus::equilibrium::decimal_steps;
 use talus::error::{Action, Error};
 use talus::experiment::Experiment;
 use talus::formats::tables;
@@ -35,7 +36,7 @@ use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
-use talus::statics::sweep::{angle_sweep_at, decimal_steps, sweep_loads, SweepSpec};
+use talus::statics::sweep::{angle_sweep_at, sweep_loads, SweepSpec};
 use talus::studies::{Overrides, Shard, Study};
 use talus::targets::Targets;
 

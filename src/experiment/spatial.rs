@@ -9,13 +9,13 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::Experiment;
+use crate::equilibrium::{decimal_steps, MAX_MOMENT_NM, MAX_STEPS};
 use crate::error::{Error, Result};
 use crate::io::stamp::Layout;
 use crate::spatial::equilibrium::{Held, SpatialSolver, FREE, PLANAR};
 use crate::spatial::model::SpatialModel;
 use crate::spatial::pose::{Chart, ALPHA};
 use crate::spatial::sweep::{spatial_sweep, Axis, SpatialLoading, SpatialSweep};
-use crate::statics::sweep::{decimal_steps, MAX_MOMENT_NM, MAX_STEPS};
 
 /// The layout of spatial/summary.json.
 pub const LAYOUT: Layout = Layout { name: "spatial-summary", version: 1 };

@@ -9,10 +9,10 @@ use super::reduction::ParentSweep;
 use super::spatial::{cut_label, Dof, SpatialCase, LAYOUT};
 use super::summary::FailedStep;
 use super::{Experiment, ExperimentResult};
+use crate::equilibrium::FailureReason;
 use crate::io::stamp::Stamp;
 use crate::spatial::pose::{anatomical_deg, CONVENTION};
 use crate::spatial::sweep::{Axis, SpatialPoint};
-use crate::statics::outcome::FailureReason;
 use crate::statics::sweep::Control;
 
 /// One ligament over one spatial sweep.

@@ -13,6 +13,23 @@ pub fn hertz_stiffness<T: Real>(e_mpa: T, nu: T, r_a: T, r_b: T) -> T {
     e_mpa * 2.0 / ((T::c(1.0) - nu * nu) * 3.0) * (r_a * r_b / (r_a - r_b)).sqrt()
 }
 
+/// The Hertz force F = K δ^1.5 (Eq. 11) and its stiffness dF/dδ = 1.5 K δ^0.5 at a penetration
+/// δ > 0 \[mm\], over any [`Real`]: the one law both models' contact pairs use. At δ ≤ 0 there
+/// is no contact and both vanish (no kink to choose a side of).
+pub fn hertz<T: Real>(stiffness: T, penetration: T) -> (T, T) {
+    if penetration.value() <= 0.0 {
+        return (T::c(0.0), T::c(0.0));
+    }
+    let root = penetration.sqrt();
+    (stiffness * penetration * root, stiffness * 1.5 * root)
+}
+
+/// The elastic energy of a Hertz pair, (2/5) K δ^2.5 \[N·mm\], whose δ-derivative is the force of
+/// [`hertz`]; zero without contact.
+pub fn hertz_energy<T: Real>(stiffness: T, penetration: T) -> T {
+    hertz(stiffness, penetration).0 * 0.4 * penetration
+}
+
 /// A contact pair's numbers over any [`Real`]: the [`Contact`] in f64, or dual numbers that
 /// carry the sensitivities of its state to the atlas.
 #[derive(Clone, Copy, Debug)]
@@ -48,8 +65,7 @@ impl<T: Real> ContactOf<T> {
     pub fn state(&self, at: &PlacementOf<T>) -> ContactStateOf<T> {
         let span = SpanOf::new(self.tfs_center, self.tcs_center, at);
         let penetration = span.length + self.r_b - self.r_a;
-        let force =
-            if penetration.value() > 0.0 { self.stiffness * penetration * penetration.sqrt() } else { T::c(0.0) };
+        let force = hertz(self.stiffness, penetration).0;
         let reach = self.r_b + penetration / 2.0;
         let point = [span.b[0] + span.unit[0] * reach, span.b[1] + span.unit[1] * reach];
         ContactStateOf { penetration, force, point, load: span.load(force) }
@@ -129,12 +145,6 @@ impl Contact {
         })
     }
 
-    /// F = K δ^1.5 (Eq. 11) and dF/dδ = 1.5 K δ^0.5, for δ > 0.
-    fn hertz(&self, penetration: f64) -> (f64, f64) {
-        let root = penetration.sqrt();
-        (self.stiffness * penetration * root, 1.5 * self.stiffness * root)
-    }
-
     fn span(&self, pose: &Pose, rotation: &Matrix2<f64>) -> Span {
         Span::new(&self.tfs_center, &self.tcs_center, pose, rotation)
     }
@@ -165,11 +175,7 @@ impl Contact {
     /// Elastic energy (2/5) K δ^2.5 \[N·mm\], whose δ-derivative is the Hertz force (Eq. 11).
     pub fn energy(&self, pose: &Pose, rotation: &Matrix2<f64>) -> f64 {
         let span = self.span(pose, rotation);
-        let penetration = span.length + self.r_b - self.r_a;
-        if penetration <= 0.0 {
-            return 0.0;
-        }
-        0.4 * self.hertz(penetration).0 * penetration
+        hertz_energy(self.stiffness, span.length + self.r_b - self.r_a)
     }
 
     /// Adds this pair's load and Jacobian in q; a pair not in contact adds nothing (at δ = 0
@@ -180,7 +186,7 @@ impl Contact {
         if penetration <= 0.0 {
             return;
         }
-        let (force, stiffness) = self.hertz(penetration);
+        let (force, stiffness) = hertz(self.stiffness, penetration);
         *load += span.load(force);
         span.add_load_jacobian(force, stiffness, jac);
     }
@@ -197,6 +203,20 @@ mod tests {
         let hand = 20.0 / (3.0 * (1.0 - 0.2116)) * (23.05_f64 * 18.94 / (23.05 - 18.94)).sqrt();
         assert!((k - hand).abs() < 1e-12);
         assert!((k - 87.149_854_544_126_1).abs() < 1e-11, "{k}");
+    }
+
+    #[test]
+    fn hertz_hand_values_in_f64_and_dual_numbers() {
+        // K = 100, δ = 0.25: F = 100·0.125 = 12.5, dF/dδ = 150·0.5 = 75, energy 0.4·12.5·0.25 = 1.25.
+        assert_eq!(hertz(100.0, 0.25), (12.5, 75.0));
+        assert_eq!(hertz_energy(100.0, 0.25), 1.25);
+        assert_eq!((hertz(100.0, -0.1), hertz_energy(100.0, 0.0)), ((0.0, 0.0), 0.0));
+        // The dual number's derivative by δ is the stiffness, and by K the force over K.
+        use crate::solver::dual::Dual;
+        let (f, _) = hertz(Dual::<2>::variable(100.0, 0), Dual::<2>::variable(0.25, 1));
+        assert_eq!((f.v, f.d), (12.5, [0.125, 75.0]));
+        let e = hertz_energy(Dual::<1>::c(100.0), Dual::<1>::variable(0.25, 0));
+        assert!((e.d[0] - 12.5).abs() < 1e-12, "{e:?}");
     }
 
     #[test]

@@ -8,9 +8,9 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::model::{Load, SpatialModel};
 use super::pose::{dual_axes, jcs_axes, Chart, SpatialPose, ALPHA, BETA};
+use crate::equilibrium::ACCEPT_TOL;
+use crate::equilibrium::{FailureReason, Method};
 use crate::error::{count_setting, positive_setting, Result};
-use crate::statics::equilibrium::ACCEPT_TOL;
-use crate::statics::outcome::{FailureReason, Method};
 
 /// Which chart coordinates (α, β, γ, tx, ty, tz) are held at their given values.
 pub type Held = [bool; 6];

@@ -14,7 +14,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 use super::pose::{jcs_axes_of, Chart, SpatialPose, ALPHA, BETA};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::{point3, Atlas};
-use crate::model::contact::hertz_stiffness;
+use crate::model::contact::{hertz, hertz_energy, hertz_stiffness};
 use crate::model::law::Law;
 
 /// A ligament as a 3D cable: tension-only, slack at its neutral length over 1 + ε₀.
@@ -176,10 +176,7 @@ impl SpatialContact {
     /// Force K δ^1.5 and its derivative 1.5 K δ^0.5 at a centre distance, None without contact.
     fn eval(&self, length: f64) -> Option<(f64, f64)> {
         let delta = length + self.offset;
-        (delta > 0.0).then(|| {
-            let root = delta.sqrt();
-            (self.stiffness * delta * root, 1.5 * self.stiffness * root)
-        })
+        (delta > 0.0).then(|| hertz(self.stiffness, delta))
     }
 }
 
@@ -327,14 +324,7 @@ impl SpatialModel {
         let contacts: f64 = self
             .contacts
             .iter()
-            .map(|c| {
-                let delta = (rotation * c.tcs_center + t - c.tfs_center).norm() + c.offset;
-                if delta > 0.0 {
-                    0.4 * c.stiffness * delta.powf(2.5)
-                } else {
-                    0.0
-                }
-            })
+            .map(|c| hertz_energy(c.stiffness, (rotation * c.tcs_center + t - c.tfs_center).norm() + c.offset))
             .sum();
         cables + contacts
     }

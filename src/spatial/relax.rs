@@ -13,7 +13,7 @@ use nalgebra::{Matrix6, Vector6};
 use super::equilibrium::{solve_free, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver};
 use super::model::{Load, SpatialModel};
 use super::pose::Chart;
-use crate::statics::outcome::{FailureReason, Method};
+use crate::equilibrium::{FailureReason, Method};
 
 /// The damping's length scale \[mm\]: a rotation of 1 rad weighs as a translation of this.
 const LENGTH_MM: f64 = 20.0;

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start};
 use super::model::{Load, SpatialModel};
 use super::pose::{Chart, SpatialPose};
-use crate::statics::outcome::{FailureReason, Method};
-use crate::statics::sweep::outward;
+use crate::equilibrium::outward;
+use crate::equilibrium::{FailureReason, Method};
 
 /// The anatomical axis a sweep's moment turns the joint about, and the sense a positive
 /// moment has.

@@ -8,8 +8,7 @@ use super::model::{residual_l1, PlanarModel};
 pub use super::outcome::{Equilibrium, Failure, FailureReason, Method};
 use crate::error::{count_setting, positive_setting, Result};
 
-/// The paper's acceptance threshold on |ΣFx| + |ΣFy| + |ΣM| [N, N, N·mm].
-pub const ACCEPT_TOL: f64 = 1e-10;
+pub use crate::equilibrium::ACCEPT_TOL;
 
 /// Damped Newton settings, built with validating `with_*` methods.
 #[derive(Clone, Copy, Debug, PartialEq)]

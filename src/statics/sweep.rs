@@ -12,6 +12,7 @@ use super::angle::balance_at;
 use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method, Unsolved};
 use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarModel};
 use super::stability::{positive_definite, Stability};
+use crate::equilibrium::{check_values, decimal_steps, outward, MAX_MOMENT_NM, MAX_STEPS};
 use crate::error::{Error, Result};
 
 /// Loads from `from_nm` to `to_nm` [N·m] in `steps` equal steps, ends included.
@@ -25,9 +26,6 @@ pub struct SweepSpec {
     /// Loads, ends included (2 to 1 000 000).
     pub steps: usize,
 }
-
-/// Largest external moment a sweep may prescribe \[N·m\].
-pub const MAX_MOMENT_NM: f64 = 1e4;
 
 impl SweepSpec {
     /// Checks the range; `context` names the file or flag.
@@ -104,23 +102,6 @@ impl AngleSweepSpec {
     fn angles_deg(&self) -> Vec<f64> {
         decimal_steps(self.from_deg, self.to_deg, self.steps)
     }
-}
-
-/// `steps` equally spaced values from `from` to `to`, ends included, snapped to 12
-/// significant digits of the range so that decimal steps come out as the nearest doubles
-/// (−0.2, not −0.20000000000000018).
-pub fn decimal_steps(from: f64, to: f64, steps: usize) -> Vec<f64> {
-    let n = (steps.max(2) - 1) as f64;
-    let scale = from.abs().max(to.abs());
-    let k = 12 - scale.log10().floor() as i32;
-    // 10^k is exact for 0 <= k <= 22, so the division rounds once, to the nearest double.
-    let snap = (0..=22).contains(&k).then(|| 10f64.powi(k));
-    (0..steps)
-        .map(|i| {
-            let raw = from + (to - from) * (i as f64 / n);
-            snap.map_or(raw, |p| (raw * p).round() / p)
-        })
-        .collect()
 }
 
 /// What a sweep prescribes.
@@ -359,16 +340,6 @@ impl Branch {
     }
 }
 
-/// Indices of `values` from zero outward: the non-negative ones ascending, then the negative
-/// ones descending.
-pub(crate) fn outward(values: &[f64]) -> [Vec<usize>; 2] {
-    let mut up: Vec<usize> = (0..values.len()).filter(|&i| values[i] >= 0.0).collect();
-    let mut down: Vec<usize> = (0..values.len()).filter(|&i| values[i] < 0.0).collect();
-    up.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
-    down.sort_by(|&a, &b| values[b].total_cmp(&values[a]));
-    [up, down]
-}
-
 /// Runs a moment-controlled sweep. Every load gets a point; loads that fail are marked with
 /// their reason, never dropped.
 pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
@@ -376,33 +347,11 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
     sweep_loads(model, &spec.loads(), solver)
 }
 
-/// Most loads (or angles) one sweep may prescribe.
-pub const MAX_STEPS: usize = 1_000_000;
-
-/// Checks a list of prescribed values: 1 to [`MAX_STEPS`] of them, each finite and at most
-/// `limit` in magnitude; errors name the list (`field`) and the index of the first bad value.
-fn validate_list(values: &[f64], field: &'static str, limit: f64, unit: &str) -> Result<()> {
-    if values.is_empty() || values.len() > MAX_STEPS {
-        let reason = format!("a sweep takes 1 to {MAX_STEPS}");
-        return Err(Error::argument("sweep", field, format!("{} values", values.len()), reason));
-    }
-    match values.iter().position(|v| !(v.is_finite() && v.abs() <= limit)) {
-        Some(i) => Err(Error::Argument {
-            job: "sweep",
-            option: field,
-            index: Some(i),
-            value: format!("{:?}", values[i]),
-            reason: format!("must be finite and within -{limit} .. {limit} {unit}"),
-        }),
-        None => Ok(()),
-    }
-}
-
 /// A moment-controlled sweep at the given loads [N·m], in any order: each branch marches from
 /// neutral outward through the loads on its side, so the result does not depend on the order
 /// (a point per load, in the order given).
 pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
-    validate_list(loads, "moments", MAX_MOMENT_NM, "N*m")?;
+    check_values("sweep", "moments", loads, MAX_MOMENT_NM, "N*m")?;
     let neutral = solver.solve(model, 0.0, Vector3::zeros());
     let mut points: Vec<Option<SweepPoint>> = vec![None; loads.len()];
     let mut snaps = Vec::new();
@@ -487,7 +436,7 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
 /// An angle-controlled sweep at the given angles [deg, the paper's sense], in any order, each
 /// within ±180°.
 pub fn angle_sweep_at(model: &PlanarModel, angles: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
-    validate_list(angles, "angles", 180.0, "deg")?;
+    check_values("sweep", "angles", angles, 180.0, "deg")?;
     let mut points: Vec<Option<SweepPoint>> = vec![None; angles.len()];
     for branch_indices in outward(angles) {
         let mut p = Vector2::zeros();
@@ -601,14 +550,6 @@ fn roots(curve: &[f64], m: f64) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn loads_are_the_nearest_doubles_of_the_decimal_steps() {
-        let loads = SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 }.loads();
-        assert_eq!((loads[0], loads[24], loads[25], loads[50]), (-5.0, -0.2, 0.0, 5.0));
-        let loads = SweepSpec { from_nm: -0.2, to_nm: 0.2, steps: 51 }.loads();
-        assert_eq!((loads[0], loads[25], loads[26], loads[50]), (-0.2, 0.0, 0.008, 0.2));
-    }
 
     #[test]
     fn roots_count_sign_changes_and_zero_runs_once() {

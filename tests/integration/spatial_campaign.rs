@@ -11,12 +11,12 @@ use crate::support::campaign::perturbed;
 
 use std::path::PathBuf;
 
+use talus::equilibrium::decimal_steps;
 use talus::geometry::atlas::Atlas;
 use talus::spatial::equilibrium::{SpatialSolver, FREE};
 use talus::spatial::model::{Load, SpatialModel};
 use talus::spatial::pose::{Chart, SpatialPose};
 use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
-use talus::statics::sweep::decimal_steps;
 
 #[derive(Debug, Default)]
 struct Tally {
