@@ -6,7 +6,8 @@
 #     fixed cost without figures (bootstrap = 10, as issue #33 measured);
 #   - the paper pipeline on the literature atlas, census off (bench/scipy_baseline.py's);
 #   - sim #2's 51-step sweep on the literature atlas, its table (the CSV's columns) and its
-#     calibration.
+#     calibration;
+#   - the 6-DOF inversion sweep of experiments/spatial.toml (51 steps, every coordinate free).
 # Usage: bench/instructions.sh [--quick] [REV]. With REV (a commit), the same rows for that
 # commit, built in a temporary worktree, and the ratio of this tree to it. --quick runs each job
 # a few times, for CI: it must build and run, nothing is asserted. Without valgrind, wall times only.
@@ -61,7 +62,7 @@ measure() {
     sed 's/^bootstrap = .*/bootstrap = 10/' "$tree/experiments/monte_carlo.toml" > "$tree/experiments/.bench_mc.toml"
     (
         cd "$tree"
-        for job in sample paper sweep table calibration; do
+        for job in sample paper sweep table calibration spatial; do
             local a b
             # An older commit's bench may lack a job: its row is left empty.
             "$bench" "$job" 1 > /dev/null 2>&1 || { echo "$job 0 -"; continue; }

@@ -34,12 +34,16 @@ def main():
     args = parser.parse_args()
     calibration = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-map.toml").calibrate()
     loads = talus.steps(-5, 5, args.steps)
-    table = _talus.sweep(calibration._inner, moments=loads)
+    def compiled_sweep():
+        # talus.sweep's compiled call as it makes it: moments about plantarflexion, no force.
+        return _talus.sweep(calibration._inner, loads, "loads", False, None, None, None, None, 0.0)
+
+    table = compiled_sweep()
     rows = []
     for _ in range(args.rounds):
         alone = min(_talus.sweep_seconds(calibration._inner, list(loads), 30, False))
         same = min(_talus.sweep_seconds(calibration._inner, list(loads), 30, True))
-        compiled = fastest(lambda: _talus.sweep(calibration._inner, moments=loads))
+        compiled = fastest(compiled_sweep)
         frame = fastest(lambda: talus._frame(table))
         whole = fastest(lambda: talus.sweep(calibration, loads))
         rows.append((alone, same, compiled, frame, whole))

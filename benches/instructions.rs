@@ -5,16 +5,24 @@
 //! its census off (the pipeline of bench/scipy_baseline.py); `sweep K` runs sim #2's 51-step
 //! sweep K times on the literature atlas's calibrated model; `table K` builds that sweep's table
 //! (its CSV's columns, what `talus.sweep` returns beside it) K times; `calibration K` calibrates the
-//! literature atlas K times. Any of them is a loop for a profiler (`cargo build --profile
+//! literature atlas K times; `spatial K` runs the 6-DOF inversion sweep of experiments/spatial.toml
+//! (−5 .. 5 N·m, 51 steps, every coordinate free) K times. Any of them is a loop for a profiler (`cargo build --profile
 //! profiling` keeps line tables).
 
 use std::hint::black_box;
 use std::path::Path;
 
 use talus::calibration::calibrate;
+use talus::equilibrium::decimal_steps;
+use talus::experiment::load::{Axis, Direction};
 use talus::experiment::{run_experiment, Experiment};
 use talus::formats::tables::sweep_table;
 use talus::geometry::atlas::Atlas;
+use talus::model::law::Law;
+use talus::spatial::equilibrium::{SpatialSolver, FREE};
+use talus::spatial::model::SpatialModel;
+use talus::spatial::pose::Chart;
+use talus::spatial::sweep::{spatial_sweep, SpatialLoading};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{sweep, SweepSpec};
@@ -24,7 +32,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
     let (job, k) = match args.as_slice() {
         [job, k] => (job.as_str(), k.parse::<usize>().expect("K is a count")),
-        _ => panic!("usage: instructions sample|paper|sweep|table|calibration K"),
+        _ => panic!("usage: instructions sample|paper|sweep|table|calibration|spatial K"),
     };
     let solver = EquilibriumSolver::new();
     match job {
@@ -60,6 +68,17 @@ fn main() {
                 black_box(sweep_table(&model, &swept));
             }
         }
+        "spatial" => {
+            let experiment =
+                Experiment::from_file(Path::new("experiments/spatial.toml")).expect("the spatial experiment");
+            let model = SpatialModel::new(&experiment.atlas, Law::Funk, &[]).expect("a valid model");
+            let axis = Direction::named(Axis::Inversion, false).unit;
+            let loading = SpatialLoading::moments(axis, decimal_steps(-5.0, 5.0, 51), FREE, Chart::zeros());
+            let solver = SpatialSolver::new();
+            for _ in 0..k {
+                black_box(spatial_sweep(&model, &loading, &solver));
+            }
+        }
         "calibration" => {
             let experiment = literature_paper();
             let settings = experiment.calibration_settings();
@@ -67,7 +86,7 @@ fn main() {
                 black_box(calibrate(&experiment.atlas, &settings).expect("calibration"));
             }
         }
-        other => panic!("no job {other:?}: sample, paper, sweep, table or calibration"),
+        other => panic!("no job {other:?}: sample, paper, sweep, table, calibration or spatial"),
     }
 }
 

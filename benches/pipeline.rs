@@ -125,7 +125,7 @@ fn main() {
     rows.push((
         "one equilibrium solve (2.0 N*m from the 1.8 N*m pose)",
         median(budget, || {
-            black_box(solver.solve(&model, 2.0, q_prev).unwrap());
+            black_box(solver.solve(&model, &talus::statics::model::PlanarLoad::moment(2.0), q_prev).unwrap());
         }),
     ));
     rows.push((
@@ -163,13 +163,23 @@ fn main() {
     rows.push((
         "reduced-moment scan and bracket, 0.2 N*m from neutral",
         median(budget, || {
-            black_box(bracket(&model, 0.2, nalgebra::Vector3::zeros(), solver.tolerance()).unwrap());
+            black_box(
+                bracket(
+                    &model,
+                    &talus::statics::model::PlanarLoad::moment(0.2),
+                    nalgebra::Vector3::zeros(),
+                    solver.tolerance(),
+                )
+                .unwrap(),
+            );
         }),
     ));
     rows.push((
         "census of equilibria of one model (+-90 deg, 0.25 deg steps)",
         median(budget, || {
-            black_box(Census::of(&model, census_deg).expect("a valid census"));
+            black_box(
+                Census::of(&model, &talus::statics::model::PlanarLoad::default(), census_deg).expect("a valid census"),
+            );
         }),
     ));
     // The identification's Jacobian of its 16 targets by the 36 coordinates: exact (one run and
@@ -192,8 +202,9 @@ fn main() {
     let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a pool");
     let exact = median(budget, || {
         one_thread.install(|| {
-            let (e, r) = talus::experiment::perturbed::perturbed_run(&base, &parameters, &[0.0; 36], &solver, true)
-                .expect("a run");
+            let (e, r) =
+                talus::experiment::perturbed::perturbed_run(&base, &parameters, &[0.0; 36], &solver, true, &[])
+                    .expect("a run");
             black_box(talus::experiment::sensitivity::output_jacobian(&e, &r, &parameters, &outputs).unwrap());
         })
     });

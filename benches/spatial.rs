@@ -7,14 +7,14 @@ use std::hint::black_box;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use nalgebra::Vector3;
 use talus::calibration::calibrate;
 use talus::equilibrium::decimal_steps;
+use talus::experiment::load::{Axis, Direction};
 use talus::experiment::Experiment;
 use talus::spatial::equilibrium::{SpatialSolver, FREE};
 use talus::spatial::model::SpatialModel;
 use talus::spatial::pose::Chart;
-use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
+use talus::spatial::sweep::{spatial_sweep, SpatialLoading};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
 use talus::statics::sweep::{sweep, SweepSpec};
@@ -54,14 +54,12 @@ fn main() {
         black_box(sweep(&planar, &spec, &solver).expect("a valid sweep"));
     };
     for axis in [Axis::Plantarflexion, Axis::Inversion, Axis::InternalRotation] {
-        let loading = SpatialLoading {
-            axis,
-            moments_nm: decimal_steps(-5.0, 5.0, 51),
-            force_n: Vector3::zeros(),
-            held: FREE,
-            held_at: Chart::zeros(),
-            left: false,
-        };
+        let loading = SpatialLoading::moments(
+            Direction::named(axis, false).unit,
+            decimal_steps(-5.0, 5.0, 51),
+            FREE,
+            Chart::zeros(),
+        );
         let (base, t, ratio) = paired(budget, planar_sweep, || {
             black_box(spatial_sweep(&spatial, &loading, &spatial_solver));
         });

@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{count_setting, positive_setting, Error, Result};
 
 /// The paper's acceptance threshold on the summed residual loads, |ΣF| + |ΣM| [N, N·mm]
 /// (Section 2.5: |ΣFx| + |ΣFy| + |ΣM| in the plane, the six components in space).
@@ -113,6 +113,53 @@ impl FailureReason {
 impl std::fmt::Display for FailureReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{} ({})", self.name(), self.explain())
+    }
+}
+
+/// Damped Newton's settings, as both statics' solvers hold them: the acceptance threshold on
+/// the summed residual loads, the iterations per solve, and the longest step (rotation \[rad\],
+/// translation \[mm\]; a longer one is scaled down).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSettings {
+    /// The acceptance threshold.
+    pub tolerance: f64,
+    /// Iterations per solve.
+    pub max_iterations: u32,
+    /// The longest step: [rotation \[rad\], translation \[mm\]].
+    pub max_step: [f64; 2],
+}
+
+impl NewtonSettings {
+    /// The paper's tolerance, with `max_iterations` and steps of at most 0.1 rad and 1 mm.
+    pub const fn paper(max_iterations: u32) -> NewtonSettings {
+        NewtonSettings { tolerance: ACCEPT_TOL, max_iterations, max_step: [0.1, 1.0] }
+    }
+}
+
+/// A solver built on damped Newton: its settings checked as they are set (argmin's validating
+/// `with_*` builders), the same for the planar and the spatial statics.
+pub trait Newton: Sized {
+    /// Its settings.
+    fn newton_settings(&mut self) -> &mut NewtonSettings;
+
+    /// Acceptance threshold on |ΣF| + |ΣM|; Err unless finite and > 0.
+    fn with_tolerance(mut self, tol: f64) -> Result<Self> {
+        self.newton_settings().tolerance = positive_setting("tolerance", tol)?;
+        Ok(self)
+    }
+
+    /// Newton iterations per solve; Err for 0.
+    fn with_max_iterations(mut self, n: u32) -> Result<Self> {
+        self.newton_settings().max_iterations = count_setting("max_iterations", n)?;
+        Ok(self)
+    }
+
+    /// The longest Newton step: rotation \[rad\] and translation \[mm\]; longer steps are scaled
+    /// down. Err unless both are finite and > 0.
+    fn with_max_step(mut self, rotation_rad: f64, translation_mm: f64) -> Result<Self> {
+        self.newton_settings().max_step =
+            [positive_setting("max_step.theta", rotation_rad)?, positive_setting("max_step.p", translation_mm)?];
+        Ok(self)
     }
 }
 

@@ -12,13 +12,12 @@ use clap::{Parser, Subcommand};
 
 use talus::calibration::CalibrationSettings;
 use talus::error::{Action, Error};
-use talus::experiment::{Experiment, Loading};
+use talus::experiment::Experiment;
 use talus::geometry::osim::ImportOptions;
 use talus::io::job::Reuse;
 use talus::jobs::{self, Folder};
 use talus::model::law::Law;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
-use talus::statics::sweep::{AngleSweepSpec, SweepSpec};
 
 /// What `--force` does, for every command that has it.
 const FORCE_HELP: &str = "Replace the files that another talus job (or an interrupted run) recorded in the \
@@ -143,18 +142,24 @@ enum Command {
     Sweep {
         /// fitted.json.
         fitted: PathBuf,
-        /// First external moment [N*m] (negative: dorsiflexion), or angle \[deg\] with --angle.
+        /// First external moment [N*m] (negative: dorsiflexion), force [N] along a force --axis,
+        /// or angle \[deg\] with --angle.
         #[arg(long, allow_negative_numbers = true)]
         from: f64,
-        /// Last external moment [N*m] (positive: plantarflexion), or angle \[deg\] with --angle.
+        /// Last external moment [N*m] (positive: plantarflexion), force [N], or angle \[deg\].
         #[arg(long, allow_negative_numbers = true)]
         to: f64,
         /// Number of loads (or angles), ends included.
         #[arg(long, default_value_t = 51, allow_negative_numbers = true)]
         steps: usize,
-        /// Prescribe the rotation (angle control, as a joint rig does) instead of the moment.
-        #[arg(long)]
+        /// Prescribe the rotation (angle control, as a joint rig does) instead of the load.
+        #[arg(long, conflicts_with = "axis")]
         angle: bool,
+        /// The load swept, in the sagittal plane: plantarflexion (moments [N*m], the default),
+        /// anterior-drawer, posterior-drawer, distraction or compression (forces [N] at the
+        /// contacts' centroid).
+        #[arg(long, value_enum)]
+        axis: Option<talus::experiment::load::Axis>,
         /// CSV file to write instead of standard output, with its sidecar FILE.csv.json
         /// (layout, SHA-256, talus version).
         #[arg(long)]
@@ -177,8 +182,12 @@ enum Command {
         #[command(subcommand)]
         action: Option<StudyAction>,
         /// Study TOML (see experiments/sensitivity_oat.toml).
-        #[arg(required = true)]
+        #[arg(required_unless_present = "list_outputs")]
         study: Option<PathBuf>,
+        /// Print the families of outputs a study (or an identification) can read, with their
+        /// grammar and units, and exit.
+        #[arg(long, exclusive = true)]
+        list_outputs: bool,
         /// Output folder [default: results/<study name>/].
         #[arg(long)]
         out: Option<PathBuf>,
@@ -514,7 +523,12 @@ fn run() -> anyhow::Result<()> {
             export_salib,
             samples_from,
             no_figures,
+            list_outputs,
         } => {
+            if list_outputs {
+                print!("{}", talus::experiment::output::listing());
+                return Ok(());
+            }
             let study = study.context("talus study needs a STUDY.toml (or `merge`)")?;
             let samples = talus::studies::Samples::asked("study", samples, samples_from)?;
             let overrides = talus::studies::Overrides { samples, seed };
@@ -562,12 +576,9 @@ fn run() -> anyhow::Result<()> {
             print!("{}", jobs::osim::import_report(&imported, &out));
             Ok(())
         }
-        Command::Sweep { fitted, from, to, steps, angle, out } => {
-            let loading = match angle {
-                false => Loading::Moment(SweepSpec { from_nm: from, to_nm: to, steps }),
-                true => Loading::Angle(AngleSweepSpec { from_deg: from, to_deg: to, steps }),
-            };
-            sweep_command(&fitted, &loading, out.as_deref())
+        Command::Sweep { fitted, from, to, steps, angle, axis, out } => {
+            let spec = talus::experiment::SimulationSpec::ranged("sweep", axis, (from, to), steps, angle);
+            sweep_command(&fitted, &spec, out.as_deref())
         }
     }
 }
@@ -609,8 +620,8 @@ fn calibrate_command(atlas_path: &Path, law: Law, out: &Path, solver: SolverSett
     Ok(())
 }
 
-fn sweep_command(path: &Path, loading: &Loading, out: Option<&Path>) -> anyhow::Result<()> {
-    let outcome = jobs::sweep::sweep_fitted(path, loading, out)?;
+fn sweep_command(path: &Path, spec: &talus::experiment::SimulationSpec, out: Option<&Path>) -> anyhow::Result<()> {
+    let outcome = jobs::sweep::sweep_fitted(path, spec, out)?;
     match out {
         Some(file) => eprintln!("wrote {}: {}", file.display(), outcome.ends()),
         None => {

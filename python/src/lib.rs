@@ -36,7 +36,7 @@ use talus::report::text;
 use talus::solver::driver::{MultiStart, SolverKind, SolverSettings};
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
-use talus::statics::sweep::{angle_sweep_at, sweep_loads, SweepSpec};
+use talus::statics::sweep::{sweep_loads, SweepSpec};
 use talus::studies::{Overrides, Shard, Study};
 use talus::targets::Targets;
 
@@ -135,11 +135,16 @@ fn invalid(function: &str, field: &str, value: String, reason: &str) -> PyErr {
 /// `names` pairs the library's name with the keyword; other errors pass through.
 fn by_keyword<'a>(function: &'a str, names: &'a [(&str, &str)]) -> impl Fn(Error) -> PyErr + 'a {
     move |e| {
-        if let Error::Invalid { field, value, reason, .. } = &e {
-            for (name, keyword) in names {
-                if let Some(rest) = field.strip_prefix(name).filter(|r| r.is_empty() || r.starts_with('[')) {
-                    return invalid(function, &format!("{keyword}{rest}"), value.clone(), reason);
-                }
+        let (field, value, reason) = match &e {
+            Error::Invalid { field, value, reason, .. } => (field.clone(), value, reason),
+            Error::Argument { option, index, value, reason, .. } => {
+                (format!("{option}{}", index.map_or(String::new(), |i| format!("[{i}]"))), value, reason)
+            }
+            _ => return py_err(e),
+        };
+        for (name, keyword) in names {
+            if let Some(rest) = field.strip_prefix(name).filter(|r| r.is_empty() || r.starts_with('[')) {
+                return invalid(function, &format!("{keyword}{rest}"), value.clone(), reason);
             }
         }
         py_err(e)
@@ -556,47 +561,82 @@ fn in_place<'a>(array: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
     }
 }
 
-/// Solves the planar statics at each moment [N·m] (or, with `angles`, each prescribed angle
-/// [deg]); returns the sweep table's columns.
+/// An optional load direction's parts from keywords: a named axis (checked against the list),
+/// or a direction with its kind.
+fn load_keywords(
+    f: &str,
+    axis: Option<&str>,
+    load: Option<&str>,
+) -> PyResult<(Option<talus::experiment::load::Axis>, Option<talus::experiment::load::LoadKind>)> {
+    let names = talus::experiment::load::AXES.map(|a| a.name()).join(", ");
+    let axis = axis.map(|a| parse_name(f, "axis", a, &names)).transpose()?;
+    let load = load.map(|l| parse_name(f, "load", l, "moment, force")).transpose()?;
+    Ok((axis, load))
+}
+
+/// Solves the planar statics at each load (moments [N·m] about plantarflexion by default, or
+/// forces [N] along a force `axis` or `direction`), or with `angle` at each prescribed angle
+/// [deg]; returns the sweep table's columns. `keyword` names `values` in errors (`loads`,
+/// `moments` or `angles`: the keyword the caller gave them by).
 #[pyfunction]
-#[pyo3(signature = (calibration, moments=None, angles=None))]
+#[pyo3(signature = (calibration, values, keyword, angle, axis, direction, load, point_mm, axial_n))]
+#[allow(clippy::too_many_arguments)]
 fn sweep<'py>(
     py: Python<'py>,
     calibration: &PyCalibration,
-    moments: Option<PyReadonlyArray1<'py, f64>>,
-    angles: Option<PyReadonlyArray1<'py, f64>>,
+    values: PyReadonlyArray1<'py, f64>,
+    keyword: &str,
+    angle: bool,
+    axis: Option<&str>,
+    direction: Option<[f64; 3]>,
+    load: Option<&str>,
+    point_mm: Option<[f64; 3]>,
+    axial_n: f64,
 ) -> PyResult<Bound<'py, PyTuple>> {
+    let f = "sweep";
+    let (axis, load) = load_keywords(f, axis, load)?;
+    let options = talus::experiment::load::LoadOptions { axis, direction, load, point_mm, axial_n };
     let model = calibration.planar()?;
+    let atlas = &calibration.atlas;
     let solver = EquilibriumSolver::new();
-    let (values, angle) = match (&moments, &angles) {
-        (Some(m), None) => (m, false),
-        (None, Some(a)) => (a, true),
-        _ => {
-            return Err(invalid("sweep", "moments", "moments and angles".into(), "give one of moments= and angles="));
-        }
-    };
-    let loads = in_place(values);
+    let loads = in_place(&values);
     // The sweep and its table with the GIL released: only the arrays are made holding it.
     let table = py
         .detach(|| {
-            let result =
-                if angle { angle_sweep_at(model, &loads, &solver) } else { sweep_loads(model, &loads, &solver) };
+            let result = talus::experiment::sweep_model(atlas, model, (&options, angle), &loads, &solver);
             result.map(|r| tables::sweep_table(model, &r))
         })
-        .map_err(py_err)?;
+        .map_err(by_keyword(
+            f,
+            &[
+                ("moments", keyword),
+                ("forces", keyword),
+                ("angles", keyword),
+                ("axial_n", "axial_n"),
+                ("point_mm", "point_mm"),
+                ("direction", "direction"),
+                ("load", "load"),
+                ("axis", "axis"),
+            ],
+        ))?;
     table_to_py(py, table)
 }
 
-/// Solves the spatial statics of an atlas's 3D model in six degrees of freedom at each moment
-/// [N·m, positive in the axis's sense]; returns the spatial table's columns (spatial/NAME.csv).
+/// Solves the spatial statics of an atlas's 3D model in six degrees of freedom at each load
+/// (moments [N·m] or forces [N] along `axis` or `direction`, positive in its sense); returns the
+/// spatial table's columns (spatial/NAME.csv). `keyword` names `values` in errors.
 #[pyfunction]
-#[pyo3(signature = (atlas, moments, axis, plantarflexion_deg, axial_n, cut, dof, law))]
+#[pyo3(signature = (atlas, values, keyword, axis, direction, load, point_mm, plantarflexion_deg, axial_n, cut, dof, law))]
 #[allow(clippy::too_many_arguments)]
 fn spatial_sweep<'py>(
     py: Python<'py>,
     atlas: &PyAtlas,
-    moments: PyReadonlyArray1<'py, f64>,
-    axis: &str,
+    values: PyReadonlyArray1<'py, f64>,
+    keyword: &str,
+    axis: Option<&str>,
+    direction: Option<[f64; 3]>,
+    load: Option<&str>,
+    point_mm: Option<[f64; 3]>,
     plantarflexion_deg: Option<f64>,
     axial_n: f64,
     cut: Vec<String>,
@@ -604,21 +644,20 @@ fn spatial_sweep<'py>(
     law: &str,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let f = "spatial_sweep";
+    let (axis, load) = load_keywords(f, axis, load)?;
     let options = talus::experiment::spatial::SpatialOptions {
-        axis: parse_name(f, "axis", axis, "plantarflexion, inversion, internal-rotation")?,
+        load: talus::experiment::load::LoadOptions { axis, direction, load, point_mm, axial_n },
         plantarflexion_deg,
-        axial_n,
         cut,
         dof: parse_name(f, "dof", dof, "six, planar")?,
     };
     let law: Law = parse_name(f, "law", law, "funk, literal, blankevoort")?;
-    let values = in_place(&moments);
+    let values = in_place(&values);
     let solver = talus::spatial::equilibrium::SpatialSolver::new();
-    let left = atlas.atlas.is_left();
     let table = py
         .detach(|| {
             let case = talus::experiment::spatial::sweep_atlas(&atlas.atlas, law, &options, &values, &solver);
-            case.map(|c| talus::formats::spatial::spatial_table(&c, left))
+            case.map(|c| talus::formats::spatial::spatial_table(&c))
         })
         .map_err(by_keyword(
             f,
@@ -626,10 +665,20 @@ fn spatial_sweep<'py>(
                 ("plantarflexion_deg", "plantarflexion_deg"),
                 ("axial_n", "axial_n"),
                 ("cut", "cut"),
-                ("moments", "moments"),
+                ("values", keyword),
+                ("axis", "axis"),
+                ("direction", "direction"),
+                ("load", "load"),
+                ("point_mm", "point_mm"),
             ],
         ))?;
     table_to_py(py, table)
+}
+
+/// The families of outputs a study or an identification reads: (grammar, sweeps, meaning).
+#[pyfunction]
+fn output_families() -> Vec<(&'static str, &'static str, &'static str)> {
+    talus::experiment::output::FAMILIES.iter().map(|f| (f.grammar, f.models.name(), f.meaning)).collect()
 }
 
 /// The seconds each of `repeats` moment sweeps takes inside the library alone (no Python
@@ -719,7 +768,6 @@ fn run_experiment<'py>(
     }
     let folder = out.as_deref().map(|o| folder("run_experiment", o, &path, false, force)).transpose()?;
     // The run and every table with the GIL released: only the arrays are made holding it.
-    let left = experiment.atlas.is_left();
     let (run, sim_tables, calibration_tables, spatial_tables) = py
         .detach(|| {
             let run = match &folder {
@@ -740,8 +788,12 @@ fn run_experiment<'py>(
                     (c.label.clone(), fits, tables::targets_table(&c.calibration.targets))
                 })
                 .collect();
-            let spatial: Vec<_> =
-                run.spatial.iter().map(|c| (c.name.clone(), talus::formats::spatial::spatial_table(c, left))).collect();
+            let spatial: Vec<_> = run
+                .result
+                .spatial
+                .iter()
+                .map(|c| (c.name.clone(), talus::formats::spatial::spatial_table(c)))
+                .collect();
             Ok::<_, Error>((run, sims, calibrations, spatial))
         })
         .map_err(py_err)?;
@@ -1066,7 +1118,7 @@ fn import_osim(
 }
 
 /// Redraws the figures and report.md of a run's folder, with `measured` beside the model, as
-/// `talus plot` does; returns (stem, paper figure, caption) per figure.
+/// `talus plot` does; returns (path without extension, paper figure, caption) per figure.
 #[pyfunction]
 #[pyo3(signature = (results, measured, simulation))]
 fn plot(
@@ -1077,7 +1129,7 @@ fn plot(
 ) -> PyResult<Vec<(String, String, String)>> {
     let figures =
         py.detach(|| jobs::plot::plot(&results, measured.as_deref(), simulation.as_deref())).map_err(py_err)?;
-    Ok(figures.into_iter().map(|f| (f.stem, f.paper, f.caption)).collect())
+    Ok(figures.into_iter().map(|f| (f.path.display().to_string(), f.figure.paper, f.figure.caption)).collect())
 }
 
 /// Certifies the least-squares solver (`nist` or `mgh`), as `talus selftest` does; returns what it
@@ -1161,6 +1213,7 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCalibration>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(spatial_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(output_families, m)?)?;
     m.add_function(wrap_pyfunction!(steps, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;

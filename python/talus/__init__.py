@@ -28,6 +28,7 @@ import json
 import math
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -36,11 +37,20 @@ import numpy as np
 import pandas as pd
 
 from . import _talus
-from ._errors import FileError, InvalidValueError, ParseError, SolverError, TalusError, UnusableFitError
+from ._errors import (
+    FileError,
+    InvalidValueError,
+    ParseError,
+    SolverError,
+    TalusError,
+    UnstableEquilibriumWarning,
+    UnusableFitError,
+)
 
 __version__: str = _talus.__version__
 
 __all__ = [
+    "UnstableEquilibriumWarning",
     "Atlas",
     "BatchResult",
     "Calibration",
@@ -74,6 +84,7 @@ __all__ = [
     "steps",
     "study",
     "spatial_sweep",
+    "output_families",
     "sweep",
     "tradeoff",
 ]
@@ -325,94 +336,196 @@ def steps(start: float, stop: float, num: int = 51) -> np.ndarray:
     return _talus.steps(float(start), float(stop), int(num))
 
 
+def output_families() -> pd.DataFrame:
+    """The families of outputs a study, a batch or an identification reads, as ``talus study
+    --list-outputs`` prints them: ``grammar`` (``SIM.peak_force_n.LIG``,
+    ``spatial.CASE.inversion_deg_at.X``…), ``sweeps`` (which model's sweeps it reads) and
+    ``meaning`` (with its unit)."""
+    return pd.DataFrame(_talus.output_families(), columns=["grammar", "sweeps", "meaning"])
+
+
+def _loads(function: str, loads: Any, moments: Any, keyword: str = "loads") -> tuple[np.ndarray, str]:
+    """The values of a sweep's loads, from ``loads`` or its old name ``moments``, and the
+    keyword they came by (what an error about one of them names)."""
+    if loads is not None and moments is not None:
+        raise _invalid(function, "moments", "moments and loads", "give one of loads= and moments= (its old name)")
+    values, keyword = (loads, keyword) if loads is not None else (moments, "moments")
+    if values is None:
+        raise _invalid(function, "loads", None, "give the loads (or angles=) to sweep")
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    if array.ndim != 1:
+        raise _invalid(function, keyword, f"an array of shape {array.shape}", "must be one-dimensional")
+    return array, keyword
+
+
+def _point(function: str, name: str, value: Any) -> list[float] | None:
+    """A 3-vector keyword ([x, y, z]) or None."""
+    if value is None:
+        return None
+    try:
+        v = [float(x) for x in value]
+    except TypeError:
+        raise _invalid(function, name, value, "a sequence of three numbers [x, y, z]") from None
+    if len(v) != 3:
+        raise _invalid(function, name, value, "a sequence of three numbers [x, y, z]")
+    return v
+
+
+def _warn_unstable(table: tuple, what: str) -> pd.DataFrame:
+    """The DataFrame of a compiled table (see :func:`_frame`), having warned
+    (:class:`UnstableEquilibriumWarning`) when it holds unstable equilibria. The column is read
+    from the table's NumPy blocks, not the frame: this runs on every sweep."""
+    names, _, blocks = table
+    frame = _frame(table)
+    if "unstable" not in names:
+        return frame
+    k = names.index("unstable")
+    for _, data, positions, mask in blocks:
+        at = positions.tolist()  # a list's `in`, not NumPy's (5 us a call)
+        if k in at:
+            column = data[at.index(k)] if data.ndim == 2 else data
+            unstable = column.astype(bool) & ~mask if mask is not None else column.astype(bool)
+            if unstable.any():
+                first = frame.columns[0]
+                at = ", ".join(str(v) for v in frame[first].to_numpy()[unstable].tolist()[:6])
+                warnings.warn(
+                    f"{what}: {int(unstable.sum())} accepted equilibria are unstable ({first} = {at}); "
+                    "outputs read there are refused",
+                    UnstableEquilibriumWarning,
+                    stacklevel=3,
+                )
+    return frame
+
+
 def sweep(
     calibration: Calibration | str | os.PathLike[str],
-    moments: Iterable[float] | np.ndarray | None = None,
+    loads: Iterable[float] | np.ndarray | None = None,
     *,
+    moments: Iterable[float] | np.ndarray | None = None,
     angles: Iterable[float] | np.ndarray | None = None,
+    axis: str | None = None,
+    direction: Sequence[float] | None = None,
+    load: str | None = None,
+    point_mm: Sequence[float] | None = None,
+    axial_n: float = 0.0,
 ) -> pd.DataFrame:
-    """Solves the planar statics (Eq. 19) at each external moment, as ``talus sweep`` does.
+    """Solves the planar statics (Eq. 19) at each load, as ``talus sweep`` does.
 
     calibration: a :class:`Calibration`, or the path of a fitted.json.
-    moments: external moments [N*m] (negative: dorsiflexion), in any order; each branch
-        marches outward from neutral. A contiguous float64 array is read without a copy.
-    angles: instead of moments, prescribed angles [deg, plantarflexion positive] (angle
-        control, as a joint rig does): the moment that holds each is the result.
+    loads: the values swept, in any order; each branch marches outward from the unloaded joint.
+        External moments [N*m] (negative: dorsiflexion) by default, forces [N] along a force
+        ``axis``. A contiguous float64 array is read without a copy. ``moments=`` is its old name.
+    angles: instead of loads, prescribed angles [deg, plantarflexion positive] (angle control,
+        as a joint rig does): the moment that holds each is the result.
+    axis: the load swept, in the sagittal plane: ``"plantarflexion"`` (moments, the default),
+        ``"anterior-drawer"``, ``"posterior-drawer"``, ``"distraction"`` or ``"compression"``
+        (forces on the TCS).
+    direction, load: instead of ``axis``, a direction [x, y, z] in the tibial frame (in the
+        sagittal plane: z = 0 for a force, x = y = 0 for a moment) and its kind, ``"moment"`` or
+        ``"force"``.
+    point_mm: where the forces act, in the TCS frame [mm]; default the contacts' centroid.
+    axial_n: a constant compression [N] along +y at that point.
 
     Returns one row per load with the sweep CSV's columns: ``m_ext_nm``, ``theta_deg`` [deg],
     ``px_mm``, ``py_mm``, ``residual`` (|Fx| + |Fy| + |M|), ``accepted`` (residual < 1e-10),
     ``strain_<LIG>``, ``force_<LIG>_n`` [N], ``contact_force_n`` [N],
     ``penetration_<PAIR>_mm``, ``stable``, ``min_eigenvalue``, ``stiffness_nm_per_rad``,
     ``equilibria``, ``method``, ``reason`` (why a load was not accepted), ``iterations``,
-    ``evaluations``. A load not accepted keeps its row, with NaN in the result columns.
+    ``evaluations``, ``unstable``, ``fx_n``, ``fy_n`` (the applied force [N]). A load not
+    accepted keeps its row, with NaN in the result columns. Warns
+    (:class:`UnstableEquilibriumWarning`) when accepted rows are unstable.
     """
     if not isinstance(calibration, Calibration):
         calibration = Calibration.from_json(calibration)
-    if (moments is None) == (angles is None):
-        raise _invalid("sweep", "moments", "moments and angles", "give one of moments= and angles=")
-    values = np.ascontiguousarray(moments if angles is None else angles, dtype=np.float64)
-    if values.ndim != 1:
-        raise _invalid("sweep", "moments", f"an array of shape {values.shape}", "must be one-dimensional")
-    if angles is None:
-        return _frame(_talus.sweep(calibration._inner, moments=values))
-    return _frame(_talus.sweep(calibration._inner, angles=values))
+    if angles is not None:
+        if loads is not None or moments is not None:
+            raise _invalid("sweep", "angles", "angles and loads", "give one of loads= and angles=")
+        values, keyword = _loads("sweep", angles, None, "angles")
+    else:
+        values, keyword = _loads("sweep", loads, moments)
+    table = _talus.sweep(
+        calibration._inner,
+        values,
+        keyword,
+        angles is not None,
+        axis,
+        _point("sweep", "direction", direction),
+        load,
+        _point("sweep", "point_mm", point_mm),
+        float(axial_n),
+    )
+    return _warn_unstable(table, "talus.sweep")
 
 
 def spatial_sweep(
     atlas: Atlas | str | os.PathLike[str],
-    moments: Iterable[float] | np.ndarray,
+    loads: Iterable[float] | np.ndarray | None = None,
     *,
-    axis: str = "plantarflexion",
+    moments: Iterable[float] | np.ndarray | None = None,
+    axis: str | None = None,
+    direction: Sequence[float] | None = None,
+    load: str | None = None,
+    point_mm: Sequence[float] | None = None,
     plantarflexion_deg: float | None = None,
     axial_n: float = 0.0,
     cut: Sequence[str] = (),
     dof: str = "six",
     law: str = "funk",
 ) -> pd.DataFrame:
-    """Solves the atlas's 3D model in six degrees of freedom at each moment, as a
-    ``[[spatial]]`` sweep of ``talus run`` does: its ligaments as 3D cables at their literature
-    (A, B), its contacts as 3D Hertz sphere pairs, no calibration.
+    """Solves the atlas's 3D model in six degrees of freedom at each load, as a ``[[spatial]]``
+    sweep of ``talus run`` does: its ligaments as 3D cables at their literature (A, B), its
+    contacts as 3D Hertz sphere pairs, no calibration.
 
     atlas: an :class:`Atlas`, or the path of an atlas TOML.
-    moments: moments [N*m] about ``axis``, positive in its sense, in any order; each branch
-        marches outward from the unloaded joint.
-    axis: ``"plantarflexion"`` (about -z), ``"inversion"`` (about +x for a right ankle) or
-        ``"internal-rotation"`` (about +y for a right ankle).
+    loads: the values swept, positive in the axis's sense, in any order: moments [N*m] about a
+        moment axis, forces [N] along a force axis; each branch marches outward from the
+        unloaded joint. ``moments=`` is its old name.
+    axis: ``"plantarflexion"`` (about -z, the default), ``"inversion"`` (about +x for a right
+        ankle), ``"internal-rotation"`` (about +y), ``"supination"`` (about the subtalar axis,
+        42 deg above the transverse plane and 16 deg medial: inversion, internal rotation and
+        plantarflexion at once), or the forces ``"anterior-drawer"`` (+x), ``"posterior-drawer"``,
+        ``"medial"``, ``"lateral"``, ``"distraction"`` (-y) and ``"compression"`` (+y).
+    direction, load: instead of ``axis``, a direction [x, y, z] in the tibial frame and its kind,
+        ``"moment"`` or ``"force"``.
+    point_mm: where the forces act, in the TCS frame [mm]; default the contacts' centroid.
     plantarflexion_deg: hold the rotation about the tibial z at this angle [deg] (angle
         control: the other five coordinates free); None leaves it free.
-    axial_n: axial compression [N], a force along +y on the TCS at its origin.
+    axial_n: axial compression [N], a force along +y on the TCS at ``point_mm``.
     cut: ligaments removed (``["ATF", "CF"]``).
     dof: ``"six"``, or ``"planar"`` (rotations about x and y and z translation held at zero).
     law: the ligament law, ``"funk"`` (the default), ``"literal"`` or ``"blankevoort"``.
 
-    Returns one row per moment with the columns of spatial/NAME.csv: ``prescribed_nm``, the
-    applied load ``m_x_nm, m_y_nm, m_z_nm`` [N*m] and ``f_x_n, f_y_n, f_z_n`` [N] (TFS
-    components, with the reaction that holds a prescribed angle), the pose ``tx_mm, ty_mm,
-    tz_mm, qw, qx, qy, qz``, the ISB angles ``plantarflexion_deg, inversion_deg,
-    internal_rotation_deg``, per ligament ``length_<LIG>_mm, strain_<LIG>, force_<LIG>_n``, per
-    contact ``force_<PAIR>_n, penetration_<PAIR>_mm``, and ``residual`` (|F| + |M|, six
-    components), ``accepted`` (residual < 1e-10), ``stable``, ``min_eigenvalue``, ``reason``,
-    ``method``, ``iterations``, ``evaluations``. A moment not accepted keeps its row, with NaN
-    in the result columns.
+    Returns one row per load with the columns of spatial/NAME.csv: ``prescribed_nm`` (or
+    ``prescribed_n`` for forces), the applied load ``m_x_nm, m_y_nm, m_z_nm`` [N*m] and ``f_x_n,
+    f_y_n, f_z_n`` [N] (TFS components, the force at its point, with the reaction that holds a
+    prescribed angle), the pose ``tx_mm, ty_mm, tz_mm, qw, qx, qy, qz``, the ISB angles
+    ``plantarflexion_deg, inversion_deg, internal_rotation_deg``, ``residual`` (|F| + |M|, six
+    components), ``accepted`` (residual < 1e-10), per ligament ``length_<LIG>_mm, strain_<LIG>,
+    force_<LIG>_n``, ``contact_force_n``, per contact ``force_<PAIR>_n, penetration_<PAIR>_mm``,
+    ``stable``, ``min_eigenvalue``, ``method``, ``reason``, ``iterations``, ``evaluations`` and
+    ``unstable``. A load not accepted keeps its row, with NaN in the result columns. Warns
+    (:class:`UnstableEquilibriumWarning`) when accepted rows are unstable.
     """
     if not isinstance(atlas, Atlas):
         atlas = Atlas.from_toml(atlas)
-    values = np.ascontiguousarray(moments, dtype=np.float64)
-    if values.ndim != 1:
-        raise _invalid("spatial_sweep", "moments", f"an array of shape {values.shape}", "must be one-dimensional")
+    values, keyword = _loads("spatial_sweep", loads, moments)
     if isinstance(cut, str):
         raise _invalid("spatial_sweep", "cut", repr(cut), "a list of ligament names, such as ['ATF']")
     frame = _talus.spatial_sweep(
         atlas._inner,
         values,
+        keyword,
         axis,
+        _point("spatial_sweep", "direction", direction),
+        load,
+        _point("spatial_sweep", "point_mm", point_mm),
         None if plantarflexion_deg is None else float(plantarflexion_deg),
         float(axial_n),
         list(cut),
         dof,
         law,
     )
-    return _frame(frame)
+    return _warn_unstable(frame, "talus.spatial_sweep")
 
 
 @dataclass(frozen=True)
@@ -491,7 +604,7 @@ def run_experiment(
     ``failures``, not raised."""
     if atlas is not None and not isinstance(atlas, Atlas):
         raise _invalid("run_experiment", "atlas", type(atlas).__name__, "must be a talus.Atlas")
-    raw, sims, calibrations, failures, warnings, spatial, spatial_raw = _talus.run_experiment(
+    raw, sims, calibrations, failures, run_warnings, spatial, spatial_raw = _talus.run_experiment(
         os.fspath(path), None if out is None else os.fspath(out), figures, force,
         None if atlas is None else atlas._inner,
     )
@@ -504,14 +617,14 @@ def run_experiment(
     return ExperimentRun(
         summary=pd.DataFrame(rows, columns=None if rows else ["name"]).set_index("name"),
         ligaments=pd.DataFrame(ligament_rows),
-        sweeps={name: _frame(cols) for name, cols in sims},
+        sweeps={name: _warn_unstable(cols, f"talus.run_experiment: {name}") for name, cols in sims},
         fits={label: _frame(f).set_index("ligament") for label, f, _ in calibrations},
         targets={label: _frame(t) for label, _, t in calibrations},
         failures=failures,
-        warnings=warnings,
+        warnings=run_warnings,
         raw=summary,
         out=None if out is None else Path(out),
-        spatial={name: _frame(cols) for name, cols in spatial},
+        spatial={name: _warn_unstable(cols, f"talus.run_experiment: spatial.{name}") for name, cols in spatial},
         spatial_raw=None if spatial_raw is None else json.loads(spatial_raw),
     )
 
@@ -881,8 +994,8 @@ def import_osim(
 
 @dataclass(frozen=True)
 class FigureFile:
-    """A figure of a results folder: ``figures/<stem>.svg`` and ``.png``, the ``paper`` figure it
-    stands for (if any) and its ``caption``."""
+    """A figure of a results folder: ``figures/<stem>.svg`` and ``.png`` (a 6-DOF sweep's under
+    ``spatial/figures/``), the ``paper`` figure it stands for (if any) and its ``caption``."""
 
     stem: str
     paper: str
@@ -902,10 +1015,9 @@ def report(
     [N*m], then any of ``theta_deg`` [deg], ``force_<LIG>_n`` [N], ``contact_force_n`` [N]),
     the measurements are drawn beside ``simulation`` (default: the one whose loads hold most of
     them) and kept in the folder as measured.csv."""
-    folder = Path(results)
     figures = _talus.plot(os.fspath(results), None if measured is None else os.fspath(measured), simulation)
-    return [FigureFile(stem, paper, caption, folder / "figures" / f"{stem}.svg", folder / "figures" / f"{stem}.png")
-            for stem, paper, caption in figures]
+    return [FigureFile(Path(path).name, paper, caption, Path(f"{path}.svg"), Path(f"{path}.png"))
+            for path, paper, caption in figures]
 
 
 plot = report

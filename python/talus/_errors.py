@@ -36,4 +36,17 @@ class SolverError(TalusError, RuntimeError):
     """A computation that failed: a solver that could not run, a non-finite result."""
 
 
-__all__ = ["TalusError", "InvalidValueError", "ParseError", "FileError", "UnusableFitError", "SolverError"]
+class UnstableEquilibriumWarning(UserWarning):
+    """A returned table holds accepted equilibria that are unstable (the ``unstable`` column):
+    a joint under that load would not stay there. Outputs read at such a step are refused."""
+
+
+__all__ = [
+    "TalusError",
+    "InvalidValueError",
+    "ParseError",
+    "FileError",
+    "UnusableFitError",
+    "SolverError",
+    "UnstableEquilibriumWarning",
+]

@@ -15,6 +15,7 @@ __all__ = [
     "Calibration",
     "sweep",
     "spatial_sweep",
+    "output_families",
     "steps",
     "sweep_seconds",
     "run_experiment",
@@ -84,19 +85,30 @@ class Calibration:
 
 def sweep(
     calibration: Calibration,
-    moments: npt.NDArray[np.float64] | None = None,
-    angles: npt.NDArray[np.float64] | None = None,
+    values: npt.NDArray[np.float64],
+    keyword: str,
+    angle: bool,
+    axis: str | None,
+    direction: list[float] | None,
+    load: str | None,
+    point_mm: list[float] | None,
+    axial_n: float,
 ) -> _Table: ...
 def spatial_sweep(
     atlas: Atlas,
-    moments: npt.NDArray[np.float64],
-    axis: str,
+    values: npt.NDArray[np.float64],
+    keyword: str,
+    axis: str | None,
+    direction: list[float] | None,
+    load: str | None,
+    point_mm: list[float] | None,
     plantarflexion_deg: float | None,
     axial_n: float,
     cut: list[str],
     dof: str,
     law: str,
 ) -> _Table: ...
+def output_families() -> list[tuple[str, str, str]]: ...
 def sweep_seconds(calibration: Calibration, moments: list[float], repeats: int, table: bool) -> list[float]: ...
 def steps(start: float, stop: float, num: int) -> npt.NDArray[np.float64]: ...
 def run_experiment(

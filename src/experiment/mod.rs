@@ -2,6 +2,7 @@
 //! each a moment sweep or an angle sweep, optionally on a modified atlas that is calibrated anew (the paper's
 //! simulation #3 moves `PTT.tfs.y` by +1 mm).
 
+pub mod load;
 pub mod output;
 pub mod perturbed;
 pub mod plausibility;
@@ -11,6 +12,7 @@ pub mod sim3;
 pub mod spatial;
 pub mod spatial_summary;
 pub mod summary;
+pub mod view;
 
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
@@ -25,9 +27,10 @@ use crate::geometry::parameter::ParameterPath;
 use crate::io::read_toml;
 use crate::model::law::Law;
 use crate::solver::driver::SolverSettings;
-use crate::statics::equilibrium::{EquilibriumSolver, FailureReason};
+use crate::statics::equilibrium::EquilibriumSolver;
+use crate::statics::model::PlanarLoad;
 use crate::statics::model::PlanarModel;
-use crate::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, Census, Control, Sweep, SweepSpec};
+use crate::statics::sweep::{angle_sweep_at, sweep_path, AngleSweepSpec, Census, Control, Sweep};
 use crate::targets::PAPER_DISPLACEMENTS_MM;
 
 /// One change to the atlas: `shift` adds to the value, `value` replaces it.
@@ -44,8 +47,11 @@ pub struct Modification {
     pub value: Option<f64>,
 }
 
-/// One sweep: external moments (`control = "moment"`, the default, with `from_nm`, `to_nm`)
-/// or prescribed angles (`control = "angle"`, with `from_deg`, `to_deg`).
+load::load_entry! {
+/// One sweep of the planar model: external loads along a sagittal `axis` (`plantarflexion`,
+/// the default, with `from_nm`, `to_nm`; `anterior-drawer`, `posterior-drawer`, `distraction`
+/// or `compression`, with `from_n`, `to_n`; or an in-plane `direction` with its `load`), or
+/// prescribed angles (`control = "angle"`, with `from_deg`, `to_deg`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
@@ -54,15 +60,9 @@ pub struct SimulationSpec {
     /// What it shows.
     #[serde(default)]
     pub description: String,
-    /// Moments (default) or angles prescribed.
-    #[serde(default)]
-    pub control: Control,
-    /// First external moment [N·m] (negative: dorsiflexion).
+    /// Loads (moments or forces, by the load's kind; the default) or angles prescribed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub from_nm: Option<f64>,
-    /// Last external moment [N·m] (positive: plantarflexion).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub to_nm: Option<f64>,
+    pub control: Option<Control>,
     /// First prescribed angle \[deg\] (negative: dorsiflexion).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub from_deg: Option<f64>,
@@ -71,7 +71,7 @@ pub struct SimulationSpec {
     pub to_deg: Option<f64>,
     /// Loads (or angles), ends included.
     pub steps: usize,
-    /// Moment control only: count the equilibria of every load within ±`census_deg` of
+    /// Load control only: count the equilibria of every load within ±`census_deg` of
     /// neutral (see [`Census`]), so that loads with others besides the followed one are named.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub census_deg: Option<f64>,
@@ -79,35 +79,99 @@ pub struct SimulationSpec {
     #[serde(default)]
     pub modify: Vec<Modification>,
 }
+}
 
 /// What a simulation prescribes, validated.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Loading {
-    /// External moments prescribed.
-    Moment(SweepSpec),
-    /// Rotations prescribed.
-    Angle(AngleSweepSpec),
+    /// External loads along a path (moments or forces), at its values.
+    Path(load::ResolvedLoad),
+    /// Rotations prescribed, under a constant force (the load's compression at its point).
+    Angle(AngleSweepSpec, load::ResolvedLoad),
 }
 
 impl Loading {
     /// Runs the sweep on a model.
     pub fn run(&self, model: &PlanarModel, solver: &EquilibriumSolver) -> Result<Sweep> {
         match self {
-            Loading::Moment(spec) => sweep(model, spec, solver),
-            Loading::Angle(spec) => angle_sweep(model, spec, solver),
+            Loading::Path(load) => sweep_path(model, &load.planar(), &load.values, solver),
+            Loading::Angle(spec, load) => angle_sweep_at(model, &load.planar().base, &spec.angles_deg(), solver),
+        }
+    }
+
+    /// The load (the swept one, or under angle control the constant one).
+    pub fn load(&self) -> &load::ResolvedLoad {
+        match self {
+            Loading::Path(load) | Loading::Angle(_, load) => load,
         }
     }
 }
 
+/// A sweep of the planar model of a calibration of `atlas` at `values`: loads along `load`'s
+/// direction, or with `angle` prescribed angles \[deg\] under its constant force; what
+/// `talus.sweep` runs. Err on options the atlas refuses (named as a `[[simulation]]` names
+/// them; the values as `values[i]`).
+pub fn sweep_model(
+    atlas: &Atlas,
+    model: &PlanarModel,
+    (load, angle): (&load::LoadOptions, bool),
+    values: &[f64],
+    solver: &EquilibriumSolver,
+) -> Result<Sweep> {
+    let path = Path::new("sweep");
+    let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "options", field, value, reason);
+    if angle {
+        if load.axis.is_some() || load.direction.is_some() {
+            return Err(bad(load.field(), "given".into(), "not used with angles: the rotation is prescribed"));
+        }
+        let constant = load.resolve(&[], atlas, &bad)?;
+        return angle_sweep_at(model, &constant.planar().base, values, solver);
+    }
+    let resolved = load.resolve(&[], atlas, &bad)?;
+    if !resolved.direction.in_plane() {
+        let reason = "leaves the sagittal plane: the planar model takes a moment about z or a force in x and y";
+        return Err(bad(load.field(), format!("{:?}", resolved.direction.name()), reason));
+    }
+    sweep_path(model, &resolved.planar(), values, solver)
+}
+
 impl SimulationSpec {
+    /// A sweep of `steps` values from `from` to `to`: of the load along `axis` (a moment [N·m]
+    /// or a force \[N\] by its kind; plantarflexion moments without one), or with `angle` of the
+    /// prescribed angle \[deg\].
+    pub fn ranged(
+        name: &str,
+        axis: Option<load::Axis>,
+        (from, to): (f64, f64),
+        steps: usize,
+        angle: bool,
+    ) -> SimulationSpec {
+        let mut spec = SimulationSpec::moment(name, from, to, steps);
+        spec.axis = axis;
+        if angle {
+            (spec.control, spec.from_nm, spec.to_nm, spec.from_deg, spec.to_deg) =
+                (Some(Control::Angle), None, None, Some(from), Some(to));
+        } else if axis.is_some_and(|a| a.kind() == load::LoadKind::Force) {
+            (spec.from_nm, spec.to_nm, spec.from_n, spec.to_n) = (None, None, Some(from), Some(to));
+        }
+        spec
+    }
+
     /// A moment sweep from `from_nm` to `to_nm`.
     pub fn moment(name: &str, from_nm: f64, to_nm: f64, steps: usize) -> SimulationSpec {
         SimulationSpec {
             name: name.into(),
             description: String::new(),
-            control: Control::Moment,
+            control: None,
+            axis: None,
+            direction: None,
+            load: None,
             from_nm: Some(from_nm),
             to_nm: Some(to_nm),
+            from_n: None,
+            to_n: None,
+            axial_n: 0.0,
+            point_mm: None,
             from_deg: None,
             to_deg: None,
             steps,
@@ -116,57 +180,88 @@ impl SimulationSpec {
         }
     }
 
-    /// The sweep this simulation prescribes; `path` and `entry` name it in errors.
-    pub fn loading(&self, path: &Path, entry: &str) -> Result<Loading> {
+    /// Checks the simulation's range of values alone, before any file is read; `path` and
+    /// `entry` name it in errors.
+    pub fn check_range(&self, path: &Path, entry: &str) -> Result<()> {
+        let bad = |field: &str, value: String, reason: &str| Error::invalid(path, entry, field, value, reason);
+        if self.control == Some(Control::Angle) {
+            return self.angles(path, entry).map(|_| ());
+        }
+        self.load_fields().check_values(&bad).map(|_| ())
+    }
+
+    /// The prescribed angles of an angle-controlled simulation, checked.
+    fn angles(&self, path: &Path, entry: &str) -> Result<AngleSweepSpec> {
         let need = |field: &str, v: Option<f64>| {
             v.ok_or_else(|| Error::invalid(path, entry, field, "missing".into(), "required by this `control`"))
         };
+        let spec = AngleSweepSpec {
+            from_deg: need("from_deg", self.from_deg)?,
+            to_deg: need("to_deg", self.to_deg)?,
+            steps: self.steps,
+        };
+        spec.validate(&format!("{} {entry}", path.display()))?;
+        Ok(spec)
+    }
+
+    /// The sweep this simulation prescribes on `atlas` (whose contacts place a force by
+    /// default); `path` and `entry` name it in errors.
+    pub fn loading(&self, path: &Path, entry: &str, atlas: &Atlas) -> Result<Loading> {
+        let bad = |field: &str, value: String, reason: &str| Error::invalid(path, entry, field, value, reason);
         let refuse = |field: &str, v: Option<f64>, control: &str| match v {
-            Some(v) => Err(Error::invalid(
-                path,
-                entry,
-                field,
-                v.to_string(),
-                &format!("not used with control = \"{control}\""),
-            )),
+            Some(v) => Err(bad(field, v.to_string(), &format!("not used with control = \"{control}\""))),
             None => Ok(()),
         };
-        let context = format!("{} {entry}", path.display());
-        if let Some(c) = self.census_deg {
-            if self.control == Control::Angle || !(c > 0.0 && c <= 180.0) {
-                return Err(Error::invalid(
-                    path,
-                    entry,
+        if self.control == Some(Control::Angle) {
+            for (field, v) in
+                [("from_nm", self.from_nm), ("to_nm", self.to_nm), ("from_n", self.from_n), ("to_n", self.to_n)]
+            {
+                refuse(field, v, "angle")?;
+            }
+            if let Some(c) = self.census_deg {
+                return Err(bad(
                     "census_deg",
                     c.to_string(),
-                    "a census is taken under moment control, over 0 < census_deg <= 180",
+                    "a census is taken under load control, over 0 < census_deg <= 180",
+                ));
+            }
+            if self.axis.is_some() || self.direction.is_some() || self.load.is_some() {
+                return Err(bad(
+                    "axis",
+                    format!("{:?}", self.axis.map_or("direction", |a| a.name())),
+                    "not used with control = \"angle\": the rotation is prescribed",
+                ));
+            }
+            let spec = self.angles(path, entry)?;
+            return Ok(Loading::Angle(spec, self.load_fields().resolve_with(&[], atlas, &bad)?));
+        }
+        refuse("from_deg", self.from_deg, "moment")?;
+        refuse("to_deg", self.to_deg, "moment")?;
+        let resolved = self.load_fields().resolve(atlas, &bad)?;
+        if !resolved.direction.in_plane() {
+            let field = if self.axis.is_some() { "axis" } else { "direction" };
+            let reason = "leaves the sagittal plane: the planar model takes a moment about z or a force in x and y (a [[spatial]] entry takes any)";
+            return Err(bad(field, format!("{:?}", resolved.direction.name()), reason));
+        }
+        let kind = match resolved.direction.kind {
+            load::LoadKind::Moment => Control::Moment,
+            load::LoadKind::Force => Control::Force,
+        };
+        if let Some(c) = self.control.filter(|c| *c != kind) {
+            let reason =
+                format!("{} is swept under {} control", resolved.direction.name(), format!("{kind:?}").to_lowercase());
+            return Err(bad("control", format!("{:?}", format!("{c:?}").to_lowercase()), &reason));
+        }
+        if let Some(c) = self.census_deg {
+            if !(c > 0.0 && c <= 180.0) {
+                return Err(bad(
+                    "census_deg",
+                    c.to_string(),
+                    "a census is taken under load control, over 0 < census_deg <= 180",
                 ));
             }
         }
-        match self.control {
-            Control::Moment => {
-                refuse("from_deg", self.from_deg, "moment")?;
-                refuse("to_deg", self.to_deg, "moment")?;
-                let spec = SweepSpec {
-                    from_nm: need("from_nm", self.from_nm)?,
-                    to_nm: need("to_nm", self.to_nm)?,
-                    steps: self.steps,
-                };
-                spec.validate(&context)?;
-                Ok(Loading::Moment(spec))
-            }
-            Control::Angle => {
-                refuse("from_nm", self.from_nm, "angle")?;
-                refuse("to_nm", self.to_nm, "angle")?;
-                let spec = AngleSweepSpec {
-                    from_deg: need("from_deg", self.from_deg)?,
-                    to_deg: need("to_deg", self.to_deg)?,
-                    steps: self.steps,
-                };
-                spec.validate(&context)?;
-                Ok(Loading::Angle(spec))
-            }
-        }
+        Ok(Loading::Path(resolved))
     }
 }
 
@@ -309,8 +404,7 @@ impl Experiment {
             if let Some(reason) = taken_file_name(&s.name, f.simulations.iter().map(|s| s.name.as_str())) {
                 return Err(Error::invalid(path, &entry, "name", format!("{:?}", s.name), &reason));
             }
-            s.loading(path, &entry)?;
-            self.modified_atlas(s)?;
+            s.loading(path, &entry, &self.modified_atlas(s)?)?;
         }
         Ok(())
     }
@@ -423,6 +517,8 @@ pub struct SimulationResult {
     pub spec: SimulationSpec,
     /// Index into [`ExperimentResult::calibrations`].
     pub calibration: usize,
+    /// Its load, resolved on its atlas (the swept one, or the constant one under angle control).
+    pub load: load::ResolvedLoad,
     /// The planar model swept.
     pub model: PlanarModel,
     /// The sweep's points.
@@ -437,6 +533,9 @@ pub struct ExperimentResult {
     pub calibrations: Vec<CalibratedAtlas>,
     /// One per simulation, in file order.
     pub simulations: Vec<SimulationResult>,
+    /// The spatial sweeps run, expanded, in file order (all of them for `talus run`; those its
+    /// outputs read for a study's sample).
+    pub spatial: Vec<spatial::SpatialCase>,
 }
 
 impl ExperimentResult {
@@ -445,49 +544,45 @@ impl ExperimentResult {
         self.calibrations.iter().find(|c| c.label == "base")
     }
 
-    /// Every (simulation, prescribed load or angle, reason) whose equilibrium was not accepted.
-    pub fn failures(&self) -> Vec<StepFailure> {
-        self.simulations
-            .iter()
-            .flat_map(|s| {
-                s.sweep.points.iter().filter(|p| !p.accepted).map(move |p| StepFailure {
-                    simulation: s.spec.name.clone(),
-                    control: s.sweep.control,
-                    prescribed: p.prescribed,
-                    reason: p.reason.unwrap_or(FailureReason::Unreached),
-                })
-            })
-            .collect()
+    /// Every sweep of the run, planar then spatial, as the one view outputs, summaries and
+    /// failure reports read.
+    pub fn sweeps(&self) -> impl Iterator<Item = &dyn view::SweepView> {
+        let planar = self.simulations.iter().map(|s| s as &dyn view::SweepView);
+        planar.chain(self.spatial.iter().map(|c| c as &dyn view::SweepView))
+    }
+
+    /// The sweep of this name: a simulation's (`sim2`), or a spatial case's (`spatial.NAME`).
+    pub fn sweep(&self, name: &view::SweepName) -> Option<&dyn view::SweepView> {
+        match name {
+            view::SweepName::Planar(n) => {
+                self.simulations.iter().find(|s| s.spec.name == *n).map(|s| s as &dyn view::SweepView)
+            }
+            view::SweepName::Spatial(n) => {
+                self.spatial.iter().find(|c| c.name == *n).map(|c| c as &dyn view::SweepView)
+            }
+        }
+    }
+
+    /// Every (sweep, prescribed value, reason) whose equilibrium was not accepted, planar then
+    /// spatial.
+    pub fn failures(&self) -> Vec<view::StepFailure> {
+        self.sweeps().flat_map(view::failures).collect()
     }
 }
 
-/// One load step not accepted.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepFailure {
-    /// The simulation.
-    pub simulation: String,
-    /// What it prescribed.
-    pub control: Control,
-    /// The load [N·m] or angle \[deg\] prescribed.
-    pub prescribed: f64,
-    /// Why the step was not accepted.
-    pub reason: FailureReason,
-}
-
-impl std::fmt::Display for StepFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let unit = match self.control {
-            Control::Moment => "N*m",
-            Control::Angle => "deg",
-        };
-        write!(f, "{} at {:?} {unit}: {}", self.simulation, self.prescribed, self.reason)
-    }
-}
-
-/// Calibrates each distinct atlas once, then runs every sweep. A fit that cannot be used
-/// (not converged, non-physical) is an error naming the ligament.
+/// Calibrates each distinct atlas once, then runs every sweep, planar and spatial. A fit that
+/// cannot be used (not converged, non-physical) is an error naming the ligament.
 pub fn run_experiment(experiment: &Experiment, solver: &EquilibriumSolver) -> Result<ExperimentResult> {
-    run_on(experiment, &experiment.atlas, Censuses::AsWritten, solver)
+    run_on(experiment, &experiment.atlas, Censuses::AsWritten, Cases::All, solver)
+}
+
+/// Which spatial cases a run computes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Cases<'a> {
+    /// Every one (`talus run`).
+    All,
+    /// Those named (a study's sample: the cases its outputs read).
+    Only(&'a [String]),
 }
 
 /// Whether a run takes the censuses its simulations ask for.
@@ -506,12 +601,13 @@ pub(crate) fn run_on(
     experiment: &Experiment,
     atlas: &Atlas,
     censuses: Censuses,
+    cases: Cases,
     solver: &EquilibriumSolver,
 ) -> Result<ExperimentResult> {
     let settings = experiment.calibration_settings();
     let mut calibrations: Vec<CalibratedAtlas> = Vec::new();
     let mut simulations = Vec::new();
-    let mut taken: Vec<(usize, f64, Census)> = Vec::new();
+    let mut taken: Vec<(usize, f64, PlanarLoad, Census)> = Vec::new();
     for sim in &experiment.file.simulations {
         let atlas = experiment.modified(atlas, sim)?;
         let index = match calibrations.iter().position(|c| *c.fitted.atlas() == *atlas) {
@@ -530,25 +626,45 @@ pub(crate) fn run_on(
         };
         let model = PlanarModel::from_fitted(&calibrations[index].fitted)?;
         let entry = format!("simulation {:?}", sim.name);
-        let mut result = sim.loading(&experiment.path, &entry)?.run(&model, solver)?;
+        let loading = sim.loading(&experiment.path, &entry, calibrations[index].fitted.atlas())?;
+        let mut result = loading.run(&model, solver)?;
         let mut spec = sim.clone();
-        match (censuses, sim.census_deg) {
-            (Censuses::AsWritten, Some(half_range)) => {
-                // One census per calibrated model and range (the paper's #1 and #2 share one).
-                let known = taken.iter().position(|(i, h, _)| *i == index && *h == half_range);
+        match (censuses, sim.census_deg, &loading) {
+            (Censuses::AsWritten, Some(half_range), Loading::Path(load)) if result.control == Control::Force => {
+                // A force moves M(θ): one census per load.
+                Census::count_along(&model, &load.planar(), half_range, &mut result)?;
+            }
+            (Censuses::AsWritten, Some(half_range), Loading::Path(load)) => {
+                // One census per calibrated model, range and constant force (the paper's #1 and
+                // #2 share one).
+                let base = load.planar().base;
+                let known = taken.iter().position(|(i, h, b, _)| *i == index && *h == half_range && *b == base);
                 let k = match known {
                     Some(k) => k,
                     None => {
-                        taken.push((index, half_range, Census::of(&model, half_range)?));
+                        taken.push((index, half_range, base, Census::of(&model, &base, half_range)?));
                         taken.len() - 1
                     }
                 };
-                taken[k].2.count(&mut result);
+                taken[k].3.count(&mut result);
             }
-            (Censuses::Skipped, _) => spec.census_deg = None,
-            (Censuses::AsWritten, None) => {}
+            (Censuses::Skipped, _, _) => spec.census_deg = None,
+            _ => {}
         }
-        simulations.push(SimulationResult { spec, calibration: index, model, sweep: result });
+        simulations.push(SimulationResult {
+            spec,
+            calibration: index,
+            load: loading.load().clone(),
+            model,
+            sweep: result,
+        });
     }
-    Ok(ExperimentResult { calibrations, simulations })
+    let spatial_solver = crate::spatial::equilibrium::SpatialSolver::new();
+    let spatial = match cases {
+        Cases::All => spatial::run_spatial_on(experiment, atlas, &|_| true, &spatial_solver)?,
+        Cases::Only(names) => {
+            spatial::run_spatial_on(experiment, atlas, &|n| names.iter().any(|m| m == n), &spatial_solver)?
+        }
+    };
+    Ok(ExperimentResult { calibrations, simulations, spatial })
 }

@@ -1,183 +1,708 @@
-//! Named outputs of a pipeline run, read off the experiment's summaries, fits and atlas:
-//! `SIM.dorsiflexion_deg`, `SIM.plantarflexion_deg`, `SIM.total_range_deg`,
-//! `SIM.peak_contact_force_n`, `SIM.peak_contact_force_dorsi_n`, `SIM.peak_contact_force_plantar_n`,
-//! `SIM.peak_force_n.LIG`, `SIM.peak_ligament_force_n` (the largest over the ligaments),
-//! `SIM.peak_force_dorsi_n.LIG`, `SIM.peak_force_plantar_n.LIG`,
-//! `SIM.peak_strain.LIG`, `SIM.mean_abs_strain.LIG`, `SIM.mean_peak_force_3d_n`,
-//! `fit.LIG.A`, `fit.LIG.B` (the base calibration), `frontal_angle.LIG` (the angle of the
-//! ligament's frontal-plane projection to the z-axis \[deg\]), `length_3d.LIG` (its 3D length at
-//! neutral \[mm\]), `SIM.length_change_dorsi.LIG` and `SIM.length_change_plantar.LIG` (its 3D
-//! length at the sweep's dorsiflexion or plantarflexion end over its neutral one, minus 1: de Asla
-//! et al. 2009's in-vivo measure), and values at a point of a sweep,
-//! interpolated between the two accepted steps around it: `SIM.theta_deg_at.M`,
-//! `SIM.force_n_at.M.LIG`, `SIM.strain_at.M.LIG`, `SIM.contact_force_n_at.M` (at the moment
-//! M [N·m]) and `SIM.moment_nm_at.DEG` (the moment at the angle DEG, the paper's sense).
+//! Named outputs of a run, in families: each family is one [`Family`] in [`FAMILIES`], with its
+//! grammar, its meaning and unit, which model's sweeps it reads, and one function that gives its
+//! value and, read through the exact sensitivities, its derivative. `talus study
+//! --list-outputs` prints the table.
+//!
+//! A sweep is named as its files are: a planar simulation by its name (`sim2`), a spatial case
+//! as `spatial.CASE` with CASE as in spatial/CASE.csv (`spatial.inversion_pf0_ATF`). Values at
+//! a point (`…_at.X`) are interpolated between the two steps whose prescribed values bracket X
+//! (N·m, N or deg: the sweep's unit), and are refused where either step was not accepted or is
+//! an unstable equilibrium; a peak or a mean reads every step and is refused the same way.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
-use std::cell::OnceCell;
-
-use super::plausibility::length_change;
-use super::summary::{ranges, AcceptedSteps, SimulationSummary};
-use super::ExperimentResult;
-use crate::calibration::ligament::FitReport;
+use super::summary::SimulationSummary;
+use super::view::Quantity;
+use super::view::{argmax, bracket, Bracket, SweepName, SweepView, Unread};
+use super::Experiment;
 use crate::geometry::atlas::Atlas;
-use crate::model::span::PlacementOf;
-use crate::statics::model::paper_angle_deg;
-use crate::statics::sweep::{Control, SweepPoint};
+use crate::solver::tangent::Tangent;
+use crate::statics::sweep::Control;
 
-/// What an output is read from: a run, its base fits and its atlas. The peaks and means of a
-/// simulation are read off its accepted steps, placed once per simulation and only for the
-/// elements an output names (a study's sample builds no table and no summary).
-pub struct Context<'a> {
-    /// The base calibration's fits (of the unmodified atlas; none if no simulation uses it).
-    fits: &'a [FitReport],
-    /// The atlas the run used.
-    atlas: &'a Atlas,
-    /// The run's results.
-    result: &'a ExperimentResult,
-    /// Per simulation, its accepted steps once an output has asked for them, when every step
-    /// was accepted (a peak or mean over the accepted ones only would be biased).
-    whole: Vec<OnceCell<Option<AcceptedSteps<'a>>>>,
+/// Why an output has no value in a run, or no derivative.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Missing {
+    /// The run lacks what it names (a sweep that did not run, a calibration not made).
+    Absent(String),
+    /// A step it reads was not accepted, or is unstable.
+    Steps(String),
+    /// Its exact derivative is not covered.
+    Uncovered(String),
 }
 
-impl<'a> Context<'a> {
-    /// The context of a run on `atlas`, its fits those of its base calibration.
-    pub fn new(result: &'a ExperimentResult, atlas: &'a Atlas) -> Context<'a> {
-        Context {
-            fits: result.base().map_or(&[], |c| &c.calibration.fits),
-            atlas,
-            result,
-            whole: result.simulations.iter().map(|_| OnceCell::new()).collect(),
+impl fmt::Display for Missing {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Missing::Absent(m) | Missing::Steps(m) | Missing::Uncovered(m) => write!(f, "{m}"),
         }
     }
+}
 
-    /// The accepted steps of simulation `k`, if every one of its steps was accepted.
-    fn whole_sweep(&self, k: usize) -> Option<&AcceptedSteps<'a>> {
-        let sim = &self.result.simulations[k];
-        self.whole[k]
-            .get_or_init(|| sim.sweep.points.iter().all(|p| p.accepted).then(|| AcceptedSteps::of(sim)))
-            .as_ref()
+/// A number of the run that is not read at a sweep's step.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Named<'a> {
+    /// The mean peak 3D force of the calibration of a planar simulation \[N\].
+    MeanPeak3d(&'a SweepName),
+    /// A fitted parameter (0: A \[N\], 1: B) of the base calibration.
+    Fit(&'a str, usize),
+    /// The angle of a ligament's frontal-plane projection to the z axis \[deg\].
+    FrontalAngle(&'a str),
+    /// A ligament's 3D length at neutral \[mm\].
+    Length3d(&'a str),
+    /// A ligament's 3D length at step k of a planar simulation over its neutral length, − 1.
+    LengthChange(&'a SweepName, usize, &'a str),
+}
+
+/// What outputs are read from: the run's sweeps through their views, and the numbers beside
+/// them, as plain values ([`Tangent`]s without derivatives) or with their derivatives by `n()`
+/// parameters.
+pub trait Reader {
+    /// Parameters the derivatives are by (0 for values alone).
+    fn n(&self) -> usize;
+    /// A sweep of the run.
+    fn view(&self, sweep: &SweepName) -> Option<&dyn SweepView>;
+    /// A quantity at an accepted step k of a sweep.
+    fn step(&self, sweep: &SweepName, k: usize, q: Quantity) -> Result<Tangent, Missing>;
+    /// A number of the run beside its sweeps.
+    fn named(&self, what: Named) -> Result<Tangent, Missing>;
+}
+
+/// Which model's sweeps a family reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Models {
+    /// Planar simulations only.
+    Planar,
+    /// Spatial cases only.
+    Spatial,
+    /// Either.
+    Both,
+    /// No sweep: the atlas or the calibration.
+    Atlas,
+}
+
+/// What follows a family's keyword.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Tail {
+    /// Nothing.
+    None,
+    /// A ligament.
+    Ligament,
+    /// A point of the sweep.
+    At,
+    /// A point and a ligament.
+    AtLigament,
+    /// A point and an axis (x, y or z).
+    AtAxis,
+    /// A point and, optionally, a contact pair.
+    AtContact,
+}
+
+/// The parts of an output's name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Args {
+    /// The sweep read.
+    pub sweep: Option<SweepName>,
+    /// The ligament read.
+    pub ligament: Option<String>,
+    /// The contact pair read.
+    pub contact: Option<String>,
+    /// The point of the sweep.
+    pub at: Option<f64>,
+    /// The translation's axis (0 x, 1 y, 2 z).
+    pub axis: Option<usize>,
+    /// A fit's parameter (0 A, 1 B).
+    pub parameter: Option<usize>,
+}
+
+/// One family of outputs.
+pub struct Family {
+    /// The grammar, as a user writes it (`SIM.peak_force_n.LIG`).
+    pub grammar: &'static str,
+    /// What it is, with its unit.
+    pub meaning: &'static str,
+    /// Which sweeps it reads.
+    pub models: Models,
+    /// The keyword: the segment after the sweep (or the first segment of an atlas family).
+    keyword: &'static str,
+    tail: Tail,
+    /// Its value (with a derivative reader, its derivative).
+    eval: fn(&Args, &dyn Reader) -> Result<Tangent, Missing>,
+    /// Its value read off a summary.json simulation, where summaries carry it.
+    summary: Option<fn(&Args, &SimulationSummary) -> Option<f64>>,
+}
+
+/// One output: a family and the parts of its name.
+#[derive(Clone, PartialEq)]
+pub struct Output {
+    family: &'static Family,
+    args: Args,
+}
+
+impl PartialEq for Family {
+    fn eq(&self, other: &Family) -> bool {
+        self.keyword == other.keyword && self.models == other.models
     }
 }
 
-/// What an output reads at a point of a sweep: at a moment M [N·m], the angle, a ligament's
-/// force or strain, the contact force; at an angle \[deg\], the moment.
-#[derive(Clone, Debug, PartialEq)]
-pub enum AtQuantity {
-    /// `theta_deg_at.M` \[deg\].
-    Theta,
-    /// `force_n_at.M.LIG` \[N\].
-    Force(String),
-    /// `strain_at.M.LIG` (a fraction).
-    Strain(String),
-    /// `contact_force_n_at.M`: of both pairs \[N\].
-    Contact,
-    /// `moment_nm_at.DEG` \[N·m\].
-    Moment,
-}
-
-/// A number read off a sweep point (the coordinate of an `…_at.X` output, or its value).
-type Reading<'a> = Box<dyn Fn(&SweepPoint) -> f64 + 'a>;
-
-/// One output of interest.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Output {
-    /// `SIM.dorsiflexion_deg`: range at the most negative load \[deg\].
-    Dorsiflexion(String),
-    /// `SIM.plantarflexion_deg`: range at the most positive load \[deg\].
-    Plantarflexion(String),
-    /// `SIM.total_range_deg`: their sum \[deg\].
-    TotalRange(String),
-    /// `SIM.peak_contact_force_n` \[N\].
-    PeakContact(String),
-    /// `SIM.peak_contact_force_dorsi_n`: over the dorsiflexion loads \[N\].
-    PeakContactDorsi(String),
-    /// `SIM.peak_contact_force_plantar_n`: over the plantarflexion loads \[N\].
-    PeakContactPlantar(String),
-    /// `SIM.peak_force_n.LIG` \[N\].
-    PeakForce(String, String),
-    /// `SIM.peak_ligament_force_n`: the largest peak over the ligaments \[N\].
-    PeakLigamentForce(String),
-    /// `SIM.peak_force_dorsi_n.LIG`: over the dorsiflexion loads \[N\].
-    PeakForceDorsi(String, String),
-    /// `SIM.peak_force_plantar_n.LIG`: over the plantarflexion loads \[N\].
-    PeakForcePlantar(String, String),
-    /// `SIM.mean_peak_force_3d_n`: of the simulation's calibration \[N\].
-    MeanPeak3d(String),
-    /// `frontal_angle.LIG`: of the frontal-plane projection to the z-axis \[deg\].
-    FrontalAngle(String),
-    /// `length_3d.LIG`: the ligament's 3D length at neutral \[mm\] (an anatomist's check).
-    Length3d(String),
-    /// A value at a point of the sweep (`SIM.theta_deg_at.M`, …), interpolated.
-    At(String, AtQuantity, f64),
-    /// `SIM.length_change_dorsi.LIG`: 3D length at the dorsiflexion end over neutral, − 1.
-    LengthChangeDorsi(String, String),
-    /// `SIM.length_change_plantar.LIG`: 3D length at the plantarflexion end over neutral, − 1.
-    LengthChangePlantar(String, String),
-    /// `SIM.peak_strain.LIG` (a fraction).
-    PeakStrain(String, String),
-    /// `SIM.mean_abs_strain.LIG`: mean of |ε| over the steps (a fraction).
-    MeanAbsStrain(String, String),
-    /// `fit.LIG.A` of the base calibration \[N\].
-    FitA(String),
-    /// `fit.LIG.B` of the base calibration.
-    FitB(String),
-}
-
-impl FromStr for Output {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let parts: Vec<&str> = s.split('.').collect();
-        let o = |sim: &str| sim.to_string();
-        Ok(match parts.as_slice() {
-            ["fit", lig, "A"] => Output::FitA(o(lig)),
-            ["fit", lig, "B"] => Output::FitB(o(lig)),
-            ["frontal_angle", lig] => Output::FrontalAngle(o(lig)),
-            ["length_3d", lig] => Output::Length3d(o(lig)),
-            [sim, kind @ ("theta_deg_at" | "contact_force_n_at" | "moment_nm_at"), at @ ..] if !at.is_empty() => {
-                let quantity = match *kind {
-                    "theta_deg_at" => AtQuantity::Theta,
-                    "contact_force_n_at" => AtQuantity::Contact,
-                    _ => AtQuantity::Moment,
-                };
-                Output::At(o(sim), quantity, number(s, at)?)
-            }
-            [sim, kind @ ("force_n_at" | "strain_at"), at @ .., lig] if !at.is_empty() => {
-                let quantity =
-                    if *kind == "force_n_at" { AtQuantity::Force(o(lig)) } else { AtQuantity::Strain(o(lig)) };
-                Output::At(o(sim), quantity, number(s, at)?)
-            }
-            [sim, "peak_contact_force_dorsi_n"] => Output::PeakContactDorsi(o(sim)),
-            [sim, "peak_contact_force_plantar_n"] => Output::PeakContactPlantar(o(sim)),
-            [sim, "peak_force_dorsi_n", lig] => Output::PeakForceDorsi(o(sim), o(lig)),
-            [sim, "peak_force_plantar_n", lig] => Output::PeakForcePlantar(o(sim), o(lig)),
-            [sim, "mean_peak_force_3d_n"] => Output::MeanPeak3d(o(sim)),
-            [sim, "dorsiflexion_deg"] => Output::Dorsiflexion(o(sim)),
-            [sim, "plantarflexion_deg"] => Output::Plantarflexion(o(sim)),
-            [sim, "total_range_deg"] => Output::TotalRange(o(sim)),
-            [sim, "peak_contact_force_n"] => Output::PeakContact(o(sim)),
-            [sim, "peak_force_n", lig] => Output::PeakForce(o(sim), o(lig)),
-            [sim, "peak_ligament_force_n"] => Output::PeakLigamentForce(o(sim)),
-            [sim, "peak_strain", lig] => Output::PeakStrain(o(sim), o(lig)),
-            [sim, "length_change_dorsi", lig] => Output::LengthChangeDorsi(o(sim), o(lig)),
-            [sim, "length_change_plantar", lig] => Output::LengthChangePlantar(o(sim), o(lig)),
-            [sim, "mean_abs_strain", lig] => Output::MeanAbsStrain(o(sim), o(lig)),
-            _ => {
-                return Err(format!(
-                    "`{s}` is not an output: use SIM.dorsiflexion_deg, SIM.plantarflexion_deg, SIM.total_range_deg, \
-                     SIM.peak_contact_force_n, SIM.peak_contact_force_dorsi_n, SIM.peak_contact_force_plantar_n, \
-                     SIM.peak_force_n.LIG, SIM.peak_ligament_force_n, SIM.peak_force_dorsi_n.LIG, SIM.peak_force_plantar_n.LIG, SIM.peak_strain.LIG, \
-                     SIM.mean_abs_strain.LIG, SIM.length_change_dorsi.LIG, SIM.length_change_plantar.LIG, \
-                     SIM.mean_peak_force_3d_n, SIM.theta_deg_at.M, SIM.force_n_at.M.LIG, \
-                     SIM.strain_at.M.LIG, SIM.contact_force_n_at.M, SIM.moment_nm_at.DEG, fit.LIG.A, fit.LIG.B, \
-                     frontal_angle.LIG or length_3d.LIG"
-                ))
-            }
-        })
+impl fmt::Debug for Output {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Output({self})")
     }
+}
+
+/// Degrees of an angle, read at a step.
+fn angle(i: usize) -> Quantity {
+    Quantity::Angle(i)
+}
+
+fn sweep_of(a: &Args) -> &SweepName {
+    a.sweep.as_ref().expect("a sweep family's arguments name its sweep")
+}
+
+fn ligament_of(a: &Args, view: &dyn SweepView) -> Result<usize, Missing> {
+    let name = a.ligament.as_deref().unwrap_or("");
+    view.ligament(name).ok_or_else(|| Missing::Absent(format!("{} has no ligament {name} (cut?)", sweep_of(a))))
+}
+
+fn view_of<'r>(a: &Args, r: &'r dyn Reader) -> Result<&'r dyn SweepView, Missing> {
+    r.view(sweep_of(a)).ok_or_else(|| Missing::Absent(format!("the run has no sweep {}", sweep_of(a))))
+}
+
+/// Every step of a sweep, refused unless all were accepted and none is unstable (a peak or a
+/// mean over the others would be biased, or read an equilibrium no joint holds).
+fn whole(a: &Args, view: &dyn SweepView) -> Result<std::ops::Range<usize>, Missing> {
+    if let Some(k) = (0..view.len()).find(|&k| !view.accepted(k) || view.unstable(k)) {
+        let why = if view.accepted(k) { "is unstable" } else { "was not accepted" };
+        return Err(Missing::Steps(format!(
+            "{}: the step at {} {} {why}",
+            sweep_of(a),
+            view.prescribed(k),
+            view.unit()
+        )));
+    }
+    Ok(0..view.len())
+}
+
+/// The largest of a quantity over `steps` (the first of equals), with its derivatives; `floor`
+/// without any step above it.
+fn peak(
+    a: &Args,
+    r: &dyn Reader,
+    view: &dyn SweepView,
+    steps: impl Iterator<Item = usize>,
+    floor: Option<f64>,
+    q: Quantity,
+) -> Result<Tangent, Missing> {
+    match (argmax(view, steps, q), floor) {
+        (Some((_, v)), Some(f)) if v <= f => Ok(Tangent::constant(f, r.n())),
+        (Some((k, _)), _) => r.step(sweep_of(a), k, q),
+        (None, Some(f)) => Ok(Tangent::constant(f, r.n())),
+        (None, None) => Err(Missing::Steps(format!("{} has no step", sweep_of(a)))),
+    }
+}
+
+/// The steps on one side of neutral (plantarflexion: positive values; dorsiflexion: negative).
+fn side(view: &dyn SweepView, steps: std::ops::Range<usize>, plantar: bool) -> impl Iterator<Item = usize> + '_ {
+    steps.filter(move |&k| (view.prescribed(k) > 0.0) == plantar && view.prescribed(k) != 0.0)
+}
+
+/// A quantity at the point of an `…_at` output, interpolated between the bracketing steps.
+fn interpolated(a: &Args, r: &dyn Reader, q: Quantity) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let x = a.at.unwrap_or(f64::NAN);
+    let found = bracket(view, x);
+    interpolate(a, r, q, found)
+}
+
+/// `q` between the steps `found` brackets x with: the value as [`Bracket::lerp`] gives it, the
+/// derivatives with the bracket's weight (its keys being prescribed, they do not move).
+fn interpolate(a: &Args, r: &dyn Reader, q: Quantity, found: Result<Bracket, Unread>) -> Result<Tangent, Missing> {
+    let x = a.at.unwrap_or(f64::NAN);
+    let b = found.map_err(|why| match why {
+        Unread::Outside => Missing::Absent(format!("{x} lies outside the values of {}", sweep_of(a))),
+        other => Missing::Steps(format!("{} at {x}: {other}", sweep_of(a))),
+    })?;
+    let v0 = r.step(sweep_of(a), b.steps[0], q)?;
+    if b.keys[1] == b.keys[0] {
+        return Ok(v0);
+    }
+    let v1 = r.step(sweep_of(a), b.steps[1], q)?;
+    let mut t = v0.add(&v1.add(&v0.scale(-1.0)).scale(b.weight(x)));
+    t.v = b.lerp(x, v0.v, v1.v);
+    Ok(t)
+}
+
+/// One quantity read where another (not the prescribed one) takes the value x: the angle a
+/// moment turns the joint to under angle control, the moment that turns it to an angle under
+/// load control. Its weight moves with the parameters: no exact derivative.
+fn inverse(a: &Args, r: &dyn Reader, key: Quantity, value: Quantity) -> Result<Tangent, Missing> {
+    if r.n() > 0 {
+        return Err(Missing::Uncovered(format!(
+            "{}: a value read where a result takes x is not covered by exact sensitivities",
+            sweep_of(a)
+        )));
+    }
+    let view = view_of(a, r)?;
+    let x = a.at.unwrap_or(f64::NAN);
+    let key_at = |k: usize| view.read(k, key).unwrap_or(f64::NAN);
+    let found = (0..view.len().saturating_sub(1))
+        .find(|&k| key_at(k).min(key_at(k + 1)) <= x && x <= key_at(k).max(key_at(k + 1)))
+        .ok_or(Unread::Outside)
+        .and_then(|k| {
+            for j in [k, k + 1] {
+                if view.unstable(j) {
+                    return Err(Unread::Unstable(view.prescribed(j)));
+                }
+            }
+            Ok(Bracket { steps: [k, k + 1], keys: [key_at(k), key_at(k + 1)] })
+        });
+    interpolate(a, r, value, found)
+}
+
+/// Whether a planar simulation prescribes its angles.
+fn angle_control(a: &Args, r: &dyn Reader) -> Result<bool, Missing> {
+    Ok(view_of(a, r)?.control() == Control::Angle)
+}
+
+/// The angle at an end of a planar simulation (its first step in dorsiflexion, its last in
+/// plantarflexion), where that step lies on its side of neutral and is held.
+fn range(a: &Args, r: &dyn Reader, plantar: bool) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let k = if plantar { view.len().saturating_sub(1) } else { 0 };
+    let on_its_side = if plantar { view.prescribed(k) > 0.0 } else { view.prescribed(k) < 0.0 };
+    if !on_its_side {
+        return Err(Missing::Absent(format!("{} has no step on that side of neutral", sweep_of(a))));
+    }
+    if !view.accepted(k) || view.unstable(k) {
+        return Err(Missing::Steps(format!(
+            "{}: its end step at {} is not a held equilibrium",
+            sweep_of(a),
+            view.prescribed(k)
+        )));
+    }
+    Ok(r.step(sweep_of(a), k, angle(0))?.scale(if plantar { 1.0 } else { -1.0 }))
+}
+
+fn mean_abs_strain(a: &Args, r: &dyn Reader) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let l = ligament_of(a, view)?;
+    let steps = whole(a, view)?;
+    let n = steps.len().max(1) as f64;
+    let mut sum = Tangent::constant(0.0, r.n());
+    for k in steps {
+        sum = sum.add(&r.step(sweep_of(a), k, Quantity::Strain(l))?.abs());
+    }
+    // The value is the summary's, Σ|ε| / n; the derivatives are scaled by 1/n.
+    let mean = sum.v / n;
+    let mut t = sum.scale(1.0 / n);
+    t.v = mean;
+    Ok(t)
+}
+
+fn peak_ligament_force(a: &Args, r: &dyn Reader) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let steps = whole(a, view)?;
+    let peak_of = |l: usize| argmax(view, steps.clone(), Quantity::Force(l)).map_or(f64::NAN, |p| p.1);
+    let best = (0..view.ligaments().len()).reduce(|x, y| if peak_of(y) > peak_of(x) { y } else { x });
+    let best = best.ok_or_else(|| Missing::Absent(format!("{} has no ligament", sweep_of(a))))?;
+    peak(a, r, view, steps, None, Quantity::Force(best))
+}
+
+/// A ligament's 3D length at an end of the sweep over its neutral 3D length, − 1: a planar
+/// sweep's carries the 3D attachments by the planar pose, a spatial sweep's cable is 3D.
+fn length_change(a: &Args, r: &dyn Reader, plantar: bool) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    range(a, r, plantar)?;
+    let k = if plantar { view.len() - 1 } else { 0 };
+    let name = a.ligament.as_deref().unwrap_or("");
+    match sweep_of(a) {
+        SweepName::Planar(_) => r.named(Named::LengthChange(sweep_of(a), k, name)),
+        SweepName::Spatial(_) => {
+            let length = r.step(sweep_of(a), k, Quantity::Length(ligament_of(a, view)?))?;
+            let change = length.ratio(&r.named(Named::Length3d(name))?);
+            Ok(change.add(&Tangent::constant(-1.0, r.n())))
+        }
+    }
+}
+
+fn whole_peak(
+    a: &Args,
+    r: &dyn Reader,
+    q: fn(&Args, &dyn SweepView) -> Result<Quantity, Missing>,
+) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let q = q(a, view)?;
+    peak(a, r, view, whole(a, view)?, None, q)
+}
+
+fn side_peak(
+    a: &Args,
+    r: &dyn Reader,
+    plantar: bool,
+    q: fn(&Args, &dyn SweepView) -> Result<Quantity, Missing>,
+) -> Result<Tangent, Missing> {
+    let view = view_of(a, r)?;
+    let q = q(a, view)?;
+    peak(a, r, view, side(view, whole(a, view)?, plantar), Some(0.0), q)
+}
+
+fn force(a: &Args, v: &dyn SweepView) -> Result<Quantity, Missing> {
+    ligament_of(a, v).map(Quantity::Force)
+}
+
+fn strain(a: &Args, v: &dyn SweepView) -> Result<Quantity, Missing> {
+    ligament_of(a, v).map(Quantity::Strain)
+}
+
+fn length(a: &Args, v: &dyn SweepView) -> Result<Quantity, Missing> {
+    ligament_of(a, v).map(Quantity::Length)
+}
+
+fn contact(a: &Args, v: &dyn SweepView) -> Result<Quantity, Missing> {
+    match &a.contact {
+        None => Ok(Quantity::ContactTotal),
+        Some(c) => v
+            .contact(c)
+            .map(Quantity::ContactForce)
+            .ok_or_else(|| Missing::Absent(format!("{} has no contact pair {c}", sweep_of(a)))),
+    }
+}
+
+fn at_quantity(
+    a: &Args,
+    r: &dyn Reader,
+    q: fn(&Args, &dyn SweepView) -> Result<Quantity, Missing>,
+) -> Result<Tangent, Missing> {
+    let q = q(a, view_of(a, r)?)?;
+    interpolated(a, r, q)
+}
+
+/// Every family of outputs, in the order `--list-outputs` prints them.
+pub static FAMILIES: &[Family] = &[
+    Family {
+        grammar: "SIM.dorsiflexion_deg",
+        meaning: "dorsiflexion range at the most negative load [deg, positive]",
+        models: Models::Planar,
+        keyword: "dorsiflexion_deg",
+        tail: Tail::None,
+        eval: |a, r| range(a, r, false),
+        summary: Some(|_, s| s.dorsiflexion_deg),
+    },
+    Family {
+        grammar: "SIM.plantarflexion_deg",
+        meaning: "plantarflexion range at the most positive load [deg]",
+        models: Models::Planar,
+        keyword: "plantarflexion_deg",
+        tail: Tail::None,
+        eval: |a, r| range(a, r, true),
+        summary: Some(|_, s| s.plantarflexion_deg),
+    },
+    Family {
+        grammar: "SIM.total_range_deg",
+        meaning: "dorsiflexion plus plantarflexion range [deg]",
+        models: Models::Planar,
+        keyword: "total_range_deg",
+        tail: Tail::None,
+        eval: |a, r| Ok(range(a, r, false)?.add(&range(a, r, true)?)),
+        summary: Some(|_, s| s.total_range_deg),
+    },
+    Family {
+        grammar: "SWEEP.peak_contact_force_n",
+        meaning: "peak over the sweep of the contact pairs' summed force [N]",
+        models: Models::Both,
+        keyword: "peak_contact_force_n",
+        tail: Tail::None,
+        eval: |a, r| whole_peak(a, r, |_, _| Ok(Quantity::ContactTotal)),
+        summary: Some(|_, s| whole_summary(s).map(|s| s.peak_contact_force_n)),
+    },
+    Family {
+        grammar: "SIM.peak_contact_force_dorsi_n",
+        meaning: "peak contact force over the dorsiflexion loads [N]",
+        models: Models::Planar,
+        keyword: "peak_contact_force_dorsi_n",
+        tail: Tail::None,
+        eval: |a, r| side_peak(a, r, false, |_, _| Ok(Quantity::ContactTotal)),
+        summary: Some(|_, s| whole_summary(s).map(|s| s.peak_contact_force_dorsi_n)),
+    },
+    Family {
+        grammar: "SIM.peak_contact_force_plantar_n",
+        meaning: "peak contact force over the plantarflexion loads [N]",
+        models: Models::Planar,
+        keyword: "peak_contact_force_plantar_n",
+        tail: Tail::None,
+        eval: |a, r| side_peak(a, r, true, |_, _| Ok(Quantity::ContactTotal)),
+        summary: Some(|_, s| whole_summary(s).map(|s| s.peak_contact_force_plantar_n)),
+    },
+    Family {
+        grammar: "SWEEP.peak_force_n.LIG",
+        meaning: "a ligament's peak force over the sweep [N]",
+        models: Models::Both,
+        keyword: "peak_force_n",
+        tail: Tail::Ligament,
+        eval: |a, r| whole_peak(a, r, force),
+        summary: Some(|a, s| ligament_summary(a, s).map(|l| l.peak_force_n)),
+    },
+    Family {
+        grammar: "SWEEP.peak_ligament_force_n",
+        meaning: "the largest of the ligaments' peak forces [N]",
+        models: Models::Both,
+        keyword: "peak_ligament_force_n",
+        tail: Tail::None,
+        eval: peak_ligament_force,
+        summary: Some(|_, s| whole_summary(s)?.ligaments.iter().map(|l| l.peak_force_n).reduce(f64::max)),
+    },
+    Family {
+        grammar: "SIM.peak_force_dorsi_n.LIG",
+        meaning: "a ligament's peak force over the dorsiflexion loads [N]",
+        models: Models::Planar,
+        keyword: "peak_force_dorsi_n",
+        tail: Tail::Ligament,
+        eval: |a, r| side_peak(a, r, false, force),
+        summary: Some(|a, s| ligament_summary(a, s).map(|l| l.peak_force_dorsi_n)),
+    },
+    Family {
+        grammar: "SIM.peak_force_plantar_n.LIG",
+        meaning: "a ligament's peak force over the plantarflexion loads [N]",
+        models: Models::Planar,
+        keyword: "peak_force_plantar_n",
+        tail: Tail::Ligament,
+        eval: |a, r| side_peak(a, r, true, force),
+        summary: Some(|a, s| ligament_summary(a, s).map(|l| l.peak_force_plantar_n)),
+    },
+    Family {
+        grammar: "SWEEP.peak_strain.LIG",
+        meaning: "a ligament's peak strain over the sweep (a fraction)",
+        models: Models::Both,
+        keyword: "peak_strain",
+        tail: Tail::Ligament,
+        eval: |a, r| whole_peak(a, r, strain),
+        summary: Some(|a, s| ligament_summary(a, s).map(|l| l.peak_strain)),
+    },
+    Family {
+        grammar: "SWEEP.mean_abs_strain.LIG",
+        meaning: "mean of a ligament's |strain| over the sweep's steps (a fraction)",
+        models: Models::Both,
+        keyword: "mean_abs_strain",
+        tail: Tail::Ligament,
+        eval: mean_abs_strain,
+        summary: Some(|a, s| ligament_summary(a, s).map(|l| l.mean_abs_strain)),
+    },
+    Family {
+        grammar: "SWEEP.length_change_dorsi.LIG",
+        meaning: "a ligament's 3D length at the most negative load (dorsiflexion) over its neutral length, - 1 (de Asla 2009's measure)",
+        models: Models::Both,
+        keyword: "length_change_dorsi",
+        tail: Tail::Ligament,
+        eval: |a, r| length_change(a, r, false),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.length_change_plantar.LIG",
+        meaning: "a ligament's 3D length at the most positive load (plantarflexion) over its neutral length, - 1",
+        models: Models::Both,
+        keyword: "length_change_plantar",
+        tail: Tail::Ligament,
+        eval: |a, r| length_change(a, r, true),
+        summary: None,
+    },
+    Family {
+        grammar: "SIM.mean_peak_force_3d_n",
+        meaning: "the simulation's calibration: mean peak 3D ligament force under its displacements [N]",
+        models: Models::Planar,
+        keyword: "mean_peak_force_3d_n",
+        tail: Tail::None,
+        eval: |a, r| r.named(Named::MeanPeak3d(sweep_of(a))),
+        summary: Some(|_, s| Some(s.mean_peak_force_3d_n)),
+    },
+    Family {
+        grammar: "SIM.theta_deg_at.M",
+        meaning: "the paper's angle at the load M [deg, plantarflexion positive]",
+        models: Models::Planar,
+        keyword: "theta_deg_at",
+        tail: Tail::At,
+        eval: |a, r| match angle_control(a, r)? {
+            true => inverse(a, r, Quantity::Moment, angle(0)),
+            false => interpolated(a, r, angle(0)),
+        },
+        summary: None,
+    },
+    Family {
+        grammar: "SIM.moment_nm_at.DEG",
+        meaning:
+            "the moment at the angle DEG [N*m]: that holds it under angle control, that reaches it under load control",
+        models: Models::Planar,
+        keyword: "moment_nm_at",
+        tail: Tail::At,
+        eval: |a, r| match angle_control(a, r)? {
+            true if r.n() > 0 => {
+                Err(Missing::Uncovered("the moment at an angle is not covered by exact sensitivities".into()))
+            }
+            true => interpolated(a, r, Quantity::Moment),
+            false => inverse(a, r, angle(0), Quantity::Moment),
+        },
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.plantarflexion_deg_at.X",
+        meaning: "plantarflexion at the value X of the sweep [deg]",
+        models: Models::Both,
+        keyword: "plantarflexion_deg_at",
+        tail: Tail::At,
+        eval: |a, r| interpolated(a, r, angle(0)),
+        summary: None,
+    },
+    Family {
+        grammar: "spatial.CASE.inversion_deg_at.X",
+        meaning: "inversion at the value X of the sweep [deg] (ISB; eversion negative)",
+        models: Models::Spatial,
+        keyword: "inversion_deg_at",
+        tail: Tail::At,
+        eval: |a, r| interpolated(a, r, angle(1)),
+        summary: None,
+    },
+    Family {
+        grammar: "spatial.CASE.internal_rotation_deg_at.X",
+        meaning: "internal rotation at the value X of the sweep [deg] (ISB; external negative)",
+        models: Models::Spatial,
+        keyword: "internal_rotation_deg_at",
+        tail: Tail::At,
+        eval: |a, r| interpolated(a, r, angle(2)),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.translation_mm_at.X.AXIS",
+        meaning: "the TCS origin's translation along AXIS (x, y, z; z spatial only) at the value X [mm]",
+        models: Models::Both,
+        keyword: "translation_mm_at",
+        tail: Tail::AtAxis,
+        eval: |a, r| interpolated(a, r, Quantity::Translation(a.axis.unwrap_or(0))),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.force_n_at.X.LIG",
+        meaning: "a ligament's force at the value X of the sweep [N]",
+        models: Models::Both,
+        keyword: "force_n_at",
+        tail: Tail::AtLigament,
+        eval: |a, r| at_quantity(a, r, force),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.strain_at.X.LIG",
+        meaning: "a ligament's strain at the value X of the sweep (a fraction; 3D in spatial, planar in planar)",
+        models: Models::Both,
+        keyword: "strain_at",
+        tail: Tail::AtLigament,
+        eval: |a, r| at_quantity(a, r, strain),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.length_mm_at.X.LIG",
+        meaning: "a ligament's length at the value X of the sweep [mm]",
+        models: Models::Both,
+        keyword: "length_mm_at",
+        tail: Tail::AtLigament,
+        eval: |a, r| at_quantity(a, r, length),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.contact_force_n_at.X[.CONTACT]",
+        meaning: "the contact pairs' summed force (or one pair's) at the value X of the sweep [N]",
+        models: Models::Both,
+        keyword: "contact_force_n_at",
+        tail: Tail::AtContact,
+        eval: |a, r| at_quantity(a, r, contact),
+        summary: None,
+    },
+    Family {
+        grammar: "SWEEP.penetration_mm_at.X.CONTACT",
+        meaning: "a contact pair's penetration at the value X of the sweep [mm] (negative: a gap)",
+        models: Models::Both,
+        keyword: "penetration_mm_at",
+        tail: Tail::AtContact,
+        eval: |a, r| {
+            let q = match contact(a, view_of(a, r)?)? {
+                Quantity::ContactForce(c) => Quantity::Penetration(c),
+                _ => return Err(Missing::Absent(format!("{}: name the contact pair", sweep_of(a)))),
+            };
+            interpolated(a, r, q)
+        },
+        summary: None,
+    },
+    Family {
+        grammar: "fit.LIG.A",
+        meaning: "a ligament's fitted A [N] (fit.LIG.B: its B) in the base calibration",
+        models: Models::Atlas,
+        keyword: "fit",
+        tail: Tail::Ligament,
+        eval: |a, r| r.named(Named::Fit(a.ligament.as_deref().unwrap_or(""), a.parameter.unwrap_or(0))),
+        summary: None,
+    },
+    Family {
+        grammar: "frontal_angle.LIG",
+        meaning: "the angle of a ligament's frontal-plane projection to the z axis [deg]",
+        models: Models::Atlas,
+        keyword: "frontal_angle",
+        tail: Tail::Ligament,
+        eval: |a, r| r.named(Named::FrontalAngle(a.ligament.as_deref().unwrap_or(""))),
+        summary: None,
+    },
+    Family {
+        grammar: "length_3d.LIG",
+        meaning: "a ligament's 3D length at neutral [mm]",
+        models: Models::Atlas,
+        keyword: "length_3d",
+        tail: Tail::Ligament,
+        eval: |a, r| r.named(Named::Length3d(a.ligament.as_deref().unwrap_or(""))),
+        summary: None,
+    },
+];
+
+/// A simulation summary whose every step was accepted (peaks and means need them all).
+fn whole_summary(s: &SimulationSummary) -> Option<&SimulationSummary> {
+    (s.accepted_steps == s.steps).then_some(s)
+}
+
+fn ligament_summary<'a>(a: &Args, s: &'a SimulationSummary) -> Option<&'a super::summary::LigamentSummary> {
+    whole_summary(s)?.ligaments.iter().find(|l| Some(l.name.as_str()) == a.ligament.as_deref())
+}
+
+impl Models {
+    /// Which sweeps, in words.
+    pub fn name(self) -> &'static str {
+        match self {
+            Models::Planar => "planar",
+            Models::Spatial => "spatial",
+            Models::Both => "planar, spatial",
+            Models::Atlas => "atlas",
+        }
+    }
+}
+
+/// The table of the families, one line each: grammar, which sweeps, meaning.
+pub fn listing() -> String {
+    let mut out = String::from(
+        "SIM is a [[simulation]]'s name, spatial.CASE a spatial sweep's (as in spatial/CASE.csv), SWEEP either;\n\
+         X is a value of the sweep (N*m, N or deg); LIG a ligament; CONTACT a contact pair.\n",
+    );
+    for f in FAMILIES {
+        let models = match f.models {
+            Models::Planar => "planar",
+            Models::Spatial => "spatial",
+            Models::Both => "planar, spatial",
+            Models::Atlas => "atlas",
+        };
+        out.push_str(&format!(
+            "{:<44} {:<16} {}\n",
+            f.grammar.replace("fit.LIG.A", "fit.LIG.A | fit.LIG.B"),
+            models,
+            f.meaning
+        ));
+    }
+    out
 }
 
 /// The number of an `…_at.X` output, whose dots split it into parts.
@@ -189,238 +714,455 @@ fn number(output: &str, parts: &[&str]) -> Result<f64, String> {
         .ok_or_else(|| format!("`{output}`: `{text}` is not a finite number"))
 }
 
+impl FromStr for Output {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Output, String> {
+        let parts: Vec<&str> = s.split('.').collect();
+        let none = Args { sweep: None, ligament: None, contact: None, at: None, axis: None, parameter: None };
+        let unknown = || {
+            format!(
+                "`{s}` is not an output: the families are {}",
+                FAMILIES.iter().map(|f| f.grammar).collect::<Vec<_>>().join(", ")
+            )
+        };
+        // Atlas families: their keyword first.
+        if let Some(family) = FAMILIES.iter().find(|f| f.models == Models::Atlas && f.keyword == parts[0]) {
+            let args = match (family.keyword, &parts[1..]) {
+                ("fit", [lig, p @ ("A" | "B")]) => {
+                    Args { ligament: Some(lig.to_string()), parameter: Some(usize::from(*p == "B")), ..none }
+                }
+                ("fit", _) => return Err(format!("`{s}` is not an output: write fit.LIG.A or fit.LIG.B")),
+                (_, [lig]) => Args { ligament: Some(lig.to_string()), ..none },
+                _ => return Err(format!("`{s}` is not an output: write {}", family.grammar)),
+            };
+            return Ok(Output { family, args });
+        }
+        // A sweep, then a family's keyword: spatial case names may hold dots (`_pf10.5`).
+        let (sweep, rest) = match parts.as_slice() {
+            ["spatial", case @ ..] if !case.is_empty() => {
+                let k = (1..parts.len())
+                    .find(|&k| FAMILIES.iter().any(|f| f.models != Models::Atlas && f.keyword == parts[k]));
+                let Some(k) = k.filter(|&k| k > 1) else { return Err(unknown()) };
+                (SweepName::Spatial(parts[1..k].join(".")), &parts[k..])
+            }
+            [sim, rest @ ..] if !rest.is_empty() => (SweepName::Planar(sim.to_string()), rest),
+            _ => return Err(unknown()),
+        };
+        let spatial = matches!(sweep, SweepName::Spatial(_));
+        let family = FAMILIES.iter().find(|f| f.models != Models::Atlas && f.keyword == rest[0]).ok_or_else(unknown)?;
+        match (family.models, spatial) {
+            (Models::Planar, true) => {
+                return Err(format!("`{s}`: {} reads a planar simulation, not a spatial case", family.grammar))
+            }
+            (Models::Spatial, false) => {
+                return Err(format!("`{s}`: {} reads a spatial case (spatial.CASE…)", family.grammar))
+            }
+            _ => {}
+        }
+        let tail = &rest[1..];
+        let bad = || format!("`{s}` is not an output: write {}", family.grammar);
+        let mut args = Args { sweep: Some(sweep), ..none };
+        match family.tail {
+            Tail::None if tail.is_empty() => {}
+            Tail::Ligament if tail.len() == 1 => args.ligament = Some(tail[0].to_string()),
+            Tail::At if !tail.is_empty() => args.at = Some(number(s, tail)?),
+            Tail::AtLigament if tail.len() >= 2 => {
+                args.at = Some(number(s, &tail[..tail.len() - 1])?);
+                args.ligament = Some(tail[tail.len() - 1].to_string());
+            }
+            Tail::AtAxis if tail.len() >= 2 => {
+                let axis = ["x", "y", "z"].iter().position(|a| *a == tail[tail.len() - 1]);
+                let axis =
+                    axis.ok_or_else(|| format!("`{s}`: the axis is x, y or z, not `{}`", tail[tail.len() - 1]))?;
+                if axis == 2 && !spatial {
+                    return Err(format!("`{s}`: the planar model has no z translation"));
+                }
+                args.at = Some(number(s, &tail[..tail.len() - 1])?);
+                args.axis = Some(axis);
+            }
+            Tail::AtContact if !tail.is_empty() => match number(s, tail) {
+                Ok(x) => args.at = Some(x),
+                Err(_) if tail.len() >= 2 => {
+                    args.at = Some(number(s, &tail[..tail.len() - 1])?);
+                    args.contact = Some(tail[tail.len() - 1].to_string());
+                }
+                Err(e) => return Err(e),
+            },
+            _ => return Err(bad()),
+        }
+        Ok(Output { family, args })
+    }
+}
+
 impl fmt::Display for Output {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Output::Dorsiflexion(s) => write!(f, "{s}.dorsiflexion_deg"),
-            Output::Plantarflexion(s) => write!(f, "{s}.plantarflexion_deg"),
-            Output::TotalRange(s) => write!(f, "{s}.total_range_deg"),
-            Output::PeakContact(s) => write!(f, "{s}.peak_contact_force_n"),
-            Output::PeakContactDorsi(s) => write!(f, "{s}.peak_contact_force_dorsi_n"),
-            Output::PeakContactPlantar(s) => write!(f, "{s}.peak_contact_force_plantar_n"),
-            Output::PeakForce(s, l) => write!(f, "{s}.peak_force_n.{l}"),
-            Output::PeakLigamentForce(s) => write!(f, "{s}.peak_ligament_force_n"),
-            Output::PeakForceDorsi(s, l) => write!(f, "{s}.peak_force_dorsi_n.{l}"),
-            Output::PeakForcePlantar(s, l) => write!(f, "{s}.peak_force_plantar_n.{l}"),
-            Output::MeanPeak3d(s) => write!(f, "{s}.mean_peak_force_3d_n"),
-            Output::FrontalAngle(l) => write!(f, "frontal_angle.{l}"),
-            Output::Length3d(l) => write!(f, "length_3d.{l}"),
-            Output::At(s, q, x) => match q {
-                AtQuantity::Theta => write!(f, "{s}.theta_deg_at.{x}"),
-                AtQuantity::Force(l) => write!(f, "{s}.force_n_at.{x}.{l}"),
-                AtQuantity::Strain(l) => write!(f, "{s}.strain_at.{x}.{l}"),
-                AtQuantity::Contact => write!(f, "{s}.contact_force_n_at.{x}"),
-                AtQuantity::Moment => write!(f, "{s}.moment_nm_at.{x}"),
-            },
-            Output::PeakStrain(s, l) => write!(f, "{s}.peak_strain.{l}"),
-            Output::LengthChangeDorsi(s, l) => write!(f, "{s}.length_change_dorsi.{l}"),
-            Output::LengthChangePlantar(s, l) => write!(f, "{s}.length_change_plantar.{l}"),
-            Output::MeanAbsStrain(s, l) => write!(f, "{s}.mean_abs_strain.{l}"),
-            Output::FitA(l) => write!(f, "fit.{l}.A"),
-            Output::FitB(l) => write!(f, "fit.{l}.B"),
+        let a = &self.args;
+        if self.family.models == Models::Atlas {
+            let lig = a.ligament.as_deref().unwrap_or("");
+            return match a.parameter {
+                Some(p) => write!(f, "fit.{lig}.{}", ["A", "B"][p]),
+                None => write!(f, "{}.{lig}", self.family.keyword),
+            };
         }
+        write!(f, "{}.{}", sweep_of(a), self.family.keyword)?;
+        if let Some(x) = a.at {
+            write!(f, ".{x}")?;
+        }
+        if let Some(axis) = a.axis {
+            write!(f, ".{}", ["x", "y", "z"][axis])?;
+        }
+        for name in [&a.ligament, &a.contact].into_iter().flatten() {
+            write!(f, ".{name}")?;
+        }
+        Ok(())
     }
 }
 
 impl Output {
-    /// The simulation an output reads, if any.
+    /// Its family.
+    pub fn family(&self) -> &'static Family {
+        self.family
+    }
+
+    /// The parts of its name.
+    pub fn args(&self) -> &Args {
+        &self.args
+    }
+
+    /// The sweep an output reads, if any.
+    pub fn sweep(&self) -> Option<&SweepName> {
+        self.args.sweep.as_ref()
+    }
+
+    /// The planar simulation an output reads, if any.
     pub fn simulation(&self) -> Option<&str> {
-        match self {
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) => None,
-            Output::Dorsiflexion(s)
-            | Output::Plantarflexion(s)
-            | Output::TotalRange(s)
-            | Output::PeakContact(s)
-            | Output::PeakContactDorsi(s)
-            | Output::PeakContactPlantar(s)
-            | Output::PeakForce(s, _)
-            | Output::PeakLigamentForce(s)
-            | Output::PeakForceDorsi(s, _)
-            | Output::PeakForcePlantar(s, _)
-            | Output::MeanPeak3d(s)
-            | Output::At(s, ..)
-            | Output::PeakStrain(s, _)
-            | Output::LengthChangeDorsi(s, _)
-            | Output::LengthChangePlantar(s, _)
-            | Output::MeanAbsStrain(s, _) => Some(s),
+        match &self.args.sweep {
+            Some(SweepName::Planar(s)) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The spatial case an output reads, if any.
+    pub fn spatial_case(&self) -> Option<&str> {
+        match &self.args.sweep {
+            Some(SweepName::Spatial(s)) => Some(s),
+            _ => None,
         }
     }
 
     /// The ligament an output reads, if any.
     pub fn ligament(&self) -> Option<&str> {
-        match self {
-            Output::PeakForce(_, l)
-            | Output::PeakForceDorsi(_, l)
-            | Output::PeakForcePlantar(_, l)
-            | Output::FrontalAngle(l)
-            | Output::Length3d(l)
-            | Output::PeakStrain(_, l)
-            | Output::LengthChangeDorsi(_, l)
-            | Output::LengthChangePlantar(_, l)
-            | Output::MeanAbsStrain(_, l)
-            | Output::FitA(l)
-            | Output::FitB(l)
-            | Output::At(_, AtQuantity::Force(l) | AtQuantity::Strain(l), _) => Some(l),
-            _ => None,
-        }
+        self.args.ligament.as_deref()
     }
 
-    /// Whether the experiment has what this output names: its simulation, its ligament, and
-    /// the point of an `…_at.X` output within the sweep's prescribed range.
-    pub fn check(&self, experiment: &super::Experiment) -> Result<(), String> {
-        if let Some(sim) = self.simulation() {
-            let Some(spec) = experiment.file.simulations.iter().find(|s| s.name == sim) else {
-                return Err(format!("the experiment has no simulation `{sim}`"));
-            };
-            if let Output::At(_, q, x) = self {
-                // A moment under moment control, an angle under angle control, is prescribed:
-                // its point must lie in the range (the other, a reaction, is known only after).
-                let (range, unit) = match (spec.control, q) {
-                    (Control::Moment, AtQuantity::Moment) | (Control::Angle, AtQuantity::Theta) => (None, ""),
-                    (Control::Moment, _) => (spec.from_nm.zip(spec.to_nm), "N·m"),
-                    (Control::Angle, AtQuantity::Moment) => (spec.from_deg.zip(spec.to_deg), "deg"),
-                    (Control::Angle, _) => (None, ""),
-                };
-                if let Some((a, b)) = range {
-                    if !(a.min(b) <= *x && *x <= a.max(b)) {
-                        return Err(format!("{x} is outside the range of `{sim}`, {a} to {b} {unit}"));
-                    }
-                }
-            }
-        }
-        if matches!(self, Output::FitA(_) | Output::FitB(_))
-            && experiment.file.simulations.iter().all(|s| !s.modify.is_empty())
-        {
-            return Err("every simulation modifies the atlas: there is no base calibration to read the fit from".into());
-        }
+    /// Whether its value is a strain (a fraction, printed in percent beside the paper).
+    pub fn is_strain(&self) -> bool {
+        matches!(self.family.keyword, "peak_strain" | "mean_abs_strain" | "strain_at")
+    }
+
+    /// Whether it is a length change to an end of a sweep (an in-vivo sign is known for it).
+    pub fn is_length_change(&self) -> bool {
+        matches!(self.family.keyword, "length_change_dorsi" | "length_change_plantar")
+    }
+
+    /// The output `SIM.<keyword>[.LIG]` of a family: for outputs built in code (the batch's
+    /// columns, identify's anatomy terms); None where no family has that keyword.
+    pub fn of(sweep: SweepName, keyword: &str, ligament: Option<&str>, at: Option<f64>) -> Option<Output> {
+        let family = FAMILIES.iter().find(|f| f.keyword == keyword && f.models != Models::Atlas)?;
+        let args = Args {
+            sweep: Some(sweep),
+            ligament: ligament.map(String::from),
+            contact: None,
+            at,
+            axis: None,
+            parameter: None,
+        };
+        Some(Output { family, args })
+    }
+
+    /// The output `length_3d.LIG`.
+    pub fn length_3d(ligament: &str) -> Output {
+        let family = FAMILIES.iter().find(|f| f.keyword == "length_3d").expect("length_3d is a family");
+        let args =
+            Args { sweep: None, ligament: Some(ligament.into()), contact: None, at: None, axis: None, parameter: None };
+        Output { family, args }
+    }
+
+    /// Whether the experiment has what this output names: its sweep (a simulation or a spatial
+    /// case), its ligament (not cut in that case) or contact, and the point of an `…_at.X`
+    /// output within the sweep's prescribed values.
+    pub fn check(&self, experiment: &Experiment) -> Result<(), String> {
+        let a = &self.args;
+        let atlas = &experiment.atlas;
         if let Some(l) = self.ligament() {
-            if experiment.atlas.ligament_index(l).is_none() {
+            if atlas.ligament_index(l).is_none() {
                 return Err(format!("the atlas has no ligament `{l}`"));
             }
         }
-        Ok(())
-    }
-
-    /// The value in a run's results; None where it does not exist or depends on a load step
-    /// that was not accepted: a range needs its end step, `theta_deg_at` the two steps around
-    /// its load, and a peak or mean over the sweep every step (over the accepted ones only it
-    /// would be biased). Outputs of the calibration and the atlas never depend on the statics.
-    pub fn value(&self, c: &Context) -> Option<f64> {
-        let run = |name: &str| c.result.simulations.iter().find(|r| r.spec.name == name);
-        let fit = |l: &str| c.fits.iter().find(|f| f.name == l);
-        match self {
-            Output::FitA(l) => Some(fit(l)?.a),
-            Output::FitB(l) => Some(fit(l)?.b),
-            Output::FrontalAngle(l) => {
-                let spec = c.atlas.ligaments.iter().find(|x| &x.name == l)?;
-                let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
-                Some(dy.abs().atan2(dz.abs()).to_degrees())
+        if let Some(c) = &a.contact {
+            if !atlas.contacts.iter().any(|k| &k.name == c) {
+                return Err(format!("the atlas has no contact pair `{c}`"));
             }
-            Output::Length3d(l) => Some(c.atlas.ligaments.iter().find(|x| &x.name == l)?.neutral_length_3d()),
-            Output::At(s, q, x) => {
-                let run = run(s)?;
-                let control = run.sweep.control;
-                let angle =
-                    |p: &SweepPoint| if control == Control::Angle { p.prescribed } else { paper_angle_deg(p.q[0]) };
-                let cable = |l: &str| run.model.cables.iter().find(|c| c.name == l);
-                // Only the element read is placed: the whole model's state is not needed.
-                let at = |p: &SweepPoint| PlacementOf::new([p.q[0], p.q[1], p.q[2]]);
-                let (key, value): (Reading, Reading) = match q {
-                    AtQuantity::Theta => (Box::new(|p| p.m_ext_nm), Box::new(angle)),
-                    AtQuantity::Moment => (Box::new(angle), Box::new(|p| p.m_ext_nm)),
-                    AtQuantity::Contact => {
-                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| run.model.contact_force(&at(p))))
-                    }
-                    AtQuantity::Force(l) => {
-                        let c = cable(l)?;
-                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| c.state(&at(p)).force))
-                    }
-                    AtQuantity::Strain(l) => {
-                        let c = cable(l)?;
-                        (Box::new(|p| p.m_ext_nm), Box::new(move |p| c.state(&at(p)).strain))
-                    }
+        }
+        match &a.sweep {
+            None if self.family.keyword == "fit"
+                && experiment.file.simulations.iter().all(|s| !s.modify.is_empty()) =>
+            {
+                Err("there is no base calibration to read the fit from: no simulation runs on the unmodified atlas"
+                    .into())
+            }
+            None => Ok(()),
+            Some(SweepName::Planar(sim)) => {
+                let Some(spec) = experiment.file.simulations.iter().find(|s| &s.name == sim) else {
+                    return Err(format!("the experiment has no simulation `{sim}`"));
                 };
-                // Between the two steps around x, both accepted (never across a failed one).
-                let w = run.sweep.points.windows(2).find(|w| {
-                    let (k0, k1) = (key(&w[0]), key(&w[1]));
-                    k0.min(k1) <= *x && *x <= k0.max(k1)
-                })?;
-                if !(w[0].accepted && w[1].accepted) {
-                    return None;
+                let loading = spec.loading(&experiment.path, sim, atlas).map_err(|e| e.to_string())?;
+                let angle = matches!(loading, super::Loading::Angle(..));
+                // A value read where a result takes x (the angle under angle control, the moment
+                // under load control) has no range known before the run.
+                if matches!((self.family.keyword, angle), ("moment_nm_at", false) | ("theta_deg_at", true)) {
+                    return Ok(());
                 }
-                let (k0, v0, k1, v1) = (key(&w[0]), value(&w[0]), key(&w[1]), value(&w[1]));
-                Some(if k1 == k0 { v0 } else { v0 + (v1 - v0) * (x - k0) / (k1 - k0) })
+                let values = match &loading {
+                    super::Loading::Path(l) => l.values.clone(),
+                    super::Loading::Angle(spec, _) => spec.angles_deg(),
+                };
+                within(a.at, &values, sim, if angle { Control::Angle } else { loading.load().direction.kind.into() })
             }
-            _ => self.of_run(c),
+            Some(SweepName::Spatial(case)) => {
+                let found = experiment
+                    .file
+                    .spatial
+                    .iter()
+                    .find_map(|s| s.cases().into_iter().find(|(n, _, _)| n == case).map(|(_, _, cut)| (s, cut)));
+                let Some((spec, cut)) = found else {
+                    let names: Vec<String> =
+                        experiment.file.spatial.iter().flat_map(|s| s.cases()).map(|c| c.0).collect();
+                    return Err(format!(
+                        "the experiment has no spatial case `{case}` (its cases: {})",
+                        names.join(", ")
+                    ));
+                };
+                if let Some(l) = self.ligament().filter(|l| cut.iter().any(|c| c == l)) {
+                    return Err(format!("`{l}` is cut in the spatial case `{case}`"));
+                }
+                let load = spec.resolved(&experiment.path, case, atlas).map_err(|e| e.to_string())?;
+                within(a.at, &load.values, case, load.direction.kind.into())
+            }
         }
     }
 
-    /// The value of an output [`Output::from_summaries`] reads, computed from the run itself,
-    /// with the same rule (a peak or mean needs every step accepted).
-    fn of_run(&self, c: &Context) -> Option<f64> {
-        let k = c.result.simulations.iter().position(|r| Some(r.spec.name.as_str()) == self.simulation())?;
-        let sim = &c.result.simulations[k];
-        let lig = |l: &str| sim.model.cables.iter().position(|x| x.name == l);
-        let whole = || c.whole_sweep(k);
-        match self {
-            Output::Dorsiflexion(_) => ranges(&sim.sweep).0,
-            Output::Plantarflexion(_) => ranges(&sim.sweep).1,
-            Output::TotalRange(_) => {
-                let (d, p) = ranges(&sim.sweep);
-                d.zip(p).map(|(d, p)| d + p)
-            }
-            Output::PeakContact(_) => Some(whole()?.contact().peak_n),
-            Output::PeakContactDorsi(_) => Some(whole()?.contact().dorsi_n),
-            Output::PeakContactPlantar(_) => Some(whole()?.contact().plantar_n),
-            Output::PeakForce(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_n),
-            Output::PeakLigamentForce(_) => {
-                let steps = whole()?;
-                (0..sim.model.cables.len()).map(|i| steps.ligament(i).peak_force_n).reduce(f64::max)
-            }
-            Output::PeakForceDorsi(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_dorsi_n),
-            Output::PeakForcePlantar(_, l) => Some(whole()?.ligament(lig(l)?).peak_force_plantar_n),
-            Output::PeakStrain(_, l) => Some(whole()?.ligament(lig(l)?).peak_strain),
-            Output::MeanAbsStrain(_, l) => Some(whole()?.ligament(lig(l)?).mean_abs_strain),
-            Output::LengthChangeDorsi(_, l) | Output::LengthChangePlantar(_, l) => {
-                let atlas = c.result.calibrations[sim.calibration].fitted.atlas();
-                let plantar = matches!(self, Output::LengthChangePlantar(..));
-                length_change(&atlas.ligaments[atlas.ligament_index(l)?], &sim.sweep, plantar)
-            }
-            Output::MeanPeak3d(_) => {
-                Some(c.result.calibrations[sim.calibration].calibration.targets.mean_peak_force_3d())
-            }
-            Output::FitA(_) | Output::FitB(_) | Output::FrontalAngle(_) | Output::Length3d(_) | Output::At(..) => None,
-        }
+    /// Its value in a run, or why it has none (a step it reads not accepted or unstable, the
+    /// run lacking what it names).
+    pub fn value(&self, r: &dyn Reader) -> Result<f64, Missing> {
+        (self.family.eval)(&self.args, r).map(|t| t.v)
     }
 
-    /// The value read off simulation summaries alone (summary.json): ranges, peaks and means,
-    /// with the dependency rule of [`Output::value`] (a peak or mean needs every step
-    /// accepted). None for outputs of the calibration, the atlas or a sweep's rows.
+    /// Its value with its derivatives, read through a derivative reader.
+    pub fn tangent(&self, r: &dyn Reader) -> Result<Tangent, Missing> {
+        (self.family.eval)(&self.args, r)
+    }
+
+    /// The value read off simulation summaries alone (summary.json), for the families whose
+    /// summaries carry it (ranges, peaks and means; a peak or mean needs every step accepted).
     pub fn from_summaries(&self, simulations: &[SimulationSummary]) -> Option<f64> {
-        let sim = |name: &str| simulations.iter().find(|s| s.name == name);
-        let whole_sweep = |name: &str| sim(name).filter(|s| s.accepted_steps == s.steps);
-        let lig = |s: &SimulationSummary, l: &str| s.ligaments.iter().find(|x| x.name == l).cloned();
-        match self {
-            Output::Dorsiflexion(s) => sim(s)?.dorsiflexion_deg,
-            Output::Plantarflexion(s) => sim(s)?.plantarflexion_deg,
-            Output::TotalRange(s) => sim(s)?.total_range_deg,
-            Output::PeakContact(s) => Some(whole_sweep(s)?.peak_contact_force_n),
-            Output::PeakContactDorsi(s) => Some(whole_sweep(s)?.peak_contact_force_dorsi_n),
-            Output::PeakContactPlantar(s) => Some(whole_sweep(s)?.peak_contact_force_plantar_n),
-            Output::PeakForce(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_n),
-            Output::PeakLigamentForce(s) => whole_sweep(s)?.ligaments.iter().map(|l| l.peak_force_n).reduce(f64::max),
-            Output::PeakForceDorsi(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_dorsi_n),
-            Output::PeakForcePlantar(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_force_plantar_n),
-            Output::PeakStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.peak_strain),
-            Output::MeanAbsStrain(s, l) => Some(lig(whole_sweep(s)?, l)?.mean_abs_strain),
-            Output::MeanPeak3d(s) => Some(sim(s)?.mean_peak_force_3d_n),
-            Output::FitA(_)
-            | Output::FitB(_)
-            | Output::FrontalAngle(_)
-            | Output::Length3d(_)
-            | Output::LengthChangeDorsi(..)
-            | Output::LengthChangePlantar(..)
-            | Output::At(..) => None,
+        let sim = simulations.iter().find(|s| Some(s.name.as_str()) == self.simulation())?;
+        (self.family.summary?)(&self.args, sim)
+    }
+}
+
+/// Whether the point of an `…_at.X` output lies within a sweep's values.
+fn within(at: Option<f64>, values: &[f64], sweep: &str, control: Control) -> Result<(), String> {
+    let Some(x) = at else { return Ok(()) };
+    let (lo, hi) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    if lo <= x && x <= hi {
+        Ok(())
+    } else {
+        Err(format!("{x} is outside the range of `{sweep}`, {lo} to {hi} {}", control.unit().replace('*', "·")))
+    }
+}
+
+impl From<super::load::LoadKind> for Control {
+    fn from(kind: super::load::LoadKind) -> Control {
+        match kind {
+            super::load::LoadKind::Moment => Control::Moment,
+            super::load::LoadKind::Force => Control::Force,
         }
+    }
+}
+
+/// A sweep's view whose readings are kept as they are made: a study reading a ligament's peak
+/// and its peak on one side places each step once.
+struct Memo<'a> {
+    inner: &'a dyn SweepView,
+    readings: RefCell<HashMap<(Quantity, usize), Option<f64>>>,
+}
+
+impl SweepView for Memo<'_> {
+    fn name(&self) -> SweepName {
+        self.inner.name()
+    }
+    fn control(&self) -> Control {
+        self.inner.control()
+    }
+    fn unit(&self) -> &'static str {
+        self.inner.unit()
+    }
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+    fn prescribed(&self, k: usize) -> f64 {
+        self.inner.prescribed(k)
+    }
+    fn accepted(&self, k: usize) -> bool {
+        self.inner.accepted(k)
+    }
+    fn reason(&self, k: usize) -> Option<crate::equilibrium::FailureReason> {
+        self.inner.reason(k)
+    }
+    fn residual(&self, k: usize) -> f64 {
+        self.inner.residual(k)
+    }
+    fn method(&self, k: usize) -> crate::equilibrium::Method {
+        self.inner.method(k)
+    }
+    fn cost(&self, k: usize) -> (u32, u32) {
+        self.inner.cost(k)
+    }
+    fn eigen(&self, k: usize) -> Option<(f64, f64)> {
+        self.inner.eigen(k)
+    }
+    fn ligaments(&self) -> Vec<&str> {
+        self.inner.ligaments()
+    }
+    fn contacts(&self) -> Vec<&str> {
+        self.inner.contacts()
+    }
+    fn read(&self, k: usize, q: Quantity) -> Option<f64> {
+        *self.readings.borrow_mut().entry((q, k)).or_insert_with(|| self.inner.read(k, q))
+    }
+}
+
+/// The values of a run: what outputs read with no derivatives (a study's sample, batch rows).
+pub struct Context<'a> {
+    result: &'a super::ExperimentResult,
+    atlas: &'a Atlas,
+    views: Vec<(SweepName, Memo<'a>)>,
+}
+
+impl<'a> Context<'a> {
+    /// The values of a run on `atlas`.
+    pub fn new(result: &'a super::ExperimentResult, atlas: &'a Atlas) -> Context<'a> {
+        let views =
+            result.sweeps().map(|v| (v.name(), Memo { inner: v, readings: RefCell::new(HashMap::new()) })).collect();
+        Context { result, atlas, views }
+    }
+}
+
+impl Reader for Context<'_> {
+    fn n(&self) -> usize {
+        0
+    }
+
+    fn view(&self, sweep: &SweepName) -> Option<&dyn SweepView> {
+        self.views.iter().find(|(n, _)| n == sweep).map(|(_, v)| v as &dyn SweepView)
+    }
+
+    fn step(&self, sweep: &SweepName, k: usize, q: Quantity) -> Result<Tangent, Missing> {
+        let view = self.view(sweep).ok_or_else(|| Missing::Absent(format!("the run has no sweep {sweep}")))?;
+        let v = view.read(k, q).ok_or_else(|| Missing::Steps(format!("{sweep}: step {k} was not accepted")))?;
+        Ok(Tangent::constant(v, 0))
+    }
+
+    fn named(&self, what: Named) -> Result<Tangent, Missing> {
+        let absent = |m: String| Missing::Absent(m);
+        let ligament = |name: &str| {
+            self.atlas
+                .ligaments
+                .iter()
+                .find(|l| l.name == name)
+                .ok_or_else(|| absent(format!("the atlas has no ligament {name}")))
+        };
+        let v = match what {
+            Named::MeanPeak3d(sweep) => {
+                let sim = self.result.simulations.iter().find(|s| SweepName::Planar(s.spec.name.clone()) == *sweep);
+                let sim = sim.ok_or_else(|| absent(format!("the run has no simulation {sweep}")))?;
+                self.result.calibrations[sim.calibration].calibration.targets.mean_peak_force_3d()
+            }
+            Named::Fit(l, p) => {
+                let base = self.result.base().ok_or_else(|| absent("the run has no base calibration".into()))?;
+                let fit = base.calibration.fits.iter().find(|f| f.name == l);
+                let fit = fit.ok_or_else(|| absent(format!("the base calibration has no ligament {l}")))?;
+                [fit.a, fit.b][p]
+            }
+            Named::FrontalAngle(l) => {
+                let spec = ligament(l)?;
+                let (dy, dz) = (spec.tcs[1] - spec.tfs[1], spec.tcs[2] - spec.tfs[2]);
+                dy.abs().atan2(dz.abs()).to_degrees()
+            }
+            Named::Length3d(l) => ligament(l)?.neutral_length_3d(),
+            Named::LengthChange(sweep, k, l) => {
+                let sim = self.result.simulations.iter().find(|s| SweepName::Planar(s.spec.name.clone()) == *sweep);
+                let sim = sim.ok_or_else(|| absent(format!("the run has no simulation {sweep}")))?;
+                let atlas = self.result.calibrations[sim.calibration].fitted.atlas();
+                let spec =
+                    atlas.ligaments.iter().find(|x| x.name == l).ok_or_else(|| absent(format!("no ligament {l}")))?;
+                let p = sim.sweep.points.get(k).filter(|p| p.accepted);
+                let p = p.ok_or_else(|| Missing::Steps(format!("{sweep}: step {k} was not accepted")))?;
+                let lig = crate::model::tangent::LigamentOf::of(spec);
+                lig.length_3d_at([p.q[0], p.q[1], p.q[2]]) / lig.neutral_length_3d() - 1.0
+            }
+        };
+        Ok(Tangent::constant(v, 0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_family_parses_its_own_names_back() {
+        for name in [
+            "sim2.dorsiflexion_deg",
+            "sim2.peak_force_n.ATT",
+            "sim2.theta_deg_at.-2.5",
+            "sim2.force_n_at.5.PTT",
+            "sim2.contact_force_n_at.0.2",
+            "sim2.contact_force_n_at.2.5.medial",
+            "spatial.inversion_pf0_ATF.inversion_deg_at.5",
+            "spatial.inversion_pf10.5_ATF-CF.internal_rotation_deg_at.-1.25",
+            "spatial.drawer.translation_mm_at.150.x",
+            "spatial.drawer.force_n_at.80.ATF",
+            "spatial.inversion.peak_force_n.CF",
+            "fit.ATT.B",
+            "frontal_angle.PTF",
+            "length_3d.CF",
+        ] {
+            let o: Output = name.parse().unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(o.to_string(), name);
+        }
+        let o: Output = "spatial.inversion_pf10.5_ATF-CF.internal_rotation_deg_at.-1.25".parse().unwrap();
+        assert_eq!(o.spatial_case(), Some("inversion_pf10.5_ATF-CF"));
+        assert_eq!(o.args().at, Some(-1.25));
+    }
+
+    #[test]
+    fn names_out_of_their_family_are_refused_with_the_grammar() {
+        for (name, says) in [
+            ("sim2.inversion_deg_at.5", "spatial case"),
+            ("spatial.x.dorsiflexion_deg", "planar simulation"),
+            ("sim2.translation_mm_at.1.z", "no z translation"),
+            ("sim2.translation_mm_at.1.w", "x, y or z"),
+            ("sim2.theta_deg_at.many", "not a finite number"),
+            ("fit.ATT.C", "fit.LIG.A or fit.LIG.B"),
+            ("sim2.peak_force_n", "SWEEP.peak_force_n.LIG"),
+            ("sim2.nothing", "the families are"),
+        ] {
+            let e = name.parse::<Output>().unwrap_err();
+            assert!(e.contains(says), "{name}: {e}");
+        }
+        assert!(listing().lines().count() > FAMILIES.len());
     }
 }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::output::{Context, Output};
-use super::{run_on, Censuses, Experiment, ExperimentResult};
+use super::{run_on, Cases, Censuses, Experiment, ExperimentResult};
 use crate::error::{Error, Result};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
@@ -30,9 +30,21 @@ impl Evaluated {
     }
 }
 
-/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`.
-/// Err carries why nothing could be evaluated (an invalid atlas, an unusable fit); load steps
-/// not accepted leave the outputs that do not depend on them (see [`Output::value`]).
+/// The spatial cases the outputs read (a sample runs only those).
+pub fn cases_read(outputs: &[Output]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for name in outputs.iter().filter_map(|o| o.spatial_case()) {
+        if !names.iter().any(|n| n == name) {
+            names.push(name.to_string());
+        }
+    }
+    names
+}
+
+/// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`
+/// (the spatial sweeps they read among its sweeps). Err carries why nothing could be evaluated
+/// (an invalid atlas, an unusable fit); load steps not accepted leave the outputs that do not
+/// depend on them (see [`Output::value`]).
 pub fn perturbed_outputs(
     experiment: &Experiment,
     parameters: &[ParameterPath],
@@ -40,21 +52,23 @@ pub fn perturbed_outputs(
     outputs: &[Output],
     solver: &EquilibriumSolver,
 ) -> Result<Evaluated> {
-    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, false)?;
+    let cases = cases_read(outputs);
+    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, false, &cases)?;
     Ok(read_outputs(&atlas, &result, outputs))
 }
 
-/// The experiment with `deltas` added to `parameters`, and its run; with `reject_bound_fits`,
-/// a run where any ligament's fit ends on a bound (a ligament whose stiffness collapses to
-/// A = 0, say) fails.
+/// The experiment with `deltas` added to `parameters`, and its run (of the spatial cases
+/// `cases` among its sweeps); with `reject_bound_fits`, a run where any ligament's fit ends on a
+/// bound (a ligament whose stiffness collapses to A = 0, say) fails.
 pub fn perturbed_run(
     experiment: &Experiment,
     parameters: &[ParameterPath],
     deltas: &[f64],
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
+    cases: &[String],
 ) -> Result<(Experiment, ExperimentResult)> {
-    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, reject_bound_fits)?;
+    let (atlas, result) = shifted_run(experiment, parameters, deltas, solver, reject_bound_fits, cases)?;
     let mut file = experiment.file.clone();
     for sim in &mut file.simulations {
         sim.census_deg = None;
@@ -72,13 +86,14 @@ fn shifted_run(
     deltas: &[f64],
     solver: &EquilibriumSolver,
     reject_bound_fits: bool,
+    cases: &[String],
 ) -> Result<(Atlas, ExperimentResult)> {
     let mut atlas = experiment.atlas.clone();
     for (p, d) in parameters.iter().zip(deltas) {
         p.shift(&mut atlas, *d, &experiment.path)?;
     }
     atlas.validate(Path::new("perturbed atlas"))?;
-    let result = run_on(experiment, &atlas, Censuses::Skipped, solver)?;
+    let result = run_on(experiment, &atlas, Censuses::Skipped, Cases::Only(cases), solver)?;
     if reject_bound_fits {
         if let Some(f) =
             result.calibrations.iter().flat_map(|c| &c.calibration.fits).find(|f| !f.active_bounds.is_empty())
@@ -97,9 +112,15 @@ fn shifted_run(
 /// The outputs of a run on `atlas`, NaN where unavailable, and why.
 pub fn read_outputs(atlas: &Atlas, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
     let context = Context::new(result, atlas);
-    let values: Vec<Option<f64>> = outputs.iter().map(|o| o.value(&context).filter(|v| v.is_finite())).collect();
-    let missing: Vec<String> =
-        outputs.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(o, _)| o.to_string()).collect();
+    let values: Vec<std::result::Result<f64, String>> = outputs
+        .iter()
+        .map(|o| match o.value(&context) {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(v) => Err(format!("{o} ({v})")),
+            Err(why) => Err(format!("{o} ({why})")),
+        })
+        .collect();
+    let missing: Vec<&str> = values.iter().filter_map(|v| v.as_ref().err().map(String::as_str)).collect();
     let failures: Vec<String> = result.failures().iter().map(|f| f.to_string()).collect();
     let mut why = Vec::new();
     if !failures.is_empty() {

@@ -36,7 +36,7 @@ pub fn parent_sweeps(
             let entry = format!("simulation {:?}", s.spec.name);
             let model = PlanarModel::parent(fitted.atlas(), fitted.law())
                 .map_err(|e| e.within(format!("{}: the 3D-cable parent of {entry}", experiment.path.display())))?;
-            let sweep = s.spec.loading(&experiment.path, &entry)?.run(&model, solver)?;
+            let sweep = s.spec.loading(&experiment.path, &entry, fitted.atlas())?.run(&model, solver)?;
             Ok(ParentSweep { simulation: s.spec.name.clone(), model, sweep })
         })
         .collect()

@@ -1,8 +1,10 @@
 //! Exact sensitivities of a run's named outputs to atlas parameters: dual numbers seeded on the
 //! parameters flow through the 3D targets (Section 2.3), through each ligament's fit by the
 //! implicit function theorem on its optimality condition (Eq. 10), through each accepted
-//! equilibrium by the same theorem (∂q/∂p = −J⁻¹ ∂R/∂p, Eq. 19), and through the outputs' own
-//! formulas; [`WIDTH`] parameters per pass, the passes in parallel. No finite differences.
+//! equilibrium by the same theorem (∂q/∂p = −J⁻¹ ∂R/∂p: Eq. 19 in the plane, the generalised
+//! forces in six degrees of freedom), and through the outputs' own formulas (each family's one
+//! definition, read through this module's [`Reader`]); [`WIDTH`] parameters per pass, the
+//! passes in parallel. No finite differences.
 
 use std::cell::OnceCell;
 
@@ -10,15 +12,20 @@ use nalgebra::{DMatrix, RowDVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::output::{AtQuantity, Output};
-use super::{Experiment, ExperimentResult};
+use super::output::{Missing, Named, Output, Reader};
+use super::spatial::SpatialCase;
+use super::view::{Quantity, SweepName, SweepView};
+use super::{Experiment, ExperimentResult, SimulationResult};
 use crate::calibration::sensitivity::fit_tangent;
 use crate::error::{Error, Result};
 use crate::geometry::parameter::ParameterPath;
+use crate::model::contact::hertz_stiffness;
 use crate::model::tangent::{AtlasOf, LigamentOf};
 use crate::solver::dual::{Dual, Real, MAX_PARAMS};
-use crate::statics::model::ModelState;
-use crate::statics::sensitivity::{step_tangent, NumberTangents, StepTangent, Tangent, NUMBERS};
+use crate::solver::tangent::{NumberTangents, Tangent};
+use crate::spatial::sensitivity::{spatial_step_tangent, SpatialStepTangent, SpatialTangents};
+use crate::statics::model::PlanarLoad;
+use crate::statics::sensitivity::{step_tangent, ModelTangents, StepTangent};
 use crate::statics::sweep::Control;
 use crate::targets::target_point_of;
 
@@ -38,47 +45,41 @@ pub const WIDTH: usize = MAX_PARAMS;
 
 type D = Dual<WIDTH>;
 
-/// One calibrated atlas's derivatives by every parameter: of each element's numbers (the
-/// [`NUMBERS`] × parameters matrices [`step_tangent`] takes), of each ligament's peak 3D force
-/// and of its fitted (A, B).
-struct CalibrationTangents {
-    cables: Vec<NumberTangents>,
-    contacts: Vec<NumberTangents>,
-    peak_force_3d: Vec<Tangent>,
-    fits: Vec<[Tangent; 2]>,
-    /// Per ligament, its attachments' six coordinates (TFS x, y, z, then TCS).
-    attachments: Vec<[Tangent; 6]>,
-}
+/// Degrees per radian.
+const DEG: f64 = 180.0 / std::f64::consts::PI;
 
-/// One pass's share of [`CalibrationTangents`] (its chunk of parameters), and of the frontal
-/// angles of the experiment's atlas.
+/// One pass's numbers in dual numbers for its chunk of parameters: per calibrated atlas, its
+/// elements' numbers (after the fits), peak 3D forces, fits, attachments and the contacts'
+/// centroid; per spatial case, its elements' numbers and its force's point; and the frontal
+/// angles and 3D lengths of the experiment's atlas.
+#[derive(Default)]
 struct Pass {
-    cables: Vec<Vec<[D; NUMBERS]>>,
-    contacts: Vec<Vec<[D; NUMBERS]>>,
+    cables: Vec<Vec<Vec<D>>>,
+    contacts: Vec<Vec<Vec<D>>>,
+    centroids: Vec<Vec<D>>,
     peak_force_3d: Vec<Vec<D>>,
     fits: Vec<Vec<[D; 2]>>,
     attachments: Vec<Vec<[D; 6]>>,
+    spatial_cables: Vec<Vec<Vec<D>>>,
+    spatial_contacts: Vec<Vec<Vec<D>>>,
+    spatial_points: Vec<Vec<D>>,
     frontal: Vec<D>,
     length_3d: Vec<D>,
 }
 
-/// Degrees per radian.
-const DEG: f64 = 180.0 / std::f64::consts::PI;
+/// The centroid of the contact pairs' male sphere centres, in dual numbers (the default point
+/// of an external force, which moves with them).
+fn centroid(numbers: &AtlasOf<D>) -> [D; 3] {
+    let n = numbers.contacts.len().max(1) as f64;
+    std::array::from_fn(|i| numbers.contacts.iter().fold(D::c(0.0), |s, c| s + c.tcs_center[i] / n))
+}
 
-/// The calibrations' stage of one chunk of parameters, in dual numbers: the 3D targets, the
-/// fits by the implicit function theorem, the element numbers they make.
+/// The calibrations' and spatial cases' stage of one chunk of parameters, in dual numbers: the
+/// 3D targets, the fits by the implicit function theorem, the element numbers they make.
 fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPath]) -> Result<Pass> {
     let settings = experiment.calibration_settings();
     let law = settings.law;
-    let mut out = Pass {
-        cables: vec![],
-        contacts: vec![],
-        peak_force_3d: vec![],
-        fits: vec![],
-        attachments: vec![],
-        frontal: vec![],
-        length_3d: vec![],
-    };
+    let mut out = Pass::default();
     for (i, c) in result.calibrations.iter().enumerate() {
         let sim =
             result.simulations.iter().find(|s| s.calibration == i).map(|s| &s.spec).ok_or_else(|| {
@@ -101,7 +102,7 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
             let target: Vec<D> = points.iter().map(|p| p.force_3d_sag).collect();
             let [a, b] = fit_tangent(law, fit, &strain, &target, &vec![1.0; strain.len()], fixed)?;
             let cable = l.cable(law, [a, b]);
-            cables.push([cable.tfs[0], cable.tfs[1], cable.tcs[0], cable.tcs[1], cable.slack_length, a, b]);
+            cables.push(vec![cable.tfs[0], cable.tfs[1], cable.tcs[0], cable.tcs[1], cable.slack_length, a, b]);
             fits.push([a, b]);
         }
         let contacts = numbers
@@ -109,11 +110,12 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
             .iter()
             .map(|k| {
                 let c = k.contact();
-                [c.tfs_center[0], c.tfs_center[1], c.tcs_center[0], c.tcs_center[1], c.r_a, c.r_b, c.stiffness]
+                vec![c.tfs_center[0], c.tfs_center[1], c.tcs_center[0], c.tcs_center[1], c.r_a, c.r_b, c.stiffness]
             })
             .collect();
         out.cables.push(cables);
         out.contacts.push(contacts);
+        out.centroids.push(centroid(&numbers)[..2].to_vec());
         out.peak_force_3d.push(peaks);
         out.fits.push(fits);
         out.attachments.push(
@@ -121,16 +123,96 @@ fn pass(experiment: &Experiment, result: &ExperimentResult, chunk: &[ParameterPa
         );
     }
     let atlas = AtlasOf::<D>::seeded(&experiment.atlas, chunk, &[])?;
+    for case in &result.spatial {
+        let ligaments =
+            experiment.atlas.ligaments.iter().zip(&atlas.ligaments).filter(|(s, _)| !case.cut.contains(&s.name));
+        out.spatial_cables.push(
+            ligaments
+                .map(|(_, l)| {
+                    let mut z: Vec<D> = l.tfs.iter().chain(&l.tcs).copied().collect();
+                    z.extend([l.slack_length_3d(), l.a, l.b]);
+                    z
+                })
+                .collect(),
+        );
+        out.spatial_contacts.push(
+            atlas
+                .contacts
+                .iter()
+                .map(|k| {
+                    let mut z: Vec<D> = k.tfs_center.iter().chain(&k.tcs_center).copied().collect();
+                    z.extend([k.tcs_radius - k.tfs_radius, hertz_stiffness(k.e, k.nu, k.tfs_radius, k.tcs_radius)]);
+                    z
+                })
+                .collect(),
+        );
+        let point = if case.load.point_at_contacts { centroid(&atlas) } else { case.load.point_mm.map(D::c) };
+        out.spatial_points.push(point.to_vec());
+    }
     out.frontal =
         atlas.ligaments.iter().map(|l| (l.tcs[1] - l.tfs[1]).abs().atan2((l.tcs[2] - l.tfs[2]).abs()) * DEG).collect();
     out.length_3d = atlas.ligaments.iter().map(|l| l.neutral_length_3d()).collect();
     Ok(out)
 }
 
+/// The passes' columns, gathered into one derivative per parameter.
+struct Gathered<'a> {
+    chunks: Vec<&'a [ParameterPath]>,
+    passes: Vec<Pass>,
+    n: usize,
+}
+
+impl Gathered<'_> {
+    fn tangent(&self, d: impl Fn(&Pass) -> D) -> Tangent {
+        let mut row = RowDVector::zeros(self.n);
+        let mut v = 0.0;
+        for (c, (chunk, p)) in self.chunks.iter().zip(&self.passes).enumerate() {
+            let x = d(p);
+            v = x.v;
+            for k in 0..chunk.len() {
+                row[c * WIDTH + k] = x.d[k];
+            }
+        }
+        Tangent { v, d: row }
+    }
+
+    fn numbers(&self, rows: impl Fn(&Pass) -> &[D]) -> NumberTangents {
+        let count = self.passes.first().map_or(0, |p| rows(p).len());
+        let mut m = NumberTangents { d: vec![0.0; count * self.n], n: self.n };
+        for (c, (chunk, p)) in self.chunks.iter().zip(&self.passes).enumerate() {
+            for (j, xj) in rows(p).iter().enumerate() {
+                for k in 0..chunk.len() {
+                    m.d[j * self.n + c * WIDTH + k] = xj.d[k];
+                }
+            }
+        }
+        m
+    }
+}
+
+/// One calibrated atlas's derivatives by every parameter.
+struct CalibrationTangents {
+    cables: Vec<NumberTangents>,
+    contacts: Vec<NumberTangents>,
+    centroid: NumberTangents,
+    peak_force_3d: Vec<Tangent>,
+    fits: Vec<[Tangent; 2]>,
+    /// Per ligament, its attachments' six coordinates (TFS x, y, z, then TCS).
+    attachments: Vec<[Tangent; 6]>,
+}
+
+/// One spatial case's element numbers' derivatives.
+struct CaseTangents {
+    cables: Vec<NumberTangents>,
+    contacts: Vec<NumberTangents>,
+    point: NumberTangents,
+}
+
 /// The derivatives of `outputs` (rows) by `parameters` (columns) of the run `result` of
 /// `experiment`, exactly: the derivative of a peak is that of its step, of a range that of its
 /// end. Err for what the method does not cover (angle control, `moment_nm_at`, tied fits), for
-/// an output whose value the run lacks (a step not accepted), and where a Jacobian is singular.
+/// an output whose value the run lacks (a step not accepted or unstable), and where a Jacobian
+/// is singular.
 pub fn output_jacobian(
     experiment: &Experiment,
     result: &ExperimentResult,
@@ -140,333 +222,234 @@ pub fn output_jacobian(
     let n = parameters.len();
     let chunks: Vec<&[ParameterPath]> = parameters.chunks(WIDTH).collect();
     let passes = chunks.par_iter().map(|chunk| pass(experiment, result, chunk)).collect::<Result<Vec<_>>>()?;
-    // Gather the passes' columns into one derivative per parameter.
-    let tangent = |v: f64, d: &dyn Fn(&Pass) -> D| -> Tangent {
-        let mut row = RowDVector::zeros(n);
-        for (c, (chunk, p)) in chunks.iter().zip(&passes).enumerate() {
-            let x = d(p);
-            for k in 0..chunk.len() {
-                row[c * WIDTH + k] = x.d[k];
-            }
-        }
-        Tangent { v, d: row }
-    };
-    let numbers = |rows: &dyn Fn(&Pass) -> [D; NUMBERS]| -> NumberTangents {
-        let mut m = NumberTangents { d: vec![0.0; NUMBERS * n], n };
-        for (c, (chunk, p)) in chunks.iter().zip(&passes).enumerate() {
-            let x = rows(p);
-            for (j, xj) in x.iter().enumerate() {
-                for k in 0..chunk.len() {
-                    m.d[j * n + c * WIDTH + k] = xj.d[k];
-                }
-            }
-        }
-        m
-    };
-    let first = passes.first();
+    let g = Gathered { chunks, passes, n };
+    let first = g.passes.first();
+    let count = |f: &dyn Fn(&Pass) -> usize| first.map_or(0, f);
     let calibrations: Vec<CalibrationTangents> = (0..result.calibrations.len())
-        .map(|i| {
-            let lig = first.map_or(0, |p| p.cables[i].len());
-            let con = first.map_or(0, |p| p.contacts[i].len());
-            CalibrationTangents {
-                cables: (0..lig).map(|l| numbers(&|p| p.cables[i][l])).collect(),
-                contacts: (0..con).map(|k| numbers(&|p| p.contacts[i][k])).collect(),
-                peak_force_3d: (0..lig)
-                    .map(|l| tangent(first.map_or(0.0, |p| p.peak_force_3d[i][l].v), &|p| p.peak_force_3d[i][l]))
-                    .collect(),
-                fits: (0..lig)
-                    .map(|l| {
-                        std::array::from_fn(|k| tangent(first.map_or(0.0, |p| p.fits[i][l][k].v), &|p| p.fits[i][l][k]))
-                    })
-                    .collect(),
-                attachments: (0..lig)
-                    .map(|l| {
-                        std::array::from_fn(|k| {
-                            tangent(first.map_or(0.0, |p| p.attachments[i][l][k].v), &|p| p.attachments[i][l][k])
-                        })
-                    })
-                    .collect(),
-            }
+        .map(|i| CalibrationTangents {
+            cables: (0..count(&|p| p.cables[i].len())).map(|l| g.numbers(|p| &p.cables[i][l])).collect(),
+            contacts: (0..count(&|p| p.contacts[i].len())).map(|k| g.numbers(|p| &p.contacts[i][k])).collect(),
+            centroid: g.numbers(|p| &p.centroids[i]),
+            peak_force_3d: (0..count(&|p| p.peak_force_3d[i].len()))
+                .map(|l| g.tangent(|p| p.peak_force_3d[i][l]))
+                .collect(),
+            fits: (0..count(&|p| p.fits[i].len()))
+                .map(|l| std::array::from_fn(|k| g.tangent(|p| p.fits[i][l][k])))
+                .collect(),
+            attachments: (0..count(&|p| p.attachments[i].len()))
+                .map(|l| std::array::from_fn(|k| g.tangent(|p| p.attachments[i][l][k])))
+                .collect(),
         })
         .collect();
-    let frontal: Vec<Tangent> = (0..experiment.atlas.ligaments.len())
-        .map(|l| tangent(first.map_or(0.0, |p| p.frontal[l].v), &|p| p.frontal[l]))
+    let cases: Vec<CaseTangents> = (0..result.spatial.len())
+        .map(|i| CaseTangents {
+            cables: (0..count(&|p| p.spatial_cables[i].len()))
+                .map(|l| g.numbers(|p| &p.spatial_cables[i][l]))
+                .collect(),
+            contacts: (0..count(&|p| p.spatial_contacts[i].len()))
+                .map(|k| g.numbers(|p| &p.spatial_contacts[i][k]))
+                .collect(),
+            point: g.numbers(|p| &p.spatial_points[i]),
+        })
         .collect();
-    let length_3d: Vec<Tangent> = (0..experiment.atlas.ligaments.len())
-        .map(|l| tangent(first.map_or(0.0, |p| p.length_3d[l].v), &|p| p.length_3d[l]))
-        .collect();
+    let ligaments = experiment.atlas.ligaments.len();
     let run = Run {
         experiment,
         result,
-        calibrations: &calibrations,
-        frontal: &frontal,
-        length_3d: &length_3d,
-        base: result.calibrations.iter().position(|c| c.label == "base"),
-        steps: result.simulations.iter().map(|s| s.sweep.points.iter().map(|_| OnceCell::new()).collect()).collect(),
-        states: result.simulations.iter().map(|_| OnceCell::new()).collect(),
+        calibrations,
+        cases,
+        frontal: (0..ligaments).map(|l| g.tangent(|p| p.frontal[l])).collect(),
+        length_3d: (0..ligaments).map(|l| g.tangent(|p| p.length_3d[l])).collect(),
+        planar_steps: result
+            .simulations
+            .iter()
+            .map(|s| s.sweep.points.iter().map(|_| OnceCell::new()).collect())
+            .collect(),
+        spatial_steps: result
+            .spatial
+            .iter()
+            .map(|c| c.sweep.points.iter().map(|_| OnceCell::new()).collect())
+            .collect(),
         n,
     };
     let mut jac = DMatrix::zeros(outputs.len(), n);
     for (i, o) in outputs.iter().enumerate() {
-        let t = run.value(o).unwrap_or_else(|| {
-            Err(Error::numerical(format!("the sensitivity of {o}"), "the run has no value for it"))
-        })?;
+        let t = o.tangent(&run).map_err(|why| Error::numerical(format!("the sensitivity of {o}"), why.to_string()))?;
         jac.set_row(i, &t.d);
     }
     Ok(jac)
 }
 
-/// A run with its calibrations' derivatives, and its steps' derivatives as outputs ask for them.
+/// A run with its calibrations' and spatial cases' derivatives, and its steps' derivatives as
+/// outputs ask for them: the derivative [`Reader`].
 struct Run<'a> {
     experiment: &'a Experiment,
     result: &'a ExperimentResult,
-    calibrations: &'a [CalibrationTangents],
-    frontal: &'a [Tangent],
-    length_3d: &'a [Tangent],
-    base: Option<usize>,
+    calibrations: Vec<CalibrationTangents>,
+    cases: Vec<CaseTangents>,
+    frontal: Vec<Tangent>,
+    length_3d: Vec<Tangent>,
     /// Per simulation and step, its derivatives once computed (or why they cannot be).
-    steps: Vec<Vec<OnceCell<std::result::Result<StepTangent, String>>>>,
-    /// Per simulation, every step's state in f64, once computed (the peaks choose their step
-    /// from them).
-    states: Vec<OnceCell<Vec<ModelState>>>,
+    planar_steps: Vec<Vec<OnceCell<std::result::Result<StepTangent, String>>>>,
+    /// Per spatial case and step, likewise.
+    spatial_steps: Vec<Vec<OnceCell<std::result::Result<SpatialStepTangent, String>>>>,
     n: usize,
 }
 
-/// What a peak is taken of.
-#[derive(Clone, Copy)]
-enum Quantity {
-    /// The summed contact force.
-    Contact,
-    /// Cable l's force.
-    Force(usize),
-    /// Cable l's strain.
-    Strain(usize),
-}
-
-impl Quantity {
-    /// Its value in f64, to choose a peak's step before its derivatives are asked for.
-    fn read(self, s: &ModelState) -> f64 {
-        match self {
-            Quantity::Contact => s.contact_force(),
-            Quantity::Force(l) => s.cables[l].force,
-            Quantity::Strain(l) => s.cables[l].strain,
-        }
-    }
-
-    /// Its value with its derivatives at a step.
-    fn pick(self, t: &StepTangent) -> Tangent {
-        match self {
-            Quantity::Contact => t.contact_force.clone(),
-            Quantity::Force(l) => t.cables[l].0.clone(),
-            Quantity::Strain(l) => t.cables[l].1.clone(),
-        }
-    }
-}
-
 impl Run<'_> {
-    /// Every step's state of simulation i in f64.
-    fn states(&self, i: usize) -> &[ModelState] {
-        let sim = &self.result.simulations[i];
-        self.states[i].get_or_init(|| sim.sweep.points.iter().map(|p| sim.model.state(&p.q)).collect())
+    fn simulation(&self, name: &SweepName) -> Option<(usize, &SimulationResult)> {
+        let SweepName::Planar(n) = name else { return None };
+        self.result.simulations.iter().enumerate().find(|(_, s)| s.spec.name == *n)
     }
 
-    fn simulation(&self, name: &str) -> Option<usize> {
-        self.result.simulations.iter().position(|s| s.spec.name == name)
+    fn case(&self, name: &SweepName) -> Option<(usize, &SpatialCase)> {
+        let SweepName::Spatial(n) = name else { return None };
+        self.result.spatial.iter().enumerate().find(|(_, c)| c.name == *n)
     }
 
-    /// The derivatives at step k of simulation i; None if that step was not accepted.
-    fn step(&self, i: usize, k: usize) -> Option<Result<&StepTangent>> {
-        let sim = &self.result.simulations[i];
-        let p = sim.sweep.points.get(k).filter(|p| p.accepted)?;
+    /// The derivatives at step k of simulation i.
+    fn planar_step(&self, i: usize, sim: &SimulationResult, k: usize) -> Result<&StepTangent, Missing> {
         if sim.sweep.control == Control::Angle {
-            return Some(Err(Error::numerical(
-                format!("the sensitivities of simulation {}", sim.spec.name),
-                "exact sensitivities cover moment control only",
-            )));
+            return Err(Missing::Uncovered(format!("{}: exact sensitivities cover load control only", sim.spec.name)));
         }
+        let p = sim.sweep.points.get(k).filter(|p| p.accepted).ok_or_else(|| not_accepted(&sim.spec.name, k))?;
         let c = &self.calibrations[sim.calibration];
-        let t = self.steps[i][k].get_or_init(|| {
-            step_tangent(&sim.model, &p.q, p.m_ext_nm, &c.cables, &c.contacts).map_err(|e| e.to_string())
+        let constant = NumberTangents { d: vec![0.0; 2 * self.n], n: self.n };
+        let point = if sim.load.point_at_contacts { &c.centroid } else { &constant };
+        let external =
+            PlanarLoad { moment_nm: p.m_ext_nm, force_n: p.force_n, point_mm: sim.load.planar().base.point_mm };
+        let t = self.planar_steps[i][k].get_or_init(|| {
+            let numbers = ModelTangents { cables: &c.cables, contacts: &c.contacts, point };
+            step_tangent(&sim.model, &p.q, &external, numbers).map_err(|e| e.to_string())
         });
-        Some(t.as_ref().map_err(|e| Error::numerical(format!("simulation {}", sim.spec.name), e.clone())))
+        t.as_ref().map_err(|e| Missing::Uncovered(format!("simulation {}: {e}", sim.spec.name)))
     }
 
-    /// The indices of simulation i's steps, if every one was accepted (peaks and means need them
-    /// all, as [`Output::value`] does), with the side a step is on (dorsiflexion: M < 0).
-    fn whole(&self, i: usize) -> Option<Vec<usize>> {
-        let points = &self.result.simulations[i].sweep.points;
-        points.iter().all(|p| p.accepted).then(|| (0..points.len()).collect())
+    /// The derivatives at step k of spatial case i.
+    fn spatial_step(&self, i: usize, case: &SpatialCase, k: usize) -> Result<&SpatialStepTangent, Missing> {
+        let p = case.sweep.points.get(k).filter(|p| p.accepted).ok_or_else(|| not_accepted(&case.name, k))?;
+        let z = &self.cases[i];
+        let t = self.spatial_steps[i][k].get_or_init(|| {
+            let numbers = SpatialTangents { cables: &z.cables, contacts: &z.contacts, point: &z.point };
+            let load = case.sweep.loading.load(p.prescribed);
+            spatial_step_tangent(&case.model, &p.x, &load, &case.sweep.loading.held, numbers).map_err(|e| e.to_string())
+        });
+        t.as_ref().map_err(|e| Missing::Uncovered(format!("spatial case {}: {e}", case.name)))
+    }
+}
+
+fn not_accepted(sweep: &str, k: usize) -> Missing {
+    Missing::Steps(format!("{sweep}: step {k} was not accepted"))
+}
+
+impl Reader for Run<'_> {
+    fn n(&self) -> usize {
+        self.n
     }
 
-    /// The largest of a quantity over `steps` of simulation i (the first if several) with its
-    /// derivatives, or `floor` when none exceeds it.
-    fn peak(&self, i: usize, steps: &[usize], floor: Option<f64>, quantity: Quantity) -> Option<Result<Tangent>> {
-        let mut best: Option<(Option<usize>, f64)> = floor.map(|f| (None, f));
-        for &k in steps {
-            let v = quantity.read(&self.states(i)[k]);
-            if best.is_none_or(|(_, b)| v > b) {
-                best = Some((Some(k), v));
-            }
+    fn view(&self, sweep: &SweepName) -> Option<&dyn SweepView> {
+        self.result.sweep(sweep)
+    }
+
+    fn step(&self, sweep: &SweepName, k: usize, q: Quantity) -> Result<Tangent, Missing> {
+        let constant = |v: f64| Tangent::constant(v, self.n);
+        if let Some((i, sim)) = self.simulation(sweep) {
+            let t = self.planar_step(i, sim, k)?;
+            return Ok(match q {
+                Quantity::Angle(0) => t.theta.scale(-DEG),
+                Quantity::Angle(_) | Quantity::Translation(2) => constant(0.0),
+                Quantity::Translation(i) => t.p[i].clone(),
+                Quantity::Moment => {
+                    return Err(Missing::Uncovered("the moment at an angle has no exact derivative".into()))
+                }
+                _ => element(q, sweep, &t.cables, &t.contacts, &t.contact_force)?,
+            });
         }
-        Some(match best? {
-            (None, f) => Ok(Tangent::constant(f, self.n)),
-            (Some(k), _) => self.step(i, k)?.map(|t| quantity.pick(t)),
+        let (i, case) = self.case(sweep).ok_or_else(|| Missing::Absent(format!("the run has no sweep {sweep}")))?;
+        let t = self.spatial_step(i, case, k)?;
+        let mirror = if case.left { -DEG } else { DEG };
+        Ok(match q {
+            Quantity::Angle(0) => t.x[0].scale(-DEG),
+            Quantity::Angle(a) if a < 3 => t.x[a].scale(mirror),
+            Quantity::Translation(a) if a < 3 => t.x[3 + a].clone(),
+            Quantity::Moment => {
+                return Err(Missing::Uncovered(format!("the moment of {sweep} has no exact derivative")))
+            }
+            _ => element(q, sweep, &t.cables, &t.contacts, &t.contact_total)?,
         })
     }
 
-    /// One output's value with its derivatives; None where the run lacks it.
-    fn value(&self, o: &Output) -> Option<Result<Tangent>> {
-        let lig = |name: &str| self.experiment.atlas.ligament_index(name);
-        let peak_of = |s: &str, steps: Option<Vec<usize>>, floor: Option<f64>, quantity: Quantity| {
-            self.peak(self.simulation(s)?, &steps?, floor, quantity)
+    fn named(&self, what: Named) -> Result<Tangent, Missing> {
+        let ligament = |name: &str| {
+            self.experiment
+                .atlas
+                .ligament_index(name)
+                .ok_or_else(|| Missing::Absent(format!("the atlas has no ligament {name}")))
         };
-        use Quantity::{Contact, Force, Strain};
-        let whole = |s: &str| self.whole(self.simulation(s)?);
-        let sides = |s: &str, plantar: bool| self.side(self.simulation(s)?, plantar);
-        Some(match o {
-            Output::Dorsiflexion(s) => self.end(s, false)?,
-            Output::Plantarflexion(s) => self.end(s, true)?,
-            Output::TotalRange(s) => match (self.end(s, false)?, self.end(s, true)?) {
-                (Ok(d), Ok(p)) => Ok(d.add(&p)),
-                (Err(e), _) | (_, Err(e)) => Err(e),
-            },
-            Output::PeakContact(s) => peak_of(s, whole(s), None, Contact)?,
-            Output::PeakContactDorsi(s) => peak_of(s, sides(s, false), Some(0.0), Contact)?,
-            Output::PeakContactPlantar(s) => peak_of(s, sides(s, true), Some(0.0), Contact)?,
-            Output::PeakForce(s, l) => peak_of(s, whole(s), None, Force(lig(l)?))?,
-            Output::PeakForceDorsi(s, l) => peak_of(s, sides(s, false), Some(0.0), Force(lig(l)?))?,
-            Output::PeakForcePlantar(s, l) => peak_of(s, sides(s, true), Some(0.0), Force(lig(l)?))?,
-            Output::PeakStrain(s, l) => peak_of(s, whole(s), None, Strain(lig(l)?))?,
-            Output::PeakLigamentForce(s) => self.peak_ligament_force(s)?,
-            Output::MeanAbsStrain(s, l) => self.mean_abs_strain(s, lig(l)?)?,
-            Output::LengthChangeDorsi(s, l) => self.length_change(s, lig(l)?, false)?,
-            Output::LengthChangePlantar(s, l) => self.length_change(s, lig(l)?, true)?,
-            Output::MeanPeak3d(s) => {
-                let i = self.simulation(s)?;
-                let peaks = &self.calibrations[self.result.simulations[i].calibration].peak_force_3d;
+        match what {
+            Named::MeanPeak3d(sweep) => {
+                let (_, sim) =
+                    self.simulation(sweep).ok_or_else(|| Missing::Absent(format!("no simulation {sweep}")))?;
+                let peaks = &self.calibrations[sim.calibration].peak_force_3d;
                 let sum = peaks.iter().fold(Tangent::constant(0.0, self.n), |acc, p| acc.add(p));
                 Ok(sum.scale(1.0 / peaks.len() as f64))
             }
-            Output::FrontalAngle(l) => Ok(self.frontal[lig(l)?].clone()),
-            Output::Length3d(l) => Ok(self.length_3d[lig(l)?].clone()),
-            Output::FitA(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][0].clone()),
-            Output::FitB(l) => Ok(self.calibrations[self.base?].fits[lig(l)?][1].clone()),
-            Output::At(s, q, x) => self.at(o, s, q, *x)?,
-        })
-    }
-
-    /// The steps of simulation `i` on one side of neutral (plantarflexion or dorsiflexion).
-    fn side(&self, i: usize, plantar: bool) -> Option<Vec<usize>> {
-        let points = &self.result.simulations[i].sweep.points;
-        Some(
-            self.whole(i)?
-                .into_iter()
-                .filter(|&k| (points[k].m_ext_nm > 0.0) == plantar && points[k].m_ext_nm != 0.0)
-                .collect(),
-        )
-    }
-
-    /// Dorsiflexion θ° at the first step, plantarflexion −θ° at the last, each on its side.
-    fn end(&self, s: &str, last: bool) -> Option<Result<Tangent>> {
-        let i = self.simulation(s)?;
-        let points = &self.result.simulations[i].sweep.points;
-        let k = if last { points.len().checked_sub(1)? } else { 0 };
-        let on_its_side = if last { points[k].prescribed > 0.0 } else { points[k].prescribed < 0.0 };
-        if !on_its_side {
-            return None;
-        }
-        Some(self.step(i, k)?.map(|t| t.theta.scale(if last { -DEG } else { DEG })))
-    }
-
-    /// The peak force of the ligament whose peak is largest (the first if several).
-    fn peak_ligament_force(&self, s: &str) -> Option<Result<Tangent>> {
-        // The ligament whose peak is largest (the first if several), then its peak.
-        let i = self.simulation(s)?;
-        let steps = self.whole(i)?;
-        let sim = &self.result.simulations[i];
-        let states = self.states(i);
-        let peak = |l: usize| steps.iter().map(|&k| states[k].cables[l].force).reduce(f64::max).unwrap_or(f64::NAN);
-        let best = (0..sim.model.cables.len()).reduce(|a, b| if peak(b) > peak(a) { b } else { a })?;
-        self.peak(i, &steps, None, Quantity::Force(best))
-    }
-
-    /// The mean of |strain| of ligament `l` over the simulation's steps.
-    fn mean_abs_strain(&self, s: &str, l: usize) -> Option<Result<Tangent>> {
-        let i = self.simulation(s)?;
-        let steps = self.whole(i)?;
-        let mut sum = Tangent::constant(0.0, self.n);
-        for &k in &steps {
-            match self.step(i, k)? {
-                Ok(t) => sum = sum.add(&t.cables[l].1.abs()),
-                Err(e) => return Some(Err(e)),
+            Named::Fit(l, p) => {
+                let base = self.result.calibrations.iter().position(|c| c.label == "base");
+                let base = base.ok_or_else(|| Missing::Absent("the run has no base calibration".into()))?;
+                Ok(self.calibrations[base].fits[ligament(l)?][p].clone())
+            }
+            Named::FrontalAngle(l) => Ok(self.frontal[ligament(l)?].clone()),
+            Named::Length3d(l) => Ok(self.length_3d[ligament(l)?].clone()),
+            Named::LengthChange(sweep, k, l) => {
+                let (i, sim) =
+                    self.simulation(sweep).ok_or_else(|| Missing::Absent(format!("no simulation {sweep}")))?;
+                let t = self.planar_step(i, sim, k)?;
+                Ok(length_change(&self.calibrations[sim.calibration].attachments[ligament(l)?], t, self.n))
             }
         }
-        Some(Ok(sum.scale(1.0 / steps.len().max(1) as f64)))
     }
+}
 
-    /// Ligament `l`'s 3D length at an end of simulation `s` over its neutral length, − 1: its
-    /// partial derivatives by the six attachment coordinates and the pose (local dual numbers),
-    /// chained with theirs by the parameters.
-    fn length_change(&self, s: &str, l: usize, plantar: bool) -> Option<Result<Tangent>> {
-        let i = self.simulation(s)?;
-        let sim = &self.result.simulations[i];
-        sim.sweep.end_step(plantar)?;
-        let k = if plantar { sim.sweep.points.len() - 1 } else { 0 };
-        let t = match self.step(i, k)? {
-            Ok(t) => t,
-            Err(e) => return Some(Err(e)),
-        };
-        let z = &self.calibrations[sim.calibration].attachments[l];
-        let q = [&t.theta, &t.p[0], &t.p[1]];
-        let var = |k: usize, v: f64| Dual::<9>::variable(v, k);
-        let ligament = LigamentOf {
-            tfs: std::array::from_fn(|j| var(j, z[j].v)),
-            tcs: std::array::from_fn(|j| var(3 + j, z[3 + j].v)),
-            a: Dual::c(0.0),
-            b: Dual::c(0.0),
-            reference_strain: Dual::c(0.0),
-        };
-        let change =
-            ligament.length_3d_at(std::array::from_fn(|j| var(6 + j, q[j].v))) / ligament.neutral_length_3d() - 1.0;
-        let mut d = RowDVector::zeros(self.n);
-        for (j, x) in z.iter().chain(q).enumerate() {
-            d += &x.d * change.d[j];
-        }
-        Some(Ok(Tangent { v: change.v, d }))
-    }
+/// An element's quantity at a step of either model: a cable's force, strain or length, a contact
+/// pair's force or penetration, or the pairs' summed force.
+fn element(
+    q: Quantity,
+    sweep: &SweepName,
+    cables: &[[Tangent; 3]],
+    contacts: &[[Tangent; 2]],
+    total: &Tangent,
+) -> Result<Tangent, Missing> {
+    let absent = |what: &str, k: usize| Missing::Absent(format!("{sweep} has no {what} {k}"));
+    Ok(match q {
+        Quantity::Force(l) => cables.get(l).ok_or_else(|| absent("ligament", l))?[0].clone(),
+        Quantity::Strain(l) => cables.get(l).ok_or_else(|| absent("ligament", l))?[1].clone(),
+        Quantity::Length(l) => cables.get(l).ok_or_else(|| absent("ligament", l))?[2].clone(),
+        Quantity::ContactForce(c) => contacts.get(c).ok_or_else(|| absent("contact pair", c))?[0].clone(),
+        Quantity::Penetration(c) => contacts.get(c).ok_or_else(|| absent("contact pair", c))?[1].clone(),
+        Quantity::ContactTotal => total.clone(),
+        _ => return Err(Missing::Uncovered(format!("{q:?} of {sweep} is not an element's"))),
+    })
+}
 
-    /// A quantity at the moment `x` [N·m] (output `o`), interpolated between the two steps that
-    /// bracket it.
-    fn at(&self, o: &Output, s: &str, q: &AtQuantity, x: f64) -> Option<Result<Tangent>> {
-        if *q == AtQuantity::Moment {
-            return Some(Err(Error::numerical(
-                format!("the sensitivity of {o}"),
-                "the moment at an angle is not covered by exact sensitivities",
-            )));
-        }
-        let lig = |name: &str| self.experiment.atlas.ligament_index(name);
-        let i = self.simulation(s)?;
-        let points = &self.result.simulations[i].sweep.points;
-        let k = points.windows(2).position(|w| {
-            let (k0, k1) = (w[0].m_ext_nm, w[1].m_ext_nm);
-            k0.min(k1) <= x && x <= k0.max(k1)
-        })?;
-        let read = |t: &StepTangent| -> Option<Tangent> {
-            Some(match q {
-                AtQuantity::Theta => t.theta.scale(-DEG),
-                AtQuantity::Contact => t.contact_force.clone(),
-                AtQuantity::Force(l) => t.cables[lig(l)?].0.clone(),
-                AtQuantity::Strain(l) => t.cables[lig(l)?].1.clone(),
-                AtQuantity::Moment => return None, // refused above
-            })
-        };
-        let (t0, t1) = match (self.step(i, k)?, self.step(i, k + 1)?) {
-            (Ok(a), Ok(b)) => (a, b),
-            (Err(e), _) | (_, Err(e)) => return Some(Err(e)),
-        };
-        let (k0, k1) = (points[k].m_ext_nm, points[k + 1].m_ext_nm);
-        let (v0, v1) = (read(t0)?, read(t1)?);
-        // v0 + (v1 − v0) w, the weight w fixed by the prescribed moments.
-        Some(Ok(if k1 == k0 { v0 } else { v0.add(&v1.add(&v0.scale(-1.0)).scale((x - k0) / (k1 - k0))) }))
+/// A ligament's 3D length at a step over its neutral length, − 1: its partial derivatives by
+/// the six attachment coordinates and the pose (local dual numbers), chained with theirs by
+/// the parameters.
+fn length_change(z: &[Tangent; 6], t: &StepTangent, n: usize) -> Tangent {
+    let q = [&t.theta, &t.p[0], &t.p[1]];
+    let var = |k: usize, v: f64| Dual::<9>::variable(v, k);
+    let ligament = LigamentOf {
+        tfs: std::array::from_fn(|j| var(j, z[j].v)),
+        tcs: std::array::from_fn(|j| var(3 + j, z[3 + j].v)),
+        a: Dual::c(0.0),
+        b: Dual::c(0.0),
+        reference_strain: Dual::c(0.0),
+    };
+    let change =
+        ligament.length_3d_at(std::array::from_fn(|j| var(6 + j, q[j].v))) / ligament.neutral_length_3d() - 1.0;
+    let mut d = RowDVector::zeros(n);
+    for (j, x) in z.iter().chain(q).enumerate() {
+        d += &x.d * change.d[j];
     }
+    Tangent { v: change.v, d }
 }

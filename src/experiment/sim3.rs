@@ -50,7 +50,7 @@ pub fn sim3_readings(experiment: &Experiment, atlas: &Atlas, reference: &str) ->
     let sim = experiment.file.simulations.iter().find(|s| s.name == reference).ok_or_else(|| {
         Error::invalid(&experiment.path, "experiment", "simulation", reference.into(), "no simulation of that name")
     })?;
-    let loading = sim.loading(&experiment.path, &format!("simulation {reference:?}"))?;
+    let loading = sim.loading(&experiment.path, &format!("simulation {reference:?}"), atlas)?;
     let settings = experiment.calibration_settings();
     let law = settings.law;
     let params =

@@ -1,24 +1,27 @@
 //! The `[[spatial]]` entries of an experiment: sweeps of the atlas's 3D model in six degrees
-//! of freedom ([`crate::spatial`]), each expanded over its prescribed plantarflexion angles and
-//! its sectioning sequence, and what they show: ranges, laxity and load share per cut, and how
-//! far the sagittal sweep leaves the plane against the planar model (spatial/summary.json).
+//! of freedom ([`crate::spatial`]) along any load ([`super::load`]: moments about the
+//! anatomical axes, drawer and other forces), each expanded over its prescribed plantarflexion
+//! angles and its sectioning sequence, and what they show: ranges, laxity and load share per
+//! cut, and how far the sagittal sweep leaves the plane against the planar model
+//! (spatial/summary.json).
 
 use std::path::Path;
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use super::load::{load_entry, LoadOptions, ResolvedLoad};
 use super::Experiment;
-use crate::equilibrium::{decimal_steps, MAX_MOMENT_NM, MAX_STEPS};
 use crate::error::{Error, Result};
+use crate::geometry::atlas::Atlas;
 use crate::io::stamp::Layout;
+use crate::model::law::Law;
 use crate::spatial::equilibrium::{Held, SpatialSolver, FREE, PLANAR};
 use crate::spatial::model::SpatialModel;
 use crate::spatial::pose::{Chart, ALPHA};
-use crate::spatial::sweep::{spatial_sweep, Axis, SpatialLoading, SpatialSweep};
+use crate::spatial::sweep::{spatial_sweep, SpatialLoading, SpatialSweep};
 
 /// The layout of spatial/summary.json.
-pub const LAYOUT: Layout = Layout { name: "spatial-summary", version: 1 };
+pub const LAYOUT: Layout = Layout { name: "spatial-summary", version: 2 };
 
 /// The folder of a run that holds the spatial sweeps.
 pub const FOLDER: &str = "spatial";
@@ -34,7 +37,9 @@ pub enum Dof {
     Planar,
 }
 
-/// One `[[spatial]]` entry as written.
+load_entry! {
+/// One `[[spatial]]` entry as written: its load (the fields of [`super::load::LoadFields`]; any [`super::load::Axis`] or
+/// direction), the angles it holds, the ligaments it cuts, its free coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SpatialSpec {
@@ -43,22 +48,12 @@ pub struct SpatialSpec {
     /// What it shows.
     #[serde(default)]
     pub description: String,
-    /// The axis of the moment: `plantarflexion` (about −z), `inversion` (about +x for a right
-    /// ankle) or `internal-rotation` (about +y for a right ankle).
-    pub axis: Axis,
-    /// First moment [N·m], positive in the axis's sense.
-    pub from_nm: f64,
-    /// Last moment \[N·m\].
-    pub to_nm: f64,
-    /// Moments, ends included (2 to 1 000 000).
+    /// Values, ends included (2 to 1 000 000).
     pub steps: usize,
     /// Prescribed plantarflexion angles \[deg\] (negative: dorsiflexion), one sweep each, α held
     /// there; empty: α is free.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub plantarflexion_deg: Vec<f64>,
-    /// Axial compression \[N\]: a force along +y on the TCS at its origin, pressing it into the TFS.
-    #[serde(default)]
-    pub axial_n: f64,
     /// The sectioning sequence: each item a set of ligaments cut (`[]` is intact), one sweep
     /// each; empty: intact only.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -67,17 +62,16 @@ pub struct SpatialSpec {
     #[serde(default)]
     pub dof: Dof,
 }
+}
 
-/// What one spatial sweep prescribes besides its moments: the axis, a held plantarflexion, an
-/// axial compression, the ligaments cut and the free coordinates.
-#[derive(Clone, Debug, PartialEq)]
+/// What one spatial sweep prescribes besides its values: its load (direction, compression,
+/// point), a held plantarflexion, the ligaments cut and the free coordinates.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct SpatialOptions {
-    /// The axis of the moments.
-    pub axis: Axis,
+    /// The load.
+    pub load: LoadOptions,
     /// A prescribed plantarflexion \[deg\] (α held), or None (α free).
     pub plantarflexion_deg: Option<f64>,
-    /// Axial compression \[N\], a force along +y on the TCS at its origin.
-    pub axial_n: f64,
     /// The ligaments cut.
     pub cut: Vec<String>,
     /// The free coordinates.
@@ -85,17 +79,19 @@ pub struct SpatialOptions {
 }
 
 impl SpatialOptions {
-    /// Checks the options against the atlas; `path` and `entry` name them in errors (the fields
-    /// are named as in a `[[spatial]]` entry).
-    pub fn validate(&self, path: &Path, entry: &str, atlas: &crate::geometry::atlas::Atlas) -> Result<()> {
+    /// Checks the options that are not the load against the atlas and `load` (a planar
+    /// reduction takes only a load in the sagittal plane); `path` and `entry` name them in
+    /// errors (the fields are named as in a `[[spatial]]` entry).
+    pub fn validate(&self, path: &Path, entry: &str, atlas: &Atlas, load: &ResolvedLoad) -> Result<()> {
         let bad = |field: &str, value: String, reason: &str| Err(Error::invalid(path, entry, field, value, reason));
         if let Some(pf) = self.plantarflexion_deg {
             if !(pf.is_finite() && pf.abs() <= 60.0) {
                 return bad("plantarflexion_deg", format!("{pf:?}"), "must be finite and within -60 .. 60 deg");
             }
         }
-        if !(self.axial_n.is_finite() && (0.0..=MAX_AXIAL_N).contains(&self.axial_n)) {
-            return bad("axial_n", format!("{:?}", self.axial_n), "a compression: finite, 0 .. 10000 N");
+        if self.dof == Dof::Planar && !load.direction.in_plane() {
+            let reason = "leaves the sagittal plane, which dof = \"planar\" holds: it would sweep a held coordinate";
+            return bad(self.load.field(), format!("{:?}", load.direction.name()), reason);
         }
         let names: Vec<&str> = atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
         for (j, name) in self.cut.iter().enumerate() {
@@ -110,78 +106,63 @@ impl SpatialOptions {
         Ok(())
     }
 
-    /// The sweep of `atlas` under `law` with these options at `moments_nm`, as the case `name`
-    /// of the entry `entry`.
+    /// The sweep of `atlas` under `law` with these options and `load`, as the case `name` of
+    /// the entry `entry`.
     pub fn sweep(
         &self,
-        atlas: &crate::geometry::atlas::Atlas,
-        law: crate::model::law::Law,
-        moments_nm: Vec<f64>,
+        atlas: &Atlas,
+        law: Law,
+        load: &ResolvedLoad,
         solver: &SpatialSolver,
         (name, entry): (&str, &str),
     ) -> Result<SpatialCase> {
         let model = SpatialModel::new(atlas, law, &self.cut)?;
-        let sweep = spatial_sweep(&model, &self.loading(moments_nm, atlas.is_left()), solver);
+        let sweep = spatial_sweep(&model, &self.loading(load), solver);
         Ok(SpatialCase {
             name: name.into(),
             entry: entry.into(),
             plantarflexion_deg: self.plantarflexion_deg,
             cut: self.cut.clone(),
+            dof: self.dof,
+            load: load.clone(),
+            left: atlas.is_left(),
             model,
             sweep,
         })
     }
 
-    /// The loading of these options at `moments_nm`, on a right or left atlas.
-    pub fn loading(&self, moments_nm: Vec<f64>, left: bool) -> SpatialLoading {
+    /// The loading of these options along `load`.
+    pub fn loading(&self, load: &ResolvedLoad) -> SpatialLoading {
         let mut held: Held = if self.dof == Dof::Planar { PLANAR } else { FREE };
         let mut held_at = Chart::zeros();
         if let Some(pf) = self.plantarflexion_deg {
             held[ALPHA] = true;
             held_at[ALPHA] = -pf.to_radians();
         }
-        SpatialLoading {
-            axis: self.axis,
-            moments_nm,
-            force_n: Vector3::new(0.0, self.axial_n, 0.0),
-            held,
-            held_at,
-            left,
-        }
+        let (base, rate) = load.spatial();
+        SpatialLoading { base, rate, values: load.values.clone(), held, held_at }
     }
 }
 
-/// One spatial sweep of `atlas` (under `law`) at the moments given [N·m, in the axis's sense]:
-/// what `talus.spatial_sweep` runs. Err on options the atlas refuses or a moment that is not
-/// finite or beyond ±10 000 N·m.
+/// One spatial sweep of `atlas` (under `law`) at the values given (N·m of a moment, N of a
+/// force): what `talus.spatial_sweep` runs. Err on options the atlas refuses or a value that is
+/// not finite or beyond ±10 000.
 pub fn sweep_atlas(
-    atlas: &crate::geometry::atlas::Atlas,
-    law: crate::model::law::Law,
+    atlas: &Atlas,
+    law: Law,
     options: &SpatialOptions,
-    moments_nm: &[f64],
+    values: &[f64],
     solver: &SpatialSolver,
 ) -> Result<SpatialCase> {
     let path = Path::new("spatial_sweep");
-    options.validate(path, "options", atlas)?;
-    if moments_nm.is_empty() || moments_nm.len() > MAX_STEPS {
-        return Err(Error::invalid(
-            path,
-            "options",
-            "moments",
-            format!("{} values", moments_nm.len()),
-            "a sweep takes 1 to 1000000",
-        ));
+    let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "options", field, value, reason);
+    if values.is_empty() || values.len() > crate::equilibrium::MAX_STEPS {
+        let reason = format!("a sweep takes 1 to {}", crate::equilibrium::MAX_STEPS);
+        return Err(bad("values", format!("{} values", values.len()), &reason));
     }
-    if let Some(i) = moments_nm.iter().position(|m| !(m.is_finite() && m.abs() <= MAX_MOMENT_NM)) {
-        return Err(Error::invalid(
-            path,
-            "options",
-            &format!("moments[{i}]"),
-            format!("{:?}", moments_nm[i]),
-            "must be finite and within -10000 .. 10000 N*m",
-        ));
-    }
-    options.sweep(atlas, law, moments_nm.to_vec(), solver, ("spatial_sweep", "spatial_sweep"))
+    let load = options.load.resolve(values, atlas, &bad)?;
+    options.validate(path, "options", atlas, &load)?;
+    options.sweep(atlas, law, &load, solver, ("spatial_sweep", "spatial_sweep"))
 }
 
 /// One sweep of an expanded `[[spatial]]` entry.
@@ -195,6 +176,12 @@ pub struct SpatialCase {
     pub plantarflexion_deg: Option<f64>,
     /// The ligaments cut.
     pub cut: Vec<String>,
+    /// The free coordinates.
+    pub dof: Dof,
+    /// The load swept.
+    pub load: ResolvedLoad,
+    /// A left atlas: inversion and internal rotation are mirrored.
+    pub left: bool,
     /// The model swept.
     pub model: SpatialModel,
     /// Its points.
@@ -210,47 +197,55 @@ pub fn cut_label(cut: &[String]) -> String {
     }
 }
 
-const MAX_AXIAL_N: f64 = 1e4;
+/// The prescribed angles a spatial entry or study lists, refused when two are the same number
+/// (0 and −0 included): they would be two names for one sweep.
+fn check_distinct(path: &Path, entry: &str, field: &str, values: &[f64]) -> Result<()> {
+    for (k, v) in values.iter().enumerate() {
+        if let Some(j) = values[..k].iter().position(|w| w == v) {
+            let reason = format!("is {field}[{j}] again ({}): each value names one sweep", values[j]);
+            return Err(Error::invalid(path, entry, &format!("{field}[{k}]"), format!("{v:?}"), &reason));
+        }
+    }
+    Ok(())
+}
 
 impl SpatialSpec {
+    /// The entry's load on `atlas`, checked; `entry` names it in errors.
+    pub fn resolved(&self, path: &Path, entry: &str, atlas: &Atlas) -> Result<ResolvedLoad> {
+        self.load_fields().resolve(atlas, &|field, value, reason| Error::invalid(path, entry, field, value, reason))
+    }
+
     /// Checks the entry against the atlas; `entry` names it in errors.
     pub fn validate(&self, path: &Path, entry: &str, experiment: &Experiment) -> Result<()> {
-        let bad = |field: &str, value: String, reason: &str| Err(Error::invalid(path, entry, field, value, reason));
         let valid =
             !self.name.is_empty() && self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
         if !valid {
-            return bad("name", format!("{:?}", self.name), "names use letters, digits, '_' or '-'");
+            let reason = "names use letters, digits, '_' or '-'";
+            return Err(Error::invalid(path, entry, "name", format!("{:?}", self.name), reason));
         }
-        for (field, v) in [("from_nm", self.from_nm), ("to_nm", self.to_nm)] {
-            if !(v.is_finite() && v.abs() <= MAX_MOMENT_NM) {
-                return bad(field, format!("{v:?}"), "must be finite and within -10000 .. 10000 N*m");
-            }
-        }
-        if self.from_nm >= self.to_nm {
-            return bad("to_nm", self.to_nm.to_string(), "must exceed the first moment (from_nm)");
-        }
-        if !(2..=MAX_STEPS).contains(&self.steps) {
-            return bad("steps", self.steps.to_string(), "must be between 2 and 1000000");
-        }
+        let load = self.resolved(path, entry, &experiment.atlas)?;
         for (k, pf) in self.plantarflexion_deg.iter().enumerate() {
             if !(pf.is_finite() && pf.abs() <= 60.0) {
-                return bad(
+                let reason = "must be finite and within -60 .. 60 deg";
+                return Err(Error::invalid(
+                    path,
+                    entry,
                     &format!("plantarflexion_deg[{k}]"),
                     format!("{pf:?}"),
-                    "must be finite and within -60 .. 60 deg",
-                );
+                    reason,
+                ));
             }
         }
+        check_distinct(path, entry, "plantarflexion_deg", &self.plantarflexion_deg)?;
         for (k, cut) in self.sections.iter().enumerate() {
-            self.options(None, cut).validate(path, &format!("{entry} sections[{k}]"), &experiment.atlas)?;
+            self.options(None, cut).validate(path, &format!("{entry} sections[{k}]"), &experiment.atlas, &load)?;
         }
-        self.options(None, &[]).validate(path, entry, &experiment.atlas)?;
-        Ok(())
+        self.options(None, &[]).validate(path, entry, &experiment.atlas, &load)
     }
 
     /// The sweeps this entry stands for: every prescribed angle (or none) with every cut set
     /// (or intact), angles first.
-    fn cases(&self) -> Vec<(String, Option<f64>, Vec<String>)> {
+    pub fn cases(&self) -> Vec<(String, Option<f64>, Vec<String>)> {
         let angles: Vec<Option<f64>> = if self.plantarflexion_deg.is_empty() {
             vec![None]
         } else {
@@ -274,25 +269,38 @@ impl SpatialSpec {
         out
     }
 
-    fn options(&self, plantarflexion_deg: Option<f64>, cut: &[String]) -> SpatialOptions {
-        SpatialOptions { axis: self.axis, plantarflexion_deg, axial_n: self.axial_n, cut: cut.to_vec(), dof: self.dof }
+    /// The options of one of its cases.
+    pub fn options(&self, plantarflexion_deg: Option<f64>, cut: &[String]) -> SpatialOptions {
+        SpatialOptions {
+            load: LoadOptions {
+                axis: self.axis,
+                direction: self.direction,
+                load: self.load,
+                point_mm: self.point_mm,
+                axial_n: self.axial_n,
+            },
+            plantarflexion_deg,
+            cut: cut.to_vec(),
+            dof: self.dof,
+        }
     }
 }
 
-/// Every case's name is unique across the experiment (their CSVs share a folder).
+/// Every case's name is unique across the experiment (their CSVs share a folder, whose file
+/// system may not tell upper from lower case).
 pub fn validate_all(experiment: &Experiment) -> Result<()> {
     let mut names = std::collections::HashSet::new();
     for (i, s) in experiment.file.spatial.iter().enumerate() {
         let entry = format!("spatial[{i}] {:?}", s.name);
         s.validate(&experiment.path, &entry, experiment)?;
         for (name, _, _) in s.cases() {
-            if !names.insert(name.clone()) || name == "summary" {
+            if !names.insert(name.to_lowercase()) || name.eq_ignore_ascii_case("summary") {
                 return Err(Error::invalid(
                     &experiment.path,
                     &entry,
                     "name",
                     format!("{:?}", s.name),
-                    &format!("its sweep {name:?} is named twice (or `summary`): choose another name"),
+                    &format!("its sweep {name:?} is named twice (or `summary`, in any case): choose another name"),
                 ));
             }
         }
@@ -300,18 +308,33 @@ pub fn validate_all(experiment: &Experiment) -> Result<()> {
     Ok(())
 }
 
-/// Runs every spatial sweep of the experiment on its atlas, under its law.
-pub fn run_spatial(experiment: &Experiment, solver: &SpatialSolver) -> Result<Vec<SpatialCase>> {
+/// The spatial cases of an experiment that `wanted` keeps (by case name), run on `atlas` under
+/// the experiment's law: every case for a run, only those its outputs read for a study's sample.
+pub fn run_spatial_on(
+    experiment: &Experiment,
+    atlas: &Atlas,
+    wanted: &dyn Fn(&str) -> bool,
+    solver: &SpatialSolver,
+) -> Result<Vec<SpatialCase>> {
     let mut out = Vec::new();
     for s in &experiment.file.spatial {
-        for (name, pf, cut) in s.cases() {
-            let moments = decimal_steps(s.from_nm, s.to_nm, s.steps);
+        let cases: Vec<_> = s.cases().into_iter().filter(|(name, _, _)| wanted(name)).collect();
+        if cases.is_empty() {
+            continue;
+        }
+        let load = s.resolved(&experiment.path, &format!("spatial {:?}", s.name), atlas)?;
+        for (name, pf, cut) in cases {
             let case = s
                 .options(pf, &cut)
-                .sweep(&experiment.atlas, experiment.file.law, moments, solver, (&name, &s.name))
+                .sweep(atlas, experiment.file.law, &load, solver, (&name, &s.name))
                 .map_err(|e| e.within(format!("{}: spatial sweep {name:?}", experiment.path.display())))?;
             out.push(case);
         }
     }
     Ok(out)
+}
+
+/// Runs every spatial sweep of the experiment on its atlas, under its law.
+pub fn run_spatial(experiment: &Experiment, solver: &SpatialSolver) -> Result<Vec<SpatialCase>> {
+    run_spatial_on(experiment, &experiment.atlas, &|_| true, solver)
 }

@@ -1,36 +1,36 @@
-//! What the spatial sweeps show (spatial/summary.json): per sweep its ranges, failures and
-//! ligament loads; per sectioning sequence the laxity and load share after each cut; and the
-//! planar reduction measured under rotation: how far the free sagittal sweep leaves the plane,
-//! and how its ligament forces differ from the planar model's and the 3D-cable parent's.
+//! What the spatial sweeps show (spatial/summary.json), read through their views as the planar
+//! summaries are: per sweep its ranges, failures and ligament loads; per sectioning sequence
+//! the laxity and load share after each cut; and the planar reduction measured under rotation:
+//! how far the free sagittal sweep leaves the plane, and how its ligament forces differ from
+//! the planar model's and the 3D-cable parent's.
 
 use serde::{Deserialize, Serialize};
 
+use super::load::{Axis, LoadKind, Response};
 use super::reduction::ParentSweep;
 use super::spatial::{cut_label, Dof, SpatialCase, LAYOUT};
-use super::summary::FailedStep;
+use super::summary::{failed_steps, AcceptedSteps, FailedStep, LigamentSummary};
+use super::view::{Quantity, SweepView};
 use super::{Experiment, ExperimentResult};
-use crate::equilibrium::FailureReason;
 use crate::io::stamp::Stamp;
 use crate::spatial::pose::{anatomical_deg, CONVENTION};
-use crate::spatial::sweep::{Axis, SpatialPoint};
 use crate::statics::sweep::Control;
 
 /// One ligament over one spatial sweep.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SpatialLigamentSummary {
-    /// The ligament.
-    pub name: String,
-    /// Peak force over the accepted steps \[N\].
-    pub peak_force_n: f64,
-    /// The moment at which it peaks [N·m].
-    pub peak_force_at_nm: f64,
-    /// Force at the last moment \[N\] (None if that step failed).
+    /// Its peaks and mean |strain| over the accepted steps (`peak_force_at_nm` is the value of
+    /// the sweep where the force peaks, in the sweep's unit; the sides are its negative and
+    /// positive values), as the planar summary reads them.
+    #[serde(flatten)]
+    pub peaks: LigamentSummary,
+    /// Force at the last value \[N\] (None if that step failed).
     pub force_at_end_n: Option<f64>,
-    /// Its share of the summed ligament force at the last moment (None if none pulls).
+    /// Its share of the summed ligament force at the last value (None if none pulls).
     pub share_at_end: Option<f64>,
-    /// Strain at the first and last moment.
+    /// Strain at the first value.
     pub strain_at_start: Option<f64>,
-    /// Strain at the last moment.
+    /// Strain at the last value.
     pub strain_at_end: Option<f64>,
 }
 
@@ -41,30 +41,43 @@ pub struct SpatialCaseSummary {
     pub name: String,
     /// The `[[spatial]]` entry it expands.
     pub entry: String,
-    /// The axis of the moments.
-    pub axis: Axis,
+    /// The load swept: a named axis, or the kind and its direction.
+    pub load: String,
+    /// `moment` or `force`.
+    pub kind: LoadKind,
+    /// The unit of the sweep's values (N*m or N).
+    pub unit: String,
+    /// The load's unit direction in the tibial frame.
+    pub direction: [f64; 3],
+    /// What the sweep moves, as its column in spatial/NAME.csv (`inversion_deg`, `tx_mm`…).
+    pub response: String,
     /// The prescribed plantarflexion \[deg\], if any.
     pub plantarflexion_deg: Option<f64>,
     /// Axial compression \[N\].
     pub axial_n: f64,
+    /// Where the forces act, in the TCS frame \[mm\].
+    pub point_mm: [f64; 3],
     /// The ligaments cut.
     pub cut: Vec<String>,
     /// Free coordinates.
     pub dof: Dof,
-    /// Moments prescribed.
+    /// Values prescribed.
     pub steps: usize,
-    /// The first and last moment [N·m].
-    pub from_nm: f64,
-    /// The last moment \[N·m\].
-    pub to_nm: f64,
+    /// The first value (in `unit`).
+    pub from: f64,
+    /// The last value.
+    pub to: f64,
     /// The anatomical angles (plantarflexion, inversion, internal rotation) \[deg\] at the
-    /// first moment (None if it failed).
+    /// first value (None if it failed).
     pub angles_at_start_deg: Option<[f64; 3]>,
-    /// The same at the last moment.
+    /// The same at the last value.
     pub angles_at_end_deg: Option<[f64; 3]>,
+    /// The TCS origin's translation \[mm\] at the last value.
+    pub translation_at_end_mm: Option<[f64; 3]>,
     /// Steps not accepted.
     pub failed: Vec<FailedStep>,
-    /// Accepted steps whose stiffness's symmetric part is not positive definite.
+    /// Accepted steps whose equilibrium is unstable (beyond the relative tolerance of
+    /// [`crate::equilibrium::UNSTABLE_REL_TOL`]).
     pub unstable_steps: usize,
     /// Per ligament that is not cut.
     pub ligaments: Vec<SpatialLigamentSummary>,
@@ -75,10 +88,10 @@ pub struct SpatialCaseSummary {
 pub struct SectioningStep {
     /// The cut set (`intact`, `ATF`, `ATF+CF`…).
     pub cut: String,
-    /// The angle about the sweep's axis at its last moment \[deg\] (None if it failed).
-    pub angle_at_end_deg: Option<f64>,
-    /// Its change from the sequence's first set \[deg\].
-    pub change_deg: Option<f64>,
+    /// What the sweep moves (its `response`) at the last value \[deg or mm\] (None if it failed).
+    pub at_end: Option<f64>,
+    /// Its change from the sequence's first set.
+    pub change: Option<f64>,
     /// The remaining ligaments' shares of their summed force at the last moment.
     pub shares: Vec<(String, f64)>,
 }
@@ -88,12 +101,16 @@ pub struct SectioningStep {
 pub struct Sectioning {
     /// The `[[spatial]]` entry.
     pub entry: String,
-    /// The axis of the moments.
-    pub axis: Axis,
+    /// The load swept.
+    pub load: String,
+    /// What the sweep moves, as its column (`inversion_deg`, `tx_mm`…).
+    pub response: String,
     /// The prescribed plantarflexion \[deg\], if any.
     pub plantarflexion_deg: Option<f64>,
-    /// The last moment, where laxity is read [N·m].
-    pub at_nm: f64,
+    /// The last value, where laxity is read (in `unit`).
+    pub at: f64,
+    /// The unit of the sweep's values.
+    pub unit: String,
     /// One per cut set, in the sequence's order.
     pub steps: Vec<SectioningStep>,
 }
@@ -157,75 +174,78 @@ pub struct SpatialSummary {
     pub reduction: Vec<ReductionRow>,
 }
 
-fn angles(p: &SpatialPoint, left: bool) -> Option<[f64; 3]> {
-    p.pose().map(|pose| anatomical_deg(&pose, left))
+/// The column of spatial/NAME.csv that a response is.
+pub fn response_column(r: Response) -> &'static str {
+    match r {
+        Response::Angle(k) => ["plantarflexion_deg", "inversion_deg", "internal_rotation_deg"][k],
+        Response::Translation(k) => ["tx_mm", "ty_mm", "tz_mm"][k],
+    }
 }
 
-fn shares(case: &SpatialCase, p: &SpatialPoint) -> Vec<(String, f64)> {
-    let Some(pose) = p.pose() else { return Vec::new() };
-    let state = case.model.state(&pose);
-    let total: f64 = state.cables.iter().map(|c| c.force).sum();
-    if total <= 0.0 {
+/// The response's quantity.
+fn response_quantity(r: Response) -> Quantity {
+    match r {
+        Response::Angle(k) => Quantity::Angle(k),
+        Response::Translation(k) => Quantity::Translation(k),
+    }
+}
+
+fn triple(view: &dyn SweepView, k: usize, q: fn(usize) -> Quantity) -> Option<[f64; 3]> {
+    Some([view.read(k, q(0))?, view.read(k, q(1))?, view.read(k, q(2))?])
+}
+
+/// The remaining ligaments' shares of their summed force at step k.
+fn shares(view: &dyn SweepView, k: usize) -> Vec<(String, f64)> {
+    let names = view.ligaments();
+    let forces: Vec<f64> = (0..names.len()).filter_map(|l| view.read(k, Quantity::Force(l))).collect();
+    let total: f64 = forces.iter().sum();
+    if forces.len() != names.len() || total <= 0.0 {
         return Vec::new();
     }
-    case.model.cables.iter().zip(&state.cables).map(|(c, s)| (c.name.clone(), s.force / total)).collect()
+    names.iter().zip(&forces).map(|(n, f)| (n.to_string(), f / total)).collect()
 }
 
-fn summarize(case: &SpatialCase, spec: &super::spatial::SpatialSpec, left: bool) -> SpatialCaseSummary {
-    let points = &case.sweep.points;
-    let (first, last) = (&points[0], &points[points.len() - 1]);
-    let states: Vec<_> = points.iter().map(|p| p.pose().map(|pose| case.model.state(&pose))).collect();
-    let end_shares = shares(case, last);
-    let ligaments = case
-        .model
-        .cables
-        .iter()
-        .enumerate()
-        .map(|(k, c)| {
-            let (peak, at) = points
-                .iter()
-                .zip(&states)
-                .filter_map(|(p, s)| s.as_ref().map(|s| (s.cables[k].force, p.prescribed_nm)))
-                .fold((f64::NAN, f64::NAN), |best, v| if best.0.is_nan() || v.0 > best.0 { v } else { best });
-            let strain = |i: usize| states[i].as_ref().map(|s| s.cables[k].strain);
-            SpatialLigamentSummary {
-                name: c.name.clone(),
-                peak_force_n: peak,
-                peak_force_at_nm: at,
-                force_at_end_n: states[points.len() - 1].as_ref().map(|s| s.cables[k].force),
-                share_at_end: end_shares.get(k).map(|s| s.1),
-                strain_at_start: strain(0),
-                strain_at_end: strain(points.len() - 1),
-            }
+fn summarize(case: &SpatialCase) -> SpatialCaseSummary {
+    let view: &dyn SweepView = case;
+    let last = view.len() - 1;
+    let steps = AcceptedSteps::of(view);
+    let end_shares = shares(view, last);
+    let ligaments = (0..view.ligaments().len())
+        .map(|l| SpatialLigamentSummary {
+            peaks: steps.ligament(l).clone(),
+            force_at_end_n: view.read(last, Quantity::Force(l)),
+            share_at_end: end_shares.get(l).map(|s| s.1),
+            strain_at_start: view.read(0, Quantity::Strain(l)),
+            strain_at_end: view.read(last, Quantity::Strain(l)),
         })
         .collect();
+    let load = &case.load;
     SpatialCaseSummary {
         name: case.name.clone(),
         entry: case.entry.clone(),
-        axis: spec.axis,
+        load: load.direction.name(),
+        kind: load.direction.kind,
+        unit: load.unit().into(),
+        direction: load.direction.unit.into(),
+        response: response_column(load.direction.response()).into(),
         plantarflexion_deg: case.plantarflexion_deg,
-        axial_n: spec.axial_n,
+        axial_n: load.axial_n,
+        point_mm: load.point_mm,
         cut: case.cut.clone(),
-        dof: spec.dof,
-        steps: points.len(),
-        from_nm: first.prescribed_nm,
-        to_nm: last.prescribed_nm,
-        angles_at_start_deg: angles(first, left),
-        angles_at_end_deg: angles(last, left),
-        failed: points
-            .iter()
-            .filter(|p| !p.accepted)
-            .map(|p| FailedStep { at: p.prescribed_nm, reason: p.reason.unwrap_or(FailureReason::Unreached) })
-            .collect(),
-        unstable_steps: points
-            .iter()
-            .filter(|p| case.sweep.stability(p).is_some_and(|s| !s.1) && p.x != nalgebra::Vector6::zeros())
-            .count(),
+        dof: case.dof,
+        steps: view.len(),
+        from: view.prescribed(0),
+        to: view.prescribed(last),
+        angles_at_start_deg: triple(view, 0, Quantity::Angle),
+        angles_at_end_deg: triple(view, last, Quantity::Angle),
+        translation_at_end_mm: triple(view, last, Quantity::Translation),
+        failed: failed_steps(view),
+        unstable_steps: super::view::unstable_values(view).len(),
         ligaments,
     }
 }
 
-fn sectioning(cases: &[SpatialCase], spec: &super::spatial::SpatialSpec, left: bool) -> Vec<Sectioning> {
+fn sectioning(cases: &[SpatialCase], spec: &super::spatial::SpatialSpec) -> Vec<Sectioning> {
     if spec.sections.is_empty() {
         return Vec::new();
     }
@@ -236,53 +256,51 @@ fn sectioning(cases: &[SpatialCase], spec: &super::spatial::SpatialSpec, left: b
             angles_seen.push(c.plantarflexion_deg);
         }
     }
-    let axis = spec.axis.angle_index();
     angles_seen
         .into_iter()
-        .map(|pf| {
+        .filter_map(|pf| {
             let seq: Vec<&&SpatialCase> = ours.iter().filter(|c| c.plantarflexion_deg == pf).collect();
-            let end = |c: &SpatialCase| angles(&c.sweep.points[c.sweep.points.len() - 1], left).map(|a| a[axis]);
-            let first = seq.first().and_then(|c| end(c));
-            Sectioning {
+            let first = seq.first()?;
+            let response = first.load.direction.response();
+            let end = |c: &SpatialCase| c.read(c.sweep.points.len() - 1, response_quantity(response));
+            let at_first = end(first);
+            Some(Sectioning {
                 entry: spec.name.clone(),
-                axis: spec.axis,
+                load: first.load.direction.name(),
+                response: response_column(response).into(),
                 plantarflexion_deg: pf,
-                at_nm: spec.to_nm,
+                at: first.prescribed(first.len() - 1),
+                unit: first.load.unit().into(),
                 steps: seq
                     .iter()
                     .map(|c| {
                         let a = end(c);
                         SectioningStep {
                             cut: cut_label(&c.cut),
-                            angle_at_end_deg: a,
-                            change_deg: a.zip(first).map(|(a, f)| a - f),
-                            shares: shares(c, &c.sweep.points[c.sweep.points.len() - 1]),
+                            at_end: a,
+                            change: a.zip(at_first).map(|(a, f)| a - f),
+                            shares: shares(**c, c.len() - 1),
                         }
                     })
                     .collect(),
-            }
+            })
         })
         .collect()
 }
 
 /// The reduction's comparison of a free, intact, unloaded sagittal spatial sweep with a
 /// planar moment simulation of the same moments on the unmodified atlas, and its parent.
-fn reduction(
-    case: &SpatialCase,
-    spec: &super::spatial::SpatialSpec,
-    planar: &ExperimentResult,
-    parents: &[ParentSweep],
-    left: bool,
-) -> Option<ReductionRow> {
-    let free_sagittal = spec.axis == Axis::Plantarflexion
-        && spec.dof == Dof::Six
+fn reduction(case: &SpatialCase, planar: &ExperimentResult, parents: &[ParentSweep]) -> Option<ReductionRow> {
+    let left = case.left;
+    let free_sagittal = case.load.direction.axis == Some(Axis::Plantarflexion)
+        && case.dof == Dof::Six
         && case.plantarflexion_deg.is_none()
-        && spec.axial_n == 0.0
+        && case.load.axial_n == 0.0
         && case.cut.is_empty();
     if !free_sagittal {
         return None;
     }
-    let moments: Vec<f64> = case.sweep.points.iter().map(|p| p.prescribed_nm).collect();
+    let moments: Vec<f64> = case.sweep.points.iter().map(|p| p.prescribed).collect();
     let sim = planar.simulations.iter().find(|s| {
         s.sweep.control == Control::Moment
             && planar.calibrations[s.calibration].label == "base"
@@ -346,16 +364,14 @@ pub fn spatial_summary(
     planar: &ExperimentResult,
     parents: &[ParentSweep],
 ) -> SpatialSummary {
-    let left = experiment.atlas.is_left();
-    let spec_of = |c: &SpatialCase| experiment.file.spatial.iter().find(|s| s.name == c.entry).expect("a case's entry");
     SpatialSummary {
         stamp: LAYOUT.stamp(),
         experiment: experiment.file.name.clone(),
         atlas: experiment.atlas_path.display().to_string(),
         law: experiment.file.law.name().to_string(),
         convention: CONVENTION.to_string(),
-        cases: cases.iter().map(|c| summarize(c, spec_of(c), left)).collect(),
-        sectioning: experiment.file.spatial.iter().flat_map(|s| sectioning(cases, s, left)).collect(),
-        reduction: cases.iter().filter_map(|c| reduction(c, spec_of(c), planar, parents, left)).collect(),
+        cases: cases.iter().map(summarize).collect(),
+        sectioning: experiment.file.spatial.iter().flat_map(|s| sectioning(cases, s)).collect(),
+        reduction: cases.iter().filter_map(|c| reduction(c, planar, parents)).collect(),
     }
 }

@@ -5,9 +5,10 @@ use std::cell::OnceCell;
 
 use serde::{Deserialize, Serialize};
 
+use super::view::{Quantity, SweepView};
 use super::{Experiment, ExperimentResult, SimulationResult};
+use crate::equilibrium::unstable;
 use crate::io::stamp::{Layout, Stamp};
-use crate::model::span::PlacementOf;
 use crate::statics::equilibrium::FailureReason;
 use crate::statics::model::paper_angle_deg;
 use crate::statics::sweep::{Control, SnapThrough, Sweep, SweepPoint};
@@ -54,7 +55,13 @@ pub struct SimulationSummary {
     pub from_nm: Option<f64>,
     /// The external moment at the last step \[N·m\], as `from_nm`.
     pub to_nm: Option<f64>,
-    /// The angles at the first and last step \[deg\]: results under moment control, prescribed
+    /// The forces at the first and last step \[N\] under force control (a drawer sweep).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_n: Option<f64>,
+    /// The force at the last step \[N\], as `from_n`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub to_n: Option<f64>,
+    /// The angles at the first and last step \[deg\]: results under load control, prescribed
     /// under angle control.
     pub from_deg: Option<f64>,
     /// The angle at the last step \[deg\], as `from_deg`.
@@ -126,14 +133,11 @@ impl SimulationSummary {
     pub fn prescribed_range(&self) -> (Control, f64, f64) {
         let (a, b) = match self.control {
             Control::Moment => (self.from_nm, self.to_nm),
+            Control::Force => (self.from_n, self.to_n),
             Control::Angle => (self.from_deg, self.to_deg),
         };
         (self.control, a.unwrap_or(f64::NAN), b.unwrap_or(f64::NAN))
     }
-}
-
-fn argmax(values: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
-    values.fold((0.0, f64::NAN), |best, (v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
 }
 
 /// The peaks of the summed contact force over the accepted steps of a sweep.
@@ -149,78 +153,74 @@ pub struct ContactPeaks {
     pub plantar_n: f64,
 }
 
-/// The accepted steps of a simulation with the TCS placed at each: what its peaks and means
-/// are read from, one element at a time, so that a study reading one ligament's peak computes
-/// that ligament's state alone, and once however many of its outputs it reads.
+/// The accepted steps of a sweep, read through its view: what its peaks and means are read
+/// from, one element at a time, and once however many of them a summary reads. A step's key
+/// is the load it stands at: its prescribed value, or under angle control the moment that
+/// holds it.
 pub struct AcceptedSteps<'a> {
-    sim: &'a SimulationResult,
-    moments: Vec<f64>,
-    at: Vec<PlacementOf<f64>>,
+    view: &'a dyn SweepView,
+    steps: Vec<(usize, f64)>,
     ligaments: Vec<OnceCell<LigamentSummary>>,
     contact: OnceCell<ContactPeaks>,
 }
 
 impl<'a> AcceptedSteps<'a> {
-    /// The accepted steps of `sim`, in sweep order.
-    pub fn of(sim: &'a SimulationResult) -> AcceptedSteps<'a> {
-        let accepted = sim.sweep.points.iter().filter(|p| p.accepted);
-        let (moments, at) = accepted.map(|p| (p.m_ext_nm, PlacementOf::new([p.q[0], p.q[1], p.q[2]]))).unzip();
-        let ligaments = sim.model.cables.iter().map(|_| OnceCell::new()).collect();
-        AcceptedSteps { sim, moments, at, ligaments, contact: OnceCell::new() }
+    /// The accepted steps of a sweep, in sweep order.
+    pub fn of(view: &'a dyn SweepView) -> AcceptedSteps<'a> {
+        let key = |k: usize| match view.control() {
+            Control::Angle => view.read(k, Quantity::Moment).unwrap_or(f64::NAN),
+            _ => view.prescribed(k),
+        };
+        let steps = (0..view.len()).filter(|&k| view.accepted(k)).map(|k| (k, key(k))).collect();
+        let ligaments = view.ligaments().iter().map(|_| OnceCell::new()).collect();
+        AcceptedSteps { view, steps, ligaments, contact: OnceCell::new() }
+    }
+
+    /// A quantity at every accepted step, with the step's key.
+    fn column(&self, q: Quantity) -> Vec<(f64, f64)> {
+        self.steps.iter().map(|&(k, at)| (self.view.read(k, q).unwrap_or(f64::NAN), at)).collect()
+    }
+
+    /// The largest value (the first of equals) and its key; (0, NaN) without a step.
+    fn argmax(values: &[(f64, f64)]) -> (f64, f64) {
+        values.iter().fold((0.0, f64::NAN), |best, &(v, at)| if v > best.0 || best.1.is_nan() { (v, at) } else { best })
     }
 
     /// The largest of `values` over the loads on one side of neutral (plantarflexion, or
     /// dorsiflexion), 0 without any.
-    fn side_peak(&self, values: &[f64], plantar: bool) -> f64 {
-        self.moments
-            .iter()
-            .zip(values)
-            .filter(|(m, _)| (**m > 0.0) == plantar && **m != 0.0)
-            .map(|(_, v)| *v)
-            .fold(0.0, f64::max)
+    fn side_peak(values: &[(f64, f64)], plantar: bool) -> f64 {
+        values.iter().filter(|(_, at)| (*at > 0.0) == plantar && *at != 0.0).map(|(v, _)| *v).fold(0.0, f64::max)
     }
 
     /// Ligament `i`'s peaks (force overall and on each side, strain) and mean |strain|.
     pub fn ligament(&self, i: usize) -> &LigamentSummary {
-        self.ligaments[i].get_or_init(|| self.ligament_now(i))
-    }
-
-    fn ligament_now(&self, i: usize) -> LigamentSummary {
-        let cable = &self.sim.model.cables[i];
-        let (forces, strains): (Vec<f64>, Vec<f64>) = self
-            .at
-            .iter()
-            .map(|at| {
-                let s = cable.state(at);
-                (s.force, s.strain)
-            })
-            .unzip();
-        let (peak_force_n, peak_force_at_nm) = argmax(forces.iter().copied().zip(self.moments.iter().copied()));
-        LigamentSummary {
-            name: cable.name.clone(),
-            peak_force_n,
-            peak_force_at_nm,
-            peak_force_dorsi_n: self.side_peak(&forces, false),
-            peak_force_plantar_n: self.side_peak(&forces, true),
-            peak_strain: strains.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            mean_abs_strain: strains.iter().map(|e| e.abs()).sum::<f64>() / strains.len().max(1) as f64,
-        }
+        self.ligaments[i].get_or_init(|| {
+            let (forces, strains) = (self.column(Quantity::Force(i)), self.column(Quantity::Strain(i)));
+            let (peak_force_n, peak_force_at_nm) = Self::argmax(&forces);
+            LigamentSummary {
+                name: self.view.ligaments()[i].to_string(),
+                peak_force_n,
+                peak_force_at_nm,
+                peak_force_dorsi_n: Self::side_peak(&forces, false),
+                peak_force_plantar_n: Self::side_peak(&forces, true),
+                peak_strain: strains.iter().map(|s| s.0).fold(f64::NEG_INFINITY, f64::max),
+                mean_abs_strain: strains.iter().map(|e| e.0.abs()).sum::<f64>() / strains.len().max(1) as f64,
+            }
+        })
     }
 
     /// The peaks of the summed contact force of all pairs.
     pub fn contact(&self) -> ContactPeaks {
-        *self.contact.get_or_init(|| self.contact_now())
-    }
-
-    fn contact_now(&self) -> ContactPeaks {
-        let forces: Vec<f64> = self.at.iter().map(|at| self.sim.model.contact_force(at)).collect();
-        let (peak_n, at_nm) = argmax(forces.iter().copied().zip(self.moments.iter().copied()));
-        ContactPeaks {
-            peak_n,
-            at_nm,
-            dorsi_n: self.side_peak(&forces, false),
-            plantar_n: self.side_peak(&forces, true),
-        }
+        *self.contact.get_or_init(|| {
+            let forces = self.column(Quantity::ContactTotal);
+            let (peak_n, at_nm) = Self::argmax(&forces);
+            ContactPeaks {
+                peak_n,
+                at_nm,
+                dorsi_n: Self::side_peak(&forces, false),
+                plantar_n: Self::side_peak(&forces, true),
+            }
+        })
     }
 }
 
@@ -232,23 +232,33 @@ pub fn ranges(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
     (angle(false).map(|t| -t), angle(true))
 }
 
+/// The steps of a sweep not accepted, with their reasons.
+pub fn failed_steps(view: &dyn SweepView) -> Vec<FailedStep> {
+    super::view::failures(view).into_iter().map(|f| FailedStep { at: f.prescribed, reason: f.reason }).collect()
+}
+
 /// The summary of one simulation, from its accepted steps only.
 pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
     let sweep = &sim.sweep;
     let accepted: Vec<_> = sweep.points.iter().filter(|p| p.accepted).collect();
     let steps = AcceptedSteps::of(sim);
+    let view: &dyn SweepView = sim;
     let (first, last) = (sweep.points.first(), sweep.points.last());
     // Prescribed values are known whether or not their step was accepted; results only if it was.
     let angle = |p: Option<&SweepPoint>| match sweep.control {
         Control::Angle => p.map(|p| p.prescribed),
-        Control::Moment => p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0])),
+        _ => p.filter(|p| p.accepted).map(|p| paper_angle_deg(p.q[0])),
     };
     let moment = |p: Option<&SweepPoint>| match sweep.control {
-        Control::Moment => p.map(|p| p.m_ext_nm),
+        Control::Moment | Control::Force => p.map(|p| p.m_ext_nm),
         Control::Angle => p.filter(|p| p.accepted).map(|p| p.m_ext_nm),
     };
     let (dorsiflexion_deg, plantarflexion_deg) = ranges(sweep);
     let ligaments = (0..sim.model.cables.len()).map(|i| steps.ligament(i).clone()).collect();
+    let force = |p: Option<&SweepPoint>| match sweep.control {
+        Control::Force => p.map(|p| p.prescribed),
+        _ => None,
+    };
     let contact = steps.contact();
     let calibration = &result.calibrations[sim.calibration];
     let points = sim.sweep.points.len().max(1) as f64;
@@ -258,19 +268,17 @@ pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> Simulatio
         control: sweep.control,
         from_nm: moment(first),
         to_nm: moment(last),
+        from_n: force(first),
+        to_n: force(last),
         from_deg: angle(first),
         to_deg: angle(last),
         steps: sim.spec.steps,
         accepted_steps: accepted.len(),
-        failures: sweep
-            .points
-            .iter()
-            .filter(|p| !p.accepted)
-            .map(|p| FailedStep { at: p.prescribed, reason: p.reason.unwrap_or(FailureReason::Unreached) })
-            .collect(),
+        failures: failed_steps(view),
+        // Unstable under a constant moment, whatever holds the joint (angle control holds these).
         unstable_nm: accepted
             .iter()
-            .filter(|p| p.stability().is_some_and(|s| s.min_eigenvalue < 0.0))
+            .filter(|p| p.stiffness.zip(p.stability()).is_some_and(|(k, s)| unstable(s.min_eigenvalue, k.norm())))
             .map(|p| p.m_ext_nm)
             .collect(),
         snap_throughs: sweep.snaps.clone(),

@@ -4,14 +4,18 @@
 
 use crate::io::stamp::{Layout, SIDECAR};
 
-/// SIM.csv, SIM_parent.csv, a batch's SUBJECT/SIM.csv: one row per load step.
-pub const SWEEP: Layout = Layout { name: "sweep", version: 1 };
+/// SIM.csv, SIM_parent.csv, a batch's SUBJECT/SIM.csv: one row per load step. Version 2 adds
+/// `unstable`, `fx_n` and `fy_n` and reads `stable` and `min_eigenvalue` under angle control as
+/// the rig holds the joint (the translations' stiffness).
+pub const SWEEP: Layout = Layout { name: "sweep", version: 2 };
 /// fitted.csv, SIM_fitted.csv: one row per ligament fit.
 pub const FITS: Layout = Layout { name: "fits", version: 1 };
 /// targets.csv, SIM_targets.csv: one row per ligament and displacement.
 pub const TARGETS: Layout = Layout { name: "targets", version: 1 };
-/// spatial/NAME.csv of a run: one row per moment of a spatial sweep.
-pub const SPATIAL_SWEEP: Layout = Layout { name: "spatial-sweep", version: 1 };
+/// spatial/NAME.csv of a run (and of a batch's subject): one row per value of a spatial sweep.
+/// Version 2: `prescribed_n` for a force's sweep, `residual` and `accepted` after the angles,
+/// `contact_force_n`, `method` before `reason`, and `unstable`.
+pub const SPATIAL_SWEEP: Layout = Layout { name: "spatial-sweep", version: 2 };
 /// A study's samples.csv: one row per sample.
 pub const SAMPLES: Layout = Layout { name: "samples", version: 1 };
 /// A batch's batch.csv: one row per subject.
@@ -48,6 +52,7 @@ pub fn layout(job: &str, path: &str) -> Option<Layout> {
         ("run", crate::experiment::spatial::FOLDER, "csv") => SPATIAL_SWEEP,
         ("run", crate::experiment::spatial::FOLDER, "json") if stem == "summary" => crate::experiment::spatial::LAYOUT,
         ("batch", "", "csv") if stem == "batch" => BATCH,
+        ("batch", f, "csv") if f.ends_with(&format!("/{}", crate::experiment::spatial::FOLDER)) => SPATIAL_SWEEP,
         ("batch", _, "csv") => SWEEP,
         ("study", "", "json") if stem == "summary" => crate::studies::SUMMARY_LAYOUT,
         ("study", "", "json") if stem == "study" => crate::studies::RECORD_LAYOUT,

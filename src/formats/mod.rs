@@ -58,7 +58,21 @@ pub fn write_osim(fitted: &FittedModel, planar: &Path, sources: &[FileHash]) -> 
     Ok(spatial)
 }
 
-/// The summary.json of a results folder.
+/// A run folder's spatial/summary.json, checked against its layout; None where the run has no
+/// spatial sweeps.
+pub fn read_spatial_summary(dir: &Path) -> Result<Option<crate::experiment::spatial_summary::SpatialSummary>> {
+    let path = dir.join(crate::experiment::spatial::FOLDER).join("summary.json");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = crate::io::read_text(&path, "spatial summary JSON")?;
+    let summary: crate::experiment::spatial_summary::SpatialSummary = serde_json::from_str(&text)
+        .map_err(|e| Error::Parse { path: path.clone(), format: "spatial summary JSON", message: e.to_string() })?;
+    summary.stamp.check(&path, "spatial-summary", crate::experiment::spatial::LAYOUT)?;
+    Ok(Some(summary))
+}
+
+/// A run folder's summary.json, checked against its layout.
 pub fn read_summary(dir: &Path) -> Result<Summary> {
     let path = dir.join("summary.json");
     let text = crate::io::read_text(&path, "summary JSON")?;

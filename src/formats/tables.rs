@@ -9,9 +9,11 @@ use std::path::Path;
 
 use crate::calibration::ligament::FitReport;
 use crate::error::{Error, Result};
+use crate::experiment::view::{PlanarSweep, Quantity, SweepView};
 use crate::model::span::PlacementOf;
-use crate::statics::model::{paper_angle_deg, PlanarModel};
-use crate::statics::sweep::{Control, Sweep};
+use crate::statics::model::PlanarModel;
+use crate::statics::stability::rotational_stiffness;
+use crate::statics::sweep::Sweep;
 use crate::targets::Targets;
 
 use crate::io::table::{Table, Values};
@@ -34,6 +36,9 @@ fn sweep_header(model: &PlanarModel) -> Vec<String> {
             "reason",
             "iterations",
             "evaluations",
+            "unstable",
+            "fx_n",
+            "fy_n",
         ]
         .map(String::from),
     );
@@ -46,13 +51,43 @@ pub const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
 /// Columns of a sweep table that may be empty in an accepted row (no census was asked for).
 pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
 
+/// The columns of whether each step of a sweep was accepted, and its residual.
+pub fn status_columns(t: &mut Table, view: &dyn SweepView) {
+    t.push("residual", Values::Float((0..view.len()).map(|k| view.residual(k)).collect()));
+    t.push("accepted", Values::Bool((0..view.len()).map(|k| Some(view.accepted(k))).collect()));
+}
+
+/// The columns every sweep table ends with, read through its view: whether each step's
+/// equilibrium is stable (its symmetric stiffness on the free coordinates positive definite)
+/// and that stiffness's smallest eigenvalue, a model's own columns (`own`), how the step was
+/// solved, why it was not accepted, its cost, and whether it is unstable (a negative stiffness
+/// beyond the relative rounding of [`crate::equilibrium::UNSTABLE_REL_TOL`]: free play at
+/// neutral is neither stable nor unstable).
+pub fn step_columns(t: &mut Table, view: &dyn SweepView, own: Vec<(String, Values)>) {
+    let n = view.len();
+    let eigen: Vec<Option<(f64, f64)>> = (0..n).map(|k| view.eigen(k)).collect();
+    t.push("stable", Values::Bool(eigen.iter().map(|e| e.map(|e| e.0 > 0.0)).collect()));
+    t.push("min_eigenvalue", Values::Float(eigen.iter().map(|e| e.map_or(f64::NAN, |e| e.0)).collect()));
+    for (name, values) in own {
+        t.push(name, values);
+    }
+    t.push("method", Values::Text((0..n).map(|k| view.method(k).name().into()).collect()));
+    t.push("reason", Values::Text((0..n).map(|k| view.reason(k).map_or("", |r| r.name()).into()).collect()));
+    t.push("iterations", Values::Count((0..n).map(|k| Some(u64::from(view.cost(k).0))).collect()));
+    t.push("evaluations", Values::Count((0..n).map(|k| Some(u64::from(view.cost(k).1))).collect()));
+    let unstable = |k: usize| eigen[k].is_some_and(|(min, norm)| crate::equilibrium::unstable(min, norm));
+    t.push("unstable", Values::Bool((0..n).map(|k| view.accepted(k).then(|| unstable(k))).collect()));
+}
+
 /// One row per load (or prescribed angle): the external moment (the reaction under angle
-/// control), pose in the paper's sense (θ \[deg\], plantarflexion positive), the residual
-/// |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability under a
-/// constant moment (smallest eigenvalue of the tangent stiffness, and the rotational stiffness
-/// dM/dθ [N·m/rad]), the census's count of equilibria at the load, how it was solved, and for
-/// a load not accepted the reason, with NaN in every result column. Columns as `sweep_header` names them.
+/// control) and force, pose in the paper's sense (θ \[deg\], plantarflexion positive), the
+/// residual |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability of
+/// the equilibrium as its control holds it ([`step_columns`]; the rotational stiffness dM/dθ
+/// [N·m/rad] with the translations balanced, negative where a constant moment could not hold
+/// it), the census's count of equilibria at the load, how it was solved, and for a load not
+/// accepted the reason, with NaN in every result column. Columns as `sweep_header` names them.
 pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
+    let view = PlanarSweep { name: "", model, sweep };
     let points = &sweep.points;
     // Each accepted pose placed once (its sin and cos), each element's state made where its
     // columns are: no per-row state, so that a table costs little beside its sweep.
@@ -61,22 +96,17 @@ pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     let at_each = |f: &dyn Fn(&PlacementOf<f64>) -> f64| -> Values {
         Values::Float(placed.iter().map(|at| at.as_ref().map_or(f64::NAN, f)).collect())
     };
-    let stability: Vec<_> = points.iter().map(|p| p.stability()).collect();
     let accepted_q =
         |k: usize| Values::Float(points.iter().map(|p| if p.accepted { p.q[k] } else { f64::NAN }).collect());
     let mut t = Table::default();
     t.push("m_ext_nm", Values::Float(points.iter().map(|p| p.m_ext_nm).collect()));
-    // Under angle control the angle is the one prescribed, exactly as given.
-    let theta = points.iter().map(|p| match (sweep.control, p.accepted) {
-        (Control::Angle, _) => p.prescribed,
-        (Control::Moment, true) => paper_angle_deg(p.q[0]),
-        (Control::Moment, false) => f64::NAN,
-    });
-    t.push("theta_deg", Values::Float(theta.collect()));
+    t.push(
+        "theta_deg",
+        Values::Float((0..view.len()).map(|k| view.read(k, Quantity::Angle(0)).unwrap_or(f64::NAN)).collect()),
+    );
     t.push("px_mm", accepted_q(1));
     t.push("py_mm", accepted_q(2));
-    t.push("residual", Values::Float(points.iter().map(|p| p.residual_l1).collect()));
-    t.push("accepted", Values::Bool(points.iter().map(|p| Some(p.accepted)).collect()));
+    status_columns(&mut t, &view);
     let (strains, forces): (Vec<Values>, Vec<Values>) = model
         .cables
         .iter()
@@ -96,18 +126,14 @@ pub fn sweep_table(model: &PlanarModel, sweep: &Sweep) -> Table {
     for c in &model.contacts {
         t.push(format!("penetration_{}_mm", c.name), at_each(&|at| c.state(at).penetration));
     }
-    t.push("stable", Values::Bool(stability.iter().map(|st| st.map(|st| st.stable())).collect()));
-    t.push(
-        "min_eigenvalue",
-        Values::Float(stability.iter().map(|st| st.map_or(f64::NAN, |st| st.min_eigenvalue)).collect()),
-    );
-    let stiffness = stability.iter().map(|st| st.map_or(f64::NAN, |st| st.rotational_stiffness / 1000.0));
-    t.push("stiffness_nm_per_rad", Values::Float(stiffness.collect()));
-    t.push("equilibria", Values::Count(points.iter().map(|p| p.equilibria.map(|n| n as u64)).collect()));
-    t.push("method", Values::Text(points.iter().map(|p| p.method.name().into()).collect()));
-    t.push("reason", Values::Text(points.iter().map(|p| p.reason.map_or("", |r| r.name()).into()).collect()));
-    t.push("iterations", Values::Count(points.iter().map(|p| Some(u64::from(p.iterations))).collect()));
-    t.push("evaluations", Values::Count(points.iter().map(|p| Some(u64::from(p.evaluations))).collect()));
+    let stiffness = points.iter().map(|p| p.stiffness.map_or(f64::NAN, |s| rotational_stiffness(&s) / 1000.0));
+    let own = vec![
+        ("stiffness_nm_per_rad".to_string(), Values::Float(stiffness.collect())),
+        ("equilibria".to_string(), Values::Count(points.iter().map(|p| p.equilibria.map(|n| n as u64)).collect())),
+    ];
+    step_columns(&mut t, &view, own);
+    t.push("fx_n", Values::Float(points.iter().map(|p| p.force_n.x).collect()));
+    t.push("fy_n", Values::Float(points.iter().map(|p| p.force_n.y).collect()));
     debug_assert_eq!(t.columns.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(), sweep_header(model));
     t
 }

@@ -15,9 +15,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{rule, Error, Result};
-use crate::experiment::output::{AtQuantity, Output};
+use crate::experiment::output::Output;
 use crate::experiment::perturbed::{perturbed_run, read_outputs};
 use crate::experiment::sensitivity::{output_jacobian, DerivativeMethod};
+use crate::experiment::view::SweepName;
 use crate::experiment::{Experiment, ExperimentResult};
 use crate::geometry::atlas::Atlas;
 use crate::geometry::parameter::ParameterPath;
@@ -98,7 +99,8 @@ pub struct AnatomyTerms {
     /// The priors file, relative to this file (default: the bundled priors).
     #[serde(default)]
     pub priors: Option<PathBuf>,
-    /// The simulation the length changes are read along.
+    /// The sweep the length changes are read along: a simulation's name, or `spatial.CASE`
+    /// (a sagittal case: its cables' 3D lengths at its ends).
     pub simulation: String,
     /// Weight of every prior's residual (0: reported beside the targets, not fitted).
     #[serde(default = "one")]
@@ -133,21 +135,50 @@ fn check_anatomy_weight(path: &Path, weight: f64) -> Result<()> {
     }
 }
 
-/// A measured moment–angle curve: a CSV with `m_ext_nm` and `theta_deg` columns, compared at
-/// each of its moments with the simulation's interpolated angle; `scale` in degrees.
+/// A measured curve: a CSV of loads and measured values, each row compared with the sweep's
+/// output at that load. By default a moment–angle curve of a planar simulation (columns
+/// `m_ext_nm` and `theta_deg`, the output `theta_deg_at.X`); with `output`, any family read at
+/// a value of the sweep (`inversion_deg_at.X`, `force_n_at.X.CF`, X standing for each row's
+/// load) of a simulation or a spatial case (`spatial.inversion_pf0_ATF`), from the columns
+/// `load` and `value`; `scale` in the output's unit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CurveTarget {
     /// The CSV, relative to the identification file.
     pub file: PathBuf,
-    /// The simulation it is compared with.
+    /// The sweep it is compared with: a simulation's name, or `spatial.CASE`.
     pub simulation: String,
-    /// Scale of the residuals \[deg\].
+    /// The output read at each load, with `X` for the load (default `theta_deg_at.X`).
+    #[serde(default)]
+    pub output: Option<String>,
+    /// Scale of the residuals (the output's unit; degrees for the default).
     #[serde(default = "one")]
     pub scale: f64,
     /// Weight of the residuals.
     #[serde(default = "one")]
     pub weight: f64,
+}
+
+impl CurveTarget {
+    /// The CSV's two columns: the load's and the measured value's.
+    fn columns(&self) -> (&'static str, &'static str) {
+        match self.output {
+            None => ("m_ext_nm", "theta_deg"),
+            Some(_) => ("load", "value"),
+        }
+    }
+
+    /// The output compared with the row at `load`, or why the template makes none.
+    fn output_at(&self, load: f64) -> std::result::Result<Output, String> {
+        let template = self.output.as_deref().unwrap_or("theta_deg_at.X");
+        let parts: Vec<&str> = template.split('.').collect();
+        if parts.iter().filter(|p| **p == "X").count() != 1 {
+            return Err("must hold `X` (the load) once as a part between dots, as in `inversion_deg_at.X`".into());
+        }
+        let at = load.to_string();
+        let named: Vec<&str> = parts.iter().map(|p| if *p == "X" { at.as_str() } else { p }).collect();
+        format!("{}.{}", self.simulation, named.join(".")).parse()
+    }
 }
 
 fn one() -> f64 {
@@ -343,13 +374,46 @@ impl IdentifyProblem {
             .collect()
     }
 
+    /// The RMS relative difference of the targets as `result` (a run on `atlas`) gives them:
+    /// what identify.json reports as `rms_relative_identified` for the identified atlas.
+    pub fn targets_rms_relative(&self, atlas: &Atlas, result: &ExperimentResult) -> Result<f64> {
+        let outputs: Vec<Output> = self.terms.iter().map(|t| t.output.clone()).collect();
+        let values = read_outputs(atlas, result, &outputs).complete()?;
+        Ok(rms(self.terms.iter().zip(values).map(|(t, v)| relative(v, t.value))))
+    }
+
+    /// The anatomy as `result` (a run on `atlas`) has it: the worst |z| over the `[anatomy]`
+    /// priors (neutral lengths and length changes), and whether every length change has its
+    /// in-vivo sign (None without a change prior).
+    pub fn anatomy_scores(&self, atlas: &Atlas, result: &ExperimentResult) -> Result<(f64, Option<bool>)> {
+        let outputs: Vec<Output> = self.anatomy.iter().map(|t| t.output.clone()).collect();
+        let values = read_outputs(atlas, result, &outputs).complete()?;
+        let worst = self.anatomy.iter().zip(&values).map(|(t, v)| ((v - t.value) / t.scale).abs()).fold(0.0, f64::max);
+        let signs: Vec<bool> = self
+            .anatomy
+            .iter()
+            .zip(&values)
+            .filter(|(t, _)| t.output.is_length_change())
+            .map(|(t, v)| v * t.value > 0.0)
+            .collect();
+        Ok((worst, (!signs.is_empty()).then(|| signs.iter().all(|&s| s))))
+    }
+
     /// The pipeline run at shifts x: the last one if it was there, else a new one (counted).
     fn run(&self, x: &[f64]) -> Result<Run> {
         if let Some(run) = self.last.at(x) {
             return Ok(run);
         }
         self.runs.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let run = Run::new(perturbed_run(&self.experiment, &self.parameters, x, &self.solver, self.reject_bound_fits)?);
+        let cases = crate::experiment::perturbed::cases_read(&self.read());
+        let run = Run::new(perturbed_run(
+            &self.experiment,
+            &self.parameters,
+            x,
+            &self.solver,
+            self.reject_bound_fits,
+            &cases,
+        )?);
         self.last.keep(x, run.clone());
         Ok(run)
     }
@@ -476,16 +540,17 @@ pub struct Identification {
     pub bounds: Vec<f64>,
 }
 
-/// Reads a moment–angle curve CSV (`m_ext_nm`, `theta_deg`).
-pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
+/// Reads a curve CSV: its `columns` (the load's and the value's), a row each.
+pub fn read_curve(path: &Path, columns: (&str, &str)) -> Result<Vec<(f64, f64)>> {
     let parse = |message: String| Error::Parse { path: path.to_path_buf(), format: "curve CSV", message };
     let mut r = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_reader(std::io::Cursor::new(crate::io::read_bytes(path, "curve CSV")?));
     let h = r.headers().map_err(|e| parse(e.to_string()))?.clone();
-    let (Some(mi), Some(ti)) = (h.iter().position(|c| c == "m_ext_nm"), h.iter().position(|c| c == "theta_deg")) else {
-        return Err(parse("the header must name `m_ext_nm` and `theta_deg`".into()));
+    let (x, y) = columns;
+    let (Some(xi), Some(yi)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y)) else {
+        return Err(parse(format!("the header must name `{x}` and `{y}`")));
     };
     let mut out = Vec::new();
     for rec in r.records() {
@@ -498,7 +563,7 @@ pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>> {
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| parse(format!("line {line}: `{name}` = {t:?} is not a finite number")))
         };
-        out.push((num(mi, "m_ext_nm")?, num(ti, "theta_deg")?));
+        out.push((num(xi, x)?, num(yi, y)?));
     }
     Ok(out)
 }
@@ -679,31 +744,39 @@ fn target_terms(path: &Path, dir: &Path, file: &IdentifyFile, experiment: &Exper
         terms.push(Term { output, value: t.value, scale, weight: t.weight });
     }
     for (k, c) in file.curves.iter().enumerate() {
-        if !experiment.file.simulations.iter().any(|s| s.name == c.simulation) {
-            return Err(Error::invalid(
-                path,
-                &format!("curve[{k}]"),
-                "simulation",
-                format!("{:?}", c.simulation),
-                "the experiment has no such simulation",
-            ));
+        let entry = format!("curve[{k}]");
+        let bad =
+            |field: &str, value: &str, reason: &str| Error::invalid(path, &entry, field, format!("{value:?}"), reason);
+        let known = match SweepName::named(&c.simulation) {
+            SweepName::Planar(sim) => experiment.file.simulations.iter().any(|s| s.name == sim),
+            SweepName::Spatial(case) => {
+                experiment.file.spatial.iter().flat_map(|s| s.cases()).any(|(n, _, _)| n == case)
+            }
+        };
+        if !known {
+            return Err(bad("simulation", &c.simulation, "the experiment has no such simulation or spatial case"));
         }
-        check_term(path, &format!("curve[{k}]"), 0.0, c.scale, c.weight)?;
-        let points = read_curve(&dir.join(&c.file))?;
+        check_term(path, &entry, 0.0, c.scale, c.weight)?;
+        let template = c.output.as_deref().unwrap_or("theta_deg_at.X");
+        c.output_at(0.0).map_err(|e| bad("output", template, &e))?;
+        let points = read_curve(&dir.join(&c.file), c.columns())?;
         if points.is_empty() {
             return Err(Error::Parse {
                 path: dir.join(&c.file),
                 format: "curve CSV",
-                message: "no data rows: a curve target needs at least one (m_ext_nm, theta_deg)".into(),
+                message: format!(
+                    "no data rows: a curve target needs at least one ({}, {})",
+                    c.columns().0,
+                    c.columns().1
+                ),
             });
         }
-        for (m, theta) in points {
-            terms.push(Term {
-                output: Output::At(c.simulation.clone(), AtQuantity::Theta, m),
-                value: theta,
-                scale: c.scale,
-                weight: c.weight,
-            });
+        for (load, value) in points {
+            let output = c.output_at(load).map_err(|e| bad("output", template, &e))?;
+            output.check(experiment).map_err(|e| {
+                Error::invalid(dir.join(&c.file), &format!("load {load}"), "output", output.to_string(), &e)
+            })?;
+            terms.push(Term { output, value, scale: c.scale, weight: c.weight });
         }
     }
     Ok(terms)
@@ -745,24 +818,38 @@ fn anatomy_terms(
         return Err(bad("sign_margin", a.sign_margin.to_string(), "must be finite and >= 0"));
     }
     let priors = a.read_priors(dir)?;
-    let has = |l: &str| experiment.atlas.ligament_index(l).is_some();
+    // A prior of a ligament the atlas lacks is refused, not dropped: its term would vanish.
+    let source = a.priors.as_ref().map_or_else(|| path.to_path_buf(), |p| dir.join(p));
+    let names = priors
+        .length
+        .iter()
+        .map(|p| ("length", &p.ligament))
+        .chain(priors.length_change.iter().map(|p| ("length_change", &p.ligament)));
+    for (table, l) in names {
+        if experiment.atlas.ligament_index(l).is_none() {
+            let atlas: Vec<&str> = experiment.atlas.ligaments.iter().map(|l| l.name.as_str()).collect();
+            let reason = format!("is not a ligament of the atlas ({}): the prior would be dropped", atlas.join(", "));
+            return Err(Error::invalid(
+                &source,
+                &format!("anatomy priors [[{table}]]"),
+                "ligament",
+                format!("{l:?}"),
+                &reason,
+            ));
+        }
+    }
     let mut terms: Vec<Term> = priors
         .length
         .iter()
-        .filter(|p| has(&p.ligament))
-        .map(|p| Term {
-            output: Output::Length3d(p.ligament.clone()),
-            value: p.mean_mm,
-            scale: p.sd_mm,
-            weight: a.weight,
-        })
+        .map(|p| Term { output: Output::length_3d(&p.ligament), value: p.mean_mm, scale: p.sd_mm, weight: a.weight })
         .collect();
-    for p in priors.length_change.iter().filter(|p| has(&p.ligament)) {
-        let (s, l) = (a.simulation.clone(), p.ligament.clone());
-        let output = match p.end {
-            End::Dorsi => Output::LengthChangeDorsi(s, l),
-            End::Plantar => Output::LengthChangePlantar(s, l),
+    for p in &priors.length_change {
+        let keyword = match p.end {
+            End::Dorsi => "length_change_dorsi",
+            End::Plantar => "length_change_plantar",
         };
+        let output = Output::of(SweepName::named(&a.simulation), keyword, Some(&p.ligament), None)
+            .expect("the length changes are families");
         output.check(experiment).map_err(|e| bad("simulation", format!("{:?}", a.simulation), &e))?;
         if a.sign_margin > 0.0 {
             let (min, max) =
@@ -900,6 +987,11 @@ pub struct IdentifyReport {
     pub profiles: Vec<profile::Profile>,
     /// Why the outer solver stopped.
     pub termination: Termination,
+    /// How the outer solver's sensitivities were computed: `exact` (dual numbers through the
+    /// fits and the planar and 6-DOF equilibria) or `finite-differences`; None for a solver that
+    /// reads none (Nelder–Mead).
+    #[serde(default)]
+    pub sensitivities: Option<DerivativeMethod>,
     /// Outer iterations.
     pub iterations: u64,
     /// Objective evaluations.
@@ -917,6 +1009,22 @@ pub struct IdentifyReport {
     /// converged.
     #[serde(default)]
     pub copied_to: Option<String>,
+}
+
+/// A model value's relative difference to its target, m / t − 1 (the difference itself for a
+/// target of 0).
+fn relative(m: f64, t: f64) -> f64 {
+    if t != 0.0 {
+        m / t - 1.0
+    } else {
+        m
+    }
+}
+
+/// The root mean square of some values (0 of none).
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (sum / n.max(1) as f64).sqrt()
 }
 
 /// The identified atlas's file name in the output folder.
@@ -947,16 +1055,9 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let laplace = profile::Laplace::of(&jac);
     let (mut atlas, parameters) = shifted_atlas(id, x, laplace.as_ref())?;
     let (targets, constraints, anatomy) = outcomes(p, at_atlas.as_deref(), &identified);
-    let rms = |d: &mut dyn Iterator<Item = f64>| {
-        let v: Vec<f64> = d.collect();
-        (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-    };
-    let rms_relative_identified = rms(&mut targets.iter().map(|t| t.identified_relative_difference));
-    let rms_relative_atlas = targets
-        .iter()
-        .map(|t| t.atlas_relative_difference)
-        .collect::<Option<Vec<f64>>>()
-        .map(|v| rms(&mut v.into_iter()));
+    let rms_relative_identified = rms(targets.iter().map(|t| t.identified_relative_difference));
+    let rms_relative_atlas =
+        targets.iter().map(|t| t.atlas_relative_difference).collect::<Option<Vec<f64>>>().map(|v| rms(v.into_iter()));
     let objective_end = half_sum_of_squares(outcome.residuals.as_slice());
     let profiles = profiles_at(id, x, objective_end, laplace.as_ref(), &names)?;
     let seconds = start.elapsed().as_secs_f64();
@@ -981,6 +1082,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
             .map(|l| (0..l.covariance.nrows()).map(|i| l.covariance.row(i).iter().copied().collect()).collect()),
         profiles,
         termination: outcome.termination,
+        sensitivities: (id.file.solver != SolverKind::NelderMead).then_some(id.file.sensitivities),
         iterations: outcome.iterations,
         evaluations: outcome.evaluations,
         pipeline_runs: p.pipeline_runs(),
@@ -1097,7 +1199,7 @@ fn outcomes(
     at_atlas: Option<&[f64]>,
     identified: &[f64],
 ) -> (Vec<TargetOutcome>, Vec<ConstraintOutcome>, Vec<AnatomyOutcome>) {
-    let rel = |m: f64, t: f64| if t != 0.0 { m / t - 1.0 } else { m };
+    let rel = relative;
     let targets = p
         .terms
         .iter()

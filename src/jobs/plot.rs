@@ -6,17 +6,31 @@ use std::path::Path;
 use crate::error::Result;
 use crate::formats::layouts;
 use crate::io::job::Job;
-use crate::report::markdown::FigureFile;
 use crate::report::measured::{ligament_names, Measured, MEASURED_CSV};
+use crate::report::Drawn;
 
 /// Redraws the figures and report.md of the run folder `results`, after checking its files
 /// against its manifest. With `measured` (a CSV of measured loads), the measurements are
 /// validated, kept in the folder as measured.csv and drawn against `simulation` (default: the
 /// one whose load range holds the most of them).
-pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -> Result<Vec<FigureFile>> {
-    let job = Job::reopen(results, "run", &["figures/", "report.md", MEASURED_CSV], layouts::layout)?;
+pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -> Result<Vec<Drawn>> {
+    let redrawn = ["figures/", "report.md", MEASURED_CSV, "spatial/figures/", "spatial/report.md"];
+    let job = Job::reopen(results, "run", &redrawn, layouts::layout)?;
     if let Some(file) = measured {
-        // Validated before it replaces the folder's copy.
+        // Validated before it replaces the folder's copy; measurements are drawn beside a
+        // planar simulation.
+        if !results.join("summary.json").is_file() {
+            return Err(crate::error::Error::invalid(
+                file,
+                "measurements",
+                "simulation",
+                "none".into(),
+                &format!(
+                    "{} has no planar simulation to draw them beside (its run has only spatial sweeps)",
+                    results.display()
+                ),
+            ));
+        }
         let summary = crate::formats::read_summary(results)?;
         Measured::from_csv(file, &ligament_names(&summary))?.simulation(&summary, simulation)?;
         let bytes = crate::io::read_bytes(file, "measurement CSV")?;
@@ -27,12 +41,15 @@ pub fn plot(results: &Path, measured: Option<&Path>, simulation: Option<&str>) -
     Ok(figures)
 }
 
-/// What `talus plot` prints: each figure of `results` with its caption, then report.md.
-pub fn report(results: &Path, figures: &[FigureFile]) -> String {
-    let mut text: String = figures
-        .iter()
-        .map(|f| format!("{}/figures/{}.{{svg,png}}: {}\n", results.display(), f.stem, f.caption))
-        .collect();
-    text.push_str(&format!("wrote {}\n", results.join("report.md").display()));
+/// What `talus plot` prints: each figure of `results` with its caption (a spatial sweep's under
+/// spatial/figures/), then the reports written.
+pub fn report(results: &Path, figures: &[Drawn]) -> String {
+    let mut text: String =
+        figures.iter().map(|f| format!("{}.{{svg,png}}: {}\n", f.path.display(), f.figure.caption)).collect();
+    for report in ["spatial/report.md", "report.md"] {
+        if results.join(report).is_file() {
+            text.push_str(&format!("wrote {}\n", results.join(report).display()));
+        }
+    }
     text
 }

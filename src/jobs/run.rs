@@ -6,13 +6,12 @@ use std::time::{Duration, Instant};
 use super::Folder;
 use crate::error::Result;
 use crate::experiment::reduction::{parent_sweeps, ParentSweep};
-use crate::experiment::spatial::{run_spatial, SpatialCase, FOLDER};
+use crate::experiment::spatial::{SpatialCase, FOLDER};
 use crate::experiment::spatial_summary::{spatial_summary, SpatialSummary};
 use crate::experiment::summary::Summary;
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
 use crate::formats::write_experiment;
 use crate::io::write_atomic;
-use crate::spatial::equilibrium::SpatialSolver;
 use crate::statics::equilibrium::EquilibriumSolver;
 
 /// What a run computed and wrote.
@@ -22,8 +21,6 @@ pub struct RunOutcome {
     pub result: ExperimentResult,
     /// summary.json (no simulations, and not written, when the experiment has only spatial sweeps).
     pub summary: Summary,
-    /// The spatial sweeps, in file order, expanded.
-    pub spatial: Vec<SpatialCase>,
     /// spatial/summary.json, when the experiment has spatial sweeps.
     pub spatial_summary: Option<SpatialSummary>,
     /// Time spent computing (calibrations and sweeps, before any file is written).
@@ -56,14 +53,7 @@ impl RunOutcome {
 
     /// Every load step not accepted, planar and spatial, one sentence each.
     pub fn failures(&self) -> Vec<String> {
-        let mut list: Vec<String> = self.result.failures().iter().map(|f| f.to_string()).collect();
-        for c in &self.spatial {
-            for p in c.sweep.points.iter().filter(|p| !p.accepted) {
-                let reason = p.reason.map_or("unreached".into(), |r| r.to_string());
-                list.push(format!("spatial {} at {:?} N*m: {reason}", c.name, p.prescribed_nm));
-            }
-        }
-        list
+        self.result.failures().iter().map(|f| f.to_string()).collect()
     }
 
     /// The load steps not accepted, as one sentence; None when every step was.
@@ -85,7 +75,7 @@ pub fn run(experiment: &Experiment, main: &Path, folder: &Folder, figures: bool)
     }
     // The spatial report first, so that report.md links it.
     if let Some(s) = &outcome.spatial_summary {
-        write_spatial(experiment, &outcome.spatial, s, &folder.out, figures)?;
+        write_spatial(&outcome.result.spatial, s, &folder.out, figures)?;
     }
     if figures && !experiment.file.simulations.is_empty() {
         crate::report::plot(&folder.out, None)?;
@@ -101,7 +91,6 @@ pub fn compute(experiment: &Experiment) -> Result<(RunOutcome, Vec<ParentSweep>)
     let start = Instant::now();
     let solver = EquilibriumSolver::new();
     let result = run_experiment(experiment, &solver)?;
-    let spatial = run_spatial(experiment, &SpatialSolver::new())?;
     let compute = start.elapsed();
     // The planar reduction's check is an extra: a parent model that cannot be built or swept
     // costs the report its comparison, not the run its results.
@@ -111,23 +100,17 @@ pub fn compute(experiment: &Experiment) -> Result<(RunOutcome, Vec<ParentSweep>)
         Vec::new()
     });
     let summary = crate::experiment::summary::summary(experiment, &result);
-    let spatial_summary = (!spatial.is_empty()).then(|| spatial_summary(experiment, &spatial, &result, &parents));
-    Ok((RunOutcome { result, summary, spatial, spatial_summary, compute, warnings }, parents))
+    let spatial_summary =
+        (!result.spatial.is_empty()).then(|| spatial_summary(experiment, &result.spatial, &result, &parents));
+    Ok((RunOutcome { result, summary, spatial_summary, compute, warnings }, parents))
 }
 
 /// Writes spatial/NAME.csv per sweep, spatial/summary.json and spatial/report.md (and, with
 /// `figures`, the spatial figures).
-fn write_spatial(
-    experiment: &Experiment,
-    cases: &[SpatialCase],
-    summary: &SpatialSummary,
-    out: &Path,
-    figures: bool,
-) -> Result<()> {
+fn write_spatial(cases: &[SpatialCase], summary: &SpatialSummary, out: &Path, figures: bool) -> Result<()> {
     let dir = out.join(FOLDER);
-    let left = experiment.atlas.is_left();
     for c in cases {
-        write_atomic(&dir.join(format!("{}.csv", c.name)), &crate::formats::spatial::spatial_table(c, left).to_csv())?;
+        write_atomic(&dir.join(format!("{}.csv", c.name)), &crate::formats::spatial::spatial_table(c).to_csv())?;
     }
     crate::io::write_json(&dir.join("summary.json"), summary)?;
     #[cfg(feature = "plots")]
@@ -137,8 +120,5 @@ fn write_spatial(
         let _ = figures;
         Vec::new()
     };
-    let mut report = crate::report::spatial::markdown(summary);
-    report.push_str(&crate::report::spatial::figure_list(&drawn));
-    write_atomic(&dir.join("report.md"), report.as_bytes())?;
-    Ok(())
+    crate::report::spatial::write_report(&dir, summary, &drawn)
 }

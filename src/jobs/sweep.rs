@@ -1,11 +1,12 @@
-//! `talus sweep`: a moment or angle sweep of a fitted model read from its fitted.json.
+//! `talus sweep`: a load (moment or force) or angle sweep of a fitted model read from its
+//! fitted.json.
 
 use std::path::Path;
 
 use super::refuse_input_as_output;
 use crate::calibration::fitted::FittedModel;
 use crate::error::Result;
-use crate::experiment::Loading;
+use crate::experiment::SimulationSpec;
 use crate::formats::{layouts, tables};
 use crate::io::stamp::Sidecar;
 use crate::statics::equilibrium::EquilibriumSolver;
@@ -29,15 +30,15 @@ impl SweepOutcome {
 
     /// The unit of what was prescribed.
     fn unit(&self) -> &'static str {
-        match self.sweep.control {
-            Control::Moment => "N*m",
-            Control::Angle => "deg",
-        }
+        self.sweep.control.unit()
     }
 
     /// The first and last points, in a line: the angle and moment of each, or that it was not accepted.
     pub fn ends(&self) -> String {
         let end = |p: Option<&SweepPoint>| match p.map(|p| (p, p.theta_deg())) {
+            Some((p, Some(theta))) if self.sweep.control == Control::Force => {
+                format!("theta {theta:.2} deg at {} N", p.prescribed)
+            }
             Some((p, Some(theta))) => format!("theta {theta:.2} deg at {} N*m", p.m_ext_nm),
             Some((p, None)) => format!("not accepted at {} {}", p.prescribed, self.unit()),
             None => String::new(),
@@ -58,17 +59,18 @@ impl SweepOutcome {
     }
 }
 
-/// Sweeps the model of the fitted.json at `fitted` under `loading`; with `out`, writes the
-/// table there with its sidecar (layout, SHA-256, talus version).
-pub fn sweep_fitted(fitted: &Path, loading: &Loading, out: Option<&Path>) -> Result<SweepOutcome> {
-    match loading {
-        Loading::Moment(spec) => spec.validate("sweep options")?,
-        Loading::Angle(spec) => spec.validate("sweep options")?,
-    }
+/// Sweeps the model of the fitted.json at `fitted` as `spec` prescribes (its loads or angles,
+/// checked as a `[[simulation]]`'s are); with `out`, writes the table there with its sidecar
+/// (layout, SHA-256, talus version).
+pub fn sweep_fitted(fitted: &Path, spec: &SimulationSpec, out: Option<&Path>) -> Result<SweepOutcome> {
+    let options = std::path::Path::new("sweep options");
+    spec.check_range(options, "sweep")?;
     if let Some(file) = out {
         refuse_input_as_output(&[file, &Sidecar::path_of(file)], &[fitted])?;
     }
-    let model = PlanarModel::from_fitted(&FittedModel::from_file(fitted)?)?;
+    let fitted_model = FittedModel::from_file(fitted)?;
+    let loading = spec.loading(options, "sweep", fitted_model.atlas())?;
+    let model = PlanarModel::from_fitted(&fitted_model)?;
     let sweep = loading.run(&model, &EquilibriumSolver::new())?;
     let outcome = SweepOutcome { model, sweep };
     if let Some(file) = out {

@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 
 use super::Folder;
 use crate::error::Result;
-use crate::experiment::plausibility::plausibility;
 use crate::experiment::run_experiment;
 use crate::geometry::atlas::Atlas;
-use crate::geometry::priors::Priors;
 use crate::identify::tradeoff::{choose, mark_pareto, TradeoffPoint};
 use crate::identify::{identify, Identification};
 use crate::io::table::{Table, Values};
@@ -20,27 +18,24 @@ use crate::statics::equilibrium::EquilibriumSolver;
 /// The largest |z| the chosen atlas may have (every length and change within 2 SD).
 pub const MAX_Z: f64 = 2.0;
 
-/// An atlas run through `id`'s experiment and scored against `priors`.
-pub fn score(
-    id: &Identification,
-    label: &str,
-    weight: Option<f64>,
-    atlas: &Atlas,
-    priors: &Priors,
-) -> Result<TradeoffPoint> {
+/// An atlas run through `id`'s experiment and scored: against the paper's values (where the
+/// experiment has its simulations), the identification's targets and its `[anatomy]` priors.
+pub fn score(id: &Identification, label: &str, weight: Option<f64>, atlas: &Atlas) -> Result<TradeoffPoint> {
     let mut experiment = id.problem.experiment().clone();
     experiment.atlas = atlas.clone();
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;
     let summary = crate::experiment::summary::summary(&experiment, &result);
-    let p = plausibility(priors, atlas, &result);
+    let (worst_abs_z, signs_as_in_vivo) = id.problem.anatomy_scores(atlas, &result)?;
+    let (rms, reported) = rms_relative(&summary);
     Ok(TradeoffPoint {
         label: label.to_string(),
         weight,
         converged: true,
-        headline_within_5pct: headline_within(&summary, 0.05),
-        rms_relative: rms_relative(&summary).0,
-        worst_abs_z: p.worst_abs_z,
-        signs_as_in_vivo: p.signs_as_in_vivo.unwrap_or(false),
+        headline_within_5pct: (reported > 0).then(|| headline_within(&summary, 0.05)),
+        rms_relative: (reported > 0).then_some(rms),
+        targets_rms_relative: id.problem.targets_rms_relative(atlas, &result)?,
+        worst_abs_z,
+        signs_as_in_vivo,
         pareto: false,
     })
 }
@@ -51,7 +46,6 @@ pub fn sweep(
     id: &Identification,
     weights: &[f64],
     references: &[(String, Atlas)],
-    priors: &Priors,
 ) -> Result<(Vec<TradeoffPoint>, Vec<Atlas>)> {
     let mut points = Vec::new();
     let mut atlases = Vec::new();
@@ -59,13 +53,13 @@ pub fn sweep(
         let at = id.with_anatomy_weight(w)?;
         let (report, atlas) =
             identify(&at).map_err(|e| e.within(format!("the identification at anatomy weight {w}")))?;
-        let mut point = score(&at, &format!("weight {w}"), Some(w), &atlas, priors)?;
+        let mut point = score(&at, &format!("weight {w}"), Some(w), &atlas)?;
         point.converged = report.termination.converged;
         points.push(point);
         atlases.push(atlas);
     }
     for (name, atlas) in references {
-        points.push(score(id, name, None, atlas, priors)?);
+        points.push(score(id, name, None, atlas)?);
     }
     mark_pareto(&mut points);
     Ok((points, atlases))
@@ -81,10 +75,14 @@ fn tradeoff_table(points: &[TradeoffPoint], chosen: Option<usize>) -> Table {
     t.push("label", Values::Text(points.iter().map(|p| p.label.clone().into()).collect()));
     t.push("weight", Values::OptFloat(points.iter().map(|p| p.weight).collect()));
     t.push("converged", flag(&|_, p| p.converged));
-    t.push("headline_within_5pct", Values::Count(points.iter().map(|p| Some(p.headline_within_5pct as u64)).collect()));
-    t.push("rms_relative", column(&|p| p.rms_relative));
+    t.push(
+        "headline_within_5pct",
+        Values::Count(points.iter().map(|p| p.headline_within_5pct.map(|n| n as u64)).collect()),
+    );
+    t.push("rms_relative", Values::OptFloat(points.iter().map(|p| p.rms_relative).collect()));
+    t.push("targets_rms_relative", column(&|p| p.targets_rms_relative));
     t.push("worst_abs_z", column(&|p| p.worst_abs_z));
-    t.push("signs_as_in_vivo", flag(&|_, p| p.signs_as_in_vivo));
+    t.push("signs_as_in_vivo", Values::Bool(points.iter().map(|p| p.signs_as_in_vivo).collect()));
     t.push("pareto", flag(&|_, p| p.pareto));
     t.push("chosen", flag(&|i, _| Some(i) == chosen));
     t
@@ -105,18 +103,19 @@ impl TradeoffOutcome {
     /// The points as a Markdown table, the chosen one in bold.
     pub fn report(&self) -> String {
         let mut t = String::from(
-            "| atlas | converged | headline within 5 % | RMS over the reported values | worst abs z | signs as in vivo | Pareto |\n|---|---|---|---|---|---|---|\n",
+            "| atlas | converged | headline within 5 % | RMS over the reported values | RMS over the targets | worst abs z | signs as in vivo | Pareto |\n|---|---|---|---|---|---|---|---|\n",
         );
         for (i, p) in self.points.iter().enumerate() {
             let bold = if Some(i) == self.chosen { "**" } else { "" };
             t.push_str(&format!(
-                "| {bold}{}{bold} | {} | {} of 12 | {:.2} % | {:.2} | {} | {} |\n",
+                "| {bold}{}{bold} | {} | {} | {} | {:.2} % | {:.2} | {} | {} |\n",
                 p.label,
                 if p.converged { "yes" } else { "no" },
-                p.headline_within_5pct,
-                100.0 * p.rms_relative,
+                p.headline_within_5pct.map_or("-".into(), |n| format!("{n} of 12")),
+                p.rms_relative.map_or("-".into(), |r| format!("{:.2} %", 100.0 * r)),
+                100.0 * p.targets_rms_relative,
                 p.worst_abs_z,
-                if p.signs_as_in_vivo { "yes" } else { "no" },
+                p.signs_as_in_vivo.map_or("-", |s| if s { "yes" } else { "no" }),
                 if p.pareto { "yes" } else { "" },
             ));
         }
@@ -147,11 +146,7 @@ pub fn tradeoff(
             ))
         })
         .collect::<Result<Vec<_>>>()?;
-    let priors = match &id.file.anatomy {
-        Some(a) => a.read_priors(id.path.parent().unwrap_or(Path::new(".")))?,
-        None => std::borrow::Cow::Borrowed(Priors::bundled()),
-    };
-    let (points, identified) = sweep(id, weights, &refs, &priors)?;
+    let (points, identified) = sweep(id, weights, &refs)?;
     let chosen = choose(&points, MAX_Z);
     let mut atlases = Vec::new();
     for (w, atlas) in weights.iter().zip(&identified) {

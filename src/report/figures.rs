@@ -1192,10 +1192,18 @@ const SPATIAL_ANGLES: [(&str, &str); 3] = [
     ("internal_rotation_deg", "internal rotation"),
 ];
 
+/// What a spatial sweep's response column is, in words and its unit.
+fn response_label(column: &str) -> (String, &'static str) {
+    match SPATIAL_ANGLES.iter().find(|(c, _)| *c == column) {
+        Some((_, name)) => (name.to_string(), "deg"),
+        None => (format!("translation {}", column.trim_end_matches("_mm").trim_start_matches('t')), "mm"),
+    }
+}
+
 /// The spatial sweeps' figures, drawn from spatial/NAME.csv and spatial/summary.json into
-/// `dir`/figures: per sweep the three anatomical angles against the moment, and its ligaments'
-/// forces and strains against the angle about its axis; per sectioning sequence the angle
-/// about its axis against the moment after each cut.
+/// `dir`/figures: per sweep the three anatomical angles against its values, and its ligaments'
+/// forces and strains against its response (the angle or translation it moves); per sectioning
+/// sequence the response against the values after each cut.
 pub fn draw_spatial(
     dir: &Path,
     summary: &crate::experiment::spatial_summary::SpatialSummary,
@@ -1205,17 +1213,18 @@ pub fn draw_spatial(
     let mut saved = Drawn { out: &out, figures: &mut figures };
     let mut curves = std::collections::HashMap::new();
     for c in &summary.cases {
-        let required = ["prescribed_nm", SPATIAL_ANGLES[0].0, SPATIAL_ANGLES[1].0, SPATIAL_ANGLES[2].0];
+        let prescribed = format!("prescribed_{}", if c.unit == "N" { "n" } else { "nm" });
+        let required =
+            [prescribed.as_str(), SPATIAL_ANGLES[0].0, SPATIAL_ANGLES[1].0, SPATIAL_ANGLES[2].0, c.response.as_str()];
         let t = SweepTable::read(&dir.join(format!("{}.csv", c.name)), c.steps, &required)?;
-        draw_spatial_case(&mut saved, c, &t)?;
-        let axis = SPATIAL_ANGLES[c.axis.angle_index()].0;
+        draw_spatial_case(&mut saved, c, &t, &prescribed)?;
         curves.insert(
             c.name.clone(),
-            (t.column("prescribed_nm").unwrap_or_default(), t.column(axis).unwrap_or_default()),
+            (t.column(&prescribed).unwrap_or_default(), t.column(&c.response).unwrap_or_default()),
         );
     }
     for q in &summary.sectioning {
-        let name = SPATIAL_ANGLES[q.axis.angle_index()].1;
+        let (name, unit) = response_label(&q.response);
         let cases = summary.cases.iter().filter(|c| c.entry == q.entry && c.plantarflexion_deg == q.plantarflexion_deg);
         let series = cases
             .enumerate()
@@ -1228,8 +1237,8 @@ pub fn draw_spatial(
         let at = q.plantarflexion_deg.map_or(String::new(), |pf| format!(" at {pf} deg plantarflexion"));
         let chart = LineChart {
             title: format!("Sectioning — {}{at}", q.entry),
-            x_label: format!("moment about the {name} axis [N·m]"),
-            y_label: format!("{name} [deg]"),
+            x_label: format!("{} [{}]", q.load, q.unit.replace('*', "·")),
+            y_label: format!("{name} [{unit}]"),
             series,
             note: None,
         };
@@ -1238,30 +1247,31 @@ pub fn draw_spatial(
             q.entry,
             q.plantarflexion_deg.map_or(String::new(), |pf| format!("_pf{pf}"))
         );
-        saved.add(&chart, stem, "", format!("the {name} angle against the moment after each cut, {}{at}", q.entry))?;
+        saved.add(&chart, stem, "", format!("the {name} against the load after each cut, {}{at}", q.entry))?;
     }
     Ok(figures)
 }
 
-/// One spatial sweep's two figures: its angles against the moment, and its ligaments' forces
-/// and strains against the angle about its axis.
+/// One spatial sweep's two figures: its angles against its values, and its ligaments' forces
+/// and strains against its response.
 fn draw_spatial_case(
     saved: &mut Drawn,
     c: &crate::experiment::spatial_summary::SpatialCaseSummary,
     t: &SweepTable,
+    prescribed: &str,
 ) -> Result<()> {
-    let m = t.column("prescribed_nm").unwrap_or_default();
-    let k = c.axis.angle_index();
-    let name = SPATIAL_ANGLES[k].1;
+    let m = t.column(prescribed).unwrap_or_default();
+    let (name, unit) = response_label(&c.response);
+    let x_label = format!("{} [{}]", c.load, c.unit.replace('*', "·"));
     let angles = LineChart {
-        title: format!("Joint angles vs moment — {}", c.name),
-        x_label: format!("moment about the {name} axis [N·m]   (+ {name})"),
+        title: format!("Joint angles — {}", c.name),
+        x_label: x_label.clone(),
         y_label: "angle [deg]   (+ plantarflexion, inversion, internal rotation)".into(),
         series: SPATIAL_ANGLES
             .iter()
             .enumerate()
             .map(|(i, (column, label))| Series {
-                markers: i == k,
+                markers: *column == c.response,
                 ..simulation_curve(i, label, xy(&m, &t.column(column).unwrap_or_default()))
             })
             .collect(),
@@ -1271,40 +1281,42 @@ fn draw_spatial_case(
         &angles,
         format!("spatial_angles_{}", c.name),
         "",
-        format!("the ISB joint angles against the moment, {}", c.name),
+        format!("the ISB joint angles against the load, {}", c.name),
     )?;
-    let angle = t.column(SPATIAL_ANGLES[k].0).unwrap_or_default();
+    let response = t.column(&c.response).unwrap_or_default();
     let per_ligament = |prefix: &str, suffix: &str, scale: f64| -> Vec<Series> {
         c.ligaments
             .iter()
             .enumerate()
             .filter_map(|(i, l)| {
-                let y: Vec<f64> = t.column(&format!("{prefix}{}{suffix}", l.name))?.iter().map(|v| v * scale).collect();
-                Some(curve(&l.name, ligament_color(i), xy(&angle, &y)))
+                let name = &l.peaks.name;
+                let y: Vec<f64> = t.column(&format!("{prefix}{name}{suffix}"))?.iter().map(|v| v * scale).collect();
+                Some(curve(name, ligament_color(i), xy(&response, &y)))
             })
             .collect()
     };
     let chart = |title: &str, y_label: &str, series| LineChart {
         title: title.into(),
-        x_label: format!("{name} [deg]"),
+        x_label: format!("{name} [{unit}]"),
         y_label: y_label.into(),
         series,
         note: None,
     };
     let grid = Grid {
-        title: format!("Ligaments against the {name} angle — {}", c.name),
+        title: format!("Ligaments against the {name} — {}", c.name),
         cols: 2,
         charts: vec![
             chart("force", "force [N]", per_ligament("force_", "_n", 1.0)),
             chart("strain (3D)", "strain [%]   (negative: slack)", per_ligament("strain_", "", 100.0)),
         ],
     };
-    let caption = format!("ligament forces and strains against the {name} angle, {}", c.name);
+    let caption = format!("ligament forces and strains against the {name}, {}", c.name);
     saved.add(&grid, format!("spatial_ligaments_{}", c.name), "", caption)
 }
 
-/// The trade-off between the paper and the anatomy (`talus tradeoff`): the RMS relative
-/// difference over the paper's reported values against the worst |z| of the anatomy, one
+/// The trade-off between the paper (or, without the paper's simulations, the identification's
+/// targets) and the anatomy (`talus tradeoff`): the RMS relative difference over the paper's
+/// reported values (or the targets) against the worst |z| of the anatomy, one
 /// marker per weight joined in weight order, the Pareto front, each reference atlas and the
 /// chosen one on their own (pareto.svg and pareto.png in `dir`).
 pub fn draw_tradeoff(
@@ -1312,7 +1324,8 @@ pub fn draw_tradeoff(
     points: &[crate::identify::tradeoff::TradeoffPoint],
     chosen: Option<usize>,
 ) -> Result<Vec<PathBuf>> {
-    let at = |p: &crate::identify::tradeoff::TradeoffPoint| (100.0 * p.rms_relative, p.worst_abs_z);
+    let at = |p: &crate::identify::tradeoff::TradeoffPoint| (100.0 * p.fidelity(), p.worst_abs_z);
+    let paper = points.iter().all(|p| p.rms_relative.is_some());
     let marker = |label: String, color: RGBColor, points: Vec<(f64, f64)>, stroke: Stroke| Series {
         label,
         color,
@@ -1341,8 +1354,18 @@ pub fn draw_tradeoff(
         series.push(marker(format!("chosen ({})", p.label), ligament_color(1), vec![at(p)], Stroke::None));
     }
     let chart = LineChart {
-        title: "Paper fidelity against anatomical plausibility".into(),
-        x_label: "RMS relative difference over the paper's reported values [%]".into(),
+        title: if paper {
+            "Paper fidelity against anatomical plausibility"
+        } else {
+            "Target fidelity against anatomical plausibility"
+        }
+        .into(),
+        x_label: if paper {
+            "RMS relative difference over the paper's reported values [%]"
+        } else {
+            "RMS relative difference over the identification's targets [%]"
+        }
+        .into(),
         y_label: "worst |z| over lengths and length changes".into(),
         series,
         note: None,

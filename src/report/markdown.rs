@@ -39,7 +39,7 @@ pub struct PaperNumber {
 impl PaperNumber {
     /// talus's value in the paper's unit, read off the simulation summaries.
     pub fn talus(&self, simulations: &[SimulationSummary]) -> Option<f64> {
-        let percent = matches!(self.output, Output::PeakStrain(..) | Output::MeanAbsStrain(..));
+        let percent = self.output.is_strain();
         self.output.from_summaries(simulations).map(|v| if percent { 100.0 * v } else { v })
     }
 }

@@ -48,9 +48,14 @@ impl Reduction {
     pub fn between(simulation: &str, control: Control, planar: &SweepTable, parent: &SweepTable) -> Option<Reduction> {
         let (key, response) = match control {
             Control::Moment => ("m_ext_nm", "theta_deg"),
+            // A force sweep's tables hold the same forces row by row: its steps pair by order.
+            Control::Force => ("", "theta_deg"),
             Control::Angle => ("theta_deg", "m_ext_nm"),
         };
-        let keys = |t: &SweepTable| t.column(key).unwrap_or_default();
+        let keys = |t: &SweepTable| match key {
+            "" => (0..t.rows.len()).map(|i| i as f64).collect(),
+            key => t.column(key).unwrap_or_default(),
+        };
         let (a_keys, b_keys) = (keys(planar), keys(parent));
         let pairs: Vec<(usize, usize)> =
             a_keys.iter().enumerate().filter_map(|(i, k)| b_keys.iter().position(|x| x == k).map(|j| (i, j))).collect();
@@ -130,6 +135,7 @@ pub fn section(md: &mut String, reductions: &[Reduction], simulations: usize) {
     for r in reductions {
         let (unit, at_unit) = match r.control {
             Control::Moment => ("deg", "N·m"),
+            Control::Force => ("deg", "(step)"),
             Control::Angle => ("N·m", "deg"),
         };
         let skipped = if r.unmatched > 0 { format!(" ({} accepted in one only)", r.unmatched) } else { String::new() };

@@ -17,21 +17,22 @@ pub fn markdown(summary: &SpatialSummary) -> String {
     let mut s =
         format!("# Spatial statics: {}\n\nAtlas `{}`, law {}.\n\n", summary.experiment, summary.atlas, summary.law);
     s.push_str(&format!("Angles: {}.\n\n", summary.convention));
-    s.push_str("## Sweeps\n\nAngles are plantarflexion / inversion / internal rotation [deg] at the first and last moment.\n\n");
+    s.push_str("## Sweeps\n\nAngles are plantarflexion / inversion / internal rotation [deg] at the first and last value; forces act at each sweep's point (summary.json).\n\n");
     s.push_str(
-        "| sweep | axis | held PF [deg] | axial [N] | cut | moments [N*m] | at first | at last | failed | unstable |\n",
+        "| sweep | load | held PF [deg] | axial [N] | cut | values | at first | at last | failed | unstable |\n",
     );
     s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &summary.cases {
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} .. {} ({}) | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} .. {} {} ({}) | {} | {} | {} | {} |\n",
             c.name,
-            c.axis.name(),
+            c.load,
             opt(c.plantarflexion_deg, 1),
             c.axial_n,
             if c.cut.is_empty() { "-".into() } else { c.cut.join("+") },
-            c.from_nm,
-            c.to_nm,
+            c.from,
+            c.to,
+            c.unit,
             c.steps,
             angles(c.angles_at_start_deg),
             angles(c.angles_at_end_deg),
@@ -40,19 +41,21 @@ pub fn markdown(summary: &SpatialSummary) -> String {
         ));
     }
     if !summary.sectioning.is_empty() {
-        s.push_str("\n## Sectioning\n\nThe angle about the sweep's axis at its last moment, its change from the first set, and the remaining ligaments' shares of their summed force there.\n\n");
-        s.push_str("| sweep | held PF [deg] | at [N*m] | cut | angle [deg] | change [deg] | load share |\n|---|---|---|---|---|---|---|\n");
+        s.push_str("\n## Sectioning\n\nWhat the sweep moves (its response: an angle [deg] or a translation [mm]) at its last value, its change from the first set, and the remaining ligaments' shares of their summed force there.\n\n");
+        s.push_str("| sweep | held PF [deg] | at | cut | response | value | change | load share |\n|---|---|---|---|---|---|---|---|\n");
         for q in &summary.sectioning {
             for step in &q.steps {
                 let shares: Vec<String> = step.shares.iter().map(|(n, v)| format!("{n} {:.0} %", 100.0 * v)).collect();
                 s.push_str(&format!(
-                    "| {} | {} | {} | {} | {} | {} | {} |\n",
+                    "| {} | {} | {} {} | {} | {} | {} | {} | {} |\n",
                     q.entry,
                     opt(q.plantarflexion_deg, 1),
-                    q.at_nm,
+                    q.at,
+                    q.unit,
                     step.cut,
-                    opt(step.angle_at_end_deg, 2),
-                    opt(step.change_deg, 2),
+                    q.response,
+                    opt(step.at_end, 2),
+                    opt(step.change, 2),
                     shares.join(", ")
                 ));
             }
@@ -89,4 +92,16 @@ pub fn figure_list(figures: &[super::markdown::FigureFile]) -> String {
         s.push_str(&format!("- [{}](figures/{}.png): {}\n", f.stem, f.stem, f.caption));
     }
     s
+}
+
+/// Writes spatial/report.md into `dir` (a run's spatial folder): the report and the list of the
+/// figures drawn.
+pub fn write_report(
+    dir: &std::path::Path,
+    summary: &SpatialSummary,
+    figures: &[super::markdown::FigureFile],
+) -> crate::error::Result<()> {
+    let mut report = markdown(summary);
+    report.push_str(&figure_list(figures));
+    crate::io::write_atomic(&dir.join("report.md"), report.as_bytes())
 }

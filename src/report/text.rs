@@ -81,6 +81,7 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
     for s in &summary.simulations {
         let range = match s.control {
             Control::Moment => format!("{} .. {}", opt_raw(s.from_nm), opt_raw(s.to_nm)),
+            Control::Force => format!("{}..{} N", opt_raw(s.from_n), opt_raw(s.to_n)),
             Control::Angle => format!("{}..{} deg", opt_raw(s.from_deg), opt_raw(s.to_deg)),
         };
         let lig = |name: &str| s.ligaments.iter().find(|l| l.name == name);
@@ -287,9 +288,16 @@ fn sobol_lines(out: &mut String, outputs: &[String], indices: &[SobolIndex], pai
 /// the identified atlas, the parameters that moved and the identifiability.
 pub fn identify_report(report: &IdentifyReport) -> String {
     let mut out = String::new();
+    let sensitivities = match report.sensitivities {
+        Some(crate::experiment::sensitivity::DerivativeMethod::Exact) => {
+            "exact sensitivities (dual numbers through the fits and the equilibria, planar and 6-DOF)"
+        }
+        Some(crate::experiment::sensitivity::DerivativeMethod::FiniteDifferences) => "forward-difference sensitivities",
+        None => "no sensitivities",
+    };
     let _ = writeln!(
         out,
-        "identify {}: objective {:.6e} -> {:.6e} in {} iterations, {} pipeline runs, {:.1} s ({}; {} start(s))",
+        "identify {}: objective {:.6e} -> {:.6e} in {} iterations, {} pipeline runs, {:.1} s ({}; {} start(s); {sensitivities})",
         report.name,
         report.objective_start,
         report.objective_end,

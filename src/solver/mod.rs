@@ -1,5 +1,5 @@
 //! Least-squares machinery: Levenberg–Marquardt through argmin's Executor, forward-mode
-//! automatic differentiation, and fit statistics.
+//! automatic differentiation (and the tangents of exact sensitivities), and fit statistics.
 
 pub mod driver;
 pub mod dual;
@@ -8,3 +8,4 @@ pub mod parameters;
 pub mod random;
 pub mod statistics;
 pub(crate) mod svd;
+pub mod tangent;

@@ -8,9 +8,8 @@ use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
 use super::model::{Load, SpatialModel};
 use super::pose::{dual_axes, jcs_axes, Chart, SpatialPose, ALPHA, BETA};
-use crate::equilibrium::ACCEPT_TOL;
 use crate::equilibrium::{FailureReason, Method};
-use crate::error::{count_setting, positive_setting, Result};
+use crate::equilibrium::{Newton, NewtonSettings};
 
 /// Which chart coordinates (α, β, γ, tx, ty, tz) are held at their given values.
 pub type Held = [bool; 6];
@@ -75,25 +74,35 @@ pub struct SpatialFailure {
 /// Damped Newton settings for the spatial statics, built with validating `with_*` methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpatialSolver {
-    tolerance: f64,
-    max_iterations: u32,
-    max_step: [f64; 2],
+    newton: NewtonSettings,
     max_halvings: u32,
 }
 
 impl Default for SpatialSolver {
     fn default() -> Self {
-        SpatialSolver { tolerance: ACCEPT_TOL, max_iterations: 40, max_step: [0.1, 1.0], max_halvings: 3 }
+        SpatialSolver { newton: NewtonSettings::paper(40), max_halvings: 3 }
     }
 }
 
 /// The reaction that holds the held coordinates, from the generalised forces Q there: the
-/// force −Q_t on held translations, and the couple m with Bᵀ·m = −Q_rot on held rotations.
-fn reaction(q: &Vector6<f64>, held: &Held, b: &Matrix3<f64>) -> Option<Load> {
+/// force −Q_t on held translations, acting at the TCS origin, and the couple m with
+/// Bᵀ·m = −Q_rot on held rotations.
+fn reaction(q: &Vector6<f64>, held: &Held, b: &Matrix3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
     let mask = |i: usize| if held[i] { -q[i] } else { 0.0 };
     let rot = Vector3::new(mask(0), mask(1), mask(2));
     let moment = if rot == Vector3::zeros() { rot } else { dual_axes(b)? * rot };
-    Some(Load { moment, force: Vector3::new(mask(3), mask(4), mask(5)) })
+    Some((moment, Vector3::new(mask(3), mask(4), mask(5))))
+}
+
+/// The load with the reaction added, as one [`Load`] whose force acts at the load's point: the
+/// reaction's force acts at the TCS origin, so its couple is moved to that point, by
+/// −(R·point) × F, at the pose `x`.
+fn with_reaction(load: &Load, (moment, force): (Vector3<f64>, Vector3<f64>), x: &Chart) -> Load {
+    let mut total = Load { moment: load.moment + moment, force: load.force + force, point: load.point };
+    if load.point != Vector3::zeros() && force != Vector3::zeros() {
+        total.moment -= (SpatialPose::from_chart(x).matrix() * load.point).cross(&force);
+    }
+    total
 }
 
 /// The net load (F, M_O) left with the reaction on: Bᵀ·M_t and F are Q on the free coordinates.
@@ -141,8 +150,9 @@ fn predict(
     previous: Option<(&Chart, &Load)>,
 ) -> Chart {
     let b = jcs_axes(x[ALPHA], x[BETA]);
-    let m = b.transpose() * (to.moment - from.moment);
-    let f = to.force - from.force;
+    let change = Load { moment: to.moment - from.moment, force: to.force - from.force, point: to.point };
+    let m = b.transpose() * change.moment_about_tcs(|| SpatialPose::from_chart(x).matrix());
+    let f = change.force;
     let dq = Vector6::new(m.x, m.y, m.z, f.x, f.y, f.z) + jac * (target - x);
     let Some(tangent) = solve_free(jac, &-dq, held) else { return *target };
     if tangent.fixed_rows::<3>(0).amax() > 0.2 || tangent.fixed_rows::<3>(3).amax() > 2.0 {
@@ -192,27 +202,21 @@ fn masked_norm_squared(q: &Vector6<f64>, held: &Held) -> f64 {
     (0..6).filter(|&i| !held[i]).map(|i| q[i] * q[i]).sum()
 }
 
+impl Newton for SpatialSolver {
+    fn newton_settings(&mut self) -> &mut NewtonSettings {
+        &mut self.newton
+    }
+}
+
 impl SpatialSolver {
     /// The paper's acceptance (1e-10 over the six components).
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Acceptance threshold on |ΣF| + |ΣM|.
-    pub fn with_tolerance(mut self, tol: f64) -> Result<Self> {
-        self.tolerance = positive_setting("tolerance", tol)?;
-        Ok(self)
-    }
-
-    /// Newton iterations per solve.
-    pub fn with_max_iterations(mut self, n: u32) -> Result<Self> {
-        self.max_iterations = count_setting("max_iterations", n)?;
-        Ok(self)
-    }
-
     /// The acceptance threshold.
     pub fn tolerance(&self) -> f64 {
-        self.tolerance
+        self.newton.tolerance
     }
 
     /// Damped Newton under `load` from `x0`, the held coordinates kept at x0's values.
@@ -227,8 +231,8 @@ impl SpatialSolver {
         let (mut q, mut jac) = model.residual_and_jacobian(&x, load);
         let mut evaluations = 1;
         let mut damping: f64 = 1.0;
-        for iteration in 0..=self.max_iterations {
-            let (l1, accepted) = self.verdict(model, load, held, &x, &q, self.tolerance * MARGIN);
+        for iteration in 0..=self.newton.max_iterations {
+            let (l1, accepted) = self.verdict(model, load, held, &x, &q, self.newton.tolerance * MARGIN);
             let failure = move |reason| SpatialFailure {
                 best_x: x,
                 best_residual_l1: l1,
@@ -250,14 +254,14 @@ impl SpatialSolver {
             if !l1.is_finite() {
                 return Err(failure(FailureReason::NonFinite));
             }
-            if iteration == self.max_iterations {
+            if iteration == self.newton.max_iterations {
                 return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), |_| {
                     failure(FailureReason::BudgetExhausted)
                 });
             }
             let Some(mut dx) = solve_free(&jac, &-q, held) else { return Err(failure(FailureReason::Stalled)) };
-            let reach =
-                (dx.fixed_rows::<3>(0).amax() / self.max_step[0]).max(dx.fixed_rows::<3>(3).norm() / self.max_step[1]);
+            let reach = (dx.fixed_rows::<3>(0).amax() / self.newton.max_step[0])
+                .max(dx.fixed_rows::<3>(3).norm() / self.newton.max_step[1]);
             if reach > 1.0 {
                 dx /= reach;
             }
@@ -276,7 +280,7 @@ impl SpatialSolver {
                 alpha *= 0.5;
                 // Below the tolerance already, a step that does not lower the net load is at
                 // the rounding floor: no smaller one will.
-                if alpha < 1e-10 || l1 < self.tolerance {
+                if alpha < 1e-10 || l1 < self.newton.tolerance {
                     return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), failure);
                 }
             }
@@ -299,11 +303,11 @@ impl SpatialSolver {
     ) -> (f64, Option<(Vector6<f64>, Load)>) {
         let b = jcs_axes(x[ALPHA], x[BETA]);
         let estimate = residual_with_reaction(q, held, x, &b).map_or(f64::NAN, |r| r.abs().sum());
-        if estimate.is_nan() || estimate >= 4.0 * self.tolerance {
+        if estimate.is_nan() || estimate >= 4.0 * self.newton.tolerance {
             return (estimate, None);
         }
         let Some(r) = reaction(q, held, &b) else { return (estimate, None) };
-        let total = Load { moment: load.moment + r.moment, force: load.force + r.force };
+        let total = with_reaction(load, r, x);
         let residual = model.wrench(&SpatialPose::from_chart(x), &total);
         let l1 = residual.abs().sum();
         (l1, (l1 < within).then_some((residual, total)))
@@ -322,7 +326,7 @@ impl SpatialSolver {
         (iterations, evaluations): (u32, u32),
         failure: impl Fn(FailureReason) -> SpatialFailure,
     ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
-        match self.verdict(model, load, held, &x, &q, self.tolerance) {
+        match self.verdict(model, load, held, &x, &q, self.newton.tolerance) {
             (_, Some((residual, total))) => Ok(SpatialEquilibrium {
                 x,
                 load: total,
@@ -364,6 +368,7 @@ impl SpatialSolver {
             let load = Load {
                 moment: from.1.moment + (to.1.moment - from.1.moment) * s,
                 force: from.1.force + (to.1.force - from.1.force) * s,
+                point: to.1.point,
             };
             (target, load)
         };
@@ -471,13 +476,13 @@ mod tests {
     #[test]
     fn newton_balances_an_inversion_moment_in_six_dof() {
         let m = model();
-        let load = Load { moment: Vector3::new(1000.0, 0.0, 0.0), force: Vector3::zeros() };
+        let load = Load { moment: Vector3::new(1000.0, 0.0, 0.0), ..Load::default() };
         let solver = SpatialSolver::new();
         let eq = solver
             .continue_to(&m, &FREE, Start::at(&Chart::zeros(), &Load::default()), (&Chart::zeros(), &load), |_, _| true)
             .unwrap();
         let w = m.wrench(&eq.pose(), &load);
-        assert!(w.abs().sum() < ACCEPT_TOL, "{w}");
+        assert!(w.abs().sum() < crate::equilibrium::ACCEPT_TOL, "{w}");
         // +x is inversion for a right ankle.
         assert!(eq.x[BETA] > 0.0, "{}", eq.x);
         let (min, stable) = stability(&stiffness(&eq.x, &eq.jacobian, &FREE).unwrap(), &FREE);

@@ -5,10 +5,13 @@
 //! The elements' laws are the planar model's ([`crate::model::law`],
 //! [`crate::model::contact::hertz_stiffness`]). Imports run one way: `pose` is a leaf; `model`
 //! uses it; `equilibrium` (Newton and load continuation) uses both; `relax` (pseudo-transient
-//! continuation, where continuation fails) uses `equilibrium`; `sweep` uses them all.
+//! continuation, where continuation fails) uses `equilibrium`; `sensitivity` (the model over
+//! any `Real`, and how an equilibrium moves with its numbers) uses `model` and `equilibrium`;
+//! `sweep` uses them all.
 
 pub mod equilibrium;
 pub mod model;
 pub mod pose;
 pub mod relax;
+pub mod sensitivity;
 pub mod sweep;

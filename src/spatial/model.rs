@@ -49,14 +49,32 @@ pub struct SpatialContact {
     pub stiffness: f64,
 }
 
-/// The external load on the TCS, in TFS components: a moment about the TFS origin and a force
-/// acting at the TCS origin.
+/// The external load on the TCS, in TFS components: a couple and a force acting at a point
+/// fixed on the TCS (Eq. 19's M_ext and F_ext in 3D), so that the force's moment follows the pose.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Load {
-    /// Moment \[N·mm\].
+    /// The couple \[N·mm\].
     pub moment: Vector3<f64>,
     /// Force \[N\].
     pub force: Vector3<f64>,
+    /// Where the force acts, in the TCS frame \[mm\].
+    pub point: Vector3<f64>,
+}
+
+impl Load {
+    /// The force's lever from the TCS origin at a rotation, R·point.
+    fn lever(&self, rotation: &Matrix3<f64>) -> Vector3<f64> {
+        rotation * self.point
+    }
+
+    /// Its moment about the TCS origin at a pose, M + (R·point) × F: the rotation is made only
+    /// where the force has a lever (a moment sweep's predictor makes none).
+    pub fn moment_about_tcs(&self, rotation: impl FnOnce() -> Matrix3<f64>) -> Vector3<f64> {
+        if self.point == Vector3::zeros() || self.force == Vector3::zeros() {
+            return self.moment;
+        }
+        self.moment + self.lever(&rotation()).cross(&self.force)
+    }
 }
 
 /// The spatial model.
@@ -88,6 +106,8 @@ pub struct SpatialContactState {
     pub penetration: f64,
     /// Force K δ^1.5 \[N\] (Eq. 11), zero when δ ≤ 0.
     pub force: f64,
+    /// The force on the TCS \[N\] (Eq. 16).
+    pub vector: Vector3<f64>,
 }
 
 /// Every element's state at a pose.
@@ -228,7 +248,6 @@ impl SpatialModel {
         let pose = SpatialPose::from_chart(x);
         let rotation = pose.matrix();
         let t = pose.translation;
-        // The external force acts at the TCS origin: no moment about it.
         let mut sum = Assembly {
             force: load.force,
             moment: load.moment,
@@ -237,6 +256,13 @@ impl SpatialModel {
             d_moment_w: Matrix3::zeros(),
             d_moment_t: Matrix3::zeros(),
         };
+        // The external force at a point of the TCS: its moment about the TCS origin r × F turns
+        // with the TCS, d(r × F)/dω = [F]×[r]× = r Fᵀ − (F·r) I.
+        if load.point != Vector3::zeros() && load.force != Vector3::zeros() {
+            let r = load.lever(&rotation);
+            sum.moment += r.cross(&load.force);
+            sum.d_moment_w += r * load.force.transpose() - Matrix3::from_diagonal_element(load.force.dot(&r));
+        }
         for c in &self.cables {
             let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
             if let Some((_, f, df)) = c.eval(pull.length, taut_at_kink) {
@@ -256,7 +282,8 @@ impl SpatialModel {
     pub fn wrench(&self, pose: &SpatialPose, load: &Load) -> Vector6<f64> {
         let rotation = pose.matrix();
         let t = pose.translation;
-        let (mut force, mut moment) = (load.force, load.moment + t.cross(&load.force));
+        let at = if load.point == Vector3::zeros() { t } else { load.lever(&rotation) + t };
+        let (mut force, mut moment) = (load.force, load.moment + at.cross(&load.force));
         let mut add = |pull: &Pull, f: f64| {
             let pulled = -pull.unit * f;
             force += pulled;
@@ -329,32 +356,30 @@ impl SpatialModel {
         cables + contacts
     }
 
+    /// Cable k's state at a pose whose rotation matrix is `rotation`.
+    pub fn cable_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialCableState {
+        let c = &self.cables[k];
+        let pull = Pull::new(&c.tfs, &c.tcs, rotation, t);
+        let strain = (pull.length - c.slack_length) / c.slack_length;
+        let force = c.law.force(c.params, strain);
+        SpatialCableState { length: pull.length, strain, force, vector: -pull.unit * force }
+    }
+
+    /// Contact pair k's state at a pose whose rotation matrix is `rotation`.
+    pub fn contact_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialContactState {
+        let c = &self.contacts[k];
+        let pull = Pull::new(&c.tfs_center, &c.tcs_center, rotation, t);
+        let force = c.eval(pull.length).map_or(0.0, |e| e.0);
+        SpatialContactState { penetration: pull.length + c.offset, force, vector: -pull.unit * force }
+    }
+
     /// Every element's state at a pose.
     pub fn state(&self, pose: &SpatialPose) -> SpatialState {
-        let rotation = pose.matrix();
-        let t = pose.translation;
-        let cables = self
-            .cables
-            .iter()
-            .map(|c| {
-                let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
-                let strain = (pull.length - c.slack_length) / c.slack_length;
-                let force = c.law.force(c.params, strain);
-                SpatialCableState { length: pull.length, strain, force, vector: -pull.unit * force }
-            })
-            .collect();
-        let contacts = self
-            .contacts
-            .iter()
-            .map(|c| {
-                let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
-                SpatialContactState {
-                    penetration: pull.length + c.offset,
-                    force: c.eval(pull.length).map_or(0.0, |e| e.0),
-                }
-            })
-            .collect();
-        SpatialState { cables, contacts }
+        let (rotation, t) = (pose.matrix(), pose.translation);
+        SpatialState {
+            cables: (0..self.cables.len()).map(|k| self.cable_state(k, &rotation, &t)).collect(),
+            contacts: (0..self.contacts.len()).map(|k| self.contact_state(k, &rotation, &t)).collect(),
+        }
     }
 }
 
@@ -419,14 +444,18 @@ mod tests {
         fn residual_is_the_energy_gradient_and_the_jacobian_is_exact(
             a in -0.5f64..0.5, b in -0.3f64..0.3, g in -0.3f64..0.3,
             tx in -2.0f64..2.0, ty in -2.0f64..2.0, tz in -2.0f64..2.0,
-            mx in -5e3f64..5e3, fz in -300.0f64..300.0) {
+            mx in -5e3f64..5e3, fz in -300.0f64..300.0, bx in -10.0f64..10.0, by in -30.0f64..5.0) {
             let m = model();
             let x = Chart::new(a, b, g, tx, ty, tz);
             let s = m.state(&SpatialPose::from_chart(&x));
             prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
             prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
             let (q0, _) = m.residual_and_jacobian(&x, &Load::default());
-            let load = Load { moment: Vector3::new(mx, 0.3 * mx, -0.5 * mx), force: Vector3::new(0.2 * fz, fz, -0.1 * fz) };
+            let load = Load {
+                moment: Vector3::new(mx, 0.3 * mx, -0.5 * mx),
+                force: Vector3::new(0.2 * fz, fz, -0.1 * fz),
+                point: Vector3::new(bx, by, 0.5 * bx),
+            };
             let (q, jac) = m.residual_and_jacobian(&x, &load);
             for k in 0..6 {
                 let h = if k < 3 { 1e-7 } else { 1e-6 };

@@ -1,11 +1,10 @@
-//! Spatial sweeps: equilibria at a list of moments about one anatomical axis, marching outward
-//! from the unloaded joint in both directions, each load reached from its neighbour's
-//! equilibrium by load continuation ([`super::equilibrium::SpatialSolver::continue_to`]). The
-//! held coordinates (a prescribed plantarflexion, the planar reduction) and a constant force
-//! are brought in first, from neutral.
+//! Spatial sweeps: equilibria along a path of loads (moments about an anatomical axis, or
+//! forces such as a drawer's), marching outward from the unloaded joint in both directions,
+//! each load reached from its neighbour's equilibrium by load continuation
+//! ([`super::equilibrium::SpatialSolver::continue_to`]). The held coordinates (a prescribed
+//! plantarflexion, the planar reduction) and a constant force are brought in first, from neutral.
 
 use nalgebra::{Matrix6, Vector3};
-use serde::{Deserialize, Serialize};
 
 use super::equilibrium::{stability, stiffness, Held, SpatialEquilibrium, SpatialFailure, SpatialSolver, Start};
 use super::model::{Load, SpatialModel};
@@ -13,72 +12,27 @@ use super::pose::{Chart, SpatialPose};
 use crate::equilibrium::outward;
 use crate::equilibrium::{FailureReason, Method};
 
-/// The anatomical axis a sweep's moment turns the joint about, and the sense a positive
-/// moment has.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
-#[serde(rename_all = "kebab-case")]
-pub enum Axis {
-    /// About the TFS z axis; positive is plantarflexion (a moment about −z), as in the paper.
-    Plantarflexion,
-    /// About the TFS x (anterior) axis; positive is inversion (about +x for a right ankle).
-    Inversion,
-    /// About the TFS y (superior) axis; positive is internal rotation (about +y, right ankle).
-    InternalRotation,
-}
-
-impl Axis {
-    /// The name in files and tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Axis::Plantarflexion => "plantarflexion",
-            Axis::Inversion => "inversion",
-            Axis::InternalRotation => "internal-rotation",
-        }
-    }
-
-    /// The unit moment \[N·mm per N·m\] of a positive moment, in TFS components.
-    pub fn moment_nmm(self, left: bool) -> Vector3<f64> {
-        let mirror = if left { -1000.0 } else { 1000.0 };
-        match self {
-            Axis::Plantarflexion => Vector3::new(0.0, 0.0, -1000.0),
-            Axis::Inversion => Vector3::new(mirror, 0.0, 0.0),
-            Axis::InternalRotation => Vector3::new(0.0, mirror, 0.0),
-        }
-    }
-
-    /// Index of the anatomical angle this axis turns (plantarflexion, inversion, internal
-    /// rotation).
-    pub fn angle_index(self) -> usize {
-        match self {
-            Axis::Plantarflexion => 0,
-            Axis::Inversion => 1,
-            Axis::InternalRotation => 2,
-        }
-    }
-}
-
-/// What a spatial sweep prescribes.
+/// What a spatial sweep prescribes: at each of its values λ the load `base` + λ · `rate` (a
+/// couple and a force at `base`'s point), with the held chart coordinates at their values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpatialLoading {
-    /// The axis of the moments.
-    pub axis: Axis,
-    /// The moments [N·m], positive in the axis's sense.
-    pub moments_nm: Vec<f64>,
-    /// A constant force on the TCS at its origin \[N\], TFS components.
-    pub force_n: Vector3<f64>,
+    /// The load at λ = 0 (a constant compression, say); its point is the sweep's.
+    pub base: Load,
+    /// The load per unit of λ (its point is not read).
+    pub rate: Load,
+    /// The values λ (N·m of a moment, N of a force).
+    pub values: Vec<f64>,
     /// The chart coordinates held, at their values in `held_at`.
     pub held: Held,
     /// The values of the held coordinates.
     pub held_at: Chart,
-    /// A left atlas: the axes' senses mirror.
-    pub left: bool,
 }
 
-/// The outcome at one moment.
+/// The outcome at one value of the sweep.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpatialPoint {
-    /// The moment prescribed [N·m, the axis's sense].
-    pub prescribed_nm: f64,
+    /// The value prescribed (λ, in the sweep's unit).
+    pub prescribed: f64,
     /// The load applied, with the reaction that holds held coordinates.
     pub load: Load,
     /// Whether the net load fell below the threshold; if not, `x` is only the best point found.
@@ -127,9 +81,31 @@ impl SpatialSweep {
 const MAX_JUMP_RAD: f64 = 0.5;
 
 impl SpatialLoading {
-    /// The prescribed load at a moment [N·m].
-    pub fn load(&self, m_nm: f64) -> Load {
-        Load { moment: self.axis.moment_nmm(self.left) * m_nm, force: self.force_n }
+    /// Moments `values` [N·m] along the unit direction `axis` (TFS components), nothing else.
+    pub fn moments(axis: Vector3<f64>, values: Vec<f64>, held: Held, held_at: Chart) -> SpatialLoading {
+        SpatialLoading {
+            base: Load::default(),
+            rate: Load { moment: axis * 1000.0, ..Load::default() },
+            values,
+            held,
+            held_at,
+        }
+    }
+
+    /// The prescribed load at λ (a zero part of `base` or `rate` is left out of the sum, so that a
+    /// moment sweep's load is the rate's multiple exactly, signed zeros included).
+    pub fn load(&self, lambda: f64) -> Load {
+        let along = |base: Vector3<f64>, rate: Vector3<f64>| match (base == Vector3::zeros(), rate == Vector3::zeros())
+        {
+            (_, true) => base,
+            (true, false) => rate * lambda,
+            (false, false) => base + rate * lambda,
+        };
+        Load {
+            moment: along(self.base.moment, self.rate.moment),
+            force: along(self.base.force, self.rate.force),
+            point: self.base.point,
+        }
     }
 }
 
@@ -138,7 +114,7 @@ fn point(m: f64, eq: &SpatialEquilibrium, model: &SpatialModel, held: &Held) -> 
     let jacobian: Matrix6<f64> =
         if eq.x == Chart::zeros() { model.generalised(&eq.x, &eq.load, false).1 } else { eq.jacobian };
     SpatialPoint {
-        prescribed_nm: m,
+        prescribed: m,
         load: eq.load,
         accepted: true,
         x: eq.x,
@@ -153,7 +129,7 @@ fn point(m: f64, eq: &SpatialEquilibrium, model: &SpatialModel, held: &Held) -> 
 
 fn failed(m: f64, load: Load, reason: FailureReason, best: (Chart, f64), cost: (u32, u32)) -> SpatialPoint {
     SpatialPoint {
-        prescribed_nm: m,
+        prescribed: m,
         load,
         accepted: false,
         x: best.0,
@@ -181,14 +157,14 @@ pub fn spatial_sweep(model: &SpatialModel, loading: &SpatialLoading, solver: &Sp
     let base = solver
         .continue_to(model, held, Start::at(&zero, &Load::default()), (&loading.held_at, &unloaded), continues)
         .or_else(|_| solver.relax(model, &unloaded, held, loading.held_at));
-    let [up, down] = outward(&loading.moments_nm);
-    let mut points: Vec<Option<SpatialPoint>> = vec![None; loading.moments_nm.len()];
+    let [up, down] = outward(&loading.values);
+    let mut points: Vec<Option<SpatialPoint>> = vec![None; loading.values.len()];
     for indices in [up, down] {
         let mut last: Option<(f64, SpatialEquilibrium)> = base.ok().map(|eq| (0.0, eq));
         // The branch's equilibrium before the last (its moment and coordinates).
         let mut before: Option<(f64, Chart)> = None;
         for i in indices {
-            let m = loading.moments_nm[i];
+            let m = loading.values[i];
             let target = loading.load(m);
             let Some((m0, eq0)) = &last else {
                 let nowhere = (Chart::repeat(f64::NAN), f64::NAN);

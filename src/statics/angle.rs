@@ -11,7 +11,7 @@
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::model::{tangent_stiffness, PlanarModel};
+use super::model::{tangent_stiffness, PlanarLoad, PlanarModel};
 use super::outcome::FailureReason;
 use super::stability::Stability;
 
@@ -26,12 +26,12 @@ const MAX_ITERATIONS: u32 = 60;
 pub struct Balanced {
     /// The balanced pose (θ as given).
     pub q: Vector3<f64>,
-    /// Residual of Eq. (19) at q under the external moment the balance was asked for.
+    /// Residual of Eq. (19) at q under the external load the balance was asked for.
     pub residual: Vector3<f64>,
     /// The residual's Jacobian there (Eq. 19).
     pub jacobian: Matrix3<f64>,
-    /// Elastic moment about the TFS origin at q [N·mm]: the external moment that holds the
-    /// TCS at θ is its opposite.
+    /// Moment about the TFS origin at q of the elastic forces and the load's force [N·mm]: the
+    /// external moment that holds the TCS at θ is its opposite.
     pub elastic_moment_nmm: f64,
     /// The symmetric tangent stiffness at q.
     pub stiffness: Matrix3<f64>,
@@ -55,18 +55,19 @@ impl Balanced {
 }
 
 /// Balances the forces at rotation `theta` \[rad\] from the translation guess `p0` \[mm\], to
-/// |ΣFx| + |ΣFy| < `force_tol` \[N\]; `m_ext_nm` only enters the reported residual.
+/// |ΣFx| + |ΣFy| < `force_tol` \[N\], under the load's force; its moment only enters the
+/// reported residual.
 pub fn balance_at(
     model: &PlanarModel,
     theta: f64,
     p0: Vector2<f64>,
-    m_ext_nm: f64,
+    external: &PlanarLoad,
     force_tol: f64,
 ) -> Result<Balanced, FailureReason> {
     let at = |p: &Vector2<f64>| Vector3::new(theta, p.x, p.y);
     let mut p = p0;
-    let (mut r, mut jac) = model.residual_and_jacobian(&at(&p), m_ext_nm);
-    let mut energy = model.energy(&at(&p));
+    let (mut r, mut jac) = model.residual_and_jacobian(&at(&p), external);
+    let mut energy = model.potential(&at(&p), external);
     let mut evaluations = 1;
     for iteration in 0..=MAX_ITERATIONS {
         let force = Vector2::new(r[0], r[1]);
@@ -79,7 +80,7 @@ pub fn balance_at(
                 q,
                 residual: r,
                 jacobian: jac,
-                elastic_moment_nmm: r[2] - super::model::external_moment_nmm(m_ext_nm),
+                elastic_moment_nmm: r[2] - super::model::external_moment_nmm(external.moment_nm),
                 stiffness: tangent_stiffness(&q, &r, &jac),
                 iterations: iteration,
                 evaluations,
@@ -108,8 +109,8 @@ pub fn balance_at(
         let mut alpha = 1.0;
         loop {
             let trial = p + step * alpha;
-            let (rt, jt) = model.residual_and_jacobian(&at(&trial), m_ext_nm);
-            let et = model.energy(&at(&trial));
+            let (rt, jt) = model.residual_and_jacobian(&at(&trial), external);
+            let et = model.potential(&at(&trial), external);
             evaluations += 1;
             let descent = if by_force {
                 rt[0].abs() + rt[1].abs() < force.abs().sum()
@@ -156,7 +157,7 @@ mod tests {
     fn free_play_is_balanced_where_it_starts() {
         let m = ball_and_cable();
         // Rotating by +0.1 rad about the socket centre shortens the cable: nothing acts.
-        let b = balance_at(&m, 0.1, Vector2::new(0.05, 0.0), 0.0, 1e-12).unwrap();
+        let b = balance_at(&m, 0.1, Vector2::new(0.05, 0.0), &PlanarLoad::default(), 1e-12).unwrap();
         assert_eq!((b.q[1], b.q[2], b.iterations), (0.05, 0.0, 0));
         assert_eq!(b.reaction_moment_nm(), 0.0);
         assert_eq!(b.stability().rotational_stiffness, 0.0);
@@ -167,7 +168,7 @@ mod tests {
         let m = ball_and_cable();
         let theta = -0.2;
         // Forces of ~4 kN: 1e-11 N is a few roundings.
-        let b = balance_at(&m, theta, Vector2::zeros(), 0.0, 1e-11).unwrap();
+        let b = balance_at(&m, theta, Vector2::zeros(), &PlanarLoad::default(), 1e-11).unwrap();
         assert!(b.residual[0].abs() + b.residual[1].abs() < 1e-11);
         let s = m.state(&b.q);
         assert!(s.cables[0].force > 0.0 && s.contacts[0].force > 0.0);
@@ -183,7 +184,7 @@ mod tests {
             assert!(e1 > e0, "{e1} <= {e0}");
         }
         // From far away it is found all the same.
-        let far = balance_at(&m, theta, Vector2::new(3.0, -2.0), 0.0, 1e-11).unwrap();
+        let far = balance_at(&m, theta, Vector2::new(3.0, -2.0), &PlanarLoad::default(), 1e-11).unwrap();
         assert!((far.q - b.q).norm() < 1e-9, "{} vs {}", far.q, b.q);
     }
 
@@ -191,6 +192,9 @@ mod tests {
     fn a_model_that_overflows_is_reported_not_balanced() {
         let mut m = ball_and_cable();
         m.cables[0].params = [5.0, 1e5];
-        assert_eq!(balance_at(&m, 1.0, Vector2::zeros(), 0.0, 1e-12).unwrap_err(), FailureReason::NonFinite);
+        assert_eq!(
+            balance_at(&m, 1.0, Vector2::zeros(), &PlanarLoad::default(), 1e-12).unwrap_err(),
+            FailureReason::NonFinite
+        );
     }
 }

@@ -17,7 +17,7 @@
 use nalgebra::Vector3;
 
 use super::angle::{balance_at, Balanced};
-use super::model::{residual_l1, PlanarModel};
+use super::model::{residual_l1, PlanarLoad, PlanarModel};
 use super::outcome::{Equilibrium, Failure, FailureReason, Method};
 use super::stability::rotational_stiffness;
 
@@ -40,7 +40,7 @@ pub struct Bracketed {
 /// One search: the model and load, the tolerance, and what the balances have cost so far.
 struct Search<'a> {
     model: &'a PlanarModel,
-    m_ext_nm: f64,
+    external: &'a PlanarLoad,
     tol: f64,
     iterations: u32,
     evaluations: u32,
@@ -50,7 +50,7 @@ impl Search<'_> {
     /// The forces balanced at `theta` from the translation of `from`, its cost counted; the
     /// balance leaves most of the tolerance to the moment.
     fn balance(&mut self, theta: f64, from: &Vector3<f64>) -> Result<Balanced, FailureReason> {
-        let b = balance_at(self.model, theta, from.fixed_rows::<2>(1).into(), self.m_ext_nm, self.tol / 16.0)?;
+        let b = balance_at(self.model, theta, from.fixed_rows::<2>(1).into(), self.external, self.tol / 16.0)?;
         self.iterations += b.iterations;
         self.evaluations += b.evaluations;
         Ok(b)
@@ -120,10 +120,15 @@ impl Search<'_> {
     }
 }
 
-/// The first equilibrium under `m_ext_nm` [N·m] from pose `start`, going the way the potential
-/// falls, to |ΣFx| + |ΣFy| + |ΣM| < `tol`.
-pub fn bracket(model: &PlanarModel, m_ext_nm: f64, start: Vector3<f64>, tol: f64) -> Result<Bracketed, Failure> {
-    let mut search = Search { model, m_ext_nm, tol, iterations: 0, evaluations: 0 };
+/// The first equilibrium under the external load from pose `start`, going the way the
+/// potential falls, to |ΣFx| + |ΣFy| + |ΣM| < `tol`.
+pub fn bracket(
+    model: &PlanarModel,
+    external: &PlanarLoad,
+    start: Vector3<f64>,
+    tol: f64,
+) -> Result<Bracketed, Failure> {
+    let mut search = Search { model, external, tol, iterations: 0, evaluations: 0 };
     let first = search.balance(start[0], &start).map_err(|reason| Failure {
         best_q: start,
         best_residual_l1: f64::NAN,
@@ -174,11 +179,15 @@ mod tests {
         let m = free_play_model();
         // −0.05 N·m (dorsiflexion) turns the TCS toward θ > 0, where nothing resists for
         // 0.64 rad: Newton from neutral has a singular tangent.
-        let newton = crate::statics::equilibrium::EquilibriumSolver::new().newton(&m, -0.05, Vector3::zeros());
+        let newton = crate::statics::equilibrium::EquilibriumSolver::new().newton(
+            &m,
+            &PlanarLoad::moment(-0.05),
+            Vector3::zeros(),
+        );
         assert!(newton.is_err());
-        let found = bracket(&m, -0.05, Vector3::zeros(), 1e-10).unwrap();
+        let found = bracket(&m, &PlanarLoad::moment(-0.05), Vector3::zeros(), 1e-10).unwrap();
         let eq = found.equilibrium;
-        assert!(residual_l1(&m.residual(&eq.q, -0.05)) < 1e-10);
+        assert!(residual_l1(&m.residual(&eq.q, &PlanarLoad::moment(-0.05))) < 1e-10);
         let engaged = 2.0 * (1.0f64 / 3.0).atan();
         assert!(eq.q[0] > engaged && eq.q[0] < engaged + 0.05, "{}", eq.q);
         assert!(m.state(&eq.q).cables[0].force > 0.0);
@@ -190,7 +199,7 @@ mod tests {
         // Without the cable nothing can hold any moment: the scan turns a full circle.
         let mut m = free_play_model();
         m.cables.clear();
-        let e = bracket(&m, 0.05, Vector3::zeros(), 1e-10).unwrap_err();
+        let e = bracket(&m, &PlanarLoad::moment(0.05), Vector3::zeros(), 1e-10).unwrap_err();
         assert_eq!(e.reason, FailureReason::NoEquilibrium);
     }
 }

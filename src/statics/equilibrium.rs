@@ -4,31 +4,23 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::model::{residual_l1, PlanarModel};
+use super::model::{residual_l1, PlanarLoad, PlanarModel};
 pub use super::outcome::{Equilibrium, Failure, FailureReason, Method};
-use crate::error::{count_setting, positive_setting, Result};
 
-pub use crate::equilibrium::ACCEPT_TOL;
+use crate::equilibrium::NewtonSettings;
+pub use crate::equilibrium::{Newton, ACCEPT_TOL};
 
 /// Damped Newton settings, built with validating `with_*` methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EquilibriumSolver {
-    tolerance: f64,
-    max_iterations: u32,
+    newton: NewtonSettings,
     min_damping: f64,
-    max_step: [f64; 2],
     bracketing: bool,
 }
 
 impl Default for EquilibriumSolver {
     fn default() -> Self {
-        EquilibriumSolver {
-            tolerance: ACCEPT_TOL,
-            max_iterations: 30,
-            min_damping: 1e-10,
-            max_step: [0.1, 1.0],
-            bracketing: true,
-        }
+        EquilibriumSolver { newton: NewtonSettings::paper(30), min_damping: 1e-10, bracketing: true }
     }
 }
 
@@ -64,28 +56,16 @@ pub fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
+impl Newton for EquilibriumSolver {
+    fn newton_settings(&mut self) -> &mut NewtonSettings {
+        &mut self.newton
+    }
+}
+
 impl EquilibriumSolver {
     /// The paper's acceptance (|ΣFx| + |ΣFy| + |ΣM| < 1e-10) with bracketing on.
     pub fn new() -> Self {
         Self::default()
-    }
-
-    /// Acceptance threshold on |ΣFx| + |ΣFy| + |ΣM|.
-    pub fn with_tolerance(mut self, tol: f64) -> Result<Self> {
-        self.tolerance = positive_setting("tolerance", tol)?;
-        Ok(self)
-    }
-
-    /// Newton iterations per solve.
-    pub fn with_max_iterations(mut self, n: u32) -> Result<Self> {
-        self.max_iterations = count_setting("max_iterations", n)?;
-        Ok(self)
-    }
-
-    /// Longest Newton step: |Δθ| \[rad\] and |Δp| \[mm\]; longer steps are scaled down.
-    pub fn with_max_step(mut self, theta_rad: f64, p_mm: f64) -> Result<Self> {
-        self.max_step = [positive_setting("max_step.theta", theta_rad)?, positive_setting("max_step.p", p_mm)?];
-        Ok(self)
     }
 
     /// Whether to scan the reduced moment when Newton fails (on by default; off leaves the
@@ -102,36 +82,36 @@ impl EquilibriumSolver {
 
     /// The acceptance threshold on |ΣFx| + |ΣFy| + |ΣM|.
     pub fn tolerance(&self) -> f64 {
-        self.tolerance
+        self.newton.tolerance
     }
 
     /// Damped Newton from q0 alone; Err carries the best point when it stalls.
     pub fn newton(
         &self,
         model: &PlanarModel,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         q0: Vector3<f64>,
     ) -> std::result::Result<Equilibrium, Failure> {
-        self.newton_from(model, m_ext_nm, Guess::at(q0))
+        self.newton_from(model, external, Guess::at(q0))
     }
 
     /// Damped Newton from a guess whose residual and Jacobian may already be known.
     fn newton_from(
         &self,
         model: &PlanarModel,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         guess: Guess,
     ) -> std::result::Result<Equilibrium, Failure> {
         let q0 = guess.q;
         let (mut evaluations, (mut r, mut jac)) = match guess.evaluated {
             Some(e) => (0, e),
-            None => (1, model.residual_and_jacobian(&q0, m_ext_nm)),
+            None => (1, model.residual_and_jacobian(&q0, external)),
         };
         let mut q = q0;
         let mut damping: f64 = 1.0;
-        for iteration in 0..=self.max_iterations {
+        for iteration in 0..=self.newton.max_iterations {
             let l1 = residual_l1(&r);
-            if l1 < self.tolerance {
+            if l1 < self.newton.tolerance {
                 return Ok(Equilibrium {
                     q,
                     residual: r,
@@ -152,12 +132,13 @@ impl EquilibriumSolver {
             if !l1.is_finite() {
                 return Err(failure(FailureReason::NonFinite));
             }
-            if iteration == self.max_iterations {
+            if iteration == self.newton.max_iterations {
                 return Err(failure(FailureReason::BudgetExhausted));
             }
             let Some(mut dq) = solve3(&jac, &-r) else { return Err(failure(FailureReason::Stalled)) };
             // Trust the linearisation only so far: θ is periodic and the cables kink at slack.
-            let reach = (dq[0].abs() / self.max_step[0]).max(dq.fixed_rows::<2>(1).norm() / self.max_step[1]);
+            let reach =
+                (dq[0].abs() / self.newton.max_step[0]).max(dq.fixed_rows::<2>(1).norm() / self.newton.max_step[1]);
             if reach > 1.0 {
                 dq /= reach;
             }
@@ -168,7 +149,7 @@ impl EquilibriumSolver {
             let mut alpha = (2.0 * damping).min(1.0);
             loop {
                 let trial = q + dq * alpha;
-                let (rt, jt) = model.residual_and_jacobian(&trial, m_ext_nm);
+                let (rt, jt) = model.residual_and_jacobian(&trial, external);
                 evaluations += 1;
                 let mt = rt.norm_squared();
                 if mt.is_finite() && mt <= (1.0 - 2e-4 * alpha) * merit {
@@ -185,14 +166,14 @@ impl EquilibriumSolver {
         unreachable!("the loop returns at its last iteration")
     }
 
-    /// Equilibrium under `m_ext_nm` [N·m] from the guess q0.
+    /// Equilibrium under the external load from the guess q0.
     pub fn solve(
         &self,
         model: &PlanarModel,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         q0: Vector3<f64>,
     ) -> std::result::Result<Equilibrium, Failure> {
-        self.solve_from(model, m_ext_nm, Guess::at(q0))
+        self.solve_from(model, external, Guess::at(q0))
     }
 
     /// As [`EquilibriumSolver::solve`], from a guess whose evaluation may be known: Newton,
@@ -200,10 +181,10 @@ impl EquilibriumSolver {
     fn solve_from(
         &self,
         model: &PlanarModel,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         guess: Guess,
     ) -> std::result::Result<Equilibrium, Failure> {
-        match self.newton_then_scan(model, m_ext_nm, guess, guess.q, |_| Some(())) {
+        match self.newton_then_scan(model, external, guess, guess.q, |_| Some(())) {
             Ok(solved) => Ok(solved.equilibrium),
             Err(Unsolved { scan: Some(f), .. }) => Err(f),
             // Newton's equilibrium is always kept here: only its failure comes back unsolved.
@@ -221,12 +202,12 @@ impl EquilibriumSolver {
     pub fn newton_then_scan<T>(
         &self,
         model: &PlanarModel,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         guess: Guess,
         scan_from: Vector3<f64>,
         keep: impl Fn(&Equilibrium) -> Option<T>,
     ) -> std::result::Result<Solved<T>, Unsolved> {
-        let newton = self.newton_from(model, m_ext_nm, guess);
+        let newton = self.newton_from(model, external, guess);
         if let Ok(eq) = &newton {
             if let Some(kept) = keep(eq) {
                 return Ok(Solved { equilibrium: *eq, snapped: false, kept: Some(kept) });
@@ -239,7 +220,7 @@ impl EquilibriumSolver {
             Ok(eq) => (eq.iterations, eq.evaluations),
             Err(f) => (f.iterations, f.evaluations),
         };
-        match super::bracket::bracket(model, m_ext_nm, scan_from, self.tolerance) {
+        match super::bracket::bracket(model, external, scan_from, self.newton.tolerance) {
             Ok(found) => Ok(Solved {
                 equilibrium: Equilibrium {
                     iterations: found.equilibrium.iterations + iterations,
@@ -307,13 +288,14 @@ mod tests {
     #[test]
     fn newton_reaches_the_equilibrium_the_balance_at_its_angle_confirms() {
         let m = stiff_joint();
-        let eq = EquilibriumSolver::new().solve(&m, 1.0, Vector3::new(-0.05, 0.0, 0.0)).unwrap();
+        let eq = EquilibriumSolver::new().solve(&m, &PlanarLoad::moment(1.0), Vector3::new(-0.05, 0.0, 0.0)).unwrap();
         assert_eq!(eq.method, Method::Newton);
-        assert!(residual_l1(&m.residual(&eq.q, 1.0)) < ACCEPT_TOL);
+        assert!(residual_l1(&m.residual(&eq.q, &PlanarLoad::moment(1.0))) < ACCEPT_TOL);
         // +1 N·m is plantarflexion: a negative rotation about z.
         assert!(eq.q[0] < 0.0);
         // Holding the TCS at that angle takes exactly that moment.
-        let held = super::super::angle::balance_at(&m, eq.q[0], Vector2::zeros(), 0.0, 1e-12).unwrap();
+        let held =
+            super::super::angle::balance_at(&m, eq.q[0], Vector2::zeros(), &PlanarLoad::default(), 1e-12).unwrap();
         assert!((held.reaction_moment_nm() - 1.0).abs() < 1e-12, "{}", held.reaction_moment_nm());
         assert!((held.q - eq.q).norm() < 1e-9);
     }
@@ -323,12 +305,15 @@ mod tests {
         // Neutral of a lone ball in its socket with one cable slackening one way: under a moment
         // toward the slack side Newton's tangent is singular; the scan crosses the free play.
         let m = super::super::fixtures::ball_and_cable();
-        let newton = EquilibriumSolver::new().newton(&m, -0.05, Vector3::zeros()).unwrap_err();
+        let newton = EquilibriumSolver::new().newton(&m, &PlanarLoad::moment(-0.05), Vector3::zeros()).unwrap_err();
         assert_eq!(newton.reason, FailureReason::Stalled);
-        let eq = EquilibriumSolver::new().solve(&m, -0.05, Vector3::zeros()).unwrap();
+        let eq = EquilibriumSolver::new().solve(&m, &PlanarLoad::moment(-0.05), Vector3::zeros()).unwrap();
         assert_eq!(eq.method, Method::Bracketing);
-        assert!(residual_l1(&m.residual(&eq.q, -0.05)) < ACCEPT_TOL && eq.q[0] > 0.6);
-        let off = EquilibriumSolver::new().with_bracketing(false).solve(&m, -0.05, Vector3::zeros()).unwrap_err();
+        assert!(residual_l1(&m.residual(&eq.q, &PlanarLoad::moment(-0.05))) < ACCEPT_TOL && eq.q[0] > 0.6);
+        let off = EquilibriumSolver::new()
+            .with_bracketing(false)
+            .solve(&m, &PlanarLoad::moment(-0.05), Vector3::zeros())
+            .unwrap_err();
         assert_eq!(off.reason, FailureReason::Stalled);
     }
 
@@ -336,7 +321,7 @@ mod tests {
     fn an_exhausted_budget_says_so_and_never_reports_its_best_point_as_a_result() {
         let m = stiff_joint();
         let solver = EquilibriumSolver::new().with_max_iterations(1).unwrap();
-        let f = solver.newton(&m, 4.0, Vector3::new(-0.02, 0.0, 0.0)).unwrap_err();
+        let f = solver.newton(&m, &PlanarLoad::moment(4.0), Vector3::new(-0.02, 0.0, 0.0)).unwrap_err();
         assert_eq!((f.reason, f.iterations), (FailureReason::BudgetExhausted, 1));
         assert!(f.best_residual_l1 >= ACCEPT_TOL);
         assert!(EquilibriumSolver::new().with_max_iterations(0).is_err());

@@ -1,14 +1,14 @@
 //! The planar model assembled: cables and contact pairs, and the equilibrium residual of
 //! Eq. (19) with its analytic Jacobian in q = (θ, px, py).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 use std::path::Path;
 
 use crate::calibration::fitted::FittedModel;
 use crate::error::{Error, Result};
 use crate::geometry::atlas::{sagittal, Atlas};
-use crate::geometry::pose::Pose;
+use crate::geometry::pose::{cross2, perp, Pose};
 use crate::model::cable::{Cable, CableState};
 use crate::model::contact::{Contact, ContactState};
 use crate::model::law::Law;
@@ -24,6 +24,86 @@ pub fn external_moment_nmm(m_ext_nm: f64) -> f64 {
 pub fn paper_angle_deg(theta: f64) -> f64 {
     // `+ 0.0` turns −0 into 0, so the neutral pose prints as 0.
     -theta.to_degrees() + 0.0
+}
+
+/// An external load on the TCS in the sagittal plane (Eq. 19's F_ext and M_ext): a moment
+/// [N·m, the paper's sense: positive is plantarflexion] and a force \[N\] acting at a point
+/// fixed on the TCS \[mm, TCS frame\], so that its moment follows the pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanarLoad {
+    /// External moment [N·m, the paper's sense].
+    pub moment_nm: f64,
+    /// External force on the TCS, TFS components \[N\].
+    pub force_n: Vector2<f64>,
+    /// Where the force acts, in the TCS frame \[mm\].
+    pub point_mm: Vector2<f64>,
+}
+
+impl PlanarLoad {
+    /// A pure moment [N·m, the paper's sense].
+    pub fn moment(moment_nm: f64) -> PlanarLoad {
+        PlanarLoad { moment_nm, ..PlanarLoad::default() }
+    }
+
+    /// Whether the load has a force (a pure moment's arithmetic leaves it out).
+    pub fn has_force(&self) -> bool {
+        self.force_n != Vector2::zeros()
+    }
+
+    /// The force's point of application in the TFS frame at a pose.
+    fn application(&self, pose: &Pose, rotation: &Matrix2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+        let lever = rotation * self.point_mm;
+        (lever, lever + pose.p)
+    }
+
+    /// Adds (Fx, Fy, M about the TFS origin) of the load and their derivatives in q: the
+    /// force's point moves as b = R(θ) b^TCS + p, so its moment b × F turns with θ.
+    fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
+        if !self.has_force() {
+            return;
+        }
+        let f = self.force_n;
+        let (lever, b) = self.application(pose, rotation);
+        *load += Vector3::new(f.x, f.y, cross2(&b, &f));
+        jac[(2, 0)] += cross2(&perp(&lever), &f);
+        jac[(2, 1)] += f.y;
+        jac[(2, 2)] -= f.x;
+    }
+
+    /// The force's potential −F·b at a pose \[N·mm\] (the moment's, −M θ, is left out: it is
+    /// constant where a balance holds θ).
+    fn potential(&self, pose: &Pose, rotation: &Matrix2<f64>) -> f64 {
+        if !self.has_force() {
+            return 0.0;
+        }
+        -self.force_n.dot(&self.application(pose, rotation).1)
+    }
+
+    /// −∂R/∂λ at q along a load path whose rate is `self` per unit λ: the right-hand side
+    /// of the tangent predictor J dq = −∂R/∂λ dλ (Eq. 19).
+    pub fn rate(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        // `0.0 - x`, not `-x`: a pure moment's zeros stay +0, as the moment sweep has them.
+        let mut v = Vector3::new(0.0, 0.0, 0.0 - external_moment_nmm(self.moment_nm));
+        if self.has_force() {
+            let pose = Pose::from_q(q);
+            let (_, b) = self.application(&pose, &pose.rotation());
+            v -= Vector3::new(self.force_n.x, self.force_n.y, cross2(&b, &self.force_n));
+        }
+        v
+    }
+
+    /// The generalised load in q = (θ, px, py) of this change of load at q: the work
+    /// conjugates of the coordinates (the force's moment about the TCS origin, and the force),
+    /// by which a sweep tells whether a step turns the joint the way its load pushes it.
+    pub fn generalised(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        let pose = Pose::from_q(q);
+        let (lever, _) = self.application(&pose, &pose.rotation());
+        Vector3::new(
+            external_moment_nmm(self.moment_nm) + cross2(&lever, &self.force_n),
+            self.force_n.x,
+            self.force_n.y,
+        )
+    }
 }
 
 /// Two rigid segments joined by cables and Hertzian contact pairs.
@@ -103,19 +183,20 @@ impl PlanarModel {
         PlanarModel::new(fitted.atlas(), fitted.law(), &params)
     }
 
-    /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external moment [N·m],
-    /// and their Jacobian in q (Eq. 19), in one pass. A cable exactly at slack contributes the
+    /// Residual loads (ΣFx \[N\], ΣFy \[N\], ΣM [N·mm]) on the TCS under an external load, and
+    /// their Jacobian in q (Eq. 19), in one pass. A cable exactly at slack contributes the
     /// stiffness of loading out of slack, which lets Newton leave neutral.
-    pub fn residual_and_jacobian(&self, q: &Vector3<f64>, m_ext_nm: f64) -> (Vector3<f64>, Matrix3<f64>) {
-        self.assemble(q, m_ext_nm, true)
+    pub fn residual_and_jacobian(&self, q: &Vector3<f64>, external: &PlanarLoad) -> (Vector3<f64>, Matrix3<f64>) {
+        self.assemble(q, external, true)
     }
 
     #[inline]
-    fn assemble(&self, q: &Vector3<f64>, m_ext_nm: f64, taut_at_kink: bool) -> (Vector3<f64>, Matrix3<f64>) {
+    fn assemble(&self, q: &Vector3<f64>, external: &PlanarLoad, taut_at_kink: bool) -> (Vector3<f64>, Matrix3<f64>) {
         let pose = Pose::from_q(q);
         let rotation = pose.rotation();
-        let mut load = Vector3::new(0.0, 0.0, external_moment_nmm(m_ext_nm));
+        let mut load = Vector3::new(0.0, 0.0, external_moment_nmm(external.moment_nm));
         let mut jac = Matrix3::zeros();
+        external.accumulate(&pose, &rotation, &mut load, &mut jac);
         for c in &self.cables {
             c.accumulate(&pose, &rotation, taut_at_kink, &mut load, &mut jac);
         }
@@ -129,8 +210,8 @@ impl PlanarModel {
     /// counted slack: the stiffness that is certainly there whichever way the joint moves. It
     /// differs from the Jacobian's only where a cable sits exactly at its kink, as every cable
     /// does at neutral.
-    pub fn stiffness_at(&self, q: &Vector3<f64>) -> Matrix3<f64> {
-        let (r, jac) = self.assemble(q, 0.0, false);
+    pub fn stiffness_at(&self, q: &Vector3<f64>, external: &PlanarLoad) -> Matrix3<f64> {
+        let (r, jac) = self.assemble(q, external, false);
         tangent_stiffness(q, &r, &jac)
     }
 
@@ -144,9 +225,19 @@ impl PlanarModel {
             + self.contacts.iter().map(|c| c.energy(&pose, &rotation)).sum::<f64>()
     }
 
+    /// The elastic energy with the external force's potential −F·b \[N·mm\]: at a fixed θ, the
+    /// convex function of p whose minimum balances the forces (see [`super::angle`]).
+    pub fn potential(&self, q: &Vector3<f64>, external: &PlanarLoad) -> f64 {
+        if !external.has_force() {
+            return self.energy(q);
+        }
+        let pose = Pose::from_q(q);
+        self.energy(q) + external.potential(&pose, &pose.rotation())
+    }
+
     /// Residual loads only (Eq. 19).
-    pub fn residual(&self, q: &Vector3<f64>, m_ext_nm: f64) -> Vector3<f64> {
-        self.residual_and_jacobian(q, m_ext_nm).0
+    pub fn residual(&self, q: &Vector3<f64>, external: &PlanarLoad) -> Vector3<f64> {
+        self.residual_and_jacobian(q, external).0
     }
 
     /// Magnitude of the summed contact force of all pairs at a placement \[N\]: the
@@ -228,9 +319,9 @@ mod tests {
     #[test]
     fn neutral_is_unloaded_and_the_moment_sign_follows_the_paper() {
         let m = model(Law::Funk);
-        assert_eq!(m.residual(&Vector3::zeros(), 0.0), Vector3::zeros());
+        assert_eq!(m.residual(&Vector3::zeros(), &PlanarLoad::moment(0.0)), Vector3::zeros());
         // +1 N·m is plantarflexion: −1000 N·mm about z.
-        assert_eq!(m.residual(&Vector3::zeros(), 1.0), Vector3::new(0.0, 0.0, -1000.0));
+        assert_eq!(m.residual(&Vector3::zeros(), &PlanarLoad::moment(1.0)), Vector3::new(0.0, 0.0, -1000.0));
         assert_eq!(paper_angle_deg(-std::f64::consts::FRAC_PI_2), 90.0);
         assert_eq!(paper_angle_deg(0.0).to_string(), "0");
     }
@@ -263,13 +354,13 @@ mod tests {
             let s = m.state(&q);
             prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
             prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
-            let (r, jac) = m.residual_and_jacobian(&q, 0.0);
+            let (r, jac) = m.residual_and_jacobian(&q, &PlanarLoad::moment(0.0));
             let k = tangent_stiffness(&q, &r, &jac);
             let scale = k.abs().max() + 1.0;
             prop_assert!((k - k.transpose()).abs().max() <= 1e-9 * scale, "asymmetric {k}");
             // Generalised forces (Q_θ, Fx, Fy) = −∇V, with Q_θ = M − p × F.
             let generalised = |q: &Vector3<f64>| {
-                let r = m.residual(q, 0.0);
+                let r = m.residual(q, &PlanarLoad::moment(0.0));
                 Vector3::new(r[2] - (q[1] * r[1] - q[2] * r[0]), r[0], r[1])
             };
             let g = generalised(&q);
@@ -286,27 +377,52 @@ mod tests {
             }
         }
 
-        /// The analytic Jacobian of Eq. (19) matches central differences away from kinks.
+        /// The analytic Jacobian of Eq. (19) matches central differences away from kinks, with a
+        /// moment and a force at a point of the TCS (a drawer load).
         #[test]
         fn jacobian_matches_central_differences(theta in -0.6f64..0.6, px in -2.0f64..2.0, py in -2.0f64..2.0,
-                                                literal in any::<bool>()) {
+                                                literal in any::<bool>(), fx in -150.0f64..150.0,
+                                                fy in -700.0f64..700.0, bx in -10.0f64..10.0, by in -30.0f64..5.0) {
             let m = model(if literal { Law::Literal } else { Law::Funk });
             let q = Vector3::new(theta, px, py);
             let s = m.state(&q);
             prop_assume!(s.cables.iter().all(|c| c.strain.abs() > 1e-4));
             prop_assume!(s.contacts.iter().all(|c| c.penetration.abs() > 1e-4));
-            let (_, jac) = m.residual_and_jacobian(&q, 0.7);
+            let load = PlanarLoad { moment_nm: 0.7, force_n: Vector2::new(fx, fy), point_mm: Vector2::new(bx, by) };
+            let (_, jac) = m.residual_and_jacobian(&q, &load);
             for k in 0..3 {
                 let h = if k == 0 { 1e-7 } else { 1e-6 };
                 let mut dq = Vector3::zeros();
                 dq[k] = h;
-                let fd = (m.residual(&(q + dq), 0.7) - m.residual(&(q - dq), 0.7)) / (2.0 * h);
+                let fd = (m.residual(&(q + dq), &load) - m.residual(&(q - dq), &load)) / (2.0 * h);
                 for i in 0..3 {
                     let scale = jac.column(k).abs().max() + 1.0;
                     prop_assert!((jac[(i, k)] - fd[i]).abs() <= 1e-5 * scale,
                         "J[{i},{k}] = {} vs {} at {q:?}", jac[(i, k)], fd[i]);
                 }
             }
+            // The force's generalised load is minus the gradient of its potential, and the rate
+            // of a load is −∂R/∂λ.
+            let g = load.generalised(&q);
+            let unit = PlanarLoad { moment_nm: 0.0, ..load };
+            for j in 0..3 {
+                let h = if j == 0 { 1e-7 } else { 1e-6 };
+                let mut dq = Vector3::zeros();
+                dq[j] = h;
+                let at = |q: Vector3<f64>| {
+                    let pose = Pose::from_q(&q);
+                    unit.potential(&pose, &pose.rotation())
+                };
+                let dv = (at(q + dq) - at(q - dq)) / (2.0 * h);
+                let gj = if j == 0 { g[0] - external_moment_nmm(0.7) } else { g[j] };
+                prop_assert!((dv + gj).abs() <= 1e-6 * (gj.abs() + 1.0), "dV/dq{j} = {dv} vs {}", -gj);
+            }
+            let h = 1e-3;
+            let up = PlanarLoad { moment_nm: 0.7 + h, force_n: load.force_n * (1.0 + h / 0.7), ..load };
+            let down = PlanarLoad { moment_nm: 0.7 - h, force_n: load.force_n * (1.0 - h / 0.7), ..load };
+            let rate = PlanarLoad { moment_nm: 1.0, force_n: load.force_n / 0.7, ..load }.rate(&q);
+            let fd = (m.residual(&q, &up) - m.residual(&q, &down)) / (2.0 * h);
+            prop_assert!((rate + fd).abs().max() <= 1e-6 * (fd.abs().max() + 1.0), "{rate} vs {fd}");
         }
     }
 }

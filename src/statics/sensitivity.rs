@@ -6,12 +6,13 @@
 
 use nalgebra::{Matrix3, RowDVector};
 
-use super::model::PlanarModel;
+use super::model::{PlanarLoad, PlanarModel};
 use crate::error::{Error, Result};
 use crate::model::cable::CableOf;
 use crate::model::contact::ContactOf;
 use crate::model::span::PlacementOf;
 use crate::solver::dual::{Dual, Real};
+pub use crate::solver::tangent::{NumberTangents, Tangent};
 
 /// Numbers per element: a cable's [a_x, a_y, b_x, b_y, slack length, A, B]; a contact pair's
 /// [O_a x, O_a y, O_b x, O_b y, r_a, r_b, K].
@@ -20,42 +21,6 @@ pub const NUMBERS: usize = 7;
 /// An element's numbers and the pose, seeded.
 type Local = Dual<{ NUMBERS + 3 }>;
 
-/// A value with its derivatives by every parameter.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Tangent {
-    /// The value.
-    pub v: f64,
-    /// Its derivative by each parameter.
-    pub d: RowDVector<f64>,
-}
-
-impl Tangent {
-    /// A value that no parameter moves.
-    pub fn constant(v: f64, n: usize) -> Tangent {
-        Tangent { v, d: RowDVector::zeros(n) }
-    }
-
-    /// c · self.
-    pub fn scale(&self, c: f64) -> Tangent {
-        Tangent { v: c * self.v, d: &self.d * c }
-    }
-
-    /// self + other.
-    pub fn add(&self, other: &Tangent) -> Tangent {
-        Tangent { v: self.v + other.v, d: &self.d + &other.d }
-    }
-
-    /// |self| (derivative sign(v), +1 at 0).
-    pub fn abs(&self) -> Tangent {
-        self.scale(if self.v < 0.0 { -1.0 } else { 1.0 }).with_value(self.v.abs())
-    }
-
-    fn with_value(mut self, v: f64) -> Tangent {
-        self.v = v;
-        self
-    }
-}
-
 /// One accepted step with the derivatives of what outputs read there.
 #[derive(Clone, Debug)]
 pub struct StepTangent {
@@ -63,40 +28,38 @@ pub struct StepTangent {
     pub theta: Tangent,
     /// The translation (px, py) \[mm\].
     pub p: [Tangent; 2],
-    /// Per cable, its force \[N\] and strain.
-    pub cables: Vec<(Tangent, Tangent)>,
+    /// Per cable, its force \[N\], strain and length \[mm\].
+    pub cables: Vec<[Tangent; 3]>,
+    /// Per contact pair, its force \[N\] and penetration \[mm\].
+    pub contacts: Vec<[Tangent; 2]>,
     /// Magnitude of the summed contact force \[N\].
     pub contact_force: Tangent,
 }
 
-/// The derivatives of one element's [`NUMBERS`] numbers by n parameters, row-major: number k's
-/// derivatives are `d[k * n..(k + 1) * n]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct NumberTangents {
-    /// NUMBERS × n, row-major.
-    pub d: Vec<f64>,
-    /// Parameters.
-    pub n: usize,
+/// The derivatives of an element's numbers: each cable's and contact pair's (the [`NUMBERS`]
+/// of each) and the external force's point of application (its x and y in the TCS frame).
+#[derive(Clone, Copy, Debug)]
+pub struct ModelTangents<'a> {
+    /// Per cable.
+    pub cables: &'a [NumberTangents],
+    /// Per contact pair.
+    pub contacts: &'a [NumberTangents],
+    /// The load's point.
+    pub point: &'a NumberTangents,
 }
 
-impl NumberTangents {
-    fn row(&self, k: usize) -> &[f64] {
-        &self.d[k * self.n..(k + 1) * self.n]
-    }
-}
-
-/// The step at the accepted equilibrium q of `model` under `m_ext_nm`, with the derivatives
-/// of its pose, cable forces and strains and contact force by the parameters whose effect on
-/// each element's numbers is `cables[i]` and `contacts[j]`.
-/// Err where ∂R/∂q is singular (no unique motion).
+/// The step at the accepted equilibrium q of `model` under `external`, with the derivatives
+/// of its pose, cable forces, strains and lengths and contact forces by the parameters whose
+/// effect on each element's numbers `numbers` gives. Err where ∂R/∂q is singular (no unique
+/// motion).
 pub fn step_tangent(
     model: &PlanarModel,
     q: &nalgebra::Vector3<f64>,
-    m_ext_nm: f64,
-    cables: &[NumberTangents],
-    contacts: &[NumberTangents],
+    external: &PlanarLoad,
+    numbers: ModelTangents,
 ) -> Result<StepTangent> {
-    let n = cables.first().or(contacts.first()).map_or(0, |z| z.n);
+    let ModelTangents { cables, contacts, point } = numbers;
+    let n = point.n;
     let at = PlacementOf::new(std::array::from_fn(|i| Local::variable(q[i], NUMBERS + i)));
     let seed = |v: [f64; NUMBERS]| -> [Local; NUMBERS] { std::array::from_fn(|k| Local::variable(v[k], k)) };
     let cable_states: Vec<_> = model
@@ -128,26 +91,36 @@ pub fn step_tangent(
         })
         .collect();
     // Adds ∂(value)/∂z · dz/dp of one element's local dual value to `row`, without temporaries.
-    let add_by_numbers = |x: &Local, dz: &NumberTangents, row: &mut [f64]| {
-        for k in (0..NUMBERS).filter(|&k| x.d[k] != 0.0) {
-            for (r, z) in row.iter_mut().zip(dz.row(k)) {
-                *r += x.d[k] * z;
-            }
-        }
-    };
+    let add_by_numbers = |x: &Local, dz: &NumberTangents, row: &mut [f64]| dz.chain_into(&x.d[..NUMBERS], row);
     // ∂R/∂p, summed over the elements (row-major, 3 × n).
     let mut r_p = vec![0.0; 3 * n];
-    let loads =
-        cable_states.iter().map(|s| s.load).zip(cables).chain(contact_states.iter().map(|s| s.load).zip(contacts));
+    // The external force's moment (R b + p) × F, with b seeded.
+    let force_moment = external.has_force().then(|| {
+        let b = [Local::variable(external.point_mm.x, 0), Local::variable(external.point_mm.y, 1)];
+        let (sn, cs) = (at.sin, at.cos);
+        let arm = [cs * b[0] - sn * b[1] + at.p[0], sn * b[0] + cs * b[1] + at.p[1]];
+        let zero = Local::c(0.0);
+        [zero, zero, arm[0] * external.force_n.y - arm[1] * external.force_n.x]
+    });
+    let loads = cable_states
+        .iter()
+        .map(|s| s.load)
+        .zip(cables)
+        .chain(contact_states.iter().map(|s| s.load).zip(contacts))
+        .chain(force_moment.map(|l| (l, point)));
     for (load, dz) in loads {
         for (i, l) in load.iter().enumerate() {
             add_by_numbers(l, dz, &mut r_p[i * n..(i + 1) * n]);
         }
     }
-    let (_, jac) = model.residual_and_jacobian(q, m_ext_nm);
+    let (_, jac) = model.residual_and_jacobian(q, external);
     let inverse: Matrix3<f64> = jac.try_inverse().ok_or_else(|| {
         Error::numerical(
-            format!("the sensitivity of the equilibrium at {m_ext_nm} N*m"),
+            format!(
+                "the sensitivity of the equilibrium at {} N*m, {:?} N",
+                external.moment_nm,
+                external.force_n.as_slice()
+            ),
             format!("the Jacobian of Eq. (19) is singular at q = {:?}", [q[0], q[1], q[2]]),
         )
     })?;
@@ -189,7 +162,16 @@ pub fn step_tangent(
             v: q[i + 1],
             d: RowDVector::from_row_slice(&dq[(i + 1) * n..(i + 2) * n]),
         }),
-        cables: cable_states.iter().zip(cables).map(|(s, dz)| (total(&s.force, dz), total(&s.strain, dz))).collect(),
+        cables: cable_states
+            .iter()
+            .zip(cables)
+            .map(|(s, dz)| [total(&s.force, dz), total(&s.strain, dz), total(&s.length, dz)])
+            .collect(),
+        contacts: contact_states
+            .iter()
+            .zip(contacts)
+            .map(|(s, dz)| [total(&s.force, dz), total(&s.penetration, dz)])
+            .collect(),
         contact_force,
     })
 }
@@ -227,7 +209,12 @@ mod tests {
             let mut dz = NumberTangents { d: vec![0.0; NUMBERS], n: 1 };
             dz.d[2] = 1.0;
             dz.d[4] = (c.tcs.x - c.tfs.x) / c.slack_length;
-            let t = step_tangent(&model, &q, m, &[dz], &[NumberTangents { d: vec![0.0; NUMBERS], n: 1 }]).unwrap();
+            let numbers = ModelTangents {
+                cables: &[dz],
+                contacts: &[NumberTangents { d: vec![0.0; NUMBERS], n: 1 }],
+                point: &NumberTangents { d: vec![0.0; 2], n: 1 },
+            };
+            let t = step_tangent(&model, &q, &PlanarLoad::moment(m), numbers).unwrap();
             let h = 1e-5;
             let (qp, qm) = (solve(10.0 + h, m).1, solve(10.0 - h, m).1);
             let fd = (qp[0] - qm[0]) / (2.0 * h);

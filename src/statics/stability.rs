@@ -37,7 +37,7 @@ pub fn positive_definite(k: &Matrix3<f64>) -> bool {
 
 /// Smallest eigenvalue of a symmetric 3×3 matrix, in closed form (Smith 1961): the three
 /// eigenvalues are q + 2p cos(φ + 2πk/3) with q = tr/3 and φ from det((A − qI)/p).
-fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
+pub fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
     let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
     let q = a.trace() / 3.0;
     let (d0, d1, d2) = (a[(0, 0)] - q, a[(1, 1)] - q, a[(2, 2)] - q);

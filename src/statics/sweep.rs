@@ -1,18 +1,18 @@
-//! Sweeps: equilibria at a list of external moments (moment control, the paper's
-//! simulations) or at a list of prescribed angles (angle control, as joint rigs measure
-//! laxity), marching outward from neutral in both directions. Under moment control each load
-//! starts from a tangent predictor and Newton; a load Newton cannot reach, or reaches off the
-//! followed branch, is found by the reduced-moment scan ([`super::bracket`]), which also
-//! reports snap-through.
+//! Sweeps: equilibria along a path of external loads (moment control, the paper's
+//! simulations; force control, a drawer test's) or at a list of prescribed angles (angle
+//! control, as joint rigs measure laxity), marching outward from the unloaded joint in both
+//! directions. Along a load path each load starts from a tangent predictor and Newton; a load
+//! Newton cannot reach, or reaches off the followed branch, is found by the reduced-moment scan
+//! ([`super::bracket`]), which also reports snap-through.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::angle::balance_at;
 use super::equilibrium::{solve3, Equilibrium, EquilibriumSolver, FailureReason, Guess, Method, Unsolved};
-use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarModel};
+use super::model::{paper_angle_deg, residual_l1, tangent_stiffness, PlanarLoad, PlanarModel};
 use super::stability::{positive_definite, Stability};
-use crate::equilibrium::{check_values, decimal_steps, outward, MAX_MOMENT_NM, MAX_STEPS};
+use crate::equilibrium::{check_values, decimal_steps, outward, MAX_FORCE_N, MAX_MOMENT_NM, MAX_STEPS};
 use crate::error::{Error, Result};
 
 /// Loads from `from_nm` to `to_nm` [N·m] in `steps` equal steps, ends included.
@@ -99,7 +99,7 @@ impl AngleSweepSpec {
     }
 
     /// The angles \[deg\], equally spaced (see [`decimal_steps`]).
-    fn angles_deg(&self) -> Vec<f64> {
+    pub fn angles_deg(&self) -> Vec<f64> {
         decimal_steps(self.from_deg, self.to_deg, self.steps)
     }
 }
@@ -111,17 +111,73 @@ pub enum Control {
     /// External moments; the pose is the result (the paper's simulations).
     #[default]
     Moment,
+    /// External forces at a point of the TCS (a drawer test); the pose is the result.
+    Force,
     /// Rotations; the moment that holds each is the result.
     Angle,
+}
+
+impl Control {
+    /// The unit of the prescribed values.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Control::Moment => "N*m",
+            Control::Force => "N",
+            Control::Angle => "deg",
+        }
+    }
+}
+
+/// The loads a sweep prescribes along its values λ: `base` + λ · `rate`, the force acting at
+/// `base`'s point (a moment path: λ N·m about the plantarflexion axis; a drawer: λ N along x).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadPath {
+    /// The load at λ = 0 (a constant compression, say); its point is the path's.
+    pub base: PlanarLoad,
+    /// The load per unit of λ (its point is not read).
+    pub rate: PlanarLoad,
+}
+
+impl LoadPath {
+    /// The paper's path: λ N·m of external moment, nothing else.
+    pub fn moments() -> LoadPath {
+        LoadPath { base: PlanarLoad::default(), rate: PlanarLoad::moment(1.0) }
+    }
+
+    /// The load at λ.
+    pub fn at(&self, lambda: f64) -> PlanarLoad {
+        PlanarLoad {
+            moment_nm: self.base.moment_nm + lambda * self.rate.moment_nm,
+            force_n: self.base.force_n + self.rate.force_n * lambda,
+            point_mm: self.base.point_mm,
+        }
+    }
+
+    /// The rate with the path's point, as the predictor and the branch test read it.
+    fn rate_at_point(&self) -> PlanarLoad {
+        PlanarLoad { point_mm: self.base.point_mm, ..self.rate }
+    }
+
+    /// Force control when the rate has a force, else moment control.
+    pub fn control(&self) -> Control {
+        if self.rate.has_force() {
+            Control::Force
+        } else {
+            Control::Moment
+        }
+    }
 }
 
 /// The outcome at one load (or prescribed angle).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SweepPoint {
-    /// What was prescribed: the moment [N·m] or the angle [deg, the paper's sense].
+    /// What was prescribed: the path's λ (a moment [N·m] or a force \[N\]) or the angle [deg,
+    /// the paper's sense].
     pub prescribed: f64,
-    /// The external moment [N·m]: given under moment control, the reaction under angle control.
+    /// The external moment [N·m]: given along a load path, the reaction under angle control.
     pub m_ext_nm: f64,
+    /// The external force on the TCS \[N\], TFS components (at the path's point).
+    pub force_n: Vector2<f64>,
     /// Whether |ΣFx| + |ΣFy| + |ΣM| fell below the threshold; if not, `q` is only the best
     /// point found and must not be reported as a result.
     pub accepted: bool,
@@ -165,14 +221,15 @@ impl SweepPoint {
 
     fn failed(
         prescribed: f64,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         reason: FailureReason,
         best: (Vector3<f64>, f64),
         cost: (u32, u32),
     ) -> SweepPoint {
         SweepPoint {
             prescribed,
-            m_ext_nm,
+            m_ext_nm: external.moment_nm,
+            force_n: external.force_n,
             accepted: false,
             q: best.0,
             residual_l1: best.1,
@@ -191,19 +248,20 @@ impl SweepPoint {
     fn accepted(
         model: &PlanarModel,
         prescribed: f64,
-        m_ext_nm: f64,
+        external: &PlanarLoad,
         eq: &Equilibrium,
         cost: (u32, u32),
         (method, known): (Method, Option<Matrix3<f64>>),
     ) -> SweepPoint {
         let stiffness = match known {
-            _ if eq.q == Vector3::zeros() => model.stiffness_at(&eq.q),
+            _ if eq.q == Vector3::zeros() => model.stiffness_at(&eq.q, external),
             Some(k) => k,
             None => tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian),
         };
         SweepPoint {
             prescribed,
-            m_ext_nm,
+            m_ext_nm: external.moment_nm,
+            force_n: external.force_n,
             accepted: true,
             q: eq.q,
             residual_l1: residual_l1(&eq.residual),
@@ -283,41 +341,43 @@ impl Sweep {
 /// (θ is periodic) is checked by the scan instead.
 const MAX_JUMP_RAD: f64 = 0.5;
 
-/// The last accepted equilibria of a branch, for the predictor.
+/// The last accepted equilibria of a branch, for the predictor: at λ = `at`, and the one before.
 struct Branch {
-    m: f64,
+    at: f64,
     eq: Equilibrium,
     previous: Option<(f64, Vector3<f64>)>,
 }
 
 impl Branch {
-    /// Tangent predictor dq = K⁻¹ dM, with a second-order correction through the previous point
-    /// kept only when it lowers the residual. Out of neutral, Newton starts from neutral itself:
-    /// there every cable and contact sits at its kink, and the one-sided tangent stiffness
-    /// sends the guess deep into the exponential and Hertz branches (10⁴ times the load's
-    /// residual), from which Newton crawls back.
-    fn predict(&self, model: &PlanarModel, m: f64) -> (Guess, u32) {
-        if self.m == 0.0 {
+    /// Tangent predictor J dq = −∂R/∂λ dλ (Eq. 19), with a second-order correction through the
+    /// previous point kept only when it lowers the residual. Out of neutral, Newton starts from
+    /// neutral itself: there every cable and contact sits at its kink, and the one-sided tangent
+    /// stiffness sends the guess deep into the exponential and Hertz branches (10⁴ times the
+    /// load's residual), from which Newton crawls back.
+    fn predict(&self, model: &PlanarModel, path: &LoadPath, lambda: f64) -> (Guess, u32) {
+        if self.at == 0.0 {
             return (Guess::at(self.eq.q), 0);
         }
-        let h = m - self.m;
-        // ∂r/∂M = (0, 0, −1000) N·mm per N·m, so K dq = (0, 0, 1000) dM.
-        let Some(tangent) = solve3(&self.eq.jacobian, &Vector3::new(0.0, 0.0, 1000.0)) else {
+        let h = lambda - self.at;
+        // A moment path's −∂R/∂λ is (0, 0, 1000) N·mm per N·m.
+        let rate = path.rate_at_point().rate(&self.eq.q);
+        let Some(tangent) = solve3(&self.eq.jacobian, &rate) else {
             return (Guess::at(self.eq.q), 0);
         };
         let linear = self.eq.q + tangent * h;
         let Some((m_prev, q_prev)) = self.previous else { return (Guess::at(linear), 0) };
-        let s = m_prev - self.m;
+        let s = m_prev - self.at;
         let curvature = (q_prev - self.eq.q - tangent * s) / (s * s);
         let quadratic = linear + curvature * (h * h);
         // The second-order predictor, kept only when it lowers the residual of the linear one.
         // When it already leaves less than 1 % of the load step unbalanced, it is kept without
         // evaluating the linear one.
-        let quad = model.residual_and_jacobian(&quadratic, m);
-        if residual_l1(&quad.0) <= 0.01 * 1000.0 * h.abs() {
+        let load = path.at(lambda);
+        let quad = model.residual_and_jacobian(&quadratic, &load);
+        if residual_l1(&quad.0) <= 0.01 * rate.abs().sum() * h.abs() {
             return (Guess { q: quadratic, evaluated: Some(quad) }, 1);
         }
-        let lin = model.residual_and_jacobian(&linear, m);
+        let lin = model.residual_and_jacobian(&linear, &load);
         let guess = if residual_l1(&quad.0) < residual_l1(&lin.0) {
             Guess { q: quadratic, evaluated: Some(quad) }
         } else {
@@ -326,13 +386,14 @@ impl Branch {
         (guess, 2)
     }
 
-    /// Whether Newton's equilibrium at `m` continues this branch: stable, reached by turning
-    /// the way the load turns the joint (θ falls as the paper's moment grows), within
-    /// [`MAX_JUMP_RAD`]. Returns its tangent stiffness when it does.
-    fn continues(&self, eq: &Equilibrium, m: f64) -> Option<Matrix3<f64>> {
-        let turn = eq.q[0] - self.eq.q[0];
-        let downhill = -(m - self.m).signum();
-        if turn.abs() > MAX_JUMP_RAD || turn * downhill < 0.0 {
+    /// Whether Newton's equilibrium at λ continues this branch: stable, reached by moving the
+    /// way the load's change pushes the joint (its work on the step is not negative: under a
+    /// moment, θ falls as the paper's moment grows), within [`MAX_JUMP_RAD`]. Returns its
+    /// tangent stiffness when it does.
+    fn continues(&self, eq: &Equilibrium, path: &LoadPath, lambda: f64) -> Option<Matrix3<f64>> {
+        let step = eq.q - self.eq.q;
+        let work = step.dot(&path.rate_at_point().generalised(&self.eq.q)) * (lambda - self.at);
+        if step[0].abs() > MAX_JUMP_RAD || work < 0.0 {
             return None;
         }
         let stiffness = tangent_stiffness(&eq.q, &eq.residual, &eq.jacobian);
@@ -347,23 +408,32 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
     sweep_loads(model, &spec.loads(), solver)
 }
 
-/// A moment-controlled sweep at the given loads [N·m], in any order: each branch marches from
-/// neutral outward through the loads on its side, so the result does not depend on the order
-/// (a point per load, in the order given).
+/// A moment-controlled sweep at the given loads [N·m], in any order (see [`sweep_path`]).
 pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
-    check_values("sweep", "moments", loads, MAX_MOMENT_NM, "N*m")?;
-    let neutral = solver.solve(model, 0.0, Vector3::zeros());
-    let mut points: Vec<Option<SweepPoint>> = vec![None; loads.len()];
+    sweep_path(model, &LoadPath::moments(), loads, solver)
+}
+
+/// A sweep along a load path at the values λ given (N·m of moment or N of force), in any
+/// order: each branch marches from λ = 0 outward through the values on its side, so the result
+/// does not depend on the order (a point per value, in the order given).
+pub fn sweep_path(model: &PlanarModel, path: &LoadPath, values: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
+    let control = path.control();
+    match control {
+        Control::Force => check_values("sweep", "forces", values, MAX_FORCE_N, "N")?,
+        _ => check_values("sweep", "moments", values, MAX_MOMENT_NM, "N*m")?,
+    }
+    let unloaded = solver.solve(model, &path.at(0.0), Vector3::zeros());
+    let mut points: Vec<Option<SweepPoint>> = vec![None; values.len()];
     let mut snaps = Vec::new();
-    for branch_indices in outward(loads) {
-        let mut branch = neutral.ok().map(|eq| Branch { m: 0.0, eq, previous: None });
+    for branch_indices in outward(values) {
+        let mut branch = unloaded.ok().map(|eq| Branch { at: 0.0, eq, previous: None });
         for i in branch_indices {
-            let target = loads[i];
+            let target = values[i];
             points[i] = Some(match branch.as_mut() {
-                Some(b) => advance(model, solver, b, target, &mut snaps),
+                Some(b) => advance(model, solver, path, b, target, &mut snaps),
                 None => SweepPoint::failed(
                     target,
-                    target,
+                    &path.at(target),
                     FailureReason::Unreached,
                     (Vector3::repeat(f64::NAN), f64::NAN),
                     (0, 0),
@@ -371,25 +441,23 @@ pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolve
             });
         }
     }
-    Ok(Sweep {
-        control: Control::Moment,
-        points: points.into_iter().map(|p| p.expect("every load is visited")).collect(),
-        snaps,
-    })
+    Ok(Sweep { control, points: points.into_iter().map(|p| p.expect("every load is visited")).collect(), snaps })
 }
 
-/// Moves a branch to `target`: Newton from the predictor when it continues the branch, else
-/// the reduced-moment scan from the branch's last pose.
+/// Moves a branch to λ = `target`: Newton from the predictor when it continues the branch,
+/// else the reduced-moment scan from the branch's last pose.
 fn advance(
     model: &PlanarModel,
     solver: &EquilibriumSolver,
+    path: &LoadPath,
     branch: &mut Branch,
     target: f64,
     snaps: &mut Vec<SnapThrough>,
 ) -> SweepPoint {
-    let (guess, spent) = branch.predict(model, target);
+    let (guess, spent) = branch.predict(model, path, target);
+    let load = path.at(target);
     // Newton's equilibrium is kept only on the followed branch; else the scan from its last pose.
-    let solved = solver.newton_then_scan(model, target, guess, branch.eq.q, |eq| branch.continues(eq, target));
+    let solved = solver.newton_then_scan(model, &load, guess, branch.eq.q, |eq| branch.continues(eq, path, target));
     let (eq, continued, snapped) = match solved {
         Ok(s) => (s.equilibrium, s.kept, s.snapped),
         Err(Unsolved { newton, scan: Some(f) }) => {
@@ -397,32 +465,32 @@ fn advance(
                 Err(n) if n.best_residual_l1 < f.best_residual_l1 => (n.best_q, n.best_residual_l1),
                 _ => (f.best_q, f.best_residual_l1),
             };
-            return SweepPoint::failed(target, target, f.reason, best, (f.iterations, f.evaluations + spent));
+            return SweepPoint::failed(target, &load, f.reason, best, (f.iterations, f.evaluations + spent));
         }
         Err(Unsolved { newton: Ok(eq), scan: None }) => {
             let best = (eq.q, residual_l1(&eq.residual));
             let cost = (eq.iterations, eq.evaluations + spent);
-            return SweepPoint::failed(target, target, FailureReason::LeftBranch, best, cost);
+            return SweepPoint::failed(target, &load, FailureReason::LeftBranch, best, cost);
         }
         Err(Unsolved { newton: Err(f), scan: None }) => {
             let best = (f.best_q, f.best_residual_l1);
-            return SweepPoint::failed(target, target, f.reason, best, (f.iterations, f.evaluations + spent));
+            return SweepPoint::failed(target, &load, f.reason, best, (f.iterations, f.evaluations + spent));
         }
     };
     let (iterations, evaluations) = (eq.iterations, eq.evaluations + spent);
     let method = eq.method;
     if snapped {
         snaps.push(SnapThrough {
-            from_nm: branch.m,
+            from_nm: branch.at,
             to_nm: target,
             from_deg: paper_angle_deg(branch.eq.q[0]),
             to_deg: paper_angle_deg(eq.q[0]),
         });
     }
-    branch.previous = Some((branch.m, branch.eq.q));
-    branch.m = target;
+    branch.previous = Some((branch.at, branch.eq.q));
+    branch.at = target;
     branch.eq = eq;
-    SweepPoint::accepted(model, target, target, &eq, (iterations, evaluations), (method, continued))
+    SweepPoint::accepted(model, target, &load, &eq, (iterations, evaluations), (method, continued))
 }
 
 /// Runs an angle-controlled sweep: at each prescribed angle the translation that balances the
@@ -430,24 +498,30 @@ fn advance(
 /// with each balance started from its neighbour's translation.
 pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &EquilibriumSolver) -> Result<Sweep> {
     spec.validate("angle_sweep()")?;
-    angle_sweep_at(model, &spec.angles_deg(), solver)
+    angle_sweep_at(model, &PlanarLoad::default(), &spec.angles_deg(), solver)
 }
 
 /// An angle-controlled sweep at the given angles [deg, the paper's sense], in any order, each
-/// within ±180°.
-pub fn angle_sweep_at(model: &PlanarModel, angles: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
+/// within ±180°, under `base`'s force (its moment is the result, the reaction at each angle).
+pub fn angle_sweep_at(
+    model: &PlanarModel,
+    base: &PlanarLoad,
+    angles: &[f64],
+    solver: &EquilibriumSolver,
+) -> Result<Sweep> {
     check_values("sweep", "angles", angles, 180.0, "deg")?;
+    let forced = PlanarLoad { moment_nm: 0.0, ..*base };
     let mut points: Vec<Option<SweepPoint>> = vec![None; angles.len()];
     for branch_indices in outward(angles) {
         let mut p = Vector2::zeros();
         for i in branch_indices {
             // The paper's angle is plantarflexion positive: θ = −angle about z.
             let theta = -angles[i].to_radians();
-            points[i] = Some(match balance_at(model, theta, p, 0.0, solver.tolerance() / 16.0) {
+            points[i] = Some(match balance_at(model, theta, p, &forced, solver.tolerance() / 16.0) {
                 Ok(b) => {
                     p = b.q.fixed_rows::<2>(1).into();
-                    let m = b.reaction_moment_nm();
-                    let (residual, jacobian) = model.residual_and_jacobian(&b.q, m);
+                    let held = PlanarLoad { moment_nm: b.reaction_moment_nm(), ..forced };
+                    let (residual, jacobian) = model.residual_and_jacobian(&b.q, &held);
                     let eq = Equilibrium {
                         q: b.q,
                         residual,
@@ -459,7 +533,7 @@ pub fn angle_sweep_at(model: &PlanarModel, angles: &[f64], solver: &EquilibriumS
                     let mut point = SweepPoint::accepted(
                         model,
                         angles[i],
-                        m,
+                        &held,
                         &eq,
                         (eq.iterations, eq.evaluations),
                         (Method::Balance, Some(b.stiffness)),
@@ -471,7 +545,8 @@ pub fn angle_sweep_at(model: &PlanarModel, angles: &[f64], solver: &EquilibriumS
                     point
                 }
                 Err(reason) => {
-                    SweepPoint::failed(angles[i], f64::NAN, reason, (Vector3::new(theta, p.x, p.y), f64::NAN), (0, 0))
+                    let unknown = PlanarLoad { moment_nm: f64::NAN, ..forced };
+                    SweepPoint::failed(angles[i], &unknown, reason, (Vector3::new(theta, p.x, p.y), f64::NAN), (0, 0))
                 }
             });
         }
@@ -494,8 +569,9 @@ pub struct Census {
 }
 
 impl Census {
-    /// Takes the census of a model.
-    pub fn of(model: &PlanarModel, half_range_deg: f64) -> Result<Census> {
+    /// Takes the census of a model under `external`'s force (its moment is what M(θ) is
+    /// compared with, and is not read here).
+    pub fn of(model: &PlanarModel, external: &PlanarLoad, half_range_deg: f64) -> Result<Census> {
         if !(half_range_deg > 0.0 && half_range_deg <= 180.0) {
             return Err(Error::invalid(
                 "Census::of",
@@ -505,13 +581,14 @@ impl Census {
                 "must be within 0 < half range <= 180",
             ));
         }
+        let forced = PlanarLoad { moment_nm: 0.0, ..*external };
         let steps = (half_range_deg / 0.25).round() as usize;
         let mut moment_nm = vec![f64::NAN; 2 * steps + 1];
         for direction in [1.0, -1.0] {
             let mut p = Vector2::zeros();
             for k in 0..=steps {
                 let theta = direction * (k as f64 * 0.25).to_radians();
-                let Ok(b) = balance_at(model, theta, p, 0.0, 1e-6) else { break };
+                let Ok(b) = balance_at(model, theta, p, &forced, 1e-6) else { break };
                 p = b.q.fixed_rows::<2>(1).into();
                 // Stored in the order of the paper's angle, −θ.
                 moment_nm[(steps as f64 - direction * k as f64) as usize] = b.reaction_moment_nm();
@@ -520,12 +597,23 @@ impl Census {
         Ok(Census { moment_nm })
     }
 
-    /// Sets every load's count of equilibria; loads with more than one have equilibria
-    /// besides the followed one.
+    /// Sets every load's count of equilibria, for a sweep whose force is this census's at
+    /// every load (a moment path); loads with more than one have equilibria besides the
+    /// followed one.
     pub fn count(&self, sweep: &mut Sweep) {
         for point in &mut sweep.points {
-            point.equilibria = Some(roots(&self.moment_nm, point.prescribed));
+            point.equilibria = Some(roots(&self.moment_nm, point.m_ext_nm));
         }
+    }
+
+    /// Counts the equilibria of every load of a sweep along a force path, whose M(θ) moves with
+    /// its force: one census per load.
+    pub fn count_along(model: &PlanarModel, path: &LoadPath, half_range_deg: f64, sweep: &mut Sweep) -> Result<()> {
+        for point in &mut sweep.points {
+            let census = Census::of(model, &path.at(point.prescribed), half_range_deg)?;
+            point.equilibria = Some(roots(&census.moment_nm, point.m_ext_nm));
+        }
+        Ok(())
     }
 }
 

@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use crate::calibration::fitted::FittedModel;
 use crate::calibration::{calibrate, CalibrationSettings};
 use crate::error::{Error, Result};
+use crate::experiment::load::Response;
 use crate::experiment::output::{Context, Output};
 use crate::experiment::summary::{summarize, SimulationSummary};
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
@@ -70,23 +71,30 @@ pub struct SubjectResult {
 /// depend on them (see [`Output::value`]).
 #[derive(Clone, Debug)]
 pub struct SubjectRun {
-    /// The calibrated model.
-    pub fitted: FittedModel,
+    /// The subject's atlas.
+    pub atlas: Atlas,
+    /// The calibrated model, unless the batch's experiment has only spatial sweeps (no
+    /// calibration).
+    pub fitted: Option<FittedModel>,
     /// The experiment's results, when the batch runs one.
     pub result: Option<ExperimentResult>,
-    /// Per simulation, its summary.
+    /// Per planar simulation, its summary.
     pub summaries: Vec<SimulationSummary>,
 }
 
 impl SubjectRun {
-    /// The load steps not accepted, one text each.
+    /// The load steps not accepted, planar and spatial, one text each.
     pub fn failures(&self) -> Vec<String> {
         self.result.iter().flat_map(|r| r.failures()).map(|f| f.to_string()).collect()
     }
 
     /// Whether any load step was not accepted (without writing out which).
     pub fn has_failures(&self) -> bool {
-        self.result.iter().flat_map(|r| &r.simulations).any(|s| s.sweep.points.iter().any(|p| !p.accepted))
+        self.result.iter().flat_map(|r| r.sweeps()).any(|s| !s.whole())
+    }
+
+    fn ligaments(&self) -> Vec<String> {
+        self.atlas.ligaments.iter().map(|l| l.name.clone()).collect()
     }
 }
 
@@ -97,16 +105,18 @@ fn subject(file: &Path, experiment: Option<&Experiment>) -> Result<SubjectRun> {
         None => {
             let settings = CalibrationSettings::default();
             let c = calibrate(&atlas, &settings)?;
-            Ok(SubjectRun { fitted: FittedModel::new(&atlas, &settings, &c)?, result: None, summaries: Vec::new() })
+            let fitted = Some(FittedModel::new(&atlas, &settings, &c)?);
+            Ok(SubjectRun { atlas, fitted, result: None, summaries: Vec::new() })
         }
         Some(exp) => {
             exp.calibration_settings().validate(&atlas, file)?;
-            let exp = Experiment { atlas, atlas_path: file.to_path_buf(), ..exp.clone() };
+            let exp = Experiment { atlas: atlas.clone(), atlas_path: file.to_path_buf(), ..exp.clone() };
             let result = run_experiment(&exp, &EquilibriumSolver::new())?;
             let summaries = result.simulations.iter().map(|s| summarize(s, &result)).collect();
-            // The subject's own atlas as calibrated (a simulation that modifies it has its own).
-            let fitted = result.base().unwrap_or(&result.calibrations[0]).fitted.clone();
-            Ok(SubjectRun { fitted, result: Some(result), summaries })
+            // The subject's own atlas as calibrated (a simulation that modifies it has its own);
+            // an experiment of spatial sweeps alone calibrates nothing.
+            let fitted = result.base().or(result.calibrations.first()).map(|c| c.fitted.clone());
+            Ok(SubjectRun { atlas, fitted, result: Some(result), summaries })
         }
     }
 }
@@ -142,16 +152,16 @@ pub fn run_batch(
     }
     let mut results: Vec<SubjectResult> = results.into_iter().flatten().collect();
     // One table holds one ligament set: that of the first subject that ran.
-    let names = |run: &SubjectRun| run.fitted.fits().iter().map(|l| l.name.clone()).collect::<Vec<String>>();
-    let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
+    let ligaments: Vec<String> =
+        results.iter().find_map(|r| r.outcome.as_ref().ok()).map(SubjectRun::ligaments).unwrap_or_default();
     for r in &mut results {
         if let Ok(run) = &r.outcome {
-            if names(run) != ligaments {
+            if run.ligaments() != ligaments {
                 r.outcome = Err(Error::invalid(
                     &r.file,
                     "atlas",
                     "ligament",
-                    names(run).join(", "),
+                    run.ligaments().join(", "),
                     &format!(
                         "differs from the batch's ligaments ({}): batch subjects of one ligament set together",
                         ligaments.join(", ")
@@ -163,35 +173,57 @@ pub fn run_batch(
     Ok(results)
 }
 
+/// The outputs a batch's row reads: per planar simulation its ranges, peak contact force and
+/// each ligament's peak force; per spatial case what it moves at its last value (the angle or
+/// translation of its load's response) and each ligament's force there.
+pub fn columns(experiment: Option<&Experiment>, ligaments: &[String]) -> Vec<Output> {
+    let Some(e) = experiment else { return Vec::new() };
+    let mut names: Vec<String> = Vec::new();
+    for s in &e.file.simulations {
+        names.extend(
+            ["dorsiflexion_deg", "plantarflexion_deg", "peak_contact_force_n"].map(|o| format!("{}.{o}", s.name)),
+        );
+        names.extend(ligaments.iter().map(|l| format!("{}.peak_force_n.{l}", s.name)));
+    }
+    for spec in &e.file.spatial {
+        let Ok(load) = spec.resolved(&e.path, &spec.name, &e.atlas) else { continue };
+        let last = load.values.last().copied().unwrap_or(0.0);
+        let response = match load.direction.response() {
+            Response::Angle(k) => format!("{}_deg_at.{last}", ["plantarflexion", "inversion", "internal_rotation"][k]),
+            Response::Translation(k) => format!("translation_mm_at.{last}.{}", ["x", "y", "z"][k]),
+        };
+        for (case, _, cut) in spec.cases() {
+            names.push(format!("spatial.{case}.{response}"));
+            names.extend(
+                ligaments.iter().filter(|l| !cut.contains(l)).map(|l| format!("spatial.{case}.force_n_at.{last}.{l}")),
+            );
+        }
+    }
+    // Every name above is a family's, by construction; one that is not is left out.
+    names.iter().filter_map(|n| n.parse().ok()).collect()
+}
+
 /// The batch table, one row per subject: status `ok`, `partial` (load steps not accepted: the
 /// values that depend on them are empty, the message lists the steps) or `failed` (with the
-/// error), then A, B, RMS residual and status per ligament and, with an experiment, per
-/// simulation the ranges and peak forces ([`run_batch`] fails a subject whose ligaments differ
-/// from the first successful one's).
+/// error), then A, B, RMS residual and status per ligament (where the batch calibrates) and,
+/// with an experiment, the outputs of [`columns`] ([`run_batch`] fails a subject whose
+/// ligaments differ from the first successful one's).
 pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec<String>, Vec<Vec<String>>) {
-    let names = |run: &SubjectRun| run.fitted.fits().iter().map(|l| l.name.clone()).collect::<Vec<String>>();
-    let ligaments: Vec<String> = results.iter().find_map(|r| r.outcome.as_ref().ok()).map(names).unwrap_or_default();
-    let sims: Vec<String> =
-        experiment.map(|e| e.file.simulations.iter().map(|s| s.name.clone()).collect()).unwrap_or_default();
+    let ligaments: Vec<String> =
+        results.iter().find_map(|r| r.outcome.as_ref().ok()).map(SubjectRun::ligaments).unwrap_or_default();
+    let calibrates = experiment.is_none_or(|e| !e.file.simulations.is_empty());
     let mut header: Vec<String> = ["subject", "file", "status", "message"].map(String::from).into();
-    for l in &ligaments {
-        header.extend([format!("{l}.A"), format!("{l}.B"), format!("{l}.rms_n"), format!("{l}.status")]);
+    if calibrates {
+        for l in &ligaments {
+            header.extend([format!("{l}.A"), format!("{l}.B"), format!("{l}.rms_n"), format!("{l}.status")]);
+        }
     }
-    let mut columns: Vec<Output> = Vec::new();
-    for s in &sims {
-        columns.extend([
-            Output::Dorsiflexion(s.clone()),
-            Output::Plantarflexion(s.clone()),
-            Output::PeakContact(s.clone()),
-        ]);
-        columns.extend(ligaments.iter().map(|l| Output::PeakForce(s.clone(), l.clone())));
-    }
+    let columns = columns(experiment, &ligaments);
     header.extend(columns.iter().map(|c| c.to_string()));
     let mut rows = Vec::with_capacity(results.len());
     for r in results {
         let mut row = vec![r.subject.clone(), r.file.display().to_string()];
-        let run = r.outcome.as_ref().map_err(|e| e.chain());
-        match run {
+        match r.outcome.as_ref().map_err(|e| e.chain()) {
             Ok(run) => {
                 let failures = run.failures();
                 match failures.is_empty() {
@@ -200,7 +232,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                         row.extend(["partial".to_string(), format!("load steps not accepted: {}", failures.join("; "))])
                     }
                 }
-                for f in run.fitted.fits() {
+                for f in run.fitted.iter().flat_map(|f| f.fits()).filter(|_| calibrates) {
                     row.extend([
                         f.a.to_string(),
                         f.b.to_string(),
@@ -209,7 +241,7 @@ pub fn table(results: &[SubjectResult], experiment: Option<&Experiment>) -> (Vec
                     ]);
                 }
                 if let Some(result) = &run.result {
-                    let context = Context::new(result, run.fitted.atlas());
+                    let context = Context::new(result, &run.atlas);
                     row.extend(columns.iter().map(|c| c.value(&context).map(|v| v.to_string()).unwrap_or_default()));
                 }
             }

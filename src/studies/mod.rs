@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Action, Error, Result};
 use crate::experiment::output::Output;
-use crate::experiment::perturbed::{perturbed_outputs, perturbed_run, Evaluated};
+use crate::experiment::perturbed::{cases_read, perturbed_outputs, perturbed_run, Evaluated};
 use crate::experiment::sensitivity::output_jacobian;
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
@@ -1009,8 +1009,14 @@ fn local_analysis(study: &Study, rows: &[SampleRow]) -> Result<Analysis> {
         )
     })?;
     let zero = vec![0.0; study.parameters.len()];
-    let (experiment, result) =
-        perturbed_run(&study.experiment, &study.parameters, &zero, &EquilibriumSolver::new(), false)?;
+    let (experiment, result) = perturbed_run(
+        &study.experiment,
+        &study.parameters,
+        &zero,
+        &EquilibriumSolver::new(),
+        false,
+        &cases_read(&study.outputs),
+    )?;
     let jacobian = output_jacobian(&experiment, &result, &study.parameters, &study.outputs)?;
     let values =
         study.parameters.iter().map(|p| p.get(&study.experiment.atlas, &study.path)).collect::<Result<Vec<f64>>>()?;

@@ -3,12 +3,12 @@
 
 use std::path::PathBuf;
 
+use talus::experiment::load::Axis;
 use talus::experiment::plausibility::plausibility;
 use talus::experiment::spatial::{sweep_atlas, Dof, SpatialOptions};
 use talus::geometry::priors::Priors;
 use talus::spatial::equilibrium::SpatialSolver;
 use talus::spatial::pose::anatomical_deg;
-use talus::spatial::sweep::Axis;
 use talus::{run_experiment, Atlas, EquilibriumSolver, Experiment, Law};
 
 use crate::support::campaign::Draws;
@@ -130,7 +130,8 @@ fn a_mirrored_left_atlas_gives_the_mirrored_results_of_the_right_one() {
     }
     let moments: Vec<f64> = (0..11).map(|k| -5.0 + k as f64).collect();
     for axis in [Axis::Plantarflexion, Axis::Inversion, Axis::InternalRotation] {
-        let options = SpatialOptions { axis, plantarflexion_deg: None, axial_n: 0.0, cut: vec![], dof: Dof::Six };
+        let load = talus::experiment::load::LoadOptions { axis: Some(axis), ..Default::default() };
+        let options = SpatialOptions { load, dof: Dof::Six, ..SpatialOptions::default() };
         let sr = sweep_atlas(&right, Law::Funk, &options, &moments, &SpatialSolver::new()).unwrap();
         let sl = sweep_atlas(&left, Law::Funk, &options, &moments, &SpatialSolver::new()).unwrap();
         for (p, q) in sr.sweep.points.iter().zip(&sl.sweep.points) {
@@ -139,7 +140,7 @@ fn a_mirrored_left_atlas_gives_the_mirrored_results_of_the_right_one() {
                 assert!(
                     (a[k] - b[k]).abs() <= 1e-8,
                     "{axis:?} at {} N*m, angle {k}: {} vs {}",
-                    p.prescribed_nm,
+                    p.prescribed,
                     a[k],
                     b[k]
                 );

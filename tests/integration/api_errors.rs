@@ -10,6 +10,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use nalgebra::Vector2;
 use talus::calibration::ligament::FitStatus;
 use talus::calibration::{Bound, Fixed, LawParam, Tie};
+use talus::equilibrium::Newton as _;
 use talus::model::cable::Cable;
 use talus::model::contact::Contact;
 use talus::solver::lm::LevenbergMarquardt;
@@ -200,7 +201,11 @@ fn case(rng: &mut Rng, atlas: &Atlas, fitted: &FittedModel, model: &PlanarModel)
             } else {
                 rng.uniform(0.5, 5.0)
             };
-            (format!("Census::of({half})"), invalid, Census::of(model, half).is_ok())
+            (
+                format!("Census::of({half})"),
+                invalid,
+                Census::of(model, &talus::statics::model::PlanarLoad::default(), half).is_ok(),
+            )
         }
         6 => {
             let mut settings = CalibrationSettings::default();

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use talus::error::{Action, Error};
-use talus::experiment::{run_experiment, Experiment, Loading};
+use talus::experiment::{run_experiment, Experiment, SimulationSpec};
 use talus::io::job::Reuse;
 use talus::io::progress::{Cancel, Progress};
 use talus::jobs::{self, Folder};
@@ -103,14 +103,15 @@ fn calibrate_sweep_fit_law_and_export_import_round_trip() {
     assert!(matches!(e, Error::Argument { job: "calibrate", option: "out", .. }), "{e}");
 
     // The sweep of the written model is the sweep of the model in memory.
-    let loading = Loading::Moment(SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 });
+    let spec = SimulationSpec::moment("sweep", -5.0, 5.0, 51);
     let csv = dir.path().join("s.csv");
-    let s = jobs::sweep::sweep_fitted(&fitted_path, &loading, Some(&csv)).unwrap();
+    let s = jobs::sweep::sweep_fitted(&fitted_path, &spec, Some(&csv)).unwrap();
     let model = talus::PlanarModel::from_fitted(&fitted).unwrap();
-    let memory = loading.run(&model, &EquilibriumSolver::new()).unwrap();
+    let memory =
+        talus::sweep(&model, &SweepSpec { from_nm: -5.0, to_nm: 5.0, steps: 51 }, &EquilibriumSolver::new()).unwrap();
     assert_eq!(std::fs::read(&csv).unwrap(), talus::formats::tables::sweep_csv(&model, &memory));
     assert_eq!(s.csv(), std::fs::read(&csv).unwrap());
-    let bad = Loading::Moment(SweepSpec { from_nm: f64::NAN, to_nm: 5.0, steps: 51 });
+    let bad = SimulationSpec::moment("sweep", f64::NAN, 5.0, 51);
     assert!(jobs::sweep::sweep_fitted(&fitted_path, &bad, None).is_err());
 
     // fit-law on points of a known Funk law finds it back.
@@ -257,7 +258,8 @@ fn identify_plot_and_selftest_run_as_library_calls() {
     let figures = jobs::plot::plot(&run, None, None).unwrap();
     assert!(!figures.is_empty());
     for f in &figures {
-        assert!(run.join("figures").join(format!("{}.png", f.stem)).exists(), "{}", f.stem);
+        assert_eq!(f.file("png"), run.join("figures").join(format!("{}.png", f.figure.stem)));
+        assert!(f.file("png").exists(), "{}", f.figure.stem);
     }
     let measured = dir.path().join("measured.csv");
     std::fs::write(&measured, "m_ext_nm,theta_deg\n1,5\n").unwrap();

@@ -12,6 +12,7 @@ mod certification;
 mod cli;
 mod corpus;
 mod cross_check;
+mod every_model;
 mod figures;
 mod identify;
 mod jobs;

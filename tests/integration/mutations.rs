@@ -244,7 +244,8 @@ proptest! {
     #[test]
     fn curve_csv(edits in prop::collection::vec(edit(), 1..4)) {
         let bytes = apply(b"m_ext_nm,theta_deg\n-5,-23.5\n-1,-12.0\n0,0.5\n1,10.2\n5,35.7\n".to_vec(), &edits);
-        if let Ok(points) = with_file("curve.csv", &bytes, talus::identify::read_curve) {
+        let read = |path: &Path| talus::identify::read_curve(path, ("m_ext_nm", "theta_deg"));
+        if let Ok(points) = with_file("curve.csv", &bytes, read) {
             prop_assert!(points.iter().all(|(m, t)| m.is_finite() && t.is_finite()));
         }
     }

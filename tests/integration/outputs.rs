@@ -150,3 +150,42 @@ fn fit_outputs_read_the_base_calibration_whatever_the_simulation_order() {
     let e = "fit.PTT.A".parse::<Output>().unwrap().check(&Experiment::from_file(&path).unwrap()).unwrap_err();
     assert!(e.contains("no base calibration"), "{e}");
 }
+
+/// A spatial case's outputs read its CSV's rows: at a step, the row; between two, their
+/// interpolation; a value read at (or next to) an unstable equilibrium, and a peak over a sweep
+/// that holds one, are refused with the step named, and the rest of the sample is kept.
+#[test]
+fn spatial_outputs_read_their_rows_and_refuse_unstable_equilibria() {
+    let experiment = Experiment::from_file(root().join("tests/data/unstable_inversion.toml")).unwrap();
+    let result = run_experiment(&experiment, &EquilibriumSolver::new()).unwrap();
+    let case = &result.spatial[0];
+    let row = |m: f64| case.sweep.points.iter().position(|p| p.prescribed == m).unwrap();
+    let angles = |k: usize| talus::spatial::pose::anatomical_deg(&case.sweep.points[k].pose().unwrap(), false);
+    let outputs = [
+        "spatial.inversion_ATF.inversion_deg_at.2",
+        "spatial.inversion_ATF.plantarflexion_deg_at.-2.25",
+        "spatial.inversion_ATF.inversion_deg_at.4.75",
+        "spatial.inversion_ATF.peak_force_n.CF",
+        "spatial.inversion_ATF.force_n_at.-3.CF",
+    ];
+    let parsed: Vec<Output> = outputs.iter().map(|o| o.parse().unwrap()).collect();
+    let got = perturbed_outputs(&experiment, &[], &[], &parsed, &EquilibriumSolver::new()).unwrap();
+    assert_eq!(got.values[0], angles(row(2.0))[1]);
+    let (a, b) = (angles(row(-2.5))[0], angles(row(-2.0))[0]);
+    assert!((got.values[1] - (a + (b - a) * 0.5)).abs() < 1e-12, "{got:?}");
+    assert!(got.values[2].is_nan() && got.values[3].is_nan(), "{got:?}");
+    let why = got.incomplete.unwrap();
+    assert!(why.contains("inversion_deg_at.4.75") && why.contains("4.5 is unstable"), "{why}");
+    assert!(why.contains("peak_force_n.CF") && why.contains("is unstable"), "{why}");
+    assert!(got.values[4].is_finite());
+    // A cut ligament, an unknown case and a family of the other model are refused at load time.
+    for (output, says) in [
+        ("spatial.inversion_ATF.force_n_at.2.ATF", "`ATF` is cut"),
+        ("spatial.inversion_X.inversion_deg_at.2", "no spatial case `inversion_X`"),
+        ("spatial.inversion_ATF.inversion_deg_at.7", "outside the range"),
+        ("spatial.inversion_ATF.contact_force_n_at.2.middle", "no contact pair `middle`"),
+    ] {
+        let e = output.parse::<Output>().unwrap().check(&experiment).unwrap_err();
+        assert!(e.contains(says), "{output}: {e}");
+    }
+}

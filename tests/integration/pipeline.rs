@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix2, Vector2};
 use talus::calibration::ligament::FitStatus;
 use talus::calibration::{calibrate, CalibrationSettings};
+use talus::equilibrium::Newton as _;
 use talus::geometry::atlas::Atlas;
 use talus::statics::equilibrium::EquilibriumSolver;
 use talus::statics::model::PlanarModel;
@@ -41,7 +42,11 @@ fn every_step_of_the_paper_ranges_is_accepted_and_m0_is_neutral() {
         assert_eq!(zero.residual_l1, 0.0);
         for p in &s.points {
             assert!(p.residual_l1 < 1e-10);
-            assert!(talus::statics::model::residual_l1(&model.residual(&p.q, p.m_ext_nm)) < 1e-10);
+            assert!(
+                talus::statics::model::residual_l1(
+                    &model.residual(&p.q, &talus::statics::model::PlanarLoad::moment(p.m_ext_nm))
+                ) < 1e-10
+            );
         }
         // Monotone: more plantarflexion moment, more plantarflexion (θ about z decreases).
         for w in s.points.windows(2) {

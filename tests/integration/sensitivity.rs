@@ -95,6 +95,18 @@ fn central(e: &Experiment, p: &ParameterPath, outputs: &[Output], h: f64) -> Opt
 /// derivative, or to 1e-9 |output| / h, below which central differences are the noise of the
 /// solves (equilibria to 1e-10 N, fits to their tolerance).
 fn compare(e: &Experiment, parameters: &[ParameterPath], outputs: &[Output], h: f64) -> (usize, usize, f64) {
+    compare_to(e, parameters, outputs, h, (1e-4, 1e-9))
+}
+
+/// [`compare`] with the relative tolerance `tol` and the noise floor `noise` (relative to
+/// |output| / h) below which a central difference is the rounding of the solves.
+fn compare_to(
+    e: &Experiment,
+    parameters: &[ParameterPath],
+    outputs: &[Output],
+    h: f64,
+    (tol, noise_rel): (f64, f64),
+) -> (usize, usize, f64) {
     let result = run_experiment(e, &EquilibriumSolver::new()).unwrap();
     let exact = output_jacobian(e, &result, parameters, outputs).unwrap();
     let columns: Vec<Option<Differences>> = parameters.iter().map(|p| central(e, p, outputs, h)).collect();
@@ -108,7 +120,7 @@ fn compare(e: &Experiment, parameters: &[ParameterPath], outputs: &[Output], h: 
             continue;
         };
         for i in 0..outputs.len() {
-            let noise = 1e-9 * value[i].abs() / h;
+            let noise = noise_rel * value[i].abs() / h;
             let scale = fd[i].abs().max(exact[(i, k)].abs()).max(1e-4 * row_scale[i]).max(noise).max(1e-12);
             if gap[i] > 1e-3 * scale {
                 skipped += 1;
@@ -117,7 +129,7 @@ fn compare(e: &Experiment, parameters: &[ParameterPath], outputs: &[Output], h: 
             compared += 1;
             let err = (exact[(i, k)] - fd[i]).abs() / scale;
             assert!(
-                err <= 1e-4,
+                err <= tol,
                 "d {} / d {p}: exact {} vs central {} (relative {err:e})",
                 outputs[i],
                 exact[(i, k)],
@@ -212,6 +224,70 @@ fn a_campaign_of_perturbed_geometries_matches_central_differences() {
     }
     eprintln!("campaign: {geometries} geometries, {compared} entries compared, {skipped} skipped, worst {worst:e}");
     assert!(geometries >= 150 && compared >= 15000 && skipped * 10 <= compared, "{geometries} {compared} {skipped}");
+}
+
+/// Every spatial output family, on sweeps under every kind of load (a moment about an axis with
+/// a cut and plantarflexion held, a drawer force at the contacts' centroid, supination free in
+/// six degrees of freedom, inversion under 700 N of compression, a sagittal sweep's length
+/// changes), by every parameter of the
+/// atlas (attachments, A, B, reference strains, contact centres, radii, E and ν): the exact
+/// derivatives through the 6-DOF equilibria against central differences of whole runs, to
+/// 1e-6 relative above the differences' noise.
+#[test]
+fn every_spatial_output_by_every_parameter_matches_central_differences() {
+    let e = Experiment::from_file(root().join("tests/data/spatial_loads.toml")).unwrap();
+    let names = [
+        "spatial.inversion_pf0_intact.inversion_deg_at.3.5",
+        "spatial.inversion_pf0_intact.internal_rotation_deg_at.-2.5",
+        "spatial.inversion_pf0_intact.translation_mm_at.3.5.z",
+        "spatial.inversion_pf0_intact.force_n_at.3.5.CF",
+        "spatial.inversion_pf0_ATF.inversion_deg_at.2",
+        "spatial.inversion_pf0_ATF.strain_at.2.CF",
+        "spatial.inversion_pf0_ATF.length_mm_at.2.ATT",
+        "spatial.inversion_pf0_ATF.contact_force_n_at.2",
+        "spatial.inversion_pf0_ATF.contact_force_n_at.2.medial",
+        "spatial.inversion_pf0_ATF.penetration_mm_at.2.lateral",
+        "spatial.drawer_pf0_ATF.translation_mm_at.125.x",
+        "spatial.drawer_pf0_ATF.inversion_deg_at.100",
+        "spatial.drawer_pf0_ATF.force_n_at.100.ATT",
+        "spatial.supination.plantarflexion_deg_at.3",
+        "spatial.supination.inversion_deg_at.3",
+        "spatial.supination.internal_rotation_deg_at.3",
+        "spatial.supination.peak_force_n.ATF",
+        "spatial.standing_pf0.inversion_deg_at.2",
+        "spatial.standing_pf0.penetration_mm_at.1.5.medial",
+        "spatial.sagittal.length_change_dorsi.ATF",
+        "spatial.sagittal.length_change_plantar.CF",
+    ];
+    let outputs: Vec<Output> = names.iter().map(|o| o.parse().unwrap()).collect();
+    for o in &outputs {
+        o.check(&e).unwrap_or_else(|why| panic!("{o}: {why}"));
+    }
+    let parameters: Vec<ParameterPath> =
+        talus::geometry::pattern::all_parameters(&e.atlas).iter().map(|p| p.parse().unwrap()).collect();
+    // Each kind of parameter its own step, 1e-4 of its size (a strain's 1e-6): the third
+    // derivative of an exponential law in its strain is large.
+    let step = |p: &ParameterPath| {
+        let name = p.to_string();
+        let value = p.get(&e.atlas, &e.path).unwrap().abs();
+        if name.ends_with("reference_strain") || name.ends_with(".nu") {
+            1e-6
+        } else if name.ends_with(".A") || name.ends_with(".B") || name.ends_with(".E") {
+            1e-4 * value
+        } else {
+            1e-4
+        }
+    };
+    let (mut compared, mut skipped, mut worst) = (0, 0, 0.0f64);
+    for p in &parameters {
+        // No fit stands between the atlas and a spatial equilibrium: the solves' convergence
+        // alone, ~1e-14 of an output (measured), is the noise of a central difference, so that
+        // below 3e-8 |output| / h a difference is compared to that floor.
+        let (c, s, w) = compare_to(&e, std::slice::from_ref(p), &outputs, step(p), (1e-6, 3e-8));
+        (compared, skipped, worst) = (compared + c, skipped + s, worst.max(w));
+    }
+    eprintln!("spatial: {compared} entries compared, {skipped} skipped at kinks, worst relative error {worst:e}");
+    assert!(compared >= 1100 && skipped * 10 <= compared, "{compared} compared, {skipped} skipped");
 }
 
 /// `method = "local"` against a one-at-a-time study of ±1e-4 mm, whose per_unit is a central

@@ -6,12 +6,13 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Vector3};
+use talus::experiment::load::{Axis, Direction};
 use talus::experiment::Experiment;
 use talus::geometry::atlas::Atlas;
 use talus::spatial::equilibrium::{SpatialSolver, Start, PLANAR};
 use talus::spatial::model::{Load, SpatialModel};
 use talus::spatial::pose::{Chart, SpatialPose};
-use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
+use talus::spatial::sweep::{spatial_sweep, SpatialLoading};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -51,7 +52,7 @@ fn the_locked_six_dof_model_reproduces_every_parent_run() {
             let (n, parent) = columns(&path);
             let atlas = e.modified_atlas(sim).unwrap();
             let model = SpatialModel::new(&atlas, e.file.law, &[]).unwrap();
-            let points = locked_points(&model, sim.control, &parent, n);
+            let points = locked_points(&model, sim.control.unwrap_or_default(), &parent, n);
             for (i, (x, load)) in points.iter().enumerate() {
                 let what = |c: &str| format!("{} {} row {i} {c}", path.display(), sim.name);
                 close(-x[0].to_degrees(), float(&parent, "theta_deg", i), &what("theta"));
@@ -87,14 +88,12 @@ fn locked_points(
     let solver = SpatialSolver::new();
     if control == talus::statics::sweep::Control::Moment {
         let moments: Vec<f64> = (0..n).map(|i| float(parent, "m_ext_nm", i)).collect();
-        let loading = SpatialLoading {
-            axis: Axis::Plantarflexion,
-            moments_nm: moments,
-            force_n: Vector3::zeros(),
-            held: PLANAR,
-            held_at: Chart::zeros(),
-            left: false,
-        };
+        let loading = SpatialLoading::moments(
+            Direction::named(Axis::Plantarflexion, false).unit,
+            moments,
+            PLANAR,
+            Chart::zeros(),
+        );
         let sweep = spatial_sweep(model, &loading, &solver);
         return sweep
             .points

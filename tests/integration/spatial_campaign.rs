@@ -12,11 +12,12 @@ use crate::support::campaign::perturbed;
 use std::path::PathBuf;
 
 use talus::equilibrium::decimal_steps;
+use talus::experiment::load::{Axis, Direction};
 use talus::geometry::atlas::Atlas;
 use talus::spatial::equilibrium::{SpatialSolver, FREE};
 use talus::spatial::model::{Load, SpatialModel};
 use talus::spatial::pose::{Chart, SpatialPose};
-use talus::spatial::sweep::{spatial_sweep, Axis, SpatialLoading};
+use talus::spatial::sweep::{spatial_sweep, SpatialLoading};
 
 #[derive(Debug, Default)]
 struct Tally {
@@ -75,14 +76,12 @@ fn campaign(sigma: f64, count: u64, seed: u64) -> Tally {
             (&sectioned, Axis::Inversion),
         ];
         for (model, axis) in cases {
-            let loading = SpatialLoading {
-                axis,
-                moments_nm: decimal_steps(-5.0, 5.0, 41),
-                force_n: nalgebra::Vector3::zeros(),
-                held: FREE,
-                held_at: Chart::zeros(),
-                left: false,
-            };
+            let loading = SpatialLoading::moments(
+                Direction::named(axis, false).unit,
+                decimal_steps(-5.0, 5.0, 41),
+                FREE,
+                Chart::zeros(),
+            );
             for p in spatial_sweep(model, &loading, &solver).points {
                 t.steps += 1;
                 match p.pose() {
@@ -95,7 +94,7 @@ fn campaign(sigma: f64, count: u64, seed: u64) -> Tally {
                     None if exists(model, &p.load, &solver) => {
                         t.missed += 1;
                         let which = if model.cables.len() < 6 { "sectioned " } else { "" };
-                        eprintln!("#{i} {which}{} at {} N*m: missed ({:?})", axis.name(), p.prescribed_nm, p.reason);
+                        eprintln!("#{i} {which}{} at {} N*m: missed ({:?})", axis.name(), p.prescribed, p.reason);
                     }
                     None => t.without_equilibrium += 1,
                 }
@@ -133,21 +132,19 @@ fn the_grid_judge_finds_an_equilibrium_where_one_exists_and_none_where_none_does
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let atlas = Atlas::from_file(root.join("atlas_geometry/borucka2019-map.toml")).unwrap();
     let all: Vec<String> = atlas.ligaments.iter().map(|l| l.name.clone()).collect();
-    let load = Load { moment: nalgebra::Vector3::new(0.0, 0.0, -5000.0), force: nalgebra::Vector3::zeros() };
+    let load = Load { moment: nalgebra::Vector3::new(0.0, 0.0, -5000.0), ..Load::default() };
     let solver = SpatialSolver::new();
     let intact = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &[]).unwrap();
     assert!(exists(&intact, &load, &solver));
     let bare = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &all).unwrap();
     assert!(!exists(&bare, &load, &solver));
     // And the sweep on it accepts the unloaded step only, naming why for the others.
-    let loading = SpatialLoading {
-        axis: Axis::Plantarflexion,
-        moments_nm: vec![0.0, 5.0],
-        force_n: nalgebra::Vector3::zeros(),
-        held: FREE,
-        held_at: Chart::zeros(),
-        left: false,
-    };
+    let loading = SpatialLoading::moments(
+        Direction::named(Axis::Plantarflexion, false).unit,
+        vec![0.0, 5.0],
+        FREE,
+        Chart::zeros(),
+    );
     let s = spatial_sweep(&bare, &loading, &solver);
     assert!(s.points[0].accepted && !s.points[1].accepted && s.points[1].reason.is_some(), "{:?}", s.points[1]);
 }
@@ -162,7 +159,7 @@ fn the_damped_motion_leaves_a_newton_cycle() {
     let base = Atlas::from_file(root.join("atlas_geometry/borucka2019-map.toml")).unwrap();
     let atlas = perturbed(&base, 2.0, 17, 7564);
     let m = SpatialModel::new(&atlas, talus::model::law::Law::Funk, &["ATF".into(), "CF".into()]).unwrap();
-    let load = Load { moment: nalgebra::Vector3::new(-250.0, 0.0, 0.0), force: nalgebra::Vector3::zeros() };
+    let load = Load { moment: nalgebra::Vector3::new(-250.0, 0.0, 0.0), ..Load::default() };
     let eq = SpatialSolver::new().relax(&m, &load, &FREE, Chart::zeros()).unwrap();
     assert!(m.wrench(&SpatialPose::from_chart(&eq.x), &eq.load).abs().sum() < 1e-10);
     assert!((eq.x[0] - -0.457_823_612_767_387).abs() < 1e-9, "{}", eq.x);

@@ -15,7 +15,7 @@ use nalgebra::Vector2;
 use talus::experiment::{run_experiment, Experiment};
 use talus::model::{cable::Cable, contact::Contact, law::Law};
 use talus::statics::equilibrium::{EquilibriumSolver, FailureReason, Method};
-use talus::statics::model::{residual_l1, PlanarModel};
+use talus::statics::model::{residual_l1, PlanarLoad, PlanarModel};
 use talus::statics::sweep::{angle_sweep, sweep, AngleSweepSpec, SweepSpec};
 
 fn root() -> PathBuf {
@@ -70,7 +70,7 @@ fn a_cable_over_the_rolling_centre_snaps_through_and_is_reported() {
     // The census names the loads where the fold leaves three equilibria (the followed one, the
     // unstable one and the far branch's) and no others.
     let mut counted = s.clone();
-    talus::statics::sweep::Census::of(&model, 90.0).unwrap().count(&mut counted);
+    talus::statics::sweep::Census::of(&model, &PlanarLoad::default(), 90.0).unwrap().count(&mut counted);
     let count = |m: f64| counted.points.iter().find(|p| p.prescribed == m).unwrap().equilibria.unwrap();
     assert_eq!((count(-0.002), count(-0.0035), count(-0.0045), count(0.005)), (3, 3, 1, 1));
     // Every equilibrium the sweep followed is stable; under angle control the fold's unstable
@@ -92,15 +92,21 @@ fn angle_control_holds_each_moment_controlled_equilibrium_with_its_moment() {
     let sim2 = &result.simulations[1];
     let angles: Vec<f64> = sim2.sweep.points.iter().map(|p| talus::statics::model::paper_angle_deg(p.q[0])).collect();
     for (p, deg) in sim2.sweep.points.iter().zip(&angles) {
-        let b =
-            talus::statics::angle::balance_at(&sim2.model, -deg.to_radians(), Vector2::zeros(), 0.0, 1e-11).unwrap();
+        let b = talus::statics::angle::balance_at(
+            &sim2.model,
+            -deg.to_radians(),
+            Vector2::zeros(),
+            &PlanarLoad::default(),
+            1e-11,
+        )
+        .unwrap();
         assert!(
             (b.reaction_moment_nm() - p.m_ext_nm).abs() <= 1e-9 * p.m_ext_nm.abs().max(1e-3),
             "{deg}: {} vs {}",
             b.reaction_moment_nm(),
             p.m_ext_nm
         );
-        assert!(residual_l1(&sim2.model.residual(&b.q, b.reaction_moment_nm())) < 1e-10);
+        assert!(residual_l1(&sim2.model.residual(&b.q, &PlanarLoad::moment(b.reaction_moment_nm()))) < 1e-10);
     }
     // An angle sweep across the range: the reaction grows with the angle, stable throughout.
     let a = angle_sweep(
@@ -168,10 +174,12 @@ fn failed_steps_say_why_and_leave_what_does_not_depend_on_them() {
     let failures = result.failures();
     assert_eq!(failures.len(), 2, "{failures:?}");
     assert!(failures.iter().all(|f| f.reason == FailureReason::Discontinuity));
-    assert_eq!((failures[0].simulation.as_str(), failures[0].prescribed), ("sim1", 0.008));
+    assert_eq!((failures[0].sweep.to_string(), failures[0].prescribed), ("sim1".to_string(), 0.008));
     let sim1 = &result.simulations[0].sweep;
     let failed = sim1.points.iter().find(|p| !p.accepted).unwrap();
-    assert!(residual_l1(&result.simulations[0].model.residual(&failed.q, failed.m_ext_nm)) >= 1e-10);
+    assert!(
+        residual_l1(&result.simulations[0].model.residual(&failed.q, &PlanarLoad::moment(failed.m_ext_nm))) >= 1e-10
+    );
 
     // A study sample keeps the outputs that do not depend on the failed steps.
     let outputs: Vec<talus::experiment::output::Output> = [

@@ -256,8 +256,9 @@ def test_the_dask_example_runs_shards_on_a_local_cluster_and_merges_them(tmp_pat
 def test_messages_name_each_thing_once_and_carry_their_cause(tmp_path):
     atlas = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019.toml")
     calibration = atlas.calibrate()
-    e = expect_keyword(lambda: talus.sweep(calibration, [0.0, float("nan")]), "moments[1]")
-    assert str(e).startswith("sweep: `moments[1]` = NaN: must be finite"), str(e)
+    e = expect_keyword(lambda: talus.sweep(calibration, [0.0, float("nan")]), "loads[1]")
+    assert str(e).startswith("talus.sweep: argument: `loads[1]` = NaN: must be finite"), str(e)
+    expect_keyword(lambda: talus.sweep(calibration, moments=[0.0, float("nan")]), "moments[1]")
     e = expect_keyword(lambda: talus.sweep(calibration, angles=[0.0, 200.0]), "angles[1]")
     e = expect_keyword(lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0]), "strain")
     assert "data: data" not in str(e) and "force_n" not in str(e), str(e)

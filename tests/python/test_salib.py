@@ -78,6 +78,18 @@ def names(problem):
     return list(dict.fromkeys(groups)) if groups else problem["names"]
 
 
+def sobol_equals_salibs(problem, y, table, output, second_order):
+    """talus's S1 and ST of `output` (rows of sobol.csv) are SALib's on the same outputs `y`;
+    returns SALib's analysis."""
+    si = sobol.analyze(problem, y, calc_second_order=second_order, num_resamples=10, seed=1)
+    rows = {r["factor"]: r for r in table if r["output"] == output}
+    assert list(rows) == names(problem)
+    for i, f in enumerate(names(problem)):
+        assert float(rows[f]["S1"]) == pytest.approx(si["S1"][i], abs=1e-12, rel=1e-10)
+        assert float(rows[f]["ST"]) == pytest.approx(si["ST"][i], abs=1e-12, rel=1e-10)
+    return si
+
+
 @pytest.mark.parametrize("second_order", [False, True])
 @pytest.mark.parametrize("parameters", [PARAMETERS, GROUPED], ids=["ungrouped", "grouped"])
 def test_sobol_indices_equal_salibs(tmp_path, second_order, parameters):
@@ -86,12 +98,7 @@ def test_sobol_indices_equal_salibs(tmp_path, second_order, parameters):
     factors = names(problem)
     assert Y.shape[0] == X.shape[0] == 64 * ((2 if second_order else 1) * len(factors) + 2)
     for j, output in enumerate(outputs):
-        si = sobol.analyze(problem, Y[:, j], calc_second_order=second_order, num_resamples=10, seed=1)
-        rows = {r["factor"]: r for r in table if r["output"] == output}
-        assert list(rows) == factors
-        for i, f in enumerate(factors):
-            assert float(rows[f]["S1"]) == pytest.approx(si["S1"][i], abs=1e-12, rel=1e-10)
-            assert float(rows[f]["ST"]) == pytest.approx(si["ST"][i], abs=1e-12, rel=1e-10)
+        si = sobol_equals_salibs(problem, Y[:, j], table, output, second_order)
         if second_order:
             got = {(r["factor_1"], r["factor_2"]): float(r["S2"]) for r in pairs if r["output"] == output}
             assert len(got) == len(factors) * (len(factors) - 1) // 2
@@ -136,3 +143,23 @@ def test_a_design_made_by_salib_runs_in_talus(tmp_path):
     si = sobol.analyze(problem, Y[:, 0], calc_second_order=False, num_resamples=10, seed=1)
     assert [float(r["S1"]) for r in table] == pytest.approx(list(si["S1"]), abs=1e-12, rel=1e-10)
     assert [float(r["ST"]) for r in table] == pytest.approx(list(si["ST"]), abs=1e-12, rel=1e-10)
+
+
+def test_spatial_sobol_indices_equal_salibs(tmp_path):
+    """A Sobol study of a spatial output (inversion laxity after ATF is cut, 6 DOF), as bundled
+    in experiments/spatial_sobol.toml with fewer samples: SALib finds talus's indices."""
+    text = (REPO / "experiments" / "spatial_sobol.toml").read_text()
+    text = text.replace('experiment = "sprain.toml"', f'experiment = "{REPO}/experiments/sprain.toml"')
+    text = text.replace("samples = 256", "samples = 32").replace("bootstrap = 200", "bootstrap = 20")
+    path = tmp_path / "spatial_sobol.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    subprocess.run([TALUS, "study", str(path), "--out", str(out), "--export-salib"], check=True, capture_output=True)
+    problem = json.loads((out / "salib" / "problem.json").read_text())
+    Y = np.loadtxt(out / "salib" / "Y.txt", ndmin=2)
+    with open(out / "sobol.csv") as f:
+        table = list(csv.DictReader(f))
+    factors = names(problem)
+    assert len(factors) == 6 and Y.shape[0] == 32 * 8
+    for j, output in enumerate(["spatial.inversion_pf0_ATF.inversion_deg_at.5", "spatial.inversion_pf0_ATF.force_n_at.5.CF"]):
+        sobol_equals_salibs(problem, Y[:, j], table, output, False)

@@ -134,14 +134,14 @@ fn judge(
             if p.method == talus::statics::equilibrium::Method::Bracketing {
                 t.bracketed += 1;
             }
-            if residual_l1(&model.residual(&p.q, p.m_ext_nm)) >= 1e-10 {
+            if residual_l1(&model.residual(&p.q, &talus::statics::model::PlanarLoad::moment(p.m_ext_nm))) >= 1e-10 {
                 t.bad_residual += 1;
                 defect(
                     t,
                     format!(
                         "{} N*m accepted with residual {:e}",
                         p.m_ext_nm,
-                        residual_l1(&model.residual(&p.q, p.m_ext_nm))
+                        residual_l1(&model.residual(&p.q, &talus::statics::model::PlanarLoad::moment(p.m_ext_nm)))
                     ),
                 );
             }

@@ -31,7 +31,7 @@ fn lm_balance(model: &PlanarModel, theta: f64, p0: Vector2<f64>) -> Option<Vecto
     let mut mu = 1e-3;
     for _ in 0..500 {
         let q = Vector3::new(theta, p.x, p.y);
-        let (r, j) = model.residual_and_jacobian(&q, 0.0);
+        let (r, j) = model.residual_and_jacobian(&q, &talus::statics::model::PlanarLoad::default());
         let f = Vector2::new(r[0], r[1]);
         let state = model.state(&q);
         let carried: f64 =
@@ -47,7 +47,7 @@ fn lm_balance(model: &PlanarModel, theta: f64, p0: Vector2<f64>) -> Option<Vecto
             let step = a.try_inverse().map(|inv| -(inv * (jp.transpose() * f)))?;
             let step = if step.norm() > 2.0 { step * (2.0 / step.norm()) } else { step };
             let t = p + step;
-            let rt = model.residual(&Vector3::new(theta, t.x, t.y), 0.0);
+            let rt = model.residual(&Vector3::new(theta, t.x, t.y), &talus::statics::model::PlanarLoad::default());
             if rt[0].is_finite() && rt[0].powi(2) + rt[1].powi(2) < f.norm_squared() {
                 p = t;
                 mu = (mu / 3.0).max(1e-12);
@@ -74,7 +74,9 @@ impl ReducedScan {
             for i in range {
                 if let Some(b) = balance(model, theta[i], p) {
                     p = b;
-                    moment_nm[i] = model.residual(&Vector3::new(theta[i], p.x, p.y), 0.0)[2] / 1000.0;
+                    moment_nm[i] = model
+                        .residual(&Vector3::new(theta[i], p.x, p.y), &talus::statics::model::PlanarLoad::default())[2]
+                        / 1000.0;
                 }
             }
         }
