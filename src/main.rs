@@ -470,9 +470,13 @@ fn in_cli_words(e: &(dyn std::error::Error + 'static)) -> String {
     }
 }
 
-/// The flag of a job's option (`samples_from`: `--samples-from`).
+/// The flag of a job's option (`samples_from`: `--samples-from`); a positional argument as the
+/// usage line names it.
 fn flag(option: &str) -> String {
-    format!("--{}", option.replace('_', "-"))
+    match option {
+        "shards" => "the shard folders (DIR_1 … DIR_N)".to_string(),
+        _ => format!("--{}", option.replace('_', "-")),
+    }
 }
 
 /// What to do about a refused folder, in the command line's words.
