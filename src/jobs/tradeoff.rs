@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use super::Folder;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::experiment::run_experiment;
 use crate::geometry::atlas::Atlas;
 use crate::identify::tradeoff::{choose, mark_pareto, TradeoffPoint};
@@ -123,6 +123,27 @@ impl TradeoffOutcome {
     }
 }
 
+/// At least one weight, each named once by value (0.1 and 0.10 would write one atlas file twice),
+/// checked before the folder is touched; each weight's own range is checked by the
+/// identification.
+fn check_weights(weights: &[f64]) -> Result<()> {
+    if weights.is_empty() {
+        return Err(Error::argument("tradeoff", "weights", "[]", "give at least one anatomy weight"));
+    }
+    for (k, w) in weights.iter().enumerate() {
+        if let Some(j) = weights[..k].iter().position(|v| v == w) {
+            return Err(Error::Argument {
+                job: "tradeoff",
+                option: "weights",
+                index: Some(k),
+                value: w.to_string(),
+                reason: format!("is weights[{j}] again: each weight names one atlas file (atlas_w{w}.toml)"),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Runs `id` (read from `main`) at each of `weights` and scores its atlases beside the
 /// `references` (name, atlas file), writing into `folder`: tradeoff.json and tradeoff.csv, each
 /// weight's identified atlas as `atlas_wW.toml`, and with `figures` pareto.svg and pareto.png.
@@ -134,6 +155,7 @@ pub fn tradeoff(
     folder: &Folder,
     figures: bool,
 ) -> Result<TradeoffOutcome> {
+    check_weights(weights)?;
     let mut inputs = id.inputs();
     inputs.extend(references.iter().cloned());
     let job = folder.open("tradeoff", main, inputs)?;
