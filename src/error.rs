@@ -161,6 +161,8 @@ pub enum Action {
     Move,
     /// Wait for the job that holds the folder.
     Wait,
+    /// Write the file elsewhere (promote's target).
+    OtherTarget,
 }
 
 /// Shorthand used throughout the library.

@@ -267,9 +267,13 @@ enum Command {
     Promote {
         /// The identification's folder (identify.json and identified_atlas.toml).
         folder: PathBuf,
-        /// The atlas file to write.
+        /// The atlas file to write: a new file, or one an earlier promotion wrote.
         #[arg(long)]
         to: PathBuf,
+        /// Replace a file promote did not write (a pinned bundled atlas, a file of a job's
+        /// folder); never the identification's own files or inputs.
+        #[arg(long)]
+        force: bool,
     },
     /// The trade-off between an identification's targets and its anatomical priors: the
     /// identification at each weight of its [anatomy] table, each atlas run through the
@@ -494,6 +498,7 @@ fn hint(e: &anyhow::Error) -> Option<String> {
             Action::Restart => "run without --resume to start anew",
             Action::Move => "move them out of the folder",
             Action::Wait => "wait for that job",
+            Action::OtherTarget => "choose another --to",
         })
         .collect();
     Some(format!("hint: {}", words.join(", or ")))
@@ -550,9 +555,8 @@ fn run() -> anyhow::Result<()> {
             batch_command(&atlases, experiment.as_deref(), &out, force)
         }
         Command::Identify { file, out, force } => identify_command(&file, out, force),
-        Command::Promote { folder, to } => {
-            let to = jobs::identify::promote(&folder, &to)?;
-            println!("promoted {} to {}", folder.join(talus::identify::IDENTIFIED_ATLAS).display(), to.display());
+        Command::Promote { folder, to, force } => {
+            print!("{}", jobs::promote::promote(&folder, &to, force)?.report());
             Ok(())
         }
         Command::Tradeoff { file, weights, references, out, no_figures, force } => {

@@ -116,6 +116,7 @@ fn in_python_words(actions: &[Action]) -> String {
             Action::Restart => "pass resume=False to start anew",
             Action::Move => "move them out of the folder",
             Action::Wait => "wait for that job",
+            Action::OtherTarget => "choose another to=",
         })
         .collect();
     if words.is_empty() {
@@ -1032,9 +1033,9 @@ fn identify(
 
 /// Promotes an identification's atlas from `folder` to `to`, as `talus promote` does.
 #[pyfunction]
-#[pyo3(signature = (folder, to))]
-fn promote(py: Python<'_>, folder: PathBuf, to: PathBuf) -> PyResult<PathBuf> {
-    py.detach(|| jobs::identify::promote(&folder, &to)).map_err(py_err)
+#[pyo3(signature = (folder, to, force))]
+fn promote(py: Python<'_>, folder: PathBuf, to: PathBuf, force: bool) -> PyResult<PathBuf> {
+    py.detach(|| jobs::promote::promote(&folder, &to, force)).map(|p| p.to).map_err(py_err)
 }
 
 /// The trade-off of an identification's anatomy weights into `out`, as `talus tradeoff` does;

@@ -845,10 +845,13 @@ def identify(
     )
 
 
-def promote(folder: str | os.PathLike[str], to: str | os.PathLike[str]) -> Path:
+def promote(folder: str | os.PathLike[str], to: str | os.PathLike[str], force: bool = False) -> Path:
     """Promotes the atlas an identification wrote into ``folder`` to the atlas file ``to``
-    (named after it), as ``talus promote`` does: only from a converged fit. Returns ``to``."""
-    return Path(_talus.promote(os.fspath(folder), os.fspath(to)))
+    (named after it, its ``[meta.promoted]`` naming the folder), as ``talus promote`` does:
+    only from a finished, converged identification whose files and inputs are unchanged. An
+    existing ``to`` is replaced only if an earlier promotion wrote it, unless ``force``.
+    Returns ``to``."""
+    return Path(_talus.promote(os.fspath(folder), os.fspath(to), force))
 
 
 @dataclass(frozen=True)

@@ -120,12 +120,20 @@ fn line_range(lines: &[&str], label: &str, path: &Path) -> Result<(usize, usize)
     }
 }
 
+/// A finite number of line `line`: NaN, infinities and overflowing literals are refused here,
+/// where the file and line can be named, not later as residuals the solver cannot start from.
 fn number(tok: &str, path: &Path, line: usize) -> Result<f64> {
-    tok.parse::<f64>().map_err(|_| Error::Parse {
-        path: path.into(),
-        format: "NIST StRD",
-        message: format!("line {line}: {tok:?} is not a number"),
-    })
+    match tok.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        parsed => Err(Error::Parse {
+            path: path.into(),
+            format: "NIST StRD",
+            message: format!(
+                "line {line}: {tok:?} is {}",
+                if parsed.is_ok() { "not a finite number" } else { "not a number" }
+            ),
+        }),
+    }
 }
 
 macro_rules! bundle {

@@ -40,6 +40,22 @@ pub struct Meta {
     /// Where the numbers come from.
     #[serde(default)]
     pub source: String,
+    /// The identification `talus promote` copied this atlas from; absent from an atlas written
+    /// any other way. An existing file is replaced by promote only if it carries one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub promoted: Option<Promoted>,
+}
+
+/// Where a promoted atlas comes from: the identification's folder and the hashes that pin it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Promoted {
+    /// The identification's folder, as promote was given it.
+    pub from: String,
+    /// SHA-256 of its identify.json.
+    pub identify_sha256: String,
+    /// SHA-256 of the atlas file it wrote into that folder.
+    pub atlas_sha256: String,
 }
 
 /// One ligament: attachments on both segments and its literature (3D) stiffness.

@@ -309,6 +309,7 @@ pub fn import_atlas(text: &str, path: &Path, options: &ImportOptions) -> Result<
                 options.tfs_bodies,
                 options.tcs_bodies
             ),
+            promoted: None,
         },
         ligaments,
         contacts,

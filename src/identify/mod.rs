@@ -287,6 +287,8 @@ struct Term {
     value: f64,
     scale: f64,
     weight: f64,
+    /// The file's entry that set it (`target[0]`, `curve[1]`, `anatomy`).
+    entry: String,
 }
 
 /// One constraint, checked: the penalty is weight · (v − max or min − v) / scale outside.
@@ -297,6 +299,8 @@ struct Limit {
     max: f64,
     scale: f64,
     weight: f64,
+    /// The file's entry and field that set it (`constraint[0]` `weight`, `anatomy` `sign_margin`).
+    entry: (String, &'static str),
 }
 
 impl Limit {
@@ -445,6 +449,38 @@ impl IdentifyProblem {
         r.extend(self.anatomy.iter().zip(&model[n + k..]).map(term));
         r.extend(self.priors.iter().zip(x).filter_map(|(p, v)| p.map(|s| v / s)));
         Some(r)
+    }
+
+    /// Refuses a start the solver could not take, naming the file's entry that made it so: a
+    /// pipeline that fails at the starting atlas, or a residual that is not finite or so large
+    /// that the sum of squares overflows (a weight of 1e300).
+    fn check_start(&self, path: &Path) -> Result<()> {
+        let zero = vec![0.0; self.parameters.len()];
+        let model = self.outputs(&zero).map_err(|e| e.within("the pipeline at the starting atlas"))?;
+        let r = self.residuals(&zero).expect("the run at the start is there");
+        let largest = (f64::MAX / r.len().max(1) as f64).sqrt();
+        let (n, k) = (self.terms.len(), self.limits.len());
+        for (t, i) in self.terms.iter().zip(0..).chain(self.anatomy.iter().zip(n + k..)) {
+            let (rv, m) = (r[i], model[i]);
+            if rv.is_nan() || rv.abs() > largest {
+                let reason = format!(
+                    "makes the residual of {} = weight * (model - value) / scale = {:e} * ({m:e} - {:e}) / {:e} = {rv:e} at the starting atlas, beyond the {largest:.1e} a sum of squares holds",
+                    t.output, t.weight, t.value, t.scale
+                );
+                return Err(Error::invalid(path, &t.entry, "weight", format!("{:e}", t.weight), &reason));
+            }
+        }
+        for ((l, rv), m) in self.limits.iter().zip(&r[n..n + k]).zip(&model[n..]) {
+            if rv.is_nan() || rv.abs() > largest {
+                let reason = format!(
+                    "makes the penalty of {} = {rv:e} at the starting atlas (model {m:e}, bounds [{:e}, {:e}]), beyond the {largest:.1e} a sum of squares holds",
+                    l.output, l.min, l.max
+                );
+                let value = if l.entry.1 == "weight" { l.weight } else { l.min.max(-l.max) };
+                return Err(Error::invalid(path, &l.entry.0, l.entry.1, format!("{value:e}"), &reason));
+            }
+        }
+        Ok(())
     }
 
     fn n_residuals(&self) -> usize {
@@ -741,7 +777,7 @@ fn target_terms(path: &Path, dir: &Path, file: &IdentifyFile, experiment: &Exper
         output.check(experiment).map_err(|e| Error::invalid(path, &entry, "output", format!("{:?}", t.output), &e))?;
         let scale = t.scale.unwrap_or(if t.value != 0.0 { t.value.abs() } else { 1.0 });
         check_term(path, &entry, t.value, scale, t.weight)?;
-        terms.push(Term { output, value: t.value, scale, weight: t.weight });
+        terms.push(Term { output, value: t.value, scale, weight: t.weight, entry });
     }
     for (k, c) in file.curves.iter().enumerate() {
         let entry = format!("curve[{k}]");
@@ -776,7 +812,7 @@ fn target_terms(path: &Path, dir: &Path, file: &IdentifyFile, experiment: &Exper
             output.check(experiment).map_err(|e| {
                 Error::invalid(dir.join(&c.file), &format!("load {load}"), "output", output.to_string(), &e)
             })?;
-            terms.push(Term { output, value, scale: c.scale, weight: c.weight });
+            terms.push(Term { output, value, scale: c.scale, weight: c.weight, entry: entry.clone() });
         }
     }
     Ok(terms)
@@ -798,7 +834,7 @@ fn constraint_limits(path: &Path, file: &IdentifyFile, experiment: &Experiment) 
             return Err(bad("max", format!("{max} (min = {min})"), "needs finite bounds with min < max"));
         }
         check_term(path, &entry, 0.0, c.scale, c.weight)?;
-        limits.push(Limit { output, min, max, scale: c.scale, weight: c.weight });
+        limits.push(Limit { output, min, max, scale: c.scale, weight: c.weight, entry: (entry, "weight") });
     }
     Ok(limits)
 }
@@ -814,8 +850,9 @@ fn anatomy_terms(
 ) -> Result<Vec<Term>> {
     let bad = |field: &str, value: String, reason: &str| Error::invalid(path, "anatomy", field, value, reason);
     check_anatomy_weight(path, a.weight)?;
-    if !(a.sign_margin.is_finite() && a.sign_margin >= 0.0) {
-        return Err(bad("sign_margin", a.sign_margin.to_string(), "must be finite and >= 0"));
+    if !(0.0..1.0).contains(&a.sign_margin) {
+        let reason = "must be in [0, 1): a length change as a fraction of the neutral length, and none reaches 100 %";
+        return Err(bad("sign_margin", a.sign_margin.to_string(), reason));
     }
     let priors = a.read_priors(dir)?;
     // A prior of a ligament the atlas lacks is refused, not dropped: its term would vanish.
@@ -841,7 +878,13 @@ fn anatomy_terms(
     let mut terms: Vec<Term> = priors
         .length
         .iter()
-        .map(|p| Term { output: Output::length_3d(&p.ligament), value: p.mean_mm, scale: p.sd_mm, weight: a.weight })
+        .map(|p| Term {
+            output: Output::length_3d(&p.ligament),
+            value: p.mean_mm,
+            scale: p.sd_mm,
+            weight: a.weight,
+            entry: "anatomy".into(),
+        })
         .collect();
     for p in &priors.length_change {
         let keyword = match p.end {
@@ -854,9 +897,16 @@ fn anatomy_terms(
         if a.sign_margin > 0.0 {
             let (min, max) =
                 if p.mean > 0.0 { (a.sign_margin, f64::INFINITY) } else { (f64::NEG_INFINITY, -a.sign_margin) };
-            limits.push(Limit { output: output.clone(), min, max, scale: 1.0, weight: hundred() });
+            limits.push(Limit {
+                output: output.clone(),
+                min,
+                max,
+                scale: 1.0,
+                weight: hundred(),
+                entry: ("anatomy".into(), "sign_margin"),
+            });
         }
-        terms.push(Term { output, value: p.mean, scale: p.sd, weight: a.weight });
+        terms.push(Term { output, value: p.mean, scale: p.sd, weight: a.weight, entry: "anatomy".into() });
     }
     Ok(terms)
 }
@@ -1041,6 +1091,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .map(|(name, b)| ParamSpec::free(name.to_string(), 0.0).bounded(-b, *b))
         .collect();
     let params = Parameterization::new(specs)?;
+    p.check_start(&id.path)?;
     let zero = vec![0.0; p.parameters.len()];
     let at_atlas = p.outputs(&zero).ok();
     let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| half_sum_of_squares(&r));
@@ -1272,6 +1323,8 @@ fn record_provenance(
         termination.code,
         p.experiment.atlas.meta.source
     );
+    // The start atlas's promotion is not this one's: only `talus promote` records one.
+    atlas.meta.promoted = None;
     atlas.validate(Path::new(IDENTIFIED_ATLAS))
 }
 

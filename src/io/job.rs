@@ -570,6 +570,7 @@ fn take(
             if !others.is_empty() {
                 return Err(unrecorded(dir, &others, Some(m)));
             }
+            refuse_edited(dir, m)?;
             remove(dir, entries)?;
             Ok(Vec::new())
         }
@@ -594,10 +595,39 @@ fn take(
             &[Action::Resume, Action::Force],
         )),
         Reuse::Replace => {
+            refuse_edited(dir, m)?;
             remove(dir, entries)?;
             Ok(Vec::new())
         }
     }
+}
+
+/// Refuses to remove a file the previous job recorded that changed since (a table the user
+/// edited): its SHA-256 is not the manifest's, so it is no longer what talus wrote.
+fn refuse_edited(dir: &Path, m: &Manifest) -> Result<()> {
+    let base = canonical(dir)?;
+    let edited: Vec<&str> = m
+        .outputs
+        .iter()
+        .filter(|o| FileHash::of(&dir.join(&o.path), &base).is_ok_and(|now| now.sha256 != o.sha256))
+        .map(|o| o.path.as_str())
+        .collect();
+    if edited.is_empty() {
+        return Ok(());
+    }
+    let mut names: Vec<String> = edited.iter().take(NAMED).map(|p| p.to_string()).collect();
+    if edited.len() > NAMED {
+        names.push(format!("and {} more", edited.len() - NAMED));
+    }
+    Err(folder(
+        dir,
+        format!(
+            "holds files that changed since `talus {}` wrote them (SHA-256 in {MANIFEST}), which talus never removes: {}",
+            m.command.join(" "),
+            names.join(", ")
+        ),
+        &[Action::Move, Action::Elsewhere],
+    ))
 }
 
 /// The files a previous job owns: those its manifest recorded, and those its journal named if

@@ -72,33 +72,3 @@ pub fn identify(id: &Identification, main: &Path, folder: &Folder) -> Result<Ide
     }
     Ok(IdentifyOutcome { report, atlas, record, atlas_path, copy })
 }
-
-/// Promotes the atlas an identification wrote into `folder` to `to` (an atlas the experiments
-/// name, such as atlas_geometry/NAME.toml), named after `to`'s stem: only from a converged fit,
-/// whose identify.json says so. The one job that writes an identified atlas outside its folder.
-pub fn promote(folder: &Path, to: &Path) -> Result<PathBuf> {
-    let record = folder.join("identify.json");
-    let text = crate::io::read_text(&record, "identify.json")?;
-    let report: serde_json::Value = serde_json::from_str(&text).map_err(|e| crate::error::Error::Parse {
-        path: record.clone(),
-        format: "identify.json",
-        message: e.to_string(),
-    })?;
-    let Some(file) = report.get("atlas_file").and_then(|f| f.as_str()) else {
-        let why = report.pointer("/termination/text").and_then(|t| t.as_str()).unwrap_or("no termination recorded");
-        return Err(crate::error::Error::invalid(
-            &record,
-            "identify",
-            "atlas_file",
-            "null".into(),
-            &format!("the identification did not converge ({why}): there is no identified atlas to promote"),
-        ));
-    };
-    let mut atlas = Atlas::from_file(folder.join(file))?;
-    if let Some(stem) = to.file_stem() {
-        atlas.meta.name = stem.to_string_lossy().into_owned();
-    }
-    atlas.validate(to)?;
-    write_atomic(to, atlas.to_toml_string().as_bytes())?;
-    Ok(to.to_path_buf())
-}

@@ -13,7 +13,7 @@
 //! | `talus study` | [`study::study`] (whole or one shard), [`study::merge`] | a folder |
 //! | `talus batch` | [`batch::batch`] | a folder |
 //! | `talus identify` | [`identify::identify`] | a folder (and `write_atlas`) |
-//! | `talus promote` | [`identify::promote`] | the atlas file it names |
+//! | `talus promote` | [`promote::promote`] | the atlas file it names, with its provenance |
 //! | `talus tradeoff` | [`tradeoff::tradeoff`] | a folder |
 //! | `talus export-osim` | [`osim::export_osim`] | .osim models |
 //! | `talus import-osim` | [`osim::import_osim`] | an atlas TOML |
@@ -26,6 +26,7 @@ pub mod fit_law;
 pub mod identify;
 pub mod osim;
 pub mod plot;
+pub mod promote;
 pub mod run;
 pub mod selftest;
 pub mod study;

@@ -40,7 +40,38 @@ pub fn atlas_files(spec: &Path) -> Result<Vec<PathBuf>> {
             reason: "matches no file".into(),
         });
     }
+    check_subject_names(&files)?;
     Ok(files)
+}
+
+/// Names of the batch folder's own files, which no subject's folder may take.
+const OWN_FILES: [&str; 3] = ["batch.csv", crate::io::job::MANIFEST, crate::io::job::JOURNAL];
+
+/// Refuses two atlases whose subject names (file stems) are one name where case is ignored
+/// (a.toml and a.TOML, A.toml and a.toml: one row each, one folder for both), and a stem that is
+/// one of the batch folder's own files (manifest.json.toml).
+fn check_subject_names(files: &[PathBuf]) -> Result<()> {
+    let mut seen: std::collections::BTreeMap<String, &Path> = std::collections::BTreeMap::new();
+    for file in files {
+        let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let bad = |reason: String| Error::Invalid {
+            path: file.clone(),
+            entry: "batch".into(),
+            field: "subject".into(),
+            value: format!("{stem:?}"),
+            reason,
+        };
+        if let Some(own) = OWN_FILES.iter().find(|o| o.eq_ignore_ascii_case(&stem)) {
+            return Err(bad(format!("is the name of the batch folder's own {own}: rename the atlas")));
+        }
+        if let Some(first) = seen.insert(stem.to_lowercase(), file) {
+            return Err(bad(format!(
+                "is also the subject of {} where case is ignored: one folder would hold both; rename one",
+                first.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn glob_match(pattern: &str, name: &str) -> bool {

@@ -171,24 +171,29 @@ fn the_default_atlas_is_plausible_and_the_map_atlas_is_not() {
 }
 
 /// identify writes only into its folder; promote copies a converged fit's atlas where it is
-/// told, named after the file, and refuses a fit that did not converge.
+/// told, named after the file and recording the identification, and refuses a fit that did not
+/// converge.
 #[test]
 fn promote_copies_a_converged_identification_and_refuses_an_unconverged_one() {
     let dir = tempfile::tempdir().unwrap();
     let folder = root().join("results/identify_plausible");
     let to = dir.path().join("promoted.toml");
-    talus::jobs::identify::promote(&folder, &to).unwrap();
+    let promotion = talus::jobs::promote::promote(&folder, &to, false).unwrap();
+    assert_eq!(promotion.replaced, None);
     let promoted = Atlas::from_file(&to).unwrap();
     assert_eq!(promoted.meta.name, "promoted");
     assert_eq!(promoted.ligaments, default_atlas().ligaments);
+    let record = promoted.meta.promoted.expect("promote records where the atlas comes from");
+    let identify_json = std::fs::read(folder.join("identify.json")).unwrap();
+    assert_eq!(record.identify_sha256, talus::io::sha256_hex(&identify_json));
+    assert_eq!(record.from, folder.display().to_string());
+    // A second promotion replaces the first's atlas and says so.
+    let again = talus::jobs::promote::promote(&folder, &to, false).unwrap();
+    assert_eq!(again.replaced.as_deref(), Some(format!("the atlas promoted from {}", folder.display()).as_str()));
+    assert_eq!(again.sha256, promotion.sha256);
     let unconverged = dir.path().join("unconverged");
     std::fs::create_dir(&unconverged).unwrap();
-    std::fs::write(
-        unconverged.join("identify.json"),
-        r#"{"atlas_file": null, "termination": {"text": "the iteration limit"}}"#,
-    )
-    .unwrap();
-    let e = talus::jobs::identify::promote(&unconverged, &dir.path().join("x.toml")).unwrap_err().to_string();
-    assert!(e.contains("identify.json") && e.contains("did not converge") && e.contains("iteration limit"), "{e}");
+    let e = talus::jobs::promote::promote(&unconverged, &dir.path().join("x.toml"), false).unwrap_err().to_string();
+    assert!(e.contains("manifest.json") && e.contains("not a talus job"), "{e}");
     assert!(!dir.path().join("x.toml").exists());
 }

@@ -96,6 +96,8 @@ struct Step {
     edit: Option<[String; 3]>,
     /// Write a file: [path, text].
     write: Option<[String; 2]>,
+    /// Copy a file: [from, to].
+    copy: Option<[String; 2]>,
     /// Cut the last bytes of a file: [path, bytes] (a write interrupted mid-line).
     chop: Option<(String, usize)>,
 }
@@ -243,6 +245,9 @@ fn setup(dir: &Path, step: &Step, background: &mut Vec<Child>) -> Result<(), Str
         let mut bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         bytes.truncate(bytes.len().saturating_sub(*n));
         std::fs::write(&path, bytes).unwrap();
+    }
+    if let Some([from, to]) = &step.copy {
+        std::fs::copy(dir.join(from), dir.join(to)).map_err(|e| format!("copy {from} to {to}: {e}"))?;
     }
     if let Some([file, text]) = &step.write {
         let path = dir.join(file);
