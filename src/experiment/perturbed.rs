@@ -41,6 +41,15 @@ pub fn cases_read(outputs: &[Output]) -> Vec<String> {
     names
 }
 
+/// The name a perturbed atlas's validation errors carry: a study tells them (samples outside the
+/// atlas format's rules, "refused") from failures of the solvers.
+pub const PERTURBED_ATLAS: &str = "perturbed atlas";
+
+/// Whether `e` is the refusal of a perturbed atlas by the atlas format's rules.
+pub fn is_refused_atlas(e: &crate::error::Error) -> bool {
+    matches!(e.root(), crate::error::Error::Invalid { path, .. } if path == Path::new(PERTURBED_ATLAS))
+}
+
 /// The whole pipeline of `experiment` with `deltas` added to `parameters`, read at `outputs`
 /// (the spatial sweeps they read among its sweeps). Err carries why nothing could be evaluated
 /// (an invalid atlas, an unusable fit); load steps not accepted leave the outputs that do not
@@ -92,7 +101,7 @@ fn shifted_run(
     for (p, d) in parameters.iter().zip(deltas) {
         p.shift(&mut atlas, *d, &experiment.path)?;
     }
-    atlas.validate(Path::new("perturbed atlas"))?;
+    atlas.validate(Path::new(PERTURBED_ATLAS))?;
     let result = run_on(experiment, &atlas, Censuses::Skipped, Cases::Only(cases), solver)?;
     if reject_bound_fits {
         if let Some(f) =

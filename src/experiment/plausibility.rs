@@ -101,6 +101,10 @@ pub struct Plausibility {
     /// The male spheres' radii against the talar dome's (not in `worst_abs_z`).
     #[serde(default)]
     pub radii: Vec<RadiusCheck>,
+    /// Attachments across the sagittal plane from their ligament's side, within the margin the
+    /// atlas check accepts ([`crate::geometry::anatomy::SIDE_MARGIN_MM`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub midline: Vec<crate::geometry::anatomy::MidlineNote>,
     /// The largest |z| over the lengths and the changes.
     pub worst_abs_z: f64,
     /// Whether every change has its in-vivo sign (None where none could be read).
@@ -193,6 +197,12 @@ pub fn plausibility(priors: &Priors, atlas: &Atlas, result: &ExperimentResult) -
     let worst_abs_z =
         lengths.iter().map(|l| l.z.abs()).chain(changes.iter().filter_map(|c| c.z.map(f64::abs))).fold(0.0, f64::max);
     let signs: Vec<bool> = changes.iter().filter_map(|c| c.sign_as_in_vivo).collect();
+    let attachments: Vec<_> = atlas
+        .ligaments
+        .iter()
+        .map(|l| crate::geometry::anatomy::Attachments { name: &l.name, tfs: l.tfs, tcs: l.tcs })
+        .collect();
+    let midline = crate::geometry::anatomy::near_midline(&atlas.meta.side, &attachments);
     Plausibility {
         priors: priors.meta.name.clone(),
         simulation: sim.map(|s| s.spec.name.clone()),
@@ -200,6 +210,7 @@ pub fn plausibility(priors: &Priors, atlas: &Atlas, result: &ExperimentResult) -
         changes,
         cartilage,
         radii,
+        midline,
         worst_abs_z,
         signs_as_in_vivo: (!signs.is_empty()).then(|| signs.iter().all(|&s| s)),
     }

@@ -55,7 +55,7 @@ impl StudyOutcome {
             StudyOutcome::Shard(StudyRun { summary: s, computed_now, .. }) => {
                 let (k, n) = (s.shard.index, s.shard.count);
                 format!(
-                    "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial; {} computed now in {seconds:.2} s\n\
+                    "study {} shard {k}/{n}: samples {}..{} of {}, {} failed, {} partial, {} refused; {} computed now in {seconds:.2} s\n\
                      wrote {}; join the {n} shards with `talus study merge DIR_1 … DIR_{n} --out DIR`\n",
                     study.file.name,
                     s.first,
@@ -63,6 +63,7 @@ impl StudyOutcome {
                     s.total,
                     s.failed,
                     s.partial,
+                    s.refused,
                     computed_now,
                     out.display()
                 )

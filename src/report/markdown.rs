@@ -330,6 +330,19 @@ fn plausibility_table(md: &mut String, p: &crate::experiment::plausibility::Plau
             );
         }
     }
+    for n in &p.midline {
+        let _ = writeln!(
+            md,
+            "\nNote: {}'s {} attachment lies {:.2} mm across the sagittal plane from the {} side it belongs on \
+             (z = {:.3} mm; accepted within {} mm).",
+            n.ligament,
+            n.attachment.to_uppercase(),
+            n.z_mm.abs(),
+            n.belongs,
+            n.z_mm,
+            crate::geometry::anatomy::SIDE_MARGIN_MM
+        );
+    }
     let signs = match p.signs_as_in_vivo {
         Some(true) => "every length change has its in-vivo sign",
         Some(false) => "some length change has the opposite sign to in vivo",

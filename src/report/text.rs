@@ -184,7 +184,7 @@ fn opt_raw(v: Option<f64>) -> String {
 pub fn study_report(summary: &StudySummary, method: Method, computed_now: usize, seconds: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(out,
-        "study {} ({}): {} samples over {} parameters ({} factors), {} failed, {} partial; {} computed now in {:.2} s ({:.0} samples/s)",
+        "study {} ({}): {} samples over {} parameters ({} factors), {} failed, {} partial, {} refused by the atlas check; {} computed now in {:.2} s ({:.0} samples/s)",
         summary.study,
         method.name(),
         summary.samples,
@@ -192,12 +192,13 @@ pub fn study_report(summary: &StudySummary, method: Method, computed_now: usize,
         summary.factors.len(),
         summary.failed,
         summary.partial,
+        summary.refused,
         computed_now,
         seconds,
         computed_now as f64 / seconds
     );
     for (i, m) in &summary.failures {
-        let _ = writeln!(out, "  sample {i} failed or partial: {m}");
+        let _ = writeln!(out, "  sample {i} failed, partial or refused: {m}");
     }
     match &summary.analysis {
         Analysis::OneAtATime { effects } => {

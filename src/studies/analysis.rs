@@ -18,6 +18,10 @@ pub enum SampleStatus {
     Partial,
     /// Nothing could be evaluated.
     Failed,
+    /// The perturbed atlas breaks a rule of the atlas format (an attachment past the margin
+    /// on the wrong side, a sphere pair that no longer nests): outside the model's domain, not
+    /// a failure of the solvers. No output.
+    Refused,
 }
 
 impl SampleStatus {
@@ -27,6 +31,7 @@ impl SampleStatus {
             SampleStatus::Ok => "ok",
             SampleStatus::Partial => "partial",
             SampleStatus::Failed => "failed",
+            SampleStatus::Refused => "refused",
         }
     }
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Action, Error, Result};
 use crate::experiment::output::Output;
-use crate::experiment::perturbed::{cases_read, perturbed_outputs, perturbed_run, Evaluated};
+use crate::experiment::perturbed::{cases_read, is_refused_atlas, perturbed_outputs, perturbed_run, Evaluated};
 use crate::experiment::sensitivity::output_jacobian;
 use crate::experiment::Experiment;
 use crate::geometry::parameter::ParameterPath;
@@ -510,13 +510,17 @@ pub struct StudySummary {
     pub outputs: Vec<String>,
     /// Samples in samples.csv.
     pub evaluated: usize,
-    /// Samples with no output (an invalid atlas, an unusable fit).
+    /// Samples with no output from a failure (an unusable fit, a pipeline that failed).
     pub failed: usize,
     /// Samples some of whose outputs depend on load steps that were not accepted; the other
     /// outputs are kept and analysed.
     #[serde(default)]
     pub partial: usize,
-    /// The first failed or partial samples, with their reasons.
+    /// Samples whose perturbed atlas the atlas format's rules refuse (outside the model's
+    /// domain, not failures): no output.
+    #[serde(default)]
+    pub refused: usize,
+    /// The first failed, partial or refused samples, with their reasons.
     pub failures: Vec<(usize, String)>,
     /// What a reader must know before trusting the indices (S1 above ST beyond their intervals).
     #[serde(default)]
@@ -581,7 +585,8 @@ fn parse_samples(
             "ok" => SampleStatus::Ok,
             "partial" => SampleStatus::Partial,
             "failed" => SampleStatus::Failed,
-            other => return Err(bad(format!("`status` = {other:?} is none of ok, partial, failed"))),
+            "refused" => SampleStatus::Refused,
+            other => return Err(bad(format!("`status` = {other:?} is none of ok, partial, failed, refused"))),
         };
         let mut outs = Vec::with_capacity(outputs);
         for i in header.len() - outputs..header.len() {
@@ -659,10 +664,13 @@ pub struct ShardSummary {
     pub end: usize,
     /// Samples in the whole design.
     pub total: usize,
-    /// Samples with no output.
+    /// Samples with no output from a failure.
     pub failed: usize,
     /// Samples with some outputs missing.
     pub partial: usize,
+    /// Samples whose perturbed atlas was refused by the atlas format's rules.
+    #[serde(default)]
+    pub refused: usize,
 }
 
 /// The shard file of a shard's folder.
@@ -705,6 +713,7 @@ fn write_shard(out: &Path, shard: Shard, total: usize, rows: &[SampleRow]) -> Re
         total,
         failed: count(SampleStatus::Failed),
         partial: count(SampleStatus::Partial),
+        refused: count(SampleStatus::Refused),
     };
     write_json(&out.join(SHARD_FILE), &summary)?;
     Ok(summary)
@@ -852,14 +861,17 @@ fn keep_vouched_rows(study: &Study, out: &Path, first: usize) -> Result<Vec<Samp
     Ok(rows)
 }
 
-/// One sample: its row, and its CSV line (index, status ok, partial or failed with the reason,
+/// One sample: its row, and its CSV line (index, status ok, partial, failed or refused with the reason,
 /// the design's deltas and the outputs, NaN where the sample failed), which reads back as the row.
 fn sample_line(study: &Study, i: usize, solver: &EquilibriumSolver) -> (SampleRow, Vec<u8>) {
     let deltas = study.design.point(i);
     let (status, message, outputs) = match study.evaluate(&deltas, solver) {
         Ok(Evaluated { incomplete: None, values }) => (SampleStatus::Ok, String::new(), values),
         Ok(Evaluated { incomplete: Some(m), values }) => (SampleStatus::Partial, m.replace('\n', " "), values),
-        Err(e) => (SampleStatus::Failed, e.chain().replace('\n', " "), vec![f64::NAN; study.outputs.len()]),
+        Err(e) => {
+            let status = if is_refused_atlas(&e) { SampleStatus::Refused } else { SampleStatus::Failed };
+            (status, e.chain().replace('\n', " "), vec![f64::NAN; study.outputs.len()])
+        }
     };
     let mut line = csv_line(&[i.to_string().as_str(), status.name(), &message]);
     line.pop(); // its line break: the numbers follow
@@ -1050,6 +1062,7 @@ fn summarise(study: &Study, rows: &[SampleRow], out: &Path, threads: Option<usiz
         evaluated: rows.len(),
         failed: rows.iter().filter(|r| r.status == SampleStatus::Failed).count(),
         partial: rows.iter().filter(|r| r.status == SampleStatus::Partial).count(),
+        refused: rows.iter().filter(|r| r.status == SampleStatus::Refused).count(),
         failures,
         warnings: analysis.warnings(),
         analysis,

@@ -36,15 +36,16 @@ fn mirrored_left(atlas: &Atlas) -> Atlas {
     m
 }
 
-/// 2000 atlases, each attachment's z drawn on either side (or on the plane), each side declared
-/// right, left or omitted: the expected verdict is decided here from the anatomy alone (a
-/// lateral ligament's z ≥ 0 in a right atlas, ≤ 0 in a left one; a medial one the reverse),
-/// and the loader must refuse exactly the wrong ones, naming the file and the entry.
+/// 2000 atlases, each attachment's z drawn on either side (or on the plane, or across it by up
+/// to 4 mm), each side declared right, left or omitted: the expected verdict is decided here
+/// from the anatomy alone (a lateral ligament's z ≥ −2 mm in a right atlas, ≤ 2 mm in a left
+/// one; a medial one the reverse), and the loader must refuse exactly the wrong ones, naming
+/// the file and the entry, and note exactly the attachments across the plane within 2 mm.
 #[test]
 fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_side() {
     let base = default_atlas();
     let mut rng = Draws::for_item(31, 0);
-    let (mut refused, mut mirrored) = (0, 0);
+    let (mut refused, mut mirrored, mut accepted_near) = (0, 0, 0);
     for case in 0..2000 {
         let mut atlas = base.clone();
         let side = ["right", "left", ""][(rng.next_u64() % 3) as usize];
@@ -52,7 +53,7 @@ fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_si
         let lateral_z = if side == "left" { -1.0 } else { 1.0 };
         // Mostly every attachment on one side or the other, sometimes one moved across or onto z = 0.
         let flip_all = rng.uniform() < 0.25;
-        let mut expect_wrong = Vec::new();
+        let (mut expect_wrong, mut expect_notes) = (Vec::new(), Vec::new());
         for (i, l) in atlas.ligaments.iter_mut().enumerate() {
             let lateral = ["ATF", "CF", "PTF"].contains(&l.name.as_str());
             let want = if lateral { lateral_z } else { -lateral_z };
@@ -63,19 +64,36 @@ fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_si
                     -want * magnitude
                 } else if u < 0.08 {
                     0.0
+                } else if u < 0.14 {
+                    -want * 4.0 * rng.uniform() // across the plane, by up to twice the margin
                 } else {
                     want * magnitude
                 };
                 p[2] = z;
-                if z * want < 0.0 {
+                // The margin is 2 mm: past it the attachment is on the wrong side, short of it a note.
+                if z * want < -2.0 {
                     expect_wrong.push((i, k));
+                } else if z * want < 0.0 {
+                    expect_notes.push((l.name.clone(), ["tfs", "tcs"][k], z));
                 }
             }
         }
         let path = PathBuf::from(format!("case{case}.toml"));
         let verdict = Atlas::from_toml_str(&atlas.to_toml_string(), &path);
         match (expect_wrong.first(), verdict) {
-            (None, Ok(_)) => {}
+            (None, Ok(read)) => {
+                accepted_near += usize::from(!expect_notes.is_empty());
+                let attachments: Vec<_> = read
+                    .ligaments
+                    .iter()
+                    .map(|l| talus::geometry::anatomy::Attachments { name: &l.name, tfs: l.tfs, tcs: l.tcs })
+                    .collect();
+                let notes: Vec<_> = talus::geometry::anatomy::near_midline(&read.meta.side, &attachments)
+                    .into_iter()
+                    .map(|n| (n.ligament, if n.attachment == "tfs" { "tfs" } else { "tcs" }, n.z_mm))
+                    .collect();
+                assert_eq!(notes, expect_notes, "case {case}");
+            }
             (Some(_), Err(e)) => {
                 refused += 1;
                 let text = e.to_string();
@@ -92,8 +110,9 @@ fn a_campaign_of_sides_is_refused_exactly_where_an_attachment_is_on_the_wrong_si
             (expected, got) => panic!("case {case}: expected a refusal at {expected:?}, got {got:?}"),
         }
     }
-    // The campaign exercised both verdicts and both kinds of refusal.
+    // The campaign exercised both verdicts, both kinds of refusal and the notes within the margin.
     assert!(refused > 500 && mirrored > 300 && refused < 1900, "refused {refused}, mirrored {mirrored}");
+    assert!(accepted_near > 100, "{accepted_near} atlases accepted with a note");
 }
 
 #[test]

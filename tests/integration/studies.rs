@@ -134,14 +134,15 @@ fn identical_files_for_one_and_two_threads_and_after_a_resume() {
 #[test]
 fn a_failing_sample_is_kept_with_its_reason() {
     let dir = tempfile::tempdir().unwrap();
-    // Raising the male sphere by 2 mm makes it penetrate at neutral: that sample must fail.
+    // Raising the male sphere by 2 mm makes it penetrate at neutral: the atlas check refuses
+    // that sample (outside the model's domain), which is counted apart from failures.
     let body = "method = \"one-at-a-time\"\noutputs = [\"sim2.plantarflexion_deg\"]\n\
                 [[parameter]]\npattern = \"medial.tcs_center.y\"\nscale = 2.0\n";
     let s = run(&study_file(dir.path(), "bad", body), &dir.path().join("out"), 2, false);
-    assert_eq!((s.evaluated, s.failed), (3, 1));
+    assert_eq!((s.evaluated, s.failed, s.refused), (3, 0, 1));
     assert!(s.failures[0].1.contains("penetrate"), "{:?}", s.failures);
     let csv = std::fs::read_to_string(dir.path().join("out/samples.csv")).unwrap();
-    assert!(csv.lines().nth(2).unwrap().contains(",failed,"));
+    assert!(csv.lines().nth(2).unwrap().contains(",refused,"));
 }
 
 #[test]
