@@ -396,15 +396,15 @@ impl PyAtlas {
 
     /// The value of one parameter path.
     fn get(&self, path: &str) -> PyResult<f64> {
-        parameter(path, "Atlas.get")?.get(&self.atlas, &self.source).map_err(py_err)
+        parameter(path, "Atlas.get", "path")?.get(&self.atlas, &self.source).map_err(py_err)
     }
 
     /// A new atlas with the given parameters set to (or, with `shift`, moved by) the values.
     fn edited(&self, values: Vec<(String, f64)>, shift: bool) -> PyResult<PyAtlas> {
         let mut atlas = self.atlas.clone();
-        let function = if shift { "Atlas.shifted" } else { "Atlas.with_values" };
+        let (function, keyword) = if shift { ("Atlas.shifted", "deltas") } else { ("Atlas.with_values", "values") };
         for (path, value) in values {
-            let p = parameter(&path, function)?;
+            let p = parameter(&path, function, keyword)?;
             if !value.is_finite() {
                 return Err(invalid(function, &path, format!("{value:?}"), "must be finite"));
             }
@@ -448,8 +448,8 @@ impl PyAtlas {
 }
 
 /// One parameter path, or the error naming it.
-fn parameter(path: &str, function: &str) -> PyResult<ParameterPath> {
-    path.parse::<ParameterPath>().map_err(|reason| invalid(function, "path", format!("{path:?}"), &reason))
+fn parameter(path: &str, function: &str, keyword: &str) -> PyResult<ParameterPath> {
+    path.parse::<ParameterPath>().map_err(|reason| invalid(function, keyword, format!("{path:?}"), &reason))
 }
 
 /// A calibrated atlas: its 3D targets, its fits and, when every fit can be used, the planar model.

@@ -37,6 +37,8 @@ import numpy as np
 import pandas as pd
 
 from . import _talus
+from ._args import Args
+from ._args import invalid as _invalid_arg
 from ._errors import (
     FileError,
     InvalidValueError,
@@ -147,10 +149,10 @@ def _non_finite(value: Any, where: str) -> str | None:
     return None
 
 
-def _invalid(function: str, field_name: str, value: Any, reason: str) -> InvalidValueError:
-    e = InvalidValueError(f"talus.{function}: argument: `{field_name}` = {value!r}: {reason}")
-    e.path, e.entry, e.field, e.value, e.reason = f"talus.{function}", "argument", field_name, repr(value), reason
-    return e
+_invalid = _invalid_arg
+
+#: multistart's range in the compiled module (u32).
+_U32_MAX = 2**32 - 1
 
 
 class Atlas:
@@ -167,13 +169,17 @@ class Atlas:
     def from_toml(cls, path: str | os.PathLike[str]) -> Atlas:
         """Reads an atlas TOML file (see ``atlas_geometry/borucka2019.toml``). Raises
         :class:`ParseError` or :class:`InvalidValueError` naming the file, entry and field."""
-        return cls(_talus.Atlas.from_toml(os.fspath(path)))
+        return cls(_talus.Atlas.from_toml(Args("Atlas.from_toml").path("path", path)))
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "<dict>") -> Atlas:
         """An atlas from a dict with the TOML file's keys (``meta``, ``ligament``: a list of
         ligaments, ``contact``: a list of contact pairs), as :meth:`to_dict` returns; ``source``
         names it in error messages."""
+        args = Args("Atlas.from_dict")
+        if not isinstance(data, Mapping):
+            raise TypeError(f"talus.Atlas.from_dict: argument: `data` = {data!r:.80}: expected a dict, not {type(data).__name__}")
+        source = args.text("source", source)
         bad = _non_finite(data, "")
         if bad:
             raise _invalid("Atlas.from_dict", bad, "non-finite number", "every number of an atlas must be finite")
@@ -216,16 +222,16 @@ class Atlas:
 
     def __getitem__(self, path: str) -> float:
         """The value of a parameter path, e.g. ``atlas["PTT.tfs.y"]`` [mm]."""
-        return self._inner.get(path)
+        return self._inner.get(Args("Atlas[]").text("path", path))
 
     def with_values(self, values: Mapping[str, float]) -> Atlas:
         """A new atlas with the parameters set, e.g. ``atlas.with_values({"PTT.tfs.y": 12.5})``."""
-        return Atlas(self._inner.edited(list(values.items()), False))
+        return Atlas(self._inner.edited(list(Args("Atlas.with_values").mapping("values", values).items()), False))
 
     def shifted(self, deltas: Mapping[str, float]) -> Atlas:
         """A new atlas with the parameters moved, e.g. ``atlas.shifted({"PTT.tfs.y": 1.0})``
         (the paper's simulation #3)."""
-        return Atlas(self._inner.edited(list(deltas.items()), True))
+        return Atlas(self._inner.edited(list(Args("Atlas.shifted").mapping("deltas", deltas).items()), True))
 
     def calibrate(
         self,
@@ -248,17 +254,18 @@ class Atlas:
         multistart, seed: starts of a seeded Latin hypercube (1: from the literature values).
         projection: LM on B with A eliminated (variable projection); False runs it on (A, B).
         """
+        args = Args("Atlas.calibrate")
         d = None
         if displacements is not None:
-            try:
-                rows = np.asarray(displacements, dtype=np.float64)
-            except (TypeError, ValueError) as e:
-                raise _invalid("Atlas.calibrate", "displacements", displacements, f"not an array of numbers: {e}") from None
-            if rows.ndim != 2 or rows.shape[1] != 3:
-                raise _invalid("Atlas.calibrate", "displacements", f"an array of shape {rows.shape}",
-                               "must be rows (dx, dy, dz) [mm]: shape (n, 3)")
-            d = rows.tolist()
-        return Calibration(self._inner.calibrate(law, d, solver, multistart, seed, projection))
+            if isinstance(displacements, np.ndarray) and displacements.ndim == 2:
+                displacements = list(displacements)
+            rows = args._items("displacements", displacements, "rows (dx, dy, dz) [mm]")
+            d = [args.point(f"displacements[{k}]", row) for k, row in enumerate(rows)]
+        return Calibration(self._inner.calibrate(
+            args.text("law", law), d, args.text("solver", solver),
+            args.integer("multistart", multistart, low=1, high=_U32_MAX), args.integer("seed", seed),
+            args.flag("projection", projection),
+        ))
 
     def __repr__(self) -> str:
         return f"<talus.Atlas {self.name!r}: {len(self.ligaments)} ligaments, {len(self.contacts)} contacts>"
@@ -276,7 +283,7 @@ class Calibration:
     @classmethod
     def from_json(cls, path: str | os.PathLike[str]) -> Calibration:
         """A fitted model that ``talus calibrate`` or ``talus run`` wrote (fitted.json)."""
-        return cls(_talus.Calibration.from_json(os.fspath(path)))
+        return cls(_talus.Calibration.from_json(Args("Calibration.from_json").path("path", path)))
 
     @property
     def params(self) -> pd.DataFrame:
@@ -322,7 +329,7 @@ class Calibration:
         named after it, the fits (``.csv``) and the targets (``_targets.csv``) with their
         sidecars. A fit that cannot be used writes the two tables and raises
         :class:`UnusableFitError`."""
-        self._inner.write(os.fspath(path))
+        self._inner.write(Args("Calibration.to_json").path("path", path))
 
     def __repr__(self) -> str:
         state = "usable" if self.usable else "NOT usable"
@@ -333,7 +340,8 @@ def steps(start: float, stop: float, num: int = 51) -> np.ndarray:
     """``num`` loads from ``start`` to ``stop``, ends included, exactly as the CLI's ``--from
     --to --steps`` makes them (decimal steps come out as the nearest doubles; ``np.linspace``
     can differ in the last bit)."""
-    return _talus.steps(float(start), float(stop), int(num))
+    args = Args("steps")
+    return _talus.steps(args.number("start", start), args.number("stop", stop), args.integer("num", num))
 
 
 def output_families() -> pd.DataFrame:
@@ -344,31 +352,15 @@ def output_families() -> pd.DataFrame:
     return pd.DataFrame(_talus.output_families(), columns=["grammar", "sweeps", "meaning"])
 
 
-def _loads(function: str, loads: Any, moments: Any, keyword: str = "loads") -> tuple[np.ndarray, str]:
+def _loads(args: Args, loads: Any, moments: Any, keyword: str = "loads") -> tuple[np.ndarray, str]:
     """The values of a sweep's loads, from ``loads`` or its old name ``moments``, and the
     keyword they came by (what an error about one of them names)."""
     if loads is not None and moments is not None:
-        raise _invalid(function, "moments", "moments and loads", "give one of loads= and moments= (its old name)")
+        raise args.invalid("moments", "moments and loads", "give one of loads= and moments= (its old name)")
     values, keyword = (loads, keyword) if loads is not None else (moments, "moments")
     if values is None:
-        raise _invalid(function, "loads", None, "give the loads (or angles=) to sweep")
-    array = np.ascontiguousarray(values, dtype=np.float64)
-    if array.ndim != 1:
-        raise _invalid(function, keyword, f"an array of shape {array.shape}", "must be one-dimensional")
-    return array, keyword
-
-
-def _point(function: str, name: str, value: Any) -> list[float] | None:
-    """A 3-vector keyword ([x, y, z]) or None."""
-    if value is None:
-        return None
-    try:
-        v = [float(x) for x in value]
-    except TypeError:
-        raise _invalid(function, name, value, "a sequence of three numbers [x, y, z]") from None
-    if len(v) != 3:
-        raise _invalid(function, name, value, "a sequence of three numbers [x, y, z]")
-    return v
+        raise args.invalid("loads", None, "give the loads (or angles=) to sweep")
+    return args.numbers(keyword, values), keyword
 
 
 def _warn_unstable(table: tuple, what: str) -> pd.DataFrame:
@@ -435,24 +427,25 @@ def sweep(
     accepted keeps its row, with NaN in the result columns. Warns
     (:class:`UnstableEquilibriumWarning`) when accepted rows are unstable.
     """
+    args = Args("sweep")
     if not isinstance(calibration, Calibration):
-        calibration = Calibration.from_json(calibration)
+        calibration = Calibration.from_json(args.path("calibration", calibration))
     if angles is not None:
         if loads is not None or moments is not None:
-            raise _invalid("sweep", "angles", "angles and loads", "give one of loads= and angles=")
-        values, keyword = _loads("sweep", angles, None, "angles")
+            raise args.invalid("angles", "angles and loads", "give one of loads= and angles=")
+        values, keyword = _loads(args, angles, None, "angles")
     else:
-        values, keyword = _loads("sweep", loads, moments)
+        values, keyword = _loads(args, loads, moments)
     table = _talus.sweep(
         calibration._inner,
         values,
         keyword,
         angles is not None,
-        axis,
-        _point("sweep", "direction", direction),
-        load,
-        _point("sweep", "point_mm", point_mm),
-        float(axial_n),
+        args.or_none(args.text, "axis", axis),
+        args.or_none(args.point, "direction", direction),
+        args.or_none(args.text, "load", load),
+        args.or_none(args.point, "point_mm", point_mm),
+        args.number("axial_n", axial_n),
     )
     return _warn_unstable(table, "talus.sweep")
 
@@ -506,24 +499,23 @@ def spatial_sweep(
     ``unstable``. A load not accepted keeps its row, with NaN in the result columns. Warns
     (:class:`UnstableEquilibriumWarning`) when accepted rows are unstable.
     """
+    args = Args("spatial_sweep")
     if not isinstance(atlas, Atlas):
-        atlas = Atlas.from_toml(atlas)
-    values, keyword = _loads("spatial_sweep", loads, moments)
-    if isinstance(cut, str):
-        raise _invalid("spatial_sweep", "cut", repr(cut), "a list of ligament names, such as ['ATF']")
+        atlas = Atlas.from_toml(args.path("atlas", atlas))
+    values, keyword = _loads(args, loads, moments)
     frame = _talus.spatial_sweep(
         atlas._inner,
         values,
         keyword,
-        axis,
-        _point("spatial_sweep", "direction", direction),
-        load,
-        _point("spatial_sweep", "point_mm", point_mm),
-        None if plantarflexion_deg is None else float(plantarflexion_deg),
-        float(axial_n),
-        list(cut),
-        dof,
-        law,
+        args.or_none(args.text, "axis", axis),
+        args.or_none(args.point, "direction", direction),
+        args.or_none(args.text, "load", load),
+        args.or_none(args.point, "point_mm", point_mm),
+        args.or_none(args.number, "plantarflexion_deg", plantarflexion_deg),
+        args.number("axial_n", axial_n),
+        args.texts("cut", cut),
+        args.text("dof", dof),
+        args.text("law", law),
     )
     return _warn_unstable(frame, "talus.spatial_sweep")
 
@@ -558,6 +550,8 @@ class ExperimentRun:
         ligament's sagittal strain [%], Figs. 5, 8) or ``"force"`` (each ligament's force and
         the contact force [N], Figs. 6, 9, 12). Negative moments and angles are dorsiflexion.
         Loads not accepted are gaps. Needs matplotlib."""
+        args = Args("ExperimentRun.figure")
+        simulation, kind = args.text("simulation", simulation), args.text("kind", kind)
         if simulation not in self.sweeps:
             raise _invalid("ExperimentRun.figure", "simulation", simulation, f"must be one of {', '.join(self.sweeps)}")
         if kind not in ("theta", "strain", "force"):
@@ -602,11 +596,13 @@ def run_experiment(
     :class:`Atlas`, edited in memory), the experiment runs on it instead of its file's atlas,
     in memory only (``out`` must be None). Load steps that are not accepted are listed in
     ``failures``, not raised."""
+    args = Args("run_experiment")
     if atlas is not None and not isinstance(atlas, Atlas):
-        raise _invalid("run_experiment", "atlas", type(atlas).__name__, "must be a talus.Atlas")
+        raise TypeError(f"talus.run_experiment: argument: `atlas` = {atlas!r:.80}: expected a talus.Atlas, "
+                        f"not {type(atlas).__name__}")
     raw, sims, calibrations, failures, run_warnings, spatial, spatial_raw = _talus.run_experiment(
-        os.fspath(path), None if out is None else os.fspath(out), figures, force,
-        None if atlas is None else atlas._inner,
+        args.path("path", path), args.or_none(args.path, "out", out), args.flag("figures", figures),
+        args.flag("force", force), None if atlas is None else atlas._inner,
     )
     summary = json.loads(raw)
     rows: list[dict[str, Any]] = []
@@ -650,7 +646,7 @@ class StudyResult:
 class ShardResult:
     """What one shard of a study computed (``study(..., shard=(k, n))``): ``samples`` (its rows
     of samples.csv), ``shard`` (k, n), its sample range ``first`` .. ``end`` of ``total``, the
-    ``failed`` and ``partial`` counts, ``summary`` (shard.json) and the folder ``out``, which
+    ``failed``, ``partial`` and ``refused`` counts, ``summary`` (shard.json) and the folder ``out``, which
     :func:`merge_shards` joins with the other shards'."""
 
     samples: pd.DataFrame
@@ -660,6 +656,7 @@ class ShardResult:
     total: int
     failed: int
     partial: int
+    refused: int
     summary: dict[str, Any] = field(repr=False)
     out: Path
 
@@ -750,16 +747,23 @@ def study(
     it after the samples being evaluated and raises KeyboardInterrupt; with ``out`` they are
     kept and ``resume=True`` computes the rest.
     """
-    for name, value in (("samples", samples), ("seed", seed), ("threads", threads)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0):
-            raise _invalid("study", name, value, "must be a whole number >= 0")
+    args = Args("study")
+    path = args.path("path", path)
+    samples = args.or_none(args.integer, "samples", samples)
+    seed = args.or_none(args.integer, "seed", seed)
+    threads = args.or_none(args.integer, "threads", threads)
+    out = args.or_none(args.path, "out", out)
+    resume, force = args.flag("resume", resume), args.flag("force", force)
+    export_salib, figures = args.flag("export_salib", export_salib), args.flag("figures", figures)
+    samples_from = args.or_none(args.path, "samples_from", samples_from)
+    progress = args.progress("progress", progress)
     if shard is not None:
-        if (not isinstance(shard, (tuple, list)) or len(shard) != 2
-                or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0 for v in shard)):
-            raise _invalid("study", "shard", shard, "must be (k, n): shard k of n, 1 <= k <= n")
+        parts = args._items("shard", shard, "(k, n): shard k of n")
+        if len(parts) != 2:
+            raise args.invalid("shard", shard, "must be (k, n): shard k of n, 1 <= k <= n")
+        shard = (args.integer("shard[0]", parts[0]), args.integer("shard[1]", parts[1]))
         if out is None:
-            raise _invalid("study", "out", None, "a shard is written to a folder for merge_shards: give out=")
-        shard = (int(shard[0]), int(shard[1]))
+            raise args.invalid("out", None, "a shard is written to a folder for merge_shards: give out=")
     if out is None:
         with tempfile.TemporaryDirectory(prefix="talus-study-") as tmp:
             result = study(path, samples=samples, seed=seed, threads=threads, out=Path(tmp) / "study",
@@ -767,8 +771,7 @@ def study(
             assert isinstance(result, StudyResult)
             return StudyResult(result.samples, result.indices, result.second_order, result.summary, None)
     kind, raw, columns, tables = _talus.study(
-        os.fspath(path), os.fspath(out), samples, seed, threads, resume, force, shard,
-        None if samples_from is None else os.fspath(samples_from), export_salib, figures,
+        path, out, samples, seed, threads, resume, force, shard, samples_from, export_salib, figures,
         _progress_bar(progress),
     )
     summary = json.loads(raw)
@@ -782,6 +785,7 @@ def study(
             total=summary["total"],
             failed=summary["failed"],
             partial=summary["partial"],
+            refused=summary["refused"],
             summary=summary,
             out=folder,
         )
@@ -800,9 +804,11 @@ def merge_shards(
     study --shard K/N``, in any order) into ``out``, as ``talus study merge`` does: the files one
     unsharded run writes, byte for byte. Every shard must have finished, with the inputs as they
     are now. ``figures`` also draws the study's figures."""
-    if isinstance(shards, (str, os.PathLike)):
-        raise _invalid("merge_shards", "shards", os.fspath(shards), "must be a list of the shards' folders")
-    raw, columns, tables = _talus.merge_shards([os.fspath(s) for s in shards], os.fspath(out), threads, force, figures)
+    args = Args("merge_shards")
+    raw, columns, tables = _talus.merge_shards(
+        args.paths("shards", shards), args.path("out", out), args.or_none(args.integer, "threads", threads),
+        args.flag("force", force), args.flag("figures", figures),
+    )
     return _study_result(json.loads(raw), Path(out), columns, tables)
 
 
@@ -833,7 +839,8 @@ def identify(
     parameters [mm] whose inner loop is the whole pipeline. Writes ``out/identify.json`` and,
     once the fit has converged, the identified atlas. A fit that did not converge is returned
     with ``converged=False`` (no atlas written), not raised."""
-    raw, atlas, atlas_path, copy = _talus.identify(os.fspath(path), os.fspath(out), force)
+    args = Args("identify")
+    raw, atlas, atlas_path, copy = _talus.identify(args.path("path", path), args.path("out", out), args.flag("force", force))
     report = json.loads(raw)
     return IdentifyResult(
         report=report,
@@ -851,7 +858,8 @@ def promote(folder: str | os.PathLike[str], to: str | os.PathLike[str], force: b
     only from a finished, converged identification whose files and inputs are unchanged. An
     existing ``to`` is replaced only if an earlier promotion wrote it, unless ``force``.
     Returns ``to``."""
-    return Path(_talus.promote(os.fspath(folder), os.fspath(to), force))
+    args = Args("promote")
+    return Path(_talus.promote(args.path("folder", folder), args.path("to", to), args.flag("force", force)))
 
 
 @dataclass(frozen=True)
@@ -880,8 +888,11 @@ def tradeoff(
     ``talus tradeoff`` does (see ``experiments/identify_plausible.toml``): the identification at
     each weight, each atlas scored beside the ``references``, into ``out`` (the Pareto figure
     only with ``figures=True``)."""
+    args = Args("tradeoff")
     raw, chosen, atlases = _talus.tradeoff(
-        os.fspath(path), [float(w) for w in weights], [os.fspath(r) for r in references], os.fspath(out), figures, force
+        args.path("path", path), args.numbers("weights", weights).tolist(),
+        args.paths("references", references), args.path("out", out), args.flag("figures", figures),
+        args.flag("force", force),
     )
     return TradeoffResult(
         table=pd.DataFrame(json.loads(raw)), chosen=chosen, atlases=[Path(a) for a in atlases], out=Path(out)
@@ -926,9 +937,10 @@ def batch(
     never stops the batch. progress: a bar (tqdm, if installed) as subjects finish; False for
     none, or a callable ``progress(done, total)``. Ctrl-C stops it after the subjects being
     computed and raises KeyboardInterrupt; nothing is written then."""
+    args = Args("batch")
     header, rows, failed, partial = _talus.batch(
-        os.fspath(atlases), None if experiment is None else os.fspath(experiment), os.fspath(out), force,
-        _progress_bar(progress, "subject"),
+        args.path("atlases", atlases), args.or_none(args.path, "experiment", experiment), args.path("out", out),
+        args.flag("force", force), _progress_bar(args.progress("progress", progress), "subject"),
     )
     table = _csv_frame(header, rows)
     return BatchResult(table=table.set_index("subject"), failed=failed, partial=partial, out=Path(out))
@@ -955,7 +967,8 @@ def export_osim(
     if isinstance(source, Calibration):
         raise _invalid("export_osim", "source", "a Calibration",
                        "write it with Calibration.to_json first: a model's provenance names its fitted.json")
-    pairs = _talus.export_osim(os.fspath(source), None if out is None else os.fspath(out))
+    args = Args("export_osim")
+    pairs = _talus.export_osim(args.path("source", source), args.or_none(args.path, "out", out))
     return [Exported(Path(s), Path(p), Path(d)) for s, p, d in pairs]
 
 
@@ -984,13 +997,14 @@ def import_osim(
     every ligament element), attachments and contact spheres in mm in the first TFS body's
     frame at the model's default pose. ``stiffness`` is the literature (A [N], B) of every
     ligament, for elements that carry no talus law; ``side`` is ``left`` or ``right``."""
-    if isinstance(tfs_bodies, str) or isinstance(tcs_bodies, str):
-        raise _invalid("import_osim", "tfs_bodies" if isinstance(tfs_bodies, str) else "tcs_bodies",
-                       tfs_bodies if isinstance(tfs_bodies, str) else tcs_bodies, "must be a list of body names")
-    pair = None if stiffness is None else (float(stiffness[0]), float(stiffness[1]))
+    args = Args("import_osim")
+    names = args.or_none(args.texts, "ligaments", ligaments)
+    if names == []:
+        raise args.invalid("ligaments", ligaments, "name at least one ligament element, or None for every one")
     atlas, law, notes = _talus.import_osim(
-        os.fspath(model), os.fspath(out), None if ligaments is None else list(ligaments),
-        list(tfs_bodies), list(tcs_bodies), pair, side,
+        args.path("model", model), args.path("out", out), names,
+        args.texts("tfs_bodies", tfs_bodies), args.texts("tcs_bodies", tcs_bodies), args.or_none(args.pair, "stiffness", stiffness),
+        args.text("side", side),
     )
     return ImportedAtlas(Atlas(atlas), law, notes)
 
@@ -1018,7 +1032,11 @@ def report(
     [N*m], then any of ``theta_deg`` [deg], ``force_<LIG>_n`` [N], ``contact_force_n`` [N]),
     the measurements are drawn beside ``simulation`` (default: the one whose loads hold most of
     them) and kept in the folder as measured.csv."""
-    figures = _talus.plot(os.fspath(results), None if measured is None else os.fspath(measured), simulation)
+    args = Args("report")
+    figures = _talus.plot(
+        args.path("results", results), args.or_none(args.path, "measured", measured),
+        args.or_none(args.text, "simulation", simulation),
+    )
     return [FigureFile(Path(path).name, paper, caption, Path(f"{path}.svg"), Path(f"{path}.png"))
             for path, paper, caption in figures]
 
@@ -1031,7 +1049,8 @@ def selftest(suite: str = "nist", *, dir: str | os.PathLike[str] | None = None) 
     StRD datasets from both starts; ``dir`` holds other copies of their .dat files) or
     ``"mgh"`` (the Moré–Garbow–Hillstrom problems). Returns the table's text and the runs that
     missed their thresholds (empty when all pass)."""
-    return _talus.selftest(suite, None if dir is None else os.fspath(dir))
+    args = Args("selftest")
+    return _talus.selftest(args.text("suite", suite), args.or_none(args.path, "dir", dir))
 
 
 @dataclass(frozen=True)
@@ -1082,7 +1101,7 @@ class LawFit:
     def eval(self, strain: Iterable[float] | np.ndarray) -> np.ndarray:
         """The fitted law's force [N] at each strain (a fraction)."""
         return _talus.law_force(self.law, self.params["A"].value, self.params["B"].value,
-                                np.ascontiguousarray(strain, dtype=np.float64))
+                                Args("LawFit.eval").numbers("strain", strain))
 
     def report(self) -> str:
         """The report ``talus fit-law`` prints: values, standard errors, correlation, RSS,
@@ -1118,11 +1137,17 @@ def fit_law(
     multistart, seed: starts of a seeded Latin hypercube; projection: LM on B with A
         eliminated (False: on (A, B), as MINPACK's lmder).
     """
-    as_array = lambda v: np.ascontiguousarray(v, dtype=np.float64)  # noqa: E731
+    args = Args("fit_law")
+    strains, forces = args.numbers("strain", strain), args.numbers("force", force)
+    sigmas = args.or_none(args.numbers, "sigma", sigma)
+    for keyword, given in (("force", forces), ("sigma", sigmas)):
+        if given is not None and len(given) != len(strains):
+            raise args.invalid(keyword, f"{len(given)} values", f"needs one per strain ({len(strains)})")
     raw_json, text = _talus.fit_law(
-        as_array(strain), as_array(force), None if sigma is None else as_array(sigma), law,
-        None if start is None else (float(start[0]), float(start[1])), absolute_sigma, solver,
-        multistart, seed, projection, name,
+        strains, forces, sigmas,
+        args.text("law", law), args.or_none(args.pair, "start", start), args.flag("absolute_sigma", absolute_sigma),
+        args.text("solver", solver), args.integer("multistart", multistart, low=1, high=_U32_MAX),
+        args.integer("seed", seed), args.flag("projection", projection), args.text("name", name),
     )
     raw = json.loads(raw_json)
     fit = raw["fit"]

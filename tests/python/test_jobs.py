@@ -205,7 +205,10 @@ def expect_keyword(call, keyword, cls=talus.InvalidValueError):
     with pytest.raises(cls) as raised:
         call()
     e = raised.value
-    assert e.field == keyword, (e.field, str(e))
+    if cls is TypeError:  # a wrong type: TypeError, naming the keyword in its message
+        assert f"`{keyword}`" in str(e), str(e)
+    else:
+        assert e.field == keyword, (e.field, str(e))
     assert str(e) and "--" not in str(e), str(e)
     return e
 
@@ -213,21 +216,21 @@ def expect_keyword(call, keyword, cls=talus.InvalidValueError):
 def test_bad_arguments_name_their_keyword_and_refusals_speak_python(tmp_path):
     path = sobol_study(tmp_path)
     expect_keyword(lambda: talus.study(path, seed=-1), "seed")
-    expect_keyword(lambda: talus.study(path, samples=2.5), "samples")
+    expect_keyword(lambda: talus.study(path, samples=2.5), "samples", TypeError)
     expect_keyword(lambda: talus.study(path, shard=(3, 2), out=tmp_path / "x"), "shard")
     expect_keyword(lambda: talus.study(path, shard=(1, 2)), "out")
     expect_keyword(lambda: talus.study(path, shard=(1, 2), out=tmp_path / "x", export_salib=True), "export_salib")
     expect_keyword(lambda: talus.study(path, threads=0), "threads")
     (tmp_path / "X.txt").write_text("0 0\n")
     expect_keyword(lambda: talus.study(path, samples=8, samples_from=tmp_path / "X.txt"), "samples")
-    expect_keyword(lambda: talus.merge_shards(str(tmp_path), tmp_path / "m"), "shards")
+    expect_keyword(lambda: talus.merge_shards(str(tmp_path), tmp_path / "m"), "shards", TypeError)
     expect_keyword(lambda: talus.merge_shards([], tmp_path / "m"), "shards")
     atlas = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019.toml")
     expect_keyword(lambda: talus.run_experiment(REPO / "experiments" / "paper.toml", tmp_path / "r", atlas=atlas), "atlas")
-    expect_keyword(lambda: talus.run_experiment(REPO / "experiments" / "paper.toml", atlas="atlas.toml"), "atlas")
+    expect_keyword(lambda: talus.run_experiment(REPO / "experiments" / "paper.toml", atlas="atlas.toml"), "atlas", TypeError)
     expect_keyword(lambda: talus.selftest("spd"), "suite")
     expect_keyword(lambda: talus.export_osim(REPO / "results" / "paper"), "out")
-    expect_keyword(lambda: talus.import_osim("m.osim", tmp_path / "a.toml", tfs_bodies="tibia"), "tfs_bodies")
+    expect_keyword(lambda: talus.import_osim("m.osim", tmp_path / "a.toml", tfs_bodies="tibia"), "tfs_bodies", TypeError)
     # A folder that another job wrote: FileError, with what to pass in the call's own words.
     talus.run_experiment(REPO / "experiments" / "paper.toml", tmp_path / "busy", figures=False)
     with pytest.raises(talus.FileError) as refused:
@@ -260,10 +263,10 @@ def test_messages_name_each_thing_once_and_carry_their_cause(tmp_path):
     assert str(e).startswith("talus.sweep: argument: `loads[1]` = NaN: must be finite"), str(e)
     expect_keyword(lambda: talus.sweep(calibration, moments=[0.0, float("nan")]), "moments[1]")
     e = expect_keyword(lambda: talus.sweep(calibration, angles=[0.0, 200.0]), "angles[1]")
-    e = expect_keyword(lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0]), "strain")
+    e = expect_keyword(lambda: talus.fit_law([0.01, 0.02, 0.03], [1.0, 2.0]), "force")
     assert "data: data" not in str(e) and "force_n" not in str(e), str(e)
-    expect_keyword(lambda: atlas.calibrate(displacements=[[1, 2]]), "displacements")
-    expect_keyword(lambda: atlas.calibrate(displacements=[["a", 2, 3]]), "displacements")
+    expect_keyword(lambda: atlas.calibrate(displacements=[[1, 2]]), "displacements[0]")
+    expect_keyword(lambda: atlas.calibrate(displacements=[["a", 2, 3]]), "displacements[0][0]", TypeError)
     e = expect_keyword(lambda: talus.study(sobol_study(tmp_path), out=tmp_path / "s", resume=True, force=True), "resume")
     assert e.path == "talus.study"
     with pytest.raises(talus.FileError) as missing:

@@ -52,7 +52,8 @@ def test_bad_spatial_input_names_the_keyword():
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, [0.0, float("nan")]), field="loads[1]")
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, axis="inversion", dof="planar"), field="axis")
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, direction=[0, 0, 0], load="force"), field="direction")
-    expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, cut="ATF"), field="cut")
+    with pytest.raises(TypeError, match="`cut` = 'ATF': expected a list of strings"):
+        talus.spatial_sweep(ATLAS, loads, cut="ATF")
     expect(talus.InvalidValueError, lambda: talus.spatial_sweep(ATLAS, loads, axial_n=-5.0), field="axial_n")
 
 
