@@ -63,8 +63,9 @@ pub enum FailureReason {
     BudgetExhausted,
     /// The line search found no descent (Newton's tangent is singular or misleading).
     Stalled,
-    /// The forces are so large (thousands of newtons) that their rounding in double precision
-    /// exceeds the absolute tolerance: no pose can be shown to balance to 1e-10.
+    /// The forces are so large (thousands of newtons, stiff contacts at tens of millimetres) that
+    /// their rounding in double precision reaches the absolute tolerance: the net load is within
+    /// a few roundings of its terms, but no pose can be shown to balance to 1e-10.
     Precision,
     /// The model's forces are not finite at the poses tried (a law overflowing, degenerate
     /// geometry).
@@ -100,9 +101,9 @@ impl FailureReason {
             }
             FailureReason::BudgetExhausted => "the iteration budget ran out".into(),
             FailureReason::Stalled => "the line search found no descent".into(),
-            FailureReason::Precision => {
-                format!("the forces' rounding exceeds the absolute tolerance of {ACCEPT_TOL:e}")
-            }
+            FailureReason::Precision => format!(
+                "balanced to double precision, but the rounding of forces this large reaches the absolute tolerance of {ACCEPT_TOL:e}"
+            ),
             FailureReason::NonFinite => "the model's forces are not finite at the poses tried".into(),
             FailureReason::Unreached => "no accepted equilibrium to start this branch from".into(),
             FailureReason::LeftBranch => "Newton left the followed branch and the scan is off".into(),

@@ -25,6 +25,13 @@ pub const PLANAR: Held = [false, true, true, false, false, true];
 /// the bundled atlas's loads. Where no step lowers it further, below the tolerance is accepted.
 pub(super) const MARGIN: f64 = 0.5;
 
+/// The rounding of the net load's terms (ε·Σ|term|) counts as reaching the tolerance from this
+/// fraction of it on: below, a solve that stops short of 1e-10 is a solver's failure.
+const PRECISION_SCALE: f64 = 16.0;
+
+/// A net load within this many roundings of its terms is at double precision's floor.
+const PRECISION_REACH: f64 = 16.0;
+
 /// An accepted spatial equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpatialEquilibrium {
@@ -255,9 +262,17 @@ impl SpatialSolver {
                 return Err(failure(FailureReason::NonFinite));
             }
             if iteration == self.newton.max_iterations {
-                return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), |_| {
-                    failure(FailureReason::BudgetExhausted)
-                });
+                let spent = (iteration, evaluations);
+                return self.at_the_floor(
+                    model,
+                    load,
+                    held,
+                    x,
+                    (q, jac),
+                    spent,
+                    FailureReason::BudgetExhausted,
+                    failure,
+                );
             }
             let Some(mut dx) = solve_free(&jac, &-q, held) else { return Err(failure(FailureReason::Stalled)) };
             let reach = (dx.fixed_rows::<3>(0).amax() / self.newton.max_step[0])
@@ -281,7 +296,8 @@ impl SpatialSolver {
                 // Below the tolerance already, a step that does not lower the net load is at
                 // the rounding floor: no smaller one will.
                 if alpha < 1e-10 || l1 < self.newton.tolerance {
-                    return self.at_the_floor(model, load, held, x, (q, jac), (iteration, evaluations), failure);
+                    let spent = (iteration, evaluations);
+                    return self.at_the_floor(model, load, held, x, (q, jac), spent, FailureReason::Stalled, failure);
                 }
             }
         }
@@ -313,8 +329,11 @@ impl SpatialSolver {
         (l1, (l1 < within).then_some((residual, total)))
     }
 
-    /// Where Newton can lower the net load no further: accepted if it is below the tolerance
-    /// itself, else the failure.
+    /// Where Newton can lower the net load no further (or its budget ran out): accepted if it
+    /// is below the tolerance itself; else the failure, for `reason` or, where the net load is
+    /// within a few roundings of its terms and those reach the tolerance's scale, for
+    /// [`FailureReason::Precision`]: the equilibrium is there to double precision, but 1e-10
+    /// cannot be shown.
     #[allow(clippy::too_many_arguments)]
     fn at_the_floor(
         &self,
@@ -324,10 +343,12 @@ impl SpatialSolver {
         x: Chart,
         (q, jacobian): (Vector6<f64>, Matrix6<f64>),
         (iterations, evaluations): (u32, u32),
+        reason: FailureReason,
         failure: impl Fn(FailureReason) -> SpatialFailure,
     ) -> std::result::Result<SpatialEquilibrium, SpatialFailure> {
-        match self.verdict(model, load, held, &x, &q, self.newton.tolerance) {
-            (_, Some((residual, total))) => Ok(SpatialEquilibrium {
+        let (l1, accepted) = self.verdict(model, load, held, &x, &q, self.newton.tolerance);
+        if let Some((residual, total)) = accepted {
+            return Ok(SpatialEquilibrium {
                 x,
                 load: total,
                 residual,
@@ -335,9 +356,30 @@ impl SpatialSolver {
                 iterations,
                 evaluations,
                 method: Method::Newton,
-            }),
-            _ => Err(failure(FailureReason::Stalled)),
+            });
         }
+        Err(failure(if self.at_precision_floor(model, load, held, &x, &q, l1) {
+            FailureReason::Precision
+        } else {
+            reason
+        }))
+    }
+
+    /// Whether the net load `l1` at x (generalised forces `q`) is within a few roundings of its
+    /// terms, and those reach the tolerance's scale: no pose can be shown to balance to 1e-10.
+    pub(super) fn at_precision_floor(
+        &self,
+        model: &SpatialModel,
+        load: &Load,
+        held: &Held,
+        x: &Chart,
+        q: &Vector6<f64>,
+        l1: f64,
+    ) -> bool {
+        let b = jcs_axes(x[ALPHA], x[BETA]);
+        let rounding = reaction(q, held, &b)
+            .map_or(0.0, |r| model.wrench_rounding(&SpatialPose::from_chart(x), &with_reaction(load, r, x)));
+        rounding >= self.newton.tolerance / PRECISION_SCALE && l1 <= PRECISION_REACH * rounding
     }
 
     /// From the equilibrium `from` (under `from_load`) to `to_load` with the held coordinates

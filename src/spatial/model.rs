@@ -280,28 +280,53 @@ impl SpatialModel {
 
     /// The net load on the TCS, (F \[N\], M about the TFS origin \[N·mm\]), at a pose.
     pub fn wrench(&self, pose: &SpatialPose, load: &Load) -> Vector6<f64> {
+        let (mut force, mut moment) = (Vector3::zeros(), Vector3::zeros());
+        self.terms(pose, load, |f, m, _| {
+            force += f;
+            moment += m;
+        });
+        Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
+    }
+
+    /// The rounding floor of [`SpatialModel::wrench`]'s |ΣF| + |ΣM| at a pose: ε times the
+    /// summed magnitudes of its terms (each element's force and moment, the load's), and each
+    /// element's stiffness times the rounding of its length (ε times its points' distances from
+    /// the origin), carried to the net load with its lever. Where it nears the acceptance
+    /// tolerance (thousands of newtons, stiff contacts), no pose can be shown to balance to 1e-10
+    /// in double precision.
+    pub fn wrench_rounding(&self, pose: &SpatialPose, load: &Load) -> f64 {
+        let mut floor = 0.0;
+        self.terms(pose, load, |f, m, (stiffness, reach)| {
+            let length_rounding = stiffness.abs() * f64::EPSILON * reach;
+            floor += f64::EPSILON * (f.abs().sum() + m.abs().sum()) + length_rounding * (1.0 + reach) * 3.0;
+        });
+        floor
+    }
+
+    /// Each term of the net load at a pose, (F, M about the TFS origin), with its element's
+    /// (df/dl, the larger distance of its points from the origin): the load's (no element:
+    /// zero stiffness), then each taut cable's and each touching contact's.
+    fn terms(&self, pose: &SpatialPose, load: &Load, mut term: impl FnMut(Vector3<f64>, Vector3<f64>, (f64, f64))) {
         let rotation = pose.matrix();
         let t = pose.translation;
         let at = if load.point == Vector3::zeros() { t } else { load.lever(&rotation) + t };
-        let (mut force, mut moment) = (load.force, load.moment + at.cross(&load.force));
-        let mut add = |pull: &Pull, f: f64| {
+        term(load.force, load.moment + at.cross(&load.force), (0.0, 0.0));
+        let mut add = |pull: &Pull, fixed: &Vector3<f64>, f: f64, df: f64| {
             let pulled = -pull.unit * f;
-            force += pulled;
-            moment += pull.p.cross(&pulled);
+            term(pulled, pull.p.cross(&pulled), (df, pull.p.norm().max(fixed.norm())));
         };
         for c in &self.cables {
             let pull = Pull::new(&c.tfs, &c.tcs, &rotation, &t);
-            if let Some((_, f, _)) = c.eval(pull.length, false) {
-                add(&pull, f);
+            if let Some((_, f, df)) = c.eval(pull.length, false) {
+                add(&pull, &c.tfs, f, df);
             }
         }
         for c in &self.contacts {
             let pull = Pull::new(&c.tfs_center, &c.tcs_center, &rotation, &t);
-            if let Some((f, _)) = c.eval(pull.length) {
-                add(&pull, f);
+            if let Some((f, df)) = c.eval(pull.length) {
+                add(&pull, &c.tfs_center, f, df);
             }
         }
-        Vector6::new(force.x, force.y, force.z, moment.x, moment.y, moment.z)
     }
 
     /// Generalised forces Q = (Bᵀ·M_t, F) in the chart and their exact Jacobian dQ/dx. A cable

@@ -21,6 +21,9 @@ const LENGTH_MM: f64 = 20.0;
 /// Pseudo-time steps per solve.
 const MAX_STEPS: u32 = 2000;
 
+/// Steps without a lower net load after which a solve at the rounding floor stops.
+const STUCK_STEPS: u32 = 25;
+
 impl SpatialSolver {
     /// The equilibrium under `load` that the damped joint reaches from `x0`, the held
     /// coordinates kept at x0's values.
@@ -39,11 +42,20 @@ impl SpatialSolver {
         let mut size = norm(&q);
         // The first step moves by about 0.05 mm (or 0.0025 rad).
         let mut dt = 0.05 / size.max(1e-300);
-        let mut best = (x, f64::INFINITY);
+        let (mut best, mut since_best) = ((x, q, f64::INFINITY), 0);
+        let failure = |(x, _, l1): (Chart, Vector6<f64>, f64), iterations, evaluations, reason| SpatialFailure {
+            best_x: x,
+            best_residual_l1: l1,
+            iterations,
+            evaluations,
+            reason,
+        };
         for step in 0..MAX_STEPS {
             let (l1, accepted) = self.verdict(model, load, held, &x, &q, self.tolerance() * super::equilibrium::MARGIN);
-            if l1 < best.1 {
-                best = (x, l1);
+            (best, since_best) = if l1 < best.2 { ((x, q, l1), 0) } else { (best, since_best + 1) };
+            // Stuck at double precision's floor: no pseudo-time step will show 1e-10.
+            if since_best == STUCK_STEPS && self.at_precision_floor(model, load, held, &best.0, &best.1, best.2) {
+                return Err(failure(best, step, evaluations, FailureReason::Precision));
             }
             if let Some((residual, total)) = accepted {
                 let method = Method::Relaxation;
@@ -81,12 +93,12 @@ impl SpatialSolver {
             dt = if next < size { dt * (size / next.max(1e-300)).clamp(2.0, 10.0) } else { dt.min(1.0) };
             (x, q, jac, size) = (trial, qt, jt, next);
         }
-        Err(SpatialFailure {
-            best_x: best.0,
-            best_residual_l1: best.1,
-            iterations: MAX_STEPS,
+        let at_floor = self.at_precision_floor(model, load, held, &best.0, &best.1, best.2);
+        Err(failure(
+            best,
+            MAX_STEPS,
             evaluations,
-            reason: FailureReason::BudgetExhausted,
-        })
+            if at_floor { FailureReason::Precision } else { FailureReason::BudgetExhausted },
+        ))
     }
 }
