@@ -239,6 +239,12 @@ impl SpatialSpec {
         check_distinct(path, entry, "plantarflexion_deg", &self.plantarflexion_deg)?;
         for (k, cut) in self.sections.iter().enumerate() {
             self.options(None, cut).validate(path, &format!("{entry} sections[{k}]"), &experiment.atlas, &load)?;
+            // One set of ligaments is one sweep, in whatever order it is written.
+            let same = |other: &Vec<String>| other.len() == cut.len() && cut.iter().all(|c| other.contains(c));
+            if let Some(first) = self.sections[..k].iter().position(same) {
+                let reason = format!("is sections[{first}] again (the same ligaments): each set names one sweep");
+                return Err(Error::invalid(path, entry, &format!("sections[{k}]"), format!("{cut:?}"), &reason));
+            }
         }
         self.options(None, &[]).validate(path, entry, &experiment.atlas, &load)
     }
