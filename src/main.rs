@@ -90,10 +90,10 @@ enum Command {
     /// Calibrate an atlas: 3D targets, then one planar (A, B) fit per ligament (Eq. 10).
     ///
     /// Uses the paper's four displacements (±4 mm along x and y). Writes FILE (fitted.json:
-    /// schema version, law, settings, per-ligament A \[N\], B, RMS residual \[N\], status,
+    /// schema version, law, settings, per-ligament A [N], B, RMS residual [N], status,
     /// iterations, termination reason, and the atlas itself) and, beside it and named after it,
     /// FILE's stem .csv (the fits) and FILE's stem _targets.csv (per ligament and displacement:
-    /// 3D strain, 3D force \[N\], its sagittal projection \[N\] and the planar strain):
+    /// 3D strain, 3D force [N], its sagittal projection [N] and the planar strain):
     /// fitted.json, fitted.csv, fitted_targets.csv, each table with its sidecar FILE.csv.json
     /// (layout, SHA-256, talus version). A fit that cannot be used (not converged,
     /// non-physical) writes the two tables but no fitted.json, and exits non-zero.
@@ -112,9 +112,9 @@ enum Command {
     /// Fit a ligament law to your own tensile-test data and print the report.
     ///
     /// DATA.csv has a header row naming the columns `strain` (a fraction: 0.01 = 1 %) and
-    /// `force_n` (force \[N\]), and optionally `sigma_n`, the standard deviation of each force
-    /// \[N\] (the residuals are then weighted by 1/sigma). Other columns are ignored, `#` starts a
-    /// comment line. Prints A and B (for blankevoort: A = k \[N\], B = eps_l) with standard errors,
+    /// `force_n` (force [N]), and optionally `sigma_n`, the standard deviation of each force
+    /// [N] (the residuals are then weighted by 1/sigma). Other columns are ignored, `#` starts a
+    /// comment line. Prints A and B (for blankevoort: A = k [N], B = eps_l) with standard errors,
     /// their correlation, RMS residual, R^2, AIC/BIC and the solver's termination reason.
     FitLaw {
         /// Tensile-test CSV (see above).
@@ -137,16 +137,16 @@ enum Command {
     /// Solve a moment sweep on a fitted model (fitted.json from `talus run` or `talus calibrate`).
     ///
     /// Prints the sweep table as CSV (columns as for `talus run`) to standard output, or writes
-    /// it to --out. With --angle the sweep prescribes rotations \[deg\] instead of moments and
+    /// it to --out. With --angle the sweep prescribes rotations [deg] instead of moments and
     /// m_ext_nm is the moment that holds each. Exits non-zero if any step was not accepted.
     Sweep {
         /// fitted.json.
         fitted: PathBuf,
         /// First external moment [N*m] (negative: dorsiflexion), force [N] along a force --axis,
-        /// or angle \[deg\] with --angle.
+        /// or angle [deg] with --angle.
         #[arg(long, allow_negative_numbers = true)]
         from: f64,
-        /// Last external moment [N*m] (positive: plantarflexion), force [N], or angle \[deg\].
+        /// Last external moment [N*m] (positive: plantarflexion), force [N], or angle [deg].
         #[arg(long, allow_negative_numbers = true)]
         to: f64,
         /// Number of loads (or angles), ends included.
@@ -225,8 +225,8 @@ enum Command {
     /// Calibrate (and sweep, per an experiment) every atlas of a folder or glob, in parallel.
     ///
     /// Writes OUT/batch.csv (a row per subject, sorted by file name: status, message, A, B, RMS
-    /// residual \[N\] and fit status per ligament; with --experiment, per simulation the
-    /// dorsiflexion and plantarflexion range \[deg\], peak contact and ligament forces \[N\]) and
+    /// residual [N] and fit status per ligament; with --experiment, per simulation the
+    /// dorsiflexion and plantarflexion range [deg], peak contact and ligament forces [N]) and
     /// OUT/<subject>/fitted.json. A failing subject gets its message in its row; the batch goes
     /// on, and the command exits non-zero at the end if any subject failed.
     Batch {
@@ -244,7 +244,7 @@ enum Command {
     /// Identify attachment geometry from target outcomes: an outer least-squares fit over
     /// named, bounded atlas parameters whose inner loop is the whole pipeline.
     ///
-    /// IDENTIFY.toml names the experiment, the parameters (patterns, ±bound \[mm\], optional
+    /// IDENTIFY.toml names the experiment, the parameters (patterns, ±bound [mm], optional
     /// prior sigma toward the atlas), scalar targets (an output and its value; residual
     /// relative to the value unless a scale is given) and curve targets (CSV of m_ext_nm,
     /// theta_deg), the solver (lm on finite-difference sensitivities, or nelder-mead), starts

@@ -352,7 +352,7 @@ impl PyAtlas {
         let l = &self.atlas.ligaments;
         let float = |f: &dyn Fn(&talus::geometry::atlas::LigamentSpec) -> f64| Values::Float(l.iter().map(f).collect());
         let mut t = Table::default();
-        t.push("name", Values::Text(l.iter().map(|s| s.name.clone().into()).collect()));
+        t.push("ligament", Values::Text(l.iter().map(|s| s.name.clone().into()).collect()));
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             t.push(format!("tfs_{axis}_mm"), float(&|s| s.tfs[k]));
         }
@@ -373,7 +373,7 @@ impl PyAtlas {
         let c = &self.atlas.contacts;
         let float = |f: &dyn Fn(&talus::geometry::atlas::ContactSpec) -> f64| Values::Float(c.iter().map(f).collect());
         let mut t = Table::default();
-        t.push("name", Values::Text(c.iter().map(|s| s.name.clone().into()).collect()));
+        t.push("contact", Values::Text(c.iter().map(|s| s.name.clone().into()).collect()));
         for (k, axis) in ["x", "y", "z"].into_iter().enumerate() {
             t.push(format!("tfs_center_{axis}_mm"), float(&|s| s.tfs_center[k]));
         }
@@ -1008,17 +1008,14 @@ fn merge_shards<'py>(
     ))
 }
 
-/// Identifies attachment geometry as `talus identify` does, into `out`; returns identify.json's
-/// text, the atlas at the last point, and where the identified atlas was written (None from a
-/// fit that did not converge) and copied.
+/// What an identification hands Python: identify.json's text, the report as printed, the atlas
+/// at the last point, where it was written (None from a fit that did not converge) and copied.
+type Identified = (String, String, PyAtlas, Option<PathBuf>, Option<PathBuf>);
+
+/// Identifies attachment geometry as `talus identify` does, into `out` (see [`Identified`]).
 #[pyfunction]
 #[pyo3(signature = (path, out, force))]
-fn identify(
-    py: Python<'_>,
-    path: PathBuf,
-    out: PathBuf,
-    force: bool,
-) -> PyResult<(String, PyAtlas, Option<PathBuf>, Option<PathBuf>)> {
+fn identify(py: Python<'_>, path: PathBuf, out: PathBuf, force: bool) -> PyResult<Identified> {
     let folder = folder("identify", &out, &path, false, force)?;
     let outcome = py
         .detach(|| {
@@ -1027,8 +1024,9 @@ fn identify(
         })
         .map_err(py_err)?;
     let json = serde_json::to_string(&outcome.report).expect("a report serialises");
+    let text = outcome.report();
     let source = outcome.atlas_path.clone().unwrap_or_else(|| outcome.record.clone());
-    Ok((json, PyAtlas { atlas: outcome.atlas, source }, outcome.atlas_path, outcome.copy))
+    Ok((json, text, PyAtlas { atlas: outcome.atlas, source }, outcome.atlas_path, outcome.copy))
 }
 
 /// Promotes an identification's atlas from `folder` to `to`, as `talus promote` does.

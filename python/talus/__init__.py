@@ -204,16 +204,17 @@ class Atlas:
 
     @property
     def ligaments(self) -> pd.DataFrame:
-        """One row per ligament, indexed by name: ``tfs_{x,y,z}_mm``, ``tcs_{x,y,z}_mm``,
-        ``A_n``, ``B``, ``reference_strain``, ``length_3d_mm`` (at neutral) and ``source``."""
-        return _frame(self._inner.ligament_columns()).set_index("name")
+        """One row per ligament, indexed by ``ligament`` (as :attr:`Calibration.params` is):
+        ``tfs_{x,y,z}_mm``, ``tcs_{x,y,z}_mm``, ``A_n``, ``B``, ``reference_strain``,
+        ``length_3d_mm`` (at neutral) and ``source``."""
+        return _frame(self._inner.ligament_columns()).set_index("ligament")
 
     @property
     def contacts(self) -> pd.DataFrame:
-        """One row per contact pair, indexed by name: ``tfs_center_{x,y,z}_mm``,
+        """One row per contact pair, indexed by ``contact``: ``tfs_center_{x,y,z}_mm``,
         ``tfs_radius_mm`` (female), ``tcs_center_{x,y,z}_mm``, ``tcs_radius_mm`` (male),
         ``E_mpa``, ``nu``, ``penetration_mm`` (at neutral) and ``source``."""
-        return _frame(self._inner.contact_columns()).set_index("name")
+        return _frame(self._inner.contact_columns()).set_index("contact")
 
     @property
     def parameters(self) -> list[str]:
@@ -567,12 +568,12 @@ class ExperimentRun:
             ax.set_ylabel("Δθ [deg]   (− dorsiflexion, + plantarflexion)")
         else:
             prefix, suffix, scale = ("strain_", "", 100.0) if kind == "strain" else ("force_", "_n", 1.0)
+            if kind == "force":  # under the ligaments: PTT's force in dorsiflexion runs along it
+                ax.plot(m, table["contact_force_n"].to_numpy(), "k--", label="contact")
             for column in table.columns:
                 if column.startswith(prefix) and column.endswith(suffix) and column != "force_n":
                     name = column[len(prefix):len(column) - len(suffix)] if suffix else column[len(prefix):]
                     ax.plot(m, scale * table[column].to_numpy(), label=name)
-            if kind == "force":
-                ax.plot(m, table["contact_force_n"].to_numpy(), "k--", label="con.")
             ax.set_ylabel("strain [%]   (negative: slack)" if kind == "strain" else "force [N]")
         ax.set_xlabel("Mₑₓₜ [N·m]   (− dorsiflexion, + plantarflexion)")
         ax.set_title(f"{simulation}: {kind}")
@@ -814,13 +815,15 @@ def merge_shards(
 
 @dataclass(frozen=True)
 class IdentifyResult:
-    """What :func:`identify` found: ``report`` (identify.json: identified values and shifts,
-    each target against the atlas and the identified atlas, identifiability, the solver's
-    termination), ``atlas`` (at the last point: the identified atlas if ``converged``),
+    """What :func:`identify` found: ``report`` (the text ``talus identify`` prints: each
+    target against the atlas and the identified atlas, the parameters and their shifts, the
+    identifiability, what it wrote), ``record`` (identify.json as a dict: the same and more, as
+    numbers), ``atlas`` (at the last point: the identified atlas if ``converged``),
     ``atlas_path`` (where it was written, None from a fit that did not converge), ``copy``
     (its copy to the file's ``write_atlas``, if any) and the folder ``out``."""
 
-    report: dict[str, Any] = field(repr=False)
+    report: str = field(repr=False)
+    record: dict[str, Any] = field(repr=False)
     atlas: Atlas
     converged: bool
     atlas_path: Path | None
@@ -840,12 +843,15 @@ def identify(
     once the fit has converged, the identified atlas. A fit that did not converge is returned
     with ``converged=False`` (no atlas written), not raised."""
     args = Args("identify")
-    raw, atlas, atlas_path, copy = _talus.identify(args.path("path", path), args.path("out", out), args.flag("force", force))
-    report = json.loads(raw)
+    raw, text, atlas, atlas_path, copy = _talus.identify(
+        args.path("path", path), args.path("out", out), args.flag("force", force)
+    )
+    record = json.loads(raw)
     return IdentifyResult(
-        report=report,
+        report=text,
+        record=record,
         atlas=Atlas(atlas),
-        converged=bool(report["termination"]["converged"]),
+        converged=bool(record["termination"]["converged"]),
         atlas_path=None if atlas_path is None else Path(atlas_path),
         copy=None if copy is None else Path(copy),
         out=Path(out),

@@ -15,7 +15,7 @@ pub enum Law {
     /// Eq. (6) as printed in the paper: F = A exp(Bε − 1); jumps to A/e at slack.
     Literal,
     /// Blankevoort et al. 1991, toe then linear: F = k ε² / (4 ε_l) for 0 ≤ ε ≤ 2 ε_l, and
-    /// F = k (ε − ε_l) beyond; here A = k \[N\] and B = ε_l (the toe ends at 2 ε_l).
+    /// F = k (ε − ε_l) beyond; here A = k (in N) and B = ε_l (the toe ends at 2 ε_l).
     Blankevoort,
 }
 

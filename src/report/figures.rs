@@ -519,12 +519,18 @@ fn circle(c: Vector2<f64>, r: f64) -> Vec<(f64, f64)> {
 impl Figure for ModelDrawing {
     fn size(&self) -> (u32, u32) {
         // Square plotting areas, so that the contact spheres are drawn as circles.
-        (480 * self.poses.len() as u32, 520)
+        (480 * self.poses.len() as u32, 542)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> std::result::Result<(), String> {
         let e = |e: plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         let titled = root.titled(&self.title, (FONT, 20)).map_err(e)?;
-        let panels = titled.split_evenly((1, self.poses.len()));
+        // What the marks are, once for every panel.
+        let key = "dark: TFS (tibia–fibula, fixed), light: TCS (talus–calcaneus), each the hull of its \
+                   attachments; circles: the contact spheres (black: tibial, female; grey: talar, male); \
+                   cables thick where taut, thin where slack";
+        let (keyed, panels_area) = titled.split_vertically(22);
+        keyed.draw_text(key, &(FONT, 13).into_text_style(&keyed), (10, 2)).map_err(e)?;
+        let panels = panels_area.split_evenly((1, self.poses.len()));
         // One frame for every panel: the TFS points and the TCS points at every pose.
         let mut all: Vec<(f64, f64)> = Vec::new();
         for (_, q) in &self.poses {
@@ -563,19 +569,17 @@ impl Figure for ModelDrawing {
                 .map_err(e)?;
             let tfs = hull(self.model.cables.iter().map(|c| (c.tfs.x, c.tfs.y)).collect());
             let tcs = hull(self.model.cables.iter().map(|c| pose.transform(&c.tcs)).map(|b| (b.x, b.y)).collect());
-            chart.draw_series(std::iter::once(Polygon::new(tfs, RGBColor(60, 60, 60).mix(0.35)))).map_err(e)?;
-            chart.draw_series(std::iter::once(Polygon::new(tcs, RGBColor(150, 150, 150).mix(0.35)))).map_err(e)?;
+            let (dark, light) = (RGBColor(60, 60, 60).mix(0.35), RGBColor(150, 150, 150).mix(0.35));
+            chart.draw_series(std::iter::once(Polygon::new(tfs, dark))).map_err(e)?;
+            chart.draw_series(std::iter::once(Polygon::new(tcs, light))).map_err(e)?;
             for c in &self.model.contacts {
-                let ob = pose.transform(&c.tcs_center);
-                chart
-                    .draw_series(std::iter::once(PathElement::new(circle(c.tfs_center, c.r_a), BLACK.stroke_width(1))))
-                    .map_err(e)?;
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        circle(ob, c.r_b),
-                        RGBColor(110, 110, 110).stroke_width(1),
-                    )))
-                    .map_err(e)?;
+                let spheres =
+                    [(c.tfs_center, c.r_a, BLACK), (pose.transform(&c.tcs_center), c.r_b, RGBColor(110, 110, 110))];
+                for (centre, radius, color) in spheres {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(circle(centre, radius), color.stroke_width(1))))
+                        .map_err(e)?;
+                }
             }
             let state = self.model.state(q);
             for (i, c) in self.model.cables.iter().enumerate() {
@@ -696,14 +700,19 @@ fn draw_simulations(saved: &mut Drawn, summary: &Summary, tables: &[SweepTable],
         };
         let stem = format!("strain_{}", s.name);
         saved.add(&strains, stem, refs[1], format!("strains of all ligaments vs external moment, {}", s.name))?;
-        let mut series: Vec<Series> = names
-            .iter()
-            .enumerate()
-            .filter_map(|(i, n)| Some(curve(n, ligament_color(i), xy(&m, &t.column(&format!("force_{n}_n"))?))))
+        // The contact force first, under the ligaments: PTT's force in dorsiflexion runs along
+        // it and stays visible on top.
+        let mut series: Vec<Series> = t
+            .column("contact_force_n")
+            .map(|c| Series { stroke: Stroke::Dashed, ..curve("contact", BLACK, xy(&m, &c)) })
+            .into_iter()
             .collect();
-        if let Some(c) = t.column("contact_force_n") {
-            series.push(Series { stroke: Stroke::Dashed, ..curve("con.", BLACK, xy(&m, &c)) });
-        }
+        series.extend(
+            names
+                .iter()
+                .enumerate()
+                .filter_map(|(i, n)| Some(curve(n, ligament_color(i), xy(&m, &t.column(&format!("force_{n}_n"))?)))),
+        );
         let forces = LineChart {
             title: format!("Ligament and contact forces — {title}"),
             x_label: M_LABEL.into(),
@@ -820,7 +829,7 @@ fn draw_measured(saved: &mut Drawn, summary: &Summary, o: &Overlay, names: &[Str
         for c in forces {
             let (label, color, dashed) = match c.strip_prefix("force_").and_then(|n| n.strip_suffix("_n")) {
                 Some(n) => (n.to_string(), ligament_color(names.iter().position(|x| x == n).unwrap_or(0)), false),
-                None => ("con.".to_string(), BLACK, true),
+                None => ("contact".to_string(), BLACK, true),
             };
             let line = curve(&label, color, model(c));
             series.push(if dashed { Series { stroke: Stroke::Dashed, ..line } } else { line });

@@ -20,9 +20,19 @@ fn opt(v: Option<f64>) -> String {
 /// The per-ligament fits as a table, each line indented by `indent`: value ± standard error,
 /// the A–B correlation, RMS residual, taut points, status and termination.
 pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
-    let pm = |v: f64, se: Option<f64>, digits: usize| match se {
+    // A fixed parameter says so (not ± 0); an error smaller than the value's last digit is
+    // given to two significant digits rather than as zero.
+    let pm = |v: f64, se: Option<f64>, digits: usize, fixed: bool| match se {
+        _ if fixed => format!("{v:.digits$} (fixed)"),
+        Some(se) if se != 0.0 && se.abs() < 0.5 * 10f64.powi(-(digits as i32)) => format!("{v:.digits$} ± {se:.1e}"),
         Some(se) => format!("{v:.digits$} ± {se:.digits$}"),
         None => format!("{v:.digits$}"),
+    };
+    // A correlation that would print as ±1.000000 gets the digits that show how far from 1 it is.
+    let corr = |c: f64| {
+        let gap = 1.0 - c.abs();
+        let digits = if gap > 0.0 && gap < 5e-7 { ((-gap.log10()).ceil() as usize + 1).min(15) } else { 6 };
+        format!("{c:.digits$}")
     };
     let mut out = String::new();
     let _ = writeln!(
@@ -45,9 +55,9 @@ pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
             out,
             "{indent}{:<8} {:>21} {:>19} {:>9} {:>10.3e} {:>3}/{} {:>5}  {}; {}",
             f.name,
-            pm(f.a, f.std_error_a, 5),
-            pm(f.b, f.std_error_b, 3),
-            f.correlation_ab.map_or("-".into(), |c| format!("{c:.6}")),
+            pm(f.a, f.std_error_a, 5, f.fixed.iter().any(|p| p == "A")),
+            pm(f.b, f.std_error_b, 3, f.fixed.iter().any(|p| p == "B")),
+            f.correlation_ab.map_or("-".into(), corr),
             f.rms_residual_n,
             f.n_taut,
             f.n_points,
@@ -73,10 +83,21 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
         );
         out.push_str(&fit_table(&c.calibration.fits, "  "));
     }
+    let (forces, strains) = headline_ligaments(summary);
     let _ = writeln!(
         out,
         "\n{:<6} {:>15} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7} {:>7} {:>9}",
-        "sim", "M [N*m]", "dorsi", "plantar", "total", "ATT [N]", "PTT [N]", "con. [N]", "TC max", "CF max", "accepted"
+        "sim",
+        "M [N*m]",
+        "dorsi",
+        "plantar",
+        "total",
+        format!("{} [N]", forces[0]),
+        format!("{} [N]", forces[1]),
+        "con. [N]",
+        format!("{} max", strains[0]),
+        format!("{} max", strains[1]),
+        "accepted"
     );
     for s in &summary.simulations {
         let range = match s.control {
@@ -95,11 +116,11 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
             opt(s.dorsiflexion_deg),
             opt(s.plantarflexion_deg),
             opt(s.total_range_deg),
-            force("ATT"),
-            force("PTT"),
+            force(&forces[0]),
+            force(&forces[1]),
             s.peak_contact_force_n,
-            strain("TC"),
-            strain("CF"),
+            strain(&strains[0]),
+            strain(&strains[1]),
             s.accepted_steps,
             s.steps
         );
@@ -110,6 +131,34 @@ pub fn table(summary: &Summary, result: &ExperimentResult) -> String {
     }
     out.push_str(&statics_notes(summary));
     out
+}
+
+/// The ligaments the terminal table shows: the paper's (peak forces of ATT and PTT, peak
+/// strains of the near-isometric TC and CF) where the atlas has them; otherwise, of the atlas's
+/// own, the two with the largest peak force and the two taut ones with the smallest peak strain.
+fn headline_ligaments(summary: &Summary) -> ([String; 2], [String; 2]) {
+    let ligaments: Vec<_> = summary.simulations.iter().flat_map(|s| &s.ligaments).collect();
+    let has = |n: &str| ligaments.iter().any(|l| l.name == n);
+    if ["ATT", "PTT", "TC", "CF"].iter().all(|n| has(n)) {
+        return (["ATT".into(), "PTT".into()], ["TC".into(), "CF".into()]);
+    }
+    // Each ligament's largest peak over the simulations, in atlas order.
+    let mut peaks: Vec<(String, f64, f64)> = Vec::new();
+    for l in &ligaments {
+        match peaks.iter_mut().find(|p| p.0 == l.name) {
+            Some(p) => (p.1, p.2) = (p.1.max(l.peak_force_n), p.2.max(l.peak_strain)),
+            None => peaks.push((l.name.clone(), l.peak_force_n, l.peak_strain)),
+        }
+    }
+    let pick = |order: Vec<&(String, f64, f64)>| {
+        let name = |k: usize| order.get(k).map_or("-".to_string(), |p| p.0.clone());
+        [name(0), name(1)]
+    };
+    let mut by_force: Vec<_> = peaks.iter().collect();
+    by_force.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut by_strain: Vec<_> = peaks.iter().filter(|p| p.2 > 0.0).collect();
+    by_strain.sort_by(|a, b| a.2.total_cmp(&b.2));
+    (pick(by_force), pick(by_strain))
 }
 
 /// The atlas's anatomy in one line: each length's z, the worst |z| and the in-vivo signs.

@@ -47,13 +47,17 @@ fn every_figure_is_written_readable_and_has_its_series() {
         assert!(fig.join(format!("{extra}.svg")).is_file() && fig.join(format!("{extra}.png")).is_file(), "{extra}");
     }
     let svg = std::fs::read_to_string(fig.join("force_sim2.svg")).unwrap();
-    for label in ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "con.", "Mₑₓₜ [N·m]", "force [N]"] {
+    for label in ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "contact", "Mₑₓₜ [N·m]", "force [N]"] {
         assert!(svg.contains(label), "force_sim2.svg lacks {label:?}");
     }
     assert!(svg.matches("<polyline").count() >= 7, "one polyline per series");
     assert_eq!(png_size(&fig.join("force_sim2.png")), (1000, 640));
     assert_eq!(png_size(&fig.join("fig3_PTT.png")), (1120, 860));
-    assert_eq!(png_size(&fig.join("model_sim2.png")), (1440, 520));
+    assert_eq!(png_size(&fig.join("model_sim2.png")), (1440, 542));
+    let model = std::fs::read_to_string(fig.join("model_sim2.svg")).unwrap();
+    for key in ["TFS (tibia–fibula, fixed)", "TCS (talus–calcaneus)", "tibial, female", "talar, male", "thick where taut"] {
+        assert!(model.contains(key), "model_sim2.svg does not say {key:?}");
+    }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| #2 PTT peak force, dorsiflexion [N] | 370.93 |"), "{report}");
     assert!(report.contains("![force_sim2](figures/force_sim2.png)"));

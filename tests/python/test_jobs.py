@@ -49,9 +49,12 @@ def test_identify_writes_what_talus_identify_writes(tmp_path):
     cli("identify", source, "--out", tmp_path / "cli", check=False)
     result = talus.identify(source, tmp_path / "py")
     cli_report = json.loads((tmp_path / "cli" / "identify.json").read_text())
-    for report in (cli_report, result.report):
+    for report in (cli_report, result.record):
         report.pop("seconds")
-    assert result.report == cli_report
+    assert result.record == cli_report
+    # The text is what the CLI prints: its targets and parameters, and what it wrote.
+    assert result.report.startswith("identify ") and "RMS relative difference" in result.report, result.report
+    assert str(tmp_path / "py" / "identify.json") in result.report
     written = json.loads((tmp_path / "py" / "identify.json").read_text())
     assert written["parameters"] == cli_report["parameters"]
     assert result.converged == cli_report["termination"]["converged"]
@@ -288,7 +291,7 @@ def test_a_figure_comes_back_as_a_matplotlib_figure_of_the_sweep(tmp_path):
     assert (line.get_ydata() == table["theta_deg"].to_numpy()).all()
     forces = run.figure("sim2", "force").axes[0]
     labels = [l.get_label() for l in forces.get_lines()]
-    assert labels == ["ATT", "TC", "PTT", "ATF", "CF", "PTF", "con."]
+    assert labels == ["contact", "ATT", "TC", "PTT", "ATF", "CF", "PTF"]
     strain = run.figure("sim1", "strain").axes[0].get_lines()[0]
     assert (strain.get_ydata() == 100.0 * run.sweeps["sim1"]["strain_ATT"].to_numpy()).all()
     run.figure("sim3", "force").savefig(tmp_path / "sim3.png")
