@@ -888,6 +888,33 @@ fn run_watched<T: Send + 'static>(
     outcome.map_err(py_err)
 }
 
+/// A study's fields (JSON, as `talus.Study` holds them) as the TOML text of its file; fields
+/// unknown or of the wrong type are refused as in a file (through that text, so that the
+/// refusal shows the field's line), naming `source`.
+#[pyfunction]
+fn study_toml(json: &str, source: PathBuf) -> PyResult<String> {
+    let parse = |message: String| py_err(Error::Parse { path: source.clone(), format: "study", message });
+    let value: toml::Value = serde_json::from_str(json).map_err(|e| parse(e.to_string()))?;
+    let text = toml::to_string(&value).map_err(|e| parse(e.to_string()))?;
+    let file: talus::studies::StudyFile = talus::error::parse_toml(&text, &source, "study").map_err(py_err)?;
+    Ok(file.to_toml_string())
+}
+
+/// A study file's TOML text as the JSON of its fields (what `talus.Study.from_toml` holds).
+#[pyfunction]
+fn study_json(text: &str, source: PathBuf) -> PyResult<String> {
+    let file: talus::studies::StudyFile = talus::error::parse_toml(text, &source, "study TOML").map_err(py_err)?;
+    Ok(serde_json::to_string(&file).expect("a study file serialises"))
+}
+
+/// Checks a study's TOML text as `talus study` reads a file at `path` (its experiment relative
+/// to `path`'s folder): patterns, outputs, sizes.
+#[pyfunction]
+fn check_study(py: Python<'_>, text: &str, path: PathBuf) -> PyResult<()> {
+    let file = talus::error::parse_toml(text, &path, "study TOML").map_err(py_err)?;
+    py.detach(|| Study::from_study_file(file, &path, &Overrides::default())).map(|_| ()).map_err(py_err)
+}
+
 /// Runs (or resumes) a study file into `out`, as `talus study` does, whole or as shard
 /// `shard` = (k, n); returns `("whole", summary JSON)` or `("shard", the shard's JSON)`.
 /// Ctrl-C stops it after the samples being evaluated (they are kept: resume continues).
@@ -1217,6 +1244,9 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(run_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(study, m)?)?;
+    m.add_function(wrap_pyfunction!(study_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(study_json, m)?)?;
+    m.add_function(wrap_pyfunction!(check_study, m)?)?;
     m.add_function(wrap_pyfunction!(merge_shards, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(promote, m)?)?;

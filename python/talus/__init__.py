@@ -68,6 +68,7 @@ __all__ = [
     "ParseError",
     "ShardResult",
     "SolverError",
+    "Study",
     "StudyResult",
     "TalusError",
     "TradeoffResult",
@@ -708,8 +709,128 @@ def _study_result(summary: dict[str, Any], folder: Path | None, columns: Any, ta
     )
 
 
+class Study:
+    """A study built in Python: what a study TOML holds (see ``experiments/sobol.toml``), as its
+    keys. ``Study(name=..., experiment=..., method=..., outputs=[...], parameters=[{"pattern":
+    "*.tfs.*", "scale": 1.0}], samples=..., seed=..., ...)``, :meth:`from_dict` or
+    :meth:`from_toml`; :meth:`check` validates it as ``talus study`` validates its file (the
+    experiment read, patterns, outputs, sizes), :meth:`to_toml` gives that file, and
+    :func:`study` runs it. A relative ``experiment`` is read from the current folder (from the
+    file's folder for :meth:`from_toml`, which makes it absolute)."""
+
+    __slots__ = ("_data", "_source")
+
+    def __init__(self, name: str, experiment: str | os.PathLike[str], method: str, outputs: Sequence[str],
+                 parameters: Sequence[Mapping[str, Any]], **options: Any):
+        args = Args("Study")
+        data: dict[str, Any] = {
+            "name": args.text("name", name),
+            "experiment": args.path("experiment", experiment),
+            "method": args.text("method", method),
+            "outputs": args.texts("outputs", outputs),
+            "parameter": [self._parameter(args, k, p) for k, p in enumerate(args._items(
+                "parameters", parameters, "a list of {pattern, scale[, group]} tables"))],
+        }
+        data.update(options)
+        self._data, self._source = data, "talus.Study"
+        self._fields()  # the library's reading of the fields: unknown or mistyped ones refused
+
+    @staticmethod
+    def _parameter(args: Args, k: int, p: Any) -> dict[str, Any]:
+        """One ``[[parameter]]`` table: its pattern, scale and optional group, by name."""
+        where = f"parameters[{k}]"
+        if not isinstance(p, Mapping):
+            raise TypeError(f"talus.Study: argument: `{where}` = {p!r:.80}: expected a table "
+                            f"{{pattern, scale[, group]}}, not {type(p).__name__}")
+        unknown = sorted(set(p) - {"pattern", "scale", "group"})
+        if unknown:
+            raise args.invalid(where, dict(p), f"has no field {unknown[0]!r}: a parameter has pattern, scale, group")
+        table = {"pattern": args.text(f"{where}.pattern", p.get("pattern")),
+                 "scale": args.number(f"{where}.scale", p.get("scale"))}
+        if p.get("group") is not None:
+            table["group"] = args.text(f"{where}.group", p["group"])
+        return table
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Study:
+        """A study from a dict with the TOML file's keys (``parameter``: the list of tables)."""
+        if not isinstance(data, Mapping):
+            raise TypeError(f"talus.Study.from_dict: argument: `data` = {data!r:.80}: expected a dict, "
+                            f"not {type(data).__name__}")
+        study = cls.__new__(cls)
+        study._data, study._source = dict(data), "talus.Study.from_dict: `data`"
+        study._data = study._fields()
+        return study
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Study:
+        """The study a TOML file holds, its experiment made absolute (the file's folder's)."""
+        path = Path(Args("Study.from_toml").path("path", path))
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise FileError(f"{path}: cannot read: {e.strerror}") from None
+        data = json.loads(_talus.study_json(text, os.fspath(path)))
+        data["experiment"] = os.fspath((path.parent / data["experiment"]).absolute())
+        return cls.from_dict(data)
+
+    def _fields(self) -> dict[str, Any]:
+        """The fields as the library reads them (defaults filled in), or its refusal."""
+        bad = _non_finite(self._data, "")
+        if bad:
+            raise _invalid("Study", bad, "non-finite number", "every number of a study must be finite")
+        return json.loads(_talus.study_json(self.to_toml(), self._source))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The study's fields, with the TOML file's keys and the library's defaults."""
+        return self._fields()
+
+    def to_toml(self) -> str:
+        """The study as its TOML file (a field given as None is left to its default)."""
+        def given(v: Any) -> Any:  # TOML has no null: a field given as None is not given
+            if isinstance(v, Mapping):
+                return {k: given(x) for k, x in v.items() if x is not None}
+            return [given(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+        try:
+            text = json.dumps(given(self._data))
+        except TypeError as e:
+            raise TypeError(f"{self._source}: a field is not a number, text, list or table: {e}") from None
+        return _talus.study_toml(text, self._source)
+
+    def check(self) -> Study:
+        """Validates the study as ``talus study`` validates its file (reading its experiment);
+        returns it. Raises talus's errors, naming the field."""
+        _talus.check_study(self.to_toml(), os.fspath(Path.cwd() / f"{self._data.get('name', 'study')}.toml"))
+        return self
+
+    def __repr__(self) -> str:
+        return f"<talus.Study {self._data.get('name')!r}: {self._data.get('method')}>"
+
+
+def _study_file(study_: Study, out: str | None) -> tuple[str, tempfile.TemporaryDirectory | None]:
+    """Where a :class:`Study` is written for the study job to read, as ``talus study`` reads a
+    file: beside the folder ``out`` as ``OUT.study.toml`` (so that ``resume=True`` finds the same
+    bytes), or in a temporary folder."""
+    study_.check()
+    data = study_.to_dict()
+    data["experiment"] = os.fspath(Path(data["experiment"]).absolute())
+    text = Study.from_dict(data).to_toml()
+    holder = None
+    if out is None:
+        holder = tempfile.TemporaryDirectory(prefix="talus-study-file-")
+        path = Path(holder.name) / f"{data['name']}.toml"
+    else:
+        path = Path(f"{os.fspath(Path(out))}.study.toml")
+        if path.exists() and path.read_text() != text:
+            raise FileError(f"{path}: holds another study: the study for {out} is written here; "
+                            "choose another out= or move the file")
+    path.write_text(text)
+    return os.fspath(path), holder
+
+
 def study(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | Study,
     *,
     samples: int | None = None,
     seed: int | None = None,
@@ -749,6 +870,16 @@ def study(
     kept and ``resume=True`` computes the rest.
     """
     args = Args("study")
+    if isinstance(path, Study):  # written where the study job reads it, as a file of its own
+        out_path = args.or_none(args.path, "out", out)
+        study_path, holder = _study_file(path, out_path)
+        try:
+            return study(study_path, samples=samples, seed=seed, threads=threads, out=out_path, resume=resume,
+                         force=force, shard=shard, samples_from=samples_from, export_salib=export_salib,
+                         figures=figures, progress=progress)
+        finally:
+            if holder is not None:
+                holder.cleanup()
     path = args.path("path", path)
     samples = args.or_none(args.integer, "samples", samples)
     seed = args.or_none(args.integer, "seed", seed)

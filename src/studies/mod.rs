@@ -94,6 +94,13 @@ fn default_levels() -> usize {
 /// 10 000 samples per second.
 pub const MAX_RUNS: usize = 100_000_000;
 
+impl StudyFile {
+    /// The study as its TOML file holds it (what `talus.Study.to_toml` returns).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a study file always serialises to TOML")
+    }
+}
+
 /// Most worker threads per core a study may start.
 pub const THREADS_PER_CORE: usize = 8;
 
@@ -166,7 +173,13 @@ impl Study {
     /// Reads a study, its experiment and atlas, and checks patterns, outputs and settings.
     pub fn from_file(path: impl AsRef<Path>, overrides: &Overrides) -> Result<Study> {
         let path = path.as_ref();
-        let file: StudyFile = read_toml(path, "study TOML")?;
+        Study::from_study_file(read_toml(path, "study TOML")?, path, overrides)
+    }
+
+    /// A study from its file's fields (built in memory, as Python's `talus.Study` is), checked as
+    /// [`Study::from_file`] checks a file at `path`: its experiment is read relative to `path`'s
+    /// folder, and errors name `path`.
+    pub fn from_study_file(file: StudyFile, path: &Path, overrides: &Overrides) -> Result<Study> {
         let bad = |field: &str, value: String, reason: &str| Error::Invalid {
             path: path.to_path_buf(),
             entry: "study".into(),

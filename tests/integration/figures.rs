@@ -55,7 +55,9 @@ fn every_figure_is_written_readable_and_has_its_series() {
     assert_eq!(png_size(&fig.join("fig3_PTT.png")), (1120, 860));
     assert_eq!(png_size(&fig.join("model_sim2.png")), (1440, 542));
     let model = std::fs::read_to_string(fig.join("model_sim2.svg")).unwrap();
-    for key in ["TFS (tibia–fibula, fixed)", "TCS (talus–calcaneus)", "tibial, female", "talar, male", "thick where taut"] {
+    for key in
+        ["TFS (tibia–fibula, fixed)", "TCS (talus–calcaneus)", "tibial, female", "talar, male", "thick where taut"]
+    {
         assert!(model.contains(key), "model_sim2.svg does not say {key:?}");
     }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();

@@ -132,6 +132,11 @@ def calls(f: Fixture):
          {"strain": strain, "force": force, "sigma": None, "law": "funk", "start": None, "absolute_sigma": False,
           "solver": "lm", "multistart": 1, "seed": 0, "projection": True, "name": "data"}),
         ("LawFit.eval", f.law.eval, {"strain": strain}),
+        ("Study", talus.Study,
+         {"name": "s", "experiment": REPO / "experiments" / "study_base.toml", "method": "one-at-a-time",
+          "outputs": ["sim2.plantarflexion_deg"], "parameters": [{"pattern": "ATT.tfs.x", "scale": 1.0}]}),
+        ("Study.from_dict", talus.Study.from_dict, {"data": talus.Study.from_toml(f.study).to_dict()}),
+        ("Study.from_toml", talus.Study.from_toml, {"path": f.study}),
     ]
 
 
@@ -149,7 +154,7 @@ def fixture():
 def public_callables():
     """The names of every public function and method of talus (what the table must cover)."""
     names = {n for n in talus.__all__ if inspect.isfunction(getattr(talus, n))} - {"plot"}  # plot is report
-    for cls in (talus.Atlas, talus.Calibration, talus.ExperimentRun, talus.LawFit):
+    for cls in (talus.Atlas, talus.Calibration, talus.ExperimentRun, talus.LawFit, talus.Study):
         for n, member in vars(cls).items():
             if (not n.startswith("_") or n == "__getitem__") and (
                     inspect.isfunction(member) or isinstance(member, classmethod)):
@@ -162,7 +167,7 @@ def test_the_table_covers_every_public_function_and_every_keyword(fixture):
     assert len(table) == CALLS
     covered = {name.split(" ")[0] for name, _, _ in table}
     quiet = {"Atlas.to_dict", "Atlas.to_toml", "Calibration.to_dict", "LawFit.best_values", "LawFit.report",
-             "LawFit.fit_report"}  # no arguments
+             "LawFit.fit_report", "Study.to_dict", "Study.to_toml", "Study.check", "Study._fields"}  # no arguments
     assert public_callables() - quiet <= covered, sorted(public_callables() - quiet - covered)
     keywords: dict = {}
     for name, call, kwargs in table:
@@ -173,7 +178,8 @@ def test_the_table_covers_every_public_function_and_every_keyword(fixture):
     for name, (call, given_) in keywords.items():
         if name == "Atlas.__getitem__":
             continue
-        params = {p for p in inspect.signature(call).parameters if p not in ("self", "cls", "moments")}
+        params = {n for n, p in inspect.signature(call).parameters.items()
+                  if n not in ("self", "cls", "moments") and p.kind != inspect.Parameter.VAR_KEYWORD}
         assert params <= given_, (name, sorted(params - given_))
 
 
@@ -192,7 +198,7 @@ def names_argument(message: str, keyword: str, value, kwargs) -> bool:
 
 
 #: How many calls the table holds (the coverage test checks it).
-CALLS = 28
+CALLS = 31
 
 
 @pytest.mark.parametrize("index", range(CALLS))

@@ -298,3 +298,41 @@ def test_a_figure_comes_back_as_a_matplotlib_figure_of_the_sweep(tmp_path):
     assert (tmp_path / "sim3.png").stat().st_size > 1000
     expect_keyword(lambda: run.figure("sim9"), "simulation")
     expect_keyword(lambda: run.figure("sim2", "moment"), "kind")
+
+
+def test_a_study_built_in_python_runs_as_its_toml_does(tmp_path):
+    source = REPO / "experiments" / "sobol.toml"
+    from_file = talus.Study.from_toml(source)
+    built = talus.Study(
+        name="sobol",
+        description="Sobol indices: PTT and ATT sagittal attachment coordinates (+-1 mm), cartilage E (+-3 MPa)",
+        experiment=REPO / "experiments" / "study_base.toml",
+        method="sobol",
+        samples=512,
+        seed=7,
+        bootstrap=500,
+        outputs=["sim2.dorsiflexion_deg", "sim2.plantarflexion_deg", "sim2.peak_contact_force_n",
+                 "sim2.peak_force_n.PTT"],
+        parameters=[{"pattern": p, "scale": 1.0} for p in ("PTT.t*.x", "PTT.t*.y", "ATT.t*.x", "ATT.t*.y")]
+        + [{"pattern": "*.E", "scale": 3.0}],
+    )
+    # The same fields, the library's defaults filled in; the TOML round-trips.
+    assert built.to_dict() == from_file.to_dict()
+    written = tmp_path / "written.toml"
+    written.write_text(built.to_toml())
+    assert talus.Study.from_toml(written).to_dict() == built.to_dict()
+    # Run from the object and from the file: the same samples and indices.
+    a = talus.study(built, samples=16, out=tmp_path / "object", progress=False)
+    b = talus.study(source, samples=16, out=tmp_path / "file", progress=False)
+    pd.testing.assert_frame_equal(a.samples, b.samples)
+    pd.testing.assert_frame_equal(a.indices, b.indices)
+    assert (tmp_path / "object.study.toml").is_file()  # what a resume of it reads again
+    # Validated as the file is: a misspelt method, an unknown key, a pattern that matches nothing.
+    with pytest.raises(talus.ParseError, match="method"):
+        talus.Study(name="s", experiment=REPO / "experiments" / "study_base.toml", method="sobl",
+                    outputs=["sim2.dorsiflexion_deg"], parameters=[{"pattern": "PTT.A", "scale": 1.0}])
+    with pytest.raises(talus.ParseError, match="samplez"):
+        talus.Study.from_dict({**built.to_dict(), "samplez": 3})
+    bad = talus.Study.from_dict({**built.to_dict(), "parameter": [{"pattern": "XYZ.*", "scale": 1.0}]})
+    with pytest.raises(talus.InvalidValueError, match="XYZ"):
+        bad.check()
