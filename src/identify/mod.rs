@@ -41,10 +41,8 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
         .map(|(name, b)| ParamSpec::free(name.to_string(), 0.0).bounded(-b, *b))
         .collect();
     let params = Parameterization::new(specs)?;
-    p.check_start(&id.path)?;
-    let zero = vec![0.0; p.parameters.len()];
-    let at_atlas = p.outputs(&zero).ok();
-    let objective_start = p.residuals(&zero).map_or(f64::INFINITY, |r| half_sum_of_squares(&r));
+    let (at_atlas, start_residuals) = p.check_start(&id.path)?;
+    let objective_start = half_sum_of_squares(&start_residuals);
     let outcome = fit(p.clone(), &params, &outer_settings(&id.file), None, Sigma::Relative)?;
     let x = &outcome.params;
     let identified = p.outputs(x).map_err(|e| e.within("the pipeline on the identified atlas"))?;
@@ -55,7 +53,7 @@ pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {
     let identifiability = identifiability(&jac, p.terms.len(), &names);
     let laplace = profile::Laplace::of(&jac);
     let (mut atlas, parameters) = shifted_atlas(id, x, laplace.as_ref())?;
-    let (targets, constraints, anatomy) = outcomes(p, at_atlas.as_deref(), &identified);
+    let (targets, constraints, anatomy) = outcomes(p, &at_atlas, &identified);
     let rms_relative_identified = rms(targets.iter().map(|t| t.identified_relative_difference));
     let rms_relative_atlas =
         targets.iter().map(|t| t.atlas_relative_difference).collect::<Option<Vec<f64>>>().map(|v| rms(v.into_iter()));
@@ -193,11 +191,10 @@ fn shifted_atlas(
     Ok((atlas, parameters))
 }
 
-/// Each target, constraint and anatomical prior at the atlas (`at_atlas`, when its pipeline
-/// ran) and at the identified atlas (`identified`: the outputs in [`IdentifyProblem::read`]'s order).
+/// Each target, constraint and anatomical prior at the atlas (`at_atlas`) and at the identified atlas (`identified`: the outputs in [`IdentifyProblem::read`]'s order).
 fn outcomes(
     p: &IdentifyProblem,
-    at_atlas: Option<&[f64]>,
+    at_atlas: &[f64],
     identified: &[f64],
 ) -> (Vec<TargetOutcome>, Vec<ConstraintOutcome>, Vec<AnatomyOutcome>) {
     let rel = relative;
@@ -208,9 +205,9 @@ fn outcomes(
         .map(|(i, t)| TargetOutcome {
             output: t.output.to_string(),
             target: t.value,
-            atlas: at_atlas.map(|v| v[i]),
+            atlas: Some(at_atlas[i]),
             identified: identified[i],
-            atlas_relative_difference: at_atlas.map(|v| rel(v[i], t.value)),
+            atlas_relative_difference: Some(rel(at_atlas[i], t.value)),
             identified_relative_difference: rel(identified[i], t.value),
         })
         .collect();
@@ -224,7 +221,7 @@ fn outcomes(
             output: l.output.to_string(),
             min: finite(l.min),
             max: finite(l.max),
-            atlas: at_atlas.map(|v| v[n + j]),
+            atlas: Some(at_atlas[n + j]),
             identified: identified[n + j],
             satisfied: l.min <= identified[n + j] && identified[n + j] <= l.max,
         })
@@ -238,7 +235,7 @@ fn outcomes(
             output: t.output.to_string(),
             mean: t.value,
             sd: t.scale,
-            atlas: at_atlas.map(|v| v[n + j]),
+            atlas: Some(at_atlas[n + j]),
             identified: identified[n + j],
             z: (identified[n + j] - t.value) / t.scale,
         })

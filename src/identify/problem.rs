@@ -187,10 +187,11 @@ impl IdentifyProblem {
         Some(r)
     }
 
-    /// Refuses a start the solver could not take, naming the file's entry that made it so: a
-    /// pipeline that fails at the starting atlas, or a residual that is not finite or so large
-    /// that the sum of squares overflows (a weight of 1e300).
-    pub(super) fn check_start(&self, path: &Path) -> Result<()> {
+    /// The model outputs and residuals at the starting atlas; or the refusal of a start the
+    /// solver could not take, naming the file's entry that made it so: a pipeline that fails
+    /// there, or a residual that is not finite or so large that the sum of squares overflows (a
+    /// weight of 1e300).
+    pub(super) fn check_start(&self, path: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
         let zero = vec![0.0; self.parameters.len()];
         let model = self.outputs(&zero).map_err(|e| e.within("the pipeline at the starting atlas"))?;
         let r = self.residuals(&zero).expect("the run at the start is there");
@@ -216,7 +217,7 @@ impl IdentifyProblem {
                 return Err(Error::invalid(path, &l.entry.0, l.entry.1, format!("{value:e}"), &reason));
             }
         }
-        Ok(())
+        Ok((model, r))
     }
 
     pub(super) fn n_residuals(&self) -> usize {

@@ -112,6 +112,12 @@ fn with_reaction(load: &Load, (moment, force): (Vector3<f64>, Vector3<f64>), x: 
     total
 }
 
+/// The load with the reaction that holds the held coordinates at x (generalised forces `q`),
+/// as the acceptance and the rounding floor read it; None where the chart is singular.
+fn total_load(load: &Load, held: &Held, x: &Chart, q: &Vector6<f64>) -> Option<Load> {
+    Some(with_reaction(load, reaction(q, held, &jcs_axes(x[ALPHA], x[BETA]))?, x))
+}
+
 /// The net load (F, M_O) left with the reaction on: Bᵀ·M_t and F are Q on the free coordinates.
 fn residual_with_reaction(q: &Vector6<f64>, held: &Held, x: &Chart, b: &Matrix3<f64>) -> Option<Vector6<f64>> {
     let free = |i: usize| if held[i] { 0.0 } else { q[i] };
@@ -322,8 +328,7 @@ impl SpatialSolver {
         if estimate.is_nan() || estimate >= 4.0 * self.newton.tolerance {
             return (estimate, None);
         }
-        let Some(r) = reaction(q, held, &b) else { return (estimate, None) };
-        let total = with_reaction(load, r, x);
+        let Some(total) = total_load(load, held, x, q) else { return (estimate, None) };
         let residual = model.wrench(&SpatialPose::from_chart(x), &total);
         let l1 = residual.abs().sum();
         (l1, (l1 < within).then_some((residual, total)))
@@ -376,9 +381,8 @@ impl SpatialSolver {
         q: &Vector6<f64>,
         l1: f64,
     ) -> bool {
-        let b = jcs_axes(x[ALPHA], x[BETA]);
-        let rounding = reaction(q, held, &b)
-            .map_or(0.0, |r| model.wrench_rounding(&SpatialPose::from_chart(x), &with_reaction(load, r, x)));
+        let rounding = total_load(load, held, x, q)
+            .map_or(0.0, |total| model.wrench_rounding(&SpatialPose::from_chart(x), &total));
         rounding >= self.newton.tolerance / PRECISION_SCALE && l1 <= PRECISION_REACH * rounding
     }
 

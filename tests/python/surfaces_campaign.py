@@ -61,10 +61,7 @@ output = "sim2.plantarflexion_deg"
 value = 35.0
 """
 
-SPATIAL_ONLY = f"""name = "spatial_only"
-description = "inversion in 6 DOF"
-atlas = "{PLAUSIBLE}"
-
+SPATIAL_BLOCK = """
 [[spatial]]
 name = "inversion"
 axis = "inversion"
@@ -72,6 +69,11 @@ from_nm = -2.0
 to_nm = 2.0
 steps = 9
 """
+
+SPATIAL_ONLY = f"""name = "spatial_only"
+description = "inversion in 6 DOF"
+atlas = "{PLAUSIBLE}"
+""" + SPATIAL_BLOCK
 
 PLANAR_ONLY = f"""name = "planar_only"
 description = "sim2"
@@ -84,14 +86,7 @@ to_nm = 5.0
 steps = 11
 """
 
-MIXED = PLANAR_ONLY.replace('name = "planar_only"', 'name = "mixed"') + """
-[[spatial]]
-name = "inversion"
-axis = "inversion"
-from_nm = -2.0
-to_nm = 2.0
-steps = 9
-"""
+MIXED = PLANAR_ONLY.replace('name = "planar_only"', 'name = "mixed"') + SPATIAL_BLOCK
 
 
 def promote_cases() -> list[Case]:
