@@ -261,7 +261,7 @@ class Atlas:
         if displacements is not None:
             if isinstance(displacements, np.ndarray) and displacements.ndim == 2:
                 displacements = list(displacements)
-            rows = args._items("displacements", displacements, "rows (dx, dy, dz) [mm]")
+            rows = args.items("displacements", displacements, "rows (dx, dy, dz) [mm]")
             d = [args.point(f"displacements[{k}]", row) for k, row in enumerate(rows)]
         return Calibration(self._inner.calibrate(
             args.text("law", law), d, args.text("solver", solver),
@@ -728,7 +728,7 @@ class Study:
             "experiment": args.path("experiment", experiment),
             "method": args.text("method", method),
             "outputs": args.texts("outputs", outputs),
-            "parameter": [self._parameter(args, k, p) for k, p in enumerate(args._items(
+            "parameter": [self._parameter(args, k, p) for k, p in enumerate(args.items(
                 "parameters", parameters, "a list of {pattern, scale[, group]} tables"))],
         }
         data.update(options)
@@ -890,7 +890,7 @@ def study(
     samples_from = args.or_none(args.path, "samples_from", samples_from)
     progress = args.progress("progress", progress)
     if shard is not None:
-        parts = args._items("shard", shard, "(k, n): shard k of n")
+        parts = args.items("shard", shard, "(k, n): shard k of n")
         if len(parts) != 2:
             raise args.invalid("shard", shard, "must be (k, n): shard k of n, 1 <= k <= n")
         shard = (args.integer("shard[0]", parts[0]), args.integer("shard[1]", parts[1]))
@@ -1138,9 +1138,13 @@ def import_osim(
     names = args.or_none(args.texts, "ligaments", ligaments)
     if names == []:
         raise args.invalid("ligaments", ligaments, "name at least one ligament element, or None for every one")
+    tfs, tcs = args.texts("tfs_bodies", tfs_bodies), args.texts("tcs_bodies", tcs_bodies)
+    for keyword, bodies in (("tfs_bodies", tfs), ("tcs_bodies", tcs)):
+        if not bodies:
+            raise args.invalid(keyword, bodies, "name at least one body of the segment")
     atlas, law, notes = _talus.import_osim(
         args.path("model", model), args.path("out", out), names,
-        args.texts("tfs_bodies", tfs_bodies), args.texts("tcs_bodies", tcs_bodies), args.or_none(args.pair, "stiffness", stiffness),
+        tfs, tcs, args.or_none(args.pair, "stiffness", stiffness),
         args.text("side", side),
     )
     return ImportedAtlas(Atlas(atlas), law, notes)
@@ -1277,6 +1281,8 @@ def fit_law(
     args = Args("fit_law")
     strains, forces = args.numbers("strain", strain), args.numbers("force", force)
     sigmas = args.or_none(args.numbers, "sigma", sigma)
+    if len(strains) == 0:
+        raise args.invalid("strain", strain, "needs at least one point")
     for keyword, given in (("force", forces), ("sigma", sigmas)):
         if given is not None and len(given) != len(strains):
             raise args.invalid(keyword, f"{len(given)} values", f"needs one per strain ({len(strains)})")

@@ -109,7 +109,7 @@ class Args:
             raise self.invalid(keyword, value, "holds a NUL character")
         return text
 
-    def _items(self, keyword: str, value: Any, what: str) -> list[Any]:
+    def items(self, keyword: str, value: Any, what: str) -> list[Any]:
         """The items of a list, tuple or iterator (read once); not a string, a dict or a set."""
         if isinstance(value, (str, bytes, Mapping)) or isinstance(value, (set, frozenset)):
             raise self._type(keyword, value, what)
@@ -135,7 +135,7 @@ class Args:
                 return array
             if value.dtype.kind in "bcSUV":
                 raise self._type(keyword, value, f"an array of real numbers, not of dtype {value.dtype}")
-        items = self._items(keyword, value, "a sequence of numbers")
+        items = self.items(keyword, value, "a sequence of numbers")
         out = np.empty(len(items), dtype=np.float64)
         for k, item in enumerate(items):
             if isinstance(item, (list, tuple, np.ndarray)):
@@ -145,14 +145,14 @@ class Args:
 
     def point(self, keyword: str, value: Any) -> list[float]:
         """Three numbers [x, y, z]."""
-        items = self._items(keyword, value, "a sequence of three numbers [x, y, z]")
+        items = self.items(keyword, value, "a sequence of three numbers [x, y, z]")
         if len(items) != 3:
             raise self.invalid(keyword, value, "must be three numbers [x, y, z]")
         return [self.number(f"{keyword}[{k}]", v) for k, v in enumerate(items)]
 
     def pair(self, keyword: str, value: Any) -> tuple[float, float]:
         """Two numbers (A, B)."""
-        items = self._items(keyword, value, "a pair of numbers (A, B)")
+        items = self.items(keyword, value, "a pair of numbers (A, B)")
         if len(items) != 2:
             raise self.invalid(keyword, value, "must be two numbers (A, B)")
         a, b = (self.number(f"{keyword}[{k}]", v) for k, v in enumerate(items))
@@ -161,14 +161,14 @@ class Args:
     def texts(self, keyword: str, value: Any) -> list[str]:
         """A list of strings from a sequence or iterator (a lone string is refused: it would be
         read as its characters)."""
-        items = self._items(keyword, value, "a list of strings")
+        items = self.items(keyword, value, "a list of strings")
         return [self.text(f"{keyword}[{k}]", v) for k, v in enumerate(items)]
 
     def paths(self, keyword: str, value: Any) -> list[str]:
         """A list of paths from a sequence or iterator (a lone path is refused)."""
         if isinstance(value, os.PathLike):
             raise self._type(keyword, value, "a list of paths")
-        items = self._items(keyword, value, "a list of paths")
+        items = self.items(keyword, value, "a list of paths")
         return [self.path(f"{keyword}[{k}]", v) for k, v in enumerate(items)]
 
     def mapping(self, keyword: str, value: Any) -> dict[str, float]:

@@ -99,7 +99,6 @@ def calls(f: Fixture):
         ("Calibration.from_json", talus.Calibration.from_json, {"path": f.fitted}),
         ("Calibration.to_json", f.calibration.to_json, {"path": f.root / "written.json"}),
         ("steps", talus.steps, {"start": -1.0, "stop": 1.0, "num": 5}),
-        ("output_families", talus.output_families, {}),
         ("sweep", talus.sweep,
          {"calibration": f.calibration, "loads": [0.0, 0.5], "axis": "plantarflexion", "point_mm": None, "axial_n": 0.0}),
         ("sweep (angles)", talus.sweep, {"calibration": f.fitted, "angles": [0.0, 5.0]}),
@@ -167,7 +166,7 @@ def test_the_table_covers_every_public_function_and_every_keyword(fixture):
     assert len(table) == CALLS
     covered = {name.split(" ")[0] for name, _, _ in table}
     quiet = {"Atlas.to_dict", "Atlas.to_toml", "Calibration.to_dict", "LawFit.best_values", "LawFit.report",
-             "LawFit.fit_report", "Study.to_dict", "Study.to_toml", "Study.check", "Study._fields"}  # no arguments
+             "LawFit.fit_report", "output_families", "Study.to_dict", "Study.to_toml", "Study.check"}  # no arguments
     assert public_callables() - quiet <= covered, sorted(public_callables() - quiet - covered)
     keywords: dict = {}
     for name, call, kwargs in table:
@@ -198,7 +197,7 @@ def names_argument(message: str, keyword: str, value, kwargs) -> bool:
 
 
 #: How many calls the table holds (the coverage test checks it).
-CALLS = 31
+CALLS = 30
 
 
 @pytest.mark.parametrize("index", range(CALLS))
@@ -208,8 +207,6 @@ CALLS = 31
 def test_a_wrong_argument_raises_type_error_or_talus_error_naming_it(fixture, index, data):
     table = calls(fixture)
     name, call, kwargs = table[index]
-    if not kwargs:
-        return
     keyword = data.draw(st.sampled_from(sorted(kwargs)))
     value = data.draw(WRONG)
     try:
