@@ -75,6 +75,16 @@ pub mod statics;
 pub mod studies;
 pub mod targets;
 
+/// The Rust blocks of the README and of the guide (docs/), compiled and run as doc tests so
+/// that none rots; tests/python/test_docs.py runs their other blocks.
+#[cfg(doctest)]
+mod guide {
+    #[doc = include_str!("../README.md")]
+    struct Readme;
+    #[doc = include_str!("../docs/library.md")]
+    struct Library;
+}
+
 pub use calibration::fitted::FittedModel;
 pub use calibration::{calibrate, Calibration, CalibrationSettings};
 pub use error::{Error, Result};

@@ -1003,7 +1003,7 @@ def promote(folder: str | os.PathLike[str], to: str | os.PathLike[str], force: b
 class TradeoffResult:
     """What :func:`tradeoff` found: ``table`` (one row per weight, then per reference atlas:
     headline numbers within 5 %, RMS over the paper's reported values, worst |z| over the
-    anatomy, in-vivo signs, Pareto), ``chosen`` (the row the README's criterion picks, or None),
+    anatomy, in-vivo signs, Pareto), ``chosen`` (the row the criterion of docs/identify.md picks, or None),
     ``atlases`` (each weight's identified atlas file) and the folder ``out``."""
 
     table: pd.DataFrame

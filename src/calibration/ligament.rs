@@ -109,7 +109,7 @@ impl Jacobian for GroupFitProblem {
 /// [`LevenbergMarquardt::minimize_scalar`](crate::solver::lm::LevenbergMarquardt::minimize_scalar)
 /// on the stack, and an argmin problem in a 1-vector (residuals and n×1 Jacobian), which any
 /// argmin solver, ours included, solves through the Executor. The calibration keeps the direct
-/// path, measured cheaper (see the README, "Why the separable fit bypasses argmin's Executor").
+/// path, measured cheaper (see docs/pipeline.md, "Why the separable fit bypasses argmin's Executor").
 #[derive(Clone, Debug)]
 pub struct Projected {
     law: Law,

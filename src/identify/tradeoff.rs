@@ -1,6 +1,6 @@
 //! The trade-off between an identification's targets and the anatomy, as points (one atlas
 //! each, scored for fidelity and plausibility by `jobs::tradeoff`): its Pareto front and the
-//! choice of the README's criterion. Fidelity is to the paper's reported values where the
+//! choice of the criterion in docs/identify.md. Fidelity is to the paper's reported values where the
 //! experiment reproduces the paper's simulations, else to the identification's own targets (a
 //! 6-DOF laxity fit, say).
 

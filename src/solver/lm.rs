@@ -600,7 +600,7 @@ const POLISH_STEPS: usize = 6;
 impl LevenbergMarquardt {
     /// The same algorithm on one parameter, on the stack and without argmin's Executor (a
     /// ligament fit is a few steps: measured 7–8× cheaper than [`minimize`] on the same
-    /// projected problem, 2.8–3.8 µs against 20.9–29.2 µs for ATT; see the README): the m×1
+    /// projected problem, 2.8–3.8 µs against 20.9–29.2 µs for ATT; see docs/pipeline.md): the m×1
     /// Jacobian's SVD is s = ‖J‖, c = Jᵀf/‖J‖; lmpar, the radius updates and the stopping tests
     /// are those of [`Solver::next_iter`], with D = 1; a converged run is then polished.
     pub fn minimize_scalar<P: ScalarLeastSquares>(

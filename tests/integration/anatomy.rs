@@ -168,7 +168,7 @@ fn a_mirrored_left_atlas_gives_the_mirrored_results_of_the_right_one() {
     }
 }
 
-/// The default atlas meets the plausibility it was chosen for (README's criterion): every
+/// The default atlas meets the plausibility it was chosen for (the criterion of docs/identify.md): every
 /// neutral length and length change within 2 SD of its prior, every change with its in-vivo sign.
 #[test]
 fn the_default_atlas_is_plausible_and_the_map_atlas_is_not() {
