@@ -68,6 +68,7 @@ __all__ = [
     "ParseError",
     "ShardResult",
     "SolverError",
+    "Experiment",
     "Study",
     "StudyResult",
     "TalusError",
@@ -584,21 +585,30 @@ class ExperimentRun:
 
 
 def run_experiment(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | Experiment,
     out: str | os.PathLike[str] | None = None,
     *,
     figures: bool = True,
     force: bool = False,
     atlas: Atlas | None = None,
 ) -> ExperimentRun:
-    """Runs an experiment file (see ``experiments/paper.toml``): calibrates its atlas, then
-    every simulation. With ``out``, writes the folder ``talus run --out OUT`` writes (fitted
+    """Runs an experiment file (see ``experiments/paper.toml``) or an :class:`Experiment` built
+    in Python (written beside ``out`` as ``OUT.experiment.toml``, or to a temporary folder):
+    calibrates its atlas, then every simulation. With ``out``, writes the folder ``talus run --out OUT`` writes (fitted
     models, tables, summary.json, OpenSim models, with ``figures`` the figures and report.md;
     ``force`` replaces another job's files, never a file no talus job wrote). With ``atlas`` (an
     :class:`Atlas`, edited in memory), the experiment runs on it instead of its file's atlas,
     in memory only (``out`` must be None). Load steps that are not accepted are listed in
     ``failures``, not raised."""
     args = Args("run_experiment")
+    if isinstance(path, Experiment):  # written where the run reads it, as a file of its own
+        out_path = args.or_none(args.path, "out", out)
+        experiment_path, holder = path._written(out_path)
+        try:
+            return run_experiment(experiment_path, out_path, figures=figures, force=force, atlas=atlas)
+        finally:
+            if holder is not None:
+                holder.cleanup()
     if atlas is not None and not isinstance(atlas, Atlas):
         raise TypeError(f"talus.run_experiment: argument: `atlas` = {atlas!r:.80}: expected a talus.Atlas, "
                         f"not {type(atlas).__name__}")
@@ -709,7 +719,100 @@ def _study_result(summary: dict[str, Any], folder: Path | None, columns: Any, ta
     )
 
 
-class Study:
+def _given(v: Any) -> Any:
+    """Fields as TOML holds them: TOML has no null, so a field given as None is not given."""
+    if isinstance(v, Mapping):
+        return {k: _given(x) for k, x in v.items() if x is not None}
+    return [_given(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+class _TomlFile:
+    """What :class:`Study` and :class:`Experiment` share: the fields of a TOML file (its keys),
+    read by the library's schema of that file, so that a field unknown or of the wrong type is
+    refused as in the file; :meth:`to_toml` gives the file and :meth:`check` validates it as the
+    CLI validates the file. ``_kind`` is the file's kind, ``_relative`` its field holding a path
+    (made absolute by :meth:`from_toml`, from the file's folder)."""
+
+    __slots__ = ("_data", "_source")
+    _kind = ""
+    _relative = ""
+    _data: dict[str, Any]
+    _source: str
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Any:
+        """The object from a dict with the TOML file's keys (an array of tables as a list of dicts)."""
+        if not isinstance(data, Mapping):
+            raise TypeError(f"talus.{cls.__name__}.from_dict: argument: `data` = {data!r:.80}: expected a dict, "
+                            f"not {type(data).__name__}")
+        made = cls.__new__(cls)
+        made._data, made._source = dict(data), f"talus.{cls.__name__}.from_dict: `data`"
+        made._data = made._fields()
+        return made
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Any:
+        """The object a TOML file holds, the path it names made absolute (the file's folder's)."""
+        path = Path(Args(f"{cls.__name__}.from_toml").path("path", path))
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise FileError(f"{path}: cannot read: {e.strerror}") from None
+        data = json.loads(_talus.file_json(cls._kind, text, os.fspath(path)))
+        data[cls._relative] = os.path.normpath((path.parent / data[cls._relative]).absolute())
+        return cls.from_dict(data)
+
+    def _fields(self) -> dict[str, Any]:
+        """The fields as the library reads them (defaults filled in), or its refusal."""
+        bad = _non_finite(self._data, "")
+        if bad:
+            raise _invalid(type(self).__name__, bad, "non-finite number",
+                           f"every number of {'a' if self._kind == 'study' else 'an'} {self._kind} must be finite")
+        return json.loads(_talus.file_json(self._kind, self.to_toml(), self._source))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields, with the TOML file's keys and the library's defaults."""
+        return self._fields()
+
+    def to_toml(self) -> str:
+        """The TOML file (a field given as None is left to its default)."""
+        try:
+            text = json.dumps(_given(self._data), default=os.fspath)
+        except TypeError as e:
+            raise TypeError(f"{self._source}: a field is not a number, text, list or table: {e}") from None
+        return _talus.file_toml(self._kind, text, self._source)
+
+    def check(self) -> Any:
+        """Validates the file as the CLI validates it (reading what it names); returns it.
+        Raises talus's errors, naming the field."""
+        _talus.check_file(self._kind, self.to_toml(), os.fspath(Path.cwd() / f"{self._data.get('name', self._kind)}.toml"))
+        return self
+
+    def _written(self, out: str | os.PathLike[str] | None) -> tuple[str, tempfile.TemporaryDirectory | None]:
+        """Where the file is written for a job to read, as the CLI reads one: beside the folder
+        ``out`` as ``OUT.<kind>.toml`` (a rerun or resume finds the same bytes there, and the
+        folder's manifest names it), or in a temporary folder."""
+        self.check()
+        data = self.to_dict()
+        data[self._relative] = os.fspath(Path(data[self._relative]).absolute())
+        text = type(self).from_dict(data).to_toml()
+        holder = None
+        if out is None:
+            holder = tempfile.TemporaryDirectory(prefix=f"talus-{self._kind}-file-")
+            path = Path(holder.name) / f"{data['name']}.toml"
+        else:
+            path = Path(f"{os.fspath(Path(out))}.{self._kind}.toml")
+            if path.exists() and path.read_text() != text:
+                raise FileError(f"{path}: holds another {self._kind}: the {self._kind} for {out} is written here; "
+                                "choose another out= or move the file")
+        path.write_text(text)
+        return os.fspath(path), holder
+
+    def __repr__(self) -> str:
+        return f"<talus.{type(self).__name__} {self._data.get('name')!r}>"
+
+
+class Study(_TomlFile):
     """A study built in Python: what a study TOML holds (see ``experiments/sobol.toml``), as its
     keys. ``Study(name=..., experiment=..., method=..., outputs=[...], parameters=[{"pattern":
     "*.tfs.*", "scale": 1.0}], samples=..., seed=..., ...)``, :meth:`from_dict` or
@@ -718,7 +821,9 @@ class Study:
     :func:`study` runs it. A relative ``experiment`` is read from the current folder (from the
     file's folder for :meth:`from_toml`, which makes it absolute)."""
 
-    __slots__ = ("_data", "_source")
+    __slots__ = ()
+    _kind = "study"
+    _relative = "experiment"
 
     def __init__(self, name: str, experiment: str | os.PathLike[str], method: str, outputs: Sequence[str],
                  parameters: Sequence[Mapping[str, Any]], **options: Any):
@@ -751,82 +856,60 @@ class Study:
             table["group"] = args.text(f"{where}.group", p["group"])
         return table
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> Study:
-        """A study from a dict with the TOML file's keys (``parameter``: the list of tables)."""
-        if not isinstance(data, Mapping):
-            raise TypeError(f"talus.Study.from_dict: argument: `data` = {data!r:.80}: expected a dict, "
-                            f"not {type(data).__name__}")
-        study = cls.__new__(cls)
-        study._data, study._source = dict(data), "talus.Study.from_dict: `data`"
-        study._data = study._fields()
-        return study
-
-    @classmethod
-    def from_toml(cls, path: str | os.PathLike[str]) -> Study:
-        """The study a TOML file holds, its experiment made absolute (the file's folder's)."""
-        path = Path(Args("Study.from_toml").path("path", path))
-        try:
-            text = path.read_text()
-        except OSError as e:
-            raise FileError(f"{path}: cannot read: {e.strerror}") from None
-        data = json.loads(_talus.study_json(text, os.fspath(path)))
-        data["experiment"] = os.fspath((path.parent / data["experiment"]).absolute())
-        return cls.from_dict(data)
-
-    def _fields(self) -> dict[str, Any]:
-        """The fields as the library reads them (defaults filled in), or its refusal."""
-        bad = _non_finite(self._data, "")
-        if bad:
-            raise _invalid("Study", bad, "non-finite number", "every number of a study must be finite")
-        return json.loads(_talus.study_json(self.to_toml(), self._source))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The study's fields, with the TOML file's keys and the library's defaults."""
-        return self._fields()
-
-    def to_toml(self) -> str:
-        """The study as its TOML file (a field given as None is left to its default)."""
-        def given(v: Any) -> Any:  # TOML has no null: a field given as None is not given
-            if isinstance(v, Mapping):
-                return {k: given(x) for k, x in v.items() if x is not None}
-            return [given(x) for x in v] if isinstance(v, (list, tuple)) else v
-
-        try:
-            text = json.dumps(given(self._data))
-        except TypeError as e:
-            raise TypeError(f"{self._source}: a field is not a number, text, list or table: {e}") from None
-        return _talus.study_toml(text, self._source)
-
-    def check(self) -> Study:
-        """Validates the study as ``talus study`` validates its file (reading its experiment);
-        returns it. Raises talus's errors, naming the field."""
-        _talus.check_study(self.to_toml(), os.fspath(Path.cwd() / f"{self._data.get('name', 'study')}.toml"))
-        return self
-
     def __repr__(self) -> str:
         return f"<talus.Study {self._data.get('name')!r}: {self._data.get('method')}>"
 
 
-def _study_file(study_: Study, out: str | None) -> tuple[str, tempfile.TemporaryDirectory | None]:
-    """Where a :class:`Study` is written for the study job to read, as ``talus study`` reads a
-    file: beside the folder ``out`` as ``OUT.study.toml`` (so that ``resume=True`` finds the same
-    bytes), or in a temporary folder."""
-    study_.check()
-    data = study_.to_dict()
-    data["experiment"] = os.fspath(Path(data["experiment"]).absolute())
-    text = Study.from_dict(data).to_toml()
-    holder = None
-    if out is None:
-        holder = tempfile.TemporaryDirectory(prefix="talus-study-file-")
-        path = Path(holder.name) / f"{data['name']}.toml"
-    else:
-        path = Path(f"{os.fspath(Path(out))}.study.toml")
-        if path.exists() and path.read_text() != text:
-            raise FileError(f"{path}: holds another study: the study for {out} is written here; "
-                            "choose another out= or move the file")
-    path.write_text(text)
-    return os.fspath(path), holder
+class Experiment(_TomlFile):
+    """An experiment built in Python: what an experiment TOML holds (see
+    ``experiments/paper.toml``), as its keys. ``Experiment(name=..., atlas=..., simulations=[{"name":
+    "sim2", "from_nm": -5.0, "to_nm": 5.0, "steps": 51}], spatial=[{"name": "inversion", "axis":
+    "inversion", "from_nm": 0.0, "to_nm": 5.0, "steps": 21}], law=..., calibration={...},
+    description=...)``, :meth:`from_dict` or :meth:`from_toml`; :meth:`check` validates it as
+    ``talus run`` validates its file (the atlas read, the calibration settings, every sweep),
+    :meth:`to_toml` gives that file, and :func:`run_experiment` (and a :class:`Study`'s
+    ``experiment``) runs it. A relative ``atlas`` is read from the current folder (from the
+    file's folder for :meth:`from_toml`, which makes it absolute)."""
+
+    __slots__ = ()
+    _kind = "experiment"
+    _relative = "atlas"
+
+    def __init__(self, name: str, atlas: str | os.PathLike[str], simulations: Sequence[Mapping[str, Any]] = (),
+                 spatial: Sequence[Mapping[str, Any]] = (), **options: Any):
+        args = Args("Experiment")
+        data: dict[str, Any] = {
+            "name": args.text("name", name),
+            "atlas": args.path("atlas", atlas),
+            "simulation": self._sweeps(args, "simulations", "simulation", simulations),
+            "spatial": self._sweeps(args, "spatial", "spatial", spatial),
+        }
+        data.update(options)
+        self._data, self._source = data, "talus.Experiment"
+        self._fields()  # the library's reading of the fields: unknown or mistyped ones refused
+
+    @staticmethod
+    def _sweeps(args: Args, keyword: str, field: str, tables: Any) -> list[dict[str, Any]]:
+        """The ``[[simulation]]`` or ``[[spatial]]`` tables, each read by the library's schema
+        on its own, so that a refusal names the keyword and the table's index."""
+        sweeps = []
+        for k, table in enumerate(args.items(keyword, tables, f"a list of [[{field}]] tables")):
+            if not isinstance(table, Mapping):
+                raise TypeError(f"talus.Experiment: argument: `{keyword}[{k}]` = {table!r:.80}: expected a "
+                                f"[[{field}]] table (a dict), not {type(table).__name__}")
+            alone = {"name": "e", "atlas": "atlas.toml", field: [_given(dict(table))]}
+            try:
+                text = json.dumps(alone, default=os.fspath)
+            except TypeError as e:
+                raise TypeError(f"talus.Experiment: argument: `{keyword}[{k}]`: a field is not a number, text, "
+                                f"list or table: {e}") from None
+            _talus.file_toml("experiment", text, f"talus.Experiment: `{keyword}[{k}]`")
+            sweeps.append(dict(table))
+        return sweeps
+
+    def __repr__(self) -> str:
+        n, k = len(self._data.get("simulation", [])), len(self._data.get("spatial", []))
+        return f"<talus.Experiment {self._data.get('name')!r}: {n} planar, {k} spatial sweeps>"
 
 
 def study(
@@ -872,7 +955,7 @@ def study(
     args = Args("study")
     if isinstance(path, Study):  # written where the study job reads it, as a file of its own
         out_path = args.or_none(args.path, "out", out)
-        study_path, holder = _study_file(path, out_path)
+        study_path, holder = path._written(out_path)
         try:
             return study(study_path, samples=samples, seed=seed, threads=threads, out=out_path, resume=resume,
                          force=force, shard=shard, samples_from=samples_from, export_salib=export_salib,

@@ -353,11 +353,24 @@ pub fn taken_file_name<'a>(name: &str, mut simulations: impl Iterator<Item = &'a
     Some(format!("{name}.csv would be simulation {parent:?}'s parent sweep ({parent}_parent.csv): choose another name"))
 }
 
+impl ExperimentFile {
+    /// The experiment as its TOML file holds it (what `talus.Experiment.to_toml` returns).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("an experiment file always serialises to TOML")
+    }
+}
+
 impl Experiment {
     /// Reads an experiment and its atlas; every simulation's sweep and modifications are checked.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Experiment> {
         let path = path.as_ref();
-        let file: ExperimentFile = read_toml(path, "experiment TOML")?;
+        Experiment::from_experiment_file(read_toml(path, "experiment TOML")?, path)
+    }
+
+    /// An experiment from its file's fields (built in memory, as Python's `talus.Experiment`
+    /// is), checked as [`Experiment::from_file`] checks a file at `path`: its atlas is read
+    /// relative to `path`'s folder, and errors name `path`.
+    pub fn from_experiment_file(file: ExperimentFile, path: &Path) -> Result<Experiment> {
         let atlas_path = normalize(&path.parent().unwrap_or(Path::new(".")).join(&file.atlas));
         let atlas = Atlas::from_file(&atlas_path)?;
         let experiment = Experiment { path: path.to_path_buf(), file, atlas_path, atlas };

@@ -226,3 +226,22 @@ fn an_experiment_reuses_unchanged_fits_and_gets_the_same_calibration() {
     assert_eq!(reused.fits, direct.fits);
     assert_eq!(reused.targets, direct.targets);
 }
+
+/// Every bundled experiment, written back as TOML (what Python's `talus.Experiment.to_toml`
+/// gives), reads as the same experiment: the same fields, the same atlas, the same checks.
+#[test]
+fn every_bundled_experiment_round_trips_through_its_toml() {
+    use talus::experiment::{Experiment, ExperimentFile};
+    let mut seen = 0;
+    let folders = [root().join("experiments"), root().join("tests/data")];
+    for path in folders.iter().flat_map(|f| std::fs::read_dir(f).unwrap()).map(|e| e.unwrap().path()) {
+        let Ok(experiment) = Experiment::from_file(&path) else { continue }; // a study or identification file
+        let text = experiment.file.to_toml_string();
+        let file: ExperimentFile = talus::error::parse_toml(&text, &path, "experiment TOML").unwrap();
+        assert_eq!(file, experiment.file, "{}", path.display());
+        let again = Experiment::from_experiment_file(file, &path).unwrap();
+        assert_eq!(again, experiment, "{}", path.display());
+        seen += 1;
+    }
+    assert!(seen >= 8, "{seen} experiments"); // 6 bundled, 2 of the tests' own
+}

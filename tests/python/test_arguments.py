@@ -136,6 +136,12 @@ def calls(f: Fixture):
           "outputs": ["sim2.plantarflexion_deg"], "parameters": [{"pattern": "ATT.tfs.x", "scale": 1.0}]}),
         ("Study.from_dict", talus.Study.from_dict, {"data": talus.Study.from_toml(f.study).to_dict()}),
         ("Study.from_toml", talus.Study.from_toml, {"path": f.study}),
+        ("Experiment", talus.Experiment,
+         {"name": "e", "atlas": REPO / "atlas_geometry" / "borucka2019.toml",
+          "simulations": [{"name": "sim2", "from_nm": -5.0, "to_nm": 5.0, "steps": 5}],
+          "spatial": [{"name": "inversion", "axis": "inversion", "from_nm": 0.0, "to_nm": 5.0, "steps": 3}]}),
+        ("Experiment.from_dict", talus.Experiment.from_dict, {"data": talus.Experiment.from_toml(PAPER).to_dict()}),
+        ("Experiment.from_toml", talus.Experiment.from_toml, {"path": PAPER}),
     ]
 
 
@@ -153,8 +159,9 @@ def fixture():
 def public_callables():
     """The names of every public function and method of talus (what the table must cover)."""
     names = {n for n in talus.__all__ if inspect.isfunction(getattr(talus, n))} - {"plot"}  # plot is report
-    for cls in (talus.Atlas, talus.Calibration, talus.ExperimentRun, talus.LawFit, talus.Study):
-        for n, member in vars(cls).items():
+    for cls in (talus.Atlas, talus.Calibration, talus.ExperimentRun, talus.LawFit, talus.Study, talus.Experiment):
+        inherited = {n: m for base in reversed(cls.__mro__[:-1]) for n, m in vars(base).items()}
+        for n, member in inherited.items():
             if (not n.startswith("_") or n == "__getitem__") and (
                     inspect.isfunction(member) or isinstance(member, classmethod)):
                 names.add(f"{cls.__name__}.{n}")
@@ -166,7 +173,8 @@ def test_the_table_covers_every_public_function_and_every_keyword(fixture):
     assert len(table) == CALLS
     covered = {name.split(" ")[0] for name, _, _ in table}
     quiet = {"Atlas.to_dict", "Atlas.to_toml", "Calibration.to_dict", "LawFit.best_values", "LawFit.report",
-             "LawFit.fit_report", "output_families", "Study.to_dict", "Study.to_toml", "Study.check"}  # no arguments
+             "LawFit.fit_report", "output_families", "Study.to_dict", "Study.to_toml", "Study.check",
+             "Experiment.to_dict", "Experiment.to_toml", "Experiment.check"}  # no arguments
     assert public_callables() - quiet <= covered, sorted(public_callables() - quiet - covered)
     keywords: dict = {}
     for name, call, kwargs in table:
@@ -197,7 +205,7 @@ def names_argument(message: str, keyword: str, value, kwargs) -> bool:
 
 
 #: How many calls the table holds (the coverage test checks it).
-CALLS = 30
+CALLS = 33
 
 
 @pytest.mark.parametrize("index", range(CALLS))

@@ -300,6 +300,48 @@ def test_a_figure_comes_back_as_a_matplotlib_figure_of_the_sweep(tmp_path):
     expect_keyword(lambda: run.figure("sim2", "moment"), "kind")
 
 
+def test_an_experiment_built_in_python_runs_as_its_toml_does(tmp_path):
+    PAPER = REPO / "experiments" / "paper.toml"
+    source = REPO / "experiments" / "sprain.toml"
+    from_file = talus.Experiment.from_toml(source)
+    fields = from_file.to_dict()
+    built = talus.Experiment(
+        name=fields["name"], description=fields["description"], atlas=REPO / "atlas_geometry" / "borucka2019-plausible.toml",
+        spatial=fields["spatial"], law="funk",
+    )
+    # The same fields, the library's defaults filled in; the TOML round-trips.
+    assert built.to_dict() == fields
+    written = tmp_path / "written.toml"
+    written.write_text(built.to_toml())
+    assert talus.Experiment.from_toml(written).to_dict() == fields
+    # Run from the object and from the file (by the CLI): the same files, byte for byte.
+    talus.run_experiment(built, tmp_path / "object", figures=False)
+    cli("run", source, "--out", tmp_path / "file", "--no-figures")
+    assert without_manifest(tmp_path / "object") == without_manifest(tmp_path / "file")
+    # The file the run's manifest names as its input: the same experiment.
+    assert talus.Experiment.from_toml(tmp_path / "object.experiment.toml").to_dict() == fields
+    # The paper's experiment, planar sweeps with a modification, from keywords.
+    paper = talus.Experiment.from_toml(PAPER).to_dict()
+    again = talus.Experiment(name="paper", atlas=paper["atlas"], simulations=paper["simulation"],
+                             calibration=paper["calibration"], description=paper["description"])
+    assert again.to_dict() == paper
+    in_memory = talus.run_experiment(again, figures=False)
+    assert in_memory.summary.loc["sim2", "plantarflexion_deg"] == talus.run_experiment(PAPER, figures=False).summary.loc[
+        "sim2", "plantarflexion_deg"]
+    # Validated as the file is: an unknown key, a missing field, a sweep the atlas cannot run.
+    with pytest.raises(talus.ParseError, match="stepz"):
+        talus.Experiment(name="e", atlas=paper["atlas"], simulations=[{"name": "s", "from_nm": 0.0, "to_nm": 1.0, "stepz": 3}])
+    with pytest.raises(talus.ParseError, match="steps"):
+        talus.Experiment.from_dict({**paper, "simulation": [{"name": "s", "from_nm": 0.0, "to_nm": 1.0}]})
+    cut = talus.Experiment(name="e", atlas=paper["atlas"],
+                           spatial=[{"name": "i", "axis": "inversion", "from_nm": 0.0, "to_nm": 1.0, "steps": 3,
+                                     "sections": [["XYZ"]]}])
+    with pytest.raises(talus.InvalidValueError, match="XYZ"):
+        cut.check()
+    with pytest.raises(talus.InvalidValueError, match="XYZ"):
+        talus.run_experiment(cut)
+
+
 def test_a_study_built_in_python_runs_as_its_toml_does(tmp_path):
     source = REPO / "experiments" / "sobol.toml"
     from_file = talus.Study.from_toml(source)
