@@ -6,8 +6,11 @@
 
 use std::path::Path;
 
-use talus::experiment::sim3::sim3_readings;
 use talus::experiment::Experiment;
+
+#[path = "sim3/readings.rs"]
+mod readings;
+use readings::sim3_readings;
 use talus::geometry::atlas::Atlas;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -15,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let experiment = Experiment::from_file(root.join("experiments/paper.toml"))?;
     println!("| atlas | moved | shift [mm] | slack length | (A, B) | PTT force [N] | PTT shortfall [mm] | Δθ vs #2 [deg] | max ΔF vs #2 [N] |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    for file in ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml"] {
+    for file in ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml", "borucka2019-plausible.toml"] {
         let atlas = Atlas::from_file(root.join("atlas_geometry").join(file))?;
         for r in sim3_readings(&experiment, &atlas, "sim2")? {
             println!(

@@ -8,7 +8,6 @@ pub mod perturbed;
 pub mod plausibility;
 pub mod reduction;
 pub mod sensitivity;
-pub mod sim3;
 pub mod spatial;
 pub mod spatial_summary;
 pub mod summary;

@@ -3,15 +3,15 @@
 //! modification leaves PTT slack at the plantarflexion end, where the state is then simulation
 //! #2's. The readings: the shift in the TFS or the TCS attachment, +1 or −1 mm, the slack length
 //! recomputed (slack at the new neutral) or kept (the old one, as a reference strain), and
-//! (A, B) refitted to the modified geometry or kept.
+//! (A, B) refitted to the modified geometry or kept. The example `sim3_readings` prints them and
+//! tests/integration/sim3.rs checks them; both include this file.
 
-use crate::calibration::calibrate;
-use crate::error::{Error, Result};
-use crate::geometry::atlas::Atlas;
-use crate::statics::equilibrium::EquilibriumSolver;
-use crate::statics::model::{paper_angle_deg, PlanarModel};
-
-use super::{Experiment, Loading};
+use talus::calibration::calibrate;
+use talus::error::{Error, Result};
+use talus::experiment::{Experiment, Loading};
+use talus::geometry::atlas::Atlas;
+use talus::statics::equilibrium::EquilibriumSolver;
+use talus::statics::model::{paper_angle_deg, PlanarModel};
 
 /// The plantarflexion end of a sweep: what the readings compare.
 struct End {
