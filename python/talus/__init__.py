@@ -612,11 +612,11 @@ def run_experiment(
     if atlas is not None and not isinstance(atlas, Atlas):
         raise TypeError(f"talus.run_experiment: argument: `atlas` = {atlas!r:.80}: expected a talus.Atlas, "
                         f"not {type(atlas).__name__}")
-    raw, sims, calibrations, failures, run_warnings, spatial, spatial_raw = _talus.run_experiment(
+    ran = _talus.run_experiment(
         args.path("path", path), args.or_none(args.path, "out", out), args.flag("figures", figures),
         args.flag("force", force), None if atlas is None else atlas._inner,
     )
-    summary = json.loads(raw)
+    summary = json.loads(ran.summary)
     rows: list[dict[str, Any]] = []
     ligament_rows: list[dict[str, Any]] = []
     for s in summary["simulations"]:
@@ -625,15 +625,15 @@ def run_experiment(
     return ExperimentRun(
         summary=pd.DataFrame(rows, columns=None if rows else ["name"]).set_index("name"),
         ligaments=pd.DataFrame(ligament_rows),
-        sweeps={name: _warn_unstable(cols, f"talus.run_experiment: {name}") for name, cols in sims},
-        fits={label: _frame(f).set_index("ligament") for label, f, _ in calibrations},
-        targets={label: _frame(t) for label, _, t in calibrations},
-        failures=failures,
-        warnings=run_warnings,
+        sweeps={name: _warn_unstable(cols, f"talus.run_experiment: {name}") for name, cols in ran.simulations},
+        fits={label: _frame(f).set_index("ligament") for label, f, _ in ran.calibrations},
+        targets={label: _frame(t) for label, _, t in ran.calibrations},
+        failures=ran.failures,
+        warnings=ran.warnings,
         raw=summary,
         out=None if out is None else Path(out),
-        spatial={name: _warn_unstable(cols, f"talus.run_experiment: spatial.{name}") for name, cols in spatial},
-        spatial_raw=None if spatial_raw is None else json.loads(spatial_raw),
+        spatial={name: _warn_unstable(cols, f"talus.run_experiment: spatial.{name}") for name, cols in ran.spatial},
+        spatial_raw=None if ran.spatial_summary is None else json.loads(ran.spatial_summary),
     )
 
 
@@ -1057,17 +1057,15 @@ def identify(
     once the fit has converged, the identified atlas. A fit that did not converge is returned
     with ``converged=False`` (no atlas written), not raised."""
     args = Args("identify")
-    raw, text, atlas, atlas_path, copy = _talus.identify(
-        args.path("path", path), args.path("out", out), args.flag("force", force)
-    )
-    record = json.loads(raw)
+    found = _talus.identify(args.path("path", path), args.path("out", out), args.flag("force", force))
+    record = json.loads(found.record)
     return IdentifyResult(
-        report=text,
+        report=found.report,
         record=record,
-        atlas=Atlas(atlas),
+        atlas=Atlas(found.atlas),
         converged=bool(record["termination"]["converged"]),
-        atlas_path=None if atlas_path is None else Path(atlas_path),
-        copy=None if copy is None else Path(copy),
+        atlas_path=None if found.atlas_path is None else Path(found.atlas_path),
+        copy=None if found.copy is None else Path(found.copy),
         out=Path(out),
     )
 
@@ -1109,13 +1107,14 @@ def tradeoff(
     each weight, each atlas scored beside the ``references``, into ``out`` (the Pareto figure
     only with ``figures=True``)."""
     args = Args("tradeoff")
-    raw, chosen, atlases = _talus.tradeoff(
+    front = _talus.tradeoff(
         args.path("path", path), args.numbers("weights", weights).tolist(),
         args.paths("references", references), args.path("out", out), args.flag("figures", figures),
         args.flag("force", force),
     )
     return TradeoffResult(
-        table=pd.DataFrame(json.loads(raw)), chosen=chosen, atlases=[Path(a) for a in atlases], out=Path(out)
+        table=pd.DataFrame(json.loads(front.points)), chosen=front.chosen, atlases=[Path(a) for a in front.atlases],
+        out=Path(out),
     )
 
 
@@ -1158,12 +1157,12 @@ def batch(
     none, or a callable ``progress(done, total)``. Ctrl-C stops it after the subjects being
     computed and raises KeyboardInterrupt; nothing is written then."""
     args = Args("batch")
-    header, rows, failed, partial = _talus.batch(
+    done = _talus.batch(
         args.path("atlases", atlases), args.or_none(args.path, "experiment", experiment), args.path("out", out),
         args.flag("force", force), _progress_bar(args.progress("progress", progress), "subject"),
     )
-    table = _csv_frame(header, rows)
-    return BatchResult(table=table.set_index("subject"), failed=failed, partial=partial, out=Path(out))
+    table = _csv_frame(done.header, done.rows)
+    return BatchResult(table=table.set_index("subject"), failed=done.failed, partial=done.partial, out=Path(out))
 
 
 @dataclass(frozen=True)
@@ -1225,12 +1224,12 @@ def import_osim(
     for keyword, bodies in (("tfs_bodies", tfs), ("tcs_bodies", tcs)):
         if not bodies:
             raise args.invalid(keyword, bodies, "name at least one body of the segment")
-    atlas, law, notes = _talus.import_osim(
+    imported = _talus.import_osim(
         args.path("model", model), args.path("out", out), names,
         tfs, tcs, args.or_none(args.pair, "stiffness", stiffness),
         args.text("side", side),
     )
-    return ImportedAtlas(Atlas(atlas), law, notes)
+    return ImportedAtlas(Atlas(imported.atlas), imported.law, imported.notes)
 
 
 @dataclass(frozen=True)

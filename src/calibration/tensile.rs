@@ -107,6 +107,13 @@ impl TensileData {
                 "the strains, forces and sigmas need one value per point",
             ));
         }
+        if self.strain.len() < 2 {
+            return Err(refuse(
+                "strain",
+                format!("{} values", self.strain.len()),
+                "a two-parameter law needs at least 2 points",
+            ));
+        }
         // The column and row of the first bad value (rows count from 0 after the header).
         let columns = [("strain", &self.strain[..]), ("force_n", &self.force[..])];
         for (name, values) in columns.into_iter().chain(self.sigma.as_deref().map(|s| ("sigma_n", s))) {

@@ -421,6 +421,15 @@ impl Experiment {
         Ok(())
     }
 
+    /// The same experiment on another atlas (one edited in memory, read from `source`), checked
+    /// as a file naming that atlas is: its calibration settings and every simulation's sweep and
+    /// modifications.
+    pub fn with_atlas(&self, atlas: Atlas, source: &Path) -> Result<Experiment> {
+        let experiment = Experiment { atlas, atlas_path: source.to_path_buf(), ..self.clone() };
+        experiment.validate()?;
+        Ok(experiment)
+    }
+
     /// Every file the experiment reads: itself and its atlas.
     pub fn inputs(&self) -> Vec<PathBuf> {
         vec![self.path.clone(), self.atlas_path.clone()]

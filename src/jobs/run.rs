@@ -10,7 +10,8 @@ use crate::experiment::spatial::{SpatialCase, FOLDER};
 use crate::experiment::spatial_summary::{spatial_summary, SpatialSummary};
 use crate::experiment::summary::Summary;
 use crate::experiment::{run_experiment, Experiment, ExperimentResult};
-use crate::formats::write_experiment;
+use crate::formats::{tables, write_experiment};
+use crate::io::table::Table;
 use crate::io::write_atomic;
 use crate::statics::equilibrium::EquilibriumSolver;
 
@@ -29,7 +30,44 @@ pub struct RunOutcome {
     pub warnings: Vec<String>,
 }
 
+/// A run's tables, as its CSV files hold them: per simulation its sweep (SIM.csv), per
+/// calibration its fits and targets (fitted.csv, targets.csv), per spatial sweep its table
+/// (spatial/NAME.csv); what Python's `talus.run_experiment` returns as DataFrames.
+pub struct RunTables {
+    /// (simulation, sweep table).
+    pub simulations: Vec<(String, Table)>,
+    /// (calibration label, fits, targets).
+    pub calibrations: Vec<(String, Table, Table)>,
+    /// (spatial sweep, table).
+    pub spatial: Vec<(String, Table)>,
+}
+
 impl RunOutcome {
+    /// Every table of the run ([`RunTables`]).
+    pub fn tables(&self) -> RunTables {
+        let result = &self.result;
+        RunTables {
+            simulations: result
+                .simulations
+                .iter()
+                .map(|s| (s.spec.name.clone(), tables::sweep_table(&s.model, &s.sweep)))
+                .collect(),
+            calibrations: result
+                .calibrations
+                .iter()
+                .map(|c| {
+                    let fits = tables::fitted_table(&c.calibration.fits);
+                    (c.label.clone(), fits, tables::targets_table(&c.calibration.targets))
+                })
+                .collect(),
+            spatial: result
+                .spatial
+                .iter()
+                .map(|c| (c.name.clone(), crate::formats::spatial::spatial_table(c)))
+                .collect(),
+        }
+    }
+
     /// The summary table, then where the run wrote and how long it took (`total`: the caller's
     /// whole time, reading the experiment included).
     pub fn report(&self, out: &Path, total: Duration) -> String {

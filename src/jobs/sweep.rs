@@ -78,3 +78,17 @@ pub fn sweep_fitted(fitted: &Path, spec: &SimulationSpec, out: Option<&Path>) ->
     }
     Ok(outcome)
 }
+
+/// A sweep of a fitted planar model in memory and its table (the sweep CSV's columns): what
+/// Python's `talus.sweep` returns, and what `bench/python_overhead.py` measures it against.
+/// `loading` is the load (moments by default, or a force) and whether the values are angles.
+pub fn sweep_table(
+    atlas: &crate::geometry::atlas::Atlas,
+    model: &PlanarModel,
+    loading: (&crate::experiment::load::LoadOptions, bool),
+    values: &[f64],
+    solver: &EquilibriumSolver,
+) -> Result<crate::io::table::Table> {
+    let sweep = crate::experiment::sweep_model(atlas, model, loading, values, solver)?;
+    Ok(tables::sweep_table(model, &sweep))
+}

@@ -1,0 +1,125 @@
+//! A library table as the blocks of a pandas DataFrame, made without copies on the Python side.
+
+use std::borrow::Cow;
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyList, PyString, PyTuple};
+
+use talus::io::table::{Table, Values};
+
+/// A table as `(names, rows, blocks)`, the block structure of a pandas DataFrame, built
+/// without copies on the Python side: each block is `(kind, data, positions, mask)` with kind
+/// `"float"`, `"int"`, `"bool"` or `"object"` (data a 2D array, one row per column, at the
+/// column positions given) or `"Int64"` / `"boolean"` (one column with absent values: data and
+/// the mask of the absent ones).
+pub(crate) fn table_to_py<'py>(py: Python<'py>, table: Table) -> PyResult<Bound<'py, PyTuple>> {
+    let rows = table.rows();
+    let names: Vec<String> = table.columns.iter().map(|(n, _)| n.clone()).collect();
+    let float_columns =
+        table.columns.iter().filter(|(_, v)| matches!(v, Values::Float(_) | Values::OptFloat(_))).count();
+    let mut floats: (Vec<f64>, Vec<i64>) = (Vec::with_capacity(float_columns * rows), Vec::new());
+    let mut ints: (Vec<i64>, Vec<i64>) = (Vec::new(), Vec::new());
+    let mut bools: (Vec<bool>, Vec<i64>) = (Vec::new(), Vec::new());
+    let mut texts: (Vec<Py<PyAny>>, Vec<i64>) = (Vec::new(), Vec::new());
+    let blocks = PyList::empty(py);
+    let none = || py.None().into_bound(py);
+    let mut strings = Strings::default();
+    for (position, (_, values)) in table.columns.into_iter().enumerate() {
+        let at = position as i64;
+        match values {
+            Values::Float(v) => {
+                floats.0.extend(v);
+                floats.1.push(at);
+            }
+            Values::OptFloat(v) => {
+                floats.0.extend(v.into_iter().map(|x| x.unwrap_or(f64::NAN)));
+                floats.1.push(at);
+            }
+            Values::Count(v) if v.iter().all(Option::is_some) => {
+                ints.0.extend(v.into_iter().map(|x| x.map_or(0, |x| x as i64)));
+                ints.1.push(at);
+            }
+            Values::Bool(v) if v.iter().all(Option::is_some) => {
+                bools.0.extend(v.into_iter().map(|x| x.unwrap_or_default()));
+                bools.1.push(at);
+            }
+            Values::Count(v) => blocks.append(nullable(py, "Int64", v, |x| x as i64, at)?)?,
+            Values::Bool(v) => blocks.append(nullable(py, "boolean", v, |x| x, at)?)?,
+            Values::Text(v) => {
+                for t in v {
+                    texts.0.push(strings.get(py, t));
+                }
+                texts.1.push(at);
+            }
+        }
+    }
+    fn block<'py, T: numpy::Element>(
+        py: Python<'py>,
+        kind: &str,
+        (data, positions): (Vec<T>, Vec<i64>),
+        rows: usize,
+        mask: Bound<'py, PyAny>,
+    ) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        if positions.is_empty() {
+            return Ok(None);
+        }
+        let array = PyArray1::from_vec(py, data).reshape([positions.len(), rows])?;
+        let positions = PyArray1::from_vec(py, positions);
+        Ok(Some(PyTuple::new(py, [kind.into_pyobject(py)?.into_any(), array.into_any(), positions.into_any(), mask])?))
+    }
+    for b in [
+        block(py, "float", floats, rows, none())?,
+        block(py, "int", ints, rows, none())?,
+        block(py, "bool", bools, rows, none())?,
+        block(py, "object", texts, rows, none())?,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        blocks.append(b)?;
+    }
+    PyTuple::new(py, [PyTuple::new(py, names)?.into_any(), rows.into_pyobject(py)?.into_any(), blocks.into_any()])
+}
+
+/// The Python strings of a table's text cells, each distinct text made once: a sweep's method
+/// and reason columns repeat a few names over every row.
+#[derive(Default)]
+pub(crate) struct Strings(Vec<(Cow<'static, str>, Py<PyAny>)>);
+
+impl Strings {
+    /// Texts beyond this many distinct ones are made per cell, not looked up.
+    const CAPACITY: usize = 16;
+
+    fn get(&mut self, py: Python<'_>, text: Cow<'static, str>) -> Py<PyAny> {
+        if let Some((_, s)) = self.0.iter().find(|(t, _)| *t == text) {
+            return s.clone_ref(py);
+        }
+        let s = PyString::new(py, &text).into_any().unbind();
+        if self.0.len() < Self::CAPACITY {
+            self.0.push((text, s.clone_ref(py)));
+        }
+        s
+    }
+}
+
+/// One column with absent values: `(kind, values, positions, mask)`.
+pub(crate) fn nullable<'py, T: Copy, E: numpy::Element + Default>(
+    py: Python<'py>,
+    kind: &str,
+    values: Vec<Option<T>>,
+    convert: impl Fn(T) -> E,
+    position: i64,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let data: Vec<E> = values.iter().map(|v| v.map(&convert).unwrap_or_default()).collect();
+    let mask: Vec<bool> = values.iter().map(Option::is_none).collect();
+    PyTuple::new(
+        py,
+        [
+            kind.into_pyobject(py)?.into_any(),
+            PyArray1::from_vec(py, data).into_any(),
+            PyArray1::from_vec(py, vec![position]).into_any(),
+            PyArray1::from_vec(py, mask).into_any(),
+        ],
+    )
+}
