@@ -18,7 +18,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let experiment = Experiment::from_file(root.join("experiments/paper.toml"))?;
     println!("| atlas | moved | shift [mm] | slack length | (A, B) | PTT force [N] | PTT shortfall [mm] | Δθ vs #2 [deg] | max ΔF vs #2 [N] |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    for file in ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml", "borucka2019-plausible.toml"] {
+    for file in
+        ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml", "borucka2019-plausible.toml"]
+    {
         let atlas = Atlas::from_file(root.join("atlas_geometry").join(file))?;
         for r in sim3_readings(&experiment, &atlas, "sim2")? {
             println!(

@@ -8,7 +8,7 @@ use crate::error::{count_setting, positive_setting, Error, Result};
 
 /// The paper's acceptance threshold on the summed residual loads, |ΣF| + |ΣM| [N, N·mm]
 /// (Section 2.5: |ΣFx| + |ΣFy| + |ΣM| in the plane, the six components in space).
-pub const ACCEPT_TOL: f64 = 1e-10;
+pub(crate) const ACCEPT_TOL: f64 = 1e-10;
 
 /// An accepted equilibrium is unstable when the smallest eigenvalue of its symmetric stiffness
 /// falls below −`UNSTABLE_REL_TOL` times the largest eigenvalue's magnitude: a relative test,
@@ -165,13 +165,13 @@ pub trait Newton: Sized {
 }
 
 /// Largest external moment a sweep may prescribe \[N·m\].
-pub const MAX_MOMENT_NM: f64 = 1e4;
+pub(crate) const MAX_MOMENT_NM: f64 = 1e4;
 
 /// Largest external force a sweep may prescribe \[N\].
-pub const MAX_FORCE_N: f64 = 1e4;
+pub(crate) const MAX_FORCE_N: f64 = 1e4;
 
 /// Most loads (or angles) one sweep may prescribe.
-pub const MAX_STEPS: usize = 1_000_000;
+pub(crate) const MAX_STEPS: usize = 1_000_000;
 
 /// `steps` equally spaced values from `from` to `to`, ends included, snapped to 12
 /// significant digits of the range so that decimal steps come out as the nearest doubles
@@ -192,7 +192,7 @@ pub fn decimal_steps(from: f64, to: f64, steps: usize) -> Vec<f64> {
 
 /// Indices of `values` from zero outward, the order a sweep marches in from the unloaded
 /// joint: the non-negative ones ascending, then the negative ones descending.
-pub fn outward(values: &[f64]) -> [Vec<usize>; 2] {
+pub(crate) fn outward(values: &[f64]) -> [Vec<usize>; 2] {
     let mut up: Vec<usize> = (0..values.len()).filter(|&i| values[i] >= 0.0).collect();
     let mut down: Vec<usize> = (0..values.len()).filter(|&i| values[i] < 0.0).collect();
     up.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
@@ -203,7 +203,13 @@ pub fn outward(values: &[f64]) -> [Vec<usize>; 2] {
 /// Checks a list of prescribed values given in memory (`job`'s `field`): 1 to [`MAX_STEPS`] of
 /// them, each finite and at most `limit` in magnitude; the error names the index of the first
 /// bad value.
-pub fn check_values(job: &'static str, field: &'static str, values: &[f64], limit: f64, unit: &str) -> Result<()> {
+pub(crate) fn check_values(
+    job: &'static str,
+    field: &'static str,
+    values: &[f64],
+    limit: f64,
+    unit: &str,
+) -> Result<()> {
     if values.is_empty() || values.len() > MAX_STEPS {
         let reason = format!("a sweep takes 1 to {MAX_STEPS}");
         return Err(Error::argument(job, field, format!("{} values", values.len()), reason));

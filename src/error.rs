@@ -254,7 +254,7 @@ pub mod rule {
 }
 
 /// A solver setting that must be finite and > 0.
-pub fn positive_setting(setting: &'static str, value: f64) -> Result<f64> {
+pub(crate) fn positive_setting(setting: &'static str, value: f64) -> Result<f64> {
     if rule::positive(value) {
         Ok(value)
     } else {
@@ -263,7 +263,7 @@ pub fn positive_setting(setting: &'static str, value: f64) -> Result<f64> {
 }
 
 /// A solver budget that must be at least one.
-pub fn count_setting<T: Into<u64> + Copy>(setting: &'static str, value: T) -> Result<T> {
+pub(crate) fn count_setting<T: Into<u64> + Copy>(setting: &'static str, value: T) -> Result<T> {
     if value.into() >= 1 {
         Ok(value)
     } else {

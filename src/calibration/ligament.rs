@@ -435,7 +435,7 @@ pub struct GroupMember {
 }
 
 /// Bounds of A and B for every ligament.
-pub type LawBounds = [[f64; 2]; 2];
+pub(crate) type LawBounds = [[f64; 2]; 2];
 
 /// Fits a group of ligaments. `tie[k]` shares parameter k (0 = A, 1 = B) across the group;
 /// `sigma` says whether the weights are known 1/σ (absolute) or the noise is estimated.

@@ -259,7 +259,7 @@ pub fn calibrate(atlas: &Atlas, settings: &CalibrationSettings) -> Result<Calibr
 /// `previous` (atlas, calibration) pairs made with the same settings: an experiment whose
 /// simulation moves one attachment re-fits that ligament only. The fit depends on the spec,
 /// the law, the displacements and the solver settings alone, so the result is the same.
-pub fn calibrate_reusing(
+pub(crate) fn calibrate_reusing(
     atlas: &Atlas,
     settings: &CalibrationSettings,
     previous: &[(&Atlas, &Calibration)],

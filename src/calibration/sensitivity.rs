@@ -26,7 +26,7 @@ fn gradient<T: Real>(law: Law, x: [T; 2], strain: &[T], target: &[T], weight: &[
 /// condition. A parameter held fixed takes the derivative of its value (`fixed`, that of the
 /// literature value it was fixed at, or none for a given number); one on a bound has none.
 /// Err for a fit tied to other ligaments, or whose Hessian is not positive definite there.
-pub fn fit_tangent<const N: usize>(
+pub(crate) fn fit_tangent<const N: usize>(
     law: Law,
     fit: &FitReport,
     strain: &[Dual<N>],

@@ -314,7 +314,7 @@ pub fn problems() -> Vec<Problem> {
 }
 
 /// Where F* = 0, the run counts as reaching it below this F.
-pub const ZERO_F: f64 = 1e-20;
+pub(crate) const ZERO_F: f64 = 1e-20;
 
 /// The outcome of one problem from its standard start.
 #[derive(Clone, Debug, PartialEq, Serialize, schemars::JsonSchema)]

@@ -11,9 +11,9 @@ use crate::error::{Error, Result};
 use nist::{certification_solver, Dataset, NistRow, DATASETS};
 
 /// Digits a certified run must match: parameters and RSS.
-pub const MIN_LRE_VALUES: f64 = 6.0;
+pub(crate) const MIN_LRE_VALUES: f64 = 6.0;
 /// Digits a certified run must match: standard deviations.
-pub const MIN_LRE_SD: f64 = 4.0;
+pub(crate) const MIN_LRE_SD: f64 = 4.0;
 
 /// Whether a NIST row meets the certification thresholds.
 pub fn nist_passes(row: &NistRow) -> bool {
@@ -41,7 +41,7 @@ pub fn run_nist(dir: Option<&Path>) -> Result<Vec<NistRow>> {
 
 /// How many runs SciPy's defaults bring to ≥ 6 digits, from `scipy-baseline.csv` (not
 /// certified): the bundled copy, or that of `dir`.
-pub fn scipy_baseline_at_6_digits(dir: Option<&Path>) -> Result<(usize, usize)> {
+pub(crate) fn scipy_baseline_at_6_digits(dir: Option<&Path>) -> Result<(usize, usize)> {
     let (path, text) = match dir {
         Some(dir) => {
             let path = dir.join("scipy-baseline.csv");
@@ -79,7 +79,7 @@ fn digits(v: Option<f64>) -> String {
 }
 
 /// The NIST table, one row per dataset and start.
-pub fn nist_table(rows: &[NistRow]) -> String {
+pub(crate) fn nist_table(rows: &[NistRow]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -117,7 +117,7 @@ pub fn nist_table(rows: &[NistRow]) -> String {
 }
 
 /// The MGH table, one row per problem.
-pub fn mgh_table(rows: &[mgh::MghRow]) -> String {
+pub(crate) fn mgh_table(rows: &[mgh::MghRow]) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,

@@ -258,7 +258,7 @@ pub struct NistRow {
 }
 
 /// An RSS below this fraction of Σy² is at the rounding level of the data themselves.
-pub const RSS_FLOOR_REL: f64 = 1e-20;
+pub(crate) const RSS_FLOOR_REL: f64 = 1e-20;
 
 /// Fits a dataset from start 1 or 2 with `solver` and grades it against the certified values.
 pub fn certify(data: &Dataset, start: usize, solver: LevenbergMarquardt) -> Result<NistRow> {

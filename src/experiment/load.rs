@@ -35,7 +35,7 @@ impl LoadKind {
     }
 
     /// The suffix of an experiment's fields in this unit (`from_nm`, `from_n`).
-    pub fn suffix(self) -> &'static str {
+    pub(crate) fn suffix(self) -> &'static str {
         match self {
             LoadKind::Moment => "nm",
             LoadKind::Force => "n",
@@ -48,7 +48,7 @@ impl LoadKind {
 /// medial (Manter 1941, Anat Rec 80:397, cadavers; the orientation most cited, as by Payne et al.
 /// 2003, J Am Podiatr Med Assoc 93:131). A positive rotation about it inverts, adducts
 /// (internal rotation) and plantarflexes the foot: supination.
-pub const SUBTALAR_AXIS_DEG: (f64, f64) = (42.0, 16.0);
+pub(crate) const SUBTALAR_AXIS_DEG: (f64, f64) = (42.0, 16.0);
 
 /// A named load direction, positive in the sense its name says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
@@ -146,14 +146,6 @@ impl Axis {
         }
     }
 
-    /// Whether the direction lies in the sagittal plane, where the planar model can take it.
-    pub fn in_plane(self) -> bool {
-        matches!(
-            self,
-            Axis::Plantarflexion | Axis::AnteriorDrawer | Axis::PosteriorDrawer | Axis::Distraction | Axis::Compression
-        )
-    }
-
     /// What a sweep along this axis is read against: the anatomical angle it turns (0
     /// plantarflexion, 1 inversion, 2 internal rotation; supination by its inversion) or the
     /// translation (0 x, 1 y, 2 z) it pushes.
@@ -235,7 +227,7 @@ impl Direction {
     }
 
     /// Whether the planar model can take it: a moment about z, or a force in the x–y plane.
-    pub fn in_plane(&self) -> bool {
+    pub(crate) fn in_plane(&self) -> bool {
         match self.kind {
             LoadKind::Moment => self.unit.x == 0.0 && self.unit.y == 0.0,
             LoadKind::Force => self.unit.z == 0.0,
@@ -285,7 +277,7 @@ macro_rules! load_entry {
 
         impl $name {
             /// Its load's fields, for [`crate::experiment::load::LoadFields::resolve`].
-            pub fn load_fields(&self) -> $crate::experiment::load::LoadFields<'_> {
+            pub(crate) fn load_fields(&self) -> $crate::experiment::load::LoadFields<'_> {
                 $crate::experiment::load::LoadFields {
                     axis: self.axis,
                     direction: self.direction.as_ref(),
@@ -351,7 +343,7 @@ impl LoadOptions {
 }
 
 /// Whether a number is zero (an unwritten `axial_n`).
-pub fn is_zero(v: &f64) -> bool {
+pub(crate) fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
@@ -359,7 +351,7 @@ pub fn is_zero(v: &f64) -> bool {
 /// `axis` or a `direction` with its `load` kind, the range of values in the kind's unit, a
 /// constant axial compression, and the point the forces act at.
 #[derive(Clone, Copy, Debug)]
-pub struct LoadFields<'a> {
+pub(crate) struct LoadFields<'a> {
     /// A named axis.
     pub axis: Option<Axis>,
     /// A direction in the tibial frame.
@@ -395,7 +387,7 @@ pub struct ResolvedLoad {
 }
 
 /// Largest axial compression an entry may prescribe \[N\] (about 14 times body weight).
-pub const MAX_AXIAL_N: f64 = 1e4;
+pub(crate) const MAX_AXIAL_N: f64 = 1e4;
 
 /// Largest distance of a force's point from the TCS origin \[mm\].
 const MAX_POINT_MM: f64 = 1e4;
@@ -410,7 +402,7 @@ impl LoadFields<'_> {
 
     /// The load with the values given (checked as a sweep's, named `values[i]`) in place of the
     /// fields' range, which must then be absent.
-    pub fn resolve_with(
+    pub(crate) fn resolve_with(
         &self,
         values: &[f64],
         atlas: &Atlas,
@@ -470,7 +462,7 @@ impl LoadFields<'_> {
 
     /// The swept values alone, checked without an atlas (the direction's kind is known from
     /// its name): what a command checks before it reads its files.
-    pub fn check_values(&self, bad: &dyn Fn(&str, String, &str) -> Error) -> Result<Vec<f64>> {
+    pub(crate) fn check_values(&self, bad: &dyn Fn(&str, String, &str) -> Error) -> Result<Vec<f64>> {
         let kind = match (self.axis, self.load) {
             (_, Some(kind)) => kind,
             (axis, None) => axis.unwrap_or(Axis::Plantarflexion).kind(),
@@ -539,7 +531,7 @@ impl ResolvedLoad {
         (base, rate)
     }
 
-    /// The planar model's path, for a direction in the plane ([`Direction::in_plane`]): a moment
+    /// The planar model's path, for a direction in the plane (`Direction::in_plane`): a moment
     /// about −z is the paper's positive (plantarflexion) moment.
     pub fn planar(&self) -> LoadPath {
         let point_mm = Vector2::new(self.point_mm[0], self.point_mm[1]);
@@ -555,7 +547,7 @@ impl ResolvedLoad {
 
 /// The default point a force acts at, in the TCS frame \[mm\]: the centroid of the contact pairs'
 /// male sphere centres (the TCS origin without contacts).
-pub fn contact_centroid(atlas: &Atlas) -> [f64; 3] {
+pub(crate) fn contact_centroid(atlas: &Atlas) -> [f64; 3] {
     let n = atlas.contacts.len().max(1) as f64;
     let mut c = [0.0; 3];
     for k in &atlas.contacts {

@@ -110,7 +110,7 @@ impl Loading {
 /// direction, or with `angle` prescribed angles \[deg\] under its constant force; what
 /// `talus.sweep` runs. Err on options the atlas refuses (named as a `[[simulation]]` names
 /// them; the values as `values[i]`).
-pub fn sweep_model(
+pub(crate) fn sweep_model(
     atlas: &Atlas,
     model: &PlanarModel,
     (load, angle): (&load::LoadOptions, bool),
@@ -181,7 +181,7 @@ impl SimulationSpec {
 
     /// Checks the simulation's range of values alone, before any file is read; `path` and
     /// `entry` name it in errors.
-    pub fn check_range(&self, path: &Path, entry: &str) -> Result<()> {
+    pub(crate) fn check_range(&self, path: &Path, entry: &str) -> Result<()> {
         let bad = |field: &str, value: String, reason: &str| Error::invalid(path, entry, field, value, reason);
         if self.control == Some(Control::Angle) {
             return self.angles(path, entry).map(|_| ());
@@ -342,7 +342,7 @@ pub struct Experiment {
 /// Why a simulation's name cannot be used: its SIM.csv would be another file of the run's
 /// folder (fitted.csv, targets.csv, SIM_fitted.csv, SIM_targets.csv, measured.csv, or another
 /// simulation's SIM_parent.csv). None where it can.
-pub fn taken_file_name<'a>(name: &str, mut simulations: impl Iterator<Item = &'a str>) -> Option<String> {
+pub(crate) fn taken_file_name<'a>(name: &str, mut simulations: impl Iterator<Item = &'a str>) -> Option<String> {
     let table =
         ["fitted", "targets", "measured"].contains(&name) || name.ends_with("_fitted") || name.ends_with("_targets");
     if table {

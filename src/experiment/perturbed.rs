@@ -31,7 +31,7 @@ impl Evaluated {
 }
 
 /// The spatial cases the outputs read (a sample runs only those).
-pub fn cases_read(outputs: &[Output]) -> Vec<String> {
+pub(crate) fn cases_read(outputs: &[Output]) -> Vec<String> {
     let mut names: Vec<String> = Vec::new();
     for name in outputs.iter().filter_map(|o| o.spatial_case()) {
         if !names.iter().any(|n| n == name) {
@@ -43,10 +43,10 @@ pub fn cases_read(outputs: &[Output]) -> Vec<String> {
 
 /// The name a perturbed atlas's validation errors carry: a study tells them (samples outside the
 /// atlas format's rules, "refused") from failures of the solvers.
-pub const PERTURBED_ATLAS: &str = "perturbed atlas";
+pub(crate) const PERTURBED_ATLAS: &str = "perturbed atlas";
 
 /// Whether `e` is the refusal of a perturbed atlas by the atlas format's rules.
-pub fn is_refused_atlas(e: &crate::error::Error) -> bool {
+pub(crate) fn is_refused_atlas(e: &crate::error::Error) -> bool {
     matches!(e.root(), crate::error::Error::Invalid { path, .. } if path == Path::new(PERTURBED_ATLAS))
 }
 
@@ -119,7 +119,7 @@ fn shifted_run(
 }
 
 /// The outputs of a run on `atlas`, NaN where unavailable, and why.
-pub fn read_outputs(atlas: &Atlas, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
+pub(crate) fn read_outputs(atlas: &Atlas, result: &ExperimentResult, outputs: &[Output]) -> Evaluated {
     let context = Context::new(result, atlas);
     let values: Vec<std::result::Result<f64, String>> = outputs
         .iter()

@@ -13,7 +13,7 @@ use crate::statics::sweep::{Control, Sweep};
 
 /// A ligament's 3D length at an end of `sweep` (its TCS end carried by that step's pose) over
 /// its neutral 3D length, minus 1; None where that step was not accepted or is not on its side.
-pub fn length_change(ligament: &LigamentSpec, sweep: &Sweep, plantar: bool) -> Option<f64> {
+pub(crate) fn length_change(ligament: &LigamentSpec, sweep: &Sweep, plantar: bool) -> Option<f64> {
     let p = sweep.end_step(plantar)?;
     let l = LigamentOf::of(ligament);
     Some(l.length_3d_at([p.q[0], p.q[1], p.q[2]]) / l.neutral_length_3d() - 1.0)
@@ -113,7 +113,7 @@ pub struct Plausibility {
 
 /// The simulation a run's length changes are read along: the moment sweep on the unmodified
 /// atlas with the widest range through neutral (sim2, ±5 N·m, in experiments/paper.toml).
-pub fn arc_simulation(result: &ExperimentResult) -> Option<&SimulationResult> {
+pub(crate) fn arc_simulation(result: &ExperimentResult) -> Option<&SimulationResult> {
     let base = result.calibrations.iter().position(|c| c.label == "base")?;
     let span = |s: &SimulationResult| {
         let (first, last) = (s.sweep.points.first()?, s.sweep.points.last()?);
@@ -132,7 +132,7 @@ pub fn arc_simulation(result: &ExperimentResult) -> Option<&SimulationResult> {
 }
 
 /// The plausibility of `atlas` (the run's unmodified atlas) against `priors`, its changes and
-/// penetration along [`arc_simulation`]. Priors naming a ligament the atlas lacks are skipped.
+/// penetration along `arc_simulation`. Priors naming a ligament the atlas lacks are skipped.
 pub fn plausibility(priors: &Priors, atlas: &Atlas, result: &ExperimentResult) -> Plausibility {
     let sim = arc_simulation(result);
     let lengths: Vec<LengthCheck> = priors

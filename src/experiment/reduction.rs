@@ -23,7 +23,7 @@ pub struct ParentSweep {
 
 /// Runs every simulation of `result` again on the parent model of the atlas it was calibrated
 /// on (modifications included).
-pub fn parent_sweeps(
+pub(crate) fn parent_sweeps(
     experiment: &Experiment,
     result: &ExperimentResult,
     solver: &EquilibriumSolver,

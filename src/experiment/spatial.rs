@@ -38,7 +38,7 @@ pub enum Dof {
 }
 
 load_entry! {
-/// One `[[spatial]]` entry as written: its load (the fields of [`super::load::LoadFields`]; any [`super::load::Axis`] or
+/// One `[[spatial]]` entry as written: its load (the fields of `super::load::LoadFields`; any [`super::load::Axis`] or
 /// direction), the angles it holds, the ligaments it cuts, its free coordinates.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -189,7 +189,7 @@ pub struct SpatialCase {
 }
 
 /// The label of a cut set: `intact`, or the names joined by `+`.
-pub fn cut_label(cut: &[String]) -> String {
+pub(crate) fn cut_label(cut: &[String]) -> String {
     if cut.is_empty() {
         "intact".into()
     } else {
@@ -211,7 +211,7 @@ fn check_distinct(path: &Path, entry: &str, field: &str, values: &[f64]) -> Resu
 
 impl SpatialSpec {
     /// The entry's load on `atlas`, checked; `entry` names it in errors.
-    pub fn resolved(&self, path: &Path, entry: &str, atlas: &Atlas) -> Result<ResolvedLoad> {
+    pub(crate) fn resolved(&self, path: &Path, entry: &str, atlas: &Atlas) -> Result<ResolvedLoad> {
         self.load_fields().resolve(atlas, &|field, value, reason| Error::invalid(path, entry, field, value, reason))
     }
 
@@ -294,7 +294,7 @@ impl SpatialSpec {
 
 /// Every case's name is unique across the experiment (their CSVs share a folder, whose file
 /// system may not tell upper from lower case).
-pub fn validate_all(experiment: &Experiment) -> Result<()> {
+pub(crate) fn validate_all(experiment: &Experiment) -> Result<()> {
     let mut names = std::collections::HashSet::new();
     for (i, s) in experiment.file.spatial.iter().enumerate() {
         let entry = format!("spatial[{i}] {:?}", s.name);
@@ -316,7 +316,7 @@ pub fn validate_all(experiment: &Experiment) -> Result<()> {
 
 /// The spatial cases of an experiment that `wanted` keeps (by case name), run on `atlas` under
 /// the experiment's law: every case for a run, only those its outputs read for a study's sample.
-pub fn run_spatial_on(
+pub(crate) fn run_spatial_on(
     experiment: &Experiment,
     atlas: &Atlas,
     wanted: &dyn Fn(&str) -> bool,
@@ -338,9 +338,4 @@ pub fn run_spatial_on(
         }
     }
     Ok(out)
-}
-
-/// Runs every spatial sweep of the experiment on its atlas, under its law.
-pub fn run_spatial(experiment: &Experiment, solver: &SpatialSolver) -> Result<Vec<SpatialCase>> {
-    run_spatial_on(experiment, &experiment.atlas, &|_| true, solver)
 }

@@ -175,7 +175,7 @@ pub struct SpatialSummary {
 }
 
 /// The column of spatial/NAME.csv that a response is.
-pub fn response_column(r: Response) -> &'static str {
+pub(crate) fn response_column(r: Response) -> &'static str {
     match r {
         Response::Angle(k) => ["plantarflexion_deg", "inversion_deg", "internal_rotation_deg"][k],
         Response::Translation(k) => ["tx_mm", "ty_mm", "tz_mm"][k],

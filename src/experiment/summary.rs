@@ -142,7 +142,7 @@ impl SimulationSummary {
 
 /// The peaks of the summed contact force over the accepted steps of a sweep.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ContactPeaks {
+pub(crate) struct ContactPeaks {
     /// Over the sweep \[N\].
     pub peak_n: f64,
     /// Load at which it occurs \[N·m\].
@@ -157,7 +157,7 @@ pub struct ContactPeaks {
 /// from, one element at a time, and once however many of them a summary reads. A step's key
 /// is the load it stands at: its prescribed value, or under angle control the moment that
 /// holds it.
-pub struct AcceptedSteps<'a> {
+pub(crate) struct AcceptedSteps<'a> {
     view: &'a dyn SweepView,
     steps: Vec<(usize, f64)>,
     ligaments: Vec<OnceCell<LigamentSummary>>,
@@ -233,12 +233,12 @@ pub fn ranges(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
 }
 
 /// The steps of a sweep not accepted, with their reasons.
-pub fn failed_steps(view: &dyn SweepView) -> Vec<FailedStep> {
+pub(crate) fn failed_steps(view: &dyn SweepView) -> Vec<FailedStep> {
     super::view::failures(view).into_iter().map(|f| FailedStep { at: f.prescribed, reason: f.reason }).collect()
 }
 
 /// The summary of one simulation, from its accepted steps only.
-pub fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
+pub(crate) fn summarize(sim: &SimulationResult, result: &ExperimentResult) -> SimulationSummary {
     let sweep = &sim.sweep;
     let accepted: Vec<_> = sweep.points.iter().filter(|p| p.accepted).collect();
     let steps = AcceptedSteps::of(sim);

@@ -203,7 +203,7 @@ impl Bracket {
 
     /// v0 + (v1 − v0)(x − k0)/(k1 − k0), the value between the two steps' (v0 where the keys
     /// are equal).
-    pub fn lerp(&self, x: f64, v0: f64, v1: f64) -> f64 {
+    pub(crate) fn lerp(&self, x: f64, v0: f64, v1: f64) -> f64 {
         let [a, b] = self.keys;
         if b == a {
             v0
@@ -234,13 +234,13 @@ pub fn bracket(view: &dyn SweepView, x: f64) -> Result<Bracket, Unread> {
 }
 
 /// The accepted steps whose equilibrium is unstable, by their prescribed values.
-pub fn unstable_values(view: &dyn SweepView) -> Vec<f64> {
+pub(crate) fn unstable_values(view: &dyn SweepView) -> Vec<f64> {
     (0..view.len()).filter(|&k| view.accepted(k) && view.unstable(k)).map(|k| view.prescribed(k)).collect()
 }
 
 /// The step of the largest value of a quantity over `steps` (the first of equals) and the value;
 /// None without a step.
-pub fn argmax(view: &dyn SweepView, steps: impl Iterator<Item = usize>, q: Quantity) -> Option<(usize, f64)> {
+pub(crate) fn argmax(view: &dyn SweepView, steps: impl Iterator<Item = usize>, q: Quantity) -> Option<(usize, f64)> {
     steps.filter_map(|k| view.read(k, q).map(|v| (k, v))).fold(None, |best, (k, v)| match best {
         Some((_, b)) if v <= b => best,
         _ => Some((k, v)),
@@ -249,7 +249,7 @@ pub fn argmax(view: &dyn SweepView, steps: impl Iterator<Item = usize>, q: Quant
 
 /// A planar sweep, the model it ran on and its name: what the planar view reads, from a run's
 /// simulation or from a sweep of its own (`talus sweep`, `talus.sweep`).
-pub trait PlanarParts {
+pub(crate) trait PlanarParts {
     /// The sweep's name.
     fn planar_name(&self) -> &str;
     /// The model swept.
@@ -272,7 +272,7 @@ impl PlanarParts for SimulationResult {
 
 /// A planar sweep with its model, under a name.
 #[derive(Clone, Copy, Debug)]
-pub struct PlanarSweep<'a> {
+pub(crate) struct PlanarSweep<'a> {
     /// Its name.
     pub name: &'a str,
     /// The model swept.

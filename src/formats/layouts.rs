@@ -9,21 +9,21 @@ use crate::io::stamp::{Layout, SIDECAR};
 /// the rig holds the joint (the translations' stiffness).
 pub const SWEEP: Layout = Layout { name: "sweep", version: 2 };
 /// fitted.csv, SIM_fitted.csv: one row per ligament fit.
-pub const FITS: Layout = Layout { name: "fits", version: 1 };
+pub(crate) const FITS: Layout = Layout { name: "fits", version: 1 };
 /// targets.csv, SIM_targets.csv: one row per ligament and displacement.
-pub const TARGETS: Layout = Layout { name: "targets", version: 1 };
+pub(crate) const TARGETS: Layout = Layout { name: "targets", version: 1 };
 /// spatial/NAME.csv of a run (and of a batch's subject): one row per value of a spatial sweep.
 /// Version 2: `prescribed_n` for a force's sweep, `residual` and `accepted` after the angles,
 /// `contact_force_n`, `method` before `reason`, and `unstable`.
-pub const SPATIAL_SWEEP: Layout = Layout { name: "spatial-sweep", version: 2 };
+pub(crate) const SPATIAL_SWEEP: Layout = Layout { name: "spatial-sweep", version: 2 };
 /// A study's samples.csv: one row per sample.
-pub const SAMPLES: Layout = Layout { name: "samples", version: 1 };
+pub(crate) const SAMPLES: Layout = Layout { name: "samples", version: 1 };
 /// A batch's batch.csv: one row per subject.
-pub const BATCH: Layout = Layout { name: "batch", version: 1 };
+pub(crate) const BATCH: Layout = Layout { name: "batch", version: 1 };
 /// measured.csv: a user's measurements, as `talus plot --measured` validated them.
-pub const MEASURED: Layout = Layout { name: "measured", version: 1 };
+pub(crate) const MEASURED: Layout = Layout { name: "measured", version: 1 };
 /// The study tables: oat.csv, monte_carlo.csv, morris.csv, sobol.csv, sobol_s2.csv, local.csv.
-pub const METHOD_TABLES: [Layout; 6] = [
+pub(crate) const METHOD_TABLES: [Layout; 6] = [
     Layout { name: "oat", version: 1 },
     Layout { name: "local", version: 1 },
     Layout { name: "monte_carlo", version: 1 },
@@ -35,7 +35,7 @@ pub const METHOD_TABLES: [Layout; 6] = [
 /// The layout of the file at `path` (relative, with `/`) in the folder of a job of kind `job`
 /// (`run`, `study`, `batch`, `identify`); None for a figure, report.md, an .osim model or an
 /// atlas TOML. An experiment's simulation names cannot take the tables' names
-/// ([`crate::experiment::taken_file_name`]), so every other CSV of a run is a sweep.
+/// (`crate::experiment::taken_file_name`), so every other CSV of a run is a sweep.
 pub fn layout(job: &str, path: &str) -> Option<Layout> {
     let (folder, name) = path.rsplit_once('/').unwrap_or(("", path));
     let (stem, ext) = name.rsplit_once('.')?;

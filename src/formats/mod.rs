@@ -25,7 +25,7 @@ use crate::io::write_atomic;
 /// per simulation its CSV; each of `parents` (the simulations run on the 3D-cable parent
 /// model) as `{simulation}_parent.csv`; then `summary` (the run's, computed once) as
 /// summary.json. The figures and report.md are drawn from these files ([`crate::report::plot`]).
-pub fn write_experiment(
+pub(crate) fn write_experiment(
     summary: &Summary,
     result: &ExperimentResult,
     parents: &[ParentSweep],
@@ -50,7 +50,7 @@ pub fn write_experiment(
 
 /// Writes the planar OpenSim model to `planar` and the 3D one beside it (`X.osim`: `X_3d.osim`);
 /// returns the 3D model's path.
-pub fn write_osim(fitted: &FittedModel, planar: &Path, sources: &[FileHash]) -> Result<PathBuf> {
+pub(crate) fn write_osim(fitted: &FittedModel, planar: &Path, sources: &[FileHash]) -> Result<PathBuf> {
     let stem = planar.file_stem().map_or("model".into(), |s| s.to_string_lossy().into_owned());
     let spatial = planar.with_file_name(format!("{stem}_3d.osim"));
     write_atomic(planar, osim::osim_model(fitted, osim::OsimModel::Planar, sources).as_bytes())?;

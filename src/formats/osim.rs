@@ -20,7 +20,7 @@ use crate::io::job::FileHash;
 use crate::model::law::Law;
 
 /// OpenSim document version written (4.6; files load in OpenSim 4.0 and later).
-pub const DOCUMENT_VERSION: u32 = 40600;
+pub(crate) const DOCUMENT_VERSION: u32 = 40600;
 
 /// Which of the two models to write.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -159,11 +159,11 @@ pub fn write_study(out: &Path, summary: &StudySummary) -> Result<()> {
 }
 
 /// The layout of salib/problem.json.
-pub const SALIB_PROBLEM: Layout = Layout { name: "salib-problem", version: 1 };
+pub(crate) const SALIB_PROBLEM: Layout = Layout { name: "salib-problem", version: 1 };
 
 /// salib/problem.json: SALib's problem dictionary (SALib reads its keys and ignores the stamp).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct SalibProblem {
+pub(crate) struct SalibProblem {
     /// Its layout ([`SALIB_PROBLEM`]) and the talus that wrote it.
     #[serde(flatten)]
     pub stamp: Stamp,
@@ -179,13 +179,13 @@ pub struct SalibProblem {
 }
 
 /// The folder `--export-salib` writes under a study's output folder.
-pub const SALIB_DIR: &str = "salib";
+pub(crate) const SALIB_DIR: &str = "salib";
 
 /// Writes `out/salib/`: problem.json (SALib's problem: names, bounds of the perturbations,
 /// groups), X.txt (the design, a row per sample in SALib's row order, as `np.loadtxt` reads
 /// it), Y.txt (a column per output; NaN for a failed sample) and analyze.py, which runs
 /// SALib's analyser of the method on them. Morris and Sobol only.
-pub fn write_salib(out: &Path, study: &Study, rows: &[SampleRow]) -> Result<()> {
+pub(crate) fn write_salib(out: &Path, study: &Study, rows: &[SampleRow]) -> Result<()> {
     let dir = out.join(SALIB_DIR);
     std::fs::create_dir_all(&dir).map_err(|e| crate::Error::io(&dir, "cannot create folder", e))?;
     let (parameters, outputs) = study.names();

@@ -46,13 +46,13 @@ fn sweep_header(model: &PlanarModel) -> Vec<String> {
 }
 
 /// Text columns of a sweep table (everything else is a number or a boolean).
-pub const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
+pub(crate) const SWEEP_TEXT_COLUMNS: [&str; 2] = ["method", "reason"];
 
 /// Columns of a sweep table that may be empty in an accepted row (no census was asked for).
-pub const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
+pub(crate) const SWEEP_OPTIONAL_COLUMNS: [&str; 1] = ["equilibria"];
 
 /// The columns of whether each step of a sweep was accepted, and its residual.
-pub fn status_columns(t: &mut Table, view: &dyn SweepView) {
+pub(crate) fn status_columns(t: &mut Table, view: &dyn SweepView) {
     t.push("residual", Values::Float((0..view.len()).map(|k| view.residual(k)).collect()));
     t.push("accepted", Values::Bool((0..view.len()).map(|k| Some(view.accepted(k))).collect()));
 }
@@ -63,7 +63,7 @@ pub fn status_columns(t: &mut Table, view: &dyn SweepView) {
 /// solved, why it was not accepted, its cost, and whether it is unstable (a negative stiffness
 /// beyond the relative rounding of [`crate::equilibrium::UNSTABLE_REL_TOL`]: free play at
 /// neutral is neither stable nor unstable).
-pub fn step_columns(t: &mut Table, view: &dyn SweepView, own: Vec<(String, Values)>) {
+pub(crate) fn step_columns(t: &mut Table, view: &dyn SweepView, own: Vec<(String, Values)>) {
     let n = view.len();
     let eigen: Vec<Option<(f64, f64)>> = (0..n).map(|k| view.eigen(k)).collect();
     t.push("stable", Values::Bool(eigen.iter().map(|e| e.map(|e| e.0 > 0.0)).collect()));
@@ -82,7 +82,7 @@ pub fn step_columns(t: &mut Table, view: &dyn SweepView, own: Vec<(String, Value
 /// One row per load (or prescribed angle): the external moment (the reaction under angle
 /// control) and force, pose in the paper's sense (θ \[deg\], plantarflexion positive), the
 /// residual |ΣFx| + |ΣFy| + |ΣM|, per element strain, force and penetration, the stability of
-/// the equilibrium as its control holds it ([`step_columns`]; the rotational stiffness dM/dθ
+/// the equilibrium as its control holds it (`step_columns`; the rotational stiffness dM/dθ
 /// [N·m/rad] with the translations balanced, negative where a constant moment could not hold
 /// it), the census's count of equilibria at the load, how it was solved, and for a load not
 /// accepted the reason, with NaN in every result column. Columns as `sweep_header` names them.
@@ -161,7 +161,7 @@ pub fn targets_table(targets: &Targets) -> Table {
 }
 
 /// [`targets_table`] as CSV.
-pub fn targets_csv(targets: &Targets) -> Vec<u8> {
+pub(crate) fn targets_csv(targets: &Targets) -> Vec<u8> {
     targets_table(targets).to_csv()
 }
 
@@ -202,7 +202,7 @@ pub fn fitted_table(fits: &[FitReport]) -> Table {
 }
 
 /// [`fitted_table`] as CSV.
-pub fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
+pub(crate) fn fitted_csv(fits: &[FitReport]) -> Vec<u8> {
     fitted_table(fits).to_csv()
 }
 

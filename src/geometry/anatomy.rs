@@ -8,10 +8,10 @@ use std::path::Path;
 use crate::error::{Error, Result};
 
 /// The medial (deltoid) ligaments of the model.
-pub const MEDIAL: [&str; 3] = ["ATT", "TC", "PTT"];
+pub(crate) const MEDIAL: [&str; 3] = ["ATT", "TC", "PTT"];
 
 /// The lateral collateral ligaments of the model.
-pub const LATERAL: [&str; 3] = ["ATF", "CF", "PTF"];
+pub(crate) const LATERAL: [&str; 3] = ["ATF", "CF", "PTF"];
 
 /// How far past the sagittal plane (z = 0) an attachment may lie on the other side of the joint
 /// and still be accepted \[mm\], with a plausibility note ([`near_midline`]): twice the 1 mm SD of
@@ -60,7 +60,7 @@ fn lateral_sign(name: &str) -> Option<f64> {
 /// atlas, z ≤ 0 for a medial one, the reverse for a left atlas, each within [`SIDE_MARGIN_MM`]
 /// (z = 0, on the sagittal plane, is either side: a planar model's export). An atlas whose
 /// every named ligament is on the mirrored side is refused as the other side's.
-pub fn check_sides(side: &str, ligaments: &[Attachments], path: &Path) -> Result<()> {
+pub(crate) fn check_sides(side: &str, ligaments: &[Attachments], path: &Path) -> Result<()> {
     let side = side.trim();
     let left = side.eq_ignore_ascii_case("left");
     if !(side.is_empty() || left || side.eq_ignore_ascii_case("right")) {
@@ -115,7 +115,7 @@ pub fn check_sides(side: &str, ligaments: &[Attachments], path: &Path) -> Result
 }
 
 /// The attachments that lie past the sagittal plane on the other side than their ligament's,
-/// within [`SIDE_MARGIN_MM`] (an atlas [`check_sides`] accepted): the plausibility's notes.
+/// within [`SIDE_MARGIN_MM`] (an atlas `check_sides` accepted): the plausibility's notes.
 pub fn near_midline(side: &str, ligaments: &[Attachments]) -> Vec<MidlineNote> {
     let lateral_z = if side.trim().eq_ignore_ascii_case("left") { -1.0 } else { 1.0 };
     let mut notes = Vec::new();

@@ -14,13 +14,13 @@ use crate::error::{parse_toml, Error, Result};
 
 /// Shortest admissible slack length \[mm\], in 3D and in the sagittal plane; below it strain is
 /// numerically meaningless.
-pub const MIN_SLACK_LENGTH_MM: f64 = 1e-3;
+pub(crate) const MIN_SLACK_LENGTH_MM: f64 = 1e-3;
 
 /// Largest coordinate (and radius) an atlas may hold \[mm\]: a joint measures tens of mm.
-pub const MAX_COORDINATE_MM: f64 = 1e4;
+pub(crate) const MAX_COORDINATE_MM: f64 = 1e4;
 
 /// Largest penetration at neutral \[mm\] still taken as "touching" (rounding of the inputs).
-pub const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
+pub(crate) const NEUTRAL_PENETRATION_TOL_MM: f64 = 1e-9;
 
 /// Descriptive metadata of an atlas.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -164,7 +164,7 @@ pub fn sagittal(v: &[f64; 3]) -> Vector2<f64> {
 }
 
 /// A 3D point as a vector.
-pub fn point3(v: &[f64; 3]) -> Vector3<f64> {
+pub(crate) fn point3(v: &[f64; 3]) -> Vector3<f64> {
     Vector3::new(v[0], v[1], v[2])
 }
 
@@ -195,7 +195,7 @@ impl ContactSpec {
 
 impl Atlas {
     /// A left ankle (`side = "left"`): its z axis, x × y, points medially.
-    pub fn is_left(&self) -> bool {
+    pub(crate) fn is_left(&self) -> bool {
         self.meta.side.eq_ignore_ascii_case("left")
     }
 

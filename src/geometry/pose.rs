@@ -23,7 +23,7 @@ impl Pose {
     }
 
     /// Pose from the generalised coordinates (θ, px, py).
-    pub fn from_q(q: &Vector3<f64>) -> Pose {
+    pub(crate) fn from_q(q: &Vector3<f64>) -> Pose {
         Pose { theta: q[0], p: Vector2::new(q[1], q[2]) }
     }
 
@@ -45,12 +45,12 @@ impl Pose {
 }
 
 /// The planar cross product a × b (z component), used for every moment (Eqs. 9, 18).
-pub fn cross2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+pub(crate) fn cross2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
 /// Rotates a vector by +90° about z: d(R v)/dθ = perp(R v).
-pub fn perp(v: &Vector2<f64>) -> Vector2<f64> {
+pub(crate) fn perp(v: &Vector2<f64>) -> Vector2<f64> {
     Vector2::new(-v.y, v.x)
 }
 

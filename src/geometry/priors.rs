@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{parse_toml, rule, Error, Result};
 
 /// The bundled priors' file, relative to the repository.
-pub const BUNDLED_PATH: &str = "data/anatomy_priors.toml";
+pub(crate) const BUNDLED_PATH: &str = "data/anatomy_priors.toml";
 
 /// The file's description.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -217,7 +217,7 @@ impl Priors {
 
     /// The combined thickness of the cartilage layers \[mm\] (talar + tibial), if any are given:
     /// what a Hertz pair's penetration, the layers' compression, cannot exceed.
-    pub fn cartilage_mm(&self) -> Option<f64> {
+    pub(crate) fn cartilage_mm(&self) -> Option<f64> {
         (!self.cartilage.is_empty()).then(|| self.cartilage.iter().map(|c| c.mean_mm).sum())
     }
 }

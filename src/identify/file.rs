@@ -104,7 +104,7 @@ fn default_sign_margin() -> f64 {
 impl AnatomyTerms {
     /// The priors the table names (relative to `dir`, the identification file's folder), or the
     /// bundled ones.
-    pub fn read_priors(&self, dir: &Path) -> Result<std::borrow::Cow<'static, Priors>> {
+    pub(crate) fn read_priors(&self, dir: &Path) -> Result<std::borrow::Cow<'static, Priors>> {
         Ok(match &self.priors {
             Some(p) => std::borrow::Cow::Owned(Priors::from_file(dir.join(p))?),
             None => std::borrow::Cow::Borrowed(Priors::bundled()),
@@ -387,7 +387,7 @@ impl Identification {
 
     /// The same identification with every anatomical prior weighing `weight` (a point of the
     /// trade-off between the targets and the anatomy); Err if the file has no `[anatomy]`.
-    pub fn with_anatomy_weight(&self, weight: f64) -> Result<Identification> {
+    pub(crate) fn with_anatomy_weight(&self, weight: f64) -> Result<Identification> {
         let mut file = self.file.clone();
         let Some(anatomy) = file.anatomy.as_mut() else {
             return Err(Error::invalid(

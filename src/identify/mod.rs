@@ -11,7 +11,7 @@ mod problem;
 mod report;
 
 pub use file::*;
-pub use problem::*;
+pub(crate) use problem::*;
 pub use report::*;
 
 use std::path::Path;
@@ -28,7 +28,7 @@ use crate::solver::statistics::Sigma;
 use crate::solver::svd::{svd, Svd};
 
 /// The identified atlas's file name in the output folder.
-pub const IDENTIFIED_ATLAS: &str = "identified_atlas.toml";
+pub(crate) const IDENTIFIED_ATLAS: &str = "identified_atlas.toml";
 
 /// Runs an identification and writes the identified atlas with its provenance.
 pub fn identify(id: &Identification) -> Result<(IdentifyReport, Atlas)> {

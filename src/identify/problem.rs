@@ -125,7 +125,7 @@ impl IdentifyProblem {
     /// The anatomy as `result` (a run on `atlas`) has it: the worst |z| over the `[anatomy]`
     /// priors (neutral lengths and length changes), and whether every length change has its
     /// in-vivo sign (None without a change prior).
-    pub fn anatomy_scores(&self, atlas: &Atlas, result: &ExperimentResult) -> Result<(f64, Option<bool>)> {
+    pub(crate) fn anatomy_scores(&self, atlas: &Atlas, result: &ExperimentResult) -> Result<(f64, Option<bool>)> {
         let outputs: Vec<Output> = self.anatomy.iter().map(|t| t.output.clone()).collect();
         let values = read_outputs(atlas, result, &outputs).complete()?;
         let worst = self.anatomy.iter().zip(&values).map(|(t, v)| ((v - t.value) / t.scale).abs()).fold(0.0, f64::max);

@@ -43,7 +43,7 @@ impl TradeoffPoint {
 
 /// Marks the points no other point dominates (lower or equal fidelity RMS and worst |z|, one
 /// strictly).
-pub fn mark_pareto(points: &mut [TradeoffPoint]) {
+pub(crate) fn mark_pareto(points: &mut [TradeoffPoint]) {
     let axes: Vec<(f64, f64)> = points.iter().map(|p| (p.fidelity(), p.worst_abs_z)).collect();
     for (i, p) in points.iter_mut().enumerate() {
         let (r, z) = axes[i];

@@ -13,14 +13,14 @@ use crate::error::{parse_toml, Error, Result};
 
 /// The first of `inputs` that is the same file as `output` (both resolved; an output that does
 /// not exist yet is none of them): a write there would destroy an input.
-pub fn input_at<'a, P: AsRef<Path>>(output: &Path, inputs: &'a [P]) -> Option<&'a Path> {
+pub(crate) fn input_at<'a, P: AsRef<Path>>(output: &Path, inputs: &'a [P]) -> Option<&'a Path> {
     let out = std::fs::canonicalize(output).ok()?;
     inputs.iter().map(|i| i.as_ref()).find(|i| std::fs::canonicalize(i).is_ok_and(|i| i == out))
 }
 
 /// Reads a whole input file. Only a regular file (or a symlink to one) is read: a FIFO or a
 /// device could block or never end, and a folder is no file.
-pub fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>> {
+pub(crate) fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>> {
     match std::fs::metadata(path) {
         Ok(m) if !m.is_file() => Err(Error::File {
             path: path.to_path_buf(),
@@ -34,7 +34,7 @@ pub fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>> {
 }
 
 /// Reads a whole input file as UTF-8 text (see [`read_bytes`]).
-pub fn read_text(path: &Path, what: &'static str) -> Result<String> {
+pub(crate) fn read_text(path: &Path, what: &'static str) -> Result<String> {
     String::from_utf8(read_bytes(path, what)?).map_err(|e| Error::Parse {
         path: path.to_path_buf(),
         format: what,
@@ -44,12 +44,12 @@ pub fn read_text(path: &Path, what: &'static str) -> Result<String> {
 
 /// Reads a TOML file into `T`; errors name the file and, for `what` ("atlas", "experiment"…),
 /// the line and key that the parser could not take.
-pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
     parse_toml(&read_text(path, what)?, path, what)
 }
 
 /// Writes `value` as pretty JSON (stable key order, a final newline) through [`write_atomic`].
-pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+pub(crate) fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let json = serde_json::to_string_pretty(value)
         .map_err(|e| Error::File { path: path.to_path_buf(), reason: format!("cannot be written as JSON: {e}") })?;
     write_atomic(path, format!("{json}\n").as_bytes())
@@ -107,7 +107,7 @@ pub(crate) fn hex(bytes: &[u8]) -> String {
 }
 
 /// A CSV table in memory: a header row, then the rows.
-pub fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
+pub(crate) fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec<String>>) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header.iter().map(|h| h.as_ref())).expect("writing to memory");
     for r in rows {
@@ -119,7 +119,7 @@ pub fn csv_bytes<S: AsRef<str>>(header: &[S], rows: impl IntoIterator<Item = Vec
 /// Appends `x` as `format!("{x}")` writes it (the shortest digits that read back as `x`, laid
 /// out without an exponent), from ryu's digits: a fifth of the instructions, for the rows a
 /// study streams.
-pub fn push_f64(out: &mut Vec<u8>, x: f64) {
+pub(crate) fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() || short_decimal(x) {
         // Where two shortest decimals can lie equally close, ryu rounds to even and Display up:
         // only a double whose exact decimal has at most 18 significant digits (or that is huge).
@@ -203,7 +203,7 @@ fn short_decimal(x: f64) -> bool {
 }
 
 /// One CSV line in memory, quoted as needed.
-pub fn csv_line<S: AsRef<str>>(fields: &[S]) -> Vec<u8> {
+pub(crate) fn csv_line<S: AsRef<str>>(fields: &[S]) -> Vec<u8> {
     let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
     w.write_record(fields.iter().map(|f| f.as_ref())).expect("writing to memory");
     w.into_inner().expect("writing to memory")

@@ -44,7 +44,7 @@ impl Cancel {
     }
 
     /// Whether the job was asked to stop.
-    pub fn raised(&self) -> bool {
+    pub(crate) fn raised(&self) -> bool {
         self.0.load(Ordering::Relaxed)
     }
 }

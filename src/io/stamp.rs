@@ -61,7 +61,7 @@ impl Stamp {
 }
 
 /// The layout of `FILE.csv.json`.
-pub const SIDECAR: Layout = Layout { name: "sidecar", version: 1 };
+pub(crate) const SIDECAR: Layout = Layout { name: "sidecar", version: 1 };
 
 /// `FILE.csv.json`: what a CSV written outside a job's folder is (`talus calibrate`,
 /// `talus sweep --out`), as manifest.json says it of a job's CSV files.
@@ -95,7 +95,7 @@ impl Sidecar {
     }
 
     /// The sidecar's path: `FILE.csv.json` for `FILE.csv`.
-    pub fn path_of(csv: &Path) -> std::path::PathBuf {
+    pub(crate) fn path_of(csv: &Path) -> std::path::PathBuf {
         let mut name = csv.as_os_str().to_os_string();
         name.push(".json");
         name.into()

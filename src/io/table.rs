@@ -80,7 +80,7 @@ impl Table {
     }
 
     /// The table as CSV: a header row, then one line per row.
-    pub fn to_csv(&self) -> Vec<u8> {
+    pub(crate) fn to_csv(&self) -> Vec<u8> {
         let header: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
         let rows = (0..self.rows()).map(|i| self.columns.iter().map(|(_, v)| v.text(i)).collect());
         csv_bytes(&header, rows)

@@ -20,7 +20,7 @@ pub const MAX_Z: f64 = 2.0;
 
 /// An atlas run through `id`'s experiment and scored: against the paper's values (where the
 /// experiment has its simulations), the identification's targets and its `[anatomy]` priors.
-pub fn score(id: &Identification, label: &str, weight: Option<f64>, atlas: &Atlas) -> Result<TradeoffPoint> {
+pub(crate) fn score(id: &Identification, label: &str, weight: Option<f64>, atlas: &Atlas) -> Result<TradeoffPoint> {
     let mut experiment = id.problem.experiment().clone();
     experiment.atlas = atlas.clone();
     let result = run_experiment(&experiment, &EquilibriumSolver::new())?;

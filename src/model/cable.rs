@@ -139,7 +139,7 @@ impl Cable {
 
     /// The same cable strained ε₀ at neutral: its slack length divided by 1 + ε₀ (the atlas's
     /// `reference_strain`, checked there to lie within ±50 %).
-    pub fn with_reference_strain(mut self, reference_strain: f64) -> Cable {
+    pub(crate) fn with_reference_strain(mut self, reference_strain: f64) -> Cable {
         self.slack_length /= 1.0 + reference_strain;
         self
     }
@@ -174,7 +174,7 @@ impl Cable {
     /// nothing and costs no `exp`. At exactly zero strain the stiffness is the law's right
     /// derivative (loading out of slack) when `taut_at_kink`, else zero (the slack side).
     #[inline]
-    pub fn accumulate(
+    pub(crate) fn accumulate(
         &self,
         pose: &Pose,
         rotation: &Matrix2<f64>,

@@ -16,7 +16,7 @@ pub fn hertz_stiffness<T: Real>(e_mpa: T, nu: T, r_a: T, r_b: T) -> T {
 /// The Hertz force F = K δ^1.5 (Eq. 11) and its stiffness dF/dδ = 1.5 K δ^0.5 at a penetration
 /// δ > 0 \[mm\], over any [`Real`]: the one law both models' contact pairs use. At δ ≤ 0 there
 /// is no contact and both vanish (no kink to choose a side of).
-pub fn hertz<T: Real>(stiffness: T, penetration: T) -> (T, T) {
+pub(crate) fn hertz<T: Real>(stiffness: T, penetration: T) -> (T, T) {
     if penetration.value() <= 0.0 {
         return (T::c(0.0), T::c(0.0));
     }
@@ -26,7 +26,7 @@ pub fn hertz<T: Real>(stiffness: T, penetration: T) -> (T, T) {
 
 /// The elastic energy of a Hertz pair, (2/5) K δ^2.5 \[N·mm\], whose δ-derivative is the force of
 /// [`hertz`]; zero without contact.
-pub fn hertz_energy<T: Real>(stiffness: T, penetration: T) -> T {
+pub(crate) fn hertz_energy<T: Real>(stiffness: T, penetration: T) -> T {
     hertz(stiffness, penetration).0 * 0.4 * penetration
 }
 
@@ -180,7 +180,13 @@ impl Contact {
 
     /// Adds this pair's load and Jacobian in q; a pair not in contact adds nothing (at δ = 0
     /// both the force and its stiffness 1.5 K δ^0.5 vanish: no kink to choose a side of).
-    pub fn accumulate(&self, pose: &Pose, rotation: &Matrix2<f64>, load: &mut Vector3<f64>, jac: &mut Matrix3<f64>) {
+    pub(crate) fn accumulate(
+        &self,
+        pose: &Pose,
+        rotation: &Matrix2<f64>,
+        load: &mut Vector3<f64>,
+        jac: &mut Matrix3<f64>,
+    ) {
         let span = self.span(pose, rotation);
         let penetration = span.length + self.r_b - self.r_a;
         if penetration <= 0.0 {

@@ -43,12 +43,12 @@ impl Law {
 
     /// Whether the force jumps at slack (from 0 to A/e for `literal`): near such a kink no
     /// pose may balance a load to the tolerance.
-    pub fn jumps_at_slack(self) -> bool {
+    pub(crate) fn jumps_at_slack(self) -> bool {
         self == Law::Literal
     }
 
     /// The equation, for reports.
-    pub fn formula(self) -> &'static str {
+    pub(crate) fn formula(self) -> &'static str {
         match self {
             Law::Funk => "F = A (exp(B eps) - 1) for eps > 0, else 0 (Funk et al. 2000)",
             Law::Literal => "F = A exp(B eps - 1) for eps > 0, else 0 (Eq. 6 as printed)",
@@ -61,7 +61,7 @@ impl Law {
     /// B of a law whose strain is `ratio` times another's, so that both have the same shape:
     /// F(ratio·ε; A, B') = c F(ε; A, B) for every ε. B/ratio (c = 1) for the exponential laws,
     /// B·ratio (c = ratio) for Blankevoort's, whose B is a strain.
-    pub fn b_for_strain_ratio(self, b: f64, ratio: f64) -> f64 {
+    pub(crate) fn b_for_strain_ratio(self, b: f64, ratio: f64) -> f64 {
         match self {
             Law::Funk | Law::Literal => b / ratio,
             Law::Blankevoort => b * ratio,

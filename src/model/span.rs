@@ -46,7 +46,7 @@ impl PlacementOf<f64> {
 /// the pose through it: the moving point b = R(θ) b_local + p (Eqs. 4, 14), the length |b − a|
 /// (Eq. 3) and the unit vector from a to b (Eqs. 5, 15), at a placement.
 #[derive(Clone, Copy, Debug)]
-pub struct SpanOf<T> {
+pub(crate) struct SpanOf<T> {
     /// Moving point in the TFS frame \[mm\].
     pub b: [T; 2],
     /// Length |b − a| \[mm\].
@@ -74,7 +74,7 @@ impl<T: Real> SpanOf<T> {
 
 /// The line from the fixed point `a` to the moving point b = R(θ) b_local + p at one pose.
 #[derive(Clone, Copy, Debug)]
-pub struct Span {
+pub(crate) struct Span {
     /// Moving point in the TFS frame \[mm\].
     pub b: Vector2<f64>,
     /// Its rotated lever R(θ) b_local, so that db/dθ = perp(r).
@@ -106,7 +106,7 @@ impl Span {
     /// Adds d(load)/dq for q = (θ, px, py) to `jac`, with `df_dl` the derivative of the
     /// magnitude in length: db/dq = G = [perp(r), e_x, e_y] and
     /// dF/dq = −((f/l) I + (f' − f/l) u uᵀ) G, dM/dq_j = G_j × F + b × dF_j (Eqs. 9, 18).
-    pub fn add_load_jacobian(&self, f: f64, df_dl: f64, jac: &mut Matrix3<f64>) {
+    pub(crate) fn add_load_jacobian(&self, f: f64, df_dl: f64, jac: &mut Matrix3<f64>) {
         let (ux, uy) = (self.unit.x, self.unit.y);
         let a = f / self.length;
         let c = df_dl - a;

@@ -12,7 +12,7 @@ use crate::solver::dual::{Dual, Real};
 
 /// A ligament's numbers (see [`LigamentSpec`]).
 #[derive(Clone, Copy, Debug)]
-pub struct LigamentOf<T> {
+pub(crate) struct LigamentOf<T> {
     /// Attachment on the TFS \[mm\].
     pub tfs: [T; 3],
     /// Attachment on the TCS \[mm\], TCS frame.
@@ -27,7 +27,7 @@ pub struct LigamentOf<T> {
 
 /// A contact pair's numbers (see [`ContactSpec`]).
 #[derive(Clone, Copy, Debug)]
-pub struct ContactSpecOf<T> {
+pub(crate) struct ContactSpecOf<T> {
     /// Female sphere centre \[mm\].
     pub tfs_center: [T; 3],
     /// Female radius \[mm\].
@@ -44,7 +44,7 @@ pub struct ContactSpecOf<T> {
 
 /// An atlas's numbers, in atlas order.
 #[derive(Clone, Debug)]
-pub struct AtlasOf<T> {
+pub(crate) struct AtlasOf<T> {
     /// Per ligament.
     pub ligaments: Vec<LigamentOf<T>>,
     /// Per contact pair.
@@ -63,7 +63,7 @@ impl<T: Real> LigamentOf<T> {
 
     /// Length in 3D \[mm\] with the TCS end carried by the planar pose q = (θ, px, py): the TCS
     /// attachment turns about z and moves in the sagittal plane, its z unchanged (Eqs. 1, 4).
-    pub fn length_3d_at(&self, q: [T; 3]) -> T {
+    pub(crate) fn length_3d_at(&self, q: [T; 3]) -> T {
         let (s, c) = (q[0].sin(), q[0].cos());
         let b = self.tcs;
         norm([c * b[0] - s * b[1] + q[1] - self.tfs[0], s * b[0] + c * b[1] + q[2] - self.tfs[1], b[2] - self.tfs[2]])

@@ -50,7 +50,7 @@ fn ligament_color(index: usize) -> RGBColor {
 
 /// How a series is stroked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Stroke {
+pub(crate) enum Stroke {
     /// A solid line.
     Solid,
     /// A dashed line.
@@ -61,7 +61,7 @@ pub enum Stroke {
 
 /// One curve of a chart.
 #[derive(Clone, Debug)]
-pub struct Series {
+pub(crate) struct Series {
     /// Legend text.
     pub label: String,
     /// Line colour.
@@ -81,7 +81,7 @@ pub struct Series {
 
 /// A chart of curves with labelled axes.
 #[derive(Clone, Debug)]
-pub struct LineChart {
+pub(crate) struct LineChart {
     /// Title above the chart.
     pub title: String,
     /// Label of the x-axis, with its unit.
@@ -626,7 +626,7 @@ fn fitted_of(dir: &Path, label: &str) -> Result<FittedModel> {
 /// the 3D targets (Fig. 3), each simulation's angle, strains and forces (Figs. 4–9, 11, 12),
 /// the overlays of simulations over one range (Fig. 11), the planar reduction against its
 /// parent, the user's measurements, and the model in the plane (Fig. 10).
-pub fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
+pub(crate) fn draw_all(dir: &Path, summary: &Summary, measured: Option<&Overlay>) -> Result<Vec<FigureFile>> {
     let out = dir.join("figures");
     let mut figures = Vec::new();
     let mut saved = Drawn { out: &out, figures: &mut figures };
@@ -1213,7 +1213,7 @@ fn response_label(column: &str) -> (String, &'static str) {
 /// `dir`/figures: per sweep the three anatomical angles against its values, and its ligaments'
 /// forces and strains against its response (the angle or translation it moves); per sectioning
 /// sequence the response against the values after each cut.
-pub fn draw_spatial(
+pub(crate) fn draw_spatial(
     dir: &Path,
     summary: &crate::experiment::spatial_summary::SpatialSummary,
 ) -> Result<Vec<FigureFile>> {
@@ -1328,7 +1328,7 @@ fn draw_spatial_case(
 /// reported values (or the targets) against the worst |z| of the anatomy, one
 /// marker per weight joined in weight order, the Pareto front, each reference atlas and the
 /// chosen one on their own (pareto.svg and pareto.png in `dir`).
-pub fn draw_tradeoff(
+pub(crate) fn draw_tradeoff(
     dir: &Path,
     points: &[crate::identify::tradeoff::TradeoffPoint],
     chosen: Option<usize>,

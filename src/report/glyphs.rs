@@ -11,7 +11,7 @@ use plotters_backend::text_anchor::{HPos, VPos};
 use plotters_backend::{BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind};
 
 /// The bundled DejaVu Sans (Bitstream Vera licence, assets/fonts/LICENSE-DejaVu).
-pub const FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+pub(crate) const FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 fn font() -> &'static FontRef<'static> {
     static FONT: OnceLock<FontRef<'static>> = OnceLock::new();
@@ -46,12 +46,12 @@ fn layout(text: &str, size: f64) -> (Vec<Glyph>, f32) {
 
 /// The advance width of `text` in pixels at plotters' font `size`: what the label areas of a
 /// chart must hold.
-pub fn text_width(text: &str, size: f64) -> f64 {
+pub(crate) fn text_width(text: &str, size: f64) -> f64 {
     f64::from(layout(text, size).1)
 }
 
 /// A bitmap backend whose text is set glyph by glyph on the font's baseline, anchored as the SVG anchors it.
-pub struct Raster<'a>(pub BitMapBackend<'a>);
+pub(crate) struct Raster<'a>(pub BitMapBackend<'a>);
 
 impl DrawingBackend for Raster<'_> {
     type ErrorType = <BitMapBackend<'static> as DrawingBackend>::ErrorType;

@@ -25,7 +25,7 @@ pub struct FigureFile {
 
 /// One number of the paper's Section 3.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PaperNumber {
+pub(crate) struct PaperNumber {
     /// What it measures, as a named output (its simulation named as in experiments/paper.toml).
     pub output: Output,
     /// The paper's value, in percent for strains (the output times 100), else in its unit.
@@ -40,7 +40,7 @@ impl PaperNumber {
     /// talus's value in the paper's unit, read off the simulation summaries.
     pub fn talus(&self, simulations: &[SimulationSummary]) -> Option<f64> {
         let percent = self.output.is_strain();
-        self.output.from_summaries(simulations).map(|v| if percent { 100.0 * v } else { v })
+        self.output.summary_value(simulations).map(|v| if percent { 100.0 * v } else { v })
     }
 }
 

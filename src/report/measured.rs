@@ -13,7 +13,7 @@ use crate::experiment::summary::Summary;
 use crate::formats::tables::SweepTable;
 
 /// The file name under which `talus plot --measured` keeps a copy in the results folder.
-pub const MEASURED_CSV: &str = "measured.csv";
+pub(crate) const MEASURED_CSV: &str = "measured.csv";
 
 /// Validated measurements.
 #[derive(Clone, Debug, PartialEq)]
@@ -150,7 +150,7 @@ pub struct Comparison {
 }
 
 /// A model curve of one column against the load, sorted by load, for [`ModelCurve::at`].
-pub struct ModelCurve(Vec<(f64, f64)>);
+pub(crate) struct ModelCurve(Vec<(f64, f64)>);
 
 impl ModelCurve {
     /// `column` of the table's accepted steps against `m_ext_nm`; None if either is missing.
@@ -174,7 +174,7 @@ impl ModelCurve {
 }
 
 /// The folder's ligament names, as its summary lists them: the columns a measurement may have.
-pub fn ligament_names(summary: &Summary) -> Vec<String> {
+pub(crate) fn ligament_names(summary: &Summary) -> Vec<String> {
     summary.simulations.first().map(|s| s.ligaments.iter().map(|l| l.name.clone()).collect()).unwrap_or_default()
 }
 
@@ -229,7 +229,7 @@ impl Overlay {
     }
 
     /// report.md's section on the measurements.
-    pub fn section(&self, md: &mut String) {
+    pub(crate) fn section(&self, md: &mut String) {
         use std::fmt::Write as _;
         let _ = writeln!(
             md,

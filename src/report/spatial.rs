@@ -83,7 +83,7 @@ pub fn markdown(summary: &SpatialSummary) -> String {
 }
 
 /// The figures' list for spatial/report.md: each with its caption, linked to its PNG.
-pub fn figure_list(figures: &[super::markdown::FigureFile]) -> String {
+pub(crate) fn figure_list(figures: &[super::markdown::FigureFile]) -> String {
     if figures.is_empty() {
         return String::new();
     }
@@ -96,7 +96,7 @@ pub fn figure_list(figures: &[super::markdown::FigureFile]) -> String {
 
 /// Writes spatial/report.md into `dir` (a run's spatial folder): the report and the list of the
 /// figures drawn.
-pub fn write_report(
+pub(crate) fn write_report(
     dir: &std::path::Path,
     summary: &SpatialSummary,
     figures: &[super::markdown::FigureFile],

@@ -19,7 +19,7 @@ fn opt(v: Option<f64>) -> String {
 
 /// The per-ligament fits as a table, each line indented by `indent`: value ± standard error,
 /// the A–B correlation, RMS residual, taut points, status and termination.
-pub fn fit_table(fits: &[FitReport], indent: &str) -> String {
+pub(crate) fn fit_table(fits: &[FitReport], indent: &str) -> String {
     // A fixed parameter says so (not ± 0); an error smaller than the value's last digit is
     // given to two significant digits rather than as zero.
     let pm = |v: f64, se: Option<f64>, digits: usize, fixed: bool| match se {
@@ -182,7 +182,7 @@ fn plausibility_line(p: &crate::experiment::plausibility::Plausibility) -> Strin
 
 /// Snap-throughs, unstable equilibria and failed steps of every simulation, one line each;
 /// empty when there are none.
-pub fn statics_notes(summary: &Summary) -> String {
+pub(crate) fn statics_notes(summary: &Summary) -> String {
     let mut out = String::new();
     for s in &summary.simulations {
         for j in &s.snap_throughs {
@@ -230,7 +230,7 @@ fn opt_raw(v: Option<f64>) -> String {
 
 /// What a study run found, for the terminal: counts, the first failures, and per output its
 /// most influential parameters (or its distribution, for Monte Carlo).
-pub fn study_report(summary: &StudySummary, method: Method, computed_now: usize, seconds: f64) -> String {
+pub(crate) fn study_report(summary: &StudySummary, method: Method, computed_now: usize, seconds: f64) -> String {
     let mut out = String::new();
     let _ = writeln!(out,
         "study {} ({}): {} samples over {} parameters ({} factors), {} failed, {} partial, {} refused by the atlas check; {} computed now in {:.2} s ({:.0} samples/s)",
@@ -336,7 +336,7 @@ fn sobol_lines(out: &mut String, outputs: &[String], indices: &[SobolIndex], pai
 
 /// An identification's outcome, for the terminal: objective, each target against the atlas and
 /// the identified atlas, the parameters that moved and the identifiability.
-pub fn identify_report(report: &IdentifyReport) -> String {
+pub(crate) fn identify_report(report: &IdentifyReport) -> String {
     let mut out = String::new();
     let sensitivities = match report.sensitivities {
         Some(crate::experiment::sensitivity::DerivativeMethod::Exact) => {

@@ -174,7 +174,7 @@ struct Run {
 
 impl Termination {
     /// The report of an LM run.
-    pub fn of_lm(t: LmTermination) -> Termination {
+    pub(crate) fn of_lm(t: LmTermination) -> Termination {
         Termination { solver: SolverKind::Lm, code: t.code().into(), text: t.text().into(), converged: t.converged() }
     }
 }

@@ -15,7 +15,7 @@
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Most parameters a dual number differentiates with respect to.
-pub const MAX_PARAMS: usize = 12;
+pub(crate) const MAX_PARAMS: usize = 12;
 
 /// A scalar that models are written over: `f64` for values, [`Dual`] for Jacobians.
 pub trait Real:
@@ -105,7 +105,7 @@ impl Real for f64 {
     }
 }
 
-/// A value with its gradient with respect to N parameters (by default [`MAX_PARAMS`]).
+/// A value with its gradient with respect to N parameters (by default `MAX_PARAMS`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<const N: usize = MAX_PARAMS> {
     /// The value.
@@ -123,7 +123,7 @@ impl<const N: usize> Dual<N> {
     }
 
     /// A value with a given gradient (a tangent carried in from an earlier stage).
-    pub fn with_gradient(v: f64, d: [f64; N]) -> Dual<N> {
+    pub(crate) fn with_gradient(v: f64, d: [f64; N]) -> Dual<N> {
         Dual { v, d }
     }
 

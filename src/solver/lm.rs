@@ -28,7 +28,7 @@ impl<T> LeastSquaresProblem for T where
 }
 
 /// argmin state used by the least-squares solvers.
-pub type LsState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
+pub(crate) type LsState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
 
 /// Why the solver stopped (MINPACK's `info`, plus the cases MINPACK folds elsewhere).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]

@@ -117,13 +117,14 @@ impl Parameterization {
         Ok(Parameterization { specs, free })
     }
 
+    #[cfg(test)]
     /// Number of free parameters.
-    pub fn n_free(&self) -> usize {
+    pub(crate) fn n_free(&self) -> usize {
         self.free.len()
     }
 
     /// Indices of the free parameters among all.
-    pub fn free_indices(&self) -> &[usize] {
+    pub(crate) fn free_indices(&self) -> &[usize] {
         &self.free
     }
 
@@ -154,7 +155,7 @@ impl Parameterization {
     }
 
     /// The same parameters with every bound dropped.
-    pub fn unbounded(&self) -> Parameterization {
+    pub(crate) fn unbounded(&self) -> Parameterization {
         let specs = self
             .specs
             .iter()
@@ -164,12 +165,12 @@ impl Parameterization {
     }
 
     /// Whether any free parameter has a bound.
-    pub fn has_bounds(&self) -> bool {
+    pub(crate) fn has_bounds(&self) -> bool {
         self.free.iter().any(|&i| self.specs[i].lower.is_finite() || self.specs[i].upper.is_finite())
     }
 
     /// Whether every value lies strictly inside its bounds.
-    pub fn strictly_inside(&self, x: &[f64]) -> bool {
+    pub(crate) fn strictly_inside(&self, x: &[f64]) -> bool {
         self.specs.iter().zip(x).all(|(s, v)| s.fixed || (s.lower < *v && *v < s.upper))
     }
 
@@ -195,7 +196,7 @@ impl Parameterization {
 
 /// A problem in external parameters seen through a [`Parameterization`].
 #[derive(Clone, Debug)]
-pub struct Bounded<O> {
+pub(crate) struct Bounded<O> {
     /// The problem in all parameters.
     pub problem: O,
     /// Which are free, and their bounds.

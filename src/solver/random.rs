@@ -45,7 +45,7 @@ impl Rng {
 
 /// `n` points of a Latin hypercube in [0, 1)^dim: each coordinate has exactly one point in
 /// each of its n strata.
-pub fn latin_hypercube(n: usize, dim: usize, rng: &mut Rng) -> Vec<Vec<f64>> {
+pub(crate) fn latin_hypercube(n: usize, dim: usize, rng: &mut Rng) -> Vec<Vec<f64>> {
     let mut points = vec![vec![0.0; dim]; n];
     for d in 0..dim {
         let mut strata: Vec<usize> = (0..n).collect();

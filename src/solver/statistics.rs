@@ -137,7 +137,7 @@ impl FitStatistics {
     }
 
     /// Standard errors, when estimable.
-    pub fn std_errors(&self) -> Option<&[f64]> {
+    pub(crate) fn std_errors(&self) -> Option<&[f64]> {
         match &self.uncertainty {
             Uncertainty::Estimable { std_errors, .. } => Some(std_errors),
             Uncertainty::NotEstimable { .. } => None,

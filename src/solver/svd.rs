@@ -19,7 +19,7 @@ use nalgebra::{DMatrix, DVector};
 /// J = U diag(s) Vᵀ, thin: with k = min(m, n), U m×k (orthonormal columns where s > 0, zero
 /// columns where s = 0), s ≥ 0 (k values) in decreasing order, V n×k with orthonormal columns.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Svd {
+pub(crate) struct Svd {
     /// Left singular vectors.
     pub u: DMatrix<f64>,
     /// Singular values, largest first.
@@ -33,10 +33,10 @@ const MAX_SWEEPS: usize = 60;
 
 /// Most columns (of the taller orientation) decomposed by Jacobi rotations; beyond, nalgebra's
 /// bidiagonalization is faster.
-pub const JACOBI_MAX_COLUMNS: usize = 10;
+pub(crate) const JACOBI_MAX_COLUMNS: usize = 10;
 
 /// The thin SVD of `a`, any shape.
-pub fn svd(a: &DMatrix<f64>) -> Svd {
+pub(crate) fn svd(a: &DMatrix<f64>) -> Svd {
     let (m, n) = a.shape();
     if m.min(n) > JACOBI_MAX_COLUMNS {
         return bidiagonal(a);

@@ -70,7 +70,7 @@ impl NumberTangents {
 
     /// Adds Σ_k `partials[k]` · (number k's derivatives) to `out`: the chain rule from a value's
     /// partial derivatives by the element's numbers to its derivatives by the parameters.
-    pub fn chain_into(&self, partials: &[f64], out: &mut [f64]) {
+    pub(crate) fn chain_into(&self, partials: &[f64], out: &mut [f64]) {
         for (k, &p) in partials.iter().enumerate().filter(|(_, p)| **p != 0.0) {
             for (o, z) in out.iter_mut().zip(self.row(k)) {
                 *o += p * z;

@@ -12,7 +12,7 @@ use crate::equilibrium::{FailureReason, Method};
 use crate::equilibrium::{Newton, NewtonSettings};
 
 /// Which chart coordinates (α, β, γ, tx, ty, tz) are held at their given values.
-pub type Held = [bool; 6];
+pub(crate) type Held = [bool; 6];
 
 /// Every coordinate free: moment control in six degrees of freedom.
 pub const FREE: Held = [false; 6];
@@ -469,7 +469,7 @@ impl SpatialSolver {
 /// The tangent stiffness on the rotation manifold at an equilibrium, in the twist of the TCS
 /// about its origin (ω \[rad\], v \[mm\]): S = −P⁻ᵀ·(dQ/dx)·P⁻¹ with P = diag(B, I), which at an
 /// equilibrium does not depend on the chart; rows and columns (ωx, ωy, ωz, vx, vy, vz).
-pub fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
+pub(crate) fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f64>> {
     let inv = dual_axes(&jcs_axes(x[ALPHA], x[BETA]))?.transpose();
     let mut p_inv = Matrix6::identity();
     p_inv.fixed_view_mut::<3, 3>(0, 0).copy_from(&inv);
@@ -480,7 +480,7 @@ pub fn tangent_stiffness(x: &Chart, jacobian: &Matrix6<f64>) -> Option<Matrix6<f
 /// moment in space is not conservative, so the tangent stiffness is not symmetric (its skew
 /// part is −½\[M\]×); positive second-order work (Hill's criterion: the symmetric part positive
 /// definite) is sufficient for stability. With every coordinate free it is the symmetric part
-/// of [`tangent_stiffness`]; with some held, the symmetric part of −dQ/dx on the free chart
+/// of `tangent_stiffness`; with some held, the symmetric part of −dQ/dx on the free chart
 /// coordinates (held rotations are chart coordinates, not twist components), the held rows
 /// and columns zero.
 pub fn stiffness(x: &Chart, jacobian: &Matrix6<f64>, held: &Held) -> Option<Matrix6<f64>> {

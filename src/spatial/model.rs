@@ -5,7 +5,7 @@
 //!
 //! The residual is the net load on the TCS as generalised forces in the chart
 //! x = (α, β, γ, t): Q = (Bᵀ·M_t, F), with F the net force, M_t the net moment about the TCS
-//! origin and B the joint coordinate system's axes ([`super::pose::jcs_axes`]). Its Jacobian
+//! origin and B the joint coordinate system's axes (`super::pose::jcs_axes`). Its Jacobian
 //! dQ/dx is exact: the elements' stiffness in the twist of the TCS about its origin, times B
 //! for the rotation columns, and the chart's own curvature (dB/dα, dB/dβ).
 
@@ -69,7 +69,7 @@ impl Load {
 
     /// Its moment about the TCS origin at a pose, M + (R·point) × F: the rotation is made only
     /// where the force has a lever (a moment sweep's predictor makes none).
-    pub fn moment_about_tcs(&self, rotation: impl FnOnce() -> Matrix3<f64>) -> Vector3<f64> {
+    pub(crate) fn moment_about_tcs(&self, rotation: impl FnOnce() -> Matrix3<f64>) -> Vector3<f64> {
         if self.point == Vector3::zeros() || self.force == Vector3::zeros() {
             return self.moment;
         }
@@ -294,7 +294,7 @@ impl SpatialModel {
     /// the origin), carried to the net load with its lever. Where it nears the acceptance
     /// tolerance (thousands of newtons, stiff contacts), no pose can be shown to balance to 1e-10
     /// in double precision.
-    pub fn wrench_rounding(&self, pose: &SpatialPose, load: &Load) -> f64 {
+    pub(crate) fn wrench_rounding(&self, pose: &SpatialPose, load: &Load) -> f64 {
         let mut floor = 0.0;
         self.terms(pose, load, |f, m, (stiffness, reach)| {
             let length_rounding = stiffness.abs() * f64::EPSILON * reach;
@@ -382,7 +382,7 @@ impl SpatialModel {
     }
 
     /// Cable k's state at a pose whose rotation matrix is `rotation`.
-    pub fn cable_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialCableState {
+    pub(crate) fn cable_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialCableState {
         let c = &self.cables[k];
         let pull = Pull::new(&c.tfs, &c.tcs, rotation, t);
         let strain = (pull.length - c.slack_length) / c.slack_length;
@@ -391,7 +391,7 @@ impl SpatialModel {
     }
 
     /// Contact pair k's state at a pose whose rotation matrix is `rotation`.
-    pub fn contact_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialContactState {
+    pub(crate) fn contact_state(&self, k: usize, rotation: &Matrix3<f64>, t: &Vector3<f64>) -> SpatialContactState {
         let c = &self.contacts[k];
         let pull = Pull::new(&c.tfs_center, &c.tcs_center, rotation, t);
         let force = c.eval(pull.length).map_or(0.0, |e| e.0);

@@ -9,7 +9,7 @@
 //! positive, right side). Outputs report plantarflexion = −α (the paper's sense), inversion = β
 //! and internal rotation = γ for a right atlas; a left atlas (Z medial) mirrors the last two.
 
-use nalgebra::{Matrix3, Quaternion, Unit, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
 
 /// The pose of the TCS in the TFS frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,11 +25,11 @@ pub struct SpatialPose {
 pub type Chart = Vector6<f64>;
 
 /// Index of each joint coordinate in the [`Chart`].
-pub const ALPHA: usize = 0;
+pub(crate) const ALPHA: usize = 0;
 /// The floating-axis rotation β.
-pub const BETA: usize = 1;
+pub(crate) const BETA: usize = 1;
 /// The rotation γ about the TCS's superior axis.
-pub const GAMMA: usize = 2;
+pub(crate) const GAMMA: usize = 2;
 
 impl SpatialPose {
     /// The neutral pose: the TCS frame equals the TFS frame.
@@ -46,15 +46,6 @@ impl SpatialPose {
             rotation: UnitQuaternion::new_normalize(*q.quaternion()),
             translation: x.fixed_rows::<3>(3).into(),
         }
-    }
-
-    /// A pose from a quaternion's four numbers (w, x, y, z) and a translation; None unless the
-    /// quaternion has a finite, non-zero norm.
-    pub fn from_parts(wxyz: [f64; 4], translation: Vector3<f64>) -> Option<SpatialPose> {
-        let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
-        let n = q.norm();
-        (n.is_finite() && n > 0.0 && translation.iter().all(|v| v.is_finite()))
-            .then(|| SpatialPose { rotation: Unit::new_normalize(q), translation })
     }
 
     /// The rotation matrix R(q).
@@ -75,7 +66,7 @@ impl SpatialPose {
     }
 
     /// The quaternion as (w, x, y, z), w ≥ 0.
-    pub fn wxyz(&self) -> [f64; 4] {
+    pub(crate) fn wxyz(&self) -> [f64; 4] {
         let q = self.rotation.quaternion();
         let s = if q.w < 0.0 { -1.0 } else { 1.0 };
         [s * q.w, s * q.i, s * q.j, s * q.k]
@@ -84,14 +75,14 @@ impl SpatialPose {
 
 /// (α, β, γ) of R = Rz(α)·Rx(β)·Ry(γ): R₂₁ = sin β, R₀₁ = −sin α cos β, R₁₁ = cos α cos β,
 /// R₂₀ = −cos β sin γ, R₂₂ = cos β cos γ.
-pub fn cardan_angles(r: &Matrix3<f64>) -> [f64; 3] {
+pub(crate) fn cardan_angles(r: &Matrix3<f64>) -> [f64; 3] {
     let beta = r[(2, 1)].clamp(-1.0, 1.0).asin();
     [(-r[(0, 1)]).atan2(r[(1, 1)]), beta, (-r[(2, 0)]).atan2(r[(2, 2)])]
 }
 
 /// The three axes of the joint coordinate system at the chart's angles, as the columns of B:
 /// e1 = Z, e2 = Rz(α)·X, e3 = R·Y, so that the angular velocity is ω = B·(α̇, β̇, γ̇).
-pub fn jcs_axes(alpha: f64, beta: f64) -> Matrix3<f64> {
+pub(crate) fn jcs_axes(alpha: f64, beta: f64) -> Matrix3<f64> {
     let (sa, ca) = alpha.sin_cos();
     let (sb, cb) = beta.sin_cos();
     Matrix3::new(0.0, ca, -sa * cb, 0.0, sa, ca * cb, 1.0, 0.0, sb)
@@ -99,14 +90,14 @@ pub fn jcs_axes(alpha: f64, beta: f64) -> Matrix3<f64> {
 
 /// The same axes from the rotation matrix, without trigonometry: e3 is R's second column and
 /// e2 = (R₁₁, −R₀₁, 0)/cos β (cos β > 0 within the chart).
-pub fn jcs_axes_of(r: &Matrix3<f64>) -> Matrix3<f64> {
+pub(crate) fn jcs_axes_of(r: &Matrix3<f64>) -> Matrix3<f64> {
     let c = r[(1, 1)].hypot(r[(0, 1)]);
     Matrix3::new(0.0, r[(1, 1)] / c, r[(0, 1)], 0.0, -r[(0, 1)] / c, r[(1, 1)], 1.0, 0.0, r[(2, 1)])
 }
 
 /// The dual basis of B's columns, B⁻ᵀ = [e2 × e3, e3 × e1, e1 × e2] / det B, so that Bᵀ·m = v
 /// is m = B⁻ᵀ·v; None where B is singular (β at ±90°, outside the chart).
-pub fn dual_axes(b: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+pub(crate) fn dual_axes(b: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let (e1, e2, e3) = (b.column(0), b.column(1), b.column(2));
     let (d1, d2, d3) = (e2.cross(&e3), e3.cross(&e1), e1.cross(&e2));
     let det = e1.dot(&d1);
@@ -123,7 +114,7 @@ pub fn anatomical_deg(pose: &SpatialPose, left: bool) -> [f64; 3] {
 }
 
 /// The convention, as each output's metadata states it.
-pub const CONVENTION: &str =
+pub(crate) const CONVENTION: &str =
     "ISB joint coordinate system for the ankle (Wu et al. 2002): R = Rz(alpha) Rx(beta) Ry(gamma) \
 in the TFS frame (x anterior, y superior, z = x cross y); plantarflexion = -alpha about the tibial z, inversion = beta \
 about the floating axis Rz(alpha) x, internal rotation = gamma about the TCS's y; for a left atlas inversion and \
@@ -132,6 +123,16 @@ internal rotation change sign";
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::{Quaternion, Unit};
+
+    /// A pose from a quaternion's four numbers (w, x, y, z) and a translation; None unless the
+    /// quaternion has a finite, non-zero norm.
+    fn from_parts(wxyz: [f64; 4], translation: Vector3<f64>) -> Option<SpatialPose> {
+        let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
+        let n = q.norm();
+        (n.is_finite() && n > 0.0 && translation.iter().all(|v| v.is_finite()))
+            .then(|| SpatialPose { rotation: Unit::new_normalize(q), translation })
+    }
 
     #[test]
     fn the_chart_and_the_quaternion_agree_and_round_trip() {
@@ -142,9 +143,9 @@ mod tests {
             * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), 0.3);
         assert!((pose.matrix() - r.matrix()).abs().max() < 1e-15);
         assert!((pose.chart() - x).abs().max() < 1e-15);
-        let again = SpatialPose::from_parts(pose.wxyz(), pose.translation).unwrap();
+        let again = from_parts(pose.wxyz(), pose.translation).unwrap();
         assert!((again.matrix() - pose.matrix()).abs().max() < 1e-15);
-        assert!(SpatialPose::from_parts([0.0; 4], Vector3::zeros()).is_none());
+        assert!(from_parts([0.0; 4], Vector3::zeros()).is_none());
     }
 
     #[test]

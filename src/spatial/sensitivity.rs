@@ -7,7 +7,7 @@
 //! Q is the generalised force of [`super::model`]: (Bᵀ·M_t, F), the moment about the TCS
 //! origin projected on the joint coordinate system's axes B (ISB, Wu et al. 2002).
 
-use nalgebra::{DMatrix, RowDVector, Vector6};
+use nalgebra::{DMatrix, RowDVector};
 
 use super::equilibrium::Held;
 use super::model::{Load, SpatialModel};
@@ -19,11 +19,11 @@ use crate::solver::dual::{Dual, Real};
 use crate::solver::tangent::{NumberTangents, Tangent};
 
 /// Numbers per cable: [TFS x, y, z, TCS x, y, z, slack length, A, B].
-pub const CABLE_NUMBERS: usize = 9;
+pub(crate) const CABLE_NUMBERS: usize = 9;
 /// Numbers per contact pair: [O_a x, y, z, O_b x, y, z, r_b − r_a, K].
-pub const CONTACT_NUMBERS: usize = 8;
+pub(crate) const CONTACT_NUMBERS: usize = 8;
 /// Numbers of the external force's point: [x, y, z] in the TCS frame.
-pub const POINT_NUMBERS: usize = 3;
+pub(crate) const POINT_NUMBERS: usize = 3;
 
 /// Slots of a local dual number: an element's numbers first, then the six chart coordinates.
 const CHART: usize = CABLE_NUMBERS;
@@ -34,7 +34,7 @@ type Local = Dual<{ CABLE_NUMBERS + 6 }>;
 /// A pose over any [`Real`]: R = Rz(α)·Rx(β)·Ry(γ) (rows), the JCS axes B (columns e1, e2, e3)
 /// and the translation.
 #[derive(Clone, Copy, Debug)]
-pub struct PlacementOf3<T> {
+pub(crate) struct PlacementOf3<T> {
     /// R, row-major.
     pub r: [[T; 3]; 3],
     /// B, by columns: e1 = Z, e2 = Rz(α)·X, e3 = R·Y.
@@ -103,7 +103,7 @@ impl<T: Real> PullOf<T> {
 /// What an element does at a pose over any [`Real`]: its generalised force, the force's
 /// magnitude and vector, and (a cable's) length and strain.
 #[derive(Clone, Copy, Debug)]
-pub struct ElementOf<T> {
+pub(crate) struct ElementOf<T> {
     /// Its share of Q.
     pub q: [T; 6],
     /// Force magnitude \[N\].
@@ -117,7 +117,7 @@ pub struct ElementOf<T> {
 }
 
 /// A 3D cable (Eqs. 3–9 in 3D) from its numbers [`CABLE_NUMBERS`] at a placement.
-pub fn cable_of<T: Real>(z: &[T; CABLE_NUMBERS], law: Law, at: &PlacementOf3<T>) -> ElementOf<T> {
+pub(crate) fn cable_of<T: Real>(z: &[T; CABLE_NUMBERS], law: Law, at: &PlacementOf3<T>) -> ElementOf<T> {
     let pull = PullOf::new([z[0], z[1], z[2]], [z[3], z[4], z[5]], at);
     let strain = (pull.length - z[6]) / z[6];
     let force = law.force([z[7], z[8]], strain);
@@ -126,7 +126,7 @@ pub fn cable_of<T: Real>(z: &[T; CABLE_NUMBERS], law: Law, at: &PlacementOf3<T>)
 }
 
 /// A Hertz sphere pair (Eqs. 11–16 in 3D) from its numbers [`CONTACT_NUMBERS`] at a placement.
-pub fn contact_of<T: Real>(z: &[T; CONTACT_NUMBERS], at: &PlacementOf3<T>) -> ElementOf<T> {
+pub(crate) fn contact_of<T: Real>(z: &[T; CONTACT_NUMBERS], at: &PlacementOf3<T>) -> ElementOf<T> {
     let pull = PullOf::new([z[0], z[1], z[2]], [z[3], z[4], z[5]], at);
     let penetration = pull.length + z[6];
     let force = hertz(z[7], penetration).0;
@@ -141,20 +141,20 @@ pub fn contact_of<T: Real>(z: &[T; CONTACT_NUMBERS], at: &PlacementOf3<T>) -> El
 }
 
 /// The external load's share of Q: its couple and its force at the point `point` of the TCS.
-pub fn load_of<T: Real>(point: &[T; POINT_NUMBERS], load: &Load, at: &PlacementOf3<T>) -> [T; 6] {
+pub(crate) fn load_of<T: Real>(point: &[T; POINT_NUMBERS], load: &Load, at: &PlacementOf3<T>) -> [T; 6] {
     let (f, m) = (load.force, load.moment);
     at.generalised(at.rotate(*point), [T::c(f.x), T::c(f.y), T::c(f.z)], [T::c(m.x), T::c(m.y), T::c(m.z)])
 }
 
 impl SpatialModel {
     /// Cable k's numbers.
-    pub fn cable_numbers(&self, k: usize) -> [f64; CABLE_NUMBERS] {
+    pub(crate) fn cable_numbers(&self, k: usize) -> [f64; CABLE_NUMBERS] {
         let c = &self.cables[k];
         [c.tfs.x, c.tfs.y, c.tfs.z, c.tcs.x, c.tcs.y, c.tcs.z, c.slack_length, c.params[0], c.params[1]]
     }
 
     /// Contact pair k's numbers.
-    pub fn contact_numbers(&self, k: usize) -> [f64; CONTACT_NUMBERS] {
+    pub(crate) fn contact_numbers(&self, k: usize) -> [f64; CONTACT_NUMBERS] {
         let c = &self.contacts[k];
         [
             c.tfs_center.x,
@@ -168,10 +168,11 @@ impl SpatialModel {
         ]
     }
 
+    #[cfg(test)]
     /// Q(x) with every element evaluated over any [`Real`] ([`cable_of`], [`contact_of`],
     /// [`load_of`]): the one definition the exact derivatives use, which the analytic
     /// Jacobian of [`SpatialModel::residual_and_jacobian`] is checked against.
-    pub fn generalised_of<T: Real>(&self, x: [T; 6], load: &Load) -> [T; 6] {
+    pub(crate) fn generalised_of<T: Real>(&self, x: [T; 6], load: &Load) -> [T; 6] {
         let at = PlacementOf3::new(x);
         let p = load.point;
         let mut q = load_of(&[T::c(p.x), T::c(p.y), T::c(p.z)], load, &at);
@@ -189,7 +190,7 @@ impl SpatialModel {
 /// The derivatives of the spatial model's numbers by the parameters: per cable, per contact
 /// pair, and of the external force's point.
 #[derive(Clone, Copy, Debug)]
-pub struct SpatialTangents<'a> {
+pub(crate) struct SpatialTangents<'a> {
     /// Per cable of the model ([`CABLE_NUMBERS`] rows each).
     pub cables: &'a [NumberTangents],
     /// Per contact pair ([`CONTACT_NUMBERS`] rows each).
@@ -200,7 +201,7 @@ pub struct SpatialTangents<'a> {
 
 /// One accepted spatial step with the derivatives of what outputs read there.
 #[derive(Clone, Debug)]
-pub struct SpatialStepTangent {
+pub(crate) struct SpatialStepTangent {
     /// The chart coordinates (α, β, γ \[rad\], t \[mm\]).
     pub x: [Tangent; 6],
     /// Per cable of the model: its force \[N\], strain and length \[mm\].
@@ -216,7 +217,7 @@ pub struct SpatialStepTangent {
 /// the derivatives of its chart coordinates, cable forces, strains and lengths and contact
 /// forces by the parameters behind `numbers`. Err where ∂Q/∂x on the free coordinates is
 /// singular (no unique motion, as in free play).
-pub fn spatial_step_tangent(
+pub(crate) fn spatial_step_tangent(
     model: &SpatialModel,
     x: &Chart,
     load: &Load,
@@ -324,17 +325,18 @@ pub fn spatial_step_tangent(
     })
 }
 
-/// The generalised forces at x as a vector, in f64 through the generic definition.
-pub fn generalised_vector(model: &SpatialModel, x: &Chart, load: &Load) -> Vector6<f64> {
-    Vector6::from(model.generalised_of(std::array::from_fn(|j| x[j]), load))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::atlas::Atlas;
     use nalgebra::Vector3;
+    use nalgebra::Vector6;
     use proptest::prelude::*;
+
+    /// The generalised forces at x as a vector, in f64 through the generic definition.
+    fn generalised_vector(model: &SpatialModel, x: &Chart, load: &Load) -> Vector6<f64> {
+        Vector6::from(model.generalised_of(std::array::from_fn(|j| x[j]), load))
+    }
 
     fn model() -> SpatialModel {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("atlas_geometry/borucka2019-map.toml");

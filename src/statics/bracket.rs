@@ -22,7 +22,7 @@ use super::outcome::{Equilibrium, Failure, FailureReason, Method};
 use super::stability::rotational_stiffness;
 
 /// Longest scan step in θ \[rad\]: folds narrower than this may be stepped over.
-pub const MAX_SCAN_STEP_RAD: f64 = 0.01;
+pub(crate) const MAX_SCAN_STEP_RAD: f64 = 0.01;
 
 /// Refinement steps inside a bracket.
 const MAX_REFINEMENTS: u32 = 200;

@@ -7,8 +7,8 @@ use nalgebra::{Matrix3, Vector3};
 use super::model::{residual_l1, PlanarLoad, PlanarModel};
 pub use super::outcome::{Equilibrium, Failure, FailureReason, Method};
 
+pub use crate::equilibrium::Newton;
 use crate::equilibrium::NewtonSettings;
-pub use crate::equilibrium::{Newton, ACCEPT_TOL};
 
 /// Damped Newton settings, built with validating `with_*` methods.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,7 +27,7 @@ impl Default for EquilibriumSolver {
 /// A starting pose, with its residual and Jacobian when the caller has them already (the
 /// sweep's predictor evaluates its candidates), so that Newton does not evaluate it again.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Guess {
+pub(crate) struct Guess {
     /// The pose.
     pub q: Vector3<f64>,
     /// Residual and Jacobian at q, if known.
@@ -43,7 +43,7 @@ impl Guess {
 
 /// Solves J x = b for a 3×3 J by its adjugate (x = adj(J) b / det J), None when J is
 /// singular to working precision.
-pub fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub(crate) fn solve3(j: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
     let (c0, c1, c2) = (j.column(0), j.column(1), j.column(2));
     // Rows of adj(J) are the cross products of J's columns.
     let (r0, r1, r2) = (c1.cross(&c2), c2.cross(&c0), c0.cross(&c1));
@@ -68,9 +68,10 @@ impl EquilibriumSolver {
         Self::default()
     }
 
+    #[cfg(test)]
     /// Whether to scan the reduced moment when Newton fails (on by default; off leaves the
     /// loads Newton cannot reach unaccepted).
-    pub fn with_bracketing(mut self, on: bool) -> Self {
+    pub(crate) fn with_bracketing(mut self, on: bool) -> Self {
         self.bracketing = on;
         self
     }
@@ -199,7 +200,7 @@ impl EquilibriumSolver {
     // Unsolved carries Newton's equilibrium (184 bytes): returned once per load, on the stack;
     // a Box would allocate on every failed load.
     #[allow(clippy::result_large_err)]
-    pub fn newton_then_scan<T>(
+    pub(crate) fn newton_then_scan<T>(
         &self,
         model: &PlanarModel,
         external: &PlanarLoad,
@@ -244,7 +245,7 @@ impl EquilibriumSolver {
 
 /// An equilibrium that [`EquilibriumSolver::newton_then_scan`] accepted.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Solved<T> {
+pub(crate) struct Solved<T> {
     /// The equilibrium; its method says whether Newton or the scan found it, and its counts
     /// include Newton's when the scan did.
     pub equilibrium: Equilibrium,
@@ -257,7 +258,7 @@ pub struct Solved<T> {
 /// Why [`EquilibriumSolver::newton_then_scan`] found no equilibrium: Newton's outcome (an
 /// equilibrium it did not keep, or its failure) and the scan's failure, if it ran.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Unsolved {
+pub(crate) struct Unsolved {
     /// What Newton ended with.
     pub newton: std::result::Result<Equilibrium, Failure>,
     /// The scan's failure (its counts include Newton's), if bracketing was on.
@@ -267,6 +268,7 @@ pub struct Unsolved {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::equilibrium::ACCEPT_TOL;
     use crate::model::cable::Cable;
     use crate::model::contact::Contact;
     use crate::model::law::Law;

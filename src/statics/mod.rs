@@ -28,7 +28,7 @@ pub(crate) mod fixtures {
     /// Funk cable from (0, 30) on the TFS to (10, 30) on the TCS: exactly slack at neutral, it
     /// stretches as θ falls, slackens as θ grows and is taut again beyond θ = 2 atan(1/3) ≈
     /// 0.64 rad.
-    pub fn ball_and_cable() -> PlanarModel {
+    pub(crate) fn ball_and_cable() -> PlanarModel {
         PlanarModel {
             cables: vec![
                 Cable::new("C", Vector2::new(0.0, 30.0), Vector2::new(10.0, 30.0), Law::Funk, [5.0, 20.0]).unwrap()

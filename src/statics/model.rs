@@ -16,7 +16,7 @@ use crate::model::span::PlacementOf;
 
 /// External moment about z [N·mm] for a moment in the paper's sense [N·m]: positive is
 /// plantarflexion, which in this frame (z lateral) is a negative rotation about z.
-pub fn external_moment_nmm(m_ext_nm: f64) -> f64 {
+pub(crate) fn external_moment_nmm(m_ext_nm: f64) -> f64 {
     -1000.0 * m_ext_nm
 }
 
@@ -46,7 +46,7 @@ impl PlanarLoad {
     }
 
     /// Whether the load has a force (a pure moment's arithmetic leaves it out).
-    pub fn has_force(&self) -> bool {
+    pub(crate) fn has_force(&self) -> bool {
         self.force_n != Vector2::zeros()
     }
 
@@ -210,7 +210,7 @@ impl PlanarModel {
     /// counted slack: the stiffness that is certainly there whichever way the joint moves. It
     /// differs from the Jacobian's only where a cable sits exactly at its kink, as every cable
     /// does at neutral.
-    pub fn stiffness_at(&self, q: &Vector3<f64>, external: &PlanarLoad) -> Matrix3<f64> {
+    pub(crate) fn stiffness_at(&self, q: &Vector3<f64>, external: &PlanarLoad) -> Matrix3<f64> {
         let (r, jac) = self.assemble(q, external, false);
         tangent_stiffness(q, &r, &jac)
     }
@@ -280,7 +280,7 @@ fn contacts(atlas: &Atlas) -> Result<Vec<Contact>> {
 /// symmetric (the forces derive from a potential and the external moment is constant); the
 /// residual's moment is about the TFS origin, so its θ row is shifted to the TCS origin first:
 /// Q_θ = M − p × F.
-pub fn tangent_stiffness(q: &Vector3<f64>, r: &Vector3<f64>, jac: &Matrix3<f64>) -> Matrix3<f64> {
+pub(crate) fn tangent_stiffness(q: &Vector3<f64>, r: &Vector3<f64>, jac: &Matrix3<f64>) -> Matrix3<f64> {
     let (px, py) = (q[1], q[2]);
     let (fx, fy) = (r[0], r[1]);
     let mut k = Matrix3::zeros();

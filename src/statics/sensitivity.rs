@@ -23,7 +23,7 @@ type Local = Dual<{ NUMBERS + 3 }>;
 
 /// One accepted step with the derivatives of what outputs read there.
 #[derive(Clone, Debug)]
-pub struct StepTangent {
+pub(crate) struct StepTangent {
     /// θ \[rad\].
     pub theta: Tangent,
     /// The translation (px, py) \[mm\].
@@ -39,7 +39,7 @@ pub struct StepTangent {
 /// The derivatives of an element's numbers: each cable's and contact pair's (the [`NUMBERS`]
 /// of each) and the external force's point of application (its x and y in the TCS frame).
 #[derive(Clone, Copy, Debug)]
-pub struct ModelTangents<'a> {
+pub(crate) struct ModelTangents<'a> {
     /// Per cable.
     pub cables: &'a [NumberTangents],
     /// Per contact pair.
@@ -52,7 +52,7 @@ pub struct ModelTangents<'a> {
 /// of its pose, cable forces, strains and lengths and contact forces by the parameters whose
 /// effect on each element's numbers `numbers` gives. Err where ∂R/∂q is singular (no unique
 /// motion).
-pub fn step_tangent(
+pub(crate) fn step_tangent(
     model: &PlanarModel,
     q: &nalgebra::Vector3<f64>,
     external: &PlanarLoad,

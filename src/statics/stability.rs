@@ -1,5 +1,5 @@
 //! Stability of an equilibrium under a constant external moment: stable when the tangent
-//! stiffness (the Hessian of the elastic energy in q, see [`super::model::tangent_stiffness`])
+//! stiffness (the Hessian of the elastic energy in q, see `super::model::tangent_stiffness`)
 //! is positive definite, i.e. when the equilibrium is a strict minimum of V − M_z θ.
 
 use nalgebra::{Matrix2, Matrix3, Vector2};
@@ -30,14 +30,14 @@ impl Stability {
 
 /// Whether a symmetric 3×3 matrix is positive definite, by its leading principal minors
 /// (Sylvester): the sweep's cheap test, without the eigenvalue.
-pub fn positive_definite(k: &Matrix3<f64>) -> bool {
+pub(crate) fn positive_definite(k: &Matrix3<f64>) -> bool {
     let m2 = k[(0, 0)] * k[(1, 1)] - k[(0, 1)] * k[(1, 0)];
     k[(0, 0)] > 0.0 && m2 > 0.0 && k.determinant() > 0.0
 }
 
 /// Smallest eigenvalue of a symmetric 3×3 matrix, in closed form (Smith 1961): the three
 /// eigenvalues are q + 2p cos(φ + 2πk/3) with q = tr/3 and φ from det((A − qI)/p).
-pub fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
+pub(crate) fn smallest_eigenvalue(a: &Matrix3<f64>) -> f64 {
     let off = a[(0, 1)].powi(2) + a[(0, 2)].powi(2) + a[(1, 2)].powi(2);
     let q = a.trace() / 3.0;
     let (d0, d1, d2) = (a[(0, 0)] - q, a[(1, 1)] - q, a[(2, 2)] - q);
@@ -80,7 +80,7 @@ fn refine_root(a: &Matrix3<f64>, mut lambda: f64) -> f64 {
 
 /// dM/dθ with the translations in balance: K_θθ − K_θp K_pp⁻¹ K_pθ; K_θθ where K_pp is
 /// singular (nothing resists translation, so nothing couples it to the rotation).
-pub fn rotational_stiffness(k: &Matrix3<f64>) -> f64 {
+pub(crate) fn rotational_stiffness(k: &Matrix3<f64>) -> f64 {
     let kpp = Matrix2::new(k[(1, 1)], k[(1, 2)], k[(2, 1)], k[(2, 2)]);
     let kpt = Vector2::new(k[(1, 0)], k[(2, 0)]);
     match kpp.try_inverse() {

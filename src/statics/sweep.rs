@@ -99,7 +99,7 @@ impl AngleSweepSpec {
     }
 
     /// The angles \[deg\], equally spaced (see [`decimal_steps`]).
-    pub fn angles_deg(&self) -> Vec<f64> {
+    pub(crate) fn angles_deg(&self) -> Vec<f64> {
         decimal_steps(self.from_deg, self.to_deg, self.steps)
     }
 }
@@ -330,7 +330,7 @@ impl Sweep {
     /// The step a range is read at: the most negative prescribed one (dorsiflexion) or the
     /// most positive (plantarflexion, `plantar`), where it was accepted and lies on its side of
     /// neutral.
-    pub fn end_step(&self, plantar: bool) -> Option<&SweepPoint> {
+    pub(crate) fn end_step(&self, plantar: bool) -> Option<&SweepPoint> {
         let p = if plantar { self.points.last() } else { self.points.first() }?;
         let on_its_side = if plantar { p.prescribed > 0.0 } else { p.prescribed < 0.0 };
         (on_its_side && p.accepted).then_some(p)
@@ -408,7 +408,7 @@ pub fn sweep(model: &PlanarModel, spec: &SweepSpec, solver: &EquilibriumSolver) 
     sweep_loads(model, &spec.loads(), solver)
 }
 
-/// A moment-controlled sweep at the given loads [N·m], in any order (see [`sweep_path`]).
+/// A moment-controlled sweep at the given loads [N·m], in any order (see `sweep_path`).
 pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
     sweep_path(model, &LoadPath::moments(), loads, solver)
 }
@@ -416,7 +416,12 @@ pub fn sweep_loads(model: &PlanarModel, loads: &[f64], solver: &EquilibriumSolve
 /// A sweep along a load path at the values λ given (N·m of moment or N of force), in any
 /// order: each branch marches from λ = 0 outward through the values on its side, so the result
 /// does not depend on the order (a point per value, in the order given).
-pub fn sweep_path(model: &PlanarModel, path: &LoadPath, values: &[f64], solver: &EquilibriumSolver) -> Result<Sweep> {
+pub(crate) fn sweep_path(
+    model: &PlanarModel,
+    path: &LoadPath,
+    values: &[f64],
+    solver: &EquilibriumSolver,
+) -> Result<Sweep> {
     let control = path.control();
     match control {
         Control::Force => check_values("sweep", "forces", values, MAX_FORCE_N, "N")?,
@@ -503,7 +508,7 @@ pub fn angle_sweep(model: &PlanarModel, spec: &AngleSweepSpec, solver: &Equilibr
 
 /// An angle-controlled sweep at the given angles [deg, the paper's sense], in any order, each
 /// within ±180°, under `base`'s force (its moment is the result, the reaction at each angle).
-pub fn angle_sweep_at(
+pub(crate) fn angle_sweep_at(
     model: &PlanarModel,
     base: &PlanarLoad,
     angles: &[f64],
@@ -608,7 +613,12 @@ impl Census {
 
     /// Counts the equilibria of every load of a sweep along a force path, whose M(θ) moves with
     /// its force: one census per load.
-    pub fn count_along(model: &PlanarModel, path: &LoadPath, half_range_deg: f64, sweep: &mut Sweep) -> Result<()> {
+    pub(crate) fn count_along(
+        model: &PlanarModel,
+        path: &LoadPath,
+        half_range_deg: f64,
+        sweep: &mut Sweep,
+    ) -> Result<()> {
         for point in &mut sweep.points {
             let census = Census::of(model, &path.at(point.prescribed), half_range_deg)?;
             point.equilibria = Some(roots(&census.moment_nm, point.m_ext_nm));

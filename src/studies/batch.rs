@@ -120,7 +120,7 @@ impl SubjectRun {
     }
 
     /// Whether any load step was not accepted (without writing out which).
-    pub fn has_failures(&self) -> bool {
+    pub(crate) fn has_failures(&self) -> bool {
         self.result.iter().flat_map(|r| r.sweeps()).any(|s| !s.whole())
     }
 

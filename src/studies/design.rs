@@ -76,10 +76,10 @@ impl Sequence {
 }
 
 /// Most base samples of a quasi-random Sobol design (the sequence's length, 2^16).
-pub const MAX_SOBOL_POINTS: usize = 1 << 16;
+pub(crate) const MAX_SOBOL_POINTS: usize = 1 << 16;
 
 /// Most parameters of a quasi-random Sobol design: A and B take 2k of its 256 dimensions.
-pub const MAX_SOBOL_PARAMETERS: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
+pub(crate) const MAX_SOBOL_PARAMETERS: usize = sobol_burley::NUM_DIMENSIONS as usize / 2;
 
 /// A design made elsewhere (`--samples-from`): its rows of perturbations, and their source.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
@@ -121,7 +121,7 @@ pub struct Design {
 
 /// A Morris trajectory: per parameter its start (in [0, 1]) and direction, and the order in
 /// which the factors move.
-pub struct Trajectory {
+pub(crate) struct Trajectory {
     /// Per parameter, its start in [0, 1].
     pub start: Vec<f64>,
     /// Per parameter, the direction of its move (±1).
@@ -135,7 +135,7 @@ pub struct Trajectory {
 /// The slot of a sample in its row of a Saltelli design, in SALib's order: A, AB_1 … AB_g,
 /// (BA_1 … BA_g,) B.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Slot {
+pub(crate) enum Slot {
     /// The base matrix A.
     A,
     /// A with factor j's columns from B.
@@ -157,7 +157,7 @@ impl Design {
     }
 
     /// Samples per row of a Saltelli design: g + 2, or 2g + 2 with second order.
-    pub fn sobol_step(&self) -> usize {
+    pub(crate) fn sobol_step(&self) -> usize {
         if self.second_order {
             2 * self.factors() + 2
         } else {
@@ -185,7 +185,7 @@ impl Design {
     }
 
     /// The slot of position `s` in a Saltelli row.
-    pub fn slot(&self, s: usize) -> Slot {
+    pub(crate) fn slot(&self, s: usize) -> Slot {
         let g = self.factors();
         match s {
             0 => Slot::A,
@@ -206,7 +206,7 @@ impl Design {
     }
 
     /// Morris trajectory `t`: every parameter of a factor moves when the factor does.
-    pub fn trajectory(&self, t: usize) -> Trajectory {
+    pub(crate) fn trajectory(&self, t: usize) -> Trajectory {
         let k = self.k();
         let mut rng = Rng::for_item(self.seed, t as u64);
         let delta = self.morris_delta();
@@ -302,7 +302,7 @@ impl Design {
 
     /// Checks that given rows have the layout the method's analysis reads (SALib's): Saltelli
     /// rows for Sobol, trajectories of one factor move of Δ each for Morris; Err names the row.
-    pub fn check_layout(&self, rows: &[Vec<f64>]) -> Result<(), String> {
+    pub(crate) fn check_layout(&self, rows: &[Vec<f64>]) -> Result<(), String> {
         let differs = |a: &[f64], b: &[f64]| -> Vec<usize> { (0..a.len()).filter(|&p| a[p] != b[p]).collect() };
         match self.method {
             Method::OneAtATime => Err("one-at-a-time studies make their own design".into()),

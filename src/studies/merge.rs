@@ -12,7 +12,7 @@ use crate::io::{csv_line, write_atomic};
 
 /// Runs (or resumes) one shard of a study into `out`: its samples.csv holds only its slice of
 /// the samples, shard.json says which; [`merge_shards`] makes the whole study of all shards.
-pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<StudyRun<ShardSummary>> {
+pub(crate) fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<StudyRun<ShardSummary>> {
     let range = shard.range(study.design.len());
     let (rows, computed_now) = evaluate_range(study, opts, range, Some(shard))?;
     let summary = write_shard(&opts.out, shard, study.design.len(), &rows)?;
@@ -21,7 +21,7 @@ pub fn run_shard(study: &Study, opts: &RunOptions, shard: Shard) -> Result<Study
 
 /// Checks the folders of every shard of a study before a merge: each of this study as it is
 /// now (study.json equal), each of 1..N of one split present once. Returns them in order.
-pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSummary, PathBuf)>> {
+pub(crate) fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSummary, PathBuf)>> {
     let config = study.config();
     let total = study.design.len();
     let mut found: Vec<(ShardSummary, PathBuf)> = Vec::new();
@@ -77,7 +77,7 @@ pub fn check_shards(study: &Study, shards: &[PathBuf]) -> Result<Vec<(ShardSumma
 
 /// Merges the folders of every shard of a study into `out`, as one unsharded run would have
 /// written it (samples.csv, study.json and summary.json byte for byte): the shards must pass
-/// [`check_shards`] (which returns `found`) and be complete.
+/// `check_shards` (which returns `found`) and be complete.
 pub fn merge_shards(
     study: &Study,
     found: &[(ShardSummary, PathBuf)],

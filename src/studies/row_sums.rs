@@ -4,7 +4,7 @@
 //! has none): a row changed on disk, or cut short by a crash, is never kept.
 
 /// The file beside samples.csv.
-pub const SUMS_FILE: &str = "samples.sums";
+pub(crate) const SUMS_FILE: &str = "samples.sums";
 
 /// The line that vouches for the row `row` (its bytes, newline included) of sample `index`.
 pub fn line(index: usize, row: &[u8]) -> String {
@@ -14,7 +14,7 @@ pub fn line(index: usize, row: &[u8]) -> String {
 /// How much of a samples.csv (`samples`, whose header is `header` bytes long) its sums
 /// (`sums`) vouch for, rows numbered from `first`: (rows, bytes of samples.csv, bytes of the
 /// sums) of the longest prefix of whole rows that each match their line.
-pub fn vouched(samples: &[u8], header: usize, sums: &[u8], first: usize) -> (usize, usize, usize) {
+pub(crate) fn vouched(samples: &[u8], header: usize, sums: &[u8], first: usize) -> (usize, usize, usize) {
     let (mut rows, mut at, mut sums_at) = (0, header, 0);
     let mut expected = sums.split_inclusive(|&b| b == b'\n');
     for row in samples.get(header..).unwrap_or_default().split_inclusive(|&b| b == b'\n') {

@@ -177,12 +177,12 @@ pub(super) fn parse_samples(
 }
 
 /// The layout of study.json.
-pub const RECORD_LAYOUT: Layout = Layout { name: "study", version: 1 };
+pub(crate) const RECORD_LAYOUT: Layout = Layout { name: "study", version: 1 };
 
 /// study.json: the study file and its design as a run saw them, what a resume and a merge must
 /// find unchanged (the talus version included: a study is not continued by another talus).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
-pub struct StudyRecord {
+pub(crate) struct StudyRecord {
     /// Its layout ([`RECORD_LAYOUT`]) and the talus that wrote it.
     #[serde(flatten)]
     pub stamp: Stamp,

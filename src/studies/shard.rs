@@ -54,7 +54,7 @@ impl Shard {
 }
 
 /// Most shards a study may be split into.
-pub const MAX_SHARDS: usize = 100_000;
+pub(crate) const MAX_SHARDS: usize = 100_000;
 
 /// The layout of shard.json.
 pub const SHARD_LAYOUT: Layout = Layout { name: "shard", version: 2 };
@@ -83,7 +83,7 @@ pub struct ShardSummary {
 }
 
 /// The shard file of a shard's folder.
-pub const SHARD_FILE: &str = "shard.json";
+pub(crate) const SHARD_FILE: &str = "shard.json";
 
 /// Writes a shard's shard.json: its slice of a design of `total` samples, and what its rows say.
 pub(super) fn write_shard(out: &Path, shard: Shard, total: usize, rows: &[SampleRow]) -> Result<ShardSummary> {

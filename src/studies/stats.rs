@@ -11,18 +11,18 @@ pub fn mean(v: &[f64]) -> f64 {
 }
 
 /// Sample standard deviation (n − 1).
-pub fn std_dev(v: &[f64]) -> f64 {
+pub(crate) fn std_dev(v: &[f64]) -> f64 {
     std_dev_of(v.iter().copied())
 }
 
 /// Mean of the values an iterator yields (a bootstrap resample, without copying it).
-pub fn mean_of(values: impl ExactSizeIterator<Item = f64>) -> f64 {
+pub(crate) fn mean_of(values: impl ExactSizeIterator<Item = f64>) -> f64 {
     let n = values.len();
     values.sum::<f64>() / n as f64
 }
 
 /// Sample standard deviation (n − 1) of the values an iterator yields, in two passes.
-pub fn std_dev_of(values: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
+pub(crate) fn std_dev_of(values: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
     let n = values.len();
     if n < 2 {
         return f64::NAN;
@@ -32,7 +32,7 @@ pub fn std_dev_of(values: impl ExactSizeIterator<Item = f64> + Clone) -> f64 {
 }
 
 /// Population standard deviation (n; NumPy's `np.std`), in two passes.
-pub fn population_std_dev(v: &[f64]) -> f64 {
+pub(crate) fn population_std_dev(v: &[f64]) -> f64 {
     let m = mean(v);
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
 }
@@ -71,7 +71,7 @@ pub fn bootstrap<const K: usize>(
 
 /// Percentile bootstraps of the `width` statistics `stat` returns (as [`bootstrap`], for a
 /// number of statistics known at run time: every index of a Sobol analysis).
-pub fn bootstrap_all(
+pub(crate) fn bootstrap_all(
     n: usize,
     resamples: usize,
     seed: u64,
@@ -101,7 +101,7 @@ pub fn bootstrap_all(
 /// The seed of the bootstrap of item `item` (an output, or an output and a factor) of a study
 /// seeded by `seed`: a stream of its own, mixed (SplitMix64's finaliser) with a constant the
 /// design's streams do not use, so no resample repeats the draws of a sample.
-pub fn bootstrap_seed(seed: u64, item: u64) -> u64 {
+pub(crate) fn bootstrap_seed(seed: u64, item: u64) -> u64 {
     const DOMAIN: u64 = 0x626F_6F74_7374_7261; // "bootstra"
     let mut z = (seed ^ DOMAIN).wrapping_add(item.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

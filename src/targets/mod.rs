@@ -10,7 +10,7 @@ use crate::model::tangent::LigamentOf;
 use crate::solver::dual::Real;
 
 /// The paper's four displacements of the TCS \[mm\]: ±4 mm along x and along y.
-pub const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
+pub(crate) const PAPER_DISPLACEMENTS_MM: [[f64; 3]; 4] =
     [[4.0, 0.0, 0.0], [-4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, -4.0, 0.0]];
 
 /// One ligament under one displacement.
@@ -44,7 +44,7 @@ pub struct LigamentTargets {
 impl LigamentTargets {
     /// The planar B whose law at ε_2D has the shape the 3D law (B = `b_3d`) has at ε_3D, at
     /// the most loaded displacement: a start for the fit close to its minimum.
-    pub fn strain_mapped_b(&self, law: Law, b_3d: f64) -> Option<f64> {
+    pub(crate) fn strain_mapped_b(&self, law: Law, b_3d: f64) -> Option<f64> {
         let p = self
             .points
             .iter()
@@ -66,7 +66,7 @@ pub struct Targets {
 /// One target point over any [`Real`] (see [`TargetPoint`]): dual numbers carry its
 /// sensitivities to the atlas.
 #[derive(Clone, Copy, Debug)]
-pub struct TargetPointOf<T> {
+pub(crate) struct TargetPointOf<T> {
     /// Strain of the 3D ligament.
     pub strain_3d: T,
     /// Its force with literature (A, B) \[N\].
@@ -79,7 +79,7 @@ pub struct TargetPointOf<T> {
 
 /// One ligament of the 3D model, with literature stiffness, under a translation `d` of the TCS
 /// (Eqs. 3, 7, 8 in 3D and on the projected attachments): the one definition of a target point.
-pub fn target_point_of<T: Real>(l: &LigamentOf<T>, law: Law, d: &[f64; 3]) -> TargetPointOf<T> {
+pub(crate) fn target_point_of<T: Real>(l: &LigamentOf<T>, law: Law, d: &[f64; 3]) -> TargetPointOf<T> {
     let v = [l.tcs[0] + d[0] - l.tfs[0], l.tcs[1] + d[1] - l.tfs[1], l.tcs[2] + d[2] - l.tfs[2]];
     let length_3d = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let slack_3d = l.slack_length_3d();

@@ -16,7 +16,9 @@ use talus::geometry::atlas::Atlas;
 fn every_reading_of_simulation_3_leaves_ptt_slack_at_the_plantarflexion_end() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let experiment = Experiment::from_file(root.join("experiments/paper.toml")).unwrap();
-    for file in ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml", "borucka2019-plausible.toml"] {
+    for file in
+        ["borucka2019.toml", "borucka2019-identified.toml", "borucka2019-map.toml", "borucka2019-plausible.toml"]
+    {
         let atlas = Atlas::from_file(root.join("atlas_geometry").join(file)).unwrap();
         let readings = sim3_readings(&experiment, &atlas, "sim2").unwrap();
         assert_eq!(readings.len(), 16, "tfs/tcs x +-1 mm x slack kept or not x (A, B) refitted or not");

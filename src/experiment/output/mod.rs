@@ -327,7 +327,7 @@ impl Output {
     }
 
     /// The spatial case an output reads, if any.
-    pub fn spatial_case(&self) -> Option<&str> {
+    pub(crate) fn spatial_case(&self) -> Option<&str> {
         match &self.args.sweep {
             Some(SweepName::Spatial(s)) => Some(s),
             _ => None,
@@ -340,12 +340,12 @@ impl Output {
     }
 
     /// Whether its value is a strain (a fraction, printed in percent beside the paper).
-    pub fn is_strain(&self) -> bool {
+    pub(crate) fn is_strain(&self) -> bool {
         matches!(self.family.keyword, "peak_strain" | "mean_abs_strain" | "strain_at")
     }
 
     /// Whether it is a length change to an end of a sweep (an in-vivo sign is known for it).
-    pub fn is_length_change(&self) -> bool {
+    pub(crate) fn is_length_change(&self) -> bool {
         matches!(self.family.keyword, "length_change_dorsi" | "length_change_plantar")
     }
 
@@ -449,7 +449,7 @@ impl Output {
 
     /// The value read off simulation summaries alone (summary.json), for the families whose
     /// summaries carry it (ranges, peaks and means; a peak or mean needs every step accepted).
-    pub fn from_summaries(&self, simulations: &[SimulationSummary]) -> Option<f64> {
+    pub(crate) fn summary_value(&self, simulations: &[SimulationSummary]) -> Option<f64> {
         let sim = simulations.iter().find(|s| Some(s.name.as_str()) == self.simulation())?;
         (self.family.summary?)(&self.args, sim)
     }

@@ -6,10 +6,10 @@
 //! (TCS points too, since the TCS frame equals the TFS frame at neutral).
 
 /// Millimetres per metre: atlas lengths are in mm, OpenSim's in m.
-pub const MM_PER_M: f64 = 1000.0;
+pub(crate) const MM_PER_M: f64 = 1000.0;
 
 /// Pascals per megapascal: atlas moduli are in MPa, OpenSim's in Pa.
-pub const PA_PER_MPA: f64 = 1e6;
+pub(crate) const PA_PER_MPA: f64 = 1e6;
 
 mod expression;
 mod import;

@@ -61,7 +61,7 @@ pub struct Manifest {
 impl Manifest {
     /// Checks that every output the manifest recorded in `dir` is there with the size and
     /// SHA-256 it had, except those under the `skipped` prefixes; the error names the file.
-    pub fn verify(&self, dir: &Path, skipped: &[&str]) -> Result<()> {
+    pub(crate) fn verify(&self, dir: &Path, skipped: &[&str]) -> Result<()> {
         let base = canonical(dir)?;
         for out in self.outputs.iter().filter(|o| !skipped.iter().any(|r| o.path.starts_with(r))) {
             let path = dir.join(&out.path);

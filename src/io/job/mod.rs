@@ -83,7 +83,7 @@ pub struct JobSpec {
 
 /// Which layout an output of a job has: `(kind, path in the folder)`, None for a file without
 /// one of talus's (a figure, report.md, an .osim model).
-pub type Describe = fn(&str, &str) -> Option<Layout>;
+pub(crate) type Describe = fn(&str, &str) -> Option<Layout>;
 
 /// A folder held by one job: locked until the job is dropped or finished.
 #[derive(Debug)]
