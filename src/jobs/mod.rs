@@ -19,6 +19,75 @@
 //! | `talus import-osim` | [`osim::import_osim`] | an atlas TOML |
 //! | `talus plot` | [`plot::plot`] | a run folder's figures and report.md |
 //! | `talus selftest` | [`selftest::nist`], [`selftest::mgh`] | nothing |
+//!
+//! # Every job, from a program
+//!
+//! ```
+//! use std::path::Path;
+//! use talus::experiment::Experiment;
+//! use talus::jobs::{self, Folder};
+//! use talus::studies::{Overrides, Samples, Study};
+//! use talus::identify::Identification;
+//!
+//! # fn main() -> talus::Result<()> {
+//! let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+//! let work = std::env::temp_dir().join(format!("talus-jobs-{}", std::process::id()));
+//! std::fs::create_dir_all(&work).expect("a folder to work in");
+//!
+//! // talus run: the paper's experiment into its folder (figures off: plot draws them below).
+//! let paper = repo.join("experiments/paper.toml");
+//! let run = jobs::run::run(&Experiment::from_file(&paper)?, &paper, &Folder::new(work.join("paper")), false)?;
+//! assert!(run.failure().is_none(), "every load step accepted");
+//!
+//! // talus calibrate, then talus sweep of the fitted model over simulation #2's loads.
+//! let atlas = repo.join("atlas_geometry/borucka2019-plausible.toml");
+//! let settings = talus::CalibrationSettings::default();
+//! jobs::calibrate::calibrate_to(&atlas, &settings, &work.join("fitted.json"))?;
+//! let sim2 = Experiment::from_file(&paper)?.file.simulations[1].clone();
+//! let sweep = jobs::sweep::sweep_fitted(&work.join("fitted.json"), &sim2, Some(&work.join("sim2.csv")))?;
+//! println!("{}", sweep.ends()); // theta -24.28 deg at -5 N*m; theta 33.46 deg at 5 N*m
+//!
+//! // talus fit-law on tensile data.
+//! let data = work.join("tensile.csv");
+//! std::fs::write(&data, "strain,force_n\n0.01,0.35\n0.02,0.78\n0.03,1.42\n0.04,2.31\n0.05,3.62\n").unwrap();
+//! let fit = jobs::fit_law::fit_law_csv(&data, &Default::default(), None)?;
+//! assert!(fit.failure().is_none());
+//!
+//! // talus study: 20 Monte Carlo samples of the whole pipeline.
+//! let file = repo.join("experiments/monte_carlo.toml");
+//! let study = Study::from_file(&file, &Overrides { samples: Samples::Count(20), seed: None })?;
+//! jobs::study::study(&study, &file, &Folder::new(work.join("mc")), &Default::default())?;
+//!
+//! // talus batch over a folder of two atlases.
+//! let subjects = work.join("subjects");
+//! std::fs::create_dir_all(&subjects).unwrap();
+//! for name in ["borucka2019.toml", "borucka2019-plausible.toml"] {
+//!     std::fs::copy(repo.join("atlas_geometry").join(name), subjects.join(name)).unwrap();
+//! }
+//! let batch = jobs::batch::batch(&subjects, None, &Folder::new(work.join("batch")), &Default::default())?;
+//! assert!(batch.failed().is_empty());
+//!
+//! // talus identify, then talus promote of the identified atlas; talus tradeoff at one weight.
+//! let file = repo.join("experiments/identify_paper_map.toml");
+//! jobs::identify::identify(&Identification::from_file(&file)?, &file, &Folder::new(work.join("identified")))?;
+//! jobs::promote::promote(&work.join("identified"), &work.join("my_atlas.toml"), false)?;
+//! let file = repo.join("experiments/identify_plausible.toml");
+//! let front = jobs::tradeoff::tradeoff(&Identification::from_file(&file)?, &file, &[0.08], &[], &Folder::new(work.join("tradeoff")), false)?;
+//! assert_eq!(front.atlases.len(), 1);
+//!
+//! // talus export-osim and import-osim.
+//! let exported = jobs::osim::export_osim(&work.join("fitted.json"), None)?;
+//! let options = talus::geometry::osim::ImportOptions::default();
+//! jobs::osim::import_osim(&exported[0].spatial, &work.join("imported.toml"), &options)?;
+//!
+//! // talus plot: the run's figures and report.md; talus selftest.
+//! let figures = jobs::plot::plot(&work.join("paper"), None, None)?;
+//! assert!(!figures.is_empty());
+//! assert!(jobs::selftest::mgh()?.failed().is_empty());
+//! # std::fs::remove_dir_all(&work).ok();
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod batch;
 pub mod calibrate;
