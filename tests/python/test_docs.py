@@ -191,3 +191,20 @@ def test_every_page_is_reachable_from_the_readme() -> None:
             todo.append(linked)
     missing = [page_id(p) for p in PAGES if p.resolve() not in seen]
     assert not missing, f"pages no link reaches: {missing}"
+
+
+def test_the_trade_off_table_of_the_guide_is_the_committed_front() -> None:
+    """docs/identify.md quotes results/tradeoff/tradeoff.csv row for row, as the CSV rounds."""
+    rows = list(csv.DictReader((REPO / "results" / "tradeoff" / "tradeoff.csv").open()))
+    quoted = [line for line in (REPO / "docs" / "identify.md").read_text().splitlines()
+              if line.startswith(("| weight", "| **weight", "| borucka"))]
+    yes = {"true": "yes", "false": "no"}
+
+    def cell(row: dict) -> str:
+        label = f"**{row['label']}**" if row["chosen"] == "true" else row["label"]
+        return (f"| {label} | {yes[row['converged']]} | {row['headline_within_5pct']} of 12 | "
+                f"{100 * float(row['rms_relative']):.2f} % | {100 * float(row['targets_rms_relative']):.2f} % | "
+                f"{float(row['worst_abs_z']):.2f} | {yes[row['signs_as_in_vivo']]} | "
+                f"{'yes' if row['pareto'] == 'true' else ''} |")
+
+    assert [q.replace("  |", " |") for q in quoted] == [cell(r).replace("  |", " |") for r in rows]
