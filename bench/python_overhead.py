@@ -9,7 +9,11 @@ CSV's columns). Against them, in interleaved rounds: the compiled call alone (sw
 NumPy arrays), the DataFrame's assembly alone, and ``talus.sweep`` whole. Each figure is the
 median over rounds of the fastest of 30 calls.
 
-    python bench/python_overhead.py [--rounds N] [--steps N]
+Then the batched call, ``talus.sweeps`` of ``--batch`` sweeps (1 000 by default) on one thread,
+against the same sweeps and tables from Rust (baseline 2, summed): the per-sweep cost of one
+call that returns one long DataFrame.
+
+    python bench/python_overhead.py [--rounds N] [--steps N] [--batch N]
 """
 
 import argparse
@@ -31,12 +35,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=25)
     parser.add_argument("--steps", type=int, default=51)
+    parser.add_argument("--batch", type=int, default=1000)
     args = parser.parse_args()
     calibration = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-map.toml").calibrate()
     loads = talus.steps(-5, 5, args.steps)
     def compiled_sweep():
         # talus.sweep's compiled call as it makes it: moments about plantarflexion, no force.
-        return _talus.sweep(calibration._inner, loads, "loads", False, None, None, None, None, 0.0)
+        return _talus.sweep(calibration._inner, loads, "loads", False, (None, None, None, None, 0.0))
 
     table = compiled_sweep()
     rows = []
@@ -58,6 +63,21 @@ def main():
     print(f"  talus.sweep, whole                              {median[4] * 1e6:8.1f} us")
     print(f"  talus.sweep / baseline 1                        {over[0]:8.3f}  (overhead {100 * (over[0] - 1):.0f} %)")
     print(f"  talus.sweep / baseline 2                        {over[1]:8.3f}  (overhead {100 * (over[1] - 1):.0f} %)")
+
+    # The batched call: n sweeps in one call on one thread, against n of baseline 2 from Rust.
+    n, batched = args.batch, []
+    many = [calibration] * n
+    for _ in range(max(5, args.rounds // 2)):
+        rust = sum(_talus.sweep_seconds(calibration._inner, list(loads), n, True))
+        whole = min(timeit.repeat(lambda: talus.sweeps(many, loads, threads=1), number=1, repeat=3))
+        batched.append((rust, whole))
+    rust = statistics.median(r for r, _ in batched)
+    whole = statistics.median(w for _, w in batched)
+    ratio = statistics.median(w / r for r, w in batched)
+    print(f"{n} sweeps in one talus.sweeps call (threads=1), median of {len(batched)} rounds:")
+    print(f"  the same sweeps + tables from Rust              {rust * 1e3:8.1f} ms ({rust / n * 1e6:.1f} us a sweep)")
+    print(f"  talus.sweeps, one DataFrame of {n * args.steps} rows       {whole * 1e3:8.1f} ms ({whole / n * 1e6:.1f} us a sweep)")
+    print(f"  talus.sweeps / Rust                             {ratio:8.3f}  (overhead {100 * (ratio - 1):.0f} %)")
 
 
 if __name__ == "__main__":

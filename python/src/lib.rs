@@ -30,6 +30,7 @@ fn _talus(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ImportOutput>()?;
     m.add_class::<PyCalibration>()?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweeps, m)?)?;
     m.add_function(wrap_pyfunction!(spatial_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(output_families, m)?)?;
     m.add_function(wrap_pyfunction!(steps, m)?)?;

@@ -34,48 +34,94 @@ pub(crate) fn load_keywords(
     Ok((axis, load))
 }
 
+/// A planar sweep's load keywords as Python hands them: (axis, direction, load, point_mm,
+/// axial_n), as `talus.sweep` and `talus.sweeps` take them.
+#[derive(FromPyObject)]
+pub(crate) struct PlanarLoad(Option<String>, Option<[f64; 3]>, Option<String>, Option<[f64; 3]>, f64);
+
+impl PlanarLoad {
+    /// The library's load options, the names checked (errors name function `f`'s keywords).
+    fn options(&self, f: &str) -> PyResult<talus::experiment::load::LoadOptions> {
+        let (axis, load) = load_keywords(f, self.0.as_deref(), self.2.as_deref())?;
+        Ok(talus::experiment::load::LoadOptions { axis, direction: self.1, load, point_mm: self.3, axial_n: self.4 })
+    }
+}
+
+/// The library's names of a sweep's values and load keywords, with the Python keyword of each
+/// (the values by the keyword the caller gave them by).
+fn load_names(keyword: &str) -> [(&'static str, &str); 8] {
+    [
+        ("moments", keyword),
+        ("forces", keyword),
+        ("angles", keyword),
+        ("axial_n", "axial_n"),
+        ("point_mm", "point_mm"),
+        ("direction", "direction"),
+        ("load", "load"),
+        ("axis", "axis"),
+    ]
+}
+
 /// Solves the planar statics at each load (moments [N·m] about plantarflexion by default, or
 /// forces [N] along a force `axis` or `direction`), or with `angle` at each prescribed angle
 /// [deg]; returns the sweep table's columns. `keyword` names `values` in errors (`loads`,
 /// `moments` or `angles`: the keyword the caller gave them by).
 #[pyfunction]
-#[pyo3(signature = (calibration, values, keyword, angle, axis, direction, load, point_mm, axial_n))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (calibration, values, keyword, angle, load))]
 pub(crate) fn sweep<'py>(
     py: Python<'py>,
     calibration: &PyCalibration,
     values: PyReadonlyArray1<'py, f64>,
     keyword: &str,
     angle: bool,
-    axis: Option<&str>,
-    direction: Option<[f64; 3]>,
-    load: Option<&str>,
-    point_mm: Option<[f64; 3]>,
-    axial_n: f64,
+    load: PlanarLoad,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let f = "sweep";
-    let (axis, load) = load_keywords(f, axis, load)?;
-    let options = talus::experiment::load::LoadOptions { axis, direction, load, point_mm, axial_n };
+    let options = load.options(f)?;
     let model = calibration.planar()?;
     let atlas = &calibration.atlas;
     let solver = EquilibriumSolver::new();
     let loads = in_place(&values);
     // The sweep and its table with the GIL released: only the arrays are made holding it.
-    let table = py.detach(|| jobs::sweep::sweep_table(atlas, model, (&options, angle), &loads, &solver)).map_err(
-        by_keyword(
-            f,
-            &[
-                ("moments", keyword),
-                ("forces", keyword),
-                ("angles", keyword),
-                ("axial_n", "axial_n"),
-                ("point_mm", "point_mm"),
-                ("direction", "direction"),
-                ("load", "load"),
-                ("axis", "axis"),
-            ],
-        ),
-    )?;
+    let table = py
+        .detach(|| jobs::sweep::sweep_table(atlas, model, (&options, angle), &loads, &solver))
+        .map_err(by_keyword(f, &load_names(keyword)))?;
+    table_to_py(py, table)
+}
+
+/// Many planar sweeps in one call, in parallel with the GIL released: calibration k swept at
+/// `values[k]` (loads, or angles with `angle`), under the same load keywords; one table with
+/// a first column `key` (`keys[k]` on item k's rows). `keyword` names the values in errors.
+#[pyfunction]
+#[pyo3(signature = (calibrations, values, keys, keyword, angle, load, threads))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sweeps<'py>(
+    py: Python<'py>,
+    calibrations: Vec<PyRef<'py, PyCalibration>>,
+    values: Vec<PyReadonlyArray1<'py, f64>>,
+    keys: Vec<String>,
+    keyword: &str,
+    angle: bool,
+    load: PlanarLoad,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let f = "sweeps";
+    let options = load.options(f)?;
+    if values.len() != calibrations.len() || keys.len() != calibrations.len() {
+        let counts = format!("{} calibrations, {} load sets, {} keys", calibrations.len(), values.len(), keys.len());
+        return Err(invalid(f, "calibrations", counts, "give one load set and one key per calibration"));
+    }
+    let loads: Vec<_> = values.iter().map(in_place).collect();
+    let mut items = Vec::with_capacity(calibrations.len());
+    for (k, c) in calibrations.iter().enumerate() {
+        let model =
+            c.planar().map_err(|e| invalid(f, &format!("calibrations[{k}]"), keys[k].clone(), &e.to_string()))?;
+        items.push((keys[k].clone(), &c.atlas, model, &loads[k][..]));
+    }
+    // The sweeps and their stacked table with the GIL released: only the arrays are made holding it.
+    let table = py
+        .detach(|| jobs::sweep::sweep_tables(&items, (&options, angle), threads))
+        .map_err(by_keyword(f, &load_names(keyword)))?;
     table_to_py(py, table)
 }
 

@@ -90,6 +90,7 @@ __all__ = [
     "spatial_sweep",
     "output_families",
     "sweep",
+    "sweeps",
     "tradeoff",
 ]
 
@@ -392,6 +393,13 @@ def _warn_unstable(table: tuple, what: str) -> pd.DataFrame:
     return frame
 
 
+def _planar_load(args: Args, axis: Any, direction: Any, load: Any, point_mm: Any, axial_n: Any) -> tuple:
+    """A planar sweep's load keywords, checked, as the compiled sweeps take them."""
+    return (args.or_none(args.text, "axis", axis), args.or_none(args.point, "direction", direction),
+            args.or_none(args.text, "load", load), args.or_none(args.point, "point_mm", point_mm),
+            args.number("axial_n", axial_n))
+
+
 def sweep(
     calibration: Calibration | str | os.PathLike[str],
     loads: Iterable[float] | np.ndarray | None = None,
@@ -440,17 +448,72 @@ def sweep(
     else:
         values, keyword = _loads(args, loads, moments)
     table = _talus.sweep(
-        calibration._inner,
-        values,
-        keyword,
-        angles is not None,
-        args.or_none(args.text, "axis", axis),
-        args.or_none(args.point, "direction", direction),
-        args.or_none(args.text, "load", load),
-        args.or_none(args.point, "point_mm", point_mm),
-        args.number("axial_n", axial_n),
+        calibration._inner, values, keyword, angles is not None,
+        _planar_load(args, axis, direction, load, point_mm, axial_n),
     )
     return _warn_unstable(table, "talus.sweep")
+
+
+def sweeps(
+    calibrations: Sequence[Calibration] | Mapping[str, Calibration],
+    loads: Any = None,
+    *,
+    angles: Any = None,
+    axis: str | None = None,
+    direction: Sequence[float] | None = None,
+    load: str | None = None,
+    point_mm: Sequence[float] | None = None,
+    axial_n: float = 0.0,
+    threads: int | None = None,
+) -> pd.DataFrame:
+    """Many planar sweeps in one call, in parallel with the GIL released, as one long table:
+    what a loop of :func:`sweep` over atlases, perturbations or load sets returns, assembled
+    once.
+
+    calibrations: a list of :class:`Calibration` (keyed ``"0"``, ``"1"``, ...) or a dict
+        {key: Calibration}.
+    loads: one set of values for every calibration, or a list of sets, one per calibration
+        (as :func:`sweep`'s ``loads``); or ``angles=`` likewise.
+    axis, direction, load, point_mm, axial_n: as :func:`sweep`, for every sweep.
+    threads: worker threads (default: one per core).
+
+    Returns :func:`sweep`'s columns after a first column ``key``, the sweeps in the order
+    given. Calibrations whose ligaments differ cannot share a table: sweep them apart. Warns
+    (:class:`UnstableEquilibriumWarning`) when accepted rows are unstable.
+    """
+    args = Args("sweeps")
+    if isinstance(calibrations, Mapping):
+        keys, items = list(calibrations), list(calibrations.values())
+    else:
+        items = args.items("calibrations", calibrations, "a list or dict of talus.Calibration")
+        keys = [str(k) for k in range(len(items))]
+    if not items:
+        raise args.invalid("calibrations", calibrations, "give at least one calibration to sweep")
+    for k, c in enumerate(items):
+        if not isinstance(c, Calibration):
+            raise TypeError(f"talus.sweeps: argument: `calibrations[{k}]` = {c!r:.80}: expected a talus.Calibration, "
+                            f"not {type(c).__name__}")
+    if angles is not None and loads is not None:
+        raise args.invalid("angles", "angles and loads", "give one of loads= and angles=")
+    given, keyword = (angles, "angles") if angles is not None else (loads, "loads")
+    if given is None:
+        raise args.invalid(keyword, None, "give the loads (or angles) to sweep")
+    nested = not isinstance(given, np.ndarray) and isinstance(given, (list, tuple)) and len(given) > 0 and all(
+        isinstance(v, (list, tuple, np.ndarray)) for v in given)
+    if nested:
+        if len(given) != len(items):
+            raise args.invalid(keyword, f"{len(given)} sets", f"give one set per calibration ({len(items)})")
+        sets = [_loads(args, v, None, f"{keyword}[{k}]")[0] for k, v in enumerate(given)]
+    else:
+        sets = [_loads(args, given, None, keyword)[0]] * len(items)
+    table = _talus.sweeps(
+        [c._inner for c in items], sets, [str(k) for k in keys], keyword, angles is not None,
+        _planar_load(args, axis, direction, load, point_mm, axial_n), args.or_none(args.integer, "threads", threads),
+    )
+    frame = _warn_unstable(table, "talus.sweeps")
+    # The compiled table keys each row by its item's index: the keys as a categorical, made once.
+    frame["key"] = pd.Categorical.from_codes(frame["key"].to_numpy(dtype=np.int64), categories=pd.Index(keys))
+    return frame
 
 
 def spatial_sweep(
@@ -1224,9 +1287,12 @@ def import_osim(
     for keyword, bodies in (("tfs_bodies", tfs), ("tcs_bodies", tcs)):
         if not bodies:
             raise args.invalid(keyword, bodies, "name at least one body of the segment")
+    pair = args.or_none(args.pair, "stiffness", stiffness)
+    if pair is not None and not all(v > 0 for v in pair):
+        raise args.invalid("stiffness", pair, "A [N] and B must both be > 0 (the law every ligament is given)")
     imported = _talus.import_osim(
         args.path("model", model), args.path("out", out), names,
-        tfs, tcs, args.or_none(args.pair, "stiffness", stiffness),
+        tfs, tcs, pair,
         args.text("side", side),
     )
     return ImportedAtlas(Atlas(imported.atlas), imported.law, imported.notes)

@@ -19,6 +19,7 @@ __all__ = [
     "BatchOutput",
     "ImportOutput",
     "sweep",
+    "sweeps",
     "spatial_sweep",
     "output_families",
     "steps",
@@ -91,16 +92,19 @@ class Calibration:
     def fitted_json(self) -> str: ...
     def write(self, path: str) -> None: ...
 
+_PlanarLoad = tuple[str | None, list[float] | None, str | None, list[float] | None, float]
+
 def sweep(
-    calibration: Calibration,
-    values: npt.NDArray[np.float64],
+    calibration: Calibration, values: npt.NDArray[np.float64], keyword: str, angle: bool, load: _PlanarLoad
+) -> _Table: ...
+def sweeps(
+    calibrations: list[Calibration],
+    values: list[npt.NDArray[np.float64]],
+    keys: list[str],
     keyword: str,
     angle: bool,
-    axis: str | None,
-    direction: list[float] | None,
-    load: str | None,
-    point_mm: list[float] | None,
-    axial_n: float,
+    load: _PlanarLoad,
+    threads: int | None,
 ) -> _Table: ...
 def spatial_sweep(
     atlas: Atlas,

@@ -32,6 +32,19 @@ impl Values {
         }
     }
 
+    /// Appends another column's values of the same kind.
+    fn extend(&mut self, other: Values) -> Result<(), String> {
+        match (self, other) {
+            (Values::Float(a), Values::Float(b)) => a.extend(b),
+            (Values::OptFloat(a), Values::OptFloat(b)) => a.extend(b),
+            (Values::Count(a), Values::Count(b)) => a.extend(b),
+            (Values::Bool(a), Values::Bool(b)) => a.extend(b),
+            (Values::Text(a), Values::Text(b)) => a.extend(b),
+            _ => return Err("a column holds values of another kind".into()),
+        }
+        Ok(())
+    }
+
     /// Whether the column has no rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -79,6 +92,33 @@ impl Table {
         self.columns.iter().find(|(n, _)| n == name).map(|(_, v)| v)
     }
 
+    /// The tables one under another, each row keyed by its table's index in a first column
+    /// `key_column`: one long table of many sweeps. Err with the index of the first table
+    /// whose columns differ from the first's (another atlas's ligaments, say).
+    pub fn stacked(key_column: &str, tables: Vec<Table>) -> Result<Table, (usize, String)> {
+        let mut keys = Vec::new();
+        let mut columns: Vec<(String, Values)> = Vec::new();
+        for (k, table) in tables.into_iter().enumerate() {
+            let n = table.rows();
+            if k == 0 {
+                columns = table.columns;
+            } else {
+                let names = |c: &[(String, Values)]| c.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+                if names(&table.columns) != names(&columns) {
+                    return Err((k, "its columns differ from the first table's".into()));
+                }
+                for ((_, into), (_, from)) in columns.iter_mut().zip(table.columns) {
+                    into.extend(from).map_err(|e| (k, e))?;
+                }
+            }
+            keys.extend(std::iter::repeat_n(Some(k as u64), n));
+        }
+        let mut out = Table::default();
+        out.columns.push((key_column.to_string(), Values::Count(keys)));
+        out.columns.extend(columns);
+        Ok(out)
+    }
+
     /// The table as CSV: a header row, then one line per row.
     pub(crate) fn to_csv(&self) -> Vec<u8> {
         let header: Vec<&str> = self.columns.iter().map(|(n, _)| n.as_str()).collect();
@@ -104,5 +144,20 @@ mod tests {
         assert_eq!(t.rows(), 3);
         assert_eq!(t.column("n"), Some(&Values::Count(vec![Some(3), None, Some(0)])));
         assert!(t.column("missing").is_none());
+    }
+
+    #[test]
+    fn tables_stack_under_their_keys_and_refuse_other_columns() {
+        let table = |x: Vec<f64>| {
+            let mut t = Table::default();
+            t.push("x", Values::Float(x));
+            t
+        };
+        let both = Table::stacked("key", vec![table(vec![1.0, 2.0]), table(vec![3.0])]).unwrap();
+        assert_eq!(String::from_utf8(both.to_csv()).unwrap(), "key,x\n0,1\n0,2\n1,3\n");
+        let mut other = Table::default();
+        other.push("y", Values::Float(vec![0.0]));
+        let e = Table::stacked("key", vec![table(vec![1.0]), other]).unwrap_err();
+        assert_eq!(e.0, 1, "{e:?}");
     }
 }

@@ -92,3 +92,40 @@ pub fn sweep_table(
     let sweep = crate::experiment::sweep_model(atlas, model, loading, values, solver)?;
     Ok(tables::sweep_table(model, &sweep))
 }
+
+/// Many sweeps of fitted planar models in one call, in parallel on `threads` threads (None: one
+/// per core): item k is `(key, atlas, model, values)`, each swept as [`sweep_table`] sweeps
+/// one, under the same `loading`; their tables stacked, in the items' order, under a first
+/// column `key` holding each row's item index. What Python's `talus.sweeps` returns: one
+/// DataFrame for a whole loop over atlases, perturbations or load sets, assembled once. An
+/// error names the item's key.
+pub fn sweep_tables(
+    items: &[(String, &crate::geometry::atlas::Atlas, &PlanarModel, &[f64])],
+    loading: (&crate::experiment::load::LoadOptions, bool),
+    threads: Option<usize>,
+) -> Result<crate::io::table::Table> {
+    use rayon::prelude::*;
+    if threads == Some(0) {
+        return Err(crate::error::Error::argument("sweeps", "threads", 0, "must be at least 1"));
+    }
+    let run = || {
+        items
+            .par_iter()
+            .map(|(key, atlas, model, values)| {
+                let solver = EquilibriumSolver::new();
+                sweep_table(atlas, model, loading, values, &solver).map_err(|e| e.within(format!("sweep {key}")))
+            })
+            .collect::<Result<Vec<_>>>()
+    };
+    let tables = match threads {
+        None => run(),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| crate::error::Error::argument("sweeps", "threads", n, e.to_string()))?
+            .install(run),
+    }?;
+    crate::io::table::Table::stacked("key", tables).map_err(|(k, reason)| {
+        crate::error::Error::argument("sweeps", "calibrations", &items[k].0, format!("{}: {reason}", items[k].0))
+    })
+}

@@ -102,6 +102,12 @@ def calls(f: Fixture):
         ("sweep", talus.sweep,
          {"calibration": f.calibration, "loads": [0.0, 0.5], "axis": "plantarflexion", "point_mm": None, "axial_n": 0.0}),
         ("sweep (angles)", talus.sweep, {"calibration": f.fitted, "angles": [0.0, 5.0]}),
+        ("sweeps", talus.sweeps,
+         {"calibrations": {"a": f.calibration, "b": f.calibration}, "loads": [[0.0, 0.5], [0.0, 1.0]], "axis": None,
+          "point_mm": None, "axial_n": 0.0, "threads": 1}),
+        ("sweeps (angles)", talus.sweeps, {"calibrations": [f.calibration], "angles": [0.0, 5.0]}),
+        ("sweeps (direction)", talus.sweeps,
+         {"calibrations": [f.calibration], "loads": [0.0, 10.0], "direction": [1.0, 0.0, 0.0], "load": "force"}),
         ("sweep (direction)", talus.sweep,
          {"calibration": f.calibration, "loads": [0.0, 10.0], "direction": [1.0, 0.0, 0.0], "load": "force"}),
         ("spatial_sweep", talus.spatial_sweep,
@@ -205,7 +211,7 @@ def names_argument(message: str, keyword: str, value, kwargs) -> bool:
 
 
 #: How many calls the table holds (the coverage test checks it).
-CALLS = 33
+CALLS = 36
 
 
 @pytest.mark.parametrize("index", range(CALLS))

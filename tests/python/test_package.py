@@ -430,3 +430,27 @@ def test_an_unusable_calibration_writes_its_tables_and_raises(tmp_path):
     csv_equals_frame(tmp_path / "cli.csv", calibration.params)
     expect(talus.SolverError, lambda: talus.sweep(calibration, [1.0]))
     expect(talus.SolverError, lambda: calibration.to_dict())
+
+
+def test_many_sweeps_in_one_call_are_each_sweep_as_talus_sweep_gives_it():
+    """talus.sweeps: one long DataFrame, keyed, each key's rows equal to talus.sweep's table of
+    that calibration at its loads, whatever the thread count."""
+    atlas = talus.Atlas.from_toml(REPO / "atlas_geometry" / "borucka2019-plausible.toml")
+    calibrations = {f"PTT.tfs.y{d:+}": atlas.shifted({"PTT.tfs.y": d}).calibrate() for d in (-1.0, 0.0, 1.0)}
+    sets = [talus.steps(-5, 5, 21), talus.steps(0, 2, 5), talus.steps(-1, 0, 3)]
+    for threads in (1, 2, None):
+        table = talus.sweeps(calibrations, sets, threads=threads)
+        assert list(table["key"].cat.categories) == list(calibrations) and table.columns[0] == "key"
+        for (key, c), loads in zip(calibrations.items(), sets):
+            alone = talus.sweep(c, loads)
+            mine = table[table["key"] == key].drop(columns="key").reset_index(drop=True)
+            pd.testing.assert_frame_equal(mine, alone)
+    # One set for every calibration; a list keys by position.
+    same = talus.sweeps(list(calibrations.values()), talus.steps(-5, 5, 11))
+    assert list(same["key"].cat.categories) == ["0", "1", "2"] and len(same) == 33
+    with pytest.raises(talus.InvalidValueError, match="threads"):
+        talus.sweeps(calibrations, talus.steps(-5, 5, 11), threads=0)
+    with pytest.raises(talus.InvalidValueError, match="loads"):
+        talus.sweeps(calibrations, sets[:2])
+    with pytest.raises(TypeError, match=r"calibrations\[1\]"):
+        talus.sweeps([calibrations["PTT.tfs.y+0.0"], "fitted.json"], [0.0])
