@@ -424,8 +424,8 @@ impl Experiment {
     /// The same experiment on another atlas (one edited in memory, read from `source`), checked
     /// as a file naming that atlas is: its calibration settings and every simulation's sweep and
     /// modifications.
-    pub fn with_atlas(&self, atlas: Atlas, source: &Path) -> Result<Experiment> {
-        let experiment = Experiment { atlas, atlas_path: source.to_path_buf(), ..self.clone() };
+    pub fn with_atlas(self, atlas: Atlas, source: &Path) -> Result<Experiment> {
+        let experiment = Experiment { atlas, atlas_path: source.to_path_buf(), ..self };
         experiment.validate()?;
         Ok(experiment)
     }

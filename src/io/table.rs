@@ -99,19 +99,19 @@ impl Table {
         let mut keys = Vec::new();
         let mut columns: Vec<(String, Values)> = Vec::new();
         for (k, table) in tables.into_iter().enumerate() {
-            let n = table.rows();
+            keys.extend(std::iter::repeat_n(Some(k as u64), table.rows()));
             if k == 0 {
                 columns = table.columns;
-            } else {
-                let names = |c: &[(String, Values)]| c.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-                if names(&table.columns) != names(&columns) {
-                    return Err((k, "its columns differ from the first table's".into()));
-                }
-                for ((_, into), (_, from)) in columns.iter_mut().zip(table.columns) {
-                    into.extend(from).map_err(|e| (k, e))?;
-                }
+                continue;
             }
-            keys.extend(std::iter::repeat_n(Some(k as u64), n));
+            let same = table.columns.len() == columns.len()
+                && table.columns.iter().zip(&columns).all(|((a, _), (b, _))| a == b);
+            if !same {
+                return Err((k, "its columns differ from the first table's".into()));
+            }
+            for ((_, into), (_, from)) in columns.iter_mut().zip(table.columns) {
+                into.extend(from).map_err(|e| (k, e))?;
+            }
         }
         let mut out = Table::default();
         out.columns.push((key_column.to_string(), Values::Count(keys)));
